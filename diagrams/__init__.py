@@ -1,0 +1,1 @@
+"""Scenes, the two-arm station, task diagrams and the command line."""

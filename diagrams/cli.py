@@ -1,0 +1,47 @@
+"""The `rgb2dmp` command: one entry point, subcommands imported only when chosen.
+
+Each subcommand module defines ``add_arguments(parser)`` and ``main(args) -> int | None``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+SUBCOMMANDS = {
+    "dmp-demo": ("rgb2dmp.system.dmp_plot", "fit a DMP to a synthetic demo and plot it (PNG)"),
+    "generate-demos": ("rgb2dmp.diagrams.generate_demos", "collect simulated demonstrations"),
+    "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
+    "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),
+    "evaluate": ("rgb2dmp.learned.evaluate", "RMSE of a checkpoint on dataset splits"),
+    "episodes": ("rgb2dmp.diagrams.episodes", "closed-loop episodes and success rates"),
+}
+
+
+def _usage() -> str:
+    lines = ["usage: rgb2dmp <command> [options]", "", "commands:"]
+    lines += [f"  {name:<16}{help_}" for name, (_, help_) in SUBCOMMANDS.items()]
+    lines += ["", "`rgb2dmp <command> --help` describes each command."]
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(_usage())
+        return 0
+    name, rest = argv[0], argv[1:]
+    if name not in SUBCOMMANDS:
+        print(f"rgb2dmp: unknown command {name!r}\n\n{_usage()}", file=sys.stderr)
+        return 2
+    module_name, help_ = SUBCOMMANDS[name]
+    module = importlib.import_module(module_name)
+    parser = argparse.ArgumentParser(prog=f"rgb2dmp {name}", description=help_)
+    module.add_arguments(parser)
+    args = parser.parse_args(rest)
+    return int(module.main(args) or 0)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

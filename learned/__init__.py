@@ -1,0 +1,1 @@
+"""Torch side: DMP decoder, networks, datasets, augmentation, training, perception system."""
