@@ -21,8 +21,12 @@ class DmpDecoder(nn.Module):
         kernel_width_factor: a_h.
     """
 
-    def __init__(self, n_kernels: int, n_points: int,
-                 kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR):
+    def __init__(
+        self,
+        n_kernels: int,
+        n_points: int,
+        kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
+    ):
         super().__init__()
         phi = kernel_matrix(np.linspace(0.0, 1.0, n_points), n_kernels, kernel_width_factor)
         self.n_kernels = n_kernels

@@ -19,8 +19,11 @@ def center_crop_resize_matrix(height: int, width: int, size: int) -> np.ndarray:
     x0, y0 = (width - side) / 2.0, (height - side) / 2.0
     # Pixel centres: output u = (x + 0.5 - x0) * scale - 0.5.
     return np.array(
-        [[scale, 0.0, (0.5 - x0) * scale - 0.5], [0.0, scale, (0.5 - y0) * scale - 0.5],
-         [0.0, 0.0, 1.0]]
+        [
+            [scale, 0.0, (0.5 - x0) * scale - 0.5],
+            [0.0, scale, (0.5 - y0) * scale - 0.5],
+            [0.0, 0.0, 1.0],
+        ]
     )
 
 

@@ -153,8 +153,10 @@ def fit_weights(
     if method == "lwr":
         if constrain_ends:
             raise ValueError("constrain_ends is supported by method='ls' only")
-        psi = np.exp(-kernel_widths(n_kernels, kernel_width_factor)[:, None]
-                     * (s[None, :] - kernel_centers(n_kernels)[:, None]) ** 2)
+        psi = np.exp(
+            -kernel_widths(n_kernels, kernel_width_factor)[:, None]
+            * (s[None, :] - kernel_centers(n_kernels)[:, None]) ** 2
+        )
         # Each kernel i minimises sum_j psi_i(s_j) (y_j - w_i)^2: the mean of the targets
         # weighted by its own (unnormalised) activation.
         return (y @ psi.T) / (psi.sum(axis=1)[None, :] + regularization)
@@ -177,14 +179,17 @@ def decode(weights, s, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
 
 
 def refit(
-    weights, n_kernels: int, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
+    weights,
+    n_kernels: int,
+    kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
     n_points: int = 200,
 ) -> np.ndarray:
     """Refits a weight matrix to another number of kernels, keeping start and end exactly."""
     s = np.linspace(0.0, 1.0, n_points)
     y = decode(weights, s, kernel_width_factor)
-    return fit_weights(y, n_kernels, s, constrain_ends=True,
-                       kernel_width_factor=kernel_width_factor)
+    return fit_weights(
+        y, n_kernels, s, constrain_ends=True, kernel_width_factor=kernel_width_factor
+    )
 
 
 def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR):
@@ -320,8 +325,9 @@ class Dmp:
         for k in range(n_steps):
             ys[:, k], yds[:, k] = y, yd
             c = None if coupling is None else np.asarray(coupling(t[k], y, yd), dtype=float)
-            ydd = dmp_acceleration(y, yd, ref_y[:, k], ref_yd[:, k], ref_ydd[:, k],
-                                   self.stiffness, self.damping, c)
+            ydd = dmp_acceleration(
+                y, yd, ref_y[:, k], ref_yd[:, k], ref_ydd[:, k], self.stiffness, self.damping, c
+            )
             yd = yd + dt * ydd
             y = y + dt * yd
         return t, ys, yds
