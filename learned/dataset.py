@@ -1,0 +1,497 @@
+"""Demonstration datasets: one PNG + one JSON per sample, a validating reader, a torch Dataset.
+
+Layout: ``DIR/<split>/<sample>/rgb.png`` and ``DIR/<split>/<sample>/demo.json``. Sample
+directories whose name starts with "." are ignored (``write_sample`` writes there first and then
+renames, so an interrupted write never looks like a sample).
+
+``rgb.png``: 640 x 480 (W x H), 8-bit, 3 channels (stored as PNG, i.e. BGR in cv2 terms; the
+reader returns RGB).
+
+``demo.json`` (the real set's keys, plus optional ones; the real set in
+``../shared/datasets/unveil_real`` loads through this reader unchanged):
+
+  ============================  ============================================================
+  key                           meaning
+  ============================  ============================================================
+  ``image_size_hw``             ``[480, 640]``: image height and width in pixels.
+  ``scene``                     ``"single_grapebunch"`` or ``"multi_grapebunch"`` (any str).
+  ``mp.n_kernels``              K, kernels per DoF.
+  ``mp.kernel_width_factor``    a_h (``rgb2dmp.system.dmp``), 1.5 by default.
+  ``mp.centers``                ``"linspace(0, 1, n_kernels)"`` (informative only).
+  ``mp.weights_normalized_xy``  W, shape (2, K): y(s) = W phi(s); row 0 is x / width, row 1 is
+                                y / height (image coordinates, origin top-left, y down).
+  ``trajectory_px_xy``          the path, shape (N, 2), N >= 2, ``[[x, y], ...]`` in pixels,
+                                sampled at N equally spaced phases s in [0, 1] (the real set
+                                has N = 100 samples of W phi(s)).
+  ``trajectory_normalized_xy``  optional (written by ``write_sample``): the same path, shape
+                                (N, 2), as (x / width, y / height).
+  ``meta``                      optional dict, all keys optional: ``scene_seed`` (int),
+                                ``task`` (e.g. ``"unveil"``), ``camera`` {``fx``, ``fy``,
+                                ``cx``, ``cy`` (pixels), ``X_WC`` (4 x 4 pose of camera C in
+                                world W, metres)}, ``task_plane`` {``p_WP`` (point, metres),
+                                ``n_W`` (unit normal)}, ``yaw`` (rad, clutter task),
+                                ``n_bunches`` (int), ``tries`` (demonstrator attempts), ...
+  ============================  ============================================================
+
+On load every sample is validated; a missing file, an unreadable or wrongly sized image, a
+malformed JSON, a wrong shape or a non-finite number raises ``ValueError`` naming the sample
+directory and what is wrong.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import shutil
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import cv2
+import numpy as np
+import torch
+
+from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
+from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
+
+if TYPE_CHECKING:
+    from rgb2dmp.learned.augment import Augmentation
+
+__all__ = [
+    "IMAGE_SIZE_HW",
+    "DemoSample",
+    "DemoDataset",
+    "dataset_hash",
+    "default_real_data_root",
+    "list_samples",
+    "load_sample",
+    "resample_path",
+    "write_sample",
+]
+
+IMAGE_SIZE_HW = (480, 640)
+"""(height, width) in pixels of every dataset image."""
+
+IMAGE_FILE = "rgb.png"
+DEMO_FILE = "demo.json"
+# Tolerance (pixels) between trajectory_px_xy and trajectory_normalized_xy * (width, height).
+_NORMALIZED_TOLERANCE_PX = 0.01
+
+
+def default_real_data_root() -> Path:
+    """The real demo set: ``$RGB2DMP_REAL_DATA``, else ``<repo>/../shared/datasets/unveil_real``."""
+    env = os.environ.get("RGB2DMP_REAL_DATA")
+    if env:
+        return Path(env)
+    return Path(__file__).resolve().parents[1].parent / "shared" / "datasets" / "unveil_real"
+
+
+@dataclass
+class DemoSample:
+    """One demonstration: an image and the path drawn on it.
+
+    Attributes:
+        name: ``"<split>/<sample>"``.
+        image: RGB image, uint8, shape (480, 640, 3).
+        path_px: path in pixels (x right, y down), float, shape (N, 2), at N equally spaced
+            phases in [0, 1].
+        image_size_hw: (height, width) in pixels.
+        weights: DMP weights of the normalised path, shape (2, K).
+        kernel_width_factor: a_h of those weights.
+        scene: scene label, e.g. ``"single_grapebunch"``.
+        meta: optional metadata (see the module docstring); empty for the real set.
+    """
+
+    name: str
+    image: np.ndarray
+    path_px: np.ndarray
+    image_size_hw: tuple[int, int]
+    weights: np.ndarray
+    kernel_width_factor: float
+    scene: str
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def path_normalized(self) -> np.ndarray:
+        """The path as (x / width, y / height), shape (N, 2)."""
+        h, w = self.image_size_hw
+        return self.path_px / np.array([w, h], dtype=float)
+
+    @property
+    def multi_target(self) -> bool:
+        """True when the scene has several bunches (``meta["n_bunches"]`` or the scene label)."""
+        if "n_bunches" in self.meta:
+            return int(self.meta["n_bunches"]) > 1
+        return self.scene.startswith("multi")
+
+
+def list_samples(root, split: str) -> list[Path]:
+    """Sample directories of one split, sorted by name.
+
+    Args:
+        root: dataset directory (holds one directory per split).
+        split: e.g. ``"train"``, ``"dev"``, ``"test"``.
+
+    Raises:
+        ValueError: if ``root/split`` is not a directory.
+    """
+    split_dir = Path(root) / split
+    if not split_dir.is_dir():
+        raise ValueError(f"split {split!r}: {split_dir} is not a directory")
+    return sorted(p for p in split_dir.iterdir() if p.is_dir() and not p.name.startswith("."))
+
+
+def _fail(sample_dir: Path, what: str) -> ValueError:
+    return ValueError(f"sample {sample_dir}: {what}")
+
+
+def _array(sample_dir: Path, value: Any, key: str, shape: tuple) -> np.ndarray:
+    """Converts a JSON value to a finite float array; None in ``shape`` matches any length."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError) as e:
+        raise _fail(sample_dir, f"{key} is not a numeric array ({e})") from None
+    if a.ndim != len(shape) or any(
+        s is not None and s != n for s, n in zip(shape, a.shape, strict=True)
+    ):
+        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
+        raise _fail(sample_dir, f"{key} must have shape {want}; got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise _fail(sample_dir, f"{key} contains non-finite values (NaN or inf)")
+    return a
+
+
+def _read_image(sample_dir: Path) -> np.ndarray:
+    path = sample_dir / IMAGE_FILE
+    if not path.is_file():
+        raise _fail(sample_dir, f"missing {IMAGE_FILE}")
+    bgr = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if bgr is None:
+        raise _fail(sample_dir, f"{IMAGE_FILE} is not a readable image")
+    h, w = IMAGE_SIZE_HW
+    if bgr.dtype != np.uint8 or bgr.ndim != 3 or bgr.shape[2] != 3:
+        raise _fail(
+            sample_dir,
+            f"{IMAGE_FILE} must be 8-bit with 3 channels; got dtype {bgr.dtype}, shape {bgr.shape}",
+        )
+    if bgr.shape[:2] != (h, w):
+        raise _fail(sample_dir, f"{IMAGE_FILE} must be {w}x{h}; got {bgr.shape[1]}x{bgr.shape[0]}")
+    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def _read_json(sample_dir: Path) -> dict:
+    path = sample_dir / DEMO_FILE
+    if not path.is_file():
+        raise _fail(sample_dir, f"missing {DEMO_FILE}")
+    try:
+        demo = json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise _fail(sample_dir, f"{DEMO_FILE} is malformed JSON ({e})") from None
+    if not isinstance(demo, dict):
+        raise _fail(sample_dir, f"{DEMO_FILE} must hold a JSON object; got {type(demo).__name__}")
+    return demo
+
+
+def load_sample(sample_dir) -> DemoSample:
+    """Reads and validates one sample directory.
+
+    Args:
+        sample_dir: ``DIR/<split>/<sample>``.
+
+    Returns:
+        The sample, named ``"<split>/<sample>"``.
+
+    Raises:
+        ValueError: naming the sample directory and what is wrong.
+    """
+    sample_dir = Path(sample_dir)
+    if not sample_dir.is_dir():
+        raise _fail(sample_dir, "is not a directory")
+    demo = _read_json(sample_dir)
+    for key in ("image_size_hw", "scene", "mp", "trajectory_px_xy"):
+        if key not in demo:
+            raise _fail(sample_dir, f"{DEMO_FILE} lacks key {key!r}")
+    size_hw = _array(sample_dir, demo["image_size_hw"], "image_size_hw", (2,))
+    if tuple(size_hw) != IMAGE_SIZE_HW:
+        raise _fail(sample_dir, f"image_size_hw must be {list(IMAGE_SIZE_HW)}; got {size_hw}")
+    if not isinstance(demo["scene"], str):
+        raise _fail(sample_dir, f"scene must be a string; got {demo['scene']!r}")
+    mp = demo["mp"]
+    if not isinstance(mp, dict):
+        raise _fail(sample_dir, "mp must be a JSON object")
+    for key in ("n_kernels", "weights_normalized_xy"):
+        if key not in mp:
+            raise _fail(sample_dir, f"mp lacks key {key!r}")
+    n_kernels = mp["n_kernels"]
+    if not isinstance(n_kernels, int) or isinstance(n_kernels, bool) or n_kernels < 2:
+        raise _fail(sample_dir, f"mp.n_kernels must be an integer >= 2; got {n_kernels!r}")
+    a_h = mp.get("kernel_width_factor", DEFAULT_KERNEL_WIDTH_FACTOR)
+    if not isinstance(a_h, (int, float)) or not math.isfinite(a_h) or a_h <= 0:
+        raise _fail(sample_dir, f"mp.kernel_width_factor must be a number > 0; got {a_h!r}")
+    weights = _array(
+        sample_dir, mp["weights_normalized_xy"], "mp.weights_normalized_xy", (2, n_kernels)
+    )
+    path_px = _array(sample_dir, demo["trajectory_px_xy"], "trajectory_px_xy", (None, 2))
+    if len(path_px) < 2:
+        raise _fail(sample_dir, f"trajectory_px_xy needs >= 2 points; got {len(path_px)}")
+    h, w = IMAGE_SIZE_HW
+    if "trajectory_normalized_xy" in demo:
+        norm = _array(
+            sample_dir,
+            demo["trajectory_normalized_xy"],
+            "trajectory_normalized_xy",
+            (len(path_px), 2),
+        )
+        err = np.abs(norm * [w, h] - path_px).max()
+        if err > _NORMALIZED_TOLERANCE_PX:
+            raise _fail(
+                sample_dir,
+                f"trajectory_normalized_xy disagrees with trajectory_px_xy by {err:.3g} px",
+            )
+    meta = demo.get("meta", {})
+    if not isinstance(meta, dict):
+        raise _fail(sample_dir, f"meta must be a JSON object; got {type(meta).__name__}")
+    image = _read_image(sample_dir)
+    return DemoSample(
+        name=f"{sample_dir.parent.name}/{sample_dir.name}",
+        image=image,
+        path_px=path_px,
+        image_size_hw=IMAGE_SIZE_HW,
+        weights=weights,
+        kernel_width_factor=float(a_h),
+        scene=demo["scene"],
+        meta=meta,
+    )
+
+
+def write_sample(
+    sample_dir,
+    image: np.ndarray,
+    path_px,
+    n_kernels: int = 10,
+    meta: dict | None = None,
+    *,
+    scene: str | None = None,
+    kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
+    overwrite: bool = False,
+) -> Path:
+    """Writes one sample (``rgb.png`` + ``demo.json``), atomically.
+
+    The DMP weights are fitted (least squares, ``rgb2dmp.system.dmp.fit_weights``) to the
+    normalised path with its points at equally spaced phases. The files are written to a hidden
+    sibling directory which is then renamed, so a crash never leaves a half-written sample.
+
+    Args:
+        sample_dir: ``DIR/<split>/<sample>``.
+        image: RGB image, uint8, shape (480, 640, 3).
+        path_px: path in pixels, shape (N, 2), N >= 2, at equally spaced phases.
+        n_kernels: K of the stored weights.
+        meta: JSON-serialisable metadata (see the module docstring).
+        scene: scene label; default ``"multi_grapebunch"`` if ``meta["n_bunches"] > 1``, else
+            ``"single_grapebunch"``.
+        kernel_width_factor: a_h of the fitted weights.
+        overwrite: replace an existing sample directory instead of raising.
+
+    Returns:
+        ``sample_dir`` as a Path.
+
+    Raises:
+        ValueError: on a wrongly shaped image or path, or if the sample exists and not
+            ``overwrite``.
+    """
+    sample_dir = Path(sample_dir)
+    h, w = IMAGE_SIZE_HW
+    image = np.asarray(image)
+    if image.dtype != np.uint8 or image.shape != (h, w, 3):
+        raise ValueError(
+            f"image must be uint8 with shape {(h, w, 3)}; got {image.dtype} {image.shape}"
+        )
+    path_px = np.asarray(path_px, dtype=float)
+    if path_px.ndim != 2 or path_px.shape[1] != 2 or len(path_px) < 2:
+        raise ValueError(f"path_px must have shape (N >= 2, 2); got {path_px.shape}")
+    if not np.all(np.isfinite(path_px)):
+        raise ValueError("path_px contains non-finite values (NaN or inf)")
+    meta = {} if meta is None else dict(meta)
+    if scene is None:
+        scene = "multi_grapebunch" if int(meta.get("n_bunches", 1)) > 1 else "single_grapebunch"
+    if sample_dir.exists() and not overwrite:
+        raise ValueError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
+    normalized = path_px / np.array([w, h], dtype=float)
+    weights = fit_weights(normalized.T, n_kernels, kernel_width_factor=kernel_width_factor)
+    demo = {
+        "image_size_hw": [h, w],
+        "scene": scene,
+        "mp": {
+            "n_kernels": int(n_kernels),
+            "kernel_width_factor": float(kernel_width_factor),
+            "centers": "linspace(0, 1, n_kernels)",
+            "weights_normalized_xy": weights.tolist(),
+        },
+        "trajectory_px_xy": path_px.tolist(),
+        "trajectory_normalized_xy": normalized.tolist(),
+        "meta": meta,
+    }
+    text = json.dumps(demo, indent=1, allow_nan=False)
+    sample_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = sample_dir.parent / f".{sample_dir.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        if not cv2.imwrite(str(tmp / IMAGE_FILE), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+            raise ValueError(f"sample_dir {sample_dir}: cv2 could not write {IMAGE_FILE}")
+        (tmp / DEMO_FILE).write_text(text, encoding="utf-8")
+        if sample_dir.exists():
+            shutil.rmtree(sample_dir)
+        os.replace(tmp, sample_dir)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+    return sample_dir
+
+
+def resample_path(path, n_points: int) -> np.ndarray:
+    """Resamples a path to n_points equally spaced phases, by linear interpolation in s.
+
+    The input's points are taken at equally spaced phases s in [0, 1] (how every dataset path
+    is stored). Interpolating the points, rather than decoding the stored DMP weights, is
+    chosen because it stays valid after any geometric augmentation (a perspective warp of the
+    points is not a linear map of the weights); on the real set (N = 100) it differs from the
+    decoded weights by well under a pixel.
+
+    Args:
+        path: shape (N, 2), N >= 2, any units.
+        n_points: number of output points, >= 2.
+
+    Returns:
+        Array, shape (n_points, 2), first and last points equal to the input's.
+    """
+    p = np.asarray(path, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
+        raise ValueError(f"path must have shape (N >= 2, 2); got {p.shape}")
+    if int(n_points) != n_points or n_points < 2:
+        raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
+    if len(p) == n_points:
+        return p.copy()
+    s_in = np.linspace(0.0, 1.0, len(p))
+    s_out = np.linspace(0.0, 1.0, int(n_points))
+    return np.stack([np.interp(s_out, s_in, p[:, 0]), np.interp(s_out, s_in, p[:, 1])], axis=1)
+
+
+def dataset_hash(root, splits: str | Sequence[str]) -> str:
+    """sha256 (hex) over the relative names and bytes of every sample file in the splits."""
+    splits = [splits] if isinstance(splits, str) else list(splits)
+    digest = hashlib.sha256()
+    for split in splits:
+        for sample_dir in list_samples(root, split):
+            for name in (DEMO_FILE, IMAGE_FILE):
+                f = sample_dir / name
+                if not f.is_file():
+                    raise _fail(sample_dir, f"missing {name}")
+                digest.update(f"{split}/{sample_dir.name}/{name}\n".encode())
+                digest.update(f.read_bytes())
+    return digest.hexdigest()
+
+
+class DemoDataset(torch.utils.data.Dataset):
+    """A split as a torch Dataset of network inputs and normalised paths, augmented online.
+
+    All samples are loaded (and validated) once into memory. Item ``i`` is sample
+    ``i % n_samples``; with ``copies`` > 1 each sample appears ``copies`` times per epoch, each
+    with its own augmentation. The randomness of item ``i`` comes from
+    ``numpy.random.default_rng([seed, epoch, i])`` only, so an epoch's items are the same
+    whatever the number or order of DataLoader workers. Call ``set_epoch`` before iterating an
+    epoch (with ``persistent_workers=False``, the default, workers copy the dataset at the start
+    of each epoch and so see the new epoch).
+
+    Args:
+        root: dataset directory.
+        split: split name.
+        n_points: N, points of the returned path (resampled with ``resample_path``).
+        input_size: S, side of the square network input in pixels.
+        augmentation: online augmentation, or None for the centre crop + resize only.
+        copies: items per sample per epoch, >= 1.
+        seed: base seed.
+        grayscale: return one channel (luma) instead of RGB.
+
+    Items are dicts: ``"image"`` uint8 tensor (C, S, S), C = 3 (RGB) or 1 (the augmentation,
+    centre crop and resize applied as one warp); ``"path"`` float32 tensor (2, N): x / 640 and
+    y / 480 in the original (uncropped) image frame after augmentation; ``"index"``: int.
+    """
+
+    def __init__(
+        self,
+        root,
+        split: str,
+        *,
+        n_points: int = 50,
+        input_size: int = 224,
+        augmentation: Augmentation | None = None,
+        copies: int = 1,
+        seed: int = 0,
+        grayscale: bool = False,
+    ):
+        super().__init__()
+        if int(n_points) != n_points or n_points < 2:
+            raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
+        if int(input_size) != input_size or input_size < 1:
+            raise ValueError(f"input_size must be an integer >= 1; got {input_size}")
+        if int(copies) != copies or copies < 1:
+            raise ValueError(f"copies must be an integer >= 1; got {copies}")
+        if augmentation is not None and not callable(augmentation):
+            raise ValueError(f"augmentation must be an Augmentation or None; got {augmentation!r}")
+        self.root = Path(root)
+        self.split = split
+        self.n_points = int(n_points)
+        self.input_size = int(input_size)
+        self.augmentation = augmentation
+        self.copies = int(copies)
+        self.seed = int(seed)
+        self.grayscale = bool(grayscale)
+        self.epoch = 0
+        self.samples = [load_sample(d) for d in list_samples(root, split)]
+        if not self.samples:
+            raise ValueError(f"split {split!r}: no samples in {self.root / split}")
+        h, w = IMAGE_SIZE_HW
+        self._scale_xy = np.array([w, h], dtype=float)
+        self._crop = center_crop_resize_matrix(h, w, self.input_size)
+
+    @property
+    def n_samples(self) -> int:
+        return len(self.samples)
+
+    def set_epoch(self, epoch: int) -> None:
+        """Selects the epoch whose augmentations ``__getitem__`` draws."""
+        self.epoch = int(epoch)
+
+    def __len__(self) -> int:
+        return self.n_samples * self.copies
+
+    def __getitem__(self, index: int) -> dict:
+        index = int(index)
+        if not 0 <= index < len(self):
+            raise IndexError(f"index {index} out of range for a dataset of {len(self)}")
+        sample = self.samples[index % self.n_samples]
+        if self.augmentation is None:
+            image = warp(sample.image, self._crop, self.input_size)
+            path_px = sample.path_px
+        else:
+            rng = np.random.default_rng([self.seed, self.epoch, index])
+            image, path_px = self.augmentation(
+                sample.image,
+                sample.path_px,
+                rng,
+                multi_target=sample.multi_target,
+                output_size=self.input_size,
+            )
+        if self.grayscale:
+            image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
+        path = resample_path(path_px, self.n_points) / self._scale_xy
+        return {
+            "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
+            "path": torch.from_numpy(np.ascontiguousarray(path.T, dtype=np.float32)),
+            "index": index,
+        }

@@ -1,0 +1,232 @@
+"""Dataset format, reader validation, write round trip and the torch Dataset."""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import cv2
+import numpy as np
+import pytest
+import torch
+
+from rgb2dmp.learned.dataset import (
+    DemoDataset,
+    dataset_hash,
+    default_real_data_root,
+    list_samples,
+    load_sample,
+    resample_path,
+    write_sample,
+)
+from rgb2dmp.system.dmp import decode
+
+REAL = default_real_data_root()
+
+
+def real_root():
+    if not (REAL / "train").is_dir():
+        pytest.skip(f"real demo set not found at {REAL}; set RGB2DMP_REAL_DATA")
+    return REAL
+
+
+def synthetic_image(seed: int) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    image = np.full((480, 640, 3), 255, np.uint8)
+    for _ in range(12):
+        c = tuple(int(v) for v in rng.integers(0, 255, 3))
+        p = tuple(int(v) for v in rng.integers([0, 0], [640, 480]))
+        cv2.circle(image, p, int(rng.integers(10, 60)), c, -1)
+    return image
+
+
+def synthetic_path(n: int = 100) -> np.ndarray:
+    s = np.linspace(0.0, 1.0, n)
+    return np.stack([300 + 120 * s + 20 * np.sin(6 * s), 150 + 200 * s**2], axis=1)
+
+
+@pytest.fixture
+def tiny_root(tmp_path):
+    for split, n in (("train", 3), ("dev", 2)):
+        for i in range(n):
+            write_sample(
+                tmp_path / split / f"sim_{i:04d}",
+                synthetic_image(10 * i + len(split)),
+                synthetic_path() + [10 * i, 5 * i],
+                meta={"scene_seed": i, "n_bunches": 1 + i % 2, "task": "unveil"},
+            )
+    return tmp_path
+
+
+def test_real_set_counts_and_shapes():
+    root = real_root()
+    assert len(list_samples(root, "train")) == 93
+    assert len(list_samples(root, "dev")) == 25
+    for d in list_samples(root, "dev")[:5]:
+        s = load_sample(d)
+        assert s.name == f"dev/{d.name}"
+        assert s.image.shape == (480, 640, 3) and s.image.dtype == np.uint8
+        assert s.path_px.shape == (100, 2)
+        assert s.weights.shape == (2, 8)
+        assert s.scene in ("single_grapebunch", "multi_grapebunch")
+        assert s.multi_target == s.scene.startswith("multi")
+        y = decode(s.weights, np.linspace(0, 1, 100), s.kernel_width_factor).T
+        np.testing.assert_allclose(y, s.path_normalized, atol=1e-5)
+
+
+def test_real_set_is_rgb_not_bgr():
+    # The real images are on a white background with green leaves: G dominates B on average.
+    s = load_sample(list_samples(real_root(), "train")[0])
+    mean = s.image.reshape(-1, 3).mean(axis=0)
+    assert mean[1] > mean[2]
+
+
+def test_write_sample_round_trip(tmp_path):
+    image = synthetic_image(0)
+    path = synthetic_path()
+    meta = {"scene_seed": 7, "camera": {"fx": 600.0, "X_WC": np.eye(4).tolist()}, "n_bunches": 3}
+    d = write_sample(tmp_path / "train" / "a", image, path, n_kernels=10, meta=meta)
+    s = load_sample(d)
+    np.testing.assert_array_equal(s.image, image)
+    np.testing.assert_allclose(s.path_px, path)
+    assert s.weights.shape == (2, 10)
+    assert s.meta == meta and s.scene == "multi_grapebunch" and s.multi_target
+    fitted = decode(s.weights, np.linspace(0, 1, len(path))).T * [640, 480]
+    assert np.abs(fitted - path).max() < 1.0
+    demo = json.loads((d / "demo.json").read_text())
+    np.testing.assert_allclose(np.array(demo["trajectory_normalized_xy"]) * [640, 480], path)
+    with pytest.raises(ValueError, match="exists"):
+        write_sample(d, image, path)
+    write_sample(d, image, path + 1, overwrite=True)
+    np.testing.assert_allclose(load_sample(d).path_px, path + 1)
+    assert [p.name for p in (tmp_path / "train").iterdir()] == ["a"]
+
+
+def test_write_sample_rejects_bad_input(tmp_path):
+    with pytest.raises(ValueError, match="image"):
+        write_sample(tmp_path / "x", np.zeros((100, 100, 3), np.uint8), synthetic_path())
+    with pytest.raises(ValueError, match="path_px"):
+        write_sample(tmp_path / "x", synthetic_image(0), np.zeros((5, 3)))
+    with pytest.raises(ValueError, match="non-finite"):
+        write_sample(tmp_path / "x", synthetic_image(0), np.full((5, 2), np.nan))
+
+
+def _edit_json(d, edit):
+    demo = json.loads((d / "demo.json").read_text())
+    edit(demo)
+    (d / "demo.json").write_text(json.dumps(demo))
+
+
+@pytest.mark.parametrize(
+    "corrupt, message",
+    [
+        (lambda d: (d / "rgb.png").unlink(), "missing rgb.png"),
+        (lambda d: (d / "demo.json").unlink(), "missing demo.json"),
+        (lambda d: (d / "demo.json").write_text("{not json"), "malformed JSON"),
+        (lambda d: (d / "demo.json").write_text("[1, 2]"), "JSON object"),
+        (lambda d: (d / "rgb.png").write_bytes(b"not a png"), "not a readable image"),
+        (
+            lambda d: cv2.imwrite(str(d / "rgb.png"), np.zeros((240, 320, 3), np.uint8)),
+            "must be 640x480",
+        ),
+        (
+            lambda d: cv2.imwrite(str(d / "rgb.png"), np.zeros((480, 640), np.uint8)),
+            "3 channels",
+        ),
+        (lambda d: _edit_json(d, lambda j: j.pop("mp")), "lacks key 'mp'"),
+        (lambda d: _edit_json(d, lambda j: j.update(image_size_hw=[240, 320])), "image_size_hw"),
+        (
+            lambda d: _edit_json(d, lambda j: j["mp"]["weights_normalized_xy"].pop()),
+            r"weights_normalized_xy must have shape \(2, 10\)",
+        ),
+        (
+            lambda d: _edit_json(d, lambda j: j["trajectory_px_xy"][3].append(1.0)),
+            "trajectory_px_xy",
+        ),
+        (
+            lambda d: _edit_json(
+                d, lambda j: j["trajectory_px_xy"][3].__setitem__(0, float("nan"))
+            ),
+            "non-finite",
+        ),
+        (
+            lambda d: _edit_json(d, lambda j: j["trajectory_normalized_xy"][0].__setitem__(0, 0.9)),
+            "disagrees",
+        ),
+        (lambda d: _edit_json(d, lambda j: j.update(meta=[1])), "meta must be"),
+    ],
+)
+def test_corrupt_sample_names_the_sample(tmp_path, corrupt, message):
+    d = write_sample(tmp_path / "train" / "bad_0001", synthetic_image(1), synthetic_path())
+    corrupt(d)
+    with pytest.raises(ValueError, match=message) as info:
+        load_sample(d)
+    assert "bad_0001" in str(info.value)
+    with pytest.raises(ValueError, match="bad_0001"):
+        DemoDataset(tmp_path, "train")
+
+
+def test_real_sample_copy_with_wrong_size_names_it(tmp_path):
+    src = list_samples(real_root(), "dev")[0]
+    d = tmp_path / "dev" / src.name
+    shutil.copytree(src, d)
+    image = cv2.imread(str(d / "rgb.png"))
+    cv2.imwrite(str(d / "rgb.png"), image[:, :600])
+    with pytest.raises(ValueError, match=f"{src.name}.*640x480"):
+        load_sample(d)
+
+
+def test_list_samples_missing_split(tmp_path):
+    with pytest.raises(ValueError, match="split 'test'"):
+        list_samples(tmp_path, "test")
+
+
+def test_resample_path():
+    p = synthetic_path(100)
+    q = resample_path(p, 50)
+    assert q.shape == (50, 2)
+    np.testing.assert_allclose(q[[0, -1]], p[[0, -1]])
+    s = load_sample(list_samples(real_root(), "train")[0]) if REAL.is_dir() else None
+    if s is not None:
+        decoded = decode(s.weights, np.linspace(0, 1, 50), s.kernel_width_factor).T * [640, 480]
+        assert np.abs(resample_path(s.path_px, 50) - decoded).max() < 0.5
+    with pytest.raises(ValueError, match="n_points"):
+        resample_path(p, 1)
+    with pytest.raises(ValueError, match="path"):
+        resample_path(np.zeros((3, 3)), 10)
+
+
+def test_dataset_hash(tiny_root):
+    h = dataset_hash(tiny_root, ["train", "dev"])
+    assert h == dataset_hash(tiny_root, ("train", "dev")) and len(h) == 64
+    assert h != dataset_hash(tiny_root, "train")
+    d = list_samples(tiny_root, "dev")[0]
+    _edit_json(d, lambda j: j.update(scene="other"))
+    assert h != dataset_hash(tiny_root, ["train", "dev"])
+
+
+def test_demo_dataset_items(tiny_root):
+    ds = DemoDataset(tiny_root, "train", n_points=40, input_size=96, copies=2)
+    assert len(ds) == 6 and ds.n_samples == 3
+    item = ds[4]
+    assert item["image"].dtype == torch.uint8 and item["image"].shape == (3, 96, 96)
+    assert item["path"].dtype == torch.float32 and item["path"].shape == (2, 40)
+    assert item["index"] == 4
+    expected = resample_path(ds.samples[1].path_normalized, 40).T
+    np.testing.assert_allclose(item["path"].numpy(), expected, atol=1e-6)
+    gray = DemoDataset(tiny_root, "train", input_size=64, grayscale=True)[0]["image"]
+    assert gray.shape == (1, 64, 64)
+    with pytest.raises(IndexError):
+        ds[6]
+    with pytest.raises(ValueError, match="copies"):
+        DemoDataset(tiny_root, "train", copies=0)
+
+
+def test_demo_dataset_real_set_centre_crop():
+    ds = DemoDataset(real_root(), "dev", input_size=224)
+    assert len(ds) == 25
+    item = ds[0]
+    # Centre crop of the middle 480x480 block resized to 224: pixel (112, 112) ~ source (320, 240).
+    src = ds.samples[0].image
+    centre = item["image"][:, 111:113, 111:113].float().mean(dim=(1, 2)).numpy()
+    np.testing.assert_allclose(centre, src[238:242, 318:322].reshape(-1, 3).mean(0), atol=25)
