@@ -49,19 +49,34 @@ def check_tau(tau: float) -> float:
     return tau
 
 
+def check_n_kernels(n_kernels) -> int:
+    """Validates the number of kernels K (an integer >= 2) and returns it as int."""
+    if isinstance(n_kernels, (bool, np.bool_)) or not isinstance(
+        n_kernels, (int, np.integer, float, np.floating)
+    ):
+        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
+    if not np.isfinite(n_kernels) or int(n_kernels) != n_kernels or n_kernels < 2:
+        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
+    return int(n_kernels)
+
+
 def kernel_centers(n_kernels: int) -> np.ndarray:
     """Equally spaced kernel centres on [0, 1], shape (n_kernels,)."""
-    if int(n_kernels) != n_kernels or n_kernels < 2:
-        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels}")
-    return np.linspace(0.0, 1.0, int(n_kernels))
+    return np.linspace(0.0, 1.0, check_n_kernels(n_kernels))
 
 
 def kernel_widths(
     n_kernels: int, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR
 ) -> np.ndarray:
     """Inverse widths h_i = 1 / (a_h (c_{i+1} - c_i))^2 with h_N = h_{N-1}, shape (n_kernels,)."""
-    if not np.isfinite(kernel_width_factor) or kernel_width_factor <= 0:
-        raise ValueError(f"kernel_width_factor must be > 0; got {kernel_width_factor}")
+    if (
+        not isinstance(kernel_width_factor, (int, float, np.integer, np.floating))
+        or not np.isfinite(kernel_width_factor)
+        or kernel_width_factor <= 0
+    ):
+        raise ValueError(
+            f"kernel_width_factor must be a finite number > 0; got {kernel_width_factor!r}"
+        )
     c = kernel_centers(n_kernels)
     h = 1.0 / (kernel_width_factor * np.diff(c)) ** 2
     return np.append(h, h[-1])
@@ -75,43 +90,58 @@ def _phase(s) -> np.ndarray:
     return s
 
 
-def kernel_matrix(
-    s, n_kernels: int, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR, derivative: int = 0
-) -> np.ndarray:
-    """Normalised Gaussian kernels phi(s) or their phase derivatives.
-
-    Args:
-        s: phase values, shape (n_points,) (or a scalar).
-        n_kernels: K.
-        kernel_width_factor: a_h.
-        derivative: 0 for phi, 1 for d phi / ds, 2 for d^2 phi / ds^2.
-
-    Returns:
-        Array, shape (n_kernels, n_points).
-    """
-    s = _phase(s)
+def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max_derivative: int):
+    """phi and its phase derivatives up to max_derivative, a list of (n_kernels, n_points)."""
     c = kernel_centers(n_kernels)[:, None]
     h = kernel_widths(n_kernels, kernel_width_factor)[:, None]
     d = s[None, :] - c
     # Subtracting the per-point maximum exponent keeps the normalisation finite far from [0, 1].
     e = -h * d**2
     psi = np.exp(e - e.max(axis=0, keepdims=True))
-    total = psi.sum(axis=0, keepdims=True)
-    phi = psi / total
-    if derivative == 0:
-        return phi
-    # psi' = -2 h d psi; phi' = phi (a - sum phi a) with a = psi'/psi.
-    a = -2.0 * h * d
-    a_bar = (phi * a).sum(axis=0, keepdims=True)
-    dphi = phi * (a - a_bar)
-    if derivative == 1:
-        return dphi
-    if derivative == 2:
-        # a' = -2 h; phi'' = phi' (a - a_bar) + phi (a' - a_bar').
-        da = -2.0 * h
-        da_bar = (dphi * a + phi * da).sum(axis=0, keepdims=True)
-        return dphi * (a - a_bar) + phi * (da - da_bar)
-    raise ValueError(f"derivative must be 0, 1 or 2; got {derivative}")
+    phi = psi / psi.sum(axis=0, keepdims=True)
+    out = [phi]
+    if max_derivative >= 1:
+        # psi' = -2 h d psi; phi' = phi (a - a_bar) with a = psi' / psi, a_bar = sum phi a.
+        a = -2.0 * h * d
+        a_bar = (phi * a).sum(axis=0, keepdims=True)
+        dphi = phi * (a - a_bar)
+        out.append(dphi)
+        if max_derivative >= 2:
+            # a' = -2 h; phi'' = phi' (a - a_bar) + phi (a' - a_bar'),
+            # a_bar' = sum (phi' a + phi a').
+            da = -2.0 * h
+            da_bar = (dphi * a + phi * da).sum(axis=0, keepdims=True)
+            out.append(dphi * (a - a_bar) + phi * (da - da_bar))
+    return out
+
+
+def _check_derivative(derivative) -> int:
+    if derivative not in (0, 1, 2) or isinstance(derivative, bool):
+        raise ValueError(f"derivative must be 0, 1 or 2; got {derivative!r}")
+    return int(derivative)
+
+
+def kernel_matrix(
+    s, n_kernels: int, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR, derivative: int = 0
+) -> np.ndarray:
+    """Normalised Gaussian kernels phi(s) (paper Eq. 1) or their phase derivatives.
+
+    phi_i(s) = psi_i(s) / sum_j psi_j(s), psi_i(s) = exp(-h_i (s - c_i)^2).
+
+    Args:
+        s: phase values, shape (n_points,) (or a scalar).
+        n_kernels: K.
+        kernel_width_factor: a_h.
+        derivative: 0 for phi, 1 for d phi / ds, 2 for d^2 phi / ds^2 (analytic).
+
+    Returns:
+        Array, shape (n_kernels, n_points).
+
+    Raises:
+        ValueError: bad n_kernels, kernel_width_factor, derivative or non-finite s.
+    """
+    derivative = _check_derivative(derivative)
+    return _kernel_stack(_phase(s), n_kernels, kernel_width_factor, derivative)[derivative]
 
 
 def fit_weights(
@@ -149,6 +179,9 @@ def fit_weights(
     s = _phase(s)
     if s.shape[0] != y.shape[1]:
         raise ValueError(f"s has {s.shape[0]} points but y has {y.shape[1]}")
+    if not np.isfinite(regularization) or regularization < 0:
+        raise ValueError(f"regularization must be finite and >= 0; got {regularization}")
+    n_kernels = check_n_kernels(n_kernels)
     phi = kernel_matrix(s, n_kernels, kernel_width_factor)  # (K, N)
     if method == "lwr":
         if constrain_ends:
@@ -201,15 +234,19 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     (g - y0) / (g_hat - y0_hat) is undefined; there K_s = 1 and the path is translated to y0 and
     sheared linearly in phase by (g - y0) - (g_hat - y0_hat), so that start and goal are still
     reached exactly. Elsewhere offset_slope = 0 and this is the paper's Eq. 2.
+
+    Args:
+        weights: W, shape (n_dofs, n_kernels).
+        y0: new start, shape (n_dofs,).
+        g: new goal, shape (n_dofs,).
+        kernel_width_factor: a_h.
+
+    Returns:
+        (K_s, offset_slope, y0_hat), each shape (n_dofs,).
     """
     w = check_weights(weights)
-    n = w.shape[0]
-    y0 = np.asarray(y0, dtype=float).reshape(-1)
-    g = np.asarray(g, dtype=float).reshape(-1)
-    for name, v in (("y0", y0), ("g", g)):
-        if v.shape != (n,):
-            raise ValueError(f"{name} must have shape ({n},) to match weights; got {v.shape}")
-        _check_finite(name, v)
+    y0 = _check_point("y0", y0, w.shape[0])
+    g = _check_point("g", g, w.shape[0])
     ends = w @ kernel_matrix([0.0, 1.0], w.shape[1], kernel_width_factor)
     y0_hat, g_hat = ends[:, 0], ends[:, 1]
     span_hat = g_hat - y0_hat
@@ -219,25 +256,160 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     return k_s, slope, y0_hat
 
 
+def _check_point(name: str, value, n_dofs: int) -> np.ndarray:
+    v = np.asarray(value, dtype=float).reshape(-1)
+    if v.shape != (n_dofs,):
+        raise ValueError(f"{name} must have shape ({n_dofs},) to match weights; got {v.shape}")
+    _check_finite(name, v)
+    return v
+
+
+def _generalized(w, phi_k, s, y0, k_s, slope, y0_hat, derivative):
+    """d^k y_s / ds^k of Eq. 2 (with the degenerate fallback) from phi's k-th derivative."""
+    y = k_s[:, None] * (w @ phi_k)
+    if derivative == 0:
+        return y + (y0 - k_s * y0_hat)[:, None] + slope[:, None] * s[None, :]
+    if derivative == 1:
+        return y + slope[:, None]
+    return y
+
+
 def generalize(weights, s, y0, g, kernel_width_factor=DEFAULT_KERNEL_WIDTH_FACTOR, derivative=0):
     """Generalised path y_s(s) for a new start y0 and goal g (Eq. 2), shape (n_dofs, n_points).
 
     derivative selects d^k y_s / ds^k (k = 0, 1, 2); divide by tau^k for time derivatives.
+    y_s(0) = y0 and y_s(1) = g exactly (to rounding), also in the degenerate case documented in
+    `spatial_scaling`.
     """
-    k_s, slope, y0_hat = spatial_scaling(weights, y0, g, kernel_width_factor)
+    derivative = _check_derivative(derivative)
+    w = check_weights(weights)
+    k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
+    y0 = _check_point("y0", y0, w.shape[0])
     s_arr = _phase(s)
-    y = k_s[:, None] * decode(weights, s_arr, kernel_width_factor, derivative)
-    if derivative == 0:
-        return y + (y0 - k_s * y0_hat)[:, None] + slope[:, None] * s_arr[None, :]
-    if derivative == 1:
-        return y + slope[:, None]
-    return y
+    phi_k = _kernel_stack(s_arr, w.shape[1], kernel_width_factor, derivative)[derivative]
+    return _generalized(w, phi_k, s_arr, y0, k_s, slope, y0_hat, derivative)
+
+
+def phase(t, tau: float, reverse: bool = False) -> np.ndarray:
+    """Phase s at times t (s) after the start: t / tau clamped to [0, 1]; 1 - that if reverse.
+
+    Args:
+        t: times since the start of the motion (s), scalar or shape (n_points,).
+        tau: duration (s), > 0.
+        reverse: run the phase from 1 to 0 (retract along the same path).
+
+    Returns:
+        Array, shape (n_points,).
+    """
+    tau = check_tau(tau)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    _check_finite("t", t)
+    s = np.clip(t / tau, 0.0, 1.0)
+    return 1.0 - s if reverse else s
+
+
+def closed_form_trajectory(
+    weights,
+    t,
+    tau: float,
+    y0=None,
+    g=None,
+    kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
+    reverse: bool = False,
+):
+    """Position, velocity and acceleration of y_s(s(t)) and the phase, at times t after the start.
+
+    This is the solution of Eq. 3 without coupling, started on the path. Before the start
+    (t < 0) and from the end on (t >= tau) the phase is clamped, the position held and
+    velocity and acceleration are zero.
+
+    Args:
+        weights: W, shape (n_dofs, n_kernels).
+        t: times since the start of the motion (s), scalar or shape (n_points,).
+        tau: duration (s), > 0.
+        y0, g: start and goal, shape (n_dofs,); None for those of W (the reparameterised form).
+        kernel_width_factor: a_h.
+        reverse: run the phase from 1 to 0: start at g, end at y0, along the same path.
+
+    Returns:
+        (y, yd, ydd, s): y in the units of W, yd in those per s, ydd per s^2, each shape
+        (n_dofs, n_points); s shape (n_points,).
+    """
+    w = check_weights(weights)
+    tau = check_tau(tau)
+    t = np.atleast_1d(np.asarray(t, dtype=float))
+    s = phase(t, tau, reverse)
+    phis = _kernel_stack(s, w.shape[1], kernel_width_factor, 2)
+    if y0 is None or g is None:
+        ends = w @ kernel_matrix([0.0, 1.0], w.shape[1], kernel_width_factor)
+        y0 = ends[:, 0] if y0 is None else y0
+        g = ends[:, 1] if g is None else g
+    k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
+    y0 = _check_point("y0", y0, w.shape[0])
+    moving = ((t >= 0.0) & (t < tau)).astype(float)[None, :]
+    sign = -1.0 if reverse else 1.0
+    y, dy, ddy = (_generalized(w, phis[k], s, y0, k_s, slope, y0_hat, k) for k in range(3))
+    return y, sign * dy / tau * moving, ddy / tau**2 * moving, s
+
+
+def _check_gain(name: str, value, n_dofs: int) -> np.ndarray:
+    v = np.asarray(value, dtype=float)
+    v = np.full(n_dofs, float(v)) if v.ndim == 0 else v.reshape(-1)
+    if v.shape != (n_dofs,):
+        raise ValueError(f"{name} must be a scalar or shape ({n_dofs},); got {np.shape(value)}")
+    if not np.all(np.isfinite(v)) or np.any(v < 0):
+        raise ValueError(f"{name} must be finite and >= 0; got {value}")
+    return v
 
 
 def dmp_acceleration(y, yd, y_s, yd_s, ydd_s, stiffness, damping, coupling=None):
     """Eq. 3: ydd = ydd_s - D (yd - yd_s) - K (y - y_s) + coupling, all shape (n_dofs,)."""
     ydd = ydd_s - damping * (yd - yd_s) - stiffness * (y - y_s)
     return ydd if coupling is None else ydd + coupling
+
+
+def _expm(m: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a stack of small matrices (..., k, k): scaling and squaring."""
+    norm = np.abs(m).sum(axis=-1).max()
+    squarings = max(0, int(np.ceil(np.log2(norm))) + 1) if norm > 0 else 0
+    a = m / 2.0**squarings
+    result = np.broadcast_to(np.eye(m.shape[-1]), m.shape).copy()
+    term = result.copy()
+    for k in range(1, 20):  # ||a|| <= 1/2: the Taylor remainder is below 1e-20
+        term = term @ a / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def error_dynamics_discretization(stiffness, damping, time_step: float, n_dofs: int):
+    """Exact zero-order-hold discretisation of Eq. 3 around its closed-form reference.
+
+    With e = y - y_s, Eq. 3 reads e_dd = -D e_d - K e + c per DoF. Holding the coupling c
+    constant over a step of time_step seconds, [e, e_d] advances as
+    [e, e_d]+ = A [e, e_d] + b c exactly (any gains, any step: no integration error).
+
+    Args:
+        stiffness, damping: K (1/s^2) and D (1/s), scalars or shape (n_dofs,), >= 0.
+        time_step: h (s), > 0.
+        n_dofs: n.
+
+    Returns:
+        (A, b): A shape (n_dofs, 2, 2), b shape (n_dofs, 2).
+    """
+    h = float(time_step)
+    if not np.isfinite(h) or h <= 0:
+        raise ValueError(f"time_step must be a finite duration > 0 s; got {time_step}")
+    k = _check_gain("stiffness", stiffness, n_dofs)
+    d = _check_gain("damping", damping, n_dofs)
+    m = np.zeros((n_dofs, 3, 3))
+    m[:, 0, 1] = 1.0
+    m[:, 1, 0] = -k
+    m[:, 1, 1] = -d
+    m[:, 1, 2] = 1.0
+    e = _expm(m * h)
+    return e[:, :2, :2], e[:, :2, 2]
 
 
 @dataclass
@@ -249,7 +421,8 @@ class Dmp:
         tau: duration of the motion in s (phase rate 1 / tau).
         y0, g: start and goal, shape (n_dofs,); None means those of W (y0_hat, g_hat), i.e.
             the reparameterised form y_s = W phi(s).
-        stiffness, damping: K (1/s^2) and D (1/s) of Eq. 3, scalars or shape (n_dofs,).
+        stiffness, damping: K (1/s^2) and D (1/s) of Eq. 3, scalars or shape (n_dofs,);
+            damping None means critical damping 2 sqrt(K).
         kernel_width_factor: a_h.
     """
 
@@ -264,16 +437,22 @@ class Dmp:
     def __post_init__(self):
         self.weights = check_weights(self.weights)
         self.tau = check_tau(self.tau)
+        n = self.weights.shape[0]
         ends = decode(self.weights, [0.0, 1.0], self.kernel_width_factor)
-        self.y0 = ends[:, 0].copy() if self.y0 is None else np.asarray(self.y0, dtype=float)
-        self.g = ends[:, 1].copy() if self.g is None else np.asarray(self.g, dtype=float)
-        spatial_scaling(self.weights, self.y0, self.g, self.kernel_width_factor)  # validates
+        self.y0 = ends[:, 0].copy() if self.y0 is None else _check_point("y0", self.y0, n)
+        self.g = ends[:, 1].copy() if self.g is None else _check_point("g", self.g, n)
+        self.stiffness = _check_gain("stiffness", self.stiffness, n)
         if self.damping is None:
             self.damping = 2.0 * np.sqrt(self.stiffness)  # critical damping
+        self.damping = _check_gain("damping", self.damping, n)
 
     @classmethod
     def from_demo(cls, y, tau: float, n_kernels: int, **kwargs) -> Dmp:
-        """Fits a DMP to a demo sampled equally in time, y shape (n_dofs, n_points)."""
+        """Fits a DMP to a demo sampled equally in time, y shape (n_dofs, n_points).
+
+        Keyword arguments method, constrain_ends and regularization go to `fit_weights`, the
+        rest to the constructor.
+        """
         fit_keys = {"method", "constrain_ends", "regularization"}
         fit_kwargs = {k: kwargs.pop(k) for k in list(kwargs) if k in fit_keys}
         a_h = kwargs.get("kernel_width_factor", DEFAULT_KERNEL_WIDTH_FACTOR)
@@ -284,44 +463,50 @@ class Dmp:
     def n_dofs(self) -> int:
         return self.weights.shape[0]
 
+    @property
+    def n_kernels(self) -> int:
+        return self.weights.shape[1]
+
     def phase(self, t, reverse: bool = False) -> np.ndarray:
         """Phase at times t (s) after the start, clamped to [0, 1]; 1 -> 0 when reverse."""
-        s = np.clip(np.asarray(t, dtype=float) / self.tau, 0.0, 1.0)
-        return 1.0 - s if reverse else s
+        return phase(t, self.tau, reverse)
 
     def closed_form(self, t, reverse: bool = False):
         """Position, velocity, acceleration of y_s at times t (s), each (n_dofs, n_points).
 
         Velocity and acceleration are zero before the start and after the end (s clamped).
+        See `closed_form_trajectory`.
         """
-        t = np.atleast_1d(np.asarray(t, dtype=float))
-        s = self.phase(t, reverse)
-        moving = ((t >= 0.0) & (t < self.tau)).astype(float)[None, :]
-        sign = -1.0 if reverse else 1.0
-        args = (self.weights, s, self.y0, self.g, self.kernel_width_factor)
-        y = generalize(*args)
-        yd = sign * generalize(*args, derivative=1) / self.tau * moving
-        ydd = generalize(*args, derivative=2) / self.tau**2 * moving
+        y, yd, ydd, _ = closed_form_trajectory(
+            self.weights, t, self.tau, self.y0, self.g, self.kernel_width_factor, reverse
+        )
         return y, yd, ydd
 
     def rollout(self, dt: float, y_init=None, yd_init=None, coupling=None, reverse=False):
-        """Integrates Eq. 3 with semi-implicit Euler from t = 0 to tau.
+        """Integrates Eq. 3 directly in (y, yd) with semi-implicit Euler from t = 0 to tau.
+
+        The reference (y_s, yd_s, ydd_s) is the closed form; the integration error is O(dt).
 
         Args:
-            dt: time step (s).
-            y_init, yd_init: initial state, default the path's start and its velocity there.
+            dt: time step (s), > 0 and <= tau.
+            y_init, yd_init: initial state, shape (n_dofs,), default the path's start and its
+                velocity there.
             coupling: optional callable (t, y, yd) -> acceleration, shape (n_dofs,).
             reverse: run the phase from 1 to 0 (retract along the same path).
 
         Returns:
             (t, y, yd), t shape (n_steps,), y and yd shape (n_dofs, n_steps).
         """
+        dt = float(dt)
+        if not np.isfinite(dt) or dt <= 0 or dt > self.tau:
+            raise ValueError(f"dt must be a time step in (0, tau = {self.tau}] s; got {dt}")
         n_steps = int(round(self.tau / dt)) + 1
         t = np.arange(n_steps) * dt
         ref_y, ref_yd, ref_ydd = self.closed_form(t, reverse)
-        y = ref_y[:, 0].copy() if y_init is None else np.asarray(y_init, dtype=float).copy()
-        yd = ref_yd[:, 0].copy() if yd_init is None else np.asarray(yd_init, float).copy()
-        ys, yds = np.empty((self.n_dofs, n_steps)), np.empty((self.n_dofs, n_steps))
+        n = self.n_dofs
+        y = ref_y[:, 0].copy() if y_init is None else _check_point("y_init", y_init, n).copy()
+        yd = ref_yd[:, 0].copy() if yd_init is None else _check_point("yd_init", yd_init, n)
+        ys, yds = np.empty((n, n_steps)), np.empty((n, n_steps))
         for k in range(n_steps):
             ys[:, k], yds[:, k] = y, yd
             c = None if coupling is None else np.asarray(coupling(t[k], y, yd), dtype=float)
