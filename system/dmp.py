@@ -245,8 +245,8 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
         (K_s, offset_slope, y0_hat), each shape (n_dofs,).
     """
     w = check_weights(weights)
-    y0 = _check_point("y0", y0, w.shape[0])
-    g = _check_point("g", g, w.shape[0])
+    y0 = check_point("y0", y0, w.shape[0])
+    g = check_point("g", g, w.shape[0])
     ends = w @ kernel_matrix([0.0, 1.0], w.shape[1], kernel_width_factor)
     y0_hat, g_hat = ends[:, 0], ends[:, 1]
     span_hat = g_hat - y0_hat
@@ -256,7 +256,8 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     return k_s, slope, y0_hat
 
 
-def _check_point(name: str, value, n_dofs: int) -> np.ndarray:
+def check_point(name: str, value, n_dofs: int) -> np.ndarray:
+    """Validates a finite point of shape (n_dofs,) called name; returns it as float array."""
     v = np.asarray(value, dtype=float).reshape(-1)
     if v.shape != (n_dofs,):
         raise ValueError(f"{name} must have shape ({n_dofs},) to match weights; got {v.shape}")
@@ -284,7 +285,7 @@ def generalize(weights, s, y0, g, kernel_width_factor=DEFAULT_KERNEL_WIDTH_FACTO
     derivative = _check_derivative(derivative)
     w = check_weights(weights)
     k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
-    y0 = _check_point("y0", y0, w.shape[0])
+    y0 = check_point("y0", y0, w.shape[0])
     s_arr = _phase(s)
     phi_k = _kernel_stack(s_arr, w.shape[1], kernel_width_factor, derivative)[derivative]
     return _generalized(w, phi_k, s_arr, y0, k_s, slope, y0_hat, derivative)
@@ -345,14 +346,15 @@ def closed_form_trajectory(
         y0 = ends[:, 0] if y0 is None else y0
         g = ends[:, 1] if g is None else g
     k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
-    y0 = _check_point("y0", y0, w.shape[0])
+    y0 = check_point("y0", y0, w.shape[0])
     moving = ((t >= 0.0) & (t < tau)).astype(float)[None, :]
     sign = -1.0 if reverse else 1.0
     y, dy, ddy = (_generalized(w, phis[k], s, y0, k_s, slope, y0_hat, k) for k in range(3))
     return y, sign * dy / tau * moving, ddy / tau**2 * moving, s
 
 
-def _check_gain(name: str, value, n_dofs: int) -> np.ndarray:
+def check_gain(name: str, value, n_dofs: int) -> np.ndarray:
+    """Validates a gain called name (scalar or shape (n_dofs,), finite, >= 0); returns (n_dofs,)."""
     v = np.asarray(value, dtype=float)
     v = np.full(n_dofs, float(v)) if v.ndim == 0 else v.reshape(-1)
     if v.shape != (n_dofs,):
@@ -401,8 +403,8 @@ def error_dynamics_discretization(stiffness, damping, time_step: float, n_dofs: 
     h = float(time_step)
     if not np.isfinite(h) or h <= 0:
         raise ValueError(f"time_step must be a finite duration > 0 s; got {time_step}")
-    k = _check_gain("stiffness", stiffness, n_dofs)
-    d = _check_gain("damping", damping, n_dofs)
+    k = check_gain("stiffness", stiffness, n_dofs)
+    d = check_gain("damping", damping, n_dofs)
     m = np.zeros((n_dofs, 3, 3))
     m[:, 0, 1] = 1.0
     m[:, 1, 0] = -k
@@ -439,12 +441,12 @@ class Dmp:
         self.tau = check_tau(self.tau)
         n = self.weights.shape[0]
         ends = decode(self.weights, [0.0, 1.0], self.kernel_width_factor)
-        self.y0 = ends[:, 0].copy() if self.y0 is None else _check_point("y0", self.y0, n)
-        self.g = ends[:, 1].copy() if self.g is None else _check_point("g", self.g, n)
-        self.stiffness = _check_gain("stiffness", self.stiffness, n)
+        self.y0 = ends[:, 0].copy() if self.y0 is None else check_point("y0", self.y0, n)
+        self.g = ends[:, 1].copy() if self.g is None else check_point("g", self.g, n)
+        self.stiffness = check_gain("stiffness", self.stiffness, n)
         if self.damping is None:
             self.damping = 2.0 * np.sqrt(self.stiffness)  # critical damping
-        self.damping = _check_gain("damping", self.damping, n)
+        self.damping = check_gain("damping", self.damping, n)
 
     @classmethod
     def from_demo(cls, y, tau: float, n_kernels: int, **kwargs) -> Dmp:
@@ -504,8 +506,8 @@ class Dmp:
         t = np.arange(n_steps) * dt
         ref_y, ref_yd, ref_ydd = self.closed_form(t, reverse)
         n = self.n_dofs
-        y = ref_y[:, 0].copy() if y_init is None else _check_point("y_init", y_init, n).copy()
-        yd = ref_yd[:, 0].copy() if yd_init is None else _check_point("yd_init", yd_init, n)
+        y = ref_y[:, 0].copy() if y_init is None else check_point("y_init", y_init, n).copy()
+        yd = ref_yd[:, 0].copy() if yd_init is None else check_point("yd_init", yd_init, n)
         ys, yds = np.empty((n, n_steps)), np.empty((n, n_steps))
         for k in range(n_steps):
             ys[:, k], yds[:, k] = y, yd
