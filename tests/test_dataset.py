@@ -230,3 +230,27 @@ def test_demo_dataset_real_set_centre_crop():
     src = ds.samples[0].image
     centre = item["image"][:, 111:113, 111:113].float().mean(dim=(1, 2)).numpy()
     np.testing.assert_allclose(centre, src[238:242, 318:322].reshape(-1, 3).mean(0), atol=25)
+
+
+def _epoch_items(ds, num_workers):
+    loader = torch.utils.data.DataLoader(ds, batch_size=2, shuffle=False, num_workers=num_workers)
+    batches = list(loader)
+    return torch.cat([b["image"] for b in batches]), torch.cat([b["path"] for b in batches])
+
+
+def test_demo_dataset_augmented_is_deterministic_across_workers(tiny_root):
+    from rgb2dmp.learned.augment import Augmentation
+
+    ds = DemoDataset(
+        tiny_root, "train", input_size=64, n_points=20, augmentation=Augmentation(), copies=2
+    )
+    ds.set_epoch(3)
+    images0, paths0 = _epoch_items(ds, 0)
+    images2, paths2 = _epoch_items(ds, 2)
+    assert torch.equal(images0, images2) and torch.equal(paths0, paths2)
+    # Copies of one sample differ, and so do epochs.
+    assert not torch.equal(paths0[0], paths0[3])
+    ds.set_epoch(4)
+    assert not torch.equal(ds[0]["path"], paths0[0])
+    # Augmented starts stay in the image.
+    assert ((paths0[:, :, 0] >= 0) & (paths0[:, :, 0] <= 1)).all()
