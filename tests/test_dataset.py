@@ -254,3 +254,15 @@ def test_demo_dataset_augmented_is_deterministic_across_workers(tiny_root):
     assert not torch.equal(ds[0]["path"], paths0[0])
     # Augmented starts stay in the image.
     assert ((paths0[:, :, 0] >= 0) & (paths0[:, :, 0] <= 1)).all()
+
+
+@pytest.mark.parametrize("augment", [False, True])
+def test_show_dataset_cli(tiny_root, tmp_path, augment):
+    from rgb2dmp.diagrams.cli import main
+
+    out = tmp_path / "grid.png"
+    argv = ["show-dataset", str(tiny_root), "--out", str(out), "--split", "train", "--n", "5"]
+    assert main(argv + (["--augment"] if augment else [])) == 0
+    grid = cv2.imread(str(out))
+    assert grid.shape == (240, 4 * 320, 3)  # 3 samples, one row of 4 tiles
+    assert (grid[:, 3 * 320 :] == 255).all()  # the empty fourth tile
