@@ -5,7 +5,8 @@ perspective) are composed into one 3x3 homography H mapping source pixels to aug
 (x right, y down, pixel centres at integers, the convention of ``learned/preprocess.py``). The
 image is warped by H (composed with the network's centre crop + resize when an output size is
 given: one ``cv2.warpPerspective``) and the path's points are mapped by the same H, so the path
-stays on what it was drawn on. A draw that puts the path's start outside the image is redrawn.
+stays on what it was drawn on. A draw that puts the path's start outside the image (outside the
+network's centre crop when an output size is given) is redrawn.
 Photometric transforms (colour jitter, Gaussian noise) then act on the (small) output image.
 
 Defaults are the paper's (its authors' released settings); see ``AugmentationConfig``.
@@ -214,6 +215,7 @@ class Augmentation:
         width: int,
         multi_target: bool,
         start_xy=None,
+        visible_xyxy=None,
     ) -> np.ndarray:
         """Draws the composed geometric transform.
 
@@ -224,8 +226,10 @@ class Augmentation:
             height, width: image size in pixels.
             multi_target: several targets in view (the smaller x translation range).
             start_xy: the path's start (x, y) in pixels; if given, a draw mapping it outside
-                [0, width - 1] x [0, height - 1] is redrawn (up to ``max_redraws`` times, then
-                the identity is returned).
+                the visible region is redrawn (up to ``max_redraws`` times, then the identity is
+                returned).
+            visible_xyxy: the visible region (x_min, y_min, x_max, y_max) in pixels of the
+                augmented image; default the whole image [0, width - 1] x [0, height - 1].
 
         Returns:
             H, shape (3, 3): source pixel -> augmented pixel, same image size.
@@ -233,12 +237,15 @@ class Augmentation:
         if int(height) <= 0 or int(width) <= 0:
             raise ValueError(f"height and width must be > 0; got {height}, {width}")
         start = None if start_xy is None else np.asarray(start_xy, dtype=float).reshape(1, 2)
+        if visible_xyxy is None:
+            visible_xyxy = (0.0, 0.0, width - 1.0, height - 1.0)
+        x_min, y_min, x_max, y_max = (float(v) for v in visible_xyxy)
         for _ in range(self.config.max_redraws):
             m = self._draw_matrix(rng, int(height), int(width), bool(multi_target))
             if start is None:
                 return m
             x, y = apply_to_points(m, start)[0]
-            if 0.0 <= x <= width - 1 and 0.0 <= y <= height - 1:
+            if x_min <= x <= x_max and y_min <= y <= y_max:
                 return m
         return np.eye(3)
 
@@ -308,7 +315,8 @@ class Augmentation:
             rng: source of randomness (``numpy.random.default_rng(...)``).
             multi_target: several targets in view (see ``AugmentationConfig``).
             output_size: if given, the augmented image is also centre-cropped by its short side
-                and resized to (output_size, output_size), in the same warp.
+                and resized to (output_size, output_size), in the same warp, and the path's
+                start is kept inside that crop (else inside the whole image).
 
         Returns:
             (image_out, path_out): image_out RGB uint8, shape (H, W, 3) or (S, S, 3);
@@ -324,13 +332,20 @@ class Augmentation:
         if path.ndim != 2 or path.shape[1] != 2 or len(path) < 1:
             raise ValueError(f"path_px must have shape (N, 2); got {path.shape}")
         h, w = image.shape[:2]
-        m = self.sample_matrix(rng, h, w, multi_target, start_xy=path[0])
+        if output_size is None:
+            visible = None
+        else:
+            if int(output_size) != output_size or output_size < 1:
+                raise ValueError(f"output_size must be an integer >= 1; got {output_size!r}")
+            # The centre crop (by the short side) is what the network sees.
+            side = min(h, w)
+            x0, y0 = (w - side) / 2.0, (h - side) / 2.0
+            visible = (x0, y0, x0 + side - 1.0, y0 + side - 1.0)
+        m = self.sample_matrix(rng, h, w, multi_target, start_xy=path[0], visible_xyxy=visible)
         path_out = apply_to_points(m, path)
         if output_size is None:
             warp_m, size = m, (w, h)
         else:
-            if int(output_size) != output_size or output_size < 1:
-                raise ValueError(f"output_size must be an integer >= 1; got {output_size!r}")
             warp_m = center_crop_resize_matrix(h, w, int(output_size)) @ m
             size = (int(output_size), int(output_size))
         fill = (self.config.fill,) * 3

@@ -178,3 +178,15 @@ def test_bad_call_arguments():
         aug(marked_image(), np.zeros(3), np.random.default_rng(0), multi_target=False)
     with pytest.raises(ValueError, match="config"):
         Augmentation({"flip_p": 0.5})
+
+
+def test_start_stays_inside_the_network_crop():
+    aug = Augmentation()
+    crop = center_crop_resize_matrix(H, W, 224)
+    path = np.array([[100.0, 240.0], [300.0, 200.0]])  # start inside the crop, near its edge
+    for seed in range(30):
+        _, out = aug(
+            marked_image(), path, np.random.default_rng(seed), multi_target=False, output_size=224
+        )
+        u, v = apply_to_points(crop, out[:1])[0]
+        assert -0.5 <= u <= 223.5 and -0.5 <= v <= 223.5
