@@ -5,6 +5,11 @@ optical axis (forward), +x points right in the image and +y down. A point p_C pr
 pixel (u, v) = (fx x / z + cx, fy y / z + cy), with (u, v) in pixels, measured as Drake's
 intrinsic matrix K = [[fx, 0, cx], [0, fy, cy], [0, 0, 1]] measures them.
 
+Pixel centres (measured on Drake 1.51.1 with RenderEngineVtk, see tests/test_projection.py): the
+pixel in row v, column u of a rendered image is centred at (u + 0.5, v + 0.5) in these
+coordinates, although CameraInfo's documentation places it at (u, v). Back-project image content
+found at integer pixel indices with 0.5 added.
+
 Algorithm 1: the pixel defines the ray p_WC + lambda R_WC K^-1 [u, v, 1]^T, lambda > 0; the
 point returned is the ray's intersection with the task plane {p : n . (p - p_0) = 0}.
 """
