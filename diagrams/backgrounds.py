@@ -1,0 +1,198 @@
+"""Busy backboard textures for the vine scene, generated procedurally from a seed.
+
+A "busy" background imitates what stands behind a real vine row: a canopy of overlapping leaves
+in many greens, patches of sky and soil, dark gaps, wires and posts. It is a plain RGB image
+drawn with OpenCV from ``numpy.random.default_rng(seed)`` only, so one seed always gives the
+same pixels.
+
+Four textures (seeds 0-3) are committed as ``models/textures/busy_<seed>.png`` so that scenes
+need no cache; :func:`BusyTexturePath` writes any other seed into a cache folder on demand.
+Drake's SDFormat parser takes a PNG as ``<drake:diffuse_map>`` (a URI: ``file://`` or
+``package://``) under ``//visual/material``; RenderEngineVtk stretches it over each face of a
+box, so the texture's aspect ratio should match the backboard face (width along world y,
+height along world z).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from rgb2dmp.models import MODELS_DIR
+
+__all__ = [
+    "COMMITTED_TEXTURE_SEEDS",
+    "TEXTURE_SIZE",
+    "BusyTexturePath",
+    "CommittedTexturePath",
+    "MakeBusyTexture",
+    "WriteBusyTexture",
+]
+
+TEXTURE_SIZE = (640, 768)
+"""(height, width) in pixels of the default texture; 1.2 m x 1.0 m backboard -> ~1.6 mm/px."""
+
+COMMITTED_TEXTURE_SEEDS = (0, 1, 2, 3)
+"""Seeds whose textures are committed under ``models/textures/``."""
+
+TEXTURES_DIR = MODELS_DIR / "textures"
+
+# Palette (RGB, 0-255): canopy greens, dry leaves and soil, sky, shadow.
+_GREENS = np.array(
+    [[34, 80, 30], [58, 110, 40], [90, 140, 50], [120, 160, 70], [45, 95, 55], [150, 175, 90]],
+    dtype=float,
+)
+_BROWNS = np.array([[110, 85, 50], [140, 110, 70], [80, 60, 40], [170, 150, 110]], dtype=float)
+_SKY = np.array([[200, 215, 230], [170, 195, 220], [235, 235, 240]], dtype=float)
+_SHADOW = np.array([[15, 30, 15], [25, 35, 20]], dtype=float)
+
+
+def _pick(rng: np.random.Generator, palette: np.ndarray, jitter: float) -> tuple[int, int, int]:
+    colour = palette[rng.integers(len(palette))] + rng.normal(0.0, jitter, 3)
+    colour = np.clip(colour, 0, 255)
+    return int(colour[0]), int(colour[1]), int(colour[2])
+
+
+def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """Draws a foliage-like busy texture.
+
+    Args:
+        seed: Seed of ``numpy.random.default_rng``; equal seeds give equal images.
+        size: (height, width) in pixels, each in [64, 4096].
+
+    Returns:
+        Image, array of uint8, shape (height, width, 3), RGB.
+
+    Raises:
+        ValueError: If ``seed`` is negative or ``size`` is out of range.
+    """
+    if int(seed) != seed or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    if len(size) != 2 or not all(64 <= int(s) <= 4096 for s in size):
+        raise ValueError(f"size: expected (height, width) in [64, 4096] px, got {size!r}")
+    height, width = int(size[0]), int(size[1])
+    rng = np.random.default_rng(seed)
+    scale = min(height, width) / 640.0
+
+    # Low-frequency base: a blurred mosaic of greens with a few sky and soil regions.
+    coarse = np.zeros((8, 10, 3))
+    for i in range(8):
+        for j in range(10):
+            u = rng.random()
+            palette = _SKY if u < 0.12 else _BROWNS if u < 0.25 else _GREENS
+            coarse[i, j] = _pick(rng, palette, 12.0)
+    image = cv2.resize(coarse, (width, height), interpolation=cv2.INTER_CUBIC)
+    image = np.clip(image, 0, 255).astype(np.uint8)
+    image = np.ascontiguousarray(image)
+
+    # Posts and wires of the trellis: a few near-vertical and near-horizontal stripes.
+    for _ in range(rng.integers(1, 3)):
+        x = int(rng.uniform(0.05, 0.95) * width)
+        w = int(rng.uniform(10, 30) * scale)
+        lean = int(rng.uniform(-0.05, 0.05) * height)
+        cv2.line(image, (x, 0), (x + lean, height), _pick(rng, _BROWNS, 10.0), w)
+    for _ in range(rng.integers(1, 4)):
+        y = int(rng.uniform(0.1, 0.9) * height)
+        sag = int(rng.uniform(-0.03, 0.03) * height)
+        pts = np.array([[0, y], [width // 2, y + sag], [width, y]], dtype=np.int32)
+        cv2.polylines(image, [pts], False, (90, 90, 95), max(1, int(3 * scale)))
+
+    # Leaves: many filled ellipses in greens (darker ones first, lighter on top), with veins.
+    n_leaves = int(rng.integers(260, 380) * (height * width) / (640 * 768))
+    for k in range(n_leaves):
+        cx, cy = int(rng.uniform(0, width)), int(rng.uniform(0, height))
+        a = int(rng.uniform(12, 55) * scale)
+        b = int(a * rng.uniform(0.5, 0.95))
+        angle = float(rng.uniform(0, 180))
+        depth = k / max(n_leaves - 1, 1)
+        colour = np.array(_pick(rng, _GREENS, 18.0), dtype=float) * (0.55 + 0.6 * depth)
+        colour = tuple(int(c) for c in np.clip(colour, 0, 255))
+        cv2.ellipse(image, (cx, cy), (a, b), angle, 0, 360, colour, -1, cv2.LINE_AA)
+        if rng.random() < 0.5:
+            vein = tuple(int(min(255, c * 1.25)) for c in colour)
+            cv2.ellipse(image, (cx, cy), (a, 1), angle, 0, 360, vein, 1, cv2.LINE_AA)
+
+    # Dark gaps between leaves and small bright specks (sun flecks).
+    for _ in range(int(rng.integers(20, 40))):
+        cx, cy = int(rng.uniform(0, width)), int(rng.uniform(0, height))
+        r = int(rng.uniform(4, 14) * scale)
+        cv2.circle(image, (cx, cy), r, _pick(rng, _SHADOW, 5.0), -1, cv2.LINE_AA)
+    for _ in range(int(rng.integers(30, 60))):
+        cx, cy = int(rng.uniform(0, width)), int(rng.uniform(0, height))
+        r = max(1, int(rng.uniform(1, 5) * scale))
+        cv2.circle(image, (cx, cy), r, _pick(rng, _SKY, 5.0), -1, cv2.LINE_AA)
+
+    # A slight defocus: the background stands behind the vine plane.
+    return cv2.GaussianBlur(image, (3, 3), 0)
+
+
+def WriteBusyTexture(seed: int, path: str | os.PathLike, size: tuple[int, int] = TEXTURE_SIZE):
+    """Writes :func:`MakeBusyTexture` ``(seed, size)`` as a PNG file.
+
+    Args:
+        seed: Texture seed.
+        path: Output PNG path; parent folders are created.
+        size: (height, width) in pixels.
+
+    Returns:
+        The written path, as an absolute :class:`pathlib.Path`.
+    """
+    path = Path(path).resolve()
+    if path.suffix.lower() != ".png":
+        raise ValueError(f"path: expected a .png file, got {str(path)!r}")
+    image = MakeBusyTexture(seed, size)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
+        raise ValueError(f"path: could not write {str(path)!r}")
+    os.replace(tmp, path)
+    return path
+
+
+def CommittedTexturePath(index: int) -> Path:
+    """Path of the committed texture ``models/textures/busy_<index>.png``.
+
+    Raises:
+        ValueError: If ``index`` is not one of :data:`COMMITTED_TEXTURE_SEEDS`.
+    """
+    if index not in COMMITTED_TEXTURE_SEEDS:
+        raise ValueError(f"index: expected one of {COMMITTED_TEXTURE_SEEDS}, got {index!r}")
+    return TEXTURES_DIR / f"busy_{index}.png"
+
+
+def BusyTexturePath(seed: int, cache_dir: str | os.PathLike | None = None) -> Path:
+    """Path of the busy texture of ``seed``, generating it into a cache folder if needed.
+
+    Seeds in :data:`COMMITTED_TEXTURE_SEEDS` resolve to the committed PNGs (when no
+    ``cache_dir`` is given); any other seed is written once to
+    ``cache_dir/busy_<seed>.png``.
+
+    Args:
+        seed: Texture seed (non-negative).
+        cache_dir: Folder for generated textures; default ``$RGB2DMP_CACHE/textures`` or
+            ``~/.cache/rgb2dmp/textures``.
+
+    Returns:
+        Absolute path of an existing PNG.
+    """
+    if int(seed) != seed or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    if cache_dir is None and seed in COMMITTED_TEXTURE_SEEDS:
+        path = CommittedTexturePath(int(seed))
+        if path.exists():
+            return path
+    if cache_dir is None:
+        root = os.environ.get("RGB2DMP_CACHE", str(Path.home() / ".cache" / "rgb2dmp"))
+        cache_dir = Path(root) / "textures"
+    path = Path(cache_dir).resolve() / f"busy_{int(seed)}.png"
+    if not path.exists():
+        WriteBusyTexture(int(seed), path)
+    return path
+
+
+if __name__ == "__main__":
+    for s in COMMITTED_TEXTURE_SEEDS:
+        print(WriteBusyTexture(s, CommittedTexturePath(s)))

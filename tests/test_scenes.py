@@ -1,0 +1,341 @@
+"""The vine and clutter scenes: parsing, determinism, labels, occlusion, springy leaves, clutter.
+
+Each test builds its own small MultibodyPlant + SceneGraph (SAP, 2 ms step), a RenderEngineVtk
+camera at the default viewpoint of DEVELOPERS.md and, where needed, a PD-driven prismatic
+pusher; nothing here depends on the station.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pytest
+from pydrake.geometry import (
+    Box,
+    ClippingRange,
+    ColorRenderCamera,
+    DepthRange,
+    DepthRenderCamera,
+    MakeRenderEngineVtk,
+    ProximityProperties,
+    RenderCameraCore,
+    RenderEngineVtkParams,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlantConfig,
+)
+from pydrake.multibody.tree import (
+    FixedOffsetFrame,
+    ForceElementIndex,
+    PdControllerGains,
+    PrismaticJoint,
+    RevoluteSpring,
+    SpatialInertia,
+    UnitInertia,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import TrajectorySource
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from pydrake.trajectories import PiecewisePolynomial
+
+from rgb2dmp.diagrams.backgrounds import (
+    COMMITTED_TEXTURE_SEEDS,
+    CommittedTexturePath,
+    MakeBusyTexture,
+)
+from rgb2dmp.diagrams.vine_scene import MakeVineScene, VineSceneConfig
+
+TIME_STEP = 0.002
+
+
+def _camera_pose() -> RigidTransform:
+    """Default viewpoint: (-0.68, 0, 1.0), optical axis +x, image x = -y, image y = -z."""
+    R_WC = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+    return RigidTransform(R_WC, [-0.68, 0.0, 1.0])
+
+
+def _build(sdf: str, *, camera: bool = False, pusher: dict | None = None):
+    """Plant + SceneGraph with the model welded at identity, an optional camera and pusher.
+
+    Args:
+        sdf: SDFormat text of one model with a root link ``base``.
+        camera: Add a 640x480 RgbdSensor (fx = fy = 615 px) at the default viewpoint.
+        pusher: None, or {"p_WO": (3,), "axis": (3,), "times": (k,), "q": (k,)}: a 3 x 3 x 4 cm
+            box on a prismatic joint through p_WO along axis, PD-driven through the waypoints.
+
+    Returns:
+        dict with diagram, plant, scene_graph, model, and camera / pusher handles.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(
+        MultibodyPlantConfig(time_step=TIME_STEP, discrete_contact_approximation="sap"), builder
+    )
+    model = Parser(plant).AddModelsFromString(sdf, "sdf")[0]
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", model))
+    out = {"plant": plant, "scene_graph": scene_graph, "model": model}
+    if pusher is not None:
+        inst = plant.AddModelInstance("pusher")
+        body = plant.AddRigidBody(
+            "pusher", inst, SpatialInertia(0.5, np.zeros(3), UnitInertia.SolidBox(0.03, 0.03, 0.04))
+        )
+        props = ProximityProperties()
+        props.AddProperty("material", "coulomb_friction", CoulombFriction(0.5, 0.5))
+        plant.RegisterCollisionGeometry(
+            body, RigidTransform(), Box(0.03, 0.03, 0.04), "pusher", props
+        )
+        plant.RegisterVisualGeometry(
+            body, RigidTransform(), Box(0.03, 0.03, 0.04), "pusher", np.array([0.2, 0.2, 0.8, 1.0])
+        )
+        axis = np.asarray(pusher["axis"], float)
+        rail = plant.AddFrame(
+            FixedOffsetFrame(
+                "pusher_rail",
+                plant.world_frame(),
+                RigidTransform(np.asarray(pusher["p_WO"], float)),
+            )
+        )
+        joint = plant.AddJoint(
+            PrismaticJoint("pusher_slide", rail, body.body_frame(), axis / np.linalg.norm(axis))
+        )
+        plant.GetMutableJointByName("pusher_slide").set_default_translation(pusher["q"][0])
+        actuator = plant.AddJointActuator("pusher_motor", joint)
+        actuator.set_controller_gains(PdControllerGains(p=2000.0, d=80.0))
+        out["pusher_instance"] = inst
+        out["pusher_joint"] = joint
+    plant.Finalize()
+    if camera:
+        scene_graph.AddRenderer("vtk", MakeRenderEngineVtk(RenderEngineVtkParams()))
+        core = RenderCameraCore(
+            "vtk",
+            CameraInfo(640, 480, 615.0, 615.0, 319.5, 239.5),
+            ClippingRange(0.01, 5.0),
+            RigidTransform(),
+        )
+        sensor = builder.AddSystem(
+            RgbdSensor(
+                plant.GetBodyFrameIdOrThrow(plant.world_body().index()),
+                _camera_pose(),
+                ColorRenderCamera(core, False),
+                DepthRenderCamera(core, DepthRange(0.01, 5.0)),
+            )
+        )
+        builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+        out["camera"] = sensor
+    if pusher is not None:
+        times = np.asarray(pusher["times"], float)
+        q = np.asarray(pusher["q"], float).reshape(1, -1)
+        traj = PiecewisePolynomial.CubicShapePreserving(times, q, zero_end_point_derivatives=True)
+        source = builder.AddSystem(TrajectorySource(traj, output_derivative_order=1))
+        builder.Connect(
+            source.get_output_port(), plant.get_desired_state_input_port(out["pusher_instance"])
+        )
+    out["diagram"] = builder.Build()
+    return out
+
+
+def _render(sim: dict, context=None):
+    """(rgb (480, 640, 3) uint8, label (480, 640) int) images of the camera."""
+    diagram, camera = sim["diagram"], sim["camera"]
+    context = context if context is not None else diagram.CreateDefaultContext()
+    cam_context = camera.GetMyContextFromRoot(context)
+    rgb = camera.color_image_output_port().Eval(cam_context).data[:, :, :3].copy()
+    label = camera.label_image_output_port().Eval(cam_context).data[:, :, 0].astype(int)
+    return rgb, label
+
+
+def _body_label(sim: dict, name: str) -> int:
+    return int(sim["plant"].GetBodyByName(name, sim["model"]).index())
+
+
+def _swing_leaves_aside(sim: dict, scene, context) -> None:
+    """Puts every leaf at its joint limit on the side away from the view centre."""
+    plant = sim["plant"]
+    plant_context = plant.GetMyMutableContextFromRoot(context)
+    for leaf in scene.leaves:
+        sign = 1.0 if leaf.hinge_W[1] <= scene.target.top_W[1] else -1.0
+        # A rotation q about +x moves a hanging blade towards +y for q > 0, -y for q < 0.
+        plant.GetJointByName(leaf.joint_name, sim["model"]).set_angle(plant_context, -1.35 * sign)
+
+
+# --------------------------------------------------------------------------- vine
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5, 6, 7])
+def test_vine_parses_with_springs_and_own_bodies(seed):
+    scene = MakeVineScene(seed, VineSceneConfig(background="busy" if seed % 2 else "white"))
+    sim = _build(scene.sdf)
+    plant, model = sim["plant"], sim["model"]
+    assert plant.GetModelInstanceName(model) == scene.model_name
+    assert 1 <= len(scene.stems) <= 3 and 0 <= scene.target_index < len(scene.stems)
+    assert np.allclose(scene.task_plane_normal_W, [-1, 0, 0])
+    springs = {}
+    for i in range(plant.num_force_elements()):
+        element = plant.get_force_element(ForceElementIndex(i))
+        if isinstance(element, RevoluteSpring):
+            springs[element.joint().name()] = element
+    assert len(springs) == len(scene.leaves) >= 2
+    names = set()
+    for leaf in scene.leaves:
+        joint = plant.GetJointByName(leaf.joint_name, model)
+        assert joint.child_body().name() == leaf.body_name
+        assert joint.default_damping() == pytest.approx(leaf.damping, rel=1e-6)
+        assert springs[leaf.joint_name].default_stiffness() == pytest.approx(
+            leaf.stiffness, rel=1e-6
+        )
+        spring = springs[leaf.joint_name]
+        assert spring.default_nominal_angle() == pytest.approx(leaf.spring_reference, abs=1e-9)
+        assert 0.0005 < leaf.mass < 0.02 and 0.08 <= leaf.length <= 0.15
+        names.add(leaf.body_name)
+    for stem in scene.stems:
+        names |= {stem.body_name, stem.bunch_body_name}
+        length = stem.top_W[2] - stem.bottom_W[2]
+        assert 0.03 < length < 0.10 and 0.15 <= stem.bunch_length <= 0.20
+        assert -0.03 <= stem.top_W[0] <= 0.03
+    # Every stem, bunch and leaf is its own body.
+    assert len(names) == len(scene.leaves) + 2 * len(scene.stems)
+    for name in names:
+        assert plant.HasBodyNamed(name, model)
+    if scene.background == "busy":
+        assert scene.texture_path is not None and scene.texture_path.endswith(".png")
+
+
+def test_vine_same_seed_same_sdf_and_image_different_seed_different():
+    a, b, c = MakeVineScene(11), MakeVineScene(11), MakeVineScene(12)
+    assert a.sdf == b.sdf and a.sdf != c.sdf
+    rgb_a, _ = _render(_build(a.sdf, camera=True))
+    rgb_b, _ = _render(_build(b.sdf, camera=True))
+    rgb_c, _ = _render(_build(c.sdf, camera=True))
+    assert np.array_equal(rgb_a, rgb_b)
+    assert np.abs(rgb_a.astype(int) - rgb_c.astype(int)).sum() > 1000
+
+
+def test_vine_labels_mark_leaves_stems_and_target_is_hidden_at_rest():
+    for seed in (0, 3):
+        scene = MakeVineScene(seed)
+        sim = _build(scene.sdf, camera=True)
+        rgb, label = _render(sim)
+        assert rgb.std() > 5.0
+        target = scene.target
+        stem_label = _body_label(sim, target.body_name)
+        occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
+        assert occluders
+        for leaf in occluders:
+            assert (label == _body_label(sim, leaf.body_name)).sum() > 500
+        assert (label == _body_label(sim, target.bunch_body_name)).sum() > 1000
+        visible_at_rest = int((label == stem_label).sum())
+
+        context = sim["diagram"].CreateDefaultContext()
+        _swing_leaves_aside(sim, scene, context)
+        _, label_open = _render(sim, context)
+        revealed = int((label_open == stem_label).sum())
+        # The stem (3.5 mm radius, 4-7 cm long) is ~ 6 px wide and 35-60 px tall at 0.68 m.
+        assert revealed > 100
+        assert visible_at_rest < 0.3 * revealed, (seed, visible_at_rest, revealed)
+        # Revealed stem pixels lie where the stem projects.
+        rows, cols = np.nonzero(label_open == stem_label)
+        depth = target.top_W[0] + 0.68
+        u_top = 319.5 - 615.0 * target.top_W[1] / depth
+        assert abs(np.median(cols) - u_top) < 25
+
+
+def test_vine_leaves_rest_at_their_sdf_pose():
+    scene = MakeVineScene(2)
+    sim = _build(scene.sdf)
+    simulator = Simulator(sim["diagram"])
+    simulator.AdvanceTo(1.0)
+    plant_context = sim["plant"].GetMyContextFromRoot(simulator.get_context())
+    for leaf in scene.leaves:
+        q = sim["plant"].GetJointByName(leaf.joint_name, sim["model"]).get_angle(plant_context)
+        assert abs(q) < 1e-3, (leaf.joint_name, q)
+
+
+def test_pushed_leaf_moves_and_springs_back():
+    scene = MakeVineScene(4)
+    leaf = next(lf for lf in scene.leaves if lf.occludes == scene.target_index)
+    # The pusher slides along +y through the blade's middle, in the leaf's own plane: from
+    # 12 cm on one side to 5 cm past the blade centre, then back out of the way.
+    pusher = {
+        "p_WO": leaf.blade_centre_W,
+        "axis": (0, 1, 0),
+        "times": [0.0, 0.2, 1.0, 1.4, 2.2, 4.0],
+        "q": [-0.12, -0.12, 0.05, 0.05, -0.14, -0.14],
+    }
+    sim = _build(scene.sdf, pusher=pusher)
+    plant, model = sim["plant"], sim["model"]
+    simulator = Simulator(sim["diagram"])
+    context = simulator.get_mutable_context()
+    plant_context = plant.GetMyContextFromRoot(context)
+    body = plant.GetBodyByName(leaf.body_name, model)
+    joint = plant.GetJointByName(leaf.joint_name, model)
+
+    def blade_y():
+        X_WB = plant.EvalBodyPoseInWorld(plant_context, body)
+        return X_WB.multiply(np.array([0.0, 0.0, -(0.15 * leaf.length + leaf.length / 2)]))[1]
+
+    y_rest = blade_y()
+    largest = 0.0
+    for t in np.arange(0.05, 1.41, 0.05):
+        simulator.AdvanceTo(t)
+        largest = max(largest, abs(blade_y() - y_rest))
+    assert largest > 0.04, largest
+    simulator.AdvanceTo(4.0)
+    assert abs(blade_y() - y_rest) < 0.005
+    assert abs(joint.get_angle(plant_context)) < 0.05
+    # Nothing blew up: every leaf is within its limits and nearly still.
+    v = plant.GetVelocities(plant_context, model)
+    assert np.all(np.isfinite(v)) and np.abs(v).max() < 0.2
+
+
+def test_busy_textures_are_generated_from_their_seed():
+    for seed in COMMITTED_TEXTURE_SEEDS[:2]:
+        committed = cv2.cvtColor(cv2.imread(str(CommittedTexturePath(seed))), cv2.COLOR_BGR2RGB)
+        assert np.array_equal(committed, MakeBusyTexture(seed))
+    assert not np.array_equal(MakeBusyTexture(5, (64, 80)), MakeBusyTexture(6, (64, 80)))
+
+
+def test_busy_background_renders_textured(tmp_path):
+    white = MakeVineScene(8, VineSceneConfig(background="white"))
+    busy = MakeVineScene(8, VineSceneConfig(background="busy", texture_cache_dir=str(tmp_path)))
+    assert busy.texture_path.startswith(str(tmp_path))
+    rgb_w, label_w = _render(_build(white.sdf, camera=True))
+    rgb_b, _ = _render(_build(busy.sdf, camera=True))
+    # The base body (board, branch, stalks) has body index 1; the bottom rows show only board.
+    board = label_w == 1
+    board[:430] = False
+    assert board.sum() > 20_000
+    assert rgb_w[board].std() < 25.0 and rgb_b[board].std() > 25.0
+    assert rgb_b[board].mean(axis=0)[1] > rgb_b[board].mean(axis=0)[2]  # greenish
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("background", "grey"),
+        ("num_bunches", (0, 2)),
+        ("num_bunches", (2, 1)),
+        ("bunch_length", (0.15, 0.3)),
+        ("leaf_length", (0.05, 0.1)),
+        ("leaf_stiffness", (-1.0, 0.1)),
+        ("leaf_damping_ratio", 0.0),
+        ("task_plane_x", 0.0),
+        ("occluding_leaves", (1.5, 2)),
+    ],
+)
+def test_vine_bad_config_names_the_field(field, value):
+    config = dataclasses.replace(VineSceneConfig(), **{field: value})
+    with pytest.raises(ValueError, match=field):
+        MakeVineScene(0, config)
+
+
+def test_vine_bad_seed():
+    with pytest.raises(ValueError, match="seed"):
+        MakeVineScene(-1)
+    with pytest.raises(ValueError, match="seed"):
+        MakeVineScene(1.5)
