@@ -243,3 +243,19 @@ def test_dmp_in_pixels_projected_to_the_task_plane_in_one_diagram():
     n = plane_normal / np.linalg.norm(plane_normal)
     np.testing.assert_allclose((p_W - plane_point) @ n, 0.0, atol=1e-12)
     assert np.linalg.norm(p_W[-1] - p_W[0]) > 0.2
+
+
+def test_dmp_demo_subcommand_writes_a_png(tmp_path, capsys):
+    from rgb2dmp.diagrams import cli
+
+    out = tmp_path / "plots" / "demo.png"
+    assert cli.main(["dmp-demo", "--out", str(out), "--seed", "3"]) == 0
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    printed = capsys.readouterr().out
+    assert str(out) in printed and "reproduction RMS" in printed
+    again = tmp_path / "again.png"
+    cli.main(["dmp-demo", "--out", str(again), "--seed", "3"])
+    assert again.read_bytes() == data  # seeded: same seed, same plot
+    with pytest.raises(ValueError, match="n_kernels"):
+        cli.main(["dmp-demo", "--out", str(out), "--n-kernels", "1"])
