@@ -50,6 +50,7 @@ from rgb2dmp.diagrams.backgrounds import (
     CommittedTexturePath,
     MakeBusyTexture,
 )
+from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS, ClutterSceneConfig, MakeClutterScene
 from rgb2dmp.diagrams.vine_scene import MakeVineScene, VineSceneConfig
 
 TIME_STEP = 0.002
@@ -339,3 +340,100 @@ def test_vine_bad_seed():
         MakeVineScene(-1)
     with pytest.raises(ValueError, match="seed"):
         MakeVineScene(1.5)
+
+
+# --------------------------------------------------------------------------- clutter
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
+def test_clutter_parses_without_overlap_and_target_is_surrounded(seed):
+    scene = MakeClutterScene(seed)
+    assert 6 <= len(scene.objects) <= 15
+    assert scene.target_kind in TARGET_KINDS and scene.target.kind == scene.target_kind
+    assert np.allclose(scene.task_plane_normal_W, [0, 0, 1])
+    assert scene.task_plane_point_W[2] == scene.table_top_z
+    # Footprints are disjoint and on the table.
+    objects = scene.objects
+    for i, a in enumerate(objects):
+        p = a.pose.translation()
+        assert p[2] == pytest.approx(scene.table_top_z, abs=0.002)
+        half = np.array(scene.table_size_xy) / 2
+        assert np.all(np.abs(p[:2] - scene.table_centre_W[:2]) + a.footprint_radius <= half)
+        for b in objects[i + 1 :]:
+            gap = np.linalg.norm(p[:2] - b.pose.translation()[:2])
+            assert gap >= a.footprint_radius + b.footprint_radius + 0.005
+    target = scene.target
+    neighbours = [
+        o
+        for o in objects
+        if o is not target
+        and np.linalg.norm(o.pose.translation()[:2] - target.pose.translation()[:2])
+        <= target.footprint_radius + o.footprint_radius + 0.05
+    ]
+    assert len(neighbours) >= 3
+    # Drake agrees: no geometry touches any other one at the initial pose.
+    sim = _build(scene.sdf)
+    context = sim["diagram"].CreateDefaultContext()
+    query = (
+        sim["plant"]
+        .get_geometry_query_input_port()
+        .Eval(sim["plant"].GetMyContextFromRoot(context))
+    )
+    assert query.ComputePointPairPenetration() == []
+    plant, model = sim["plant"], sim["model"]
+    masses = [plant.GetBodyByName(o.name, model).default_mass() for o in objects]
+    assert np.allclose(masses, [o.mass for o in objects])
+    assert all(0.04 <= m <= 0.6 for m in masses)
+    assert all(plant.GetBodyByName(o.name, model).is_floating_base_body() for o in objects)
+
+
+def test_clutter_same_seed_same_sdf_different_seed_different():
+    assert MakeClutterScene(21).sdf == MakeClutterScene(21).sdf
+    assert MakeClutterScene(21).sdf != MakeClutterScene(22).sdf
+
+
+@pytest.mark.parametrize("kind", TARGET_KINDS)
+def test_clutter_target_kind_can_be_chosen(kind):
+    scene = MakeClutterScene(7, ClutterSceneConfig(target_kind=kind, num_objects=(6, 6)))
+    assert scene.target_kind == kind and len(scene.objects) == 6
+
+
+@pytest.mark.parametrize("seed", [0, 2])
+def test_clutter_settles_without_explosion(seed):
+    scene = MakeClutterScene(seed, ClutterSceneConfig(num_objects=(12, 15)))
+    sim = _build(scene.sdf)
+    plant, model = sim["plant"], sim["model"]
+    simulator = Simulator(sim["diagram"])
+    simulator.AdvanceTo(1.0)
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())
+    for o in scene.objects:
+        body = plant.GetBodyByName(o.name, model)
+        X_WO = plant.EvalBodyPoseInWorld(plant_context, body)
+        moved = np.linalg.norm(X_WO.translation() - o.pose.translation())
+        assert moved < 0.01, (o.name, o.kind, moved)
+        # Still upright.
+        assert X_WO.rotation().matrix()[2, 2] > 0.99, (o.name, o.kind)
+        V = plant.EvalBodySpatialVelocityInWorld(plant_context, body)
+        assert np.linalg.norm(V.translational()) < 0.01 and np.linalg.norm(V.rotational()) < 0.1
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("num_objects", (5, 10)),
+        ("num_objects", (6, 16)),
+        ("target_kinds", ("mug", "plate")),
+        ("target_kinds", ()),
+        ("target_kind", "bottle"),
+        ("num_neighbours", (1, 3)),
+        ("neighbour_gap", (0.0, 0.04)),
+        ("table_top_z", 0.2),
+        ("table_centre_x", 1.0),
+    ],
+)
+def test_clutter_bad_config_names_the_field(field, value):
+    config = dataclasses.replace(ClutterSceneConfig(), **{field: value})
+    with pytest.raises(ValueError, match=field):
+        MakeClutterScene(0, config)
+    with pytest.raises(ValueError, match="seed"):
+        MakeClutterScene(-3)
