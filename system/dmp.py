@@ -79,7 +79,7 @@ def kernel_widths(
         )
     c = kernel_centers(n_kernels)
     h = 1.0 / (kernel_width_factor * np.diff(c)) ** 2
-    return np.append(h, h[-1])
+    return np.append(h, h[-1])  # all equal: the centres are equally spaced
 
 
 def _phase(s) -> np.ndarray:
@@ -95,10 +95,15 @@ def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max
     c = kernel_centers(n_kernels)[:, None]
     h = kernel_widths(n_kernels, kernel_width_factor)[:, None]
     d = s[None, :] - c
-    # Subtracting the per-point maximum exponent keeps the normalisation finite far from [0, 1].
-    e = -h * d**2
-    psi = np.exp(e - e.max(axis=0, keepdims=True))
-    phi = psi / psi.sum(axis=0, keepdims=True)
+    # In place where d is not needed again: temporaries of this size cost more than the math.
+    e = d * d if max_derivative else np.square(d, out=d)
+    e *= -h
+    # Subtracting each point's largest exponent keeps the normalisation finite far from [0, 1].
+    # The widths are all equal, so the largest is the nearest centre's: O(n_points), no max().
+    nearest = np.clip(np.rint(s * (n_kernels - 1)), 0, n_kernels - 1).astype(np.intp)
+    e -= e[nearest, np.arange(s.shape[0])]
+    phi = np.exp(e, out=e)
+    phi *= 1.0 / phi.sum(axis=0)
     out = [phi]
     if max_derivative >= 1:
         # psi' = -2 h d psi; phi' = phi (a - a_bar) with a = psi' / psi, a_bar = sum phi a.

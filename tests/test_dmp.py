@@ -317,3 +317,13 @@ def test_start_and_goal_given_as_column_vectors_are_accepted():
     d = Dmp(w, y0=[[0.0], [1.0]], g=[[1.0], [0.0]])
     y, _, _ = d.closed_form([0.0, d.tau])
     np.testing.assert_allclose(y, [[0.0, 1.0], [1.0, 0.0]], atol=1e-12)
+
+
+def test_kernels_stay_normalised_far_outside_the_phase_range():
+    s = np.array([-50.0, -3.0, 0.5, 4.0, 80.0])
+    for k in (2, 10, 60):
+        phi = dmp.kernel_matrix(s, k)
+        assert np.isfinite(phi).all()
+        np.testing.assert_allclose(phi.sum(axis=0), 1.0, atol=1e-14)
+        # Far outside, the nearest kernel takes all the weight.
+        assert phi[0, 0] > 0.999 and phi[-1, -1] > 0.999
