@@ -14,6 +14,7 @@ Without coupling and started on the path, y(t) = y_s(t), so the closed form is e
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -90,10 +91,38 @@ def _phase(s) -> np.ndarray:
     return s
 
 
-def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max_derivative: int):
-    """phi and its phase derivatives up to max_derivative, a list of (n_kernels, n_points)."""
+@lru_cache(maxsize=64)
+def _kernel_geometry(n_kernels, kernel_width_factor) -> tuple[np.ndarray, np.ndarray]:
+    """Read-only centres and widths as columns, shape (n_kernels, 1) each (validated, cached)."""
     c = kernel_centers(n_kernels)[:, None]
     h = kernel_widths(n_kernels, kernel_width_factor)[:, None]
+    c.flags.writeable = False
+    h.flags.writeable = False
+    return c, h
+
+
+@lru_cache(maxsize=64)
+def _end_kernels(n_kernels, kernel_width_factor) -> np.ndarray:
+    """Read-only [phi(0), phi(1)], shape (n_kernels, 2) (cached)."""
+    phi = _kernel_stack(np.array([0.0, 1.0]), n_kernels, kernel_width_factor, 0)[0]
+    phi.flags.writeable = False
+    return phi
+
+
+def _ends(n_kernels, kernel_width_factor) -> np.ndarray:
+    try:
+        return _end_kernels(n_kernels, kernel_width_factor)
+    except TypeError:  # unhashable arguments: let the validators name them
+        return kernel_matrix([0.0, 1.0], n_kernels, kernel_width_factor)
+
+
+def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max_derivative: int):
+    """phi and its phase derivatives up to max_derivative, a list of (n_kernels, n_points)."""
+    try:
+        c, h = _kernel_geometry(n_kernels, kernel_width_factor)
+    except TypeError:  # unhashable arguments: let the validators name them
+        c, h = kernel_centers(n_kernels)[:, None], kernel_widths(n_kernels, kernel_width_factor)
+        h = h[:, None]
     d = s[None, :] - c
     # In place where d is not needed again: temporaries of this size cost more than the math.
     e = d * d if max_derivative else np.square(d, out=d)
@@ -252,7 +281,7 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     w = check_weights(weights)
     y0 = check_point("y0", y0, w.shape[0])
     g = check_point("g", g, w.shape[0])
-    ends = w @ kernel_matrix([0.0, 1.0], w.shape[1], kernel_width_factor)
+    ends = w @ _ends(w.shape[1], kernel_width_factor)
     y0_hat, g_hat = ends[:, 0], ends[:, 1]
     span_hat = g_hat - y0_hat
     degenerate = np.abs(span_hat) < SCALING_EPS
@@ -347,7 +376,7 @@ def closed_form_trajectory(
     s = phase(t, tau, reverse)
     phis = _kernel_stack(s, w.shape[1], kernel_width_factor, 2)
     if y0 is None or g is None:
-        ends = w @ kernel_matrix([0.0, 1.0], w.shape[1], kernel_width_factor)
+        ends = w @ _ends(w.shape[1], kernel_width_factor)
         y0 = ends[:, 0] if y0 is None else y0
         g = ends[:, 1] if g is None else g
     k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
