@@ -1,0 +1,564 @@
+"""The station: two UR5s, a wrist RGB-D camera, a gripper and the task's scene, as one Diagram.
+
+`MakeStation(scenario, meshcat=None)` builds the diagram and returns it with a `StationInfo`
+(the plant, model instances, arm models, the camera's intrinsics and pose, the scene's metadata).
+
+World conventions (DEVELOPERS.md): the vine plane is x ≈ 0..0.03 facing -x, the view centre is
+p_WV = (0, 0, 1.0), robots stand at x < 0. The camera arm holds the camera at the scenario's
+viewpoint (InverseKinematics at build time); the tool arm follows the pose on its
+``tool_arm.desired_pose`` input through Drake's DifferentialInverseKinematicsIntegrator. Both arms
+are position-controlled by SAP PD actuators (MultibodyPlant's PD-controlled joint actuators) with
+the arm's gravity torques added as feed-forward actuation.
+
+Exported ports (``<instance>.<signal>``):
+    inputs:
+        tool_arm.desired_pose            RigidTransform X_WT of the tool frame (abstract).
+        tool_gripper.width_commanded     finger opening (m), shape (1,); "clutter" task only.
+    outputs:
+        tool_arm.position_commanded      differential IK output (rad), shape (6,).
+        tool_arm.position_measured       (rad), shape (6,).
+        tool_arm.velocity_estimated      (rad/s), shape (6,).
+        tool_arm.X_WT                    RigidTransform of the tool frame in world (abstract).
+        tool_gripper.state_estimated     finger positions and velocities; "clutter" task only.
+        camera_arm.position_commanded    the viewpoint's joint positions (rad), shape (6,).
+        camera_arm.position_measured     (rad), shape (6,).
+        camera.rgb_image                 ImageRgba8U, 640 x 480.
+        camera.depth_image               ImageDepth32F (m).
+        camera.label_image               ImageLabel16I (RenderLabel = body index, see BodyLabel).
+        camera.X_WC                      RigidTransform of the camera frame C in world (abstract).
+        plant.state, plant.body_poses, plant.contact_results, scene_graph.query_object.
+
+Call `InitializeStationContext(info, context)` on every fresh context (`Station.CreateContext`
+does it): it starts the differential IK integrator at the tool arm's measured positions.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import (
+    CollisionFilterDeclaration,
+    Meshcat,
+    MakeRenderEngineVtk,
+    RenderEngineVtkParams,
+    SceneGraph,
+)
+from pydrake.lcm import DrakeLcm
+from pydrake.math import RigidTransform
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsIntegrator,
+    DifferentialInverseKinematicsParameters,
+)
+from pydrake.multibody.parsing import ModelDirectives, ProcessModelDirectives
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant
+from pydrake.multibody.tree import (
+    Body,
+    Frame,
+    JointActuatorIndex,
+    ModelInstanceIndex,
+    PdControllerGains,
+)
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Demultiplexer,
+    MatrixGain,
+    StateInterpolatorWithDiscreteDerivative,
+)
+from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from pydrake.visualization import ApplyVisualizationConfig
+
+from rgb2dmp.diagrams.motion import (
+    ARM_URL,
+    END_EFFECTORS,
+    ArmModel,
+    MakeArmModel,
+    MakeParser,
+    PlaneRotation,
+    SolveArmIk,
+    ViewpointPose,
+)
+from rgb2dmp.diagrams.scenario import Scenario
+
+__all__ = [
+    "DEFAULT_P_WV",
+    "DEFAULT_N_W",
+    "BodyLabel",
+    "InitializeStationContext",
+    "MakeStation",
+    "Station",
+    "StationInfo",
+    "SolveViewpoint",
+]
+
+DEFAULT_P_WV = np.array([0.0, 0.0, 1.0])
+"""View centre on the task plane when there is no scene (m, world)."""
+
+DEFAULT_N_W = np.array([-1.0, 0.0, 0.0])
+"""Task-plane normal (towards the robots) when there is no scene."""
+
+GRIPPER_OF_TASK = {"unveil": "unveil_gripper", "clutter": "rg2_gripper"}
+
+
+class GravityCompensation(LeafSystem):
+    """Feed-forward actuation -τ_g(q) that cancels gravity on one arm (N m), shape (6,).
+
+    The gravity torques come from the arm model (UR5 + lumped end effector), evaluated at the
+    measured positions; input ``state`` is the arm's [q; v], shape (12,).
+    """
+
+    def __init__(self, arm: ArmModel):
+        super().__init__()
+        self._arm = arm
+        self._context = arm.plant.CreateDefaultContext()
+        self._state = self.DeclareVectorInputPort(name="state", size=12)
+        self.DeclareVectorOutputPort(name="actuation", size=6, calc=self.CalcActuation)
+
+    def CalcActuation(self, context: Context, output) -> None:
+        q = self._state.Eval(context)[:6]
+        self._arm.plant.SetPositions(self._context, q)
+        output.SetFromVector(-self._arm.plant.CalcGravityGeneralizedForces(self._context))
+
+
+class FramePose(LeafSystem):
+    """X_WF of one plant frame, from the plant's body poses (abstract RigidTransform)."""
+
+    def __init__(self, frame: Frame):
+        super().__init__()
+        self._body_index = int(frame.body().index())
+        self._X_BF = frame.GetFixedPoseInBodyFrame()
+        self._poses = self.DeclareAbstractInputPort(
+            "body_poses", AbstractValue.Make([RigidTransform()])
+        )
+        self.DeclareAbstractOutputPort(
+            "X_WF", lambda: AbstractValue.Make(RigidTransform()), self.CalcPose
+        )
+
+    def CalcPose(self, context: Context, output) -> None:
+        X_WB = self._poses.Eval(context)[self._body_index]
+        output.set_value(X_WB @ self._X_BF)
+
+
+@dataclass
+class StationInfo:
+    """What a station's user needs besides the diagram.
+
+    Attributes:
+        scenario: the scenario the station was built from (a copy).
+        plant: the station's MultibodyPlant (discrete, SAP).
+        scene_graph: its SceneGraph.
+        camera_arm, camera_mount, tool_arm, tool_gripper: model instances.
+        scene_instance: the scene's model instance, or None without a scene.
+        scene: the scene object (VineScene / ClutterScene), or None.
+        camera_arm_model, tool_arm_model: arm models (control, IK).
+        tool_frame: the gripper's ``tool`` frame in `plant` (z: approach axis).
+        camera_frame: the camera frame C in `plant` (``camera_optical``).
+        p_WV: view centre (m, world): (0, 0, 1.0) on the vine plane x = 0 for "unveil" (and
+            without a scene), the table top's centre for "clutter".
+        n_W: the viewed plane's unit normal, pointing towards the robots (-x or +z).
+        task_plane_point_W: a point of the plane the tool moves in (the scene's; without a
+            scene, p_WV).
+        task_plane_normal_W: its unit normal, towards the robots.
+        q_camera: the camera arm's viewpoint joint positions (rad), shape (6,).
+        X_WC: the camera pose at the viewpoint.
+        q_tool_home: the tool arm's start joint positions (rad), shape (6,).
+        X_WT_home: the tool's start pose.
+        camera_info: CameraInfo (width, height, fx, fy, cx, cy in pixels).
+        diff_ik: the tool arm's DifferentialInverseKinematicsIntegrator.
+        camera_arm_source: the ConstantVectorSource of the camera arm's desired state.
+        build_time: seconds MakeStation took.
+    """
+
+    scenario: Scenario
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    camera_arm: ModelInstanceIndex
+    camera_mount: ModelInstanceIndex
+    tool_arm: ModelInstanceIndex
+    tool_gripper: ModelInstanceIndex
+    scene_instance: ModelInstanceIndex | None
+    scene: Any
+    camera_arm_model: ArmModel
+    tool_arm_model: ArmModel
+    tool_frame: Frame
+    camera_frame: Frame
+    p_WV: np.ndarray
+    n_W: np.ndarray
+    task_plane_point_W: np.ndarray
+    task_plane_normal_W: np.ndarray
+    q_camera: np.ndarray
+    X_WC: RigidTransform
+    q_tool_home: np.ndarray
+    X_WT_home: RigidTransform
+    camera_info: CameraInfo
+    diff_ik: DifferentialInverseKinematicsIntegrator
+    camera_arm_source: ConstantVectorSource
+    build_time: float = 0.0
+    _keep_alive: list = field(default_factory=list, repr=False)
+
+
+@dataclass
+class Station:
+    """A built station: the diagram and its info."""
+
+    diagram: Diagram
+    info: StationInfo
+
+    def CreateContext(self) -> Context:
+        """A default context of the diagram, initialised by InitializeStationContext."""
+        context = self.diagram.CreateDefaultContext()
+        InitializeStationContext(self.info, context, self.diagram)
+        return context
+
+
+def BodyLabel(plant: MultibodyPlant, body: Body) -> int:
+    """The render label value of `body`'s geometry in the label image (its body index)."""
+    return int(body.index())
+
+
+def InitializeStationContext(info: StationInfo, context: Context, diagram: Diagram) -> None:
+    """Starts the tool arm's differential IK at the tool arm's positions in `context`.
+
+    Args:
+        info: the station's info.
+        context: a root context of `diagram` (modified).
+        diagram: the station diagram.
+    """
+    plant_context = info.plant.GetMyContextFromRoot(context)
+    q = info.plant.GetPositions(plant_context, info.tool_arm)
+    info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(context), q)
+
+
+def SolveViewpoint(
+    arm: ArmModel,
+    distance: float,
+    yaw_deg: float,
+    pitch_deg: float,
+    p_WV=DEFAULT_P_WV,
+    n_W=DEFAULT_N_W,
+    q_seeds=(),
+) -> tuple[np.ndarray, RigidTransform]:
+    """The camera arm's joint positions for a viewpoint, by InverseKinematics.
+
+    Args:
+        arm: the camera arm model (end effector "camera_mount").
+        distance: camera to p_WV along the optical axis (m), 0.5 to 1.0.
+        yaw_deg, pitch_deg: tilts (degrees, see `rgb2dmp.diagrams.motion`).
+        p_WV: view centre (m, world).
+        n_W: task-plane normal towards the robots.
+        q_seeds: IK seeds (rad), each shape (6,).
+
+    Returns:
+        (q, X_WC): joint positions (rad), shape (6,), and the camera pose.
+
+    Raises:
+        ValueError: distance outside [0.5, 1.0] m, or the viewpoint is unreachable (the message
+            names the viewpoint).
+    """
+    if not 0.5 <= distance <= 1.0:
+        raise ValueError(f"distance must be in [0.5, 1.0] m, got {distance!r}")
+    X_WC = ViewpointPose(distance, yaw_deg, pitch_deg, p_WV, n_W)
+    what = f"viewpoint (distance={distance} m, yaw={yaw_deg} deg, pitch={pitch_deg} deg)"
+    q = SolveArmIk(arm, X_WC, _Seeds(q_seeds), what)
+    return q, X_WC
+
+
+def _Seeds(q_seeds) -> list[np.ndarray]:
+    """The given seeds, then a fixed set of random ones (seeded, so the result is repeatable)."""
+    rng = np.random.default_rng(0)
+    return [np.asarray(q, dtype=float) for q in q_seeds] + list(rng.uniform(-np.pi, np.pi, (12, 6)))
+
+
+def _MakeScene(scenario: Scenario):
+    if not scenario.scene:
+        return None
+    if scenario.task == "unveil":
+        from rgb2dmp.diagrams.vine_scene import MakeVineScene
+
+        return MakeVineScene(scenario.scene_seed, scenario.vine_scene)
+    from rgb2dmp.diagrams.clutter_scene import MakeClutterScene
+
+    return MakeClutterScene(scenario.scene_seed, scenario.clutter_scene)
+
+
+def _AddArm(plant: MultibodyPlant, name: str, X_WB: RigidTransform) -> ModelInstanceIndex:
+    parser = MakeParser(plant)
+    parser.SetAutoRenaming(True)
+    arm = parser.AddModels(url=ARM_URL)[0]
+    plant.RenameModelInstance(arm, name)
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base_link", arm), X_WB)
+    return arm
+
+
+def _AddEndEffector(
+    plant: MultibodyPlant, name: str, kind: str, arm: ModelInstanceIndex
+) -> ModelInstanceIndex:
+    url, root, _ = END_EFFECTORS[kind]
+    parser = MakeParser(plant)
+    parser.SetAutoRenaming(True)
+    model = parser.AddModels(url=url)[0]
+    plant.RenameModelInstance(model, name)
+    plant.WeldFrames(plant.GetFrameByName("tool0", arm), plant.GetFrameByName(root, model))
+    return model
+
+
+def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:
+    # GetJointActuatorIndices(model) is empty before Finalize; search all actuators instead.
+    actuators = [
+        plant.get_joint_actuator(JointActuatorIndex(i))
+        for i in range(plant.num_actuators())
+        if plant.get_joint_actuator(JointActuatorIndex(i)).model_instance() == model
+    ]
+    if len(actuators) != len(kp):
+        raise ValueError(f"expected {len(kp)} actuators in {plant.GetModelInstanceName(model)}")
+    for actuator, p, d in zip(actuators, kp, kd):
+        actuator.set_controller_gains(PdControllerGains(p=p, d=d))
+
+
+def _ExcludeWithin(plant: MultibodyPlant, scene_graph: SceneGraph, models) -> None:
+    bodies = [plant.get_body(b) for m in models for b in plant.GetBodyIndices(m)]
+    geometries = plant.CollectRegisteredGeometries(bodies)
+    scene_graph.collision_filter_manager().Apply(
+        CollisionFilterDeclaration().ExcludeWithin(geometries)
+    )
+
+
+def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
+    """Builds the station diagram (see the module docstring for its ports).
+
+    Args:
+        scenario: the scenario; it is copied, never modified.
+        meshcat: a (headless) Meshcat to visualise in, or None for no visualisation.
+
+    Returns:
+        Station(diagram, info).
+
+    Raises:
+        ValueError: an unreachable viewpoint or tool home pose (the message names it), or a
+            camera frame that does not exist.
+    """
+    import copy
+    import time
+
+    start = time.perf_counter()
+    scenario = copy.deepcopy(scenario)
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+
+    X_WB_camera = scenario.camera_arm.X_WB.GetDeterministicValue()
+    X_WB_tool = scenario.tool_arm.X_WB.GetDeterministicValue()
+    gripper_kind = GRIPPER_OF_TASK[scenario.task]
+    camera_arm = _AddArm(plant, "camera_arm", X_WB_camera)
+    camera_mount = _AddEndEffector(plant, "camera_mount", "camera_mount", camera_arm)
+    tool_arm = _AddArm(plant, "tool_arm", X_WB_tool)
+    tool_gripper = _AddEndEffector(plant, "tool_gripper", gripper_kind, tool_arm)
+    _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
+    _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
+    if gripper_kind == "rg2_gripper":
+        _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
+
+    scene = _MakeScene(scenario)
+    scene_instance = None
+    p_WV, n_W = DEFAULT_P_WV.copy(), DEFAULT_N_W.copy()
+    task_plane_point_W, task_plane_normal_W = p_WV.copy(), n_W.copy()
+    if scene is not None:
+        scene_instance = MakeParser(plant).AddModelsFromString(scene.sdf, "sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", scene_instance))
+        task_plane_point_W = np.asarray(scene.task_plane_point_W, dtype=float)
+        task_plane_normal_W = np.asarray(scene.task_plane_normal_W, dtype=float)
+        if scenario.task == "clutter":
+            # The camera looks down at the table top's centre.
+            p_WV, n_W = task_plane_point_W.copy(), task_plane_normal_W.copy()
+    if scenario.directives:
+        ProcessModelDirectives(
+            ModelDirectives(directives=scenario.directives), plant, MakeParser(plant)
+        )
+    plant.Finalize()
+    _ExcludeWithin(plant, scene_graph, [camera_arm, camera_mount])
+    _ExcludeWithin(plant, scene_graph, [tool_arm, tool_gripper])
+
+    # Arm models: control (gravity compensation, differential IK) and IK.
+    camera_model = MakeArmModel(X_WB_camera, "camera_mount")
+    tool_model = MakeArmModel(X_WB_tool, gripper_kind)
+    viewpoint = scenario.viewpoint
+    q_camera, X_WC = SolveViewpoint(
+        camera_model,
+        viewpoint.distance,
+        viewpoint.yaw_deg,
+        viewpoint.pitch_deg,
+        p_WV,
+        n_W,
+        scenario.camera_arm.q_seeds,
+    )
+    R_WT = PlaneRotation(n_W)
+    X_WT_home = RigidTransform(R_WT, p_WV + R_WT @ np.asarray(scenario.tool_home_offset))
+    q_tool_home = SolveArmIk(
+        tool_model,
+        X_WT_home,
+        _Seeds(scenario.tool_arm.q_seeds),
+        f"tool home pose (tool_home_offset={scenario.tool_home_offset} m)",
+    )
+    plant.SetDefaultPositions(camera_arm, q_camera)
+    plant.SetDefaultPositions(tool_arm, q_tool_home)
+    if gripper_kind == "rg2_gripper":
+        plant.SetDefaultPositions(tool_gripper, [0.04, 0.04])
+
+    # Position control: desired states into the SAP PD actuators, gravity as feed-forward.
+    for arm, model, config in (
+        (camera_arm, camera_model, scenario.camera_arm),
+        (tool_arm, tool_model, scenario.tool_arm),
+    ):
+        name = plant.GetModelInstanceName(arm)
+        state_demux = builder.AddNamedSystem(f"{name}.state_demux", Demultiplexer([6, 6]))
+        builder.Connect(plant.get_state_output_port(arm), state_demux.get_input_port())
+        builder.ExportOutput(state_demux.get_output_port(0), f"{name}.position_measured")
+        builder.ExportOutput(state_demux.get_output_port(1), f"{name}.velocity_estimated")
+        if config.gravity_compensation:
+            gravity = builder.AddNamedSystem(
+                f"{name}.gravity_compensation", GravityCompensation(model)
+            )
+            builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port())
+            builder.Connect(gravity.get_output_port(), plant.get_actuation_input_port(arm))
+
+    camera_source = builder.AddNamedSystem(
+        "camera_arm.desired_state", ConstantVectorSource(np.r_[q_camera, np.zeros(6)])
+    )
+    builder.Connect(camera_source.get_output_port(), plant.get_desired_state_input_port(camera_arm))
+    camera_command = builder.AddNamedSystem("camera_arm.command_demux", Demultiplexer([6, 6]))
+    builder.Connect(camera_source.get_output_port(), camera_command.get_input_port())
+    builder.ExportOutput(camera_command.get_output_port(0), "camera_arm.position_commanded")
+
+    ik_config = scenario.diff_ik
+    params = DifferentialInverseKinematicsParameters(6, 6)
+    lower = tool_model.plant.GetPositionLowerLimits()
+    upper = tool_model.plant.GetPositionUpperLimits()
+    params.set_joint_position_limits((lower, upper))
+    v_max = np.full(6, ik_config.max_joint_speed)
+    params.set_joint_velocity_limits((-v_max, v_max))
+    v_tool = np.full(3, ik_config.max_tool_speed)
+    params.set_end_effector_translational_velocity_limits(-v_tool, v_tool)
+    params.set_end_effector_angular_speed_limit(ik_config.max_tool_angular_speed)
+    params.set_nominal_joint_position(q_tool_home)
+    diff_ik = builder.AddNamedSystem(
+        "tool_arm.diff_ik",
+        DifferentialInverseKinematicsIntegrator(
+            tool_model.plant,
+            tool_model.plant.world_frame(),
+            tool_model.frame_E,
+            ik_config.time_step,
+            params,
+        ),
+    )
+    builder.ExportInput(diff_ik.GetInputPort("X_AE_desired"), "tool_arm.desired_pose")
+    interpolator = builder.AddNamedSystem(
+        "tool_arm.desired_state",
+        StateInterpolatorWithDiscreteDerivative(6, ik_config.time_step, True),
+    )
+    builder.Connect(diff_ik.GetOutputPort("joint_positions"), interpolator.get_input_port())
+    builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(tool_arm))
+    builder.ExportOutput(diff_ik.GetOutputPort("joint_positions"), "tool_arm.position_commanded")
+
+    tool_frame = plant.GetFrameByName(END_EFFECTORS[gripper_kind][2], tool_gripper)
+    tool_pose = builder.AddNamedSystem("tool_arm.tool_pose", FramePose(tool_frame))
+    builder.Connect(plant.get_body_poses_output_port(), tool_pose.get_input_port())
+    builder.ExportOutput(tool_pose.get_output_port(), "tool_arm.X_WT")
+
+    if gripper_kind == "rg2_gripper":
+        width_to_state = builder.AddNamedSystem(
+            "tool_gripper.width_to_state", MatrixGain(np.array([[0.5], [0.5], [0.0], [0.0]]))
+        )
+        builder.ExportInput(width_to_state.get_input_port(), "tool_gripper.width_commanded")
+        builder.Connect(
+            width_to_state.get_output_port(), plant.get_desired_state_input_port(tool_gripper)
+        )
+        builder.ExportOutput(
+            plant.get_state_output_port(tool_gripper), "tool_gripper.state_estimated"
+        )
+
+    # The wrist camera.
+    camera_config = scenario.camera
+    frame_name = camera_config.X_PB.base_frame or "camera_mount::camera_optical"
+    instance_name, _, short_name = frame_name.rpartition("::")
+    if not plant.HasModelInstanceNamed(instance_name) or not plant.HasFrameNamed(
+        short_name, plant.GetModelInstanceByName(instance_name)
+    ):
+        raise ValueError(f"camera.X_PB.base_frame: no frame named {frame_name!r} in the station")
+    camera_frame = plant.GetFrameByName(short_name, plant.GetModelInstanceByName(instance_name))
+    if not scene_graph.HasRenderer(camera_config.renderer_name):
+        scene_graph.AddRenderer(
+            camera_config.renderer_name,
+            MakeRenderEngineVtk(
+                RenderEngineVtkParams(default_clear_color=camera_config.background.rgba[:3])
+            ),
+        )
+    color_camera, depth_camera = camera_config.MakeCameras()
+    X_PB = camera_frame.GetFixedPoseInBodyFrame() @ camera_config.X_PB.GetDeterministicValue()
+    sensor = builder.AddNamedSystem(
+        "camera",
+        RgbdSensor(
+            plant.GetBodyFrameIdOrThrow(camera_frame.body().index()),
+            X_PB,
+            color_camera,
+            depth_camera,
+        ),
+    )
+    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    builder.ExportOutput(sensor.color_image_output_port(), "camera.rgb_image")
+    builder.ExportOutput(sensor.depth_image_32F_output_port(), "camera.depth_image")
+    builder.ExportOutput(sensor.label_image_output_port(), "camera.label_image")
+    builder.ExportOutput(sensor.body_pose_in_world_output_port(), "camera.X_WC")
+
+    builder.ExportOutput(plant.get_state_output_port(), "plant.state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "scene_graph.query_object")
+
+    keep_alive: list = []
+    if meshcat is not None:
+        lcm = DrakeLcm("memq://rgb2dmp_station")
+        keep_alive.append(lcm)
+        ApplyVisualizationConfig(
+            scenario.visualization,
+            builder,
+            plant=plant,
+            scene_graph=scene_graph,
+            meshcat=meshcat,
+            lcm=lcm,
+        )
+
+    diagram = builder.Build()
+    diagram.set_name("station")
+    info = StationInfo(
+        scenario=scenario,
+        plant=plant,
+        scene_graph=scene_graph,
+        camera_arm=camera_arm,
+        camera_mount=camera_mount,
+        tool_arm=tool_arm,
+        tool_gripper=tool_gripper,
+        scene_instance=scene_instance,
+        scene=scene,
+        camera_arm_model=camera_model,
+        tool_arm_model=tool_model,
+        tool_frame=tool_frame,
+        camera_frame=camera_frame,
+        p_WV=p_WV,
+        n_W=n_W,
+        task_plane_point_W=task_plane_point_W,
+        task_plane_normal_W=task_plane_normal_W,
+        q_camera=q_camera,
+        X_WC=X_WC,
+        q_tool_home=q_tool_home,
+        X_WT_home=X_WT_home,
+        camera_info=color_camera.core().intrinsics(),
+        diff_ik=diff_ik,
+        camera_arm_source=camera_source,
+        _keep_alive=keep_alive,
+    )
+    info.build_time = time.perf_counter() - start
+    return Station(diagram=diagram, info=info)
