@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.parsing import Parser
 
 __all__ = [
     "DISTRACTOR_KINDS",
@@ -48,6 +49,7 @@ __all__ = [
     "ClutterObject",
     "ClutterScene",
     "ClutterSceneConfig",
+    "AddClutterScene",
     "MakeClutterScene",
 ]
 
@@ -383,6 +385,43 @@ def _table_xml(centre_x: float, top_z: float) -> str:
     return xml
 
 
+def _place(rng, radii, n_near, neighbour_gap, cx, x_lim, y_lim) -> dict | None:
+    """Footprint centres {index: (x, y)} for circles of ``radii`` (index 0 the target), or
+    None if some circle found no free spot. Neighbours 1..n_near ring the target."""
+    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
+
+    def fits(x: float, y: float, r: float) -> bool:
+        if not (x_lim[0] + r <= x <= x_lim[1] - r and y_lim[0] + r <= y <= y_lim[1] - r):
+            return False
+        return all(math.hypot(x - px, y - py) >= r + pr + _GAP for px, py, pr in placed)
+
+    r_t = radii[0]
+    x_t = cx + float(rng.uniform(-0.05, 0.05))
+    y_t = float(rng.uniform(-0.08, 0.08))
+    placed.append((x_t, y_t, r_t))
+    start = float(rng.uniform(0, 2 * math.pi))
+    # Neighbours first (in drawing order), then the others largest first.
+    order = list(range(1, n_near + 1))
+    order += sorted(range(n_near + 1, len(radii)), key=lambda k: -radii[k])
+    placed_at = {0: (x_t, y_t)}
+    for k in order:
+        r = radii[k]
+        for attempt in range(1000):
+            if k <= n_near and attempt < 200:
+                angle = start + 2 * math.pi * (k - 1) / n_near + rng.uniform(-0.5, 0.5)
+                dist = r_t + r + float(rng.uniform(*neighbour_gap))
+                x, y = x_t + dist * math.cos(angle), y_t + dist * math.sin(angle)
+            else:
+                x, y = float(rng.uniform(*x_lim)), float(rng.uniform(*y_lim))
+            if fits(x, y, r):
+                placed.append((x, y, r))
+                placed_at[k] = (x, y)
+                break
+        else:
+            return None
+    return placed_at
+
+
 def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> ClutterScene:
     """Generates a random cluttered table.
 
@@ -422,48 +461,26 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         name = f"object_{i}"  # the target is object_0
         made.append((name, kind, *_make_object(rng, kind, name)))
 
-    placed: list[tuple[float, float, float]] = []  # (x, y, footprint radius)
-
-    def fits(x: float, y: float, r: float) -> bool:
-        if not (x_lim[0] + r <= x <= x_lim[1] - r and y_lim[0] + r <= y <= y_lim[1] - r):
-            return False
-        return all(math.hypot(x - px, y - py) >= r + pr + _GAP for px, py, pr in placed)
-
-    # The target near the centre, neighbours around it, the rest anywhere.
-    r_t = made[0][2]
-    x_t = cx + float(rng.uniform(-0.05, 0.05))
-    y_t = float(rng.uniform(-0.08, 0.08))
-    placed.append((x_t, y_t, r_t))
+    radii = [m[2] for m in made]
     n_near = min(int(rng.integers(config.num_neighbours[0], config.num_neighbours[1] + 1)), n - 1)
-    start = float(rng.uniform(0, 2 * math.pi))
-    # Neighbours first (in drawing order), then the others largest first.
-    order = list(range(1, n_near + 1))
-    order += sorted(range(n_near + 1, n), key=lambda k: -made[k][2])
-    placed_at = {0: (x_t, y_t)}
-    for k in order:
-        r = made[k][2]
-        for attempt in range(2000):
-            if k <= n_near and attempt < 200:
-                angle = start + 2 * math.pi * (k - 1) / n_near + rng.uniform(-0.5, 0.5)
-                dist = r_t + r + float(rng.uniform(*config.neighbour_gap))
-                x, y = x_t + dist * math.cos(angle), y_t + dist * math.sin(angle)
-            else:
-                x, y = float(rng.uniform(*x_lim)), float(rng.uniform(*y_lim))
-            if fits(x, y, r):
-                placed.append((x, y, r))
-                placed_at[k] = (x, y)
-                break
-        else:
-            raise ValueError(
-                f"config: could not place {n} objects without overlap on the "
-                f"table (seed {seed}); lower num_objects"
-            )
+    # Whole layouts are redrawn (from the same generator, so still deterministic) until one fits.
+    for _ in range(40):
+        placed_at = _place(rng, radii, n_near, config.neighbour_gap, cx, x_lim, y_lim)
+        if placed_at is not None:
+            break
+    else:
+        raise ValueError(
+            f"config: could not place {n} objects without overlap on the table (seed {seed}); "
+            "lower num_objects"
+        )
 
     objects, links = [], []
     for k, (name, kind, footprint, h, m, dims, body) in enumerate(made):
         x, y = placed_at[k]
         yaw = float(rng.uniform(-math.pi, math.pi))
-        X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, top_z + _DROP])
+        # Rounded as the SDF writes them, so that `pose` is exactly the parsed default pose.
+        x, y, z, yaw = (round(v, 6) for v in (x, y, top_z + _DROP, yaw))
+        X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
         links.append(
             f'<link name="{name}">{_pose(X_WO.translation(), (0.0, 0.0, yaw))}{body}</link>'
         )
@@ -489,3 +506,20 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         task_plane_point_W=np.array([cx, 0.0, top_z]),
         task_plane_normal_W=np.array([0.0, 0.0, 1.0]),
     )
+
+
+def AddClutterScene(plant, scene: ClutterScene):
+    """Parses ``scene.sdf`` into ``plant`` (not finalized) and welds the table to the world.
+
+    The objects stay free bodies whose default poses are ``ClutterObject.pose``.
+
+    Args:
+        plant: A MultibodyPlant registered with a SceneGraph, before Finalize().
+        scene: The scene.
+
+    Returns:
+        The scene's ModelInstanceIndex.
+    """
+    (instance,) = Parser(plant).AddModelsFromString(scene.sdf, "sdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform())
+    return instance

@@ -36,7 +36,8 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.parsing import Parser
 
 from rgb2dmp.diagrams.backgrounds import COMMITTED_TEXTURE_SEEDS, BusyTexturePath
 
@@ -46,6 +47,7 @@ __all__ = [
     "Stem",
     "VineScene",
     "VineSceneConfig",
+    "AddVineScene",
     "MakeVineScene",
 ]
 
@@ -223,6 +225,24 @@ class VineScene:
     def target(self) -> Stem:
         """The target stem, ``stems[target_index]``."""
         return self.stems[self.target_index]
+
+    def BodyLabels(self, plant, model_instance) -> dict[str, int]:
+        """Render label values of every stem, bunch and leaf (and ``base``) in ``plant``.
+
+        MultibodyPlant labels each registered geometry with its body's index (the default
+        when the SDF gives no ``(label, id)``), so the values depend on what else is in the
+        plant; look them up here rather than assuming them.
+
+        Args:
+            plant: The MultibodyPlant the scene's SDF was added to.
+            model_instance: The scene's model instance.
+
+        Returns:
+            {body name: label value as it appears in RgbdSensor's label image}.
+        """
+        names = ["base"] + [s.body_name for s in self.stems]
+        names += [s.bunch_body_name for s in self.stems] + [lf.body_name for lf in self.leaves]
+        return {n: int(plant.GetBodyByName(n, model_instance).index()) for n in names}
 
 
 def _check_value(name: str, value, lo: float, hi: float) -> None:
@@ -646,6 +666,21 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
         texture_path=texture_path,
         branch_points_W=branch,
     )
+
+
+def AddVineScene(plant, scene: VineScene):
+    """Parses ``scene.sdf`` into ``plant`` (not finalized) and welds ``base`` to the world.
+
+    Args:
+        plant: A MultibodyPlant registered with a SceneGraph, before Finalize().
+        scene: The scene.
+
+    Returns:
+        The scene's ModelInstanceIndex.
+    """
+    (instance,) = Parser(plant).AddModelsFromString(scene.sdf, "sdf")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform())
+    return instance
 
 
 def _nearest_to_image_centre(points_W: list[np.ndarray]) -> int:

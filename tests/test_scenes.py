@@ -50,8 +50,13 @@ from rgb2dmp.diagrams.backgrounds import (
     CommittedTexturePath,
     MakeBusyTexture,
 )
-from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS, ClutterSceneConfig, MakeClutterScene
-from rgb2dmp.diagrams.vine_scene import MakeVineScene, VineSceneConfig
+from rgb2dmp.diagrams.clutter_scene import (
+    TARGET_KINDS,
+    AddClutterScene,
+    ClutterSceneConfig,
+    MakeClutterScene,
+)
+from rgb2dmp.diagrams.vine_scene import AddVineScene, MakeVineScene, VineSceneConfig
 
 TIME_STEP = 0.002
 
@@ -80,6 +85,7 @@ def _build(sdf: str, *, camera: bool = False, pusher: dict | None = None):
     )
     model = Parser(plant).AddModelsFromString(sdf, "sdf")[0]
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", model))
+    assert plant.GetModelInstanceName(model) in ("vine", "clutter")
     out = {"plant": plant, "scene_graph": scene_graph, "model": model}
     if pusher is not None:
         inst = plant.AddModelInstance("pusher")
@@ -437,3 +443,23 @@ def test_clutter_bad_config_names_the_field(field, value):
         MakeClutterScene(0, config)
     with pytest.raises(ValueError, match="seed"):
         MakeClutterScene(-3)
+
+
+def test_add_scene_helpers_weld_base_and_report_labels():
+    vine, clutter = MakeVineScene(1), MakeClutterScene(1)
+    builder = DiagramBuilder()
+    plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=TIME_STEP), builder)
+    # Another model first, so that body indices are not the ones of a lone vine.
+    clutter_instance = AddClutterScene(plant, clutter)
+    vine_instance = AddVineScene(plant, vine)
+    plant.Finalize()
+    labels = vine.BodyLabels(plant, vine_instance)
+    assert len(set(labels.values())) == len(labels) == 1 + 2 * len(vine.stems) + len(vine.leaves)
+    assert min(labels.values()) > len(clutter.objects)
+    context = plant.CreateDefaultContext()
+    for instance in (vine_instance, clutter_instance):
+        X_WB = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName("base", instance))
+        assert X_WB.IsExactlyIdentity()
+    target = plant.GetBodyByName(clutter.target_name, clutter_instance)
+    X_WT = plant.EvalBodyPoseInWorld(context, target)
+    assert X_WT.IsNearlyEqualTo(clutter.target.pose, 1e-9)
