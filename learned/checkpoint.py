@@ -1,0 +1,352 @@
+"""Checkpoints: a folder with ``model.safetensors`` + ``config.json`` (no pickle).
+
+``config.json`` holds everything needed to rebuild and use the network: the architecture and
+its arguments, n_dofs, K, kernel width factor, input size, channels, normalisation, n_points,
+the reference image size the paths are normalised by, and the provenance (the exact command,
+the data hash, epoch, best dev loss, wall time, device). `load_checkpoint` rebuilds the model
+and checks all of it against the tensors and against what the caller expects.
+
+The training resume state (``<out>/last/``) uses the same format plus ``optimizer.safetensors``
+and ``state.json``: the optimizer state is flattened into named tensors (`flatten_optimizer`).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from rgb2dmp.learned.resnet_dmp import resnet18_dmp
+from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, vimednet
+
+__all__ = [
+    "CONFIG_FILE",
+    "FORMAT_VERSION",
+    "MODEL_FILE",
+    "ARCHITECTURES",
+    "build_model",
+    "flatten_optimizer",
+    "load_checkpoint",
+    "load_config",
+    "model_config",
+    "save_checkpoint",
+    "unflatten_optimizer",
+]
+
+MODEL_FILE = "model.safetensors"
+CONFIG_FILE = "config.json"
+FORMAT_VERSION = 1
+ARCHITECTURES = {"resnet18_dmp": resnet18_dmp, "vimednet": vimednet}
+STORAGE_DTYPES = {"float32": torch.float32, "float16": torch.float16}
+
+# key -> allowed Python types; every checkpoint's config.json has all of them.
+_REQUIRED = {
+    "format_version": (int,),
+    "architecture": (str,),
+    "model_kwargs": (dict,),
+    "n_dofs": (int,),
+    "n_kernels": (int,),
+    "kernel_width_factor": (float, int),
+    "input_size": (int,),
+    "in_channels": (int,),
+    "grayscale": (bool,),
+    "mean": (list,),
+    "std": (list,),
+    "n_points": (int,),
+    "image_size_hw": (list,),
+    "storage_dtype": (str,),
+    "command": (str,),
+    "data_hash": (str,),
+    "epoch": (int,),
+    "best_dev_loss": (float, int, type(None)),
+    "wall_time_s": (float, int),
+    "device": (str,),
+}
+
+
+def model_config(
+    architecture: str,
+    *,
+    n_dofs: int = 2,
+    n_kernels: int = 10,
+    kernel_width_factor: float = 1.5,
+    input_size: int = 224,
+    in_channels: int | None = None,
+    n_points: int = 50,
+    image_size_hw: tuple[int, int] = (480, 640),
+    model_kwargs: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The architecture part of a config (provenance fields are added by `save_checkpoint`).
+
+    Args:
+        architecture: a key of `ARCHITECTURES`.
+        n_dofs: n (2 or 3).
+        n_kernels: K.
+        kernel_width_factor: a_h of the DMP kernels.
+        input_size: side of the square network input, px.
+        in_channels: 3 or 4 for resnet18_dmp (default 3); VIMEDNet is always 1 (gray).
+        n_points: N, path samples compared by the loss.
+        image_size_hw: (height, width) in px of the source images that normalise the paths.
+        model_kwargs: extra constructor arguments (e.g. VIMEDNet `channels`).
+    """
+    if architecture not in ARCHITECTURES:
+        raise ValueError(
+            f"architecture must be one of {sorted(ARCHITECTURES)}; got {architecture!r}"
+        )
+    kwargs = dict(model_kwargs or {})
+    grayscale = architecture == "vimednet"
+    if grayscale:
+        if in_channels not in (None, 1):
+            raise ValueError(f"in_channels must be 1 for vimednet; got {in_channels}")
+        in_channels = 1
+        if input_size < MIN_INPUT_SIZE:
+            raise ValueError(
+                f"input_size must be >= {MIN_INPUT_SIZE} for vimednet; got {input_size}"
+            )
+    else:
+        in_channels = 3 if in_channels is None else int(in_channels)
+        kwargs["in_channels"] = in_channels
+    if input_size < 16:
+        raise ValueError(f"input_size must be >= 16 px; got {input_size}")
+    if n_points < 2:
+        raise ValueError(f"n_points must be >= 2; got {n_points}")
+    model = ARCHITECTURES[architecture](n_dofs=n_dofs, n_kernels=n_kernels, **kwargs)
+    return {
+        "format_version": FORMAT_VERSION,
+        "architecture": architecture,
+        "model_kwargs": kwargs,
+        "n_dofs": int(n_dofs),
+        "n_kernels": int(n_kernels),
+        "kernel_width_factor": float(kernel_width_factor),
+        "input_size": int(input_size),
+        "in_channels": int(in_channels),
+        "grayscale": grayscale,
+        "mean": [float(v) for v in model.mean],
+        "std": [float(v) for v in model.std],
+        "n_points": int(n_points),
+        "image_size_hw": [int(image_size_hw[0]), int(image_size_hw[1])],
+    }
+
+
+def build_model(config: dict[str, Any]) -> nn.Module:
+    """A freshly initialised model for a config (see `model_config`)."""
+    arch = config.get("architecture")
+    if arch not in ARCHITECTURES:
+        raise ValueError(
+            f"config architecture must be one of {sorted(ARCHITECTURES)}; got {arch!r}"
+        )
+    kwargs = dict(config.get("model_kwargs", {}))
+    kwargs["mean"] = tuple(config["mean"])
+    kwargs["std"] = tuple(config["std"])
+    return ARCHITECTURES[arch](n_dofs=config["n_dofs"], n_kernels=config["n_kernels"], **kwargs)
+
+
+def save_checkpoint(
+    folder: str | Path,
+    model: nn.Module,
+    config: dict[str, Any],
+    *,
+    storage_dtype: str = "float32",
+) -> Path:
+    """Writes ``model.safetensors`` + ``config.json`` into `folder` (created if missing).
+
+    Args:
+        folder: checkpoint folder.
+        model: the network (its state dict is saved; buffers included).
+        config: a full config: `model_config(...)` plus command, data_hash, epoch,
+            best_dev_loss, wall_time_s, device.
+        storage_dtype: "float32" or "float16" for floating-point tensors (loaded as float32).
+
+    Returns:
+        The folder.
+    """
+    if storage_dtype not in STORAGE_DTYPES:
+        raise ValueError(
+            f"storage_dtype must be one of {sorted(STORAGE_DTYPES)}; got {storage_dtype!r}"
+        )
+    config = dict(config, storage_dtype=storage_dtype)
+    _check_config(config, source="config")
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    dtype = STORAGE_DTYPES[storage_dtype]
+    tensors = {}
+    for name, value in model.state_dict().items():
+        value = value.detach().to("cpu")
+        if value.is_floating_point():
+            value = value.to(dtype)
+        tensors[name] = value.contiguous()
+    # Write to temporary names, then rename: a crash never leaves a half-written checkpoint.
+    tmp_model, tmp_config = folder / (MODEL_FILE + ".tmp"), folder / (CONFIG_FILE + ".tmp")
+    save_file(tensors, str(tmp_model), metadata={"format_version": str(FORMAT_VERSION)})
+    tmp_config.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
+    tmp_model.replace(folder / MODEL_FILE)
+    tmp_config.replace(folder / CONFIG_FILE)
+    return folder
+
+
+def _check_config(config: dict[str, Any], source: str) -> None:
+    missing = [k for k in _REQUIRED if k not in config]
+    if missing:
+        raise ValueError(f"{source} is missing keys {missing}")
+    for key, types in _REQUIRED.items():
+        value = config[key]
+        if isinstance(value, bool) and bool not in types:
+            raise ValueError(f"{source}: {key} must be {types}; got {value!r}")
+        if not isinstance(value, types):
+            raise ValueError(
+                f"{source}: {key} must be {[t.__name__ for t in types]}; got {value!r}"
+            )
+    if config["format_version"] != FORMAT_VERSION:
+        raise ValueError(
+            f"{source}: format_version {config['format_version']} is not {FORMAT_VERSION}"
+        )
+    if config["architecture"] not in ARCHITECTURES:
+        raise ValueError(
+            f"{source}: architecture must be one of {sorted(ARCHITECTURES)}; "
+            f"got {config['architecture']!r}"
+        )
+    if config["storage_dtype"] not in STORAGE_DTYPES:
+        raise ValueError(f"{source}: storage_dtype {config['storage_dtype']!r} is unknown")
+    c = config["in_channels"]
+    if len(config["mean"]) != c or len(config["std"]) != c:
+        raise ValueError(f"{source}: mean and std need in_channels = {c} values")
+    if config["grayscale"] != (config["architecture"] == "vimednet"):
+        raise ValueError(f"{source}: grayscale does not match architecture")
+    if len(config["image_size_hw"]) != 2 or min(config["image_size_hw"]) < 1:
+        raise ValueError(f"{source}: image_size_hw must be [height, width] > 0")
+    if config["best_dev_loss"] is not None and not math.isfinite(config["best_dev_loss"]):
+        raise ValueError(f"{source}: best_dev_loss must be finite or null")
+
+
+def load_config(folder: str | Path) -> dict[str, Any]:
+    """Reads and validates ``config.json`` of a checkpoint folder."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ValueError(f"checkpoint folder {folder} does not exist")
+    path = folder / CONFIG_FILE
+    if not path.is_file():
+        raise ValueError(f"checkpoint {folder} has no {CONFIG_FILE}")
+    try:
+        config = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"checkpoint {path} is not valid JSON: {e}") from e
+    if not isinstance(config, dict):
+        raise ValueError(f"checkpoint {path} must hold a JSON object")
+    _check_config(config, source=str(path))
+    return config
+
+
+def load_checkpoint(
+    folder: str | Path,
+    *,
+    expect: dict[str, Any] | None = None,
+    device: str | torch.device = "cpu",
+) -> tuple[nn.Module, dict[str, Any]]:
+    """Loads a checkpoint folder into a fresh model in eval mode, float32.
+
+    Args:
+        folder: the checkpoint folder.
+        expect: config values the caller relies on (e.g. ``{"in_channels": 4, "n_dofs": 3}``);
+            any difference raises.
+        device: where to put the model.
+
+    Returns:
+        (model, config).
+
+    Raises:
+        ValueError: missing folder or files, invalid or inconsistent config, a config that
+            differs from `expect`, a corrupt safetensors file, missing or unexpected tensors,
+            wrong tensor shapes or dtypes, non-finite values.
+    """
+    folder = Path(folder)
+    config = load_config(folder)
+    for key, value in (expect or {}).items():
+        if key not in config:
+            raise ValueError(f"checkpoint {folder}: expected key {key!r} is not in its config")
+        have = config[key]
+        if isinstance(value, tuple):
+            value = list(value)
+        if have != value:
+            raise ValueError(f"checkpoint {folder}: {key} is {have!r}, expected {value!r}")
+    path = folder / MODEL_FILE
+    if not path.is_file():
+        raise ValueError(f"checkpoint {folder} has no {MODEL_FILE}")
+    try:
+        tensors = load_file(str(path))
+    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
+        raise ValueError(f"checkpoint {path} is not a readable safetensors file: {e}") from e
+    model = build_model(config)
+    expected = model.state_dict()
+    missing = sorted(set(expected) - set(tensors))
+    unexpected = sorted(set(tensors) - set(expected))
+    if missing or unexpected:
+        raise ValueError(
+            f"checkpoint {path} does not match architecture {config['architecture']} "
+            f"(n_dofs={config['n_dofs']}, n_kernels={config['n_kernels']}): "
+            f"missing tensors {missing[:5]}, unexpected tensors {unexpected[:5]}"
+        )
+    storage = STORAGE_DTYPES[config["storage_dtype"]]
+    state = {}
+    for name, ref in expected.items():
+        value = tensors[name]
+        if tuple(value.shape) != tuple(ref.shape):
+            raise ValueError(
+                f"checkpoint {path}: tensor {name} has shape {tuple(value.shape)}, "
+                f"the architecture needs {tuple(ref.shape)}"
+            )
+        if ref.is_floating_point():
+            if value.dtype != storage:
+                raise ValueError(
+                    f"checkpoint {path}: tensor {name} is {value.dtype}, config says "
+                    f"{config['storage_dtype']}"
+                )
+            value = value.to(torch.float32)
+            if not torch.isfinite(value).all():
+                raise ValueError(f"checkpoint {path}: tensor {name} has non-finite values")
+        elif value.dtype != ref.dtype:
+            raise ValueError(f"checkpoint {path}: tensor {name} is {value.dtype}, not {ref.dtype}")
+        state[name] = value
+    if not torch.allclose(state["mean"], torch.tensor(config["mean"]), atol=1e-3) or not (
+        torch.allclose(state["std"], torch.tensor(config["std"]), atol=1e-3)
+    ):
+        raise ValueError(f"checkpoint {path}: stored normalisation differs from config.json")
+    model.load_state_dict(state)
+    model.to(device).eval()
+    return model, config
+
+
+def flatten_optimizer(optimizer: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict]:
+    """Optimizer state -> (named tensors for safetensors, JSON-able rest).
+
+    Tensors are named ``state.<param index>.<key>``; non-tensor values and the param groups go
+    into the JSON part.
+    """
+    sd = optimizer.state_dict()
+    tensors: dict[str, torch.Tensor] = {}
+    scalars: dict[str, dict[str, Any]] = {}
+    for index, entry in sd["state"].items():
+        for key, value in entry.items():
+            if torch.is_tensor(value):
+                tensors[f"state.{index}.{key}"] = value.detach().to("cpu").contiguous()
+            else:
+                scalars.setdefault(str(index), {})[key] = value
+    return tensors, {"param_groups": sd["param_groups"], "scalars": scalars}
+
+
+def unflatten_optimizer(tensors: dict[str, torch.Tensor], meta: dict) -> dict[str, Any]:
+    """Inverse of `flatten_optimizer`: a state dict for `optimizer.load_state_dict`."""
+    state: dict[int, dict[str, Any]] = {}
+    for name, value in tensors.items():
+        prefix, index, key = name.split(".", 2)
+        if prefix != "state":
+            raise ValueError(f"optimizer tensor name {name!r} is not state.<index>.<key>")
+        state.setdefault(int(index), {})[key] = value
+    for index, entry in meta.get("scalars", {}).items():
+        state.setdefault(int(index), {}).update(entry)
+    return {"state": state, "param_groups": meta["param_groups"]}

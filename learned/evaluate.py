@@ -1,0 +1,214 @@
+"""`rgb2dmp evaluate`: path RMSE of a checkpoint on dataset splits (the paper's Table I).
+
+For every path, RMSE = sqrt(mean over the 50 points of the squared Euclidean distance) between
+the predicted and the demonstrated path, in pixels of the 640 x 480 image. Per split the mean
+and the (population) standard deviation over the paths are reported.
+
+Protocols:
+  * raw: every sample once, centre-cropped and resized, no augmentation.
+  * ``--augment-copies N --seed S``: every sample as N copies drawn with the default
+    augmentation (`rgb2dmp.learned.augment.AugmentationConfig()`), RMSE over all copies; the
+    paper's dev and test sets were N = 100 such copies of each sample. The raw figure is
+    reported beside it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+from typing import Any
+
+import cv2
+import numpy as np
+import torch
+
+from rgb2dmp.learned.checkpoint import load_checkpoint
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset
+from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.train import path_rmse_px, resolve_device
+
+__all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
+
+EVAL_POINTS = 50
+_DEMO_COLOR = (40, 200, 40)  # RGB
+_PRED_COLOR = (230, 40, 40)
+
+
+@torch.no_grad()
+def _split_rmse(model, dataset: DemoDataset, decoder, device, batch_size: int, workers: int):
+    loader = torch.utils.data.DataLoader(
+        dataset, batch_size=batch_size, shuffle=False, num_workers=workers
+    )
+    rmses, preds = [], []
+    for batch in loader:
+        pred = decoder(model(batch["image"].to(device))).cpu()
+        rmses.append(path_rmse_px(pred[:, :2], batch["path"][:, :2]))
+        preds.append(pred)
+    return torch.cat(rmses).numpy(), torch.cat(preds).numpy()
+
+
+def _draw_overlay(image: np.ndarray, demo_norm: np.ndarray, pred_norm: np.ndarray) -> np.ndarray:
+    """RGB image with the demo (green) and predicted (red) paths, normalised (2, N) each."""
+    h, w = image.shape[:2]
+    out = image.copy()
+    for path, color in ((demo_norm, _DEMO_COLOR), (pred_norm, _PRED_COLOR)):
+        pts = np.round(path[:2].T * [w, h]).astype(np.int32).reshape(-1, 1, 2)
+        cv2.polylines(out, [pts], isClosed=False, color=color, thickness=2, lineType=cv2.LINE_AA)
+        cv2.circle(out, tuple(int(v) for v in pts[0, 0]), 5, color, -1, lineType=cv2.LINE_AA)
+    return out
+
+
+def _stats(rmse: np.ndarray) -> dict[str, Any]:
+    return {
+        "n": int(len(rmse)),
+        "rmse_mean_px": float(np.mean(rmse)),
+        "rmse_std_px": float(np.std(rmse)),
+    }
+
+
+def evaluate_checkpoint(
+    checkpoint: str | Path,
+    data: str | Path,
+    splits: list[str],
+    *,
+    augment_copies: int = 0,
+    seed: int = 0,
+    overlays: str | Path | None = None,
+    batch_size: int = 32,
+    workers: int = 0,
+    device: str = "cpu",
+    log=print,
+) -> dict[str, Any]:
+    """RMSE per split; see the module docstring.
+
+    Args:
+        checkpoint: checkpoint folder.
+        data: dataset directory.
+        splits: split names; those missing from `data` are skipped (and logged).
+        augment_copies: N > 0 evaluates N augmented copies per sample (raw reported beside).
+        seed: seed of the augmented copies.
+        overlays: folder for ``<split>/<sample>.png`` overlays of the raw predictions.
+        batch_size: images per forward pass.
+        workers: DataLoader workers.
+        device: "cpu", "cuda" or "auto".
+        log: where progress messages go.
+
+    Returns:
+        ``{"checkpoint", "data", "protocol", "augment_copies", "seed", "skipped",
+        "splits": {split: {"n", "rmse_mean_px", "rmse_std_px", "raw": {"n", "rmse_mean_px",
+        "rmse_std_px"}}}}``; without augmentation the top-level figures are the raw ones.
+    """
+    if augment_copies < 0:
+        raise ValueError(f"augment_copies must be >= 0; got {augment_copies}")
+    if not splits:
+        raise ValueError("splits must name at least one split")
+    dev = resolve_device(device)
+    model, config = load_checkpoint(checkpoint, device=dev)
+    if config["n_dofs"] != 2:
+        raise ValueError(
+            f"checkpoint: evaluation needs an xy checkpoint; n_dofs={config['n_dofs']}"
+        )
+    decoder = DmpDecoder(config["n_kernels"], EVAL_POINTS, config["kernel_width_factor"]).to(dev)
+    common = dict(
+        n_points=EVAL_POINTS, input_size=config["input_size"], grayscale=config["grayscale"]
+    )
+    result: dict[str, Any] = {
+        "checkpoint": str(checkpoint),
+        "data": str(data),
+        "protocol": f"{augment_copies} augmented copies" if augment_copies else "raw",
+        "augment_copies": int(augment_copies),
+        "seed": int(seed),
+        "skipped": [],
+        "splits": {},
+    }
+    for split in splits:
+        if not (Path(data) / split).is_dir():
+            log(f"split {split!r} is not in {data}: skipped")
+            result["skipped"].append(split)
+            continue
+        raw_set = DemoDataset(data, split, augmentation=None, **common)
+        raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
+        entry = dict(_stats(raw), raw=_stats(raw))
+        if augment_copies:
+            from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
+
+            aug_set = DemoDataset(
+                data,
+                split,
+                augmentation=Augmentation(AugmentationConfig()),
+                copies=augment_copies,
+                seed=seed,
+                **common,
+            )
+            aug_set.set_epoch(0)
+            aug, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
+            entry.update(_stats(aug))
+        result["splits"][split] = entry
+        log(
+            f"{split}: {entry['rmse_mean_px']:.2f} ± {entry['rmse_std_px']:.2f} px "
+            f"(n={entry['n']}; raw {entry['raw']['rmse_mean_px']:.2f} ± "
+            f"{entry['raw']['rmse_std_px']:.2f} px)"
+        )
+        if overlays is not None:
+            folder = Path(overlays) / split
+            folder.mkdir(parents=True, exist_ok=True)
+            for i, sample in enumerate(raw_set.samples):
+                demo = raw_set[i]["path"].numpy()
+                image = _draw_overlay(sample.image, demo, raw_pred[i])
+                name = sample.name.split("/")[-1]
+                cv2.imwrite(str(folder / f"{name}.png"), cv2.cvtColor(image, cv2.COLOR_RGB2BGR))
+    return result
+
+
+def format_table(result: dict[str, Any]) -> str:
+    """A table like the paper's: one row per split, RMSE mean ± std in px."""
+    protocol = result["protocol"]
+    head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<34}{'raw RMSE [px]':<20}"
+    lines = [head, "-" * len(head)]
+    for split, e in result["splits"].items():
+        lines.append(
+            f"{split:<8}{e['n']:>6}  {e['rmse_mean_px']:>7.2f} ± {e['rmse_std_px']:<24.2f}"
+            f"{e['raw']['rmse_mean_px']:>7.2f} ± {e['raw']['rmse_std_px']:.2f}"
+        )
+    for split in result["skipped"]:
+        lines.append(f"{split:<8}  (not in the dataset: skipped)")
+    h, w = IMAGE_SIZE_HW
+    lines.append(f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image.")
+    return "\n".join(lines)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--checkpoint", required=True, help="checkpoint folder")
+    parser.add_argument("--data", required=True, help="dataset directory")
+    parser.add_argument("--splits", default="train,dev,test", help="comma-separated split names")
+    parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
+    parser.add_argument("--overlays", default=None, help="folder for prediction-vs-demo PNGs")
+    parser.add_argument(
+        "--augment-copies", type=int, default=0, help="augmented copies per sample (paper: 100)"
+    )
+    parser.add_argument("--seed", type=int, default=0, help="seed of the augmented copies")
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--workers", type=int, default=0)
+    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default="cpu")
+
+
+def main(args: argparse.Namespace) -> int:
+    torch.set_num_threads(args.threads)
+    splits = [s.strip() for s in args.splits.split(",") if s.strip()]
+    result = evaluate_checkpoint(
+        args.checkpoint,
+        args.data,
+        splits,
+        augment_copies=args.augment_copies,
+        seed=args.seed,
+        overlays=args.overlays,
+        batch_size=args.batch_size,
+        workers=args.workers,
+        device=args.device,
+    )
+    print(format_table(result))
+    if args.json:
+        print(json.dumps(result))
+    return 0

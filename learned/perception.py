@@ -1,0 +1,200 @@
+"""The Resnet-DMP perception LeafSystem: camera image -> DMP weights and image-plane path.
+
+Ports:
+  * input ``color_image``: `ImageRgba8U` of any size; centre-cropped by its short side and
+    resized to the checkpoint's input size, as in training.
+  * input ``mask`` (only for 4-channel checkpoints, RGB + mask): `ImageGrey8U` of the same size
+    as the colour image; nonzero pixels are the mask.
+  * output ``weights``: W', size n_dofs * K, row-major (row 0 x, row 1 y, [row 2 yaw / 2 pi]),
+    in normalised coordinates of the input image (x / width, y / height).
+  * output ``path_xy``: the decoded path, size 2 * N, row-major: N x values then N y values,
+    normalised as the weights.
+
+The network predicts paths normalised by the training image size (640 x 480) under the same
+centre crop. For an input of another size the crop differs, so the prediction is mapped through
+training crop -> network input -> input crop^-1. That map is a per-axis scale and offset, and
+the DMP kernels sum to one, so it applies to the weights exactly as to the path.
+
+The network runs at most once per distinct image: the outputs depend only on a cache entry
+whose prerequisites are the input ports, and that entry also remembers the last image's bytes,
+so a camera re-publishing the same image each step costs a byte comparison, not a forward pass.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
+
+from rgb2dmp.learned.checkpoint import load_checkpoint
+from rgb2dmp.learned.preprocess import (
+    apply_to_points,
+    center_crop_resize,
+    center_crop_resize_matrix,
+)
+from rgb2dmp.system.dmp import kernel_matrix
+
+__all__ = ["ResnetDmpPerception", "network_input"]
+
+
+def network_input(rgb: np.ndarray, config: dict, mask: np.ndarray | None = None) -> torch.Tensor:
+    """The network's input tensor for one image, exactly as in training.
+
+    Args:
+        rgb: RGB image, uint8, shape (H, W, 3).
+        config: checkpoint config (input_size, in_channels, grayscale).
+        mask: uint8 mask, shape (H, W), for 4-channel checkpoints (nonzero = mask).
+
+    Returns:
+        uint8 tensor, shape (1, C, S, S).
+    """
+    size = config["input_size"]
+    if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8:
+        raise ValueError(f"rgb must be uint8 with shape (H, W, 3); got {rgb.dtype} {rgb.shape}")
+    image = center_crop_resize(np.ascontiguousarray(rgb), size)
+    if config["grayscale"]:
+        image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
+    if config["in_channels"] == 4:
+        if mask is None or mask.shape != rgb.shape[:2]:
+            shape = None if mask is None else mask.shape
+            raise ValueError(f"mask must have shape {rgb.shape[:2]}; got {shape}")
+        m = np.where(mask > 0, 255, 0).astype(np.uint8)[:, :, None]
+        m = center_crop_resize(m, size).reshape(size, size, 1)
+        image = np.concatenate([image, m], axis=2)
+    return torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))).unsqueeze(0)
+
+
+def _axis_affine(config: dict, height: int, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """(scale, offset), shape (2,) each: training-normalised xy -> input-normalised xy."""
+    size = config["input_size"]
+    h_ref, w_ref = config["image_size_hw"]
+    ref = center_crop_resize_matrix(h_ref, w_ref, size)
+    inp = np.linalg.inv(center_crop_resize_matrix(height, width, size))
+    corners = np.array([[0.0, 0.0], [1.0, 1.0]])
+    px = apply_to_points(inp @ ref, corners * [w_ref, h_ref]) / [width, height]
+    return px[1] - px[0], px[0]
+
+
+class ResnetDmpPerception(LeafSystem):
+    """Perception LeafSystem around a Resnet-DMP (or VIMEDNet) checkpoint.
+
+    Args:
+        model: the network (eval mode), e.g. from `load_checkpoint`.
+        config: its checkpoint config.
+        n_points: N, points of the ``path_xy`` output (phases equally spaced on [0, 1]).
+        threads: torch CPU threads for the forward pass (None: leave torch's setting).
+
+    Attributes:
+        num_network_evaluations: how many forward passes ran (for tests and benchmarks).
+    """
+
+    def __init__(self, model: torch.nn.Module, config: dict, *, n_points: int = 50, threads=None):
+        super().__init__()
+        if int(n_points) != n_points or n_points < 2:
+            raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
+        if config["n_dofs"] < 2:
+            raise ValueError(f"config n_dofs must be >= 2; got {config['n_dofs']}")
+        self._model = model.eval()
+        self._config = dict(config)
+        self._threads = threads
+        self._n_dofs = config["n_dofs"]
+        self._n_kernels = config["n_kernels"]
+        self._n_points = int(n_points)
+        self._phi = kernel_matrix(
+            np.linspace(0.0, 1.0, self._n_points), self._n_kernels, config["kernel_width_factor"]
+        )
+        self._device = next(model.parameters()).device
+        self.num_network_evaluations = 0
+        self._last_key: tuple | None = None
+        self._last_weights: np.ndarray | None = None
+
+        self._color_port = self.DeclareAbstractInputPort(
+            "color_image", AbstractValue.Make(ImageRgba8U())
+        )
+        tickets = {self.input_port_ticket(self._color_port.get_index())}
+        self._mask_port = None
+        if config["in_channels"] == 4:
+            self._mask_port = self.DeclareAbstractInputPort(
+                "mask", AbstractValue.Make(ImageGrey8U())
+            )
+            tickets.add(self.input_port_ticket(self._mask_port.get_index()))
+        self._cache = self.DeclareCacheEntry(
+            "network weights W' (input-image normalised)",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(np.zeros((self._n_dofs, self._n_kernels))),
+                calc=self._CalcNetwork,
+            ),
+            prerequisites_of_calc=tickets,
+        )
+        self.DeclareVectorOutputPort(
+            "weights",
+            BasicVector(self._n_dofs * self._n_kernels),
+            self._CalcWeights,
+            prerequisites_of_calc={self._cache.ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "path_xy",
+            BasicVector(2 * self._n_points),
+            self._CalcPath,
+            prerequisites_of_calc={self._cache.ticket()},
+        )
+
+    @classmethod
+    def FromCheckpoint(cls, folder: str | Path, **kwargs) -> ResnetDmpPerception:
+        """Builds the system from a checkpoint folder (see `load_checkpoint`)."""
+        model, config = load_checkpoint(folder)
+        return cls(model, config, **kwargs)
+
+    @property
+    def config(self) -> dict:
+        """The checkpoint config."""
+        return dict(self._config)
+
+    def get_color_image_input_port(self):
+        return self._color_port
+
+    def get_mask_input_port(self):
+        if self._mask_port is None:
+            raise ValueError("this checkpoint takes no mask (in_channels != 4)")
+        return self._mask_port
+
+    def Predict(self, rgb: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
+        """Weights W' for one RGB image, in its normalised coordinates, shape (n_dofs, K)."""
+        x = network_input(rgb, self._config, mask).to(self._device)
+        if self._threads is not None:
+            torch.set_num_threads(self._threads)
+        with torch.no_grad():
+            w = self._model(x)[0].cpu().numpy().astype(float)
+        self.num_network_evaluations += 1
+        scale, offset = _axis_affine(self._config, rgb.shape[0], rgb.shape[1])
+        w[:2] = w[:2] * scale[:, None] + offset[:, None]
+        return w
+
+    def _CalcNetwork(self, context, value) -> None:
+        image = self._color_port.Eval(context)
+        rgba = np.asarray(image.data)
+        if rgba.size == 0:
+            raise ValueError("color_image is empty (0 x 0); connect or fix a camera image")
+        rgb = rgba[:, :, :3]
+        mask = None
+        if self._mask_port is not None:
+            m = self._mask_port.Eval(context)
+            mask = np.asarray(m.data)[:, :, 0]
+        key = (rgb.shape, rgb.tobytes(), None if mask is None else mask.tobytes())
+        if key != self._last_key:
+            self._last_weights = self.Predict(rgb, mask)
+            self._last_key = key
+        value.set_value(self._last_weights.copy())
+
+    def _CalcWeights(self, context, output) -> None:
+        w = self._cache.Eval(context)
+        output.SetFromVector(np.asarray(w).reshape(-1))
+
+    def _CalcPath(self, context, output) -> None:
+        w = np.asarray(self._cache.Eval(context))
+        output.SetFromVector((w[:2] @ self._phi).reshape(-1))

@@ -1,0 +1,556 @@
+"""`rgb2dmp train`: trains Resnet-DMP or VIMEDNet on a demo dataset (the paper's Section III).
+
+Adam, learning rate halved every `lr_halve_every` epochs, batch 32, online augmentation
+(`rgb2dmp.learned.augment`), smooth-L1 loss between the decoded predicted path and the
+demonstrated path (both normalised: x / 640, y / 480; yaw / 2 pi for a third DoF), the model of
+lowest dev loss kept. An "epoch" is one pass over the `copies` augmented copies of every
+training sample (the paper: 100 copies, 150 epochs).
+
+Outputs in ``--out``:
+  * ``model.safetensors`` + ``config.json``: the best model so far (`rgb2dmp.learned.checkpoint`).
+  * ``losses.csv`` and ``losses.png``: per-epoch train and dev losses (and dev RMSE in px).
+  * ``last/``: the resume state after the last finished epoch (model, optimizer flattened into
+    safetensors, ``state.json``); running the same command again continues from it.
+
+The dev loss is measured on a fixed set: `dev_copies` augmented copies of every dev sample
+drawn once with the default augmentation (the paper's dev protocol) plus the raw samples;
+the best model is chosen on the augmented copies, or on the raw samples with dev_copies = 0.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import platform
+import shlex
+import sys
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from safetensors.torch import load_file, save_file
+from torch.nn import functional as F  # noqa: N812 (torch's convention)
+
+from rgb2dmp.learned.checkpoint import (
+    ARCHITECTURES,
+    build_model,
+    flatten_optimizer,
+    load_config,
+    model_config,
+    save_checkpoint,
+    unflatten_optimizer,
+)
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash
+from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.system.dmp import fit_weights
+
+__all__ = [
+    "TrainConfig",
+    "add_arguments",
+    "dmp_loss",
+    "main",
+    "path_rmse_px",
+    "train",
+]
+
+LAST_DIR = "last"
+STATE_FILE = "state.json"
+OPTIMIZER_FILE = "optimizer.safetensors"
+CSV_FILE = "losses.csv"
+PLOT_FILE = "losses.png"
+CSV_COLUMNS = (
+    "epoch",
+    "lr",
+    "train_loss",
+    "dev_loss",
+    "dev_raw_loss",
+    "dev_rmse_px",
+    "dev_raw_rmse_px",
+    "epoch_time_s",
+    "wall_time_s",
+)
+# Fields that may change between a run and its resumption; all others must match.
+_RESUMABLE_CHANGES = {
+    "epochs",
+    "max_minutes",
+    "workers",
+    "device",
+    "threads",
+    "progress",
+    "resume",
+}
+
+
+@dataclass
+class TrainConfig:
+    """Training settings (the CLI flags).
+
+    Attributes:
+        model: "resnet18_dmp" or "vimednet".
+        data: dataset directory with ``train`` and ``dev`` splits.
+        out: checkpoint folder (created).
+        epochs: passes over the augmented training copies (paper 150).
+        batch_size: images per step (paper 32).
+        lr: initial Adam learning rate (paper 1e-3).
+        lr_halve_every: epochs between halvings of the learning rate (paper 40).
+        input_size: network input side, px (default 224 for resnet18_dmp, 256 for vimednet).
+        copies: augmented copies of each training sample per epoch.
+        dev_copies: augmented copies of each dev sample in the fixed dev set.
+        n_kernels: K.
+        n_points: N, path points compared by the loss.
+        seed: seed of initialisation, shuffling and augmentation.
+        workers: DataLoader worker processes (0: load in the main process).
+        device: "cpu", "cuda" or "auto" (CUDA when present).
+        threads: torch CPU threads.
+        max_minutes: stop after the epoch that would overrun this wall time (all runs of this
+            out folder together); None for no limit.
+        channels_last: channels-last memory layout (faster on CPU).
+        smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
+        storage_dtype: "float32" or "float16" for the best model's tensors.
+        progress: show a tqdm progress bar.
+        resume: continue from ``out/last/`` when it exists (else start over).
+    """
+
+    model: str = "resnet18_dmp"
+    data: str = ""
+    out: str = ""
+    epochs: int = 150
+    batch_size: int = 32
+    lr: float = 1e-3
+    lr_halve_every: int = 40
+    input_size: int | None = None
+    copies: int = 100
+    dev_copies: int = 4
+    n_kernels: int = 10
+    n_points: int = 50
+    seed: int = 0
+    workers: int = 0
+    device: str = "cpu"
+    threads: int = 2
+    max_minutes: float | None = None
+    channels_last: bool = True
+    smooth_l1_beta: float = 1.0
+    storage_dtype: str = "float32"
+    progress: bool = True
+    resume: bool = True
+
+    def __post_init__(self):
+        if self.model not in ARCHITECTURES:
+            raise ValueError(f"model must be one of {sorted(ARCHITECTURES)}; got {self.model!r}")
+        if self.input_size is None:
+            self.input_size = 256 if self.model == "vimednet" else 224
+        for name in ("epochs", "batch_size", "lr_halve_every", "input_size", "copies", "threads"):
+            if int(getattr(self, name)) < 1:
+                raise ValueError(f"{name} must be >= 1; got {getattr(self, name)}")
+        if self.dev_copies < 0 or self.workers < 0:
+            raise ValueError("dev_copies and workers must be >= 0")
+        if not self.lr > 0:
+            raise ValueError(f"lr must be > 0; got {self.lr}")
+        if self.device not in ("cpu", "cuda", "auto"):
+            raise ValueError(f"device must be cpu, cuda or auto; got {self.device!r}")
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise ValueError(f"max_minutes must be > 0; got {self.max_minutes}")
+        if not self.data or not self.out:
+            raise ValueError("data and out must be given")
+
+
+def dmp_loss(
+    pred_weights: torch.Tensor, path: torch.Tensor, decoder: DmpDecoder, beta: float = 1.0
+) -> torch.Tensor:
+    """Smooth-L1 between the decoded prediction and the demo, both (B, n, N), normalised."""
+    return F.smooth_l1_loss(decoder(pred_weights), path, beta=beta)
+
+
+def path_rmse_px(
+    pred: torch.Tensor, path: torch.Tensor, image_size_hw: tuple[int, int] = IMAGE_SIZE_HW
+) -> torch.Tensor:
+    """Per-path RMSE in pixels: sqrt(mean over points of the squared xy distance).
+
+    Args:
+        pred: predicted paths, shape (B, n >= 2, N), normalised (x / width, y / height).
+        path: demonstrated paths, same shape.
+        image_size_hw: (height, width) in px.
+
+    Returns:
+        Tensor, shape (B,), px.
+    """
+    h, w = image_size_hw
+    scale = torch.tensor([w, h], dtype=pred.dtype, device=pred.device).view(1, 2, 1)
+    d = (pred[:, :2] - path[:, :2]) * scale
+    return d.square().sum(dim=1).mean(dim=1).sqrt()
+
+
+def resolve_device(device: str) -> torch.device:
+    """ "auto" -> CUDA when available, else CPU; "cuda" without CUDA raises."""
+    if device == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if device == "cuda" and not torch.cuda.is_available():
+        raise ValueError("device 'cuda' was asked for but torch sees no CUDA device")
+    return torch.device(device)
+
+
+def _describe_device(device: torch.device, threads: int) -> str:
+    if device.type == "cuda":
+        return f"cuda ({torch.cuda.get_device_name(device)})"
+    cpu = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"cpu ({cpu}, {threads} torch threads)"
+
+
+def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
+    """Mean least-squares DMP weights of the raw training paths, shape (2, n_kernels)."""
+    w = [fit_weights(s.path_normalized.T, n_kernels) for s in dataset.samples]
+    return np.mean(w, axis=0)
+
+
+def _default_augmentation():
+    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
+
+    return Augmentation(AugmentationConfig())
+
+
+def _stack(dataset: DemoDataset) -> tuple[torch.Tensor, torch.Tensor]:
+    items = [dataset[i] for i in range(len(dataset))]
+    return torch.stack([it["image"] for it in items]), torch.stack([it["path"] for it in items])
+
+
+@torch.no_grad()
+def _evaluate(model, images, paths, decoder, beta, device, batch_size=64):
+    model.eval()
+    losses, rmses = [], []
+    for i in range(0, len(images), batch_size):
+        x = images[i : i + batch_size].to(device)
+        y = paths[i : i + batch_size].to(device)
+        pred = decoder(model(x))
+        losses.append(F.smooth_l1_loss(pred, y, beta=beta, reduction="none").mean(dim=(1, 2)))
+        rmses.append(path_rmse_px(pred, y))
+    return float(torch.cat(losses).mean()), float(torch.cat(rmses).mean())
+
+
+def _lr_at(cfg: TrainConfig, epoch: int) -> float:
+    return cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
+
+
+def _write_history(out: Path, history: list[dict]) -> None:
+    with open(out / CSV_FILE, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
+        writer.writeheader()
+        for row in history:
+            writer.writerow({k: row[k] for k in CSV_COLUMNS})
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    epochs = [r["epoch"] + 1 for r in history]
+    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
+    ax0.plot(epochs, [r["train_loss"] for r in history], label="train")
+    ax0.plot(epochs, [r["dev_loss"] for r in history], label="dev")
+    ax0.set_yscale("log")
+    ax0.set_xlabel("epoch")
+    ax0.set_ylabel("smooth-L1 loss (normalised path)")
+    ax0.legend()
+    ax1.plot(epochs, [r["dev_rmse_px"] for r in history], label="dev (augmented)")
+    ax1.plot(epochs, [r["dev_raw_rmse_px"] for r in history], label="dev (raw)")
+    ax1.set_xlabel("epoch")
+    ax1.set_ylabel("path RMSE [px, 640x480]")
+    ax1.legend()
+    fig.tight_layout()
+    fig.savefig(out / PLOT_FILE, dpi=100)
+    plt.close(fig)
+
+
+def _save_resume(out: Path, model, optimizer, config: dict, state: dict) -> None:
+    last = out / LAST_DIR
+    save_checkpoint(last, model, config)
+    tensors, meta = flatten_optimizer(optimizer)
+    save_file(tensors, str(last / (OPTIMIZER_FILE + ".tmp")))
+    (last / (OPTIMIZER_FILE + ".tmp")).replace(last / OPTIMIZER_FILE)
+    state = dict(state, optimizer=meta)
+    (last / (STATE_FILE + ".tmp")).write_text(json.dumps(state, indent=1) + "\n")
+    (last / (STATE_FILE + ".tmp")).replace(last / STATE_FILE)
+
+
+def _load_resume(out: Path, cfg: TrainConfig, model, optimizer) -> dict | None:
+    last = out / LAST_DIR
+    if not (last / STATE_FILE).is_file():
+        return None
+    try:
+        state = json.loads((last / STATE_FILE).read_text())
+    except json.JSONDecodeError as e:
+        raise ValueError(f"out: resume state {last / STATE_FILE} is corrupt ({e})") from e
+    old = state.get("train_config", {})
+    diff = {
+        f.name: (old.get(f.name), getattr(cfg, f.name))
+        for f in fields(cfg)
+        if f.name not in _RESUMABLE_CHANGES and old.get(f.name) != getattr(cfg, f.name)
+    }
+    if diff:
+        raise ValueError(
+            f"out: {out} holds a run with other settings {diff} (old, new); "
+            "use another --out or --no-resume"
+        )
+    from rgb2dmp.learned.checkpoint import load_checkpoint
+
+    loaded, _ = load_checkpoint(last)
+    model.load_state_dict(loaded.state_dict())
+    tensors = load_file(str(last / OPTIMIZER_FILE))
+    optimizer.load_state_dict(unflatten_optimizer(tensors, state["optimizer"]))
+    return state
+
+
+def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
+    """Runs (or resumes) a training run; see the module docstring.
+
+    Args:
+        cfg: the settings.
+        command: the exact command line, recorded in the checkpoint.
+
+    Returns:
+        Summary: best_epoch, best_dev_loss, epochs_done, wall_time_s, history (list of rows).
+    """
+    from tqdm import tqdm
+
+    torch.set_num_threads(cfg.threads)
+    device = resolve_device(cfg.device)
+    torch.manual_seed(cfg.seed)
+    np.random.seed(cfg.seed)
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    grayscale = cfg.model == "vimednet"
+    augmentation = _default_augmentation()
+    common = dict(n_points=cfg.n_points, input_size=cfg.input_size, grayscale=grayscale)
+    train_set = DemoDataset(
+        cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
+    )
+    dev_raw = DemoDataset(cfg.data, "dev", augmentation=None, **common)
+    dev_images, dev_paths = _stack(dev_raw)
+    if cfg.dev_copies > 0:
+        dev_aug = DemoDataset(
+            cfg.data,
+            "dev",
+            augmentation=augmentation,
+            copies=cfg.dev_copies,
+            seed=cfg.seed + 1,
+            **common,
+        )
+        dev_aug_images, dev_aug_paths = _stack(dev_aug)
+    else:
+        dev_aug_images, dev_aug_paths = dev_images, dev_paths
+
+    arch = model_config(
+        cfg.model,
+        n_kernels=cfg.n_kernels,
+        input_size=cfg.input_size,
+        n_points=cfg.n_points,
+        image_size_hw=IMAGE_SIZE_HW,
+    )
+    model = build_model(arch)
+    # Start the head at the mean demo: the first epochs then learn the image, not the offset.
+    model.set_output_bias(torch.as_tensor(mean_demo_weights(train_set, cfg.n_kernels)))
+    model.to(device)
+    if cfg.channels_last:
+        model.use_channels_last()
+    decoder = DmpDecoder(cfg.n_kernels, cfg.n_points).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    provenance = {
+        "command": command,
+        "data_hash": dataset_hash(cfg.data, ["train", "dev"]),
+        "device": _describe_device(device, cfg.threads),
+        "torch_version": torch.__version__,
+        "train_config": asdict(cfg),
+    }
+
+    state = _load_resume(out, cfg, model, optimizer) if cfg.resume else None
+    if state is None:
+        start_epoch, best, best_epoch, history, wall0 = 0, math.inf, -1, [], 0.0
+    else:
+        start_epoch = state["epoch"] + 1
+        best, best_epoch = state["best_dev_loss"], state["best_epoch"]
+        history, wall0 = state["history"], state["wall_time_s"]
+        print(f"resuming {out} after epoch {start_epoch} (best dev loss {best:.3g})")
+    t_start = time.perf_counter()
+
+    def wall() -> float:
+        return wall0 + time.perf_counter() - t_start
+
+    for epoch in range(start_epoch, cfg.epochs):
+        if cfg.max_minutes is not None and history:
+            per_epoch = history[-1]["epoch_time_s"]
+            if wall() + per_epoch > 60.0 * cfg.max_minutes:
+                print(f"stopping before epoch {epoch + 1}: --max-minutes {cfg.max_minutes} reached")
+                break
+        t_epoch = time.perf_counter()
+        lr = _lr_at(cfg, epoch)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+        train_set.set_epoch(epoch)
+        generator = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
+        loader = torch.utils.data.DataLoader(
+            train_set,
+            batch_size=cfg.batch_size,
+            shuffle=True,
+            generator=generator,
+            num_workers=cfg.workers,
+            drop_last=len(train_set) > cfg.batch_size,
+        )
+        model.train()
+        total, count = 0.0, 0
+        bar = tqdm(
+            loader,
+            desc=f"epoch {epoch + 1}/{cfg.epochs}",
+            leave=False,
+            disable=not cfg.progress,
+            file=sys.stderr,
+        )
+        for batch in bar:
+            x = batch["image"].to(device, non_blocking=True)
+            y = batch["path"].to(device, non_blocking=True)
+            loss = dmp_loss(model(x), y, decoder, cfg.smooth_l1_beta)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+            total += loss.item() * len(x)
+            count += len(x)
+            bar.set_postfix(loss=f"{total / count:.3g}")
+        bar.close()
+        dev_loss, dev_rmse = _evaluate(
+            model, dev_aug_images, dev_aug_paths, decoder, cfg.smooth_l1_beta, device
+        )
+        dev_raw_loss, dev_raw_rmse = _evaluate(
+            model, dev_images, dev_paths, decoder, cfg.smooth_l1_beta, device
+        )
+        row = {
+            "epoch": epoch,
+            "lr": lr,
+            "train_loss": total / max(count, 1),
+            "dev_loss": dev_loss,
+            "dev_raw_loss": dev_raw_loss,
+            "dev_rmse_px": dev_rmse,
+            "dev_raw_rmse_px": dev_raw_rmse,
+            "epoch_time_s": time.perf_counter() - t_epoch,
+        }
+        row["wall_time_s"] = wall()
+        history.append(row)
+        selected = dev_loss if cfg.dev_copies > 0 else dev_raw_loss
+        config = dict(arch, **provenance, epoch=epoch, wall_time_s=row["wall_time_s"])
+        if selected < best:
+            best, best_epoch = selected, epoch
+            save_checkpoint(
+                out, model, dict(config, best_dev_loss=best), storage_dtype=cfg.storage_dtype
+            )
+        _save_resume(
+            out,
+            model,
+            optimizer,
+            dict(config, best_dev_loss=best),
+            {
+                "epoch": epoch,
+                "best_dev_loss": best,
+                "best_epoch": best_epoch,
+                "history": history,
+                "wall_time_s": row["wall_time_s"],
+                "train_config": asdict(cfg),
+            },
+        )
+        _write_history(out, history)
+        print(
+            f"epoch {epoch + 1}/{cfg.epochs} lr {lr:.2e} train {row['train_loss']:.4g} "
+            f"dev {dev_loss:.4g} ({dev_rmse:.1f} px; raw {dev_raw_rmse:.1f} px) "
+            f"{row['epoch_time_s']:.0f} s{' *' if best_epoch == epoch else ''}",
+            flush=True,
+        )
+    return {
+        "best_epoch": best_epoch,
+        "best_dev_loss": best,
+        "epochs_done": len(history),
+        "wall_time_s": wall(),
+        "history": history,
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    d = TrainConfig
+    parser.add_argument("--model", required=True, choices=sorted(ARCHITECTURES))
+    parser.add_argument("--data", required=True, help="dataset directory (train/, dev/)")
+    parser.add_argument("--out", required=True, help="checkpoint folder")
+    parser.add_argument("--epochs", type=int, default=d.epochs)
+    parser.add_argument("--batch-size", type=int, default=d.batch_size)
+    parser.add_argument("--lr", type=float, default=d.lr)
+    parser.add_argument("--lr-halve-every", type=int, default=d.lr_halve_every)
+    parser.add_argument(
+        "--input-size", type=int, default=None, help="px (224 resnet18_dmp, 256 vimednet)"
+    )
+    parser.add_argument("--copies", type=int, default=d.copies, help="augmented copies / epoch")
+    parser.add_argument("--dev-copies", type=int, default=d.dev_copies)
+    parser.add_argument("--n-kernels", type=int, default=d.n_kernels)
+    parser.add_argument("--seed", type=int, default=d.seed)
+    parser.add_argument("--workers", type=int, default=d.workers)
+    parser.add_argument("--device", choices=("cpu", "cuda", "auto"), default=d.device)
+    parser.add_argument("--threads", type=int, default=d.threads, help="torch CPU threads")
+    parser.add_argument("--max-minutes", type=float, default=None)
+    parser.add_argument("--storage-dtype", choices=("float32", "float16"), default="float32")
+    parser.add_argument(
+        "--no-channels-last", action="store_true", help="keep the default memory layout"
+    )
+    parser.add_argument("--no-resume", action="store_true", help="start over in --out")
+    parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The ``rgb2dmp train`` command with every flag spelled out (reproduces the run)."""
+    parts = ["rgb2dmp", "train"]
+    for key, value in vars(args).items():
+        flag = "--" + key.replace("_", "-")
+        if value is None or value is False:
+            continue
+        parts += [flag] if value is True else [flag, str(value)]
+    return shlex.join(parts)
+
+
+def main(args: argparse.Namespace) -> int:
+    cfg = TrainConfig(
+        model=args.model,
+        data=str(args.data),
+        out=str(args.out),
+        epochs=args.epochs,
+        batch_size=args.batch_size,
+        lr=args.lr,
+        lr_halve_every=args.lr_halve_every,
+        input_size=args.input_size,
+        copies=args.copies,
+        dev_copies=args.dev_copies,
+        n_kernels=args.n_kernels,
+        seed=args.seed,
+        workers=args.workers,
+        device=args.device,
+        threads=args.threads,
+        max_minutes=args.max_minutes,
+        channels_last=not args.no_channels_last,
+        storage_dtype=args.storage_dtype,
+        progress=not args.no_progress,
+        resume=not args.no_resume,
+    )
+    command = command_line(args)
+    summary = train(cfg, command=command)
+    try:
+        config = load_config(cfg.out)
+        print(
+            f"best dev loss {summary['best_dev_loss']:.4g} at epoch {summary['best_epoch'] + 1}; "
+            f"checkpoint {cfg.out} (epoch {config['epoch'] + 1}); "
+            f"{summary['wall_time_s'] / 60:.1f} min"
+        )
+    except ValueError:
+        print("no checkpoint written (no epoch finished)")
+    return 0

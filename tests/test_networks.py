@@ -1,0 +1,94 @@
+"""Shapes and input handling of Resnet-DMP and VIMEDNet, the DMP loss and the RMSE metric."""
+
+import pytest
+import torch
+
+from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
+from rgb2dmp.learned.train import dmp_loss, path_rmse_px
+from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, VimedNet, vimednet
+
+
+def test_resnet_dmp_shapes_and_uint8_equals_float():
+    torch.manual_seed(0)
+    model = resnet18_dmp().eval()
+    assert isinstance(model, ResnetDmp)
+    x = torch.randint(0, 256, (2, 3, 48, 48), dtype=torch.uint8)
+    with torch.no_grad():
+        w_u8 = model(x)
+        w_float = model(x.float() / 255.0)
+    assert w_u8.shape == (2, 2, 10)
+    torch.testing.assert_close(w_u8, w_float)
+
+
+def test_resnet_dmp_mask_channel_and_yaw():
+    model = resnet18_dmp(n_dofs=3, n_kernels=8, in_channels=4).eval()
+    with torch.no_grad():
+        w = model(torch.rand(1, 4, 40, 40))
+    assert w.shape == (1, 3, 8)
+    with pytest.raises(ValueError, match="channels"):
+        model(torch.rand(1, 3, 40, 40))
+
+
+def test_resnet_dmp_channels_last_same_output():
+    torch.manual_seed(1)
+    model = resnet18_dmp().eval()
+    x = torch.randint(0, 256, (1, 3, 40, 40), dtype=torch.uint8)
+    with torch.no_grad():
+        ref = model(x)
+        fast = model.use_channels_last()(x)
+    torch.testing.assert_close(ref, fast, atol=1e-4, rtol=1e-4)
+
+
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"n_dofs": 4}, "n_dofs"),
+        ({"in_channels": 2}, "in_channels"),
+        ({"n_kernels": 1}, "n_kernels"),
+    ],
+)
+def test_resnet_dmp_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        ResnetDmp(**kwargs)
+
+
+def test_set_output_bias_starts_at_the_given_weights():
+    model = resnet18_dmp(n_kernels=6)
+    target = torch.rand(2, 6)
+    model.set_output_bias(target)
+    torch.nn.init.zeros_(model.head.weight)
+    with torch.no_grad():
+        w = model.eval()(torch.zeros(1, 3, 32, 32, dtype=torch.uint8))
+    torch.testing.assert_close(w[0], target)
+    with pytest.raises(ValueError, match="shape"):
+        model.set_output_bias(torch.zeros(3, 6))
+
+
+def test_vimednet_shapes_gray_and_rgb():
+    torch.manual_seed(0)
+    model = vimednet().eval()
+    assert isinstance(model, VimedNet)
+    gray = torch.randint(0, 256, (2, 1, MIN_INPUT_SIZE, MIN_INPUT_SIZE), dtype=torch.uint8)
+    with torch.no_grad():
+        assert model(gray).shape == (2, 2, 10)
+        assert model(torch.rand(1, 3, 256, 256)).shape == (1, 2, 10)
+    with pytest.raises(ValueError, match=">= 240"):
+        model(torch.zeros(1, 1, 200, 200))
+    assert vimednet(n_dofs=3, n_kernels=5)(torch.zeros(1, 1, 240, 240)).shape == (1, 3, 5)
+
+
+def test_dmp_loss_is_zero_on_its_own_path_and_positive_elsewhere():
+    decoder = DmpDecoder(10, 50)
+    w = torch.rand(3, 2, 10)
+    path = decoder(w)
+    assert float(dmp_loss(w, path, decoder)) == 0.0
+    assert float(dmp_loss(w + 0.01, path, decoder)) > 0.0
+
+
+def test_path_rmse_px_in_pixels_of_640x480():
+    path = torch.rand(2, 2, 50)
+    shifted = path.clone()
+    shifted[:, 0] += 3.0 / 640.0  # 3 px in x
+    shifted[:, 1] += 4.0 / 480.0  # 4 px in y
+    torch.testing.assert_close(path_rmse_px(shifted, path), torch.full((2,), 5.0))

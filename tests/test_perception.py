@@ -1,0 +1,119 @@
+"""The perception LeafSystem in a Diagram: same weights as the network, once per new image."""
+
+import numpy as np
+import pytest
+import torch
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
+
+from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
+from rgb2dmp.learned.perception import ResnetDmpPerception, _axis_affine, network_input
+from rgb2dmp.system.dmp import kernel_matrix
+
+
+def _checkpoint(folder, **kwargs):
+    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32, **kwargs)
+    torch.manual_seed(0)
+    model = build_model(arch)
+    provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
+    return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
+
+
+def _rgba(rgb):
+    image = ImageRgba8U(rgb.shape[1], rgb.shape[0])
+    image.mutable_data[:, :, :3] = rgb
+    image.mutable_data[:, :, 3] = 255
+    return image
+
+
+def _picture(seed, height=480, width=640):
+    rng = np.random.default_rng(seed)
+    small = rng.integers(0, 256, (height // 40, width // 40, 3), dtype=np.uint8)
+    return np.kron(small, np.ones((40, 40, 1), np.uint8))
+
+
+@pytest.fixture(scope="module")
+def diagram(tmp_path_factory):
+    folder = _checkpoint(tmp_path_factory.mktemp("ckpt") / "rgb")
+    builder = DiagramBuilder()
+    perception = builder.AddNamedSystem("perception", ResnetDmpPerception.FromCheckpoint(folder))
+    builder.ExportInput(perception.get_input_port(0), "camera.rgb_image")
+    builder.ExportOutput(perception.GetOutputPort("weights"), "perception.weights")
+    builder.ExportOutput(perception.GetOutputPort("path_xy"), "perception.path_xy")
+    return builder.Build(), perception
+
+
+def test_diagram_outputs_the_networks_weights_and_path(diagram):
+    d, perception = diagram
+    context = d.CreateDefaultContext()
+    rgb = _picture(1)
+    d.GetInputPort("camera.rgb_image").FixValue(context, _rgba(rgb))
+    weights = d.GetOutputPort("perception.weights").Eval(context)
+    path = d.GetOutputPort("perception.path_xy").Eval(context)
+    model = perception._model
+    with torch.no_grad():
+        direct = model(network_input(rgb, perception.config))[0].numpy()
+    np.testing.assert_allclose(weights, direct.reshape(-1), atol=1e-6)
+    phi = kernel_matrix(np.linspace(0, 1, 50), 6)
+    np.testing.assert_allclose(path, (direct @ phi).reshape(-1), atol=1e-6)
+
+
+def test_network_runs_once_per_new_image(diagram):
+    d, perception = diagram
+    context = d.CreateDefaultContext()
+    port = d.GetInputPort("camera.rgb_image")
+    port.FixValue(context, _rgba(_picture(2)))
+    start = perception.num_network_evaluations
+    first = d.GetOutputPort("perception.weights").Eval(context).copy()
+    d.GetOutputPort("perception.path_xy").Eval(context)
+    d.GetOutputPort("perception.weights").Eval(context)
+    assert perception.num_network_evaluations == start + 1
+    port.FixValue(context, _rgba(_picture(2)))  # a new value with the same pixels
+    np.testing.assert_array_equal(d.GetOutputPort("perception.weights").Eval(context), first)
+    assert perception.num_network_evaluations == start + 1
+    port.FixValue(context, _rgba(_picture(3)))
+    d.GetOutputPort("perception.path_xy").Eval(context)
+    assert perception.num_network_evaluations == start + 2
+
+
+def test_any_image_size_maps_into_its_own_normalised_coordinates(diagram):
+    _, perception = diagram
+    config = perception.config
+    scale, offset = _axis_affine(config, 480, 640)
+    np.testing.assert_allclose(scale, [1, 1], atol=1e-12)
+    np.testing.assert_allclose(offset, [0, 0], atol=1e-12)
+    # A square image is the 480 x 480 centre crop itself: x in [80, 560] of 640 -> [0, 480].
+    scale, offset = _axis_affine(config, 480, 480)
+    np.testing.assert_allclose(scale, [640 / 480, 1], atol=1e-9)
+    np.testing.assert_allclose(offset, [-80 / 480, 0], atol=1e-9)
+    # The same scene at twice the resolution predicts the same normalised path.
+    rgb = _picture(4)
+    big = np.kron(rgb, np.ones((2, 2, 1), np.uint8))
+    np.testing.assert_allclose(perception.Predict(big), perception.Predict(rgb), atol=1e-3)
+
+
+def test_mask_input_for_four_channel_checkpoints(tmp_path):
+    system = ResnetDmpPerception.FromCheckpoint(_checkpoint(tmp_path / "mask", in_channels=4))
+    context = system.CreateDefaultContext()
+    rgb = _picture(5)
+    mask = ImageGrey8U(640, 480)
+    mask.mutable_data[200:300, 300:400, 0] = 255
+    system.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    system.get_mask_input_port().FixValue(context, mask)
+    with_mask = system.GetOutputPort("weights").Eval(context).copy()
+    mask.mutable_data[:] = 0
+    system.get_mask_input_port().FixValue(context, mask)
+    assert not np.allclose(system.GetOutputPort("weights").Eval(context), with_mask)
+    assert system.num_network_evaluations == 2
+
+
+def test_wrong_checkpoints_fail_clearly(tmp_path):
+    folder = _checkpoint(tmp_path / "bad")
+    (folder / "model.safetensors").write_bytes(b"garbage")
+    with pytest.raises(ValueError, match="not a readable safetensors"):
+        ResnetDmpPerception.FromCheckpoint(folder)
+    with pytest.raises(ValueError, match="does not exist"):
+        ResnetDmpPerception.FromCheckpoint(tmp_path / "missing")
+    rgb_only = _checkpoint(tmp_path / "rgb")
+    with pytest.raises(ValueError, match="takes no mask"):
+        ResnetDmpPerception.FromCheckpoint(rgb_only).get_mask_input_port()

@@ -1,0 +1,218 @@
+"""Training, checkpoints and evaluation on a tiny synthetic dataset (fast: 32 px inputs)."""
+
+import json
+
+import numpy as np
+import pytest
+import torch
+from safetensors.torch import load_file, save_file
+
+from rgb2dmp.diagrams import cli
+from rgb2dmp.learned.checkpoint import (
+    MODEL_FILE,
+    build_model,
+    load_checkpoint,
+    model_config,
+    save_checkpoint,
+)
+from rgb2dmp.learned.dataset import write_sample
+from rgb2dmp.learned.evaluate import evaluate_checkpoint
+from rgb2dmp.learned.train import TrainConfig, train
+
+H, W = 480, 640
+
+
+def _sample(rng):
+    """An image with a red disc and a path that starts at the disc and sweeps sideways."""
+    cx, cy = rng.uniform(200, 440), rng.uniform(120, 300)
+    image = np.full((H, W, 3), 235, np.uint8)
+    yy, xx = np.mgrid[0:H, 0:W]
+    image[(xx - cx) ** 2 + (yy - cy) ** 2 < 60**2] = (200, 30, 30)
+    s = np.linspace(0, 1, 100)
+    path = np.stack([cx + 120 * s, cy + 80 * np.sin(np.pi * s)], axis=1)
+    return image, path
+
+
+@pytest.fixture(scope="module")
+def data(tmp_path_factory):
+    root = tmp_path_factory.mktemp("synthetic")
+    rng = np.random.default_rng(0)
+    for split, n in (("train", 6), ("dev", 2)):
+        for i in range(n):
+            image, path = _sample(rng)
+            write_sample(root / split / f"single_{i:04d}", image, path, n_kernels=8)
+    return root
+
+
+def _config(data, out, **kwargs):
+    base = dict(
+        model="resnet18_dmp",
+        data=str(data),
+        out=str(out),
+        epochs=4,
+        batch_size=6,
+        lr=3e-3,
+        lr_halve_every=2,
+        input_size=32,
+        copies=3,
+        dev_copies=1,
+        progress=False,
+    )
+    base.update(kwargs)
+    return TrainConfig(**base)
+
+
+@pytest.fixture(scope="module")
+def trained(data, tmp_path_factory):
+    out = tmp_path_factory.mktemp("run")
+    summary = train(_config(data, out), command="test")
+    return out, summary
+
+
+def test_tiny_training_lowers_the_loss_and_writes_its_files(trained):
+    out, summary = trained
+    history = summary["history"]
+    assert len(history) == 4
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    assert [r["lr"] for r in history] == [3e-3, 3e-3, 1.5e-3, 1.5e-3]
+    for name in ("model.safetensors", "config.json", "losses.csv", "losses.png"):
+        assert (out / name).is_file()
+    for name in ("model.safetensors", "config.json", "optimizer.safetensors", "state.json"):
+        assert (out / "last" / name).is_file()
+    rows = (out / "losses.csv").read_text().splitlines()
+    assert rows[0].startswith("epoch,lr,train_loss,dev_loss") and len(rows) == 5
+
+
+def test_best_checkpoint_round_trips(trained, data):
+    out, summary = trained
+    model, config = load_checkpoint(out)
+    assert config["epoch"] == summary["best_epoch"]
+    assert config["best_dev_loss"] == pytest.approx(summary["best_dev_loss"])
+    assert config["command"] == "test" and len(config["data_hash"]) == 64
+    x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
+    save_checkpoint(out / "copy", model, config)
+    again, _ = load_checkpoint(out / "copy")
+    with torch.no_grad():
+        torch.testing.assert_close(again(x), model(x), rtol=0, atol=0)
+    half = save_checkpoint(out / "half", model, config, storage_dtype="float16")
+    small, _ = load_checkpoint(half)
+    with torch.no_grad():
+        torch.testing.assert_close(small(x), model(x), atol=2e-3, rtol=1e-2)
+
+
+def test_resume_continues_exactly(data, trained, tmp_path):
+    _, summary = trained
+    out = tmp_path / "resumed"
+    train(_config(data, out, epochs=2), command="test")
+    resumed = train(_config(data, out, epochs=4), command="test")
+    assert len(resumed["history"]) == 4
+    for a, b in zip(resumed["history"], summary["history"], strict=True):
+        assert a["train_loss"] == pytest.approx(b["train_loss"], rel=1e-4)
+    with pytest.raises(ValueError, match="other settings"):
+        train(_config(data, out, epochs=5, copies=2), command="test")
+
+
+def test_train_and_evaluate_commands(data, tmp_path, capsys):
+    out = tmp_path / "vimednet"
+    argv = ["train", "--model", "vimednet", "--data", str(data), "--out", str(out)]
+    argv += ["--epochs", "1", "--copies", "1", "--dev-copies", "0", "--input-size", "240"]
+    assert cli.main(argv + ["--batch-size", "3", "--no-progress"]) == 0
+    _, config = load_checkpoint(out)
+    assert config["architecture"] == "vimednet" and config["grayscale"]
+    assert config["command"].startswith("rgb2dmp train --model vimednet")
+    capsys.readouterr()
+    argv = ["evaluate", "--checkpoint", str(out), "--data", str(data)]
+    assert cli.main(argv + ["--splits", "train,dev,test", "--json"]) == 0
+    text = capsys.readouterr().out
+    result = json.loads(text.strip().splitlines()[-1])
+    assert "skipped" in text and result["skipped"] == ["test"]
+    assert result["splits"]["train"]["n"] == 6 and result["splits"]["dev"]["n"] == 2
+    assert result["splits"]["dev"]["rmse_mean_px"] > 0
+
+
+def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
+    out, _ = trained
+    result = evaluate_checkpoint(
+        out, data, ["dev"], augment_copies=3, seed=1, overlays=tmp_path / "ov", log=lambda _: None
+    )
+    dev = result["splits"]["dev"]
+    assert dev["n"] == 6 and dev["raw"]["n"] == 2
+    assert sorted(p.name for p in (tmp_path / "ov" / "dev").iterdir()) == [
+        "single_0000.png",
+        "single_0001.png",
+    ]
+    again = evaluate_checkpoint(out, data, ["dev"], augment_copies=3, seed=1, log=lambda _: None)
+    assert again["splits"]["dev"] == dev
+
+
+# --- checkpoints that must not load -------------------------------------------------------
+
+
+@pytest.fixture()
+def tiny_checkpoint(tmp_path):
+    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
+    config = dict(
+        arch,
+        command="test",
+        data_hash="0" * 64,
+        epoch=0,
+        best_dev_loss=None,
+        wall_time_s=0.0,
+        device="cpu",
+    )
+    return save_checkpoint(tmp_path / "ckpt", build_model(arch), config)
+
+
+def test_missing_folder_and_files(tiny_checkpoint, tmp_path):
+    with pytest.raises(ValueError, match="does not exist"):
+        load_checkpoint(tmp_path / "nowhere")
+    (tiny_checkpoint / MODEL_FILE).unlink()
+    with pytest.raises(ValueError, match="has no model.safetensors"):
+        load_checkpoint(tiny_checkpoint)
+
+
+def test_corrupt_safetensors(tiny_checkpoint):
+    path = tiny_checkpoint / MODEL_FILE
+    path.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(ValueError, match="not a readable safetensors"):
+        load_checkpoint(tiny_checkpoint)
+
+
+def test_corrupt_or_incomplete_config(tiny_checkpoint):
+    path = tiny_checkpoint / "config.json"
+    config = json.loads(path.read_text())
+    path.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_checkpoint(tiny_checkpoint)
+    path.write_text(json.dumps({k: v for k, v in config.items() if k != "input_size"}))
+    with pytest.raises(ValueError, match="missing keys"):
+        load_checkpoint(tiny_checkpoint)
+    path.write_text(json.dumps(dict(config, architecture="resnet50")))
+    with pytest.raises(ValueError, match="architecture"):
+        load_checkpoint(tiny_checkpoint)
+
+
+def test_config_that_does_not_match_the_tensors(tiny_checkpoint):
+    path = tiny_checkpoint / "config.json"
+    config = json.loads(path.read_text())
+    path.write_text(json.dumps(dict(config, n_kernels=10)))
+    with pytest.raises(ValueError, match=r"shape \(12, 512\).*needs \(20, 512\)"):
+        load_checkpoint(tiny_checkpoint)
+    path.write_text(json.dumps(dict(config, storage_dtype="float16")))
+    with pytest.raises(ValueError, match="config says float16"):
+        load_checkpoint(tiny_checkpoint)
+
+
+def test_missing_or_wrong_tensors(tiny_checkpoint):
+    path = tiny_checkpoint / MODEL_FILE
+    tensors = load_file(str(path))
+    del tensors["backbone.fc.bias"]
+    save_file(tensors, str(path))
+    with pytest.raises(ValueError, match=r"missing tensors \['backbone.fc.bias'\]"):
+        load_checkpoint(tiny_checkpoint)
+
+
+def test_expectations_of_the_caller(tiny_checkpoint):
+    load_checkpoint(tiny_checkpoint, expect={"in_channels": 3, "n_kernels": 6})
+    with pytest.raises(ValueError, match="in_channels is 3, expected 4"):
+        load_checkpoint(tiny_checkpoint, expect={"in_channels": 4})
