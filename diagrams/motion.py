@@ -21,13 +21,15 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex, SpatialInertia
 from pydrake.solvers import Solve
-from pydrake.systems.framework import Context
+from pydrake.systems.framework import Context, LeafSystem
+from pydrake.trajectories import PiecewisePose
 
 from rgb2dmp.models import PACKAGE_XML
 
@@ -35,6 +37,8 @@ __all__ = [
     "ARM_URL",
     "END_EFFECTORS",
     "ArmModel",
+    "LinearPoseTrajectory",
+    "PoseTrajectorySource",
     "MakeArmModel",
     "MakeParser",
     "PlaneRotation",
@@ -270,3 +274,48 @@ def SolveArmIk(
         f"p_WE = {np.round(p_WE, 4).tolist()} m, rpy = "
         f"{np.round(np.rad2deg(X_WE.rotation().ToRollPitchYaw().vector()), 1).tolist()} deg"
     )
+
+
+class PoseTrajectorySource(LeafSystem):
+    """Outputs X_WT(t) (abstract RigidTransform) from a PiecewisePose, held at its ends.
+
+    Connect its output to the station's ``tool_arm.desired_pose`` input.
+    """
+
+    def __init__(self, trajectory: PiecewisePose):
+        super().__init__()
+        self._trajectory = trajectory
+        self.DeclareAbstractOutputPort(
+            "X_WT_desired", lambda: AbstractValue.Make(RigidTransform()), self.CalcPose
+        )
+
+    def CalcPose(self, context: Context, output) -> None:
+        t = np.clip(context.get_time(), self._trajectory.start_time(), self._trajectory.end_time())
+        output.set_value(self._trajectory.GetPose(t))
+
+
+def LinearPoseTrajectory(
+    X_WT_start: RigidTransform,
+    waypoints_W: Sequence[Sequence[float]],
+    durations: Sequence[float],
+    start_time: float = 0.0,
+) -> PiecewisePose:
+    """A piecewise-linear tool path through positions, at the start pose's orientation.
+
+    Args:
+        X_WT_start: the first pose (its rotation is kept throughout).
+        waypoints_W: further positions (m, world), each shape (3,).
+        durations: seconds for each segment, one per waypoint, all positive.
+        start_time: time of the first pose (s).
+
+    Raises:
+        ValueError: a length mismatch or a non-positive duration.
+    """
+    if len(waypoints_W) != len(durations) or not waypoints_W:
+        raise ValueError("waypoints_W and durations must be non-empty and of equal length")
+    if min(durations) <= 0:
+        raise ValueError(f"durations must be positive, got {list(durations)!r}")
+    times = start_time + np.concatenate([[0.0], np.cumsum(durations)])
+    R = X_WT_start.rotation()
+    poses = [X_WT_start] + [RigidTransform(R, np.asarray(p, dtype=float)) for p in waypoints_W]
+    return PiecewisePose.MakeLinear(times, poses)

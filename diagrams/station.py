@@ -41,8 +41,8 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import (
     CollisionFilterDeclaration,
-    Meshcat,
     MakeRenderEngineVtk,
+    Meshcat,
     RenderEngineVtkParams,
     SceneGraph,
 )
@@ -68,6 +68,7 @@ from pydrake.systems.primitives import (
     MatrixGain,
     StateInterpolatorWithDiscreteDerivative,
 )
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from pydrake.visualization import ApplyVisualizationConfig
 
@@ -210,7 +211,7 @@ class Station:
     def CreateContext(self) -> Context:
         """A default context of the diagram, initialised by InitializeStationContext."""
         context = self.diagram.CreateDefaultContext()
-        InitializeStationContext(self.info, context, self.diagram)
+        InitializeStationContext(self.info, context)
         return context
 
 
@@ -219,17 +220,20 @@ def BodyLabel(plant: MultibodyPlant, body: Body) -> int:
     return int(body.index())
 
 
-def InitializeStationContext(info: StationInfo, context: Context, diagram: Diagram) -> None:
-    """Starts the tool arm's differential IK at the tool arm's positions in `context`.
+def InitializeStationContext(info: StationInfo, root_context: Context) -> None:
+    """Starts the tool arm's differential IK at the tool arm's positions in `root_context`.
+
+    Drake's DifferentialInverseKinematicsIntegrator starts at q = 0 by default; call this on
+    every fresh context (and after changing the tool arm's positions) before simulating.
 
     Args:
         info: the station's info.
-        context: a root context of `diagram` (modified).
-        diagram: the station diagram.
+        root_context: the root context of the station diagram or of a diagram containing it
+            (modified).
     """
-    plant_context = info.plant.GetMyContextFromRoot(context)
+    plant_context = info.plant.GetMyContextFromRoot(root_context)
     q = info.plant.GetPositions(plant_context, info.tool_arm)
-    info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(context), q)
+    info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(root_context), q)
 
 
 def SolveViewpoint(
@@ -314,7 +318,7 @@ def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:
     ]
     if len(actuators) != len(kp):
         raise ValueError(f"expected {len(kp)} actuators in {plant.GetModelInstanceName(model)}")
-    for actuator, p, d in zip(actuators, kp, kd):
+    for actuator, p, d in zip(actuators, kp, kd, strict=True):
         actuator.set_controller_gains(PdControllerGains(p=p, d=d))
 
 
@@ -324,6 +328,34 @@ def _ExcludeWithin(plant: MultibodyPlant, scene_graph: SceneGraph, models) -> No
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(geometries)
     )
+
+
+def _Populate(plant: MultibodyPlant, scenario: Scenario, scene, with_gains: bool):
+    """Adds the arms, end effectors, scene and directives to `plant` and finalizes it.
+
+    Returns:
+        (camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance or None).
+    """
+    gripper_kind = GRIPPER_OF_TASK[scenario.task]
+    camera_arm = _AddArm(plant, "camera_arm", scenario.camera_arm.X_WB.GetDeterministicValue())
+    camera_mount = _AddEndEffector(plant, "camera_mount", "camera_mount", camera_arm)
+    tool_arm = _AddArm(plant, "tool_arm", scenario.tool_arm.X_WB.GetDeterministicValue())
+    tool_gripper = _AddEndEffector(plant, "tool_gripper", gripper_kind, tool_arm)
+    if with_gains:
+        _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
+        _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
+        if gripper_kind == "rg2_gripper":
+            _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
+    scene_instance = None
+    if scene is not None:
+        scene_instance = MakeParser(plant).AddModelsFromString(scene.sdf, "sdf")[0]
+        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", scene_instance))
+    if scenario.directives:
+        ProcessModelDirectives(
+            ModelDirectives(directives=scenario.directives), plant, MakeParser(plant)
+        )
+    plant.Finalize()
+    return camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance
 
 
 def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
@@ -353,34 +385,40 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     X_WB_camera = scenario.camera_arm.X_WB.GetDeterministicValue()
     X_WB_tool = scenario.tool_arm.X_WB.GetDeterministicValue()
     gripper_kind = GRIPPER_OF_TASK[scenario.task]
-    camera_arm = _AddArm(plant, "camera_arm", X_WB_camera)
-    camera_mount = _AddEndEffector(plant, "camera_mount", "camera_mount", camera_arm)
-    tool_arm = _AddArm(plant, "tool_arm", X_WB_tool)
-    tool_gripper = _AddEndEffector(plant, "tool_gripper", gripper_kind, tool_arm)
-    _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
-    _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
-    if gripper_kind == "rg2_gripper":
-        _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
-
     scene = _MakeScene(scenario)
-    scene_instance = None
+    camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance = _Populate(
+        plant, scenario, scene, with_gains=True
+    )
+    _ExcludeWithin(plant, scene_graph, [camera_arm, camera_mount])
+    _ExcludeWithin(plant, scene_graph, [tool_arm, tool_gripper])
+    # The camera renders a mirror of the plant in its own SceneGraph: a SceneGraph with a
+    # render engine updates every render geometry's pose on every plant step (costly with the
+    # vine's many visuals), the mirror only when an image is asked for.
+    render_plant = MultibodyPlant(0.0)
+    render_plant.set_name("render_plant")
+    render_scene_graph = builder.AddNamedSystem("render_scene_graph", SceneGraph())
+    render_plant.RegisterAsSourceForSceneGraph(render_scene_graph)
+    _Populate(render_plant, scenario, scene, with_gains=False)
+    if render_plant.num_positions() != plant.num_positions():
+        raise RuntimeError("the render plant does not mirror the station plant")
+    to_pose = builder.AddNamedSystem(
+        "render_plant.to_geometry_pose",
+        MultibodyPositionToGeometryPose(render_plant, input_multibody_state=True),
+    )
+    builder.Connect(plant.get_state_output_port(), to_pose.get_input_port())
+    builder.Connect(
+        to_pose.get_output_port(),
+        render_scene_graph.get_source_pose_port(render_plant.get_source_id()),
+    )
+
     p_WV, n_W = DEFAULT_P_WV.copy(), DEFAULT_N_W.copy()
     task_plane_point_W, task_plane_normal_W = p_WV.copy(), n_W.copy()
     if scene is not None:
-        scene_instance = MakeParser(plant).AddModelsFromString(scene.sdf, "sdf")[0]
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", scene_instance))
         task_plane_point_W = np.asarray(scene.task_plane_point_W, dtype=float)
         task_plane_normal_W = np.asarray(scene.task_plane_normal_W, dtype=float)
         if scenario.task == "clutter":
             # The camera looks down at the table top's centre.
             p_WV, n_W = task_plane_point_W.copy(), task_plane_normal_W.copy()
-    if scenario.directives:
-        ProcessModelDirectives(
-            ModelDirectives(directives=scenario.directives), plant, MakeParser(plant)
-        )
-    plant.Finalize()
-    _ExcludeWithin(plant, scene_graph, [camera_arm, camera_mount])
-    _ExcludeWithin(plant, scene_graph, [tool_arm, tool_gripper])
 
     # Arm models: control (gravity compensation, differential IK) and IK.
     camera_model = MakeArmModel(X_WB_camera, "camera_mount")
@@ -489,8 +527,8 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     ):
         raise ValueError(f"camera.X_PB.base_frame: no frame named {frame_name!r} in the station")
     camera_frame = plant.GetFrameByName(short_name, plant.GetModelInstanceByName(instance_name))
-    if not scene_graph.HasRenderer(camera_config.renderer_name):
-        scene_graph.AddRenderer(
+    if not render_scene_graph.HasRenderer(camera_config.renderer_name):
+        render_scene_graph.AddRenderer(
             camera_config.renderer_name,
             MakeRenderEngineVtk(
                 RenderEngineVtkParams(default_clear_color=camera_config.background.rgba[:3])
@@ -498,16 +536,17 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         )
     color_camera, depth_camera = camera_config.MakeCameras()
     X_PB = camera_frame.GetFixedPoseInBodyFrame() @ camera_config.X_PB.GetDeterministicValue()
+    render_body = render_plant.get_body(camera_frame.body().index())
     sensor = builder.AddNamedSystem(
         "camera",
         RgbdSensor(
-            plant.GetBodyFrameIdOrThrow(camera_frame.body().index()),
+            render_plant.GetBodyFrameIdOrThrow(render_body.index()),
             X_PB,
             color_camera,
             depth_camera,
         ),
     )
-    builder.Connect(scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    builder.Connect(render_scene_graph.get_query_output_port(), sensor.query_object_input_port())
     builder.ExportOutput(sensor.color_image_output_port(), "camera.rgb_image")
     builder.ExportOutput(sensor.depth_image_32F_output_port(), "camera.depth_image")
     builder.ExportOutput(sensor.label_image_output_port(), "camera.label_image")
@@ -518,7 +557,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
     builder.ExportOutput(scene_graph.get_query_output_port(), "scene_graph.query_object")
 
-    keep_alive: list = []
+    keep_alive: list = [render_plant]
     if meshcat is not None:
         lcm = DrakeLcm("memq://rgb2dmp_station")
         keep_alive.append(lcm)
