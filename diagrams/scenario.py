@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 from pydrake.common.schema import Rotation, Transform
-from pydrake.common.yaml import yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 from pydrake.math import RollPitchYaw
 from pydrake.multibody.parsing import ModelDirective
 from pydrake.multibody.plant import MultibodyPlantConfig
@@ -31,6 +31,7 @@ __all__ = [
     "TASKS",
     "ArmConfig",
     "DiffIkConfig",
+    "DumpScenario",
     "LoadScenario",
     "Scenario",
     "ViewpointConfig",
@@ -327,6 +328,24 @@ def _Validate(scenario: Scenario, source: str) -> None:
         fail("diff_ik.max_joint_speed", "in (0, pi] rad/s", scenario.diff_ik.max_joint_speed)
     if scenario.sim_duration <= 0:
         fail("sim_duration", "positive (s)", scenario.sim_duration)
+
+
+def DumpScenario(scenario: Scenario) -> str:
+    """The scenario as YAML text that LoadScenario(data=...) reads back to an equal scenario.
+
+    yaml_dump_typed writes the Drake-typed fields; the scene configs are written as plain
+    mappings (see SCENE_KEYS).
+    """
+    typed_fields = [f for f in dataclasses.fields(Scenario) if f.name not in SCENE_KEYS]
+    schema = dataclasses.make_dataclass(
+        "ScenarioWithoutScenes", [(f.name, f.type) for f in typed_fields]
+    )
+    typed = schema(**{f.name: getattr(scenario, f.name) for f in typed_fields})
+    scenes = {}
+    for key in SCENE_KEYS:
+        values = dataclasses.asdict(getattr(scenario, key))
+        scenes[key] = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+    return yaml_dump_typed(typed) + yaml.safe_dump(scenes, sort_keys=False, default_flow_style=None)
 
 
 def LoadScenario(

@@ -1,0 +1,323 @@
+"""The station: scenario loading, arm reach (IK), differential-IK tracking, the camera, scenes."""
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from rgb2dmp.diagrams.motion import (
+    LinearPoseTrajectory,
+    PlaneRotation,
+    PoseTrajectorySource,
+    SolveArmIk,
+    ViewpointPose,
+)
+from rgb2dmp.diagrams.scenario import SCENARIOS_DIR, DumpScenario, LoadScenario, Scenario
+from rgb2dmp.diagrams.station import (
+    BodyLabel,
+    InitializeStationContext,
+    MakeStation,
+    SolveViewpoint,
+)
+
+
+@pytest.fixture(scope="module")
+def unveil():
+    return MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+
+
+@pytest.fixture(scope="module")
+def empty():
+    return MakeStation(LoadScenario("unveil", overrides="scene: false"))
+
+
+def _Simulate(station, trajectory, duration, sample_period=0.02, on_sample=None):
+    """Runs a fresh `station` with `trajectory` on tool_arm.desired_pose.
+
+    A station diagram can be embedded once only, so each call needs its own MakeStation.
+    on_sample(t, context) is called every `sample_period` seconds.
+    """
+    builder = DiagramBuilder()
+    inner = builder.AddSystem(station.diagram)
+    source = builder.AddSystem(PoseTrajectorySource(trajectory))
+    builder.Connect(source.get_output_port(), inner.GetInputPort("tool_arm.desired_pose"))
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    context = simulator.get_mutable_context()
+    InitializeStationContext(station.info, context)
+    t = 0.0
+    while t < duration - 1e-9:
+        t = min(duration, t + sample_period)
+        simulator.AdvanceTo(t)
+        if on_sample is not None:
+            on_sample(t, context)
+    return context
+
+
+# --- scenario ---------------------------------------------------------------------------------
+
+
+def test_scenario_files_load_with_their_tasks():
+    unveil = LoadScenario(SCENARIOS_DIR / "unveil.yaml")
+    clutter = LoadScenario("clutter")
+    assert unveil.task == "unveil" and clutter.task == "clutter"
+    assert unveil.plant_config.discrete_contact_approximation == "sap"
+    assert unveil.camera.width == 640 and unveil.camera.height == 480
+    assert unveil.camera.focal.x == unveil.camera.focal.y == 615.0
+    assert unveil.viewpoint.distance == 0.68
+    overridden = LoadScenario(
+        "unveil", overrides="{scene_seed: 7, vine_scene: {num_bunches: [2, 2]}}"
+    )
+    assert overridden.scene_seed == 7 and overridden.vine_scene.num_bunches == (2, 2)
+
+
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("viewpoint: {distanc: 0.7}", "viewpoint.distanc"),
+        ("camera: {width: wide}", "camera.width"),
+        ("tool_arm: {kp: [1, 2, 3]}", "tool_arm.kp"),
+        ("vine_scene: {num_bunches: [0, 9]}", "vine_scene.num_bunches"),
+        ("vine_scene: {leaves: 3}", "vine_scene.leaves"),
+        ("viewpoint: {distance: 1.5}", "viewpoint.distance"),
+    ],
+)
+def test_malformed_scenario_yaml_names_file_and_key(tmp_path, text, key):
+    path = tmp_path / "broken.yaml"
+    path.write_text(text + "\n")
+    with pytest.raises(ValueError) as error:
+        LoadScenario(path)
+    assert str(path) in str(error.value) and key in str(error.value)
+
+
+def test_unparsable_yaml_names_the_file(tmp_path):
+    path = tmp_path / "syntax.yaml"
+    path.write_text("viewpoint: {distance: [0.7\n")
+    with pytest.raises(ValueError, match="syntax.yaml"):
+        LoadScenario(path)
+    with pytest.raises(ValueError, match="filename"):
+        LoadScenario(tmp_path / "missing.yaml")
+
+
+def test_make_station_does_not_mutate_the_scenario(empty):
+    scenario = LoadScenario("unveil", overrides="scene: false")
+    before = DumpScenario(scenario)
+    MakeStation(scenario)
+    assert DumpScenario(scenario) == before
+    assert DumpScenario(LoadScenario(data=before)) == before  # round trip
+    assert empty.info.scenario is not scenario
+
+
+# --- reach ------------------------------------------------------------------------------------
+
+
+def test_camera_arm_reaches_sampled_viewpoints(empty):
+    arm = empty.info.camera_arm_model
+    seeds = empty.info.scenario.camera_arm.q_seeds
+    rng = np.random.default_rng(3)
+    for distance in (0.5, 0.68, 0.85, 1.0):
+        yaw, pitch = rng.uniform(-15.0, 15.0, 2)
+        q, X_WC = SolveViewpoint(arm, distance, yaw, pitch, q_seeds=seeds)
+        X = arm.CalcPose(q)
+        assert np.linalg.norm(X.translation() - X_WC.translation()) < 1e-3
+        assert X.rotation().InvertAndCompose(X_WC.rotation()).ToAngleAxis().angle() < 2e-3
+        np.testing.assert_allclose(
+            np.linalg.norm(X.translation() - [0.0, 0.0, 1.0]), distance, atol=1e-3
+        )
+
+
+def test_tool_arm_reaches_sampled_poses_over_the_viewed_area(empty):
+    """The tool faces into the plane (approach +x) anywhere in the 0.7 x 0.53 m view."""
+    arm = empty.info.tool_arm_model
+    R_WT = PlaneRotation([-1.0, 0.0, 0.0])
+    rng = np.random.default_rng(4)
+    for _ in range(12):
+        p = [rng.uniform(-0.12, 0.0), rng.uniform(-0.35, 0.35), rng.uniform(0.735, 1.265)]
+        q = SolveArmIk(
+            arm, RigidTransform(R_WT, p), [arm_seed for arm_seed in _ToolSeeds(empty)], "p"
+        )
+        X = arm.CalcPose(q)
+        assert np.linalg.norm(X.translation() - p) < 1e-3
+        np.testing.assert_allclose(X.rotation().col(2), [1.0, 0.0, 0.0], atol=2e-3)
+
+
+def _ToolSeeds(station):
+    rng = np.random.default_rng(0)
+    return list(station.info.scenario.tool_arm.q_seeds) + list(rng.uniform(-np.pi, np.pi, (8, 6)))
+
+
+def test_unreachable_viewpoint_and_pose_raise_clear_errors(empty):
+    arm = empty.info.camera_arm_model
+    with pytest.raises(ValueError, match="distance"):
+        SolveViewpoint(arm, 0.3, 0.0, 0.0)
+    with pytest.raises(ValueError, match=r"viewpoint \(distance=1.0 m, yaw=0.0 deg, pitch=80"):
+        SolveViewpoint(arm, 1.0, 0.0, 80.0, p_WV=[1.5, 0.0, 1.0])
+    with pytest.raises(ValueError, match="tool target is unreachable"):
+        SolveArmIk(
+            empty.info.tool_arm_model,
+            RigidTransform(PlaneRotation([-1, 0, 0]), [1.0, 0.0, 1.0]),
+            _ToolSeeds(empty),
+            "tool target",
+        )
+    with pytest.raises(ValueError, match="viewpoint"):
+        MakeStation(
+            LoadScenario(
+                "unveil", overrides="{scene: false, viewpoint: {distance: 1.0, pitch_deg: 85}}"
+            )
+        )
+
+
+# --- control ----------------------------------------------------------------------------------
+
+
+def test_arms_hold_their_start_poses(empty):
+    info = empty.info
+    context = _Simulate(
+        empty, LinearPoseTrajectory(info.X_WT_home, [info.X_WT_home.translation()], [1.0]), 1.0
+    )
+    plant_context = info.plant.GetMyContextFromRoot(context)
+    X_WC = info.camera_frame.CalcPoseInWorld(plant_context)
+    assert np.linalg.norm(X_WC.translation() - info.X_WC.translation()) < 1e-3
+    X_WT = info.tool_frame.CalcPoseInWorld(plant_context)
+    assert np.linalg.norm(X_WT.translation() - info.X_WT_home.translation()) < 1e-3
+
+
+def test_tool_arm_tracks_a_20cm_line_on_the_task_plane_within_5mm():
+    empty = MakeStation(LoadScenario("unveil", overrides="scene: false"))
+    info = empty.info
+    x = info.task_plane_point_W[0] - 0.05
+    p0, p1 = np.array([x, 0.1, 1.0]), np.array([x, -0.1, 1.0])
+    trajectory = LinearPoseTrajectory(info.X_WT_home, [p0, p0, p1, p1], [1.5, 0.5, 2.0, 0.5])
+    errors = []
+
+    def Sample(t, context):
+        if 2.0 <= t:
+            p = info.tool_frame.CalcPoseInWorld(info.plant.GetMyContextFromRoot(context))
+            p = p.translation()
+            s = np.clip(np.dot(p - p0, p1 - p0) / 0.04, 0.0, 1.0)
+            errors.append(np.linalg.norm(p - (p0 + s * (p1 - p0))))
+
+    context = _Simulate(empty, trajectory, 4.5, on_sample=Sample)
+    p_end = info.tool_frame.CalcPoseInWorld(info.plant.GetMyContextFromRoot(context))
+    assert max(errors) < 0.005
+    assert np.linalg.norm(p_end.translation() - p1) < 0.005
+
+
+# --- camera -----------------------------------------------------------------------------------
+
+
+def test_camera_intrinsics_and_pose(unveil):
+    info = unveil.info
+    camera = info.camera_info
+    assert (camera.width(), camera.height()) == (640, 480)
+    assert camera.focal_x() == camera.focal_y() == 615.0
+    assert (camera.center_x(), camera.center_y()) == (319.5, 239.5)
+    context = unveil.CreateContext()
+    X_WC = unveil.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    np.testing.assert_allclose(X_WC.translation(), [-0.68, 0.0, 1.0], atol=1e-3)
+    np.testing.assert_allclose(X_WC.rotation().col(2), [1.0, 0.0, 0.0], atol=1e-3)  # optical axis
+    np.testing.assert_allclose(X_WC.rotation().col(0), [0.0, -1.0, 0.0], atol=1e-3)  # image x
+    np.testing.assert_allclose(
+        ViewpointPose(0.68, 0, 0, [0, 0, 1], [-1, 0, 0]).translation(), [-0.68, 0, 1]
+    )
+
+
+def test_same_seed_same_image_and_labels_mark_stems_and_leaves(unveil):
+    context = unveil.CreateContext()
+    rgb = unveil.diagram.GetOutputPort("camera.rgb_image").Eval(context).data.copy()
+    again = MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+    rgb_again = again.diagram.GetOutputPort("camera.rgb_image").Eval(again.CreateContext()).data
+    np.testing.assert_array_equal(rgb, rgb_again)
+    other = MakeStation(LoadScenario("unveil", overrides="scene_seed: 2"))
+    rgb_other = other.diagram.GetOutputPort("camera.rgb_image").Eval(other.CreateContext()).data
+    assert np.abs(rgb.astype(int) - rgb_other.astype(int)).mean() > 1.0
+
+    info = unveil.info
+    labels = unveil.diagram.GetOutputPort("camera.label_image").Eval(context).data[:, :, 0]
+    plant = info.plant
+    leaf_labels = [
+        BodyLabel(plant, plant.GetBodyByName(leaf.body_name, info.scene_instance))
+        for leaf in info.scene.leaves
+    ]
+    stem_labels = [
+        BodyLabel(plant, plant.GetBodyByName(stem.body_name, info.scene_instance))
+        for stem in info.scene.stems
+    ]
+    assert sum(np.count_nonzero(labels == label) for label in leaf_labels) > 1000
+    assert any(np.count_nonzero(labels == label) > 0 for label in stem_labels)
+    depth = unveil.diagram.GetOutputPort("camera.depth_image").Eval(context).data
+    assert 0.5 < np.median(depth[np.isfinite(depth)]) < 0.75  # the vine, ~0.68 m away
+
+
+def test_pushed_leaf_moves_and_springs_back():
+    """The gripper sweeps through the leaves in the task plane and withdraws."""
+    unveil = MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+    info = unveil.info
+    plant, scene = info.plant, info.scene
+    leaf = scene.leaves[0]
+    joint = plant.GetJointByName(leaf.joint_name, info.scene_instance)
+    hinge = np.asarray(leaf.hinge_W)
+    x = info.task_plane_point_W[0]
+    z = hinge[2] - 0.6 * leaf.length
+    start = [x - 0.12, hinge[1] + 0.12, z]
+    trajectory = LinearPoseTrajectory(
+        info.X_WT_home,
+        [
+            start,
+            [x, hinge[1] + 0.12, z],
+            [x, hinge[1] - 0.12, z],
+            [x - 0.15, hinge[1] - 0.12, z],
+            info.X_WT_home.translation(),
+        ],
+        [1.2, 0.5, 1.0, 0.5, 1.0],
+    )
+    angles = []
+    context = _Simulate(
+        unveil,
+        trajectory,
+        6.5,
+        on_sample=lambda t, c: angles.append(joint.get_angle(plant.GetMyContextFromRoot(c))),
+    )
+    assert max(np.abs(angles)) > 0.2  # pushed aside
+    assert abs(joint.get_angle(plant.GetMyContextFromRoot(context))) < 0.05  # back near rest
+
+
+# --- clutter and meshcat ----------------------------------------------------------------------
+
+
+def test_clutter_station_looks_down_and_closes_the_gripper():
+    station = MakeStation(LoadScenario("clutter"))
+    info = station.info
+    np.testing.assert_allclose(info.X_WC.rotation().col(2), [0.0, 0.0, -1.0], atol=1e-3)
+    context = station.CreateContext()
+    station.diagram.GetInputPort("tool_arm.desired_pose").FixValue(
+        context, AbstractValue.Make(info.X_WT_home)
+    )
+    station.diagram.GetInputPort("tool_gripper.width_commanded").FixValue(context, [0.02])
+    simulator = Simulator(station.diagram, context)
+    simulator.AdvanceTo(0.5)
+    fingers = station.diagram.GetOutputPort("tool_gripper.state_estimated").Eval(context)[:2]
+    np.testing.assert_allclose(fingers, 0.01, atol=2e-3)
+
+
+def test_meshcat_recording_saves_self_contained_html(tmp_path):
+    meshcat = Meshcat()
+    station = MakeStation(LoadScenario("unveil", overrides="scene: false"), meshcat)
+    info = station.info
+    meshcat.StartRecording()
+    trajectory = LinearPoseTrajectory(info.X_WT_home, [[-0.1, 0.0, 1.0]], [0.5])
+    _Simulate(station, trajectory, 0.5, sample_period=0.5)
+    meshcat.StopRecording()
+    meshcat.PublishRecording()
+    html = meshcat.StaticHtml()
+    (tmp_path / "run.html").write_text(html)
+    assert "<html" in html.lower() and len(html) > 10_000
+
+
+def test_scenario_defaults_are_fresh():
+    a, b = Scenario(), Scenario()
+    a.tool_arm.kp[0] = 1.0
+    assert b.tool_arm.kp[0] != 1.0
