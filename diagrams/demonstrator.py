@@ -1,0 +1,379 @@
+"""The demonstrator: the analog of a person drawing the unveiling path on the camera image.
+
+A person looking at the image starts the path at the top of the target bunch, by the stem, and
+sweeps the leaves that hang over the stem off it, curving up and sideways; the robot executes
+the path and the demonstration is kept only if the stem ends unveiled. The demonstrator does the
+same from the scene's ground truth (`VineScene`: the target stem, the leaves hung over it and
+their hinges):
+
+* The path lives on the tool's plane (the task plane, `insertion_depth` behind the leaves'
+  mean plane) and is drawn in the plane's image-aligned axes a (image right) and b (image
+  down), then projected into the image with the camera's intrinsics and pose.
+* It is an arc about the occluding leaves' mean hinge H: it starts at the bunch top P0 (a few
+  millimetres below the stem's bottom) and turns by `end_angle` to one side while its radius
+  grows by `radius_ratio` (a sweep that starts sideways and bends upwards, the shape of the
+  real demonstrations). A leaf turns about its hinge, so a finger moving about the hinge stays
+  on the blade and carries it round; at the end the finger holds the blade away from the stem
+  (the hinge spring presses the blade onto the finger). End angles stay below the leaves'
+  joint limit (1.4 rad), past which a blade slips off the finger and springs back.
+* It is executed in the unveil diagram as fixed weights (K = 10, fitted to the path in
+  normalised image coordinates) and kept if `rgb2dmp.diagrams.success` says the stem is
+  unveiled; otherwise another sweep is proposed: the other side, then seeded variations of
+  side, angle, radius growth, curvature and start point.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
+from rgb2dmp.diagrams.scenario import Scenario
+from rgb2dmp.diagrams.unveil import (
+    MakeUnveilDiagram,
+    RunUnveil,
+    UnveilDiagram,
+    UnveilOptions,
+    UnveilResult,
+)
+from rgb2dmp.system.projection import project_world_to_pixel
+
+__all__ = [
+    "DEFAULT_MAX_TRIES",
+    "Demonstration",
+    "DemonstratorPolicy",
+    "SweepParams",
+    "CollectDemonstration",
+    "NominalSweep",
+    "PlaneAxes",
+    "PreferredSide",
+    "ProposeSweep",
+    "SampleSweep",
+]
+
+DEFAULT_MAX_TRIES = 8
+"""Proposals per scene before the demonstrator gives the scene up."""
+
+N_KERNELS = 10
+"""K of the demonstrations (the paper's)."""
+
+
+@dataclass(frozen=True)
+class SweepParams:
+    """One proposed sweep (see the module docstring).
+
+    Attributes:
+        side: +1 sweeps to image right, -1 to image left.
+        end_angle: the arc's final angle about the hinge, from straight down (rad), > 0.
+        radius_ratio: final radius / start radius, > 0.
+        curvature: exponent of the radius' growth along the path (1: linear in the phase).
+        start_drop: start this far below the stem's bottom (m, along image down).
+        start_shift: start this far from the stem towards `side` (m; negative: behind it).
+    """
+
+    side: int = 1
+    end_angle: float = 1.25
+    radius_ratio: float = 1.5
+    curvature: float = 1.0
+    start_drop: float = 0.01
+    start_shift: float = 0.0
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        if self.side not in (-1, 1):
+            raise ValueError(f"side must be -1 or +1; got {self.side!r}")
+        if not 0.2 <= self.end_angle <= 1.4:
+            raise ValueError(f"end_angle must be in [0.2, 1.4] rad; got {self.end_angle!r}")
+        if not 0.5 <= self.radius_ratio <= 2.5:
+            raise ValueError(f"radius_ratio must be in [0.5, 2.5]; got {self.radius_ratio!r}")
+        if not 0.2 <= self.curvature <= 5.0:
+            raise ValueError(f"curvature must be in [0.2, 5]; got {self.curvature!r}")
+        for name in ("start_drop", "start_shift"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or abs(value) > 0.05:
+                raise ValueError(f"{name} must be within +-0.05 m; got {value!r}")
+
+
+def PlaneAxes(X_WC, plane_normal_W) -> tuple[np.ndarray, np.ndarray]:
+    """Unit axes (a, b) of the plane aligned with the image: a ~ image right, b ~ image down.
+
+    Args:
+        X_WC: the camera pose (RigidTransform).
+        plane_normal_W: the plane's normal in world, shape (3,).
+    """
+    n = np.asarray(plane_normal_W, dtype=float)
+    n = n / np.linalg.norm(n)
+    R = X_WC.rotation().matrix()
+    a = R[:, 0] - n * (R[:, 0] @ n)
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    if b @ R[:, 1] < 0:
+        b = -b
+    return a, b
+
+
+def _OnPlane(p_W, plane_point_W, n_W) -> np.ndarray:
+    p = np.asarray(p_W, dtype=float)
+    return p - n_W * ((p - plane_point_W) @ n_W)
+
+
+def _OccluderHinge(scene) -> np.ndarray:
+    """Mean hinge of the leaves hung over the target stem (world, m); the stem top if none."""
+    hinges = [leaf.hinge_W for leaf in scene.leaves if leaf.occludes == scene.target_index]
+    if not hinges:
+        return np.asarray(scene.target.top_W, dtype=float)
+    return np.mean(np.asarray(hinges, dtype=float), axis=0)
+
+
+def PreferredSide(scene, X_WC) -> int:
+    """The side the occluding leaves are swept to first: the one they already lean to, or,
+    when they hang straight, the one away from the nearest other bunch (+1: image right)."""
+    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    target = scene.target
+    occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
+    lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
+    if abs(lean) > 0.005:
+        return 1 if lean > 0 else -1
+    others = [
+        float((stem.bottom_W - target.bottom_W) @ a)
+        for i, stem in enumerate(scene.stems)
+        if i != scene.target_index
+    ]
+    if others:
+        nearest = min(others, key=abs)
+        return -1 if nearest > 0 else 1
+    return 1
+
+
+def NominalSweep(side: int) -> SweepParams:
+    """The first proposal for a side."""
+    return SweepParams(side=int(side))
+
+
+def SampleSweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:
+    """A seeded variation: side (preferred with probability 0.6), angle, growth, curvature,
+    start point."""
+    side = int(preferred_side) if rng.random() < 0.6 else -int(preferred_side)
+    return SweepParams(
+        side=side,
+        end_angle=float(rng.uniform(0.95, 1.35)),
+        radius_ratio=float(rng.uniform(1.2, 1.7)),
+        curvature=float(rng.uniform(0.6, 1.8)),
+        start_drop=float(rng.uniform(0.0, 0.02)),
+        start_shift=float(rng.uniform(-0.015, 0.01)),
+    )
+
+
+def ProposeSweep(
+    scene,
+    X_WC,
+    intrinsics,
+    plane_point_W,
+    params: SweepParams,
+    n_points: int = 100,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The sweep's path on the tool's plane and in the image.
+
+    Args:
+        scene: the VineScene (ground truth: target stem, leaves, hinges, task plane normal).
+        X_WC: the camera pose (RigidTransform, Drake camera frame).
+        intrinsics: (fx, fy, cx, cy) in pixels.
+        plane_point_W: a point of the tool's plane (m, world); its normal is the scene's.
+        params: the sweep.
+        n_points: samples at equally spaced phases.
+
+    Returns:
+        (path_px, path_W): shapes (n_points, 2) pixels and (n_points, 3) m.
+
+    Raises:
+        ValueError: bad params; a start at the hinge.
+    """
+    params.Validate()
+    n = np.asarray(scene.task_plane_normal_W, dtype=float)
+    n = n / np.linalg.norm(n)
+    p_plane = np.asarray(plane_point_W, dtype=float)
+    a, b = PlaneAxes(X_WC, n)
+    hinge = _OnPlane(_OccluderHinge(scene), p_plane, n)
+    start = _OnPlane(scene.target.bottom_W, p_plane, n)
+    start = start + params.start_drop * b + params.side * params.start_shift * a
+    d = start - hinge
+    r0 = float(np.hypot(d @ a, d @ b))
+    if r0 < 0.01:
+        raise ValueError(f"the start is {r0 * 1000:.1f} mm from the hinge; no sweep about it")
+    phi0 = float(np.arctan2(d @ a, d @ b))  # 0: straight below the hinge
+    phi1 = params.side * params.end_angle
+    s = np.linspace(0.0, 1.0, n_points)
+    phi = phi0 + (phi1 - phi0) * s
+    r = r0 * (1.0 + (params.radius_ratio - 1.0) * s**params.curvature)
+    path_W = hinge + r[:, None] * (np.sin(phi)[:, None] * a + np.cos(phi)[:, None] * b)
+    path_px = project_world_to_pixel(path_W, *intrinsics, X_WC)
+    return path_px, path_W
+
+
+class DemonstratorPolicy(LeafSystem):
+    """The demonstrator's first proposal as a policy (for `rgb2dmp episodes`).
+
+    It draws from the ground truth, not the image: the weights are fixed at construction from
+    the scene and the camera pose the station will have. Same ports as every policy.
+
+    Args:
+        scene: the VineScene the episode runs in.
+        X_WC: the camera pose at capture time.
+        intrinsics: (fx, fy, cx, cy) in pixels.
+        image_size_wh: (width, height) in pixels.
+        plane_point_W: a point of the tool's plane (m, world).
+        params: the sweep; None for the nominal sweep to the preferred side.
+    """
+
+    def __init__(self, scene, X_WC, intrinsics, image_size_wh, plane_point_W, params=None):
+        super().__init__()
+        if params is None:
+            params = NominalSweep(PreferredSide(scene, X_WC))
+        path_px, _ = ProposeSweep(scene, X_WC, intrinsics, plane_point_W, params)
+        self._weights = WeightsFromPixelPath(path_px, image_size_wh, N_KERNELS)
+        self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self.DeclareVectorOutputPort(
+            "weights",
+            BasicVector(self._weights.size),
+            lambda context, output: output.SetFromVector(self._weights.reshape(-1)),
+            prerequisites_of_calc={self.nothing_ticket()},
+        )
+
+    @property
+    def n_kernels(self) -> int:
+        return N_KERNELS
+
+
+@dataclass
+class Demonstration:
+    """The outcome of collecting one demonstration.
+
+    Attributes:
+        accepted: whether a try unveiled the stem.
+        tries: proposals executed (the accepted one included).
+        image: the RGB image the camera saw before execution, uint8, (H, W, 3).
+        path_px: the accepted path (or the last tried), pixels, shape (N, 2).
+        weights: its DMP weights, shape (2, K), normalised image coordinates.
+        params: the SweepParams of each try.
+        fractions: the visible stem fraction of each try.
+        result: the UnveilResult of the accepted (or last) try.
+        meta: metadata for `write_sample` (scene seed, camera, task plane, task, n_bunches,
+            tries, the sweep's params, the visible fraction, the wall time).
+        wall_time: seconds for the whole collection (build included).
+    """
+
+    accepted: bool
+    tries: int
+    image: np.ndarray
+    path_px: np.ndarray
+    weights: np.ndarray
+    params: list[SweepParams] = field(default_factory=list)
+    fractions: list[float] = field(default_factory=list)
+    result: UnveilResult | None = None
+    meta: dict = field(default_factory=dict)
+    wall_time: float = 0.0
+
+
+def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> dict:
+    info = unveil.station.info
+    camera = info.camera_info
+    scene = info.scene
+    return {
+        "task": "unveil",
+        "scene_seed": int(info.scenario.scene_seed),
+        "n_bunches": len(scene.stems),
+        "target_index": int(scene.target_index),
+        "camera": {
+            "fx": camera.focal_x(),
+            "fy": camera.focal_y(),
+            "cx": camera.center_x(),
+            "cy": camera.center_y(),
+            "X_WC": np.asarray(result.X_WC).tolist(),
+        },
+        "task_plane": {
+            "p_WP": np.asarray(scene.task_plane_point_W, dtype=float).tolist(),
+            "n_W": np.asarray(scene.task_plane_normal_W, dtype=float).tolist(),
+        },
+        "tool_plane_p_WP": np.asarray(unveil.plane_point_W, dtype=float).tolist(),
+        "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
+        "background": scene.background,
+        "tries": int(demo.tries),
+        "sweep": dataclasses.asdict(demo.params[-1]),
+        "visible_stem_fraction": float(result.visible_stem_fraction),
+        "demonstrator_wall_time_s": round(float(demo.wall_time), 3),
+    }
+
+
+def CollectDemonstration(
+    scenario: Scenario,
+    *,
+    seed: int,
+    max_tries: int = DEFAULT_MAX_TRIES,
+    options: UnveilOptions | None = None,
+) -> Demonstration:
+    """Proposes sweeps for the scenario's scene until one unveils the stem.
+
+    The diagram is built once (a FixedWeightsPolicy whose weights are set per try); every try
+    runs a fresh episode from the same initial state.
+
+    Args:
+        scenario: an "unveil" scenario (scene_seed picks the scene).
+        seed: seeds the variations after the two nominal tries.
+        max_tries: proposals before giving up, >= 1.
+        options: the unveil diagram's options.
+
+    Returns:
+        The Demonstration (accepted or not).
+    """
+    if isinstance(max_tries, bool) or not isinstance(max_tries, (int, np.integer)):
+        raise ValueError(f"max_tries must be an integer >= 1; got {max_tries!r}")
+    if max_tries < 1:
+        raise ValueError(f"max_tries must be >= 1; got {max_tries}")
+    start = time.perf_counter()
+    rng = np.random.default_rng(seed)
+    policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
+    policy.set_name("demonstrator")
+    unveil = MakeUnveilDiagram(scenario, policy, options=options)
+    info = unveil.station.info
+    camera = info.camera_info
+    intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
+    context = unveil.CreateContext()
+    X_WC = unveil.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    scene = info.scene
+    preferred = PreferredSide(scene, X_WC)
+    demo = Demonstration(
+        accepted=False, tries=0, image=np.zeros(0), path_px=np.zeros((0, 2)), weights=np.zeros(0)
+    )
+    result = None
+    for k in range(int(max_tries)):
+        if k == 0:
+            params = NominalSweep(preferred)
+        elif k == 1:
+            params = NominalSweep(-preferred)
+        else:
+            params = SampleSweep(rng, preferred)
+        path_px, _ = ProposeSweep(scene, X_WC, intrinsics, unveil.plane_point_W, params)
+        weights = WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS)
+
+        def configure(root, weights=weights):
+            policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
+
+        result = RunUnveil(unveil, configure=configure)
+        demo.tries = k + 1
+        demo.params.append(params)
+        demo.fractions.append(float(result.visible_stem_fraction))
+        demo.path_px, demo.weights = result.path_px, weights
+        if result.success:
+            demo.accepted = True
+            break
+    demo.result = result
+    demo.image = result.image_before
+    demo.wall_time = time.perf_counter() - start
+    demo.meta = _Meta(unveil, result, demo)
+    return demo

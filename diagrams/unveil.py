@@ -1,0 +1,539 @@
+"""The closed-loop stem-unveiling diagram: camera image -> policy -> DMP -> plane -> tool arm.
+
+    station "camera.rgb_image" --> ZeroOrderHold (sampled once, at capture_time) --> policy
+    policy "weights" (2K, normalised image coordinates) --> DmpTrajectorySource (T_f = tau,
+        starting at the approach's end) --> x (width, height) --> ImageToPlaneProjection
+        --> ApproachThenFollow "p_W_path"
+    policy "weights" --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
+        --> ApproachThenFollow "p_W_start", "p_W_end"
+    station "camera.X_WC" --> ZeroOrderHold (same instant) --> the three projections
+    ApproachThenFollow "X_WT" --> station "tool_arm.desired_pose" (differential IK, tool arm)
+
+The image and the camera pose are latched once, so the policy (a network) runs once per
+episode and the camera renders once before the end; everything downstream is cached on the
+latched values. The path is projected onto the task plane pushed `insertion_depth` behind the
+leaves' mean plane, so the fingers reach through every leaf layer (the leaves hang within a
+few millimetres of the task plane) without touching the stems and bunches behind them.
+
+`RunUnveilEpisode` builds the diagram, simulates until the tool has held the path's end for
+`hold_duration`, and measures the success from the camera (`rgb2dmp.diagrams.success`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrderHold
+from pydrake.systems.sensors import ImageRgba8U
+
+from rgb2dmp.diagrams.scenario import Scenario
+from rgb2dmp.diagrams.station import MakeStation, Station
+from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
+from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_source import DmpTrajectorySource
+from rgb2dmp.system.projection import ImageToPlaneProjection, project_pixel_to_plane
+from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints
+
+__all__ = [
+    "EpisodeTiming",
+    "UnveilDiagram",
+    "UnveilOptions",
+    "UnveilResult",
+    "MakeUnveilDiagram",
+    "RunUnveil",
+    "RunUnveilEpisode",
+]
+
+N_DOFS = 2
+"""The path's DoFs: image x and y."""
+
+
+@dataclass
+class UnveilOptions:
+    """Timing and geometry of an unveil episode.
+
+    Attributes:
+        capture_time: when the camera image (and the camera pose) is latched (s).
+        approach_start: when the tool leaves its home pose (s), > capture_time.
+        approach_duration: length of the quintic approach to the path's start (s).
+        standoff: distance in front of the task plane the approach passes through (m).
+        tau: duration T_f of the DMP (s).
+        hold_duration: time the tool holds the path's end before the success is measured (s).
+        insertion_depth: how far behind the task plane (along -normal) the tool's finger tips
+            move (m); see the module docstring.
+        n_path_samples: phases at which the result's path is sampled.
+    """
+
+    capture_time: float = 0.0
+    approach_start: float = 0.3
+    approach_duration: float = 1.6
+    standoff: float = 0.06
+    tau: float = 4.0
+    hold_duration: float = 0.5
+    insertion_depth: float = 0.012
+    n_path_samples: int = 100
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        for name in ("approach_duration", "tau"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be > 0 s; got {value!r}")
+        for name in ("capture_time", "hold_duration", "standoff", "insertion_depth"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be >= 0; got {value!r}")
+        if not self.approach_start > self.capture_time:
+            raise ValueError(
+                f"approach_start ({self.approach_start} s) must be after capture_time "
+                f"({self.capture_time} s)"
+            )
+        if self.n_path_samples < 2:
+            raise ValueError(f"n_path_samples must be >= 2; got {self.n_path_samples!r}")
+
+    @property
+    def follow_start_time(self) -> float:
+        """When the DMP starts (s)."""
+        return self.approach_start + self.approach_duration
+
+    @property
+    def end_time(self) -> float:
+        """When the episode ends and the success is measured (s)."""
+        return self.follow_start_time + self.tau + self.hold_duration
+
+
+@dataclass
+class UnveilDiagram:
+    """A built unveil diagram and handles into it.
+
+    Attributes:
+        diagram: the Diagram (station + latch + policy + DMP + projections + tool motion).
+        station: the station inside it (its diagram and StationInfo).
+        policy: the policy system.
+        n_kernels: K of the policy's weights.
+        options: the UnveilOptions used.
+        image_hold: ZeroOrderHold of the camera image.
+        pose_hold: ZeroOrderHold of the camera pose X_WC.
+        dmp: the DmpTrajectorySource (normalised image coordinates).
+        path_projection: ImageToPlaneProjection of the path point.
+        motion: the ApproachThenFollow system.
+        plane_point_W, plane_normal_W: the plane the tool moves in (m, world).
+        meshcat: the Meshcat visualised in, or None.
+    """
+
+    diagram: Diagram
+    station: Station
+    policy: LeafSystem
+    n_kernels: int
+    options: UnveilOptions
+    image_hold: ZeroOrderHold
+    pose_hold: ZeroOrderHold
+    dmp: DmpTrajectorySource
+    path_projection: ImageToPlaneProjection
+    motion: ApproachThenFollow
+    plane_point_W: np.ndarray
+    plane_normal_W: np.ndarray
+    meshcat: Meshcat | None = None
+
+    @property
+    def image_size_wh(self) -> tuple[int, int]:
+        camera = self.station.info.camera_info
+        return camera.width(), camera.height()
+
+    def CreateContext(self) -> Context:
+        """A default context, with the station's differential IK initialised."""
+        context = self.diagram.CreateDefaultContext()
+        info = self.station.info
+        q = info.plant.GetPositions(info.plant.GetMyContextFromRoot(context), info.tool_arm)
+        info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(context), q)
+        return context
+
+
+@dataclass
+class EpisodeTiming:
+    """Wall-clock seconds of the parts of one episode.
+
+    Attributes:
+        build: building the diagram (0 when an existing one was reused).
+        capture: rendering the camera image at capture time (and the steps up to it).
+        perception: the policy's one evaluation of its weights.
+        simulation: simulating from the capture to the end.
+        rendering: the final colour and label images and the reference render.
+        total: all of the above.
+        simulated: simulated time (s).
+    """
+
+    build: float = 0.0
+    capture: float = 0.0
+    perception: float = 0.0
+    simulation: float = 0.0
+    rendering: float = 0.0
+    total: float = 0.0
+    simulated: float = 0.0
+
+    @property
+    def real_time_factor(self) -> float:
+        """Simulated time over wall time, building excluded."""
+        wall = self.total - self.build
+        return self.simulated / wall if wall > 0 else float("inf")
+
+
+@dataclass
+class UnveilResult:
+    """The outcome of one unveil episode.
+
+    Attributes:
+        visible_stem_fraction: the success metric (see `rgb2dmp.diagrams.success`).
+        success: visible_stem_fraction >= SUCCESS_VISIBLE_FRACTION.
+        visibility: the metric's details.
+        image_before: the RGB image the policy saw, uint8, shape (H, W, 3).
+        image_after: the RGB image at the end, uint8, shape (H, W, 3).
+        weights: the policy's weights W, shape (2, K), normalised image coordinates.
+        path_px: the path W phi(s) in pixels at n_path_samples phases, shape (N, 2).
+        path_W: the same path on the tool's plane, world (m), shape (N, 3).
+        tool_path_W: the tool frame's position sampled during the follow phase, world (m),
+            shape (M, 3), with its times in tool_path_t (s), shape (M,).
+        X_WC: the camera pose at capture time (4 x 4).
+        timing: wall-clock times.
+        record_html: the Meshcat recording written, or None.
+    """
+
+    visible_stem_fraction: float
+    success: bool
+    visibility: StemVisibility
+    image_before: np.ndarray
+    image_after: np.ndarray
+    weights: np.ndarray
+    path_px: np.ndarray
+    path_W: np.ndarray
+    tool_path_W: np.ndarray
+    tool_path_t: np.ndarray
+    X_WC: np.ndarray
+    timing: EpisodeTiming = field(default_factory=EpisodeTiming)
+    record_html: str | None = None
+
+
+def _PolicyKernels(policy: LeafSystem) -> int:
+    """K of a policy's "weights" output, after checking its ports."""
+    if not isinstance(policy, LeafSystem):
+        raise ValueError(f"policy must be a LeafSystem; got {type(policy).__name__}")
+    if not policy.HasInputPort("color_image"):
+        raise ValueError(f"policy {policy.get_name()!r} has no input port 'color_image'")
+    if not policy.HasOutputPort("weights"):
+        raise ValueError(f"policy {policy.get_name()!r} has no output port 'weights'")
+    size = policy.GetOutputPort("weights").size()
+    declared = getattr(policy, "n_kernels", None)
+    if size % N_DOFS != 0 or size < 2 * N_DOFS:
+        raise ValueError(
+            f"policy {policy.get_name()!r}: output 'weights' has size {size}; expected "
+            f"{N_DOFS} x K with K >= 2 (x and y rows of the DMP weights)"
+        )
+    k = size // N_DOFS
+    if declared is not None and int(declared) != k:
+        raise ValueError(
+            f"policy {policy.get_name()!r}: output 'weights' has size {size} but the policy "
+            f"declares n_kernels = {declared} (expected size {N_DOFS * int(declared)})"
+        )
+    return k
+
+
+def MakeUnveilDiagram(
+    scenario: Scenario,
+    policy: LeafSystem,
+    meshcat: Meshcat | None = None,
+    *,
+    options: UnveilOptions | None = None,
+) -> UnveilDiagram:
+    """Builds the unveil diagram around the station (see the module docstring).
+
+    Args:
+        scenario: an "unveil" scenario with a scene (copied by the station, never modified).
+        policy: a LeafSystem with input "color_image" (ImageRgba8U) and output "weights"
+            (2 K, normalised image coordinates); not yet part of any diagram.
+        meshcat: a Meshcat to visualise in, or None.
+        options: timing and geometry; None for UnveilOptions().
+
+    Returns:
+        The UnveilDiagram.
+
+    Raises:
+        ValueError: a scenario that is not an unveil task with a scene, a policy without the
+            ports or with a weights size that is not 2 x K, bad options.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario; got {type(scenario).__name__}")
+    if scenario.task != "unveil" or not scenario.scene:
+        raise ValueError(
+            f"scenario must be an 'unveil' task with scene: true; got task={scenario.task!r}, "
+            f"scene={scenario.scene!r}"
+        )
+    n_kernels = _PolicyKernels(policy)
+    options = UnveilOptions() if options is None else options
+    if not isinstance(options, UnveilOptions):
+        raise ValueError(f"options must be UnveilOptions; got {type(options).__name__}")
+    options.Validate()
+
+    station = MakeStation(scenario, meshcat)
+    info = station.info
+    camera = info.camera_info
+    width, height = camera.width(), camera.height()
+    n_W = np.asarray(info.scene.task_plane_normal_W, dtype=float)
+    n_W = n_W / np.linalg.norm(n_W)
+    plane_point_W = (
+        np.asarray(info.scene.task_plane_point_W, dtype=float) - options.insertion_depth * n_W
+    )
+    intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
+
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("station", station.diagram)
+    # Sampled once: the period is longer than any episode.
+    never_again = 1e6
+    image_hold = builder.AddNamedSystem(
+        "camera.image_hold",
+        ZeroOrderHold(
+            never_again, AbstractValue.Make(ImageRgba8U(width, height)), options.capture_time
+        ),
+    )
+    builder.Connect(station.diagram.GetOutputPort("camera.rgb_image"), image_hold.get_input_port())
+    pose_hold = builder.AddNamedSystem(
+        "camera.pose_hold",
+        ZeroOrderHold(never_again, AbstractValue.Make(RigidTransform()), options.capture_time),
+    )
+    builder.Connect(station.diagram.GetOutputPort("camera.X_WC"), pose_hold.get_input_port())
+
+    if not policy.get_name():
+        policy.set_name("policy")
+    builder.AddSystem(policy)
+    builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
+    weights = policy.GetOutputPort("weights")
+
+    dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
+    builder.Connect(weights, dmp.GetInputPort("weights"))
+    start_time = builder.AddNamedSystem(
+        "dmp.start_time", ConstantVectorSource([options.follow_start_time])
+    )
+    builder.Connect(start_time.get_output_port(), dmp.GetInputPort("start_time"))
+    endpoints = builder.AddNamedSystem("dmp.endpoints", PathEndpoints(N_DOFS, n_kernels))
+    builder.Connect(weights, endpoints.GetInputPort("weights"))
+
+    to_pixels = np.diag([float(width), float(height)])
+    projections = {}
+    for name, port in (
+        ("path", dmp.GetOutputPort("position")),
+        ("start", endpoints.GetOutputPort("start")),
+        ("end", endpoints.GetOutputPort("end")),
+    ):
+        gain = builder.AddNamedSystem(f"{name}.to_pixels", MatrixGain(to_pixels))
+        projection = builder.AddNamedSystem(
+            f"{name}.projection", ImageToPlaneProjection(*intrinsics, plane_point_W, n_W)
+        )
+        builder.Connect(port, gain.get_input_port())
+        builder.Connect(gain.get_output_port(), projection.GetInputPort("pixel_xy"))
+        builder.Connect(pose_hold.get_output_port(), projection.GetInputPort("X_WC"))
+        projections[name] = projection
+
+    motion = builder.AddNamedSystem(
+        "tool_motion",
+        ApproachThenFollow(
+            info.X_WT_home,
+            info.X_WC.rotation().col(2),
+            n_W,
+            t_begin=options.approach_start,
+            approach_duration=options.approach_duration,
+            standoff=options.standoff,
+        ),
+    )
+    builder.Connect(projections["path"].GetOutputPort("p_W"), motion.GetInputPort("p_W_path"))
+    builder.Connect(projections["start"].GetOutputPort("p_W"), motion.GetInputPort("p_W_start"))
+    builder.Connect(projections["end"].GetOutputPort("p_W"), motion.GetInputPort("p_W_end"))
+    builder.Connect(
+        motion.GetOutputPort("X_WT"), station.diagram.GetInputPort("tool_arm.desired_pose")
+    )
+    for name in ("camera.rgb_image", "camera.label_image", "tool_arm.X_WT", "camera.X_WC"):
+        builder.ExportOutput(station.diagram.GetOutputPort(name), name)
+    builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
+    builder.ExportOutput(weights, "policy.weights")
+    diagram = builder.Build()
+    diagram.set_name("unveil")
+    return UnveilDiagram(
+        diagram=diagram,
+        station=station,
+        policy=policy,
+        n_kernels=n_kernels,
+        options=options,
+        image_hold=image_hold,
+        pose_hold=pose_hold,
+        dmp=dmp,
+        path_projection=projections["path"],
+        motion=motion,
+        plane_point_W=plane_point_W,
+        plane_normal_W=n_W,
+        meshcat=meshcat,
+    )
+
+
+def _Rgb(image) -> np.ndarray:
+    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
+
+
+class _ToolSampler:
+    """Samples the tool frame's position at every simulator step in the follow phase."""
+
+    def __init__(self, unveil: UnveilDiagram, t_from: float):
+        self._port = unveil.diagram.GetOutputPort("tool_arm.X_WT")
+        self._t_from = t_from
+        self._next = t_from
+        self.t: list[float] = []
+        self.p: list[np.ndarray] = []
+
+    def __call__(self, context: Context):
+        from pydrake.systems.framework import EventStatus
+
+        t = context.get_time()
+        if t >= self._next:
+            self.t.append(t)
+            self.p.append(self._port.Eval(context).translation().copy())
+            self._next = t + 0.02
+        return EventStatus.DidNothing()
+
+
+def RunUnveil(
+    unveil: UnveilDiagram,
+    *,
+    configure: Callable[[Context], None] | None = None,
+    record_html: str | Path | None = None,
+) -> UnveilResult:
+    """Simulates one episode of a built unveil diagram in a fresh context.
+
+    Args:
+        unveil: the diagram (reusable: every call starts from its default context).
+        configure: called with the fresh root context before the simulation starts (e.g. to
+            set a policy's parameters).
+        record_html: write the Meshcat recording of the episode to this HTML file; needs the
+            diagram built with a Meshcat.
+
+    Returns:
+        The UnveilResult.
+
+    Raises:
+        ValueError: `record_html` without a Meshcat.
+    """
+    if record_html is not None and unveil.meshcat is None:
+        raise ValueError("record_html needs a diagram built with a meshcat (MakeUnveilDiagram)")
+    options = unveil.options
+    diagram, info = unveil.diagram, unveil.station.info
+    timing = EpisodeTiming()
+    start = time.perf_counter()
+    context = unveil.CreateContext()
+    if configure is not None:
+        configure(context)
+    simulator = Simulator(diagram, context)
+    sampler = _ToolSampler(unveil, options.follow_start_time)
+    simulator.set_monitor(sampler)
+    if unveil.meshcat is not None and record_html is not None:
+        unveil.meshcat.StartRecording(set_visualizations_while_recording=False)
+    simulator.Initialize()
+
+    # The capture: the latch samples at capture_time, at the start of the next step.
+    t0 = time.perf_counter()
+    capture_end = options.capture_time + info.plant.time_step()
+    simulator.AdvanceTo(capture_end)
+    timing.capture = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
+    timing.perception = time.perf_counter() - t0
+    weights = weights.reshape(N_DOFS, unveil.n_kernels)
+    X_WC = diagram.GetOutputPort("camera.X_WC").Eval(context)
+    image_before = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(options.end_time)
+    timing.simulation = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    image_after = _Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    visibility = MeasureStemVisibility(unveil.station.diagram, info, context, in_place=True)
+    timing.rendering = time.perf_counter() - t0
+
+    written = None
+    if unveil.meshcat is not None and record_html is not None:
+        unveil.meshcat.StopRecording()
+        unveil.meshcat.PublishRecording()
+        path = Path(record_html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(unveil.meshcat.StaticHtml(), encoding="utf-8")
+        unveil.meshcat.DeleteRecording()
+        written = str(path)
+
+    width, height = unveil.image_size_wh
+    s = np.linspace(0.0, 1.0, options.n_path_samples)
+    path_px = (weights @ kernel_matrix(s, unveil.n_kernels)).T * np.array([width, height])
+    camera = info.camera_info
+    path_W = project_pixel_to_plane(
+        path_px,
+        camera.focal_x(),
+        camera.focal_y(),
+        camera.center_x(),
+        camera.center_y(),
+        X_WC,
+        unveil.plane_point_W,
+        unveil.plane_normal_W,
+    )
+    timing.total = time.perf_counter() - start
+    timing.simulated = options.end_time
+    return UnveilResult(
+        visible_stem_fraction=visibility.visible_stem_fraction,
+        success=visibility.success,
+        visibility=visibility,
+        image_before=image_before,
+        image_after=image_after,
+        weights=weights,
+        path_px=path_px,
+        path_W=path_W,
+        tool_path_W=np.array(sampler.p).reshape(-1, 3),
+        tool_path_t=np.array(sampler.t),
+        X_WC=X_WC.GetAsMatrix4(),
+        timing=timing,
+        record_html=written,
+    )
+
+
+def RunUnveilEpisode(
+    scenario: Scenario,
+    policy: LeafSystem,
+    *,
+    meshcat: Meshcat | None = None,
+    record_html: str | Path | None = None,
+    options: UnveilOptions | None = None,
+) -> UnveilResult:
+    """Builds the unveil diagram for `scenario` and `policy` and runs one episode.
+
+    Args:
+        scenario: an "unveil" scenario (its scene_seed picks the scene).
+        policy: the policy system (see `MakeUnveilDiagram`).
+        meshcat: a Meshcat to visualise in; None makes a headless one when `record_html` is
+            given and visualises nothing otherwise.
+        record_html: write the episode's Meshcat recording to this HTML file.
+        options: UnveilOptions; None for the defaults.
+
+    Returns:
+        The UnveilResult (timing.build included).
+    """
+    start = time.perf_counter()
+    if meshcat is None and record_html is not None:
+        meshcat = Meshcat()
+    unveil = MakeUnveilDiagram(scenario, policy, meshcat, options=options)
+    build = time.perf_counter() - start
+    result = RunUnveil(unveil, record_html=record_html)
+    result.timing.build = build
+    result.timing.total += build
+    return result
