@@ -40,6 +40,7 @@ from rgb2dmp.learned.checkpoint import (
     ARCHITECTURES,
     build_model,
     flatten_optimizer,
+    load_checkpoint,
     load_config,
     model_config,
     save_checkpoint,
@@ -282,7 +283,8 @@ def _save_resume(out: Path, model, optimizer, config: dict, state: dict) -> None
     (last / (STATE_FILE + ".tmp")).replace(last / STATE_FILE)
 
 
-def _load_resume(out: Path, cfg: TrainConfig, model, optimizer) -> dict | None:
+def _read_resume_state(out: Path, cfg: TrainConfig) -> dict | None:
+    """The resume state in ``out/last/`` (None if absent), checked against the settings."""
     last = out / LAST_DIR
     if not (last / STATE_FILE).is_file():
         return None
@@ -301,13 +303,15 @@ def _load_resume(out: Path, cfg: TrainConfig, model, optimizer) -> dict | None:
             f"out: {out} holds a run with other settings {diff} (old, new); "
             "use another --out or --no-resume"
         )
-    from rgb2dmp.learned.checkpoint import load_checkpoint
+    return state
 
+
+def _load_resume_tensors(out: Path, state: dict, model, optimizer) -> None:
+    last = out / LAST_DIR
     loaded, _ = load_checkpoint(last)
     model.load_state_dict(loaded.state_dict())
     tensors = load_file(str(last / OPTIMIZER_FILE))
     optimizer.load_state_dict(unflatten_optimizer(tensors, state["optimizer"]))
-    return state
 
 
 def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
@@ -327,6 +331,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     out = Path(cfg.out)
+    state = _read_resume_state(out, cfg) if cfg.resume else None
     out.mkdir(parents=True, exist_ok=True)
     grayscale = cfg.model == "vimednet"
     augmentation = _default_augmentation()
@@ -372,7 +377,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         "train_config": asdict(cfg),
     }
 
-    state = _load_resume(out, cfg, model, optimizer) if cfg.resume else None
+    if state is not None:
+        _load_resume_tensors(out, state, model, optimizer)
     if state is None:
         start_epoch, best, best_epoch, history, wall0 = 0, math.inf, -1, [], 0.0
     else:

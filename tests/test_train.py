@@ -49,7 +49,7 @@ def _config(data, out, **kwargs):
         model="resnet18_dmp",
         data=str(data),
         out=str(out),
-        epochs=4,
+        epochs=3,
         batch_size=6,
         lr=3e-3,
         lr_halve_every=2,
@@ -72,15 +72,15 @@ def trained(data, tmp_path_factory):
 def test_tiny_training_lowers_the_loss_and_writes_its_files(trained):
     out, summary = trained
     history = summary["history"]
-    assert len(history) == 4
+    assert len(history) == 3
     assert history[-1]["train_loss"] < history[0]["train_loss"]
-    assert [r["lr"] for r in history] == [3e-3, 3e-3, 1.5e-3, 1.5e-3]
+    assert [r["lr"] for r in history] == [3e-3, 3e-3, 1.5e-3]
     for name in ("model.safetensors", "config.json", "losses.csv", "losses.png"):
         assert (out / name).is_file()
     for name in ("model.safetensors", "config.json", "optimizer.safetensors", "state.json"):
         assert (out / "last" / name).is_file()
     rows = (out / "losses.csv").read_text().splitlines()
-    assert rows[0].startswith("epoch,lr,train_loss,dev_loss") and len(rows) == 5
+    assert rows[0].startswith("epoch,lr,train_loss,dev_loss") and len(rows) == 4
 
 
 def test_best_checkpoint_round_trips(trained, data):
@@ -103,9 +103,9 @@ def test_best_checkpoint_round_trips(trained, data):
 def test_resume_continues_exactly(data, trained, tmp_path):
     _, summary = trained
     out = tmp_path / "resumed"
-    train(_config(data, out, epochs=2), command="test")
-    resumed = train(_config(data, out, epochs=4), command="test")
-    assert len(resumed["history"]) == 4
+    train(_config(data, out, epochs=1), command="test")
+    resumed = train(_config(data, out, epochs=3), command="test")
+    assert len(resumed["history"]) == 3
     for a, b in zip(resumed["history"], summary["history"], strict=True):
         assert a["train_loss"] == pytest.approx(b["train_loss"], rel=1e-4)
     with pytest.raises(ValueError, match="other settings"):

@@ -1,0 +1,122 @@
+"""Perception and training speed of Resnet-DMP (and VIMEDNet) on this CPU.
+
+Prints:
+  * image -> weights latency of the perception LeafSystem (batch 1, 640 x 480 RGBA in,
+    centre crop + resize + forward pass), median and p90 in ms. Goal: <= 25 ms at 2 threads.
+  * the bare network forward pass at batch 1, for comparison.
+  * training throughput (Adam step, batch 32, channels-last) in images/s.
+
+Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
+       [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
+Without --checkpoint, freshly initialised networks are timed (same cost as trained ones).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+from pydrake.systems.sensors import ImageRgba8U
+
+from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config
+from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.perception import ResnetDmpPerception
+from rgb2dmp.learned.train import dmp_loss
+
+LATENCY_GOAL_MS = 25.0
+
+
+def _percentiles(times_s: list[float]) -> tuple[float, float]:
+    t = np.asarray(times_s) * 1e3
+    return float(np.median(t)), float(np.percentile(t, 90))
+
+
+def perception_latency(model, config, repeats: int) -> tuple[float, float, float, float]:
+    """(system median, p90, forward median, p90) in ms for new 640x480 images."""
+    system = ResnetDmpPerception(model, config)
+    context = system.CreateDefaultContext()
+    port = system.get_color_image_input_port()
+    rng = np.random.default_rng(0)
+    images = []
+    for _ in range(repeats + 3):
+        image = ImageRgba8U(640, 480)
+        image.mutable_data[:] = rng.integers(0, 256, (480, 640, 4), dtype=np.uint8)
+        images.append(image)
+    out = system.GetOutputPort("weights")
+    times = []
+    for i, image in enumerate(images):
+        port.FixValue(context, image)
+        t0 = time.perf_counter()
+        out.Eval(context)
+        if i >= 3:  # warm-up
+            times.append(time.perf_counter() - t0)
+    size = config["input_size"]
+    x = torch.randint(0, 256, (1, config["in_channels"], size, size), dtype=torch.uint8)
+    forward = []
+    with torch.no_grad():
+        for i in range(repeats + 3):
+            t0 = time.perf_counter()
+            model(x)
+            if i >= 3:
+                forward.append(time.perf_counter() - t0)
+    return (*_percentiles(times), *_percentiles(forward))
+
+
+def training_throughput(architecture: str, size: int, steps: int, batch: int = 32) -> float:
+    """Images/s of Adam steps (forward + DMP decode + smooth-L1 + backward), channels-last."""
+    config = model_config(architecture, input_size=size)
+    torch.manual_seed(0)
+    model = build_model(config).use_channels_last().train()
+    decoder = DmpDecoder(config["n_kernels"], config["n_points"])
+    optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
+    x = torch.randint(0, 256, (batch, config["in_channels"], size, size), dtype=torch.uint8)
+    y = torch.rand(batch, 2, config["n_points"])
+    times = []
+    for i in range(steps + 1):
+        t0 = time.perf_counter()
+        loss = dmp_loss(model(x), y, decoder)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        if i >= 1:
+            times.append(time.perf_counter() - t0)
+    return batch / float(np.median(times))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", default=None)
+    parser.add_argument("--model", default="resnet18_dmp", choices=("resnet18_dmp", "vimednet"))
+    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--sizes", default="224,160,128", help="input sizes to time, px")
+    parser.add_argument("--repeats", type=int, default=30)
+    parser.add_argument("--train-steps", type=int, default=5)
+    args = parser.parse_args()
+    torch.set_num_threads(args.threads)
+    print(f"torch {torch.__version__}, {args.threads} threads")
+    if args.checkpoint:
+        model, config = load_checkpoint(args.checkpoint)
+        setups = [(f"{args.checkpoint}", model, config)]
+    else:
+        setups = []
+        for size in (int(s) for s in args.sizes.split(",")):
+            config = dict(model_config(args.model, input_size=size))
+            setups.append((f"{args.model} {size} px", build_model(config).eval(), config))
+    print("perception latency, 640x480 image -> weights, batch 1 (median / p90, ms):")
+    for name, model, config in setups:
+        sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(model, config, args.repeats)
+        goal = "meets" if sys_med <= LATENCY_GOAL_MS else "misses"
+        print(
+            f"  {name:<28} system {sys_med:6.1f} / {sys_p90:6.1f}   "
+            f"forward {fwd_med:6.1f} / {fwd_p90:6.1f}   ({goal} the {LATENCY_GOAL_MS:.0f} ms goal)"
+        )
+    print("training throughput, batch 32, Adam, channels-last (images/s):")
+    for name, _, config in setups:
+        rate = training_throughput(config["architecture"], config["input_size"], args.train_steps)
+        print(f"  {name:<28} {rate:6.1f}")
+
+
+if __name__ == "__main__":
+    main()
