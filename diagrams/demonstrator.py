@@ -131,11 +131,19 @@ def _OccluderHinge(scene) -> np.ndarray:
     return np.mean(np.asarray(hinges, dtype=float), axis=0)
 
 
-def PreferredSide(scene, X_WC) -> int:
-    """The side the occluding leaves are swept to first: the one they already lean to, or,
-    when they hang straight, the one away from the nearest other bunch (+1: image right)."""
+def PreferredSide(scene, X_WC, tool_base_W=None) -> int:
+    """The side the occluding leaves are swept to first (+1: image right, -1: left).
+
+    With `tool_base_W` (the tool arm's base, world): the side the tool arm stands on, so that
+    at the end the arm reaches in from that side and its links do not hang in front of the
+    stem. Without it: the side the occluding leaves already lean to, or, when they hang
+    straight, the side away from the nearest other bunch.
+    """
     a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
     target = scene.target
+    if tool_base_W is not None:
+        offset = float((np.asarray(tool_base_W, dtype=float) - target.bottom_W) @ a)
+        return 1 if offset >= 0 else -1
     occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
     lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
     if abs(lean) > 0.005:
@@ -346,7 +354,8 @@ def CollectDemonstration(
     context = unveil.CreateContext()
     X_WC = unveil.diagram.GetOutputPort("camera.X_WC").Eval(context)
     scene = info.scene
-    preferred = PreferredSide(scene, X_WC)
+    tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
+    preferred = PreferredSide(scene, X_WC, tool_base_W)
     demo = Demonstration(
         accepted=False, tries=0, image=np.zeros(0), path_px=np.zeros((0, 2)), weights=np.zeros(0)
     )

@@ -5,7 +5,8 @@ visible stem fraction = (pixels of the target stem in the camera's label image a
                            the leaves, the tool arm and its gripper removed).
 
 The reference render is made on a clone of the final context: the perception role of those
-bodies' geometry is removed in the clone (`SceneGraph.RemoveRole(context, ...)`), so the
+bodies' geometry is removed in the clone (`SceneGraph.RemoveRole(context, ...)` on the
+SceneGraph the camera renders from: the station's render mirror, matched by frame name), so the
 diagram and the episode's context are untouched. Both images come from the same RgbdSensor,
 so the ratio is independent of the stem's size in the image (distance, tilt) and of the parts
 of the stem hidden by things that stay (the branch, the bunch itself).
@@ -125,6 +126,14 @@ def TargetFromImage(reference_label, bunch_labels, principal_point_xy) -> int | 
     return best
 
 
+def _CameraSceneGraph(station_diagram, info):
+    """The SceneGraph the station's camera renders from: its render mirror when it has one
+    (a SceneGraph named "render_scene_graph" fed by a copy of the plant), else the plant's."""
+    if station_diagram.HasSubsystemNamed("render_scene_graph"):
+        return station_diagram.GetSubsystemByName("render_scene_graph")
+    return info.scene_graph
+
+
 def HiddenBodies(info) -> list:
     """The bodies removed for the reference render: every leaf, the tool arm and its gripper.
 
@@ -168,17 +177,27 @@ def MeasureStemVisibility(
     scene = info.scene
     if scene is None or not hasattr(scene, "stems") or info.scene_instance is None:
         raise ValueError("info must be the StationInfo of an unveil station with a vine scene")
-    plant, scene_graph = info.plant, info.scene_graph
+    plant = info.plant
     label_port = station_diagram.GetOutputPort("camera.label_image")
     label = LabelImageArray(label_port.Eval(station_diagram.GetMyContextFromRoot(root_context)))
 
     reference_context = root_context if in_place else root_context.Clone()
-    sg_context = scene_graph.GetMyMutableContextFromRoot(reference_context)
-    source_id = plant.get_source_id()
+    render_graph = _CameraSceneGraph(station_diagram, info)
+    sg_context = render_graph.GetMyMutableContextFromRoot(reference_context)
+    inspector = render_graph.model_inspector()
+    frames = {inspector.GetName(f): f for f in inspector.GetAllFrameIds()}
     for body in HiddenBodies(info):
-        frame_id = plant.GetBodyFrameIdIfExists(body.index())
-        if frame_id is not None:
-            scene_graph.RemoveRole(sg_context, source_id, frame_id, Role.kPerception)
+        name = f"{plant.GetModelInstanceName(body.model_instance())}::{body.name()}"
+        frame_id = frames.get(name)
+        if (
+            frame_id is None
+            or inspector.NumGeometriesForFrameWithRole(frame_id, Role.kPerception) == 0
+        ):
+            continue
+        source_id = next(
+            sid for sid in inspector.GetAllSourceIds() if inspector.BelongsToSource(frame_id, sid)
+        )
+        render_graph.RemoveRole(sg_context, source_id, frame_id, Role.kPerception)
     reference = LabelImageArray(
         label_port.Eval(station_diagram.GetMyContextFromRoot(reference_context))
     )

@@ -1,0 +1,275 @@
+"""``rgb2dmp generate-demos``: simulated demonstrations collected by the demonstrator.
+
+    rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
+        [--split 93,25,25] [--max-tries 8]
+
+Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
+the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
+Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
+seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at most
+``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). As in the
+paper, the demos are collected from the default viewpoint on the white background (other
+viewpoints and backgrounds are reached through augmentation).
+
+Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
+load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
+sample. The run's figures (acceptance rate, time per accepted demo) are printed and written to
+``DIR/generation.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["SplitCounts", "SlotSeeds", "add_arguments", "main", "CollectSlot"]
+
+SPLITS = ("train", "dev", "test")
+TASKS = ("unveil",)
+
+
+def SplitCounts(n: int, spec: str) -> list[int]:
+    """Samples per split (train, dev, test) for `n` samples.
+
+    Args:
+        n: total number of samples, >= 1.
+        spec: three comma-separated numbers: counts when they are integers summing to `n`,
+            otherwise proportions (e.g. "93,25,25" for n = 143 is counts; for n = 30 it is
+            proportions, giving 20/5/5). Remainders go to the largest fractional parts.
+
+    Raises:
+        ValueError: a malformed spec, negative numbers or a zero sum.
+    """
+    try:
+        parts = [float(p) for p in spec.split(",")]
+    except ValueError:
+        raise ValueError(f"--split must be three numbers like 93,25,25; got {spec!r}") from None
+    if len(parts) != 3 or any(not np.isfinite(p) or p < 0 for p in parts) or sum(parts) <= 0:
+        raise ValueError(f"--split must be three non-negative numbers like 93,25,25; got {spec!r}")
+    if all(p == int(p) for p in parts) and int(sum(parts)) == n:
+        return [int(p) for p in parts]
+    exact = np.asarray(parts) / sum(parts) * n
+    counts = np.floor(exact).astype(int)
+    for k in np.argsort(-(exact - counts), kind="stable")[: n - counts.sum()]:
+        counts[k] += 1
+    return counts.tolist()
+
+
+def SlotSeeds(seed: int, n: int, slot: int, scene_try: int) -> tuple[int, int]:
+    """(scene seed, demonstrator seed) of a slot's `scene_try`-th scene."""
+    scene_seed = int(seed) + int(slot) + int(scene_try) * int(n)
+    variation = int(
+        np.random.SeedSequence([int(seed), int(slot), int(scene_try)]).generate_state(1)[0]
+    )
+    return scene_seed, variation
+
+
+def _SlotDir(out: Path, counts: list[int], slot: int) -> Path:
+    bounds = np.cumsum(counts)
+    split = SPLITS[int(np.searchsorted(bounds, slot, side="right"))]
+    return out / split / f"sim_{slot:05d}"
+
+
+def _IsComplete(sample_dir: Path) -> bool:
+    from rgb2dmp.learned.dataset import load_sample
+
+    if not (sample_dir / "demo.json").is_file() or not (sample_dir / "rgb.png").is_file():
+        return False
+    try:
+        load_sample(sample_dir)
+    except ValueError:
+        return False
+    return True
+
+
+def CollectSlot(job: dict) -> dict:
+    """Collects one slot's demonstration and writes it; runs in a worker process.
+
+    Args:
+        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes"}.
+
+    Returns:
+        {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
+         "episode": {timing of the last episode}}.
+    """
+    from rgb2dmp.diagrams.demonstrator import CollectDemonstration
+    from rgb2dmp.diagrams.scenario import LoadScenario
+    from rgb2dmp.learned.dataset import write_sample
+
+    start = time.perf_counter()
+    tries = 0
+    scene_seeds = []
+    demo = None
+    for j in range(job["max_scenes"]):
+        scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
+        scene_seeds.append(scene_seed)
+        scenario = LoadScenario(
+            "unveil",
+            overrides=(
+                f"{{scene_seed: {scene_seed}, vine_scene: {{background: white}}, "
+                "viewpoint: {distance: 0.68, yaw_deg: 0.0, pitch_deg: 0.0}}"
+            ),
+        )
+        demo = CollectDemonstration(scenario, seed=variation, max_tries=job["max_tries"])
+        tries += demo.tries
+        if demo.accepted:
+            break
+    wall = time.perf_counter() - start
+    timing = demo.result.timing
+    record = {
+        "slot": job["slot"],
+        "accepted": bool(demo.accepted),
+        "tries": tries,
+        "scenes": len(scene_seeds),
+        "scene_seed": scene_seeds[-1],
+        "wall_time": wall,
+        "episode": {
+            "capture": timing.capture,
+            "perception": timing.perception,
+            "simulation": timing.simulation,
+            "rendering": timing.rendering,
+            "total": timing.total,
+            "simulated": timing.simulated,
+        },
+    }
+    if demo.accepted:
+        meta = dict(demo.meta)
+        meta["scenes_rejected"] = scene_seeds[:-1]
+        meta["slot"] = job["slot"]
+        write_sample(Path(job["sample_dir"]), demo.image, demo.path_px, 10, meta, overwrite=True)
+    return record
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", default="unveil", choices=TASKS, help="task (unveil)")
+    parser.add_argument("--n", type=int, required=True, help="number of samples")
+    parser.add_argument("--seed", type=int, required=True, help="base seed S")
+    parser.add_argument("--out", type=Path, required=True, help="dataset directory")
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument(
+        "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
+    )
+    parser.add_argument("--max-tries", type=int, default=8, help="proposals per scene (default 8)")
+    parser.add_argument(
+        "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
+    )
+
+
+def _Worker(job: dict) -> dict:
+    # One thread per worker: the workers are the parallelism.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    return CollectSlot(job)
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    for name in ("n", "workers", "max_tries", "max_scenes"):
+        value = getattr(args, name)
+        if value < 1:
+            raise ValueError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
+    if args.seed < 0:
+        raise ValueError(f"--seed must be >= 0; got {args.seed}")
+    counts = SplitCounts(args.n, args.split)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    jobs, done = [], 0
+    for slot in range(args.n):
+        sample_dir = _SlotDir(out, counts, slot)
+        if _IsComplete(sample_dir):
+            done += 1
+            continue
+        jobs.append(
+            {
+                "slot": slot,
+                "seed": args.seed,
+                "n": args.n,
+                "sample_dir": str(sample_dir),
+                "max_tries": args.max_tries,
+                "max_scenes": args.max_scenes,
+            }
+        )
+    print(
+        f"generate-demos: {args.n} samples (train/dev/test {counts[0]}/{counts[1]}/{counts[2]})"
+        f" in {out}; {done} already complete, {len(jobs)} to collect with {args.workers} "
+        "worker(s)",
+        flush=True,
+    )
+    start = time.perf_counter()
+    records = []
+    bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
+    if args.workers == 1 or len(jobs) <= 1:
+        results = map(CollectSlot, jobs)
+        pool = None
+    else:
+        pool = multiprocessing.get_context("spawn").Pool(min(args.workers, len(jobs)))
+        results = pool.imap_unordered(_Worker, jobs)
+    try:
+        for record in results:
+            records.append(record)
+            accepted = sum(r["accepted"] for r in records)
+            tries = sum(r["tries"] for r in records)
+            bar.set_postfix(accepted=f"{accepted}/{len(records)}", tries=tries)
+            bar.update(1)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.close()
+            pool.join()
+    wall = time.perf_counter() - start
+    accepted = [r for r in records if r["accepted"]]
+    tries = sum(r["tries"] for r in records)
+    scenes = sum(r["scenes"] for r in records)
+    summary = {
+        "task": args.task,
+        "n": args.n,
+        "seed": args.seed,
+        "split_counts": dict(zip(SPLITS, counts, strict=True)),
+        "workers": args.workers,
+        "max_tries": args.max_tries,
+        "max_scenes": args.max_scenes,
+        "already_complete": done,
+        "collected": len(accepted),
+        "slots_failed": [r["slot"] for r in records if not r["accepted"]],
+        "proposals": tries,
+        "scenes": scenes,
+        "acceptance_rate_per_proposal": len(accepted) / tries if tries else None,
+        "acceptance_rate_per_scene": len(accepted) / scenes if scenes else None,
+        "tries_per_accepted": tries / len(accepted) if accepted else None,
+        "wall_time_s": wall,
+        "seconds_per_accepted_demo": wall / len(accepted) if accepted else None,
+        "cpu_seconds_per_accepted_demo": (
+            sum(r["wall_time"] for r in records) / len(accepted) if accepted else None
+        ),
+        "episode_mean_s": {
+            key: float(np.mean([r["episode"][key] for r in records]))
+            for key in ("capture", "perception", "simulation", "rendering", "total", "simulated")
+        }
+        if records
+        else None,
+    }
+    (out / "generation.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+    if records:
+        print(
+            f"accepted {len(accepted)}/{len(records)} slots; {tries} proposals on {scenes} "
+            f"scenes: acceptance rate {summary['acceptance_rate_per_proposal']:.2f} per "
+            f"proposal, {summary['acceptance_rate_per_scene']:.2f} per scene; "
+            + (
+                f"{summary['seconds_per_accepted_demo']:.1f} s per accepted demo "
+                f"({summary['cpu_seconds_per_accepted_demo']:.1f} s of one worker)"
+                if accepted
+                else "no demo accepted"
+            ),
+            flush=True,
+        )
+    print(f"wrote {out / 'generation.json'}", flush=True)
+    if len(accepted) < len(records):
+        print(f"slots without a demo: {summary['slots_failed']}", flush=True)
+    return 0
