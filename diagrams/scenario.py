@@ -144,7 +144,8 @@ def _DefaultToolArm() -> ArmConfig:
     return ArmConfig(
         X_WB=_Pose([-0.6, -0.3, 0.7], [0.0, 0.0, 0.0]),
         q_seeds=[
-            deg([28.0, -82.0, 100.0, -17.0, 118.0, -180.0]).tolist(),
+            # The family that occludes the camera least over the viewed area (~6 % mean).
+            deg([28.0, 38.0, -114.0, -104.0, -118.0, 0.0]).tolist(),
             deg([0.0, -90.0, 90.0, 0.0, 90.0, 0.0]).tolist(),
             deg([0.0, -60.0, 120.0, -60.0, 90.0, 0.0]).tolist(),
             deg([0.0, -120.0, -90.0, -60.0, -90.0, 0.0]).tolist(),

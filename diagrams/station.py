@@ -157,8 +157,8 @@ class StationInfo:
         camera_arm_model, tool_arm_model: arm models (control, IK).
         tool_frame: the gripper's ``tool`` frame in `plant` (z: approach axis).
         camera_frame: the camera frame C in `plant` (``camera_optical``).
-        p_WV: view centre (m, world): (0, 0, 1.0) on the vine plane x = 0 for "unveil" (and
-            without a scene), the table top's centre for "clutter".
+        p_WV: view centre (m, world): (0, 0, 1.0) on the vine plane x = 0 for "unveil", the
+            table top's centre for "clutter" (also without a scene).
         n_W: the viewed plane's unit normal, pointing towards the robots (-x or +z).
         task_plane_point_W: a point of the plane the tool moves in (the scene's; without a
             scene, p_WV).
@@ -412,6 +412,11 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     )
 
     p_WV, n_W = DEFAULT_P_WV.copy(), DEFAULT_N_W.copy()
+    if scenario.task == "clutter":
+        # Without a scene, where the table top would be.
+        table = scenario.clutter_scene
+        p_WV = np.array([table.table_centre_x, 0.0, table.table_top_z])
+        n_W = np.array([0.0, 0.0, 1.0])
     task_plane_point_W, task_plane_normal_W = p_WV.copy(), n_W.copy()
     if scene is not None:
         task_plane_point_W = np.asarray(scene.task_plane_point_W, dtype=float)
