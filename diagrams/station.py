@@ -28,8 +28,14 @@ Exported ports (``<instance>.<signal>``):
         camera.X_WC                      RigidTransform of the camera frame C in world (abstract).
         plant.state, plant.body_poses, plant.contact_results, scene_graph.query_object.
 
-Call `InitializeStationContext(info, context)` on every fresh context (`Station.CreateContext`
-does it): it starts the differential IK integrator at the tool arm's measured positions.
+Call `InitializeStationContext(info, root_context)` on every fresh context (`Station.CreateContext`
+does it when the station is the root diagram): it starts the differential IK integrator at the
+tool arm's positions. A station diagram can be added to one enclosing diagram only.
+
+The camera renders on demand (when an image port is evaluated), through a mirror of the plant in
+its own SceneGraph; the CameraConfig's fps, capture_offset, output_delay, lcm_bus, show_rgb and
+do_compress are not used, and colour, depth and label images are always available. The camera's
+`name` (default "camera") prefixes its ports.
 """
 
 from __future__ import annotations
@@ -92,7 +98,9 @@ __all__ = [
     "MakeStation",
     "Station",
     "StationInfo",
+    "SetViewpoint",
     "SolveViewpoint",
+    "ToolPose",
 ]
 
 DEFAULT_P_WV = np.array([0.0, 0.0, 1.0])
@@ -234,6 +242,46 @@ def InitializeStationContext(info: StationInfo, root_context: Context) -> None:
     plant_context = info.plant.GetMyContextFromRoot(root_context)
     q = info.plant.GetPositions(plant_context, info.tool_arm)
     info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(root_context), q)
+
+
+def SetViewpoint(
+    info: StationInfo,
+    root_context: Context,
+    distance: float,
+    yaw_deg: float = 0.0,
+    pitch_deg: float = 0.0,
+) -> RigidTransform:
+    """Moves the camera arm to another viewpoint in `root_context` without rebuilding.
+
+    Solves the viewpoint's IK (seeded by the current viewpoint), sets the camera arm's
+    commanded state and its positions (so the camera is there at once).
+
+    Args:
+        info: the station's info.
+        root_context: the root context of the station or of a diagram containing it (modified).
+        distance, yaw_deg, pitch_deg: the viewpoint (see SolveViewpoint).
+
+    Returns:
+        X_WC, the camera pose of the new viewpoint.
+
+    Raises:
+        ValueError: as SolveViewpoint.
+    """
+    seeds = [info.q_camera, *info.scenario.camera_arm.q_seeds]
+    q, X_WC = SolveViewpoint(
+        info.camera_arm_model, distance, yaw_deg, pitch_deg, info.p_WV, info.n_W, seeds
+    )
+    source_context = info.camera_arm_source.GetMyMutableContextFromRoot(root_context)
+    info.camera_arm_source.get_mutable_source_value(source_context).set_value(np.r_[q, np.zeros(6)])
+    plant_context = info.plant.GetMyMutableContextFromRoot(root_context)
+    info.plant.SetPositions(plant_context, info.camera_arm, q)
+    info.plant.SetVelocities(plant_context, info.camera_arm, np.zeros(6))
+    return X_WC
+
+
+def ToolPose(info: StationInfo, p_WT) -> RigidTransform:
+    """X_WT with the tool at `p_WT` (m, world) facing into the task plane (as at home)."""
+    return RigidTransform(info.X_WT_home.rotation(), np.asarray(p_WT, dtype=float))
 
 
 def SolveViewpoint(
@@ -543,7 +591,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     X_PB = camera_frame.GetFixedPoseInBodyFrame() @ camera_config.X_PB.GetDeterministicValue()
     render_body = render_plant.get_body(camera_frame.body().index())
     sensor = builder.AddNamedSystem(
-        "camera",
+        camera_config.name,
         RgbdSensor(
             render_plant.GetBodyFrameIdOrThrow(render_body.index()),
             X_PB,
@@ -552,10 +600,10 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         ),
     )
     builder.Connect(render_scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    builder.ExportOutput(sensor.color_image_output_port(), "camera.rgb_image")
-    builder.ExportOutput(sensor.depth_image_32F_output_port(), "camera.depth_image")
-    builder.ExportOutput(sensor.label_image_output_port(), "camera.label_image")
-    builder.ExportOutput(sensor.body_pose_in_world_output_port(), "camera.X_WC")
+    builder.ExportOutput(sensor.color_image_output_port(), f"{camera_config.name}.rgb_image")
+    builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{camera_config.name}.depth_image")
+    builder.ExportOutput(sensor.label_image_output_port(), f"{camera_config.name}.label_image")
+    builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{camera_config.name}.X_WC")
 
     builder.ExportOutput(plant.get_state_output_port(), "plant.state")
     builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")

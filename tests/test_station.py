@@ -20,7 +20,9 @@ from rgb2dmp.diagrams.station import (
     BodyLabel,
     InitializeStationContext,
     MakeStation,
+    SetViewpoint,
     SolveViewpoint,
+    ToolPose,
 )
 
 
@@ -223,6 +225,20 @@ def test_camera_intrinsics_and_pose(unveil):
     np.testing.assert_allclose(
         ViewpointPose(0.68, 0, 0, [0, 0, 1], [-1, 0, 0]).translation(), [-0.68, 0, 1]
     )
+
+
+def test_set_viewpoint_moves_the_camera_without_rebuilding():
+    station = MakeStation(LoadScenario("unveil", overrides="scene: false"))
+    context = station.CreateContext()
+    X_WC = SetViewpoint(station.info, context, 0.9, yaw_deg=10.0, pitch_deg=-5.0)
+    measured = station.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    assert np.linalg.norm(measured.translation() - X_WC.translation()) < 1e-3
+    station.diagram.GetInputPort("tool_arm.desired_pose").FixValue(
+        context, AbstractValue.Make(ToolPose(station.info, station.info.X_WT_home.translation()))
+    )
+    Simulator(station.diagram, context).AdvanceTo(0.5)  # the arm holds the new viewpoint
+    measured = station.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    assert np.linalg.norm(measured.translation() - X_WC.translation()) < 1e-3
 
 
 def test_same_seed_same_image_and_labels_mark_stems_and_leaves(unveil):
