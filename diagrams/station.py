@@ -178,6 +178,10 @@ class StationInfo:
         camera_info: CameraInfo (width, height, fx, fy, cx, cy in pixels).
         diff_ik: the tool arm's DifferentialInverseKinematicsIntegrator.
         camera_arm_source: the ConstantVectorSource of the camera arm's desired state.
+        render_plant: the camera's mirror of `plant` (same bodies, body indices and frame
+            names; continuous, not simulated: its poses come from `plant`'s state).
+        render_scene_graph: the SceneGraph the camera renders from (system
+            "render_scene_graph"; render labels = body indices of `render_plant`).
         build_time: seconds MakeStation took.
     """
 
@@ -205,6 +209,8 @@ class StationInfo:
     camera_info: CameraInfo
     diff_ik: DifferentialInverseKinematicsIntegrator
     camera_arm_source: ConstantVectorSource
+    render_plant: MultibodyPlant | None = None
+    render_scene_graph: SceneGraph | None = None
     build_time: float = 0.0
     _keep_alive: list = field(default_factory=list, repr=False)
 
@@ -650,6 +656,8 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         camera_info=color_camera.core().intrinsics(),
         diff_ik=diff_ik,
         camera_arm_source=camera_source,
+        render_plant=render_plant,
+        render_scene_graph=render_scene_graph,
         _keep_alive=keep_alive,
     )
     info.build_time = time.perf_counter() - start
