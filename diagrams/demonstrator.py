@@ -48,6 +48,7 @@ __all__ = [
     "DEFAULT_MAX_TRIES",
     "Demonstration",
     "DemonstratorPolicy",
+    "MakeDemonstratorPolicy",
     "SweepParams",
     "CollectDemonstration",
     "NominalSweep",
@@ -237,13 +238,25 @@ class DemonstratorPolicy(LeafSystem):
         image_size_wh: (width, height) in pixels.
         plane_point_W: a point of the tool's plane (m, world).
         params: the sweep; None for the nominal sweep to the preferred side.
+        tool_base_W: the tool arm's base position (world), for the preferred side.
     """
 
-    def __init__(self, scene, X_WC, intrinsics, image_size_wh, plane_point_W, params=None):
+    def __init__(
+        self,
+        scene,
+        X_WC,
+        intrinsics,
+        image_size_wh,
+        plane_point_W,
+        params: SweepParams | None = None,
+        tool_base_W=None,
+    ):
         super().__init__()
         if params is None:
-            params = NominalSweep(PreferredSide(scene, X_WC))
+            params = NominalSweep(PreferredSide(scene, X_WC, tool_base_W))
+        self.params = params
         path_px, _ = ProposeSweep(scene, X_WC, intrinsics, plane_point_W, params)
+        self.path_px = path_px
         self._weights = WeightsFromPixelPath(path_px, image_size_wh, N_KERNELS)
         self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         self.DeclareVectorOutputPort(
@@ -256,6 +269,44 @@ class DemonstratorPolicy(LeafSystem):
     @property
     def n_kernels(self) -> int:
         return N_KERNELS
+
+
+def MakeDemonstratorPolicy(
+    scenario: Scenario, options: UnveilOptions | None = None, params: SweepParams | None = None
+) -> DemonstratorPolicy:
+    """The demonstrator's first proposal for `scenario`, as a policy for `MakeUnveilDiagram`.
+
+    Builds the scenario's station once to read the scene and the camera pose the episode
+    will have (the station is deterministic, so the episode's station sees the same).
+
+    Args:
+        scenario: an "unveil" scenario.
+        options: the options the episode will use (for the tool's plane); None for defaults.
+        params: the sweep; None for the nominal sweep to the tool arm's side.
+    """
+    from rgb2dmp.diagrams.station import MakeStation
+
+    options = UnveilOptions() if options is None else options
+    station = MakeStation(scenario)
+    info = station.info
+    if info.scene is None or not hasattr(info.scene, "leaves"):
+        raise ValueError("scenario must be an 'unveil' scenario with its vine scene")
+    X_WC = station.diagram.GetOutputPort("camera.X_WC").Eval(station.CreateContext())
+    camera = info.camera_info
+    n_W = np.asarray(info.scene.task_plane_normal_W, dtype=float)
+    n_W = n_W / np.linalg.norm(n_W)
+    plane_point_W = np.asarray(info.scene.task_plane_point_W) - options.insertion_depth * n_W
+    policy = DemonstratorPolicy(
+        info.scene,
+        X_WC,
+        (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y()),
+        (camera.width(), camera.height()),
+        plane_point_W,
+        params=params,
+        tool_base_W=info.scenario.tool_arm.X_WB.GetDeterministicValue().translation(),
+    )
+    policy.set_name("demonstrator")
+    return policy
 
 
 @dataclass
@@ -374,6 +425,10 @@ def CollectDemonstration(
             policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
 
         result = RunUnveil(unveil, configure=configure)
+        if k == 0:
+            # The scene before any motion: the same in every try (up to a few pixels of the
+            # renderer's state), kept from the first, as a fresh episode of the scene sees it.
+            demo.image = result.image_before
         demo.tries = k + 1
         demo.params.append(params)
         demo.fractions.append(float(result.visible_stem_fraction))
@@ -382,7 +437,6 @@ def CollectDemonstration(
             demo.accepted = True
             break
     demo.result = result
-    demo.image = result.image_before
     demo.wall_time = time.perf_counter() - start
     demo.meta = _Meta(unveil, result, demo)
     return demo

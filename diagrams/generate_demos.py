@@ -179,7 +179,8 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--seed must be >= 0; got {args.seed}")
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    for split in SPLITS:
+        (out / split).mkdir(parents=True, exist_ok=True)
     jobs, done = [], 0
     for slot in range(args.n):
         sample_dir = _SlotDir(out, counts, slot)

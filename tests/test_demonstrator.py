@@ -1,0 +1,139 @@
+"""The demonstrator and `rgb2dmp generate-demos`: proposals, demos end to end, replay."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+from pydrake.math import RigidTransform, RotationMatrix
+
+from rgb2dmp.diagrams import generate_demos
+from rgb2dmp.diagrams.demonstrator import (
+    MakeDemonstratorPolicy,
+    PreferredSide,
+    ProposeSweep,
+    SampleSweep,
+    SweepParams,
+)
+from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+from rgb2dmp.diagrams.scenario import LoadScenario
+from rgb2dmp.diagrams.unveil import RunUnveilEpisode
+from rgb2dmp.diagrams.vine_scene import MakeVineScene
+from rgb2dmp.learned.dataset import list_samples, load_sample
+from rgb2dmp.system.projection import project_world_to_pixel
+
+# The default viewpoint: 0.68 m from the vine plane, looking along +x.
+X_WC = RigidTransform(
+    RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])),
+    [-0.68, 0.0, 1.0],
+)
+INTRINSICS = (615.0, 615.0, 319.5, 239.5)
+TOOL_PLANE = np.array([-0.038, 0.0, 1.0])
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_sweeps_look_like_the_real_demos(seed):
+    scene = MakeVineScene(seed)
+    rng = np.random.default_rng(seed)
+    stem_bottom_px = project_world_to_pixel(scene.target.bottom_W, *INTRINSICS, X_WC)
+    for params in (SweepParams(side=1), SweepParams(side=-1), SampleSweep(rng, 1)):
+        path_px, path_W = ProposeSweep(scene, X_WC, INTRINSICS, TOOL_PLANE, params)
+        assert path_px.shape == (100, 2) and path_W.shape == (100, 3)
+        np.testing.assert_allclose(path_W[:, 0], TOOL_PLANE[0], atol=1e-12)
+        # Starts at the bunch top by the stem, within the image.
+        assert np.linalg.norm(path_px[0] - stem_bottom_px) < 30.0
+        assert np.all((path_px >= 0) & (path_px < [640, 480]))
+        # Sweeps sideways to its side and up, 70-200 px long, curving.
+        chord = path_px[-1] - path_px[0]
+        assert np.sign(chord[0]) == params.side and chord[1] < 0
+        length = np.sum(np.linalg.norm(np.diff(path_px, axis=0), axis=1))
+        assert 70.0 < length < 200.0
+        normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
+        assert np.max(np.abs((path_px - path_px[0]) @ normal)) > 0.05 * np.linalg.norm(chord)
+
+
+def test_preferred_side_is_the_tool_arms_side():
+    scene = MakeVineScene(0)
+    assert PreferredSide(scene, X_WC, [-0.6, -0.3, 0.7]) == 1  # world -y is image right
+    assert PreferredSide(scene, X_WC, [-0.6, 0.3, 0.7]) == -1
+    assert PreferredSide(scene, X_WC) in (-1, 1)
+
+
+def test_bad_sweeps_are_refused():
+    with pytest.raises(ValueError, match="side"):
+        SweepParams(side=0).Validate()
+    with pytest.raises(ValueError, match="end_angle"):
+        SweepParams(end_angle=1.6).Validate()
+    with pytest.raises(ValueError, match="start_drop"):
+        SweepParams(start_drop=0.2).Validate()
+
+
+def test_split_counts_and_seeds():
+    assert generate_demos.SplitCounts(143, "93,25,25") == [93, 25, 25]
+    assert generate_demos.SplitCounts(30, "93,25,25") == [20, 5, 5]
+    assert generate_demos.SplitCounts(10, "0.8,0.1,0.1") == [8, 1, 1]
+    assert sum(generate_demos.SplitCounts(7, "1,1,1")) == 7
+    with pytest.raises(ValueError, match="split"):
+        generate_demos.SplitCounts(10, "8,2")
+    seeds = {generate_demos.SlotSeeds(1000, 143, i, j)[0] for i in range(143) for j in range(3)}
+    assert len(seeds) == 143 * 3 and min(seeds) == 1000
+    assert generate_demos.SlotSeeds(5, 3, 1, 0) == generate_demos.SlotSeeds(5, 3, 1, 0)
+
+
+def _Args(out, **kw):
+    args = {
+        "task": "unveil",
+        "n": 2,
+        "seed": 1000,
+        "out": out,
+        "workers": 1,
+        "split": "1,1,0",
+        "max_tries": 6,
+        "max_scenes": 2,
+    }
+    args.update(kw)
+    return argparse.Namespace(**args)
+
+
+def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tmp_path, capsys):
+    out = tmp_path / "sim"
+    assert generate_demos.main(_Args(out)) == 0
+    printed = capsys.readouterr().out
+    assert "acceptance rate" in printed and "s per accepted demo" in printed
+    summary = json.loads((out / "generation.json").read_text())
+    assert summary["collected"] == 2 and summary["proposals"] >= 2
+    samples = list_samples(out, "train") + list_samples(out, "dev")
+    assert len(samples) == 2 and not list_samples(out, "test")
+
+    for sample_dir in samples:
+        sample = load_sample(sample_dir)
+        meta = sample.meta
+        assert meta["task"] == "unveil" and meta["tries"] >= 1
+        assert meta["camera"]["fx"] == pytest.approx(615.0)
+        assert np.asarray(meta["camera"]["X_WC"]).shape == (4, 4)
+        assert meta["task_plane"]["n_W"] == [-1.0, 0.0, 0.0]
+        assert meta["n_bunches"] >= 1 and meta["visible_stem_fraction"] >= 0.8
+        assert sample.weights.shape == (2, 10)
+        # The stored image is the camera's view before execution: the tool is out of view,
+        # the leaves hang over the stem.
+        scenario = LoadScenario("unveil", overrides=f"{{scene_seed: {meta['scene_seed']}}}")
+        replay = RunUnveilEpisode(scenario, FixedWeightsPolicy(sample.weights))
+        differ = np.any(replay.image_before != sample.image, axis=2)
+        assert differ.mean() < 1e-3  # the renderer may change a few pixels between runs
+        assert replay.success, f"{sample.name}: {replay.visible_stem_fraction:.2f} visible"
+        np.testing.assert_allclose(replay.path_px, sample.path_px, atol=1.0)
+
+    # Resumable: a second run finds both samples complete and collects nothing.
+    assert generate_demos.main(_Args(out)) == 0
+    assert "2 already complete, 0 to collect" in capsys.readouterr().out
+
+
+def test_demonstrator_policy_plugs_into_the_episode():
+    scenario = LoadScenario("unveil", overrides="{scene_seed: 4}")
+    policy = MakeDemonstratorPolicy(scenario)
+    assert policy.n_kernels == 10 and policy.params.side == 1
+    result = RunUnveilEpisode(scenario, policy)
+    np.testing.assert_allclose(result.path_px, policy.path_px, atol=2.0)
+    assert result.success

@@ -1,0 +1,144 @@
+"""The unveil episode diagram: latch, policy, DMP, projection, approach/follow, station."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.sensors import ImageRgba8U
+
+from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
+from rgb2dmp.diagrams.scenario import LoadScenario
+from rgb2dmp.diagrams.unveil import (
+    MakeUnveilDiagram,
+    RunUnveil,
+    RunUnveilEpisode,
+    UnveilOptions,
+)
+from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.projection import project_pixel_to_plane
+
+
+def _Scenario(seed: int = 3):
+    return LoadScenario("unveil", overrides=f"{{scene_seed: {seed}}}")
+
+
+def _FreeSpacePath() -> np.ndarray:
+    """A curve across the top of the image, above the branch, where nothing is in contact."""
+    s = np.linspace(0.0, 1.0, 100)[:, None]
+    p0, pc, p1 = np.array([230.0, 70.0]), np.array([330.0, 90.0]), np.array([420.0, 45.0])
+    return (1 - s) ** 2 * p0 + 2 * s * (1 - s) * pc + s**2 * p1
+
+
+class CountingPolicy(FixedWeightsPolicy):
+    """Fixed weights that count how often they are computed."""
+
+    def __init__(self, weights):
+        super().__init__(weights)
+        self.calls = 0
+
+    def _CalcWeights(self, context, output) -> None:
+        self.calls += 1
+        super()._CalcWeights(context, output)
+
+
+def test_tool_follows_the_projected_path_within_a_few_mm(tmp_path):
+    weights = WeightsFromPixelPath(_FreeSpacePath())
+    policy = CountingPolicy(weights)
+    html = tmp_path / "episode.html"
+    result = RunUnveilEpisode(_Scenario(), policy, record_html=html)
+    options = UnveilOptions()
+
+    # The policy ran once: the image is latched, its weights cached downstream.
+    assert policy.calls == 1
+    np.testing.assert_allclose(result.weights, weights)
+    # The path in pixels is W phi(s) scaled to the image.
+    np.testing.assert_allclose(result.path_px[0], _FreeSpacePath()[0], atol=2.0)
+    np.testing.assert_allclose(result.path_px[-1], _FreeSpacePath()[-1], atol=2.0)
+
+    # Time-aligned tracking: the tool at time t against the DMP's point at t, projected.
+    t = result.tool_path_t
+    assert t[0] >= options.follow_start_time and t[-1] > options.follow_start_time + options.tau
+    s = np.clip((t - options.follow_start_time) / options.tau, 0.0, 1.0)
+    desired_px = (weights @ kernel_matrix(s, weights.shape[1])).T * [640.0, 480.0]
+    plane_point = np.array([-0.05 + options.insertion_depth, 0.0, 1.0])
+    desired_W = project_pixel_to_plane(
+        desired_px, 615.0, 615.0, 319.5, 239.5, result.X_WC, plane_point, [-1.0, 0.0, 0.0]
+    )
+    error = np.linalg.norm(result.tool_path_W - desired_W, axis=1)
+    assert error.max() < 0.005, f"max tracking error {error.max() * 1000:.1f} mm"
+    assert error[-1] < 0.001
+    # The world path ends where the tool ends, on the tool's plane.
+    np.testing.assert_allclose(result.path_W[:, 0], plane_point[0], atol=1e-9)
+    np.testing.assert_allclose(result.tool_path_W[-1], result.path_W[-1], atol=0.001)
+
+    # The captured image is the scene before the motion; the tool stays out of view there.
+    assert result.image_before.shape == result.image_after.shape == (480, 640, 3)
+    assert result.image_before.dtype == np.uint8
+    assert not np.array_equal(result.image_before, result.image_after)  # the gripper came in
+    # A path above the branch touches no leaf: the stem stays hidden.
+    assert not result.success and result.visible_stem_fraction < 0.4
+    timing = result.timing
+    assert timing.simulated == pytest.approx(options.end_time)
+    assert timing.total >= timing.simulation + timing.capture + timing.rendering
+    assert result.record_html == str(html) and html.stat().st_size > 10_000
+
+
+def test_one_diagram_runs_many_episodes_with_new_weights():
+    policy = FixedWeightsPolicy(WeightsFromPixelPath(_FreeSpacePath()))
+    unveil = MakeUnveilDiagram(_Scenario(), policy)
+    assert unveil.n_kernels == 10
+    shifted = WeightsFromPixelPath(_FreeSpacePath() + [0.0, 20.0])
+
+    def configure(root):
+        policy.SetWeights(policy.GetMyMutableContextFromRoot(root), shifted)
+
+    result = RunUnveil(unveil, configure=configure)
+    np.testing.assert_allclose(result.weights, shifted)
+    np.testing.assert_allclose(result.path_px[0], _FreeSpacePath()[0] + [0.0, 20.0], atol=2.0)
+    with pytest.raises(ValueError, match="shape"):
+        policy.SetWeights(policy.GetMyMutableContextFromRoot(unveil.CreateContext()), shifted.T)
+
+
+class _BadPolicy(LeafSystem):
+    def __init__(self, weights_size: int, with_image: bool = True):
+        super().__init__()
+        if with_image:
+            self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
+        self.DeclareVectorOutputPort(
+            "weights", weights_size, lambda context, output: output.SetZero()
+        )
+
+
+def test_bad_policies_are_refused_with_clear_errors():
+    scenario = _Scenario()
+    with pytest.raises(ValueError, match="size 7.*2 x K"):
+        MakeUnveilDiagram(scenario, _BadPolicy(7))
+    with pytest.raises(ValueError, match="size 2.*2 x K"):
+        MakeUnveilDiagram(scenario, _BadPolicy(2))
+    with pytest.raises(ValueError, match="color_image"):
+        MakeUnveilDiagram(scenario, _BadPolicy(20, with_image=False))
+
+    class DeclaresTen(_BadPolicy):
+        n_kernels = 10
+
+    with pytest.raises(ValueError, match="n_kernels = 10"):
+        MakeUnveilDiagram(scenario, DeclaresTen(24))
+    with pytest.raises(ValueError, match="LeafSystem"):
+        MakeUnveilDiagram(scenario, np.zeros(20))
+    with pytest.raises(ValueError, match="shape"):
+        FixedWeightsPolicy(np.zeros(20))
+    with pytest.raises(ValueError, match="unveil"):
+        MakeUnveilDiagram(LoadScenario("clutter"), FixedWeightsPolicy(np.zeros((2, 10))))
+    with pytest.raises(ValueError, match="approach_start"):
+        MakeUnveilDiagram(
+            scenario,
+            FixedWeightsPolicy(np.zeros((2, 10))),
+            options=UnveilOptions(capture_time=1.0, approach_start=0.5),
+        )
+    with pytest.raises(ValueError, match="tau"):
+        UnveilOptions(tau=0.0).Validate()
+    unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.zeros((2, 10))))
+    with pytest.raises(ValueError, match="meshcat"):
+        RunUnveil(unveil, record_html="x.html")
