@@ -146,6 +146,34 @@ def test_tool_arm_reaches_sampled_poses_over_the_viewed_area(empty):
         np.testing.assert_allclose(X.rotation().col(2), [1.0, 0.0, 0.0], atol=2e-3)
 
 
+def test_clutter_arms_reach_the_table_from_above():
+    station = MakeStation(LoadScenario("clutter", overrides="scene: false"))
+    info = station.info
+    for distance in (0.5, 0.75, 1.0):
+        q, X_WC = SolveViewpoint(
+            info.camera_arm_model,
+            distance,
+            10.0,
+            -10.0,
+            info.p_WV,
+            info.n_W,
+            info.scenario.camera_arm.q_seeds,
+        )
+        assert (
+            np.linalg.norm(info.camera_arm_model.CalcPose(q).translation() - X_WC.translation())
+            < 1e-3
+        )
+    R_WT = PlaneRotation([0.0, 0.0, 1.0])
+    rng = np.random.default_rng(5)
+    top = info.p_WV[2]
+    for _ in range(10):
+        p = [rng.uniform(-0.2, 0.3), rng.uniform(-0.33, 0.33), top + rng.uniform(0.03, 0.2)]
+        q = SolveArmIk(info.tool_arm_model, RigidTransform(R_WT, p), _ToolSeeds(station), "p")
+        X = info.tool_arm_model.CalcPose(q)
+        assert np.linalg.norm(X.translation() - p) < 1e-3
+        np.testing.assert_allclose(X.rotation().col(2), [0.0, 0.0, -1.0], atol=2e-3)
+
+
 def _ToolSeeds(station):
     rng = np.random.default_rng(0)
     return list(station.info.scenario.tool_arm.q_seeds) + list(rng.uniform(-np.pi, np.pi, (8, 6)))
