@@ -129,6 +129,9 @@ def TargetFromImage(reference_label, bunch_labels, principal_point_xy) -> int | 
 def _CameraSceneGraph(station_diagram, info):
     """The SceneGraph the station's camera renders from: its render mirror when it has one
     (a SceneGraph named "render_scene_graph" fed by a copy of the plant), else the plant's."""
+    render_graph = getattr(info, "render_scene_graph", None)
+    if render_graph is not None:
+        return render_graph
     if station_diagram.HasSubsystemNamed("render_scene_graph"):
         return station_diagram.GetSubsystemByName("render_scene_graph")
     return info.scene_graph
