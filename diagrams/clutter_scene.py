@@ -43,6 +43,8 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 
+from rgb2dmp.diagrams import sdf_text
+
 __all__ = [
     "DISTRACTOR_KINDS",
     "TARGET_KINDS",
@@ -95,7 +97,7 @@ class ClutterSceneConfig:
 
     def Validate(self) -> None:
         """Raises ValueError naming the first field out of its documented range."""
-        _check_range("num_objects", self.num_objects, 6, 15, integer=True)
+        sdf_text.check_range("num_objects", self.num_objects, 6, 15, integer=True)
         kinds = self.target_kinds
         if (
             not isinstance(kinds, (tuple, list))
@@ -109,10 +111,10 @@ class ClutterSceneConfig:
             raise ValueError(
                 f"target_kind: expected None or one of {TARGET_KINDS}, got {self.target_kind!r}"
             )
-        _check_range("num_neighbours", self.num_neighbours, 2, 6, integer=True)
-        _check_range("neighbour_gap", self.neighbour_gap, 0.008, 0.10)
-        _check_value("table_top_z", self.table_top_z, 0.40, 1.00)
-        _check_value("table_centre_x", self.table_centre_x, -0.30, 0.50)
+        sdf_text.check_range("num_neighbours", self.num_neighbours, 2, 6, integer=True)
+        sdf_text.check_range("neighbour_gap", self.neighbour_gap, 0.008, 0.10)
+        sdf_text.check_value("table_top_z", self.table_top_z, 0.40, 1.00)
+        sdf_text.check_value("table_centre_x", self.table_centre_x, -0.30, 0.50)
 
 
 @dataclass
@@ -176,90 +178,28 @@ class ClutterScene:
         return next(o for o in self.objects if o.name == self.target_name)
 
 
-def _check_value(name: str, value, lo: float, hi: float) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not lo <= value <= hi:
-        raise ValueError(f"{name}: expected a number in [{lo}, {hi}], got {value!r}")
-
-
-def _check_range(name: str, value, lo: float, hi: float, integer: bool = False) -> None:
-    ok = isinstance(value, (tuple, list)) and len(value) == 2
-    if ok:
-        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    if ok and integer:
-        ok = all(int(v) == v for v in value)
-    if not ok or not (lo <= value[0] <= value[1] <= hi):
-        kind = "integers" if integer else "numbers"
-        raise ValueError(
-            f"{name}: expected (min, max) {kind} with {lo} <= min <= max <= {hi}, got {value!r}"
-        )
-
-
-def _f(v: float) -> str:
-    return f"{float(v):.6f}"
-
-
-def _pose(p, rpy=(0.0, 0.0, 0.0)) -> str:
-    return "<pose>" + " ".join(_f(v) for v in (*p, *rpy)) + "</pose>"
-
-
-def _rgba(c) -> str:
-    return " ".join(_f(v) for v in c)
-
-
-def _box(size) -> str:
-    return f"<box><size>{' '.join(_f(s) for s in size)}</size></box>"
-
-
-def _cylinder(radius: float, length: float) -> str:
-    return f"<cylinder><radius>{_f(radius)}</radius><length>{_f(length)}</length></cylinder>"
-
-
-def _sphere(radius: float) -> str:
-    return f"<sphere><radius>{_f(radius)}</radius></sphere>"
-
-
-def _visual(name: str, pose: str, geometry: str, rgba) -> str:
-    return (
-        f'<visual name="{name}">{pose}<geometry>{geometry}</geometry><material>'
-        f"<diffuse>{_rgba(rgba)}</diffuse><ambient>{_rgba(rgba)}</ambient>"
-        "</material></visual>"
-    )
-
-
 def _collision(
     name: str,
-    pose: str,
+    pose_xml: str,
     geometry: str,
     mu: float,
     modulus: float | None,
     resolution: float | None = None,
 ) -> str:
     """A collision; ``modulus`` None makes it rigid hydroelastic, else compliant (Pa)."""
-    props = (
-        f"<drake:mu_dynamic>{_f(mu)}</drake:mu_dynamic><drake:mu_static>{_f(mu)}</drake:mu_static>"
-    )
     if modulus is None:
-        props += "<drake:rigid_hydroelastic/>"
+        props = "<drake:rigid_hydroelastic/>"
     else:
-        props += (
+        props = (
             "<drake:compliant_hydroelastic/>"
             f"<drake:hydroelastic_modulus>{modulus:.6e}</drake:hydroelastic_modulus>"
             "<drake:hunt_crossley_dissipation>5.0</drake:hunt_crossley_dissipation>"
         )
     if resolution is not None:
-        props += f"<drake:mesh_resolution_hint>{_f(resolution)}</drake:mesh_resolution_hint>"
-    return (
-        f'<collision name="{name}">{pose}<geometry>{geometry}</geometry>'
-        f"<drake:proximity_properties>{props}</drake:proximity_properties></collision>"
-    )
-
-
-def _inertial(mass: float, p_com, ixx: float, iyy: float, izz: float) -> str:
-    return (
-        f"<inertial>{_pose(p_com)}<mass>{_f(mass)}</mass><inertia>"
-        f"<ixx>{ixx:.9e}</ixx><iyy>{iyy:.9e}</iyy><izz>{izz:.9e}</izz>"
-        "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>"
-    )
+        props += (
+            f"<drake:mesh_resolution_hint>{sdf_text.fmt(resolution)}</drake:mesh_resolution_hint>"
+        )
+    return sdf_text.collision(name, pose_xml, geometry, mu, props)
 
 
 def _cylinder_inertia(m: float, r: float, h: float):
@@ -300,8 +240,10 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
         r, h, m = float(r), float(h), float(m)
         body_h = h if kind != "bottle" else 0.78 * h
         centre = (0.0, 0.0, body_h / 2)
-        xml = _visual("body", _pose(centre), _cylinder(r, body_h), colour)
-        xml += _collision("body", _pose(centre), _cylinder(r, body_h), mu, modulus, 0.03)
+        xml = sdf_text.visual("body", sdf_text.pose(centre), sdf_text.cylinder(r, body_h), colour)
+        xml += _collision(
+            "body", sdf_text.pose(centre), sdf_text.cylinder(r, body_h), mu, modulus, 0.03
+        )
         dims = {"radius": r, "height": h}
         footprint = r
         if kind == "mug":
@@ -310,29 +252,40 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
             arm = (reach, 0.012, t)
             for z, tag in ((0.78 * h, "top"), (0.25 * h, "bottom")):
                 p = (r + reach / 2 - 0.004, 0.0, z)
-                xml += _visual(f"handle_{tag}", _pose(p), _box(arm), colour)
-                xml += _collision(f"handle_{tag}", _pose(p), _box(arm), mu, modulus)
+                xml += sdf_text.visual(f"handle_{tag}", sdf_text.pose(p), sdf_text.box(arm), colour)
+                xml += _collision(f"handle_{tag}", sdf_text.pose(p), sdf_text.box(arm), mu, modulus)
             upright = (t, 0.012, 0.53 * h + t)
             p = (r + reach - 0.004 - t / 2, 0.0, 0.515 * h)
-            xml += _visual("handle_upright", _pose(p), _box(upright), colour)
-            xml += _collision("handle_upright", _pose(p), _box(upright), mu, modulus)
-            xml += _visual(
+            xml += sdf_text.visual(
+                "handle_upright", sdf_text.pose(p), sdf_text.box(upright), colour
+            )
+            xml += _collision(
+                "handle_upright", sdf_text.pose(p), sdf_text.box(upright), mu, modulus
+            )
+            xml += sdf_text.visual(
                 "coffee",
-                _pose((0, 0, h + 0.0005)),
-                _cylinder(0.85 * r, 0.001),
+                sdf_text.pose((0, 0, h + 0.0005)),
+                sdf_text.cylinder(0.85 * r, 0.001),
                 (0.25, 0.15, 0.08, 1.0),
             )
             footprint = r + reach - 0.004
             dims["handle_reach"] = reach
         elif kind == "can":
-            xml += _visual(
-                "lid", _pose((0, 0, h + 0.0005)), _cylinder(0.9 * r, 0.001), (0.75, 0.75, 0.78, 1.0)
+            xml += sdf_text.visual(
+                "lid",
+                sdf_text.pose((0, 0, h + 0.0005)),
+                sdf_text.cylinder(0.9 * r, 0.001),
+                (0.75, 0.75, 0.78, 1.0),
             )
         else:
             neck_r, neck_h = 0.4 * r, 0.22 * h
             p = (0.0, 0.0, body_h + neck_h / 2)
-            xml += _visual("neck", _pose(p), _cylinder(neck_r, neck_h), colour)
-            xml += _collision("neck", _pose(p), _cylinder(neck_r, neck_h), mu, modulus, 0.03)
+            xml += sdf_text.visual(
+                "neck", sdf_text.pose(p), sdf_text.cylinder(neck_r, neck_h), colour
+            )
+            xml += _collision(
+                "neck", sdf_text.pose(p), sdf_text.cylinder(neck_r, neck_h), mu, modulus, 0.03
+            )
         ixx, iyy, izz = _cylinder_inertia(m, r, h)
         com = (0.0, 0.0, h / 2)
     elif kind in ("box", "block", "book"):
@@ -348,8 +301,8 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
         size, m = tuple(float(s) for s in size), float(m)
         h = size[2]
         com = (0.0, 0.0, h / 2)
-        xml = _visual("body", _pose(com), _box(size), colour)
-        xml += _collision("body", _pose(com), _box(size), mu, modulus)
+        xml = sdf_text.visual("body", sdf_text.pose(com), sdf_text.box(size), colour)
+        xml += _collision("body", sdf_text.pose(com), sdf_text.box(size), mu, modulus)
         ixx, iyy, izz = _box_inertia(m, size)
         footprint = math.hypot(size[0], size[1]) / 2
         dims = {"size": size}
@@ -357,15 +310,15 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
         r, m = float(rng.uniform(0.033, 0.045)), float(rng.uniform(0.055, 0.15))
         h = 2 * r
         com = (0.0, 0.0, r)
-        xml = _visual("body", _pose(com), _sphere(r), colour)
-        xml += _collision("body", _pose(com), _sphere(r), mu, modulus, 0.03)
+        xml = sdf_text.visual("body", sdf_text.pose(com), sdf_text.sphere(r), colour)
+        xml += _collision("body", sdf_text.pose(com), sdf_text.sphere(r), mu, modulus, 0.03)
         i = 2 * m * r * r / 3  # a hollow ball (tennis, toy)
         ixx = iyy = izz = i
         footprint = r
         dims = {"radius": r}
     else:
         raise ValueError(f"kind: expected one of {DISTRACTOR_KINDS}, got {kind!r}")
-    link_body = _inertial(m, com, ixx, iyy, izz) + xml
+    link_body = sdf_text.inertial(m, com, ixx, iyy, izz) + xml
     return footprint, h, m, dims, link_body
 
 
@@ -374,14 +327,18 @@ def _table_xml(centre_x: float, top_z: float) -> str:
     wood = (0.62, 0.45, 0.28, 1.0)
     top_c = (centre_x, 0.0, top_z - TABLE_THICKNESS / 2)
     top = (depth, width, TABLE_THICKNESS)
-    xml = _inertial(20.0, top_c, 1.4, 0.6, 2.0)
-    xml += _visual("top", _pose(top_c), _box(top), wood)
-    xml += _collision("top", _pose(top_c), _box(top), 0.5, None)
+    xml = sdf_text.inertial(20.0, top_c, 1.4, 0.6, 2.0)
+    xml += sdf_text.visual("top", sdf_text.pose(top_c), sdf_text.box(top), wood)
+    xml += _collision("top", sdf_text.pose(top_c), sdf_text.box(top), 0.5, None)
     leg_h = top_z - TABLE_THICKNESS
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         p = (centre_x + sx * (depth / 2 - 0.04), sy * (width / 2 - 0.04), leg_h / 2)
-        xml += _visual(f"leg_{i}", _pose(p), _box((0.04, 0.04, leg_h)), wood)
-        xml += _collision(f"leg_{i}", _pose(p), _box((0.04, 0.04, leg_h)), 0.5, None)
+        xml += sdf_text.visual(
+            f"leg_{i}", sdf_text.pose(p), sdf_text.box((0.04, 0.04, leg_h)), wood
+        )
+        xml += _collision(
+            f"leg_{i}", sdf_text.pose(p), sdf_text.box((0.04, 0.04, leg_h)), 0.5, None
+        )
     return xml
 
 
@@ -482,7 +439,7 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         x, y, z, yaw = (round(v, 6) for v in (x, y, top_z + _DROP, yaw))
         X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
         links.append(
-            f'<link name="{name}">{_pose(X_WO.translation(), (0.0, 0.0, yaw))}{body}</link>'
+            f'<link name="{name}">{sdf_text.pose(X_WO.translation(), (0.0, 0.0, yaw))}{body}</link>'
         )
         objects.append(ClutterObject(name, kind, X_WO, footprint, h, m, dims))
 

@@ -39,6 +39,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 
+from rgb2dmp.diagrams import sdf_text
 from rgb2dmp.diagrams.backgrounds import COMMITTED_TEXTURE_SEEDS, BusyTexturePath
 
 __all__ = [
@@ -112,21 +113,21 @@ class VineSceneConfig:
         """Raises ValueError naming the first field out of its documented range."""
         if self.background not in ("white", "busy"):
             raise ValueError(f"background: expected 'white' or 'busy', got {self.background!r}")
-        _check_range("num_bunches", self.num_bunches, 1, 3, integer=True)
-        _check_range("bunch_length", self.bunch_length, 0.10, 0.25)
-        _check_range("bunch_width", self.bunch_width, 0.05, 0.15)
-        _check_range("berry_radius", self.berry_radius, 0.005, 0.013)
-        _check_range("stem_length", self.stem_length, 0.03, 0.10)
-        _check_value("stem_radius", self.stem_radius, 0.002, 0.008)
-        _check_range("occluding_leaves", self.occluding_leaves, 1, 3, integer=True)
-        _check_range("extra_leaves", self.extra_leaves, 0, 6, integer=True)
-        _check_range("leaf_length", self.leaf_length, 0.08, 0.15)
-        _check_value("leaf_areal_density", self.leaf_areal_density, 0.05, 2.0)
-        _check_range("leaf_stiffness", self.leaf_stiffness, 0.005, 1.0)
-        _check_value("leaf_damping_ratio", self.leaf_damping_ratio, 0.05, 2.0)
-        _check_value("leaf_rest_tilt", self.leaf_rest_tilt, 0.0, 0.6)
-        _check_value("leaf_friction", self.leaf_friction, 0.1, 1.5)
-        _check_value("task_plane_x", self.task_plane_x, -0.10, -0.03)
+        sdf_text.check_range("num_bunches", self.num_bunches, 1, 3, integer=True)
+        sdf_text.check_range("bunch_length", self.bunch_length, 0.10, 0.25)
+        sdf_text.check_range("bunch_width", self.bunch_width, 0.05, 0.15)
+        sdf_text.check_range("berry_radius", self.berry_radius, 0.005, 0.013)
+        sdf_text.check_range("stem_length", self.stem_length, 0.03, 0.10)
+        sdf_text.check_value("stem_radius", self.stem_radius, 0.002, 0.008)
+        sdf_text.check_range("occluding_leaves", self.occluding_leaves, 1, 3, integer=True)
+        sdf_text.check_range("extra_leaves", self.extra_leaves, 0, 6, integer=True)
+        sdf_text.check_range("leaf_length", self.leaf_length, 0.08, 0.15)
+        sdf_text.check_value("leaf_areal_density", self.leaf_areal_density, 0.05, 2.0)
+        sdf_text.check_range("leaf_stiffness", self.leaf_stiffness, 0.005, 1.0)
+        sdf_text.check_value("leaf_damping_ratio", self.leaf_damping_ratio, 0.05, 2.0)
+        sdf_text.check_value("leaf_rest_tilt", self.leaf_rest_tilt, 0.0, 0.6)
+        sdf_text.check_value("leaf_friction", self.leaf_friction, 0.1, 1.5)
+        sdf_text.check_value("task_plane_x", self.task_plane_x, -0.10, -0.03)
 
 
 @dataclass
@@ -245,95 +246,21 @@ class VineScene:
         return {n: int(plant.GetBodyByName(n, model_instance).index()) for n in names}
 
 
-def _check_value(name: str, value, lo: float, hi: float) -> None:
-    if not isinstance(value, (int, float)) or not (lo <= float(value) <= hi):
-        raise ValueError(f"{name}: expected a number in [{lo}, {hi}], got {value!r}")
-
-
-def _check_range(name: str, value, lo: float, hi: float, integer: bool = False) -> None:
-    ok = isinstance(value, (tuple, list)) and len(value) == 2
-    if ok:
-        ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-    if ok and integer:
-        ok = all(int(v) == v for v in value)
-    if not ok or not (lo <= value[0] <= value[1] <= hi):
-        kind = "integers" if integer else "numbers"
-        raise ValueError(
-            f"{name}: expected (min, max) {kind} with {lo} <= min <= max <= {hi}, got {value!r}"
-        )
-
-
-def _f(v: float) -> str:
-    return f"{float(v):.6f}"
-
-
-def _pose(p, rpy=(0.0, 0.0, 0.0)) -> str:
-    return "<pose>" + " ".join(_f(v) for v in (*p, *rpy)) + "</pose>"
-
-
-def _rgba(c) -> str:
-    return " ".join(_f(v) for v in c)
-
-
 def _rpy_z_along(direction: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw of a frame whose z axis is ``direction`` (a cylinder's axis)."""
     R = RotationMatrix.MakeFromOneVector(np.asarray(direction, float), 2)
     return RollPitchYaw(R).vector()
 
 
-def _material(rgba, texture_uri: str | None = None) -> str:
-    out = f"<material><diffuse>{_rgba(rgba)}</diffuse><ambient>{_rgba(rgba)}</ambient>"
-    if texture_uri is not None:
-        out += f"<drake:diffuse_map>{texture_uri}</drake:diffuse_map>"
-    return out + "</material>"
-
-
-def _visual(name: str, pose: str, geometry: str, rgba, texture_uri: str | None = None) -> str:
-    return (
-        f'<visual name="{name}">{pose}<geometry>{geometry}</geometry>'
-        f"{_material(rgba, texture_uri)}</visual>"
-    )
-
-
-def _collision(name: str, pose: str, geometry: str, mu: float) -> str:
-    return (
-        f'<collision name="{name}">{pose}<geometry>{geometry}</geometry>'
-        f"<drake:proximity_properties><drake:mu_dynamic>{_f(mu)}</drake:mu_dynamic>"
-        f"<drake:mu_static>{_f(mu)}</drake:mu_static></drake:proximity_properties>"
-        "</collision>"
-    )
-
-
-def _box(size) -> str:
-    return f"<box><size>{' '.join(_f(s) for s in size)}</size></box>"
-
-
-def _cylinder(radius: float, length: float) -> str:
-    return f"<cylinder><radius>{_f(radius)}</radius><length>{_f(length)}</length></cylinder>"
-
-
-def _sphere(radius: float) -> str:
-    return f"<sphere><radius>{_f(radius)}</radius></sphere>"
-
-
-def _ellipsoid(a: float, b: float, c: float) -> str:
-    return f"<drake:ellipsoid><a>{_f(a)}</a><b>{_f(b)}</b><c>{_f(c)}</c></drake:ellipsoid>"
-
-
-def _inertial(mass: float, p_com, ixx: float, iyy: float, izz: float) -> str:
-    return (
-        f"<inertial>{_pose(p_com)}<mass>{_f(mass)}</mass><inertia>"
-        f"<ixx>{ixx:.9e}</ixx><iyy>{iyy:.9e}</iyy><izz>{izz:.9e}</izz>"
-        "<ixy>0</ixy><ixz>0</ixz><iyz>0</iyz></inertia></inertial>"
-    )
-
-
 def _cylinder_between(name: str, p0, p1, radius: float, rgba) -> str:
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     d = p1 - p0
     length = float(np.linalg.norm(d))
-    return _visual(
-        name, _pose((p0 + p1) / 2, _rpy_z_along(d / length)), _cylinder(radius, length), rgba
+    return sdf_text.visual(
+        name,
+        sdf_text.pose((p0 + p1) / 2, _rpy_z_along(d / length)),
+        sdf_text.cylinder(radius, length),
+        rgba,
     )
 
 
@@ -390,19 +317,19 @@ def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:
     out = _cylinder_between(
         f"{name}_petiole", (0, 0, 0), (0, 0, -petiole - 0.01), 0.0022, (0.35, 0.45, 0.15, 1.0)
     )
-    out += _visual(
+    out += sdf_text.visual(
         f"{name}_lobe_mid",
-        _pose((0, 0, centre_z)),
-        _ellipsoid(thick, 0.26 * width, length / 2),
+        sdf_text.pose((0, 0, centre_z)),
+        sdf_text.ellipsoid(thick, 0.26 * width, length / 2),
         rgba,
     )
     for side, sign in (("left", 1.0), ("right", -1.0)):
         ang = sign * 0.75
         p = (0.0005 * sign, sign * 0.24 * width, centre_z + 0.12 * length)
-        out += _visual(
+        out += sdf_text.visual(
             f"{name}_lobe_{side}",
-            _pose(p, (ang, 0, 0)),
-            _ellipsoid(thick, 0.2 * width, 0.34 * length),
+            sdf_text.pose(p, (ang, 0, 0)),
+            sdf_text.ellipsoid(thick, 0.2 * width, 0.34 * length),
             rgba,
         )
     return out
@@ -447,8 +374,10 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
         board_rgba = (1.0, 1.0, 1.0, 1.0)
     board_centre = (BOARD_FRONT_X + BOARD_THICKNESS / 2, 0.0, VIEW_CENTRE_W[2])
     board_size = (BOARD_THICKNESS, *BOARD_SIZE_YZ)
-    base = _visual("board", _pose(board_centre), _box(board_size), board_rgba, texture_uri)
-    base += _collision("board", _pose(board_centre), _box(board_size), 0.5)
+    base = sdf_text.visual(
+        "board", sdf_text.pose(board_centre), sdf_text.box(board_size), board_rgba, texture_uri
+    )
+    base += sdf_text.collision("board", sdf_text.pose(board_centre), sdf_text.box(board_size), 0.5)
 
     branch_x = -0.005
     branch_r = float(rng.uniform(0.008, 0.012))
@@ -458,7 +387,9 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
     bark = (0.40, 0.28, 0.16, 1.0)
     for i in range(len(branch) - 1):
         base += _cylinder_between(f"branch_{i}", branch[i], branch[i + 1], branch_r, bark)
-        base += _visual(f"branch_knot_{i}", _pose(branch[i + 1]), _sphere(branch_r), bark)
+        base += sdf_text.visual(
+            f"branch_knot_{i}", sdf_text.pose(branch[i + 1]), sdf_text.sphere(branch_r), bark
+        )
 
     # --- Bunches and stems. ---
     lo, hi = config.num_bunches
@@ -481,17 +412,17 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
         stem_link = _cylinder_between(
             "stem", top - mid, bottom - mid, config.stem_radius, stem_rgba
         )
-        stem_link += _collision(
+        stem_link += sdf_text.collision(
             "stem",
-            _pose((0, 0, 0), _rpy_z_along(bottom - top)),
-            _cylinder(config.stem_radius, stem_len),
+            sdf_text.pose((0, 0, 0), _rpy_z_along(bottom - top)),
+            sdf_text.cylinder(config.stem_radius, stem_len),
             0.5,
         )
         stem_mass = 1000.0 * math.pi * config.stem_radius**2 * stem_len
         ic = stem_mass * stem_len**2 / 12
         links.append(
-            f'<link name="{stem_name}">{_pose(mid)}'
-            f"{_inertial(stem_mass, (0, 0, 0), ic, ic, ic)}{stem_link}</link>"
+            f'<link name="{stem_name}">{sdf_text.pose(mid)}'
+            f"{sdf_text.inertial(stem_mass, (0, 0, 0), ic, ic, ic)}{stem_link}</link>"
         )
         links.append(
             f'<joint name="{stem_name}_weld" type="fixed"><parent>base</parent>'
@@ -504,19 +435,21 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
                 rgba = (0.25 + 0.1 * rng.random(), 0.08, 0.25 + 0.12 * rng.random(), 1.0)
             else:
                 rgba = (0.62 + 0.1 * rng.random(), 0.72 + 0.1 * rng.random(), 0.30, 1.0)
-            bunch += _visual(f"berry_{j}", _pose(c), _sphere(r), rgba)
+            bunch += sdf_text.visual(f"berry_{j}", sdf_text.pose(c), sdf_text.sphere(r), rgba)
         rachis_end = np.array([0.0, 0.0, -0.8 * length])
         bunch += _cylinder_between("rachis", (0, 0, 0.002), rachis_end, 0.0025, stem_rgba)
         box_lo = (centres - radii[:, None]).min(axis=0)
         box_hi = (centres + radii[:, None]).max(axis=0)
         centre_local = (box_lo + box_hi) / 2
         half = (box_hi - box_lo) / 2
-        bunch += _collision("bunch", _pose(centre_local), _ellipsoid(*half), 0.5)
+        bunch += sdf_text.collision(
+            "bunch", sdf_text.pose(centre_local), sdf_text.ellipsoid(*half), 0.5
+        )
         bunch_mass = float(np.sum(1050.0 * 4 / 3 * math.pi * radii**3))
         a2, b2, c2 = half**2
         links.append(
-            f'<link name="{bunch_name}">{_pose(bottom)}'
-            + _inertial(
+            f'<link name="{bunch_name}">{sdf_text.pose(bottom)}'
+            + sdf_text.inertial(
                 bunch_mass,
                 centre_local,
                 bunch_mass * (b2 + c2) / 5,
@@ -596,15 +529,15 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
         rgba = (0.22 + shade, 0.52 + 1.5 * shade, 0.16, 1.0)
         name = f"leaf_{k}"
         rpy = (tilt, 0.0, 0.0)
-        body = _inertial(mass, (0, 0, -d), ixx_c, iyy_c, izz_c)
+        body = sdf_text.inertial(mass, (0, 0, -d), ixx_c, iyy_c, izz_c)
         body += _leaf_visuals(name, length, width, rgba)
-        body += _collision(
+        body += sdf_text.collision(
             "blade",
-            _pose((0, 0, -d)),
-            _box((0.016, 0.75 * width, 0.85 * length)),
+            sdf_text.pose((0, 0, -d)),
+            sdf_text.box((0.016, 0.75 * width, 0.85 * length)),
             config.leaf_friction,
         )
-        links.append(f'<link name="{name}">{_pose(hinge, rpy)}{body}</link>')
+        links.append(f'<link name="{name}">{sdf_text.pose(hinge, rpy)}{body}</link>')
         links.append(
             f'<joint name="{name}_hinge" type="revolute"><parent>base</parent>'
             f'<child>{name}</child><axis><xyz expressed_in="__model__">1 0 0</xyz>'
@@ -633,7 +566,9 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
             )
         )
 
-    base_link = f'<link name="base">{_inertial(5.0, board_centre, 0.5, 0.5, 0.5)}{base}</link>'
+    base_link = (
+        f'<link name="base">{sdf_text.inertial(5.0, board_centre, 0.5, 0.5, 0.5)}{base}</link>'
+    )
     names = ["base"] + [s.body_name for s in stems] + [s.bunch_body_name for s in stems]
     names += [leaf.body_name for leaf in leaves]
     members = "".join(f"<drake:member>{n}</drake:member>" for n in names)
