@@ -1,0 +1,594 @@
+"""``rgb2dmp episodes``: closed-loop unveil episodes on new scenes and their success rate.
+
+    rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator --seeds A:B
+        [--viewpoint default|random] [--background white|busy] [--workers N] [--out DIR]
+        [--json]
+
+One episode per scene seed in [A, B): the scene is generated from the seed, the camera arm
+holds the camera at the viewpoint, the policy sees the camera image once and the tool arm
+executes its DMP (`rgb2dmp.diagrams.unveil`); the success is measured from the camera at the end
+(`rgb2dmp.diagrams.success`).
+
+Policies:
+    CKPT_DIR: a Resnet-DMP or VIMEDNet checkpoint folder (`rgb2dmp.learned.checkpoint`), run by
+        the perception system on the camera image. Each worker process loads the network once
+        and reuses it for all its episodes (a fresh perception LeafSystem around the same model
+        per episode: the scene is part of the plant, so every seed needs its own diagram).
+    demonstrator: the demonstrator's first proposal (the nominal sweep to the tool arm's side,
+        drawn from the scene's ground truth, not from the image), one try per scene.
+
+Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in training):
+    SIM_DEMO_SEEDS: the sim demos, ``rgb2dmp generate-demos --n 143 --seed 1000
+        --max-scenes 3`` tries the scenes 1000 + slot + j * 143, j < 3, i.e. [1000, 1429).
+    EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
+    TEST_SEEDS: the regression tests (tests/test_episodes.py).
+For a checkpoint whose training data folder is readable, the command refuses seeds that its
+samples' ``meta.scene_seed`` (or ``meta.scenes_rejected``) contain.
+
+Viewpoints: "default" is the demos' viewpoint (0.68 m, image plane parallel to the vine);
+"random" draws, per episode from the seed (`RandomViewpoint`), the distance uniformly in
+[0.5, 1.0] m and the yaw and pitch tilts uniformly in +-MAX_TILT_DEG degrees; a draw the camera
+arm cannot reach is redrawn from the same stream.
+
+Output: a tqdm progress bar on stderr, one line per episode and a summary on stdout; with
+``--json`` the last stdout line is one JSON object (`Summary`): ``success_rate``, ``n``,
+``successes``, ``visible_stem_fraction`` (seed -> fraction), ``episodes`` (the per-seed
+records: seed, success, visible_stem_fraction, viewpoint, timing, ...), the settings and the
+paths written. ``--out DIR`` writes ``DIR/episodes.json`` (the same object) and
+``DIR/contact_sheet.png`` (the final camera frame of each episode framed green for success,
+red for failure, labelled with the seed and the fraction).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import multiprocessing
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+__all__ = [
+    "EVAL_BUSY_SEEDS",
+    "EVAL_RANDOM_VIEW_SEEDS",
+    "MAX_TILT_DEG",
+    "SIM_DEMO_SEEDS",
+    "TEST_SEEDS",
+    "EpisodeSpec",
+    "EpisodeRunner",
+    "ContactSheet",
+    "EpisodeScenario",
+    "ParseSeeds",
+    "RandomViewpoint",
+    "RunEpisodes",
+    "Summary",
+    "TrainingSeeds",
+    "add_arguments",
+    "main",
+]
+
+SIM_DEMO_SEEDS = range(1000, 1429)
+"""Scene seeds the sim demos may use (generate-demos --n 143 --seed 1000 --max-scenes 3)."""
+
+EVAL_RANDOM_VIEW_SEEDS = range(5000, 5027)
+"""The 27 new scenes of the random-viewpoint success table."""
+
+EVAL_BUSY_SEEDS = range(6000, 6017)
+"""The 17 new scenes of the busy-background success table."""
+
+TEST_SEEDS = range(7000, 7100)
+"""Scene seeds reserved for the regression tests and the example (examples/unveil.py)."""
+
+MAX_TILT_DEG = 10.0
+"""Largest yaw and pitch tilt of a random viewpoint (degrees).
+
+Why 10: beyond it, a camera turned towards the tool arm's side (yaw > 0, pitch < 0) sees the
+tool arm's links pass in front of the lens while the gripper holds the leaves (measured: seed
+5000 at yaw +13, pitch -14 deg ends with the whole image covered by the arm, whatever the
+policy), which measures the station's layout, not the policy."""
+
+DEFAULT_DISTANCE = 0.68
+"""The demos' camera distance (m)."""
+
+DISTANCE_RANGE = (0.5, 1.0)
+"""Random viewpoint distances (m), the camera arm's range."""
+
+VIEWPOINTS = ("default", "random")
+BACKGROUNDS = ("white", "busy")
+TASKS = ("unveil",)
+DEMONSTRATOR = "demonstrator"
+
+_VIEWPOINT_STREAM = 0x56494557  # "VIEW": the viewpoint's random stream, apart from the scene's.
+_MAX_VIEWPOINT_DRAWS = 8
+_THUMB_WH = (213, 160)
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """What one episode runs.
+
+    Attributes:
+        seed: the scene seed.
+        viewpoint: "default" or "random".
+        background: "white" or "busy".
+    """
+
+    seed: int
+    viewpoint: str = "default"
+    background: str = "white"
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
+            raise ValueError(f"seed must be an integer >= 0; got {self.seed!r}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be >= 0; got {self.seed}")
+        if self.viewpoint not in VIEWPOINTS:
+            raise ValueError(f"viewpoint must be one of {VIEWPOINTS}; got {self.viewpoint!r}")
+        if self.background not in BACKGROUNDS:
+            raise ValueError(f"background must be one of {BACKGROUNDS}; got {self.background!r}")
+
+
+def ParseSeeds(text: str) -> range:
+    """The seeds of ``A:B`` (A inclusive, B exclusive, 0 <= A < B), or of a single ``A``.
+
+    Raises:
+        ValueError: anything else (the message names --seeds).
+    """
+    parts = str(text).split(":")
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise ValueError(f"--seeds must be A:B with integers 0 <= A < B; got {text!r}") from None
+    if len(values) == 1:
+        values = [values[0], values[0] + 1]
+    if len(values) != 2 or values[0] < 0 or values[1] <= values[0]:
+        raise ValueError(f"--seeds must be A:B with integers 0 <= A < B; got {text!r}")
+    return range(values[0], values[1])
+
+
+def RandomViewpoint(seed: int, draw: int = 0) -> dict:
+    """The `draw`-th random viewpoint of scene `seed` (same seed and draw, same viewpoint).
+
+    Returns:
+        {"distance": m in [0.5, 1.0], "yaw_deg": ..., "pitch_deg": ...}, tilts in
+        [-MAX_TILT_DEG, MAX_TILT_DEG] degrees.
+    """
+    rng = np.random.default_rng([_VIEWPOINT_STREAM, int(seed)])
+    values = rng.uniform(
+        [DISTANCE_RANGE[0], -MAX_TILT_DEG, -MAX_TILT_DEG],
+        [DISTANCE_RANGE[1], MAX_TILT_DEG, MAX_TILT_DEG],
+        size=(int(draw) + 1, 3),
+    )[-1]
+    return {
+        "distance": round(float(values[0]), 4),
+        "yaw_deg": round(float(values[1]), 3),
+        "pitch_deg": round(float(values[2]), 3),
+    }
+
+
+def EpisodeScenario(spec: EpisodeSpec, viewpoint: dict | None = None):
+    """The unveil Scenario of an episode: the scene seed, the background, the viewpoint.
+
+    Args:
+        spec: the episode.
+        viewpoint: {"distance", "yaw_deg", "pitch_deg"}; None for the default viewpoint (or
+            the first random draw when spec.viewpoint is "random").
+    """
+    from rgb2dmp.diagrams.scenario import LoadScenario
+
+    spec.Validate()
+    if viewpoint is None:
+        viewpoint = (
+            RandomViewpoint(spec.seed)
+            if spec.viewpoint == "random"
+            else {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
+        )
+    overrides = (
+        f"{{scene_seed: {int(spec.seed)}, vine_scene: {{background: {spec.background}}}, "
+        f"viewpoint: {{distance: {viewpoint['distance']}, yaw_deg: {viewpoint['yaw_deg']}, "
+        f"pitch_deg: {viewpoint['pitch_deg']}}}}}"
+    )
+    return LoadScenario("unveil", overrides=overrides)
+
+
+def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
+    """Scene seeds of a checkpoint's training data, when its data folder is readable.
+
+    Reads ``train_config.data`` of the checkpoint's config (relative paths from the current
+    directory, as the training ran) and collects ``meta.scene_seed`` and
+    ``meta.scenes_rejected`` of every sample.
+
+    Returns:
+        (seeds, folder read), or (empty set, None) when the folder is not there.
+    """
+    from rgb2dmp.learned.checkpoint import load_config
+
+    config = load_config(checkpoint)
+    data = config.get("train_config", {}).get("data")
+    if not data or not Path(data).is_dir():
+        return set(), None
+    seeds: set[int] = set()
+    for demo in Path(data).glob("*/*/demo.json"):
+        try:
+            meta = json.loads(demo.read_text(encoding="utf-8")).get("meta", {})
+        except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+            continue
+        if isinstance(meta.get("scene_seed"), int):
+            seeds.add(meta["scene_seed"])
+        seeds.update(s for s in meta.get("scenes_rejected", []) if isinstance(s, int))
+    return seeds, str(data)
+
+
+class EpisodeRunner:
+    """Runs unveil episodes with one policy; loads a network checkpoint once.
+
+    Args:
+        policy: a checkpoint folder or "demonstrator".
+        threads: torch CPU threads of the perception (a checkpoint policy).
+    """
+
+    def __init__(self, policy: str | Path, *, threads: int | None = 1):
+        self.policy_name = str(policy)
+        self._model = None
+        self._config = None
+        self._threads = threads
+        if self.policy_name != DEMONSTRATOR:
+            from rgb2dmp.learned.checkpoint import load_checkpoint
+
+            if not Path(policy).is_dir():
+                raise ValueError(
+                    f"--policy must be a checkpoint folder or {DEMONSTRATOR!r}; got {policy!r}"
+                )
+            self._model, self._config = load_checkpoint(policy)
+
+    @property
+    def is_demonstrator(self) -> bool:
+        return self._model is None
+
+    def _Diagram(self, scenario, meshcat=None):
+        """(UnveilDiagram, configure) for a scenario; configure sets the demonstrator's W."""
+        from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
+
+        if self.is_demonstrator:
+            from rgb2dmp.diagrams.demonstrator import (
+                N_KERNELS,
+                NominalSweep,
+                PreferredSide,
+                ProposeSweep,
+            )
+            from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
+
+            policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
+            policy.set_name("demonstrator")
+            unveil = MakeUnveilDiagram(scenario, policy, meshcat)
+            info = unveil.station.info
+            camera = info.camera_info
+            X_WC = info.X_WC
+            tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
+            params = NominalSweep(PreferredSide(info.scene, X_WC, tool_base_W))
+            intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
+            path_px, _ = ProposeSweep(info.scene, X_WC, intrinsics, unveil.plane_point_W, params)
+            weights = WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS)
+
+            def configure(root):
+                policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
+
+            return unveil, configure
+        from rgb2dmp.learned.perception import ResnetDmpPerception
+
+        policy = ResnetDmpPerception(self._model, self._config, threads=self._threads)
+        policy.set_name(self._config["architecture"])
+        return MakeUnveilDiagram(scenario, policy, meshcat), None
+
+    def Run(self, spec: EpisodeSpec, *, meshcat=None, record_html=None):
+        """Runs one episode.
+
+        Args:
+            spec: the episode.
+            meshcat: a Meshcat to visualise in (needed for `record_html`).
+            record_html: write the Meshcat recording to this HTML file.
+
+        Returns:
+            (record, result): the JSON-ready record (seed, success, visible_stem_fraction,
+            visible/unoccluded pixels, viewpoint, background, weights, timing) and the
+            `UnveilResult`.
+        """
+        from rgb2dmp.diagrams.unveil import RunUnveil
+
+        spec.Validate()
+        start = time.perf_counter()
+        draws = 1
+        if spec.viewpoint == "random":
+            for draw in range(_MAX_VIEWPOINT_DRAWS):
+                viewpoint = RandomViewpoint(spec.seed, draw)
+                try:
+                    scenario = EpisodeScenario(spec, viewpoint)
+                    unveil, configure = self._Diagram(scenario, meshcat)
+                    break
+                except ValueError as err:
+                    if "viewpoint" not in str(err) or draw + 1 == _MAX_VIEWPOINT_DRAWS:
+                        raise
+                    draws += 1
+        else:
+            viewpoint = {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
+            scenario = EpisodeScenario(spec, viewpoint)
+            unveil, configure = self._Diagram(scenario, meshcat)
+        build = time.perf_counter() - start
+        result = RunUnveil(unveil, configure=configure, record_html=record_html)
+        timing = result.timing
+        timing.build = build
+        timing.total += build
+        visibility = result.visibility
+        record = {
+            "seed": int(spec.seed),
+            "success": bool(result.success),
+            "visible_stem_fraction": float(result.visible_stem_fraction),
+            "visible_pixels": int(visibility.visible_pixels),
+            "unoccluded_pixels": int(visibility.unoccluded_pixels),
+            "stem_index": int(visibility.stem_index),
+            "viewpoint": {**viewpoint, "draws": draws},
+            "background": spec.background,
+            "weights": np.round(result.weights, 6).tolist(),
+            "timing": {
+                **{k: round(float(v), 4) for k, v in asdict(timing).items()},
+                "real_time_factor": round(float(timing.real_time_factor), 3),
+            },
+        }
+        return record, result
+
+
+def _Thumbnail(rgb: np.ndarray) -> np.ndarray:
+    import cv2
+
+    return cv2.resize(rgb, _THUMB_WH, interpolation=cv2.INTER_AREA)
+
+
+def ContactSheet(records: list[dict], thumbnails: list[np.ndarray], columns: int = 0) -> np.ndarray:
+    """A grid of final frames, framed green (success) or red (failure), labelled.
+
+    Args:
+        records: the episodes' records (seed, success, visible_stem_fraction).
+        thumbnails: RGB uint8 images of one size, shape (h, w, 3), one per record.
+        columns: images per row; 0 for about the square root of the count.
+
+    Returns:
+        The RGB sheet, uint8.
+    """
+    import cv2
+
+    if len(records) != len(thumbnails) or not records:
+        raise ValueError("records and thumbnails must be non-empty and of the same length")
+    h, w = thumbnails[0].shape[:2]
+    n = len(records)
+    columns = columns or max(1, math.ceil(math.sqrt(n)))
+    rows = math.ceil(n / columns)
+    border, label_h = 5, 18
+    cell_w, cell_h = w + 2 * border, h + 2 * border + label_h
+    sheet = np.full((rows * cell_h, columns * cell_w, 3), 255, dtype=np.uint8)
+    for k, (record, thumb) in enumerate(zip(records, thumbnails, strict=True)):
+        r, c = divmod(k, columns)
+        y0, x0 = r * cell_h, c * cell_w
+        colour = (0, 170, 0) if record["success"] else (210, 0, 0)
+        sheet[y0 : y0 + h + 2 * border, x0 : x0 + cell_w] = colour
+        sheet[y0 + border : y0 + border + h, x0 + border : x0 + border + w] = thumb
+        text = f"seed {record['seed']}: {record['visible_stem_fraction']:.2f}"
+        cv2.putText(
+            sheet,
+            text,
+            (x0 + border, y0 + h + 2 * border + label_h - 5),
+            cv2.FONT_HERSHEY_SIMPLEX,
+            0.45,
+            colour,
+            1,
+            cv2.LINE_AA,
+        )
+    return sheet
+
+
+_RUNNER: EpisodeRunner | None = None
+
+
+def _InitWorker(policy: str) -> None:
+    # One thread per worker: the workers are the parallelism.
+    os.environ["OMP_NUM_THREADS"] = "1"
+    import torch
+
+    torch.set_num_threads(1)
+    global _RUNNER
+    _RUNNER = EpisodeRunner(policy, threads=1)
+
+
+def _RunJob(job: tuple[int, str, str]) -> tuple[dict, np.ndarray]:
+    seed, viewpoint, background = job
+    record, result = _RUNNER.Run(EpisodeSpec(seed, viewpoint, background))
+    return record, _Thumbnail(result.image_after)
+
+
+def RunEpisodes(
+    policy: str | Path,
+    seeds,
+    *,
+    viewpoint: str = "default",
+    background: str = "white",
+    workers: int = 1,
+    progress: bool = True,
+    on_record=None,
+) -> tuple[list[dict], list[np.ndarray]]:
+    """Runs one episode per seed, in `workers` spawned processes.
+
+    Args:
+        policy: a checkpoint folder or "demonstrator".
+        seeds: the scene seeds (iterable of ints).
+        viewpoint: "default" or "random".
+        background: "white" or "busy".
+        workers: processes (1: in this process).
+        progress: show a tqdm bar on stderr.
+        on_record: called with each record as it finishes.
+
+    Returns:
+        (records, thumbnails) in seed order; thumbnails are the final frames, RGB uint8,
+        shape (160, 213, 3).
+    """
+    from tqdm import tqdm
+
+    seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds must not be empty")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"workers must be an integer >= 1; got {workers!r}")
+    for seed in seeds:
+        EpisodeSpec(seed, viewpoint, background).Validate()
+    jobs = [(seed, viewpoint, background) for seed in seeds]
+    out: dict[int, tuple[dict, np.ndarray]] = {}
+    bar = tqdm(
+        total=len(jobs), unit="episode", file=sys.stderr, disable=not progress, dynamic_ncols=True
+    )
+    pool = None
+    try:
+        if workers == 1 or len(jobs) == 1:
+            global _RUNNER
+            _RUNNER = EpisodeRunner(policy, threads=None)
+            results = map(_RunJob, jobs)
+        else:
+            pool = multiprocessing.get_context("spawn").Pool(
+                min(workers, len(jobs)), initializer=_InitWorker, initargs=(str(policy),)
+            )
+            results = pool.imap_unordered(_RunJob, jobs)
+        for record, thumb in results:
+            out[record["seed"]] = (record, thumb)
+            successes = sum(r["success"] for r, _ in out.values())
+            bar.set_postfix(success=f"{successes}/{len(out)}")
+            bar.update(1)
+            if on_record is not None:
+                on_record(record)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.close()
+            pool.join()
+    records = [out[s][0] for s in seeds]
+    thumbnails = [out[s][1] for s in seeds]
+    return records, thumbnails
+
+
+def Summary(records: list[dict], settings: dict) -> dict:
+    """The command's JSON object: settings, success rate, per-seed fractions and records."""
+    n = len(records)
+    successes = sum(r["success"] for r in records)
+    timing_keys = ("build", "capture", "perception", "simulation", "rendering", "total")
+    return {
+        **settings,
+        "n": n,
+        "successes": successes,
+        "success_rate": successes / n if n else None,
+        "visible_stem_fraction": {str(r["seed"]): r["visible_stem_fraction"] for r in records},
+        "mean_visible_stem_fraction": float(np.mean([r["visible_stem_fraction"] for r in records])),
+        "mean_timing_s": {
+            k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in timing_keys
+        },
+        "episodes": records,
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--task", default="unveil", choices=TASKS, help="task (unveil)")
+    parser.add_argument(
+        "--policy", required=True, help=f"checkpoint folder or {DEMONSTRATOR!r} (ground truth)"
+    )
+    parser.add_argument("--seeds", required=True, help="scene seeds A:B (B exclusive)")
+    parser.add_argument("--viewpoint", default="default", choices=VIEWPOINTS)
+    parser.add_argument("--background", default="white", choices=BACKGROUNDS)
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument("--out", type=Path, default=None, help="folder for the sheet and records")
+    parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
+    parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    import cv2
+
+    seeds = ParseSeeds(args.seeds)
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {args.workers}")
+    if args.policy != DEMONSTRATOR:
+        if not Path(args.policy).is_dir():
+            raise ValueError(
+                f"--policy must be a checkpoint folder or {DEMONSTRATOR!r}; got {args.policy!r}"
+            )
+        trained, data = TrainingSeeds(args.policy)
+        overlap = sorted(set(seeds) & trained)
+        if overlap:
+            raise ValueError(
+                f"--seeds {args.seeds} overlaps the training scenes of {args.policy} "
+                f"(data {data}): {overlap[:10]}; pick seeds outside them"
+            )
+        if data is None:
+            print(
+                f"note: training data of {args.policy} not found; seeds not checked against it",
+                flush=True,
+            )
+    print(
+        f"episodes: {args.task}, policy {args.policy}, seeds {seeds.start}:{seeds.stop} "
+        f"({len(seeds)}), viewpoint {args.viewpoint}, background {args.background}, "
+        f"{args.workers} worker(s)",
+        flush=True,
+    )
+
+    def report(record: dict) -> None:
+        v = record["viewpoint"]
+        print(
+            f"seed {record['seed']}: {'success' if record['success'] else 'failure'}, visible "
+            f"stem fraction {record['visible_stem_fraction']:.3f} (camera {v['distance']:.2f} m, "
+            f"yaw {v['yaw_deg']:+.1f}, pitch {v['pitch_deg']:+.1f} deg; "
+            f"{record['timing']['total']:.1f} s)",
+            flush=True,
+        )
+
+    start = time.perf_counter()
+    records, thumbnails = RunEpisodes(
+        args.policy,
+        seeds,
+        viewpoint=args.viewpoint,
+        background=args.background,
+        workers=args.workers,
+        progress=not args.no_progress,
+        on_record=report,
+    )
+    wall = time.perf_counter() - start
+    settings = {
+        "task": args.task,
+        "policy": str(args.policy),
+        "seeds": [seeds.start, seeds.stop],
+        "viewpoint": args.viewpoint,
+        "background": args.background,
+        "workers": args.workers,
+        "wall_time_s": round(wall, 2),
+    }
+    summary = Summary(records, settings)
+    if args.out is not None:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        sheet_path = out / "contact_sheet.png"
+        records_path = out / "episodes.json"
+        sheet = ContactSheet(records, thumbnails)
+        if not cv2.imwrite(str(sheet_path), cv2.cvtColor(sheet, cv2.COLOR_RGB2BGR)):
+            raise ValueError(f"--out: could not write {sheet_path}")
+        summary["contact_sheet"] = str(sheet_path)
+        summary["records"] = str(records_path)
+        records_path.write_text(json.dumps(summary, indent=1), encoding="utf-8")
+        print(f"wrote {sheet_path} and {records_path}", flush=True)
+    print(
+        f"success rate {summary['success_rate']:.1%} ({summary['successes']}/{summary['n']}); "
+        f"mean visible stem fraction {summary['mean_visible_stem_fraction']:.3f}; "
+        f"{wall:.1f} s",
+        flush=True,
+    )
+    if args.json:
+        print(json.dumps(summary), flush=True)
+    return 0
