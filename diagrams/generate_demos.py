@@ -11,10 +11,11 @@ seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at mos
 paper, the demos are collected from the default viewpoint on the white background (other
 viewpoints and backgrounds are reached through augmentation).
 
-Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
-load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
-sample. The run's figures (acceptance rate, time per accepted demo) are printed and written to
-``DIR/generation.json``.
+The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
+slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
+holds a complete sample (``demo.json`` + ``rgb.png`` that load) is skipped; ``write_sample``
+writes atomically, so an interrupted run leaves no partial sample. The run's figures (acceptance
+rate, time per accepted demo) are printed and written to ``DIR/generation.json``.
 """
 
 from __future__ import annotations
@@ -160,18 +161,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
     )
+    parser.add_argument(
+        "--tasks-per-worker",
+        type=int,
+        default=10,
+        help="slots a worker process collects before it is replaced (bounds its memory)",
+    )
 
 
-def _Worker(job: dict) -> dict:
+def _InitWorker() -> None:
     # One thread per worker: the workers are the parallelism.
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    return CollectSlot(job)
+    import torch
+
+    torch.set_num_threads(1)
 
 
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    for name in ("n", "workers", "max_tries", "max_scenes"):
+    for name in ("n", "workers", "max_tries", "max_scenes", "tasks_per_worker"):
         value = getattr(args, name)
         if value < 1:
             raise ValueError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
@@ -206,12 +214,16 @@ def main(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     records = []
     bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
-    if args.workers == 1 or len(jobs) <= 1:
-        results = map(CollectSlot, jobs)
-        pool = None
-    else:
-        pool = multiprocessing.get_context("spawn").Pool(min(args.workers, len(jobs)))
-        results = pool.imap_unordered(_Worker, jobs)
+    # Worker processes even for one worker: every built station keeps some tens of MB that
+    # Python cannot free (pydrake systems defined in Python), so workers are replaced after
+    # --tasks-per-worker slots. Spawned children inherit the one-thread setting.
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    pool = multiprocessing.get_context("spawn").Pool(
+        max(1, min(args.workers, len(jobs))),
+        initializer=_InitWorker,
+        maxtasksperchild=args.tasks_per_worker,
+    )
+    results = pool.imap_unordered(CollectSlot, jobs)
     try:
         for record in results:
             records.append(record)
@@ -221,9 +233,8 @@ def main(args: argparse.Namespace) -> int:
             bar.update(1)
     finally:
         bar.close()
-        if pool is not None:
-            pool.close()
-            pool.join()
+        pool.close()
+        pool.join()
     wall = time.perf_counter() - start
     accepted = [r for r in records if r["accepted"]]
     tries = sum(r["tries"] for r in records)

@@ -92,6 +92,7 @@ def _Args(out, **kw):
         "split": "1,1,0",
         "max_tries": 6,
         "max_scenes": 2,
+        "tasks_per_worker": 10,
     }
     args.update(kw)
     return argparse.Namespace(**args)
