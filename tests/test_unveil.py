@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
@@ -16,6 +17,11 @@ from rgb2dmp.diagrams.unveil import (
     RunUnveilEpisode,
     UnveilOptions,
 )
+
+# Imported at collection (with torch above): importing torch after VTK has rendered segfaults
+# in triton's import (measured with drake 1.51.1 and torch 2.14.1).
+from rgb2dmp.learned.checkpoint import build_model, model_config
+from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.projection import project_pixel_to_plane
 
@@ -142,3 +148,20 @@ def test_bad_policies_are_refused_with_clear_errors():
     unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.zeros((2, 10))))
     with pytest.raises(ValueError, match="meshcat"):
         RunUnveil(unveil, record_html="x.html")
+
+
+def test_resnet_perception_plugs_in_and_runs_once_per_episode():
+    config = model_config("resnet18_dmp", input_size=64)
+    torch.manual_seed(0)
+    model = build_model(config)
+    # A head that ignores the features and outputs the free-space path: a known answer.
+    weights = WeightsFromPixelPath(_FreeSpacePath())
+    with torch.no_grad():
+        model.head.weight.zero_()
+    model.set_output_bias(torch.as_tensor(weights))
+    perception = ResnetDmpPerception(model.eval(), config, threads=1)
+    result = RunUnveilEpisode(_Scenario(), perception)
+    assert perception.num_network_evaluations == 1
+    np.testing.assert_allclose(result.weights, weights, atol=1e-5)
+    assert result.tool_path_W.shape[0] > 100
+    np.testing.assert_allclose(result.tool_path_W[-1], result.path_W[-1], atol=0.001)
