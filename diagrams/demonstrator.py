@@ -365,6 +365,7 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> d
         "tries": int(demo.tries),
         "sweep": dataclasses.asdict(demo.params[-1]),
         "visible_stem_fraction": float(result.visible_stem_fraction),
+        "visible_stem_fraction_per_try": [round(float(f), 4) for f in demo.fractions],
         "demonstrator_wall_time_s": round(float(demo.wall_time), 3),
     }
 
