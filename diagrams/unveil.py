@@ -15,8 +15,16 @@ latched values. The path is projected onto the task plane pushed `insertion_dept
 leaves' mean plane, so the fingers reach through every leaf layer (the leaves hang within a
 few millimetres of the task plane) without touching the stems and bunches behind them.
 
+Exported output ports: ``camera.rgb_image``, ``camera.label_image``, ``camera.X_WC`` and
+``tool_arm.X_WT`` (the station's, live), ``camera.rgb_image_captured`` and
+``camera.X_WC_captured`` (the latched image and pose), ``policy.weights`` (2 K).
+
 `RunUnveilEpisode` builds the diagram, simulates until the tool has held the path's end for
 `hold_duration`, and measures the success from the camera (`rgb2dmp.diagrams.success`).
+`RunUnveil` runs an episode of an already built diagram (fresh context each time), so a
+caller that changes only a policy's parameters (the demonstrator) builds once.
+
+Episode timeline (defaults, s): capture 0, approach 0.3-1.9, DMP 1.9-5.9, hold to 6.4.
 """
 
 from __future__ import annotations
@@ -361,6 +369,7 @@ def MakeUnveilDiagram(
     for name in ("camera.rgb_image", "camera.label_image", "tool_arm.X_WT", "camera.X_WC"):
         builder.ExportOutput(station.diagram.GetOutputPort(name), name)
     builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
+    builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
     builder.ExportOutput(weights, "policy.weights")
     diagram = builder.Build()
     diagram.set_name("unveil")
@@ -452,7 +461,7 @@ def RunUnveil(
     weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
     timing.perception = time.perf_counter() - t0
     weights = weights.reshape(N_DOFS, unveil.n_kernels)
-    X_WC = diagram.GetOutputPort("camera.X_WC").Eval(context)
+    X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
     image_before = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
 
     t0 = time.perf_counter()
