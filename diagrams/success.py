@@ -39,12 +39,13 @@ SUCCESS_VISIBLE_FRACTION = 0.8
 
 Why 0.8: the paper counts a trial as a success when the stem is unveiled, i.e. a person (or a
 cutting tool's perception) can see it well enough to reach it; the real demonstrations were
-kept only when the stem was "fully unveiled". A strict 1.0 would fail on a few anti-aliased or
-self-shadowed edge pixels and on a leaf's rim still touching the stem's silhouette, which do not
-hide the stem. 0.8 leaves at most a fifth of the stem covered (for the scenes' 4-7 cm stems,
-under 1.4 cm). Measured (see the tests and the demonstrator's report): stems behind their
-resting leaves are at 0.0-0.35 visible, stems with the leaves swept off at 0.9-1.0, so the
-threshold sits in the gap between the two and small changes of it change no outcome.
+kept only when the stem was "fully unveiled". A strict 1.0 would fail on a few edge pixels and
+on a leaf's rim still touching the stem's silhouette, which do not hide the stem. 0.8 leaves at
+most a fifth of the stem covered (for the scenes' 4-7 cm stems, at most about 1.4 cm).
+Measured (default viewpoint, white background): stems behind their resting leaves, 40 scenes:
+median 0.0, max 0.31; the demonstrator's executed sweeps, 92 episodes: 82 at >= 0.92 (most
+at 1.0), 7 at 0.0-0.31, then 0.43, 0.69 and 0.74; the 143 accepted demos are all >= 0.885. The
+threshold sits in that sparse gap: any value in [0.75, 0.88] gives the same outcomes.
 """
 
 
