@@ -39,8 +39,8 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, MatrixGain, ZeroOrderHold
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
 from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.diagrams.scenario import Scenario
@@ -63,6 +63,9 @@ __all__ = [
 
 N_DOFS = 2
 """The path's DoFs: image x and y."""
+
+TOOL_SAMPLE_PERIOD = 0.02
+"""Period (s) of the result's tool positions, from the DMP's start to the end."""
 
 
 @dataclass
@@ -208,8 +211,8 @@ class UnveilResult:
         weights: the policy's weights W, shape (2, K), normalised image coordinates.
         path_px: the path W phi(s) in pixels at n_path_samples phases, shape (N, 2).
         path_W: the same path on the tool's plane, world (m), shape (N, 3).
-        tool_path_W: the tool frame's position sampled during the follow phase, world (m),
-            shape (M, 3), with its times in tool_path_t (s), shape (M,).
+        tool_path_W: the tool frame's position every TOOL_SAMPLE_PERIOD from the DMP's start
+            to the end, world (m), shape (M, 3), with its times in tool_path_t (s), (M,).
         X_WC: the camera pose at capture time (4 x 4).
         timing: wall-clock times.
         record_html: the Meshcat recording written, or None.
@@ -228,6 +231,26 @@ class UnveilResult:
     X_WC: np.ndarray
     timing: EpisodeTiming = field(default_factory=EpisodeTiming)
     record_html: str | None = None
+
+
+class NormalizedToPixels(LeafSystem):
+    """Normalised image coordinates (x / width, y / height) -> pixels.
+
+    Input port: normalized_xy (2). Output port: pixel_xy (2), computed from the input only
+    (a MatrixGain's output also depends on time, which would re-run everything downstream of a
+    constant path endpoint at every step).
+    """
+
+    def __init__(self, width: float, height: float):
+        super().__init__()
+        self._scale = np.array([float(width), float(height)])
+        self._input = self.DeclareVectorInputPort("normalized_xy", BasicVector(2))
+        self.DeclareVectorOutputPort(
+            "pixel_xy",
+            BasicVector(2),
+            lambda context, output: output.SetFromVector(self._input.Eval(context) * self._scale),
+            prerequisites_of_calc={self._input.ticket()},
+        )
 
 
 def _PolicyKernels(policy: LeafSystem) -> int:
@@ -333,14 +356,13 @@ def MakeUnveilDiagram(
     endpoints = builder.AddNamedSystem("dmp.endpoints", PathEndpoints(N_DOFS, n_kernels))
     builder.Connect(weights, endpoints.GetInputPort("weights"))
 
-    to_pixels = np.diag([float(width), float(height)])
     projections = {}
     for name, port in (
         ("path", dmp.GetOutputPort("position")),
         ("start", endpoints.GetOutputPort("start")),
         ("end", endpoints.GetOutputPort("end")),
     ):
-        gain = builder.AddNamedSystem(f"{name}.to_pixels", MatrixGain(to_pixels))
+        gain = builder.AddNamedSystem(f"{name}.to_pixels", NormalizedToPixels(width, height))
         projection = builder.AddNamedSystem(
             f"{name}.projection", ImageToPlaneProjection(*intrinsics, plane_point_W, n_W)
         )
@@ -394,27 +416,6 @@ def _Rgb(image) -> np.ndarray:
     return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
 
 
-class _ToolSampler:
-    """Samples the tool frame's position at every simulator step in the follow phase."""
-
-    def __init__(self, unveil: UnveilDiagram, t_from: float):
-        self._port = unveil.diagram.GetOutputPort("tool_arm.X_WT")
-        self._t_from = t_from
-        self._next = t_from
-        self.t: list[float] = []
-        self.p: list[np.ndarray] = []
-
-    def __call__(self, context: Context):
-        from pydrake.systems.framework import EventStatus
-
-        t = context.get_time()
-        if t >= self._next:
-            self.t.append(t)
-            self.p.append(self._port.Eval(context).translation().copy())
-            self._next = t + 0.02
-        return EventStatus.DidNothing()
-
-
 def RunUnveil(
     unveil: UnveilDiagram,
     *,
@@ -446,8 +447,6 @@ def RunUnveil(
     if configure is not None:
         configure(context)
     simulator = Simulator(diagram, context)
-    sampler = _ToolSampler(unveil, options.follow_start_time)
-    simulator.set_monitor(sampler)
     if unveil.meshcat is not None and record_html is not None:
         unveil.meshcat.StartRecording(set_visualizations_while_recording=False)
     simulator.Initialize()
@@ -464,8 +463,19 @@ def RunUnveil(
     X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
     image_before = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
 
+    # The rest, with the tool's position sampled every TOOL_SAMPLE_PERIOD from the DMP's start.
     t0 = time.perf_counter()
-    simulator.AdvanceTo(options.end_time)
+    simulator.AdvanceTo(options.follow_start_time)
+    tool_port = diagram.GetOutputPort("tool_arm.X_WT")
+    n_samples = int(np.floor((options.end_time - options.follow_start_time) / TOOL_SAMPLE_PERIOD))
+    sample_times = options.follow_start_time + TOOL_SAMPLE_PERIOD * np.arange(n_samples + 1)
+    if options.end_time - sample_times[-1] > 1e-9:
+        sample_times = np.append(sample_times, options.end_time)
+    tool_t, tool_p = [], []
+    for t in sample_times:
+        simulator.AdvanceTo(float(t))
+        tool_t.append(context.get_time())
+        tool_p.append(tool_port.Eval(context).translation().copy())
     timing.simulation = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -508,8 +518,8 @@ def RunUnveil(
         weights=weights,
         path_px=path_px,
         path_W=path_W,
-        tool_path_W=np.array(sampler.p).reshape(-1, 3),
-        tool_path_t=np.array(sampler.t),
+        tool_path_W=np.array(tool_p).reshape(-1, 3),
+        tool_path_t=np.array(tool_t),
         X_WC=X_WC.GetAsMatrix4(),
         timing=timing,
         record_html=written,
