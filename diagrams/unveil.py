@@ -64,6 +64,9 @@ __all__ = [
 N_DOFS = 2
 """The path's DoFs: image x and y."""
 
+MIN_CHORD_PX = 1.0
+"""A path whose start and end are closer (pixels) is refused: no start -> end direction."""
+
 TOOL_SAMPLE_PERIOD = 0.02
 """Period (s) of the result's tool positions, from the DMP's start to the end."""
 
@@ -435,7 +438,9 @@ def RunUnveil(
         The UnveilResult.
 
     Raises:
-        ValueError: `record_html` without a Meshcat.
+        ValueError: `record_html` without a Meshcat; a policy whose weights are non-finite or
+            whose path's start and end are under MIN_CHORD_PX apart (checked before the tool
+            moves).
     """
     if record_html is not None and unveil.meshcat is None:
         raise ValueError("record_html needs a diagram built with a meshcat (MakeUnveilDiagram)")
@@ -460,6 +465,16 @@ def RunUnveil(
     weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
     timing.perception = time.perf_counter() - t0
     weights = weights.reshape(N_DOFS, unveil.n_kernels)
+    if not np.all(np.isfinite(weights)):
+        raise ValueError(f"policy {unveil.policy.get_name()!r} output non-finite weights")
+    width, height = unveil.image_size_wh
+    ends_px = (weights @ kernel_matrix([0.0, 1.0], unveil.n_kernels)).T * [width, height]
+    if np.linalg.norm(ends_px[1] - ends_px[0]) < MIN_CHORD_PX:
+        raise ValueError(
+            f"policy {unveil.policy.get_name()!r}: the path's start {ends_px[0].round(1)} and end "
+            f"{ends_px[1].round(1)} px are under {MIN_CHORD_PX} px apart; the tool's "
+            "orientation (fingers set by the start -> end direction) is undefined"
+        )
     X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
     image_before = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
 
@@ -493,7 +508,6 @@ def RunUnveil(
         unveil.meshcat.DeleteRecording()
         written = str(path)
 
-    width, height = unveil.image_size_wh
     s = np.linspace(0.0, 1.0, options.n_path_samples)
     path_px = (weights @ kernel_matrix(s, unveil.n_kernels)).T * np.array([width, height])
     camera = info.camera_info

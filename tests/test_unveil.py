@@ -145,9 +145,12 @@ def test_bad_policies_are_refused_with_clear_errors():
         )
     with pytest.raises(ValueError, match="tau"):
         UnveilOptions(tau=0.0).Validate()
-    unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.zeros((2, 10))))
+    unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.full((2, 10), 0.5)))
     with pytest.raises(ValueError, match="meshcat"):
         RunUnveil(unveil, record_html="x.html")
+    # A path that does not go anywhere: refused before the tool moves.
+    with pytest.raises(ValueError, match="under 1.0 px apart"):
+        RunUnveil(unveil)
 
 
 def test_resnet_perception_plugs_in_and_runs_once_per_episode():
