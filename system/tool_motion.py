@@ -46,7 +46,10 @@ def approach_position(t, p_start_W, p_target_W, plane_normal_W, t_begin, duratio
 
 def tool_rotation(z_axis_W, motion_direction_W) -> RotationMatrix:
     """Tool orientation R_WT: z along `z_axis_W` (the camera's optical axis), y along the
-    motion direction projected normal to z, so the fingers (along x) lie across the motion.
+    motion direction projected normal to z. The unveiling gripper spaces its two fingers along
+    tool y, so they travel one behind the other with their faces normal to the motion (measured
+    by the demonstrator: 20 of 24 nominal sweeps succeed this way, 12 of 24 with the pair
+    turned across the motion).
 
     Raises:
         ValueError: if the motion direction is (nearly) parallel to the z axis or zero.
@@ -81,8 +84,14 @@ class PathEndpoints(LeafSystem):
         self._shape = (n_dofs, n_kernels)
         self._phi_ends = kernel_matrix([0.0, 1.0], n_kernels, kernel_width_factor)
         self._weights = self.DeclareVectorInputPort("weights", BasicVector(n_dofs * n_kernels))
-        self.DeclareVectorOutputPort("start", n_dofs, lambda c, o: self._calc(c, o, 0))
-        self.DeclareVectorOutputPort("end", n_dofs, lambda c, o: self._calc(c, o, 1))
+        # Depends on the weights only, so it is not recomputed at every time step.
+        only_weights = {self._weights.ticket()}
+        self.DeclareVectorOutputPort(
+            "start", n_dofs, lambda c, o: self._calc(c, o, 0), prerequisites_of_calc=only_weights
+        )
+        self.DeclareVectorOutputPort(
+            "end", n_dofs, lambda c, o: self._calc(c, o, 1), prerequisites_of_calc=only_weights
+        )
 
     def _calc(self, context, output, column):
         w = check_weights(self._weights.Eval(context).reshape(self._shape))
