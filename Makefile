@@ -9,7 +9,7 @@ $(VENV)/.installed: pyproject.toml
 
 .PHONY: demo test
 demo: $(VENV)/.installed
-	$(VENV)/bin/rgb2dmp dmp-demo --out out/dmp_demo.png
+	$(PY) examples/unveil.py
 
 test: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
