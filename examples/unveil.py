@@ -59,9 +59,6 @@ def main(argv: list[str] | None = None) -> int:
         raise ValueError(f"--seed must be >= 0; got {args.seed}")
 
     start = time.perf_counter()
-    if args.policy == str(CHECKPOINT) and not CHECKPOINT.is_dir():
-        print(f"{CHECKPOINT} is not shipped yet: using the demonstrator instead", flush=True)
-        args.policy = "demonstrator"
     print(f"policy: {args.policy}", flush=True)
     runner = EpisodeRunner(args.policy, threads=None)
     print(
