@@ -1,0 +1,193 @@
+"""`rgb2dmp episodes`: success-rate regression of the shipped sim Resnet-DMP, the JSON contract.
+
+The regression episodes use seeds from `episodes.TEST_SEEDS`, disjoint from the sim demos'
+scenes (`episodes.SIM_DEMO_SEEDS`) and from the success table's scenes.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from rgb2dmp.diagrams import episodes
+from rgb2dmp.diagrams.episodes import (
+    EVAL_BUSY_SEEDS,
+    EVAL_RANDOM_VIEW_SEEDS,
+    MAX_TILT_DEG,
+    SIM_DEMO_SEEDS,
+    TEST_SEEDS,
+    ContactSheet,
+    EpisodeSpec,
+    ParseSeeds,
+    RandomViewpoint,
+    RunEpisodes,
+    TrainingSeeds,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
+
+REGRESSION_SEEDS = range(7010, 7016)
+"""Default viewpoint, white background (the demos' conditions, new scenes)."""
+REGRESSION_MIN_SUCCESSES = 5
+"""Measured with the shipped checkpoint (2 workers, 1 torch thread each): 5/6; fractions
+7010: 0.89, 7011-7012: 1.00, 7013: 0.00, 7014-7015: 1.00."""
+
+RANDOM_VIEW_SEEDS = range(7020, 7024)
+"""Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
+RANDOM_VIEW_MIN_SUCCESSES = 3
+"""Measured with the shipped checkpoint: 3/4; fractions 7020, 7021, 7023: 1.00, 7022: 0.00
+(camera 0.50 m, yaw +9.7 deg)."""
+
+
+def test_seed_ranges_are_disjoint():
+    ranges = [SIM_DEMO_SEEDS, EVAL_RANDOM_VIEW_SEEDS, EVAL_BUSY_SEEDS, TEST_SEEDS]
+    for i, a in enumerate(ranges):
+        for b in ranges[i + 1 :]:
+            assert not set(a) & set(b), (a, b)
+    assert len(EVAL_RANDOM_VIEW_SEEDS) == 27 and len(EVAL_BUSY_SEEDS) == 17
+    for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS):
+        assert set(seeds) <= set(TEST_SEEDS)
+
+
+def test_parse_seeds():
+    assert ParseSeeds("3:7") == range(3, 7)
+    assert ParseSeeds("5") == range(5, 6)
+    for bad in ("7:3", "3:3", "-1:2", "a:b", "1:2:3", ""):
+        with pytest.raises(ValueError, match="--seeds"):
+            ParseSeeds(bad)
+
+
+def test_random_viewpoints_are_seeded_and_in_range():
+    draws = [RandomViewpoint(seed) for seed in range(200)]
+    assert RandomViewpoint(17) == draws[17]
+    assert RandomViewpoint(17, draw=1) != draws[17]
+    distances = np.array([d["distance"] for d in draws])
+    tilts = np.array([[d["yaw_deg"], d["pitch_deg"]] for d in draws])
+    assert distances.min() >= 0.5 and distances.max() <= 1.0
+    assert distances.max() - distances.min() > 0.4  # spread over the range
+    assert np.abs(tilts).max() <= MAX_TILT_DEG and np.abs(tilts).max() > 0.8 * MAX_TILT_DEG
+
+
+def test_episode_spec_rejects_bad_values():
+    for spec, name in (
+        (EpisodeSpec(-1), "seed"),
+        (EpisodeSpec(1, viewpoint="left"), "viewpoint"),
+        (EpisodeSpec(1, background="black"), "background"),
+    ):
+        with pytest.raises(ValueError, match=name):
+            spec.Validate()
+    with pytest.raises(ValueError, match="policy"):
+        episodes.EpisodeRunner("no/such/checkpoint")
+
+
+def test_contact_sheet_frames_success_green_and_failure_red():
+    thumbs = [np.full((160, 213, 3), 128, np.uint8) for _ in range(3)]
+    records = [
+        {"seed": 1, "success": True, "visible_stem_fraction": 1.0},
+        {"seed": 2, "success": False, "visible_stem_fraction": 0.1},
+        {"seed": 3, "success": True, "visible_stem_fraction": 0.9},
+    ]
+    sheet = ContactSheet(records, thumbs)
+    cell_w, cell_h = 213 + 10, 160 + 10 + 18
+    assert sheet.shape == (2 * cell_h, 2 * cell_w, 3)
+    np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
+    np.testing.assert_array_equal(sheet[2, cell_w + 2], (210, 0, 0))
+    np.testing.assert_array_equal(sheet[cell_h + 2, 2], (0, 170, 0))
+    np.testing.assert_array_equal(sheet[80, 100], (128, 128, 128))
+
+
+def test_training_seeds_are_refused(tmp_path):
+    data = tmp_path / "data"
+    sample = data / "train" / "sim_00000"
+    sample.mkdir(parents=True)
+    (sample / "demo.json").write_text(json.dumps({"meta": {"scene_seed": 42}}))
+    (data / "dev" / "sim_00001").mkdir(parents=True)
+    (data / "dev" / "sim_00001" / "demo.json").write_text(
+        json.dumps({"meta": {"scene_seed": 50, "scenes_rejected": [44]}})
+    )
+    checkpoint = tmp_path / "ckpt"
+    checkpoint.mkdir()
+    config = json.loads((SIM_RESNET / "config.json").read_text())
+    config["train_config"]["data"] = str(data)
+    (checkpoint / "config.json").write_text(json.dumps(config))
+    seeds, folder = TrainingSeeds(checkpoint)
+    assert seeds == {42, 44, 50} and folder == str(data)
+    args = type("Args", (), {})()
+    for key, value in dict(
+        task="unveil",
+        policy=str(checkpoint),
+        seeds="40:45",
+        viewpoint="default",
+        background="white",
+        workers=1,
+        out=None,
+        json=True,
+        no_progress=True,
+    ).items():
+        setattr(args, key, value)
+    with pytest.raises(ValueError, match="overlaps the training scenes"):
+        episodes.main(args)
+
+
+def test_cli_json_contract_with_the_demonstrator(tmp_path):
+    out = tmp_path / "episodes"
+    command = [
+        sys.executable,
+        "-m",
+        "rgb2dmp.diagrams.cli",
+        "episodes",
+        "--task",
+        "unveil",
+        "--policy",
+        "demonstrator",
+        "--seeds",
+        "7001:7003",
+        "--workers",
+        "2",
+        "--out",
+        str(out),
+        "--json",
+    ]
+    run = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
+    assert run.returncode == 0, run.stderr[-2000:]
+    summary = json.loads(run.stdout.strip().splitlines()[-1])
+    assert summary["n"] == 2 and summary["seeds"] == [7001, 7003]
+    assert set(summary["visible_stem_fraction"]) == {"7001", "7002"}
+    assert summary["success_rate"] == np.mean([r["success"] for r in summary["episodes"]])
+    for record in summary["episodes"]:
+        assert record["success"] == (record["visible_stem_fraction"] >= 0.8)
+        assert (
+            summary["visible_stem_fraction"][str(record["seed"])]
+            == (record["visible_stem_fraction"])
+        )
+        assert record["viewpoint"]["distance"] == 0.68
+        for part in ("build", "perception", "simulation", "rendering", "total"):
+            assert record["timing"][part] >= 0.0
+    # The demonstrator unveils these scenes (measured: 2/2, fractions 1.0).
+    assert summary["success_rate"] == 1.0
+    assert json.loads((out / "episodes.json").read_text()) == summary
+    sheet = cv2.imread(str(out / "contact_sheet.png"))
+    assert sheet is not None and sheet.shape[1] == 2 * (213 + 10)
+    # Success frames are green (BGR on disk).
+    np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
+
+
+@pytest.mark.parametrize(
+    ("seeds", "viewpoint", "min_successes"),
+    [
+        (REGRESSION_SEEDS, "default", REGRESSION_MIN_SUCCESSES),
+        (RANDOM_VIEW_SEEDS, "random", RANDOM_VIEW_MIN_SUCCESSES),
+    ],
+)
+def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, min_successes):
+    records, _ = RunEpisodes(SIM_RESNET, seeds, viewpoint=viewpoint, workers=2, progress=False)
+    successes = sum(r["success"] for r in records)
+    fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}
+    assert successes >= min_successes, fractions
