@@ -12,7 +12,11 @@ and the real-time factor: simulated time over wall time, with and without the bu
 (goal: >= 2 for the whole episode).
 
 Usage: .venv/bin/python benchmarks/episode.py [--policy CKPT_DIR|demonstrator]
-       [--seeds 7000:7003] [--threads 2] [--json]
+       [--seeds 7000:7003] [--threads 1] [--json]
+
+One torch thread by default: measured on the 2-core machine, the forward pass inside the
+episode takes 25 ms with 1 thread and 0.3-0.7 s with 2 (the simulation's thread and torch's pool
+contend for the two cores).
 """
 
 from __future__ import annotations
@@ -37,7 +41,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--policy", default=str(CHECKPOINT), help="checkpoint or 'demonstrator'")
     parser.add_argument("--seeds", default="7000:7003", help="scene seeds A:B")
-    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
+    parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     args = parser.parse_args(argv)
     if args.threads < 1:
