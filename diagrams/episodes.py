@@ -453,7 +453,7 @@ def RunEpisodes(
     try:
         if workers == 1 or len(jobs) == 1:
             global _RUNNER
-            _RUNNER = EpisodeRunner(policy, threads=None)
+            _RUNNER = EpisodeRunner(policy, threads=1)
             results = map(_RunJob, jobs)
         else:
             pool = multiprocessing.get_context("spawn").Pool(

@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> int:
 
     start = time.perf_counter()
     print(f"policy: {args.policy}", flush=True)
-    runner = EpisodeRunner(args.policy, threads=None)
+    runner = EpisodeRunner(args.policy, threads=1)
     print(
         f"scene seed {args.seed}: a vine with spring-hinged leaves over the target stem; the "
         "camera 0.68 m away, image plane parallel to the vine",
