@@ -196,6 +196,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     torch.set_num_threads(args.threads)
+    torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
     splits = [s.strip() for s in args.splits.split(",") if s.strip()]
     result = evaluate_checkpoint(
         args.checkpoint,

@@ -100,6 +100,9 @@ class ResnetDmpPerception(LeafSystem):
         if config["n_dofs"] < 2:
             raise ValueError(f"config n_dofs must be >= 2; got {config['n_dofs']}")
         self._model = model.eval()
+        # Trained weights give subnormal activations that make the CPU forward pass ~5x slower;
+        # flushing them to zero is a process-wide torch setting (x86 only, harmless elsewhere).
+        torch.set_flush_denormal(True)
         self._config = dict(config)
         self._threads = threads
         self._n_dofs = config["n_dofs"]

@@ -327,6 +327,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     from tqdm import tqdm
 
     torch.set_num_threads(cfg.threads)
+    torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
     device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
