@@ -393,8 +393,7 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         ValueError: If ``seed`` is not a non-negative integer, a config field is out of range
             (the message names it), or the objects cannot be placed without overlap.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    seed = sdf_text.check_seed(seed)
     if config is not None and not isinstance(config, ClutterSceneConfig):
         raise ValueError(f"config: expected a ClutterSceneConfig, got {type(config).__name__}")
     config = dataclasses.replace(config) if config is not None else ClutterSceneConfig()

@@ -5,6 +5,15 @@ Numbers are written with fixed precision so that the same seed gives byte-identi
 
 from __future__ import annotations
 
+import numpy as np
+
+
+def check_seed(seed) -> int:
+    """Returns seed as int; raises ValueError unless it is a non-negative integer."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    return int(seed)
+
 
 def check_value(name: str, value, lo: float, hi: float) -> None:
     """Raises ValueError naming `name` unless value is a number in [lo, hi]."""

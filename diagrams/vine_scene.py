@@ -349,8 +349,7 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
         ValueError: If ``seed`` is not a non-negative integer or a config field is out of range
             (the message names the field).
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    seed = sdf_text.check_seed(seed)
     config = dataclasses.replace(config) if config is not None else VineSceneConfig()
     if not isinstance(config, VineSceneConfig):
         raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")

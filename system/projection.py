@@ -83,15 +83,20 @@ def _check_plane(plane_point_W, plane_normal_W) -> tuple[np.ndarray, np.ndarray]
     return p0, n / norm
 
 
+def _check_points(name: str, value, dim: int) -> tuple[np.ndarray, bool]:
+    """Points of shape (dim,) or (N, dim) as (N, dim) floats, and whether one was given."""
+    points = np.asarray(value, dtype=float)
+    single = points.ndim == 1
+    points = np.atleast_2d(points)
+    if points.ndim != 2 or points.shape[1] != dim:
+        raise ValueError(f"{name} must have shape ({dim},) or (N, {dim}); got {np.shape(value)}")
+    if not np.all(np.isfinite(points)):
+        raise ValueError(f"{name} contains non-finite values (NaN or inf)")
+    return points, single
+
+
 def _check_pixels(pixel_xy) -> tuple[np.ndarray, bool]:
-    px = np.asarray(pixel_xy, dtype=float)
-    single = px.ndim == 1
-    px = np.atleast_2d(px)
-    if px.ndim != 2 or px.shape[1] != 2:
-        raise ValueError(f"pixel_xy must have shape (2,) or (N, 2); got {np.shape(pixel_xy)}")
-    if not np.all(np.isfinite(px)):
-        raise ValueError("pixel_xy contains non-finite values (NaN or inf)")
-    return px, single
+    return _check_points("pixel_xy", pixel_xy, 2)
 
 
 def project_pixel_to_plane(
@@ -152,13 +157,7 @@ def project_world_to_pixel(p_W, fx, fy, cx, cy, X_WC) -> np.ndarray:
     """
     fx, fy, cx, cy = _check_intrinsics(fx, fy, cx, cy)
     R_WC, p_WC = _check_pose(X_WC)
-    p = np.asarray(p_W, dtype=float)
-    single = p.ndim == 1
-    p = np.atleast_2d(p)
-    if p.ndim != 2 or p.shape[1] != 3:
-        raise ValueError(f"p_W must have shape (3,) or (N, 3); got {np.shape(p_W)}")
-    if not np.all(np.isfinite(p)):
-        raise ValueError("p_W contains non-finite values (NaN or inf)")
+    p, single = _check_points("p_W", p_W, 3)
     p_C = (p - p_WC) @ R_WC  # rows: R_CW (p - p_WC)
     if np.any(p_C[:, 2] <= 0):
         raise ValueError("p_W must lie in front of the camera (z_C > 0)")
