@@ -48,12 +48,17 @@ import multiprocessing
 import os
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any, TypeVar
 
 import numpy as np
 
+T = TypeVar("T")
+
 __all__ = [
+    "BuildAtViewpoint",
     "EVAL_BUSY_SEEDS",
     "EVAL_RANDOM_VIEW_SEEDS",
     "MAX_TILT_DEG",
@@ -197,24 +202,60 @@ def EpisodeScenario(spec: EpisodeSpec, viewpoint: dict | None = None):
     return LoadScenario("unveil", overrides=overrides)
 
 
-def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
-    """Scene seeds of a checkpoint's training data, when its data folder is readable.
+def BuildAtViewpoint(spec: EpisodeSpec, build: Callable[[Any], T]) -> tuple[T, dict]:
+    """``build(scenario)`` for the episode's scenario, redrawing unreachable random viewpoints.
 
-    Reads ``train_config.data`` of the checkpoint's config (relative paths from the current
-    directory, as the training ran) and collects ``meta.scene_seed`` and
+    With ``spec.viewpoint == "random"``, a draw the camera arm cannot reach (`build` raises a
+    ValueError naming the viewpoint) is replaced by the seed's next draw, up to
+    _MAX_VIEWPOINT_DRAWS draws; the default viewpoint is built as it is.
+
+    Args:
+        spec: the episode.
+        build: builds from an unveil Scenario (a diagram, or a whole demonstration).
+
+    Returns:
+        (build's value, the viewpoint used: {"distance", "yaw_deg", "pitch_deg", "draws"}).
+
+    Raises:
+        ValueError: from `build`, or the last draw's when none is reachable.
+    """
+    spec.Validate()
+    if spec.viewpoint != "random":
+        viewpoint = {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
+        return build(EpisodeScenario(spec, viewpoint)), {**viewpoint, "draws": 1}
+    for draw in range(_MAX_VIEWPOINT_DRAWS):
+        viewpoint = RandomViewpoint(spec.seed, draw)
+        try:
+            value = build(EpisodeScenario(spec, viewpoint))
+        except ValueError as err:
+            if "viewpoint" not in str(err) or draw + 1 == _MAX_VIEWPOINT_DRAWS:
+                raise
+            continue
+        return value, {**viewpoint, "draws": draw + 1}
+    raise AssertionError("unreachable")
+
+
+def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
+    """Scene seeds of a checkpoint's training data, when its data folders are readable.
+
+    Reads ``train_config.data`` of the checkpoint's config (one folder or a list; relative
+    paths from the current directory, as the training ran) and collects ``meta.scene_seed`` and
     ``meta.scenes_rejected`` of every sample.
 
     Returns:
-        (seeds, folder read), or (empty set, None) when the folder is not there.
+        (seeds, the folders read joined by ", "), or (empty set, None) when any folder is
+        not there (the seeds cannot all be known).
     """
     from rgb2dmp.learned.checkpoint import load_config
 
     config = load_config(checkpoint)
     data = config.get("train_config", {}).get("data")
-    if not data or not Path(data).is_dir():
+    folders = [data] if isinstance(data, str) else list(data or [])
+    if not folders or not all(Path(f).is_dir() for f in folders):
         return set(), None
     seeds: set[int] = set()
-    for demo in Path(data).glob("*/*/demo.json"):
+    demos = [demo for f in folders for demo in Path(f).glob("*/*/demo.json")]
+    for demo in demos:
         try:
             meta = json.loads(demo.read_text(encoding="utf-8")).get("meta", {})
         except (json.JSONDecodeError, UnicodeDecodeError, OSError):
@@ -222,7 +263,7 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         if isinstance(meta.get("scene_seed"), int):
             seeds.add(meta["scene_seed"])
         seeds.update(s for s in meta.get("scenes_rejected", []) if isinstance(s, int))
-    return seeds, str(data)
+    return seeds, ", ".join(str(f) for f in folders)
 
 
 class EpisodeRunner:
@@ -303,22 +344,9 @@ class EpisodeRunner:
 
         spec.Validate()
         start = time.perf_counter()
-        draws = 1
-        if spec.viewpoint == "random":
-            for draw in range(_MAX_VIEWPOINT_DRAWS):
-                viewpoint = RandomViewpoint(spec.seed, draw)
-                try:
-                    scenario = EpisodeScenario(spec, viewpoint)
-                    unveil, configure = self._Diagram(scenario, meshcat)
-                    break
-                except ValueError as err:
-                    if "viewpoint" not in str(err) or draw + 1 == _MAX_VIEWPOINT_DRAWS:
-                        raise
-                    draws += 1
-        else:
-            viewpoint = {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
-            scenario = EpisodeScenario(spec, viewpoint)
-            unveil, configure = self._Diagram(scenario, meshcat)
+        (unveil, configure), viewpoint = BuildAtViewpoint(
+            spec, lambda scenario: self._Diagram(scenario, meshcat)
+        )
         build = time.perf_counter() - start
         result = RunUnveil(unveil, configure=configure, record_html=record_html)
         timing = result.timing
@@ -332,7 +360,7 @@ class EpisodeRunner:
             "visible_pixels": int(visibility.visible_pixels),
             "unoccluded_pixels": int(visibility.unoccluded_pixels),
             "stem_index": int(visibility.stem_index),
-            "viewpoint": {**viewpoint, "draws": draws},
+            "viewpoint": viewpoint,
             "background": spec.background,
             "weights": np.round(result.weights, 6).tolist(),
             "timing": {

@@ -1,15 +1,18 @@
 """``rgb2dmp generate-demos``: simulated demonstrations collected by the demonstrator.
 
     rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
-        [--split 93,25,25] [--max-tries 8]
+        [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
 
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
 Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
 seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at most
-``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). As in the
-paper, the demos are collected from the default viewpoint on the white background (other
-viewpoints and backgrounds are reached through augmentation).
+``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). The demos are
+collected on the white background (busy backgrounds stay unseen, as in the paper), from the
+default viewpoint as in the paper or, with ``--viewpoint random``, from each scene's random
+viewpoint (`rgb2dmp.diagrams.episodes.RandomViewpoint`: the same distribution as the
+evaluation's random viewpoints, drawn from the scene seed, so disjoint scene seeds give
+disjoint scenes and viewpoints).
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
@@ -94,14 +97,14 @@ def CollectSlot(job: dict) -> dict:
     """Collects one slot's demonstration and writes it; runs in a worker process.
 
     Args:
-        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes"}.
+        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes", "viewpoint"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
          "episode": {timing of the last episode}}.
     """
     from rgb2dmp.diagrams.demonstrator import CollectDemonstration
-    from rgb2dmp.diagrams.scenario import LoadScenario
+    from rgb2dmp.diagrams.episodes import BuildAtViewpoint, EpisodeSpec
     from rgb2dmp.learned.dataset import write_sample
 
     start = time.perf_counter()
@@ -111,14 +114,12 @@ def CollectSlot(job: dict) -> dict:
     for j in range(job["max_scenes"]):
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
-        scenario = LoadScenario(
-            "unveil",
-            overrides=(
-                f"{{scene_seed: {scene_seed}, vine_scene: {{background: white}}, "
-                "viewpoint: {distance: 0.68, yaw_deg: 0.0, pitch_deg: 0.0}}"
+        demo, _ = BuildAtViewpoint(
+            EpisodeSpec(scene_seed, job["viewpoint"], "white"),
+            lambda scenario, variation=variation: CollectDemonstration(
+                scenario, seed=variation, max_tries=job["max_tries"]
             ),
         )
-        demo = CollectDemonstration(scenario, seed=variation, max_tries=job["max_tries"])
         tries += demo.tries
         if demo.accepted:
             break
@@ -158,6 +159,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
     )
     parser.add_argument("--max-tries", type=int, default=8, help="proposals per scene (default 8)")
+    parser.add_argument(
+        "--viewpoint",
+        default="default",
+        choices=("default", "random"),
+        help="the demos' camera viewpoint: the default one, or each scene's random one",
+    )
     parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
     )
@@ -203,6 +210,7 @@ def main(args: argparse.Namespace) -> int:
                 "sample_dir": str(sample_dir),
                 "max_tries": args.max_tries,
                 "max_scenes": args.max_scenes,
+                "viewpoint": args.viewpoint,
             }
         )
     print(
@@ -247,6 +255,7 @@ def main(args: argparse.Namespace) -> int:
         "workers": args.workers,
         "max_tries": args.max_tries,
         "max_scenes": args.max_scenes,
+        "viewpoint": args.viewpoint,
         "already_complete": done,
         "collected": len(accepted),
         "slots_failed": [r["slot"] for r in records if not r["accepted"]],

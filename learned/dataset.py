@@ -381,18 +381,35 @@ def resample_path(path, n_points: int) -> np.ndarray:
     return np.stack([np.interp(s_out, s_in, p[:, 0]), np.interp(s_out, s_in, p[:, 1])], axis=1)
 
 
+def _roots(root) -> list[Path]:
+    """One dataset directory or a sequence of them, as a non-empty list of Paths."""
+    roots = [root] if isinstance(root, (str, Path)) else list(root)
+    if not roots:
+        raise ValueError("no dataset directory given")
+    return [Path(r) for r in roots]
+
+
 def dataset_hash(root, splits: str | Sequence[str]) -> str:
-    """sha256 (hex) over the relative names and bytes of every sample file in the splits."""
+    """sha256 (hex) over the relative names and bytes of every sample file in the splits.
+
+    Args:
+        root: a dataset directory, or a sequence of them (hashed in order; one directory
+            hashes as itself).
+        splits: the split names.
+    """
     splits = [splits] if isinstance(splits, str) else list(splits)
+    roots = _roots(root)
     digest = hashlib.sha256()
-    for split in splits:
-        for sample_dir in list_samples(root, split):
-            for name in (DEMO_FILE, IMAGE_FILE):
-                f = sample_dir / name
-                if not f.is_file():
-                    raise _fail(sample_dir, f"missing {name}")
-                digest.update(f"{split}/{sample_dir.name}/{name}\n".encode())
-                digest.update(f.read_bytes())
+    for position, root_dir in enumerate(roots):
+        prefix = f"{position}:" if len(roots) > 1 else ""
+        for split in splits:
+            for sample_dir in list_samples(root_dir, split):
+                for name in (DEMO_FILE, IMAGE_FILE):
+                    f = sample_dir / name
+                    if not f.is_file():
+                        raise _fail(sample_dir, f"missing {name}")
+                    digest.update(f"{prefix}{split}/{sample_dir.name}/{name}\n".encode())
+                    digest.update(f.read_bytes())
     return digest.hexdigest()
 
 
@@ -408,7 +425,7 @@ class DemoDataset(torch.utils.data.Dataset):
     of each epoch and so see the new epoch).
 
     Args:
-        root: dataset directory.
+        root: dataset directory, or a sequence of them (their samples are pooled, in order).
         split: split name.
         n_points: N, points of the returned path (resampled with ``resample_path``).
         input_size: S, side of the square network input in pixels.
@@ -443,7 +460,7 @@ class DemoDataset(torch.utils.data.Dataset):
             raise ValueError(f"copies must be an integer >= 1; got {copies}")
         if augmentation is not None and not callable(augmentation):
             raise ValueError(f"augmentation must be an Augmentation or None; got {augmentation!r}")
-        self.root = Path(root)
+        self.roots = _roots(root)
         self.split = split
         self.n_points = int(n_points)
         self.input_size = int(input_size)
@@ -452,9 +469,10 @@ class DemoDataset(torch.utils.data.Dataset):
         self.seed = int(seed)
         self.grayscale = bool(grayscale)
         self.epoch = 0
-        self.samples = [load_sample(d) for d in list_samples(root, split)]
+        self.samples = [load_sample(d) for r in self.roots for d in list_samples(r, split)]
         if not self.samples:
-            raise ValueError(f"split {split!r}: no samples in {self.root / split}")
+            where = ", ".join(str(r / split) for r in self.roots)
+            raise ValueError(f"split {split!r}: no samples in {where}")
         h, w = IMAGE_SIZE_HW
         self._scale_xy = np.array([w, h], dtype=float)
         self._crop = center_crop_resize_matrix(h, w, self.input_size)

@@ -27,7 +27,7 @@ import platform
 import shlex
 import sys
 import time
-from dataclasses import asdict, dataclass, fields
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -93,7 +93,8 @@ class TrainConfig:
 
     Attributes:
         model: "resnet18_dmp" or "vimednet".
-        data: dataset directory with ``train`` and ``dev`` splits.
+        data: dataset directories, each with ``train`` and ``dev`` splits; their samples are
+            pooled (a single directory may be given as a string).
         out: checkpoint folder (created).
         epochs: passes over the augmented training copies (paper 150).
         batch_size: images per step (paper 32).
@@ -112,13 +113,15 @@ class TrainConfig:
             out folder together); None for no limit.
         channels_last: channels-last memory layout (faster on CPU).
         smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
+        flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a
+            flipped image is not a plausible demo, see learned/checkpoints/README.md).
         storage_dtype: "float32" or "float16" for the best model's tensors.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
 
     model: str = "resnet18_dmp"
-    data: str = ""
+    data: list[str] = field(default_factory=list)
     out: str = ""
     epochs: int = 150
     batch_size: int = 32
@@ -136,6 +139,7 @@ class TrainConfig:
     max_minutes: float | None = None
     channels_last: bool = True
     smooth_l1_beta: float = 1.0
+    flip_p: float = 0.5
     storage_dtype: str = "float32"
     progress: bool = True
     resume: bool = True
@@ -156,8 +160,12 @@ class TrainConfig:
             raise ValueError(f"device must be cpu, cuda or auto; got {self.device!r}")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0; got {self.max_minutes}")
-        if not self.data or not self.out:
+        self.data = [self.data] if isinstance(self.data, (str, Path)) else list(self.data)
+        self.data = [str(d) for d in self.data]
+        if not self.data or not all(self.data) or not self.out:
             raise ValueError("data and out must be given")
+        if not 0.0 <= self.flip_p <= 1.0:
+            raise ValueError(f"flip_p must be in [0, 1]; got {self.flip_p}")
 
 
 def dmp_loss(
@@ -215,10 +223,10 @@ def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
     return np.mean(w, axis=0)
 
 
-def _default_augmentation():
+def _augmentation(cfg: TrainConfig):
     from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
-    return Augmentation(AugmentationConfig())
+    return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
 
 
 def _stack(dataset: DemoDataset) -> tuple[torch.Tensor, torch.Tensor]:
@@ -292,7 +300,10 @@ def _read_resume_state(out: Path, cfg: TrainConfig) -> dict | None:
         state = json.loads((last / STATE_FILE).read_text())
     except json.JSONDecodeError as e:
         raise ValueError(f"out: resume state {last / STATE_FILE} is corrupt ({e})") from e
-    old = state.get("train_config", {})
+    old = {f.name: f.default for f in fields(cfg) if f.default is not MISSING}
+    old.update(state.get("train_config", {}))
+    if isinstance(old.get("data"), str):  # runs from before several --data folders
+        old["data"] = [old["data"]]
     diff = {
         f.name: (old.get(f.name), getattr(cfg, f.name))
         for f in fields(cfg)
@@ -335,7 +346,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     state = _read_resume_state(out, cfg) if cfg.resume else None
     out.mkdir(parents=True, exist_ok=True)
     grayscale = cfg.model == "vimednet"
-    augmentation = _default_augmentation()
+    augmentation = _augmentation(cfg)
     common = dict(n_points=cfg.n_points, input_size=cfg.input_size, grayscale=grayscale)
     train_set = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
@@ -490,7 +501,12 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     d = TrainConfig
     parser.add_argument("--model", required=True, choices=sorted(ARCHITECTURES))
-    parser.add_argument("--data", required=True, help="dataset directory (train/, dev/)")
+    parser.add_argument(
+        "--data",
+        required=True,
+        nargs="+",
+        help="dataset directories (each with train/, dev/); their samples are pooled",
+    )
     parser.add_argument("--out", required=True, help="checkpoint folder")
     parser.add_argument("--epochs", type=int, default=d.epochs)
     parser.add_argument("--batch-size", type=int, default=d.batch_size)
@@ -509,6 +525,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-minutes", type=float, default=None)
     parser.add_argument("--storage-dtype", choices=("float32", "float16"), default="float32")
     parser.add_argument(
+        "--flip-p",
+        type=float,
+        default=d.flip_p,
+        help="probability of the horizontal-flip augmentation (paper 0.5)",
+    )
+    parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
     parser.add_argument("--no-resume", action="store_true", help="start over in --out")
@@ -522,14 +544,17 @@ def command_line(args: argparse.Namespace) -> str:
         flag = "--" + key.replace("_", "-")
         if value is None or value is False:
             continue
-        parts += [flag] if value is True else [flag, str(value)]
+        if isinstance(value, (list, tuple)):
+            parts += [flag, *(str(v) for v in value)]
+        else:
+            parts += [flag] if value is True else [flag, str(value)]
     return shlex.join(parts)
 
 
 def main(args: argparse.Namespace) -> int:
     cfg = TrainConfig(
         model=args.model,
-        data=str(args.data),
+        data=[str(d) for d in args.data],
         out=str(args.out),
         epochs=args.epochs,
         batch_size=args.batch_size,
@@ -546,6 +571,7 @@ def main(args: argparse.Namespace) -> int:
         max_minutes=args.max_minutes,
         channels_last=not args.no_channels_last,
         storage_dtype=args.storage_dtype,
+        flip_p=args.flip_p,
         progress=not args.no_progress,
         resume=not args.no_resume,
     )

@@ -17,6 +17,7 @@ from rgb2dmp.diagrams.demonstrator import (
     SampleSweep,
     SweepParams,
 )
+from rgb2dmp.diagrams.episodes import RandomViewpoint
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.unveil import RunUnveilEpisode
@@ -93,6 +94,7 @@ def _Args(out, **kw):
         "max_tries": 6,
         "max_scenes": 2,
         "tasks_per_worker": 10,
+        "viewpoint": "default",
     }
     args.update(kw)
     return argparse.Namespace(**args)
@@ -129,6 +131,20 @@ def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tm
     # Resumable: a second run finds both samples complete and collects nothing.
     assert generate_demos.main(_Args(out)) == 0
     assert "2 already complete, 0 to collect" in capsys.readouterr().out
+
+
+def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
+    out = tmp_path / "random"
+    args = _Args(out, n=1, seed=1500, split="1,0,0", viewpoint="random")
+    assert generate_demos.main(args) == 0
+    assert json.loads((out / "generation.json").read_text())["viewpoint"] == "random"
+    (sample_dir,) = list_samples(out, "train")
+    meta = load_sample(sample_dir).meta
+    drawn = {k: meta["viewpoint"][k] for k in ("distance", "yaw_deg", "pitch_deg")}
+    assert drawn in [RandomViewpoint(meta["scene_seed"], k) for k in range(8)]
+    assert drawn != {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0}
+    X_WC = np.asarray(meta["camera"]["X_WC"])
+    assert abs(np.linalg.norm(X_WC[:3, 3] - [0.0, 0.0, 1.0]) - drawn["distance"]) < 0.05
 
 
 def test_demonstrator_policy_plugs_into_the_episode():

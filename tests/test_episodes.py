@@ -22,6 +22,7 @@ from rgb2dmp.diagrams.episodes import (
     MAX_TILT_DEG,
     SIM_DEMO_SEEDS,
     TEST_SEEDS,
+    BuildAtViewpoint,
     ContactSheet,
     EpisodeSpec,
     ParseSeeds,
@@ -134,6 +135,47 @@ def test_training_seeds_are_refused(tmp_path):
         setattr(args, key, value)
     with pytest.raises(ValueError, match="overlaps the training scenes"):
         episodes.main(args)
+
+    # Several data folders (a pooled training run): all are read; one missing, none is known.
+    other = tmp_path / "other"
+    (other / "train" / "sim_00000").mkdir(parents=True)
+    meta = json.dumps({"meta": {"scene_seed": 7}})
+    (other / "train" / "sim_00000" / "demo.json").write_text(meta)
+    config["train_config"]["data"] = [str(data), str(other)]
+    (checkpoint / "config.json").write_text(json.dumps(config))
+    assert TrainingSeeds(checkpoint) == ({7, 42, 44, 50}, f"{data}, {other}")
+    config["train_config"]["data"] = [str(data), str(tmp_path / "gone")]
+    (checkpoint / "config.json").write_text(json.dumps(config))
+    assert TrainingSeeds(checkpoint) == (set(), None)
+
+
+def test_unreachable_random_viewpoints_are_redrawn_and_other_errors_pass():
+    tried = []
+
+    def build(scenario):
+        tried.append(scenario.viewpoint.distance)
+        if len(tried) < 3:
+            raise ValueError("viewpoint (distance=...) is unreachable")
+        return "built"
+
+    value, viewpoint = BuildAtViewpoint(EpisodeSpec(5, "random"), build)
+    assert value == "built" and viewpoint["draws"] == 3
+    assert tried == [RandomViewpoint(5, k)["distance"] for k in range(3)]
+    assert viewpoint["distance"] == RandomViewpoint(5, 2)["distance"]
+    _, viewpoint = BuildAtViewpoint(EpisodeSpec(5), lambda scenario: None)
+    assert viewpoint == {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0, "draws": 1}
+
+    def broken(scenario):
+        raise ValueError("something else")
+
+    with pytest.raises(ValueError, match="something else"):
+        BuildAtViewpoint(EpisodeSpec(5, "random"), broken)
+
+    def never(scenario):
+        raise ValueError("viewpoint unreachable")
+
+    with pytest.raises(ValueError, match="viewpoint unreachable"):
+        BuildAtViewpoint(EpisodeSpec(5, "random"), never)
 
 
 def test_cli_json_contract_with_the_demonstrator(tmp_path):

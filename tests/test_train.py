@@ -15,7 +15,7 @@ from rgb2dmp.learned.checkpoint import (
     model_config,
     save_checkpoint,
 )
-from rgb2dmp.learned.dataset import write_sample
+from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
 from rgb2dmp.learned.train import TrainConfig, train
 
@@ -128,6 +128,34 @@ def test_train_and_evaluate_commands(data, tmp_path, capsys):
     assert "skipped" in text and result["skipped"] == ["test"]
     assert result["splits"]["train"]["n"] == 6 and result["splits"]["dev"]["n"] == 2
     assert result["splits"]["dev"]["rmse_mean_px"] > 0
+
+
+def test_several_data_folders_are_pooled_and_the_flip_is_a_flag(data, tmp_path, capsys):
+    out = tmp_path / "pooled"
+    argv = ["train", "--model", "vimednet", "--data", str(data), str(data), "--out", str(out)]
+    argv += ["--epochs", "1", "--copies", "1", "--dev-copies", "0", "--input-size", "240"]
+    assert cli.main(argv + ["--batch-size", "4", "--flip-p", "0", "--no-progress"]) == 0
+    _, config = load_checkpoint(out)
+    assert config["train_config"]["data"] == [str(data), str(data)]
+    assert config["train_config"]["flip_p"] == 0.0
+    assert f"--data {data} {data}" in config["command"] and "--flip-p 0.0" in config["command"]
+    assert config["data_hash"] == dataset_hash([data, data], ["train", "dev"])
+    assert dataset_hash([data], "train") == dataset_hash(data, "train")
+    assert dataset_hash([data, data], "train") != dataset_hash(data, "train")
+    pooled = DemoDataset([data, data], "train", input_size=32)
+    assert pooled.n_samples == 2 * DemoDataset(data, "train", input_size=32).n_samples
+    with pytest.raises(ValueError, match="flip_p"):
+        _config(data, tmp_path / "bad", flip_p=1.5)
+    with pytest.raises(ValueError, match="no samples in .*nothing/dev"):
+        (tmp_path / "nothing" / "dev").mkdir(parents=True)
+        DemoDataset([tmp_path / "nothing"], "dev")
+
+
+def test_a_run_without_the_flip_changes_its_settings(data, tmp_path):
+    out = tmp_path / "flip"
+    train(_config(data, out, epochs=1), command="test")
+    with pytest.raises(ValueError, match="other settings.*flip_p"):
+        train(_config(data, out, epochs=2, flip_p=0.0), command="test")
 
 
 def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
