@@ -18,8 +18,10 @@ Policies:
         drawn from the scene's ground truth, not from the image), one try per scene.
 
 Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in training):
-    SIM_DEMO_SEEDS: the sim demos, ``rgb2dmp generate-demos --n 143 --seed 1000
-        --max-scenes 3`` tries the scenes 1000 + slot + j * 143, j < 3, i.e. [1000, 1429).
+    SIM_DEMO_SEEDS: the sim demos. ``rgb2dmp generate-demos --n N --seed S --max-scenes 3``
+        tries the scenes S + slot + j * N, j < 3, i.e. [S, S + 3 N): [1000, 1429) for the 143
+        default-view demos (N = 143, S = 1000), [10000, 11200) for the 400 extra default-view
+        ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -77,8 +79,8 @@ __all__ = [
     "main",
 ]
 
-SIM_DEMO_SEEDS = range(1000, 1429)
-"""Scene seeds the sim demos may use (generate-demos --n 143 --seed 1000 --max-scenes 3)."""
+SIM_DEMO_SEEDS = (range(1000, 1429), range(10000, 11200), range(20000, 21500))
+"""Scene seed ranges the sim demos may use (see the module docstring)."""
 
 EVAL_RANDOM_VIEW_SEEDS = range(5000, 5027)
 """The 27 new scenes of the random-viewpoint success table."""

@@ -48,7 +48,7 @@ RANDOM_VIEW_MIN_SUCCESSES = 3
 
 
 def test_seed_ranges_are_disjoint():
-    ranges = [SIM_DEMO_SEEDS, EVAL_RANDOM_VIEW_SEEDS, EVAL_BUSY_SEEDS, TEST_SEEDS]
+    ranges = [*SIM_DEMO_SEEDS, EVAL_RANDOM_VIEW_SEEDS, EVAL_BUSY_SEEDS, TEST_SEEDS]
     for i, a in enumerate(ranges):
         for b in ranges[i + 1 :]:
             assert not set(a) & set(b), (a, b)
