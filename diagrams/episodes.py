@@ -228,13 +228,10 @@ def BuildAtViewpoint(spec: EpisodeSpec, build: Callable[[Any], T]) -> tuple[T, d
     for draw in range(_MAX_VIEWPOINT_DRAWS):
         viewpoint = RandomViewpoint(spec.seed, draw)
         try:
-            value = build(EpisodeScenario(spec, viewpoint))
+            return build(EpisodeScenario(spec, viewpoint)), {**viewpoint, "draws": draw + 1}
         except ValueError as err:
             if "viewpoint" not in str(err) or draw + 1 == _MAX_VIEWPOINT_DRAWS:
                 raise
-            continue
-        return value, {**viewpoint, "draws": draw + 1}
-    raise AssertionError("unreachable")
 
 
 def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
@@ -249,15 +246,15 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         not there (the seeds cannot all be known).
     """
     from rgb2dmp.learned.checkpoint import load_config
+    from rgb2dmp.learned.dataset import dataset_roots
 
     config = load_config(checkpoint)
     data = config.get("train_config", {}).get("data")
-    folders = [data] if isinstance(data, str) else list(data or [])
-    if not folders or not all(Path(f).is_dir() for f in folders):
+    folders = dataset_roots(data) if data else []
+    if not folders or not all(f.is_dir() for f in folders):
         return set(), None
     seeds: set[int] = set()
-    demos = [demo for f in folders for demo in Path(f).glob("*/*/demo.json")]
-    for demo in demos:
+    for demo in (demo for f in folders for demo in f.glob("*/*/demo.json")):
         try:
             meta = json.loads(demo.read_text(encoding="utf-8")).get("meta", {})
         except (json.JSONDecodeError, UnicodeDecodeError, OSError):

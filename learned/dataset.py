@@ -381,11 +381,11 @@ def resample_path(path, n_points: int) -> np.ndarray:
     return np.stack([np.interp(s_out, s_in, p[:, 0]), np.interp(s_out, s_in, p[:, 1])], axis=1)
 
 
-def _roots(root) -> list[Path]:
+def dataset_roots(root) -> list[Path]:
     """One dataset directory or a sequence of them, as a non-empty list of Paths."""
     roots = [root] if isinstance(root, (str, Path)) else list(root)
-    if not roots:
-        raise ValueError("no dataset directory given")
+    if not roots or any(str(r) == "" for r in roots):
+        raise ValueError(f"no dataset directory given (got {root!r})")
     return [Path(r) for r in roots]
 
 
@@ -398,7 +398,7 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
         splits: the split names.
     """
     splits = [splits] if isinstance(splits, str) else list(splits)
-    roots = _roots(root)
+    roots = dataset_roots(root)
     digest = hashlib.sha256()
     for position, root_dir in enumerate(roots):
         prefix = f"{position}:" if len(roots) > 1 else ""
@@ -460,7 +460,7 @@ class DemoDataset(torch.utils.data.Dataset):
             raise ValueError(f"copies must be an integer >= 1; got {copies}")
         if augmentation is not None and not callable(augmentation):
             raise ValueError(f"augmentation must be an Augmentation or None; got {augmentation!r}")
-        self.roots = _roots(root)
+        self.roots = dataset_roots(root)
         self.split = split
         self.n_points = int(n_points)
         self.input_size = int(input_size)

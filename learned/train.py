@@ -46,7 +46,7 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
     unflatten_optimizer,
 )
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash, dataset_roots
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.system.dmp import fit_weights
 
@@ -160,10 +160,9 @@ class TrainConfig:
             raise ValueError(f"device must be cpu, cuda or auto; got {self.device!r}")
         if self.max_minutes is not None and not self.max_minutes > 0:
             raise ValueError(f"max_minutes must be > 0; got {self.max_minutes}")
-        self.data = [self.data] if isinstance(self.data, (str, Path)) else list(self.data)
-        self.data = [str(d) for d in self.data]
-        if not self.data or not all(self.data) or not self.out:
+        if not self.out:
             raise ValueError("data and out must be given")
+        self.data = [str(d) for d in dataset_roots(self.data)]
         if not 0.0 <= self.flip_p <= 1.0:
             raise ValueError(f"flip_p must be in [0, 1]; got {self.flip_p}")
 
@@ -302,8 +301,7 @@ def _read_resume_state(out: Path, cfg: TrainConfig) -> dict | None:
         raise ValueError(f"out: resume state {last / STATE_FILE} is corrupt ({e})") from e
     old = {f.name: f.default for f in fields(cfg) if f.default is not MISSING}
     old.update(state.get("train_config", {}))
-    if isinstance(old.get("data"), str):  # runs from before several --data folders
-        old["data"] = [old["data"]]
+    old["data"] = [str(d) for d in dataset_roots(old["data"])]  # one folder before --data DIR...
     diff = {
         f.name: (old.get(f.name), getattr(cfg, f.name))
         for f in fields(cfg)

@@ -95,10 +95,6 @@ def _check_points(name: str, value, dim: int) -> tuple[np.ndarray, bool]:
     return points, single
 
 
-def _check_pixels(pixel_xy) -> tuple[np.ndarray, bool]:
-    return _check_points("pixel_xy", pixel_xy, 2)
-
-
 def project_pixel_to_plane(
     pixel_xy, fx, fy, cx, cy, X_WC, plane_point_W, plane_normal_W
 ) -> np.ndarray:
@@ -123,7 +119,7 @@ def project_pixel_to_plane(
     fx, fy, cx, cy = _check_intrinsics(fx, fy, cx, cy)
     R_WC, p_WC = _check_pose(X_WC)
     p0, n = _check_plane(plane_point_W, plane_normal_W)
-    px, single = _check_pixels(pixel_xy)
+    px, single = _check_points("pixel_xy", pixel_xy, 2)
     ray_C = np.column_stack([(px[:, 0] - cx) / fx, (px[:, 1] - cy) / fy, np.ones(len(px))])
     ray_W = ray_C @ R_WC.T  # (N, 3)
     denom = ray_W @ n

@@ -21,13 +21,8 @@ import shlex
 import sys
 
 from rgb2dmp.learned import train as train_module
-from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
 SCRIPT = "learned/checkpoints/unveil_sim_resnet18/train_sim.py"
-
-
-def _NoFlipAugmentation() -> Augmentation:
-    return Augmentation(AugmentationConfig(flip_p=0.0))
 
 
 def _CommandLine(args: argparse.Namespace, original=train_module.command_line) -> str:
@@ -39,7 +34,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     train_module.add_arguments(parser)
     args = parser.parse_args(argv)
-    train_module._default_augmentation = _NoFlipAugmentation
+    args.flip_p = 0.0  # what `rgb2dmp train --flip-p 0` does; this launcher predates the flag
     train_module.command_line = _CommandLine
     return int(train_module.main(args) or 0)
 
