@@ -1,12 +1,15 @@
-"""Busy backboard textures for the vine scene, generated procedurally from a seed.
+"""Backboard textures for the vine scene, generated procedurally from a seed.
 
-A "busy" background imitates what stands behind a real vine row: a canopy of overlapping leaves
-in many greens, patches of sky and soil, dark gaps, wires and posts. It is a plain RGB image
-drawn with OpenCV from ``numpy.random.default_rng(seed)`` only, so one seed always gives the
-same pixels.
+Two kinds, each a plain RGB image drawn with OpenCV from ``numpy.random.default_rng(seed)``
+only, so one kind and seed always give the same pixels:
 
-Four textures (seeds 0-3) are committed as ``models/textures/busy_<seed>.png`` so that scenes
-need no cache; :func:`BusyTexturePath` writes any other seed into a cache folder on demand.
+* "busy" imitates what stands behind a real vine row: a canopy of overlapping leaves in many
+  greens, patches of sky and soil, dark gaps, wires and posts. The busy-background success
+  table uses four of them (seeds 0-3), committed as ``models/textures/busy_<seed>.png``.
+* "shapes" is a distractor for domain randomisation: a colour gradient under rectangles,
+  ellipses, stripes and lines of any colour (greens and browns included), nothing vine-like.
+
+:func:`TexturePath` writes any other kind and seed into a cache folder on demand.
 Drake's SDFormat parser takes a PNG as ``<drake:diffuse_map>`` (a URI: ``file://`` or
 ``package://``) under ``//visual/material``; RenderEngineVtk stretches it over each face of a
 box, so the texture's aspect ratio should match the backboard face (width along world y,
@@ -24,12 +27,17 @@ import numpy as np
 from rgb2dmp.models import MODELS_DIR
 
 __all__ = [
+    "BACKGROUNDS",
     "COMMITTED_TEXTURE_SEEDS",
     "TEXTURE_SIZE",
-    "BusyTexturePath",
+    "TEXTURE_KINDS",
     "CommittedTexturePath",
+    "DefaultTextureCacheDir",
     "MakeBusyTexture",
-    "WriteBusyTexture",
+    "MakeShapesTexture",
+    "MakeTexture",
+    "TexturePath",
+    "WriteTexture",
 ]
 
 TEXTURE_SIZE = (640, 768)
@@ -37,6 +45,12 @@ TEXTURE_SIZE = (640, 768)
 
 COMMITTED_TEXTURE_SEEDS = (0, 1, 2, 3)
 """Seeds whose textures are committed under ``models/textures/``."""
+
+TEXTURE_KINDS = ("busy", "shapes")
+"""Kinds of texture :func:`MakeTexture` draws."""
+
+BACKGROUNDS = ("white", *TEXTURE_KINDS)
+"""Backboard looks of a vine scene: plain white or one of the texture kinds."""
 
 TEXTURES_DIR = MODELS_DIR / "textures"
 
@@ -56,10 +70,23 @@ def _pick(rng: np.random.Generator, palette: np.ndarray, jitter: float) -> tuple
     return int(colour[0]), int(colour[1]), int(colour[2])
 
 
-def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
-    """Draws a foliage-like busy texture.
+def _check_seed(seed) -> int:
+    if isinstance(seed, bool) or int(seed) != seed or seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
+    return int(seed)
+
+
+def _check_size(size) -> tuple[int, int]:
+    if len(size) != 2 or not all(64 <= int(s) <= 4096 for s in size):
+        raise ValueError(f"size: expected (height, width) in [64, 4096] px, got {size!r}")
+    return int(size[0]), int(size[1])
+
+
+def MakeTexture(kind: str, seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """Draws a texture of `kind` (one of TEXTURE_KINDS); see the module docstring.
 
     Args:
+        kind: "busy" or "shapes".
         seed: Seed of ``numpy.random.default_rng``; equal seeds give equal images.
         size: (height, width) in pixels, each in [64, 4096].
 
@@ -67,13 +94,19 @@ def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarr
         Image, array of uint8, shape (height, width, 3), RGB.
 
     Raises:
-        ValueError: If ``seed`` is negative or ``size`` is out of range.
+        ValueError: If ``kind`` is unknown, ``seed`` is negative or ``size`` is out of range.
     """
-    if int(seed) != seed or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    if len(size) != 2 or not all(64 <= int(s) <= 4096 for s in size):
-        raise ValueError(f"size: expected (height, width) in [64, 4096] px, got {size!r}")
-    height, width = int(size[0]), int(size[1])
+    if kind == "busy":
+        return MakeBusyTexture(seed, size)
+    if kind == "shapes":
+        return MakeShapesTexture(seed, size)
+    raise ValueError(f"kind: expected one of {TEXTURE_KINDS}, got {kind!r}")
+
+
+def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """Draws a foliage-like busy texture (arguments and result as :func:`MakeTexture`)."""
+    seed = _check_seed(seed)
+    height, width = _check_size(size)
     rng = np.random.default_rng(seed)
     scale = min(height, width) / 640.0
 
@@ -129,13 +162,53 @@ def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarr
     return cv2.GaussianBlur(image, (3, 3), 0)
 
 
-def WriteBusyTexture(seed: int, path: str | os.PathLike, size: tuple[int, int] = TEXTURE_SIZE):
-    """Writes :func:`MakeBusyTexture` ``(seed, size)`` as a PNG file.
+def MakeShapesTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """Draws a distractor texture of random shapes (arguments and result as
+    :func:`MakeTexture`)."""
+    seed = _check_seed(seed)
+    height, width = _check_size(size)
+    rng = np.random.default_rng([0x53484150, seed])  # "SHAP": apart from the busy stream
+    scale = min(height, width) / 640.0
+
+    def colour() -> tuple[int, int, int]:
+        return tuple(int(c) for c in rng.integers(0, 256, 3))
+
+    # A gradient between two random colours, in a random direction.
+    c0, c1 = np.array(colour(), dtype=float), np.array(colour(), dtype=float)
+    angle = rng.uniform(0.0, 2.0 * np.pi)
+    yy, xx = np.mgrid[0:height, 0:width]
+    t = (np.cos(angle) * xx / width + np.sin(angle) * yy / height) * 0.5 + 0.5
+    image = (c0 + (c1 - c0) * np.clip(t, 0.0, 1.0)[..., None]).astype(np.uint8)
+    image = np.ascontiguousarray(image)
+
+    for _ in range(int(rng.integers(2, 6))):  # stripes across the whole board
+        y = int(rng.uniform(0, height))
+        w = max(1, int(rng.uniform(5, 40) * scale))
+        cv2.line(image, (0, y), (width, y + int(rng.uniform(-0.3, 0.3) * height)), colour(), w)
+    for _ in range(int(rng.integers(40, 90))):
+        cx, cy = int(rng.uniform(0, width)), int(rng.uniform(0, height))
+        a, b = (max(1, int(rng.uniform(8, 90) * scale)) for _ in range(2))
+        if rng.random() < 0.5:
+            cv2.rectangle(image, (cx - a, cy - b), (cx + a, cy + b), colour(), -1)
+        else:
+            cv2.ellipse(image, (cx, cy), (a, b), float(rng.uniform(0, 180)), 0, 360, colour(), -1)
+    for _ in range(int(rng.integers(10, 30))):  # thin lines, like wires and stalks
+        p0 = (int(rng.uniform(0, width)), int(rng.uniform(0, height)))
+        p1 = (int(rng.uniform(0, width)), int(rng.uniform(0, height)))
+        cv2.line(image, p0, p1, colour(), max(1, int(rng.uniform(1, 6) * scale)), cv2.LINE_AA)
+    return cv2.GaussianBlur(image, (3, 3), 0)
+
+
+def WriteTexture(
+    seed: int, path: str | os.PathLike, size: tuple[int, int] = TEXTURE_SIZE, kind: str = "busy"
+):
+    """Writes :func:`MakeTexture` ``(kind, seed, size)`` as a PNG file.
 
     Args:
         seed: Texture seed.
         path: Output PNG path; parent folders are created.
         size: (height, width) in pixels.
+        kind: one of TEXTURE_KINDS.
 
     Returns:
         The written path, as an absolute :class:`pathlib.Path`.
@@ -143,7 +216,7 @@ def WriteBusyTexture(seed: int, path: str | os.PathLike, size: tuple[int, int] =
     path = Path(path).resolve()
     if path.suffix.lower() != ".png":
         raise ValueError(f"path: expected a .png file, got {str(path)!r}")
-    image = MakeBusyTexture(seed, size)
+    image = MakeTexture(kind, seed, size)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
@@ -163,36 +236,41 @@ def CommittedTexturePath(index: int) -> Path:
     return TEXTURES_DIR / f"busy_{index}.png"
 
 
-def BusyTexturePath(seed: int, cache_dir: str | os.PathLike | None = None) -> Path:
-    """Path of the busy texture of ``seed``, generating it into a cache folder if needed.
+def DefaultTextureCacheDir() -> Path:
+    """``$RGB2DMP_CACHE/textures``, or ``~/.cache/rgb2dmp/textures`` without the variable."""
+    root = os.environ.get("RGB2DMP_CACHE", str(Path.home() / ".cache" / "rgb2dmp"))
+    return Path(root) / "textures"
 
-    Seeds in :data:`COMMITTED_TEXTURE_SEEDS` resolve to the committed PNGs (when no
-    ``cache_dir`` is given); any other seed is written once to
-    ``cache_dir/busy_<seed>.png``.
+
+def TexturePath(seed: int, cache_dir: str | os.PathLike | None = None, kind: str = "busy") -> Path:
+    """Path of the texture of ``kind`` and ``seed``, generating it into a cache folder if needed.
+
+    Busy seeds in :data:`COMMITTED_TEXTURE_SEEDS` resolve to the committed PNGs (when no
+    ``cache_dir`` is given); any other is written once to ``cache_dir/<kind>_<seed>.png``.
 
     Args:
         seed: Texture seed (non-negative).
-        cache_dir: Folder for generated textures; default ``$RGB2DMP_CACHE/textures`` or
-            ``~/.cache/rgb2dmp/textures``.
+        cache_dir: Folder for generated textures; default :func:`DefaultTextureCacheDir`.
+        kind: one of TEXTURE_KINDS.
 
     Returns:
         Absolute path of an existing PNG.
     """
-    if int(seed) != seed or seed < 0:
-        raise ValueError(f"seed: expected a non-negative integer, got {seed!r}")
-    if cache_dir is None and seed in COMMITTED_TEXTURE_SEEDS:
+    seed = _check_seed(seed)
+    if kind not in TEXTURE_KINDS:
+        raise ValueError(f"kind: expected one of {TEXTURE_KINDS}, got {kind!r}")
+    if cache_dir is None and kind == "busy" and seed in COMMITTED_TEXTURE_SEEDS:
         path = CommittedTexturePath(int(seed))
         if path.exists():
             return path
     if cache_dir is None:
-        root = os.environ.get("RGB2DMP_CACHE", str(Path.home() / ".cache" / "rgb2dmp"))
-        cache_dir = Path(root) / "textures"
-    path = Path(cache_dir).resolve() / f"busy_{int(seed)}.png"
+        cache_dir = DefaultTextureCacheDir()
+    path = Path(cache_dir).resolve() / f"{kind}_{seed}.png"
     if not path.exists():
-        WriteBusyTexture(int(seed), path)
+        WriteTexture(seed, path, kind=kind)
     return path
 
 
 if __name__ == "__main__":
     for s in COMMITTED_TEXTURE_SEEDS:
-        print(WriteBusyTexture(s, CommittedTexturePath(s)))
+        print(WriteTexture(s, CommittedTexturePath(s)))

@@ -27,6 +27,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -45,7 +46,9 @@ from rgb2dmp.diagrams.unveil import (
 from rgb2dmp.system.projection import project_world_to_pixel
 
 __all__ = [
+    "CAMERA_SIDE_MARGIN",
     "DEFAULT_MAX_TRIES",
+    "CameraSideAngle",
     "Demonstration",
     "DemonstratorPolicy",
     "MakeDemonstratorPolicy",
@@ -132,19 +135,43 @@ def _OccluderHinge(scene) -> np.ndarray:
     return np.mean(np.asarray(hinges, dtype=float), axis=0)
 
 
+CAMERA_SIDE_MARGIN = 0.05
+"""Lateral angle of the camera (rad, about 3 deg) beyond which the sweep goes away from it.
+
+Measured by sweeping each of the 500 random-view demo scenes (seeds 20000-21499) to both sides:
+with the camera within this angle of straight on, both sides unveil alike (0.90 vs 0.87 of
+142 scenes); looking from the tool arm's side by more, the tool side unveils 0.69 of 169 and
+the other side 0.93, and from the other side by more, 0.93 and 0.73 of 189 (a leaf swung
+towards the camera's side, being in front of the stem, moves towards the line of sight to the
+stem; and the arm ends between the camera and the stem). The first sweep by this rule unveils
+0.92 of the 500 scenes, the tool arm's side alone 0.84 (`benchmarks/sweep_sides.py`)."""
+
+
+def CameraSideAngle(scene, X_WC) -> float:
+    """The camera's lateral angle about the target stem's bottom (rad): > 0 when the camera
+    stands to image right of it (along the plane's image-right axis a), 0 straight in front."""
+    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    n = np.asarray(scene.task_plane_normal_W, dtype=float)
+    n = n / np.linalg.norm(n)
+    d = X_WC.translation() - np.asarray(scene.target.bottom_W, dtype=float)
+    return float(np.arctan2(d @ a, d @ n))
+
+
 def PreferredSide(scene, X_WC, tool_base_W=None) -> int:
     """The side the occluding leaves are swept to first (+1: image right, -1: left).
 
     With `tool_base_W` (the tool arm's base, world): the side the tool arm stands on, so that
     at the end the arm reaches in from that side and its links do not hang in front of the
-    stem. Without it: the side the occluding leaves already lean to, or, when they hang
+    stem, unless the camera looks from that side by more than CAMERA_SIDE_MARGIN: then the
+    other side. Without it: the side the occluding leaves already lean to, or, when they hang
     straight, the side away from the nearest other bunch.
     """
     a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
     target = scene.target
     if tool_base_W is not None:
         offset = float((np.asarray(tool_base_W, dtype=float) - target.bottom_W) @ a)
-        return 1 if offset >= 0 else -1
+        side = 1 if offset >= 0 else -1
+        return -side if side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN else side
     occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
     lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
     if abs(lean) > 0.005:
@@ -362,6 +389,7 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> d
         "tool_plane_p_WP": np.asarray(unveil.plane_point_W, dtype=float).tolist(),
         "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
         "background": scene.background,
+        "texture": Path(scene.texture_path).name if scene.texture_path else None,
         "tries": int(demo.tries),
         "sweep": dataclasses.asdict(demo.params[-1]),
         "visible_stem_fraction": float(result.visible_stem_fraction),

@@ -1,7 +1,7 @@
 """``rgb2dmp episodes``: closed-loop unveil episodes on new scenes and their success rate.
 
     rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator --seeds A:B
-        [--viewpoint default|random] [--background white|busy] [--workers N] [--out DIR]
+        [--viewpoint default|random] [--background white|busy|shapes] [--workers N] [--out DIR]
         [--json]
 
 One episode per scene seed in [A, B): the scene is generated from the seed, the camera arm
@@ -21,7 +21,8 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
     SIM_DEMO_SEEDS: the sim demos. ``rgb2dmp generate-demos --n N --seed S --max-scenes 3``
         tries the scenes S + slot + j * N, j < 3, i.e. [S, S + 3 N): [1000, 1429) for the 143
         default-view demos (N = 143, S = 1000), [10000, 11200) for the 400 extra default-view
-        ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000).
+        ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000), [30000,
+        31440) for the 480 random-view ones on mixed backgrounds (S = 30000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -57,6 +58,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
+from rgb2dmp.diagrams.backgrounds import BACKGROUNDS
+
 T = TypeVar("T")
 
 __all__ = [
@@ -79,7 +82,12 @@ __all__ = [
     "main",
 ]
 
-SIM_DEMO_SEEDS = (range(1000, 1429), range(10000, 11200), range(20000, 21500))
+SIM_DEMO_SEEDS = (
+    range(1000, 1429),
+    range(10000, 11200),
+    range(20000, 21500),
+    range(30000, 31440),
+)
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
 EVAL_RANDOM_VIEW_SEEDS = range(5000, 5027)
@@ -106,7 +114,6 @@ DISTANCE_RANGE = (0.5, 1.0)
 """Random viewpoint distances (m), the camera arm's range."""
 
 VIEWPOINTS = ("default", "random")
-BACKGROUNDS = ("white", "busy")
 TASKS = ("unveil",)
 DEMONSTRATOR = "demonstrator"
 
@@ -122,12 +129,16 @@ class EpisodeSpec:
     Attributes:
         seed: the scene seed.
         viewpoint: "default" or "random".
-        background: "white" or "busy".
+        background: "white", "busy" or "shapes" (`VineSceneConfig.background`).
+        texture_cache_dir: for "busy": None uses the four committed textures of the success
+            table; a folder, the scene seed's own texture generated there (the demos' busy
+            backgrounds, never one of the table's).
     """
 
     seed: int
     viewpoint: str = "default"
     background: str = "white"
+    texture_cache_dir: str | None = None
 
     def Validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -196,8 +207,11 @@ def EpisodeScenario(spec: EpisodeSpec, viewpoint: dict | None = None):
             if spec.viewpoint == "random"
             else {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
         )
+    scene = f"background: {spec.background}"
+    if spec.texture_cache_dir is not None:
+        scene += f", texture_cache_dir: {json.dumps(str(spec.texture_cache_dir))}"
     overrides = (
-        f"{{scene_seed: {int(spec.seed)}, vine_scene: {{background: {spec.background}}}, "
+        f"{{scene_seed: {int(spec.seed)}, vine_scene: {{{scene}}}, "
         f"viewpoint: {{distance: {viewpoint['distance']}, yaw_deg: {viewpoint['yaw_deg']}, "
         f"pitch_deg: {viewpoint['pitch_deg']}}}}}"
     )
@@ -453,7 +467,7 @@ def RunEpisodes(
         policy: a checkpoint folder or "demonstrator".
         seeds: the scene seeds (iterable of ints).
         viewpoint: "default" or "random".
-        background: "white" or "busy".
+        background: one of BACKGROUNDS.
         workers: processes (1: in this process).
         progress: show a tqdm bar on stderr.
         on_record: called with each record as it finishes.

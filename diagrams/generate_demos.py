@@ -2,17 +2,24 @@
 
     rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
         [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
+        [--background white|foliage|shapes|mixed]
 
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
 Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
 seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at most
 ``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). The demos are
-collected on the white background (busy backgrounds stay unseen, as in the paper), from the
-default viewpoint as in the paper or, with ``--viewpoint random``, from each scene's random
-viewpoint (`rgb2dmp.diagrams.episodes.RandomViewpoint`: the same distribution as the
-evaluation's random viewpoints, drawn from the scene seed, so disjoint scene seeds give
+collected from the default viewpoint as in the paper or, with ``--viewpoint random``, from each
+scene's random viewpoint (`rgb2dmp.diagrams.episodes.RandomViewpoint`: the same distribution as
+the evaluation's random viewpoints, drawn from the scene seed, so disjoint scene seeds give
 disjoint scenes and viewpoints).
+
+Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay unseen);
+"foliage", the busy texture of each scene's own seed (`rgb2dmp.diagrams.backgrounds`, generated
+into the texture cache), never one of the four committed textures of the busy-background
+success table (those are seeds 0-3; demo scene seeds are >= 1000, and a seed below 4 is
+refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles white, foliage,
+shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
@@ -33,10 +40,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["SplitCounts", "SlotSeeds", "add_arguments", "main", "CollectSlot"]
+__all__ = [
+    "DEMO_BACKGROUNDS",
+    "MIXED_BACKGROUNDS",
+    "CollectSlot",
+    "SlotEpisode",
+    "SlotSeeds",
+    "SplitCounts",
+    "add_arguments",
+    "main",
+]
 
 SPLITS = ("train", "dev", "test")
 TASKS = ("unveil",)
+DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
+MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
 
 
 def SplitCounts(n: int, spec: str) -> list[int]:
@@ -93,18 +111,47 @@ def _IsComplete(sample_dir: Path) -> bool:
     return True
 
 
+def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
+    """The EpisodeSpec a slot's scene is collected in (see the module docstring).
+
+    Args:
+        scene_seed: the scene seed (>= len(COMMITTED_TEXTURE_SEEDS) for a textured one).
+        viewpoint: "default" or "random".
+        background: one of DEMO_BACKGROUNDS.
+        slot: the slot index (picks the "mixed" background).
+    """
+    from rgb2dmp.diagrams.backgrounds import COMMITTED_TEXTURE_SEEDS, DefaultTextureCacheDir
+    from rgb2dmp.diagrams.episodes import EpisodeSpec
+
+    if background not in DEMO_BACKGROUNDS:
+        raise ValueError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
+    if background == "mixed":
+        background = MIXED_BACKGROUNDS[slot % len(MIXED_BACKGROUNDS)]
+    if background == "white":
+        return EpisodeSpec(scene_seed, viewpoint, "white")
+    if scene_seed in COMMITTED_TEXTURE_SEEDS:
+        raise ValueError(
+            f"scene seed {scene_seed} would texture its demo with a busy texture of the "
+            "success table; use seeds >= 1000"
+        )
+    if background == "foliage":
+        return EpisodeSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
+    return EpisodeSpec(scene_seed, viewpoint, "shapes")
+
+
 def CollectSlot(job: dict) -> dict:
     """Collects one slot's demonstration and writes it; runs in a worker process.
 
     Args:
-        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes", "viewpoint"}.
+        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes", "viewpoint",
+            "background"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
          "episode": {timing of the last episode}}.
     """
     from rgb2dmp.diagrams.demonstrator import CollectDemonstration
-    from rgb2dmp.diagrams.episodes import BuildAtViewpoint, EpisodeSpec
+    from rgb2dmp.diagrams.episodes import BuildAtViewpoint
     from rgb2dmp.learned.dataset import write_sample
 
     start = time.perf_counter()
@@ -115,7 +162,7 @@ def CollectSlot(job: dict) -> dict:
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
         demo, _ = BuildAtViewpoint(
-            EpisodeSpec(scene_seed, job["viewpoint"], "white"),
+            SlotEpisode(scene_seed, job["viewpoint"], job.get("background", "white"), job["slot"]),
             lambda scenario, variation=variation: CollectDemonstration(
                 scenario, seed=variation, max_tries=job["max_tries"]
             ),
@@ -166,6 +213,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="the demos' camera viewpoint: the default one, or each scene's random one",
     )
     parser.add_argument(
+        "--background",
+        default="white",
+        choices=DEMO_BACKGROUNDS,
+        help="the demos' backboard: white, the scene's own foliage or shapes texture, or mixed",
+    )
+    parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
     )
     parser.add_argument(
@@ -211,6 +264,7 @@ def main(args: argparse.Namespace) -> int:
                 "max_tries": args.max_tries,
                 "max_scenes": args.max_scenes,
                 "viewpoint": args.viewpoint,
+                "background": args.background,
             }
         )
     print(
@@ -256,6 +310,7 @@ def main(args: argparse.Namespace) -> int:
         "max_tries": args.max_tries,
         "max_scenes": args.max_scenes,
         "viewpoint": args.viewpoint,
+        "background": args.background,
         "already_complete": done,
         "collected": len(accepted),
         "slots_failed": [r["slot"] for r in records if not r["accepted"]],

@@ -40,7 +40,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 
 from rgb2dmp.diagrams import sdf_text
-from rgb2dmp.diagrams.backgrounds import COMMITTED_TEXTURE_SEEDS, BusyTexturePath
+from rgb2dmp.diagrams.backgrounds import BACKGROUNDS, COMMITTED_TEXTURE_SEEDS, TexturePath
 
 __all__ = [
     "DEFAULT_CAMERA_POSITION_W",
@@ -67,11 +67,13 @@ class VineSceneConfig:
     """Parameters of the random vine; every value range is inclusive.
 
     Attributes:
-        background: Backboard look, "white" or "busy" (a foliage-like texture from
-            :mod:`rgb2dmp.diagrams.backgrounds`).
+        background: Backboard look: "white", "busy" (a foliage-like texture) or "shapes" (a
+            distractor texture of random shapes); the textures are
+            :mod:`rgb2dmp.diagrams.backgrounds`'.
         texture_cache_dir: For "busy": None draws one of the committed textures
             ``models/textures/busy_<k>.png`` (k from the seed); a folder generates a texture
-            for the scene seed into it instead (unlimited variety).
+            for the scene seed into it instead (unlimited variety). "shapes" always draws the
+            scene seed's texture, into this folder or the default cache.
         num_bunches: (min, max) number of grape bunches, within [1, 3].
         bunch_length: (min, max) bunch length (m), within [0.10, 0.25].
         bunch_width: (min, max) width of the bunch at its shoulders (m), within [0.05, 0.15].
@@ -111,8 +113,8 @@ class VineSceneConfig:
 
     def Validate(self) -> None:
         """Raises ValueError naming the first field out of its documented range."""
-        if self.background not in ("white", "busy"):
-            raise ValueError(f"background: expected 'white' or 'busy', got {self.background!r}")
+        if self.background not in BACKGROUNDS:
+            raise ValueError(f"background: expected one of {BACKGROUNDS}, got {self.background!r}")
         sdf_text.check_range("num_bunches", self.num_bunches, 1, 3, integer=True)
         sdf_text.check_range("bunch_length", self.bunch_length, 0.10, 0.25)
         sdf_text.check_range("bunch_width", self.bunch_width, 0.05, 0.15)
@@ -204,7 +206,7 @@ class VineScene:
         leaves: Leaves on spring hinges.
         target_index: Index into ``stems`` of the bunch nearest the image centre from the
             default viewpoint.
-        background: "white" or "busy".
+        background: "white", "busy" or "shapes".
         texture_path: Absolute path of the backboard texture PNG, or None for white.
         branch_points_W: Branch polyline, shape (n, 3), world (m).
     """
@@ -362,12 +364,12 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
     texture_path = None
     texture_uri = None
     board_rgba = (0.95, 0.95, 0.95, 1.0)
-    if config.background == "busy":
-        if config.texture_cache_dir is None:
+    if config.background != "white":
+        if config.background == "busy" and config.texture_cache_dir is None:
             k = int(rng.integers(len(COMMITTED_TEXTURE_SEEDS)))
-            path = BusyTexturePath(COMMITTED_TEXTURE_SEEDS[k])
+            path = TexturePath(COMMITTED_TEXTURE_SEEDS[k])
         else:
-            path = BusyTexturePath(int(seed), config.texture_cache_dir)
+            path = TexturePath(int(seed), config.texture_cache_dir, kind=config.background)
         texture_path = str(path)
         texture_uri = path.as_uri()
         board_rgba = (1.0, 1.0, 1.0, 1.0)

@@ -116,6 +116,9 @@ class TrainConfig:
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
         storage_dtype: "float32" or "float16" for the best model's tensors.
+        init_from: a checkpoint folder whose weights start the run instead of a random
+            initialisation (fine-tuning); its architecture config must equal this run's. None
+            (the default, the paper's): from scratch.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -141,6 +144,7 @@ class TrainConfig:
     smooth_l1_beta: float = 1.0
     flip_p: float = 0.5
     storage_dtype: str = "float32"
+    init_from: str | None = None
     progress: bool = True
     resume: bool = True
 
@@ -371,9 +375,17 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         n_points=cfg.n_points,
         image_size_hw=IMAGE_SIZE_HW,
     )
-    model = build_model(arch)
-    # Start the head at the mean demo: the first epochs then learn the image, not the offset.
-    model.set_output_bias(torch.as_tensor(mean_demo_weights(train_set, cfg.n_kernels)))
+    if cfg.init_from is None:
+        model = build_model(arch)
+        # Start the head at the mean demo: the first epochs then learn the image, not the offset.
+        model.set_output_bias(torch.as_tensor(mean_demo_weights(train_set, cfg.n_kernels)))
+    else:
+        model, init_config = load_checkpoint(cfg.init_from, expect=arch)
+        init_provenance = {
+            "init_from": str(cfg.init_from),
+            "init_from_command": init_config.get("command", ""),
+            "init_from_data_hash": init_config.get("data_hash", ""),
+        }
     model.to(device)
     if cfg.channels_last:
         model.use_channels_last()
@@ -386,6 +398,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         "torch_version": torch.__version__,
         "train_config": asdict(cfg),
     }
+    if cfg.init_from is not None:
+        provenance.update(init_provenance)
 
     if state is not None:
         _load_resume_tensors(out, state, model, optimizer)
@@ -529,6 +543,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="probability of the horizontal-flip augmentation (paper 0.5)",
     )
     parser.add_argument(
+        "--init-from",
+        default=None,
+        help="start from this checkpoint's weights (same architecture config) instead of scratch",
+    )
+    parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
     parser.add_argument("--no-resume", action="store_true", help="start over in --out")
@@ -570,6 +589,7 @@ def main(args: argparse.Namespace) -> int:
         channels_last=not args.no_channels_last,
         storage_dtype=args.storage_dtype,
         flip_p=args.flip_p,
+        init_from=args.init_from,
         progress=not args.no_progress,
         resume=not args.no_resume,
     )

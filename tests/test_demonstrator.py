@@ -11,13 +11,15 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from rgb2dmp.diagrams import generate_demos
 from rgb2dmp.diagrams.demonstrator import (
+    CAMERA_SIDE_MARGIN,
+    CameraSideAngle,
     MakeDemonstratorPolicy,
     PreferredSide,
     ProposeSweep,
     SampleSweep,
     SweepParams,
 )
-from rgb2dmp.diagrams.episodes import RandomViewpoint
+from rgb2dmp.diagrams.episodes import EpisodeScenario, RandomViewpoint
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.unveil import RunUnveilEpisode
@@ -55,11 +57,21 @@ def test_sweeps_look_like_the_real_demos(seed):
         assert np.max(np.abs((path_px - path_px[0]) @ normal)) > 0.05 * np.linalg.norm(chord)
 
 
-def test_preferred_side_is_the_tool_arms_side():
+def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
     scene = MakeVineScene(0)
-    assert PreferredSide(scene, X_WC, [-0.6, -0.3, 0.7]) == 1  # world -y is image right
-    assert PreferredSide(scene, X_WC, [-0.6, 0.3, 0.7]) == -1
-    assert PreferredSide(scene, X_WC) in (-1, 1)
+    tool_right, tool_left = [-0.6, -0.3, 0.7], [-0.6, 0.3, 0.7]  # world -y is image right
+    y = float(scene.target.bottom_W[1])
+    in_front = RigidTransform(X_WC.rotation(), [-0.68, y, 1.0])  # straight in front of the stem
+    assert abs(CameraSideAngle(scene, in_front)) < 0.01
+    assert PreferredSide(scene, in_front, tool_right) == 1
+    assert PreferredSide(scene, in_front, tool_left) == -1
+    assert PreferredSide(scene, in_front) in (-1, 1)
+    # The camera moved 10 cm to image right (world -y): it looks from the right.
+    moved = RigidTransform(X_WC.rotation(), [-0.68, y - 0.1, 1.0])
+    assert CameraSideAngle(scene, moved) == pytest.approx(np.arctan2(0.1, 0.68), abs=0.01)
+    assert CameraSideAngle(scene, moved) > CAMERA_SIDE_MARGIN
+    assert PreferredSide(scene, moved, tool_right) == -1
+    assert PreferredSide(scene, moved, tool_left) == -1
 
 
 def test_bad_sweeps_are_refused():
@@ -95,6 +107,7 @@ def _Args(out, **kw):
         "max_scenes": 2,
         "tasks_per_worker": 10,
         "viewpoint": "default",
+        "background": "white",
     }
     args.update(kw)
     return argparse.Namespace(**args)
@@ -145,6 +158,34 @@ def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
     assert drawn != {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0}
     X_WC = np.asarray(meta["camera"]["X_WC"])
     assert abs(np.linalg.norm(X_WC[:3, 3] - [0.0, 0.0, 1.0]) - drawn["distance"]) < 0.05
+
+
+def test_demo_backgrounds_never_use_the_success_tables_textures(tmp_path, monkeypatch):
+    monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path))
+    kinds = [generate_demos.SlotEpisode(1000 + i, "default", "mixed", i) for i in range(4)]
+    assert [k.background for k in kinds] == ["white", "busy", "shapes", "white"]
+    assert kinds[1].texture_cache_dir == str(tmp_path / "textures")
+    assert kinds[0].texture_cache_dir is None
+    with pytest.raises(ValueError, match="busy texture of the success table"):
+        generate_demos.SlotEpisode(2, "default", "foliage", 0)
+    with pytest.raises(ValueError, match="--background must be one of"):
+        generate_demos.SlotEpisode(1000, "default", "busy", 0)
+    scenario = EpisodeScenario(kinds[1])
+    assert scenario.vine_scene.texture_cache_dir == str(tmp_path / "textures")
+
+
+def test_generate_demos_on_a_textured_background(tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path / "cache"))
+    out = tmp_path / "shapes"
+    args = _Args(out, n=1, seed=1000, split="1,0,0", background="shapes")
+    assert generate_demos.main(args) == 0
+    assert json.loads((out / "generation.json").read_text())["background"] == "shapes"
+    (sample_dir,) = list_samples(out, "train")
+    sample = load_sample(sample_dir)
+    assert sample.meta["background"] == "shapes"
+    assert sample.meta["texture"] == f"shapes_{sample.meta['scene_seed']}.png"
+    assert (tmp_path / "cache" / "textures" / sample.meta["texture"]).is_file()
+    assert sample.image[-40:].std() > 25.0  # the board below the bunches is not plain white
 
 
 def test_demonstrator_policy_plugs_into_the_episode():

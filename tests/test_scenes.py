@@ -49,6 +49,9 @@ from rgb2dmp.diagrams.backgrounds import (
     COMMITTED_TEXTURE_SEEDS,
     CommittedTexturePath,
     MakeBusyTexture,
+    MakeShapesTexture,
+    MakeTexture,
+    TexturePath,
 )
 from rgb2dmp.diagrams.clutter_scene import (
     TARGET_KINDS,
@@ -307,10 +310,29 @@ def test_busy_textures_are_generated_from_their_seed():
     assert not np.array_equal(MakeBusyTexture(5, (64, 80)), MakeBusyTexture(6, (64, 80)))
 
 
-def test_busy_background_renders_textured(tmp_path):
+def test_shapes_textures_are_seeded_and_unlike_the_busy_ones(tmp_path):
+    a = MakeShapesTexture(5, (64, 80))
+    assert a.shape == (64, 80, 3) and a.dtype == np.uint8
+    assert np.array_equal(a, MakeTexture("shapes", 5, (64, 80)))
+    assert not np.array_equal(a, MakeShapesTexture(6, (64, 80)))
+    assert not np.array_equal(a, MakeBusyTexture(5, (64, 80)))
+    path = TexturePath(5, tmp_path, kind="shapes")
+    assert path == (tmp_path / "shapes_5.png").resolve() and path.is_file()
+    assert TexturePath(1) == CommittedTexturePath(1)
+    assert TexturePath(1, tmp_path) == (tmp_path / "busy_1.png").resolve()
+    with pytest.raises(ValueError, match="kind: expected one of"):
+        MakeTexture("stripes", 5)
+    with pytest.raises(ValueError, match="kind: expected one of"):
+        TexturePath(5, tmp_path, kind="stripes")
+    with pytest.raises(ValueError, match="seed: expected a non-negative integer"):
+        MakeShapesTexture(-1)
+
+
+@pytest.mark.parametrize("kind", ["busy", "shapes"])
+def test_textured_backgrounds_render_textured(kind, tmp_path):
     white = MakeVineScene(8, VineSceneConfig(background="white"))
-    busy = MakeVineScene(8, VineSceneConfig(background="busy", texture_cache_dir=str(tmp_path)))
-    assert busy.texture_path.startswith(str(tmp_path))
+    busy = MakeVineScene(8, VineSceneConfig(background=kind, texture_cache_dir=str(tmp_path)))
+    assert busy.texture_path == str((tmp_path / f"{kind}_8.png").resolve())
     rgb_w, label_w = _render(_build(white.sdf, camera=True))
     rgb_b, _ = _render(_build(busy.sdf, camera=True))
     # The base body (board, branch, stalks) has body index 1; the bottom rows show only board.
@@ -318,7 +340,8 @@ def test_busy_background_renders_textured(tmp_path):
     board[:430] = False
     assert board.sum() > 20_000
     assert rgb_w[board].std() < 25.0 and rgb_b[board].std() > 25.0
-    assert rgb_b[board].mean(axis=0)[1] > rgb_b[board].mean(axis=0)[2]  # greenish
+    if kind == "busy":
+        assert rgb_b[board].mean(axis=0)[1] > rgb_b[board].mean(axis=0)[2]  # greenish
 
 
 @pytest.mark.parametrize(

@@ -158,6 +158,22 @@ def test_a_run_without_the_flip_changes_its_settings(data, tmp_path):
         train(_config(data, out, epochs=2, flip_p=0.0), command="test")
 
 
+def test_a_run_can_start_from_a_checkpoint(data, trained, tmp_path):
+    out, _ = trained
+    start, _ = load_checkpoint(out)
+    # A learning rate too small to move a float32 weight: the run ends where it started.
+    train(_config(data, tmp_path / "fine", epochs=1, lr=1e-30, init_from=str(out)), "test")
+    tuned, config = load_checkpoint(tmp_path / "fine")
+    assert config["init_from"] == str(out) and config["init_from_command"] == "test"
+    for (name, a), b in zip(start.state_dict().items(), tuned.state_dict().values(), strict=True):
+        if a.is_floating_point() and "running" not in name:
+            assert torch.equal(a, b), name
+    with pytest.raises(ValueError, match="architecture is 'resnet18_dmp', expected 'vimednet'"):
+        train(_config(data, tmp_path / "v", model="vimednet", input_size=240, init_from=str(out)))
+    with pytest.raises(ValueError, match="input_size is 32, expected 48"):
+        train(_config(data, tmp_path / "r", input_size=48, init_from=str(out)))
+
+
 def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
     out, _ = trained
     result = evaluate_checkpoint(
