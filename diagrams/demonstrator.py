@@ -51,6 +51,9 @@ __all__ = [
     "CameraSideAngle",
     "Demonstration",
     "DemonstratorPolicy",
+    "FirstSide",
+    "SweepWeights",
+    "ToolArmSide",
     "MakeDemonstratorPolicy",
     "SweepParams",
     "CollectDemonstration",
@@ -157,6 +160,14 @@ def CameraSideAngle(scene, X_WC) -> float:
     return float(np.arctan2(d @ a, d @ n))
 
 
+def ToolArmSide(scene, X_WC, tool_base_W) -> int:
+    """The image side the tool arm's base (world) stands on, seen from the target stem's bottom
+    (+1: image right, -1: left)."""
+    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    offset = float((np.asarray(tool_base_W, dtype=float) - scene.target.bottom_W) @ a)
+    return 1 if offset >= 0 else -1
+
+
 def PreferredSide(scene, X_WC, tool_base_W=None) -> int:
     """The side the occluding leaves are swept to first (+1: image right, -1: left).
 
@@ -166,12 +177,11 @@ def PreferredSide(scene, X_WC, tool_base_W=None) -> int:
     other side. Without it: the side the occluding leaves already lean to, or, when they hang
     straight, the side away from the nearest other bunch.
     """
+    if tool_base_W is not None:
+        side = ToolArmSide(scene, X_WC, tool_base_W)
+        return -side if side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN else side
     a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
     target = scene.target
-    if tool_base_W is not None:
-        offset = float((np.asarray(tool_base_W, dtype=float) - target.bottom_W) @ a)
-        side = 1 if offset >= 0 else -1
-        return -side if side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN else side
     occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
     lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
     if abs(lean) > 0.005:
@@ -398,6 +408,27 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> d
     }
 
 
+def FirstSide(unveil: UnveilDiagram) -> int:
+    """`PreferredSide` in an unveil diagram's scene, camera pose and tool arm (+1: image right)."""
+    info = unveil.station.info
+    tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
+    return PreferredSide(info.scene, info.X_WC, tool_base_W)
+
+
+def SweepWeights(unveil: UnveilDiagram, params: SweepParams) -> tuple[np.ndarray, np.ndarray]:
+    """A sweep in an unveil diagram's scene and camera, for its FixedWeightsPolicy.
+
+    Returns:
+        (weights, path_px): DMP weights, shape (2, N_KERNELS), normalised image coordinates;
+        the path, pixels, shape (100, 2).
+    """
+    info = unveil.station.info
+    camera = info.camera_info
+    intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
+    path_px, _ = ProposeSweep(info.scene, info.X_WC, intrinsics, unveil.plane_point_W, params)
+    return WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS), path_px
+
+
 def CollectDemonstration(
     scenario: Scenario,
     *,
@@ -428,14 +459,7 @@ def CollectDemonstration(
     policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
     policy.set_name("demonstrator")
     unveil = MakeUnveilDiagram(scenario, policy, options=options)
-    info = unveil.station.info
-    camera = info.camera_info
-    intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
-    context = unveil.CreateContext()
-    X_WC = unveil.diagram.GetOutputPort("camera.X_WC").Eval(context)
-    scene = info.scene
-    tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
-    preferred = PreferredSide(scene, X_WC, tool_base_W)
+    preferred = FirstSide(unveil)
     demo = Demonstration(
         accepted=False, tries=0, image=np.zeros(0), path_px=np.zeros((0, 2)), weights=np.zeros(0)
     )
@@ -447,8 +471,7 @@ def CollectDemonstration(
             params = NominalSweep(-preferred)
         else:
             params = SampleSweep(rng, preferred)
-        path_px, _ = ProposeSweep(scene, X_WC, intrinsics, unveil.plane_point_W, params)
-        weights = WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS)
+        weights, _ = SweepWeights(unveil, params)
 
         def configure(root, weights=weights):
             policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)

@@ -22,7 +22,8 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         tries the scenes S + slot + j * N, j < 3, i.e. [S, S + 3 N): [1000, 1429) for the 143
         default-view demos (N = 143, S = 1000), [10000, 11200) for the 400 extra default-view
         ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000), [30000,
-        31440) for the 480 random-view ones on mixed backgrounds (S = 30000).
+        31440) and [40000, 41440) for the two sets of 480 random-view ones on mixed
+        backgrounds (S = 30000, 40000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -87,6 +88,7 @@ SIM_DEMO_SEEDS = (
     range(10000, 11200),
     range(20000, 21500),
     range(30000, 31440),
+    range(40000, 41440),
 )
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
@@ -312,23 +314,16 @@ class EpisodeRunner:
         if self.is_demonstrator:
             from rgb2dmp.diagrams.demonstrator import (
                 N_KERNELS,
+                FirstSide,
                 NominalSweep,
-                PreferredSide,
-                ProposeSweep,
+                SweepWeights,
             )
-            from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
+            from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 
             policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
             policy.set_name("demonstrator")
             unveil = MakeUnveilDiagram(scenario, policy, meshcat)
-            info = unveil.station.info
-            camera = info.camera_info
-            X_WC = info.X_WC
-            tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
-            params = NominalSweep(PreferredSide(info.scene, X_WC, tool_base_W))
-            intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
-            path_px, _ = ProposeSweep(info.scene, X_WC, intrinsics, unveil.plane_point_W, params)
-            weights = WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS)
+            weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil)))
 
             def configure(root):
                 policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)

@@ -189,9 +189,11 @@ def test_generate_demos_on_a_textured_background(tmp_path, capsys, monkeypatch):
 
 
 def test_demonstrator_policy_plugs_into_the_episode():
+    # Scene 4's stem stands 6 cm to image left of the default camera (on the tool arm's side):
+    # the first sweep goes to image left, away from the camera's side.
     scenario = LoadScenario("unveil", overrides="{scene_seed: 4}")
     policy = MakeDemonstratorPolicy(scenario)
-    assert policy.n_kernels == 10 and policy.params.side == 1
+    assert policy.n_kernels == 10 and policy.params.side == -1
     result = RunUnveilEpisode(scenario, policy)
     np.testing.assert_allclose(result.path_px, policy.path_px, atol=2.0)
     assert result.success
