@@ -223,8 +223,8 @@ def EpisodeScenario(spec: EpisodeSpec, viewpoint: dict | None = None):
 def BuildAtViewpoint(spec: EpisodeSpec, build: Callable[[Any], T]) -> tuple[T, dict]:
     """``build(scenario)`` for the episode's scenario, redrawing unreachable random viewpoints.
 
-    With ``spec.viewpoint == "random"``, a draw the camera arm cannot reach (`build` raises a
-    ValueError naming the viewpoint) is replaced by the seed's next draw, up to
+    With ``spec.viewpoint == "random"``, a draw the camera arm cannot reach (`build` raises
+    `station.UnreachableViewpointError`) is replaced by the seed's next draw, up to
     _MAX_VIEWPOINT_DRAWS draws; the default viewpoint is built as it is.
 
     Args:
@@ -235,8 +235,11 @@ def BuildAtViewpoint(spec: EpisodeSpec, build: Callable[[Any], T]) -> tuple[T, d
         (build's value, the viewpoint used: {"distance", "yaw_deg", "pitch_deg", "draws"}).
 
     Raises:
-        ValueError: from `build`, or the last draw's when none is reachable.
+        ValueError: from `build`; the last draw's UnreachableViewpointError when none is
+            reachable.
     """
+    from rgb2dmp.diagrams.station import UnreachableViewpointError
+
     spec.Validate()
     if spec.viewpoint != "random":
         viewpoint = {"distance": DEFAULT_DISTANCE, "yaw_deg": 0.0, "pitch_deg": 0.0}
@@ -245,8 +248,8 @@ def BuildAtViewpoint(spec: EpisodeSpec, build: Callable[[Any], T]) -> tuple[T, d
         viewpoint = RandomViewpoint(spec.seed, draw)
         try:
             return build(EpisodeScenario(spec, viewpoint)), {**viewpoint, "draws": draw + 1}
-        except ValueError as err:
-            if "viewpoint" not in str(err) or draw + 1 == _MAX_VIEWPOINT_DRAWS:
+        except UnreachableViewpointError:
+            if draw + 1 == _MAX_VIEWPOINT_DRAWS:
                 raise
 
 

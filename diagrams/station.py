@@ -101,6 +101,7 @@ __all__ = [
     "SetViewpoint",
     "SolveViewpoint",
     "ToolPose",
+    "UnreachableViewpointError",
 ]
 
 DEFAULT_P_WV = np.array([0.0, 0.0, 1.0])
@@ -290,6 +291,10 @@ def ToolPose(info: StationInfo, p_WT) -> RigidTransform:
     return RigidTransform(info.X_WT_home.rotation(), np.asarray(p_WT, dtype=float))
 
 
+class UnreachableViewpointError(ValueError):
+    """The camera arm cannot reach a viewpoint (raised by SolveViewpoint, names the viewpoint)."""
+
+
 def SolveViewpoint(
     arm: ArmModel,
     distance: float,
@@ -313,14 +318,17 @@ def SolveViewpoint(
         (q, X_WC): joint positions (rad), shape (6,), and the camera pose.
 
     Raises:
-        ValueError: distance outside [0.5, 1.0] m, or the viewpoint is unreachable (the message
-            names the viewpoint).
+        ValueError: distance outside [0.5, 1.0] m.
+        UnreachableViewpointError: no IK solution (a ValueError; the message names the viewpoint).
     """
     if not 0.5 <= distance <= 1.0:
         raise ValueError(f"distance must be in [0.5, 1.0] m, got {distance!r}")
     X_WC = ViewpointPose(distance, yaw_deg, pitch_deg, p_WV, n_W)
     what = f"viewpoint (distance={distance} m, yaw={yaw_deg} deg, pitch={pitch_deg} deg)"
-    q = SolveArmIk(arm, X_WC, _Seeds(q_seeds), what)
+    try:
+        q = SolveArmIk(arm, X_WC, _Seeds(q_seeds), what)
+    except ValueError as err:
+        raise UnreachableViewpointError(str(err)) from err
     return q, X_WC
 
 

@@ -30,6 +30,7 @@ from rgb2dmp.diagrams.episodes import (
     RunEpisodes,
     TrainingSeeds,
 )
+from rgb2dmp.diagrams.station import UnreachableViewpointError
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
@@ -155,7 +156,7 @@ def test_unreachable_random_viewpoints_are_redrawn_and_other_errors_pass():
     def build(scenario):
         tried.append(scenario.viewpoint.distance)
         if len(tried) < 3:
-            raise ValueError("viewpoint (distance=...) is unreachable")
+            raise UnreachableViewpointError("viewpoint (distance=...) is unreachable")
         return "built"
 
     value, viewpoint = BuildAtViewpoint(EpisodeSpec(5, "random"), build)
@@ -166,15 +167,15 @@ def test_unreachable_random_viewpoints_are_redrawn_and_other_errors_pass():
     assert viewpoint == {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0, "draws": 1}
 
     def broken(scenario):
-        raise ValueError("something else")
+        raise ValueError("something else about the viewpoint")
 
-    with pytest.raises(ValueError, match="something else"):
+    with pytest.raises(ValueError, match="something else about the viewpoint"):
         BuildAtViewpoint(EpisodeSpec(5, "random"), broken)
 
     def never(scenario):
-        raise ValueError("viewpoint unreachable")
+        raise UnreachableViewpointError("viewpoint unreachable")
 
-    with pytest.raises(ValueError, match="viewpoint unreachable"):
+    with pytest.raises(UnreachableViewpointError, match="viewpoint unreachable"):
         BuildAtViewpoint(EpisodeSpec(5, "random"), never)
 
 

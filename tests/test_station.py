@@ -23,6 +23,7 @@ from rgb2dmp.diagrams.station import (
     SetViewpoint,
     SolveViewpoint,
     ToolPose,
+    UnreachableViewpointError,
 )
 
 
@@ -183,7 +184,9 @@ def test_unreachable_viewpoint_and_pose_raise_clear_errors(empty):
     arm = empty.info.camera_arm_model
     with pytest.raises(ValueError, match="distance"):
         SolveViewpoint(arm, 0.3, 0.0, 0.0)
-    with pytest.raises(ValueError, match=r"viewpoint \(distance=1.0 m, yaw=0.0 deg, pitch=80"):
+    with pytest.raises(
+        UnreachableViewpointError, match=r"viewpoint \(distance=1.0 m, yaw=0.0 deg, pitch=80"
+    ):
         SolveViewpoint(arm, 1.0, 0.0, 80.0, p_WV=[1.5, 0.0, 1.0])
     with pytest.raises(ValueError, match="tool target is unreachable"):
         SolveArmIk(
