@@ -4,7 +4,8 @@ For each sample of a demo dataset (its scene seed and the viewpoint it was colle
 background), runs the demonstrator's nominal sweep to the tool arm's side and to the other side
 and prints, by the camera's lateral angle about the target stem (`CameraSideAngle`, > 0: the
 camera looks from the tool arm's side), the success rate of each side; then the first sweep of
-`PreferredSide` (the other side beyond CAMERA_SIDE_MARGIN) against the tool arm's side alone
+`PreferredSide` by rule "camera" (the other side beyond CAMERA_SIDE_MARGIN) against the tool
+arm's side alone
 and the best of both. This is the measurement behind CAMERA_SIDE_MARGIN (data/unveil_sim_random:
 0.92 vs 0.84 vs 0.98 on its 500 scenes).
 
@@ -34,6 +35,7 @@ def _RunScene(meta: dict) -> dict:
     """Both nominal sweeps in one sample's scene (one diagram, two episodes)."""
     from rgb2dmp.diagrams.demonstrator import (
         N_KERNELS,
+        CameraPose,
         CameraSideAngle,
         FirstSide,
         NominalSweep,
@@ -50,15 +52,16 @@ def _RunScene(meta: dict) -> dict:
     unveil = MakeUnveilDiagram(scenario, policy)
     info = unveil.station.info
     tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
-    tool_side = ToolArmSide(info.scene, info.X_WC, tool_base_W)
+    X_WC = CameraPose(unveil)
+    tool_side = ToolArmSide(info.scene, X_WC, tool_base_W)
     record = {
         "scene_seed": int(meta["scene_seed"]),
-        "camera_side_angle": CameraSideAngle(info.scene, info.X_WC),
+        "camera_side_angle": CameraSideAngle(info.scene, X_WC),
         "tool_side": tool_side,
-        "rule_side": FirstSide(unveil),
+        "rule_side": FirstSide(unveil, "camera", X_WC),
     }
     for name, side in (("tool", tool_side), ("other", -tool_side)):
-        weights, _ = SweepWeights(unveil, NominalSweep(side))
+        weights, _ = SweepWeights(unveil, NominalSweep(side), X_WC)
         result = RunUnveil(
             unveil,
             configure=lambda root, w=weights: policy.SetWeights(

@@ -20,6 +20,9 @@ their hinges):
   normalised image coordinates) and kept if `rgb2dmp.diagrams.success` says the stem is
   unveiled; otherwise another sweep is proposed: the other side, then seeded variations of
   side, angle, radius growth, curvature and start point.
+* The first sweep goes to the tool arm's side (rule "tool", the default: the sim demos of the
+  shipped checkpoints) or, with rule "camera", away from the camera's side when the camera looks
+  from the tool arm's side by more than CAMERA_SIDE_MARGIN (`PreferredSide`).
 """
 
 from __future__ import annotations
@@ -47,6 +50,8 @@ from rgb2dmp.system.projection import project_world_to_pixel
 
 __all__ = [
     "CAMERA_SIDE_MARGIN",
+    "FIRST_SIDE_RULES",
+    "CameraPose",
     "DEFAULT_MAX_TRIES",
     "CameraSideAngle",
     "Demonstration",
@@ -138,6 +143,9 @@ def _OccluderHinge(scene) -> np.ndarray:
     return np.mean(np.asarray(hinges, dtype=float), axis=0)
 
 
+FIRST_SIDE_RULES = ("tool", "camera")
+"""How `PreferredSide` picks the first sweep's side (see the module docstring)."""
+
 CAMERA_SIDE_MARGIN = 0.05
 """Lateral angle of the camera (rad, about 3 deg) beyond which the sweep goes away from it.
 
@@ -147,7 +155,8 @@ with the camera within this angle of straight on, both sides unveil alike (0.90 
 the other side 0.93, and from the other side by more, 0.93 and 0.73 of 189 (a leaf swung
 towards the camera's side, being in front of the stem, moves towards the line of sight to the
 stem; and the arm ends between the camera and the stem). The first sweep by this rule unveils
-0.92 of the 500 scenes, the tool arm's side alone 0.84 (`benchmarks/sweep_sides.py`)."""
+0.92 of the 500 scenes (rule "camera"), the tool arm's side alone 0.84 (rule "tool");
+`benchmarks/sweep_sides.py`."""
 
 
 def CameraSideAngle(scene, X_WC) -> float:
@@ -168,18 +177,26 @@ def ToolArmSide(scene, X_WC, tool_base_W) -> int:
     return 1 if offset >= 0 else -1
 
 
-def PreferredSide(scene, X_WC, tool_base_W=None) -> int:
+def _CheckRule(rule: str) -> None:
+    if rule not in FIRST_SIDE_RULES:
+        raise ValueError(f"first side rule must be one of {FIRST_SIDE_RULES}; got {rule!r}")
+
+
+def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     """The side the occluding leaves are swept to first (+1: image right, -1: left).
 
     With `tool_base_W` (the tool arm's base, world): the side the tool arm stands on, so that
     at the end the arm reaches in from that side and its links do not hang in front of the
-    stem, unless the camera looks from that side by more than CAMERA_SIDE_MARGIN: then the
-    other side. Without it: the side the occluding leaves already lean to, or, when they hang
-    straight, the side away from the nearest other bunch.
+    stem; with rule "camera", the other side when the camera looks from the tool arm's side by
+    more than CAMERA_SIDE_MARGIN. Without it: the side the occluding leaves already lean to,
+    or, when they hang straight, the side away from the nearest other bunch.
     """
+    _CheckRule(rule)
     if tool_base_W is not None:
         side = ToolArmSide(scene, X_WC, tool_base_W)
-        return -side if side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN else side
+        if rule == "camera" and side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN:
+            return -side
+        return side
     a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
     target = scene.target
     occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
@@ -276,6 +293,7 @@ class DemonstratorPolicy(LeafSystem):
         plane_point_W: a point of the tool's plane (m, world).
         params: the sweep; None for the nominal sweep to the preferred side.
         tool_base_W: the tool arm's base position (world), for the preferred side.
+        first_side: the preferred side's rule, one of FIRST_SIDE_RULES.
     """
 
     def __init__(
@@ -287,10 +305,11 @@ class DemonstratorPolicy(LeafSystem):
         plane_point_W,
         params: SweepParams | None = None,
         tool_base_W=None,
+        first_side: str = "tool",
     ):
         super().__init__()
         if params is None:
-            params = NominalSweep(PreferredSide(scene, X_WC, tool_base_W))
+            params = NominalSweep(PreferredSide(scene, X_WC, tool_base_W, first_side))
         self.params = params
         path_px, _ = ProposeSweep(scene, X_WC, intrinsics, plane_point_W, params)
         self.path_px = path_px
@@ -309,7 +328,10 @@ class DemonstratorPolicy(LeafSystem):
 
 
 def MakeDemonstratorPolicy(
-    scenario: Scenario, options: UnveilOptions | None = None, params: SweepParams | None = None
+    scenario: Scenario,
+    options: UnveilOptions | None = None,
+    params: SweepParams | None = None,
+    first_side: str = "tool",
 ) -> DemonstratorPolicy:
     """The demonstrator's first proposal for `scenario`, as a policy for `MakeUnveilDiagram`.
 
@@ -319,7 +341,8 @@ def MakeDemonstratorPolicy(
     Args:
         scenario: an "unveil" scenario.
         options: the options the episode will use (for the tool's plane); None for defaults.
-        params: the sweep; None for the nominal sweep to the tool arm's side.
+        params: the sweep; None for the nominal sweep to the preferred side.
+        first_side: the preferred side's rule, one of FIRST_SIDE_RULES.
     """
     from rgb2dmp.diagrams.station import MakeStation
 
@@ -341,6 +364,7 @@ def MakeDemonstratorPolicy(
         plane_point_W,
         params=params,
         tool_base_W=info.scenario.tool_arm.X_WB.GetDeterministicValue().translation(),
+        first_side=first_side,
     )
     policy.set_name("demonstrator")
     return policy
@@ -376,7 +400,7 @@ class Demonstration:
     wall_time: float = 0.0
 
 
-def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> dict:
+def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, first_side: str):
     info = unveil.station.info
     camera = info.camera_info
     scene = info.scene
@@ -400,6 +424,7 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> d
         "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
         "background": scene.background,
         "texture": Path(scene.texture_path).name if scene.texture_path else None,
+        "first_side": first_side,
         "tries": int(demo.tries),
         "sweep": dataclasses.asdict(demo.params[-1]),
         "visible_stem_fraction": float(result.visible_stem_fraction),
@@ -408,15 +433,25 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration) -> d
     }
 
 
-def FirstSide(unveil: UnveilDiagram) -> int:
-    """`PreferredSide` in an unveil diagram's scene, camera pose and tool arm (+1: image right)."""
+def CameraPose(unveil: UnveilDiagram):
+    """X_WC of the camera in a fresh context of the unveil diagram (its pose at capture)."""
+    return unveil.diagram.GetOutputPort("camera.X_WC").Eval(unveil.CreateContext())
+
+
+def FirstSide(unveil: UnveilDiagram, rule: str = "tool", X_WC=None) -> int:
+    """`PreferredSide` by `rule` in an unveil diagram's scene, camera pose (CameraPose unless
+    given) and tool arm (+1: image right)."""
     info = unveil.station.info
     tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
-    return PreferredSide(info.scene, info.X_WC, tool_base_W)
+    X_WC = CameraPose(unveil) if X_WC is None else X_WC
+    return PreferredSide(info.scene, X_WC, tool_base_W, rule)
 
 
-def SweepWeights(unveil: UnveilDiagram, params: SweepParams) -> tuple[np.ndarray, np.ndarray]:
-    """A sweep in an unveil diagram's scene and camera, for its FixedWeightsPolicy.
+def SweepWeights(
+    unveil: UnveilDiagram, params: SweepParams, X_WC=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """A sweep in an unveil diagram's scene and camera (CameraPose unless given), for its
+    FixedWeightsPolicy.
 
     Returns:
         (weights, path_px): DMP weights, shape (2, N_KERNELS), normalised image coordinates;
@@ -425,7 +460,8 @@ def SweepWeights(unveil: UnveilDiagram, params: SweepParams) -> tuple[np.ndarray
     info = unveil.station.info
     camera = info.camera_info
     intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
-    path_px, _ = ProposeSweep(info.scene, info.X_WC, intrinsics, unveil.plane_point_W, params)
+    X_WC = CameraPose(unveil) if X_WC is None else X_WC
+    path_px, _ = ProposeSweep(info.scene, X_WC, intrinsics, unveil.plane_point_W, params)
     return WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS), path_px
 
 
@@ -435,6 +471,7 @@ def CollectDemonstration(
     seed: int,
     max_tries: int = DEFAULT_MAX_TRIES,
     options: UnveilOptions | None = None,
+    first_side: str = "tool",
 ) -> Demonstration:
     """Proposes sweeps for the scenario's scene until one unveils the stem.
 
@@ -446,6 +483,7 @@ def CollectDemonstration(
         seed: seeds the variations after the two nominal tries.
         max_tries: proposals before giving up, >= 1.
         options: the unveil diagram's options.
+        first_side: the first sweep's side rule, one of FIRST_SIDE_RULES.
 
     Returns:
         The Demonstration (accepted or not).
@@ -454,12 +492,14 @@ def CollectDemonstration(
         raise ValueError(f"max_tries must be an integer >= 1; got {max_tries!r}")
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1; got {max_tries}")
+    _CheckRule(first_side)
     start = time.perf_counter()
     rng = np.random.default_rng(seed)
     policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
     policy.set_name("demonstrator")
     unveil = MakeUnveilDiagram(scenario, policy, options=options)
-    preferred = FirstSide(unveil)
+    X_WC = CameraPose(unveil)
+    preferred = FirstSide(unveil, first_side, X_WC)
     demo = Demonstration(
         accepted=False, tries=0, image=np.zeros(0), path_px=np.zeros((0, 2)), weights=np.zeros(0)
     )
@@ -471,7 +511,7 @@ def CollectDemonstration(
             params = NominalSweep(-preferred)
         else:
             params = SampleSweep(rng, preferred)
-        weights, _ = SweepWeights(unveil, params)
+        weights, _ = SweepWeights(unveil, params, X_WC)
 
         def configure(root, weights=weights):
             policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
@@ -490,5 +530,5 @@ def CollectDemonstration(
             break
     demo.result = result
     demo.wall_time = time.perf_counter() - start
-    demo.meta = _Meta(unveil, result, demo)
+    demo.meta = _Meta(unveil, result, demo, first_side)
     return demo

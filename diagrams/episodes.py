@@ -1,6 +1,6 @@
 """``rgb2dmp episodes``: closed-loop unveil episodes on new scenes and their success rate.
 
-    rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator --seeds A:B
+    rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator|demonstrator-camera --seeds A:B
         [--viewpoint default|random] [--background white|busy|shapes] [--workers N] [--out DIR]
         [--json]
 
@@ -16,6 +16,8 @@ Policies:
         per episode: the scene is part of the plant, so every seed needs its own diagram).
     demonstrator: the demonstrator's first proposal (the nominal sweep to the tool arm's side,
         drawn from the scene's ground truth, not from the image), one try per scene.
+    demonstrator-camera: the same with the first side's rule "camera" (away from the camera's
+        side when it looks from the tool arm's side, `rgb2dmp.diagrams.demonstrator`).
 
 Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in training):
     SIM_DEMO_SEEDS: the sim demos. ``rgb2dmp generate-demos --n N --seed S --max-scenes 3``
@@ -117,7 +119,8 @@ DISTANCE_RANGE = (0.5, 1.0)
 
 VIEWPOINTS = ("default", "random")
 TASKS = ("unveil",)
-DEMONSTRATOR = "demonstrator"
+DEMONSTRATORS = {"demonstrator": "tool", "demonstrator-camera": "camera"}
+"""The demonstrator policies and the rule of their first sweep's side (`PreferredSide`)."""
 
 _VIEWPOINT_STREAM = 0x56494557  # "VIEW": the viewpoint's random stream, apart from the scene's.
 _MAX_VIEWPOINT_DRAWS = 8
@@ -284,11 +287,19 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     return seeds, ", ".join(str(f) for f in folders)
 
 
+def _CheckPolicy(policy) -> None:
+    if str(policy) not in DEMONSTRATORS and not Path(policy).is_dir():
+        raise ValueError(
+            f"--policy must be a checkpoint folder or one of {sorted(DEMONSTRATORS)}; "
+            f"got {str(policy)!r}"
+        )
+
+
 class EpisodeRunner:
     """Runs unveil episodes with one policy; loads a network checkpoint once.
 
     Args:
-        policy: a checkpoint folder or "demonstrator".
+        policy: a checkpoint folder or a key of DEMONSTRATORS.
         threads: torch CPU threads of the perception (a checkpoint policy).
     """
 
@@ -297,13 +308,11 @@ class EpisodeRunner:
         self._model = None
         self._config = None
         self._threads = threads
-        if self.policy_name != DEMONSTRATOR:
+        self._first_side = DEMONSTRATORS.get(self.policy_name)
+        if self._first_side is None:
             from rgb2dmp.learned.checkpoint import load_checkpoint
 
-            if not Path(policy).is_dir():
-                raise ValueError(
-                    f"--policy must be a checkpoint folder or {DEMONSTRATOR!r}; got {policy!r}"
-                )
+            _CheckPolicy(policy)
             self._model, self._config = load_checkpoint(policy)
 
     @property
@@ -326,7 +335,7 @@ class EpisodeRunner:
             policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
             policy.set_name("demonstrator")
             unveil = MakeUnveilDiagram(scenario, policy, meshcat)
-            weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil)))
+            weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil, self._first_side)))
 
             def configure(root):
                 policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
@@ -462,7 +471,7 @@ def RunEpisodes(
     """Runs one episode per seed, in `workers` spawned processes.
 
     Args:
-        policy: a checkpoint folder or "demonstrator".
+        policy: a checkpoint folder or a key of DEMONSTRATORS.
         seeds: the scene seeds (iterable of ints).
         viewpoint: "default" or "random".
         background: one of BACKGROUNDS.
@@ -538,7 +547,9 @@ def Summary(records: list[dict], settings: dict) -> dict:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--task", default="unveil", choices=TASKS, help="task (unveil)")
     parser.add_argument(
-        "--policy", required=True, help=f"checkpoint folder or {DEMONSTRATOR!r} (ground truth)"
+        "--policy",
+        required=True,
+        help=f"checkpoint folder or one of {sorted(DEMONSTRATORS)} (ground truth)",
     )
     parser.add_argument("--seeds", required=True, help="scene seeds A:B (B exclusive)")
     parser.add_argument("--viewpoint", default="default", choices=VIEWPOINTS)
@@ -555,11 +566,8 @@ def main(args: argparse.Namespace) -> int:
     seeds = ParseSeeds(args.seeds)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1; got {args.workers}")
-    if args.policy != DEMONSTRATOR:
-        if not Path(args.policy).is_dir():
-            raise ValueError(
-                f"--policy must be a checkpoint folder or {DEMONSTRATOR!r}; got {args.policy!r}"
-            )
+    _CheckPolicy(args.policy)
+    if args.policy not in DEMONSTRATORS:
         trained, data = TrainingSeeds(args.policy)
         overlap = sorted(set(seeds) & trained)
         if overlap:

@@ -2,7 +2,7 @@
 
     rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
         [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
-        [--background white|foliage|shapes|mixed]
+        [--background white|foliage|shapes|mixed] [--first-side tool|camera]
 
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
@@ -20,6 +20,9 @@ into the texture cache), never one of the four committed textures of the busy-ba
 success table (those are seeds 0-3; demo scene seeds are >= 1000, and a seed below 4 is
 refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles white, foliage,
 shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
+
+``--first-side`` is the rule of the demonstrator's first sweep (`PreferredSide`): "tool" (the
+tool arm's side, the default, as for the shipped sim checkpoints' demos) or "camera".
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
@@ -144,7 +147,7 @@ def CollectSlot(job: dict) -> dict:
 
     Args:
         job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes", "viewpoint",
-            "background"}.
+            "background", "first_side"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
@@ -164,7 +167,10 @@ def CollectSlot(job: dict) -> dict:
         demo, _ = BuildAtViewpoint(
             SlotEpisode(scene_seed, job["viewpoint"], job.get("background", "white"), job["slot"]),
             lambda scenario, variation=variation: CollectDemonstration(
-                scenario, seed=variation, max_tries=job["max_tries"]
+                scenario,
+                seed=variation,
+                max_tries=job["max_tries"],
+                first_side=job.get("first_side", "tool"),
             ),
         )
         tries += demo.tries
@@ -197,6 +203,8 @@ def CollectSlot(job: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from rgb2dmp.diagrams.demonstrator import FIRST_SIDE_RULES
+
     parser.add_argument("--task", default="unveil", choices=TASKS, help="task (unveil)")
     parser.add_argument("--n", type=int, required=True, help="number of samples")
     parser.add_argument("--seed", type=int, required=True, help="base seed S")
@@ -217,6 +225,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="white",
         choices=DEMO_BACKGROUNDS,
         help="the demos' backboard: white, the scene's own foliage or shapes texture, or mixed",
+    )
+    parser.add_argument(
+        "--first-side",
+        default="tool",
+        choices=FIRST_SIDE_RULES,
+        help="rule of the demonstrator's first sweep: the tool arm's side, or away from the camera",
     )
     parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
@@ -265,6 +279,7 @@ def main(args: argparse.Namespace) -> int:
                 "max_scenes": args.max_scenes,
                 "viewpoint": args.viewpoint,
                 "background": args.background,
+                "first_side": args.first_side,
             }
         )
     print(
@@ -311,6 +326,7 @@ def main(args: argparse.Namespace) -> int:
         "max_scenes": args.max_scenes,
         "viewpoint": args.viewpoint,
         "background": args.background,
+        "first_side": args.first_side,
         "already_complete": done,
         "collected": len(accepted),
         "slots_failed": [r["slot"] for r in records if not r["accepted"]],

@@ -12,6 +12,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from rgb2dmp.diagrams import generate_demos
 from rgb2dmp.diagrams.demonstrator import (
     CAMERA_SIDE_MARGIN,
+    FIRST_SIDE_RULES,
     CameraSideAngle,
     MakeDemonstratorPolicy,
     PreferredSide,
@@ -63,15 +64,19 @@ def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
     y = float(scene.target.bottom_W[1])
     in_front = RigidTransform(X_WC.rotation(), [-0.68, y, 1.0])  # straight in front of the stem
     assert abs(CameraSideAngle(scene, in_front)) < 0.01
-    assert PreferredSide(scene, in_front, tool_right) == 1
-    assert PreferredSide(scene, in_front, tool_left) == -1
-    assert PreferredSide(scene, in_front) in (-1, 1)
+    for rule in FIRST_SIDE_RULES:
+        assert PreferredSide(scene, in_front, tool_right, rule) == 1
+        assert PreferredSide(scene, in_front, tool_left, rule) == -1
+        assert PreferredSide(scene, in_front, None, rule) in (-1, 1)
     # The camera moved 10 cm to image right (world -y): it looks from the right.
     moved = RigidTransform(X_WC.rotation(), [-0.68, y - 0.1, 1.0])
     assert CameraSideAngle(scene, moved) == pytest.approx(np.arctan2(0.1, 0.68), abs=0.01)
     assert CameraSideAngle(scene, moved) > CAMERA_SIDE_MARGIN
-    assert PreferredSide(scene, moved, tool_right) == -1
-    assert PreferredSide(scene, moved, tool_left) == -1
+    assert PreferredSide(scene, moved, tool_right) == 1
+    assert PreferredSide(scene, moved, tool_right, "camera") == -1
+    assert PreferredSide(scene, moved, tool_left, "camera") == -1
+    with pytest.raises(ValueError, match="first side rule must be one of"):
+        PreferredSide(scene, moved, tool_right, "left")
 
 
 def test_bad_sweeps_are_refused():
@@ -108,6 +113,7 @@ def _Args(out, **kw):
         "tasks_per_worker": 10,
         "viewpoint": "default",
         "background": "white",
+        "first_side": "tool",
     }
     args.update(kw)
     return argparse.Namespace(**args)
@@ -177,22 +183,24 @@ def test_demo_backgrounds_never_use_the_success_tables_textures(tmp_path, monkey
 def test_generate_demos_on_a_textured_background(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "shapes"
-    args = _Args(out, n=1, seed=1000, split="1,0,0", background="shapes")
+    args = _Args(out, n=1, seed=1000, split="1,0,0", background="shapes", first_side="camera")
     assert generate_demos.main(args) == 0
-    assert json.loads((out / "generation.json").read_text())["background"] == "shapes"
+    summary = json.loads((out / "generation.json").read_text())
+    assert summary["background"] == "shapes" and summary["first_side"] == "camera"
     (sample_dir,) = list_samples(out, "train")
     sample = load_sample(sample_dir)
-    assert sample.meta["background"] == "shapes"
+    assert sample.meta["background"] == "shapes" and sample.meta["first_side"] == "camera"
     assert sample.meta["texture"] == f"shapes_{sample.meta['scene_seed']}.png"
     assert (tmp_path / "cache" / "textures" / sample.meta["texture"]).is_file()
     assert sample.image[-40:].std() > 25.0  # the board below the bunches is not plain white
 
 
 def test_demonstrator_policy_plugs_into_the_episode():
-    # Scene 4's stem stands 6 cm to image left of the default camera (on the tool arm's side):
-    # the first sweep goes to image left, away from the camera's side.
+    # Scene 4's stem stands 6 cm to image left of the default camera (the camera looks from the
+    # tool arm's side): rule "camera" sweeps to image left, away from it; "tool" to the right.
     scenario = LoadScenario("unveil", overrides="{scene_seed: 4}")
-    policy = MakeDemonstratorPolicy(scenario)
+    assert MakeDemonstratorPolicy(scenario).params.side == 1
+    policy = MakeDemonstratorPolicy(scenario, first_side="camera")
     assert policy.n_kernels == 10 and policy.params.side == -1
     result = RunUnveilEpisode(scenario, policy)
     np.testing.assert_allclose(result.path_px, policy.path_px, atol=2.0)
