@@ -24,7 +24,7 @@ import numpy as np
 import torch
 
 from rgb2dmp.learned.checkpoint import load_checkpoint
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.train import path_rmse_px, resolve_device
 
@@ -85,7 +85,7 @@ def evaluate_checkpoint(
     Args:
         checkpoint: checkpoint folder.
         data: dataset directory.
-        splits: split names; those missing from `data` are skipped (and logged).
+        splits: split names; those missing from `data` or empty are skipped (and logged).
         augment_copies: N > 0 evaluates N augmented copies per sample (raw reported beside).
         seed: seed of the augmented copies.
         overlays: folder for ``<split>/<sample>.png`` overlays of the raw predictions.
@@ -123,8 +123,8 @@ def evaluate_checkpoint(
         "splits": {},
     }
     for split in splits:
-        if not (Path(data) / split).is_dir():
-            log(f"split {split!r} is not in {data}: skipped")
+        if not (Path(data) / split).is_dir() or not list_samples(data, split):
+            log(f"split {split!r} is not in {data} or has no samples: skipped")
             result["skipped"].append(split)
             continue
         raw_set = DemoDataset(data, split, augmentation=None, **common)
@@ -172,7 +172,7 @@ def format_table(result: dict[str, Any]) -> str:
             f"{e['raw']['rmse_mean_px']:>7.2f} ± {e['raw']['rmse_std_px']:.2f}"
         )
     for split in result["skipped"]:
-        lines.append(f"{split:<8}  (not in the dataset: skipped)")
+        lines.append(f"{split:<8}  (not in the dataset or empty: skipped)")
     h, w = IMAGE_SIZE_HW
     lines.append(f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image.")
     return "\n".join(lines)

@@ -122,10 +122,14 @@ def test_train_and_evaluate_commands(data, tmp_path, capsys):
     assert config["command"].startswith("rgb2dmp train --model vimednet")
     capsys.readouterr()
     argv = ["evaluate", "--checkpoint", str(out), "--data", str(data)]
-    assert cli.main(argv + ["--splits", "train,dev,test", "--json"]) == 0
+    (data / "empty").mkdir()  # a split folder without samples, as generate-demos leaves "test"
+    try:
+        assert cli.main(argv + ["--splits", "train,dev,test,empty", "--json"]) == 0
+    finally:
+        (data / "empty").rmdir()
     text = capsys.readouterr().out
     result = json.loads(text.strip().splitlines()[-1])
-    assert "skipped" in text and result["skipped"] == ["test"]
+    assert "skipped" in text and result["skipped"] == ["test", "empty"]
     assert result["splits"]["train"]["n"] == 6 and result["splits"]["dev"]["n"] == 2
     assert result["splits"]["dev"]["rmse_mean_px"] > 0
 
