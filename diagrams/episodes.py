@@ -25,7 +25,8 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         default-view demos (N = 143, S = 1000), [10000, 11200) for the 400 extra default-view
         ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000), [30000,
         31440) and [40000, 41440) for the two sets of 480 random-view ones on mixed
-        backgrounds (S = 30000, 40000).
+        backgrounds (S = 30000, 40000), [50000, 50720) for 240 more with the tool arm's side
+        first (S = 50000, --first-side tool).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -91,6 +92,7 @@ SIM_DEMO_SEEDS = (
     range(20000, 21500),
     range(30000, 31440),
     range(40000, 41440),
+    range(50000, 50720),
 )
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
