@@ -38,14 +38,19 @@ SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
 REGRESSION_MIN_SUCCESSES = 5
-"""Measured with the shipped checkpoint (2 workers, 1 torch thread each): 5/6; fractions
-7010: 0.89, 7011-7012: 1.00, 7013: 0.00, 7014-7015: 1.00."""
+"""Measured with the shipped checkpoint (session 3; 2 workers, 1 torch thread each): 5/6;
+fractions 7010-7012: 1.00, 7013: 0.66, 7014: 1.00, 7015: 0.83."""
 
-RANDOM_VIEW_SEEDS = range(7020, 7024)
+RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
-RANDOM_VIEW_MIN_SUCCESSES = 3
-"""Measured with the shipped checkpoint: 3/4; fractions 7020, 7021, 7023: 1.00, 7022: 0.00
-(camera 0.50 m, yaw +9.7 deg)."""
+RANDOM_VIEW_MIN_SUCCESSES = 7
+"""Measured with the shipped checkpoint: 7/8; fractions 1.00 but 7026: 0.00."""
+
+BUSY_SEEDS = range(7030, 7036)
+"""Busy background (the success table's textures), default viewpoint, new scenes."""
+BUSY_MIN_SUCCESSES = 4
+"""Measured with the shipped checkpoint: 4/6; fractions 7030, 7032, 7033, 7035: 1.00, 7031: 0.43,
+7034: 0.00."""
 
 
 def test_seed_ranges_are_disjoint():
@@ -223,14 +228,17 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
 
 
 @pytest.mark.parametrize(
-    ("seeds", "viewpoint", "min_successes"),
+    ("seeds", "viewpoint", "background", "min_successes"),
     [
-        (REGRESSION_SEEDS, "default", REGRESSION_MIN_SUCCESSES),
-        (RANDOM_VIEW_SEEDS, "random", RANDOM_VIEW_MIN_SUCCESSES),
+        (REGRESSION_SEEDS, "default", "white", REGRESSION_MIN_SUCCESSES),
+        (RANDOM_VIEW_SEEDS, "random", "white", RANDOM_VIEW_MIN_SUCCESSES),
+        (BUSY_SEEDS, "default", "busy", BUSY_MIN_SUCCESSES),
     ],
 )
-def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, min_successes):
-    records, _ = RunEpisodes(SIM_RESNET, seeds, viewpoint=viewpoint, workers=2, progress=False)
+def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_successes):
+    records, _ = RunEpisodes(
+        SIM_RESNET, seeds, viewpoint=viewpoint, background=background, workers=2, progress=False
+    )
     successes = sum(r["success"] for r in records)
     fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}
     assert successes >= min_successes, fractions
