@@ -5,14 +5,13 @@ background), runs the demonstrator's nominal sweep to the tool arm's side and to
 and prints, by the camera's lateral angle about the target stem (`CameraSideAngle`, > 0: the
 camera looks from the tool arm's side), the success rate of each side; then the first sweep of
 `PreferredSide` by rule "camera" (the other side beyond CAMERA_SIDE_MARGIN) against the tool
-arm's side alone
-and the best of both. This is the measurement behind CAMERA_SIDE_MARGIN (data/unveil_sim_random:
-0.92 vs 0.84 vs 0.98 on its 500 scenes).
+arm's side alone and the best of both. This is the measurement behind CAMERA_SIDE_MARGIN
+(data/unveil_sim_random: 0.92 vs 0.84 vs 0.98 on its 500 scenes).
 
 Usage: .venv/bin/python benchmarks/sweep_sides.py --data data/unveil_sim_random
        [--limit N] [--workers 2] [--out out/sweep_sides.jsonl] [--json]
 
-Resumable: every episode is appended to --out as one JSON line and skipped when run again.
+Resumable: every scene is appended to --out as one JSON line and skipped when run again.
 About 2.5 s per episode per worker on this machine (two per scene).
 """
 
