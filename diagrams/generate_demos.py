@@ -165,12 +165,12 @@ def CollectSlot(job: dict) -> dict:
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
         demo, _ = BuildAtViewpoint(
-            SlotEpisode(scene_seed, job["viewpoint"], job.get("background", "white"), job["slot"]),
+            SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"]),
             lambda scenario, variation=variation: CollectDemonstration(
                 scenario,
                 seed=variation,
                 max_tries=job["max_tries"],
-                first_side=job.get("first_side", "tool"),
+                first_side=job["first_side"],
             ),
         )
         tries += demo.tries
