@@ -303,10 +303,13 @@ class EpisodeRunner:
     Args:
         policy: a checkpoint folder or a key of DEMONSTRATORS.
         threads: torch CPU threads of the perception (a checkpoint policy).
+        clear_view: execute the path's mirror when the tool arm would hide the stem
+            (`UnveilOptions.clear_view`, `rgb2dmp.diagrams.clear_view`).
     """
 
-    def __init__(self, policy: str | Path, *, threads: int | None = 1):
+    def __init__(self, policy: str | Path, *, threads: int | None = 1, clear_view: bool = False):
         self.policy_name = str(policy)
+        self.clear_view = bool(clear_view)
         self._model = None
         self._config = None
         self._threads = threads
@@ -323,8 +326,9 @@ class EpisodeRunner:
 
     def _Diagram(self, scenario, meshcat=None):
         """(UnveilDiagram, configure) for a scenario; configure sets the demonstrator's W."""
-        from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
+        from rgb2dmp.diagrams.unveil import MakeUnveilDiagram, UnveilOptions
 
+        options = UnveilOptions(clear_view=self.clear_view)
         if self.is_demonstrator:
             from rgb2dmp.diagrams.demonstrator import (
                 N_KERNELS,
@@ -336,7 +340,7 @@ class EpisodeRunner:
 
             policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
             policy.set_name("demonstrator")
-            unveil = MakeUnveilDiagram(scenario, policy, meshcat)
+            unveil = MakeUnveilDiagram(scenario, policy, meshcat, options=options)
             weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil, self._first_side)))
 
             def configure(root):
@@ -347,7 +351,7 @@ class EpisodeRunner:
 
         policy = ResnetDmpPerception(self._model, self._config, threads=self._threads)
         policy.set_name(self._config["architecture"])
-        return MakeUnveilDiagram(scenario, policy, meshcat), None
+        return MakeUnveilDiagram(scenario, policy, meshcat, options=options), None
 
     def Run(self, spec: EpisodeSpec, *, meshcat=None, record_html=None):
         """Runs one episode.
@@ -359,7 +363,8 @@ class EpisodeRunner:
 
         Returns:
             (record, result): the JSON-ready record (seed, success, visible_stem_fraction,
-            visible/unoccluded pixels, viewpoint, background, weights, timing) and the
+            visible/unoccluded pixels, viewpoint, background, the policy's weights, whether
+            ClearViewSide ran, mirrored the path and its two coverages, timing) and the
             `UnveilResult`.
         """
         from rgb2dmp.diagrams.unveil import RunUnveil
@@ -384,7 +389,10 @@ class EpisodeRunner:
             "stem_index": int(visibility.stem_index),
             "viewpoint": viewpoint,
             "background": spec.background,
-            "weights": np.round(result.weights, 6).tolist(),
+            "weights": np.round(result.policy_weights, 6).tolist(),
+            "clear_view": self.clear_view,
+            "mirrored": bool(result.mirrored),
+            "clear_view_coverage": None if result.coverage is None else list(result.coverage),
             "timing": {
                 **{k: round(float(v), 4) for k, v in asdict(timing).items()},
                 "real_time_factor": round(float(timing.real_time_factor), 3),
@@ -444,14 +452,14 @@ def ContactSheet(records: list[dict], thumbnails: list[np.ndarray], columns: int
 _RUNNER: EpisodeRunner | None = None
 
 
-def _InitWorker(policy: str) -> None:
+def _InitWorker(policy: str, clear_view: bool) -> None:
     # One thread per worker: the workers are the parallelism.
     os.environ["OMP_NUM_THREADS"] = "1"
     import torch
 
     torch.set_num_threads(1)
     global _RUNNER
-    _RUNNER = EpisodeRunner(policy, threads=1)
+    _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view)
 
 
 def _RunJob(job: tuple[int, str, str]) -> tuple[dict, np.ndarray]:
@@ -469,6 +477,7 @@ def RunEpisodes(
     workers: int = 1,
     progress: bool = True,
     on_record=None,
+    clear_view: bool = False,
 ) -> tuple[list[dict], list[np.ndarray]]:
     """Runs one episode per seed, in `workers` spawned processes.
 
@@ -480,6 +489,7 @@ def RunEpisodes(
         workers: processes (1: in this process).
         progress: show a tqdm bar on stderr.
         on_record: called with each record as it finishes.
+        clear_view: see EpisodeRunner.
 
     Returns:
         (records, thumbnails) in seed order; thumbnails are the final frames, RGB uint8,
@@ -503,11 +513,13 @@ def RunEpisodes(
     try:
         if workers == 1 or len(jobs) == 1:
             global _RUNNER
-            _RUNNER = EpisodeRunner(policy, threads=1)
+            _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view)
             results = map(_RunJob, jobs)
         else:
             pool = multiprocessing.get_context("spawn").Pool(
-                min(workers, len(jobs)), initializer=_InitWorker, initargs=(str(policy),)
+                min(workers, len(jobs)),
+                initializer=_InitWorker,
+                initargs=(str(policy), bool(clear_view)),
             )
             results = pool.imap_unordered(_RunJob, jobs)
         for record, thumb in results:
@@ -557,6 +569,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--viewpoint", default="default", choices=VIEWPOINTS)
     parser.add_argument("--background", default="white", choices=BACKGROUNDS)
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument(
+        "--clear-view",
+        action="store_true",
+        help="execute the path's mirror when the tool arm holding its end would hide the stem",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for the sheet and records")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -585,7 +602,7 @@ def main(args: argparse.Namespace) -> int:
     print(
         f"episodes: {args.task}, policy {args.policy}, seeds {seeds.start}:{seeds.stop} "
         f"({len(seeds)}), viewpoint {args.viewpoint}, background {args.background}, "
-        f"{args.workers} worker(s)",
+        f"{args.workers} worker(s){', clear view' if args.clear_view else ''}",
         flush=True,
     )
 
@@ -595,7 +612,7 @@ def main(args: argparse.Namespace) -> int:
             f"seed {record['seed']}: {'success' if record['success'] else 'failure'}, visible "
             f"stem fraction {record['visible_stem_fraction']:.3f} (camera {v['distance']:.2f} m, "
             f"yaw {v['yaw_deg']:+.1f}, pitch {v['pitch_deg']:+.1f} deg; "
-            f"{record['timing']['total']:.1f} s)",
+            f"{record['timing']['total']:.1f} s{'; mirrored' if record['mirrored'] else ''})",
             flush=True,
         )
 
@@ -608,6 +625,7 @@ def main(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         on_record=report,
+        clear_view=args.clear_view,
     )
     wall = time.perf_counter() - start
     settings = {
@@ -617,6 +635,7 @@ def main(args: argparse.Namespace) -> int:
         "viewpoint": args.viewpoint,
         "background": args.background,
         "workers": args.workers,
+        "clear_view": args.clear_view,
         "wall_time_s": round(wall, 2),
     }
     summary = Summary(records, settings)

@@ -91,6 +91,7 @@ from rgb2dmp.diagrams.motion import (
 from rgb2dmp.diagrams.scenario import Scenario
 
 __all__ = [
+    "AddArmWithEndEffector",
     "DEFAULT_P_WV",
     "DEFAULT_N_W",
     "BodyLabel",
@@ -369,6 +370,20 @@ def _AddEndEffector(
     plant.RenameModelInstance(model, name)
     plant.WeldFrames(plant.GetFrameByName("tool0", arm), plant.GetFrameByName(root, model))
     return model
+
+
+def AddArmWithEndEffector(
+    plant: MultibodyPlant, name: str, X_WB: RigidTransform, end_effector: str
+) -> ModelInstanceIndex:
+    """Adds a UR5 named `name` with its base at X_WB and its end effector (a key of
+    END_EFFECTORS, model instance ``<name>_end_effector``) to an unfinalized `plant`.
+
+    Returns:
+        The arm's model instance.
+    """
+    arm = _AddArm(plant, name, X_WB)
+    _AddEndEffector(plant, f"{name}_end_effector", end_effector, arm)
+    return arm
 
 
 def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:

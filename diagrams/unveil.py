@@ -1,12 +1,13 @@
 """The closed-loop stem-unveiling diagram: camera image -> policy -> DMP -> plane -> tool arm.
 
     station "camera.rgb_image" --> ZeroOrderHold (sampled once, at capture_time) --> policy
-    policy "weights" (2K, normalised image coordinates) --> DmpTrajectorySource (T_f = tau,
-        starting at the approach's end) --> x (width, height) --> ImageToPlaneProjection
-        --> ApproachThenFollow "p_W_path"
-    policy "weights" --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
+    policy "weights" (2K, normalised image coordinates) --> ClearViewSide (with
+        options.clear_view: the path or its mirror, whichever leaves the stem in view)
+    path weights --> DmpTrajectorySource (T_f = tau, starting at the approach's end)
+        --> x (width, height) --> ImageToPlaneProjection --> ApproachThenFollow "p_W_path"
+    path weights --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
         --> ApproachThenFollow "p_W_start", "p_W_end"
-    station "camera.X_WC" --> ZeroOrderHold (same instant) --> the three projections
+    station "camera.X_WC" --> ZeroOrderHold (same instant) --> the projections, ClearViewSide
     ApproachThenFollow "X_WT" --> station "tool_arm.desired_pose" (differential IK, tool arm)
 
 The image and the camera pose are latched once, so the policy (a network) runs once per
@@ -17,7 +18,9 @@ few millimetres of the task plane) without touching the stems and bunches behind
 
 Exported output ports: ``camera.rgb_image``, ``camera.label_image``, ``camera.X_WC`` and
 ``tool_arm.X_WT`` (the station's, live), ``camera.rgb_image_captured`` and
-``camera.X_WC_captured`` (the latched image and pose), ``policy.weights`` (2 K).
+``camera.X_WC_captured`` (the latched image and pose), ``policy.weights`` (2 K, the policy's),
+``path.weights`` (2 K, executed), ``clear_view.decision`` (with options.clear_view: mirrored,
+coverage of the policy's path, coverage of its mirror; see `rgb2dmp.diagrams.clear_view`).
 
 `RunUnveilEpisode` builds the diagram, simulates until the tool has held the path's end for
 `hold_duration`, and measures the success from the camera (`rgb2dmp.diagrams.success`).
@@ -43,6 +46,7 @@ from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuil
 from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
 from pydrake.systems.sensors import ImageRgba8U
 
+from rgb2dmp.diagrams.clear_view import ClearViewSide
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import MakeStation, Station
 from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
@@ -85,6 +89,8 @@ class UnveilOptions:
         insertion_depth: how far behind the task plane (along -normal) the tool's finger tips
             move (m); see the module docstring.
         n_path_samples: phases at which the result's path is sampled.
+        clear_view: put `ClearViewSide` between the policy and the DMP (the path's mirror is
+            executed when the tool arm holding the path's end would hide the stem).
     """
 
     capture_time: float = 0.0
@@ -95,6 +101,7 @@ class UnveilOptions:
     hold_duration: float = 0.5
     insertion_depth: float = 0.012
     n_path_samples: int = 100
+    clear_view: bool = False
 
     def Validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -140,6 +147,7 @@ class UnveilDiagram:
         dmp: the DmpTrajectorySource (normalised image coordinates).
         path_projection: ImageToPlaneProjection of the path point.
         motion: the ApproachThenFollow system.
+        clear_view: the ClearViewSide system, or None (options.clear_view false).
         plane_point_W, plane_normal_W: the plane the tool moves in (m, world).
         meshcat: the Meshcat visualised in, or None.
     """
@@ -156,6 +164,7 @@ class UnveilDiagram:
     motion: ApproachThenFollow
     plane_point_W: np.ndarray
     plane_normal_W: np.ndarray
+    clear_view: ClearViewSide | None = None
     meshcat: Meshcat | None = None
 
     @property
@@ -180,6 +189,7 @@ class EpisodeTiming:
         build: building the diagram (0 when an existing one was reused).
         capture: rendering the camera image at capture time (and the steps up to it).
         perception: the policy's one evaluation of its weights.
+        clear_view: the ClearViewSide decision (0 without it).
         simulation: simulating from the capture to the end.
         rendering: the final colour and label images and the reference render.
         total: all of the above.
@@ -189,6 +199,7 @@ class EpisodeTiming:
     build: float = 0.0
     capture: float = 0.0
     perception: float = 0.0
+    clear_view: float = 0.0
     simulation: float = 0.0
     rendering: float = 0.0
     total: float = 0.0
@@ -211,7 +222,11 @@ class UnveilResult:
         visibility: the metric's details.
         image_before: the RGB image the policy saw, uint8, shape (H, W, 3).
         image_after: the RGB image at the end, uint8, shape (H, W, 3).
-        weights: the policy's weights W, shape (2, K), normalised image coordinates.
+        weights: the executed weights W, shape (2, K), normalised image coordinates (the
+            policy's, or their mirror when ClearViewSide chose it).
+        policy_weights: the policy's weights, shape (2, K).
+        mirrored: whether ClearViewSide executed the mirror (False without it).
+        coverage: ClearViewSide's (path, mirror) stem-window coverages, or None without it.
         path_px: the path W phi(s) in pixels at n_path_samples phases, shape (N, 2).
         path_W: the same path on the tool's plane, world (m), shape (N, 3).
         tool_path_W: the tool frame's position every TOOL_SAMPLE_PERIOD from the DMP's start
@@ -227,6 +242,9 @@ class UnveilResult:
     image_before: np.ndarray
     image_after: np.ndarray
     weights: np.ndarray
+    policy_weights: np.ndarray
+    mirrored: bool
+    coverage: tuple[float, float] | None
     path_px: np.ndarray
     path_W: np.ndarray
     tool_path_W: np.ndarray
@@ -349,6 +367,20 @@ def MakeUnveilDiagram(
     builder.AddSystem(policy)
     builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
     weights = policy.GetOutputPort("weights")
+    builder.ExportOutput(weights, "policy.weights")
+    clear_view = None
+    if options.clear_view:
+        clear_view = builder.AddNamedSystem(
+            "clear_view",
+            ClearViewSide(
+                info.tool_arm_model, info.q_tool_home, camera, plane_point_W, n_W, n_kernels
+            ),
+        )
+        builder.Connect(weights, clear_view.GetInputPort("weights"))
+        builder.Connect(pose_hold.get_output_port(), clear_view.GetInputPort("X_WC"))
+        builder.ExportOutput(clear_view.GetOutputPort("decision"), "clear_view.decision")
+        weights = clear_view.GetOutputPort("weights")
+    builder.ExportOutput(weights, "path.weights")
 
     dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
     builder.Connect(weights, dmp.GetInputPort("weights"))
@@ -395,7 +427,6 @@ def MakeUnveilDiagram(
         builder.ExportOutput(station.diagram.GetOutputPort(name), name)
     builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
     builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
-    builder.ExportOutput(weights, "policy.weights")
     diagram = builder.Build()
     diagram.set_name("unveil")
     return UnveilDiagram(
@@ -411,6 +442,7 @@ def MakeUnveilDiagram(
         motion=motion,
         plane_point_W=plane_point_W,
         plane_normal_W=n_W,
+        clear_view=clear_view,
         meshcat=meshcat,
     )
 
@@ -462,11 +494,19 @@ def RunUnveil(
     simulator.AdvanceTo(capture_end)
     timing.capture = time.perf_counter() - t0
     t0 = time.perf_counter()
-    weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
+    policy_weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
     timing.perception = time.perf_counter() - t0
-    weights = weights.reshape(N_DOFS, unveil.n_kernels)
-    if not np.all(np.isfinite(weights)):
+    policy_weights = policy_weights.reshape(N_DOFS, unveil.n_kernels)
+    if not np.all(np.isfinite(policy_weights)):
         raise ValueError(f"policy {unveil.policy.get_name()!r} output non-finite weights")
+    t0 = time.perf_counter()
+    weights = np.array(diagram.GetOutputPort("path.weights").Eval(context), dtype=float)
+    weights = weights.reshape(N_DOFS, unveil.n_kernels)
+    mirrored, coverage = False, None
+    if unveil.clear_view is not None:
+        decision = diagram.GetOutputPort("clear_view.decision").Eval(context)
+        mirrored, coverage = bool(decision[0]), (float(decision[1]), float(decision[2]))
+    timing.clear_view = time.perf_counter() - t0
     width, height = unveil.image_size_wh
     ends_px = (weights @ kernel_matrix([0.0, 1.0], unveil.n_kernels)).T * [width, height]
     if np.linalg.norm(ends_px[1] - ends_px[0]) < MIN_CHORD_PX:
@@ -530,6 +570,9 @@ def RunUnveil(
         image_before=image_before,
         image_after=image_after,
         weights=weights,
+        policy_weights=policy_weights,
+        mirrored=mirrored,
+        coverage=coverage,
         path_px=path_px,
         path_W=path_W,
         tool_path_W=np.array(tool_p).reshape(-1, 3),

@@ -199,6 +199,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
         "7001:7003",
         "--workers",
         "2",
+        "--clear-view",
         "--out",
         str(out),
         "--json",
@@ -206,7 +207,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
     run = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
     assert run.returncode == 0, run.stderr[-2000:]
     summary = json.loads(run.stdout.strip().splitlines()[-1])
-    assert summary["n"] == 2 and summary["seeds"] == [7001, 7003]
+    assert summary["n"] == 2 and summary["seeds"] == [7001, 7003] and summary["clear_view"]
     assert set(summary["visible_stem_fraction"]) == {"7001", "7002"}
     assert summary["success_rate"] == np.mean([r["success"] for r in summary["episodes"]])
     for record in summary["episodes"]:
@@ -216,6 +217,12 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
             == (record["visible_stem_fraction"])
         )
         assert record["viewpoint"]["distance"] == 0.68
+        # The flag reaches the spawned workers; both paths' coverages are reported.
+        assert record["clear_view"] and len(record["clear_view_coverage"]) == 2
+        assert record["mirrored"] == (
+            record["clear_view_coverage"][0] > 0.2
+            and record["clear_view_coverage"][1] < record["clear_view_coverage"][0]
+        )
         for part in ("build", "perception", "simulation", "rendering", "total"):
             assert record["timing"][part] >= 0.0
     # The demonstrator unveils these scenes (measured: 2/2, fractions 1.0).
