@@ -134,11 +134,15 @@ class ClearViewSide(LeafSystem):
     ):
         super().__init__()
         self._arm_model = tool_arm_model
-        self._q_seed = np.asarray(q_seed, dtype=float).reshape(6)
+        self._q_seed = np.asarray(q_seed, dtype=float)
+        if self._q_seed.shape != (6,) or not np.all(np.isfinite(self._q_seed)):
+            raise ValueError(f"q_seed must be 6 finite joint positions (rad); got {q_seed!r}")
         self._camera_info = camera_info
         self._intrinsics = intrinsics_from_camera_info(camera_info)
         self._plane_point = np.asarray(plane_point_W, dtype=float)
         n = np.asarray(plane_normal_W, dtype=float)
+        if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f"plane_normal_W must be a non-zero 3-vector; got {plane_normal_W!r}")
         self._n = n / np.linalg.norm(n)
         up = np.asarray(up_W, dtype=float)
         up = up - self._n * (up @ self._n)

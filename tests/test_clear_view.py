@@ -132,3 +132,14 @@ def test_keeps_a_clear_path_and_an_unreachable_end_counts_as_hidden(busy_6016):
     # An end far outside the image projects metres away on the plane: no IK solution.
     far = WeightsFromPixelPath(np.array([320.0, 240.0]) + s * [-4000.0, 0.0])
     assert clear_view.Coverage(far, info.X_WC) == np.inf
+
+
+def test_bad_arguments_are_named(busy_6016):
+    info = busy_6016.info
+    args = (info.tool_arm_model, info.q_tool_home, info.camera_info, info.p_WV, info.n_W)
+    with pytest.raises(ValueError, match="q_seed"):
+        ClearViewSide(info.tool_arm_model, np.zeros(5), *args[2:], n_kernels=10)
+    with pytest.raises(ValueError, match="plane_normal_W"):
+        ClearViewSide(*args[:4], np.zeros(3), n_kernels=10)
+    with pytest.raises(ValueError, match="up_W"):
+        ClearViewSide(*args, n_kernels=10, up_W=info.n_W)
