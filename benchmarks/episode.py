@@ -5,6 +5,7 @@ Resnet-DMP by default) and prints, per episode and as the median over the seeds:
     build        MakeUnveilDiagram (scene, station, camera-arm IK, the diagram),
     capture      the steps up to the capture and the first camera frame,
     perception   the policy's one evaluation (network forward pass, 640 x 480 in),
+    clear_view   with --clear-view: ClearViewSide's decision (two IK solves, two renders),
     simulation   the simulation from the capture to the end (approach, DMP, hold),
     rendering    the final colour and label images and the reference render (success metric),
     total        all of the above,
@@ -12,7 +13,7 @@ and the real-time factor: simulated time over wall time, with and without the bu
 (goal: >= 2 for the whole episode).
 
 Usage: .venv/bin/python benchmarks/episode.py [--policy CKPT_DIR|demonstrator]
-       [--seeds 7000:7003] [--threads 1] [--json]
+       [--seeds 7000:7003] [--threads 1] [--clear-view] [--json]
 
 One torch thread by default: measured on the 2-core machine, the forward pass inside the
 episode takes 25 ms with 1 thread and 0.3-0.7 s with 2 (the simulation's thread and torch's pool
@@ -34,7 +35,7 @@ from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec, ParseSeeds
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
 RTF_GOAL = 2.0
-PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
+PARTS = ("build", "capture", "perception", "clear_view", "simulation", "rendering", "total")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -42,13 +43,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--policy", default=str(CHECKPOINT), help="checkpoint or 'demonstrator'")
     parser.add_argument("--seeds", default="7000:7003", help="scene seeds A:B")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
+    parser.add_argument("--clear-view", action="store_true", help="with ClearViewSide")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
     seeds = ParseSeeds(args.seeds)
     torch.set_num_threads(args.threads)
-    runner = EpisodeRunner(args.policy, threads=args.threads)
+    runner = EpisodeRunner(args.policy, threads=args.threads, clear_view=args.clear_view)
     print(f"policy {args.policy}; {torch.get_num_threads()} torch thread(s); seeds {args.seeds}")
     header = " ".join(f"{p:>11}" for p in PARTS)
     print(f"{'seed':>6} {header} {'simulated':>10} {'RTF':>6} {'RTF+build':>10} success")
