@@ -1,0 +1,51 @@
+"""The shipped real-set checkpoints keep their measured RMSE (needs the authors' real set)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rgb2dmp.learned.checkpoint import load_config
+from rgb2dmp.learned.dataset import default_real_data_root
+from rgb2dmp.learned.evaluate import evaluate_checkpoint
+
+CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
+REAL = default_real_data_root()
+
+# Raw dev RMSE [px] measured in session 4 (`rgb2dmp evaluate --checkpoint ... --splits dev`),
+# rounded up to 0.1 px; learned/checkpoints/README.md has the full table.
+MEASURED_RAW_DEV_PX = {
+    "unveil_real_resnet18": 17.6,  # 17.53
+    "unveil_real_resnet18_simpretrained": 16.9,  # 16.86
+    "unveil_real_vimednet": 37.1,  # 37.07
+}
+
+
+@pytest.fixture(scope="module")
+def raw_dev() -> dict[str, float]:
+    if not (REAL / "dev").is_dir():
+        pytest.skip(f"real demo set not found at {REAL}; set RGB2DMP_REAL_DATA")
+    return {
+        name: evaluate_checkpoint(CHECKPOINTS / name, REAL, ["dev"], log=lambda _: None)["splits"][
+            "dev"
+        ]["rmse_mean_px"]
+        for name in MEASURED_RAW_DEV_PX
+    }
+
+
+@pytest.mark.parametrize("name", sorted(MEASURED_RAW_DEV_PX))
+def test_raw_dev_rmse_stays_at_its_measurement(raw_dev, name):
+    assert raw_dev[name] <= MEASURED_RAW_DEV_PX[name]
+
+
+def test_vimednet_is_clearly_worse_than_both_resnet_dmps(raw_dev):
+    resnet = max(raw_dev["unveil_real_resnet18"], raw_dev["unveil_real_resnet18_simpretrained"])
+    assert raw_dev["unveil_real_vimednet"] > resnet + 15.0
+
+
+def test_the_sim_pretrained_checkpoint_names_its_initial_model():
+    config = load_config(CHECKPOINTS / "unveil_real_resnet18_simpretrained")
+    assert config["init_from"] == "runs/sim4_resnet18"
+    assert "--init-from runs/sim2_resnet18" in config["init_from_command"]
+    assert "--data ../shared/datasets/unveil_real" in config["command"]
