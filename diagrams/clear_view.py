@@ -155,8 +155,8 @@ class ClearViewSide(LeafSystem):
         # The robot's self-model: the tool arm and its gripper, nothing else.
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, 0.0)
-        self._arm = AddArmWithEndEffector(
-            plant, "tool_arm", tool_arm_model.X_WB, tool_arm_model.end_effector
+        self._arm, _ = AddArmWithEndEffector(
+            plant, "tool_arm", tool_arm_model.X_WB, tool_arm_model.end_effector, "tool_gripper"
         )
         plant.Finalize()
         scene_graph.AddRenderer(_RENDERER, MakeRenderEngineVtk(RenderEngineVtkParams()))

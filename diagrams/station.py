@@ -373,17 +373,21 @@ def _AddEndEffector(
 
 
 def AddArmWithEndEffector(
-    plant: MultibodyPlant, name: str, X_WB: RigidTransform, end_effector: str
-) -> ModelInstanceIndex:
+    plant: MultibodyPlant,
+    name: str,
+    X_WB: RigidTransform,
+    end_effector: str,
+    end_effector_name: str,
+) -> tuple[ModelInstanceIndex, ModelInstanceIndex]:
     """Adds a UR5 named `name` with its base at X_WB and its end effector (a key of
-    END_EFFECTORS, model instance ``<name>_end_effector``) to an unfinalized `plant`.
+    END_EFFECTORS, model instance `end_effector_name`) welded to its flange, to an unfinalized
+    `plant`.
 
     Returns:
-        The arm's model instance.
+        (the arm's model instance, the end effector's).
     """
     arm = _AddArm(plant, name, X_WB)
-    _AddEndEffector(plant, f"{name}_end_effector", end_effector, arm)
-    return arm
+    return arm, _AddEndEffector(plant, end_effector_name, end_effector, arm)
 
 
 def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:
@@ -414,10 +418,20 @@ def _Populate(plant: MultibodyPlant, scenario: Scenario, scene, with_gains: bool
         (camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance or None).
     """
     gripper_kind = GRIPPER_OF_TASK[scenario.task]
-    camera_arm = _AddArm(plant, "camera_arm", scenario.camera_arm.X_WB.GetDeterministicValue())
-    camera_mount = _AddEndEffector(plant, "camera_mount", "camera_mount", camera_arm)
-    tool_arm = _AddArm(plant, "tool_arm", scenario.tool_arm.X_WB.GetDeterministicValue())
-    tool_gripper = _AddEndEffector(plant, "tool_gripper", gripper_kind, tool_arm)
+    camera_arm, camera_mount = AddArmWithEndEffector(
+        plant,
+        "camera_arm",
+        scenario.camera_arm.X_WB.GetDeterministicValue(),
+        "camera_mount",
+        "camera_mount",
+    )
+    tool_arm, tool_gripper = AddArmWithEndEffector(
+        plant,
+        "tool_arm",
+        scenario.tool_arm.X_WB.GetDeterministicValue(),
+        gripper_kind,
+        "tool_gripper",
+    )
     if with_gains:
         _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
         _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
