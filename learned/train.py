@@ -117,8 +117,9 @@ class TrainConfig:
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
         storage_dtype: "float32" or "float16" for the best model's tensors.
         init_from: a checkpoint folder whose weights start the run instead of a random
-            initialisation (fine-tuning); its architecture config must equal this run's. None
-            (the default, the paper's): from scratch.
+            initialisation (fine-tuning); its architecture config must equal this run's except
+            for input_size (the networks' weights do not depend on it). None (the default, the
+            paper's): from scratch.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -380,11 +381,14 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         # Start the head at the mean demo: the first epochs then learn the image, not the offset.
         model.set_output_bias(torch.as_tensor(mean_demo_weights(train_set, cfg.n_kernels)))
     else:
-        model, init_config = load_checkpoint(cfg.init_from, expect=arch)
+        # The weights do not depend on the input side: a 128 px model may start a 224 px run.
+        same = {key: value for key, value in arch.items() if key != "input_size"}
+        model, init_config = load_checkpoint(cfg.init_from, expect=same)
         init_provenance = {
             "init_from": str(cfg.init_from),
             "init_from_command": init_config.get("command", ""),
             "init_from_data_hash": init_config.get("data_hash", ""),
+            "init_from_input_size": init_config["input_size"],
         }
     model.to(device)
     if cfg.channels_last:

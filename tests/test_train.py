@@ -174,8 +174,16 @@ def test_a_run_can_start_from_a_checkpoint(data, trained, tmp_path):
             assert torch.equal(a, b), name
     with pytest.raises(ValueError, match="architecture is 'resnet18_dmp', expected 'vimednet'"):
         train(_config(data, tmp_path / "v", model="vimednet", input_size=240, init_from=str(out)))
-    with pytest.raises(ValueError, match="input_size is 32, expected 48"):
-        train(_config(data, tmp_path / "r", input_size=48, init_from=str(out)))
+    with pytest.raises(ValueError, match="n_kernels is 10, expected 6"):
+        train(_config(data, tmp_path / "k", n_kernels=6, init_from=str(out)))
+    # Another input side keeps the weights (they do not depend on it) and records both sides.
+    train(_config(data, tmp_path / "r", epochs=1, lr=1e-30, input_size=48, init_from=str(out)))
+    larger, config = load_checkpoint(tmp_path / "r")
+    assert config["input_size"] == 48 and config["init_from_input_size"] == 32
+    for name, a in start.state_dict().items():
+        if a.is_floating_point() and "running" not in name:
+            # lr 1e-30 moves a weight of 0 by about 1e-30 and nothing else.
+            assert torch.allclose(a, larger.state_dict()[name], rtol=0, atol=1e-25), name
 
 
 def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
