@@ -307,11 +307,24 @@ class EpisodeRunner:
         threads: torch CPU threads of the perception (a checkpoint policy).
         clear_view: execute the path's mirror when the tool arm would hide the stem
             (`UnveilOptions.clear_view`, `rgb2dmp.diagrams.clear_view`).
+        path_scale: (x, y) factors on the policy's path about its start
+            (`UnveilOptions.path_scale`).
     """
 
-    def __init__(self, policy: str | Path, *, threads: int | None = 1, clear_view: bool = False):
+    def __init__(
+        self,
+        policy: str | Path,
+        *,
+        threads: int | None = 1,
+        clear_view: bool = False,
+        path_scale: tuple[float, float] = (1.0, 1.0),
+    ):
+        from rgb2dmp.diagrams.unveil import UnveilOptions
+
         self.policy_name = str(policy)
         self.clear_view = bool(clear_view)
+        self.path_scale = tuple(float(v) for v in path_scale)
+        UnveilOptions(path_scale=self.path_scale).Validate()
         self._model = None
         self._config = None
         self._threads = threads
@@ -330,7 +343,7 @@ class EpisodeRunner:
         """(UnveilDiagram, configure) for a scenario; configure sets the demonstrator's W."""
         from rgb2dmp.diagrams.unveil import MakeUnveilDiagram, UnveilOptions
 
-        options = UnveilOptions(clear_view=self.clear_view)
+        options = UnveilOptions(clear_view=self.clear_view, path_scale=self.path_scale)
         if self.is_demonstrator:
             from rgb2dmp.diagrams.demonstrator import (
                 N_KERNELS,
@@ -393,6 +406,7 @@ class EpisodeRunner:
             "background": spec.background,
             "weights": np.round(result.policy_weights, 6).tolist(),
             "clear_view": self.clear_view,
+            "path_scale": list(self.path_scale),
             "mirrored": bool(result.mirrored),
             "clear_view_coverage": None if result.coverage is None else list(result.coverage),
             "timing": {
@@ -454,14 +468,14 @@ def ContactSheet(records: list[dict], thumbnails: list[np.ndarray], columns: int
 _RUNNER: EpisodeRunner | None = None
 
 
-def _InitWorker(policy: str, clear_view: bool) -> None:
+def _InitWorker(policy: str, clear_view: bool, path_scale: tuple[float, float]) -> None:
     # One thread per worker: the workers are the parallelism.
     os.environ["OMP_NUM_THREADS"] = "1"
     import torch
 
     torch.set_num_threads(1)
     global _RUNNER
-    _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view)
+    _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view, path_scale=path_scale)
 
 
 def _RunJob(job: tuple[int, str, str]) -> tuple[dict, np.ndarray]:
@@ -480,6 +494,7 @@ def RunEpisodes(
     progress: bool = True,
     on_record=None,
     clear_view: bool = False,
+    path_scale: tuple[float, float] = (1.0, 1.0),
 ) -> tuple[list[dict], list[np.ndarray]]:
     """Runs one episode per seed, in `workers` spawned processes.
 
@@ -491,7 +506,7 @@ def RunEpisodes(
         workers: processes (1: in this process).
         progress: show a tqdm bar on stderr.
         on_record: called with each record as it finishes.
-        clear_view: see EpisodeRunner.
+        clear_view, path_scale: see EpisodeRunner.
 
     Returns:
         (records, thumbnails) in seed order; thumbnails are the final frames, RGB uint8,
@@ -515,13 +530,13 @@ def RunEpisodes(
     try:
         if workers == 1 or len(jobs) == 1:
             global _RUNNER
-            _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view)
+            _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view, path_scale=path_scale)
             results = map(_RunJob, jobs)
         else:
             pool = multiprocessing.get_context("spawn").Pool(
                 min(workers, len(jobs)),
                 initializer=_InitWorker,
-                initargs=(str(policy), bool(clear_view)),
+                initargs=(str(policy), bool(clear_view), tuple(path_scale)),
             )
             results = pool.imap_unordered(_RunJob, jobs)
         for record, thumb in results:
@@ -576,6 +591,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="execute the path's mirror when the tool arm holding its end would hide the stem",
     )
+    parser.add_argument(
+        "--path-scale",
+        type=float,
+        nargs=2,
+        default=(1.0, 1.0),
+        metavar=("SX", "SY"),
+        help="scale the policy's path about its start, per image axis (default 1 1)",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for the sheet and records")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -604,7 +627,8 @@ def main(args: argparse.Namespace) -> int:
     print(
         f"episodes: {args.task}, policy {args.policy}, seeds {seeds.start}:{seeds.stop} "
         f"({len(seeds)}), viewpoint {args.viewpoint}, background {args.background}, "
-        f"{args.workers} worker(s){', clear view' if args.clear_view else ''}",
+        f"{args.workers} worker(s){', clear view' if args.clear_view else ''}"
+        f"{'' if tuple(args.path_scale) == (1.0, 1.0) else f', path scale {args.path_scale}'}",
         flush=True,
     )
 
@@ -628,6 +652,7 @@ def main(args: argparse.Namespace) -> int:
         progress=not args.no_progress,
         on_record=report,
         clear_view=args.clear_view,
+        path_scale=tuple(args.path_scale),
     )
     wall = time.perf_counter() - start
     settings = {
@@ -638,6 +663,7 @@ def main(args: argparse.Namespace) -> int:
         "background": args.background,
         "workers": args.workers,
         "clear_view": args.clear_view,
+        "path_scale": list(args.path_scale),
         "wall_time_s": round(wall, 2),
     }
     summary = Summary(records, settings)

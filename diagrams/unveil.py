@@ -1,8 +1,10 @@
 """The closed-loop stem-unveiling diagram: camera image -> policy -> DMP -> plane -> tool arm.
 
     station "camera.rgb_image" --> ZeroOrderHold (sampled once, at capture_time) --> policy
-    policy "weights" (2K, normalised image coordinates) --> ClearViewSide (with
-        options.clear_view: the path or its mirror, whichever leaves the stem in view)
+    policy "weights" (2K, normalised image coordinates) --> PathScaling (with
+        options.path_scale other than (1, 1): the path scaled about its start)
+        --> ClearViewSide (with options.clear_view: the path or its mirror, whichever leaves
+        the stem in view)
     path weights --> DmpTrajectorySource (T_f = tau, starting at the approach's end)
         --> x (width, height) --> ImageToPlaneProjection --> ApproachThenFollow "p_W_path"
     path weights --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
@@ -53,7 +55,7 @@ from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.projection import ImageToPlaneProjection, project_pixel_to_plane
-from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints
+from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints, PathScaling
 
 __all__ = [
     "EpisodeTiming",
@@ -91,6 +93,8 @@ class UnveilOptions:
         n_path_samples: phases at which the result's path is sampled.
         clear_view: put `ClearViewSide` between the policy and the DMP (the path's mirror is
             executed when the tool arm holding the path's end would hide the stem).
+        path_scale: (x, y) factors on the policy's path about its start in the image (the
+            DMP's spatial scaling, `PathScaling`); (1, 1), the default, executes it as it is.
     """
 
     capture_time: float = 0.0
@@ -102,6 +106,7 @@ class UnveilOptions:
     insertion_depth: float = 0.012
     n_path_samples: int = 100
     clear_view: bool = False
+    path_scale: tuple[float, float] = (1.0, 1.0)
 
     def Validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -120,6 +125,9 @@ class UnveilOptions:
             )
         if self.n_path_samples < 2:
             raise ValueError(f"n_path_samples must be >= 2; got {self.n_path_samples!r}")
+        scale = np.asarray(self.path_scale, dtype=float)
+        if scale.shape != (N_DOFS,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
+            raise ValueError(f"path_scale must be two finite factors > 0; got {self.path_scale!r}")
 
     @property
     def follow_start_time(self) -> float:
@@ -368,6 +376,12 @@ def MakeUnveilDiagram(
     builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
     weights = policy.GetOutputPort("weights")
     builder.ExportOutput(weights, "policy.weights")
+    if tuple(options.path_scale) != (1.0, 1.0):
+        scaling = builder.AddNamedSystem(
+            "path_scaling", PathScaling(N_DOFS, n_kernels, options.path_scale)
+        )
+        builder.Connect(weights, scaling.GetInputPort("weights"))
+        weights = scaling.GetOutputPort("weights")
     clear_view = None
     if options.clear_view:
         clear_view = builder.AddNamedSystem(

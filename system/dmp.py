@@ -290,6 +290,28 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     return k_s, slope, y0_hat
 
 
+def scale_about_start(weights, scale, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR):
+    """Weights of the path scaled about its start: Eq. 2 with g = y0_hat + scale (g_hat - y0_hat).
+
+    The start is kept (y0 = y0_hat) and K_s = diag(scale); the kernels sum to one, so the
+    generalised path is again a reparameterised one, W' = K_s W + (I - K_s) y0_hat 1^T.
+
+    Args:
+        weights: W, shape (n_dofs, n_kernels).
+        scale: per-DoF factor on the path's extent, shape (n_dofs,) or a scalar; finite, > 0.
+        kernel_width_factor: a_h.
+
+    Returns:
+        W', shape (n_dofs, n_kernels): W' phi(s) = y0_hat + K_s (W phi(s) - y0_hat).
+    """
+    w = check_weights(weights)
+    k_s = np.broadcast_to(np.asarray(scale, dtype=float), (w.shape[0],))
+    if not np.all(np.isfinite(k_s)) or np.any(k_s <= 0):
+        raise ValueError(f"scale must be finite and > 0 per DoF; got {scale!r}")
+    y0_hat = w @ _ends(w.shape[1], kernel_width_factor)[:, 0]
+    return k_s[:, None] * w + ((1.0 - k_s) * y0_hat)[:, None]
+
+
 def check_point(name: str, value, n_dofs: int) -> np.ndarray:
     """Validates a finite point of shape (n_dofs,) called name; returns it as float array."""
     v = np.asarray(value, dtype=float).reshape(-1)

@@ -91,6 +91,32 @@ def test_generalisation_hits_new_start_and_goal_exactly():
     )
 
 
+def test_scaling_about_the_start_is_eq2_with_the_goal_moved_and_keeps_the_start():
+    w = dmp.fit_weights(smooth_demo(8), 10)
+    scale = np.array([1.3, 0.8])
+    scaled = dmp.scale_about_start(w, scale)
+    ends = dmp.decode(w, [0.0, 1.0])
+    goal = ends[:, 0] + scale * (ends[:, 1] - ends[:, 0])
+    np.testing.assert_allclose(
+        dmp.decode(scaled, T), dmp.generalize(w, T, ends[:, 0], goal), atol=1e-12, rtol=0
+    )
+    np.testing.assert_allclose(dmp.decode(scaled, [0.0])[:, 0], ends[:, 0], atol=1e-12, rtol=0)
+    np.testing.assert_allclose(dmp.scale_about_start(w, 1.0), w, atol=1e-15, rtol=0)
+    # A DoF whose path returns to its start is scaled too (no division by g_hat - y0_hat).
+    loop = dmp.fit_weights(loop_demo(), 12)
+    y = dmp.decode(loop, T)
+    np.testing.assert_allclose(
+        dmp.decode(dmp.scale_about_start(loop, 2.0), T) - y[:, [0]],
+        2.0 * (y - y[:, [0]]),
+        atol=1e-12,
+    )
+    for bad in (0.0, -1.0, np.nan, [1.0, np.inf]):
+        with pytest.raises(ValueError, match="scale must be finite and > 0"):
+            dmp.scale_about_start(w, bad)
+    with pytest.raises(ValueError):
+        dmp.scale_about_start(w, [1.0, 1.0, 1.0])
+
+
 def test_generalisation_to_the_own_ends_is_the_reparameterised_path():
     w = dmp.fit_weights(smooth_demo(7), 15)
     ends = dmp.decode(w, [0.0, 1.0])

@@ -107,6 +107,27 @@ def test_one_diagram_runs_many_episodes_with_new_weights():
         policy.SetWeights(policy.GetMyMutableContextFromRoot(unveil.CreateContext()), shifted.T)
 
 
+def test_path_scale_executes_the_policy_path_scaled_about_its_start():
+    weights = WeightsFromPixelPath(_FreeSpacePath())
+    options = UnveilOptions(path_scale=(1.25, 0.5))
+    unveil = MakeUnveilDiagram(_Scenario(), FixedWeightsPolicy(weights), options=options)
+    context = unveil.CreateContext()
+    diagram = unveil.diagram
+    np.testing.assert_allclose(
+        diagram.GetOutputPort("policy.weights").Eval(context), weights.ravel()
+    )
+    executed = diagram.GetOutputPort("path.weights").Eval(context).reshape(2, -1)
+    ends = (executed @ kernel_matrix([0.0, 1.0], 10)).T * [640.0, 480.0]
+    np.testing.assert_allclose(ends[0], _FreeSpacePath()[0], atol=2.0)
+    chord = _FreeSpacePath()[-1] - _FreeSpacePath()[0]
+    np.testing.assert_allclose(ends[1] - ends[0], chord * [1.25, 0.5], atol=3.0)
+    # The path's end point that the tool's orientation and projection use is the executed one.
+    pixel = diagram.GetSubsystemByName("end.to_pixels").get_output_port()
+    np.testing.assert_allclose(
+        pixel.Eval(pixel.get_system().GetMyContextFromRoot(context)), ends[1], atol=1e-9
+    )
+
+
 class _BadPolicy(LeafSystem):
     def __init__(self, weights_size: int, with_image: bool = True):
         super().__init__()
@@ -145,6 +166,9 @@ def test_bad_policies_are_refused_with_clear_errors():
         )
     with pytest.raises(ValueError, match="tau"):
         UnveilOptions(tau=0.0).Validate()
+    for scale in ((1.0, 0.0), (np.nan, 1.0), (1.0, 1.0, 1.0)):
+        with pytest.raises(ValueError, match="path_scale"):
+            UnveilOptions(path_scale=scale).Validate()
     unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.full((2, 10), 0.5)))
     with pytest.raises(ValueError, match="meshcat"):
         RunUnveil(unveil, record_html="x.html")
