@@ -413,6 +413,16 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
     return digest.hexdigest()
 
 
+def _first_try(sample: DemoSample, where: str) -> bool:
+    tries = sample.meta.get("tries")
+    if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
+        raise ValueError(
+            f"sample {sample.name} in {where}: first_try_only needs meta.tries (the "
+            f"demonstrator's attempts, an integer >= 1); got {tries!r}"
+        )
+    return tries == 1
+
+
 class DemoDataset(torch.utils.data.Dataset):
     """A split as a torch Dataset of network inputs and normalised paths, augmented online.
 
@@ -433,6 +443,8 @@ class DemoDataset(torch.utils.data.Dataset):
         copies: items per sample per epoch, >= 1.
         seed: base seed.
         grayscale: return one channel (luma) instead of RGB.
+        first_try_only: keep only the samples whose demonstrator unveiled the stem at its first
+            sweep (``meta["tries"] == 1``); a sample without ``tries`` is an error.
 
     Items are dicts: ``"image"`` uint8 tensor (C, S, S), C = 3 (RGB) or 1 (the augmentation,
     centre crop and resize applied as one warp); ``"path"`` float32 tensor (2, N): x / 640 and
@@ -450,6 +462,7 @@ class DemoDataset(torch.utils.data.Dataset):
         copies: int = 1,
         seed: int = 0,
         grayscale: bool = False,
+        first_try_only: bool = False,
     ):
         super().__init__()
         if int(n_points) != n_points or n_points < 2:
@@ -470,9 +483,12 @@ class DemoDataset(torch.utils.data.Dataset):
         self.grayscale = bool(grayscale)
         self.epoch = 0
         self.samples = [load_sample(d) for r in self.roots for d in list_samples(r, split)]
+        where = ", ".join(str(r / split) for r in self.roots)
+        if first_try_only:
+            self.samples = [s for s in self.samples if _first_try(s, where)]
         if not self.samples:
-            where = ", ".join(str(r / split) for r in self.roots)
-            raise ValueError(f"split {split!r}: no samples in {where}")
+            kept = " at their first try" if first_try_only else ""
+            raise ValueError(f"split {split!r}: no samples{kept} in {where}")
         h, w = IMAGE_SIZE_HW
         self._scale_xy = np.array([w, h], dtype=float)
         self._crop = center_crop_resize_matrix(h, w, self.input_size)

@@ -116,6 +116,10 @@ class TrainConfig:
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
         storage_dtype: "float32" or "float16" for the best model's tensors.
+        first_try_only: train and select on the demos whose demonstrator unveiled the stem at
+            its first sweep only (`DemoDataset`): in the simulated sets the others (13 %) sweep
+            to the other side in scenes that look alike, and a regression network averages the
+            two sides into short paths (see learned/checkpoints/README.md).
         init_from: a checkpoint folder whose weights start the run instead of a random
             initialisation (fine-tuning); its architecture config must equal this run's except
             for input_size (the networks' weights do not depend on it). None (the default, the
@@ -145,6 +149,7 @@ class TrainConfig:
     smooth_l1_beta: float = 1.0
     flip_p: float = 0.5
     storage_dtype: str = "float32"
+    first_try_only: bool = False
     init_from: str | None = None
     progress: bool = True
     resume: bool = True
@@ -350,7 +355,12 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     out.mkdir(parents=True, exist_ok=True)
     grayscale = cfg.model == "vimednet"
     augmentation = _augmentation(cfg)
-    common = dict(n_points=cfg.n_points, input_size=cfg.input_size, grayscale=grayscale)
+    common = dict(
+        n_points=cfg.n_points,
+        input_size=cfg.input_size,
+        grayscale=grayscale,
+        first_try_only=cfg.first_try_only,
+    )
     train_set = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
     )
@@ -547,6 +557,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="probability of the horizontal-flip augmentation (paper 0.5)",
     )
     parser.add_argument(
+        "--first-try-only",
+        action="store_true",
+        help="only the demos unveiled by the demonstrator's first sweep (meta.tries == 1)",
+    )
+    parser.add_argument(
         "--init-from",
         default=None,
         help="start from this checkpoint's weights (same architecture config) instead of scratch",
@@ -593,6 +608,7 @@ def main(args: argparse.Namespace) -> int:
         channels_last=not args.no_channels_last,
         storage_dtype=args.storage_dtype,
         flip_p=args.flip_p,
+        first_try_only=args.first_try_only,
         init_from=args.init_from,
         progress=not args.no_progress,
         resume=not args.no_resume,

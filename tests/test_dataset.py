@@ -222,6 +222,31 @@ def test_demo_dataset_items(tiny_root):
         DemoDataset(tiny_root, "train", copies=0)
 
 
+def test_first_try_only_keeps_the_demos_of_a_first_sweep(tmp_path):
+    for i, tries in enumerate((1, 2, 1, 5)):
+        write_sample(
+            tmp_path / "train" / f"sim_{i:04d}",
+            synthetic_image(i),
+            synthetic_path(),
+            meta={"scene_seed": i, "tries": tries},
+        )
+    ds = DemoDataset(tmp_path, "train", input_size=32, first_try_only=True)
+    assert [s.name for s in ds.samples] == ["train/sim_0000", "train/sim_0002"]
+    assert DemoDataset(tmp_path, "train", input_size=32).n_samples == 4
+    write_sample(tmp_path / "dev" / "sim_0000", synthetic_image(9), synthetic_path(), meta={})
+    with pytest.raises(ValueError, match="dev/sim_0000.*first_try_only needs meta.tries"):
+        DemoDataset(tmp_path, "dev", first_try_only=True)
+    for i in range(2):
+        write_sample(
+            tmp_path / "other" / f"sim_{i:04d}",
+            synthetic_image(i),
+            synthetic_path(),
+            meta={"tries": 3},
+        )
+    with pytest.raises(ValueError, match="no samples at their first try"):
+        DemoDataset(tmp_path, "other", first_try_only=True)
+
+
 def test_demo_dataset_real_set_centre_crop():
     ds = DemoDataset(real_root(), "dev", input_size=224)
     assert len(ds) == 25
