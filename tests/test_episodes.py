@@ -22,6 +22,7 @@ from rgb2dmp.diagrams.episodes import (
     MAX_TILT_DEG,
     SIM_DEMO_SEEDS,
     TEST_SEEDS,
+    VALIDATION_SEEDS,
     BuildAtViewpoint,
     ContactSheet,
     EpisodeSpec,
@@ -54,7 +55,13 @@ BUSY_MIN_SUCCESSES = 4
 
 
 def test_seed_ranges_are_disjoint():
-    ranges = [*SIM_DEMO_SEEDS, EVAL_RANDOM_VIEW_SEEDS, EVAL_BUSY_SEEDS, TEST_SEEDS]
+    ranges = [
+        *SIM_DEMO_SEEDS,
+        EVAL_RANDOM_VIEW_SEEDS,
+        EVAL_BUSY_SEEDS,
+        TEST_SEEDS,
+        VALIDATION_SEEDS,
+    ]
     for i, a in enumerate(ranges):
         for b in ranges[i + 1 :]:
             assert not set(a) & set(b), (a, b)
