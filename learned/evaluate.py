@@ -78,6 +78,7 @@ def evaluate_checkpoint(
     batch_size: int = 32,
     workers: int = 0,
     device: str = "cpu",
+    first_try_only: bool = False,
     log=print,
 ) -> dict[str, Any]:
     """RMSE per split; see the module docstring.
@@ -92,6 +93,8 @@ def evaluate_checkpoint(
         batch_size: images per forward pass.
         workers: DataLoader workers.
         device: "cpu", "cuda" or "auto".
+        first_try_only: only the demos unveiled by the demonstrator's first sweep
+            (`DemoDataset`), the ones a model trained with ``--first-try-only`` imitates.
         log: where progress messages go.
 
     Returns:
@@ -111,7 +114,10 @@ def evaluate_checkpoint(
         )
     decoder = DmpDecoder(config["n_kernels"], EVAL_POINTS, config["kernel_width_factor"]).to(dev)
     common = dict(
-        n_points=EVAL_POINTS, input_size=config["input_size"], grayscale=config["grayscale"]
+        n_points=EVAL_POINTS,
+        input_size=config["input_size"],
+        grayscale=config["grayscale"],
+        first_try_only=first_try_only,
     )
     result: dict[str, Any] = {
         "checkpoint": str(checkpoint),
@@ -119,6 +125,7 @@ def evaluate_checkpoint(
         "protocol": f"{augment_copies} augmented copies" if augment_copies else "raw",
         "augment_copies": int(augment_copies),
         "seed": int(seed),
+        "first_try_only": bool(first_try_only),
         "skipped": [],
         "splits": {},
     }
@@ -188,6 +195,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--augment-copies", type=int, default=0, help="augmented copies per sample (paper: 100)"
     )
     parser.add_argument("--seed", type=int, default=0, help="seed of the augmented copies")
+    parser.add_argument(
+        "--first-try-only",
+        action="store_true",
+        help="only the demos unveiled by the demonstrator's first sweep (meta.tries == 1)",
+    )
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -208,6 +220,7 @@ def main(args: argparse.Namespace) -> int:
         batch_size=args.batch_size,
         workers=args.workers,
         device=args.device,
+        first_try_only=args.first_try_only,
     )
     print(format_table(result))
     if args.json:

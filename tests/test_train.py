@@ -199,6 +199,9 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
     ]
     again = evaluate_checkpoint(out, data, ["dev"], augment_copies=3, seed=1, log=lambda _: None)
     assert again["splits"]["dev"] == dev
+    # These demos carry no demonstrator record: the first-try subset cannot be told.
+    with pytest.raises(ValueError, match="dev/single_0000.*meta.tries"):
+        evaluate_checkpoint(out, data, ["dev"], first_try_only=True, log=lambda _: None)
 
 
 # --- checkpoints that must not load -------------------------------------------------------
