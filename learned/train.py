@@ -117,7 +117,7 @@ class TrainConfig:
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
         storage_dtype: "float32" or "float16" for the best model's tensors.
         first_try_only: train and select on the demos whose demonstrator unveiled the stem at
-            its first sweep only (`DemoDataset`): in the simulated sets the others (13 %) sweep
+            its first sweep only (`DemoDataset`): in the simulated sets the others (14 %) sweep
             to the other side in scenes that look alike, and a regression network averages the
             two sides into short paths (see learned/checkpoints/README.md).
         init_from: a checkpoint folder whose weights start the run instead of a random

@@ -38,20 +38,20 @@ SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
 
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
-REGRESSION_MIN_SUCCESSES = 5
-"""Measured with the shipped checkpoint (session 3; 2 workers, 1 torch thread each): 5/6;
-fractions 7010-7012: 1.00, 7013: 0.66, 7014: 1.00, 7015: 0.83."""
+REGRESSION_MIN_SUCCESSES = 6
+"""Measured with the shipped checkpoint (session 5; 1 torch thread per worker): 6/6; fractions
+7010: 0.97, 7011-7014: 1.00, 7015: 0.87 (session 3's checkpoint: 5/6)."""
 
 RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
 RANDOM_VIEW_MIN_SUCCESSES = 7
-"""Measured with the shipped checkpoint: 7/8; fractions 1.00 but 7026: 0.00."""
+"""Measured with the shipped checkpoint: 7/8; fractions 7022: 0.00, 7026: 0.89, 7027: 0.99, the
+others 1.00 (session 3's: 7/8)."""
 
 BUSY_SEEDS = range(7030, 7036)
 """Busy background (the success table's textures), default viewpoint, new scenes."""
-BUSY_MIN_SUCCESSES = 4
-"""Measured with the shipped checkpoint: 4/6; fractions 7030, 7032, 7033, 7035: 1.00, 7031: 0.43,
-7034: 0.00."""
+BUSY_MIN_SUCCESSES = 6
+"""Measured with the shipped checkpoint: 6/6, all fractions 1.00 (session 3's: 4/6)."""
 
 
 def test_seed_ranges_are_disjoint():
