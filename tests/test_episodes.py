@@ -207,6 +207,9 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
         "--workers",
         "2",
         "--clear-view",
+        "--path-scale",
+        "1",
+        "1.05",
         "--out",
         str(out),
         "--json",
@@ -224,15 +227,17 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
             == (record["visible_stem_fraction"])
         )
         assert record["viewpoint"]["distance"] == 0.68
-        # The flag reaches the spawned workers; both paths' coverages are reported.
+        # The flags reach the spawned workers; both paths' coverages are reported.
         assert record["clear_view"] and len(record["clear_view_coverage"]) == 2
+        assert record["path_scale"] == summary["path_scale"] == [1.0, 1.05]
         assert record["mirrored"] == (
             record["clear_view_coverage"][0] > 0.2
             and record["clear_view_coverage"][1] < record["clear_view_coverage"][0]
         )
         for part in ("build", "perception", "simulation", "rendering", "total"):
             assert record["timing"][part] >= 0.0
-    # The demonstrator unveils these scenes (measured: 2/2, fractions 1.0).
+    # The demonstrator unveils these scenes (measured: 2/2, fractions 1.0; also with the path
+    # 5 % taller).
     assert summary["success_rate"] == 1.0
     assert json.loads((out / "episodes.json").read_text()) == summary
     sheet = cv2.imread(str(out / "contact_sheet.png"))
