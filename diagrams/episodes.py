@@ -109,8 +109,9 @@ TEST_SEEDS = range(7000, 7100)
 """Scene seeds reserved for the regression tests and the example (examples/unveil.py)."""
 
 VALIDATION_SEEDS = range(8000, 8100)
-"""Scene seeds for choosing between models and settings (session 5: 8000-8039, random
-viewpoints), so that the success table's scenes measure the choice instead of making it."""
+"""Scene seeds for choosing between models and settings (session 5: 8000-8039 with random
+viewpoints, 8040-8059 on the busy background), so that the success table's scenes measure the
+choice instead of making it."""
 
 MAX_TILT_DEG = 10.0
 """Largest yaw and pitch tilt of a random viewpoint (degrees).

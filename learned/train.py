@@ -564,7 +564,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--init-from",
         default=None,
-        help="start from this checkpoint's weights (same architecture config) instead of scratch",
+        help="start from this checkpoint's weights (same architecture, any input size)",
     )
     parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
