@@ -1,0 +1,46 @@
+"""Every shipped checkpoint loads, fits the size budget and names the command that made it."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from rgb2dmp.learned.checkpoint import CONFIG_FILE, MODEL_FILE, load_checkpoint
+
+CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
+SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir() if p.is_dir())
+MAX_BYTES = 50 * 1024 * 1024
+"""The size budget of one shipped checkpoint's weights."""
+
+
+def test_the_shipped_set_is_the_documented_one():
+    assert SHIPPED == [
+        "unveil_real_resnet18",
+        "unveil_real_resnet18_simpretrained",
+        "unveil_real_vimednet",
+        "unveil_sim_resnet18",
+        "unveil_sim_vimednet",
+    ]
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_loads_fits_and_names_its_command(name):
+    folder = CHECKPOINTS / name
+    assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES
+    model, config = load_checkpoint(folder)
+    assert config["command"].startswith("rgb2dmp train --model ")
+    assert f"--model {config['architecture']} " in config["command"]
+    assert f"--input-size {config['input_size']} " in config["command"]
+    for extra in ("losses.csv", "losses.png"):
+        assert (folder / extra).stat().st_size > 0, extra
+    assert (folder / CONFIG_FILE).is_file()
+    assert not model.training  # ready for inference
+
+
+@pytest.mark.parametrize("name", ["unveil_sim_resnet18", "unveil_sim_vimednet"])
+def test_the_sim_checkpoints_learned_from_first_try_demos(name):
+    _, config = load_checkpoint(CHECKPOINTS / name)
+    assert config["train_config"]["first_try_only"] is True
+    assert "--first-try-only" in config["command"]
+    assert "data/unveil_sim_foliage" in config["train_config"]["data"]
