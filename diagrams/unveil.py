@@ -231,7 +231,8 @@ class UnveilResult:
         image_before: the RGB image the policy saw, uint8, shape (H, W, 3).
         image_after: the RGB image at the end, uint8, shape (H, W, 3).
         weights: the executed weights W, shape (2, K), normalised image coordinates (the
-            policy's, or their mirror when ClearViewSide chose it).
+            policy's, scaled by options.path_scale, or their mirror when ClearViewSide chose
+            it).
         policy_weights: the policy's weights, shape (2, K).
         mirrored: whether ClearViewSide executed the mirror (False without it).
         coverage: ClearViewSide's (path, mirror) stem-window coverages, or None without it.
