@@ -131,11 +131,6 @@ class PathScaling(LeafSystem):
             prerequisites_of_calc={self._weights.ticket()},
         )
 
-    @property
-    def scale(self) -> np.ndarray:
-        """The per-DoF factors, shape (n_dofs,)."""
-        return self._scale.copy()
-
     def _calc(self, context, output):
         w = self._weights.Eval(context).reshape(self._shape)
         output.SetFromVector(scale_about_start(w, self._scale, self._a_h).ravel())
