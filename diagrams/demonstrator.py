@@ -47,6 +47,7 @@ from rgb2dmp.diagrams.unveil import (
     UnveilResult,
 )
 from rgb2dmp.system.projection import project_world_to_pixel
+from rgb2dmp.system.viewpoint import plane_axes
 
 __all__ = [
     "CAMERA_SIDE_MARGIN",
@@ -63,7 +64,6 @@ __all__ = [
     "SweepParams",
     "CollectDemonstration",
     "NominalSweep",
-    "PlaneAxes",
     "PreferredSide",
     "ProposeSweep",
     "SampleSweep",
@@ -112,24 +112,6 @@ class SweepParams:
                 raise ValueError(f"{name} must be within +-0.05 m; got {value!r}")
 
 
-def PlaneAxes(X_WC, plane_normal_W) -> tuple[np.ndarray, np.ndarray]:
-    """Unit axes (a, b) of the plane aligned with the image: a ~ image right, b ~ image down.
-
-    Args:
-        X_WC: the camera pose (RigidTransform).
-        plane_normal_W: the plane's normal in world, shape (3,).
-    """
-    n = np.asarray(plane_normal_W, dtype=float)
-    n = n / np.linalg.norm(n)
-    R = X_WC.rotation().matrix()
-    a = R[:, 0] - n * (R[:, 0] @ n)
-    a /= np.linalg.norm(a)
-    b = np.cross(n, a)
-    if b @ R[:, 1] < 0:
-        b = -b
-    return a, b
-
-
 def _OnPlane(p_W, plane_point_W, n_W) -> np.ndarray:
     p = np.asarray(p_W, dtype=float)
     return p - n_W * ((p - plane_point_W) @ n_W)
@@ -162,7 +144,7 @@ stem; and the arm ends between the camera and the stem). The first sweep by this
 def CameraSideAngle(scene, X_WC) -> float:
     """The camera's lateral angle about the target stem's bottom (rad): > 0 when the camera
     stands to image right of it (along the plane's image-right axis a), 0 straight in front."""
-    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     n = np.asarray(scene.task_plane_normal_W, dtype=float)
     n = n / np.linalg.norm(n)
     d = X_WC.translation() - np.asarray(scene.target.bottom_W, dtype=float)
@@ -172,7 +154,7 @@ def CameraSideAngle(scene, X_WC) -> float:
 def ToolArmSide(scene, X_WC, tool_base_W) -> int:
     """The image side the tool arm's base (world) stands on, seen from the target stem's bottom
     (+1: image right, -1: left)."""
-    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     offset = float((np.asarray(tool_base_W, dtype=float) - scene.target.bottom_W) @ a)
     return 1 if offset >= 0 else -1
 
@@ -197,7 +179,7 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
         if rule == "camera" and side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN:
             return -side
         return side
-    a, _ = PlaneAxes(X_WC, scene.task_plane_normal_W)
+    a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     target = scene.target
     occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
     lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
@@ -261,7 +243,7 @@ def ProposeSweep(
     n = np.asarray(scene.task_plane_normal_W, dtype=float)
     n = n / np.linalg.norm(n)
     p_plane = np.asarray(plane_point_W, dtype=float)
-    a, b = PlaneAxes(X_WC, n)
+    a, b = plane_axes(X_WC, n)
     hinge = _OnPlane(_OccluderHinge(scene), p_plane, n)
     start = _OnPlane(scene.target.bottom_W, p_plane, n)
     start = start + params.start_drop * b + params.side * params.start_shift * a

@@ -31,6 +31,7 @@ __all__ = [
     "MODEL_FILE",
     "ARCHITECTURES",
     "build_model",
+    "config_view_features",
     "flatten_optimizer",
     "load_checkpoint",
     "load_config",
@@ -81,6 +82,7 @@ def model_config(
     n_points: int = 50,
     image_size_hw: tuple[int, int] = (480, 640),
     model_kwargs: dict[str, Any] | None = None,
+    n_view_features: int = 0,
 ) -> dict[str, Any]:
     """The architecture part of a config (provenance fields are added by `save_checkpoint`).
 
@@ -94,12 +96,16 @@ def model_config(
         n_points: N, path samples compared by the loss.
         image_size_hw: (height, width) in px of the source images that normalise the paths.
         model_kwargs: extra constructor arguments (e.g. VIMEDNet `channels`).
+        n_view_features: 3 for a network conditioned on the camera's viewpoint
+            (`rgb2dmp.learned.view_head`; recorded in model_kwargs), 0 for the image only.
     """
     if architecture not in ARCHITECTURES:
         raise ValueError(
             f"architecture must be one of {sorted(ARCHITECTURES)}; got {architecture!r}"
         )
     kwargs = dict(model_kwargs or {})
+    if n_view_features:
+        kwargs["n_view_features"] = int(n_view_features)
     grayscale = architecture == "vimednet"
     if grayscale:
         if in_channels not in (None, 1):
@@ -132,6 +138,11 @@ def model_config(
         "n_points": int(n_points),
         "image_size_hw": [int(image_size_hw[0]), int(image_size_hw[1])],
     }
+
+
+def config_view_features(config: dict[str, Any]) -> int:
+    """How many view features a checkpoint's network takes (0: the image only)."""
+    return int(config.get("model_kwargs", {}).get("n_view_features", 0))
 
 
 def build_model(config: dict[str, Any]) -> nn.Module:

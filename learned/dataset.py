@@ -54,8 +54,10 @@ import cv2
 import numpy as np
 import torch
 
+from rgb2dmp.learned.augment import mirrors
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
+from rgb2dmp.system.viewpoint import flip_view_features, view_features
 
 if TYPE_CHECKING:
     from rgb2dmp.learned.augment import Augmentation
@@ -69,6 +71,7 @@ __all__ = [
     "list_samples",
     "load_sample",
     "resample_path",
+    "sample_view_features",
     "write_sample",
 ]
 
@@ -423,6 +426,24 @@ def _first_try(sample: DemoSample, where: str) -> bool:
     return tries == 1
 
 
+def sample_view_features(sample: DemoSample) -> np.ndarray:
+    """The view features of a sample's camera (`rgb2dmp.system.viewpoint.view_features`) from
+    ``meta.camera.X_WC`` and ``meta.task_plane`` {``p_WP``, ``n_W``}, shape (3,).
+
+    Raises:
+        ValueError: naming the sample, when either is missing or malformed.
+    """
+    try:
+        X_WC = np.asarray(sample.meta["camera"]["X_WC"], dtype=float)
+        plane = sample.meta["task_plane"]
+        return view_features(X_WC, plane["p_WP"], plane["n_W"])
+    except (KeyError, TypeError, ValueError) as e:
+        raise ValueError(
+            f"sample {sample.name}: view features need meta.camera.X_WC (4 x 4) and "
+            f"meta.task_plane {{p_WP, n_W}}: {type(e).__name__}: {e}"
+        ) from None
+
+
 class DemoDataset(torch.utils.data.Dataset):
     """A split as a torch Dataset of network inputs and normalised paths, augmented online.
 
@@ -445,10 +466,14 @@ class DemoDataset(torch.utils.data.Dataset):
         grayscale: return one channel (luma) instead of RGB.
         first_try_only: keep only the samples whose demonstrator unveiled the stem at its first
             sweep (``meta["tries"] == 1``); a sample without ``tries`` is an error.
+        view_features: also return each sample's view features (`sample_view_features`; a
+            sample without its camera pose is an error), lateral angle negated when the
+            augmentation flipped the image.
 
     Items are dicts: ``"image"`` uint8 tensor (C, S, S), C = 3 (RGB) or 1 (the augmentation,
     centre crop and resize applied as one warp); ``"path"`` float32 tensor (2, N): x / 640 and
-    y / 480 in the original (uncropped) image frame after augmentation; ``"index"``: int.
+    y / 480 in the original (uncropped) image frame after augmentation; ``"index"``: int;
+    with ``view_features``, ``"view"`` float32 tensor (3,).
     """
 
     def __init__(
@@ -463,6 +488,7 @@ class DemoDataset(torch.utils.data.Dataset):
         seed: int = 0,
         grayscale: bool = False,
         first_try_only: bool = False,
+        view_features: bool = False,
     ):
         super().__init__()
         if int(n_points) != n_points or n_points < 2:
@@ -489,6 +515,9 @@ class DemoDataset(torch.utils.data.Dataset):
         if not self.samples:
             kept = " at their first try" if first_try_only else ""
             raise ValueError(f"split {split!r}: no samples{kept} in {where}")
+        self.views = None
+        if view_features:
+            self.views = np.stack([sample_view_features(s) for s in self.samples])
         h, w = IMAGE_SIZE_HW
         self._scale_xy = np.array([w, h], dtype=float)
         self._crop = center_crop_resize_matrix(h, w, self.input_size)
@@ -509,23 +538,31 @@ class DemoDataset(torch.utils.data.Dataset):
         if not 0 <= index < len(self):
             raise IndexError(f"index {index} out of range for a dataset of {len(self)}")
         sample = self.samples[index % self.n_samples]
+        flipped = False
         if self.augmentation is None:
             image = warp(sample.image, self._crop, self.input_size)
             path_px = sample.path_px
         else:
             rng = np.random.default_rng([self.seed, self.epoch, index])
-            image, path_px = self.augmentation(
+            image, path_px, matrix = self.augmentation(
                 sample.image,
                 sample.path_px,
                 rng,
                 multi_target=sample.multi_target,
                 output_size=self.input_size,
+                return_matrix=True,
             )
+            flipped = mirrors(matrix, sample.path_px[0])
         if self.grayscale:
             image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
         path = resample_path(path_px, self.n_points) / self._scale_xy
-        return {
+        item = {
             "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
             "path": torch.from_numpy(np.ascontiguousarray(path.T, dtype=np.float32)),
             "index": index,
         }
+        if self.views is not None:
+            view = self.views[index % self.n_samples]
+            view = flip_view_features(view) if flipped else view
+            item["view"] = torch.from_numpy(view.astype(np.float32))
+        return item

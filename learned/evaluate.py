@@ -23,10 +23,10 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.checkpoint import load_checkpoint
+from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.train import path_rmse_px, resolve_device
+from rgb2dmp.learned.train import path_rmse_px, predict, resolve_device
 
 __all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
 
@@ -42,7 +42,7 @@ def _split_rmse(model, dataset: DemoDataset, decoder, device, batch_size: int, w
     )
     rmses, preds = [], []
     for batch in loader:
-        pred = decoder(model(batch["image"].to(device))).cpu()
+        pred = decoder(predict(model, batch, device)).cpu()
         rmses.append(path_rmse_px(pred[:, :2], batch["path"][:, :2]))
         preds.append(pred)
     return torch.cat(rmses).numpy(), torch.cat(preds).numpy()
@@ -118,6 +118,7 @@ def evaluate_checkpoint(
         input_size=config["input_size"],
         grayscale=config["grayscale"],
         first_try_only=first_try_only,
+        view_features=config_view_features(config) > 0,
     )
     result: dict[str, Any] = {
         "checkpoint": str(checkpoint),

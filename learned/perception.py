@@ -5,6 +5,10 @@ Ports:
     resized to the checkpoint's input size, as in training.
   * input ``mask`` (only for 4-channel checkpoints, RGB + mask): `ImageGrey8U` of the same size
     as the colour image; nonzero pixels are the mask.
+  * inputs ``X_WC`` (`RigidTransform`, the camera pose when the image was taken) and
+    ``task_plane`` (vector of 6: a point of the plane p_WP then its normal n_W, world, m), only
+    for checkpoints conditioned on the camera's viewpoint (`rgb2dmp.learned.view_head`): the
+    network gets `rgb2dmp.system.viewpoint.view_features` of them beside the image.
   * output ``weights``: W', size n_dofs * K, row-major (row 0 x, row 1 y, [row 2 yaw / 2 pi]),
     in normalised coordinates of the input image (x / width, y / height).
   * output ``path_xy``: the decoded path, size 2 * N, row-major: N x values then N y values,
@@ -28,16 +32,18 @@ import cv2
 import numpy as np
 import torch
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import load_checkpoint
+from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.preprocess import (
     apply_to_points,
     center_crop_resize,
     center_crop_resize_matrix,
 )
 from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
 __all__ = ["ResnetDmpPerception", "network_input"]
 
@@ -126,6 +132,14 @@ class ResnetDmpPerception(LeafSystem):
                 "mask", AbstractValue.Make(ImageGrey8U())
             )
             tickets.add(self.input_port_ticket(self._mask_port.get_index()))
+        self._pose_port = self._plane_port = None
+        if config_view_features(config):
+            self._pose_port = self.DeclareAbstractInputPort(
+                "X_WC", AbstractValue.Make(RigidTransform())
+            )
+            self._plane_port = self.DeclareVectorInputPort("task_plane", 6)
+            for port in (self._pose_port, self._plane_port):
+                tickets.add(self.input_port_ticket(port.get_index()))
         self._cache = self.DeclareCacheEntry(
             "network weights W' (input-image normalised)",
             ValueProducer(
@@ -166,13 +180,40 @@ class ResnetDmpPerception(LeafSystem):
             raise ValueError("this checkpoint takes no mask (in_channels != 4)")
         return self._mask_port
 
-    def Predict(self, rgb: np.ndarray, mask: np.ndarray | None = None) -> np.ndarray:
-        """Weights W' for one RGB image, in its normalised coordinates, shape (n_dofs, K)."""
+    def get_X_WC_input_port(self):
+        if self._pose_port is None:
+            raise ValueError("this checkpoint takes no camera pose (not view-conditioned)")
+        return self._pose_port
+
+    def get_task_plane_input_port(self):
+        if self._plane_port is None:
+            raise ValueError("this checkpoint takes no task plane (not view-conditioned)")
+        return self._plane_port
+
+    def Predict(
+        self, rgb: np.ndarray, mask: np.ndarray | None = None, view: np.ndarray | None = None
+    ) -> np.ndarray:
+        """Weights W' for one RGB image, in its normalised coordinates, shape (n_dofs, K).
+
+        Args:
+            rgb: uint8 (H, W, 3).
+            mask: uint8 (H, W), for 4-channel checkpoints.
+            view: the view features, shape (3,), for view-conditioned checkpoints.
+        """
         x = network_input(rgb, self._config, mask).to(self._device)
         if self._threads is not None:
             torch.set_num_threads(self._threads)
+        args = [x]
+        if self._pose_port is not None:
+            v = np.asarray(view, dtype=np.float32).reshape(-1) if view is not None else None
+            if v is None or v.shape != (len(VIEW_FEATURE_NAMES),):
+                raise ValueError(
+                    f"view must have shape ({len(VIEW_FEATURE_NAMES)},) "
+                    f"({', '.join(VIEW_FEATURE_NAMES)}); got {None if v is None else v.shape}"
+                )
+            args.append(torch.from_numpy(v).unsqueeze(0).to(self._device))
         with torch.no_grad():
-            w = self._model(x)[0].cpu().numpy().astype(float)
+            w = self._model(*args)[0].cpu().numpy().astype(float)
         self.num_network_evaluations += 1
         scale, offset = _axis_affine(self._config, rgb.shape[0], rgb.shape[1])
         w[:2] = w[:2] * scale[:, None] + offset[:, None]
@@ -188,9 +229,18 @@ class ResnetDmpPerception(LeafSystem):
         if self._mask_port is not None:
             m = self._mask_port.Eval(context)
             mask = np.asarray(m.data)[:, :, 0]
-        key = (rgb.shape, rgb.tobytes(), None if mask is None else mask.tobytes())
+        view = None
+        if self._pose_port is not None:
+            plane = self._plane_port.Eval(context)
+            view = view_features(self._pose_port.Eval(context), plane[:3], plane[3:])
+        key = (
+            rgb.shape,
+            rgb.tobytes(),
+            None if mask is None else mask.tobytes(),
+            None if view is None else view.tobytes(),
+        )
         if key != self._last_key:
-            self._last_weights = self.Predict(rgb, mask)
+            self._last_weights = self.Predict(rgb, mask, view)
             self._last_key = key
         value.set_value(self._last_weights.copy())
 

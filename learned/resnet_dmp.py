@@ -17,6 +17,8 @@ import torch
 import torchvision
 from torch import nn
 
+from rgb2dmp.learned.view_head import check_view_argument, make_view_head
+
 __all__ = [
     "IMAGENET_MEAN",
     "IMAGENET_STD",
@@ -80,6 +82,8 @@ class ResnetDmp(nn.Module):
         in_channels: 3 (RGB) or 4 (RGB + mask).
         mean: per-channel mean on [0, 1] images; defaults to `default_normalization`.
         std: per-channel std on [0, 1] images; defaults to `default_normalization`.
+        n_view_features: 3 to condition the weights on the camera's viewpoint (a `ViewHead`
+            on the pooled features; `forward` then needs ``view``), 0 for the image only.
     """
 
     def __init__(
@@ -89,6 +93,7 @@ class ResnetDmp(nn.Module):
         in_channels: int = 3,
         mean: Sequence[float] | None = None,
         std: Sequence[float] | None = None,
+        n_view_features: int = 0,
     ):
         super().__init__()
         if n_dofs not in (2, 3):
@@ -115,7 +120,10 @@ class ResnetDmp(nn.Module):
                 in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False
             )
             nn.init.kaiming_normal_(self.backbone.conv1.weight, mode="fan_out", nonlinearity="relu")
-
+        self.n_view_features = int(n_view_features)
+        self.view_head = make_view_head(
+            n_view_features, self.backbone.fc.in_features, n_dofs * n_kernels
+        )
         self.channels_last = False
 
     def use_channels_last(self, enabled: bool = True) -> ResnetDmp:
@@ -133,12 +141,21 @@ class ResnetDmp(nn.Module):
         """Sets the head's bias to a weight matrix (e.g. the mean demo), shape (n_dofs, K)."""
         set_head_bias(self.head, weights, self.n_dofs, self.n_kernels)
 
-    def forward(self, image: torch.Tensor) -> torch.Tensor:
-        """Image (B, C, H, W), uint8 or float in [0, 1] -> weights W', shape (B, n_dofs, K)."""
+    def forward(self, image: torch.Tensor, view: torch.Tensor | None = None) -> torch.Tensor:
+        """Image (B, C, H, W), uint8 or float in [0, 1] (and, for a conditioned network, the
+        view features (B, 3), `rgb2dmp.system.viewpoint`) -> weights W', (B, n_dofs, K)."""
+        check_view_argument(self.view_head is not None, view)
         x = normalize_image(image, self.mean, self.std)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.backbone(x).view(-1, self.n_dofs, self.n_kernels)
+        b = self.backbone
+        x = b.maxpool(b.relu(b.bn1(b.conv1(x))))
+        x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
+        features = torch.flatten(b.avgpool(x), 1)
+        out = b.fc(features)
+        if self.view_head is not None:
+            out = out + self.view_head(features, view)
+        return out.view(-1, self.n_dofs, self.n_kernels)
 
 
 def set_head_bias(head: nn.Linear, weights: torch.Tensor, n_dofs: int, n_kernels: int) -> None:
@@ -159,6 +176,6 @@ def resnet18_dmp(
         n_dofs: 2 (xy) or 3 (xy + yaw).
         n_kernels: K.
         in_channels: 3 (RGB) or 4 (RGB + mask).
-        **kwargs: `mean`, `std` (see `ResnetDmp`).
+        **kwargs: `mean`, `std`, `n_view_features` (see `ResnetDmp`).
     """
     return ResnetDmp(n_dofs=n_dofs, n_kernels=n_kernels, in_channels=in_channels, **kwargs)

@@ -34,11 +34,13 @@ from typing import Any
 import numpy as np
 import torch
 from safetensors.torch import load_file, save_file
+from torch import nn
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.learned.checkpoint import (
     ARCHITECTURES,
     build_model,
+    config_view_features,
     flatten_optimizer,
     load_checkpoint,
     load_config,
@@ -49,6 +51,7 @@ from rgb2dmp.learned.checkpoint import (
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash, dataset_roots
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.system.dmp import fit_weights
+from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = [
     "TrainConfig",
@@ -56,6 +59,7 @@ __all__ = [
     "dmp_loss",
     "main",
     "path_rmse_px",
+    "predict",
     "train",
 ]
 
@@ -122,8 +126,17 @@ class TrainConfig:
             two sides into short paths (see learned/checkpoints/README.md).
         init_from: a checkpoint folder whose weights start the run instead of a random
             initialisation (fine-tuning); its architecture config must equal this run's except
-            for input_size (the networks' weights do not depend on it). None (the default, the
-            paper's): from scratch.
+            for input_size (the networks' weights do not depend on it) and, for a run with
+            view_features, an image-only checkpoint is accepted (its view head starts at zero).
+            None (the default, the paper's): from scratch.
+        view_features: condition the network on the camera's viewpoint (`ViewHead`; the
+            demos' ``meta.camera.X_WC`` and ``meta.task_plane``), for demos whose path depends
+            on where the camera looks from (the demonstrator's rule "camera").
+        geometric_augmentation: the paper's rotation, scale, translation and perspective
+            (the flip is `flip_p`); off, only the photometric transforms. A view-conditioned
+            network needs it off: a translated image moves the stem in the image but not
+            relative to the camera, so the stem's pixel and the view features would disagree
+            about where the camera looks at the stem from.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -151,6 +164,8 @@ class TrainConfig:
     storage_dtype: str = "float32"
     first_try_only: bool = False
     init_from: str | None = None
+    view_features: bool = False
+    geometric_augmentation: bool = True
     progress: bool = True
     resume: bool = True
 
@@ -235,25 +250,76 @@ def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
 def _augmentation(cfg: TrainConfig):
     from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
-    return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
+    if cfg.geometric_augmentation:
+        return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
+    photometric = AugmentationConfig()
+    return Augmentation(
+        AugmentationConfig.identity(
+            flip_p=cfg.flip_p,
+            brightness=photometric.brightness,
+            contrast=photometric.contrast,
+            saturation=photometric.saturation,
+            hue=photometric.hue,
+            noise_p=photometric.noise_p,
+        )
+    )
 
 
-def _stack(dataset: DemoDataset) -> tuple[torch.Tensor, torch.Tensor]:
+def _stack(dataset: DemoDataset) -> dict[str, torch.Tensor]:
     items = [dataset[i] for i in range(len(dataset))]
-    return torch.stack([it["image"] for it in items]), torch.stack([it["path"] for it in items])
+    return {
+        key: torch.stack([it[key] for it in items])
+        for key in ("image", "path", "view")
+        if key in items[0]
+    }
+
+
+def predict(model: nn.Module, batch: dict, device) -> torch.Tensor:
+    """The model's weights for a batch dict of `DemoDataset` items (its view when present)."""
+    view = batch.get("view")
+    x = batch["image"].to(device, non_blocking=True)
+    if view is None:
+        return model(x)
+    return model(x, view.to(device, non_blocking=True))
 
 
 @torch.no_grad()
-def _evaluate(model, images, paths, decoder, beta, device, batch_size=64):
+def _evaluate(model, data, decoder, beta, device, batch_size=64):
     model.eval()
     losses, rmses = [], []
-    for i in range(0, len(images), batch_size):
-        x = images[i : i + batch_size].to(device)
-        y = paths[i : i + batch_size].to(device)
-        pred = decoder(model(x))
+    for i in range(0, len(data["image"]), batch_size):
+        batch = {key: value[i : i + batch_size] for key, value in data.items()}
+        y = batch["path"].to(device)
+        pred = decoder(predict(model, batch, device))
         losses.append(F.smooth_l1_loss(pred, y, beta=beta, reduction="none").mean(dim=(1, 2)))
         rmses.append(path_rmse_px(pred, y))
     return float(torch.cat(losses).mean()), float(torch.cat(rmses).mean())
+
+
+def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
+    """The run's model started from a checkpoint: same architecture config but the input size
+    (the weights do not depend on it: a 128 px model may start a 224 px run) and, for a
+    view-conditioned run, an image-only checkpoint (its new view head starts at zero)."""
+    image_only_kwargs = dict(arch["model_kwargs"])
+    image_only_kwargs.pop("n_view_features", None)
+    init_config = load_config(init_from)
+    same = {key: value for key, value in arch.items() if key not in ("input_size", "model_kwargs")}
+    if config_view_features(init_config) == 0:
+        same["model_kwargs"] = image_only_kwargs
+    else:
+        same["model_kwargs"] = arch["model_kwargs"]
+    init_model, init_config = load_checkpoint(init_from, expect=same)
+    if config_view_features(init_config) == config_view_features(arch):
+        return init_model, init_config
+    model = build_model(arch)
+    result = model.load_state_dict(init_model.state_dict(), strict=False)
+    new = [k for k in result.missing_keys if not k.startswith("view_head.")]
+    if new or result.unexpected_keys:
+        raise ValueError(
+            f"--init-from {init_from}: tensors do not match the run's network "
+            f"(missing {new}, unexpected {result.unexpected_keys})"
+        )
+    return model, init_config
 
 
 def _lr_at(cfg: TrainConfig, epoch: int) -> float:
@@ -360,12 +426,13 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         input_size=cfg.input_size,
         grayscale=grayscale,
         first_try_only=cfg.first_try_only,
+        view_features=cfg.view_features,
     )
     train_set = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
     )
     dev_raw = DemoDataset(cfg.data, "dev", augmentation=None, **common)
-    dev_images, dev_paths = _stack(dev_raw)
+    dev_data = _stack(dev_raw)
     if cfg.dev_copies > 0:
         dev_aug = DemoDataset(
             cfg.data,
@@ -375,9 +442,9 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             seed=cfg.seed + 1,
             **common,
         )
-        dev_aug_images, dev_aug_paths = _stack(dev_aug)
+        dev_aug_data = _stack(dev_aug)
     else:
-        dev_aug_images, dev_aug_paths = dev_images, dev_paths
+        dev_aug_data = dev_data
 
     arch = model_config(
         cfg.model,
@@ -385,15 +452,14 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         input_size=cfg.input_size,
         n_points=cfg.n_points,
         image_size_hw=IMAGE_SIZE_HW,
+        n_view_features=len(VIEW_FEATURE_NAMES) if cfg.view_features else 0,
     )
     if cfg.init_from is None:
         model = build_model(arch)
         # Start the head at the mean demo: the first epochs then learn the image, not the offset.
         model.set_output_bias(torch.as_tensor(mean_demo_weights(train_set, cfg.n_kernels)))
     else:
-        # The weights do not depend on the input side: a 128 px model may start a 224 px run.
-        same = {key: value for key, value in arch.items() if key != "input_size"}
-        model, init_config = load_checkpoint(cfg.init_from, expect=same)
+        model, init_config = _init_model(arch, cfg.init_from)
         init_provenance = {
             "init_from": str(cfg.init_from),
             "init_from_command": init_config.get("command", ""),
@@ -459,22 +525,17 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             file=sys.stderr,
         )
         for batch in bar:
-            x = batch["image"].to(device, non_blocking=True)
             y = batch["path"].to(device, non_blocking=True)
-            loss = dmp_loss(model(x), y, decoder, cfg.smooth_l1_beta)
+            loss = dmp_loss(predict(model, batch, device), y, decoder, cfg.smooth_l1_beta)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
-            total += loss.item() * len(x)
-            count += len(x)
+            total += loss.item() * len(y)
+            count += len(y)
             bar.set_postfix(loss=f"{total / count:.3g}")
         bar.close()
-        dev_loss, dev_rmse = _evaluate(
-            model, dev_aug_images, dev_aug_paths, decoder, cfg.smooth_l1_beta, device
-        )
-        dev_raw_loss, dev_raw_rmse = _evaluate(
-            model, dev_images, dev_paths, decoder, cfg.smooth_l1_beta, device
-        )
+        dev_loss, dev_rmse = _evaluate(model, dev_aug_data, decoder, cfg.smooth_l1_beta, device)
+        dev_raw_loss, dev_raw_rmse = _evaluate(model, dev_data, decoder, cfg.smooth_l1_beta, device)
         row = {
             "epoch": epoch,
             "lr": lr,
@@ -567,6 +628,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="start from this checkpoint's weights (same architecture, any input size)",
     )
     parser.add_argument(
+        "--view-features",
+        action="store_true",
+        help="condition on the camera's viewpoint (meta.camera.X_WC and meta.task_plane)",
+    )
+    parser.add_argument(
+        "--no-geometric-augmentation",
+        action="store_true",
+        help="photometric augmentation only (with --view-features: see TrainConfig)",
+    )
+    parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
     parser.add_argument("--no-resume", action="store_true", help="start over in --out")
@@ -610,6 +681,8 @@ def main(args: argparse.Namespace) -> int:
         flip_p=args.flip_p,
         first_try_only=args.first_try_only,
         init_from=args.init_from,
+        view_features=args.view_features,
+        geometric_augmentation=not args.no_geometric_augmentation,
         progress=not args.no_progress,
         resume=not args.no_resume,
     )

@@ -19,6 +19,7 @@ import torch
 from torch import nn
 
 from rgb2dmp.learned.resnet_dmp import normalize_image, set_head_bias
+from rgb2dmp.learned.view_head import check_view_argument, make_view_head
 
 __all__ = ["MIN_INPUT_SIZE", "VimedNet", "vimednet"]
 
@@ -43,6 +44,8 @@ class VimedNet(nn.Module):
         channels: output channels of the three 5 x 5 stages.
         mean: gray mean on [0, 1] images (one value).
         std: gray std on [0, 1] images (one value).
+        n_view_features: 3 to condition the weights on the camera's viewpoint (a `ViewHead`
+            on the 45 hidden features; `forward` then needs ``view``), 0 for the image only.
 
     Input: (B, 1, S, S) gray, uint8 or float in [0, 1], S >= 240; (B, 3, S, S) RGB is converted
     to gray (ITU-R BT.601 luma) inside.
@@ -55,6 +58,7 @@ class VimedNet(nn.Module):
         channels: Sequence[int] = (16, 32, 32),
         mean: Sequence[float] = (0.5,),
         std: Sequence[float] = (0.25,),
+        n_view_features: int = 0,
     ):
         super().__init__()
         if n_dofs not in (2, 3):
@@ -83,6 +87,8 @@ class VimedNet(nn.Module):
         )
         self.fc1 = nn.Linear(40, 45)
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
+        self.n_view_features = int(n_view_features)
+        self.view_head = make_view_head(n_view_features, 45, n_dofs * n_kernels)
         self.channels_last = False
 
     def use_channels_last(self, enabled: bool = True) -> VimedNet:
@@ -100,8 +106,10 @@ class VimedNet(nn.Module):
         """Sets the head's bias to a weight matrix (e.g. the mean demo), shape (n_dofs, K)."""
         set_head_bias(self.head, weights, self.n_dofs, self.n_kernels)
 
-    def forward(self, image: torch.Tensor) -> torch.Tensor:
-        """Image (B, 1 or 3, S, S), uint8 or float in [0, 1] -> weights W', (B, n_dofs, K)."""
+    def forward(self, image: torch.Tensor, view: torch.Tensor | None = None) -> torch.Tensor:
+        """Image (B, 1 or 3, S, S), uint8 or float in [0, 1] (and, for a conditioned network,
+        the view features (B, 3)) -> weights W', (B, n_dofs, K)."""
+        check_view_argument(self.view_head is not None, view)
         if image.ndim == 3:
             image = image.unsqueeze(0)
         if image.ndim != 4 or image.shape[1] not in (1, 3):
@@ -118,7 +126,10 @@ class VimedNet(nn.Module):
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
         x = self.features(x)
-        x = self.fc2(torch.relu(self.fc1(x)))
+        hidden = torch.relu(self.fc1(x))
+        x = self.fc2(hidden)
+        if self.view_head is not None:
+            x = x + self.view_head(hidden, view)
         return x.view(-1, self.n_dofs, self.n_kernels)
 
 
@@ -128,6 +139,6 @@ def vimednet(*, n_dofs: int = 2, n_kernels: int = 10, **kwargs) -> VimedNet:
     Args:
         n_dofs: 2 (xy) or 3 (xy + yaw).
         n_kernels: K.
-        **kwargs: `channels`, `mean`, `std` (see `VimedNet`).
+        **kwargs: `channels`, `mean`, `std`, `n_view_features` (see `VimedNet`).
     """
     return VimedNet(n_dofs=n_dofs, n_kernels=n_kernels, **kwargs)

@@ -291,3 +291,36 @@ def test_show_dataset_cli(tiny_root, tmp_path, augment):
     grid = cv2.imread(str(out))
     assert grid.shape == (240, 4 * 320, 3)  # 3 samples, one row of 4 tiles
     assert (grid[:, 3 * 320 :] == 255).all()  # the empty fourth tile
+
+
+def _camera_meta(p_WC):
+    """meta with a camera at p_WC looking along +x (image right = world -y) at the vine plane."""
+    X_WC = np.eye(4)
+    X_WC[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+    X_WC[:3, 3] = p_WC
+    return {
+        "camera": {"X_WC": X_WC.tolist()},
+        "task_plane": {"p_WP": [-0.05, 0.0, 1.0], "n_W": [-1.0, 0.0, 0.0]},
+    }
+
+
+def test_view_features_come_from_the_camera_pose_and_flip_with_the_image(tmp_path):
+    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
+    from rgb2dmp.system.viewpoint import view_features
+
+    meta = _camera_meta([-0.75, -0.1, 1.0])
+    write_sample(tmp_path / "train" / "sim_0000", synthetic_image(1), synthetic_path(), meta=meta)
+    plain = DemoDataset(tmp_path, "train", input_size=32, view_features=True)
+    X_WC = np.asarray(meta["camera"]["X_WC"])
+    expected = view_features(X_WC, [-0.05, 0, 1], [-1, 0, 0])
+    np.testing.assert_allclose(plain[0]["view"].numpy(), expected, rtol=1e-6)
+    assert "view" not in DemoDataset(tmp_path, "train", input_size=32)[0]
+    flip = Augmentation(AugmentationConfig.identity(flip_p=1.0))
+    flipped = DemoDataset(tmp_path, "train", input_size=32, augmentation=flip, view_features=True)
+    np.testing.assert_allclose(flipped[0]["view"].numpy(), expected * [-1, 1, 1], rtol=1e-6)
+    turned = Augmentation(AugmentationConfig.identity(rotation_deg=10.0, scale=(0.9, 1.1)))
+    kept = DemoDataset(tmp_path, "train", input_size=32, augmentation=turned, view_features=True)
+    np.testing.assert_allclose(kept[0]["view"].numpy(), expected, rtol=1e-6)
+    write_sample(tmp_path / "dev" / "sim_0000", synthetic_image(2), synthetic_path(), meta={})
+    with pytest.raises(ValueError, match="sim_0000: view features need meta.camera.X_WC"):
+        DemoDataset(tmp_path, "dev", view_features=True)

@@ -92,3 +92,30 @@ def test_path_rmse_px_in_pixels_of_640x480():
     shifted[:, 0] += 3.0 / 640.0  # 3 px in x
     shifted[:, 1] += 4.0 / 480.0  # 4 px in y
     torch.testing.assert_close(path_rmse_px(shifted, path), torch.full((2,), 5.0))
+
+
+@pytest.mark.parametrize("make,size", [(resnet18_dmp, 64), (vimednet, MIN_INPUT_SIZE)])
+def test_view_head_starts_as_the_image_only_network_and_then_uses_the_view(make, size):
+    torch.manual_seed(0)
+    conditioned = make(n_view_features=3).eval()
+    image_only = make().eval()
+    state = {k: v for k, v in conditioned.state_dict().items() if not k.startswith("view_head.")}
+    image_only.load_state_dict(state)
+    channels = 3 if make is resnet18_dmp else 1
+    x = torch.randint(0, 256, (2, channels, size, size), dtype=torch.uint8)
+    view = torch.tensor([[0.1, -0.05, 0.6], [-0.15, 0.02, 0.9]])
+    with torch.no_grad():
+        torch.testing.assert_close(conditioned(x, view), image_only(x), rtol=0, atol=0)
+        torch.nn.init.normal_(conditioned.view_head.mlp[2].weight, std=0.1)
+        mirrored = view * torch.tensor([-1.0, 1.0, 1.0])
+        assert not torch.allclose(conditioned(x, view), conditioned(x, mirrored))
+    with pytest.raises(ValueError, match="conditioned on the camera's viewpoint"):
+        conditioned(x)
+    with pytest.raises(ValueError, match="takes no view features"):
+        image_only(x, view)
+    with pytest.raises(ValueError, match=r"view must have shape \(2, 3\)"):
+        conditioned(x, view[:, :2])
+    with pytest.raises(ValueError, match="non-finite"):
+        conditioned(x, torch.full((2, 3), float("nan")))
+    with pytest.raises(ValueError, match="n_view_features must be 0 or 3"):
+        make(n_view_features=2)

@@ -6,7 +6,7 @@ import torch
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
+from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
 from rgb2dmp.learned.perception import ResnetDmpPerception, _axis_affine, network_input
 from rgb2dmp.system.dmp import kernel_matrix
 
@@ -117,3 +117,43 @@ def test_wrong_checkpoints_fail_clearly(tmp_path):
     rgb_only = _checkpoint(tmp_path / "rgb")
     with pytest.raises(ValueError, match="takes no mask"):
         ResnetDmpPerception.FromCheckpoint(rgb_only).get_mask_input_port()
+
+
+def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_path):
+    from pydrake.math import RigidTransform, RollPitchYaw
+
+    from rgb2dmp.system.viewpoint import view_features
+
+    folder = _checkpoint(tmp_path / "view", n_view_features=3)
+    model, config = load_checkpoint(folder)
+    torch.manual_seed(1)
+    torch.nn.init.normal_(model.view_head.mlp[2].weight, std=0.1)  # a head that uses the view
+    builder = DiagramBuilder()
+    perception = builder.AddNamedSystem("perception", ResnetDmpPerception(model, config))
+    for name in ("color_image", "X_WC", "task_plane"):
+        builder.ExportInput(perception.GetInputPort(name), name)
+    builder.ExportOutput(perception.GetOutputPort("weights"), "weights")
+    d = builder.Build()
+    context = d.CreateDefaultContext()
+    rgb = _picture(6)
+    plane = np.array([-0.05, 0.0, 1.0, -1.0, 0.0, 0.0])
+    d.GetInputPort("color_image").FixValue(context, _rgba(rgb))
+    d.GetInputPort("task_plane").FixValue(context, plane)
+    weights = []
+    for yaw in (0.1, -0.1):
+        # Drake's camera frame looking along +x, turned about world z.
+        X_WC = RigidTransform(RollPitchYaw(-np.pi / 2, 0, -np.pi / 2 + yaw), [-0.7, 0.07 * yaw, 1])
+        d.GetInputPort("X_WC").FixValue(context, X_WC)
+        w = d.GetOutputPort("weights").Eval(context).copy()
+        view = view_features(X_WC, plane[:3], plane[3:])
+        with torch.no_grad():
+            x = network_input(rgb, config)
+            direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()
+        np.testing.assert_allclose(w, direct.reshape(-1), atol=1e-6)
+        weights.append(w)
+    assert not np.allclose(weights[0], weights[1])
+    assert perception.num_network_evaluations == 2
+    with pytest.raises(ValueError, match=r"view must have shape \(3,\)"):
+        perception.Predict(rgb)
+    with pytest.raises(ValueError, match="takes no camera pose"):
+        ResnetDmpPerception.FromCheckpoint(_checkpoint(tmp_path / "rgb")).get_X_WC_input_port()

@@ -275,3 +275,57 @@ def test_expectations_of_the_caller(tiny_checkpoint):
     load_checkpoint(tiny_checkpoint, expect={"in_channels": 3, "n_kernels": 6})
     with pytest.raises(ValueError, match="in_channels is 3, expected 4"):
         load_checkpoint(tiny_checkpoint, expect={"in_channels": 4})
+
+
+def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tmp_path):
+    root = tmp_path / "views"
+    rng = np.random.default_rng(1)
+    for split, n in (("train", 4), ("dev", 2)):
+        for i in range(n):
+            image, path = _sample(rng)
+            X_WC = np.eye(4)
+            X_WC[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
+            X_WC[:3, 3] = [-0.75, rng.uniform(-0.1, 0.1), 1.0]
+            meta = {
+                "camera": {"X_WC": X_WC.tolist()},
+                "task_plane": {"p_WP": [-0.05, 0.0, 1.0], "n_W": [-1.0, 0.0, 0.0]},
+            }
+            write_sample(root / split / f"single_{i:04d}", image, path, n_kernels=8, meta=meta)
+    out, _ = trained
+    start, _ = load_checkpoint(out)
+    train(_config(root, tmp_path / "v", epochs=1, lr=1e-30, view_features=True, init_from=str(out)))
+    tuned, config = load_checkpoint(tmp_path / "v")
+    assert config["model_kwargs"]["n_view_features"] == 3 and config["init_from"] == str(out)
+    for name, a in start.state_dict().items():
+        if a.is_floating_point() and "running" not in name:
+            assert torch.allclose(a, tuned.state_dict()[name], rtol=0, atol=1e-25), name
+    # The new head starts at zero: the network predicts what its image-only part predicts.
+    image_only, _ = load_checkpoint(out)
+    state = {k: v for k, v in tuned.state_dict().items() if not k.startswith("view_head.")}
+    image_only.load_state_dict(state)
+    x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
+    with torch.no_grad():
+        torch.testing.assert_close(tuned(x, torch.rand(2, 3)), image_only(x), rtol=0, atol=1e-6)
+    result = evaluate_checkpoint(tmp_path / "v", root, splits=["dev"], log=lambda *_: None)
+    assert np.isfinite(result["splits"]["dev"]["rmse_mean_px"])
+    # A conditioned checkpoint cannot start an image-only run; data without poses fail by name.
+    with pytest.raises(ValueError, match="model_kwargs"):
+        train(_config(root, tmp_path / "i", epochs=1, init_from=str(tmp_path / "v")))
+    (root / "dev" / "single_0000" / "demo.json").write_text(
+        (root / "dev" / "single_0000" / "demo.json").read_text().replace('"camera"', '"cam"')
+    )
+    with pytest.raises(ValueError, match="single_0000: view features need meta.camera.X_WC"):
+        train(_config(root, tmp_path / "w", epochs=1, view_features=True))
+
+
+def test_without_geometric_augmentation_the_paths_stay_where_they_were_drawn(data):
+    from rgb2dmp.learned.train import _augmentation
+
+    cfg = _config(data, "unused", geometric_augmentation=False, flip_p=0.0)
+    raw = DemoDataset(data, "train", input_size=32)
+    photometric = DemoDataset(data, "train", input_size=32, augmentation=_augmentation(cfg))
+    full = DemoDataset(data, "train", input_size=32, augmentation=_augmentation(_config(data, "u")))
+    for i in range(3):
+        torch.testing.assert_close(photometric[i]["path"], raw[i]["path"])
+        assert not torch.equal(photometric[i]["image"], raw[i]["image"])
+    assert any(not torch.allclose(full[i]["path"], raw[i]["path"]) for i in range(3))

@@ -192,3 +192,29 @@ def test_resnet_perception_plugs_in_and_runs_once_per_episode():
     np.testing.assert_allclose(result.weights, weights, atol=1e-5)
     assert result.tool_path_W.shape[0] > 100
     np.testing.assert_allclose(result.tool_path_W[-1], result.path_W[-1], atol=0.001)
+
+
+def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_plane():
+    from rgb2dmp.learned.perception import network_input
+    from rgb2dmp.system.viewpoint import view_features
+
+    config = model_config("resnet18_dmp", input_size=64, n_view_features=3)
+    torch.manual_seed(0)
+    model = build_model(config)
+    weights = WeightsFromPixelPath(_FreeSpacePath())
+    with torch.no_grad():
+        model.head.weight.zero_()
+        # A small view-dependent correction: the path stays in free space.
+        torch.nn.init.normal_(model.view_head.mlp[2].weight, std=1e-4)
+    model.set_output_bias(torch.as_tensor(weights))
+    perception = ResnetDmpPerception(model.eval(), config, threads=1)
+    scenario = _Scenario()
+    unveil = MakeUnveilDiagram(scenario, perception)
+    result = RunUnveil(unveil)
+    info = unveil.station.info
+    view = view_features(result.X_WC, info.task_plane_point_W, info.task_plane_normal_W)
+    with torch.no_grad():
+        x = network_input(result.image_before, config)
+        direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()
+    np.testing.assert_allclose(result.policy_weights, direct, atol=1e-6)
+    assert not np.allclose(direct, weights, atol=1e-7)
