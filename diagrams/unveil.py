@@ -11,7 +11,8 @@
         --> ApproachThenFollow "p_W_start", "p_W_end"
     station "camera.X_WC" --> ZeroOrderHold (same instant) --> the projections, ClearViewSide,
         and the policy's "X_WC" input where it has one (a view-conditioned network, with the
-        station's task plane on its "task_plane" input)
+        station's task plane and the camera's intrinsics on its "task_plane" and
+        "camera_intrinsics" inputs)
     ApproachThenFollow "X_WT" --> station "tool_arm.desired_pose" (differential IK, tool arm)
 
 The image and the camera pose are latched once, so the policy (a network) runs once per
@@ -379,12 +380,14 @@ def MakeUnveilDiagram(
     builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
     if policy.HasInputPort("X_WC"):
         builder.Connect(pose_hold.get_output_port(), policy.GetInputPort("X_WC"))
-    if policy.HasInputPort("task_plane"):
-        plane = builder.AddNamedSystem(
-            "task_plane",
-            ConstantVectorSource(np.r_[info.task_plane_point_W, info.task_plane_normal_W]),
-        )
-        builder.Connect(plane.get_output_port(), policy.GetInputPort("task_plane"))
+    constants = {
+        "task_plane": np.r_[info.task_plane_point_W, info.task_plane_normal_W],
+        "camera_intrinsics": np.array(intrinsics, dtype=float),
+    }
+    for name, value in constants.items():
+        if policy.HasInputPort(name):
+            source = builder.AddNamedSystem(name, ConstantVectorSource(value))
+            builder.Connect(source.get_output_port(), policy.GetInputPort(name))
     weights = policy.GetOutputPort("weights")
     builder.ExportOutput(weights, "policy.weights")
     if tuple(options.path_scale) != (1.0, 1.0):

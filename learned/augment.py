@@ -23,7 +23,7 @@ import numpy as np
 
 from rgb2dmp.learned.preprocess import apply_to_points, center_crop_resize_matrix
 
-__all__ = ["AugmentationConfig", "Augmentation", "mirrors"]
+__all__ = ["AugmentationConfig", "Augmentation"]
 
 _BORDERS = {
     "constant": cv2.BORDER_CONSTANT,
@@ -319,7 +319,7 @@ class Augmentation:
                 and resized to (output_size, output_size), in the same warp, and the path's
                 start is kept inside that crop (else inside the whole image).
             return_matrix: also return the geometric transform H (3 x 3, source pixels ->
-                augmented pixels at the original size; see `mirrors`).
+                augmented pixels at the original size).
 
         Returns:
             (image_out, path_out[, H]): image_out RGB uint8, shape (H, W, 3) or (S, S, 3);
@@ -362,15 +362,3 @@ class Augmentation:
         )
         out = self.photometric(out, rng)
         return (out, path_out, m) if return_matrix else (out, path_out)
-
-
-def mirrors(H: np.ndarray, point_xy) -> bool:
-    """True when the homography H reverses orientation at a pixel (it contains a flip).
-
-    Args:
-        H: 3 x 3 homography, source pixels -> augmented pixels.
-        point_xy: a source pixel (x, y) where H is finite (e.g. the path's start).
-    """
-    p = np.asarray(point_xy, dtype=float).reshape(2)
-    q = apply_to_points(np.asarray(H, dtype=float), np.stack([p, p + [1.0, 0.0], p + [0.0, 1.0]]))
-    return float(np.linalg.det(np.stack([q[1] - q[0], q[2] - q[0]]))) < 0.0

@@ -54,10 +54,9 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.augment import mirrors
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
-from rgb2dmp.system.viewpoint import flip_view_features, view_features
+from rgb2dmp.system.viewpoint import augment_view, view_features
 
 if TYPE_CHECKING:
     from rgb2dmp.learned.augment import Augmentation
@@ -428,19 +427,23 @@ def _first_try(sample: DemoSample, where: str) -> bool:
 
 def sample_view_features(sample: DemoSample) -> np.ndarray:
     """The view features of a sample's camera (`rgb2dmp.system.viewpoint.view_features`) from
-    ``meta.camera.X_WC`` and ``meta.task_plane`` {``p_WP``, ``n_W``}, shape (3,).
+    ``meta.camera`` {``fx``, ``fy``, ``cx``, ``cy``, ``X_WC``} and ``meta.task_plane``
+    {``p_WP``, ``n_W``}, shape (3,).
 
     Raises:
         ValueError: naming the sample, when either is missing or malformed.
     """
     try:
-        X_WC = np.asarray(sample.meta["camera"]["X_WC"], dtype=float)
+        camera = sample.meta["camera"]
+        intrinsics = tuple(float(camera[k]) for k in ("fx", "fy", "cx", "cy"))
+        X_WC = np.asarray(camera["X_WC"], dtype=float)
         plane = sample.meta["task_plane"]
-        return view_features(X_WC, plane["p_WP"], plane["n_W"])
+        size_wh = (sample.image.shape[1], sample.image.shape[0])
+        return view_features(X_WC, intrinsics, size_wh, plane["p_WP"], plane["n_W"])
     except (KeyError, TypeError, ValueError) as e:
         raise ValueError(
-            f"sample {sample.name}: view features need meta.camera.X_WC (4 x 4) and "
-            f"meta.task_plane {{p_WP, n_W}}: {type(e).__name__}: {e}"
+            f"sample {sample.name}: view features need meta.camera {{fx, fy, cx, cy, X_WC}} "
+            f"and meta.task_plane {{p_WP, n_W}}: {type(e).__name__}: {e}"
         ) from None
 
 
@@ -467,8 +470,8 @@ class DemoDataset(torch.utils.data.Dataset):
         first_try_only: keep only the samples whose demonstrator unveiled the stem at its first
             sweep (``meta["tries"] == 1``); a sample without ``tries`` is an error.
         view_features: also return each sample's view features (`sample_view_features`; a
-            sample without its camera pose is an error), lateral angle negated when the
-            augmentation flipped the image.
+            sample without its camera is an error), moved with the image by its augmentation
+            (`rgb2dmp.system.viewpoint.augment_view`).
 
     Items are dicts: ``"image"`` uint8 tensor (C, S, S), C = 3 (RGB) or 1 (the augmentation,
     centre crop and resize applied as one warp); ``"path"`` float32 tensor (2, N): x / 640 and
@@ -538,7 +541,7 @@ class DemoDataset(torch.utils.data.Dataset):
         if not 0 <= index < len(self):
             raise IndexError(f"index {index} out of range for a dataset of {len(self)}")
         sample = self.samples[index % self.n_samples]
-        flipped = False
+        matrix = None
         if self.augmentation is None:
             image = warp(sample.image, self._crop, self.input_size)
             path_px = sample.path_px
@@ -552,7 +555,6 @@ class DemoDataset(torch.utils.data.Dataset):
                 output_size=self.input_size,
                 return_matrix=True,
             )
-            flipped = mirrors(matrix, sample.path_px[0])
         if self.grayscale:
             image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
         path = resample_path(path_px, self.n_points) / self._scale_xy
@@ -563,6 +565,7 @@ class DemoDataset(torch.utils.data.Dataset):
         }
         if self.views is not None:
             view = self.views[index % self.n_samples]
-            view = flip_view_features(view) if flipped else view
+            if matrix is not None:
+                view = augment_view(view, matrix, self._scale_xy)
             item["view"] = torch.from_numpy(view.astype(np.float32))
         return item

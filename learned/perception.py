@@ -5,7 +5,8 @@ Ports:
     resized to the checkpoint's input size, as in training.
   * input ``mask`` (only for 4-channel checkpoints, RGB + mask): `ImageGrey8U` of the same size
     as the colour image; nonzero pixels are the mask.
-  * inputs ``X_WC`` (`RigidTransform`, the camera pose when the image was taken) and
+  * inputs ``X_WC`` (`RigidTransform`, the camera pose when the image was taken),
+    ``camera_intrinsics`` (vector of 4: fx, fy, cx, cy in pixels of the colour image) and
     ``task_plane`` (vector of 6: a point of the plane p_WP then its normal n_W, world, m), only
     for checkpoints conditioned on the camera's viewpoint (`rgb2dmp.learned.view_head`): the
     network gets `rgb2dmp.system.viewpoint.view_features` of them beside the image.
@@ -132,13 +133,14 @@ class ResnetDmpPerception(LeafSystem):
                 "mask", AbstractValue.Make(ImageGrey8U())
             )
             tickets.add(self.input_port_ticket(self._mask_port.get_index()))
-        self._pose_port = self._plane_port = None
+        self._pose_port = self._intrinsics_port = self._plane_port = None
         if config_view_features(config):
             self._pose_port = self.DeclareAbstractInputPort(
                 "X_WC", AbstractValue.Make(RigidTransform())
             )
+            self._intrinsics_port = self.DeclareVectorInputPort("camera_intrinsics", 4)
             self._plane_port = self.DeclareVectorInputPort("task_plane", 6)
-            for port in (self._pose_port, self._plane_port):
+            for port in (self._pose_port, self._intrinsics_port, self._plane_port):
                 tickets.add(self.input_port_ticket(port.get_index()))
         self._cache = self.DeclareCacheEntry(
             "network weights W' (input-image normalised)",
@@ -185,6 +187,11 @@ class ResnetDmpPerception(LeafSystem):
             raise ValueError("this checkpoint takes no camera pose (not view-conditioned)")
         return self._pose_port
 
+    def get_camera_intrinsics_input_port(self):
+        if self._intrinsics_port is None:
+            raise ValueError("this checkpoint takes no camera intrinsics (not view-conditioned)")
+        return self._intrinsics_port
+
     def get_task_plane_input_port(self):
         if self._plane_port is None:
             raise ValueError("this checkpoint takes no task plane (not view-conditioned)")
@@ -198,24 +205,26 @@ class ResnetDmpPerception(LeafSystem):
         Args:
             rgb: uint8 (H, W, 3).
             mask: uint8 (H, W), for 4-channel checkpoints.
-            view: the view features, shape (3,), for view-conditioned checkpoints.
+            view: the view features of this image, shape (3,) (its foot pixel normalised by
+                this image's size), for view-conditioned checkpoints.
         """
         x = network_input(rgb, self._config, mask).to(self._device)
         if self._threads is not None:
             torch.set_num_threads(self._threads)
+        scale, offset = _axis_affine(self._config, rgb.shape[0], rgb.shape[1])
         args = [x]
         if self._pose_port is not None:
-            v = np.asarray(view, dtype=np.float32).reshape(-1) if view is not None else None
+            v = np.array(view, dtype=float).reshape(-1) if view is not None else None
             if v is None or v.shape != (len(VIEW_FEATURE_NAMES),):
                 raise ValueError(
                     f"view must have shape ({len(VIEW_FEATURE_NAMES)},) "
                     f"({', '.join(VIEW_FEATURE_NAMES)}); got {None if v is None else v.shape}"
                 )
-            args.append(torch.from_numpy(v).unsqueeze(0).to(self._device))
+            v[:2] = (v[:2] - offset) / scale  # into the training images' normalisation
+            args.append(torch.tensor(v, dtype=torch.float32).unsqueeze(0).to(self._device))
         with torch.no_grad():
             w = self._model(*args)[0].cpu().numpy().astype(float)
         self.num_network_evaluations += 1
-        scale, offset = _axis_affine(self._config, rgb.shape[0], rgb.shape[1])
         w[:2] = w[:2] * scale[:, None] + offset[:, None]
         return w
 
@@ -232,7 +241,13 @@ class ResnetDmpPerception(LeafSystem):
         view = None
         if self._pose_port is not None:
             plane = self._plane_port.Eval(context)
-            view = view_features(self._pose_port.Eval(context), plane[:3], plane[3:])
+            view = view_features(
+                self._pose_port.Eval(context),
+                self._intrinsics_port.Eval(context),
+                (rgb.shape[1], rgb.shape[0]),
+                plane[:3],
+                plane[3:],
+            )
         key = (
             rgb.shape,
             rgb.tobytes(),

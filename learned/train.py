@@ -130,13 +130,8 @@ class TrainConfig:
             view_features, an image-only checkpoint is accepted (its view head starts at zero).
             None (the default, the paper's): from scratch.
         view_features: condition the network on the camera's viewpoint (`ViewHead`; the
-            demos' ``meta.camera.X_WC`` and ``meta.task_plane``), for demos whose path depends
-            on where the camera looks from (the demonstrator's rule "camera").
-        geometric_augmentation: the paper's rotation, scale, translation and perspective
-            (the flip is `flip_p`); off, only the photometric transforms. A view-conditioned
-            network needs it off: a translated image moves the stem in the image but not
-            relative to the camera, so the stem's pixel and the view features would disagree
-            about where the camera looks at the stem from.
+            demos' ``meta.camera`` and ``meta.task_plane``), for demos whose path depends on
+            where the camera looks from (the demonstrator's rule "camera").
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -165,7 +160,6 @@ class TrainConfig:
     first_try_only: bool = False
     init_from: str | None = None
     view_features: bool = False
-    geometric_augmentation: bool = True
     progress: bool = True
     resume: bool = True
 
@@ -250,19 +244,7 @@ def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
 def _augmentation(cfg: TrainConfig):
     from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
-    if cfg.geometric_augmentation:
-        return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
-    photometric = AugmentationConfig()
-    return Augmentation(
-        AugmentationConfig.identity(
-            flip_p=cfg.flip_p,
-            brightness=photometric.brightness,
-            contrast=photometric.contrast,
-            saturation=photometric.saturation,
-            hue=photometric.hue,
-            noise_p=photometric.noise_p,
-        )
-    )
+    return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
 
 
 def _stack(dataset: DemoDataset) -> dict[str, torch.Tensor]:
@@ -633,11 +615,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="condition on the camera's viewpoint (meta.camera.X_WC and meta.task_plane)",
     )
     parser.add_argument(
-        "--no-geometric-augmentation",
-        action="store_true",
-        help="photometric augmentation only (with --view-features: see TrainConfig)",
-    )
-    parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
     parser.add_argument("--no-resume", action="store_true", help="start over in --out")
@@ -682,7 +659,6 @@ def main(args: argparse.Namespace) -> int:
         first_try_only=args.first_try_only,
         init_from=args.init_from,
         view_features=args.view_features,
-        geometric_augmentation=not args.no_geometric_augmentation,
         progress=not args.no_progress,
         resume=not args.no_resume,
     )

@@ -2,8 +2,9 @@
 
 Which side a demonstrator sweeps can depend on where the camera looks from (the demonstrator's
 rule "camera"), and a yaw of +-10 degrees shows in the image only as a faint perspective. The
-viewpoint is known at run time (`rgb2dmp.system.viewpoint.view_features`), so a network may take
-it as an input. The head adds to the image-only prediction
+viewpoint is known at run time (`rgb2dmp.system.viewpoint.view_features`: the pixel of the
+camera's foot on the task plane and its distance), so a network may take it as an input. The
+head adds to the image-only prediction
 
     W' = fc(f) + mlp([f, (v - mean) / std])
 
@@ -28,11 +29,11 @@ __all__ = [
     "make_view_head",
 ]
 
-VIEW_FEATURE_MEAN = (0.0, 0.0, 0.75)
-"""Centre of the view features (rad, rad, m): straight on, 0.75 m (the random viewpoints'
-distances are uniform in [0.5, 1.0] m)."""
-VIEW_FEATURE_STD = (0.1, 0.1, 0.15)
-"""Their scale (rad, rad, m): the random viewpoints tilt by up to about 0.2 rad."""
+VIEW_FEATURE_MEAN = (0.5, 0.5, 0.7)
+"""Centre of the view features (image fractions, m): the foot at the image centre (straight
+on), 0.7 m from the plane (the random viewpoints stand 0.5-1.0 m from the viewed point)."""
+VIEW_FEATURE_STD = (0.2, 0.2, 0.15)
+"""Their scale (image fractions, m): a tilt of 0.2 rad moves the foot by about 0.2 widths."""
 
 
 class ViewHead(nn.Module):

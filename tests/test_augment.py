@@ -6,7 +6,7 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.learned.augment import Augmentation, AugmentationConfig, mirrors
+from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.preprocess import apply_to_points, center_crop_resize_matrix
 
 H, W = 480, 640
@@ -192,14 +192,13 @@ def test_start_stays_inside_the_network_crop():
         assert -0.5 <= u <= 223.5 and -0.5 <= v <= 223.5
 
 
-def test_the_returned_matrix_maps_the_path_and_tells_a_flip():
+def test_the_returned_matrix_maps_the_path():
     image = np.zeros((480, 640, 3), np.uint8)
     path = np.stack([np.linspace(300, 400, 20), np.linspace(200, 150, 20)], axis=1)
-    for flip_p, flipped in ((1.0, True), (0.0, False)):
-        aug = Augmentation(AugmentationConfig(flip_p=flip_p))
-        for seed in range(5):
-            out, path_out, H = aug(
-                image, path, np.random.default_rng(seed), multi_target=False, return_matrix=True
-            )
-            np.testing.assert_allclose(path_out, apply_to_points(H, path))
-            assert mirrors(H, path[0]) is flipped
+    aug = Augmentation(AugmentationConfig())
+    for seed in range(5):
+        out, path_out, H = aug(
+            image, path, np.random.default_rng(seed), multi_target=False, return_matrix=True
+        )
+        np.testing.assert_allclose(path_out, apply_to_points(H, path))
+        assert out.shape == image.shape

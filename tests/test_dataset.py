@@ -299,12 +299,12 @@ def _camera_meta(p_WC):
     X_WC[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
     X_WC[:3, 3] = p_WC
     return {
-        "camera": {"X_WC": X_WC.tolist()},
+        "camera": {"fx": 615.0, "fy": 615.0, "cx": 319.5, "cy": 239.5, "X_WC": X_WC.tolist()},
         "task_plane": {"p_WP": [-0.05, 0.0, 1.0], "n_W": [-1.0, 0.0, 0.0]},
     }
 
 
-def test_view_features_come_from_the_camera_pose_and_flip_with_the_image(tmp_path):
+def test_view_features_come_from_the_camera_and_move_with_the_image(tmp_path):
     from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
     from rgb2dmp.system.viewpoint import view_features
 
@@ -312,15 +312,21 @@ def test_view_features_come_from_the_camera_pose_and_flip_with_the_image(tmp_pat
     write_sample(tmp_path / "train" / "sim_0000", synthetic_image(1), synthetic_path(), meta=meta)
     plain = DemoDataset(tmp_path, "train", input_size=32, view_features=True)
     X_WC = np.asarray(meta["camera"]["X_WC"])
-    expected = view_features(X_WC, [-0.05, 0, 1], [-1, 0, 0])
+    expected = view_features(X_WC, (615, 615, 319.5, 239.5), (640, 480), [-0.05, 0, 1], [-1, 0, 0])
     np.testing.assert_allclose(plain[0]["view"].numpy(), expected, rtol=1e-6)
     assert "view" not in DemoDataset(tmp_path, "train", input_size=32)[0]
     flip = Augmentation(AugmentationConfig.identity(flip_p=1.0))
     flipped = DemoDataset(tmp_path, "train", input_size=32, augmentation=flip, view_features=True)
-    np.testing.assert_allclose(flipped[0]["view"].numpy(), expected * [-1, 1, 1], rtol=1e-6)
-    turned = Augmentation(AugmentationConfig.identity(rotation_deg=10.0, scale=(0.9, 1.1)))
-    kept = DemoDataset(tmp_path, "train", input_size=32, augmentation=turned, view_features=True)
-    np.testing.assert_allclose(kept[0]["view"].numpy(), expected, rtol=1e-6)
+    mirrored = [(639 - expected[0] * 640) / 640, expected[1], expected[2]]
+    np.testing.assert_allclose(flipped[0]["view"].numpy(), mirrored, rtol=1e-6)
+    # Any geometric augmentation moves the foot pixel as it moves the path's pixels.
+    aug = DemoDataset(tmp_path, "train", input_size=32, augmentation=Augmentation(), copies=4)
+    views = DemoDataset(
+        tmp_path, "train", input_size=32, augmentation=Augmentation(), copies=4, view_features=True
+    )
+    for i in range(4):
+        torch.testing.assert_close(views[i]["path"], aug[i]["path"])
+        assert not np.allclose(views[i]["view"].numpy()[:2], expected[:2], atol=1e-3)
     write_sample(tmp_path / "dev" / "sim_0000", synthetic_image(2), synthetic_path(), meta={})
-    with pytest.raises(ValueError, match="sim_0000: view features need meta.camera.X_WC"):
+    with pytest.raises(ValueError, match=r"sim_0000: view features need meta.camera \{fx"):
         DemoDataset(tmp_path, "dev", view_features=True)

@@ -130,7 +130,7 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
     torch.nn.init.normal_(model.view_head.mlp[2].weight, std=0.1)  # a head that uses the view
     builder = DiagramBuilder()
     perception = builder.AddNamedSystem("perception", ResnetDmpPerception(model, config))
-    for name in ("color_image", "X_WC", "task_plane"):
+    for name in ("color_image", "X_WC", "camera_intrinsics", "task_plane"):
         builder.ExportInput(perception.GetInputPort(name), name)
     builder.ExportOutput(perception.GetOutputPort("weights"), "weights")
     d = builder.Build()
@@ -139,13 +139,15 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
     plane = np.array([-0.05, 0.0, 1.0, -1.0, 0.0, 0.0])
     d.GetInputPort("color_image").FixValue(context, _rgba(rgb))
     d.GetInputPort("task_plane").FixValue(context, plane)
+    intrinsics = np.array([615.0, 615.0, 319.5, 239.5])
+    d.GetInputPort("camera_intrinsics").FixValue(context, intrinsics)
     weights = []
     for yaw in (0.1, -0.1):
         # Drake's camera frame looking along +x, turned about world z.
         X_WC = RigidTransform(RollPitchYaw(-np.pi / 2, 0, -np.pi / 2 + yaw), [-0.7, 0.07 * yaw, 1])
         d.GetInputPort("X_WC").FixValue(context, X_WC)
         w = d.GetOutputPort("weights").Eval(context).copy()
-        view = view_features(X_WC, plane[:3], plane[3:])
+        view = view_features(X_WC, intrinsics, (640, 480), plane[:3], plane[3:])
         with torch.no_grad():
             x = network_input(rgb, config)
             direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()

@@ -287,7 +287,13 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
             X_WC[:3, :3] = [[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]
             X_WC[:3, 3] = [-0.75, rng.uniform(-0.1, 0.1), 1.0]
             meta = {
-                "camera": {"X_WC": X_WC.tolist()},
+                "camera": {
+                    "fx": 615.0,
+                    "fy": 615.0,
+                    "cx": 319.5,
+                    "cy": 239.5,
+                    "X_WC": X_WC.tolist(),
+                },
                 "task_plane": {"p_WP": [-0.05, 0.0, 1.0], "n_W": [-1.0, 0.0, 0.0]},
             }
             write_sample(root / split / f"single_{i:04d}", image, path, n_kernels=8, meta=meta)
@@ -314,18 +320,5 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
     (root / "dev" / "single_0000" / "demo.json").write_text(
         (root / "dev" / "single_0000" / "demo.json").read_text().replace('"camera"', '"cam"')
     )
-    with pytest.raises(ValueError, match="single_0000: view features need meta.camera.X_WC"):
+    with pytest.raises(ValueError, match="single_0000: view features need meta.camera"):
         train(_config(root, tmp_path / "w", epochs=1, view_features=True))
-
-
-def test_without_geometric_augmentation_the_paths_stay_where_they_were_drawn(data):
-    from rgb2dmp.learned.train import _augmentation
-
-    cfg = _config(data, "unused", geometric_augmentation=False, flip_p=0.0)
-    raw = DemoDataset(data, "train", input_size=32)
-    photometric = DemoDataset(data, "train", input_size=32, augmentation=_augmentation(cfg))
-    full = DemoDataset(data, "train", input_size=32, augmentation=_augmentation(_config(data, "u")))
-    for i in range(3):
-        torch.testing.assert_close(photometric[i]["path"], raw[i]["path"])
-        assert not torch.equal(photometric[i]["image"], raw[i]["image"])
-    assert any(not torch.allclose(full[i]["path"], raw[i]["path"]) for i in range(3))

@@ -212,7 +212,11 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
     unveil = MakeUnveilDiagram(scenario, perception)
     result = RunUnveil(unveil)
     info = unveil.station.info
-    view = view_features(result.X_WC, info.task_plane_point_W, info.task_plane_normal_W)
+    camera = info.camera_info
+    intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
+    size = (camera.width(), camera.height())
+    plane = (info.task_plane_point_W, info.task_plane_normal_W)
+    view = view_features(result.X_WC, intrinsics, size, *plane)
     with torch.no_grad():
         x = network_input(result.image_before, config)
         direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()
