@@ -17,7 +17,7 @@ import torch
 import torchvision
 from torch import nn
 
-from rgb2dmp.learned.view_head import check_view_argument, make_view_head
+from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = [
     "IMAGENET_MEAN",
@@ -82,8 +82,8 @@ class ResnetDmp(nn.Module):
         in_channels: 3 (RGB) or 4 (RGB + mask).
         mean: per-channel mean on [0, 1] images; defaults to `default_normalization`.
         std: per-channel std on [0, 1] images; defaults to `default_normalization`.
-        n_view_features: 3 to condition the weights on the camera's viewpoint (a `ViewHead`
-            on the pooled features; `forward` then needs ``view``), 0 for the image only.
+        n_view_features: 3 for a two-sided network conditioned on the camera's viewpoint
+            (`rgb2dmp.learned.view_head`; `forward` then needs ``view``), 0 for the image only.
     """
 
     def __init__(
@@ -121,8 +121,8 @@ class ResnetDmp(nn.Module):
             )
             nn.init.kaiming_normal_(self.backbone.conv1.weight, mode="fan_out", nonlinearity="relu")
         self.n_view_features = int(n_view_features)
-        self.view_head = make_view_head(
-            n_view_features, self.backbone.fc.in_features, n_dofs * n_kernels
+        self.view_head = make_two_sided_head(
+            n_view_features, self.backbone.fc.in_features, n_dofs, n_kernels
         )
         self.channels_last = False
 
@@ -142,20 +142,31 @@ class ResnetDmp(nn.Module):
         set_head_bias(self.head, weights, self.n_dofs, self.n_kernels)
 
     def forward(self, image: torch.Tensor, view: torch.Tensor | None = None) -> torch.Tensor:
-        """Image (B, C, H, W), uint8 or float in [0, 1] (and, for a conditioned network, the
-        view features (B, 3), `rgb2dmp.system.viewpoint`) -> weights W', (B, n_dofs, K)."""
-        check_view_argument(self.view_head is not None, view)
+        """Image (B, C, H, W), uint8 or float in [0, 1] (and, for a two-sided network, the
+        view features (B, 3), `rgb2dmp.system.viewpoint`) -> weights W', (B, n_dofs, K): for a
+        two-sided network, the path of the side it chooses."""
+        if self.view_head is None:
+            check_view_argument(False, view)
+            return self.backbone(self._normalized(image)).view(-1, self.n_dofs, self.n_kernels)
+        return select_side(*self.forward_sides(image, view))
+
+    def _normalized(self, image: torch.Tensor) -> torch.Tensor:
         x = normalize_image(image, self.mean, self.std)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
+        return x
+
+    def forward_sides(self, image: torch.Tensor, view: torch.Tensor):
+        """A two-sided network's (right path, left path, side logit > 0 for left); the paths
+        (B, n_dofs, K), the logit (B,)."""
+        check_view_argument(self.view_head is not None, view)
         b = self.backbone
-        x = b.maxpool(b.relu(b.bn1(b.conv1(x))))
+        x = b.maxpool(b.relu(b.bn1(b.conv1(self._normalized(image)))))
         x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
         features = torch.flatten(b.avgpool(x), 1)
-        out = b.fc(features)
-        if self.view_head is not None:
-            out = out + self.view_head(features, view)
-        return out.view(-1, self.n_dofs, self.n_kernels)
+        right = b.fc(features).view(-1, self.n_dofs, self.n_kernels)
+        left, logit = self.view_head(features, right, view)
+        return right, left, logit
 
 
 def set_head_bias(head: nn.Linear, weights: torch.Tensor, n_dofs: int, n_kernels: int) -> None:

@@ -127,11 +127,12 @@ class TrainConfig:
         init_from: a checkpoint folder whose weights start the run instead of a random
             initialisation (fine-tuning); its architecture config must equal this run's except
             for input_size (the networks' weights do not depend on it) and, for a run with
-            view_features, an image-only checkpoint is accepted (its view head starts at zero).
-            None (the default, the paper's): from scratch.
-        view_features: condition the network on the camera's viewpoint (`ViewHead`; the
-            demos' ``meta.camera`` and ``meta.task_plane``), for demos whose path depends on
-            where the camera looks from (the demonstrator's rule "camera").
+            view_features, an image-only checkpoint is accepted (its head is the right path,
+            the left path starts as its mirror). None (the default, the paper's): from scratch.
+        view_features: a two-sided network conditioned on the camera's viewpoint
+            (`rgb2dmp.learned.view_head`; the demos' ``meta.camera`` and ``meta.task_plane``),
+            for demos whose side depends on where the camera looks from (the demonstrator's
+            rule "camera") or on its earlier tries.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -301,7 +302,23 @@ def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
             f"--init-from {init_from}: tensors do not match the run's network "
             f"(missing {new}, unexpected {result.unexpected_keys})"
         )
+    model.view_head.init_other_as_mirror(model.head)
     return model, init_config
+
+
+def training_loss(model: nn.Module, batch: dict, decoder, beta: float, device) -> torch.Tensor:
+    """The loss of a batch: smooth-L1 between the predicted and demonstrated paths; for a
+    two-sided network (`rgb2dmp.learned.view_head`), the path of the demo's own side (left when
+    the demo ends left of its start) plus the logistic loss of the side."""
+    y = batch["path"].to(device, non_blocking=True)
+    if getattr(model, "view_head", None) is None:
+        return dmp_loss(predict(model, batch, device), y, decoder, beta)
+    x = batch["image"].to(device, non_blocking=True)
+    right, left, logit = model.forward_sides(x, batch["view"].to(device, non_blocking=True))
+    demo_left = y[:, 0, -1] < y[:, 0, 0]
+    path = torch.where(demo_left.view(-1, 1, 1), left, right)
+    side = F.binary_cross_entropy_with_logits(logit, demo_left.to(logit.dtype))
+    return dmp_loss(path, y, decoder, beta) + side
 
 
 def _lr_at(cfg: TrainConfig, epoch: int) -> float:
@@ -507,13 +524,12 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             file=sys.stderr,
         )
         for batch in bar:
-            y = batch["path"].to(device, non_blocking=True)
-            loss = dmp_loss(predict(model, batch, device), y, decoder, cfg.smooth_l1_beta)
+            loss = training_loss(model, batch, decoder, cfg.smooth_l1_beta, device)
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
-            total += loss.item() * len(y)
-            count += len(y)
+            total += loss.item() * len(batch["path"])
+            count += len(batch["path"])
             bar.set_postfix(loss=f"{total / count:.3g}")
         bar.close()
         dev_loss, dev_rmse = _evaluate(model, dev_aug_data, decoder, cfg.smooth_l1_beta, device)

@@ -1,32 +1,43 @@
-"""A residual head that conditions a network's DMP weights on the camera's viewpoint.
+"""A two-sided head: one DMP path per sweep side, and the side chosen from image and viewpoint.
 
 Which side a demonstrator sweeps can depend on where the camera looks from (the demonstrator's
-rule "camera"), and a yaw of +-10 degrees shows in the image only as a faint perspective. The
-viewpoint is known at run time (`rgb2dmp.system.viewpoint.view_features`: the pixel of the
-camera's foot on the task plane and its distance), so a network may take it as an input. The
-head adds to the image-only prediction
+rule "camera") and on what the first sweep did (its retries sweep the other side). A network
+regressing one path averages the two sides of look-alike images into a short path that unveils
+nothing. This head keeps the sides apart:
 
-    W' = fc(f) + mlp([f, (v - mean) / std])
+    W'_right = fc(f)         the path that sweeps to image right (end x > start x)
+    W'_left  = other(f)      the path that sweeps to image left
+    logit    = side([start, (v - mean) / std])   > 0: sweep left
 
-with f the network's pooled image features and v the view features. Its last layer starts at
-zero, so a network given the head starts exactly as the image-only network it was initialised
-from; the hidden ReLU layer lets the correction switch with the combination of image content
-and viewpoint (a side decided by a threshold on both).
+with f the network's pooled image features, start the two paths' mean start point (x / width,
+y / height; detached, so the side's loss does not move the paths) and v the view features
+(`rgb2dmp.system.viewpoint.view_features`: the pixel of the camera's foot on the task plane and
+its distance, known at run time). To first order the rule "camera" compares the stem's pixel
+with the foot's, so the side needs the start, not the 512 image features (a linear classifier
+on the predicted start and the foot pixel reproduces 97 % of the sides of the camera-rule demos;
+on the features and the view, 76 % of the dev demos).
+
+Training (`rgb2dmp.learned.train`) fits the path of the demo's own side and the side with a
+logistic loss; inference returns the path of the chosen side.
 """
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 from torch import nn
 
+from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = [
     "VIEW_FEATURE_MEAN",
     "VIEW_FEATURE_STD",
-    "ViewHead",
+    "TwoSidedHead",
     "check_view_argument",
-    "make_view_head",
+    "make_two_sided_head",
+    "mirror_matrix",
+    "select_side",
 ]
 
 VIEW_FEATURE_MEAN = (0.5, 0.5, 0.7)
@@ -34,32 +45,59 @@ VIEW_FEATURE_MEAN = (0.5, 0.5, 0.7)
 on), 0.7 m from the plane (the random viewpoints stand 0.5-1.0 m from the viewed point)."""
 VIEW_FEATURE_STD = (0.2, 0.2, 0.15)
 """Their scale (image fractions, m): a tilt of 0.2 rad moves the foot by about 0.2 widths."""
+_START_MEAN, _START_STD = (0.5, 0.5), (0.2, 0.2)
 
 
-class ViewHead(nn.Module):
-    """mlp([image features, normalised view features]) -> a weight correction (B, n_out).
+def mirror_matrix(phi0: np.ndarray) -> np.ndarray:
+    """M with M w = the weights of the path mirrored about its start's vertical, for one DoF.
+
+    x'(s) = 2 x(0) - x(s) and the kernels sum to one, so w' = (2 1 phi(0)^T - I) w.
+
+    Args:
+        phi0: the kernels at s = 0, shape (K,).
+    """
+    phi0 = np.asarray(phi0, dtype=float).reshape(-1)
+    return 2.0 * np.outer(np.ones_like(phi0), phi0) - np.eye(len(phi0))
+
+
+class TwoSidedHead(nn.Module):
+    """The left path and the side logit beside the network's own (right) head.
 
     Args:
         n_image_features: size of the pooled image features.
-        n_out: n_dofs * n_kernels.
-        hidden: width of the hidden layer.
+        n_dofs: n, rows of W'.
+        n_kernels: K.
+        phi0: the kernels at s = 0, shape (K,) (the start point of a path is W' phi0).
+        hidden: width of the side classifier's hidden layer.
     """
 
-    def __init__(self, n_image_features: int, n_out: int, hidden: int = 256):
+    def __init__(self, n_image_features: int, n_dofs: int, n_kernels: int, phi0, hidden=32):
         super().__init__()
+        self.n_dofs, self.n_kernels = int(n_dofs), int(n_kernels)
         n_view = len(VIEW_FEATURE_NAMES)
+        self.register_buffer("phi0", torch.tensor(np.asarray(phi0), dtype=torch.float32))
         self.register_buffer("view_mean", torch.tensor(VIEW_FEATURE_MEAN, dtype=torch.float32))
         self.register_buffer("view_std", torch.tensor(VIEW_FEATURE_STD, dtype=torch.float32))
-        self.mlp = nn.Sequential(
-            nn.Linear(n_image_features + n_view, hidden),
-            nn.ReLU(inplace=True),
-            nn.Linear(hidden, n_out),
+        self.register_buffer("start_mean", torch.tensor(_START_MEAN, dtype=torch.float32))
+        self.register_buffer("start_std", torch.tensor(_START_STD, dtype=torch.float32))
+        self.other = nn.Linear(n_image_features, n_dofs * n_kernels)
+        self.side = nn.Sequential(
+            nn.Linear(2 + n_view, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, 1)
         )
-        nn.init.zeros_(self.mlp[2].weight)
-        nn.init.zeros_(self.mlp[2].bias)
 
-    def forward(self, features: torch.Tensor, view: torch.Tensor) -> torch.Tensor:
-        """features (B, n_image_features), view (B, 3) -> correction (B, n_out)."""
+    def init_other_as_mirror(self, head: nn.Linear) -> None:
+        """Starts the left path as the mirror of the right head's path (x rows mirrored)."""
+        K = self.n_kernels
+        M = torch.tensor(mirror_matrix(self.phi0.numpy()), dtype=torch.float32)
+        with torch.no_grad():
+            self.other.weight.copy_(head.weight)
+            self.other.bias.copy_(head.bias)
+            self.other.weight[:K] = M @ head.weight[:K]
+            self.other.bias[:K] = M @ head.bias[:K]
+
+    def forward(self, features, right, view):
+        """features (B, F), right (B, n_dofs, K), view (B, 3) -> (left (B, n_dofs, K),
+        logit (B,), > 0 for the left path)."""
         n_view = len(VIEW_FEATURE_NAMES)
         if view.ndim != 2 or view.shape != (features.shape[0], n_view):
             raise ValueError(
@@ -68,16 +106,29 @@ class ViewHead(nn.Module):
             )
         if not torch.isfinite(view).all():
             raise ValueError("view contains non-finite values (NaN or inf)")
+        left = self.other(features).view(-1, self.n_dofs, self.n_kernels)
+        start = (0.5 * (right[:, :2] + left[:, :2]) @ self.phi0).detach()
         v = (view.to(features.dtype) - self.view_mean) / self.view_std
-        return self.mlp(torch.cat([features, v], dim=1))
+        s = (start - self.start_mean) / self.start_std
+        return left, self.side(torch.cat([s, v], dim=1))[:, 0]
 
 
-def make_view_head(n_view_features: int, n_image_features: int, n_out: int) -> ViewHead | None:
-    """A ViewHead for ``n_view_features`` = 3, None for 0 (an image-only network)."""
+def make_two_sided_head(
+    n_view_features: int, n_image_features: int, n_dofs: int, n_kernels: int
+) -> TwoSidedHead | None:
+    """A TwoSidedHead for ``n_view_features`` = 3, None for 0 (an image-only network)."""
     n_view = len(VIEW_FEATURE_NAMES)
     if n_view_features not in (0, n_view) or isinstance(n_view_features, bool):
         raise ValueError(f"n_view_features must be 0 or {n_view}; got {n_view_features!r}")
-    return ViewHead(n_image_features, n_out) if n_view_features else None
+    if not n_view_features:
+        return None
+    phi0 = kernel_matrix(np.zeros(1), n_kernels)[:, 0]
+    return TwoSidedHead(n_image_features, n_dofs, n_kernels, phi0)
+
+
+def select_side(right: torch.Tensor, left: torch.Tensor, logit: torch.Tensor) -> torch.Tensor:
+    """The path of the chosen side: left where logit > 0, else right; (B, n_dofs, K)."""
+    return torch.where((logit > 0).view(-1, 1, 1), left, right)
 
 
 def check_view_argument(has_head: bool, view: torch.Tensor | None) -> None:

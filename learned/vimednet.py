@@ -19,7 +19,7 @@ import torch
 from torch import nn
 
 from rgb2dmp.learned.resnet_dmp import normalize_image, set_head_bias
-from rgb2dmp.learned.view_head import check_view_argument, make_view_head
+from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = ["MIN_INPUT_SIZE", "VimedNet", "vimednet"]
 
@@ -44,8 +44,9 @@ class VimedNet(nn.Module):
         channels: output channels of the three 5 x 5 stages.
         mean: gray mean on [0, 1] images (one value).
         std: gray std on [0, 1] images (one value).
-        n_view_features: 3 to condition the weights on the camera's viewpoint (a `ViewHead`
-            on the 45 hidden features; `forward` then needs ``view``), 0 for the image only.
+        n_view_features: 3 for a two-sided network conditioned on the camera's viewpoint
+            (`rgb2dmp.learned.view_head` on the 45 hidden features; `forward` then needs
+            ``view``), 0 for the image only.
 
     Input: (B, 1, S, S) gray, uint8 or float in [0, 1], S >= 240; (B, 3, S, S) RGB is converted
     to gray (ITU-R BT.601 luma) inside.
@@ -88,7 +89,7 @@ class VimedNet(nn.Module):
         self.fc1 = nn.Linear(40, 45)
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
         self.n_view_features = int(n_view_features)
-        self.view_head = make_view_head(n_view_features, 45, n_dofs * n_kernels)
+        self.view_head = make_two_sided_head(n_view_features, 45, n_dofs, n_kernels)
         self.channels_last = False
 
     def use_channels_last(self, enabled: bool = True) -> VimedNet:
@@ -107,9 +108,24 @@ class VimedNet(nn.Module):
         set_head_bias(self.head, weights, self.n_dofs, self.n_kernels)
 
     def forward(self, image: torch.Tensor, view: torch.Tensor | None = None) -> torch.Tensor:
-        """Image (B, 1 or 3, S, S), uint8 or float in [0, 1] (and, for a conditioned network,
-        the view features (B, 3)) -> weights W', (B, n_dofs, K)."""
+        """Image (B, 1 or 3, S, S), uint8 or float in [0, 1] (and, for a two-sided network,
+        the view features (B, 3)) -> weights W', (B, n_dofs, K): for a two-sided network, the
+        path of the side it chooses."""
+        if self.view_head is None:
+            check_view_argument(False, view)
+            x = self.fc2(torch.relu(self.fc1(self._features(image))))
+            return x.view(-1, self.n_dofs, self.n_kernels)
+        return select_side(*self.forward_sides(image, view))
+
+    def forward_sides(self, image: torch.Tensor, view: torch.Tensor):
+        """A two-sided network's (right path, left path, side logit > 0 for left)."""
         check_view_argument(self.view_head is not None, view)
+        hidden = torch.relu(self.fc1(self._features(image)))
+        right = self.fc2(hidden).view(-1, self.n_dofs, self.n_kernels)
+        left, logit = self.view_head(hidden, right, view)
+        return right, left, logit
+
+    def _features(self, image: torch.Tensor) -> torch.Tensor:
         if image.ndim == 3:
             image = image.unsqueeze(0)
         if image.ndim != 4 or image.shape[1] not in (1, 3):
@@ -125,12 +141,7 @@ class VimedNet(nn.Module):
         x = normalize_image(image, self.mean, self.std)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        x = self.features(x)
-        hidden = torch.relu(self.fc1(x))
-        x = self.fc2(hidden)
-        if self.view_head is not None:
-            x = x + self.view_head(hidden, view)
-        return x.view(-1, self.n_dofs, self.n_kernels)
+        return self.features(x)
 
 
 def vimednet(*, n_dofs: int = 2, n_kernels: int = 10, **kwargs) -> VimedNet:

@@ -1,5 +1,6 @@
 """Shapes and input handling of Resnet-DMP and VIMEDNet, the DMP loss and the RMSE metric."""
 
+import numpy as np
 import pytest
 import torch
 
@@ -95,27 +96,36 @@ def test_path_rmse_px_in_pixels_of_640x480():
 
 
 @pytest.mark.parametrize("make,size", [(resnet18_dmp, 64), (vimednet, MIN_INPUT_SIZE)])
-def test_view_head_starts_as_the_image_only_network_and_then_uses_the_view(make, size):
+def test_two_sided_networks_return_the_path_of_the_side_they_choose(make, size):
+    from rgb2dmp.learned.view_head import select_side
+    from rgb2dmp.system.dmp import kernel_matrix
+
     torch.manual_seed(0)
-    conditioned = make(n_view_features=3).eval()
-    image_only = make().eval()
-    state = {k: v for k, v in conditioned.state_dict().items() if not k.startswith("view_head.")}
-    image_only.load_state_dict(state)
+    net = make(n_view_features=3).eval()
+    net.view_head.init_other_as_mirror(net.head)
     channels = 3 if make is resnet18_dmp else 1
     x = torch.randint(0, 256, (2, channels, size, size), dtype=torch.uint8)
-    view = torch.tensor([[0.1, -0.05, 0.6], [-0.15, 0.02, 0.9]])
+    view = torch.tensor([[0.3, 0.5, 0.6], [0.7, 0.4, 0.9]])
     with torch.no_grad():
-        torch.testing.assert_close(conditioned(x, view), image_only(x), rtol=0, atol=0)
-        torch.nn.init.normal_(conditioned.view_head.mlp[2].weight, std=0.1)
-        mirrored = view * torch.tensor([-1.0, 1.0, 1.0])
-        assert not torch.allclose(conditioned(x, view), conditioned(x, mirrored))
+        right, left, logit = net.forward_sides(x, view)
+        torch.testing.assert_close(net(x, view), select_side(right, left, logit))
+        # The left path starts as the right one mirrored about its start's vertical.
+        phi = torch.tensor(kernel_matrix(np.linspace(0, 1, 7), 10), dtype=torch.float32)
+        r, lf = right @ phi, left @ phi
+        torch.testing.assert_close(lf[:, 0], 2 * r[:, 0, :1] - r[:, 0], atol=1e-5, rtol=0)
+        torch.testing.assert_close(lf[:, 1], r[:, 1], atol=1e-6, rtol=0)
+        # The side depends on the view: force it through the last layer's bias.
+        net.view_head.side[2].bias.fill_(50.0)
+        torch.testing.assert_close(net(x, view), left)
+        net.view_head.side[2].bias.fill_(-50.0)
+        torch.testing.assert_close(net(x, view), right)
     with pytest.raises(ValueError, match="conditioned on the camera's viewpoint"):
-        conditioned(x)
+        net(x)
     with pytest.raises(ValueError, match="takes no view features"):
-        image_only(x, view)
+        make()(x, view)
     with pytest.raises(ValueError, match=r"view must have shape \(2, 3\)"):
-        conditioned(x, view[:, :2])
+        net(x, view[:, :2])
     with pytest.raises(ValueError, match="non-finite"):
-        conditioned(x, torch.full((2, 3), float("nan")))
+        net(x, torch.full((2, 3), float("nan")))
     with pytest.raises(ValueError, match="n_view_features must be 0 or 3"):
         make(n_view_features=2)

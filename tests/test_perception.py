@@ -126,8 +126,11 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
 
     folder = _checkpoint(tmp_path / "view", n_view_features=3)
     model, config = load_checkpoint(folder)
-    torch.manual_seed(1)
-    torch.nn.init.normal_(model.view_head.mlp[2].weight, std=0.1)  # a head that uses the view
+    with torch.no_grad():  # a side classifier that sweeps left when the foot is right of centre
+        side = model.view_head.side
+        side[0].weight.zero_(), side[0].bias.zero_(), side[2].weight.zero_(), side[2].bias.zero_()
+        side[0].weight[0, 2], side[0].weight[1, 2] = 1.0, -1.0  # inputs: start x, y, then view
+        side[2].weight[0, 0], side[2].weight[0, 1] = 1.0, -1.0
     builder = DiagramBuilder()
     perception = builder.AddNamedSystem("perception", ResnetDmpPerception(model, config))
     for name in ("color_image", "X_WC", "camera_intrinsics", "task_plane"):

@@ -305,13 +305,16 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
     for name, a in start.state_dict().items():
         if a.is_floating_point() and "running" not in name:
             assert torch.allclose(a, tuned.state_dict()[name], rtol=0, atol=1e-25), name
-    # The new head starts at zero: the network predicts what its image-only part predicts.
+    # The image-only head is the right path; the left path starts as its mirror.
     image_only, _ = load_checkpoint(out)
     state = {k: v for k, v in tuned.state_dict().items() if not k.startswith("view_head.")}
     image_only.load_state_dict(state)
     x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
     with torch.no_grad():
-        torch.testing.assert_close(tuned(x, torch.rand(2, 3)), image_only(x), rtol=0, atol=1e-6)
+        right, left, _ = tuned.forward_sides(x, torch.rand(2, 3))
+        torch.testing.assert_close(right, image_only(x), rtol=0, atol=1e-6)
+        assert not torch.allclose(left[:, 0], right[:, 0])
+        torch.testing.assert_close(left[:, 1], right[:, 1], rtol=0, atol=1e-6)
     result = evaluate_checkpoint(tmp_path / "v", root, splits=["dev"], log=lambda *_: None)
     assert np.isfinite(result["splits"]["dev"]["rmse_mean_px"])
     # A conditioned checkpoint cannot start an image-only run; data without poses fail by name.
@@ -322,3 +325,31 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
     )
     with pytest.raises(ValueError, match="single_0000: view features need meta.camera"):
         train(_config(root, tmp_path / "w", epochs=1, view_features=True))
+
+
+def test_a_two_sided_network_learns_the_path_of_the_demos_own_side():
+    from torch.nn import functional as F  # noqa: N812 (torch's convention)
+
+    from rgb2dmp.learned.dmp_torch import DmpDecoder
+    from rgb2dmp.learned.train import dmp_loss, training_loss
+
+    torch.manual_seed(0)
+    model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3))
+    decoder = DmpDecoder(6, 20)
+    s = torch.linspace(0, 1, 20)
+    to_right = torch.stack([0.4 + 0.2 * s, 0.5 - 0.1 * s])  # ends right of its start
+    to_left = torch.stack([0.4 - 0.2 * s, 0.5 - 0.1 * s])
+    batch = {
+        "image": torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8),
+        "path": torch.stack([to_right, to_left]),
+        "view": torch.tensor([[0.5, 0.5, 0.7], [0.6, 0.5, 0.7]]),
+    }
+    loss = training_loss(model.train(), batch, decoder, 1.0, "cpu")
+    torch.manual_seed(0)  # the same network again (the call above updated its batch norms)
+    model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3))
+    right, left, logit = model.train().forward_sides(batch["image"], batch["view"])
+    own = torch.stack([right[0], left[1]])
+    expected = dmp_loss(own, batch["path"], decoder, 1.0) + F.binary_cross_entropy_with_logits(
+        logit, torch.tensor([0.0, 1.0])
+    )
+    torch.testing.assert_close(loss, expected)

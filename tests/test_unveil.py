@@ -204,9 +204,9 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
     weights = WeightsFromPixelPath(_FreeSpacePath())
     with torch.no_grad():
         model.head.weight.zero_()
-        # A small view-dependent correction: the path stays in free space.
-        torch.nn.init.normal_(model.view_head.mlp[2].weight, std=1e-4)
-    model.set_output_bias(torch.as_tensor(weights))
+        model.set_output_bias(torch.as_tensor(weights))
+        model.view_head.init_other_as_mirror(model.head)  # the free-space path, mirrored
+        model.view_head.side[2].bias.fill_(50.0)  # always the left one
     perception = ResnetDmpPerception(model.eval(), config, threads=1)
     scenario = _Scenario()
     unveil = MakeUnveilDiagram(scenario, perception)
@@ -221,4 +221,6 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
         x = network_input(result.image_before, config)
         direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()
     np.testing.assert_allclose(result.policy_weights, direct, atol=1e-6)
-    assert not np.allclose(direct, weights, atol=1e-7)
+    mirrored = weights.copy()
+    mirrored[0] = 2 * (weights[0] @ kernel_matrix(np.zeros(1), 10)[:, 0]) - weights[0]
+    np.testing.assert_allclose(result.policy_weights, mirrored, atol=1e-5)
