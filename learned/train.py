@@ -306,6 +306,23 @@ def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     return model, init_config
 
 
+SIDE_LR_SCALE = 10.0
+"""Learning-rate factor of a two-sided network's side classifier: a small, new layer that
+fine-tuning at the backbone's rate (1e-4 - 2e-4) leaves near chance for tens of epochs."""
+
+
+def _parameter_groups(model: nn.Module) -> list[dict]:
+    side = getattr(getattr(model, "view_head", None), "side", None)
+    if side is None:
+        return [{"params": list(model.parameters()), "lr_scale": 1.0}]
+    side_ids = {id(p) for p in side.parameters()}
+    rest = [p for p in model.parameters() if id(p) not in side_ids]
+    return [
+        {"params": rest, "lr_scale": 1.0},
+        {"params": list(side.parameters()), "lr_scale": SIDE_LR_SCALE},
+    ]
+
+
 def training_loss(model: nn.Module, batch: dict, decoder, beta: float, device) -> torch.Tensor:
     """The loss of a batch: smooth-L1 between the predicted and demonstrated paths; for a
     two-sided network (`rgb2dmp.learned.view_head`), the path of the demo's own side (left when
@@ -469,7 +486,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     if cfg.channels_last:
         model.use_channels_last()
     decoder = DmpDecoder(cfg.n_kernels, cfg.n_points).to(device)
-    optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    optimizer = torch.optim.Adam(_parameter_groups(model), lr=cfg.lr)
     provenance = {
         "command": command,
         "data_hash": dataset_hash(cfg.data, ["train", "dev"]),
@@ -503,7 +520,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         t_epoch = time.perf_counter()
         lr = _lr_at(cfg, epoch)
         for group in optimizer.param_groups:
-            group["lr"] = lr
+            group["lr"] = lr * group.get("lr_scale", 1.0)
         train_set.set_epoch(epoch)
         generator = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
         loader = torch.utils.data.DataLoader(
