@@ -18,6 +18,7 @@ import time
 
 import numpy as np
 import torch
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config
@@ -38,6 +39,13 @@ def perception_latency(model, config, repeats: int) -> tuple[float, float, float
     system = ResnetDmpPerception(model, config)
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()
+    view_args = ()
+    if system.HasInputPort("X_WC"):  # a view-conditioned checkpoint: the default camera
+        R_WC = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+        system.get_X_WC_input_port().FixValue(context, RigidTransform(R_WC, [-0.73, 0, 1]))
+        system.get_camera_intrinsics_input_port().FixValue(context, [615, 615, 319.5, 239.5])
+        system.get_task_plane_input_port().FixValue(context, [-0.05, 0, 1, -1, 0, 0])
+        view_args = (torch.tensor([[0.5, 0.5, 0.68]]),)
     rng = np.random.default_rng(0)
     images = []
     for _ in range(repeats + 3):
@@ -58,7 +66,7 @@ def perception_latency(model, config, repeats: int) -> tuple[float, float, float
     with torch.no_grad():
         for i in range(repeats + 3):
             t0 = time.perf_counter()
-            model(x)
+            model(x, *view_args)
             if i >= 3:
                 forward.append(time.perf_counter() - t0)
     return (*_percentiles(times), *_percentiles(forward))

@@ -27,7 +27,8 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         31440) and [40000, 41440) for the two sets of 480 random-view ones on mixed
         backgrounds (S = 30000, 40000), [50000, 50720) for 240 more with the tool arm's side
         first (S = 50000, --first-side tool), [60000, 61080) for 360 on each scene's own
-        foliage background (S = 60000, --background foliage).
+        foliage background (S = 60000, --background foliage), [70000, 71200) for 400
+        random-view ones on mixed backgrounds with the rule "camera" (S = 70000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -96,6 +97,7 @@ SIM_DEMO_SEEDS = (
     range(40000, 41440),
     range(50000, 50720),
     range(60000, 61080),
+    range(70000, 71200),
 )
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
