@@ -182,20 +182,19 @@ class ResnetDmpPerception(LeafSystem):
             raise ValueError("this checkpoint takes no mask (in_channels != 4)")
         return self._mask_port
 
+    def _ViewPort(self, port, what: str):
+        if port is None:
+            raise ValueError(f"this checkpoint takes no {what} (not view-conditioned)")
+        return port
+
     def get_X_WC_input_port(self):
-        if self._pose_port is None:
-            raise ValueError("this checkpoint takes no camera pose (not view-conditioned)")
-        return self._pose_port
+        return self._ViewPort(self._pose_port, "camera pose")
 
     def get_camera_intrinsics_input_port(self):
-        if self._intrinsics_port is None:
-            raise ValueError("this checkpoint takes no camera intrinsics (not view-conditioned)")
-        return self._intrinsics_port
+        return self._ViewPort(self._intrinsics_port, "camera intrinsics")
 
     def get_task_plane_input_port(self):
-        if self._plane_port is None:
-            raise ValueError("this checkpoint takes no task plane (not view-conditioned)")
-        return self._plane_port
+        return self._ViewPort(self._plane_port, "task plane")
 
     def Predict(
         self, rgb: np.ndarray, mask: np.ndarray | None = None, view: np.ndarray | None = None

@@ -177,15 +177,21 @@ def test_bad_policies_are_refused_with_clear_errors():
         RunUnveil(unveil)
 
 
-def test_resnet_perception_plugs_in_and_runs_once_per_episode():
-    config = model_config("resnet18_dmp", input_size=64)
+def _FreeSpaceNetwork(**kwargs):
+    """(model, config, W): a Resnet-DMP whose head ignores the features and outputs the
+    free-space path W: a known answer."""
+    config = model_config("resnet18_dmp", input_size=64, **kwargs)
     torch.manual_seed(0)
     model = build_model(config)
-    # A head that ignores the features and outputs the free-space path: a known answer.
     weights = WeightsFromPixelPath(_FreeSpacePath())
     with torch.no_grad():
         model.head.weight.zero_()
     model.set_output_bias(torch.as_tensor(weights))
+    return model, config, weights
+
+
+def test_resnet_perception_plugs_in_and_runs_once_per_episode():
+    model, config, weights = _FreeSpaceNetwork()
     perception = ResnetDmpPerception(model.eval(), config, threads=1)
     result = RunUnveilEpisode(_Scenario(), perception)
     assert perception.num_network_evaluations == 1
@@ -198,13 +204,8 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
     from rgb2dmp.learned.perception import network_input
     from rgb2dmp.system.viewpoint import view_features
 
-    config = model_config("resnet18_dmp", input_size=64, n_view_features=3)
-    torch.manual_seed(0)
-    model = build_model(config)
-    weights = WeightsFromPixelPath(_FreeSpacePath())
+    model, config, weights = _FreeSpaceNetwork(n_view_features=3)
     with torch.no_grad():
-        model.head.weight.zero_()
-        model.set_output_bias(torch.as_tensor(weights))
         model.view_head.init_other_as_mirror(model.head)  # the free-space path, mirrored
         model.view_head.side[2].bias.fill_(50.0)  # always the left one
     perception = ResnetDmpPerception(model.eval(), config, threads=1)
