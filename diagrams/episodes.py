@@ -28,7 +28,8 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         backgrounds (S = 30000, 40000), [50000, 50720) for 240 more with the tool arm's side
         first (S = 50000, --first-side tool), [60000, 61080) for 360 on each scene's own
         foliage background (S = 60000, --background foliage), [70000, 71200) for 400
-        random-view ones on mixed backgrounds with the rule "camera" (S = 70000).
+        random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
+        80480) for 160 default-view ones likewise (S = 80000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
@@ -98,6 +99,7 @@ SIM_DEMO_SEEDS = (
     range(50000, 50720),
     range(60000, 61080),
     range(70000, 71200),
+    range(80000, 80480),
 )
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
