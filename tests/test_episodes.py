@@ -39,19 +39,21 @@ SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
 REGRESSION_MIN_SUCCESSES = 6
-"""Measured with the shipped checkpoint (session 5; 1 torch thread per worker): 6/6; fractions
-7010: 0.97, 7011-7014: 1.00, 7015: 0.87 (session 3's checkpoint: 5/6)."""
+"""Measured with the shipped checkpoint (session 6, two-sided and given the viewpoint; 1 torch
+thread per worker): 6/6; fractions 7010-7014: 1.00, 7015: 0.87 (session 5's: 6/6, session 3's:
+5/6)."""
 
 RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
-RANDOM_VIEW_MIN_SUCCESSES = 7
-"""Measured with the shipped checkpoint: 7/8; fractions 7022: 0.00, 7026: 0.89, 7027: 0.99, the
-others 1.00 (session 3's: 7/8)."""
+RANDOM_VIEW_MIN_SUCCESSES = 8
+"""Measured with the shipped checkpoint (session 6): 8/8; fractions 7027: 0.95, the others 1.00
+(session 5's: 7/8, session 3's: 7/8)."""
 
 BUSY_SEEDS = range(7030, 7036)
 """Busy background (the success table's textures), default viewpoint, new scenes."""
 BUSY_MIN_SUCCESSES = 6
-"""Measured with the shipped checkpoint: 6/6, all fractions 1.00 (session 3's: 4/6)."""
+"""Measured with the shipped checkpoint (session 6): 6/6, all fractions 1.00 (session 5's: 6/6,
+session 3's: 4/6)."""
 
 
 def test_seed_ranges_are_disjoint():
