@@ -48,7 +48,7 @@ from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantVectorSource, ZeroOrderHold
+from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.diagrams.clear_view import ClearViewSide
@@ -266,6 +266,27 @@ class UnveilResult:
     record_html: str | None = None
 
 
+class ConstantVector(LeafSystem):
+    """A vector output that never changes. Measured: a cache that depends on a
+    ConstantVectorSource's output is recomputed at every simulation step (610 times an
+    episode), so the view-conditioned perception re-checked its image each step and the
+    episode simulated 60 % slower; this output has no prerequisites.
+
+    Output port:
+        y: the value given, a vector.
+    """
+
+    def __init__(self, value):
+        super().__init__()
+        v = np.asarray(value, dtype=float).reshape(-1)
+        self.DeclareVectorOutputPort(
+            "y",
+            BasicVector(v.size),
+            lambda context, output: output.SetFromVector(v),
+            prerequisites_of_calc={self.nothing_ticket()},
+        )
+
+
 class NormalizedToPixels(LeafSystem):
     """Normalised image coordinates (x / width, y / height) -> pixels.
 
@@ -386,7 +407,7 @@ def MakeUnveilDiagram(
     }
     for name, value in constants.items():
         if policy.HasInputPort(name):
-            source = builder.AddNamedSystem(name, ConstantVectorSource(value))
+            source = builder.AddNamedSystem(name, ConstantVector(value))
             builder.Connect(source.get_output_port(), policy.GetInputPort(name))
     weights = policy.GetOutputPort("weights")
     builder.ExportOutput(weights, "policy.weights")
@@ -413,7 +434,7 @@ def MakeUnveilDiagram(
     dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
     builder.Connect(weights, dmp.GetInputPort("weights"))
     start_time = builder.AddNamedSystem(
-        "dmp.start_time", ConstantVectorSource([options.follow_start_time])
+        "dmp.start_time", ConstantVector([options.follow_start_time])
     )
     builder.Connect(start_time.get_output_port(), dmp.GetInputPort("start_time"))
     endpoints = builder.AddNamedSystem("dmp.endpoints", PathEndpoints(N_DOFS, n_kernels))
