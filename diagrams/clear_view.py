@@ -45,7 +45,12 @@ from pydrake.systems.sensors import CameraInfo
 
 from rgb2dmp.diagrams.motion import ArmModel, SolveArmIk
 from rgb2dmp.diagrams.station import AddArmWithEndEffector
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights, kernel_matrix
+from rgb2dmp.system.dmp import (
+    DEFAULT_KERNEL_WIDTH_FACTOR,
+    check_weights,
+    kernel_matrix,
+    mirror_about_start,
+)
 from rgb2dmp.system.projection import (
     intrinsics_from_camera_info,
     project_pixel_to_plane,
@@ -90,10 +95,7 @@ def MirrorWeights(weights, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FAC
     w = check_weights(np.asarray(weights, dtype=float))
     if w.ndim != 2 or w.shape[0] != 2:
         raise ValueError(f"weights must have shape (2, K); got {w.shape}")
-    x_start = float(w[0] @ kernel_matrix([0.0], w.shape[1], kernel_width_factor)[:, 0])
-    mirrored = w.copy()
-    mirrored[0] = 2.0 * x_start - w[0]
-    return mirrored
+    return mirror_about_start(w, [0], kernel_width_factor)
 
 
 class ClearViewSide(LeafSystem):

@@ -120,7 +120,6 @@ class ResnetDmp(nn.Module):
                 in_channels, 64, kernel_size=7, stride=2, padding=3, bias=False
             )
             nn.init.kaiming_normal_(self.backbone.conv1.weight, mode="fan_out", nonlinearity="relu")
-        self.n_view_features = int(n_view_features)
         self.view_head = make_two_sided_head(
             n_view_features, self.backbone.fc.in_features, n_dofs, n_kernels
         )
@@ -147,24 +146,25 @@ class ResnetDmp(nn.Module):
         two-sided network, the path of the side it chooses."""
         if self.view_head is None:
             check_view_argument(False, view)
-            return self.backbone(self._normalized(image)).view(-1, self.n_dofs, self.n_kernels)
+            return self.backbone.fc(self._features(image)).view(-1, self.n_dofs, self.n_kernels)
         return select_side(*self.forward_sides(image, view))
 
-    def _normalized(self, image: torch.Tensor) -> torch.Tensor:
+    def _features(self, image: torch.Tensor) -> torch.Tensor:
+        """The pooled backbone features (B, 512): torchvision's ResNet forward without fc."""
         x = normalize_image(image, self.mean, self.std)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        return x
+        b = self.backbone
+        x = b.maxpool(b.relu(b.bn1(b.conv1(x))))
+        x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
+        return torch.flatten(b.avgpool(x), 1)
 
     def forward_sides(self, image: torch.Tensor, view: torch.Tensor):
         """A two-sided network's (right path, left path, side logit > 0 for left); the paths
         (B, n_dofs, K), the logit (B,)."""
         check_view_argument(self.view_head is not None, view)
-        b = self.backbone
-        x = b.maxpool(b.relu(b.bn1(b.conv1(self._normalized(image)))))
-        x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
-        features = torch.flatten(b.avgpool(x), 1)
-        right = b.fc(features).view(-1, self.n_dofs, self.n_kernels)
+        features = self._features(image)
+        right = self.backbone.fc(features).view(-1, self.n_dofs, self.n_kernels)
         left, logit = self.view_head(features, right, view)
         return right, left, logit
 

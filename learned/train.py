@@ -282,15 +282,13 @@ def _evaluate(model, data, decoder, beta, device, batch_size=64):
 def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     """The run's model started from a checkpoint: same architecture config but the input size
     (the weights do not depend on it: a 128 px model may start a 224 px run) and, for a
-    view-conditioned run, an image-only checkpoint (its new view head starts at zero)."""
-    image_only_kwargs = dict(arch["model_kwargs"])
-    image_only_kwargs.pop("n_view_features", None)
-    init_config = load_config(init_from)
-    same = {key: value for key, value in arch.items() if key not in ("input_size", "model_kwargs")}
-    if config_view_features(init_config) == 0:
-        same["model_kwargs"] = image_only_kwargs
-    else:
-        same["model_kwargs"] = arch["model_kwargs"]
+    two-sided run, an image-only checkpoint (its head becomes the right path, the left path
+    starts as its mirror)."""
+    same = {key: value for key, value in arch.items() if key != "input_size"}
+    if config_view_features(load_config(init_from)) == 0:
+        same["model_kwargs"] = {
+            k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"
+        }
     init_model, init_config = load_checkpoint(init_from, expect=same)
     if config_view_features(init_config) == config_view_features(arch):
         return init_model, init_config
@@ -312,9 +310,9 @@ fine-tuning at the backbone's rate (1e-4 - 2e-4) leaves near chance for tens of 
 
 
 def _parameter_groups(model: nn.Module) -> list[dict]:
-    side = getattr(getattr(model, "view_head", None), "side", None)
-    if side is None:
+    if model.view_head is None:
         return [{"params": list(model.parameters()), "lr_scale": 1.0}]
+    side = model.view_head.side
     side_ids = {id(p) for p in side.parameters()}
     rest = [p for p in model.parameters() if id(p) not in side_ids]
     return [
@@ -328,7 +326,7 @@ def training_loss(model: nn.Module, batch: dict, decoder, beta: float, device) -
     two-sided network (`rgb2dmp.learned.view_head`), the path of the demo's own side (left when
     the demo ends left of its start) plus the logistic loss of the side."""
     y = batch["path"].to(device, non_blocking=True)
-    if getattr(model, "view_head", None) is None:
+    if model.view_head is None:
         return dmp_loss(predict(model, batch, device), y, decoder, beta)
     x = batch["image"].to(device, non_blocking=True)
     right, left, logit = model.forward_sides(x, batch["view"].to(device, non_blocking=True))

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp import kernel_matrix, mirror_about_start
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = [
@@ -36,7 +36,6 @@ __all__ = [
     "TwoSidedHead",
     "check_view_argument",
     "make_two_sided_head",
-    "mirror_matrix",
     "select_side",
 ]
 
@@ -48,18 +47,6 @@ VIEW_FEATURE_STD = (0.2, 0.2, 0.15)
 _START_MEAN, _START_STD = (0.5, 0.5), (0.2, 0.2)
 
 
-def mirror_matrix(phi0: np.ndarray) -> np.ndarray:
-    """M with M w = the weights of the path mirrored about its start's vertical, for one DoF.
-
-    x'(s) = 2 x(0) - x(s) and the kernels sum to one, so w' = (2 1 phi(0)^T - I) w.
-
-    Args:
-        phi0: the kernels at s = 0, shape (K,).
-    """
-    phi0 = np.asarray(phi0, dtype=float).reshape(-1)
-    return 2.0 * np.outer(np.ones_like(phi0), phi0) - np.eye(len(phi0))
-
-
 class TwoSidedHead(nn.Module):
     """The left path and the side logit beside the network's own (right) head.
 
@@ -67,15 +54,16 @@ class TwoSidedHead(nn.Module):
         n_image_features: size of the pooled image features.
         n_dofs: n, rows of W'.
         n_kernels: K.
-        phi0: the kernels at s = 0, shape (K,) (the start point of a path is W' phi0).
         hidden: width of the side classifier's hidden layer.
     """
 
-    def __init__(self, n_image_features: int, n_dofs: int, n_kernels: int, phi0, hidden=32):
+    def __init__(self, n_image_features: int, n_dofs: int, n_kernels: int, hidden: int = 32):
         super().__init__()
         self.n_dofs, self.n_kernels = int(n_dofs), int(n_kernels)
         n_view = len(VIEW_FEATURE_NAMES)
-        self.register_buffer("phi0", torch.tensor(np.asarray(phi0), dtype=torch.float32))
+        # The kernels at s = 0: a path's start is W' phi0 (default a_h, as all our checkpoints).
+        phi0 = kernel_matrix(np.zeros(1), n_kernels)[:, 0]
+        self.register_buffer("phi0", torch.tensor(phi0, dtype=torch.float32))
         self.register_buffer("view_mean", torch.tensor(VIEW_FEATURE_MEAN, dtype=torch.float32))
         self.register_buffer("view_std", torch.tensor(VIEW_FEATURE_STD, dtype=torch.float32))
         self.register_buffer("start_mean", torch.tensor(_START_MEAN, dtype=torch.float32))
@@ -88,12 +76,16 @@ class TwoSidedHead(nn.Module):
     def init_other_as_mirror(self, head: nn.Linear) -> None:
         """Starts the left path as the mirror of the right head's path (x rows mirrored)."""
         K = self.n_kernels
-        M = torch.tensor(mirror_matrix(self.phi0.numpy()), dtype=torch.float32)
+        # Each column of the x rows is the x weights of one feature's contribution: mirror all.
+        x_weight = head.weight[:K].detach().double().numpy().T  # (F, K)
+        x_bias = head.bias[:K].detach().double().numpy()[None]  # (1, K)
         with torch.no_grad():
             self.other.weight.copy_(head.weight)
             self.other.bias.copy_(head.bias)
-            self.other.weight[:K] = M @ head.weight[:K]
-            self.other.bias[:K] = M @ head.bias[:K]
+            self.other.weight[:K] = torch.from_numpy(
+                mirror_about_start(x_weight, np.arange(len(x_weight))).T
+            )
+            self.other.bias[:K] = torch.from_numpy(mirror_about_start(x_bias, [0])[0])
 
     def forward(self, features, right, view):
         """features (B, F), right (B, n_dofs, K), view (B, 3) -> (left (B, n_dofs, K),
@@ -122,8 +114,7 @@ def make_two_sided_head(
         raise ValueError(f"n_view_features must be 0 or {n_view}; got {n_view_features!r}")
     if not n_view_features:
         return None
-    phi0 = kernel_matrix(np.zeros(1), n_kernels)[:, 0]
-    return TwoSidedHead(n_image_features, n_dofs, n_kernels, phi0)
+    return TwoSidedHead(n_image_features, n_dofs, n_kernels)
 
 
 def select_side(right: torch.Tensor, left: torch.Tensor, logit: torch.Tensor) -> torch.Tensor:

@@ -88,7 +88,6 @@ class VimedNet(nn.Module):
         )
         self.fc1 = nn.Linear(40, 45)
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
-        self.n_view_features = int(n_view_features)
         self.view_head = make_two_sided_head(n_view_features, 45, n_dofs, n_kernels)
         self.channels_last = False
 

@@ -308,6 +308,27 @@ def scale_about_start(weights, scale, kernel_width_factor: float = DEFAULT_KERNE
     k_s = np.broadcast_to(np.asarray(scale, dtype=float), (w.shape[0],))
     if not np.all(np.isfinite(k_s)) or np.any(k_s <= 0):
         raise ValueError(f"scale must be finite and > 0 per DoF; got {scale!r}")
+    return _about_start(w, k_s, kernel_width_factor)
+
+
+def mirror_about_start(
+    weights, dofs, kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR
+) -> np.ndarray:
+    """Weights of the path mirrored about its start in the DoFs ``dofs``: y' = 2 y0_hat - y
+    there (`scale_about_start` with a factor of -1), the other DoFs unchanged.
+
+    Args:
+        weights: W, shape (n_dofs, n_kernels).
+        dofs: indices of the mirrored rows.
+        kernel_width_factor: a_h.
+    """
+    w = check_weights(weights)
+    k_s = np.ones(w.shape[0])
+    k_s[np.asarray(dofs, dtype=int)] = -1.0
+    return _about_start(w, k_s, kernel_width_factor)
+
+
+def _about_start(w: np.ndarray, k_s: np.ndarray, kernel_width_factor: float) -> np.ndarray:
     y0_hat = w @ _ends(w.shape[1], kernel_width_factor)[:, 0]
     return k_s[:, None] * w + ((1.0 - k_s) * y0_hat)[:, None]
 

@@ -353,3 +353,13 @@ def test_kernels_stay_normalised_far_outside_the_phase_range():
         np.testing.assert_allclose(phi.sum(axis=0), 1.0, atol=1e-14)
         # Far outside, the nearest kernel takes all the weight.
         assert phi[0, 0] > 0.999 and phi[-1, -1] > 0.999
+
+
+def test_mirror_about_start_reflects_the_chosen_dofs_through_their_start():
+    s = np.linspace(0, 1, 50)
+    w = dmp.fit_weights(np.vstack([0.2 + 0.5 * s, np.sin(3 * s), s**2]), 10)
+    m = dmp.mirror_about_start(w, [0, 2])
+    y, ym = dmp.decode(w, s), dmp.decode(m, s)
+    np.testing.assert_allclose(ym[[0, 2]], 2 * y[[0, 2], :1] - y[[0, 2]], atol=1e-12)
+    np.testing.assert_allclose(ym[1], y[1], atol=1e-15)
+    np.testing.assert_allclose(dmp.mirror_about_start(m, [0, 2]), w, atol=1e-12)
