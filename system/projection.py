@@ -23,6 +23,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 __all__ = [
     "ImageToPlaneProjection",
+    "check_pose",
     "intrinsics_from_camera_info",
     "project_pixel_to_plane",
     "project_pixel_to_plane_with_camera_info",
@@ -48,7 +49,7 @@ def _check_intrinsics(fx, fy, cx, cy) -> tuple[float, float, float, float]:
     return tuple(out)
 
 
-def _check_pose(X_WC) -> tuple[np.ndarray, np.ndarray]:
+def check_pose(X_WC) -> tuple[np.ndarray, np.ndarray]:
     """Returns (R_WC, p_WC) from a RigidTransform or a 4x4 homogeneous matrix."""
     if isinstance(X_WC, RigidTransform):
         return X_WC.rotation().matrix(), X_WC.translation()
@@ -117,7 +118,7 @@ def project_pixel_to_plane(
             (the intersection is not in front of it).
     """
     fx, fy, cx, cy = _check_intrinsics(fx, fy, cx, cy)
-    R_WC, p_WC = _check_pose(X_WC)
+    R_WC, p_WC = check_pose(X_WC)
     p0, n = _check_plane(plane_point_W, plane_normal_W)
     px, single = _check_points("pixel_xy", pixel_xy, 2)
     ray_C = np.column_stack([(px[:, 0] - cx) / fx, (px[:, 1] - cy) / fy, np.ones(len(px))])
@@ -152,7 +153,7 @@ def project_world_to_pixel(p_W, fx, fy, cx, cy, X_WC) -> np.ndarray:
         Pixels, shape (2,) or (N, 2).
     """
     fx, fy, cx, cy = _check_intrinsics(fx, fy, cx, cy)
-    R_WC, p_WC = _check_pose(X_WC)
+    R_WC, p_WC = check_pose(X_WC)
     p, single = _check_points("p_W", p_W, 3)
     p_C = (p - p_WC) @ R_WC  # rows: R_CW (p - p_WC)
     if np.any(p_C[:, 2] <= 0):
@@ -219,7 +220,7 @@ class ImageToPlaneProjection(LeafSystem):
             )
             deps.add(self._X_WC_port.ticket())
         else:
-            R, p = _check_pose(X_WC)
+            R, p = check_pose(X_WC)
             self._X_WC = np.vstack([np.column_stack([R, p]), [0.0, 0.0, 0.0, 1.0]])
         self.DeclareVectorOutputPort("p_W", 3, self._CalcPoint, prerequisites_of_calc=deps)
 

@@ -21,20 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb2dmp.system.projection import project_world_to_pixel
+from rgb2dmp.system.projection import check_pose, project_world_to_pixel
 
 __all__ = ["VIEW_FEATURE_NAMES", "augment_view", "plane_axes", "view_features"]
 
 VIEW_FEATURE_NAMES = ("foot_x", "foot_y", "distance_m")
-
-
-def _rotation_and_position(X_WC) -> tuple[np.ndarray, np.ndarray]:
-    m = np.asarray(X_WC.GetAsMatrix4() if hasattr(X_WC, "GetAsMatrix4") else X_WC, dtype=float)
-    if m.shape != (4, 4):
-        raise ValueError(f"X_WC must be a RigidTransform or a 4x4 matrix; got shape {m.shape}")
-    if not np.all(np.isfinite(m)):
-        raise ValueError("X_WC contains non-finite values (NaN or inf)")
-    return m[:3, :3], m[:3, 3]
 
 
 def plane_axes(X_WC, plane_normal_W) -> tuple[np.ndarray, np.ndarray]:
@@ -52,7 +43,7 @@ def plane_axes(X_WC, plane_normal_W) -> tuple[np.ndarray, np.ndarray]:
     if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-12:
         raise ValueError(f"plane_normal_W must be a finite non-zero 3-vector; got {n}")
     n = n / np.linalg.norm(n)
-    R, _ = _rotation_and_position(X_WC)
+    R, _ = check_pose(X_WC)
     a = R[:, 0] - n * (R[:, 0] @ n)
     if np.linalg.norm(a) < 1e-9:
         raise ValueError("the camera's x axis is along the plane normal: no image-right axis")
@@ -83,7 +74,7 @@ def view_features(X_WC, intrinsics, image_size_wh, plane_point_W, plane_normal_W
     w, h = (float(v) for v in image_size_wh)
     if not (np.isfinite(w) and np.isfinite(h) and w > 0 and h > 0):
         raise ValueError(f"image_size_wh must be (width, height) > 0; got {image_size_wh}")
-    R, p_WC = _rotation_and_position(X_WC)
+    R, p_WC = check_pose(X_WC)
     p0 = np.asarray(plane_point_W, dtype=float).reshape(-1)
     n = np.asarray(plane_normal_W, dtype=float).reshape(-1)
     if p0.shape != (3,) or n.shape != (3,) or not np.all(np.isfinite(np.r_[p0, n])):
