@@ -12,6 +12,10 @@ import sys
 SUBCOMMANDS = {
     "dmp-demo": ("rgb2dmp.system.dmp_plot", "fit a DMP to a synthetic demo and plot it (PNG)"),
     "generate-demos": ("rgb2dmp.diagrams.generate_demos", "collect simulated demonstrations"),
+    "redraw-demos": (
+        "rgb2dmp.diagrams.redraw_demos",
+        "redraw a sim demo set's paths with other sweep parameters",
+    ),
     "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
     "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),
     "evaluate": ("rgb2dmp.learned.evaluate", "RMSE of a checkpoint on dataset splits"),

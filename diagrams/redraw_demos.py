@@ -1,0 +1,182 @@
+"""Redraw a demo set's paths with other sweep parameters, from each demo's ground truth.
+
+A simulated demo records its scene seed, the camera's pose and intrinsics, the tool's plane and
+the sweep it executed (`meta`, see `rgb2dmp.diagrams.demonstrator`). The sweep's path is a
+function of those alone (`ProposeSweep`), so a demo set can be redrawn for a demonstrator with
+other nominal parameters without simulating again: each sample keeps its image and its side and
+gets the nominal sweep of that side with the given parameters. Before redrawing, the recorded
+sweep is redrawn too and must reproduce the recorded path (within `MAX_REPRODUCTION_PX`);
+otherwise the scene or the camera cannot be rebuilt from the meta, and the command fails naming
+the sample.
+
+The redrawn paths are labels of the new demonstrator's first sweep, not executed: their success
+is not measured (`meta.redrawn.executed` is false). The closed-loop success of a network trained
+on them is what `rgb2dmp episodes` measures.
+
+Usage: rgb2dmp redraw-demos --data data/unveil_sim_camera --out data/unveil_sim_camera_rr13
+       --radius-ratio 1.3 [--workers 2]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+MAX_REPRODUCTION_PX = 1.0
+"""Largest pixel distance allowed between a recorded path and its redrawing from the meta."""
+
+SPLITS = ("train", "dev", "test")
+
+
+def _Sweep(fields: dict):
+    from rgb2dmp.diagrams.demonstrator import SweepParams
+
+    params = SweepParams(**fields)
+    params.Validate()
+    return params
+
+
+def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.ndarray]:
+    """The paths (pixels, shape (100, 2) each) of `sweeps` (SweepParams) in the scene and
+    camera of a demo's meta.
+
+    Raises:
+        ValueError: the meta lacks a field the scene or the camera needs (naming it).
+    """
+    from pydrake.math import RigidTransform
+
+    from rgb2dmp.diagrams.demonstrator import ProposeSweep
+    from rgb2dmp.diagrams.vine_scene import MakeVineScene
+
+    for key in ("scene_seed", "camera", "tool_plane_p_WP", "sweep"):
+        if key not in meta:
+            raise ValueError(f"{sample}: meta has no {key!r}; not a simulated unveil demo")
+    camera = meta["camera"]
+    intrinsics = tuple(float(camera[k]) for k in ("fx", "fy", "cx", "cy"))
+    X_WC = RigidTransform(np.asarray(camera["X_WC"], dtype=float))
+    scene = MakeVineScene(int(meta["scene_seed"]))
+    plane_point = meta["tool_plane_p_WP"]
+    return [ProposeSweep(scene, X_WC, intrinsics, plane_point, p)[0] for p in sweeps]
+
+
+def RedrawSample(job: dict) -> dict:
+    """Redraws one sample into its output folder; runs in a worker process.
+
+    Args:
+        job: {"sample_dir", "out_dir", "changes" (SweepParams fields to set), "source"}.
+
+    Returns:
+        {"sample", "side", "reproduction_px", "moved_px"}: the recorded path's reproduction
+        error and the largest distance between the old and the new path (pixels).
+
+    Raises:
+        ValueError: the recorded path is not reproduced from the meta.
+    """
+    from rgb2dmp.learned.dataset import load_sample, resample_path, write_sample
+
+    sample_dir = Path(job["sample_dir"])
+    sample = load_sample(sample_dir)
+    meta = dict(sample.meta)
+    name = str(sample_dir)
+    if "sweep" not in meta:
+        raise ValueError(f"{name}: meta has no 'sweep'; not a simulated unveil demo")
+    old = _Sweep(meta["sweep"])
+    new = dataclasses.replace(_Sweep({}), side=old.side, **job["changes"])
+    new.Validate()
+    recorded = resample_path(sample.path_px, 100)
+    reproduced, path_px = RedrawPaths(meta, [old, new], name)
+    error = float(np.max(np.linalg.norm(reproduced - recorded, axis=1)))
+    if error > MAX_REPRODUCTION_PX:
+        raise ValueError(
+            f"{name}: the recorded sweep redrawn from the meta is {error:.2f} px off the "
+            f"recorded path (at most {MAX_REPRODUCTION_PX}); the scene or camera differ"
+        )
+    meta["sweep"] = dataclasses.asdict(new)
+    meta["redrawn"] = {
+        "source": job["source"],
+        "sweep_before": dataclasses.asdict(old),
+        "executed": False,
+    }
+    write_sample(
+        Path(job["out_dir"]),
+        sample.image,
+        path_px,
+        sample.weights.shape[1],
+        meta,
+        scene=sample.scene,
+        kernel_width_factor=sample.kernel_width_factor,
+    )
+    return {
+        "sample": name,
+        "side": int(old.side),
+        "reproduction_px": error,
+        "moved_px": float(np.max(np.linalg.norm(path_px - recorded, axis=1))),
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--data", required=True, type=Path, help="simulated unveil demo set")
+    parser.add_argument("--out", required=True, type=Path, help="new dataset folder (not there)")
+    for field in ("end_angle", "radius_ratio", "curvature", "start_drop", "start_shift"):
+        parser.add_argument(
+            f"--{field.replace('_', '-')}",
+            type=float,
+            default=None,
+            help=f"the sweep's {field} (default: the demonstrator's nominal)",
+        )
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rgb2dmp.learned.dataset import list_samples
+
+    if args.workers < 1:
+        raise ValueError(f"--workers must be >= 1; got {args.workers}")
+    data, out = Path(args.data), Path(args.out)
+    if not data.is_dir():
+        raise ValueError(f"--data {data} is not a folder")
+    if out.exists():
+        raise ValueError(f"--out {out} exists; redraw into a new folder")
+    fields = ("end_angle", "radius_ratio", "curvature", "start_drop", "start_shift")
+    changes = {f: getattr(args, f) for f in fields if getattr(args, f) is not None}
+    _Sweep(changes)  # fails early on a bad value
+    jobs = [
+        {
+            "sample_dir": str(sample_dir),
+            "out_dir": str(out / split / sample_dir.name),
+            "changes": changes,
+            "source": str(data / split / sample_dir.name),
+        }
+        for split in SPLITS
+        if (data / split).is_dir()
+        for sample_dir in list_samples(data, split)
+    ]
+    if not jobs:
+        raise ValueError(f"--data {data} has no samples in {SPLITS}")
+    print(f"redraw-demos: {len(jobs)} samples of {data} -> {out}, sweep {changes}", flush=True)
+    start = time.perf_counter()
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    records = []
+    with multiprocessing.get_context("spawn").Pool(min(args.workers, len(jobs))) as pool:
+        for record in tqdm(
+            pool.imap_unordered(RedrawSample, jobs), total=len(jobs), unit="demo", file=sys.stderr
+        ):
+            records.append(record)
+    reproduction = max(r["reproduction_px"] for r in records)
+    moved = np.median([r["moved_px"] for r in records])
+    print(
+        f"redrew {len(records)} samples in {time.perf_counter() - start:.0f} s; recorded paths "
+        f"reproduced within {reproduction:.2f} px; paths moved by {moved:.1f} px (median of "
+        "the largest distance)",
+        flush=True,
+    )
+    return 0
