@@ -196,9 +196,9 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     return 1
 
 
-def NominalSweep(side: int) -> SweepParams:
-    """The first proposal for a side."""
-    return SweepParams(side=int(side))
+def NominalSweep(side: int, **changes) -> SweepParams:
+    """The first proposal for a side; `changes` set other SweepParams fields (a study's)."""
+    return SweepParams(side=int(side), **changes)
 
 
 def SampleSweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:

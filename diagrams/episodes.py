@@ -59,7 +59,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -187,6 +187,29 @@ def ParseSeeds(text: str) -> range:
     if len(values) != 2 or values[0] < 0 or values[1] <= values[0]:
         raise ValueError(f"--seeds must be A:B with integers 0 <= A < B; got {text!r}")
     return range(values[0], values[1])
+
+
+def ParseSweep(items: list[str]) -> dict:
+    """{"field": value} of FIELD=VALUE strings (values: floats).
+
+    Raises:
+        ValueError: an item without "=", a value that is not a finite number, a repeated field.
+    """
+    sweep = {}
+    for item in items:
+        name, sep, value = item.partition("=")
+        if not sep or not name:
+            raise ValueError(f"--sweep {item!r}: expected FIELD=VALUE, e.g. radius_ratio=1.5")
+        try:
+            number = float(value)
+        except ValueError:
+            number = float("nan")
+        if not np.isfinite(number):
+            raise ValueError(f"--sweep {item!r}: {value!r} is not a finite number")
+        if name in sweep:
+            raise ValueError(f"--sweep: {name} given twice")
+        sweep[name] = number
+    return sweep
 
 
 def RandomViewpoint(seed: int, draw: int = 0) -> dict:
@@ -319,6 +342,8 @@ class EpisodeRunner:
             (`UnveilOptions.clear_view`, `rgb2dmp.diagrams.clear_view`).
         path_scale: (x, y) factors on the policy's path about its start
             (`UnveilOptions.path_scale`).
+        sweep: a demonstrator's nominal sweep changed: `SweepParams` fields other than the
+            side, e.g. {"radius_ratio": 1.5}; demonstrators only.
     """
 
     def __init__(
@@ -328,6 +353,7 @@ class EpisodeRunner:
         threads: int | None = 1,
         clear_view: bool = False,
         path_scale: tuple[float, float] = (1.0, 1.0),
+        sweep: dict | None = None,
     ):
         from rgb2dmp.diagrams.unveil import UnveilOptions
 
@@ -339,6 +365,7 @@ class EpisodeRunner:
         self._config = None
         self._threads = threads
         self._first_side = DEMONSTRATORS.get(self.policy_name)
+        self.sweep = CheckSweep(sweep, self._first_side is not None)
         if self._first_side is None:
             from rgb2dmp.learned.checkpoint import load_checkpoint
 
@@ -366,7 +393,8 @@ class EpisodeRunner:
             policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
             policy.set_name("demonstrator")
             unveil = MakeUnveilDiagram(scenario, policy, meshcat, options=options)
-            weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil, self._first_side)))
+            params = NominalSweep(FirstSide(unveil, self._first_side), **self.sweep)
+            weights, _ = SweepWeights(unveil, params)
 
             def configure(root):
                 policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
@@ -417,6 +445,7 @@ class EpisodeRunner:
             "weights": np.round(result.policy_weights, 6).tolist(),
             "clear_view": self.clear_view,
             "path_scale": list(self.path_scale),
+            "sweep": dict(self.sweep),
             "mirrored": bool(result.mirrored),
             "clear_view_coverage": None if result.coverage is None else list(result.coverage),
             "timing": {
@@ -478,14 +507,39 @@ def ContactSheet(records: list[dict], thumbnails: list[np.ndarray], columns: int
 _RUNNER: EpisodeRunner | None = None
 
 
-def _InitWorker(policy: str, clear_view: bool, path_scale: tuple[float, float]) -> None:
+def CheckSweep(sweep: dict | None, is_demonstrator: bool) -> dict:
+    """A demonstrator's nominal-sweep changes, checked (see EpisodeRunner); {} for None.
+
+    Raises:
+        ValueError: changes for a network policy, the side, an unknown field or a bad value.
+    """
+    from rgb2dmp.diagrams.demonstrator import NominalSweep, SweepParams
+
+    sweep = dict(sweep or {})
+    if not sweep:
+        return sweep
+    if not is_demonstrator:
+        raise ValueError(f"sweep changes {sweep} apply to the demonstrators only")
+    names = {f.name for f in fields(SweepParams)} - {"side"}
+    unknown = sorted(set(sweep) - names)
+    if unknown:
+        raise ValueError(f"sweep: unknown field(s) {unknown}; one of {sorted(names)}")
+    NominalSweep(1, **sweep).Validate()
+    return sweep
+
+
+def _InitWorker(
+    policy: str, clear_view: bool, path_scale: tuple[float, float], sweep: dict
+) -> None:
     # One thread per worker: the workers are the parallelism.
     os.environ["OMP_NUM_THREADS"] = "1"
     import torch
 
     torch.set_num_threads(1)
     global _RUNNER
-    _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view, path_scale=path_scale)
+    _RUNNER = EpisodeRunner(
+        policy, threads=1, clear_view=clear_view, path_scale=path_scale, sweep=sweep
+    )
 
 
 def _RunJob(job: tuple[int, str, str]) -> tuple[dict, np.ndarray]:
@@ -505,6 +559,7 @@ def RunEpisodes(
     on_record=None,
     clear_view: bool = False,
     path_scale: tuple[float, float] = (1.0, 1.0),
+    sweep: dict | None = None,
 ) -> tuple[list[dict], list[np.ndarray]]:
     """Runs one episode per seed, in `workers` spawned processes.
 
@@ -516,7 +571,7 @@ def RunEpisodes(
         workers: processes (1: in this process).
         progress: show a tqdm bar on stderr.
         on_record: called with each record as it finishes.
-        clear_view, path_scale: see EpisodeRunner.
+        clear_view, path_scale, sweep: see EpisodeRunner.
 
     Returns:
         (records, thumbnails) in seed order; thumbnails are the final frames, RGB uint8,
@@ -540,13 +595,15 @@ def RunEpisodes(
     try:
         if workers == 1 or len(jobs) == 1:
             global _RUNNER
-            _RUNNER = EpisodeRunner(policy, threads=1, clear_view=clear_view, path_scale=path_scale)
+            _RUNNER = EpisodeRunner(
+                policy, threads=1, clear_view=clear_view, path_scale=path_scale, sweep=sweep
+            )
             results = map(_RunJob, jobs)
         else:
             pool = multiprocessing.get_context("spawn").Pool(
                 min(workers, len(jobs)),
                 initializer=_InitWorker,
-                initargs=(str(policy), bool(clear_view), tuple(path_scale)),
+                initargs=(str(policy), bool(clear_view), tuple(path_scale), dict(sweep or {})),
             )
             results = pool.imap_unordered(_RunJob, jobs)
         for record, thumb in results:
@@ -609,6 +666,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar=("SX", "SY"),
         help="scale the policy's path about its start, per image axis (default 1 1)",
     )
+    parser.add_argument(
+        "--sweep",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="a demonstrator's nominal sweep changed, e.g. radius_ratio=1.5 (SweepParams fields)",
+    )
     parser.add_argument("--out", type=Path, default=None, help="folder for the sheet and records")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -618,6 +682,8 @@ def main(args: argparse.Namespace) -> int:
     import cv2
 
     seeds = ParseSeeds(args.seeds)
+    sweep = ParseSweep(args.sweep)
+    CheckSweep(sweep, args.policy in DEMONSTRATORS)
     if args.workers < 1:
         raise ValueError(f"--workers must be >= 1; got {args.workers}")
     _CheckPolicy(args.policy)
@@ -638,7 +704,8 @@ def main(args: argparse.Namespace) -> int:
         f"episodes: {args.task}, policy {args.policy}, seeds {seeds.start}:{seeds.stop} "
         f"({len(seeds)}), viewpoint {args.viewpoint}, background {args.background}, "
         f"{args.workers} worker(s){', clear view' if args.clear_view else ''}"
-        f"{'' if tuple(args.path_scale) == (1.0, 1.0) else f', path scale {args.path_scale}'}",
+        f"{'' if tuple(args.path_scale) == (1.0, 1.0) else f', path scale {args.path_scale}'}"
+        f"{f', sweep {sweep}' if sweep else ''}",
         flush=True,
     )
 
@@ -663,6 +730,7 @@ def main(args: argparse.Namespace) -> int:
         on_record=report,
         clear_view=args.clear_view,
         path_scale=tuple(args.path_scale),
+        sweep=sweep,
     )
     wall = time.perf_counter() - start
     settings = {
@@ -674,6 +742,7 @@ def main(args: argparse.Namespace) -> int:
         "workers": args.workers,
         "clear_view": args.clear_view,
         "path_scale": list(args.path_scale),
+        "sweep": sweep,
         "wall_time_s": round(wall, 2),
     }
     summary = Summary(records, settings)

@@ -32,6 +32,7 @@ from rgb2dmp.diagrams.episodes import (
     TrainingSeeds,
 )
 from rgb2dmp.diagrams.station import UnreachableViewpointError
+from rgb2dmp.system import dmp
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
@@ -232,6 +233,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
         # The flags reach the spawned workers; both paths' coverages are reported.
         assert record["clear_view"] and len(record["clear_view_coverage"]) == 2
         assert record["path_scale"] == summary["path_scale"] == [1.0, 1.05]
+        assert record["sweep"] == summary["sweep"] == {}
         assert record["mirrored"] == (
             record["clear_view_coverage"][0] > 0.2
             and record["clear_view_coverage"][1] < record["clear_view_coverage"][0]
@@ -246,6 +248,37 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
     assert sheet is not None and sheet.shape[1] == 2 * (213 + 10)
     # Success frames are green (BGR on disk).
     np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
+
+
+def test_demonstrator_sweep_changes_are_parsed_checked_and_executed():
+    assert episodes.ParseSweep(["radius_ratio=1.3", "end_angle=1"]) == {
+        "radius_ratio": 1.3,
+        "end_angle": 1.0,
+    }
+    for bad, match in (
+        (["radius_ratio"], "expected FIELD=VALUE"),
+        (["radius_ratio=big"], "not a finite number"),
+        (["radius_ratio=nan"], "not a finite number"),
+        (["end_angle=1", "end_angle=1.1"], "given twice"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            episodes.ParseSweep(bad)
+    with pytest.raises(ValueError, match="unknown field"):
+        episodes.CheckSweep({"side": -1.0}, True)
+    with pytest.raises(ValueError, match="radius_ratio must be in"):
+        episodes.CheckSweep({"radius_ratio": 9.0}, True)
+    with pytest.raises(ValueError, match="demonstrators only"):
+        episodes.CheckSweep({"radius_ratio": 1.3}, False)
+
+    spec = episodes.EpisodeSpec(7001)
+    nominal, _ = episodes.EpisodeRunner("demonstrator").Run(spec)
+    changed, _ = episodes.EpisodeRunner("demonstrator", sweep={"radius_ratio": 1.2}).Run(spec)
+    assert nominal["sweep"] == {} and changed["sweep"] == {"radius_ratio": 1.2}
+    w0, w1 = np.asarray(nominal["weights"]), np.asarray(changed["weights"])
+    # A shorter sweep from the same start: the path's end moves towards its start.
+    (start0, end0), (start1, end1) = (dmp.decode(w, np.array([0.0, 1.0])).T for w in (w0, w1))
+    np.testing.assert_allclose(start1, start0, atol=2e-3)
+    assert np.linalg.norm(end1 - start0) < np.linalg.norm(end0 - start0) - 0.01
 
 
 @pytest.mark.parametrize(
