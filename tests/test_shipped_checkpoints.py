@@ -38,16 +38,11 @@ def test_loads_fits_and_names_its_command(name):
     assert not model.training  # ready for inference
 
 
-def test_the_sim_resnet_dmp_is_two_sided_and_given_the_viewpoint():
-    model, config = load_checkpoint(CHECKPOINTS / "unveil_sim_resnet18")
+@pytest.mark.parametrize("name", ["unveil_sim_resnet18", "unveil_sim_vimednet"])
+def test_the_sim_networks_are_two_sided_and_given_the_viewpoint(name):
+    """Both sim networks by one recipe (learned/checkpoints/README.md, "Session 6" and 7)."""
+    model, config = load_checkpoint(CHECKPOINTS / name)
     assert config["model_kwargs"]["n_view_features"] == 3 and model.view_head is not None
     assert "--view-features" in config["command"]
     assert "data/unveil_sim_camera_default" in config["train_config"]["data"]
-    assert "--view-features" in config["init_from_command"]  # runs/sim10_twosided
-
-
-def test_the_sim_vimednet_learned_from_first_try_demos():
-    _, config = load_checkpoint(CHECKPOINTS / "unveil_sim_vimednet")
-    assert config["train_config"]["first_try_only"] is True
-    assert "--first-try-only" in config["command"]
-    assert "data/unveil_sim_foliage" in config["train_config"]["data"]
+    assert "--view-features" in config["init_from_command"]  # runs/sim10_*
