@@ -31,6 +31,7 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
         80480) for 160 default-view ones likewise (S = 80000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
+    EVAL_LARGE_SEEDS: 100 more random-view and 100 more busy scenes for the same policies.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
 samples' ``meta.scene_seed`` (or ``meta.scenes_rejected``) contain.
@@ -72,6 +73,7 @@ T = TypeVar("T")
 __all__ = [
     "BuildAtViewpoint",
     "EVAL_BUSY_SEEDS",
+    "EVAL_LARGE_SEEDS",
     "EVAL_RANDOM_VIEW_SEEDS",
     "MAX_TILT_DEG",
     "SIM_DEMO_SEEDS",
@@ -116,6 +118,10 @@ VALIDATION_SEEDS = range(8000, 8100)
 """Scene seeds for choosing between models and settings (session 5: 8000-8039 with random
 viewpoints, 8040-8059 on the busy background), so that the success table's scenes measure the
 choice instead of making it."""
+
+EVAL_LARGE_SEEDS = range(9000, 9200)
+"""200 more new scenes, to measure the success table's policies with a smaller spread (session
+7): 9000-9099 with random viewpoints, 9100-9199 on the busy background; never used to choose."""
 
 MAX_TILT_DEG = 10.0
 """Largest yaw and pitch tilt of a random viewpoint (degrees).

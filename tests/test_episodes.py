@@ -18,6 +18,7 @@ import pytest
 from rgb2dmp.diagrams import episodes
 from rgb2dmp.diagrams.episodes import (
     EVAL_BUSY_SEEDS,
+    EVAL_LARGE_SEEDS,
     EVAL_RANDOM_VIEW_SEEDS,
     MAX_TILT_DEG,
     SIM_DEMO_SEEDS,
@@ -64,6 +65,7 @@ def test_seed_ranges_are_disjoint():
         EVAL_BUSY_SEEDS,
         TEST_SEEDS,
         VALIDATION_SEEDS,
+        EVAL_LARGE_SEEDS,
     ]
     for i, a in enumerate(ranges):
         for b in ranges[i + 1 :]:
