@@ -61,6 +61,7 @@ __all__ = [
     "SweepWeights",
     "ToolArmSide",
     "MakeDemonstratorPolicy",
+    "SWEEP_CHANGE_FIELDS",
     "SweepParams",
     "CollectDemonstration",
     "NominalSweep",
@@ -196,9 +197,22 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     return 1
 
 
-def NominalSweep(side: int, **changes) -> SweepParams:
-    """The first proposal for a side; `changes` set other SweepParams fields (a study's)."""
-    return SweepParams(side=int(side), **changes)
+SWEEP_CHANGE_FIELDS = tuple(f.name for f in dataclasses.fields(SweepParams) if f.name != "side")
+"""The SweepParams fields a study may change in the nominal sweep (all but the side)."""
+
+
+def NominalSweep(side: int, /, **changes) -> SweepParams:
+    """The first proposal for a side; `changes` set other SweepParams fields (a study's).
+
+    Raises:
+        ValueError: a field not in SWEEP_CHANGE_FIELDS or a bad value (naming it).
+    """
+    unknown = sorted(set(changes) - set(SWEEP_CHANGE_FIELDS))
+    if unknown:
+        raise ValueError(f"sweep: unknown field(s) {unknown}; one of {list(SWEEP_CHANGE_FIELDS)}")
+    params = SweepParams(side=int(side), **changes)
+    params.Validate()
+    return params
 
 
 def SampleSweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:

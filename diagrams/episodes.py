@@ -60,7 +60,7 @@ import os
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -519,18 +519,14 @@ def CheckSweep(sweep: dict | None, is_demonstrator: bool) -> dict:
     Raises:
         ValueError: changes for a network policy, the side, an unknown field or a bad value.
     """
-    from rgb2dmp.diagrams.demonstrator import NominalSweep, SweepParams
+    from rgb2dmp.diagrams.demonstrator import NominalSweep
 
     sweep = dict(sweep or {})
     if not sweep:
         return sweep
     if not is_demonstrator:
         raise ValueError(f"sweep changes {sweep} apply to the demonstrators only")
-    names = {f.name for f in fields(SweepParams)} - {"side"}
-    unknown = sorted(set(sweep) - names)
-    if unknown:
-        raise ValueError(f"sweep: unknown field(s) {unknown}; one of {sorted(names)}")
-    NominalSweep(1, **sweep).Validate()
+    NominalSweep(1, **sweep)
     return sweep
 
 

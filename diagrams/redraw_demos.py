@@ -10,8 +10,9 @@ otherwise the scene or the camera cannot be rebuilt from the meta, and the comma
 the sample.
 
 The redrawn paths are labels of the new demonstrator's first sweep, not executed: their success
-is not measured (`meta.redrawn.executed` is false). The closed-loop success of a network trained
-on them is what `rgb2dmp episodes` measures.
+is not measured (`meta.redrawn.executed` is false; `tries`, `visible_stem_fraction` and the
+other fields of the meta still describe the recorded demo). The closed-loop success of a
+network trained on them is what `rgb2dmp episodes` measures.
 
 Usage: rgb2dmp redraw-demos --data data/unveil_sim_camera --out data/unveil_sim_camera_rr13
        --radius-ratio 1.3 [--workers 2]
@@ -29,15 +30,14 @@ from pathlib import Path
 
 import numpy as np
 
+from rgb2dmp.diagrams.demonstrator import SWEEP_CHANGE_FIELDS, NominalSweep, SweepParams
+from rgb2dmp.diagrams.generate_demos import SPLITS
+
 MAX_REPRODUCTION_PX = 1.0
 """Largest pixel distance allowed between a recorded path and its redrawing from the meta."""
 
-SPLITS = ("train", "dev", "test")
 
-
-def _Sweep(fields: dict):
-    from rgb2dmp.diagrams.demonstrator import SweepParams
-
+def _Sweep(fields: dict) -> SweepParams:
     params = SweepParams(**fields)
     params.Validate()
     return params
@@ -55,7 +55,7 @@ def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.nda
     from rgb2dmp.diagrams.demonstrator import ProposeSweep
     from rgb2dmp.diagrams.vine_scene import MakeVineScene
 
-    for key in ("scene_seed", "camera", "tool_plane_p_WP", "sweep"):
+    for key in ("scene_seed", "camera", "tool_plane_p_WP"):
         if key not in meta:
             raise ValueError(f"{sample}: meta has no {key!r}; not a simulated unveil demo")
     camera = meta["camera"]
@@ -88,8 +88,7 @@ def RedrawSample(job: dict) -> dict:
     if "sweep" not in meta:
         raise ValueError(f"{name}: meta has no 'sweep'; not a simulated unveil demo")
     old = _Sweep(meta["sweep"])
-    new = dataclasses.replace(_Sweep({}), side=old.side, **job["changes"])
-    new.Validate()
+    new = NominalSweep(old.side, **job["changes"])
     recorded = resample_path(sample.path_px, 100)
     reproduced, path_px = RedrawPaths(meta, [old, new], name)
     error = float(np.max(np.linalg.norm(reproduced - recorded, axis=1)))
@@ -124,7 +123,7 @@ def RedrawSample(job: dict) -> dict:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--data", required=True, type=Path, help="simulated unveil demo set")
     parser.add_argument("--out", required=True, type=Path, help="new dataset folder (not there)")
-    for field in ("end_angle", "radius_ratio", "curvature", "start_drop", "start_shift"):
+    for field in SWEEP_CHANGE_FIELDS:
         parser.add_argument(
             f"--{field.replace('_', '-')}",
             type=float,
@@ -146,9 +145,8 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--data {data} is not a folder")
     if out.exists():
         raise ValueError(f"--out {out} exists; redraw into a new folder")
-    fields = ("end_angle", "radius_ratio", "curvature", "start_drop", "start_shift")
-    changes = {f: getattr(args, f) for f in fields if getattr(args, f) is not None}
-    _Sweep(changes)  # fails early on a bad value
+    changes = {f: getattr(args, f) for f in SWEEP_CHANGE_FIELDS if getattr(args, f) is not None}
+    NominalSweep(1, **changes)  # fails early on a bad value
     jobs = [
         {
             "sample_dir": str(sample_dir),

@@ -33,8 +33,8 @@ def demo_set(tmp_path_factory):
 
 
 def _Args(data, out, **sweep):
-    fields = ("end_angle", "radius_ratio", "curvature", "start_drop", "start_shift")
-    return argparse.Namespace(data=data, out=out, workers=1, **{f: sweep.get(f) for f in fields})
+    fields = {f: sweep.get(f) for f in redraw_demos.SWEEP_CHANGE_FIELDS}
+    return argparse.Namespace(data=data, out=out, workers=1, **fields)
 
 
 def test_redrawn_paths_keep_image_and_side_and_follow_the_new_sweep(demo_set, tmp_path):
