@@ -6,6 +6,7 @@ scenes (`episodes.SIM_DEMO_SEEDS`) and from the success table's scenes.
 
 from __future__ import annotations
 
+import argparse
 import json
 import subprocess
 import sys
@@ -138,19 +139,9 @@ def test_training_seeds_are_refused(tmp_path):
     (checkpoint / "config.json").write_text(json.dumps(config))
     seeds, folder = TrainingSeeds(checkpoint)
     assert seeds == {42, 44, 50} and folder == str(data)
-    args = type("Args", (), {})()
-    for key, value in dict(
-        task="unveil",
-        policy=str(checkpoint),
-        seeds="40:45",
-        viewpoint="default",
-        background="white",
-        workers=1,
-        out=None,
-        json=True,
-        no_progress=True,
-    ).items():
-        setattr(args, key, value)
+    parser = argparse.ArgumentParser()
+    episodes.add_arguments(parser)
+    args = parser.parse_args(["--policy", str(checkpoint), "--seeds", "40:45", "--json"])
     with pytest.raises(ValueError, match="overlaps the training scenes"):
         episodes.main(args)
 
