@@ -281,26 +281,29 @@ def _evaluate(model, data, decoder, beta, device, batch_size=64):
 
 def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     """The run's model started from a checkpoint: same architecture config but the input size
-    (the weights do not depend on it: a 128 px model may start a 224 px run) and, for a
-    two-sided run, an image-only checkpoint (its head becomes the right path, the left path
-    starts as its mirror)."""
+    (the weights do not depend on it: a 128 px model may start a 224 px run) and the view
+    features: an image-only checkpoint starts a two-sided run (its head becomes the right path,
+    the left path starts as its mirror), a two-sided one starts an image-only run (its backbone
+    and right path)."""
+    init_views = config_view_features(load_config(init_from))
     same = {key: value for key, value in arch.items() if key != "input_size"}
-    if config_view_features(load_config(init_from)) == 0:
-        same["model_kwargs"] = {
-            k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"
-        }
+    same["model_kwargs"] = {k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"}
+    if init_views:
+        same["model_kwargs"]["n_view_features"] = init_views
     init_model, init_config = load_checkpoint(init_from, expect=same)
-    if config_view_features(init_config) == config_view_features(arch):
+    if init_views == config_view_features(arch):
         return init_model, init_config
     model = build_model(arch)
-    result = model.load_state_dict(init_model.state_dict(), strict=False)
+    state = {k: v for k, v in init_model.state_dict().items() if not k.startswith("view_head.")}
+    result = model.load_state_dict(state, strict=False)
     new = [k for k in result.missing_keys if not k.startswith("view_head.")]
     if new or result.unexpected_keys:
         raise ValueError(
             f"--init-from {init_from}: tensors do not match the run's network "
             f"(missing {new}, unexpected {result.unexpected_keys})"
         )
-    model.view_head.init_other_as_mirror(model.head)
+    if model.view_head is not None:
+        model.view_head.init_other_as_mirror(model.head)
     return model, init_config
 
 

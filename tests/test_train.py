@@ -317,9 +317,15 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
         torch.testing.assert_close(left[:, 1], right[:, 1], rtol=0, atol=1e-6)
     result = evaluate_checkpoint(tmp_path / "v", root, splits=["dev"], log=lambda *_: None)
     assert np.isfinite(result["splits"]["dev"]["rmse_mean_px"])
-    # A conditioned checkpoint cannot start an image-only run; data without poses fail by name.
-    with pytest.raises(ValueError, match="model_kwargs"):
-        train(_config(root, tmp_path / "i", epochs=1, init_from=str(tmp_path / "v")))
+    # A conditioned checkpoint starts an image-only run with its backbone and right path.
+    train(_config(root, tmp_path / "i", epochs=1, lr=1e-30, init_from=str(tmp_path / "v")))
+    back, config = load_checkpoint(tmp_path / "i")
+    assert "n_view_features" not in config["model_kwargs"] and back.view_head is None
+    conditioned = tuned.state_dict()
+    for name, a in back.state_dict().items():
+        if a.is_floating_point() and "running" not in name:  # lr 1e-30: only BN stats move
+            assert torch.allclose(a, conditioned[name], rtol=0, atol=1e-25), name
+    # Data without poses fail by name.
     (root / "dev" / "single_0000" / "demo.json").write_text(
         (root / "dev" / "single_0000" / "demo.json").read_text().replace('"camera"', '"cam"')
     )
