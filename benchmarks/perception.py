@@ -25,6 +25,7 @@ from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_confi
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.learned.train import dmp_loss
+from rgb2dmp.system.viewpoint import view_features
 
 LATENCY_GOAL_MS = 25.0
 
@@ -42,10 +43,13 @@ def perception_latency(model, config, repeats: int) -> tuple[float, float, float
     view_args = ()
     if system.HasInputPort("X_WC"):  # a view-conditioned checkpoint: the default camera
         R_WC = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
-        system.get_X_WC_input_port().FixValue(context, RigidTransform(R_WC, [-0.73, 0, 1]))
-        system.get_camera_intrinsics_input_port().FixValue(context, [615, 615, 319.5, 239.5])
-        system.get_task_plane_input_port().FixValue(context, [-0.05, 0, 1, -1, 0, 0])
-        view_args = (torch.tensor([[0.5, 0.5, 0.68]]),)
+        X_WC, intrinsics = RigidTransform(R_WC, [-0.73, 0, 1]), [615, 615, 319.5, 239.5]
+        plane_point, plane_normal = [-0.05, 0, 1], [-1, 0, 0]
+        system.get_X_WC_input_port().FixValue(context, X_WC)
+        system.get_camera_intrinsics_input_port().FixValue(context, intrinsics)
+        system.get_task_plane_input_port().FixValue(context, plane_point + plane_normal)
+        view = view_features(X_WC, intrinsics, (640, 480), plane_point, plane_normal)
+        view_args = (torch.tensor(view, dtype=torch.float32)[None],)
     rng = np.random.default_rng(0)
     images = []
     for _ in range(repeats + 3):

@@ -37,12 +37,6 @@ MAX_REPRODUCTION_PX = 1.0
 """Largest pixel distance allowed between a recorded path and its redrawing from the meta."""
 
 
-def _Sweep(fields: dict) -> SweepParams:
-    params = SweepParams(**fields)
-    params.Validate()
-    return params
-
-
 def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.ndarray]:
     """The paths (pixels, shape (100, 2) each) of `sweeps` (SweepParams) in the scene and
     camera of a demo's meta.
@@ -87,7 +81,7 @@ def RedrawSample(job: dict) -> dict:
     name = str(sample_dir)
     if "sweep" not in meta:
         raise ValueError(f"{name}: meta has no 'sweep'; not a simulated unveil demo")
-    old = _Sweep(meta["sweep"])
+    old = SweepParams(**meta["sweep"])  # ProposeSweep validates it
     new = NominalSweep(old.side, **job["changes"])
     recorded = resample_path(sample.path_px, 100)
     reproduced, path_px = RedrawPaths(meta, [old, new], name)

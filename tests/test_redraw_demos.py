@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from rgb2dmp.diagrams import generate_demos, redraw_demos
+from rgb2dmp.diagrams.demonstrator import SweepParams
 from rgb2dmp.learned.dataset import list_samples, load_sample
 
 
@@ -56,7 +57,7 @@ def test_redrawn_paths_keep_image_and_side_and_follow_the_new_sweep(demo_set, tm
         if before.meta["tries"] <= 2:  # a nominal sweep (radius ratio 1.5)
             assert reach(after) < reach(before) - 5.0
         # The new nominal sweep redrawn with the old parameters gives the old path back.
-        (again,) = redraw_demos.RedrawPaths(after.meta, [redraw_demos._Sweep(before.meta["sweep"])])
+        (again,) = redraw_demos.RedrawPaths(after.meta, [SweepParams(**before.meta["sweep"])])
         np.testing.assert_allclose(again, before.path_px, atol=1.0)
 
 
