@@ -86,6 +86,7 @@ _RESUMABLE_CHANGES = {
     "workers",
     "device",
     "threads",
+    "bfloat16",
     "progress",
     "resume",
 }
@@ -116,6 +117,9 @@ class TrainConfig:
         max_minutes: stop after the epoch that would overrun this wall time (all runs of this
             out folder together); None for no limit.
         channels_last: channels-last memory layout (faster on CPU).
+        bfloat16: the convolutional trunk under bfloat16 autocast, weights, heads and loss in
+            float32 (`rgb2dmp.learned.mixed_precision`; 1.8-3 times faster on a CPU with AMX);
+            the saved model is float32 and evaluates in float32.
         smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
@@ -155,6 +159,7 @@ class TrainConfig:
     threads: int = 2
     max_minutes: float | None = None
     channels_last: bool = True
+    bfloat16: bool = False
     smooth_l1_beta: float = 1.0
     flip_p: float = 0.5
     storage_dtype: str = "float32"
@@ -486,6 +491,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     model.to(device)
     if cfg.channels_last:
         model.use_channels_last()
+    model.use_bfloat16_trunk(cfg.bfloat16)
     decoder = DmpDecoder(cfg.n_kernels, cfg.n_points).to(device)
     optimizer = torch.optim.Adam(_parameter_groups(model), lr=cfg.lr)
     provenance = {
@@ -651,6 +657,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
+    parser.add_argument(
+        "--bfloat16",
+        action="store_true",
+        help="convolutions in bfloat16 autocast (weights, heads, loss float32); faster on AMX CPUs",
+    )
     parser.add_argument("--no-resume", action="store_true", help="start over in --out")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
 
@@ -688,6 +699,7 @@ def main(args: argparse.Namespace) -> int:
         threads=args.threads,
         max_minutes=args.max_minutes,
         channels_last=not args.no_channels_last,
+        bfloat16=args.bfloat16,
         storage_dtype=args.storage_dtype,
         flip_p=args.flip_p,
         first_try_only=args.first_try_only,

@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from rgb2dmp.learned.mixed_precision import trunk_autocast
 from rgb2dmp.learned.resnet_dmp import normalize_image, set_head_bias
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
@@ -90,12 +91,19 @@ class VimedNet(nn.Module):
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
         self.view_head = make_two_sided_head(n_view_features, 45, n_dofs, n_kernels)
         self.channels_last = False
+        self.bfloat16_trunk = False
 
     def use_channels_last(self, enabled: bool = True) -> VimedNet:
         """Switches to the channels-last memory layout."""
         self.channels_last = bool(enabled)
         fmt = torch.channels_last if enabled else torch.contiguous_format
         return self.to(memory_format=fmt)
+
+    def use_bfloat16_trunk(self, enabled: bool = True) -> VimedNet:
+        """Runs the convolution stages under bfloat16 autocast
+        (`rgb2dmp.learned.mixed_precision`); weights and the FC layers stay float32."""
+        self.bfloat16_trunk = bool(enabled)
+        return self
 
     @property
     def head(self) -> nn.Linear:
@@ -140,7 +148,9 @@ class VimedNet(nn.Module):
         x = normalize_image(image, self.mean, self.std)
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        return self.features(x)
+        with trunk_autocast(x, self.bfloat16_trunk):
+            x = self.features(x)
+        return x.float()
 
 
 def vimednet(*, n_dofs: int = 2, n_kernels: int = 10, **kwargs) -> VimedNet:

@@ -41,6 +41,21 @@ def test_resnet_dmp_channels_last_same_output():
     torch.testing.assert_close(ref, fast, atol=1e-4, rtol=1e-4)
 
 
+@pytest.mark.parametrize("make, size", [(resnet18_dmp, 64), (vimednet, MIN_INPUT_SIZE)])
+def test_bfloat16_trunk_keeps_float32_heads_and_stays_close(make, size):
+    torch.manual_seed(2)
+    model = make().eval()
+    x = torch.randint(0, 256, (2, 3, size, size), dtype=torch.uint8)
+    with torch.no_grad():
+        ref = model(x)
+        mixed = model.use_bfloat16_trunk()(x)
+        back = model.use_bfloat16_trunk(False)(x)
+    assert mixed.dtype == torch.float32
+    assert not torch.equal(mixed, ref)  # the trunk really ran in bfloat16
+    torch.testing.assert_close(mixed, ref, atol=0.05, rtol=0.05)
+    torch.testing.assert_close(back, ref, rtol=0, atol=0)
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [

@@ -112,6 +112,16 @@ def test_resume_continues_exactly(data, trained, tmp_path):
         train(_config(data, out, epochs=5, copies=2), command="test")
 
 
+def test_a_bfloat16_run_lowers_the_loss_and_saves_a_float32_model(data, tmp_path):
+    summary = train(_config(data, tmp_path / "bf16", bfloat16=True), command="test")
+    history = summary["history"]
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    model, config = load_checkpoint(tmp_path / "bf16")
+    assert config["train_config"]["bfloat16"] is True
+    assert not model.bfloat16_trunk  # a loaded checkpoint evaluates in float32
+    assert all(p.dtype == torch.float32 for p in model.parameters())
+
+
 def test_train_and_evaluate_commands(data, tmp_path, capsys):
     out = tmp_path / "vimednet"
     argv = ["train", "--model", "vimednet", "--data", str(data), "--out", str(out)]
