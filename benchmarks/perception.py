@@ -5,9 +5,13 @@ Prints:
     centre crop + resize + forward pass), median and p90 in ms. Goal: <= 25 ms at 2 threads.
   * the bare network forward pass at batch 1, for comparison.
   * training throughput (Adam step, batch 32, channels-last) in images/s.
+With --bfloat16 everything runs with the networks' trunks under bfloat16 autocast
+(`rgb2dmp.learned.mixed_precision`, `rgb2dmp train --bfloat16`) and the path error that this
+adds to the weights' float32 path is printed (px, 640 x 480).
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
        [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
+       [--bfloat16]
 Without --checkpoint, freshly initialised networks are timed (same cost as trained ones).
 """
 
@@ -21,7 +25,12 @@ import torch
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config
+from rgb2dmp.learned.checkpoint import (
+    build_model,
+    config_view_features,
+    load_checkpoint,
+    model_config,
+)
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.learned.train import dmp_loss
@@ -76,11 +85,31 @@ def perception_latency(model, config, repeats: int) -> tuple[float, float, float
     return (*_percentiles(times), *_percentiles(forward))
 
 
-def training_throughput(architecture: str, size: int, steps: int, batch: int = 32) -> float:
+@torch.no_grad()
+def bfloat16_path_error_px(model, config, n_images: int = 8) -> float:
+    """Largest distance (px, 640 x 480) between the paths of the float32 network and of its
+    bfloat16-trunk twin, over random images (and the default view for a two-sided one)."""
+    size = config["input_size"]
+    gen = torch.Generator().manual_seed(0)
+    x = torch.randint(0, 256, (n_images, config["in_channels"], size, size), generator=gen)
+    args = (x.to(torch.uint8),)
+    if config_view_features(config):
+        args += (torch.tensor([[0.5, 0.5, 0.7]] * n_images),)
+    decoder = DmpDecoder(config["n_kernels"], config["n_points"])
+    ref = decoder(model.use_bfloat16_trunk(False)(*args))
+    mixed = decoder(model.use_bfloat16_trunk(True)(*args))
+    model.use_bfloat16_trunk(False)
+    scale = torch.tensor([640.0, 480.0]).view(1, 2, 1)
+    return float(((ref[:, :2] - mixed[:, :2]) * scale).norm(dim=1).max())
+
+
+def training_throughput(
+    architecture: str, size: int, steps: int, batch: int = 32, bfloat16: bool = False
+) -> float:
     """Images/s of Adam steps (forward + DMP decode + smooth-L1 + backward), channels-last."""
     config = model_config(architecture, input_size=size)
     torch.manual_seed(0)
-    model = build_model(config).use_channels_last().train()
+    model = build_model(config).use_channels_last().use_bfloat16_trunk(bfloat16).train()
     decoder = DmpDecoder(config["n_kernels"], config["n_points"])
     optimizer = torch.optim.Adam(model.parameters(), lr=1e-3)
     x = torch.randint(0, 256, (batch, config["in_channels"], size, size), dtype=torch.uint8)
@@ -105,9 +134,11 @@ def main() -> None:
     parser.add_argument("--sizes", default="224,160,128", help="input sizes to time, px")
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--train-steps", type=int, default=5)
+    parser.add_argument("--bfloat16", action="store_true", help="trunks in bfloat16 autocast")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
-    print(f"torch {torch.__version__}, {args.threads} threads")
+    precision = "bfloat16 trunk" if args.bfloat16 else "float32"
+    print(f"torch {torch.__version__}, {args.threads} threads, {precision}")
     if args.checkpoint:
         model, config = load_checkpoint(args.checkpoint)
         setups = [(f"{args.checkpoint}", model, config)]
@@ -118,6 +149,10 @@ def main() -> None:
             setups.append((f"{args.model} {size} px", build_model(config).eval(), config))
     print("perception latency, 640x480 image -> weights, batch 1 (median / p90, ms):")
     for name, model, config in setups:
+        if args.bfloat16:
+            error = bfloat16_path_error_px(model, config)
+            print(f"  {name:<28} bfloat16 path error, largest: {error:.2f} px")
+        model.use_bfloat16_trunk(args.bfloat16)
         sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(model, config, args.repeats)
         goal = "meets" if sys_med <= LATENCY_GOAL_MS else "misses"
         print(
@@ -126,7 +161,9 @@ def main() -> None:
         )
     print("training throughput, batch 32, Adam, channels-last (images/s):")
     for name, _, config in setups:
-        rate = training_throughput(config["architecture"], config["input_size"], args.train_steps)
+        rate = training_throughput(
+            config["architecture"], config["input_size"], args.train_steps, bfloat16=args.bfloat16
+        )
         print(f"  {name:<28} {rate:6.1f}")
 
 
