@@ -6,7 +6,7 @@ Prints:
   * the bare network forward pass at batch 1, for comparison.
   * training throughput (Adam step, batch 32, channels-last) in images/s.
 With --bfloat16 everything runs with the networks' trunks under bfloat16 autocast
-(`rgb2dmp.learned.mixed_precision`, `rgb2dmp train --bfloat16`) and the path error that this
+(`rgb2dmp.learned.trunk_speed`, `rgb2dmp train --bfloat16`) and the path error that this
 adds to the weights' float32 path is printed (px, 640 x 480).
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]

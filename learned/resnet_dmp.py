@@ -17,7 +17,7 @@ import torch
 import torchvision
 from torch import nn
 
-from rgb2dmp.learned.mixed_precision import trunk_autocast
+from rgb2dmp.learned.trunk_speed import TrunkSpeed
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = [
@@ -74,7 +74,7 @@ def normalize_image(image: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) 
     return (x - mean.view(1, -1, 1, 1)) / std.view(1, -1, 1, 1)
 
 
-class ResnetDmp(nn.Module):
+class ResnetDmp(TrunkSpeed):
     """ResNet18 backbone (no pretrained weights) + FC head -> DMP weights (B, n_dofs, n_kernels).
 
     Args:
@@ -124,20 +124,6 @@ class ResnetDmp(nn.Module):
         self.view_head = make_two_sided_head(
             n_view_features, self.backbone.fc.in_features, n_dofs, n_kernels
         )
-        self.channels_last = False
-        self.bfloat16_trunk = False
-
-    def use_channels_last(self, enabled: bool = True) -> ResnetDmp:
-        """Switches weights and activations to the channels-last memory layout (faster on CPU)."""
-        self.channels_last = bool(enabled)
-        fmt = torch.channels_last if enabled else torch.contiguous_format
-        return self.to(memory_format=fmt)
-
-    def use_bfloat16_trunk(self, enabled: bool = True) -> ResnetDmp:
-        """Runs the ResNet trunk under bfloat16 autocast (`rgb2dmp.learned.mixed_precision`);
-        weights and the heads stay float32."""
-        self.bfloat16_trunk = bool(enabled)
-        return self
 
     @property
     def head(self) -> nn.Linear:
@@ -159,15 +145,13 @@ class ResnetDmp(nn.Module):
 
     def _features(self, image: torch.Tensor) -> torch.Tensor:
         """The pooled backbone features (B, 512): torchvision's ResNet forward without fc."""
-        x = normalize_image(image, self.mean, self.std)
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
+        return self.run_trunk(self._trunk, normalize_image(image, self.mean, self.std))
+
+    def _trunk(self, x: torch.Tensor) -> torch.Tensor:
         b = self.backbone
-        with trunk_autocast(x, self.bfloat16_trunk):
-            x = b.maxpool(b.relu(b.bn1(b.conv1(x))))
-            x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
-            x = torch.flatten(b.avgpool(x), 1)
-        return x.float()
+        x = b.maxpool(b.relu(b.bn1(b.conv1(x))))
+        x = b.layer4(b.layer3(b.layer2(b.layer1(x))))
+        return torch.flatten(b.avgpool(x), 1)
 
     def forward_sides(self, image: torch.Tensor, view: torch.Tensor):
         """A two-sided network's (right path, left path, side logit > 0 for left); the paths

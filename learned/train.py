@@ -118,7 +118,7 @@ class TrainConfig:
             out folder together); None for no limit.
         channels_last: channels-last memory layout (faster on CPU).
         bfloat16: the convolutional trunk under bfloat16 autocast, weights, heads and loss in
-            float32 (`rgb2dmp.learned.mixed_precision`; 1.8-3 times faster on a CPU with AMX);
+            float32 (`rgb2dmp.learned.trunk_speed`; 1.8-3 times faster on a CPU with AMX);
             the saved model is float32 and evaluates in float32.
         smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a

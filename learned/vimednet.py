@@ -18,8 +18,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from rgb2dmp.learned.mixed_precision import trunk_autocast
 from rgb2dmp.learned.resnet_dmp import normalize_image, set_head_bias
+from rgb2dmp.learned.trunk_speed import TrunkSpeed
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = ["MIN_INPUT_SIZE", "VimedNet", "vimednet"]
@@ -36,7 +36,7 @@ def _stage(in_channels: int, out_channels: int) -> nn.Sequential:
     )
 
 
-class VimedNet(nn.Module):
+class VimedNet(TrunkSpeed):
     """Grayscale VIMEDNet -> DMP weights, shape (B, n_dofs, n_kernels).
 
     Args:
@@ -90,20 +90,6 @@ class VimedNet(nn.Module):
         self.fc1 = nn.Linear(40, 45)
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
         self.view_head = make_two_sided_head(n_view_features, 45, n_dofs, n_kernels)
-        self.channels_last = False
-        self.bfloat16_trunk = False
-
-    def use_channels_last(self, enabled: bool = True) -> VimedNet:
-        """Switches to the channels-last memory layout."""
-        self.channels_last = bool(enabled)
-        fmt = torch.channels_last if enabled else torch.contiguous_format
-        return self.to(memory_format=fmt)
-
-    def use_bfloat16_trunk(self, enabled: bool = True) -> VimedNet:
-        """Runs the convolution stages under bfloat16 autocast
-        (`rgb2dmp.learned.mixed_precision`); weights and the FC layers stay float32."""
-        self.bfloat16_trunk = bool(enabled)
-        return self
 
     @property
     def head(self) -> nn.Linear:
@@ -145,12 +131,7 @@ class VimedNet(nn.Module):
             scale = 1.0 / 255.0 if image.dtype == torch.uint8 else 1.0
             luma = torch.tensor([0.299, 0.587, 0.114], device=image.device).view(1, 3, 1, 1)
             image = (image.to(torch.float32) * scale * luma).sum(dim=1, keepdim=True)
-        x = normalize_image(image, self.mean, self.std)
-        if self.channels_last:
-            x = x.contiguous(memory_format=torch.channels_last)
-        with trunk_autocast(x, self.bfloat16_trunk):
-            x = self.features(x)
-        return x.float()
+        return self.run_trunk(self.features, normalize_image(image, self.mean, self.std))
 
 
 def vimednet(*, n_dofs: int = 2, n_kernels: int = 10, **kwargs) -> VimedNet:
