@@ -8,8 +8,14 @@ camera looks from the tool arm's side), the success rate of each side; then the 
 arm's side alone and the best of both. This is the measurement behind CAMERA_SIDE_MARGIN
 (data/unveil_sim_random: 0.92 vs 0.84 vs 0.98 on its 500 scenes).
 
+With --ground-truth-rules it also asks whether the scene's ground truth predicts the side that
+works better than the rule: logistic rules on the camera's lateral angle, the occluding leaves'
+mean hinge offset from the stem, their lean and how many hinge on each side of it (all along
+the image-right axis), fitted on the scenes where only one side works and counted, by 5-fold
+cross validation over the scenes, as the scenes whose chosen side unveils.
+
 Usage: .venv/bin/python benchmarks/sweep_sides.py --data data/unveil_sim_random
-       [--limit N] [--workers 2] [--out out/sweep_sides.jsonl] [--json]
+       [--limit N] [--workers 2] [--out out/sweep_sides.jsonl] [--ground-truth-rules] [--json]
 
 Resumable: every scene is appended to --out as one JSON line and skipped when run again.
 About 2.5 s per episode per worker on this machine (two per scene).
@@ -71,6 +77,74 @@ def _RunScene(meta: dict) -> dict:
     return record
 
 
+GROUND_TRUTH_FEATURES = ("camera_angle", "hinge_offset", "lean", "hinges_left", "hinges_right")
+"""Per scene, along the image-right axis: rad, m, m (summed over the occluding leaves), counts."""
+RULE_FEATURE_SETS = (
+    ("camera_angle",),
+    ("camera_angle", "hinge_offset"),
+    ("camera_angle", "hinge_offset", "lean"),
+    ("camera_angle", "hinges_left", "hinges_right"),
+    GROUND_TRUTH_FEATURES,
+)
+
+
+def GroundTruthFeatures(meta: dict) -> dict:
+    """`GROUND_TRUTH_FEATURES` of one sample's scene (its seed) seen from its camera."""
+    from pydrake.math import RigidTransform
+
+    from rgb2dmp.diagrams.demonstrator import CameraSideAngle, OccluderHinge
+    from rgb2dmp.diagrams.vine_scene import MakeVineScene
+    from rgb2dmp.system.viewpoint import plane_axes
+
+    scene = MakeVineScene(int(meta["scene_seed"]))
+    X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
+    a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
+    bottom = np.asarray(scene.target.bottom_W, dtype=float)
+    occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
+    left = sum(float((leaf.hinge_W - bottom) @ a) < 0 for leaf in occluders)
+    return {
+        "camera_angle": CameraSideAngle(scene, X_WC),
+        "hinge_offset": float((OccluderHinge(scene) - bottom) @ a),
+        "lean": sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders),
+        "hinges_left": float(left),
+        "hinges_right": float(len(occluders) - left),
+    }
+
+
+def _FitLogistic(x: np.ndarray, y: np.ndarray, ridge: float = 1e-3, steps: int = 50):
+    """Weights (with a bias last) of a ridge logistic regression, y in {0, 1}; Newton steps."""
+    x = np.hstack([x, np.ones((len(x), 1))])
+    w = np.zeros(x.shape[1])
+    for _ in range(steps):
+        p = 1.0 / (1.0 + np.exp(-x @ w))
+        hessian = (x * (p * (1 - p))[:, None]).T @ x + ridge * np.eye(len(w))
+        w -= np.linalg.solve(hessian, x.T @ (p - y) + ridge * w)
+    return w
+
+
+def SideRules(records: list[dict], features: list[dict], threshold: float, folds: int = 5):
+    """Scenes whose side chosen by each logistic rule unveils (5-fold cross validation)."""
+    works = {
+        side: np.array(
+            [r["tool" if side == r["tool_side"] else "other"] >= threshold for r in records]
+        )
+        for side in (1, -1)
+    }
+    one_sided = works[1] != works[-1]
+    order = np.random.default_rng(0).permutation(len(records))
+    result = {}
+    for names in RULE_FEATURE_SETS:
+        x = np.array([[f[n] for n in names] for f in features])
+        x = (x - x.mean(0)) / np.where(x.std(0) > 0, x.std(0), 1.0)
+        right = np.zeros(len(records), dtype=bool)
+        for test in np.array_split(order, folds):
+            train = np.setdiff1d(np.flatnonzero(one_sided), test)
+            w = _FitLogistic(x[train], works[1][train].astype(float))
+            right[test] = x[test] @ w[:-1] + w[-1] > 0
+        result["+".join(names)] = int(np.where(right, works[1], works[-1]).sum())
+    return result
+
+
 def _Rate(values) -> str:
     values = list(values)
     return f"{np.mean(values):.3f}" if values else "  -  "
@@ -116,6 +190,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--limit", type=int, default=None, help="first N samples only")
     parser.add_argument("--workers", type=int, default=2, help="processes")
     parser.add_argument("--out", type=Path, default=Path("out/sweep_sides.jsonl"))
+    parser.add_argument(
+        "--ground-truth-rules", action="store_true", help="side rules on the scenes' geometry"
+    )
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     args = parser.parse_args(argv)
     if args.workers < 1 or (args.limit is not None and args.limit < 1):
@@ -166,6 +243,12 @@ def main(argv: list[str] | None = None) -> int:
         f"other side {summary['other_side']:.3f}, PreferredSide {summary['rule']:.3f}, "
         f"best of both {summary['best_of_both']:.3f}"
     )
+    if args.ground_truth_rules:
+        features = [GroundTruthFeatures(m) for m in metas]
+        summary["ground_truth_rules"] = SideRules(records, features, SUCCESS_VISIBLE_FRACTION)
+        print(f"side rules on the ground truth (5-fold cross validation), of {len(records)}:")
+        for name, n in summary["ground_truth_rules"].items():
+            print(f"  {name:<62} {n}")
     if args.json:
         print(json.dumps(summary))
     return 0

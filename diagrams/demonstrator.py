@@ -65,6 +65,7 @@ __all__ = [
     "SweepParams",
     "CollectDemonstration",
     "NominalSweep",
+    "OccluderHinge",
     "PreferredSide",
     "ProposeSweep",
     "SampleSweep",
@@ -118,7 +119,7 @@ def _OnPlane(p_W, plane_point_W, n_W) -> np.ndarray:
     return p - n_W * ((p - plane_point_W) @ n_W)
 
 
-def _OccluderHinge(scene) -> np.ndarray:
+def OccluderHinge(scene) -> np.ndarray:
     """Mean hinge of the leaves hung over the target stem (world, m); the stem top if none."""
     hinges = [leaf.hinge_W for leaf in scene.leaves if leaf.occludes == scene.target_index]
     if not hinges:
@@ -258,7 +259,7 @@ def ProposeSweep(
     n = n / np.linalg.norm(n)
     p_plane = np.asarray(plane_point_W, dtype=float)
     a, b = plane_axes(X_WC, n)
-    hinge = _OnPlane(_OccluderHinge(scene), p_plane, n)
+    hinge = _OnPlane(OccluderHinge(scene), p_plane, n)
     start = _OnPlane(scene.target.bottom_W, p_plane, n)
     start = start + params.start_drop * b + params.side * params.start_shift * a
     d = start - hinge
