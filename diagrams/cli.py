@@ -19,6 +19,10 @@ SUBCOMMANDS = {
     "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
     "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),
     "evaluate": ("rgb2dmp.learned.evaluate", "RMSE of a checkpoint on dataset splits"),
+    "copy-checkpoint": (
+        "rgb2dmp.learned.copy_checkpoint",
+        "copy a checkpoint for shipping (float16 storage)",
+    ),
     "episodes": ("rgb2dmp.diagrams.episodes", "closed-loop episodes and success rates"),
 }
 

@@ -122,6 +122,25 @@ def test_a_bfloat16_run_lowers_the_loss_and_saves_a_float32_model(data, tmp_path
     assert all(p.dtype == torch.float32 for p in model.parameters())
 
 
+def test_copy_checkpoint_stores_float16_and_keeps_the_run_files(trained, tmp_path, capsys):
+    out, _ = trained
+    copy = tmp_path / "shipped"
+    assert cli.main(["copy-checkpoint", str(out), str(copy)]) == 0
+    assert "largest weight change" in capsys.readouterr().out
+    model, config = load_checkpoint(copy)
+    original, _ = load_checkpoint(out)
+    assert config["storage_dtype"] == "float16" and config["command"] == "test"
+    assert (copy / "losses.csv").read_text() == (out / "losses.csv").read_text()
+    assert (copy / "model.safetensors").stat().st_size < 0.6 * (out / MODEL_FILE).stat().st_size
+    x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
+    with torch.no_grad():
+        torch.testing.assert_close(model(x), original(x), atol=2e-3, rtol=1e-2)
+    with pytest.raises(ValueError, match="already holds a checkpoint"):
+        cli.main(["copy-checkpoint", str(out), str(copy)])
+    with pytest.raises(ValueError, match="does not exist"):
+        cli.main(["copy-checkpoint", str(tmp_path / "missing"), str(tmp_path / "x")])
+
+
 def test_train_and_evaluate_commands(data, tmp_path, capsys):
     out = tmp_path / "vimednet"
     argv = ["train", "--model", "vimednet", "--data", str(data), "--out", str(out)]

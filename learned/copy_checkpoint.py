@@ -1,0 +1,64 @@
+"""`rgb2dmp copy-checkpoint`: a checkpoint copied for shipping, optionally stored as float16.
+
+Copies ``model.safetensors`` + ``config.json`` (re-saved, so the copy is validated on load and
+records its storage dtype) and the run's ``losses.csv`` / ``losses.png`` when present, and
+prints the largest weight change the storage dtype makes. float16 storage halves the size
+(ResNet18: 22 MB instead of 45) and loads as float32; the shipped copies' RMSE equals the
+float32 model's to 0.01 px (learned/checkpoints/README.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+from pathlib import Path
+
+import torch
+
+from rgb2dmp.learned.checkpoint import STORAGE_DTYPES, load_checkpoint, save_checkpoint
+from rgb2dmp.learned.train import CSV_FILE, PLOT_FILE
+
+__all__ = ["add_arguments", "copy_checkpoint", "main"]
+
+
+def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "float16") -> float:
+    """Copies checkpoint `source` to folder `out` (which must not hold a checkpoint yet).
+
+    Returns:
+        The largest absolute change of a floating-point weight or buffer by the storage dtype.
+    """
+    source, out = Path(source), Path(out)
+    if source.resolve() == out.resolve():
+        raise ValueError(f"out: {out} is the source checkpoint itself")
+    if (out / "model.safetensors").exists():
+        raise ValueError(f"out: {out} already holds a checkpoint; remove it first")
+    model, config = load_checkpoint(source)
+    save_checkpoint(out, model, config, storage_dtype=storage_dtype)
+    for name in (CSV_FILE, PLOT_FILE):
+        if (source / name).is_file():
+            shutil.copyfile(source / name, out / name)
+    copy, _ = load_checkpoint(out)
+    ref = model.state_dict()
+    return max(
+        (
+            float((v - ref[k]).abs().max())
+            for k, v in copy.state_dict().items()
+            if v.is_floating_point()
+        ),
+        default=0.0,
+    )
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("source", help="checkpoint folder (e.g. a run's best model)")
+    parser.add_argument("out", help="new checkpoint folder")
+    parser.add_argument(
+        "--storage-dtype", choices=sorted(STORAGE_DTYPES), default="float16", help="tensor storage"
+    )
+
+
+def main(args: argparse.Namespace) -> int:
+    torch.set_num_threads(1)
+    change = copy_checkpoint(args.source, args.out, args.storage_dtype)
+    print(f"{args.source} -> {args.out} ({args.storage_dtype}); largest weight change {change:.2e}")
+    return 0
