@@ -25,7 +25,8 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
     """Copies checkpoint `source` to folder `out` (which must not hold a checkpoint yet).
 
     Returns:
-        The largest absolute change of a floating-point weight or buffer by the storage dtype.
+        The largest change of a floating-point weight or buffer by the storage dtype, relative
+        to the largest magnitude in its tensor (float16: about 5e-4).
     """
     source, out = Path(source), Path(out)
     if source.resolve() == out.resolve():
@@ -39,14 +40,12 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
             shutil.copyfile(source / name, out / name)
     copy, _ = load_checkpoint(out)
     ref = model.state_dict()
-    return max(
-        (
-            float((v - ref[k]).abs().max())
-            for k, v in copy.state_dict().items()
-            if v.is_floating_point()
-        ),
-        default=0.0,
-    )
+    changes = [
+        float((v - ref[k]).abs().max() / ref[k].abs().max().clamp_min(1e-12))
+        for k, v in copy.state_dict().items()
+        if v.is_floating_point() and v.numel()
+    ]
+    return max(changes, default=0.0)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -60,5 +59,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     torch.set_num_threads(1)
     change = copy_checkpoint(args.source, args.out, args.storage_dtype)
-    print(f"{args.source} -> {args.out} ({args.storage_dtype}); largest weight change {change:.2e}")
+    print(
+        f"{args.source} -> {args.out} ({args.storage_dtype}); "
+        f"largest weight change {change:.1e} of its tensor's scale"
+    )
     return 0
