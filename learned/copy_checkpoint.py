@@ -1,10 +1,10 @@
 """`rgb2dmp copy-checkpoint`: a checkpoint copied for shipping, optionally stored as float16.
 
 Copies ``model.safetensors`` + ``config.json`` (re-saved, so the copy is validated on load and
-records its storage dtype) and the run's ``losses.csv`` / ``losses.png`` when present, and
-prints the largest weight change the storage dtype makes. float16 storage halves the size
-(ResNet18: 22 MB instead of 45) and loads as float32; the shipped copies' RMSE equals the
-float32 model's to 0.01 px (learned/checkpoints/README.md).
+records its storage dtype and, as ``shipped_from``, its source) and the run's ``losses.csv`` /
+``losses.png`` when present, and prints the largest weight change the storage dtype makes.
+float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as float32; the
+shipped copies' RMSE equals the float32 model's to 0.01 px (learned/checkpoints/README.md).
 """
 
 from __future__ import annotations
@@ -34,7 +34,10 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
     if (out / "model.safetensors").exists():
         raise ValueError(f"out: {out} already holds a checkpoint; remove it first")
     model, config = load_checkpoint(source)
-    save_checkpoint(out, model, config, storage_dtype=storage_dtype)
+    shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
+    save_checkpoint(
+        out, model, dict(config, shipped_from=shipped_from), storage_dtype=storage_dtype
+    )
     for name in (CSV_FILE, PLOT_FILE):
         if (source / name).is_file():
             shutil.copyfile(source / name, out / name)

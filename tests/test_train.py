@@ -130,6 +130,7 @@ def test_copy_checkpoint_stores_float16_and_keeps_the_run_files(trained, tmp_pat
     model, config = load_checkpoint(copy)
     original, _ = load_checkpoint(out)
     assert config["storage_dtype"] == "float16" and config["command"] == "test"
+    assert config["shipped_from"].startswith(str(out))
     assert (copy / "losses.csv").read_text() == (out / "losses.csv").read_text()
     assert (copy / "model.safetensors").stat().st_size < 0.6 * (out / MODEL_FILE).stat().st_size
     x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
