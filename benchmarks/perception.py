@@ -34,6 +34,7 @@ from rgb2dmp.learned.checkpoint import (
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.learned.train import dmp_loss
+from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
 from rgb2dmp.system.viewpoint import view_features
 
 LATENCY_GOAL_MS = 25.0
@@ -94,7 +95,7 @@ def bfloat16_path_error_px(model, config, n_images: int = 8) -> float:
     x = torch.randint(0, 256, (n_images, config["in_channels"], size, size), generator=gen)
     args = (x.to(torch.uint8),)
     if config_view_features(config):
-        args += (torch.tensor([[0.5, 0.5, 0.7]] * n_images),)
+        args += (torch.tensor([VIEW_FEATURE_MEAN] * n_images),)
     decoder = DmpDecoder(config["n_kernels"], config["n_points"])
     ref = decoder(model.use_bfloat16_trunk(False)(*args))
     mixed = decoder(model.use_bfloat16_trunk(True)(*args))

@@ -92,7 +92,7 @@ def GroundTruthFeatures(meta: dict) -> dict:
     """`GROUND_TRUTH_FEATURES` of one sample's scene (its seed) seen from its camera."""
     from pydrake.math import RigidTransform
 
-    from rgb2dmp.diagrams.demonstrator import CameraSideAngle, OccluderHinge
+    from rgb2dmp.diagrams.demonstrator import CameraSideAngle, OccluderHinge, OccluderLean
     from rgb2dmp.diagrams.vine_scene import MakeVineScene
     from rgb2dmp.system.viewpoint import plane_axes
 
@@ -100,12 +100,12 @@ def GroundTruthFeatures(meta: dict) -> dict:
     X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     bottom = np.asarray(scene.target.bottom_W, dtype=float)
-    occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
+    occluders = scene.OccludingLeaves()
     left = sum(float((leaf.hinge_W - bottom) @ a) < 0 for leaf in occluders)
     return {
         "camera_angle": CameraSideAngle(scene, X_WC),
         "hinge_offset": float((OccluderHinge(scene) - bottom) @ a),
-        "lean": sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders),
+        "lean": OccluderLean(scene, a),
         "hinges_left": float(left),
         "hinges_right": float(len(occluders) - left),
     }

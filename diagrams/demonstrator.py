@@ -66,6 +66,7 @@ __all__ = [
     "CollectDemonstration",
     "NominalSweep",
     "OccluderHinge",
+    "OccluderLean",
     "PreferredSide",
     "ProposeSweep",
     "SampleSweep",
@@ -121,10 +122,16 @@ def _OnPlane(p_W, plane_point_W, n_W) -> np.ndarray:
 
 def OccluderHinge(scene) -> np.ndarray:
     """Mean hinge of the leaves hung over the target stem (world, m); the stem top if none."""
-    hinges = [leaf.hinge_W for leaf in scene.leaves if leaf.occludes == scene.target_index]
+    hinges = [leaf.hinge_W for leaf in scene.OccludingLeaves()]
     if not hinges:
         return np.asarray(scene.target.top_W, dtype=float)
     return np.mean(np.asarray(hinges, dtype=float), axis=0)
+
+
+def OccluderLean(scene, a) -> float:
+    """How far the occluding leaves' blades lean along the image-right axis `a` (unit, world)
+    from their hinges, summed over the leaves (m; > 0: to image right)."""
+    return sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in scene.OccludingLeaves())
 
 
 FIRST_SIDE_RULES = ("tool", "camera")
@@ -183,8 +190,7 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
         return side
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     target = scene.target
-    occluders = [leaf for leaf in scene.leaves if leaf.occludes == scene.target_index]
-    lean = sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in occluders)
+    lean = OccluderLean(scene, a)
     if abs(lean) > 0.005:
         return 1 if lean > 0 else -1
     others = [

@@ -229,6 +229,10 @@ class VineScene:
         """The target stem, ``stems[target_index]``."""
         return self.stems[self.target_index]
 
+    def OccludingLeaves(self) -> list[Leaf]:
+        """The leaves hung over the target stem (``occludes == target_index``)."""
+        return [leaf for leaf in self.leaves if leaf.occludes == self.target_index]
+
     def BodyLabels(self, plant, model_instance) -> dict[str, int]:
         """Render label values of every stem, bunch and leaf (and ``base``) in ``plant``.
 

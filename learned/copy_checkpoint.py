@@ -15,7 +15,12 @@ from pathlib import Path
 
 import torch
 
-from rgb2dmp.learned.checkpoint import STORAGE_DTYPES, load_checkpoint, save_checkpoint
+from rgb2dmp.learned.checkpoint import (
+    MODEL_FILE,
+    STORAGE_DTYPES,
+    load_checkpoint,
+    save_checkpoint,
+)
 from rgb2dmp.learned.train import CSV_FILE, PLOT_FILE
 
 __all__ = ["add_arguments", "copy_checkpoint", "main"]
@@ -31,7 +36,7 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
     source, out = Path(source), Path(out)
     if source.resolve() == out.resolve():
         raise ValueError(f"out: {out} is the source checkpoint itself")
-    if (out / "model.safetensors").exists():
+    if (out / MODEL_FILE).exists():
         raise ValueError(f"out: {out} already holds a checkpoint; remove it first")
     model, config = load_checkpoint(source)
     shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
