@@ -10,11 +10,15 @@ Outputs in ``--out``:
   * ``model.safetensors`` + ``config.json``: the best model so far (`rgb2dmp.learned.checkpoint`).
   * ``losses.csv`` and ``losses.png``: per-epoch train and dev losses (and dev RMSE in px).
   * ``last/``: the resume state after the last finished epoch (model, optimizer flattened into
-    safetensors, ``state.json``); running the same command again continues from it.
+    safetensors, ``state.json``, and with ``--average-from`` the running weight average);
+    running the same command again continues from it.
 
 The dev loss is measured on a fixed set: `dev_copies` augmented copies of every dev sample
 drawn once with the default augmentation (the paper's dev protocol) plus the raw samples;
 the best model is chosen on the augmented copies, or on the raw samples with dev_copies = 0.
+With ``--average-from E`` the weights of epochs E, E + 1, ... are averaged
+(`rgb2dmp.learned.weight_average`) and from epoch E on the averaged network is the one
+evaluated and kept.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from rgb2dmp.learned.checkpoint import (
 )
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash, dataset_roots
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.weight_average import WeightAverage
 from rgb2dmp.system.dmp import fit_weights
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
@@ -78,6 +83,7 @@ CSV_COLUMNS = (
     "dev_raw_rmse_px",
     "epoch_time_s",
     "wall_time_s",
+    "averaged_epochs",
 )
 # Fields that may change between a run and its resumption; all others must match.
 _RESUMABLE_CHANGES = {
@@ -133,6 +139,9 @@ class TrainConfig:
             for input_size (the networks' weights do not depend on it) and, for a run with
             view_features, an image-only checkpoint is accepted (its head is the right path,
             the left path starts as its mirror). None (the default, the paper's): from scratch.
+        average_from: from this epoch on (1-based) average the weights after each epoch with
+            equal weight (stochastic weight averaging, `rgb2dmp.learned.weight_average`) and
+            evaluate and keep the averaged network; None (the default, the paper's): no average.
         view_features: a two-sided network conditioned on the camera's viewpoint
             (`rgb2dmp.learned.view_head`; the demos' ``meta.camera`` and ``meta.task_plane``),
             for demos whose side depends on where the camera looks from (the demonstrator's
@@ -165,6 +174,7 @@ class TrainConfig:
     storage_dtype: str = "float32"
     first_try_only: bool = False
     init_from: str | None = None
+    average_from: int | None = None
     view_features: bool = False
     progress: bool = True
     resume: bool = True
@@ -190,6 +200,8 @@ class TrainConfig:
         self.data = [str(d) for d in dataset_roots(self.data)]
         if not 0.0 <= self.flip_p <= 1.0:
             raise ValueError(f"flip_p must be in [0, 1]; got {self.flip_p}")
+        if self.average_from is not None and int(self.average_from) < 1:
+            raise ValueError(f"average_from must be an epoch >= 1; got {self.average_from}")
 
 
 def dmp_loss(
@@ -253,8 +265,12 @@ def _augmentation(cfg: TrainConfig):
     return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
 
 
-def _stack(dataset: DemoDataset) -> dict[str, torch.Tensor]:
-    items = [dataset[i] for i in range(len(dataset))]
+BN_CALIBRATION_IMAGES = 512
+"""Augmented training images on which a weight average's BatchNorm statistics are measured."""
+
+
+def _stack(dataset: DemoDataset, indices=None) -> dict[str, torch.Tensor]:
+    items = [dataset[int(i)] for i in (range(len(dataset)) if indices is None else indices)]
     return {
         key: torch.stack([it[key] for it in items])
         for key in ("image", "path", "view")
@@ -271,12 +287,28 @@ def predict(model: nn.Module, batch: dict, device) -> torch.Tensor:
     return model(x, view.to(device, non_blocking=True))
 
 
+def _batches(data: dict[str, torch.Tensor], batch_size: int):
+    for i in range(0, len(data["image"]), batch_size):
+        yield {key: value[i : i + batch_size] for key, value in data.items()}
+
+
+def _calibration_set(cfg: TrainConfig, augmentation, common: dict) -> dict[str, torch.Tensor]:
+    """A fixed set of augmented training images (every sample, then copies, up to
+    BN_CALIBRATION_IMAGES evenly spaced) for a weight average's BatchNorm statistics."""
+    n = DemoDataset(cfg.data, "train", augmentation=None, **common).n_samples
+    copies = max(1, math.ceil(BN_CALIBRATION_IMAGES / n))
+    data = DemoDataset(
+        cfg.data, "train", augmentation=augmentation, copies=copies, seed=cfg.seed + 2, **common
+    )
+    count = min(BN_CALIBRATION_IMAGES, len(data))
+    return _stack(data, np.linspace(0, len(data) - 1, count).round().astype(int))
+
+
 @torch.no_grad()
 def _evaluate(model, data, decoder, beta, device, batch_size=64):
     model.eval()
     losses, rmses = [], []
-    for i in range(0, len(data["image"]), batch_size):
-        batch = {key: value[i : i + batch_size] for key, value in data.items()}
+    for batch in _batches(data, batch_size):
         y = batch["path"].to(device)
         pred = decoder(predict(model, batch, device))
         losses.append(F.smooth_l1_loss(pred, y, beta=beta, reduction="none").mean(dim=(1, 2)))
@@ -353,7 +385,7 @@ def _write_history(out: Path, history: list[dict]) -> None:
         writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS)
         writer.writeheader()
         for row in history:
-            writer.writerow({k: row[k] for k in CSV_COLUMNS})
+            writer.writerow({k: row.get(k, 0) for k in CSV_COLUMNS})
     import matplotlib
 
     matplotlib.use("Agg")
@@ -377,9 +409,11 @@ def _write_history(out: Path, history: list[dict]) -> None:
     plt.close(fig)
 
 
-def _save_resume(out: Path, model, optimizer, config: dict, state: dict) -> None:
+def _save_resume(out: Path, model, optimizer, config: dict, state: dict, average=None) -> None:
     last = out / LAST_DIR
     save_checkpoint(last, model, config)
+    if average is not None:
+        average.save(last)
     tensors, meta = flatten_optimizer(optimizer)
     save_file(tensors, str(last / (OPTIMIZER_FILE + ".tmp")))
     (last / (OPTIMIZER_FILE + ".tmp")).replace(last / OPTIMIZER_FILE)
@@ -413,12 +447,14 @@ def _read_resume_state(out: Path, cfg: TrainConfig) -> dict | None:
     return state
 
 
-def _load_resume_tensors(out: Path, state: dict, model, optimizer) -> None:
+def _load_resume_tensors(out: Path, state: dict, model, optimizer, average=None) -> None:
     last = out / LAST_DIR
     loaded, _ = load_checkpoint(last)
     model.load_state_dict(loaded.state_dict())
     tensors = load_file(str(last / OPTIMIZER_FILE))
     optimizer.load_state_dict(unflatten_optimizer(tensors, state["optimizer"]))
+    if average is not None:
+        average.load(last, state["average_count"])
 
 
 def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
@@ -504,8 +540,12 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     if cfg.init_from is not None:
         provenance.update(init_provenance)
 
+    average = calibration = None
+    if cfg.average_from is not None:
+        average = WeightAverage(model)
+        calibration = _calibration_set(cfg, augmentation, common)
     if state is not None:
-        _load_resume_tensors(out, state, model, optimizer)
+        _load_resume_tensors(out, state, model, optimizer, average)
     if state is None:
         start_epoch, best, best_epoch, history, wall0 = 0, math.inf, -1, [], 0.0
     else:
@@ -556,8 +596,15 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             count += len(batch["path"])
             bar.set_postfix(loss=f"{total / count:.3g}")
         bar.close()
-        dev_loss, dev_rmse = _evaluate(model, dev_aug_data, decoder, cfg.smooth_l1_beta, device)
-        dev_raw_loss, dev_raw_rmse = _evaluate(model, dev_data, decoder, cfg.smooth_l1_beta, device)
+        kept = model
+        if average is not None and epoch + 1 >= cfg.average_from:
+            average.update(model)
+            average.recalibrate_batchnorm(
+                _batches(calibration, cfg.batch_size), lambda m, b: predict(m, b, device)
+            )
+            kept = average.model
+        dev_loss, dev_rmse = _evaluate(kept, dev_aug_data, decoder, cfg.smooth_l1_beta, device)
+        dev_raw_loss, dev_raw_rmse = _evaluate(kept, dev_data, decoder, cfg.smooth_l1_beta, device)
         row = {
             "epoch": epoch,
             "lr": lr,
@@ -567,6 +614,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             "dev_rmse_px": dev_rmse,
             "dev_raw_rmse_px": dev_raw_rmse,
             "epoch_time_s": time.perf_counter() - t_epoch,
+            "averaged_epochs": 0 if kept is model else average.count,
         }
         row["wall_time_s"] = wall()
         history.append(row)
@@ -575,7 +623,10 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         if selected < best:
             best, best_epoch = selected, epoch
             save_checkpoint(
-                out, model, dict(config, best_dev_loss=best), storage_dtype=cfg.storage_dtype
+                out,
+                kept,
+                dict(config, best_dev_loss=best, averaged_epochs=row["averaged_epochs"]),
+                storage_dtype=cfg.storage_dtype,
             )
         _save_resume(
             out,
@@ -589,13 +640,17 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
                 "history": history,
                 "wall_time_s": row["wall_time_s"],
                 "train_config": asdict(cfg),
+                "average_count": 0 if average is None else average.count,
             },
+            average,
         )
         _write_history(out, history)
         print(
             f"epoch {epoch + 1}/{cfg.epochs} lr {lr:.2e} train {row['train_loss']:.4g} "
             f"dev {dev_loss:.4g} ({dev_rmse:.1f} px; raw {dev_raw_rmse:.1f} px) "
-            f"{row['epoch_time_s']:.0f} s{' *' if best_epoch == epoch else ''}",
+            f"{row['epoch_time_s']:.0f} s"
+            f"{f' (average of {average.count})' if kept is not model else ''}"
+            f"{' *' if best_epoch == epoch else ''}",
             flush=True,
         )
     return {
@@ -648,6 +703,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--init-from",
         default=None,
         help="start from this checkpoint's weights (same architecture, any input size)",
+    )
+    parser.add_argument(
+        "--average-from",
+        type=int,
+        default=None,
+        help="average the weights of this epoch (1-based) and later ones; keep the average",
     )
     parser.add_argument(
         "--view-features",
@@ -704,6 +765,7 @@ def main(args: argparse.Namespace) -> int:
         flip_p=args.flip_p,
         first_try_only=args.first_try_only,
         init_from=args.init_from,
+        average_from=args.average_from,
         view_features=args.view_features,
         progress=not args.no_progress,
         resume=not args.no_resume,

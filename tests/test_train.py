@@ -18,6 +18,7 @@ from rgb2dmp.learned.checkpoint import (
 from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
 from rgb2dmp.learned.train import TrainConfig, train
+from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
 
 H, W = 480, 640
 
@@ -110,6 +111,46 @@ def test_resume_continues_exactly(data, trained, tmp_path):
         assert a["train_loss"] == pytest.approx(b["train_loss"], rel=1e-4)
     with pytest.raises(ValueError, match="other settings"):
         train(_config(data, out, epochs=5, copies=2), command="test")
+
+
+def test_weight_average_is_the_mean_and_measures_batchnorm_afresh():
+    torch.manual_seed(0)
+    a = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4))
+    b = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4))
+    average = WeightAverage(a)
+    average.update(a)
+    average.update(b)
+    means = average.model.parameters()
+    for mean, pa, pb in zip(means, a.parameters(), b.parameters(), strict=True):
+        torch.testing.assert_close(mean, (pa + pb) / 2)
+    x = torch.randn(2, 16, 3)
+    average.recalibrate_batchnorm(x, lambda m, batch: m(batch))
+    hidden = average.model[0](x.reshape(-1, 3))
+    bn = average.model[1]
+    torch.testing.assert_close(bn.running_mean, hidden.mean(0).detach())
+    assert bn.momentum == 0.1 and not average.model.training
+
+
+def test_an_averaging_run_keeps_the_average_and_resumes_it(data, tmp_path):
+    out = tmp_path / "average"
+    train(_config(data, out, epochs=2, average_from=2), command="test")
+    w2 = load_checkpoint(out / "last")[0].state_dict()
+    summary = train(_config(data, out, epochs=3, average_from=2), command="test")
+    assert [r["averaged_epochs"] for r in summary["history"]] == [0, 1, 2]
+    w3 = load_checkpoint(out / "last")[0].state_dict()
+    mean = load_file(str(out / "last" / AVERAGE_FILE))
+    name = "backbone.fc.weight"
+    torch.testing.assert_close(mean[name], (w2[name] + w3[name]) / 2)
+    assert "bn1.running_mean" in " ".join(mean)  # BatchNorm statistics travel with it
+    straight = train(_config(data, tmp_path / "straight", average_from=2), command="test")
+    for a, b in zip(summary["history"], straight["history"], strict=True):
+        assert a["dev_loss"] == pytest.approx(b["dev_loss"], rel=1e-4)
+    _, config = load_checkpoint(out)
+    assert config["averaged_epochs"] == summary["history"][config["epoch"]]["averaged_epochs"]
+    with pytest.raises(ValueError, match="other settings"):
+        train(_config(data, out, epochs=4, average_from=3), command="test")
+    with pytest.raises(ValueError, match="average_from"):
+        _config(data, out, average_from=0)
 
 
 def test_a_bfloat16_run_lowers_the_loss_and_saves_a_float32_model(data, tmp_path):
