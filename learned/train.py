@@ -198,6 +198,8 @@ class TrainConfig:
         if not self.out:
             raise ValueError("data and out must be given")
         self.data = [str(d) for d in dataset_roots(self.data)]
+        if not (math.isfinite(self.smooth_l1_beta) and self.smooth_l1_beta > 0):
+            raise ValueError(f"smooth_l1_beta must be > 0; got {self.smooth_l1_beta}")
         if not 0.0 <= self.flip_p <= 1.0:
             raise ValueError(f"flip_p must be in [0, 1]; got {self.flip_p}")
         if self.average_from is not None and int(self.average_from) < 1:
@@ -689,6 +691,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-minutes", type=float, default=None)
     parser.add_argument("--storage-dtype", choices=("float32", "float16"), default="float32")
     parser.add_argument(
+        "--smooth-l1-beta",
+        type=float,
+        default=d.smooth_l1_beta,
+        help="beta of the smooth-L1 loss, normalised image units (1: quadratic below 640 px)",
+    )
+    parser.add_argument(
         "--flip-p",
         type=float,
         default=d.flip_p,
@@ -763,6 +771,7 @@ def main(args: argparse.Namespace) -> int:
         bfloat16=args.bfloat16,
         storage_dtype=args.storage_dtype,
         flip_p=args.flip_p,
+        smooth_l1_beta=args.smooth_l1_beta,
         first_try_only=args.first_try_only,
         init_from=args.init_from,
         average_from=args.average_from,

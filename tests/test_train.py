@@ -205,12 +205,14 @@ def test_train_and_evaluate_commands(data, tmp_path, capsys):
     assert result["splits"]["dev"]["rmse_mean_px"] > 0
 
 
-def test_several_data_folders_are_pooled_and_the_flip_is_a_flag(data, tmp_path, capsys):
+def test_several_data_folders_are_pooled_and_the_flip_and_beta_are_flags(data, tmp_path, capsys):
     out = tmp_path / "pooled"
     argv = ["train", "--model", "vimednet", "--data", str(data), str(data), "--out", str(out)]
     argv += ["--epochs", "1", "--copies", "1", "--dev-copies", "0", "--input-size", "240"]
+    argv += ["--smooth-l1-beta", "0.02"]
     assert cli.main(argv + ["--batch-size", "4", "--flip-p", "0", "--no-progress"]) == 0
     _, config = load_checkpoint(out)
+    assert config["train_config"]["smooth_l1_beta"] == 0.02
     assert config["train_config"]["data"] == [str(data), str(data)]
     assert config["train_config"]["flip_p"] == 0.0
     assert f"--data {data} {data}" in config["command"] and "--flip-p 0.0" in config["command"]
@@ -221,6 +223,8 @@ def test_several_data_folders_are_pooled_and_the_flip_is_a_flag(data, tmp_path, 
     assert pooled.n_samples == 2 * DemoDataset(data, "train", input_size=32).n_samples
     with pytest.raises(ValueError, match="flip_p"):
         _config(data, tmp_path / "bad", flip_p=1.5)
+    with pytest.raises(ValueError, match="smooth_l1_beta"):
+        _config(data, tmp_path / "bad", smooth_l1_beta=0.0)
     with pytest.raises(ValueError, match="no samples in .*nothing/dev"):
         (tmp_path / "nothing" / "dev").mkdir(parents=True)
         DemoDataset([tmp_path / "nothing"], "dev")
