@@ -7,17 +7,21 @@ Prints:
   * training throughput (Adam step, batch 32, channels-last) in images/s.
 With --bfloat16 everything runs with the networks' trunks under bfloat16 autocast
 (`rgb2dmp.learned.trunk_speed`, `rgb2dmp train --bfloat16`) and the path error that this
-adds to the weights' float32 path is printed (px, 640 x 480).
+adds to the weights' float32 path is printed (px, 640 x 480). With --inference folded or
+folded-bfloat16 the perception system runs the network's inference copy
+(`ResnetDmpPerception(inference=...)`: BatchNorm folded into the convolutions, channels-last,
+float32 or the bfloat16 trunk), with its path error.
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
        [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
-       [--bfloat16]
+       [--bfloat16 | --inference folded|folded-bfloat16]
 Without --checkpoint, freshly initialised networks are timed (same cost as trained ones).
 """
 
 from __future__ import annotations
 
 import argparse
+import copy
 import time
 
 import numpy as np
@@ -34,6 +38,7 @@ from rgb2dmp.learned.checkpoint import (
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.learned.train import dmp_loss
+from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
 from rgb2dmp.system.viewpoint import view_features
 
@@ -45,9 +50,13 @@ def _percentiles(times_s: list[float]) -> tuple[float, float]:
     return float(np.median(t)), float(np.percentile(t, 90))
 
 
-def perception_latency(model, config, repeats: int) -> tuple[float, float, float, float]:
-    """(system median, p90, forward median, p90) in ms for new 640x480 images."""
-    system = ResnetDmpPerception(model, config)
+def perception_latency(
+    model, config, repeats: int, inference: str = "exact"
+) -> tuple[float, float, float, float]:
+    """(system median, p90, forward median, p90) in ms for new 640x480 images, the network
+    run as `inference` says (INFERENCE_MODES)."""
+    system = ResnetDmpPerception(model, config, inference=inference)
+    model = model.for_inference(inference)
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()
     view_args = ()
@@ -87,9 +96,10 @@ def perception_latency(model, config, repeats: int) -> tuple[float, float, float
 
 
 @torch.no_grad()
-def bfloat16_path_error_px(model, config, n_images: int = 8) -> float:
-    """Largest distance (px, 640 x 480) between the paths of the float32 network and of its
-    bfloat16-trunk twin, over random images (and the default view for a two-sided one)."""
+def path_error_px(model, other, config, n_images: int = 8) -> float:
+    """Largest distance (px, 640 x 480) between the paths of a float32 network and of a faster
+    twin (bfloat16 trunk, inference copy), over random images (and the default view for a
+    two-sided one)."""
     size = config["input_size"]
     gen = torch.Generator().manual_seed(0)
     x = torch.randint(0, 256, (n_images, config["in_channels"], size, size), generator=gen)
@@ -97,11 +107,9 @@ def bfloat16_path_error_px(model, config, n_images: int = 8) -> float:
     if config_view_features(config):
         args += (torch.tensor([VIEW_FEATURE_MEAN] * n_images),)
     decoder = DmpDecoder(config["n_kernels"], config["n_points"])
-    ref = decoder(model.use_bfloat16_trunk(False)(*args))
-    mixed = decoder(model.use_bfloat16_trunk(True)(*args))
-    model.use_bfloat16_trunk(False)
+    ref, fast = decoder(model(*args)), decoder(other(*args))
     scale = torch.tensor([640.0, 480.0]).view(1, 2, 1)
-    return float(((ref[:, :2] - mixed[:, :2]) * scale).norm(dim=1).max())
+    return float(((ref[:, :2] - fast[:, :2]) * scale).norm(dim=1).max())
 
 
 def training_throughput(
@@ -135,10 +143,18 @@ def main() -> None:
     parser.add_argument("--sizes", default="224,160,128", help="input sizes to time, px")
     parser.add_argument("--repeats", type=int, default=30)
     parser.add_argument("--train-steps", type=int, default=5)
-    parser.add_argument("--bfloat16", action="store_true", help="trunks in bfloat16 autocast")
+    speed = parser.add_mutually_exclusive_group()
+    speed.add_argument("--bfloat16", action="store_true", help="trunks in bfloat16 autocast")
+    speed.add_argument(
+        "--inference",
+        choices=INFERENCE_MODES,
+        default="exact",
+        help="how the perception system runs the network (folded: BatchNorm folded)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
+    precision = precision if args.inference == "exact" else f"inference {args.inference}"
     print(f"torch {torch.__version__}, {args.threads} threads, {precision}")
     if args.checkpoint:
         model, config = load_checkpoint(args.checkpoint)
@@ -150,11 +166,15 @@ def main() -> None:
             setups.append((f"{args.model} {size} px", build_model(config).eval(), config))
     print("perception latency, 640x480 image -> weights, batch 1 (median / p90, ms):")
     for name, model, config in setups:
-        if args.bfloat16:
-            error = bfloat16_path_error_px(model, config)
-            print(f"  {name:<28} bfloat16 path error, largest: {error:.2f} px")
+        if args.bfloat16 or args.inference != "exact":
+            twin = copy.deepcopy(model).use_bfloat16_trunk()
+            twin = twin if args.bfloat16 else model.for_inference(args.inference)
+            error = path_error_px(model, twin, config)
+            print(f"  {name:<28} path error against float32, largest: {error:.2f} px")
         model.use_bfloat16_trunk(args.bfloat16)
-        sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(model, config, args.repeats)
+        sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(
+            model, config, args.repeats, inference=args.inference
+        )
         goal = "meets" if sys_med <= LATENCY_GOAL_MS else "misses"
         print(
             f"  {name:<28} system {sys_med:6.1f} / {sys_p90:6.1f}   "

@@ -181,6 +181,11 @@ def save_checkpoint(
         raise ValueError(
             f"storage_dtype must be one of {sorted(STORAGE_DTYPES)}; got {storage_dtype!r}"
         )
+    if getattr(model, "inference_only", False):
+        raise ValueError(
+            "model is an inference copy (BatchNorm folded into the convolutions), not a "
+            "checkpoint's network; save the network it was copied from"
+        )
     config = dict(config, storage_dtype=storage_dtype)
     _check_config(config, source="config")
     folder = Path(folder)

@@ -27,6 +27,7 @@ from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.train import path_rmse_px, predict, resolve_device
+from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
 
 __all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
 
@@ -79,6 +80,7 @@ def evaluate_checkpoint(
     workers: int = 0,
     device: str = "cpu",
     first_try_only: bool = False,
+    inference: str = "exact",
     log=print,
 ) -> dict[str, Any]:
     """RMSE per split; see the module docstring.
@@ -95,6 +97,8 @@ def evaluate_checkpoint(
         device: "cpu", "cuda" or "auto".
         first_try_only: only the demos unveiled by the demonstrator's first sweep
             (`DemoDataset`), the ones a model trained with ``--first-try-only`` imitates.
+        inference: how the network runs, one of INFERENCE_MODES
+            (`rgb2dmp.learned.trunk_speed`); "exact", the default, is the reported protocol.
         log: where progress messages go.
 
     Returns:
@@ -108,6 +112,7 @@ def evaluate_checkpoint(
         raise ValueError("splits must name at least one split")
     dev = resolve_device(device)
     model, config = load_checkpoint(checkpoint, device=dev)
+    model = model.for_inference(inference)
     if config["n_dofs"] != 2:
         raise ValueError(
             f"checkpoint: evaluation needs an xy checkpoint; n_dofs={config['n_dofs']}"
@@ -127,6 +132,7 @@ def evaluate_checkpoint(
         "augment_copies": int(augment_copies),
         "seed": int(seed),
         "first_try_only": bool(first_try_only),
+        "inference": inference,
         "skipped": [],
         "splits": {},
     }
@@ -201,6 +207,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="only the demos unveiled by the demonstrator's first sweep (meta.tries == 1)",
     )
+    parser.add_argument(
+        "--inference",
+        choices=INFERENCE_MODES,
+        default="exact",
+        help="run the network as it is or its BatchNorm-folded copy (float32 or bfloat16 trunk)",
+    )
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -222,6 +234,7 @@ def main(args: argparse.Namespace) -> int:
         workers=args.workers,
         device=args.device,
         first_try_only=args.first_try_only,
+        inference=args.inference,
     )
     print(format_table(result))
     if args.json:

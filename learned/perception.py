@@ -95,18 +95,31 @@ class ResnetDmpPerception(LeafSystem):
         config: its checkpoint config.
         n_points: N, points of the ``path_xy`` output (phases equally spaced on [0, 1]).
         threads: torch CPU threads for the forward pass (None: leave torch's setting).
+        inference: how the network runs, one of INFERENCE_MODES (`TrunkSpeed.for_inference`):
+            "exact" (the default) as given, exactly as it was evaluated; "folded" its float32
+            copy with BatchNorm folded into the convolutions (the same paths up to rounding,
+            1.5 times faster at 128 px); "folded-bfloat16" that copy with the bfloat16 trunk
+            (1.6 times faster at 224 px on a CPU with AMX, paths within about 1 px).
 
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).
     """
 
-    def __init__(self, model: torch.nn.Module, config: dict, *, n_points: int = 50, threads=None):
+    def __init__(
+        self,
+        model: torch.nn.Module,
+        config: dict,
+        *,
+        n_points: int = 50,
+        threads=None,
+        inference: str = "exact",
+    ):
         super().__init__()
         if int(n_points) != n_points or n_points < 2:
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
         if config["n_dofs"] < 2:
             raise ValueError(f"config n_dofs must be >= 2; got {config['n_dofs']}")
-        self._model = model.eval()
+        self._model = model.for_inference(inference)
         # Trained weights give subnormal activations that make the CPU forward pass ~5x slower;
         # flushing them to zero is a process-wide torch setting (x86 only, harmless elsewhere).
         torch.set_flush_denormal(True)

@@ -16,6 +16,7 @@ from collections.abc import Sequence
 import torch
 import torchvision
 from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from rgb2dmp.learned.trunk_speed import TrunkSpeed
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
@@ -146,6 +147,21 @@ class ResnetDmp(TrunkSpeed):
     def _features(self, image: torch.Tensor) -> torch.Tensor:
         """The pooled backbone features (B, 512): torchvision's ResNet forward without fc."""
         return self.run_trunk(self._trunk, normalize_image(image, self.mean, self.std))
+
+    def fold_batchnorm(self) -> None:
+        """Folds each of ResNet18's BatchNorms into its convolution, in place (see
+        `TrunkSpeed.inference_copy`, the way to use it)."""
+        if self.training:
+            raise ValueError("fold_batchnorm needs eval mode (it folds the running statistics)")
+        b = self.backbone
+        b.conv1, b.bn1 = fuse_conv_bn_eval(b.conv1, b.bn1), nn.Identity()
+        for layer in (b.layer1, b.layer2, b.layer3, b.layer4):
+            for block in layer:
+                block.conv1, block.bn1 = fuse_conv_bn_eval(block.conv1, block.bn1), nn.Identity()
+                block.conv2, block.bn2 = fuse_conv_bn_eval(block.conv2, block.bn2), nn.Identity()
+                if block.downsample is not None:
+                    conv, bn = block.downsample
+                    block.downsample = nn.Sequential(fuse_conv_bn_eval(conv, bn))
 
     def _trunk(self, x: torch.Tensor) -> torch.Tensor:
         b = self.backbone

@@ -1,20 +1,33 @@
-"""Speed settings shared by the networks: channels-last layout and a bfloat16 trunk.
+"""Speed settings shared by the networks: channels-last layout, a bfloat16 trunk and a folded
+inference copy.
 
 On CPUs with AMX or AVX512-BF16 (this project's 2-core Xeon) and on CUDA, running the
 convolutions in bfloat16 while weights, the fully connected heads and the loss stay float32
 trains ResNet18 about 1.8 times faster at 128 px and 3 times faster at 224 px (batch 32,
 2 threads; `benchmarks/perception.py --bfloat16`). The heads stay float32 because a bfloat16
 output (8 significant bits) would round a path point to about 2.5 px of a 640 px image.
+
+For inference, `inference_copy` also folds every BatchNorm into the convolution before it
+(exact in float32 up to rounding). Which copy is fastest depends on the input size (2 threads,
+this project's CPU, forward pass at batch 1): at 128 px the float32 folded copy (11 ms against
+16 ms; with the bfloat16 trunk 20 ms), at 224 px the bfloat16 one (17 ms against 28 ms; float32
+folded 24 ms), whose paths move by under 1 px on the real dev images (`rgb2dmp evaluate
+--inference`, `benchmarks/perception.py --inference`).
 """
 
 from __future__ import annotations
 
 import contextlib
+import copy
 
 import torch
 from torch import nn
 
-__all__ = ["TrunkSpeed"]
+__all__ = ["INFERENCE_MODES", "TrunkSpeed"]
+
+INFERENCE_MODES = ("exact", "folded", "folded-bfloat16")
+"""How a network runs for inference (`TrunkSpeed.for_inference`): as it is, its float32
+inference copy, its inference copy with the bfloat16 trunk."""
 
 
 class TrunkSpeed(nn.Module):
@@ -25,6 +38,37 @@ class TrunkSpeed(nn.Module):
         super().__init__()
         self.channels_last = False
         self.bfloat16_trunk = False
+        self.inference_only = False
+
+    def train(self, mode: bool = True):
+        if mode and self.inference_only:
+            raise ValueError(
+                "this is an inference copy (BatchNorm folded into the convolutions); "
+                "train the network it was copied from"
+            )
+        return super().train(mode)
+
+    def fold_batchnorm(self) -> None:
+        """Folds each BatchNorm into the convolution before it, in place (eval statistics);
+        networks without BatchNorm keep this no-op."""
+
+    def inference_copy(self, bfloat16: bool = True):
+        """A copy for fast inference only: eval mode, BatchNorm folded into the convolutions,
+        channels-last, the trunk in bfloat16 (unless `bfloat16` is False). It cannot be trained
+        and its state dict is not a checkpoint's; this network is left as it is."""
+        twin = copy.deepcopy(self).eval()
+        twin.fold_batchnorm()
+        twin.inference_only = True
+        return twin.use_channels_last().use_bfloat16_trunk(bfloat16)
+
+    def for_inference(self, mode: str = "exact"):
+        """This network in eval mode ("exact") or its `inference_copy` ("folded": float32,
+        "folded-bfloat16"); see INFERENCE_MODES."""
+        if mode not in INFERENCE_MODES:
+            raise ValueError(f"inference mode must be one of {INFERENCE_MODES}; got {mode!r}")
+        if mode == "exact":
+            return self.eval()
+        return self.inference_copy(bfloat16=mode == "folded-bfloat16")
 
     def use_channels_last(self, enabled: bool = True):
         """Switches weights and activations to the channels-last memory layout (faster on CPU)."""

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 import torch
 
+from rgb2dmp.learned.checkpoint import model_config, save_checkpoint
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
 from rgb2dmp.learned.train import dmp_loss, path_rmse_px
@@ -54,6 +55,44 @@ def test_bfloat16_trunk_keeps_float32_heads_and_stays_close(make, size):
     assert not torch.equal(mixed, ref)  # the trunk really ran in bfloat16
     torch.testing.assert_close(mixed, ref, atol=0.05, rtol=0.05)
     torch.testing.assert_close(back, ref, rtol=0, atol=0)
+
+
+def _with_random_batchnorm_statistics(model):
+    gen = torch.Generator().manual_seed(3)
+    for m in model.modules():
+        if isinstance(m, torch.nn.BatchNorm2d):
+            n = m.num_features
+            m.running_mean.copy_(0.2 * torch.randn(n, generator=gen))
+            m.running_var.copy_(0.5 + torch.rand(n, generator=gen))
+            m.weight.data.copy_(1.0 + 0.2 * torch.randn(n, generator=gen))
+            m.bias.data.copy_(0.1 * torch.randn(n, generator=gen))
+    return model.eval()
+
+
+@pytest.mark.parametrize("make, size", [(resnet18_dmp, 64), (vimednet, MIN_INPUT_SIZE)])
+def test_inference_copy_folds_batchnorm_and_leaves_the_network_alone(make, size, tmp_path):
+    torch.manual_seed(4)
+    model = _with_random_batchnorm_statistics(make())
+    x = torch.randint(0, 256, (2, 3, size, size), dtype=torch.uint8)
+    with torch.no_grad():
+        ref = model(x)
+        folded = model.inference_copy(bfloat16=False)
+        fast = model.inference_copy()
+        torch.testing.assert_close(folded(x), ref, atol=1e-4, rtol=1e-4)  # exact up to rounding
+        torch.testing.assert_close(fast(x), ref, atol=0.05, rtol=0.05)
+        torch.testing.assert_close(model(x), ref, rtol=0, atol=0)
+    assert not any(isinstance(m, torch.nn.BatchNorm2d) for m in fast.modules())
+    assert not model.channels_last and not model.bfloat16_trunk and not model.inference_only
+    with pytest.raises(ValueError, match="inference copy"):
+        fast.train()
+    config = model_config(make.__name__, input_size=size)
+    with pytest.raises(ValueError, match="inference copy"):
+        save_checkpoint(tmp_path / "ckpt", fast, config)
+
+
+def test_fold_batchnorm_needs_eval_mode():
+    with pytest.raises(ValueError, match="eval mode"):
+        resnet18_dmp().train().fold_batchnorm()
 
 
 @pytest.mark.parametrize(

@@ -58,6 +58,26 @@ def test_diagram_outputs_the_networks_weights_and_path(diagram):
     np.testing.assert_allclose(path, (direct @ phi).reshape(-1), atol=1e-6)
 
 
+def test_fast_inference_stays_close_to_the_network(tmp_path):
+    model, config = load_checkpoint(_checkpoint(tmp_path / "rgb"))
+    fast = ResnetDmpPerception(model, config, inference="folded-bfloat16")
+    context = fast.CreateDefaultContext()
+    rgb = _picture(2)
+    fast.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    weights = fast.GetOutputPort("weights").Eval(context)
+    with torch.no_grad():
+        direct = model(network_input(rgb, config))[0].numpy().reshape(-1)
+    assert not np.array_equal(weights, direct)  # it ran the bfloat16 copy
+    np.testing.assert_allclose(weights, direct, atol=0.02)
+    assert not model.inference_only and not model.bfloat16_trunk  # the network is left alone
+    folded = ResnetDmpPerception(model, config, inference="folded")
+    context = folded.CreateDefaultContext()
+    folded.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    np.testing.assert_allclose(folded.GetOutputPort("weights").Eval(context), direct, atol=1e-5)
+    with pytest.raises(ValueError, match="inference mode"):
+        ResnetDmpPerception(model, config, inference="fast")
+
+
 def test_network_runs_once_per_new_image(diagram):
     d, perception = diagram
     context = d.CreateDefaultContext()

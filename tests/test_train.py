@@ -274,6 +274,11 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
     ]
     again = evaluate_checkpoint(out, data, ["dev"], augment_copies=3, seed=1, log=lambda _: None)
     assert again["splits"]["dev"] == dev
+    folded = evaluate_checkpoint(
+        out, data, ["dev"], augment_copies=3, seed=1, inference="folded", log=lambda _: None
+    )
+    assert folded["inference"] == "folded"
+    assert folded["splits"]["dev"]["rmse_mean_px"] == pytest.approx(dev["rmse_mean_px"], abs=0.01)
     # These demos carry no demonstrator record: the first-try subset cannot be told.
     with pytest.raises(ValueError, match="dev/single_0000.*meta.tries"):
         evaluate_checkpoint(out, data, ["dev"], first_try_only=True, log=lambda _: None)
