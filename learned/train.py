@@ -294,11 +294,12 @@ def _batches(data: dict[str, torch.Tensor], batch_size: int):
         yield {key: value[i : i + batch_size] for key, value in data.items()}
 
 
-def _calibration_set(cfg: TrainConfig, augmentation, common: dict) -> dict[str, torch.Tensor]:
-    """A fixed set of augmented training images (every sample, then copies, up to
-    BN_CALIBRATION_IMAGES evenly spaced) for a weight average's BatchNorm statistics."""
-    n = DemoDataset(cfg.data, "train", augmentation=None, **common).n_samples
-    copies = max(1, math.ceil(BN_CALIBRATION_IMAGES / n))
+def _calibration_set(
+    cfg: TrainConfig, n_samples: int, augmentation, common: dict
+) -> dict[str, torch.Tensor]:
+    """A fixed set of augmented training images (every one of the `n_samples`, then copies, up
+    to BN_CALIBRATION_IMAGES evenly spaced) for a weight average's BatchNorm statistics."""
+    copies = max(1, math.ceil(BN_CALIBRATION_IMAGES / n_samples))
     data = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=copies, seed=cfg.seed + 2, **common
     )
@@ -545,7 +546,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     average = calibration = None
     if cfg.average_from is not None:
         average = WeightAverage(model)
-        calibration = _calibration_set(cfg, augmentation, common)
+        calibration = _calibration_set(cfg, train_set.n_samples, augmentation, common)
     if state is not None:
         _load_resume_tensors(out, state, model, optimizer, average)
     if state is None:
