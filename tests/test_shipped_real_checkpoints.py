@@ -18,7 +18,7 @@ REAL = default_real_data_root()
 # learned/checkpoints/README.md has the full table.
 MEASURED_RAW_DEV_PX = {
     "unveil_real_resnet18": 17.6,  # 17.53
-    "unveil_real_resnet18_simpretrained": 16.3,  # 16.298
+    "unveil_real_resnet18_simpretrained": 16.2,  # 16.109
     "unveil_real_vimednet": 37.1,  # 37.07
 }
 
@@ -51,7 +51,7 @@ def test_the_sim_pretrained_checkpoint_names_its_initial_model():
     config = load_config(CHECKPOINTS / "unveil_real_resnet18_simpretrained")
     assert config["init_from"] == "runs/real_resnet18_s8_bf16"
     assert "--init-from runs/real_resnet18_s5_224" in config["init_from_command"]
-    assert "--average-from 3" in config["command"] and config["averaged_epochs"] == 24
+    assert "--average-from 3" in config["command"] and config["averaged_epochs"] == 42
     assert config["input_size"] == config["init_from_input_size"] == 224
     assert "--data ../shared/datasets/unveil_real" in config["init_from_command"]
     assert "--data ../shared/datasets/unveil_real" in config["command"]
