@@ -167,8 +167,10 @@ def main() -> None:
     print("perception latency, 640x480 image -> weights, batch 1 (median / p90, ms):")
     for name, model, config in setups:
         if args.bfloat16 or args.inference != "exact":
-            twin = copy.deepcopy(model).use_bfloat16_trunk()
-            twin = twin if args.bfloat16 else model.for_inference(args.inference)
+            if args.bfloat16:
+                twin = copy.deepcopy(model).use_bfloat16_trunk()
+            else:
+                twin = model.for_inference(args.inference)
             error = path_error_px(model, twin, config)
             print(f"  {name:<28} path error against float32, largest: {error:.2f} px")
         model.use_bfloat16_trunk(args.bfloat16)

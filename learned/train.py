@@ -457,7 +457,7 @@ def _load_resume_tensors(out: Path, state: dict, model, optimizer, average=None)
     tensors = load_file(str(last / OPTIMIZER_FILE))
     optimizer.load_state_dict(unflatten_optimizer(tensors, state["optimizer"]))
     if average is not None:
-        average.load(last, state["average_count"])
+        average.load(last)
 
 
 def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
@@ -643,7 +643,6 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
                 "history": history,
                 "wall_time_s": row["wall_time_s"],
                 "train_config": asdict(cfg),
-                "average_count": 0 if average is None else average.count,
             },
             average,
         )

@@ -12,6 +12,7 @@ import copy
 from pathlib import Path
 
 import torch
+from safetensors import safe_open
 from safetensors.torch import load_file, save_file
 from torch import nn
 
@@ -71,8 +72,8 @@ class WeightAverage:
         save_file(tensors, str(path) + ".tmp", metadata={"count": str(self.count)})
         Path(str(path) + ".tmp").replace(path)
 
-    def load(self, folder: str | Path, count: int) -> None:
-        """Reads the state `save` wrote; `count` is the number of epochs it holds.
+    def load(self, folder: str | Path) -> None:
+        """Reads the state `save` wrote (with the number of epochs it holds).
 
         Raises:
             ValueError: the file is missing or does not match the network.
@@ -81,9 +82,13 @@ class WeightAverage:
         if not path.is_file():
             raise ValueError(f"resume state: {path} is missing (the run averages weights)")
         tensors = load_file(str(path))
+        with safe_open(str(path), "pt") as f:
+            count = (f.metadata() or {}).get("count")
         expected = self.model.state_dict()
-        if set(tensors) != set(expected) or any(
-            tensors[k].shape != expected[k].shape for k in expected
+        if (
+            count is None
+            or set(tensors) != set(expected)
+            or any(tensors[k].shape != expected[k].shape for k in expected)
         ):
             raise ValueError(f"resume state: {path} does not match the network")
         self.model.load_state_dict(tensors)
