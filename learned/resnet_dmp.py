@@ -25,6 +25,7 @@ __all__ = [
     "IMAGENET_MEAN",
     "IMAGENET_STD",
     "ResnetDmp",
+    "check_head_shape",
     "default_normalization",
     "normalize_image",
     "resnet18_dmp",
@@ -50,6 +51,14 @@ def default_normalization(in_channels: int) -> tuple[tuple[float, ...], tuple[fl
     if in_channels == 4:
         return IMAGENET_MEAN + (MASK_MEAN,), IMAGENET_STD + (MASK_STD,)
     raise ValueError(f"in_channels must be 1, 3 or 4; got {in_channels}")
+
+
+def check_head_shape(n_dofs: int, n_kernels: int) -> None:
+    """Raises ValueError unless n_dofs is 2 (xy) or 3 (xy + yaw) and n_kernels an integer >= 2."""
+    if n_dofs not in (2, 3):
+        raise ValueError(f"n_dofs must be 2 (xy) or 3 (xy + yaw); got {n_dofs}")
+    if int(n_kernels) != n_kernels or n_kernels < 2:
+        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels}")
 
 
 def normalize_image(image: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) -> torch.Tensor:
@@ -98,10 +107,7 @@ class ResnetDmp(TrunkSpeed):
         n_view_features: int = 0,
     ):
         super().__init__()
-        if n_dofs not in (2, 3):
-            raise ValueError(f"n_dofs must be 2 (xy) or 3 (xy + yaw); got {n_dofs}")
-        if int(n_kernels) != n_kernels or n_kernels < 2:
-            raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels}")
+        check_head_shape(n_dofs, n_kernels)
         if in_channels not in (3, 4):
             raise ValueError(f"in_channels must be 3 (RGB) or 4 (RGB + mask); got {in_channels}")
         default_mean, default_std = default_normalization(in_channels)

@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
-from rgb2dmp.learned.resnet_dmp import normalize_image, set_head_bias
+from rgb2dmp.learned.resnet_dmp import check_head_shape, normalize_image, set_head_bias
 from rgb2dmp.learned.trunk_speed import TrunkSpeed
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
@@ -63,10 +63,7 @@ class VimedNet(TrunkSpeed):
         n_view_features: int = 0,
     ):
         super().__init__()
-        if n_dofs not in (2, 3):
-            raise ValueError(f"n_dofs must be 2 (xy) or 3 (xy + yaw); got {n_dofs}")
-        if int(n_kernels) != n_kernels or n_kernels < 2:
-            raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels}")
+        check_head_shape(n_dofs, n_kernels)
         channels = tuple(int(c) for c in channels)
         if len(channels) != 3 or min(channels) < 1:
             raise ValueError(f"channels must be three positive integers; got {channels}")
