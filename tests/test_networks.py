@@ -108,6 +108,14 @@ def test_resnet_dmp_bad_arguments(kwargs, match):
         ResnetDmp(**kwargs)
 
 
+@pytest.mark.parametrize(
+    "kwargs, match", [({"n_dofs": 1}, "n_dofs"), ({"n_kernels": 2.5}, "n_kernels")]
+)
+def test_vimednet_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        VimedNet(**kwargs)
+
+
 def test_set_output_bias_starts_at_the_given_weights():
     model = resnet18_dmp(n_kernels=6)
     target = torch.rand(2, 6)
