@@ -13,12 +13,12 @@ from rgb2dmp.learned.evaluate import evaluate_checkpoint
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
 REAL = default_real_data_root()
 
-# Raw dev RMSE [px] measured in session 4 (the sim-pretrained one in session 9) with
+# Raw dev RMSE [px] measured in session 4 (the sim-pretrained one in session 10) with
 # `rgb2dmp evaluate --checkpoint ... --splits dev`, rounded up to 0.1 px;
 # learned/checkpoints/README.md has the full table.
 MEASURED_RAW_DEV_PX = {
     "unveil_real_resnet18": 17.6,  # 17.53
-    "unveil_real_resnet18_simpretrained": 16.2,  # 16.109
+    "unveil_real_resnet18_simpretrained": 16.2,  # 16.181
     "unveil_real_vimednet": 37.1,  # 37.07
 }
 
@@ -46,12 +46,12 @@ def test_vimednet_is_clearly_worse_than_both_resnet_dmps(raw_dev):
 
 
 def test_the_sim_pretrained_checkpoint_names_its_initial_model():
-    """Session 9's weight-averaging run from session 8's 224 px run (from session 5's, itself
-    from session 4's sim-pretrained model)."""
+    """Session 9's weight-averaging run (resumed in session 10) from session 8's 224 px run
+    (from session 5's, itself from session 4's sim-pretrained model)."""
     config = load_config(CHECKPOINTS / "unveil_real_resnet18_simpretrained")
     assert config["init_from"] == "runs/real_resnet18_s8_bf16"
     assert "--init-from runs/real_resnet18_s5_224" in config["init_from_command"]
-    assert "--average-from 3" in config["command"] and config["averaged_epochs"] == 42
+    assert "--average-from 3" in config["command"] and config["averaged_epochs"] == 72
     assert config["input_size"] == config["init_from_input_size"] == 224
     assert "--data ../shared/datasets/unveil_real" in config["init_from_command"]
     assert "--data ../shared/datasets/unveil_real" in config["command"]
