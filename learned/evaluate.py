@@ -68,6 +68,18 @@ def _stats(rmse: np.ndarray) -> dict[str, Any]:
     }
 
 
+def _per_sample(names: list[str], raw: np.ndarray, protocol: np.ndarray) -> list[dict[str, Any]]:
+    """Each sample's raw RMSE and its RMSE under the protocol (the mean over its copies: item
+    i of an augmented split is copy i // n of sample i % n), largest protocol RMSE first."""
+    n = len(names)
+    per = protocol.reshape(-1, n).mean(axis=0)
+    rows = [
+        {"name": name, "rmse_px": float(p), "raw_rmse_px": float(r)}
+        for name, p, r in zip(names, per, raw, strict=True)
+    ]
+    return sorted(rows, key=lambda row: -row["rmse_px"])
+
+
 def evaluate_checkpoint(
     checkpoint: str | Path,
     data: str | Path,
@@ -104,7 +116,9 @@ def evaluate_checkpoint(
     Returns:
         ``{"checkpoint", "data", "protocol", "augment_copies", "seed", "skipped",
         "splits": {split: {"n", "rmse_mean_px", "rmse_std_px", "raw": {"n", "rmse_mean_px",
-        "rmse_std_px"}}}}``; without augmentation the top-level figures are the raw ones.
+        "rmse_std_px"}, "samples": [{"name", "rmse_px", "raw_rmse_px"}]}}}``; without
+        augmentation the top-level figures are the raw ones; "samples" holds every sample, its
+        RMSE the mean over its copies, the largest first.
     """
     if augment_copies < 0:
         raise ValueError(f"augment_copies must be >= 0; got {augment_copies}")
@@ -143,7 +157,8 @@ def evaluate_checkpoint(
             continue
         raw_set = DemoDataset(data, split, augmentation=None, **common)
         raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
-        entry = dict(_stats(raw), raw=_stats(raw))
+        names = [sample.name for sample in raw_set.samples]
+        entry = dict(_stats(raw), raw=_stats(raw), samples=_per_sample(names, raw, raw))
         if augment_copies:
             from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
@@ -157,7 +172,7 @@ def evaluate_checkpoint(
             )
             aug_set.set_epoch(0)
             aug, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
-            entry.update(_stats(aug))
+            entry.update(_stats(aug), samples=_per_sample(names, raw, aug))
         result["splits"][split] = entry
         log(
             f"{split}: {entry['rmse_mean_px']:.2f} ± {entry['rmse_std_px']:.2f} px "
@@ -175,8 +190,9 @@ def evaluate_checkpoint(
     return result
 
 
-def format_table(result: dict[str, Any]) -> str:
-    """A table like the paper's: one row per split, RMSE mean ± std in px."""
+def format_table(result: dict[str, Any], worst: int = 0) -> str:
+    """A table like the paper's: one row per split, RMSE mean ± std in px; then, with `worst`
+    > 0, that many samples of each split with the largest RMSE."""
     protocol = result["protocol"]
     head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<34}{'raw RMSE [px]':<20}"
     lines = [head, "-" * len(head)]
@@ -189,6 +205,14 @@ def format_table(result: dict[str, Any]) -> str:
         lines.append(f"{split:<8}  (not in the dataset or empty: skipped)")
     h, w = IMAGE_SIZE_HW
     lines.append(f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image.")
+    for split, e in result["splits"].items() if worst > 0 else ():
+        lines.append(
+            f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw)"
+        )
+        lines.extend(
+            f"  {row['name']:<32}{row['rmse_px']:>7.2f}{row['raw_rmse_px']:>9.2f}"
+            for row in e["samples"][:worst]
+        )
     return "\n".join(lines)
 
 
@@ -213,6 +237,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="exact",
         help="run the network as it is or its BatchNorm-folded copy (float32 or bfloat16 trunk)",
     )
+    parser.add_argument(
+        "--worst",
+        type=int,
+        default=0,
+        help="list the N samples of each split with the largest RMSE",
+    )
     parser.add_argument("--batch-size", type=int, default=32)
     parser.add_argument("--workers", type=int, default=0)
     parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
@@ -220,6 +250,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.worst < 0:
+        raise ValueError(f"--worst must be >= 0; got {args.worst}")
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
     splits = [s.strip() for s in args.splits.split(",") if s.strip()]
@@ -236,7 +268,7 @@ def main(args: argparse.Namespace) -> int:
         first_try_only=args.first_try_only,
         inference=args.inference,
     )
-    print(format_table(result))
+    print(format_table(result, worst=args.worst))
     if args.json:
         print(json.dumps(result))
     return 0

@@ -16,7 +16,7 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
 )
 from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
-from rgb2dmp.learned.evaluate import evaluate_checkpoint
+from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
 from rgb2dmp.learned.train import TrainConfig, train
 from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
 
@@ -272,6 +272,17 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
         "single_0000.png",
         "single_0001.png",
     ]
+    # Each sample's figure is the mean over its 3 copies, the largest first.
+    samples = dev["samples"]
+    assert sorted(row["name"] for row in samples) == ["dev/single_0000", "dev/single_0001"]
+    assert samples[0]["rmse_px"] >= samples[1]["rmse_px"]
+    assert np.mean([row["rmse_px"] for row in samples]) == pytest.approx(dev["rmse_mean_px"])
+    assert np.mean([row["raw_rmse_px"] for row in samples]) == pytest.approx(
+        dev["raw"]["rmse_mean_px"]
+    )
+    table = format_table(result, worst=1)
+    assert "the 1 largest RMSE" in table and samples[0]["name"] in table
+    assert samples[1]["name"] not in table
     again = evaluate_checkpoint(out, data, ["dev"], augment_copies=3, seed=1, log=lambda _: None)
     assert again["splits"]["dev"] == dev
     folded = evaluate_checkpoint(
