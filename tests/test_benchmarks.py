@@ -68,3 +68,63 @@ def test_a_side_decided_by_the_hinge_is_found_and_the_camera_alone_misses_it(swe
     rules = sweep_sides.SideRules(records, features, threshold=0.8)
     assert rules["camera_angle+hinge_offset"] >= 195
     assert rules["camera_angle"] < 150
+
+
+@pytest.fixture(scope="module")
+def compare_policies():
+    return _load("compare_policies")
+
+
+def _episodes(path: Path, policy: str, successes: dict[int, bool], **settings) -> str:
+    run = {"task": "unveil", "policy": policy, "viewpoint": "random", "background": "white"}
+    run.update(settings)
+    run["episodes"] = [{"seed": s, "success": ok} for s, ok in successes.items()]
+    path.write_text(json.dumps(run))
+    return str(path)
+
+
+def test_mcnemar_exact_p_values(compare_policies):
+    p = compare_policies.mcnemar_exact_p
+    assert p(0, 0) == 1.0 and p(3, 3) == 1.0
+    assert p(5, 0) == pytest.approx(2 / 32) and p(0, 5) == p(5, 0)
+    assert p(7, 5) == pytest.approx(0.774, abs=1e-3)  # 2 * P(X <= 5), X ~ B(12, 1/2)
+    with pytest.raises(ValueError, match=">= 0"):
+        p(-1, 2)
+
+
+def test_paired_counts_pool_over_files(compare_policies, tmp_path, capsys):
+    a1 = _episodes(tmp_path / "a1.json", "A", {1: True, 2: True, 3: False, 4: True})
+    b1 = _episodes(tmp_path / "b1.json", "B", {1: True, 2: False, 3: True, 4: False})
+    a2 = _episodes(tmp_path / "a2.json", "A", {9: True}, background="busy")
+    b2 = _episodes(tmp_path / "b2.json", "B", {9: False}, background="busy")
+    assert compare_policies.main(["--a", a1, a2, "--b", b1, b2, "--json"]) == 0
+    result = json.loads(capsys.readouterr().out.splitlines()[-1])
+    assert result["pairs"][0]["only_a_seeds"] == [2, 4] and result["pairs"][0]["only_b_seeds"] == [
+        3
+    ]
+    assert (result["n"], result["successes_a"], result["successes_b"]) == (5, 4, 2)
+    assert (result["only_a"], result["only_b"]) == (3, 1)
+    assert result["p_value"] == pytest.approx(compare_policies.mcnemar_exact_p(3, 1))
+
+
+def test_records_of_other_scenes_are_not_compared(compare_policies, tmp_path):
+    a = _episodes(tmp_path / "a.json", "A", {1: True, 2: True})
+    with pytest.raises(SystemExit, match="background"):
+        compare_policies.main(
+            [
+                "--a",
+                a,
+                "--b",
+                _episodes(tmp_path / "b.json", "B", {1: True, 2: True}, background="busy"),
+            ]
+        )
+    with pytest.raises(SystemExit, match="other seeds"):
+        compare_policies.main(
+            ["--a", a, "--b", _episodes(tmp_path / "c.json", "B", {1: True, 3: True})]
+        )
+    with pytest.raises(SystemExit, match="give pairs"):
+        compare_policies.main(["--a", a, a, "--b", a])
+    bad = tmp_path / "bad.json"
+    bad.write_text("[]")
+    with pytest.raises(SystemExit, match="bad.json is not an episodes.json"):
+        compare_policies.main(["--a", a, "--b", str(bad)])
