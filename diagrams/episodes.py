@@ -31,7 +31,7 @@ Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in trai
         random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
         80480) for 160 default-view ones likewise (S = 80000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
-    EVAL_LARGE_SEEDS: 200 more random-view and 200 more busy scenes for the same policies.
+    EVAL_LARGE_SEEDS: 400 more random-view and 400 more busy scenes for the same policies.
     TEST_SEEDS: the regression tests (tests/test_episodes.py).
 For a checkpoint whose training data folder is readable, the command refuses seeds that its
 samples' ``meta.scene_seed`` (or ``meta.scenes_rejected``) contain.
@@ -119,10 +119,10 @@ VALIDATION_SEEDS = range(8000, 8100)
 viewpoints, 8040-8059 on the busy background), so that the success table's scenes measure the
 choice instead of making it."""
 
-EVAL_LARGE_SEEDS = range(9000, 9400)
-"""400 more new scenes, to measure the success table's policies with a smaller spread: 9000-9099
+EVAL_LARGE_SEEDS = range(9000, 9800)
+"""800 more new scenes, to measure the success table's policies with a smaller spread: 9000-9099
 with random viewpoints and 9100-9199 on the busy background (session 7), 9200-9299 and 9300-9399
-likewise (session 10); never used to choose."""
+likewise, then 9400-9599 and 9600-9799 (session 10); never used to choose."""
 
 MAX_TILT_DEG = 10.0
 """Largest yaw and pitch tilt of a random viewpoint (degrees).
