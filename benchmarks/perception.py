@@ -56,7 +56,7 @@ def perception_latency(
     """(system median, p90, forward median, p90) in ms for new 640x480 images, the network
     run as `inference` says (INFERENCE_MODES)."""
     system = ResnetDmpPerception(model, config, inference=inference)
-    model = model.for_inference(inference)
+    model = system.network
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()
     view_args = ()

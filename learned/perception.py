@@ -183,6 +183,11 @@ class ResnetDmpPerception(LeafSystem):
         return cls(model, config, **kwargs)
 
     @property
+    def network(self) -> torch.nn.Module:
+        """The network the system runs: the one given, in eval mode, or its inference copy."""
+        return self._model
+
+    @property
     def config(self) -> dict:
         """The checkpoint config."""
         return dict(self._config)

@@ -50,7 +50,7 @@ def test_diagram_outputs_the_networks_weights_and_path(diagram):
     d.GetInputPort("camera.rgb_image").FixValue(context, _rgba(rgb))
     weights = d.GetOutputPort("perception.weights").Eval(context)
     path = d.GetOutputPort("perception.path_xy").Eval(context)
-    model = perception._model
+    model = perception.network
     with torch.no_grad():
         direct = model(network_input(rgb, perception.config))[0].numpy()
     np.testing.assert_allclose(weights, direct.reshape(-1), atol=1e-6)
