@@ -12,7 +12,7 @@ import copy
 from pathlib import Path
 
 import torch
-from safetensors import safe_open
+from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 from torch import nn
 
@@ -76,20 +76,38 @@ class WeightAverage:
         """Reads the state `save` wrote (with the number of epochs it holds).
 
         Raises:
-            ValueError: the file is missing or does not match the network.
+            ValueError: the file is missing or unreadable, lacks its epoch count, or its
+                tensors' names or shapes differ from the network's (named in the message).
         """
         path = Path(folder) / AVERAGE_FILE
         if not path.is_file():
             raise ValueError(f"resume state: {path} is missing (the run averages weights)")
-        tensors = load_file(str(path))
-        with safe_open(str(path), "pt") as f:
-            count = (f.metadata() or {}).get("count")
+        try:
+            tensors = load_file(str(path))
+            with safe_open(str(path), "pt") as f:
+                count = (f.metadata() or {}).get("count")
+        except (OSError, SafetensorError) as error:
+            raise ValueError(
+                f"resume state: {path} is not a readable safetensors file: {error}"
+            ) from error
+        if count is None or not count.isdigit():  # 0 before the first averaged epoch
+            raise ValueError(
+                f"resume state: {path} has no valid epoch count in its metadata (got {count!r})"
+            )
         expected = self.model.state_dict()
-        if (
-            count is None
-            or set(tensors) != set(expected)
-            or any(tensors[k].shape != expected[k].shape for k in expected)
-        ):
-            raise ValueError(f"resume state: {path} does not match the network")
+        missing = sorted(set(expected) - set(tensors))
+        unexpected = sorted(set(tensors) - set(expected))
+        if missing or unexpected:
+            raise ValueError(
+                f"resume state: {path} does not hold this network's tensors: missing "
+                f"{missing[:3]}{' ...' if len(missing) > 3 else ''}, unexpected "
+                f"{unexpected[:3]}{' ...' if len(unexpected) > 3 else ''}"
+            )
+        for key, value in expected.items():
+            if tensors[key].shape != value.shape:
+                raise ValueError(
+                    f"resume state: {path}: {key} has shape {tuple(tensors[key].shape)}, the "
+                    f"network's {tuple(value.shape)}"
+                )
         self.model.load_state_dict(tensors)
         self.count = int(count)

@@ -450,3 +450,30 @@ def test_a_two_sided_network_learns_the_path_of_the_demos_own_side():
         logit, torch.tensor([0.0, 1.0])
     )
     torch.testing.assert_close(loss, expected)
+
+
+def test_weight_average_load_names_what_is_wrong(tmp_path):
+    torch.manual_seed(0)
+    net = torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4))
+    average = WeightAverage(net)
+    average.update(net)
+    average.save(tmp_path)
+    restored = WeightAverage(torch.nn.Sequential(torch.nn.Linear(3, 4), torch.nn.BatchNorm1d(4)))
+    restored.load(tmp_path)
+    assert restored.count == 1
+    torch.testing.assert_close(restored.model[0].weight, net[0].weight)
+    with pytest.raises(ValueError, match=r"0\.weight has shape \(4, 3\), the network's \(5, 3\)"):
+        WeightAverage(torch.nn.Sequential(torch.nn.Linear(3, 5), torch.nn.BatchNorm1d(5))).load(
+            tmp_path
+        )
+    with pytest.raises(ValueError, match=r"missing \['2\.bias', '2\.weight'\]"):
+        WeightAverage(net.append(torch.nn.Linear(4, 1))).load(tmp_path)
+    path = tmp_path / AVERAGE_FILE
+    save_file({k: v.contiguous() for k, v in average.model.state_dict().items()}, str(path))
+    with pytest.raises(ValueError, match="no valid epoch count"):
+        restored.load(tmp_path)
+    path.write_bytes(b"not a safetensors file")
+    with pytest.raises(ValueError, match="not a readable safetensors file"):
+        restored.load(tmp_path)
+    with pytest.raises(ValueError, match="is missing"):
+        restored.load(tmp_path / "elsewhere")
