@@ -31,6 +31,7 @@ __all__ = [
     "MODEL_FILE",
     "ARCHITECTURES",
     "build_model",
+    "check_tensors_match",
     "config_view_features",
     "flatten_optimizer",
     "load_checkpoint",
@@ -258,6 +259,31 @@ def load_config(folder: str | Path) -> dict[str, Any]:
     return config
 
 
+def check_tensors_match(tensors: dict, expected: dict, source: str, target: str) -> None:
+    """Raises ValueError naming the tensors of `tensors` that `expected` (a state dict) lacks,
+    those it has that `tensors` lacks, or the first of another shape.
+
+    Args:
+        tensors: name -> tensor, as read from a file.
+        expected: the network's state dict.
+        source: what the tensors came from, for the message (e.g. "checkpoint PATH").
+        target: what they must match, for the message (e.g. "the network").
+    """
+    missing = sorted(set(expected) - set(tensors))
+    unexpected = sorted(set(tensors) - set(expected))
+    if missing or unexpected:
+        raise ValueError(
+            f"{source} does not match {target}: missing tensors {missing[:5]}, "
+            f"unexpected tensors {unexpected[:5]}"
+        )
+    for name, ref in expected.items():
+        if tuple(tensors[name].shape) != tuple(ref.shape):
+            raise ValueError(
+                f"{source}: tensor {name} has shape {tuple(tensors[name].shape)}, "
+                f"{target} needs {tuple(ref.shape)}"
+            )
+
+
 def load_checkpoint(
     folder: str | Path,
     *,
@@ -299,23 +325,17 @@ def load_checkpoint(
         raise ValueError(f"checkpoint {path} is not a readable safetensors file: {e}") from e
     model = build_model(config)
     expected = model.state_dict()
-    missing = sorted(set(expected) - set(tensors))
-    unexpected = sorted(set(tensors) - set(expected))
-    if missing or unexpected:
-        raise ValueError(
-            f"checkpoint {path} does not match architecture {config['architecture']} "
-            f"(n_dofs={config['n_dofs']}, n_kernels={config['n_kernels']}): "
-            f"missing tensors {missing[:5]}, unexpected tensors {unexpected[:5]}"
-        )
+    check_tensors_match(
+        tensors,
+        expected,
+        f"checkpoint {path}",
+        f"architecture {config['architecture']} "
+        f"(n_dofs={config['n_dofs']}, n_kernels={config['n_kernels']})",
+    )
     storage = STORAGE_DTYPES[config["storage_dtype"]]
     state = {}
     for name, ref in expected.items():
         value = tensors[name]
-        if tuple(value.shape) != tuple(ref.shape):
-            raise ValueError(
-                f"checkpoint {path}: tensor {name} has shape {tuple(value.shape)}, "
-                f"the architecture needs {tuple(ref.shape)}"
-            )
         if ref.is_floating_point():
             if value.dtype != storage:
                 raise ValueError(

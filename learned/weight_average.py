@@ -16,6 +16,8 @@ from safetensors import SafetensorError, safe_open
 from safetensors.torch import load_file, save_file
 from torch import nn
 
+from rgb2dmp.learned.checkpoint import check_tensors_match
+
 __all__ = ["AVERAGE_FILE", "WeightAverage"]
 
 AVERAGE_FILE = "average.safetensors"
@@ -94,20 +96,6 @@ class WeightAverage:
             raise ValueError(
                 f"resume state: {path} has no valid epoch count in its metadata (got {count!r})"
             )
-        expected = self.model.state_dict()
-        missing = sorted(set(expected) - set(tensors))
-        unexpected = sorted(set(tensors) - set(expected))
-        if missing or unexpected:
-            raise ValueError(
-                f"resume state: {path} does not hold this network's tensors: missing "
-                f"{missing[:3]}{' ...' if len(missing) > 3 else ''}, unexpected "
-                f"{unexpected[:3]}{' ...' if len(unexpected) > 3 else ''}"
-            )
-        for key, value in expected.items():
-            if tensors[key].shape != value.shape:
-                raise ValueError(
-                    f"resume state: {path}: {key} has shape {tuple(tensors[key].shape)}, the "
-                    f"network's {tuple(value.shape)}"
-                )
+        check_tensors_match(tensors, self.model.state_dict(), f"resume state {path}", "the network")
         self.model.load_state_dict(tensors)
         self.count = int(count)

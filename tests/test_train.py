@@ -462,11 +462,11 @@ def test_weight_average_load_names_what_is_wrong(tmp_path):
     restored.load(tmp_path)
     assert restored.count == 1
     torch.testing.assert_close(restored.model[0].weight, net[0].weight)
-    with pytest.raises(ValueError, match=r"0\.weight has shape \(4, 3\), the network's \(5, 3\)"):
+    with pytest.raises(ValueError, match=r"0\.weight has shape \(4, 3\), the network needs \(5, 3"):
         WeightAverage(torch.nn.Sequential(torch.nn.Linear(3, 5), torch.nn.BatchNorm1d(5))).load(
             tmp_path
         )
-    with pytest.raises(ValueError, match=r"missing \['2\.bias', '2\.weight'\]"):
+    with pytest.raises(ValueError, match=r"missing tensors \['2\.bias', '2\.weight'\]"):
         WeightAverage(net.append(torch.nn.Linear(4, 1))).load(tmp_path)
     path = tmp_path / AVERAGE_FILE
     save_file({k: v.contiguous() for k, v in average.model.state_dict().items()}, str(path))
