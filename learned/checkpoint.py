@@ -260,8 +260,8 @@ def load_config(folder: str | Path) -> dict[str, Any]:
 
 
 def check_tensors_match(tensors: dict, expected: dict, source: str, target: str) -> None:
-    """Raises ValueError naming the tensors of `tensors` that `expected` (a state dict) lacks,
-    those it has that `tensors` lacks, or the first of another shape.
+    """Raises ValueError naming the tensors of `expected` (a state dict) that `tensors` lacks
+    (missing), those of `tensors` beyond them (unexpected), or the first of another shape.
 
     Args:
         tensors: name -> tensor, as read from a file.
