@@ -158,7 +158,7 @@ def evaluate_checkpoint(
         raw_set = DemoDataset(data, split, augmentation=None, **common)
         raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
-        entry = dict(_stats(raw), raw=_stats(raw), samples=_per_sample(names, raw, raw))
+        entry, protocol_rmse = dict(_stats(raw), raw=_stats(raw)), raw
         if augment_copies:
             from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
@@ -171,8 +171,9 @@ def evaluate_checkpoint(
                 **common,
             )
             aug_set.set_epoch(0)
-            aug, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
-            entry.update(_stats(aug), samples=_per_sample(names, raw, aug))
+            protocol_rmse, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
+            entry.update(_stats(protocol_rmse))
+        entry["samples"] = _per_sample(names, raw, protocol_rmse)
         result["splits"][split] = entry
         log(
             f"{split}: {entry['rmse_mean_px']:.2f} ± {entry['rmse_std_px']:.2f} px "
@@ -205,14 +206,15 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
         lines.append(f"{split:<8}  (not in the dataset or empty: skipped)")
     h, w = IMAGE_SIZE_HW
     lines.append(f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image.")
-    for split, e in result["splits"].items() if worst > 0 else ():
-        lines.append(
-            f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw)"
-        )
-        lines.extend(
-            f"  {row['name']:<32}{row['rmse_px']:>7.2f}{row['raw_rmse_px']:>9.2f}"
-            for row in e["samples"][:worst]
-        )
+    if worst > 0:
+        for split, e in result["splits"].items():
+            lines.append(
+                f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw)"
+            )
+            lines.extend(
+                f"  {row['name']:<32}{row['rmse_px']:>7.2f}{row['raw_rmse_px']:>9.2f}"
+                for row in e["samples"][:worst]
+            )
     return "\n".join(lines)
 
 

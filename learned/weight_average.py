@@ -13,7 +13,7 @@ from pathlib import Path
 
 import torch
 from safetensors import SafetensorError, safe_open
-from safetensors.torch import load_file, save_file
+from safetensors.torch import save_file
 from torch import nn
 
 from rgb2dmp.learned.checkpoint import check_tensors_match
@@ -85,9 +85,9 @@ class WeightAverage:
         if not path.is_file():
             raise ValueError(f"resume state: {path} is missing (the run averages weights)")
         try:
-            tensors = load_file(str(path))
             with safe_open(str(path), "pt") as f:
                 count = (f.metadata() or {}).get("count")
+                tensors = {name: f.get_tensor(name) for name in f.keys()}
         except (OSError, SafetensorError) as error:
             raise ValueError(
                 f"resume state: {path} is not a readable safetensors file: {error}"
