@@ -63,6 +63,7 @@ __all__ = [
     "add_arguments",
     "dmp_loss",
     "main",
+    "mirror_paths",
     "path_rmse_px",
     "predict",
     "train",
@@ -129,6 +130,12 @@ class TrainConfig:
         smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a
             flipped image is not a plausible demo, see learned/checkpoints/README.md).
+        flip_consistency: weight of the mirror-consistency term, or None (the default, the
+            paper's loss): each batch is trained together with its horizontal mirror (the
+            input flipped, the demonstrated path mirrored about the image's vertical centre
+            line), and this weight times the smooth-L1 between the prediction of the mirror and
+            the mirrored prediction is added (`training_loss`). A batch then holds twice
+            ``batch_size`` images.
         storage_dtype: "float32" or "float16" for the best model's tensors.
         first_try_only: train and select on the demos whose demonstrator unveiled the stem at
             its first sweep only (`DemoDataset`): in the simulated sets the others (14 %) sweep
@@ -171,6 +178,7 @@ class TrainConfig:
     bfloat16: bool = False
     smooth_l1_beta: float = 1.0
     flip_p: float = 0.5
+    flip_consistency: float | None = None
     storage_dtype: str = "float32"
     first_try_only: bool = False
     init_from: str | None = None
@@ -202,6 +210,14 @@ class TrainConfig:
             raise ValueError(f"smooth_l1_beta must be > 0; got {self.smooth_l1_beta}")
         if not 0.0 <= self.flip_p <= 1.0:
             raise ValueError(f"flip_p must be in [0, 1]; got {self.flip_p}")
+        if self.flip_consistency is not None:
+            if not (math.isfinite(self.flip_consistency) and self.flip_consistency >= 0):
+                raise ValueError(f"flip_consistency must be >= 0; got {self.flip_consistency}")
+            if self.view_features:
+                raise ValueError(
+                    "flip_consistency does not work with view_features: the mirror of an "
+                    "image would need its view features mirrored too"
+                )
         if self.average_from is not None and int(self.average_from) < 1:
             raise ValueError(f"average_from must be an epoch >= 1; got {self.average_from}")
 
@@ -364,11 +380,41 @@ def _parameter_groups(model: nn.Module) -> list[dict]:
     ]
 
 
-def training_loss(model: nn.Module, batch: dict, decoder, beta: float, device) -> torch.Tensor:
+def mirror_paths(paths: torch.Tensor, width: int = IMAGE_SIZE_HW[1]) -> torch.Tensor:
+    """Paths (B, 2, N), normalised (x / width, y / height), mirrored about the image's vertical
+    centre line: pixel x -> (width - 1) - x, the mirror that flipping the image applies."""
+    if paths.ndim != 3 or paths.shape[1] != 2:
+        raise ValueError(f"paths must have shape (B, 2, N) (x, y rows); got {tuple(paths.shape)}")
+    return torch.stack([(width - 1) / width - paths[:, 0], paths[:, 1]], dim=1)
+
+
+def training_loss(
+    model: nn.Module,
+    batch: dict,
+    decoder,
+    beta: float,
+    device,
+    flip_consistency: float | None = None,
+) -> torch.Tensor:
     """The loss of a batch: smooth-L1 between the predicted and demonstrated paths; for a
     two-sided network (`rgb2dmp.learned.view_head`), the path of the demo's own side (left when
-    the demo ends left of its start) plus the logistic loss of the side."""
+    the demo ends left of its start) plus the logistic loss of the side.
+
+    With ``flip_consistency`` (image-only networks), the batch is extended by its mirror: each
+    input flipped left-right (the centre crop is symmetric, so this is the crop of the flipped
+    image) with its path mirrored (`mirror_paths`), both halves supervised, plus
+    ``flip_consistency`` times the smooth-L1 between the mirror's prediction and the mirrored
+    prediction of the original."""
     y = batch["path"].to(device, non_blocking=True)
+    if flip_consistency is not None:
+        if model.view_head is not None:
+            raise ValueError("flip_consistency needs an image-only network (no view features)")
+        x = batch["image"].to(device, non_blocking=True)
+        paths = decoder(model(torch.cat([x, torch.flip(x, dims=[-1])])))
+        n = len(x)
+        fit = F.smooth_l1_loss(paths, torch.cat([y, mirror_paths(y)]), beta=beta)
+        agree = F.smooth_l1_loss(paths[n:], mirror_paths(paths[:n]), beta=beta)
+        return fit + flip_consistency * agree
     if model.view_head is None:
         return dmp_loss(predict(model, batch, device), y, decoder, beta)
     x = batch["image"].to(device, non_blocking=True)
@@ -591,7 +637,9 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             file=sys.stderr,
         )
         for batch in bar:
-            loss = training_loss(model, batch, decoder, cfg.smooth_l1_beta, device)
+            loss = training_loss(
+                model, batch, decoder, cfg.smooth_l1_beta, device, cfg.flip_consistency
+            )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()
@@ -703,6 +751,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="probability of the horizontal-flip augmentation (paper 0.5)",
     )
     parser.add_argument(
+        "--flip-consistency",
+        type=float,
+        default=None,
+        metavar="WEIGHT",
+        help="train each batch with its horizontal mirror and weigh their disagreement "
+        "(image-only networks; a batch holds twice --batch-size images)",
+    )
+    parser.add_argument(
         "--first-try-only",
         action="store_true",
         help="only the demos unveiled by the demonstrator's first sweep (meta.tries == 1)",
@@ -772,6 +828,7 @@ def main(args: argparse.Namespace) -> int:
         storage_dtype=args.storage_dtype,
         flip_p=args.flip_p,
         smooth_l1_beta=args.smooth_l1_beta,
+        flip_consistency=args.flip_consistency,
         first_try_only=args.first_try_only,
         init_from=args.init_from,
         average_from=args.average_from,

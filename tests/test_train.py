@@ -477,3 +477,61 @@ def test_weight_average_load_names_what_is_wrong(tmp_path):
         restored.load(tmp_path)
     with pytest.raises(ValueError, match="is missing"):
         restored.load(tmp_path / "elsewhere")
+
+
+def test_the_mirror_of_a_batch_is_the_flipped_image_with_its_mirrored_path(data):
+    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
+    from rgb2dmp.learned.train import mirror_paths
+
+    plain = DemoDataset(data, "train", input_size=64)
+    flipped = DemoDataset(
+        data,
+        "train",
+        input_size=64,
+        augmentation=Augmentation(AugmentationConfig.identity(flip_p=1.0)),
+    )
+    for i in range(plain.n_samples):
+        a, b = plain[i], flipped[i]
+        # The centre crop is symmetric: flipping its output is cropping the flipped image.
+        assert torch.equal(torch.flip(a["image"], dims=[-1]), b["image"])
+        torch.testing.assert_close(mirror_paths(a["path"][None])[0], b["path"])
+    with pytest.raises(ValueError, match=r"paths must have shape \(B, 2, N\)"):
+        mirror_paths(torch.zeros(1, 3, 10))
+
+
+def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path, capsys):
+    from rgb2dmp.learned.dmp_torch import DmpDecoder
+    from rgb2dmp.learned.train import training_loss
+
+    torch.manual_seed(0)
+    model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32)).eval()
+    decoder = DmpDecoder(6, 50)
+    batch = {
+        key: torch.stack([DemoDataset(data, "train", input_size=32)[i][key] for i in (0, 1)])
+        for key in ("image", "path")
+    }
+    with torch.no_grad():
+        off, one, two = (
+            training_loss(model, batch, decoder, 1.0, "cpu", w) for w in (0.0, 1.0, 2.0)
+        )
+    # The mirror's fit is in every weighted loss; the disagreement of an untrained network is
+    # not zero and enters linearly with its weight.
+    assert one > off
+    torch.testing.assert_close(two - off, 2 * (one - off))
+
+    out = tmp_path / "mirror"
+    argv = ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out)]
+    argv += ["--epochs", "3", "--copies", "3", "--dev-copies", "1", "--input-size", "32"]
+    argv += ["--batch-size", "3", "--lr", "3e-3", "--flip-consistency", "1", "--no-progress"]
+    assert cli.main(argv) == 0
+    _, config = load_checkpoint(out)
+    assert config["train_config"]["flip_consistency"] == 1.0
+    assert "--flip-consistency 1.0" in config["command"]
+    history = json.loads((out / "last" / "state.json").read_text())["history"]
+    assert history[-1]["train_loss"] < history[0]["train_loss"]
+    with pytest.raises(ValueError, match="other settings.*flip_consistency"):
+        train(_config(data, out, epochs=4), command="test")
+    with pytest.raises(ValueError, match="flip_consistency must be >= 0"):
+        _config(data, tmp_path / "bad", flip_consistency=-1.0)
+    with pytest.raises(ValueError, match="flip_consistency does not work with view_features"):
+        _config(data, tmp_path / "bad", flip_consistency=1.0, view_features=True)
