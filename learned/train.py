@@ -135,7 +135,7 @@ class TrainConfig:
             input flipped, the demonstrated path mirrored about the image's vertical centre
             line), and this weight times the smooth-L1 between the prediction of the mirror and
             the mirrored prediction is added (`training_loss`). A batch then holds twice
-            ``batch_size`` images.
+            ``batch_size`` images, and the logged train loss is this whole objective.
         storage_dtype: "float32" or "float16" for the best model's tensors.
         first_try_only: train and select on the demos whose demonstrator unveiled the stem at
             its first sweep only (`DemoDataset`): in the simulated sets the others (14 %) sweep
