@@ -387,7 +387,8 @@ class Demonstration:
         fractions: the visible stem fraction of each try.
         result: the UnveilResult of the accepted (or last) try.
         meta: metadata for `write_sample` (scene seed, camera, task plane, task, n_bunches,
-            tries, the sweep's params, the visible fraction, the wall time).
+            tries, the sweep's params, the visible fraction; no wall time, so that the same
+            seed writes the same bytes).
         wall_time: seconds for the whole collection (build included).
     """
 
@@ -432,7 +433,6 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, firs
         "sweep": dataclasses.asdict(demo.params[-1]),
         "visible_stem_fraction": float(result.visible_stem_fraction),
         "visible_stem_fraction_per_try": [round(float(f), 4) for f in demo.fractions],
-        "demonstrator_wall_time_s": round(float(demo.wall_time), 3),
     }
 
 

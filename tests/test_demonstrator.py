@@ -25,7 +25,7 @@ from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.unveil import RunUnveilEpisode
 from rgb2dmp.diagrams.vine_scene import MakeVineScene
-from rgb2dmp.learned.dataset import list_samples, load_sample
+from rgb2dmp.learned.dataset import dataset_hash, list_samples, load_sample
 from rgb2dmp.system.projection import project_world_to_pixel
 
 # The default viewpoint: 0.68 m from the vine plane, looking along +x.
@@ -150,6 +150,10 @@ def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tm
     # Resumable: a second run finds both samples complete and collects nothing.
     assert generate_demos.main(_Args(out)) == 0
     assert "2 already complete, 0 to collect" in capsys.readouterr().out
+    # Deterministic: the same command into another folder writes the same bytes.
+    again = tmp_path / "again"
+    assert generate_demos.main(_Args(again)) == 0
+    assert dataset_hash(again, generate_demos.SPLITS) == dataset_hash(out, generate_demos.SPLITS)
 
 
 def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
