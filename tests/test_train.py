@@ -499,23 +499,24 @@ def test_the_mirror_of_a_batch_is_the_flipped_image_with_its_mirrored_path(data)
         mirror_paths(torch.zeros(1, 3, 10))
 
 
-def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path, capsys):
+def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path):
     from rgb2dmp.learned.dmp_torch import DmpDecoder
-    from rgb2dmp.learned.train import training_loss
+    from rgb2dmp.learned.train import mirror_paths, training_loss
 
     torch.manual_seed(0)
     model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32)).eval()
     decoder = DmpDecoder(6, 50)
-    batch = {
-        key: torch.stack([DemoDataset(data, "train", input_size=32)[i][key] for i in (0, 1)])
-        for key in ("image", "path")
-    }
+    items = [DemoDataset(data, "train", input_size=32)[i] for i in (0, 1)]
+    batch = {key: torch.stack([item[key] for item in items]) for key in ("image", "path")}
+    mirrored = {"image": torch.flip(batch["image"], dims=[-1]), "path": mirror_paths(batch["path"])}
     with torch.no_grad():
+        plain, mirror = (training_loss(model, b, decoder, 1.0, "cpu") for b in (batch, mirrored))
         off, one, two = (
             training_loss(model, batch, decoder, 1.0, "cpu", w) for w in (0.0, 1.0, 2.0)
         )
-    # The mirror's fit is in every weighted loss; the disagreement of an untrained network is
-    # not zero and enters linearly with its weight.
+    # Both halves are fitted; the disagreement of an untrained network is not zero and enters
+    # linearly with its weight.
+    torch.testing.assert_close(off, (plain + mirror) / 2)
     assert one > off
     torch.testing.assert_close(two - off, 2 * (one - off))
 
@@ -529,8 +530,11 @@ def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path, caps
     assert "--flip-consistency 1.0" in config["command"]
     history = json.loads((out / "last" / "state.json").read_text())["history"]
     assert history[-1]["train_loss"] < history[0]["train_loss"]
-    with pytest.raises(ValueError, match="other settings.*flip_consistency"):
-        train(_config(data, out, epochs=4), command="test")
+
+    resumable = tmp_path / "resumable"
+    train(_config(data, resumable, epochs=1, flip_consistency=1.0), command="test")
+    with pytest.raises(ValueError, match=r"other settings \{'flip_consistency': \(1.0, None\)\}"):
+        train(_config(data, resumable, epochs=2), command="test")
     with pytest.raises(ValueError, match="flip_consistency must be >= 0"):
         _config(data, tmp_path / "bad", flip_consistency=-1.0)
     with pytest.raises(ValueError, match="flip_consistency does not work with view_features"):
