@@ -28,7 +28,6 @@ their hinges):
 from __future__ import annotations
 
 import dataclasses
-import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -389,7 +388,6 @@ class Demonstration:
         meta: metadata for `write_sample` (scene seed, camera, task plane, task, n_bunches,
             tries, the sweep's params, the visible fraction; no wall time, so that the same
             seed writes the same bytes).
-        wall_time: seconds for the whole collection (build included).
     """
 
     accepted: bool
@@ -401,7 +399,6 @@ class Demonstration:
     fractions: list[float] = field(default_factory=list)
     result: UnveilResult | None = None
     meta: dict = field(default_factory=dict)
-    wall_time: float = 0.0
 
 
 def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, first_side: str):
@@ -496,7 +493,6 @@ def CollectDemonstration(
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1; got {max_tries}")
     _CheckRule(first_side)
-    start = time.perf_counter()
     rng = np.random.default_rng(seed)
     policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
     policy.set_name("demonstrator")
@@ -532,6 +528,5 @@ def CollectDemonstration(
             demo.accepted = True
             break
     demo.result = result
-    demo.wall_time = time.perf_counter() - start
     demo.meta = _Meta(unveil, result, demo, first_side)
     return demo
