@@ -13,13 +13,13 @@ from rgb2dmp.learned.evaluate import evaluate_checkpoint
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
 REAL = default_real_data_root()
 
-# Raw dev RMSE [px] measured in session 4 (the sim-pretrained one in session 10) with
-# `rgb2dmp evaluate --checkpoint ... --splits dev`, rounded up to 0.1 px;
+# Raw dev RMSE [px] measured in session 4 (the sim-pretrained one in session 10, VIMEDNet in
+# session 13) with `rgb2dmp evaluate --checkpoint ... --splits dev`, rounded up to 0.1 px;
 # learned/checkpoints/README.md has the full table.
 MEASURED_RAW_DEV_PX = {
     "unveil_real_resnet18": 17.6,  # 17.53
     "unveil_real_resnet18_simpretrained": 16.2,  # 16.181
-    "unveil_real_vimednet": 37.1,  # 37.07
+    "unveil_real_vimednet": 26.3,  # 26.29
 }
 
 
@@ -41,8 +41,11 @@ def test_raw_dev_rmse_stays_at_its_measurement(raw_dev, name):
 
 
 def test_vimednet_is_clearly_worse_than_both_resnet_dmps(raw_dev):
+    """Measured (session 13's VIMEDNet, trained on the paper's schedule): 26.29 px raw against
+    17.53 and 16.18, i.e. 8.76 px above the worse Resnet-DMP (29.84 against 15.15 over 100
+    augmented copies)."""
     resnet = max(raw_dev["unveil_real_resnet18"], raw_dev["unveil_real_resnet18_simpretrained"])
-    assert raw_dev["unveil_real_vimednet"] > resnet + 15.0
+    assert raw_dev["unveil_real_vimednet"] > resnet + 8.0
 
 
 def test_the_sim_pretrained_checkpoint_names_its_initial_model():
