@@ -22,7 +22,9 @@ their hinges):
   side, angle, radius growth, curvature and start point.
 * The first sweep goes to the tool arm's side (rule "tool", the default: the sim demos of the
   shipped checkpoints) or, with rule "camera", away from the camera's side when the camera looks
-  from the tool arm's side by more than CAMERA_SIDE_MARGIN (`PreferredSide`).
+  from the tool arm's side by more than CAMERA_SIDE_MARGIN (`PreferredSide`); with rule
+  "neighbours", towards the side on which more of the other leaves hinge within NEIGHBOUR_REACH
+  of the stem, and by rule "camera" where as many hinge on either side.
 """
 
 from __future__ import annotations
@@ -51,10 +53,12 @@ from rgb2dmp.system.viewpoint import plane_axes
 __all__ = [
     "CAMERA_SIDE_MARGIN",
     "FIRST_SIDE_RULES",
+    "NEIGHBOUR_REACH",
     "CameraPose",
     "DEFAULT_MAX_TRIES",
     "CameraSideAngle",
     "Demonstration",
+    "NeighbourHingeBalance",
     "DemonstratorPolicy",
     "FirstSide",
     "SweepWeights",
@@ -133,7 +137,7 @@ def OccluderLean(scene, a) -> float:
     return sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in scene.OccludingLeaves())
 
 
-FIRST_SIDE_RULES = ("tool", "camera")
+FIRST_SIDE_RULES = ("tool", "camera", "neighbours")
 """How `PreferredSide` picks the first sweep's side (see the module docstring)."""
 
 CAMERA_SIDE_MARGIN = 0.05
@@ -159,6 +163,29 @@ def CameraSideAngle(scene, X_WC) -> float:
     return float(np.arctan2(d @ a, d @ n))
 
 
+NEIGHBOUR_REACH = 0.08
+"""Lateral distance from the target stem's bottom (m, along the image-right axis) within which
+another leaf's hinge counts for rule "neighbours".
+
+Measured by sweeping the 480 random-view scenes of data/unveil_sim_mixed to both sides
+(`benchmarks/sweep_sides.py`): where such hinges sit on one side only, sweeping towards them
+unveils 154 of 175 scenes and away from them 83 (the rule "camera": 140); the rule "neighbours"
+unveils 446 of the 480 scenes, the rule "camera" 432."""
+
+
+def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
+    """How many more of the leaves not hung over the target stem hinge within `reach` (m) of its
+    bottom on image right than on image left (along the plane's image-right axis)."""
+    a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
+    bottom = np.asarray(scene.target.bottom_W, dtype=float)
+    offsets = [
+        float((np.asarray(leaf.hinge_W, dtype=float) - bottom) @ a)
+        for leaf in scene.leaves
+        if leaf.occludes != scene.target_index
+    ]
+    return sum(0.0 < o < reach for o in offsets) - sum(-reach < o < 0.0 for o in offsets)
+
+
 def ToolArmSide(scene, X_WC, tool_base_W) -> int:
     """The image side the tool arm's base (world) stands on, seen from the target stem's bottom
     (+1: image right, -1: left)."""
@@ -178,11 +205,18 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     With `tool_base_W` (the tool arm's base, world): the side the tool arm stands on, so that
     at the end the arm reaches in from that side and its links do not hang in front of the
     stem; with rule "camera", the other side when the camera looks from the tool arm's side by
-    more than CAMERA_SIDE_MARGIN. Without it: the side the occluding leaves already lean to,
-    or, when they hang straight, the side away from the nearest other bunch.
+    more than CAMERA_SIDE_MARGIN; with rule "neighbours", towards the side on which more other
+    leaves hinge near the stem (`NeighbourHingeBalance`), by rule "camera" where it is even.
+    Without it: the side the occluding leaves already lean to, or, when they hang straight,
+    the side away from the nearest other bunch.
     """
     _CheckRule(rule)
     if tool_base_W is not None:
+        if rule == "neighbours":
+            balance = NeighbourHingeBalance(scene, X_WC)
+            if balance:
+                return 1 if balance > 0 else -1
+            rule = "camera"
         side = ToolArmSide(scene, X_WC, tool_base_W)
         if rule == "camera" and side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN:
             return -side

@@ -1,6 +1,6 @@
 """``rgb2dmp episodes``: closed-loop unveil episodes on new scenes and their success rate.
 
-    rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator|demonstrator-camera --seeds A:B
+    rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator[-camera|-neighbours] --seeds A:B
         [--viewpoint default|random] [--background white|busy|shapes] [--workers N] [--out DIR]
         [--json]
 
@@ -18,6 +18,8 @@ Policies:
         drawn from the scene's ground truth, not from the image), one try per scene.
     demonstrator-camera: the same with the first side's rule "camera" (away from the camera's
         side when it looks from the tool arm's side, `rgb2dmp.diagrams.demonstrator`).
+    demonstrator-neighbours: the same with rule "neighbours" (towards the side on which other
+        leaves hinge near the stem; rule "camera" where none or as many hinge on either side).
 
 Seed ranges (scene seeds; disjoint, so no evaluation scene was ever seen in training):
     SIM_DEMO_SEEDS: the sim demos. ``rgb2dmp generate-demos --n N --seed S --max-scenes 3``
@@ -140,7 +142,11 @@ DISTANCE_RANGE = (0.5, 1.0)
 
 VIEWPOINTS = ("default", "random")
 TASKS = ("unveil",)
-DEMONSTRATORS = {"demonstrator": "tool", "demonstrator-camera": "camera"}
+DEMONSTRATORS = {
+    "demonstrator": "tool",
+    "demonstrator-camera": "camera",
+    "demonstrator-neighbours": "neighbours",
+}
 """The demonstrator policies and the rule of their first sweep's side (`PreferredSide`)."""
 
 _VIEWPOINT_STREAM = 0x56494557  # "VIEW": the viewpoint's random stream, apart from the scene's.

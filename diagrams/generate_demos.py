@@ -22,7 +22,8 @@ refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles w
 shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
 
 ``--first-side`` is the rule of the demonstrator's first sweep (`PreferredSide`): "tool" (the
-tool arm's side, the default, as for the shipped sim checkpoints' demos) or "camera".
+tool arm's side, the default, as for the shipped sim checkpoints' demos), "camera" or
+"neighbours".
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
@@ -230,7 +231,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--first-side",
         default="tool",
         choices=FIRST_SIDE_RULES,
-        help="rule of the demonstrator's first sweep: the tool arm's side, or away from the camera",
+        help="rule of the demonstrator's first sweep: the tool arm's side, away from the camera, "
+        "or towards nearby leaf hinges (PreferredSide)",
     )
     parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"

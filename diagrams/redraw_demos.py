@@ -9,13 +9,18 @@ sweep is redrawn too and must reproduce the recorded path (within `MAX_REPRODUCT
 otherwise the scene or the camera cannot be rebuilt from the meta, and the command fails naming
 the sample.
 
+With `--first-side RULE` each sample's side is the one `PreferredSide` picks by that rule in its
+scene and camera (the default scenario's tool arm): a sample already on that side is copied as
+it is (its executed sweep, when no parameter is changed), one on the other side gets the rule
+side's nominal sweep.
+
 The redrawn paths are labels of the new demonstrator's first sweep, not executed: their success
 is not measured (`meta.redrawn.executed` is false; `tries`, `visible_stem_fraction` and the
 other fields of the meta still describe the recorded demo). The closed-loop success of a
 network trained on them is what `rgb2dmp episodes` measures.
 
 Usage: rgb2dmp redraw-demos --data data/unveil_sim_camera --out data/unveil_sim_camera_rr13
-       --radius-ratio 1.3 [--workers 2]
+       [--radius-ratio 1.3 ...] [--first-side neighbours] [--workers 2]
 """
 
 from __future__ import annotations
@@ -24,13 +29,19 @@ import argparse
 import dataclasses
 import multiprocessing
 import os
+import shutil
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.demonstrator import SWEEP_CHANGE_FIELDS, NominalSweep, SweepParams
+from rgb2dmp.diagrams.demonstrator import (
+    FIRST_SIDE_RULES,
+    SWEEP_CHANGE_FIELDS,
+    NominalSweep,
+    SweepParams,
+)
 from rgb2dmp.diagrams.generate_demos import SPLITS
 
 MAX_REPRODUCTION_PX = 1.0
@@ -60,15 +71,30 @@ def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.nda
     return [ProposeSweep(scene, X_WC, intrinsics, plane_point, p)[0] for p in sweeps]
 
 
+def RuleSide(meta: dict, rule: str) -> int:
+    """The side (+1: image right) `PreferredSide` picks by `rule` in a demo's scene and camera,
+    with the default unveil scenario's tool arm."""
+    from pydrake.math import RigidTransform
+
+    from rgb2dmp.diagrams.demonstrator import PreferredSide
+    from rgb2dmp.diagrams.scenario import LoadScenario
+    from rgb2dmp.diagrams.vine_scene import MakeVineScene
+
+    tool_base_W = LoadScenario("unveil").tool_arm.X_WB.GetDeterministicValue().translation()
+    X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
+    return PreferredSide(MakeVineScene(int(meta["scene_seed"])), X_WC, tool_base_W, rule)
+
+
 def RedrawSample(job: dict) -> dict:
     """Redraws one sample into its output folder; runs in a worker process.
 
     Args:
-        job: {"sample_dir", "out_dir", "changes" (SweepParams fields to set), "source"}.
+        job: {"sample_dir", "out_dir", "changes" (SweepParams fields to set), "source",
+            "first_side" (a rule of FIRST_SIDE_RULES, or None to keep each sample's side)}.
 
     Returns:
-        {"sample", "side", "reproduction_px", "moved_px"}: the recorded path's reproduction
-        error and the largest distance between the old and the new path (pixels).
+        {"sample", "side", "new_side", "reproduction_px", "moved_px"}: the recorded path's
+        reproduction error and the largest distance between the old and the new path (pixels).
 
     Raises:
         ValueError: the recorded path is not reproduced from the meta.
@@ -82,7 +108,12 @@ def RedrawSample(job: dict) -> dict:
     if "sweep" not in meta:
         raise ValueError(f"{name}: meta has no 'sweep'; not a simulated unveil demo")
     old = SweepParams(**meta["sweep"])  # ProposeSweep validates it
-    new = NominalSweep(old.side, **job["changes"])
+    rule = job.get("first_side")
+    side = old.side if rule is None else RuleSide(meta, rule)
+    if rule is not None and side == old.side and not job["changes"]:
+        shutil.copytree(sample_dir, job["out_dir"])
+        return {"sample": name, "side": old.side, "new_side": side}
+    new = NominalSweep(side, **job["changes"])
     recorded = resample_path(sample.path_px, 100)
     reproduced, path_px = RedrawPaths(meta, [old, new], name)
     error = float(np.max(np.linalg.norm(reproduced - recorded, axis=1)))
@@ -97,6 +128,8 @@ def RedrawSample(job: dict) -> dict:
         "sweep_before": dataclasses.asdict(old),
         "executed": False,
     }
+    if rule is not None:
+        meta["redrawn"]["first_side"] = rule
     write_sample(
         Path(job["out_dir"]),
         sample.image,
@@ -109,6 +142,7 @@ def RedrawSample(job: dict) -> dict:
     return {
         "sample": name,
         "side": int(old.side),
+        "new_side": int(side),
         "reproduction_px": error,
         "moved_px": float(np.max(np.linalg.norm(path_px - recorded, axis=1))),
     }
@@ -124,6 +158,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
             default=None,
             help=f"the sweep's {field} (default: the demonstrator's nominal)",
         )
+    parser.add_argument(
+        "--first-side",
+        choices=FIRST_SIDE_RULES,
+        default=None,
+        help="each sample's side by this rule of the demonstrator (default: its own side)",
+    )
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
 
 
@@ -141,12 +181,14 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists; redraw into a new folder")
     changes = {f: getattr(args, f) for f in SWEEP_CHANGE_FIELDS if getattr(args, f) is not None}
     NominalSweep(1, **changes)  # fails early on a bad value
+    first_side = getattr(args, "first_side", None)
     jobs = [
         {
             "sample_dir": str(sample_dir),
             "out_dir": str(out / split / sample_dir.name),
             "changes": changes,
             "source": str(data / split / sample_dir.name),
+            "first_side": first_side,
         }
         for split in SPLITS
         if (data / split).is_dir()
@@ -154,7 +196,11 @@ def main(args: argparse.Namespace) -> int:
     ]
     if not jobs:
         raise ValueError(f"--data {data} has no samples in {SPLITS}")
-    print(f"redraw-demos: {len(jobs)} samples of {data} -> {out}, sweep {changes}", flush=True)
+    print(
+        f"redraw-demos: {len(jobs)} samples of {data} -> {out}, sweep {changes}, "
+        f"first side {first_side or 'as recorded'}",
+        flush=True,
+    )
     start = time.perf_counter()
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     records = []
@@ -163,12 +209,15 @@ def main(args: argparse.Namespace) -> int:
             pool.imap_unordered(RedrawSample, jobs), total=len(jobs), unit="demo", file=sys.stderr
         ):
             records.append(record)
-    reproduction = max(r["reproduction_px"] for r in records)
-    moved = np.median([r["moved_px"] for r in records])
+    redrawn = [r for r in records if "moved_px" in r]
+    flipped = sum(r["new_side"] != r["side"] for r in records)
+    reproduction = max((r["reproduction_px"] for r in redrawn), default=0.0)
+    moved = float(np.median([r["moved_px"] for r in redrawn])) if redrawn else 0.0
     print(
-        f"redrew {len(records)} samples in {time.perf_counter() - start:.0f} s; recorded paths "
-        f"reproduced within {reproduction:.2f} px; paths moved by {moved:.1f} px (median of "
-        "the largest distance)",
+        f"redrew {len(redrawn)} of {len(records)} samples ({flipped} to the other side, "
+        f"{len(records) - len(redrawn)} copied) in {time.perf_counter() - start:.0f} s; "
+        f"recorded paths reproduced within {reproduction:.2f} px; paths moved by {moved:.1f} px "
+        "(median of the largest distance)",
         flush=True,
     )
     return 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 
 import numpy as np
@@ -13,8 +14,10 @@ from rgb2dmp.diagrams import generate_demos
 from rgb2dmp.diagrams.demonstrator import (
     CAMERA_SIDE_MARGIN,
     FIRST_SIDE_RULES,
+    NEIGHBOUR_REACH,
     CameraSideAngle,
     MakeDemonstratorPolicy,
+    NeighbourHingeBalance,
     PreferredSide,
     ProposeSweep,
     SampleSweep,
@@ -64,7 +67,8 @@ def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
     y = float(scene.target.bottom_W[1])
     in_front = RigidTransform(X_WC.rotation(), [-0.68, y, 1.0])  # straight in front of the stem
     assert abs(CameraSideAngle(scene, in_front)) < 0.01
-    for rule in FIRST_SIDE_RULES:
+    assert "neighbours" in FIRST_SIDE_RULES
+    for rule in ("tool", "camera"):
         assert PreferredSide(scene, in_front, tool_right, rule) == 1
         assert PreferredSide(scene, in_front, tool_left, rule) == -1
         assert PreferredSide(scene, in_front, None, rule) in (-1, 1)
@@ -77,6 +81,42 @@ def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
     assert PreferredSide(scene, moved, tool_left, "camera") == -1
     with pytest.raises(ValueError, match="first side rule must be one of"):
         PreferredSide(scene, moved, tool_right, "left")
+
+
+def _WithOtherLeafHingedAt(scene, lateral_offsets):
+    """The scene with its other leaves' hinges moved to these offsets (m, image right = world
+    -y) from the target stem's bottom, level with it; leaves beyond the list moved 1 m away."""
+    bottom = np.asarray(scene.target.bottom_W, dtype=float)
+    others = iter(list(lateral_offsets))
+    leaves = []
+    for leaf in scene.leaves:
+        if leaf.occludes != scene.target_index:
+            offset = next(others, 1.0)
+            leaf = dataclasses.replace(leaf, hinge_W=bottom + np.array([0.0, -offset, 0.1]))
+        leaves.append(leaf)
+    return dataclasses.replace(scene, leaves=leaves)
+
+
+def test_rule_neighbours_sweeps_towards_nearby_leaf_hinges_else_by_the_camera():
+    scene = MakeVineScene(0)
+    assert any(leaf.occludes != scene.target_index for leaf in scene.leaves)
+    tool_left = [-0.6, 0.3, 0.7]
+    y = float(scene.target.bottom_W[1])
+    moved = RigidTransform(X_WC.rotation(), [-0.68, y + 0.1, 1.0])  # looks from image left
+    assert PreferredSide(scene, moved, tool_left, "camera") == 1
+    near = 0.5 * NEIGHBOUR_REACH
+    left = _WithOtherLeafHingedAt(scene, [-near])
+    assert NeighbourHingeBalance(left, moved) == -1
+    assert PreferredSide(left, moved, tool_left, "neighbours") == -1
+    right = _WithOtherLeafHingedAt(scene, [near])
+    assert NeighbourHingeBalance(right, moved) == 1
+    assert PreferredSide(right, moved, tool_left, "neighbours") == 1
+    # Beyond the reach, or as many on either side: the rule "camera".
+    for offsets in ([-1.5 * NEIGHBOUR_REACH], [-near, near]):
+        even = _WithOtherLeafHingedAt(scene, offsets)
+        assert NeighbourHingeBalance(even, moved) == 0
+        assert PreferredSide(even, moved, tool_left, "neighbours") == 1
+        assert PreferredSide(even, moved, [-0.6, -0.3, 0.7], "neighbours") == 1
 
 
 def test_bad_sweeps_are_refused():

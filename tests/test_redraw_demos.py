@@ -33,9 +33,35 @@ def demo_set(tmp_path_factory):
     return out
 
 
-def _Args(data, out, **sweep):
+def _Args(data, out, first_side=None, **sweep):
     fields = {f: sweep.get(f) for f in redraw_demos.SWEEP_CHANGE_FIELDS}
-    return argparse.Namespace(data=data, out=out, workers=1, **fields)
+    return argparse.Namespace(data=data, out=out, workers=1, first_side=first_side, **fields)
+
+
+def test_first_side_rule_copies_samples_on_its_side_and_redraws_the_others(demo_set, tmp_path):
+    flipped = 0
+    for rule in ("tool", "camera", "neighbours"):
+        out = tmp_path / rule
+        assert redraw_demos.main(_Args(demo_set, out, first_side=rule)) == 0
+        for split in ("train", "dev"):
+            (before_dir,) = list_samples(demo_set, split)
+            (after_dir,) = list_samples(out, split)
+            before, after = load_sample(before_dir), load_sample(after_dir)
+            side = redraw_demos.RuleSide(before.meta, rule)
+            assert after.meta["sweep"]["side"] == side
+            np.testing.assert_array_equal(after.image, before.image)
+            if side == before.meta["sweep"]["side"]:
+                for name in ("rgb.png", "demo.json"):
+                    assert (after_dir / name).read_bytes() == (before_dir / name).read_bytes()
+                continue
+            flipped += 1
+            assert after.meta["redrawn"]["first_side"] == rule
+            assert after.meta["redrawn"]["executed"] is False
+            # The new path sweeps to the other side of its start.
+            old_dx = before.path_px[-1, 0] - before.path_px[0, 0]
+            new_dx = after.path_px[-1, 0] - after.path_px[0, 0]
+            assert np.sign(new_dx) == side == -np.sign(old_dx)
+    assert flipped  # some rule disagrees with the demos' own (rule "camera" first, retries)
 
 
 def test_redrawn_paths_keep_image_and_side_and_follow_the_new_sweep(demo_set, tmp_path):
