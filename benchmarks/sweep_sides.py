@@ -10,9 +10,11 @@ arm's side alone and the best of both. This is the measurement behind CAMERA_SID
 
 With --ground-truth-rules it also asks whether the scene's ground truth predicts the side that
 works better than the rule: logistic rules on the camera's lateral angle, the occluding leaves'
-mean hinge offset from the stem, their lean and how many hinge on each side of it (all along
-the image-right axis), fitted on the scenes where only one side works and counted, by 5-fold
-cross validation over the scenes, as the scenes whose chosen side unveils.
+mean hinge offset from the stem, their lean, how many hinge on each side of it and the balance
+of the other leaves hinged near it (`NeighbourHingeBalance`; all along the image-right axis),
+fitted on the scenes where only one side works and counted, by 5-fold cross validation over the
+scenes, as the scenes whose chosen side unveils; and the scenes the rule "neighbours" unveils
+(towards that balance, else the rule "camera"; data/unveil_sim_mixed: 446 of 480 against 432).
 
 Usage: .venv/bin/python benchmarks/sweep_sides.py --data data/unveil_sim_random
        [--limit N] [--workers 2] [--out out/sweep_sides.jsonl] [--ground-truth-rules] [--json]
@@ -77,13 +79,22 @@ def _RunScene(meta: dict) -> dict:
     return record
 
 
-GROUND_TRUTH_FEATURES = ("camera_angle", "hinge_offset", "lean", "hinges_left", "hinges_right")
-"""Per scene, along the image-right axis: rad, m, m (summed over the occluding leaves), counts."""
+GROUND_TRUTH_FEATURES = (
+    "camera_angle",
+    "hinge_offset",
+    "lean",
+    "hinges_left",
+    "hinges_right",
+    "neighbour_balance",
+)
+"""Per scene, along the image-right axis: rad, m, m (summed over the occluding leaves), counts
+(the last: right minus left)."""
 RULE_FEATURE_SETS = (
     ("camera_angle",),
     ("camera_angle", "hinge_offset"),
     ("camera_angle", "hinge_offset", "lean"),
     ("camera_angle", "hinges_left", "hinges_right"),
+    ("camera_angle", "neighbour_balance"),
     GROUND_TRUTH_FEATURES,
 )
 
@@ -92,7 +103,12 @@ def GroundTruthFeatures(meta: dict) -> dict:
     """`GROUND_TRUTH_FEATURES` of one sample's scene (its seed) seen from its camera."""
     from pydrake.math import RigidTransform
 
-    from rgb2dmp.diagrams.demonstrator import CameraSideAngle, OccluderHinge, OccluderLean
+    from rgb2dmp.diagrams.demonstrator import (
+        CameraSideAngle,
+        NeighbourHingeBalance,
+        OccluderHinge,
+        OccluderLean,
+    )
     from rgb2dmp.diagrams.vine_scene import MakeVineScene
     from rgb2dmp.system.viewpoint import plane_axes
 
@@ -108,6 +124,7 @@ def GroundTruthFeatures(meta: dict) -> dict:
         "lean": OccluderLean(scene, a),
         "hinges_left": float(left),
         "hinges_right": float(len(occluders) - left),
+        "neighbour_balance": float(NeighbourHingeBalance(scene, X_WC)),
     }
 
 
@@ -143,6 +160,17 @@ def SideRules(records: list[dict], features: list[dict], threshold: float, folds
             right[test] = x[test] @ w[:-1] + w[-1] > 0
         result["+".join(names)] = int(np.where(right, works[1], works[-1]).sum())
     return result
+
+
+def NeighboursRule(records: list[dict], features: list[dict], threshold: float) -> int:
+    """Scenes whose side by the rule "neighbours" unveils: towards the other leaves' hinges
+    near the stem (`neighbour_balance`), the recorded rule "camera" side where it is 0."""
+    n = 0
+    for r, f in zip(records, features, strict=True):
+        balance = f["neighbour_balance"]
+        side = r["rule_side"] if balance == 0 else (1 if balance > 0 else -1)
+        n += r["tool" if side == r["tool_side"] else "other"] >= threshold
+    return n
 
 
 def _Rate(values) -> str:
@@ -246,9 +274,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.ground_truth_rules:
         features = [GroundTruthFeatures(m) for m in metas]
         summary["ground_truth_rules"] = SideRules(records, features, SUCCESS_VISIBLE_FRACTION)
+        summary["rule_neighbours"] = NeighboursRule(records, features, SUCCESS_VISIBLE_FRACTION)
         print(f"side rules on the ground truth (5-fold cross validation), of {len(records)}:")
         for name, n in summary["ground_truth_rules"].items():
             print(f"  {name:<62} {n}")
+        print(f'  rule "neighbours" (no fit) {summary["rule_neighbours"]:>46}')
     if args.json:
         print(json.dumps(summary))
     return 0

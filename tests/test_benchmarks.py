@@ -61,13 +61,27 @@ def test_a_side_decided_by_the_hinge_is_found_and_the_camera_alone_misses_it(swe
     rng = np.random.default_rng(0)
     records, features = [], []
     for _ in range(200):
-        f = dict(zip(sweep_sides.GROUND_TRUTH_FEATURES, rng.normal(size=5), strict=True))
+        names = sweep_sides.GROUND_TRUTH_FEATURES
+        f = dict(zip(names, rng.normal(size=len(names)), strict=True))
         right = f["hinge_offset"] > 0  # only the side of the hinge unveils
         records.append({"tool_side": 1, "tool": float(right), "other": float(not right)})
         features.append(f)
     rules = sweep_sides.SideRules(records, features, threshold=0.8)
     assert rules["camera_angle+hinge_offset"] >= 195
     assert rules["camera_angle"] < 150
+
+
+def test_rule_neighbours_follows_the_balance_else_the_recorded_camera_side(sweep_sides):
+    # tool side +1; "tool"/"other": the visible fractions swept to image right / left.
+    records = [
+        {"tool_side": 1, "rule_side": -1, "tool": 1.0, "other": 0.0},  # balance right: right
+        {"tool_side": 1, "rule_side": 1, "tool": 1.0, "other": 0.0},  # balance left: left, fails
+        {"tool_side": 1, "rule_side": -1, "tool": 0.0, "other": 1.0},  # even: the camera's left
+        {"tool_side": -1, "rule_side": 1, "tool": 0.0, "other": 1.0},  # even: right = "other"
+    ]
+    balances = [2.0, -1.0, 0.0, 0.0]
+    features = [{"neighbour_balance": b} for b in balances]
+    assert sweep_sides.NeighboursRule(records, features, threshold=0.8) == 3
 
 
 @pytest.fixture(scope="module")
