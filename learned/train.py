@@ -397,12 +397,12 @@ fine-tuning at the backbone's rate (1e-4 - 2e-4) leaves near chance for tens of 
 def _parameter_groups(model: nn.Module) -> list[dict]:
     if model.view_head is None:
         return [{"params": list(model.parameters()), "lr_scale": 1.0}]
-    side = model.view_head.side_parameters()
-    side_ids = {id(p) for p in side}
+    side = model.view_head.side
+    side_ids = {id(p) for p in side.parameters()}
     rest = [p for p in model.parameters() if id(p) not in side_ids]
     return [
         {"params": rest, "lr_scale": 1.0},
-        {"params": side, "lr_scale": SIDE_LR_SCALE},
+        {"params": list(side.parameters()), "lr_scale": SIDE_LR_SCALE},
     ]
 
 

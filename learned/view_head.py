@@ -16,7 +16,8 @@ its distance, known at run time). To first order the rule "camera" compares the 
 with the foot's, so the side needs the start, not the 512 image features (a linear classifier
 on the predicted start and the foot pixel reproduces 97 % of the sides of the camera-rule demos;
 on the features and the view, 76 % of the dev demos). With ``side_image_features`` = m > 0 the
-classifier also gets g(f), a learned projection of the image features to m values, for demos
+classifier also gets g(f), a learned projection of the layer-normalised image features to m
+values (trained at the backbone's rate: at the classifier's it overturns the sides), for demos
 whose side depends on what the image shows (the demonstrator's rule "neighbours": towards
 leaves hinged near the stem); a classifier started from one without it keeps its weights and
 starts with zero weight on g(f).
@@ -30,6 +31,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import nn
+from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.system.dmp import kernel_matrix, mirror_about_start
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
@@ -96,11 +98,6 @@ class TwoSidedHead(nn.Module):
             nn.Linear(hidden, 1),
         )
 
-    def side_parameters(self) -> list[nn.Parameter]:
-        """The side classifier's parameters (with the image projection's)."""
-        params = list(self.side.parameters())
-        return params + ([] if self.side_image is None else list(self.side_image.parameters()))
-
     def load_side_without_image(self, side_state: dict) -> None:
         """Starts the side classifier from one that took no image features (its state dict,
         keys "0.weight", ...): the same weights on the start and view, zero on g(f)."""
@@ -146,7 +143,9 @@ class TwoSidedHead(nn.Module):
         start = (0.5 * (right[:, :2] + left[:, :2]) @ self.phi0).detach()
         v = (view.to(features.dtype) - self.view_mean) / self.view_std
         s = (start - self.start_mean) / self.start_std
-        parts = [s, v] if self.side_image is None else [s, v, self.side_image(features)]
+        parts = [s, v]
+        if self.side_image is not None:
+            parts.append(self.side_image(F.layer_norm(features, features.shape[-1:])))
         return left, self.side(torch.cat(parts, dim=1))[:, 0]
 
 
