@@ -84,7 +84,6 @@ def model_config(
     image_size_hw: tuple[int, int] = (480, 640),
     model_kwargs: dict[str, Any] | None = None,
     n_view_features: int = 0,
-    side_image_features: int = 0,
 ) -> dict[str, Any]:
     """The architecture part of a config (provenance fields are added by `save_checkpoint`).
 
@@ -100,8 +99,6 @@ def model_config(
         model_kwargs: extra constructor arguments (e.g. VIMEDNet `channels`).
         n_view_features: 3 for a network conditioned on the camera's viewpoint
             (`rgb2dmp.learned.view_head`; recorded in model_kwargs), 0 for the image only.
-        side_image_features: m > 0: the two-sided head's side classifier also gets m values
-            projected from the image features (recorded in model_kwargs).
     """
     if architecture not in ARCHITECTURES:
         raise ValueError(
@@ -110,8 +107,6 @@ def model_config(
     kwargs = dict(model_kwargs or {})
     if n_view_features:
         kwargs["n_view_features"] = int(n_view_features)
-    if side_image_features:
-        kwargs["side_image_features"] = int(side_image_features)
     grayscale = architecture == "vimednet"
     if grayscale:
         if in_channels not in (None, 1):

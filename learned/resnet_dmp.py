@@ -95,8 +95,6 @@ class ResnetDmp(TrunkSpeed):
         std: per-channel std on [0, 1] images; defaults to `default_normalization`.
         n_view_features: 3 for a two-sided network conditioned on the camera's viewpoint
             (`rgb2dmp.learned.view_head`; `forward` then needs ``view``), 0 for the image only.
-        side_image_features: m > 0: a two-sided network's side classifier also gets m values
-            projected from the image features (`rgb2dmp.learned.view_head.TwoSidedHead`).
     """
 
     def __init__(
@@ -107,7 +105,6 @@ class ResnetDmp(TrunkSpeed):
         mean: Sequence[float] | None = None,
         std: Sequence[float] | None = None,
         n_view_features: int = 0,
-        side_image_features: int = 0,
     ):
         super().__init__()
         check_head_shape(n_dofs, n_kernels)
@@ -132,7 +129,7 @@ class ResnetDmp(TrunkSpeed):
             )
             nn.init.kaiming_normal_(self.backbone.conv1.weight, mode="fan_out", nonlinearity="relu")
         self.view_head = make_two_sided_head(
-            n_view_features, self.backbone.fc.in_features, n_dofs, n_kernels, side_image_features
+            n_view_features, self.backbone.fc.in_features, n_dofs, n_kernels
         )
 
     @property
@@ -206,6 +203,6 @@ def resnet18_dmp(
         n_dofs: 2 (xy) or 3 (xy + yaw).
         n_kernels: K.
         in_channels: 3 (RGB) or 4 (RGB + mask).
-        **kwargs: `mean`, `std`, `n_view_features`, `side_image_features` (see `ResnetDmp`).
+        **kwargs: `mean`, `std`, `n_view_features` (see `ResnetDmp`).
     """
     return ResnetDmp(n_dofs=n_dofs, n_kernels=n_kernels, in_channels=in_channels, **kwargs)

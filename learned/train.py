@@ -153,9 +153,6 @@ class TrainConfig:
             (`rgb2dmp.learned.view_head`; the demos' ``meta.camera`` and ``meta.task_plane``),
             for demos whose side depends on where the camera looks from (the demonstrator's
             rule "camera") or on its earlier tries.
-        side_image_features: with view_features, m > 0 image features projected into the side
-            classifier (`TwoSidedHead`), for demos whose side depends on what the image shows
-            (rule "neighbours"); a two-sided checkpoint without them starts it unchanged.
         progress: show a tqdm progress bar.
         resume: continue from ``out/last/`` when it exists (else start over).
     """
@@ -187,7 +184,6 @@ class TrainConfig:
     init_from: str | None = None
     average_from: int | None = None
     view_features: bool = False
-    side_image_features: int = 0
     progress: bool = True
     resume: bool = True
 
@@ -222,13 +218,6 @@ class TrainConfig:
                     "flip_consistency does not work with view_features: the mirror of an "
                     "image would need its view features mirrored too"
                 )
-        if int(self.side_image_features) < 0 or (
-            self.side_image_features and not self.view_features
-        ):
-            raise ValueError(
-                f"side_image_features must be >= 0 and needs view_features; got "
-                f"{self.side_image_features}"
-            )
         if self.average_from is not None and int(self.average_from) < 1:
             raise ValueError(f"average_from must be an epoch >= 1; got {self.average_from}")
 
@@ -351,41 +340,26 @@ def _init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     (the weights do not depend on it: a 128 px model may start a 224 px run) and the view
     features: an image-only checkpoint starts a two-sided run (its head becomes the right path,
     the left path starts as its mirror), a two-sided one starts an image-only run (its backbone
-    and right path), and a two-sided one without side image features starts a run with them
-    (`TwoSidedHead.load_side_without_image`)."""
-    init_kwargs = load_config(init_from).get("model_kwargs", {})
-    head_keys = ("n_view_features", "side_image_features")
+    and right path)."""
+    init_views = config_view_features(load_config(init_from))
     same = {key: value for key, value in arch.items() if key != "input_size"}
-    same["model_kwargs"] = {k: v for k, v in arch["model_kwargs"].items() if k not in head_keys}
-    same["model_kwargs"].update({k: init_kwargs[k] for k in head_keys if k in init_kwargs})
+    same["model_kwargs"] = {k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"}
+    if init_views:
+        same["model_kwargs"]["n_view_features"] = init_views
     init_model, init_config = load_checkpoint(init_from, expect=same)
-    kept = ("view_head.",)
-    if init_kwargs.get("n_view_features", 0) == config_view_features(arch):
-        if init_kwargs.get("side_image_features", 0) == arch["model_kwargs"].get(
-            "side_image_features", 0
-        ):
-            return init_model, init_config
-        kept = ("view_head.side.", "view_head.side_image.")
+    if init_views == config_view_features(arch):
+        return init_model, init_config
     model = build_model(arch)
-    state = {k: v for k, v in init_model.state_dict().items() if not k.startswith(kept)}
+    state = {k: v for k, v in init_model.state_dict().items() if not k.startswith("view_head.")}
     result = model.load_state_dict(state, strict=False)
-    new = [k for k in result.missing_keys if not k.startswith(kept)]
+    new = [k for k in result.missing_keys if not k.startswith("view_head.")]
     if new or result.unexpected_keys:
         raise ValueError(
             f"--init-from {init_from}: tensors do not match the run's network "
             f"(missing {new}, unexpected {result.unexpected_keys})"
         )
-    if kept == ("view_head.",):
-        if model.view_head is not None:
-            model.view_head.init_other_as_mirror(model.head)
-    elif init_model.view_head.side_image is None:
-        model.view_head.load_side_without_image(init_model.view_head.side.state_dict())
-    else:
-        raise ValueError(
-            f"--init-from {init_from}: its side classifier takes "
-            f"{init_model.view_head.side_image_features} image features, the run's "
-            f"{model.view_head.side_image_features}"
-        )
+    if model.view_head is not None:
+        model.view_head.init_other_as_mirror(model.head)
     return model, init_config
 
 
@@ -586,7 +560,6 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         n_points=cfg.n_points,
         image_size_hw=IMAGE_SIZE_HW,
         n_view_features=len(VIEW_FEATURE_NAMES) if cfg.view_features else 0,
-        side_image_features=cfg.side_image_features,
     )
     if cfg.init_from is None:
         model = build_model(arch)
@@ -807,12 +780,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="condition on the camera's viewpoint (meta.camera.X_WC and meta.task_plane)",
     )
     parser.add_argument(
-        "--side-image-features",
-        type=int,
-        default=0,
-        help="with --view-features: image features projected into the side classifier",
-    )
-    parser.add_argument(
         "--no-channels-last", action="store_true", help="keep the default memory layout"
     )
     parser.add_argument(
@@ -866,7 +833,6 @@ def main(args: argparse.Namespace) -> int:
         init_from=args.init_from,
         average_from=args.average_from,
         view_features=args.view_features,
-        side_image_features=args.side_image_features,
         progress=not args.no_progress,
         resume=not args.no_resume,
     )

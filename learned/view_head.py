@@ -7,7 +7,7 @@ nothing. This head keeps the sides apart:
 
     W'_right = fc(f)         the path that sweeps to image right (end x > start x)
     W'_left  = other(f)      the path that sweeps to image left
-    logit    = side([start, (v - mean) / std(, g(f))])   > 0: sweep left
+    logit    = side([start, (v - mean) / std])   > 0: sweep left
 
 with f the network's pooled image features, start the two paths' mean start point (x / width,
 y / height; detached, so the side's loss does not move the paths) and v the view features
@@ -15,12 +15,7 @@ y / height; detached, so the side's loss does not move the paths) and v the view
 its distance, known at run time). To first order the rule "camera" compares the stem's pixel
 with the foot's, so the side needs the start, not the 512 image features (a linear classifier
 on the predicted start and the foot pixel reproduces 97 % of the sides of the camera-rule demos;
-on the features and the view, 76 % of the dev demos). With ``side_image_features`` = m > 0 the
-classifier also gets g(f), a learned projection of the layer-normalised image features to m
-values (trained at the backbone's rate: at the classifier's it overturns the sides), for demos
-whose side depends on what the image shows (the demonstrator's rule "neighbours": towards
-leaves hinged near the stem); a classifier started from one without it keeps its weights and
-starts with zero weight on g(f).
+on the features and the view, 76 % of the dev demos).
 
 Training (`rgb2dmp.learned.train`) fits the path of the demo's own side and the side with a
 logistic loss; inference returns the path of the chosen side.
@@ -31,7 +26,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 from torch import nn
-from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.system.dmp import kernel_matrix, mirror_about_start
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
@@ -61,23 +55,11 @@ class TwoSidedHead(nn.Module):
         n_dofs: n, rows of W'.
         n_kernels: K.
         hidden: width of the side classifier's hidden layer.
-        side_image_features: m, the image features' projection the side classifier also gets
-            (0: none, the start and the view only).
     """
 
-    def __init__(
-        self,
-        n_image_features: int,
-        n_dofs: int,
-        n_kernels: int,
-        hidden: int = 32,
-        side_image_features: int = 0,
-    ):
+    def __init__(self, n_image_features: int, n_dofs: int, n_kernels: int, hidden: int = 32):
         super().__init__()
-        if isinstance(side_image_features, bool) or int(side_image_features) < 0:
-            raise ValueError(f"side_image_features must be >= 0; got {side_image_features!r}")
         self.n_dofs, self.n_kernels = int(n_dofs), int(n_kernels)
-        self.side_image_features = int(side_image_features)
         n_view = len(VIEW_FEATURE_NAMES)
         # The kernels at s = 0: a path's start is W' phi0 (default a_h, as all our checkpoints).
         phi0 = kernel_matrix(np.zeros(1), n_kernels)[:, 0]
@@ -87,32 +69,9 @@ class TwoSidedHead(nn.Module):
         self.register_buffer("start_mean", torch.tensor(_START_MEAN, dtype=torch.float32))
         self.register_buffer("start_std", torch.tensor(_START_STD, dtype=torch.float32))
         self.other = nn.Linear(n_image_features, n_dofs * n_kernels)
-        self.side_image = (
-            nn.Linear(n_image_features, self.side_image_features)
-            if self.side_image_features
-            else None
-        )
         self.side = nn.Sequential(
-            nn.Linear(2 + n_view + self.side_image_features, hidden),
-            nn.ReLU(inplace=True),
-            nn.Linear(hidden, 1),
+            nn.Linear(2 + n_view, hidden), nn.ReLU(inplace=True), nn.Linear(hidden, 1)
         )
-
-    def load_side_without_image(self, side_state: dict) -> None:
-        """Starts the side classifier from one that took no image features (its state dict,
-        keys "0.weight", ...): the same weights on the start and view, zero on g(f)."""
-        state = {k: v.clone() for k, v in side_state.items()}
-        first = state["0.weight"]
-        n_old = first.shape[1]
-        if n_old + self.side_image_features != self.side[0].in_features:
-            raise ValueError(
-                f"side classifier: {n_old} inputs do not start one of "
-                f"{self.side[0].in_features} with {self.side_image_features} image features"
-            )
-        state["0.weight"] = torch.cat(
-            [first, first.new_zeros(first.shape[0], self.side_image_features)], dim=1
-        )
-        self.side.load_state_dict(state)
 
     def init_other_as_mirror(self, head: nn.Linear) -> None:
         """Starts the left path as the mirror of the right head's path (x rows mirrored)."""
@@ -143,31 +102,19 @@ class TwoSidedHead(nn.Module):
         start = (0.5 * (right[:, :2] + left[:, :2]) @ self.phi0).detach()
         v = (view.to(features.dtype) - self.view_mean) / self.view_std
         s = (start - self.start_mean) / self.start_std
-        parts = [s, v]
-        if self.side_image is not None:
-            parts.append(self.side_image(F.layer_norm(features, features.shape[-1:])))
-        return left, self.side(torch.cat(parts, dim=1))[:, 0]
+        return left, self.side(torch.cat([s, v], dim=1))[:, 0]
 
 
 def make_two_sided_head(
-    n_view_features: int,
-    n_image_features: int,
-    n_dofs: int,
-    n_kernels: int,
-    side_image_features: int = 0,
+    n_view_features: int, n_image_features: int, n_dofs: int, n_kernels: int
 ) -> TwoSidedHead | None:
-    """A TwoSidedHead for ``n_view_features`` = 3, None for 0 (an image-only network);
-    ``side_image_features`` (see TwoSidedHead) needs the view features."""
+    """A TwoSidedHead for ``n_view_features`` = 3, None for 0 (an image-only network)."""
     n_view = len(VIEW_FEATURE_NAMES)
     if n_view_features not in (0, n_view) or isinstance(n_view_features, bool):
         raise ValueError(f"n_view_features must be 0 or {n_view}; got {n_view_features!r}")
     if not n_view_features:
-        if side_image_features:
-            raise ValueError("side_image_features needs n_view_features (a two-sided network)")
         return None
-    return TwoSidedHead(
-        n_image_features, n_dofs, n_kernels, side_image_features=side_image_features
-    )
+    return TwoSidedHead(n_image_features, n_dofs, n_kernels)
 
 
 def select_side(right: torch.Tensor, left: torch.Tensor, logit: torch.Tensor) -> torch.Tensor:

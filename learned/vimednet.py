@@ -48,8 +48,6 @@ class VimedNet(TrunkSpeed):
         n_view_features: 3 for a two-sided network conditioned on the camera's viewpoint
             (`rgb2dmp.learned.view_head` on the 45 hidden features; `forward` then needs
             ``view``), 0 for the image only.
-        side_image_features: m > 0: a two-sided network's side classifier also gets m values
-            projected from the 45 hidden features (`rgb2dmp.learned.view_head.TwoSidedHead`).
 
     Input: (B, 1, S, S) gray, uint8 or float in [0, 1], S >= 240; (B, 3, S, S) RGB is converted
     to gray (ITU-R BT.601 luma) inside.
@@ -63,7 +61,6 @@ class VimedNet(TrunkSpeed):
         mean: Sequence[float] = (0.5,),
         std: Sequence[float] = (0.25,),
         n_view_features: int = 0,
-        side_image_features: int = 0,
     ):
         super().__init__()
         check_head_shape(n_dofs, n_kernels)
@@ -89,9 +86,7 @@ class VimedNet(TrunkSpeed):
         )
         self.fc1 = nn.Linear(40, 45)
         self.fc2 = nn.Linear(45, n_dofs * n_kernels)
-        self.view_head = make_two_sided_head(
-            n_view_features, 45, n_dofs, n_kernels, side_image_features
-        )
+        self.view_head = make_two_sided_head(n_view_features, 45, n_dofs, n_kernels)
 
     @property
     def head(self) -> nn.Linear:
@@ -142,7 +137,6 @@ def vimednet(*, n_dofs: int = 2, n_kernels: int = 10, **kwargs) -> VimedNet:
     Args:
         n_dofs: 2 (xy) or 3 (xy + yaw).
         n_kernels: K.
-        **kwargs: `channels`, `mean`, `std`, `n_view_features`, `side_image_features` (see
-            `VimedNet`).
+        **kwargs: `channels`, `mean`, `std`, `n_view_features` (see `VimedNet`).
     """
     return VimedNet(n_dofs=n_dofs, n_kernels=n_kernels, **kwargs)

@@ -416,35 +416,6 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
     for name, a in back.state_dict().items():
         if a.is_floating_point() and "running" not in name:  # lr 1e-30: only BN stats move
             assert torch.allclose(a, conditioned[name], rtol=0, atol=1e-25), name
-    # A conditioned checkpoint starts a run whose side classifier also sees the image: the same
-    # weights, and zero weight on the new inputs (lr 1e-30: only BN statistics move).
-    train(
-        _config(
-            root,
-            tmp_path / "s",
-            epochs=1,
-            lr=1e-30,
-            view_features=True,
-            side_image_features=4,
-            init_from=str(tmp_path / "v"),
-        )
-    )
-    seeing, config = load_checkpoint(tmp_path / "s")
-    assert config["model_kwargs"]["side_image_features"] == 4
-    assert seeing.view_head.side[0].in_features == 2 + 3 + 4
-    before, after = tuned.state_dict(), seeing.state_dict()
-    for name, a in after.items():
-        if name == "view_head.side.0.weight":
-            torch.testing.assert_close(a[:, :5], before[name], rtol=0, atol=1e-20)
-            assert torch.all(a[:, 5:].abs() < 1e-20)
-        elif a.is_floating_point() and "running" not in name and name in before:
-            torch.testing.assert_close(a, before[name], rtol=0, atol=1e-20)
-    assert {n for n in after if n not in before} == {
-        "view_head.side_image.weight",
-        "view_head.side_image.bias",
-    }
-    with pytest.raises(ValueError, match="side_image_features must be >= 0 and needs view"):
-        _config(root, tmp_path / "bad", side_image_features=4)
     # Data without poses fail by name.
     (root / "dev" / "single_0000" / "demo.json").write_text(
         (root / "dev" / "single_0000" / "demo.json").read_text().replace('"camera"', '"cam"')
