@@ -170,7 +170,8 @@ another leaf's hinge counts for rule "neighbours".
 Measured by sweeping the 480 random-view scenes of data/unveil_sim_mixed to both sides
 (`benchmarks/sweep_sides.py`): where such hinges sit on one side only, sweeping towards them
 unveils 154 of 175 scenes and away from them 83 (the rule "camera": 140); the rule "neighbours"
-unveils 446 of the 480 scenes, the rule "camera" 432."""
+unveils 446 of the 480 scenes, the rule "camera" 432. Held out: 455 against 435 of the 480 of
+data/unveil_sim_mixed2; 89 each of the 100 validation scenes."""
 
 
 def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
