@@ -165,10 +165,11 @@ def SideRules(records: list[dict], features: list[dict], threshold: float, folds
 def NeighboursRule(records: list[dict], features: list[dict], threshold: float) -> int:
     """Scenes whose side by the rule "neighbours" unveils: towards the other leaves' hinges
     near the stem (`neighbour_balance`), the recorded rule "camera" side where it is 0."""
+    from rgb2dmp.diagrams.demonstrator import NeighboursSide
+
     n = 0
     for r, f in zip(records, features, strict=True):
-        balance = f["neighbour_balance"]
-        side = r["rule_side"] if balance == 0 else (1 if balance > 0 else -1)
+        side = NeighboursSide(f["neighbour_balance"], r["rule_side"])
         n += r["tool" if side == r["tool_side"] else "other"] >= threshold
     return n
 

@@ -59,6 +59,7 @@ __all__ = [
     "CameraSideAngle",
     "Demonstration",
     "NeighbourHingeBalance",
+    "NeighboursSide",
     "DemonstratorPolicy",
     "FirstSide",
     "SweepWeights",
@@ -187,6 +188,14 @@ def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
     return sum(0.0 < o < reach for o in offsets) - sum(-reach < o < 0.0 for o in offsets)
 
 
+def NeighboursSide(balance: int, camera_side: int) -> int:
+    """Rule "neighbours" from a `NeighbourHingeBalance`: towards it, else the rule "camera"'s
+    side (+1: image right)."""
+    if balance == 0:
+        return int(camera_side)
+    return 1 if balance > 0 else -1
+
+
 def ToolArmSide(scene, X_WC, tool_base_W) -> int:
     """The image side the tool arm's base (world) stands on, seen from the target stem's bottom
     (+1: image right, -1: left)."""
@@ -214,10 +223,8 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     _CheckRule(rule)
     if tool_base_W is not None:
         if rule == "neighbours":
-            balance = NeighbourHingeBalance(scene, X_WC)
-            if balance:
-                return 1 if balance > 0 else -1
-            rule = "camera"
+            camera_side = PreferredSide(scene, X_WC, tool_base_W, "camera")
+            return NeighboursSide(NeighbourHingeBalance(scene, X_WC), camera_side)
         side = ToolArmSide(scene, X_WC, tool_base_W)
         if rule == "camera" and side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN:
             return -side

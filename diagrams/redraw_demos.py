@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import functools
 import multiprocessing
 import os
 import shutil
@@ -71,18 +72,26 @@ def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.nda
     return [ProposeSweep(scene, X_WC, intrinsics, plane_point, p)[0] for p in sweeps]
 
 
+@functools.cache
+def _DefaultToolBase() -> tuple[float, float, float]:
+    """The default unveil scenario's tool arm base (world, m), loaded once per process."""
+    from rgb2dmp.diagrams.scenario import LoadScenario
+
+    X_WB = LoadScenario("unveil").tool_arm.X_WB.GetDeterministicValue()
+    return tuple(float(v) for v in X_WB.translation())
+
+
 def RuleSide(meta: dict, rule: str) -> int:
     """The side (+1: image right) `PreferredSide` picks by `rule` in a demo's scene and camera,
     with the default unveil scenario's tool arm."""
     from pydrake.math import RigidTransform
 
     from rgb2dmp.diagrams.demonstrator import PreferredSide
-    from rgb2dmp.diagrams.scenario import LoadScenario
     from rgb2dmp.diagrams.vine_scene import MakeVineScene
 
-    tool_base_W = LoadScenario("unveil").tool_arm.X_WB.GetDeterministicValue().translation()
     X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
-    return PreferredSide(MakeVineScene(int(meta["scene_seed"])), X_WC, tool_base_W, rule)
+    scene = MakeVineScene(int(meta["scene_seed"]))
+    return PreferredSide(scene, X_WC, np.array(_DefaultToolBase()), rule)
 
 
 def RedrawSample(job: dict) -> dict:
@@ -181,7 +190,7 @@ def main(args: argparse.Namespace) -> int:
         raise ValueError(f"--out {out} exists; redraw into a new folder")
     changes = {f: getattr(args, f) for f in SWEEP_CHANGE_FIELDS if getattr(args, f) is not None}
     NominalSweep(1, **changes)  # fails early on a bad value
-    first_side = getattr(args, "first_side", None)
+    first_side = args.first_side
     jobs = [
         {
             "sample_dir": str(sample_dir),
