@@ -12,7 +12,9 @@ the sample.
 With `--first-side RULE` each sample's side is the one `PreferredSide` picks by that rule in its
 scene and camera (the default scenario's tool arm): a sample already on that side is copied as
 it is (its executed sweep, when no parameter is changed), one on the other side gets the rule
-side's nominal sweep.
+side's nominal sweep. With rule "neighbours" every sample's meta also records
+`neighbour_balance` (`NeighbourHingeBalance`: how many more of the other leaves hinge near the
+stem on image right than on left), the label `rgb2dmp train-side` learns from the image.
 
 The redrawn paths are labels of the new demonstrator's first sweep, not executed: their success
 is not measured (`meta.redrawn.executed` is false; `tries`, `visible_stem_fraction` and the
@@ -28,6 +30,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
+import json
 import multiprocessing
 import os
 import shutil
@@ -81,17 +84,29 @@ def _DefaultToolBase() -> tuple[float, float, float]:
     return tuple(float(v) for v in X_WB.translation())
 
 
-def RuleSide(meta: dict, rule: str) -> int:
-    """The side (+1: image right) `PreferredSide` picks by `rule` in a demo's scene and camera,
-    with the default unveil scenario's tool arm."""
+def _SceneAndCamera(meta: dict):
     from pydrake.math import RigidTransform
 
-    from rgb2dmp.diagrams.demonstrator import PreferredSide
     from rgb2dmp.diagrams.vine_scene import MakeVineScene
 
     X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
-    scene = MakeVineScene(int(meta["scene_seed"]))
+    return MakeVineScene(int(meta["scene_seed"])), X_WC
+
+
+def RuleSide(meta: dict, rule: str) -> int:
+    """The side (+1: image right) `PreferredSide` picks by `rule` in a demo's scene and camera,
+    with the default unveil scenario's tool arm."""
+    from rgb2dmp.diagrams.demonstrator import PreferredSide
+
+    scene, X_WC = _SceneAndCamera(meta)
     return PreferredSide(scene, X_WC, np.array(_DefaultToolBase()), rule)
+
+
+def RecordedBalance(meta: dict) -> int:
+    """`NeighbourHingeBalance` in a demo's scene and camera."""
+    from rgb2dmp.diagrams.demonstrator import NeighbourHingeBalance
+
+    return NeighbourHingeBalance(*_SceneAndCamera(meta))
 
 
 def RedrawSample(job: dict) -> dict:
@@ -119,8 +134,15 @@ def RedrawSample(job: dict) -> dict:
     old = SweepParams(**meta["sweep"])  # ProposeSweep validates it
     rule = job.get("first_side")
     side = old.side if rule is None else RuleSide(meta, rule)
+    if rule == "neighbours":
+        meta["neighbour_balance"] = RecordedBalance(meta)
     if rule is not None and side == old.side and not job["changes"]:
         shutil.copytree(sample_dir, job["out_dir"])
+        if rule == "neighbours":  # the same sample, its meta with the balance
+            demo_file = Path(job["out_dir"]) / "demo.json"
+            demo = json.loads(demo_file.read_text(encoding="utf-8"))
+            demo["meta"] = meta
+            demo_file.write_text(json.dumps(demo, indent=1, allow_nan=False), encoding="utf-8")
         return {"sample": name, "side": old.side, "new_side": side}
     new = NominalSweep(side, **job["changes"])
     recorded = resample_path(sample.path_px, 100)

@@ -50,9 +50,22 @@ def test_first_side_rule_copies_samples_on_its_side_and_redraws_the_others(demo_
             side = redraw_demos.RuleSide(before.meta, rule)
             assert after.meta["sweep"]["side"] == side
             np.testing.assert_array_equal(after.image, before.image)
+            if rule == "neighbours":
+                assert after.meta.pop("neighbour_balance") == redraw_demos.RecordedBalance(
+                    before.meta
+                )
+            else:
+                assert "neighbour_balance" not in after.meta
             if side == before.meta["sweep"]["side"]:
-                for name in ("rgb.png", "demo.json"):
-                    assert (after_dir / name).read_bytes() == (before_dir / name).read_bytes()
+                assert (after_dir / "rgb.png").read_bytes() == (before_dir / "rgb.png").read_bytes()
+                if rule == "neighbours":  # the same demo, its meta with the balance added
+                    assert after.meta == before.meta
+                    np.testing.assert_array_equal(after.path_px, before.path_px)
+                    np.testing.assert_array_equal(after.weights, before.weights)
+                else:
+                    assert (after_dir / "demo.json").read_bytes() == (
+                        before_dir / "demo.json"
+                    ).read_bytes()
                 continue
             flipped += 1
             assert after.meta["redrawn"]["first_side"] == rule
