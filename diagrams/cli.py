@@ -18,6 +18,10 @@ SUBCOMMANDS = {
     ),
     "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
     "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),
+    "train-side": (
+        "rgb2dmp.learned.train_side",
+        "train the neighbours' side network beside a two-sided Resnet-DMP",
+    ),
     "evaluate": ("rgb2dmp.learned.evaluate", "RMSE of a checkpoint on dataset splits"),
     "copy-checkpoint": (
         "rgb2dmp.learned.copy_checkpoint",

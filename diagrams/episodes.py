@@ -376,14 +376,19 @@ class EpisodeRunner:
         UnveilOptions(path_scale=self.path_scale).Validate()
         self._model = None
         self._config = None
+        self._side_net = None
         self._threads = threads
         self._first_side = DEMONSTRATORS.get(self.policy_name)
         self.sweep = CheckSweep(sweep, self._first_side is not None)
         if self._first_side is None:
             from rgb2dmp.learned.checkpoint import load_checkpoint
+            from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
 
             _CheckPolicy(policy)
-            self._model, self._config = load_checkpoint(policy)
+            if is_side_checkpoint(policy):
+                self._side_net, _, self._model, self._config = load_side_checkpoint(policy)
+            else:
+                self._model, self._config = load_checkpoint(policy)
 
     @property
     def is_demonstrator(self) -> bool:
@@ -415,7 +420,9 @@ class EpisodeRunner:
             return unveil, configure
         from rgb2dmp.learned.perception import ResnetDmpPerception
 
-        policy = ResnetDmpPerception(self._model, self._config, threads=self._threads)
+        policy = ResnetDmpPerception(
+            self._model, self._config, threads=self._threads, side_net=self._side_net
+        )
         policy.set_name(self._config["architecture"])
         return MakeUnveilDiagram(scenario, policy, meshcat, options=options), None
 

@@ -10,6 +10,10 @@ Ports:
     ``task_plane`` (vector of 6: a point of the plane p_WP then its normal n_W, world, m), only
     for checkpoints conditioned on the camera's viewpoint (`rgb2dmp.learned.view_head`): the
     network gets `rgb2dmp.system.viewpoint.view_features` of them beside the image.
+  * with a side network (`rgb2dmp.learned.side_net`, from a side checkpoint), the path's side
+    is the one it sees from the other leaves' hinges around the path's start in the full-size
+    image (its window scaled by fx over the view's distance), the path network's own where it
+    sees as many on either side.
   * output ``weights``: W', size n_dofs * K, row-major (row 0 x, row 1 y, [row 2 yaw / 2 pi]),
     in normalised coordinates of the input image (x / width, y / height).
   * output ``path_xy``: the decoded path, size 2 * N, row-major: N x values then N y values,
@@ -43,6 +47,9 @@ from rgb2dmp.learned.preprocess import (
     center_crop_resize,
     center_crop_resize_matrix,
 )
+from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
+from rgb2dmp.learned.side_net import side_crop, side_from_logits
+from rgb2dmp.learned.view_head import select_side
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
@@ -100,9 +107,12 @@ class ResnetDmpPerception(LeafSystem):
             copy with BatchNorm folded into the convolutions (the same paths up to rounding,
             1.5 times faster at 128 px); "folded-bfloat16" that copy with the bfloat16 trunk
             (1.6 times faster at 224 px on a CPU with AMX, paths within about 1 px).
+        side_net: a `NeighbourSideNet` that chooses a two-sided network's side (see the module
+            docstring), or None.
 
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).
+        last_side: with a side network, the side of the last prediction (+1: image right).
     """
 
     def __init__(
@@ -113,8 +123,12 @@ class ResnetDmpPerception(LeafSystem):
         n_points: int = 50,
         threads=None,
         inference: str = "exact",
+        side_net: torch.nn.Module | None = None,
     ):
         super().__init__()
+        if side_net is not None and not config_view_features(config):
+            raise ValueError("a side network needs a two-sided (view-conditioned) checkpoint")
+        self._side_net = None if side_net is None else side_net.eval()
         if int(n_points) != n_points or n_points < 2:
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
         if config["n_dofs"] < 2:
@@ -133,6 +147,7 @@ class ResnetDmpPerception(LeafSystem):
         )
         self._device = next(model.parameters()).device
         self.num_network_evaluations = 0
+        self.last_side = None
         self._last_key: tuple | None = None
         self._last_weights: np.ndarray | None = None
 
@@ -178,7 +193,11 @@ class ResnetDmpPerception(LeafSystem):
 
     @classmethod
     def FromCheckpoint(cls, folder: str | Path, **kwargs) -> ResnetDmpPerception:
-        """Builds the system from a checkpoint folder (see `load_checkpoint`)."""
+        """Builds the system from a checkpoint folder (see `load_checkpoint`), or from a side
+        checkpoint and its path network (`load_side_checkpoint`)."""
+        if is_side_checkpoint(folder):
+            side_net, _, model, config = load_side_checkpoint(folder)
+            return cls(model, config, side_net=side_net, **kwargs)
         model, config = load_checkpoint(folder)
         return cls(model, config, **kwargs)
 
@@ -215,7 +234,11 @@ class ResnetDmpPerception(LeafSystem):
         return self._ViewPort(self._plane_port, "task plane")
 
     def Predict(
-        self, rgb: np.ndarray, mask: np.ndarray | None = None, view: np.ndarray | None = None
+        self,
+        rgb: np.ndarray,
+        mask: np.ndarray | None = None,
+        view: np.ndarray | None = None,
+        fx: float | None = None,
     ) -> np.ndarray:
         """Weights W' for one RGB image, in its normalised coordinates, shape (n_dofs, K).
 
@@ -224,6 +247,7 @@ class ResnetDmpPerception(LeafSystem):
             mask: uint8 (H, W), for 4-channel checkpoints.
             view: the view features of this image, shape (3,) (its foot pixel normalised by
                 this image's size), for view-conditioned checkpoints.
+            fx: the camera's focal length in pixels of this image, with a side network.
         """
         x = network_input(rgb, self._config, mask).to(self._device)
         if self._threads is not None:
@@ -240,10 +264,28 @@ class ResnetDmpPerception(LeafSystem):
             v[:2] = (v[:2] - offset) / scale  # into the training images' normalisation
             args.append(torch.tensor(v, dtype=torch.float32).unsqueeze(0).to(self._device))
         with torch.no_grad():
-            w = self._model(*args)[0].cpu().numpy().astype(float)
+            if self._side_net is None:
+                w = self._model(*args)[0].cpu().numpy().astype(float)
+            else:
+                w = self._WithSideNet(rgb, args, scale, offset, fx)
         self.num_network_evaluations += 1
         w[:2] = w[:2] * scale[:, None] + offset[:, None]
         return w
+
+    def _WithSideNet(self, rgb, args, scale, offset, fx) -> np.ndarray:
+        """The path of the side the side network chooses (see the module docstring)."""
+        if fx is None or not (np.isfinite(fx) and fx > 0):
+            raise ValueError(f"a side network needs the camera's fx > 0 (pixels); got {fx}")
+        right, left, logit = self._model.forward_sides(*args)
+        phi0 = self._model.view_head.phi0
+        start = (0.5 * (right[0, :2] + left[0, :2]) @ phi0).cpu().numpy().astype(float)
+        start_px = (start * scale + offset) * [rgb.shape[1], rgb.shape[0]]
+        distance = float(args[1][0, 2])
+        window = side_crop(rgb, start_px, fx, distance).transpose(2, 0, 1)
+        logits = self._side_net(torch.from_numpy(np.ascontiguousarray(window))[None])
+        side = side_from_logits(logits, torch.where(logit > 0, -1, 1))
+        self.last_side = int(side[0])
+        return select_side(right, left, (side < 0).to(logit.dtype))[0].cpu().numpy().astype(float)
 
     def _CalcNetwork(self, context, value) -> None:
         image = self._color_port.Eval(context)
@@ -255,12 +297,14 @@ class ResnetDmpPerception(LeafSystem):
         if self._mask_port is not None:
             m = self._mask_port.Eval(context)
             mask = np.asarray(m.data)[:, :, 0]
-        view = None
+        view = fx = None
         if self._pose_port is not None:
             plane = self._plane_port.Eval(context)
+            intrinsics = self._intrinsics_port.Eval(context)
+            fx = float(intrinsics[0])
             view = view_features(
                 self._pose_port.Eval(context),
-                self._intrinsics_port.Eval(context),
+                intrinsics,
                 (rgb.shape[1], rgb.shape[0]),
                 plane[:3],
                 plane[3:],
@@ -272,7 +316,7 @@ class ResnetDmpPerception(LeafSystem):
             None if view is None else view.tobytes(),
         )
         if key != self._last_key:
-            self._last_weights = self.Predict(rgb, mask, view)
+            self._last_weights = self.Predict(rgb, mask, view, fx)
             self._last_key = key
         value.set_value(self._last_weights.copy())
 

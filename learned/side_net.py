@@ -81,8 +81,9 @@ def side_crop_matrix(start_px, fx_px: float, distance_m: float) -> np.ndarray:
     sx = w / (2 * SIDE_WINDOW_M / m_per_px)
     sy = h / ((SIDE_WINDOW_UP_M + SIDE_WINDOW_DOWN_M) / m_per_px)
     left, top = x - SIDE_WINDOW_M / m_per_px, y - SIDE_WINDOW_UP_M / m_per_px
-    # Pixel centres: window u = (x' + 0.5 - left) * sx - 0.5 (the start at the centre column).
-    return np.array([[sx, 0.0, (0.5 - left) * sx - 0.5], [0.0, sy, (0.5 - top) * sy - 0.5]])
+    # Pixel centres at integers: window u = (x' - left) * sx - 0.5, so the start's pixel lies
+    # on the window's centre line and the window's edges are the metric window's.
+    return np.array([[sx, 0.0, -left * sx - 0.5], [0.0, sy, -top * sy - 0.5]])
 
 
 def side_crop(rgb: np.ndarray, start_px, fx_px: float, distance_m: float) -> np.ndarray:
@@ -130,6 +131,7 @@ class NeighbourSideNet(nn.Module):
             raise ValueError(f"width must be an integer >= 1; got {width}")
         if not 0.0 <= dropout < 1.0:
             raise ValueError(f"dropout must be in [0, 1); got {dropout}")
+        self.width, self.dropout = int(width), float(dropout)
         c = [3, width, 2 * width, 4 * width, round(16 * width / 3)]
         self.features = nn.Sequential(*[_block(c[i], c[i + 1]) for i in range(4)])
         h, w = SIDE_CROP_HW

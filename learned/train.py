@@ -61,11 +61,14 @@ from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 __all__ = [
     "TrainConfig",
     "add_arguments",
+    "command_line",
+    "describe_device",
     "dmp_loss",
     "main",
     "mirror_paths",
     "path_rmse_px",
     "predict",
+    "resolve_device",
     "train",
 ]
 
@@ -257,7 +260,7 @@ def resolve_device(device: str) -> torch.device:
     return torch.device(device)
 
 
-def _describe_device(device: torch.device, threads: int) -> str:
+def describe_device(device: torch.device, threads: int) -> str:
     if device.type == "cuda":
         return f"cuda ({torch.cuda.get_device_name(device)})"
     cpu = platform.processor() or platform.machine()
@@ -582,7 +585,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     provenance = {
         "command": command,
         "data_hash": dataset_hash(cfg.data, ["train", "dev"]),
-        "device": _describe_device(device, cfg.threads),
+        "device": describe_device(device, cfg.threads),
         "torch_version": torch.__version__,
         "train_config": asdict(cfg),
     }
@@ -791,9 +794,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
 
 
-def command_line(args: argparse.Namespace) -> str:
-    """The ``rgb2dmp train`` command with every flag spelled out (reproduces the run)."""
-    parts = ["rgb2dmp", "train"]
+def command_line(args: argparse.Namespace, subcommand: str = "train") -> str:
+    """The ``rgb2dmp <subcommand>`` command with every flag spelled out (reproduces the run);
+    the flags must be store_true ones or take values."""
+    parts = ["rgb2dmp", subcommand]
     for key, value in vars(args).items():
         flag = "--" + key.replace("_", "-")
         if value is None or value is False:

@@ -1,0 +1,164 @@
+"""Side checkpoints: the neighbours' side network and the path network it completes.
+
+A folder with ``model.safetensors`` (`rgb2dmp.learned.side_net.NeighbourSideNet`) and
+``config.json``: the architecture ``"neighbour_side"``, the window it was trained on, the path
+checkpoint (``paths_checkpoint``, relative to this folder) with the SHA-256 of its
+``model.safetensors``, and the provenance (command, data hash, epoch, dev figures, wall time,
+device). `load_side_checkpoint` loads both networks and fails clearly when the path checkpoint
+is missing or is not the one trained with, or the window differs from this version's.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+from torch import nn
+
+from rgb2dmp.learned.checkpoint import (
+    CONFIG_FILE,
+    FORMAT_VERSION,
+    MODEL_FILE,
+    check_tensors_match,
+    load_checkpoint,
+)
+from rgb2dmp.learned.side_net import (
+    SIDE_CLASSES,
+    SIDE_CROP_HW,
+    SIDE_WINDOW_DOWN_M,
+    SIDE_WINDOW_M,
+    SIDE_WINDOW_UP_M,
+    NeighbourSideNet,
+)
+
+__all__ = [
+    "SIDE_ARCHITECTURE",
+    "is_side_checkpoint",
+    "load_side_checkpoint",
+    "save_side_checkpoint",
+]
+
+SIDE_ARCHITECTURE = "neighbour_side"
+
+
+def _window() -> dict[str, Any]:
+    return {
+        "half_width_m": SIDE_WINDOW_M,
+        "up_m": SIDE_WINDOW_UP_M,
+        "down_m": SIDE_WINDOW_DOWN_M,
+        "crop_hw": list(SIDE_CROP_HW),
+        "classes": list(SIDE_CLASSES),
+    }
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def is_side_checkpoint(folder: str | Path) -> bool:
+    """True when `folder`'s config.json names the side architecture (no other checks)."""
+    try:
+        config = json.loads((Path(folder) / CONFIG_FILE).read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return False
+    return isinstance(config, dict) and config.get("architecture") == SIDE_ARCHITECTURE
+
+
+def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[str, Any]) -> Path:
+    """Writes the side network and its config into `folder` (created if missing).
+
+    Args:
+        folder: the checkpoint folder.
+        net: the NeighbourSideNet.
+        provenance: ``paths_checkpoint`` (the path network's folder, as a path from the current
+            directory) plus the run's command, data_hash, epoch, dev figures, wall time, device.
+    """
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    paths = Path(provenance["paths_checkpoint"])
+    config = dict(
+        provenance,
+        format_version=FORMAT_VERSION,
+        architecture=SIDE_ARCHITECTURE,
+        model_kwargs={"width": net.width, "dropout": net.dropout},
+        window=_window(),
+        paths_checkpoint=os.path.relpath(paths, folder),
+        paths_model_sha256=_sha256(paths / MODEL_FILE),
+        torch_version=torch.__version__,
+    )
+    tensors = {k: v.detach().to("cpu").contiguous() for k, v in net.state_dict().items()}
+    tmp_model, tmp_config = folder / (MODEL_FILE + ".tmp"), folder / (CONFIG_FILE + ".tmp")
+    save_file(tensors, str(tmp_model), metadata={"format_version": str(FORMAT_VERSION)})
+    tmp_config.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
+    tmp_model.replace(folder / MODEL_FILE)
+    tmp_config.replace(folder / CONFIG_FILE)
+    return folder
+
+
+def load_side_checkpoint(folder: str | Path):
+    """Loads a side checkpoint and its path network, both in eval mode.
+
+    Returns:
+        (side_net, side_config, path_model, path_config).
+
+    Raises:
+        ValueError: a missing or invalid config or model file, another architecture or window,
+            missing or mis-shaped tensors, a path checkpoint that is missing or whose weights
+            are not the ones the side network was trained with.
+    """
+    folder = Path(folder)
+    path = folder / CONFIG_FILE
+    if not path.is_file():
+        raise ValueError(f"side checkpoint {folder} has no {CONFIG_FILE}")
+    try:
+        config = json.loads(path.read_text())
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ValueError(f"side checkpoint {path} is not valid JSON: {e}") from e
+    if not isinstance(config, dict) or config.get("architecture") != SIDE_ARCHITECTURE:
+        got = config.get("architecture") if isinstance(config, dict) else config
+        raise ValueError(f"{path}: architecture must be {SIDE_ARCHITECTURE!r}; got {got!r}")
+    for key in (
+        "format_version",
+        "model_kwargs",
+        "window",
+        "paths_checkpoint",
+        "paths_model_sha256",
+    ):
+        if key not in config:
+            raise ValueError(f"{path} is missing key {key!r}")
+    if config["format_version"] != FORMAT_VERSION:
+        raise ValueError(
+            f"{path}: format_version {config['format_version']} is not {FORMAT_VERSION}"
+        )
+    if config["window"] != _window():
+        raise ValueError(
+            f"{path}: window {config['window']} differs from this version's {_window()}"
+        )
+    paths = folder / config["paths_checkpoint"]
+    if not (paths / MODEL_FILE).is_file():
+        raise ValueError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")
+    if _sha256(paths / MODEL_FILE) != config["paths_model_sha256"]:
+        raise ValueError(
+            f"{path}: the path checkpoint {paths} is not the one the side network was trained "
+            "with (its model.safetensors has another SHA-256)"
+        )
+    try:
+        tensors = load_file(str(folder / MODEL_FILE))
+    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
+        raise ValueError(f"side checkpoint {folder / MODEL_FILE} is not readable: {e}") from e
+    net = NeighbourSideNet(**config["model_kwargs"])
+    check_tensors_match(tensors, net.state_dict(), f"side checkpoint {folder}", "NeighbourSideNet")
+    for name, value in tensors.items():
+        if value.is_floating_point() and not torch.isfinite(value).all():
+            raise ValueError(f"side checkpoint {folder}: tensor {name} has non-finite values")
+    net.load_state_dict(tensors)
+    model, path_config = load_checkpoint(paths)
+    if getattr(model, "view_head", None) is None:
+        raise ValueError(f"{path}: its path checkpoint {paths} is not two-sided")
+    return net.eval(), config, model, path_config

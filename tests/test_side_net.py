@@ -1,0 +1,262 @@
+"""The neighbours' side network: its window, its mirror symmetry, its checkpoint, its training,
+and the perception system that lets it choose a two-sided network's side."""
+
+import argparse
+import json
+
+import numpy as np
+import pytest
+import torch
+from pydrake.math import RigidTransform, RollPitchYaw
+from torch import nn
+
+from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
+from rgb2dmp.learned.dataset import write_sample
+from rgb2dmp.learned.perception import ResnetDmpPerception, network_input
+from rgb2dmp.learned.side_checkpoint import (
+    is_side_checkpoint,
+    load_side_checkpoint,
+)
+from rgb2dmp.learned.side_net import (
+    SIDE_CROP_HW,
+    SIDE_WINDOW_M,
+    SIDE_WINDOW_UP_M,
+    NeighbourSideNet,
+    balance_class,
+    side_crop,
+    side_crop_matrix,
+    side_from_logits,
+)
+from rgb2dmp.learned.train_side import main as train_side_main
+from rgb2dmp.system.viewpoint import view_features
+
+FX = 615.0
+X_WC = RigidTransform(RollPitchYaw(-np.pi / 2, 0, -np.pi / 2), [-0.7, 0.0, 1.0])
+PLANE = {"p_WP": [-0.05, 0.0, 1.0], "n_W": [-1.0, 0.0, 0.0]}
+DISTANCE = 0.65  # the camera's distance to that plane (m)
+
+
+def test_the_window_is_metric_and_centred_on_the_start():
+    h, w = SIDE_CROP_HW
+    start = np.array([300.0, 250.0])
+    M = side_crop_matrix(start, FX, DISTANCE)
+    px_per_m = FX / DISTANCE
+    # The start is on the centre line; SIDE_WINDOW_M to its right is the right edge, as far
+    # up as SIDE_WINDOW_UP_M the top edge (pixel edges: -0.5 and w - 0.5).
+    np.testing.assert_allclose(M @ [*start, 1.0], [w / 2 - 0.5, h * 0.8 - 0.5], atol=1e-9)
+    edge = start + [SIDE_WINDOW_M * px_per_m, -SIDE_WINDOW_UP_M * px_per_m]
+    np.testing.assert_allclose(M @ [*edge, 1.0], [w - 0.5, -0.5], atol=1e-9)
+    # A twice as distant camera sees the same metric window in half the pixels.
+    far = side_crop_matrix(start, FX, 2 * DISTANCE)
+    np.testing.assert_allclose(far[:, :2], 2 * M[:, :2])
+    rgb = np.zeros((480, 640, 3), np.uint8)
+    x_mark = int(start[0] + 0.08 * px_per_m)  # a bright column 8 cm right of the start
+    rgb[:, x_mark - 1 : x_mark + 2] = 255
+    window = side_crop(rgb, start, FX, DISTANCE)
+    assert window.shape == (h, w, 3) and window.dtype == np.uint8
+    column = int(np.argmax(window[h // 2, :, 0]))
+    assert abs(column - (w / 2 + w / 4)) <= 2  # a quarter of the width right of the centre
+    for bad in (([np.nan, 1.0], FX, DISTANCE), (start, 0.0, DISTANCE), (start, FX, -1.0)):
+        with pytest.raises(ValueError, match="start_px must be finite and fx_px, distance_m > 0"):
+            side_crop_matrix(*bad)
+    with pytest.raises(ValueError, match="rgb must be uint8"):
+        side_crop(rgb.astype(float), start, FX, DISTANCE)
+
+
+def test_the_network_answers_a_mirrored_window_with_the_mirrored_class():
+    torch.manual_seed(0)
+    net = NeighbourSideNet().eval()
+    window = torch.randint(0, 256, (4, 3, *SIDE_CROP_HW), dtype=torch.uint8)
+    with torch.no_grad():
+        logits, mirrored = net(window), net(window.flip(3))
+    np.testing.assert_allclose(mirrored.numpy(), logits.flip(1).numpy(), atol=1e-5)
+    assert not torch.allclose(logits[:, 0], logits[:, 2])
+    with pytest.raises(ValueError, match="window must have shape"):
+        net(window[:, :, :50])
+    with pytest.raises(ValueError, match="uint8 or floating point"):
+        net(window.to(torch.int32))
+
+
+def test_classes_and_sides():
+    assert [balance_class(b) for b in (-2, -1, 0, 1, 3)] == [0, 0, 1, 2, 2]
+    with pytest.raises(ValueError, match="balance must be an integer"):
+        balance_class(0.5)
+    logits = torch.tensor([[3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 3.0], [0.0, 3.0, 0.0]])
+    fallback = torch.tensor([1, 1, -1, -1])
+    assert side_from_logits(logits, fallback).tolist() == [-1, 1, 1, -1]
+
+
+def _paths_checkpoint(folder):
+    """A two-sided 32 px Resnet-DMP whose paths start at the image centre (320, 240)."""
+    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3)
+    torch.manual_seed(0)
+    model = build_model(arch)
+    with torch.no_grad():
+        for layer in (model.head, model.view_head.other):
+            layer.weight.mul_(1e-3)
+            layer.bias.fill_(0.5)
+    provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
+    return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
+
+
+def _demo_set(root, seed=0):
+    """Samples with two dark 'hinges' above the image centre: right, left or on both sides."""
+    rng = np.random.default_rng(seed)
+    px_per_m = FX / DISTANCE
+    camera = {"fx": FX, "fy": FX, "cx": 319.5, "cy": 239.5, "X_WC": X_WC.GetAsMatrix4().tolist()}
+    for split, n in (("train", 12), ("dev", 6)):
+        for i in range(n):
+            balance = (-1, 0, 1)[i % 3]
+            rgb = np.full((480, 640, 3), rng.integers(180, 240), np.uint8)
+            offsets = {-1: [-0.06], 0: [-0.06, 0.06], 1: [0.06]}[balance]
+            for off in offsets:
+                x = int(320 + off * px_per_m + rng.integers(-5, 6))
+                rgb[150:235, x - 3 : x + 4] = (40, 90, 30)
+            side = balance if balance else 1
+            path = np.stack([320 + side * 100 * np.linspace(0, 1, 50), np.full(50, 240.0)], 1)
+            meta = {
+                "camera": camera,
+                "task_plane": PLANE,
+                "sweep": {"side": side},
+                "neighbour_balance": balance,
+            }
+            write_sample(root / split / f"sim_{i:05d}", rgb, path, 6, meta)
+    return root
+
+
+def _args(paths, data, out, **kwargs):
+    base = dict(
+        paths=paths,
+        data=[data],
+        out=out,
+        epochs=4,
+        lr=3e-3,
+        lr_halve_every=10,
+        batch_size=6,
+        start_jitter=0.002,
+        seed=0,
+        threads=1,
+        max_minutes=None,
+        no_progress=True,
+    )
+    base.update(kwargs)
+    return argparse.Namespace(**base)
+
+
+@pytest.fixture(scope="module")
+def side_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("side")
+    paths = _paths_checkpoint(root / "paths")
+    data = _demo_set(root / "data")
+    out = root / "side"
+    assert train_side_main(_args(paths, data, out)) == 0
+    return paths, data, out
+
+
+def test_tiny_training_lowers_the_loss_and_keeps_the_best_dev_model(side_run):
+    paths, data, out = side_run
+    history = (out / "losses.csv").read_text().splitlines()
+    assert history[0].split(",")[:3] == ["epoch", "lr", "train_loss"]
+    losses = [float(row.split(",")[2]) for row in history[1:]]
+    assert len(losses) == 4 and losses[-1] < losses[0]
+    assert (out / "losses.png").stat().st_size > 0
+    net, config, model, path_config = load_side_checkpoint(out)
+    assert is_side_checkpoint(out) and not is_side_checkpoint(paths)
+    assert config["paths_checkpoint"] == "../paths"
+    assert config["command"].startswith("rgb2dmp train-side --paths")
+    agreements = [float(row.split(",")[4]) for row in history[1:]]
+    assert config["dev"]["dev_agreement"] == pytest.approx(max(agreements))
+    # The path network alone always sweeps one way: right on a third of the dev demos at most.
+    assert config["dev"]["paths_agreement"] <= 2 / 3
+    assert path_config["model_kwargs"]["n_view_features"] == 3
+
+
+def test_a_run_resumes_where_it_stopped_and_refuses_other_settings(side_run, tmp_path):
+    paths, data, out = side_run
+    first = tmp_path / "first"
+    assert train_side_main(_args(paths, data, first, epochs=2)) == 0
+    assert train_side_main(_args(paths, data, first, epochs=4)) == 0
+    resumed = (first / "losses.csv").read_text().splitlines()
+    straight = (out / "losses.csv").read_text().splitlines()
+    assert len(resumed) == len(straight) == 5
+    for a, b in zip(resumed[1:], straight[1:], strict=True):
+        np.testing.assert_allclose(
+            [float(v) for v in a.split(",")], [float(v) for v in b.split(",")], rtol=1e-4
+        )
+    with pytest.raises(ValueError, match="holds a run with other settings"):
+        train_side_main(_args(paths, data, first, lr=1e-2))
+
+
+def test_side_checkpoints_fail_clearly(side_run, tmp_path):
+    import shutil
+
+    paths, data, out = side_run
+    bad = tmp_path / "bad"
+    shutil.copytree(out, bad / "side")
+    shutil.copytree(paths, bad / "paths")
+    load_side_checkpoint(bad / "side")
+    config_file = bad / "side" / "config.json"
+    config = json.loads(config_file.read_text())
+    config_file.write_text(json.dumps(dict(config, window={"half_width_m": 0.1})))
+    with pytest.raises(ValueError, match="window .* differs"):
+        load_side_checkpoint(bad / "side")
+    config_file.write_text(json.dumps(config))
+    (bad / "side" / "model.safetensors").write_bytes(b"not safetensors")
+    with pytest.raises(ValueError, match="side checkpoint .* is not readable"):
+        load_side_checkpoint(bad / "side")
+    torch.manual_seed(1)  # another path network in the place of the one trained with
+    path_config = json.loads((paths / "config.json").read_text())
+    save_checkpoint(bad / "paths", build_model(path_config), path_config)
+    with pytest.raises(ValueError, match="not the one the side network was trained with"):
+        load_side_checkpoint(bad / "side")
+    shutil.rmtree(bad / "paths")
+    with pytest.raises(ValueError, match="has no model.safetensors"):
+        load_side_checkpoint(bad / "side")
+    with pytest.raises(ValueError, match="architecture must be"):
+        load_side_checkpoint(paths)
+    with pytest.raises(ValueError, match="no config.json"):
+        load_side_checkpoint(tmp_path)
+    with pytest.raises(ValueError, match="needs a two-sided"):
+        ResnetDmpPerception(
+            build_model(model_config("resnet18_dmp", input_size=32)),
+            model_config("resnet18_dmp", input_size=32),
+            side_net=NeighbourSideNet(),
+        )
+
+
+class _FixedClass(nn.Module):
+    """A side network that answers one class for every window (and records the windows)."""
+
+    def __init__(self, cls):
+        super().__init__()
+        self.cls, self.windows = cls, []
+
+    def forward(self, window):
+        self.windows.append(window)
+        return nn.functional.one_hot(torch.tensor([self.cls]), 3).float() * 5.0
+
+
+def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
+    paths, data, out = side_run
+    perception = ResnetDmpPerception.FromCheckpoint(out)
+    model = perception.network
+    rgb = np.random.default_rng(1).integers(0, 256, (480, 640, 3), dtype=np.uint8)
+    view = view_features(X_WC, (FX, FX, 319.5, 239.5), (640, 480), PLANE["p_WP"], PLANE["n_W"])
+    with torch.no_grad():
+        right, left, logit = model.forward_sides(
+            network_input(rgb, perception.config), torch.tensor(view, dtype=torch.float32)[None]
+        )
+    own = left if float(logit[0]) > 0 else right
+    start = (0.5 * (right[0, :2] + left[0, :2]) @ model.view_head.phi0).numpy() * [640, 480]
+    assert np.allclose(start, [320, 240], atol=2)  # the checkpoint's paths start at the centre
+    for cls, expected in ((0, left), (2, right), (1, own)):
+        perception._side_net = _FixedClass(cls)
+        w = perception.Predict(rgb, view=view, fx=FX)
+        np.testing.assert_allclose(w, expected[0].numpy(), atol=1e-6)
+        assert perception.last_side == {0: -1, 2: 1, 1: -1 if float(logit[0]) > 0 else 1}[cls]
+        # The window it saw is the one around the paths' start (the image centre).
+        seen = perception._side_net.windows[0][0].numpy().transpose(1, 2, 0)
+        expected_window = side_crop(rgb, start, FX, view[2]).astype(float)
+        assert np.abs(seen.astype(float) - expected_window).mean() < 0.5
+    with pytest.raises(ValueError, match="needs the camera's fx"):
+        perception.Predict(rgb, view=view)
