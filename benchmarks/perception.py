@@ -10,7 +10,8 @@ With --bfloat16 everything runs with the networks' trunks under bfloat16 autocas
 adds to the weights' float32 path is printed (px, 640 x 480). With --inference folded or
 folded-bfloat16 the perception system runs the network's inference copy
 (`ResnetDmpPerception(inference=...)`: BatchNorm folded into the convolutions, channels-last,
-float32 or the bfloat16 trunk), with its path error.
+float32 or the bfloat16 trunk), with its path error. A side checkpoint
+(`rgb2dmp train-side`) is timed with its side network choosing the path network's side.
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
        [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
@@ -37,6 +38,7 @@ from rgb2dmp.learned.checkpoint import (
 )
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception
+from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
 from rgb2dmp.learned.train import dmp_loss
 from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
@@ -51,11 +53,11 @@ def _percentiles(times_s: list[float]) -> tuple[float, float]:
 
 
 def perception_latency(
-    model, config, repeats: int, inference: str = "exact"
+    model, config, repeats: int, inference: str = "exact", side_net=None
 ) -> tuple[float, float, float, float]:
     """(system median, p90, forward median, p90) in ms for new 640x480 images, the network
-    run as `inference` says (INFERENCE_MODES)."""
-    system = ResnetDmpPerception(model, config, inference=inference)
+    run as `inference` says (INFERENCE_MODES), with `side_net` choosing its side if given."""
+    system = ResnetDmpPerception(model, config, inference=inference, side_net=side_net)
     model = system.network
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()
@@ -156,8 +158,12 @@ def main() -> None:
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
     precision = precision if args.inference == "exact" else f"inference {args.inference}"
     print(f"torch {torch.__version__}, {args.threads} threads, {precision}")
+    side_net = None
     if args.checkpoint:
-        model, config = load_checkpoint(args.checkpoint)
+        if is_side_checkpoint(args.checkpoint):
+            side_net, _, model, config = load_side_checkpoint(args.checkpoint)
+        else:
+            model, config = load_checkpoint(args.checkpoint)
         setups = [(f"{args.checkpoint}", model, config)]
     else:
         setups = []
@@ -175,7 +181,7 @@ def main() -> None:
             print(f"  {name:<28} path error against float32, largest: {error:.2f} px")
         model.use_bfloat16_trunk(args.bfloat16)
         sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(
-            model, config, args.repeats, inference=args.inference
+            model, config, args.repeats, inference=args.inference, side_net=side_net
         )
         goal = "meets" if sys_med <= LATENCY_GOAL_MS else "misses"
         print(
