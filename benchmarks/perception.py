@@ -33,12 +33,10 @@ from pydrake.systems.sensors import ImageRgba8U
 from rgb2dmp.learned.checkpoint import (
     build_model,
     config_view_features,
-    load_checkpoint,
     model_config,
 )
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.perception import ResnetDmpPerception
-from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
+from rgb2dmp.learned.perception import ResnetDmpPerception, load_perception_parts
 from rgb2dmp.learned.train import dmp_loss
 from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
@@ -53,11 +51,12 @@ def _percentiles(times_s: list[float]) -> tuple[float, float]:
 
 
 def perception_latency(
-    model, config, repeats: int, inference: str = "exact", side_net=None
+    model, config, repeats: int, inference: str = "exact", **side
 ) -> tuple[float, float, float, float]:
     """(system median, p90, forward median, p90) in ms for new 640x480 images, the network
-    run as `inference` says (INFERENCE_MODES), with `side_net` choosing its side if given."""
-    system = ResnetDmpPerception(model, config, inference=inference, side_net=side_net)
+    run as `inference` says (INFERENCE_MODES), with a side network (`side`: ``side_net`` and
+    ``side_probability`` of `load_perception_parts`) choosing its side if given."""
+    system = ResnetDmpPerception(model, config, inference=inference, **side)
     model = system.network
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()
@@ -158,12 +157,10 @@ def main() -> None:
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
     precision = precision if args.inference == "exact" else f"inference {args.inference}"
     print(f"torch {torch.__version__}, {args.threads} threads, {precision}")
-    side_net = None
+    side = {}
     if args.checkpoint:
-        if is_side_checkpoint(args.checkpoint):
-            side_net, _, model, config = load_side_checkpoint(args.checkpoint)
-        else:
-            model, config = load_checkpoint(args.checkpoint)
+        side = load_perception_parts(args.checkpoint)
+        model, config = side.pop("model"), side.pop("config")
         setups = [(f"{args.checkpoint}", model, config)]
     else:
         setups = []
@@ -181,7 +178,7 @@ def main() -> None:
             print(f"  {name:<28} path error against float32, largest: {error:.2f} px")
         model.use_bfloat16_trunk(args.bfloat16)
         sys_med, sys_p90, fwd_med, fwd_p90 = perception_latency(
-            model, config, args.repeats, inference=args.inference, side_net=side_net
+            model, config, args.repeats, inference=args.inference, **side
         )
         goal = "meets" if sys_med <= LATENCY_GOAL_MS else "misses"
         print(

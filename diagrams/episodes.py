@@ -376,19 +376,16 @@ class EpisodeRunner:
         UnveilOptions(path_scale=self.path_scale).Validate()
         self._model = None
         self._config = None
-        self._side_net = None
+        self._parts = None
         self._threads = threads
         self._first_side = DEMONSTRATORS.get(self.policy_name)
         self.sweep = CheckSweep(sweep, self._first_side is not None)
         if self._first_side is None:
-            from rgb2dmp.learned.checkpoint import load_checkpoint
-            from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
+            from rgb2dmp.learned.perception import load_perception_parts
 
             _CheckPolicy(policy)
-            if is_side_checkpoint(policy):
-                self._side_net, _, self._model, self._config = load_side_checkpoint(policy)
-            else:
-                self._model, self._config = load_checkpoint(policy)
+            self._parts = load_perception_parts(policy)
+            self._model, self._config = self._parts["model"], self._parts["config"]
 
     @property
     def is_demonstrator(self) -> bool:
@@ -420,9 +417,7 @@ class EpisodeRunner:
             return unveil, configure
         from rgb2dmp.learned.perception import ResnetDmpPerception
 
-        policy = ResnetDmpPerception(
-            self._model, self._config, threads=self._threads, side_net=self._side_net
-        )
+        policy = ResnetDmpPerception(**self._parts, threads=self._threads)
         policy.set_name(self._config["architecture"])
         return MakeUnveilDiagram(scenario, policy, meshcat, options=options), None
 

@@ -53,7 +53,7 @@ from rgb2dmp.learned.view_head import select_side
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
-__all__ = ["ResnetDmpPerception", "network_input"]
+__all__ = ["ResnetDmpPerception", "load_perception_parts", "network_input"]
 
 
 def network_input(rgb: np.ndarray, config: dict, mask: np.ndarray | None = None) -> torch.Tensor:
@@ -94,6 +94,18 @@ def _axis_affine(config: dict, height: int, width: int) -> tuple[np.ndarray, np.
     return px[1] - px[0], px[0]
 
 
+def load_perception_parts(folder: str | Path) -> dict:
+    """The `ResnetDmpPerception` arguments of a checkpoint folder: ``model`` and ``config``,
+    and for a side checkpoint (`load_side_checkpoint`) also ``side_net`` and
+    ``side_probability``."""
+    if is_side_checkpoint(folder):
+        side_net, side_config, model, config = load_side_checkpoint(folder)
+        probability = side_config["min_probability"]
+        return dict(model=model, config=config, side_net=side_net, side_probability=probability)
+    model, config = load_checkpoint(folder)
+    return dict(model=model, config=config)
+
+
 class ResnetDmpPerception(LeafSystem):
     """Perception LeafSystem around a Resnet-DMP (or VIMEDNet) checkpoint.
 
@@ -109,6 +121,8 @@ class ResnetDmpPerception(LeafSystem):
             (1.6 times faster at 224 px on a CPU with AMX, paths within about 1 px).
         side_net: a `NeighbourSideNet` that chooses a two-sided network's side (see the module
             docstring), or None.
+        side_probability: the side network's class decides where its probability is at least
+            this (`side_from_logits`; a side checkpoint's ``min_probability``).
 
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).
@@ -124,11 +138,13 @@ class ResnetDmpPerception(LeafSystem):
         threads=None,
         inference: str = "exact",
         side_net: torch.nn.Module | None = None,
+        side_probability: float = 0.0,
     ):
         super().__init__()
         if side_net is not None and not config_view_features(config):
             raise ValueError("a side network needs a two-sided (view-conditioned) checkpoint")
         self._side_net = None if side_net is None else side_net.eval()
+        self._side_probability = float(side_probability)
         if int(n_points) != n_points or n_points < 2:
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
         if config["n_dofs"] < 2:
@@ -195,11 +211,7 @@ class ResnetDmpPerception(LeafSystem):
     def FromCheckpoint(cls, folder: str | Path, **kwargs) -> ResnetDmpPerception:
         """Builds the system from a checkpoint folder (see `load_checkpoint`), or from a side
         checkpoint and its path network (`load_side_checkpoint`)."""
-        if is_side_checkpoint(folder):
-            side_net, _, model, config = load_side_checkpoint(folder)
-            return cls(model, config, side_net=side_net, **kwargs)
-        model, config = load_checkpoint(folder)
-        return cls(model, config, **kwargs)
+        return cls(**load_perception_parts(folder), **kwargs)
 
     @property
     def network(self) -> torch.nn.Module:
@@ -283,7 +295,7 @@ class ResnetDmpPerception(LeafSystem):
         distance = float(args[1][0, 2])
         window = side_crop(rgb, start_px, fx, distance).transpose(2, 0, 1)
         logits = self._side_net(torch.from_numpy(np.ascontiguousarray(window))[None])
-        side = side_from_logits(logits, torch.where(logit > 0, -1, 1))
+        side = side_from_logits(logits, torch.where(logit > 0, -1, 1), self._side_probability)
         self.last_side = int(side[0])
         return select_side(right, left, (side < 0).to(logit.dtype))[0].cpu().numpy().astype(float)
 

@@ -1,7 +1,8 @@
 """Side checkpoints: the neighbours' side network and the path network it completes.
 
 A folder with ``model.safetensors`` (`rgb2dmp.learned.side_net.NeighbourSideNet`) and
-``config.json``: the architecture ``"neighbour_side"``, the window it was trained on, the path
+``config.json``: the architecture ``"neighbour_side"``, the window it was trained on, the
+``min_probability`` below which it leaves the side to the path network, the path
 checkpoint (``paths_checkpoint``, relative to this folder) with the SHA-256 of its
 ``model.safetensors``, and the provenance (command, data hash, epoch, dev figures, wall time,
 device). `load_side_checkpoint` loads both networks and fails clearly when the path checkpoint
@@ -127,6 +128,7 @@ def load_side_checkpoint(folder: str | Path):
         "format_version",
         "model_kwargs",
         "window",
+        "min_probability",
         "paths_checkpoint",
         "paths_model_sha256",
     ):
@@ -140,6 +142,9 @@ def load_side_checkpoint(folder: str | Path):
         raise ValueError(
             f"{path}: window {config['window']} differs from this version's {_window()}"
         )
+    p = config["min_probability"]
+    if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p <= 1.0:
+        raise ValueError(f"{path}: min_probability must be a number in [0, 1]; got {p!r}")
     paths = folder / config["paths_checkpoint"]
     if not (paths / MODEL_FILE).is_file():
         raise ValueError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")

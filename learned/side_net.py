@@ -18,8 +18,9 @@ It is mirror-equivariant by construction: the logits of a window are averaged wi
 class-swapped logits of its mirror, so a mirrored scene gets exactly the mirrored answer (the
 balance of a mirrored scene is the negated balance).
 
-`NeighbourSide` combines it with the path network: the side of the class it predicts, or the
-path network's own side where it predicts "none".
+`side_from_logits` combines it with the path network: the side of the class it predicts, or the
+path network's own side where it predicts "none" or is less sure than a probability chosen on
+the dev split (`rgb2dmp train-side`).
 """
 
 from __future__ import annotations
@@ -162,9 +163,14 @@ class NeighbourSideNet(nn.Module):
         return 0.5 * (direct + mirrored.flip(1))
 
 
-def side_from_logits(logits: torch.Tensor, fallback: torch.Tensor) -> torch.Tensor:
+def side_from_logits(
+    logits: torch.Tensor, fallback: torch.Tensor, min_probability: float = 0.0
+) -> torch.Tensor:
     """The sweep side (+1 image right, -1 left) of each window's class, `fallback` (B,) where
-    it is "none"; (B,) integer."""
-    cls = logits.argmax(1)
+    it is "none" or its probability is below `min_probability`; (B,) integer."""
+    if not 0.0 <= min_probability <= 1.0:
+        raise ValueError(f"min_probability must be in [0, 1]; got {min_probability}")
+    p, cls = torch.softmax(logits, dim=1).max(dim=1)
     side = torch.where(cls == 2, 1, -1)
-    return torch.where(cls == 1, fallback.to(side.dtype), side)
+    keep = (cls == 1) | (p < min_probability)
+    return torch.where(keep, fallback.to(side.dtype), side)

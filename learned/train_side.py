@@ -8,9 +8,12 @@ start once; the window around it (`rgb2dmp.learned.side_net.side_crop`, the star
 ``[seed, epoch, index]``) is the side network's input and the balance's sign its class
 (cross-entropy, classes weighted by their inverse frequency in the training split). Adam,
 learning rate halved every ``--lr-halve-every`` epochs; the model of the highest dev side
-agreement is kept: how often the combined side (`NeighbourSide`: the class's side, the path
-network's own where it says "none") equals the demo's own side, which in a set relabelled by
-the rule "neighbours" is that rule's side.
+agreement is kept: how often the combined side (`side_from_logits`: the class's side, the path
+network's own where it says "none" or its probability is below ``min_probability``) equals the
+demo's own side, which in a set relabelled by the rule "neighbours" is that rule's side. After
+each epoch ``min_probability`` is chosen on the dev split from OVERRIDE_PROBABILITIES (the
+lowest of the best); the weighted loss makes the classes of the other leaves' sides more
+frequent than they are, and the threshold takes that back where it costs sides.
 
 Outputs in ``--out``: ``model.safetensors`` + ``config.json`` (`rgb2dmp.learned.side_checkpoint`),
 ``losses.csv`` / ``losses.png`` per epoch, and ``last/`` to resume the same command.
@@ -50,8 +53,18 @@ from rgb2dmp.learned.train import command_line, describe_device, resolve_device
 
 __all__ = ["SideData", "add_arguments", "main", "path_starts", "train_side"]
 
-CSV_COLUMNS = ("epoch", "lr", "train_loss", "dev_loss", "dev_agreement", "paths_agreement")
+CSV_COLUMNS = (
+    "epoch",
+    "lr",
+    "train_loss",
+    "dev_loss",
+    "dev_agreement",
+    "paths_agreement",
+    "min_probability",
+)
 RESUME_FIELDS = ("paths", "data", "epochs", "lr", "lr_halve_every", "batch_size", "seed")
+OVERRIDE_PROBABILITIES = tuple(np.round(np.arange(0.0, 1.0, 0.05), 2).tolist())
+"""The thresholds `min_probability` is chosen from."""
 
 
 def path_starts(model, config: dict, images, views) -> tuple[np.ndarray, np.ndarray]:
@@ -124,10 +137,17 @@ def _evaluate(net, data: SideData, class_weight) -> dict:
             logits.append(net(data.windows(range(i, min(i + 64, len(data))), None, 0.0)))
     logits = torch.cat(logits)
     labels = torch.from_numpy(data.labels)
-    sides = side_from_logits(logits, torch.from_numpy(data.path_sides)).numpy()
+    fallback = torch.from_numpy(data.path_sides)
+    agreements = [
+        float(np.mean(side_from_logits(logits, fallback, p).numpy() == data.demo_sides))
+        for p in OVERRIDE_PROBABILITIES
+    ]
+    best = int(np.argmax(agreements))
     return {
         "dev_loss": float(F.cross_entropy(logits, labels, weight=class_weight)),
-        "dev_agreement": float(np.mean(sides == data.demo_sides)),
+        "dev_agreement": agreements[best],
+        "min_probability": OVERRIDE_PROBABILITIES[best],
+        "dev_agreement_argmax": agreements[0],
         "paths_agreement": float(np.mean(data.path_sides == data.demo_sides)),
         "confusion": [
             [int(np.sum((data.labels == a) & (logits.argmax(1).numpy() == b))) for b in range(3)]
@@ -231,8 +251,10 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
         history.append({k: v for k, v in record.items() if k != "confusion"})
         print(
             f"epoch {epoch + 1}: train loss {record['train_loss']:.3f}, dev loss "
-            f"{record['dev_loss']:.3f}, dev sides {record['dev_agreement']:.3f} (path network "
-            f"alone {record['paths_agreement']:.3f}), confusion {record['confusion']}, "
+            f"{record['dev_loss']:.3f}, dev sides {record['dev_agreement']:.3f} at min "
+            f"probability {record['min_probability']} ({record['dev_agreement_argmax']:.3f} at "
+            f"0; path network alone {record['paths_agreement']:.3f}), confusion "
+            f"{record['confusion']}, "
             f"{time.perf_counter() - t_epoch:.0f} s",
             flush=True,
         )
@@ -243,6 +265,7 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
                 net,
                 {
                     "paths_checkpoint": str(args.paths),
+                    "min_probability": record["min_probability"],
                     "command": command,
                     "data_hash": data_hash,
                     "epoch": epoch,

@@ -84,6 +84,10 @@ def test_classes_and_sides():
     logits = torch.tensor([[3.0, 0.0, 0.0], [0.0, 3.0, 0.0], [0.0, 0.0, 3.0], [0.0, 3.0, 0.0]])
     fallback = torch.tensor([1, 1, -1, -1])
     assert side_from_logits(logits, fallback).tolist() == [-1, 1, 1, -1]
+    unsure = torch.tensor([[1.0, 0.0, 0.5], [0.0, 0.0, 3.0]])  # p(left) 0.51, p(right) 0.91
+    assert side_from_logits(unsure, torch.tensor([1, -1]), 0.6).tolist() == [1, 1]
+    with pytest.raises(ValueError, match="min_probability must be in"):
+        side_from_logits(logits, fallback, 1.5)
 
 
 def _paths_checkpoint(folder):
@@ -166,6 +170,8 @@ def test_tiny_training_lowers_the_loss_and_keeps_the_best_dev_model(side_run):
     assert config["command"].startswith("rgb2dmp train-side --paths")
     agreements = [float(row.split(",")[4]) for row in history[1:]]
     assert config["dev"]["dev_agreement"] == pytest.approx(max(agreements))
+    assert config["min_probability"] == config["dev"]["min_probability"]
+    assert config["dev"]["dev_agreement"] >= config["dev"]["dev_agreement_argmax"]
     # The path network alone always sweeps one way: right on a third of the dev demos at most.
     assert config["dev"]["paths_agreement"] <= 2 / 3
     assert path_config["model_kwargs"]["n_view_features"] == 3
@@ -199,6 +205,9 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
     config = json.loads(config_file.read_text())
     config_file.write_text(json.dumps(dict(config, window={"half_width_m": 0.1})))
     with pytest.raises(ValueError, match="window .* differs"):
+        load_side_checkpoint(bad / "side")
+    config_file.write_text(json.dumps(dict(config, min_probability=2.0)))
+    with pytest.raises(ValueError, match="min_probability must be a number in"):
         load_side_checkpoint(bad / "side")
     config_file.write_text(json.dumps(config))
     (bad / "side" / "model.safetensors").write_bytes(b"not safetensors")
