@@ -5,6 +5,9 @@ records its storage dtype and, as ``shipped_from``, its source) and the run's ``
 ``losses.png`` when present, and prints the largest weight change the storage dtype makes.
 float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as float32; the
 shipped copies' RMSE equals the float32 model's to 0.01 px (learned/checkpoints/README.md).
+A side checkpoint (`rgb2dmp.learned.side_checkpoint`, float32, a few MB) is copied with its
+path checkpoint's relative path rewritten for the new folder (the path checkpoint itself stays
+where it is and must be the one trained with).
 """
 
 from __future__ import annotations
@@ -20,6 +23,11 @@ from rgb2dmp.learned.checkpoint import (
     STORAGE_DTYPES,
     load_checkpoint,
     save_checkpoint,
+)
+from rgb2dmp.learned.side_checkpoint import (
+    is_side_checkpoint,
+    load_side_checkpoint,
+    save_side_checkpoint,
 )
 from rgb2dmp.learned.train import CSV_FILE, PLOT_FILE
 
@@ -38,14 +46,14 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
         raise ValueError(f"out: {out} is the source checkpoint itself")
     if (out / MODEL_FILE).exists():
         raise ValueError(f"out: {out} already holds a checkpoint; remove it first")
+    if is_side_checkpoint(source):
+        return _copy_side_checkpoint(source, out, storage_dtype)
     model, config = load_checkpoint(source)
     shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
     save_checkpoint(
         out, model, dict(config, shipped_from=shipped_from), storage_dtype=storage_dtype
     )
-    for name in (CSV_FILE, PLOT_FILE):
-        if (source / name).is_file():
-            shutil.copyfile(source / name, out / name)
+    _copy_run_files(source, out)
     copy, _ = load_checkpoint(out)
     ref = model.state_dict()
     changes = [
@@ -54,6 +62,27 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
         if v.is_floating_point() and v.numel()
     ]
     return max(changes, default=0.0)
+
+
+def _copy_run_files(source: Path, out: Path) -> None:
+    for name in (CSV_FILE, PLOT_FILE):
+        if (source / name).is_file():
+            shutil.copyfile(source / name, out / name)
+
+
+def _copy_side_checkpoint(source: Path, out: Path, storage_dtype: str) -> float:
+    if storage_dtype != "float32":
+        raise ValueError(
+            f"a side checkpoint is stored as float32; got --storage-dtype {storage_dtype}"
+        )
+    net, config, _, _ = load_side_checkpoint(source)
+    paths = source / config["paths_checkpoint"]
+    save_side_checkpoint(
+        out, net, dict(config, paths_checkpoint=str(paths), shipped_from=str(source))
+    )
+    _copy_run_files(source, out)
+    copy = load_side_checkpoint(out)[0].state_dict()
+    return max(float((v - copy[k]).abs().max()) for k, v in net.state_dict().items())
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:

@@ -49,7 +49,13 @@ from rgb2dmp.learned.side_net import (
     side_crop,
     side_from_logits,
 )
-from rgb2dmp.learned.train import command_line, describe_device, resolve_device
+from rgb2dmp.learned.train import (
+    CSV_FILE,
+    PLOT_FILE,
+    command_line,
+    describe_device,
+    resolve_device,
+)
 
 __all__ = ["SideData", "add_arguments", "main", "path_starts", "train_side"]
 
@@ -157,7 +163,7 @@ def _evaluate(net, data: SideData, class_weight) -> dict:
 
 
 def _write_history(out: Path, history: list[dict]) -> None:
-    with open(out / "losses.csv", "w", newline="") as f:
+    with open(out / CSV_FILE, "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(history)
@@ -177,7 +183,7 @@ def _write_history(out: Path, history: list[dict]) -> None:
     ax1.set(xlabel="epoch", ylabel="dev sides equal to the demos'")
     ax1.legend()
     fig.tight_layout()
-    fig.savefig(out / "losses.png", dpi=100)
+    fig.savefig(out / PLOT_FILE, dpi=100)
     plt.close(fig)
 
 

@@ -233,6 +233,23 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
         )
 
 
+def test_a_side_checkpoint_is_copied_with_the_way_to_its_path_network(side_run, tmp_path):
+    from rgb2dmp.learned.copy_checkpoint import copy_checkpoint
+
+    paths, data, out = side_run
+    shipped = tmp_path / "shipped" / "side"
+    assert copy_checkpoint(out, shipped, "float32") == 0.0
+    net, config, _, _ = load_side_checkpoint(shipped)
+    assert (shipped / config["paths_checkpoint"]).resolve() == paths.resolve()
+    assert (
+        config["shipped_from"] == str(out)
+        and config["command"] == json.loads((out / "config.json").read_text())["command"]
+    )
+    assert (shipped / "losses.png").is_file()
+    with pytest.raises(ValueError, match="stored as float32"):
+        copy_checkpoint(out, tmp_path / "half", "float16")
+
+
 class _FixedClass(nn.Module):
     """A side network that answers one class for every window (and records the windows)."""
 
