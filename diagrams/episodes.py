@@ -310,7 +310,8 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     """Scene seeds of a checkpoint's training data, when its data folders are readable.
 
     Reads ``train_config.data`` of the checkpoint's config (one folder or a list; relative
-    paths from the current directory, as the training ran) and collects ``meta.scene_seed`` and
+    paths from the current directory, as the training ran), or for a side checkpoint its
+    ``data`` and its path checkpoint's, and collects ``meta.scene_seed`` and
     ``meta.scenes_rejected`` of every sample.
 
     Returns:
@@ -319,10 +320,19 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     """
     from rgb2dmp.learned.checkpoint import load_config
     from rgb2dmp.learned.dataset import dataset_roots
+    from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
 
-    config = load_config(checkpoint)
-    data = config.get("train_config", {}).get("data")
-    folders = dataset_roots(data) if data else []
+    if is_side_checkpoint(checkpoint):
+        config = load_side_config(checkpoint)
+        paths_seeds, paths_data = TrainingSeeds(Path(checkpoint) / config["paths_checkpoint"])
+        folders = dataset_roots(config["data"])
+        if paths_data is None:
+            return set(), None
+    else:
+        config = load_config(checkpoint)
+        data = config.get("train_config", {}).get("data")
+        folders = dataset_roots(data) if data else []
+        paths_seeds, paths_data = set(), None
     if not folders or not all(f.is_dir() for f in folders):
         return set(), None
     seeds: set[int] = set()
@@ -334,7 +344,8 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         if isinstance(meta.get("scene_seed"), int):
             seeds.add(meta["scene_seed"])
         seeds.update(s for s in meta.get("scenes_rejected", []) if isinstance(s, int))
-    return seeds, ", ".join(str(f) for f in folders)
+    read = ", ".join(str(f) for f in folders)
+    return seeds | paths_seeds, read if paths_data is None else f"{read}, {paths_data}"
 
 
 def _CheckPolicy(policy) -> None:

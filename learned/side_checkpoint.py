@@ -42,6 +42,7 @@ __all__ = [
     "SIDE_ARCHITECTURE",
     "is_side_checkpoint",
     "load_side_checkpoint",
+    "load_side_config",
     "save_side_checkpoint",
 ]
 
@@ -102,16 +103,11 @@ def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[st
     return folder
 
 
-def load_side_checkpoint(folder: str | Path):
-    """Loads a side checkpoint and its path network, both in eval mode.
-
-    Returns:
-        (side_net, side_config, path_model, path_config).
+def load_side_config(folder: str | Path) -> dict[str, Any]:
+    """Reads and checks a side checkpoint's ``config.json`` (not its tensors or path network).
 
     Raises:
-        ValueError: a missing or invalid config or model file, another architecture or window,
-            missing or mis-shaped tensors, a path checkpoint that is missing or whose weights
-            are not the ones the side network was trained with.
+        ValueError: a missing or invalid file, another architecture or window, a missing key.
     """
     folder = Path(folder)
     path = folder / CONFIG_FILE
@@ -124,14 +120,8 @@ def load_side_checkpoint(folder: str | Path):
     if not isinstance(config, dict) or config.get("architecture") != SIDE_ARCHITECTURE:
         got = config.get("architecture") if isinstance(config, dict) else config
         raise ValueError(f"{path}: architecture must be {SIDE_ARCHITECTURE!r}; got {got!r}")
-    for key in (
-        "format_version",
-        "model_kwargs",
-        "window",
-        "min_probability",
-        "paths_checkpoint",
-        "paths_model_sha256",
-    ):
+    keys = ("format_version", "model_kwargs", "window", "min_probability", "data")
+    for key in (*keys, "paths_checkpoint", "paths_model_sha256"):
         if key not in config:
             raise ValueError(f"{path} is missing key {key!r}")
     if config["format_version"] != FORMAT_VERSION:
@@ -145,6 +135,23 @@ def load_side_checkpoint(folder: str | Path):
     p = config["min_probability"]
     if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p <= 1.0:
         raise ValueError(f"{path}: min_probability must be a number in [0, 1]; got {p!r}")
+    return config
+
+
+def load_side_checkpoint(folder: str | Path):
+    """Loads a side checkpoint and its path network, both in eval mode.
+
+    Returns:
+        (side_net, side_config, path_model, path_config).
+
+    Raises:
+        ValueError: a missing or invalid config or model file, another architecture or window,
+            missing or mis-shaped tensors, a path checkpoint that is missing or whose weights
+            are not the ones the side network was trained with.
+    """
+    folder = Path(folder)
+    config = load_side_config(folder)
+    path = folder / CONFIG_FILE
     paths = folder / config["paths_checkpoint"]
     if not (paths / MODEL_FILE).is_file():
         raise ValueError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")

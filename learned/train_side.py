@@ -273,6 +273,7 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
                     "paths_checkpoint": str(args.paths),
                     "min_probability": record["min_probability"],
                     "command": command,
+                    "data": settings["data"],
                     "data_hash": data_hash,
                     "epoch": epoch,
                     "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
