@@ -90,8 +90,9 @@ def test_classes_and_sides():
         side_from_logits(logits, fallback, 1.5)
 
 
-def _paths_checkpoint(folder):
-    """A two-sided 32 px Resnet-DMP whose paths start at the image centre (320, 240)."""
+def _paths_checkpoint(folder, data=None):
+    """A two-sided 32 px Resnet-DMP whose paths start at the image centre (320, 240), trained
+    (as its config says) on `data`."""
     arch = model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3)
     torch.manual_seed(0)
     model = build_model(arch)
@@ -100,6 +101,8 @@ def _paths_checkpoint(folder):
             layer.weight.mul_(1e-3)
             layer.bias.fill_(0.5)
     provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
+    if data is not None:
+        provenance["train_config"] = {"data": [str(data)]}
     return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
 
 
@@ -119,6 +122,7 @@ def _demo_set(root, seed=0):
             side = balance if balance else 1
             path = np.stack([320 + side * 100 * np.linspace(0, 1, 50), np.full(50, 240.0)], 1)
             meta = {
+                "scene_seed": seed + (100 if split == "train" else 200) + i,
                 "camera": camera,
                 "task_plane": PLANE,
                 "sweep": {"side": side},
@@ -150,7 +154,7 @@ def _args(paths, data, out, **kwargs):
 @pytest.fixture(scope="module")
 def side_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("side")
-    paths = _paths_checkpoint(root / "paths")
+    paths = _paths_checkpoint(root / "paths", _demo_set(root / "paths_data", seed=1000))
     data = _demo_set(root / "data")
     out = root / "side"
     assert train_side_main(_args(paths, data, out)) == 0
@@ -231,6 +235,16 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
             model_config("resnet18_dmp", input_size=32),
             side_net=NeighbourSideNet(),
         )
+
+
+def test_the_training_scenes_of_a_side_checkpoint_are_its_own_and_its_path_networks(side_run):
+    from rgb2dmp.diagrams.episodes import TrainingSeeds
+
+    paths, data, out = side_run
+    seeds, folders = TrainingSeeds(out)
+    own = {*range(100, 112), *range(200, 206)}
+    assert seeds == own | {1000 + s for s in own}
+    assert folders == f"{data}, {paths.parent / 'paths_data'}"
 
 
 def test_a_side_checkpoint_is_copied_with_the_way_to_its_path_network(side_run, tmp_path):
