@@ -442,9 +442,9 @@ class EpisodeRunner:
 
         Returns:
             (record, result): the JSON-ready record (seed, success, visible_stem_fraction,
-            visible/unoccluded pixels, viewpoint, background, the policy's weights, whether
-            ClearViewSide ran, mirrored the path and its two coverages, timing) and the
-            `UnveilResult`.
+            visible/unoccluded pixels, viewpoint, background, the policy's weights, a side
+            network's side and its path network's (`sides`, else None), whether ClearViewSide
+            ran, mirrored the path and its two coverages, timing) and the `UnveilResult`.
         """
         from rgb2dmp.diagrams.unveil import RunUnveil
 
@@ -472,6 +472,7 @@ class EpisodeRunner:
             "clear_view": self.clear_view,
             "path_scale": list(self.path_scale),
             "sweep": dict(self.sweep),
+            "sides": _Sides(unveil.policy),
             "mirrored": bool(result.mirrored),
             "clear_view_coverage": None if result.coverage is None else list(result.coverage),
             "timing": {
@@ -480,6 +481,14 @@ class EpisodeRunner:
             },
         }
         return record, result
+
+
+def _Sides(policy) -> dict | None:
+    """A side network's choice in the episode (+1: image right) and the path network's own;
+    None for other policies."""
+    if getattr(policy, "last_side", None) is None:
+        return None
+    return {"chosen": policy.last_side, "path_network": policy.last_path_network_side}
 
 
 def _Thumbnail(rgb: np.ndarray) -> np.ndarray:

@@ -127,6 +127,7 @@ class ResnetDmpPerception(LeafSystem):
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).
         last_side: with a side network, the side of the last prediction (+1: image right).
+        last_path_network_side: the side the path network alone chose for it.
     """
 
     def __init__(
@@ -163,7 +164,7 @@ class ResnetDmpPerception(LeafSystem):
         )
         self._device = next(model.parameters()).device
         self.num_network_evaluations = 0
-        self.last_side = None
+        self.last_side = self.last_path_network_side = None
         self._last_key: tuple | None = None
         self._last_weights: np.ndarray | None = None
 
@@ -295,8 +296,9 @@ class ResnetDmpPerception(LeafSystem):
         distance = float(args[1][0, 2])
         window = side_crop(rgb, start_px, fx, distance).transpose(2, 0, 1)
         logits = self._side_net(torch.from_numpy(np.ascontiguousarray(window))[None])
-        side = side_from_logits(logits, torch.where(logit > 0, -1, 1), self._side_probability)
-        self.last_side = int(side[0])
+        fallback = torch.where(logit > 0, -1, 1)
+        side = side_from_logits(logits, fallback, self._side_probability)
+        self.last_side, self.last_path_network_side = int(side[0]), int(fallback[0])
         return select_side(right, left, (side < 0).to(logit.dtype))[0].cpu().numpy().astype(float)
 
     def _CalcNetwork(self, context, value) -> None:
