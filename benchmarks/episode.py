@@ -1,7 +1,8 @@
 """Wall time of one closed-loop unveil episode and its parts, on this CPU.
 
 Runs one episode per seed (default viewpoint, white background) with a policy (the shipped sim
-Resnet-DMP by default) and prints, per episode and as the median over the seeds:
+Resnet-DMP with its side network by default) and prints, per episode and as the median over the
+seeds:
     build        MakeUnveilDiagram (scene, station, camera-arm IK, the diagram),
     capture      the steps up to the capture and the first camera frame,
     perception   the policy's one evaluation (network forward pass, 640 x 480 in),
@@ -33,7 +34,7 @@ import torch
 from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec, ParseSeeds
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
+CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
 RTF_GOAL = 2.0
 PARTS = ("build", "capture", "perception", "clear_view", "simulation", "rendering", "total")
 

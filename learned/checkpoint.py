@@ -37,6 +37,7 @@ __all__ = [
     "load_checkpoint",
     "load_config",
     "model_config",
+    "read_config_json",
     "save_checkpoint",
     "unflatten_optimizer",
 ]
@@ -241,21 +242,31 @@ def _check_config(config: dict[str, Any], source: str) -> None:
         raise ValueError(f"{source}: best_dev_loss must be finite or null")
 
 
-def load_config(folder: str | Path) -> dict[str, Any]:
-    """Reads and validates ``config.json`` of a checkpoint folder."""
+def read_config_json(folder: str | Path, what: str = "checkpoint") -> dict[str, Any]:
+    """The JSON object in ``config.json`` of a checkpoint folder, unchecked.
+
+    Raises:
+        ValueError: naming `what` and the folder: no folder, no file, not JSON, not an object.
+    """
     folder = Path(folder)
     if not folder.is_dir():
-        raise ValueError(f"checkpoint folder {folder} does not exist")
+        raise ValueError(f"{what} folder {folder} does not exist")
     path = folder / CONFIG_FILE
     if not path.is_file():
-        raise ValueError(f"checkpoint {folder} has no {CONFIG_FILE}")
+        raise ValueError(f"{what} {folder} has no {CONFIG_FILE}")
     try:
         config = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"checkpoint {path} is not valid JSON: {e}") from e
+        raise ValueError(f"{what} {path} is not valid JSON: {e}") from e
     if not isinstance(config, dict):
-        raise ValueError(f"checkpoint {path} must hold a JSON object")
-    _check_config(config, source=str(path))
+        raise ValueError(f"{what} {path} must hold a JSON object")
+    return config
+
+
+def load_config(folder: str | Path) -> dict[str, Any]:
+    """Reads and validates ``config.json`` of a checkpoint folder."""
+    config = read_config_json(folder)
+    _check_config(config, source=str(Path(folder) / CONFIG_FILE))
     return config
 
 

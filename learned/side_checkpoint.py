@@ -28,6 +28,7 @@ from rgb2dmp.learned.checkpoint import (
     MODEL_FILE,
     check_tensors_match,
     load_checkpoint,
+    read_config_json,
 )
 from rgb2dmp.learned.side_net import (
     SIDE_CLASSES,
@@ -109,16 +110,10 @@ def load_side_config(folder: str | Path) -> dict[str, Any]:
     Raises:
         ValueError: a missing or invalid file, another architecture or window, a missing key.
     """
-    folder = Path(folder)
-    path = folder / CONFIG_FILE
-    if not path.is_file():
-        raise ValueError(f"side checkpoint {folder} has no {CONFIG_FILE}")
-    try:
-        config = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"side checkpoint {path} is not valid JSON: {e}") from e
-    if not isinstance(config, dict) or config.get("architecture") != SIDE_ARCHITECTURE:
-        got = config.get("architecture") if isinstance(config, dict) else config
+    path = Path(folder) / CONFIG_FILE
+    config = read_config_json(folder, "side checkpoint")
+    if config.get("architecture") != SIDE_ARCHITECTURE:
+        got = config.get("architecture")
         raise ValueError(f"{path}: architecture must be {SIDE_ARCHITECTURE!r}; got {got!r}")
     keys = ("format_version", "model_kwargs", "window", "min_probability", "data")
     for key in (*keys, "paths_checkpoint", "paths_model_sha256"):

@@ -30,6 +30,8 @@ import numpy as np
 import torch
 from torch import nn
 
+from rgb2dmp.learned.resnet_dmp import IMAGENET_MEAN, IMAGENET_STD, normalize_image
+
 __all__ = [
     "SIDE_CLASSES",
     "SIDE_CROP_HW",
@@ -144,20 +146,14 @@ class NeighbourSideNet(nn.Module):
             nn.ReLU(inplace=True),
             nn.Linear(64, len(SIDE_CLASSES)),
         )
-        self.register_buffer("mean", torch.tensor((0.485, 0.456, 0.406)).view(1, 3, 1, 1))
-        self.register_buffer("std", torch.tensor((0.229, 0.224, 0.225)).view(1, 3, 1, 1))
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1))
 
     def forward(self, window: torch.Tensor) -> torch.Tensor:
         h, w = SIDE_CROP_HW
         if window.ndim != 4 or tuple(window.shape[1:]) != (3, h, w):
             raise ValueError(f"window must have shape (B, 3, {h}, {w}); got {tuple(window.shape)}")
-        if window.dtype == torch.uint8:
-            x = window.to(torch.float32) / 255.0
-        elif window.is_floating_point():
-            x = window.to(torch.float32)
-        else:
-            raise ValueError(f"window must be uint8 or floating point; got {window.dtype}")
-        x = (x - self.mean) / self.std
+        x = normalize_image(window, self.mean, self.std)
         both = self.head(self.features(torch.cat([x, x.flip(3)])))
         direct, mirrored = both[: len(x)], both[len(x) :]
         return 0.5 * (direct + mirrored.flip(1))

@@ -38,25 +38,27 @@ from rgb2dmp.system import dmp
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
+SHIPPED_POLICY = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
+"""The shipped sim Resnet-DMP with its side network (session 16)."""
 
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
 REGRESSION_MIN_SUCCESSES = 6
-"""Measured with the shipped checkpoint (session 6, two-sided and given the viewpoint; 1 torch
-thread per worker): 6/6; fractions 7010-7014: 1.00, 7015: 0.87 (session 5's: 6/6, session 3's:
-5/6)."""
+"""Measured with the shipped policy (session 16, the side network choosing 2 of the 6 sides;
+`runs/s16_regression_side.sh`): 6/6, all fractions 1.00 (session 6's two-sided network alone:
+6/6, 7015 at 0.87; session 5's: 6/6, session 3's: 5/6)."""
 
 RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
 RANDOM_VIEW_MIN_SUCCESSES = 8
-"""Measured with the shipped checkpoint (session 6): 8/8; fractions 7027: 0.95, the others 1.00
-(session 5's: 7/8, session 3's: 7/8)."""
+"""Measured with the shipped policy (session 16, 1 side of 8 changed): 8/8, all fractions 1.00
+(session 6's network alone: 8/8, 7027 at 0.95; session 5's: 7/8, session 3's: 7/8)."""
 
 BUSY_SEEDS = range(7030, 7036)
 """Busy background (the success table's textures), default viewpoint, new scenes."""
 BUSY_MIN_SUCCESSES = 6
-"""Measured with the shipped checkpoint (session 6): 6/6, all fractions 1.00 (session 5's: 6/6,
-session 3's: 4/6)."""
+"""Measured with the shipped policy (session 16, 1 side of 6 changed): 6/6, all fractions 1.00
+(session 6's network alone: 6/6; session 5's: 6/6, session 3's: 4/6)."""
 
 
 def test_seed_ranges_are_disjoint():
@@ -284,8 +286,9 @@ def test_demonstrator_sweep_changes_are_parsed_checked_and_executed():
 )
 def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_successes):
     records, _ = RunEpisodes(
-        SIM_RESNET, seeds, viewpoint=viewpoint, background=background, workers=2, progress=False
+        SHIPPED_POLICY, seeds, viewpoint=viewpoint, background=background, workers=2, progress=False
     )
+    assert all(r["sides"]["chosen"] in (-1, 1) for r in records)  # the side network ran
     successes = sum(r["success"] for r in records)
     fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}
     assert successes >= min_successes, fractions

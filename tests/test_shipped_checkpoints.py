@@ -7,14 +7,18 @@ from pathlib import Path
 import pytest
 
 from rgb2dmp.learned.checkpoint import CONFIG_FILE, MODEL_FILE, load_checkpoint
+from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
-SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir() if p.is_dir())
+FOLDERS = sorted(p.name for p in CHECKPOINTS.iterdir() if p.is_dir())
+SIDE = [name for name in FOLDERS if is_side_checkpoint(CHECKPOINTS / name)]
+SHIPPED = [name for name in FOLDERS if name not in SIDE]
 MAX_BYTES = 50 * 1024 * 1024
 """The size budget of one shipped checkpoint's weights."""
 
 
 def test_the_shipped_set_is_the_documented_one():
+    assert SIDE == ["unveil_sim_resnet18_neighbours"]
     assert SHIPPED == [
         "unveil_real_resnet18",
         "unveil_real_resnet18_simpretrained",
@@ -46,3 +50,18 @@ def test_the_sim_networks_are_two_sided_and_given_the_viewpoint(name):
     assert "--view-features" in config["command"]
     assert "data/unveil_sim_camera_default" in config["train_config"]["data"]
     assert "--view-features" in config["init_from_command"]  # runs/sim10_*
+
+
+def test_the_side_checkpoint_completes_the_shipped_sim_resnet_dmp():
+    """learned/checkpoints/README.md, "Session 16"."""
+    (name,) = SIDE
+    folder = CHECKPOINTS / name
+    assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES
+    net, config, model, path_config = load_side_checkpoint(folder)
+    assert (folder / config["paths_checkpoint"]).resolve() == CHECKPOINTS / "unveil_sim_resnet18"
+    assert config["command"].startswith("rgb2dmp train-side --paths ")
+    assert all(d.endswith("_nb") for d in config["data"])  # relabelled by the rule "neighbours"
+    assert 0.0 <= config["min_probability"] < 1.0
+    for extra in ("losses.csv", "losses.png"):
+        assert (folder / extra).stat().st_size > 0, extra
+    assert not net.training and not model.training
