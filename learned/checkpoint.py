@@ -40,6 +40,7 @@ __all__ = [
     "read_config_json",
     "save_checkpoint",
     "unflatten_optimizer",
+    "write_checkpoint_files",
 ]
 
 MODEL_FILE = "model.safetensors"
@@ -199,7 +200,12 @@ def save_checkpoint(
         if value.is_floating_point():
             value = value.to(dtype)
         tensors[name] = value.contiguous()
-    # Write to temporary names, then rename: a crash never leaves a half-written checkpoint.
+    return write_checkpoint_files(folder, tensors, config)
+
+
+def write_checkpoint_files(folder: Path, tensors: dict, config: dict[str, Any]) -> Path:
+    """Writes ``model.safetensors`` and ``config.json`` into an existing folder under temporary
+    names, then renames them: a crash never leaves a half-written checkpoint."""
     tmp_model, tmp_config = folder / (MODEL_FILE + ".tmp"), folder / (CONFIG_FILE + ".tmp")
     save_file(tensors, str(tmp_model), metadata={"format_version": str(FORMAT_VERSION)})
     tmp_config.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")

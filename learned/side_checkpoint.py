@@ -19,7 +19,7 @@ from typing import Any
 
 import torch
 from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
 from torch import nn
 
 from rgb2dmp.learned.checkpoint import (
@@ -29,6 +29,7 @@ from rgb2dmp.learned.checkpoint import (
     check_tensors_match,
     load_checkpoint,
     read_config_json,
+    write_checkpoint_files,
 )
 from rgb2dmp.learned.side_net import (
     SIDE_CLASSES,
@@ -96,12 +97,7 @@ def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[st
         torch_version=torch.__version__,
     )
     tensors = {k: v.detach().to("cpu").contiguous() for k, v in net.state_dict().items()}
-    tmp_model, tmp_config = folder / (MODEL_FILE + ".tmp"), folder / (CONFIG_FILE + ".tmp")
-    save_file(tensors, str(tmp_model), metadata={"format_version": str(FORMAT_VERSION)})
-    tmp_config.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
-    tmp_model.replace(folder / MODEL_FILE)
-    tmp_config.replace(folder / CONFIG_FILE)
-    return folder
+    return write_checkpoint_files(folder, tensors, config)
 
 
 def load_side_config(folder: str | Path) -> dict[str, Any]:
