@@ -290,8 +290,7 @@ class ResnetDmpPerception(LeafSystem):
         if fx is None or not (np.isfinite(fx) and fx > 0):
             raise ValueError(f"a side network needs the camera's fx > 0 (pixels); got {fx}")
         right, left, logit = self._model.forward_sides(*args)
-        phi0 = self._model.view_head.phi0
-        start = (0.5 * (right[0, :2] + left[0, :2]) @ phi0).cpu().numpy().astype(float)
+        start = self._model.view_head.path_start(right, left)[0].cpu().numpy().astype(float)
         start_px = (start * scale + offset) * [rgb.shape[1], rgb.shape[0]]
         distance = float(args[1][0, 2])
         window = side_crop(rgb, start_px, fx, distance).transpose(2, 0, 1)

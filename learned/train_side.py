@@ -76,14 +76,13 @@ OVERRIDE_PROBABILITIES = tuple(np.round(np.arange(0.0, 1.0, 0.05), 2).tolist())
 def path_starts(model, config: dict, images, views) -> tuple[np.ndarray, np.ndarray]:
     """A two-sided path network's start pixels (the mean of its two paths' starts, as its side
     classifier sees them; (B, 2) pixels of the 640 x 480 images) and its own sides (+1 right)."""
-    phi0 = model.view_head.phi0
     starts, sides = [], []
     with torch.no_grad():
         for image, view in zip(images, views, strict=True):
             x = network_input(image, config)
             v = torch.tensor(view, dtype=torch.float32)[None]
             right, left, logit = model.forward_sides(x, v)
-            start = (0.5 * (right[:, :2] + left[:, :2]) @ phi0)[0].numpy()
+            start = model.view_head.path_start(right, left)[0].numpy()
             h, w = image.shape[:2]
             starts.append(start * [w, h])
             sides.append(-1 if float(logit[0]) > 0 else 1)
@@ -108,6 +107,8 @@ class SideData:
                     f"sample {s.name}: meta has no 'neighbour_balance'; relabel the set with "
                     "`rgb2dmp redraw-demos --first-side neighbours`"
                 )
+            if s.meta.get("sweep", {}).get("side") not in (-1, 1):
+                raise ValueError(f"sample {s.name}: meta.sweep.side must be -1 or 1 (its side)")
         self.images = [s.image for s in samples]
         views = [sample_view_features(s) for s in samples]
         self.fx = np.array([float(s.meta["camera"]["fx"]) for s in samples])

@@ -87,6 +87,10 @@ class TwoSidedHead(nn.Module):
             )
             self.other.bias[:K] = torch.from_numpy(mirror_about_start(x_bias, [0])[0])
 
+    def path_start(self, right: torch.Tensor, left: torch.Tensor) -> torch.Tensor:
+        """The two paths' mean start point (B, 2): x / width, y / height."""
+        return 0.5 * (right[:, :2] + left[:, :2]) @ self.phi0
+
     def forward(self, features, right, view):
         """features (B, F), right (B, n_dofs, K), view (B, 3) -> (left (B, n_dofs, K),
         logit (B,), > 0 for the left path)."""
@@ -99,7 +103,7 @@ class TwoSidedHead(nn.Module):
         if not torch.isfinite(view).all():
             raise ValueError("view contains non-finite values (NaN or inf)")
         left = self.other(features).view(-1, self.n_dofs, self.n_kernels)
-        start = (0.5 * (right[:, :2] + left[:, :2]) @ self.phi0).detach()
+        start = self.path_start(right, left).detach()
         v = (view.to(features.dtype) - self.view_mean) / self.view_std
         s = (start - self.start_mean) / self.start_std
         return left, self.side(torch.cat([s, v], dim=1))[:, 0]

@@ -287,7 +287,7 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
             network_input(rgb, perception.config), torch.tensor(view, dtype=torch.float32)[None]
         )
     own = left if float(logit[0]) > 0 else right
-    start = (0.5 * (right[0, :2] + left[0, :2]) @ model.view_head.phi0).numpy() * [640, 480]
+    start = model.view_head.path_start(right, left)[0].numpy() * [640, 480]
     assert np.allclose(start, [320, 240], atol=2)  # the checkpoint's paths start at the centre
     for cls, expected in ((0, left), (2, right), (1, own)):
         perception._side_net = _FixedClass(cls)
@@ -300,3 +300,25 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
         assert np.abs(seen.astype(float) - expected_window).mean() < 0.5
     with pytest.raises(ValueError, match="needs the camera's fx"):
         perception.Predict(rgb, view=view)
+
+
+def test_demos_without_the_balance_are_named(side_run, tmp_path):
+    import shutil
+
+    paths, data, _ = side_run
+    unlabelled = tmp_path / "data"
+    shutil.copytree(data, unlabelled)
+    demo_file = unlabelled / "train" / "sim_00003" / "demo.json"
+    demo = json.loads(demo_file.read_text())
+    del demo["meta"]["neighbour_balance"]
+    demo_file.write_text(json.dumps(demo))
+    with pytest.raises(ValueError, match=r"sim_00003: meta has no 'neighbour_balance'"):
+        train_side_main(_args(paths, unlabelled, tmp_path / "out"))
+    with pytest.raises(ValueError, match="not a two-sided"):
+        one_sided = tmp_path / "one_sided"
+        arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
+        provenance = dict(command="t", data_hash="0" * 64, epoch=0, best_dev_loss=None)
+        save_checkpoint(
+            one_sided, build_model(arch), dict(arch, **provenance, wall_time_s=0.0, device="cpu")
+        )
+        train_side_main(_args(one_sided, data, tmp_path / "out2"))
