@@ -49,7 +49,7 @@ from rgb2dmp.learned.preprocess import (
 )
 from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
 from rgb2dmp.learned.side_net import side_crop, side_from_logits
-from rgb2dmp.learned.view_head import select_side
+from rgb2dmp.learned.view_head import path_of_side, side_of_logit
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
@@ -295,10 +295,10 @@ class ResnetDmpPerception(LeafSystem):
         distance = float(args[1][0, 2])
         window = side_crop(rgb, start_px, fx, distance).transpose(2, 0, 1)
         logits = self._side_net(torch.from_numpy(np.ascontiguousarray(window))[None])
-        fallback = torch.where(logit > 0, -1, 1)
+        fallback = side_of_logit(logit)
         side = side_from_logits(logits, fallback, self._side_probability)
         self.last_side, self.last_path_network_side = int(side[0]), int(fallback[0])
-        return select_side(right, left, (side < 0).to(logit.dtype))[0].cpu().numpy().astype(float)
+        return path_of_side(right, left, side)[0].cpu().numpy().astype(float)
 
     def _CalcNetwork(self, context, value) -> None:
         image = self._color_port.Eval(context)

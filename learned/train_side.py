@@ -56,6 +56,7 @@ from rgb2dmp.learned.train import (
     describe_device,
     resolve_device,
 )
+from rgb2dmp.learned.view_head import side_of_logit
 
 __all__ = ["SideData", "add_arguments", "main", "path_starts", "train_side"]
 
@@ -85,7 +86,7 @@ def path_starts(model, config: dict, images, views) -> tuple[np.ndarray, np.ndar
             start = model.view_head.path_start(right, left)[0].numpy()
             h, w = image.shape[:2]
             starts.append(start * [w, h])
-            sides.append(-1 if float(logit[0]) > 0 else 1)
+            sides.append(int(side_of_logit(logit)[0]))
     return np.array(starts), np.array(sides)
 
 

@@ -36,7 +36,9 @@ __all__ = [
     "TwoSidedHead",
     "check_view_argument",
     "make_two_sided_head",
+    "path_of_side",
     "select_side",
+    "side_of_logit",
 ]
 
 VIEW_FEATURE_MEAN = (0.5, 0.5, 0.7)
@@ -121,9 +123,19 @@ def make_two_sided_head(
     return TwoSidedHead(n_image_features, n_dofs, n_kernels)
 
 
+def side_of_logit(logit: torch.Tensor) -> torch.Tensor:
+    """The side a side logit chooses, (B,) integer: -1 (left) where logit > 0, else +1."""
+    return torch.where(logit > 0, -1, 1)
+
+
+def path_of_side(right: torch.Tensor, left: torch.Tensor, side: torch.Tensor) -> torch.Tensor:
+    """The path of each side (B,) (-1 left, +1 right): (B, n_dofs, K)."""
+    return torch.where((side < 0).view(-1, 1, 1), left, right)
+
+
 def select_side(right: torch.Tensor, left: torch.Tensor, logit: torch.Tensor) -> torch.Tensor:
     """The path of the chosen side: left where logit > 0, else right; (B, n_dofs, K)."""
-    return torch.where((logit > 0).view(-1, 1, 1), left, right)
+    return path_of_side(right, left, side_of_logit(logit))
 
 
 def check_view_argument(has_head: bool, view: torch.Tensor | None) -> None:
