@@ -11,11 +11,12 @@ adds to the weights' float32 path is printed (px, 640 x 480). With --inference f
 folded-bfloat16 the perception system runs the network's inference copy
 (`ResnetDmpPerception(inference=...)`: BatchNorm folded into the convolutions, channels-last,
 float32 or the bfloat16 trunk), with its path error. A side checkpoint
-(`rgb2dmp train-side`) is timed with its side network choosing the path network's side.
+(`rgb2dmp train-side`) is timed with its side network choosing the path network's side, run as
+--side-inference says (`ResnetDmpPerception(side_inference=...)`).
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
        [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
-       [--bfloat16 | --inference folded|folded-bfloat16]
+       [--bfloat16 | --inference folded|folded-bfloat16] [--side-inference MODE]
 Without --checkpoint, freshly initialised networks are timed (same cost as trained ones).
 """
 
@@ -152,6 +153,12 @@ def main() -> None:
         default="exact",
         help="how the perception system runs the network (folded: BatchNorm folded)",
     )
+    parser.add_argument(
+        "--side-inference",
+        choices=INFERENCE_MODES,
+        default="exact",
+        help="how a side checkpoint's side network runs (folded-bfloat16: the fast one)",
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
@@ -161,6 +168,9 @@ def main() -> None:
     if args.checkpoint:
         side = load_perception_parts(args.checkpoint)
         model, config = side.pop("model"), side.pop("config")
+        if "side_net" in side:
+            side["side_inference"] = args.side_inference
+            print(f"side network: inference {args.side_inference}")
         setups = [(f"{args.checkpoint}", model, config)]
     else:
         setups = []

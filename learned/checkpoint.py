@@ -31,6 +31,7 @@ __all__ = [
     "MODEL_FILE",
     "ARCHITECTURES",
     "build_model",
+    "check_savable",
     "check_tensors_match",
     "config_view_features",
     "flatten_optimizer",
@@ -184,11 +185,7 @@ def save_checkpoint(
         raise ValueError(
             f"storage_dtype must be one of {sorted(STORAGE_DTYPES)}; got {storage_dtype!r}"
         )
-    if getattr(model, "inference_only", False):
-        raise ValueError(
-            "model is an inference copy (BatchNorm folded into the convolutions), not a "
-            "checkpoint's network; save the network it was copied from"
-        )
+    check_savable(model)
     config = dict(config, storage_dtype=storage_dtype)
     _check_config(config, source="config")
     folder = Path(folder)
@@ -201,6 +198,16 @@ def save_checkpoint(
             value = value.to(dtype)
         tensors[name] = value.contiguous()
     return write_checkpoint_files(folder, tensors, config)
+
+
+def check_savable(model: torch.nn.Module) -> None:
+    """ValueError when `model` is an inference copy (`TrunkSpeed.inference_copy`), whose
+    weights are not a checkpoint's."""
+    if getattr(model, "inference_only", False):
+        raise ValueError(
+            "model is an inference copy (BatchNorm folded into the convolutions), not a "
+            "checkpoint's network; save the network it was copied from"
+        )
 
 
 def write_checkpoint_files(folder: Path, tensors: dict, config: dict[str, Any]) -> Path:

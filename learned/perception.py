@@ -123,6 +123,8 @@ class ResnetDmpPerception(LeafSystem):
             docstring), or None.
         side_probability: the side network's class decides where its probability is at least
             this (`side_from_logits`; a side checkpoint's ``min_probability``).
+        side_inference: how the side network runs, one of INFERENCE_MODES as for `inference`
+            ("folded-bfloat16": about 3 times faster, logits within about 0.01).
 
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).
@@ -140,11 +142,12 @@ class ResnetDmpPerception(LeafSystem):
         inference: str = "exact",
         side_net: torch.nn.Module | None = None,
         side_probability: float = 0.0,
+        side_inference: str = "exact",
     ):
         super().__init__()
         if side_net is not None and not config_view_features(config):
             raise ValueError("a side network needs a two-sided (view-conditioned) checkpoint")
-        self._side_net = None if side_net is None else side_net.eval()
+        self._side_net = None if side_net is None else side_net.for_inference(side_inference)
         self._side_probability = float(side_probability)
         if int(n_points) != n_points or n_points < 2:
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")

@@ -26,6 +26,7 @@ from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
     FORMAT_VERSION,
     MODEL_FILE,
+    check_savable,
     check_tensors_match,
     load_checkpoint,
     read_config_json,
@@ -83,6 +84,7 @@ def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[st
         provenance: ``paths_checkpoint`` (the path network's folder, as a path from the current
             directory) plus the run's command, data_hash, epoch, dev figures, wall time, device.
     """
+    check_savable(net)
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     paths = Path(provenance["paths_checkpoint"])

@@ -29,8 +29,10 @@ import cv2
 import numpy as np
 import torch
 from torch import nn
+from torch.nn.utils.fusion import fuse_conv_bn_eval
 
 from rgb2dmp.learned.resnet_dmp import IMAGENET_MEAN, IMAGENET_STD, normalize_image
+from rgb2dmp.learned.trunk_speed import TrunkSpeed
 
 __all__ = [
     "SIDE_CLASSES",
@@ -116,12 +118,14 @@ def _block(c_in: int, c_out: int) -> nn.Sequential:
     )
 
 
-class NeighbourSideNet(nn.Module):
+class NeighbourSideNet(TrunkSpeed):
     """Window (B, 3, 100, 160) uint8 or [0, 1] float -> logits (B, 3) for `SIDE_CLASSES`.
 
     Four conv blocks (two 3 x 3 convolutions, BatchNorm, ReLU, 2 x 2 max-pool; 24, 48, 96, 128
     channels) keep a 6 x 10 grid, so the head knows where in the window a hinge is; then dropout,
     a hidden layer of 64 and the 3 logits, averaged with the mirror's (see the module docstring).
+    The blocks are the trunk of `TrunkSpeed`: ``for_inference("folded-bfloat16")`` runs them
+    folded, channels-last and in bfloat16 (about 3 times faster on this project's CPU).
 
     Args:
         width: channels of the first block (the others scale with it).
@@ -149,12 +153,21 @@ class NeighbourSideNet(nn.Module):
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1))
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1))
 
+    def fold_batchnorm(self) -> None:
+        """Folds each block's BatchNorms into their convolutions, in place (see
+        `TrunkSpeed.inference_copy`, the way to use it)."""
+        if self.training:
+            raise ValueError("fold_batchnorm needs eval mode (it folds the running statistics)")
+        for block in self.features:
+            for i in (0, 3):
+                block[i], block[i + 1] = fuse_conv_bn_eval(block[i], block[i + 1]), nn.Identity()
+
     def forward(self, window: torch.Tensor) -> torch.Tensor:
         h, w = SIDE_CROP_HW
         if window.ndim != 4 or tuple(window.shape[1:]) != (3, h, w):
             raise ValueError(f"window must have shape (B, 3, {h}, {w}); got {tuple(window.shape)}")
         x = normalize_image(window, self.mean, self.std)
-        both = self.head(self.features(torch.cat([x, x.flip(3)])))
+        both = self.head(self.run_trunk(self.features, torch.cat([x, x.flip(3)])))
         direct, mirrored = both[: len(x)], both[len(x) :]
         return 0.5 * (direct + mirrored.flip(1))
 

@@ -16,6 +16,7 @@ from rgb2dmp.learned.perception import ResnetDmpPerception, network_input
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
     load_side_checkpoint,
+    save_side_checkpoint,
 )
 from rgb2dmp.learned.side_net import (
     SIDE_CROP_HW,
@@ -75,6 +76,31 @@ def test_the_network_answers_a_mirrored_window_with_the_mirrored_class():
         net(window[:, :, :50])
     with pytest.raises(ValueError, match="uint8 or floating point"):
         net(window.to(torch.int32))
+
+
+def test_the_inference_copy_folds_batchnorm_and_leaves_the_network_alone(tmp_path):
+    torch.manual_seed(5)
+    net = NeighbourSideNet().eval()
+    gen = torch.Generator().manual_seed(3)
+    for m in net.modules():  # statistics far from the identity, so that folding them shows
+        if isinstance(m, nn.BatchNorm2d):
+            m.running_mean.copy_(0.2 * torch.randn(m.num_features, generator=gen))
+            m.running_var.copy_(0.5 + torch.rand(m.num_features, generator=gen))
+    window = torch.randint(0, 256, (3, 3, *SIDE_CROP_HW), dtype=torch.uint8)
+    with torch.no_grad():
+        ref = net(window)
+        folded, fast = net.for_inference("folded"), net.for_inference("folded-bfloat16")
+        torch.testing.assert_close(folded(window), ref, atol=1e-4, rtol=1e-4)
+        torch.testing.assert_close(fast(window), ref, atol=0.05, rtol=0.05)
+        torch.testing.assert_close(net(window), ref, rtol=0, atol=0)
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in fast.modules())
+    assert any(isinstance(m, nn.BatchNorm2d) for m in net.modules()) and not net.inference_only
+    with pytest.raises(ValueError, match="inference copy"):
+        fast.train()
+    with pytest.raises(ValueError, match="inference copy"):
+        save_side_checkpoint(tmp_path / "side", fast, {"paths_checkpoint": str(tmp_path)})
+    with pytest.raises(ValueError, match="eval mode"):
+        NeighbourSideNet().train().fold_batchnorm()
 
 
 def test_classes_and_sides():
@@ -300,6 +326,12 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
         assert np.abs(seen.astype(float) - expected_window).mean() < 0.5
     with pytest.raises(ValueError, match="needs the camera's fx"):
         perception.Predict(rgb, view=view)
+    exact = ResnetDmpPerception.FromCheckpoint(out)
+    folded = ResnetDmpPerception.FromCheckpoint(out, side_inference="folded")
+    for system in (exact, folded):
+        w = system.Predict(rgb, view=view, fx=FX)
+        np.testing.assert_allclose(w, exact.Predict(rgb, view=view, fx=FX), atol=1e-6)
+    assert folded._side_net.inference_only and not exact._side_net.inference_only
 
 
 def test_demos_without_the_balance_are_named(side_run, tmp_path):
