@@ -67,6 +67,7 @@ from pydrake.multibody.tree import (
     ModelInstanceIndex,
     PdControllerGains,
 )
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import (
     ConstantVectorSource,
@@ -112,26 +113,6 @@ DEFAULT_N_W = np.array([-1.0, 0.0, 0.0])
 """Task-plane normal (towards the robots) when there is no scene."""
 
 GRIPPER_OF_TASK = {"unveil": "unveil_gripper", "clutter": "rg2_gripper"}
-
-
-class GravityCompensation(LeafSystem):
-    """Feed-forward actuation -τ_g(q) that cancels gravity on one arm (N m), shape (6,).
-
-    The gravity torques come from the arm model (UR5 + lumped end effector), evaluated at the
-    measured positions; input ``state`` is the arm's [q; v], shape (12,).
-    """
-
-    def __init__(self, arm: ArmModel):
-        super().__init__()
-        self._arm = arm
-        self._context = arm.plant.CreateDefaultContext()
-        self._state = self.DeclareVectorInputPort(name="state", size=12)
-        self.DeclareVectorOutputPort(name="actuation", size=6, calc=self.CalcActuation)
-
-    def CalcActuation(self, context: Context, output) -> None:
-        q = self._state.Eval(context)[:6]
-        self._arm.plant.SetPositions(self._context, q)
-        output.SetFromVector(-self._arm.plant.CalcGravityGeneralizedForces(self._context))
 
 
 class FramePose(LeafSystem):
@@ -553,8 +534,13 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         builder.ExportOutput(state_demux.get_output_port(0), f"{name}.position_measured")
         builder.ExportOutput(state_demux.get_output_port(1), f"{name}.velocity_estimated")
         if config.gravity_compensation:
+            # -tau_g(q) of the arm model (UR5 + lumped end effector) at the measured q, in C++:
+            # a Python LeafSystem here costs about 50 us per arm and step.
             gravity = builder.AddNamedSystem(
-                f"{name}.gravity_compensation", GravityCompensation(model)
+                f"{name}.gravity_compensation",
+                InverseDynamics(
+                    model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
+                ),
             )
             builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port())
             builder.Connect(gravity.get_output_port(), plant.get_actuation_input_port(arm))

@@ -290,10 +290,12 @@ def _berries(rng, length: float, width: float, r_mean: float, r_spread: float):
     The bunch outline is a rounded inverted cone: half-width w(t) at depth fraction t in [0, 1]
     is ``width/2 * (0.55 + 0.45 * sin(pi * min(t / 0.3, 1) / 2)) * (1 - 0.8 t)``.
     """
-    centres, radii = [], []
+    max_berries = 90
+    centres, radii = np.empty((max_berries, 3)), np.empty(max_berries)
+    n = 0
     depth_x = 0.012  # berries stay within x in [-depth_x, depth_x] of the bunch plane
     for _ in range(4000):
-        if len(centres) >= 90:
+        if n >= max_berries:
             break
         r = float(rng.uniform(r_mean - r_spread, r_mean + r_spread))
         t = float(rng.uniform(0.0, 1.0))
@@ -307,12 +309,10 @@ def _berries(rng, length: float, width: float, r_mean: float, r_spread: float):
                 -(r + t * (length - 2 * r)),
             ]
         )
-        if all(
-            np.linalg.norm(c - o) >= 0.85 * (r + ro) for o, ro in zip(centres, radii, strict=True)
-        ):
-            centres.append(c)
-            radii.append(r)
-    return np.array(centres), np.array(radii)
+        if np.all(np.linalg.norm(centres[:n] - c, axis=1) >= 0.85 * (r + radii[:n])):
+            centres[n], radii[n] = c, r
+            n += 1
+    return centres[:n].copy(), radii[:n].copy()
 
 
 def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:

@@ -180,6 +180,7 @@ class ApproachThenFollow(LeafSystem):
         self._t_begin = float(t_begin)
         self._duration = float(approach_duration)
         self._standoff = float(standoff)
+        self._rotation_key, self._rotation = None, None
         self._path = self.DeclareVectorInputPort("p_W_path", BasicVector(3))
         self._start = self.DeclareVectorInputPort("p_W_start", BasicVector(3))
         self._end = self.DeclareVectorInputPort("p_W_end", BasicVector(3))
@@ -192,13 +193,22 @@ class ApproachThenFollow(LeafSystem):
         """Time (s) at which the follow phase (the DMP) begins."""
         return self._t_begin + self._duration
 
+    def _target_rotation(self, p_start, p_end) -> RotationMatrix:
+        """tool_rotation for the start -> end direction, remembered for the last endpoints (the
+        pose is evaluated at every IK step; the endpoints change once per image)."""
+        key = (p_start.tobytes(), p_end.tobytes())
+        if key != self._rotation_key:
+            self._rotation = tool_rotation(self._z_W, p_end - p_start)
+            self._rotation_key = key
+        return self._rotation
+
     def _calc_pose(self, context, output):
         t = context.get_time()
         if t <= self._t_begin:
             output.set_value(self._X_WT_initial)
             return
         p_start = self._start.Eval(context)
-        R_target = tool_rotation(self._z_W, self._end.Eval(context) - p_start)
+        R_target = self._target_rotation(p_start, self._end.Eval(context))
         if t >= self.follow_start_time:
             output.set_value(RigidTransform(R_target, self._path.Eval(context)))
             return

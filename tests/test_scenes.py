@@ -8,6 +8,7 @@ pusher; nothing here depends on the station.
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 
 import cv2
 import numpy as np
@@ -45,6 +46,7 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from pydrake.trajectories import PiecewisePolynomial
 
+from rgb2dmp.diagrams import vine_scene
 from rgb2dmp.diagrams.backgrounds import (
     COMMITTED_TEXTURE_SEEDS,
     CommittedTexturePath,
@@ -224,6 +226,32 @@ def test_vine_same_seed_same_sdf_and_image_different_seed_different():
     rgb_c, _ = _render(_build(c.sdf, camera=True))
     assert np.array_equal(rgb_a, rgb_b)
     assert np.abs(rgb_a.astype(int) - rgb_c.astype(int)).sum() > 1000
+
+
+# SHA-256 of the SDF of three scenes every measured success rate was taken on (the table's first
+# random-view scene, the example's default, a busy-background evaluation scene's geometry):
+# a change to the generator that moves them invalidates the figures in the READMEs.
+MEASURED_SCENE_SDF_SHA256 = {
+    5000: "e3ec4f176357373182c6710f91e0a5ee11a2816c87d961589368c0de510ba136",
+    7000: "240b3c617d23be6cf60ebc691081c0343de958c37e410ce3a3a0f1b7a234ce4c",
+    9100: "184baafe4472d114a78bd636f78d8a2a067d9f6c74e573f1fed69c4c296da84a",
+}
+
+
+@pytest.mark.parametrize("seed", sorted(MEASURED_SCENE_SDF_SHA256))
+def test_vine_scenes_of_the_measured_figures_are_unchanged(seed):
+    digest = hashlib.sha256(MakeVineScene(seed).sdf.encode()).hexdigest()
+    assert digest == MEASURED_SCENE_SDF_SHA256[seed]
+
+
+def test_vine_berries_keep_their_spacing():
+    rng = np.random.default_rng(4)
+    centres, radii = vine_scene._berries(rng, 0.16, 0.11, 0.009, 0.002)
+    assert 10 <= len(centres) <= 90 and centres.shape == (len(radii), 3)
+    gaps = np.linalg.norm(centres[:, None] - centres[None], axis=2)
+    limits = 0.85 * (radii[:, None] + radii[None])
+    off_diagonal = ~np.eye(len(radii), dtype=bool)
+    assert np.all(gaps[off_diagonal] >= limits[off_diagonal])
 
 
 def test_vine_labels_mark_leaves_stems_and_target_is_hidden_at_rest():

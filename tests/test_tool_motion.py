@@ -100,6 +100,25 @@ def test_approach_then_follow_phases():
     assert isinstance(X.rotation(), RotationMatrix)
 
 
+def test_approach_then_follow_turns_with_the_endpoints_of_each_context():
+    system = ApproachThenFollow(RigidTransform([-0.4, 0.3, 0.8]), [1.0, 0, 0], N_W)
+    out = system.GetOutputPort("X_WT")
+    contexts = []
+    for end in ([-0.04, -0.1, 0.9], [-0.04, 0.1, 1.1]):
+        context = system.CreateDefaultContext()
+        system.GetInputPort("p_W_start").FixValue(context, [-0.04, 0.0, 1.0])
+        system.GetInputPort("p_W_end").FixValue(context, end)
+        system.GetInputPort("p_W_path").FixValue(context, [-0.04, 0.0, 1.0])
+        context.SetTime(3.0)
+        contexts.append((context, np.subtract(end, [-0.04, 0.0, 1.0])))
+    for context, direction in contexts + contexts[::-1]:
+        R = out.Eval(context).rotation()
+        assert np.allclose(R.matrix(), tool_rotation([1.0, 0, 0], direction).matrix())
+    context, _ = contexts[0]
+    system.GetInputPort("p_W_end").FixValue(context, [-0.04, 0.0, 0.8])
+    assert np.allclose(out.Eval(context).rotation().col(1), [0, 0, -1])
+
+
 def test_approach_then_follow_rejects_bad_arguments():
     with pytest.raises(ValueError, match="approach_duration"):
         ApproachThenFollow(RigidTransform(), [1, 0, 0], N_W, approach_duration=0.0)
