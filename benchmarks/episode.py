@@ -32,6 +32,7 @@ import numpy as np
 import torch
 
 from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec, ParseSeeds
+from rgb2dmp.learned.trunk_speed import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
@@ -53,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     runner = EpisodeRunner(args.policy, threads=args.threads, clear_view=args.clear_view)
     print(f"policy {args.policy}; {torch.get_num_threads()} torch thread(s); seeds {args.seeds}")
+    print(f"CPU: {cpu_description()}")
     header = " ".join(f"{p:>11}" for p in PARTS)
     print(f"{'seed':>6} {header} {'simulated':>10} {'RTF':>6} {'RTF+build':>10} success")
     rows = []
@@ -83,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
         f"({median['real_time_factor']:.2f} without the build): {verdict} the goal >= {RTF_GOAL}"
     )
     if args.json:
-        print(json.dumps({"policy": str(args.policy), "median": median, "episodes": rows}))
+        summary = {"policy": str(args.policy), "cpu": cpu_description(), "median": median}
+        print(json.dumps({**summary, "episodes": rows}))
     return 0
 
 

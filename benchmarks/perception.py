@@ -39,7 +39,7 @@ from rgb2dmp.learned.checkpoint import (
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.perception import ResnetDmpPerception, load_perception_parts
 from rgb2dmp.learned.train import dmp_loss
-from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
+from rgb2dmp.learned.trunk_speed import INFERENCE_MODES, cpu_description
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
 from rgb2dmp.system.viewpoint import view_features
 
@@ -163,7 +163,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
     precision = precision if args.inference == "exact" else f"inference {args.inference}"
-    print(f"torch {torch.__version__}, {args.threads} threads, {precision}")
+    print(f"torch {torch.__version__}, {args.threads} threads, {precision}; {cpu_description()}")
     side = {}
     if args.checkpoint:
         side = load_perception_parts(args.checkpoint)

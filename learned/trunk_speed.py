@@ -1,7 +1,7 @@
 """Speed settings shared by the networks: channels-last layout, a bfloat16 trunk and a folded
 inference copy.
 
-On CPUs with AMX or AVX512-BF16 (this project's 2-core Xeon) and on CUDA, running the
+On CPUs with AMX or AVX512-BF16 (the 2-core Xeon of sessions 1-17) and on CUDA, running the
 convolutions in bfloat16 while weights, the fully connected heads and the loss stay float32
 trains ResNet18 about 1.8 times faster at 128 px and 3 times faster at 224 px (batch 32,
 2 threads; `benchmarks/perception.py --bfloat16`). The heads stay float32 because a bfloat16
@@ -13,17 +13,61 @@ this project's CPU, forward pass at batch 1): at 128 px the float32 folded copy 
 16 ms; with the bfloat16 trunk 20 ms), at 224 px the bfloat16 one (17 ms against 28 ms; float32
 folded 24 ms), whose paths move by under 1 px on the real dev images (`rgb2dmp evaluate
 --inference`, `benchmarks/perception.py --inference`).
+
+Without such units (an AMD EPYC with AVX2 in session 18) bfloat16 is emulated and several
+times slower than float32: the side network's folded bfloat16 copy took the perception from
+54 to 212 ms. `run_trunk` warns when it runs a bfloat16 trunk on such a CPU;
+`cpu_description` names the CPU for the benchmarks' figures.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
+import functools
+import platform
+import warnings
+from pathlib import Path
 
 import torch
 from torch import nn
 
-__all__ = ["INFERENCE_MODES", "TrunkSpeed"]
+__all__ = ["INFERENCE_MODES", "TrunkSpeed", "cpu_bfloat16_units", "cpu_description"]
+
+BFLOAT16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
+"""/proc/cpuinfo flags of the CPU units that run bfloat16 matrix products natively."""
+
+
+@functools.lru_cache(maxsize=1)
+def _cpuinfo() -> tuple[str, frozenset]:
+    """(model name, flags) of the first CPU in /proc/cpuinfo; ("", {}) where it is unreadable."""
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return "", frozenset()
+    fields = {}
+    for line in text.splitlines():
+        key, sep, value = line.partition(":")
+        if sep:
+            fields.setdefault(key.strip(), value.strip())
+    return fields.get("model name", ""), frozenset(fields.get("flags", "").split())
+
+
+def cpu_bfloat16_units() -> list[str] | None:
+    """The BFLOAT16_CPU_FLAGS this CPU has; None where /proc/cpuinfo cannot tell (not Linux)."""
+    _, flags = _cpuinfo()
+    if not flags:
+        return None
+    return [f for f in BFLOAT16_CPU_FLAGS if f in flags]
+
+
+def cpu_description() -> str:
+    """This CPU for a benchmark's header: model, torch's kernel level, bfloat16 units."""
+    name = _cpuinfo()[0] or platform.processor() or platform.machine()
+    units = cpu_bfloat16_units()
+    bf16 = "unknown" if units is None else (", ".join(units) or "none")
+    return f"{name} (torch {torch.backends.cpu.get_cpu_capability()}; bfloat16 units: {bf16})"
+
 
 INFERENCE_MODES = ("exact", "folded", "folded-bfloat16")
 """How a network runs for inference (`TrunkSpeed.for_inference`): as it is, its float32
@@ -85,6 +129,14 @@ class TrunkSpeed(nn.Module):
         """trunk(x) in the chosen layout and precision; the result float32."""
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
+        if self.bfloat16_trunk and x.device.type == "cpu" and cpu_bfloat16_units() == []:
+            warnings.warn(
+                "bfloat16 trunk on a CPU without AMX or AVX512-BF16: bfloat16 is emulated "
+                "here and runs several times slower than float32 (train without --bfloat16, infer "
+                "with inference 'folded')",
+                RuntimeWarning,
+                stacklevel=2,
+            )
         autocast = (
             torch.autocast(device_type=x.device.type, dtype=torch.bfloat16)
             if self.bfloat16_trunk

@@ -1,9 +1,12 @@
 """Shapes and input handling of Resnet-DMP and VIMEDNet, the DMP loss and the RMSE metric."""
 
+import warnings
+
 import numpy as np
 import pytest
 import torch
 
+from rgb2dmp.learned import trunk_speed
 from rgb2dmp.learned.checkpoint import model_config, save_checkpoint
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
@@ -55,6 +58,30 @@ def test_bfloat16_trunk_keeps_float32_heads_and_stays_close(make, size):
     assert not torch.equal(mixed, ref)  # the trunk really ran in bfloat16
     torch.testing.assert_close(mixed, ref, atol=0.05, rtol=0.05)
     torch.testing.assert_close(back, ref, rtol=0, atol=0)
+
+
+@pytest.mark.parametrize("units, warns", [([], True), (["amx_bf16"], False), (None, False)])
+def test_a_bfloat16_trunk_on_a_cpu_without_bfloat16_units_warns(monkeypatch, units, warns):
+    monkeypatch.setattr(trunk_speed, "cpu_bfloat16_units", lambda: units)
+    model = resnet18_dmp().eval().use_bfloat16_trunk()
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        with torch.no_grad():
+            model(torch.rand(1, 3, 40, 40))
+    slow = [w for w in caught if "without AMX or AVX512-BF16" in str(w.message)]
+    assert len(slow) == int(warns)
+
+
+def test_cpu_description_names_the_bfloat16_units(monkeypatch):
+    monkeypatch.setattr(
+        trunk_speed, "_cpuinfo", lambda: ("Some CPU", frozenset({"avx2", "amx_bf16"}))
+    )
+    assert trunk_speed.cpu_bfloat16_units() == ["amx_bf16"]
+    assert trunk_speed.cpu_description().startswith("Some CPU (torch ")
+    assert trunk_speed.cpu_description().endswith("bfloat16 units: amx_bf16)")
+    monkeypatch.setattr(trunk_speed, "_cpuinfo", lambda: ("", frozenset()))
+    assert trunk_speed.cpu_bfloat16_units() is None
+    assert trunk_speed.cpu_description().endswith("bfloat16 units: unknown)")
 
 
 def _with_random_batchnorm_statistics(model):
