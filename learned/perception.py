@@ -124,7 +124,8 @@ class ResnetDmpPerception(LeafSystem):
         side_probability: the side network's class decides where its probability is at least
             this (`side_from_logits`; a side checkpoint's ``min_probability``).
         side_inference: how the side network runs, one of INFERENCE_MODES as for `inference`
-            ("folded-bfloat16": about 3 times faster, logits within about 0.01).
+            ("folded-bfloat16": about 3 times faster on a CPU with AMX, slower without; logits
+            within about 0.01).
 
     Attributes:
         num_network_evaluations: how many forward passes ran (for tests and benchmarks).

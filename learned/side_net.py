@@ -125,7 +125,8 @@ class NeighbourSideNet(TrunkSpeed):
     channels) keep a 6 x 10 grid, so the head knows where in the window a hinge is; then dropout,
     a hidden layer of 64 and the 3 logits, averaged with the mirror's (see the module docstring).
     The blocks are the trunk of `TrunkSpeed`: ``for_inference("folded-bfloat16")`` runs them
-    folded, channels-last and in bfloat16 (about 3 times faster on this project's CPU).
+    folded, channels-last and in bfloat16 (about 3 times faster on a CPU with AMX, several
+    times slower on one without: `rgb2dmp.learned.trunk_speed`).
 
     Args:
         width: channels of the first block (the others scale with it).
