@@ -54,7 +54,8 @@ def main(argv: list[str] | None = None) -> int:
     torch.set_num_threads(args.threads)
     runner = EpisodeRunner(args.policy, threads=args.threads, clear_view=args.clear_view)
     print(f"policy {args.policy}; {torch.get_num_threads()} torch thread(s); seeds {args.seeds}")
-    print(f"CPU: {cpu_description()}")
+    cpu = cpu_description()
+    print(f"CPU: {cpu}")
     header = " ".join(f"{p:>11}" for p in PARTS)
     print(f"{'seed':>6} {header} {'simulated':>10} {'RTF':>6} {'RTF+build':>10} success")
     rows = []
@@ -85,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         f"({median['real_time_factor']:.2f} without the build): {verdict} the goal >= {RTF_GOAL}"
     )
     if args.json:
-        summary = {"policy": str(args.policy), "cpu": cpu_description(), "median": median}
+        summary = {"policy": str(args.policy), "cpu": cpu, "median": median}
         print(json.dumps({**summary, "episodes": rows}))
     return 0
 

@@ -312,7 +312,7 @@ def _berries(rng, length: float, width: float, r_mean: float, r_spread: float):
         if np.all(np.linalg.norm(centres[:n] - c, axis=1) >= 0.85 * (r + radii[:n])):
             centres[n], radii[n] = c, r
             n += 1
-    return centres[:n].copy(), radii[:n].copy()
+    return centres[:n], radii[:n]
 
 
 def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:

@@ -27,7 +27,6 @@ import argparse
 import csv
 import json
 import math
-import platform
 import shlex
 import sys
 import time
@@ -54,6 +53,7 @@ from rgb2dmp.learned.checkpoint import (
 )
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash, dataset_roots
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.trunk_speed import cpu_model_name
 from rgb2dmp.learned.weight_average import WeightAverage
 from rgb2dmp.system.dmp import fit_weights
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
@@ -263,15 +263,7 @@ def resolve_device(device: str) -> torch.device:
 def describe_device(device: torch.device, threads: int) -> str:
     if device.type == "cuda":
         return f"cuda ({torch.cuda.get_device_name(device)})"
-    cpu = platform.processor() or platform.machine()
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    return f"cpu ({cpu}, {threads} torch threads)"
+    return f"cpu ({cpu_model_name()}, {threads} torch threads)"
 
 
 def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:

@@ -32,7 +32,13 @@ from pathlib import Path
 import torch
 from torch import nn
 
-__all__ = ["INFERENCE_MODES", "TrunkSpeed", "cpu_bfloat16_units", "cpu_description"]
+__all__ = [
+    "INFERENCE_MODES",
+    "TrunkSpeed",
+    "cpu_bfloat16_units",
+    "cpu_description",
+    "cpu_model_name",
+]
 
 BFLOAT16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
 """/proc/cpuinfo flags of the CPU units that run bfloat16 matrix products natively."""
@@ -61,9 +67,14 @@ def cpu_bfloat16_units() -> list[str] | None:
     return [f for f in BFLOAT16_CPU_FLAGS if f in flags]
 
 
+def cpu_model_name() -> str:
+    """This CPU's model name (/proc/cpuinfo, else what `platform` knows)."""
+    return _cpuinfo()[0] or platform.processor() or platform.machine()
+
+
 def cpu_description() -> str:
     """This CPU for a benchmark's header: model, torch's kernel level, bfloat16 units."""
-    name = _cpuinfo()[0] or platform.processor() or platform.machine()
+    name = cpu_model_name()
     units = cpu_bfloat16_units()
     bf16 = "unknown" if units is None else (", ".join(units) or "none")
     return f"{name} (torch {torch.backends.cpu.get_cpu_capability()}; bfloat16 units: {bf16})"

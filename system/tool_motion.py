@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from rgb2dmp.system.dmp import (
     DEFAULT_KERNEL_WIDTH_FACTOR,
@@ -180,10 +180,19 @@ class ApproachThenFollow(LeafSystem):
         self._t_begin = float(t_begin)
         self._duration = float(approach_duration)
         self._standoff = float(standoff)
-        self._rotation_key, self._rotation = None, None
         self._path = self.DeclareVectorInputPort("p_W_path", BasicVector(3))
         self._start = self.DeclareVectorInputPort("p_W_start", BasicVector(3))
         self._end = self.DeclareVectorInputPort("p_W_end", BasicVector(3))
+        # Depends on the endpoints only (they change once per image), not on the time: the
+        # pose itself is evaluated at every IK step.
+        self._rotation = self.DeclareCacheEntry(
+            description="tool rotation R_WT for the start -> end direction",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make(RotationMatrix()),
+                calc=self._calc_rotation,
+            ),
+            prerequisites_of_calc={self._start.ticket(), self._end.ticket()},
+        )
         self.DeclareAbstractOutputPort(
             "X_WT", lambda: AbstractValue.Make(RigidTransform()), self._calc_pose
         )
@@ -193,29 +202,23 @@ class ApproachThenFollow(LeafSystem):
         """Time (s) at which the follow phase (the DMP) begins."""
         return self._t_begin + self._duration
 
-    def _target_rotation(self, p_start, p_end) -> RotationMatrix:
-        """tool_rotation for the start -> end direction, remembered for the last endpoints (the
-        pose is evaluated at every IK step; the endpoints change once per image)."""
-        key = (p_start.tobytes(), p_end.tobytes())
-        if key != self._rotation_key:
-            self._rotation = tool_rotation(self._z_W, p_end - p_start)
-            self._rotation_key = key
-        return self._rotation
+    def _calc_rotation(self, context, value):
+        p_start = self._start.Eval(context)
+        value.set_value(tool_rotation(self._z_W, self._end.Eval(context) - p_start))
 
     def _calc_pose(self, context, output):
         t = context.get_time()
         if t <= self._t_begin:
             output.set_value(self._X_WT_initial)
             return
-        p_start = self._start.Eval(context)
-        R_target = self._target_rotation(p_start, self._end.Eval(context))
+        R_target = self._rotation.Eval(context)
         if t >= self.follow_start_time:
             output.set_value(RigidTransform(R_target, self._path.Eval(context)))
             return
         p = approach_position(
             t,
             self._X_WT_initial.translation(),
-            p_start,
+            self._start.Eval(context),
             self._n_W,
             self._t_begin,
             self._duration,
