@@ -15,22 +15,12 @@ from __future__ import annotations
 
 import argparse
 import json
-from math import comb
 from pathlib import Path
+
+from rgb2dmp.system.sample_stats import exact_sign_test_p
 
 # The run settings two records must share to be compared scene by scene.
 _SCENE_KEYS = ("task", "viewpoint", "background", "clear_view", "path_scale")
-
-
-def mcnemar_exact_p(only_a: int, only_b: int) -> float:
-    """Two-sided exact McNemar p-value: binomial(only_a + only_b, 1/2) tails at the smaller."""
-    if only_a < 0 or only_b < 0:
-        raise ValueError(f"counts must be >= 0; got {only_a}, {only_b}")
-    n = only_a + only_b
-    if n == 0:
-        return 1.0
-    tail = sum(comb(n, i) for i in range(min(only_a, only_b) + 1)) / 2**n
-    return min(1.0, 2.0 * tail)
 
 
 def read_run(path: str | Path) -> dict:
@@ -75,7 +65,7 @@ def compare(a: dict, b: dict) -> dict:
         "only_b": len(only_b),
         "only_a_seeds": only_a,
         "only_b_seeds": only_b,
-        "p_value": mcnemar_exact_p(len(only_a), len(only_b)),
+        "p_value": exact_sign_test_p(len(only_a), len(only_b)),
     }
 
 
@@ -101,7 +91,7 @@ def main(argv: list[str] | None = None) -> int:
         key: sum(p[key] for p in pairs)
         for key in ("n", "successes_a", "successes_b", "only_a", "only_b")
     }
-    pooled["p_value"] = mcnemar_exact_p(pooled["only_a"], pooled["only_b"])
+    pooled["p_value"] = exact_sign_test_p(pooled["only_a"], pooled["only_b"])
     print(
         f"all: {pooled['n']} scenes, A {pooled['successes_a']}, B {pooled['successes_b']}; only A "
         f"{pooled['only_a']}, only B {pooled['only_b']}; McNemar p = {pooled['p_value']:.4f}"

@@ -2,7 +2,10 @@
 
 For every path, RMSE = sqrt(mean over the 50 points of the squared Euclidean distance) between
 the predicted and the demonstrated path, in pixels of the 640 x 480 image. Per split the mean
-and the (population) standard deviation over the paths are reported.
+and the (population) standard deviation over the paths are reported, and a 95 % percentile-
+bootstrap interval of the mean that resamples the samples (with their copies: the copies of one
+image are not independent), seeded by ``--seed``: with 25 dev samples it is several px wide, the
+resolution of a comparison with another figure on the same set.
 
 Protocols:
   * raw: every sample once, centre-cropped and resized, no augmentation.
@@ -28,6 +31,7 @@ from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.train import path_rmse_px, predict, resolve_device
 from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
+from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
 __all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
 
@@ -60,11 +64,16 @@ def _draw_overlay(image: np.ndarray, demo_norm: np.ndarray, pred_norm: np.ndarra
     return out
 
 
-def _stats(rmse: np.ndarray) -> dict[str, Any]:
+def _stats(rmse: np.ndarray, n_samples: int, seed: int) -> dict[str, Any]:
+    """Mean and std over the paths; the mean's 95 % interval by resampling the samples (item i
+    is copy i // n_samples of sample i % n_samples: a sample's copies are not independent)."""
+    per_sample = rmse.reshape(-1, n_samples).mean(axis=0)
+    ci = list(bootstrap_mean_ci(per_sample, seed=seed)) if n_samples > 1 else None
     return {
         "n": int(len(rmse)),
         "rmse_mean_px": float(np.mean(rmse)),
         "rmse_std_px": float(np.std(rmse)),
+        "rmse_mean_ci95_px": ci,
     }
 
 
@@ -115,8 +124,9 @@ def evaluate_checkpoint(
 
     Returns:
         ``{"checkpoint", "data", "protocol", "augment_copies", "seed", "skipped",
-        "splits": {split: {"n", "rmse_mean_px", "rmse_std_px", "raw": {"n", "rmse_mean_px",
-        "rmse_std_px"}, "samples": [{"name", "rmse_px", "raw_rmse_px"}]}}}``; without
+        "splits": {split: {"n", "rmse_mean_px", "rmse_std_px", "rmse_mean_ci95_px", "raw": {"n",
+        "rmse_mean_px", "rmse_std_px", "rmse_mean_ci95_px"}, "samples": [{"name", "rmse_px",
+        "raw_rmse_px"}]}}}``, the interval [low, high] (None for a one-sample split); without
         augmentation the top-level figures are the raw ones; "samples" holds every sample, its
         RMSE the mean over its copies, the largest first.
     """
@@ -158,7 +168,11 @@ def evaluate_checkpoint(
         raw_set = DemoDataset(data, split, augmentation=None, **common)
         raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
-        entry, protocol_rmse = dict(_stats(raw), raw=_stats(raw)), raw
+        n_samples = len(names)
+        entry, protocol_rmse = (
+            dict(_stats(raw, n_samples, seed), raw=_stats(raw, n_samples, seed)),
+            raw,
+        )
         if augment_copies:
             from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
@@ -172,7 +186,7 @@ def evaluate_checkpoint(
             )
             aug_set.set_epoch(0)
             protocol_rmse, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
-            entry.update(_stats(protocol_rmse))
+            entry.update(_stats(protocol_rmse, n_samples, seed))
         entry["samples"] = _per_sample(names, raw, protocol_rmse)
         result["splits"][split] = entry
         log(
@@ -191,21 +205,28 @@ def evaluate_checkpoint(
     return result
 
 
+def _cell(stats: dict[str, Any]) -> str:
+    """'mean ± std [low, high]' of one `_stats` entry."""
+    ci = stats["rmse_mean_ci95_px"]
+    interval = f" [{ci[0]:.1f}, {ci[1]:.1f}]" if ci is not None else ""
+    return f"{stats['rmse_mean_px']:>6.2f} ± {stats['rmse_std_px']:.2f}{interval}"
+
+
 def format_table(result: dict[str, Any], worst: int = 0) -> str:
     """A table like the paper's: one row per split, RMSE mean ± std in px; then, with `worst`
     > 0, that many samples of each split with the largest RMSE."""
     protocol = result["protocol"]
-    head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<34}{'raw RMSE [px]':<20}"
+    head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<38}{'raw RMSE [px]':<20}"
     lines = [head, "-" * len(head)]
     for split, e in result["splits"].items():
-        lines.append(
-            f"{split:<8}{e['n']:>6}  {e['rmse_mean_px']:>7.2f} ± {e['rmse_std_px']:<24.2f}"
-            f"{e['raw']['rmse_mean_px']:>7.2f} ± {e['raw']['rmse_std_px']:.2f}"
-        )
+        lines.append(f"{split:<8}{e['n']:>6}  {_cell(e):<38}{_cell(e['raw'])}")
     for split in result["skipped"]:
         lines.append(f"{split:<8}  (not in the dataset or empty: skipped)")
     h, w = IMAGE_SIZE_HW
-    lines.append(f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image.")
+    lines.append(
+        f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image: mean ± std over "
+        "the paths [95 % interval of the mean over the samples]."
+    )
     if worst > 0:
         for split, e in result["splits"].items():
             lines.append(

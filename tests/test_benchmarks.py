@@ -8,6 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from rgb2dmp.system.sample_stats import exact_sign_test_p
+
 BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
 
 
@@ -97,15 +99,6 @@ def _episodes(path: Path, policy: str, successes: dict[int, bool], **settings) -
     return str(path)
 
 
-def test_mcnemar_exact_p_values(compare_policies):
-    p = compare_policies.mcnemar_exact_p
-    assert p(0, 0) == 1.0 and p(3, 3) == 1.0
-    assert p(5, 0) == pytest.approx(2 / 32) and p(0, 5) == p(5, 0)
-    assert p(7, 5) == pytest.approx(0.774, abs=1e-3)  # 2 * P(X <= 5), X ~ B(12, 1/2)
-    with pytest.raises(ValueError, match=">= 0"):
-        p(-1, 2)
-
-
 def test_paired_counts_pool_over_files(compare_policies, tmp_path, capsys):
     a1 = _episodes(tmp_path / "a1.json", "A", {1: True, 2: True, 3: False, 4: True})
     b1 = _episodes(tmp_path / "b1.json", "B", {1: True, 2: False, 3: True, 4: False})
@@ -118,7 +111,7 @@ def test_paired_counts_pool_over_files(compare_policies, tmp_path, capsys):
     ]
     assert (result["n"], result["successes_a"], result["successes_b"]) == (5, 4, 2)
     assert (result["only_a"], result["only_b"]) == (3, 1)
-    assert result["p_value"] == pytest.approx(compare_policies.mcnemar_exact_p(3, 1))
+    assert result["p_value"] == pytest.approx(exact_sign_test_p(3, 1))
 
 
 def test_records_of_other_scenes_are_not_compared(compare_policies, tmp_path):
@@ -142,3 +135,56 @@ def test_records_of_other_scenes_are_not_compared(compare_policies, tmp_path):
     bad.write_text("[]")
     with pytest.raises(SystemExit, match="bad.json is not an episodes.json"):
         compare_policies.main(["--a", a, "--b", str(bad)])
+
+
+@pytest.fixture(scope="module")
+def compare_rmse():
+    return _load("compare_rmse")
+
+
+def _evaluation(path, checkpoint, rmse, raw, seed=0, copies=100):
+    """An `evaluate --json` output as printed: a table, then the JSON object's line."""
+    samples = [
+        {"name": f"dev/s{i}", "rmse_px": r, "raw_rmse_px": q}
+        for i, (r, q) in enumerate(zip(rmse, raw, strict=True))
+    ]
+    result = {
+        "checkpoint": checkpoint,
+        "augment_copies": copies,
+        "seed": seed,
+        "first_try_only": False,
+        "splits": {"dev": {"samples": samples}},
+    }
+    path.write_text("split  n  RMSE\n-----\n" + json.dumps(result) + "\n")
+    return str(path)
+
+
+def test_paired_rmse_differences(compare_rmse, tmp_path, capsys):
+    a = _evaluation(tmp_path / "a.txt", "A", [10.0, 12.0, 30.0, 8.0], [11.0, 12.0, 20.0, 9.0])
+    b = _evaluation(tmp_path / "b.txt", "B", [20.0, 25.0, 28.0, 19.0], [11.0, 13.0, 21.0, 9.0])
+    assert compare_rmse.main(["--a", a, "--b", b, "--json"]) == 0
+    dev = json.loads(capsys.readouterr().out.splitlines()[-1])["splits"]["dev"]
+    protocol, raw = dev["protocol"], dev["raw"]
+    assert dev["n_samples"] == 4
+    assert protocol["mean_difference_px"] == pytest.approx(-8.0)
+    assert protocol["mean_a_px"] - protocol["mean_b_px"] == pytest.approx(-8.0)
+    low, high = protocol["difference_ci95_px"]
+    assert low < -8.0 < high < 0.0  # A lower on 3 of 4, by 10-13 px, B lower on one by 2
+    assert (protocol["lower_a"], protocol["lower_b"]) == (3, 1)
+    assert protocol["sign_test_p"] == pytest.approx(exact_sign_test_p(3, 1))
+    # Ties count for neither side.
+    assert (raw["lower_a"], raw["lower_b"]) == (2, 0)
+
+
+def test_evaluations_of_other_protocols_or_samples_are_not_compared(compare_rmse, tmp_path):
+    a = _evaluation(tmp_path / "a.txt", "A", [1.0, 2.0], [1.0, 2.0])
+    b = _evaluation(tmp_path / "b.txt", "B", [1.0, 2.0], [1.0, 2.0], seed=3)
+    with pytest.raises(SystemExit, match="differ in .*seed"):
+        compare_rmse.main(["--a", a, "--b", b])
+    c = _evaluation(tmp_path / "c.txt", "C", [1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    with pytest.raises(SystemExit, match="other samples .*dev/s2"):
+        compare_rmse.main(["--a", a, "--b", c])
+    bad = tmp_path / "bad.txt"
+    bad.write_text("a table and no JSON\n")
+    with pytest.raises(SystemExit, match="bad.txt is not an `rgb2dmp evaluate --json` output"):
+        compare_rmse.main(["--a", str(bad), "--b", b])

@@ -19,6 +19,7 @@ from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
 from rgb2dmp.learned.train import TrainConfig, train
 from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
+from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
 H, W = 480, 640
 
@@ -280,7 +281,15 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
     assert np.mean([row["raw_rmse_px"] for row in samples]) == pytest.approx(
         dev["raw"]["rmse_mean_px"]
     )
+    # The mean's interval resamples the samples (their means over the copies), seeded.
+    low, high = dev["rmse_mean_ci95_px"]
+    assert (low, high) == bootstrap_mean_ci([row["rmse_px"] for row in samples], seed=1)
+    assert low <= dev["rmse_mean_px"] <= high and low < high
+    assert dev["raw"]["rmse_mean_ci95_px"] == list(
+        bootstrap_mean_ci([row["raw_rmse_px"] for row in samples], seed=1)
+    )
     table = format_table(result, worst=1)
+    assert f"[{low:.1f}, {high:.1f}]" in table
     assert "the 1 largest RMSE" in table and samples[0]["name"] in table
     assert samples[1]["name"] not in table
     again = evaluate_checkpoint(out, data, ["dev"], augment_copies=3, seed=1, log=lambda _: None)
