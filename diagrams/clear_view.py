@@ -51,7 +51,7 @@ from rgb2dmp.system.dmp import (
     kernel_matrix,
     mirror_about_start,
 )
-from rgb2dmp.system.projection import (
+from rgb2dmp.system.pinhole import (
     intrinsics_from_camera_info,
     project_pixel_to_plane,
     project_world_to_pixel,

@@ -47,7 +47,7 @@ from rgb2dmp.diagrams.unveil import (
     UnveilOptions,
     UnveilResult,
 )
-from rgb2dmp.system.projection import project_world_to_pixel
+from rgb2dmp.system.pinhole import project_world_to_pixel
 from rgb2dmp.system.viewpoint import plane_axes
 
 __all__ = [

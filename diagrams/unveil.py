@@ -57,7 +57,8 @@ from rgb2dmp.diagrams.station import MakeStation, Station
 from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
-from rgb2dmp.system.projection import ImageToPlaneProjection, project_pixel_to_plane
+from rgb2dmp.system.pinhole import project_pixel_to_plane
+from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints, PathScaling
 
 __all__ = [

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb2dmp.system.projection import check_pose, project_world_to_pixel
+from rgb2dmp.system.pinhole import check_pose, project_world_to_pixel
 
 __all__ = ["VIEW_FEATURE_NAMES", "augment_view", "plane_axes", "view_features"]
 

@@ -29,7 +29,7 @@ from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.unveil import RunUnveilEpisode
 from rgb2dmp.diagrams.vine_scene import MakeVineScene
 from rgb2dmp.learned.dataset import dataset_hash, list_samples, load_sample
-from rgb2dmp.system.projection import project_world_to_pixel
+from rgb2dmp.system.pinhole import project_world_to_pixel
 
 # The default viewpoint: 0.68 m from the vine plane, looking along +x.
 X_WC = RigidTransform(

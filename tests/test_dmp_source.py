@@ -10,7 +10,8 @@ from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from rgb2dmp.system import dmp
 from rgb2dmp.system.dmp import Dmp
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
-from rgb2dmp.system.projection import ImageToPlaneProjection, project_pixel_to_plane
+from rgb2dmp.system.pinhole import project_pixel_to_plane
+from rgb2dmp.system.projection import ImageToPlaneProjection
 
 K = 10
 STEP = 0.002  # s: the logging period and the coupling update period

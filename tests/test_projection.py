@@ -19,13 +19,13 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
-from rgb2dmp.system.projection import (
-    ImageToPlaneProjection,
+from rgb2dmp.system.pinhole import (
     intrinsics_from_camera_info,
     project_pixel_to_plane,
     project_pixel_to_plane_with_camera_info,
     project_world_to_pixel,
 )
+from rgb2dmp.system.projection import ImageToPlaneProjection
 
 # DEVELOPERS.md: camera 0.68 m in front of the vine plane, optical axis along world +x, image x
 # along world -y, image y along world -z.

@@ -1,6 +1,8 @@
 """Training, checkpoints and evaluation on a tiny synthetic dataset (fast: 32 px inputs)."""
 
 import json
+import subprocess
+import sys
 
 import numpy as np
 import pytest
@@ -548,3 +550,33 @@ def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path):
         _config(data, tmp_path / "bad", flip_consistency=-1.0)
     with pytest.raises(ValueError, match="flip_consistency does not work with view_features"):
         _config(data, tmp_path / "bad", flip_consistency=1.0, view_features=True)
+
+
+def test_training_and_evaluation_need_no_drake(data, tmp_path):
+    """`rgb2dmp train` and `evaluate` run where Drake is not installed (a GPU machine's image):
+    the learning side imports the numpy camera model, not the Drake systems."""
+    out = tmp_path / "no_drake"
+    train_argv = ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out)]
+    train_argv += ["--epochs", "1", "--copies", "1", "--dev-copies", "1", "--input-size", "32"]
+    train_argv += ["--batch-size", "6", "--no-progress"]
+    evaluate_argv = ["evaluate", "--checkpoint", str(out), "--data", str(data), "--splits", "dev"]
+    code = f"""
+import sys
+
+class NoDrake:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] == "pydrake":
+            raise ImportError(f"Drake is not installed here ({{name}})")
+
+sys.meta_path.insert(0, NoDrake())
+from rgb2dmp.diagrams import cli
+
+assert cli.main({train_argv!r}) == 0
+assert cli.main({evaluate_argv!r}) == 0
+assert not [m for m in sys.modules if m.startswith("pydrake")]
+"""
+    run = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=600, check=False
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (out / "model.safetensors").is_file() and "dev:" in run.stdout

@@ -23,7 +23,7 @@ from rgb2dmp.diagrams.unveil import (
 from rgb2dmp.learned.checkpoint import build_model, model_config
 from rgb2dmp.learned.perception import ResnetDmpPerception
 from rgb2dmp.system.dmp import kernel_matrix
-from rgb2dmp.system.projection import project_pixel_to_plane
+from rgb2dmp.system.pinhole import project_pixel_to_plane
 
 
 def _Scenario(seed: int = 3):

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from rgb2dmp.system.projection import project_world_to_pixel
+from rgb2dmp.system.pinhole import project_world_to_pixel
 from rgb2dmp.system.viewpoint import augment_view, plane_axes, view_features
 
 # The unveil task's conventions: the vine plane x = -0.05 faces -x; the default camera looks
