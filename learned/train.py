@@ -620,6 +620,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             shuffle=True,
             generator=generator,
             num_workers=cfg.workers,
+            pin_memory=device.type == "cuda",
             drop_last=len(train_set) > cfg.batch_size,
         )
         model.train()
