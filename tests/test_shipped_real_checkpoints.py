@@ -4,11 +4,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from rgb2dmp.learned.checkpoint import load_config
 from rgb2dmp.learned.dataset import default_real_data_root
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
+from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
 CHECKPOINTS = Path(__file__).resolve().parents[1] / "learned" / "checkpoints"
 REAL = default_real_data_root()
@@ -24,15 +26,20 @@ MEASURED_RAW_DEV_PX = {
 
 
 @pytest.fixture(scope="module")
-def raw_dev() -> dict[str, float]:
+def raw_dev_samples() -> dict[str, dict[str, float]]:
+    """Each checkpoint's raw dev RMSE [px] per sample, by name."""
     if not (REAL / "dev").is_dir():
         pytest.skip(f"real demo set not found at {REAL}; set RGB2DMP_REAL_DATA")
-    return {
-        name: evaluate_checkpoint(CHECKPOINTS / name, REAL, ["dev"], log=lambda _: None)["splits"][
-            "dev"
-        ]["rmse_mean_px"]
-        for name in MEASURED_RAW_DEV_PX
-    }
+    out = {}
+    for name in MEASURED_RAW_DEV_PX:
+        result = evaluate_checkpoint(CHECKPOINTS / name, REAL, ["dev"], log=lambda _: None)
+        out[name] = {row["name"]: row["raw_rmse_px"] for row in result["splits"]["dev"]["samples"]}
+    return out
+
+
+@pytest.fixture(scope="module")
+def raw_dev(raw_dev_samples) -> dict[str, float]:
+    return {name: float(np.mean(list(rows.values()))) for name, rows in raw_dev_samples.items()}
 
 
 @pytest.mark.parametrize("name", sorted(MEASURED_RAW_DEV_PX))
@@ -46,6 +53,18 @@ def test_vimednet_is_clearly_worse_than_both_resnet_dmps(raw_dev):
     augmented copies)."""
     resnet = max(raw_dev["unveil_real_resnet18"], raw_dev["unveil_real_resnet18_simpretrained"])
     assert raw_dev["unveil_real_vimednet"] > resnet + 8.0
+
+
+@pytest.mark.parametrize("name", ["unveil_real_resnet18", "unveil_real_resnet18_simpretrained"])
+def test_vimednet_is_worse_beyond_the_dev_sets_spread(raw_dev_samples, name):
+    """Paired over the 25 dev samples (raw), Resnet-DMP minus VIMEDNet: the whole 95 % bootstrap
+    interval is below zero. Measured in session 19 (`benchmarks/compare_rmse.py`): -8.76 px
+    [-13.34, -4.47] for the 128 px one, -10.11 [-15.25, -5.36] for the sim-pretrained one."""
+    resnet, vimednet = raw_dev_samples[name], raw_dev_samples["unveil_real_vimednet"]
+    names = sorted(resnet)
+    diff = np.array([resnet[n] - vimednet[n] for n in names])
+    low, high = bootstrap_mean_ci(diff, seed=0)
+    assert high < 0.0, (low, high)
 
 
 def test_the_sim_pretrained_checkpoint_names_its_initial_model():
