@@ -143,8 +143,10 @@ def main() -> None:
     parser.add_argument("--model", default="resnet18_dmp", choices=("resnet18_dmp", "vimednet"))
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--sizes", default="224,160,128", help="input sizes to time, px")
-    parser.add_argument("--repeats", type=int, default=30)
-    parser.add_argument("--train-steps", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=30, help="timed images (>= 1)")
+    parser.add_argument(
+        "--train-steps", type=int, default=5, help="timed training steps (0: no training figure)"
+    )
     speed = parser.add_mutually_exclusive_group()
     speed.add_argument("--bfloat16", action="store_true", help="trunks in bfloat16 autocast")
     speed.add_argument(
@@ -160,6 +162,10 @@ def main() -> None:
         help="how a side checkpoint's side network runs (folded-bfloat16: the fast one)",
     )
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats must be >= 1; got {args.repeats}")
+    if args.train_steps < 0:
+        parser.error(f"--train-steps must be >= 0; got {args.train_steps}")
     torch.set_num_threads(args.threads)
     precision = "bfloat16 trunk" if args.bfloat16 else "float32"
     precision = precision if args.inference == "exact" else f"inference {args.inference}"
@@ -195,6 +201,8 @@ def main() -> None:
             f"  {name:<28} system {sys_med:6.1f} / {sys_p90:6.1f}   "
             f"forward {fwd_med:6.1f} / {fwd_p90:6.1f}   ({goal} the {LATENCY_GOAL_MS:.0f} ms goal)"
         )
+    if args.train_steps == 0:
+        return
     print("training throughput, batch 32, Adam, channels-last (images/s):")
     for name, _, config in setups:
         rate = training_throughput(

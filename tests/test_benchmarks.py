@@ -188,3 +188,12 @@ def test_evaluations_of_other_protocols_or_samples_are_not_compared(compare_rmse
     bad.write_text("a table and no JSON\n")
     with pytest.raises(SystemExit, match="bad.txt is not an `rgb2dmp evaluate --json` output"):
         compare_rmse.main(["--a", str(bad), "--b", b])
+
+
+@pytest.mark.parametrize("flag, value", [("--repeats", "0"), ("--train-steps", "-1")])
+def test_perception_benchmark_refuses_counts_that_time_nothing(flag, value, monkeypatch, capsys):
+    perception = _load("perception")
+    monkeypatch.setattr("sys.argv", ["perception.py", flag, value])
+    with pytest.raises(SystemExit):
+        perception.main()
+    assert f"{flag} must be >=" in capsys.readouterr().err
