@@ -65,8 +65,9 @@ def _draw_overlay(image: np.ndarray, demo_norm: np.ndarray, pred_norm: np.ndarra
 
 
 def _stats(rmse: np.ndarray, n_samples: int, seed: int) -> dict[str, Any]:
-    """Mean and std over the paths; the mean's 95 % interval by resampling the samples (item i
-    is copy i // n_samples of sample i % n_samples: a sample's copies are not independent)."""
+    """Mean and std over the paths; the mean's 95 % interval by resampling the samples, in the
+    split's (name) order (item i is copy i // n_samples of sample i % n_samples: a sample's
+    copies are not independent)."""
     per_sample = rmse.reshape(-1, n_samples).mean(axis=0)
     ci = list(bootstrap_mean_ci(per_sample, seed=seed)) if n_samples > 1 else None
     return {

@@ -283,12 +283,14 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
     assert np.mean([row["raw_rmse_px"] for row in samples]) == pytest.approx(
         dev["raw"]["rmse_mean_px"]
     )
-    # The mean's interval resamples the samples (their means over the copies), seeded.
+    # The mean's interval resamples the samples (their means over the copies, in name order),
+    # seeded.
+    by_name = sorted(samples, key=lambda row: row["name"])
     low, high = dev["rmse_mean_ci95_px"]
-    assert (low, high) == bootstrap_mean_ci([row["rmse_px"] for row in samples], seed=1)
+    assert (low, high) == bootstrap_mean_ci([row["rmse_px"] for row in by_name], seed=1)
     assert low <= dev["rmse_mean_px"] <= high and low < high
     assert dev["raw"]["rmse_mean_ci95_px"] == list(
-        bootstrap_mean_ci([row["raw_rmse_px"] for row in samples], seed=1)
+        bootstrap_mean_ci([row["raw_rmse_px"] for row in by_name], seed=1)
     )
     table = format_table(result, worst=1)
     assert f"[{low:.1f}, {high:.1f}]" in table
