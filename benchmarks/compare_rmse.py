@@ -40,12 +40,12 @@ def read_evaluation(path: str | Path) -> dict:
             }
             for split, entry in result["splits"].items()
         }
-        checkpoint = str(result["checkpoint"])
+        checkpoint, data = str(result["checkpoint"]), str(result["data"])
     except (OSError, IndexError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         raise SystemExit(
             f"evaluation: {path} is not an `rgb2dmp evaluate --json` output ({e!r})"
         ) from None
-    return {"path": str(path), "checkpoint": checkpoint, "splits": splits, **protocol}
+    return {"path": str(path), "checkpoint": checkpoint, "data": data, "splits": splits, **protocol}
 
 
 def _paired(a: np.ndarray, b: np.ndarray, seed: int) -> dict:
@@ -103,6 +103,8 @@ def main(argv: list[str] | None = None) -> int:
     splits = compare(a, b, args.seed)
     protocol = f"{a['augment_copies']} augmented copies" if a["augment_copies"] else "raw"
     print(f"A: {a['checkpoint']}\nB: {b['checkpoint']}\nprotocol: {protocol}, seed {a['seed']}")
+    if a["data"] != b["data"]:
+        print(f"note: the data folders are named differently: A {a['data']}, B {b['data']}")
     for split, entry in splits.items():
         for label in ("protocol", "raw"):
             p = entry[label]

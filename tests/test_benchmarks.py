@@ -150,6 +150,7 @@ def _evaluation(path, checkpoint, rmse, raw, seed=0, copies=100):
     ]
     result = {
         "checkpoint": checkpoint,
+        "data": "data/real",
         "augment_copies": copies,
         "seed": seed,
         "first_try_only": False,
