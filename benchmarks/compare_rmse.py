@@ -9,6 +9,7 @@ its mean over its copies (`evaluate`'s "samples" rows), so samples, not copies, 
 independent units. The raw figures are compared beside the protocol's.
 
 Usage: .venv/bin/python benchmarks/compare_rmse.py --a A.txt --b B.txt [--seed S] [--json]
+    [--plot PNG]   (each sample's RMSE under A against B, per split)
 """
 
 from __future__ import annotations
@@ -92,15 +93,49 @@ def compare(a: dict, b: dict, seed: int = 0) -> dict:
     return out
 
 
+def plot(a: dict, b: dict, splits: dict, path: str | Path) -> None:
+    """PNG: per split, each sample's protocol RMSE under A (x) against B (y), px; points above
+    the diagonal are samples where A is lower."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib import pyplot as plt
+
+    fig, axes = plt.subplots(1, len(splits), figsize=(4.2 * len(splits), 4.2), squeeze=False)
+    for ax, (split, entry) in zip(axes[0], splits.items(), strict=True):
+        names = sorted(a["splits"][split])
+        xa = [a["splits"][split][n][0] for n in names]
+        yb = [b["splits"][split][n][0] for n in names]
+        top = 1.05 * max(max(xa), max(yb))
+        ax.plot([0, top], [0, top], color="0.6", lw=1)
+        ax.scatter(xa, yb, s=18)
+        p = entry["protocol"]
+        low, high = p["difference_ci95_px"]
+        ax.set(xlim=(0, top), ylim=(0, top), aspect="equal", xlabel="A: RMSE [px]")
+        ax.set(ylabel="B: RMSE [px]")
+        ax.set_title(
+            f"{split}: A - B {p['mean_difference_px']:+.2f} px [{low:+.2f}, {high:+.2f}]",
+            fontsize=9,
+        )
+    protocol = f"{a['augment_copies']} augmented copies" if a["augment_copies"] else "raw"
+    fig.suptitle(f"A: {a['checkpoint']}\nB: {b['checkpoint']}\n({protocol})", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--a", required=True, help="checkpoint A's `evaluate --json` output")
     parser.add_argument("--b", required=True, help="checkpoint B's, same data and protocol")
     parser.add_argument("--seed", type=int, default=0, help="seed of the bootstrap")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
+    parser.add_argument("--plot", default=None, help="PNG of the samples, A against B")
     args = parser.parse_args(argv)
     a, b = read_evaluation(args.a), read_evaluation(args.b)
     splits = compare(a, b, args.seed)
+    if args.plot:
+        plot(a, b, splits, args.plot)
     protocol = f"{a['augment_copies']} augmented copies" if a["augment_copies"] else "raw"
     print(f"A: {a['checkpoint']}\nB: {b['checkpoint']}\nprotocol: {protocol}, seed {a['seed']}")
     if a["data"] != b["data"]:

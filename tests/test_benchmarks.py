@@ -163,7 +163,9 @@ def _evaluation(path, checkpoint, rmse, raw, seed=0, copies=100):
 def test_paired_rmse_differences(compare_rmse, tmp_path, capsys):
     a = _evaluation(tmp_path / "a.txt", "A", [10.0, 12.0, 30.0, 8.0], [11.0, 12.0, 20.0, 9.0])
     b = _evaluation(tmp_path / "b.txt", "B", [20.0, 25.0, 28.0, 19.0], [11.0, 13.0, 21.0, 9.0])
-    assert compare_rmse.main(["--a", a, "--b", b, "--json"]) == 0
+    png = tmp_path / "paired.png"
+    assert compare_rmse.main(["--a", a, "--b", b, "--json", "--plot", str(png)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     dev = json.loads(capsys.readouterr().out.splitlines()[-1])["splits"]["dev"]
     protocol, raw = dev["protocol"], dev["raw"]
     assert dev["n_samples"] == 4
