@@ -86,8 +86,9 @@ def main(argv: list[str] | None = None) -> int:
         f"({median['real_time_factor']:.2f} without the build): {verdict} the goal >= {RTF_GOAL}"
     )
     if args.json:
-        summary = {"policy": str(args.policy), "cpu": cpu, "median": median}
-        print(json.dumps({**summary, "episodes": rows}))
+        print(
+            json.dumps({"policy": str(args.policy), "cpu": cpu, "median": median, "episodes": rows})
+        )
     return 0
 
 

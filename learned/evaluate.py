@@ -170,10 +170,8 @@ def evaluate_checkpoint(
         raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
         n_samples = len(names)
-        entry, protocol_rmse = (
-            dict(_stats(raw, n_samples, seed), raw=_stats(raw, n_samples, seed)),
-            raw,
-        )
+        raw_stats = _stats(raw, n_samples, seed)
+        entry, protocol_rmse = dict(raw_stats, raw=raw_stats), raw
         if augment_copies:
             from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 

@@ -49,9 +49,13 @@ def check_intrinsics(fx, fy, cx, cy) -> tuple[float, float, float, float]:
 
 
 def check_pose(X_WC) -> tuple[np.ndarray, np.ndarray]:
-    """Returns (R_WC, p_WC) from a RigidTransform (anything with GetAsMatrix4) or a 4x4
+    """Returns (R_WC, p_WC) from a RigidTransform (anything with GetAsMatrix4: rigid by
+    construction, so not checked again; this runs at every projection) or a checked 4x4
     homogeneous matrix."""
-    m = np.asarray(X_WC.GetAsMatrix4() if hasattr(X_WC, "GetAsMatrix4") else X_WC, dtype=float)
+    if hasattr(X_WC, "GetAsMatrix4"):
+        m = X_WC.GetAsMatrix4()
+        return m[:3, :3], m[:3, 3]
+    m = np.asarray(X_WC, dtype=float)
     if m.shape != (4, 4):
         raise ValueError(f"X_WC must be a RigidTransform or a 4x4 matrix; got shape {m.shape}")
     if not np.all(np.isfinite(m)):
