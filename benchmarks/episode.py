@@ -32,10 +32,10 @@ import numpy as np
 import torch
 
 from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec, ParseSeeds
-from rgb2dmp.learned.trunk_speed import cpu_description
+from rgb2dmp.learned.cpu_info import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
+CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
 RTF_GOAL = 2.0
 PARTS = ("build", "capture", "perception", "clear_view", "simulation", "rendering", "total")
 

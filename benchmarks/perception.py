@@ -6,13 +6,13 @@ Prints:
   * the bare network forward pass at batch 1, for comparison.
   * training throughput (Adam step, batch 32, channels-last) in images/s.
 With --bfloat16 everything runs with the networks' trunks under bfloat16 autocast
-(`rgb2dmp.learned.trunk_speed`, `rgb2dmp train --bfloat16`) and the path error that this
+(`rgb2dmp.learned.network_base`, `rgb2dmp train --bfloat16`) and the path error that this
 adds to the weights' float32 path is printed (px, 640 x 480). With --inference folded or
 folded-bfloat16 the perception system runs the network's inference copy
-(`ResnetDmpPerception(inference=...)`: BatchNorm folded into the convolutions, channels-last,
+(`DmpPerception(inference=...)`: BatchNorm folded into the convolutions, channels-last,
 float32 or the bfloat16 trunk), with its path error. A side checkpoint
 (`rgb2dmp train-side`) is timed with its side network choosing the path network's side, run as
---side-inference says (`ResnetDmpPerception(side_inference=...)`).
+--side-inference says (`DmpPerception(side_inference=...)`).
 
 Usage: .venv/bin/python benchmarks/perception.py [--checkpoint DIR] [--threads 2]
        [--sizes 224,160,128] [--repeats 30] [--train-steps 5] [--model resnet18_dmp]
@@ -36,10 +36,11 @@ from rgb2dmp.learned.checkpoint import (
     config_view_features,
     model_config,
 )
+from rgb2dmp.learned.cpu_info import cpu_description
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.perception import ResnetDmpPerception, load_perception_parts
+from rgb2dmp.learned.network_base import INFERENCE_MODES
+from rgb2dmp.learned.perception import DmpPerception, load_perception_parts
 from rgb2dmp.learned.train import dmp_loss
-from rgb2dmp.learned.trunk_speed import INFERENCE_MODES, cpu_description
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
 from rgb2dmp.system.viewpoint import view_features
 
@@ -57,7 +58,7 @@ def perception_latency(
     """(system median, p90, forward median, p90) in ms for new 640x480 images, the network
     run as `inference` says (INFERENCE_MODES), with a side network (`side`: ``side_net`` and
     ``side_probability`` of `load_perception_parts`) choosing its side if given."""
-    system = ResnetDmpPerception(model, config, inference=inference, **side)
+    system = DmpPerception(model, config, inference=inference, **side)
     model = system.network
     context = system.CreateDefaultContext()
     port = system.get_color_image_input_port()

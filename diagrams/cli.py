@@ -1,6 +1,9 @@
 """The `rgb2dmp` command: one entry point, subcommands imported only when chosen.
 
 Each subcommand module defines ``add_arguments(parser)`` and ``main(args) -> int | None``.
+Refused input (`rgb2dmp.system.errors.InputError`) is printed as one line,
+``rgb2dmp <command>: error: ...``, with exit status 2; any other exception is a bug and keeps
+its traceback.
 """
 
 from __future__ import annotations
@@ -8,6 +11,8 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+
+from rgb2dmp.system.errors import InputError
 
 SUBCOMMANDS = {
     "dmp-demo": ("rgb2dmp.system.dmp_plot", "fit a DMP to a synthetic demo and plot it (PNG)"),
@@ -52,7 +57,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog=f"rgb2dmp {name}", description=help_)
     module.add_arguments(parser)
     args = parser.parse_args(rest)
-    return int(module.main(args) or 0)
+    try:
+        return int(module.main(args) or 0)
+    except InputError as error:
+        print(f"rgb2dmp {name}: error: {error}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

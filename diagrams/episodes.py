@@ -143,7 +143,7 @@ DISTANCE_RANGE = (0.5, 1.0)
 VIEWPOINTS = ("default", "random")
 TASKS = ("unveil",)
 DEMONSTRATORS = {
-    "demonstrator": "tool",
+    "demonstrator-tool": "tool",
     "demonstrator-camera": "camera",
     "demonstrator-neighbours": "neighbours",
 }
@@ -426,9 +426,9 @@ class EpisodeRunner:
                 policy.SetWeights(policy.GetMyMutableContextFromRoot(root), weights)
 
             return unveil, configure
-        from rgb2dmp.learned.perception import ResnetDmpPerception
+        from rgb2dmp.learned.perception import DmpPerception
 
-        policy = ResnetDmpPerception(**self._parts, threads=self._threads)
+        policy = DmpPerception(**self._parts, threads=self._threads)
         policy.set_name(self._config["architecture"])
         return MakeUnveilDiagram(scenario, policy, meshcat, options=options), None
 

@@ -3,7 +3,7 @@
 The camera arm holds the wrist camera 0.68 m in front of a generated vine; the Resnet-DMP
 trained on simulated demonstrations (learned/checkpoints/unveil_sim_resnet18) looks at the
 camera image once and predicts the DMP weights of an image-plane path to each side, and its
-side network (learned/checkpoints/unveil_sim_resnet18_neighbours) picks the side from where the
+side network (learned/checkpoints/unveil_sim_side_net) picks the side from where the
 other leaves hinge beside the stem; the path is projected
 onto the leaves' plane (Algorithm 1), the tool arm approaches its start and follows the DMP for
 T_f = 4 s through differential IK, and the visible fraction of the target stem is measured from
@@ -35,7 +35,7 @@ from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec
 from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
+CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
 DEFAULT_SEED = 7000
 """A scene outside the sim demos' seeds (see rgb2dmp.diagrams.episodes)."""
 

@@ -201,7 +201,7 @@ def save_checkpoint(
 
 
 def check_savable(model: torch.nn.Module) -> None:
-    """ValueError when `model` is an inference copy (`TrunkSpeed.inference_copy`), whose
+    """ValueError when `model` is an inference copy (`NetworkBase.inference_copy`), whose
     weights are not a checkpoint's."""
     if getattr(model, "inference_only", False):
         raise ValueError(

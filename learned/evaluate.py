@@ -29,8 +29,8 @@ import torch
 from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.network_base import INFERENCE_MODES
 from rgb2dmp.learned.train import path_rmse_px, predict, resolve_device
-from rgb2dmp.learned.trunk_speed import INFERENCE_MODES
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
 __all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
@@ -120,7 +120,7 @@ def evaluate_checkpoint(
         first_try_only: only the demos unveiled by the demonstrator's first sweep
             (`DemoDataset`), the ones a model trained with ``--first-try-only`` imitates.
         inference: how the network runs, one of INFERENCE_MODES
-            (`rgb2dmp.learned.trunk_speed`); "exact", the default, is the reported protocol.
+            (`rgb2dmp.learned.network_base`); "exact", the default, is the reported protocol.
         log: where progress messages go.
 
     Returns:

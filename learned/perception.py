@@ -53,7 +53,7 @@ from rgb2dmp.learned.view_head import path_of_side, side_of_logit
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
-__all__ = ["ResnetDmpPerception", "load_perception_parts", "network_input"]
+__all__ = ["DmpPerception", "load_perception_parts", "network_input"]
 
 
 def network_input(rgb: np.ndarray, config: dict, mask: np.ndarray | None = None) -> torch.Tensor:
@@ -95,7 +95,7 @@ def _axis_affine(config: dict, height: int, width: int) -> tuple[np.ndarray, np.
 
 
 def load_perception_parts(folder: str | Path) -> dict:
-    """The `ResnetDmpPerception` arguments of a checkpoint folder: ``model`` and ``config``,
+    """The `DmpPerception` arguments of a checkpoint folder: ``model`` and ``config``,
     and for a side checkpoint (`load_side_checkpoint`) also ``side_net`` and
     ``side_probability``."""
     if is_side_checkpoint(folder):
@@ -106,7 +106,7 @@ def load_perception_parts(folder: str | Path) -> dict:
     return dict(model=model, config=config)
 
 
-class ResnetDmpPerception(LeafSystem):
+class DmpPerception(LeafSystem):
     """Perception LeafSystem around a Resnet-DMP (or VIMEDNet) checkpoint.
 
     Args:
@@ -114,7 +114,7 @@ class ResnetDmpPerception(LeafSystem):
         config: its checkpoint config.
         n_points: N, points of the ``path_xy`` output (phases equally spaced on [0, 1]).
         threads: torch CPU threads for the forward pass (None: leave torch's setting).
-        inference: how the network runs, one of INFERENCE_MODES (`TrunkSpeed.for_inference`):
+        inference: how the network runs, one of INFERENCE_MODES (`NetworkBase.for_inference`):
             "exact" (the default) as given, exactly as it was evaluated; "folded" its float32
             copy with BatchNorm folded into the convolutions (the same paths up to rounding,
             1.5 times faster at 128 px); "folded-bfloat16" that copy with the bfloat16 trunk
@@ -213,7 +213,7 @@ class ResnetDmpPerception(LeafSystem):
         )
 
     @classmethod
-    def FromCheckpoint(cls, folder: str | Path, **kwargs) -> ResnetDmpPerception:
+    def FromCheckpoint(cls, folder: str | Path, **kwargs) -> DmpPerception:
         """Builds the system from a checkpoint folder (see `load_checkpoint`), or from a side
         checkpoint and its path network (`load_side_checkpoint`)."""
         return cls(**load_perception_parts(folder), **kwargs)

@@ -18,7 +18,7 @@ import torchvision
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from rgb2dmp.learned.trunk_speed import TrunkSpeed
+from rgb2dmp.learned.network_base import NetworkBase
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = [
@@ -84,7 +84,7 @@ def normalize_image(image: torch.Tensor, mean: torch.Tensor, std: torch.Tensor) 
     return (x - mean.view(1, -1, 1, 1)) / std.view(1, -1, 1, 1)
 
 
-class ResnetDmp(TrunkSpeed):
+class ResnetDmp(NetworkBase):
     """ResNet18 backbone (no pretrained weights) + FC head -> DMP weights (B, n_dofs, n_kernels).
 
     Args:
@@ -156,7 +156,7 @@ class ResnetDmp(TrunkSpeed):
 
     def fold_batchnorm(self) -> None:
         """Folds each of ResNet18's BatchNorms into its convolution, in place (see
-        `TrunkSpeed.inference_copy`, the way to use it)."""
+        `NetworkBase.inference_copy`, the way to use it)."""
         if self.training:
             raise ValueError("fold_batchnorm needs eval mode (it folds the running statistics)")
         b = self.backbone

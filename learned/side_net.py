@@ -31,8 +31,8 @@ import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
+from rgb2dmp.learned.network_base import NetworkBase
 from rgb2dmp.learned.resnet_dmp import IMAGENET_MEAN, IMAGENET_STD, normalize_image
-from rgb2dmp.learned.trunk_speed import TrunkSpeed
 
 __all__ = [
     "SIDE_CLASSES",
@@ -118,15 +118,15 @@ def _block(c_in: int, c_out: int) -> nn.Sequential:
     )
 
 
-class NeighbourSideNet(TrunkSpeed):
+class NeighbourSideNet(NetworkBase):
     """Window (B, 3, 100, 160) uint8 or [0, 1] float -> logits (B, 3) for `SIDE_CLASSES`.
 
     Four conv blocks (two 3 x 3 convolutions, BatchNorm, ReLU, 2 x 2 max-pool; 24, 48, 96, 128
     channels) keep a 6 x 10 grid, so the head knows where in the window a hinge is; then dropout,
     a hidden layer of 64 and the 3 logits, averaged with the mirror's (see the module docstring).
-    The blocks are the trunk of `TrunkSpeed`: ``for_inference("folded-bfloat16")`` runs them
+    The blocks are the trunk of `NetworkBase`: ``for_inference("folded-bfloat16")`` runs them
     folded, channels-last and in bfloat16 (about 3 times faster on a CPU with AMX, several
-    times slower on one without: `rgb2dmp.learned.trunk_speed`).
+    times slower on one without: `rgb2dmp.learned.network_base`).
 
     Args:
         width: channels of the first block (the others scale with it).
@@ -156,7 +156,7 @@ class NeighbourSideNet(TrunkSpeed):
 
     def fold_batchnorm(self) -> None:
         """Folds each block's BatchNorms into their convolutions, in place (see
-        `TrunkSpeed.inference_copy`, the way to use it)."""
+        `NetworkBase.inference_copy`, the way to use it)."""
         if self.training:
             raise ValueError("fold_batchnorm needs eval mode (it folds the running statistics)")
         for block in self.features:

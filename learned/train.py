@@ -51,9 +51,9 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
     unflatten_optimizer,
 )
+from rgb2dmp.learned.cpu_info import cpu_model_name
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash, dataset_roots
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.trunk_speed import cpu_model_name
 from rgb2dmp.learned.weight_average import WeightAverage
 from rgb2dmp.system.dmp import fit_weights
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
@@ -128,7 +128,7 @@ class TrainConfig:
             out folder together); None for no limit.
         channels_last: channels-last memory layout (faster on CPU).
         bfloat16: the convolutional trunk under bfloat16 autocast, weights, heads and loss in
-            float32 (`rgb2dmp.learned.trunk_speed`; 1.8-3 times faster on a CPU with AMX);
+            float32 (`rgb2dmp.learned.network_base`; 1.8-3 times faster on a CPU with AMX);
             the saved model is float32 and evaluates in float32.
         smooth_l1_beta: beta of the smooth-L1 loss (in normalised image units).
         flip_p: probability of the augmentation's horizontal flip (the paper's 0.5; 0 where a

@@ -18,8 +18,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from rgb2dmp.learned.network_base import NetworkBase
 from rgb2dmp.learned.resnet_dmp import check_head_shape, normalize_image, set_head_bias
-from rgb2dmp.learned.trunk_speed import TrunkSpeed
 from rgb2dmp.learned.view_head import check_view_argument, make_two_sided_head, select_side
 
 __all__ = ["MIN_INPUT_SIZE", "VimedNet", "vimednet"]
@@ -36,7 +36,7 @@ def _stage(in_channels: int, out_channels: int) -> nn.Sequential:
     )
 
 
-class VimedNet(TrunkSpeed):
+class VimedNet(NetworkBase):
     """Grayscale VIMEDNet -> DMP weights, shape (B, n_dofs, n_kernels).
 
     Args:

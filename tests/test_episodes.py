@@ -38,7 +38,7 @@ from rgb2dmp.system import dmp
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
-SHIPPED_POLICY = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18_neighbours"
+SHIPPED_POLICY = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
 """The shipped sim Resnet-DMP with its side network (session 16)."""
 
 REGRESSION_SEEDS = range(7010, 7016)
@@ -199,7 +199,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
         "--task",
         "unveil",
         "--policy",
-        "demonstrator",
+        "demonstrator-tool",
         "--seeds",
         "7001:7003",
         "--workers",
@@ -266,8 +266,8 @@ def test_demonstrator_sweep_changes_are_parsed_checked_and_executed():
         episodes.CheckSweep({"radius_ratio": 1.3}, False)
 
     spec = episodes.EpisodeSpec(7001)
-    nominal, _ = episodes.EpisodeRunner("demonstrator").Run(spec)
-    changed, _ = episodes.EpisodeRunner("demonstrator", sweep={"radius_ratio": 1.2}).Run(spec)
+    nominal, _ = episodes.EpisodeRunner("demonstrator-tool").Run(spec)
+    changed, _ = episodes.EpisodeRunner("demonstrator-tool", sweep={"radius_ratio": 1.2}).Run(spec)
     assert nominal["sweep"] == {} and changed["sweep"] == {"radius_ratio": 1.2}
     w0, w1 = np.asarray(nominal["weights"]), np.asarray(changed["weights"])
     # A shorter sweep from the same start: the path's end moves towards its start.

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from rgb2dmp.learned import trunk_speed
+from rgb2dmp.learned import cpu_info
 from rgb2dmp.learned.checkpoint import model_config, save_checkpoint
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
@@ -62,7 +62,7 @@ def test_bfloat16_trunk_keeps_float32_heads_and_stays_close(make, size):
 
 @pytest.mark.parametrize("units, warns", [([], True), (["amx_bf16"], False), (None, False)])
 def test_a_bfloat16_trunk_on_a_cpu_without_bfloat16_units_warns(monkeypatch, units, warns):
-    monkeypatch.setattr(trunk_speed, "cpu_bfloat16_units", lambda: units)
+    monkeypatch.setattr(cpu_info, "cpu_bfloat16_units", lambda: units)
     model = resnet18_dmp().eval().use_bfloat16_trunk()
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
@@ -73,15 +73,13 @@ def test_a_bfloat16_trunk_on_a_cpu_without_bfloat16_units_warns(monkeypatch, uni
 
 
 def test_cpu_description_names_the_bfloat16_units(monkeypatch):
-    monkeypatch.setattr(
-        trunk_speed, "_cpuinfo", lambda: ("Some CPU", frozenset({"avx2", "amx_bf16"}))
-    )
-    assert trunk_speed.cpu_bfloat16_units() == ["amx_bf16"]
-    assert trunk_speed.cpu_description().startswith("Some CPU (torch ")
-    assert trunk_speed.cpu_description().endswith("bfloat16 units: amx_bf16)")
-    monkeypatch.setattr(trunk_speed, "_cpuinfo", lambda: ("", frozenset()))
-    assert trunk_speed.cpu_bfloat16_units() is None
-    assert trunk_speed.cpu_description().endswith("bfloat16 units: unknown)")
+    monkeypatch.setattr(cpu_info, "_cpuinfo", lambda: ("Some CPU", frozenset({"avx2", "amx_bf16"})))
+    assert cpu_info.cpu_bfloat16_units() == ["amx_bf16"]
+    assert cpu_info.cpu_description().startswith("Some CPU (torch ")
+    assert cpu_info.cpu_description().endswith("bfloat16 units: amx_bf16)")
+    monkeypatch.setattr(cpu_info, "_cpuinfo", lambda: ("", frozenset()))
+    assert cpu_info.cpu_bfloat16_units() is None
+    assert cpu_info.cpu_description().endswith("bfloat16 units: unknown)")
 
 
 def _with_random_batchnorm_statistics(model):

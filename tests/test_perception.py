@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
-from rgb2dmp.learned.perception import ResnetDmpPerception, _axis_affine, network_input
+from rgb2dmp.learned.perception import DmpPerception, _axis_affine, network_input
 from rgb2dmp.system.dmp import kernel_matrix
 
 
@@ -36,7 +36,7 @@ def _picture(seed, height=480, width=640):
 def diagram(tmp_path_factory):
     folder = _checkpoint(tmp_path_factory.mktemp("ckpt") / "rgb")
     builder = DiagramBuilder()
-    perception = builder.AddNamedSystem("perception", ResnetDmpPerception.FromCheckpoint(folder))
+    perception = builder.AddNamedSystem("perception", DmpPerception.FromCheckpoint(folder))
     builder.ExportInput(perception.get_input_port(0), "camera.rgb_image")
     builder.ExportOutput(perception.GetOutputPort("weights"), "perception.weights")
     builder.ExportOutput(perception.GetOutputPort("path_xy"), "perception.path_xy")
@@ -60,7 +60,7 @@ def test_diagram_outputs_the_networks_weights_and_path(diagram):
 
 def test_fast_inference_stays_close_to_the_network(tmp_path):
     model, config = load_checkpoint(_checkpoint(tmp_path / "rgb"))
-    fast = ResnetDmpPerception(model, config, inference="folded-bfloat16")
+    fast = DmpPerception(model, config, inference="folded-bfloat16")
     context = fast.CreateDefaultContext()
     rgb = _picture(2)
     fast.get_color_image_input_port().FixValue(context, _rgba(rgb))
@@ -70,12 +70,12 @@ def test_fast_inference_stays_close_to_the_network(tmp_path):
     assert not np.array_equal(weights, direct)  # it ran the bfloat16 copy
     np.testing.assert_allclose(weights, direct, atol=0.02)
     assert not model.inference_only and not model.bfloat16_trunk  # the network is left alone
-    folded = ResnetDmpPerception(model, config, inference="folded")
+    folded = DmpPerception(model, config, inference="folded")
     context = folded.CreateDefaultContext()
     folded.get_color_image_input_port().FixValue(context, _rgba(rgb))
     np.testing.assert_allclose(folded.GetOutputPort("weights").Eval(context), direct, atol=1e-5)
     with pytest.raises(ValueError, match="inference mode"):
-        ResnetDmpPerception(model, config, inference="fast")
+        DmpPerception(model, config, inference="fast")
 
 
 def test_network_runs_once_per_new_image(diagram):
@@ -113,7 +113,7 @@ def test_any_image_size_maps_into_its_own_normalised_coordinates(diagram):
 
 
 def test_mask_input_for_four_channel_checkpoints(tmp_path):
-    system = ResnetDmpPerception.FromCheckpoint(_checkpoint(tmp_path / "mask", in_channels=4))
+    system = DmpPerception.FromCheckpoint(_checkpoint(tmp_path / "mask", in_channels=4))
     context = system.CreateDefaultContext()
     rgb = _picture(5)
     mask = ImageGrey8U(640, 480)
@@ -131,12 +131,12 @@ def test_wrong_checkpoints_fail_clearly(tmp_path):
     folder = _checkpoint(tmp_path / "bad")
     (folder / "model.safetensors").write_bytes(b"garbage")
     with pytest.raises(ValueError, match="not a readable safetensors"):
-        ResnetDmpPerception.FromCheckpoint(folder)
+        DmpPerception.FromCheckpoint(folder)
     with pytest.raises(ValueError, match="does not exist"):
-        ResnetDmpPerception.FromCheckpoint(tmp_path / "missing")
+        DmpPerception.FromCheckpoint(tmp_path / "missing")
     rgb_only = _checkpoint(tmp_path / "rgb")
     with pytest.raises(ValueError, match="takes no mask"):
-        ResnetDmpPerception.FromCheckpoint(rgb_only).get_mask_input_port()
+        DmpPerception.FromCheckpoint(rgb_only).get_mask_input_port()
 
 
 def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_path):
@@ -152,7 +152,7 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
         side[0].weight[0, 2], side[0].weight[1, 2] = 1.0, -1.0  # inputs: start x, y, then view
         side[2].weight[0, 0], side[2].weight[0, 1] = 1.0, -1.0
     builder = DiagramBuilder()
-    perception = builder.AddNamedSystem("perception", ResnetDmpPerception(model, config))
+    perception = builder.AddNamedSystem("perception", DmpPerception(model, config))
     for name in ("color_image", "X_WC", "camera_intrinsics", "task_plane"):
         builder.ExportInput(perception.GetInputPort(name), name)
     builder.ExportOutput(perception.GetOutputPort("weights"), "weights")
@@ -181,4 +181,4 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
     with pytest.raises(ValueError, match=r"view must have shape \(3,\)"):
         perception.Predict(rgb)
     with pytest.raises(ValueError, match="takes no camera pose"):
-        ResnetDmpPerception.FromCheckpoint(_checkpoint(tmp_path / "rgb")).get_X_WC_input_port()
+        DmpPerception.FromCheckpoint(_checkpoint(tmp_path / "rgb")).get_X_WC_input_port()

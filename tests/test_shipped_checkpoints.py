@@ -18,7 +18,7 @@ MAX_BYTES = 50 * 1024 * 1024
 
 
 def test_the_shipped_set_is_the_documented_one():
-    assert SIDE == ["unveil_sim_resnet18_neighbours"]
+    assert SIDE == ["unveil_sim_side_net"]
     assert SHIPPED == [
         "unveil_real_resnet18",
         "unveil_real_resnet18_simpretrained",

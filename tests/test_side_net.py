@@ -12,7 +12,7 @@ from torch import nn
 
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import write_sample
-from rgb2dmp.learned.perception import ResnetDmpPerception, network_input
+from rgb2dmp.learned.perception import DmpPerception, network_input
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
     load_side_checkpoint,
@@ -256,7 +256,7 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
     with pytest.raises(ValueError, match="no config.json"):
         load_side_checkpoint(tmp_path)
     with pytest.raises(ValueError, match="needs a two-sided"):
-        ResnetDmpPerception(
+        DmpPerception(
             build_model(model_config("resnet18_dmp", input_size=32)),
             model_config("resnet18_dmp", input_size=32),
             side_net=NeighbourSideNet(),
@@ -304,7 +304,7 @@ class _FixedClass(nn.Module):
 
 def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
     paths, data, out = side_run
-    perception = ResnetDmpPerception.FromCheckpoint(out)
+    perception = DmpPerception.FromCheckpoint(out)
     model = perception.network
     rgb = np.random.default_rng(1).integers(0, 256, (480, 640, 3), dtype=np.uint8)
     view = view_features(X_WC, (FX, FX, 319.5, 239.5), (640, 480), PLANE["p_WP"], PLANE["n_W"])
@@ -326,8 +326,8 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
         assert np.abs(seen.astype(float) - expected_window).mean() < 0.5
     with pytest.raises(ValueError, match="needs the camera's fx"):
         perception.Predict(rgb, view=view)
-    exact = ResnetDmpPerception.FromCheckpoint(out)
-    folded = ResnetDmpPerception.FromCheckpoint(out, side_inference="folded")
+    exact = DmpPerception.FromCheckpoint(out)
+    folded = DmpPerception.FromCheckpoint(out, side_inference="folded")
     for system in (exact, folded):
         w = system.Predict(rgb, view=view, fx=FX)
         np.testing.assert_allclose(w, exact.Predict(rgb, view=view, fx=FX), atol=1e-6)

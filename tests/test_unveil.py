@@ -21,7 +21,7 @@ from rgb2dmp.diagrams.unveil import (
 # Imported at collection (with torch above): importing torch after VTK has rendered segfaults
 # in triton's import (measured with drake 1.51.1 and torch 2.14.1).
 from rgb2dmp.learned.checkpoint import build_model, model_config
-from rgb2dmp.learned.perception import ResnetDmpPerception
+from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.pinhole import project_pixel_to_plane
 
@@ -192,7 +192,7 @@ def _FreeSpaceNetwork(**kwargs):
 
 def test_resnet_perception_plugs_in_and_runs_once_per_episode():
     model, config, weights = _FreeSpaceNetwork()
-    perception = ResnetDmpPerception(model.eval(), config, threads=1)
+    perception = DmpPerception(model.eval(), config, threads=1)
     result = RunUnveilEpisode(_Scenario(), perception)
     assert perception.num_network_evaluations == 1
     np.testing.assert_allclose(result.weights, weights, atol=1e-5)
@@ -208,7 +208,7 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
     with torch.no_grad():
         model.view_head.init_other_as_mirror(model.head)  # the free-space path, mirrored
         model.view_head.side[2].bias.fill_(50.0)  # always the left one
-    perception = ResnetDmpPerception(model.eval(), config, threads=1)
+    perception = DmpPerception(model.eval(), config, threads=1)
     scenario = _Scenario()
     unveil = MakeUnveilDiagram(scenario, perception)
     result = RunUnveil(unveil)

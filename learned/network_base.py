@@ -1,7 +1,8 @@
-"""Speed settings shared by the networks: channels-last layout, a bfloat16 trunk and a folded
+"""The base class of every network here (Resnet-DMP, VIMEDNet, the side network): how its
+convolutional trunk runs: channels-last layout, a bfloat16 trunk and a folded
 inference copy.
 
-On CPUs with AMX or AVX512-BF16 (the 2-core Xeon of sessions 1-17) and on CUDA, running the
+On CPUs with AMX or AVX512-BF16 (a 2-core Xeon with AMX) and on CUDA, running the
 convolutions in bfloat16 while weights, the fully connected heads and the loss stay float32
 trains ResNet18 about 1.8 times faster at 128 px and 3 times faster at 224 px (batch 32,
 2 threads; `benchmarks/perception.py --bfloat16`). The heads stay float32 because a bfloat16
@@ -14,78 +15,31 @@ this project's CPU, forward pass at batch 1): at 128 px the float32 folded copy 
 folded 24 ms), whose paths move by under 1 px on the real dev images (`rgb2dmp evaluate
 --inference`, `benchmarks/perception.py --inference`).
 
-Without such units (an AMD EPYC with AVX2 in session 18) bfloat16 is emulated and several
+Without such units (an AMD EPYC with AVX2) bfloat16 is emulated and several
 times slower than float32: the side network's folded bfloat16 copy took the perception from
 54 to 212 ms. `run_trunk` warns when it runs a bfloat16 trunk on such a CPU;
-`cpu_description` names the CPU for the benchmarks' figures.
+`rgb2dmp.learned.cpu_info` names the CPU for the benchmarks' figures.
 """
 
 from __future__ import annotations
 
 import contextlib
 import copy
-import functools
-import platform
 import warnings
-from pathlib import Path
 
 import torch
 from torch import nn
 
-__all__ = [
-    "INFERENCE_MODES",
-    "TrunkSpeed",
-    "cpu_bfloat16_units",
-    "cpu_description",
-    "cpu_model_name",
-]
+from rgb2dmp.learned import cpu_info
 
-BFLOAT16_CPU_FLAGS = ("amx_bf16", "avx512_bf16")
-"""/proc/cpuinfo flags of the CPU units that run bfloat16 matrix products natively."""
-
-
-@functools.lru_cache(maxsize=1)
-def _cpuinfo() -> tuple[str, frozenset]:
-    """(model name, flags) of the first CPU in /proc/cpuinfo; ("", {}) where it is unreadable."""
-    try:
-        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
-    except OSError:
-        return "", frozenset()
-    fields = {}
-    for line in text.splitlines():
-        key, sep, value = line.partition(":")
-        if sep:
-            fields.setdefault(key.strip(), value.strip())
-    return fields.get("model name", ""), frozenset(fields.get("flags", "").split())
-
-
-def cpu_bfloat16_units() -> list[str] | None:
-    """The BFLOAT16_CPU_FLAGS this CPU has; None where /proc/cpuinfo cannot tell (not Linux)."""
-    _, flags = _cpuinfo()
-    if not flags:
-        return None
-    return [f for f in BFLOAT16_CPU_FLAGS if f in flags]
-
-
-def cpu_model_name() -> str:
-    """This CPU's model name (/proc/cpuinfo, else what `platform` knows)."""
-    return _cpuinfo()[0] or platform.processor() or platform.machine()
-
-
-def cpu_description() -> str:
-    """This CPU for a benchmark's header: model, torch's kernel level, bfloat16 units."""
-    name = cpu_model_name()
-    units = cpu_bfloat16_units()
-    bf16 = "unknown" if units is None else (", ".join(units) or "none")
-    return f"{name} (torch {torch.backends.cpu.get_cpu_capability()}; bfloat16 units: {bf16})"
-
+__all__ = ["INFERENCE_MODES", "NetworkBase"]
 
 INFERENCE_MODES = ("exact", "folded", "folded-bfloat16")
-"""How a network runs for inference (`TrunkSpeed.for_inference`): as it is, its float32
+"""How a network runs for inference (`NetworkBase.for_inference`): as it is, its float32
 inference copy, its inference copy with the bfloat16 trunk."""
 
 
-class TrunkSpeed(nn.Module):
+class NetworkBase(nn.Module):
     """Base of Resnet-DMP and VIMEDNet: how their convolutional trunk runs (not what it
     computes); both settings are off after construction and after loading a checkpoint."""
 
@@ -140,7 +94,7 @@ class TrunkSpeed(nn.Module):
         """trunk(x) in the chosen layout and precision; the result float32."""
         if self.channels_last:
             x = x.contiguous(memory_format=torch.channels_last)
-        if self.bfloat16_trunk and x.device.type == "cpu" and cpu_bfloat16_units() == []:
+        if self.bfloat16_trunk and x.device.type == "cpu" and cpu_info.cpu_bfloat16_units() == []:
             warnings.warn(
                 "bfloat16 trunk on a CPU without AMX or AVX512-BF16: bfloat16 is emulated "
                 "here and runs several times slower than float32 (train without --bfloat16, infer "
