@@ -20,7 +20,7 @@ from pathlib import Path
 from rgb2dmp.system.sample_stats import exact_sign_test_p
 
 # The run settings two records must share to be compared scene by scene.
-_SCENE_KEYS = ("task", "viewpoint", "background", "clear_view", "path_scale")
+_SCENE_KEYS = ("task", "viewpoint", "background")
 
 
 def read_run(path: str | Path) -> dict:

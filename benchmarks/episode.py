@@ -6,15 +6,14 @@ seeds:
     build        MakeUnveilDiagram (scene, station, camera-arm IK, the diagram),
     capture      the steps up to the capture and the first camera frame,
     perception   the policy's one evaluation (network forward pass, 640 x 480 in),
-    clear_view   with --clear-view: ClearViewSide's decision (two IK solves, two renders),
     simulation   the simulation from the capture to the end (approach, DMP, hold),
     rendering    the final colour and label images and the reference render (success metric),
     total        all of the above,
 and the real-time factor: simulated time over wall time, with and without the build
 (goal: >= 2 for the whole episode).
 
-Usage: .venv/bin/python benchmarks/episode.py [--policy CKPT_DIR|demonstrator]
-       [--seeds 7000:7003] [--threads 1] [--clear-view] [--json]
+Usage: .venv/bin/python benchmarks/episode.py [--policy CKPT_DIR|demonstrator-tool]
+       [--seeds 7000:7003] [--threads 1] [--json]
 
 One torch thread by default: measured on the 2-core machine, the forward pass inside the
 episode takes 25 ms with 1 thread and 0.3-0.7 s with 2 (the simulation's thread and torch's pool
@@ -31,28 +30,30 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec, ParseSeeds
+from rgb2dmp.diagrams.seeds import ParseSeeds
+from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
 from rgb2dmp.learned.cpu_info import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
 RTF_GOAL = 2.0
-PARTS = ("build", "capture", "perception", "clear_view", "simulation", "rendering", "total")
+PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--policy", default=str(CHECKPOINT), help="checkpoint or 'demonstrator'")
+    parser.add_argument(
+        "--policy", default=str(CHECKPOINT), help="checkpoint or 'demonstrator-tool'"
+    )
     parser.add_argument("--seeds", default="7000:7003", help="scene seeds A:B")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
-    parser.add_argument("--clear-view", action="store_true", help="with ClearViewSide")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
     seeds = ParseSeeds(args.seeds)
     torch.set_num_threads(args.threads)
-    runner = EpisodeRunner(args.policy, threads=args.threads, clear_view=args.clear_view)
+    policy = LoadUnveilPolicy(args.policy, threads=args.threads)
     print(f"policy {args.policy}; {torch.get_num_threads()} torch thread(s); seeds {args.seeds}")
     cpu = cpu_description()
     print(f"CPU: {cpu}")
@@ -60,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'seed':>6} {header} {'simulated':>10} {'RTF':>6} {'RTF+build':>10} success")
     rows = []
     for seed in seeds:
-        record, _ = runner.Run(EpisodeSpec(seed))
+        record, _ = RunUnveilSpec(policy, UnveilSpec(seed))
         t = record["timing"]
         rtf_all = t["simulated"] / t["total"]
         rows.append({**t, "real_time_factor_with_build": rtf_all, "success": record["success"]})

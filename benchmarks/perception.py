@@ -38,9 +38,9 @@ from rgb2dmp.learned.checkpoint import (
 )
 from rgb2dmp.learned.cpu_info import cpu_description
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.losses import dmp_loss
 from rgb2dmp.learned.network_base import INFERENCE_MODES
 from rgb2dmp.learned.perception import DmpPerception, load_perception_parts
-from rgb2dmp.learned.train import dmp_loss
 from rgb2dmp.learned.view_head import VIEW_FEATURE_MEAN
 from rgb2dmp.system.viewpoint import view_features
 

@@ -19,7 +19,7 @@ SUBCOMMANDS = {
     "generate-demos": ("rgb2dmp.diagrams.generate_demos", "collect simulated demonstrations"),
     "redraw-demos": (
         "rgb2dmp.diagrams.redraw_demos",
-        "redraw a sim demo set's paths with other sweep parameters",
+        "redraw a sim demo set's paths for another first-side rule",
     ),
     "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
     "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),

@@ -34,9 +34,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import BasicVector, LeafSystem
-from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
 from rgb2dmp.diagrams.scenario import Scenario
@@ -60,12 +57,9 @@ __all__ = [
     "Demonstration",
     "NeighbourHingeBalance",
     "NeighboursSide",
-    "DemonstratorPolicy",
     "FirstSide",
     "SweepWeights",
     "ToolArmSide",
-    "MakeDemonstratorPolicy",
-    "SWEEP_CHANGE_FIELDS",
     "SweepParams",
     "CollectDemonstration",
     "NominalSweep",
@@ -150,8 +144,8 @@ with the camera within this angle of straight on, both sides unveil alike (0.90 
 the other side 0.93, and from the other side by more, 0.93 and 0.73 of 189 (a leaf swung
 towards the camera's side, being in front of the stem, moves towards the line of sight to the
 stem; and the arm ends between the camera and the stem). The first sweep by this rule unveils
-0.92 of the 500 scenes (rule "camera"), the tool arm's side alone 0.84 (rule "tool");
-`benchmarks/sweep_sides.py`."""
+0.92 of the 500 scenes (rule "camera"), the tool arm's side alone 0.84 (rule "tool")
+(`benchmarks/sweep_sides.py` at tag experiments-2026-12)."""
 
 
 def CameraSideAngle(scene, X_WC) -> float:
@@ -169,10 +163,10 @@ NEIGHBOUR_REACH = 0.08
 another leaf's hinge counts for rule "neighbours".
 
 Measured by sweeping the 480 random-view scenes of data/unveil_sim_mixed to both sides
-(`benchmarks/sweep_sides.py`): where such hinges sit on one side only, sweeping towards them
-unveils 154 of 175 scenes and away from them 83 (the rule "camera": 140); the rule "neighbours"
-unveils 446 of the 480 scenes, the rule "camera" 432. Held out: 455 against 435 of the 480 of
-data/unveil_sim_mixed2; 89 each of the 100 validation scenes."""
+(`benchmarks/sweep_sides.py` at tag experiments-2026-12): where such hinges sit on one side
+only, sweeping towards them unveils 154 of 175 scenes and away from them 83 (the rule "camera":
+140); the rule "neighbours" unveils 446 of the 480 scenes, the rule "camera" 432. Held out: 455
+against 435 of the 480 of data/unveil_sim_mixed2; 89 each of the 100 validation scenes."""
 
 
 def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
@@ -245,20 +239,13 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     return 1
 
 
-SWEEP_CHANGE_FIELDS = tuple(f.name for f in dataclasses.fields(SweepParams) if f.name != "side")
-"""The SweepParams fields a study may change in the nominal sweep (all but the side)."""
-
-
-def NominalSweep(side: int, /, **changes) -> SweepParams:
-    """The first proposal for a side; `changes` set other SweepParams fields (a study's).
+def NominalSweep(side: int) -> SweepParams:
+    """The first proposal for a side (+1: image right): SweepParams' defaults.
 
     Raises:
-        ValueError: a field not in SWEEP_CHANGE_FIELDS or a bad value (naming it).
+        ValueError: a side other than -1 or +1.
     """
-    unknown = sorted(set(changes) - set(SWEEP_CHANGE_FIELDS))
-    if unknown:
-        raise ValueError(f"sweep: unknown field(s) {unknown}; one of {list(SWEEP_CHANGE_FIELDS)}")
-    params = SweepParams(side=int(side), **changes)
+    params = SweepParams(side=int(side))
     params.Validate()
     return params
 
@@ -321,97 +308,6 @@ def ProposeSweep(
     path_W = hinge + r[:, None] * (np.sin(phi)[:, None] * a + np.cos(phi)[:, None] * b)
     path_px = project_world_to_pixel(path_W, *intrinsics, X_WC)
     return path_px, path_W
-
-
-class DemonstratorPolicy(LeafSystem):
-    """The demonstrator's first proposal as a policy (for `rgb2dmp episodes`).
-
-    It draws from the ground truth, not the image: the weights are fixed at construction from
-    the scene and the camera pose the station will have. Same ports as every policy.
-
-    Args:
-        scene: the VineScene the episode runs in.
-        X_WC: the camera pose at capture time.
-        intrinsics: (fx, fy, cx, cy) in pixels.
-        image_size_wh: (width, height) in pixels.
-        plane_point_W: a point of the tool's plane (m, world).
-        params: the sweep; None for the nominal sweep to the preferred side.
-        tool_base_W: the tool arm's base position (world), for the preferred side.
-        first_side: the preferred side's rule, one of FIRST_SIDE_RULES.
-    """
-
-    def __init__(
-        self,
-        scene,
-        X_WC,
-        intrinsics,
-        image_size_wh,
-        plane_point_W,
-        params: SweepParams | None = None,
-        tool_base_W=None,
-        first_side: str = "tool",
-    ):
-        super().__init__()
-        if params is None:
-            params = NominalSweep(PreferredSide(scene, X_WC, tool_base_W, first_side))
-        self.params = params
-        path_px, _ = ProposeSweep(scene, X_WC, intrinsics, plane_point_W, params)
-        self.path_px = path_px
-        self._weights = WeightsFromPixelPath(path_px, image_size_wh, N_KERNELS)
-        self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
-        self.DeclareVectorOutputPort(
-            "weights",
-            BasicVector(self._weights.size),
-            lambda context, output: output.SetFromVector(self._weights.reshape(-1)),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
-
-    @property
-    def n_kernels(self) -> int:
-        return N_KERNELS
-
-
-def MakeDemonstratorPolicy(
-    scenario: Scenario,
-    options: UnveilOptions | None = None,
-    params: SweepParams | None = None,
-    first_side: str = "tool",
-) -> DemonstratorPolicy:
-    """The demonstrator's first proposal for `scenario`, as a policy for `MakeUnveilDiagram`.
-
-    Builds the scenario's station once to read the scene and the camera pose the episode
-    will have (the station is deterministic, so the episode's station sees the same).
-
-    Args:
-        scenario: an "unveil" scenario.
-        options: the options the episode will use (for the tool's plane); None for defaults.
-        params: the sweep; None for the nominal sweep to the preferred side.
-        first_side: the preferred side's rule, one of FIRST_SIDE_RULES.
-    """
-    from rgb2dmp.diagrams.station import MakeStation
-
-    options = UnveilOptions() if options is None else options
-    station = MakeStation(scenario)
-    info = station.info
-    if info.scene is None or not hasattr(info.scene, "leaves"):
-        raise ValueError("scenario must be an 'unveil' scenario with its vine scene")
-    X_WC = station.diagram.GetOutputPort("camera.X_WC").Eval(station.CreateContext())
-    camera = info.camera_info
-    n_W = np.asarray(info.scene.task_plane_normal_W, dtype=float)
-    n_W = n_W / np.linalg.norm(n_W)
-    plane_point_W = np.asarray(info.scene.task_plane_point_W) - options.insertion_depth * n_W
-    policy = DemonstratorPolicy(
-        info.scene,
-        X_WC,
-        (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y()),
-        (camera.width(), camera.height()),
-        plane_point_W,
-        params=params,
-        tool_base_W=info.scenario.tool_arm.X_WB.GetDeterministicValue().translation(),
-        first_side=first_side,
-    )
-    policy.set_name("demonstrator")
-    return policy
 
 
 @dataclass

@@ -10,7 +10,7 @@ Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots
 seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at most
 ``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). The demos are
 collected from the default viewpoint as in the paper or, with ``--viewpoint random``, from each
-scene's random viewpoint (`rgb2dmp.diagrams.episodes.RandomViewpoint`: the same distribution as
+scene's random viewpoint (`rgb2dmp.diagrams.viewpoints.RandomViewpoint`: the same distribution as
 the evaluation's random viewpoints, drawn from the scene seed, so disjoint scene seeds give
 disjoint scenes and viewpoints).
 
@@ -44,6 +44,8 @@ from pathlib import Path
 
 import numpy as np
 
+from rgb2dmp.system.errors import InputError
+
 __all__ = [
     "DEMO_BACKGROUNDS",
     "MIXED_BACKGROUNDS",
@@ -71,14 +73,14 @@ def SplitCounts(n: int, spec: str) -> list[int]:
             proportions, giving 20/5/5). Remainders go to the largest fractional parts.
 
     Raises:
-        ValueError: a malformed spec, negative numbers or a zero sum.
+        InputError: a malformed spec, negative numbers or a zero sum.
     """
     try:
         parts = [float(p) for p in spec.split(",")]
     except ValueError:
-        raise ValueError(f"--split must be three numbers like 93,25,25; got {spec!r}") from None
+        raise InputError(f"--split must be three numbers like 93,25,25; got {spec!r}") from None
     if len(parts) != 3 or any(not np.isfinite(p) or p < 0 for p in parts) or sum(parts) <= 0:
-        raise ValueError(f"--split must be three non-negative numbers like 93,25,25; got {spec!r}")
+        raise InputError(f"--split must be three non-negative numbers like 93,25,25; got {spec!r}")
     if all(p == int(p) for p in parts) and int(sum(parts)) == n:
         return [int(p) for p in parts]
     exact = np.asarray(parts) / sum(parts) * n
@@ -116,31 +118,34 @@ def _IsComplete(sample_dir: Path) -> bool:
 
 
 def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
-    """The EpisodeSpec a slot's scene is collected in (see the module docstring).
+    """The UnveilSpec a slot's scene is collected in (see the module docstring).
 
     Args:
         scene_seed: the scene seed (>= len(COMMITTED_TEXTURE_SEEDS) for a textured one).
         viewpoint: "default" or "random".
         background: one of DEMO_BACKGROUNDS.
         slot: the slot index (picks the "mixed" background).
+
+    Raises:
+        InputError: an unknown background; a seed of the success table's busy textures.
     """
     from rgb2dmp.diagrams.backgrounds import COMMITTED_TEXTURE_SEEDS, DefaultTextureCacheDir
-    from rgb2dmp.diagrams.episodes import EpisodeSpec
+    from rgb2dmp.diagrams.unveil_task import UnveilSpec
 
     if background not in DEMO_BACKGROUNDS:
-        raise ValueError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
+        raise InputError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
     if background == "mixed":
         background = MIXED_BACKGROUNDS[slot % len(MIXED_BACKGROUNDS)]
     if background == "white":
-        return EpisodeSpec(scene_seed, viewpoint, "white")
+        return UnveilSpec(scene_seed, viewpoint, "white")
     if scene_seed in COMMITTED_TEXTURE_SEEDS:
-        raise ValueError(
+        raise InputError(
             f"scene seed {scene_seed} would texture its demo with a busy texture of the "
             "success table; use seeds >= 1000"
         )
     if background == "foliage":
-        return EpisodeSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
-    return EpisodeSpec(scene_seed, viewpoint, "shapes")
+        return UnveilSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
+    return UnveilSpec(scene_seed, viewpoint, "shapes")
 
 
 def CollectSlot(job: dict) -> dict:
@@ -155,7 +160,8 @@ def CollectSlot(job: dict) -> dict:
          "episode": {timing of the last episode}}.
     """
     from rgb2dmp.diagrams.demonstrator import CollectDemonstration
-    from rgb2dmp.diagrams.episodes import BuildAtViewpoint
+    from rgb2dmp.diagrams.unveil_task import UnveilScenario
+    from rgb2dmp.diagrams.viewpoints import BuildAtViewpoint
     from rgb2dmp.learned.dataset import write_sample
 
     start = time.perf_counter()
@@ -165,10 +171,12 @@ def CollectSlot(job: dict) -> dict:
     for j in range(job["max_scenes"]):
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
+        spec = SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"])
         demo, _ = BuildAtViewpoint(
-            SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"]),
-            lambda scenario, variation=variation: CollectDemonstration(
-                scenario,
+            scene_seed,
+            spec.viewpoint,
+            lambda viewpoint, spec=spec, variation=variation: CollectDemonstration(
+                UnveilScenario(spec, viewpoint),
                 seed=variation,
                 max_tries=job["max_tries"],
                 first_side=job["first_side"],
@@ -258,9 +266,9 @@ def main(args: argparse.Namespace) -> int:
     for name in ("n", "workers", "max_tries", "max_scenes", "tasks_per_worker"):
         value = getattr(args, name)
         if value < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
+            raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
     if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0; got {args.seed}")
+        raise InputError(f"--seed must be >= 0; got {args.seed}")
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)
     for split in SPLITS:

@@ -1,4 +1,4 @@
-"""Policy plug-ins of the unveil diagram other than the networks: fixed weights, demonstrator.
+"""Policy plug-ins of the unveil diagram besides the networks: fixed weights (the demonstrator's).
 
 A *policy* is any LeafSystem with an abstract input port "color_image" (ImageRgba8U, the
 camera image latched once at capture time) and a vector output port "weights" of size n * K:

@@ -2,8 +2,8 @@
 
 A scenario file (``diagrams/scenarios/unveil.yaml``, ``clutter.yaml``) is loaded with
 `pydrake.common.yaml.yaml_load_typed` on top of the dataclass defaults, then an optional override
-string is loaded on top of that. A malformed file raises a ValueError that names the file and the
-(dotted) key that failed.
+string is loaded on top of that. A malformed file raises an InputError (a ValueError,
+`rgb2dmp.system.errors`) that names the file and the (dotted) key that failed.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the field types at run time.
@@ -25,6 +25,7 @@ from pydrake.visualization import VisualizationConfig
 
 from rgb2dmp.diagrams.clutter_scene import ClutterSceneConfig
 from rgb2dmp.diagrams.vine_scene import VineSceneConfig
+from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "SCENARIOS_DIR",
@@ -41,7 +42,8 @@ SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
 """Folder of the committed scenario files."""
 
 TASKS = ("unveil", "clutter")
-"""Task names; each selects its scene and the tool arm's gripper."""
+"""Task names; each selects its scene, the tool arm's gripper and the view
+(`rgb2dmp.diagrams.station.TASK_LAYOUTS`)."""
 
 
 def _DefaultPlantConfig() -> MultibodyPlantConfig:
@@ -229,16 +231,16 @@ def _ApplySceneConfig(config, node: yaml.Node, key: str, source: str):
     try:
         values = yaml.safe_load(yaml.serialize(node))
     except yaml.YAMLError as err:
-        raise ValueError(f"scenario {source}: key {key!r} is invalid: {err}") from err
+        raise InputError(f"scenario {source}: key {key!r} is invalid: {err}") from err
     if values is None:
         values = {}
     if not isinstance(values, dict):
-        raise ValueError(f"scenario {source}: key {key!r} must be a mapping, got {values!r}")
+        raise InputError(f"scenario {source}: key {key!r} must be a mapping, got {values!r}")
     names = {f.name for f in dataclasses.fields(config)}
     changes = {}
     for name, value in values.items():
         if name not in names:
-            raise ValueError(
+            raise InputError(
                 f"scenario {source}: key '{key}.{name}' is unknown; expected one of {sorted(names)}"
             )
         default = getattr(config, name)
@@ -251,7 +253,7 @@ def _ApplySceneConfig(config, node: yaml.Node, key: str, source: str):
     try:
         result.Validate()
     except (ValueError, TypeError) as err:
-        raise ValueError(f"scenario {source}: key {key}.{err}") from err
+        raise InputError(f"scenario {source}: key {key}.{err}") from err
     return result
 
 
@@ -281,11 +283,11 @@ def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
     try:
         root = yaml.compose(text)
     except yaml.YAMLError as err:
-        raise ValueError(f"scenario {source}: malformed YAML: {err}") from err
+        raise InputError(f"scenario {source}: malformed YAML: {err}") from err
     if root is None:
         return copy.deepcopy(defaults)
     if not isinstance(root, yaml.MappingNode):
-        raise ValueError(f"scenario {source}: the top level must be a mapping of Scenario fields")
+        raise InputError(f"scenario {source}: the top level must be a mapping of Scenario fields")
     scene_nodes = [(k, v) for k, v in root.value if str(k.value) in SCENE_KEYS]
     root.value = [(k, v) for k, v in root.value if str(k.value) not in SCENE_KEYS]
     try:
@@ -293,7 +295,7 @@ def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
     except Exception as err:  # noqa: BLE001 - re-raised with the file and the key
         key = _FindBadKey(defaults, root, "")
         where = f"key {key!r}" if key else "a key"
-        raise ValueError(f"scenario {source}: {where} is invalid: {err}") from err
+        raise InputError(f"scenario {source}: {where} is invalid: {err}") from err
     for key_node, value_node in scene_nodes:
         key = str(key_node.value)
         setattr(scenario, key, _ApplySceneConfig(getattr(scenario, key), value_node, key, source))
@@ -302,7 +304,7 @@ def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
 
 def _Validate(scenario: Scenario, source: str) -> None:
     def fail(key: str, expected: str, value) -> None:
-        raise ValueError(f"scenario {source}: key {key!r} must be {expected}, got {value!r}")
+        raise InputError(f"scenario {source}: key {key!r} must be {expected}, got {value!r}")
 
     if scenario.task not in TASKS:
         fail("task", f"one of {TASKS}", scenario.task)
@@ -366,8 +368,9 @@ def LoadScenario(
         A new Scenario (the defaults are never shared with the caller).
 
     Raises:
-        ValueError: both `filename` and `data`; a missing file; malformed YAML or an invalid
-            value (the message names the file, or "<data>"/"<overrides>", and the key).
+        ValueError: both `filename` and `data`.
+        InputError: a missing file, malformed YAML or an invalid value (the message names the
+            file, or "<data>"/"<overrides>", and the key).
     """
     if filename is not None and data is not None:
         raise ValueError("LoadScenario takes at most one of filename and data")
@@ -379,7 +382,7 @@ def LoadScenario(
             if path.parent == Path(".") and candidate.exists():
                 path = candidate
             else:
-                raise ValueError(f"filename: no scenario file at {str(filename)!r}")
+                raise InputError(f"filename: no scenario file at {str(filename)!r}")
         scenario = _Load(scenario, path.read_text(), str(path))
         source = str(path)
     elif data is not None:

@@ -10,6 +10,13 @@ viewpoint (InverseKinematics at build time); the tool arm follows the pose on it
 are position-controlled by SAP PD actuators (MultibodyPlant's PD-controlled joint actuators) with
 the arm's gravity torques added as feed-forward actuation.
 
+`Scenario.task` picks the station's TaskLayout in TASK_LAYOUTS, the seam between the station and
+its tasks: the scene (its maker and how it enters the plant), the tool arm's gripper and the
+plane the camera looks at ("unveil": the vine, seen along +x, the unveiling gripper; "clutter":
+the table top, seen from above, the RG2-like gripper). MakeStation assembles the diagram from
+small builders (`_AddPlant`, `_AddModels`, `_AddRenderMirror`, `_AddArmFeedback`, ...), each
+adding named systems and exporting the ports its docstring lists.
+
 Exported ports (``<instance>.<signal>``):
     inputs:
         tool_arm.desired_pose            RigidTransform X_WT of the tool frame (abstract).
@@ -40,6 +47,9 @@ do_compress are not used, and colour, depth and label images are always availabl
 
 from __future__ import annotations
 
+import copy
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -76,9 +86,10 @@ from pydrake.systems.primitives import (
     StateInterpolatorWithDiscreteDerivative,
 )
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
-from pydrake.systems.sensors import CameraInfo, RgbdSensor
+from pydrake.systems.sensors import CameraConfig, CameraInfo, RgbdSensor
 from pydrake.visualization import ApplyVisualizationConfig
 
+from rgb2dmp.diagrams.clutter_scene import AddClutterScene, MakeClutterScene
 from rgb2dmp.diagrams.motion import (
     ARM_URL,
     END_EFFECTORS,
@@ -89,7 +100,9 @@ from rgb2dmp.diagrams.motion import (
     SolveArmIk,
     ViewpointPose,
 )
-from rgb2dmp.diagrams.scenario import Scenario
+from rgb2dmp.diagrams.scenario import ArmConfig, DiffIkConfig, Scenario
+from rgb2dmp.diagrams.vine_scene import AddVineScene, MakeVineScene
+from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "AddArmWithEndEffector",
@@ -102,6 +115,8 @@ __all__ = [
     "StationInfo",
     "SetViewpoint",
     "SolveViewpoint",
+    "TASK_LAYOUTS",
+    "TaskLayout",
     "ToolPose",
     "UnreachableViewpointError",
 ]
@@ -111,8 +126,6 @@ DEFAULT_P_WV = np.array([0.0, 0.0, 1.0])
 
 DEFAULT_N_W = np.array([-1.0, 0.0, 0.0])
 """Task-plane normal (towards the robots) when there is no scene."""
-
-GRIPPER_OF_TASK = {"unveil": "unveil_gripper", "clutter": "rg2_gripper"}
 
 
 class FramePose(LeafSystem):
@@ -273,7 +286,7 @@ def ToolPose(info: StationInfo, p_WT) -> RigidTransform:
     return RigidTransform(info.X_WT_home.rotation(), np.asarray(p_WT, dtype=float))
 
 
-class UnreachableViewpointError(ValueError):
+class UnreachableViewpointError(InputError):
     """The camera arm cannot reach a viewpoint (raised by SolveViewpoint, names the viewpoint)."""
 
 
@@ -301,7 +314,8 @@ def SolveViewpoint(
 
     Raises:
         ValueError: distance outside [0.5, 1.0] m.
-        UnreachableViewpointError: no IK solution (a ValueError; the message names the viewpoint).
+        UnreachableViewpointError: no IK solution (an InputError, so a ValueError; the message
+            names the viewpoint).
     """
     if not 0.5 <= distance <= 1.0:
         raise ValueError(f"distance must be in [0.5, 1.0] m, got {distance!r}")
@@ -320,16 +334,87 @@ def _Seeds(q_seeds) -> list[np.ndarray]:
     return [np.asarray(q, dtype=float) for q in q_seeds] + list(rng.uniform(-np.pi, np.pi, (12, 6)))
 
 
-def _MakeScene(scenario: Scenario):
+# --- the task's scene: the seam between the station and its tasks ---------------------------
+
+
+def _ScenePlane(scene) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's task plane: a point and its unit normal towards the robots (m, world)."""
+    return (
+        np.asarray(scene.task_plane_point_W, dtype=float),
+        np.asarray(scene.task_plane_normal_W, dtype=float),
+    )
+
+
+def _VineView(scenario: Scenario, scene) -> tuple[np.ndarray, np.ndarray]:
+    """The vine plane's view centre (0, 0, 1.0), seen along +x, with or without a scene."""
+    return DEFAULT_P_WV.copy(), DEFAULT_N_W.copy()
+
+
+def _TableView(scenario: Scenario, scene) -> tuple[np.ndarray, np.ndarray]:
+    """The table top's centre seen from above: the scene's task plane, or without a scene where
+    the scenario's table top would be."""
+    if scene is None:
+        table = scenario.clutter_scene
+        return np.array([table.table_centre_x, 0.0, table.table_top_z]), np.array([0.0, 0.0, 1.0])
+    point_W, normal_W = _ScenePlane(scene)
+    return point_W.copy(), normal_W.copy()
+
+
+@dataclass(frozen=True)
+class TaskLayout:
+    """What `Scenario.task` selects in the station: the scene, the tool arm's gripper, the view.
+
+    A task on the clutter table with the RG2-like gripper and the camera above it uses the
+    "clutter" entry; a task with another scene or gripper adds an entry here and its name to
+    `rgb2dmp.diagrams.scenario.TASKS`.
+
+    A scene is an object with ``sdf`` (the text of one SDF model with a frame ``base``),
+    ``task_plane_point_W`` and ``task_plane_normal_W`` (m, world; the normal towards the robots).
+
+    Attributes:
+        gripper: the tool arm's end effector, a key of END_EFFECTORS.
+        scene_config: the Scenario field that holds the scene's config (e.g. "vine_scene").
+        make_scene: (seed, config) -> the scene.
+        add_scene: (plant, scene) -> the scene's model instance, parsed into an unfinalized
+            plant with ``base`` welded to the world.
+        view: (scenario, scene or None) -> (p_WV, n_W): the view centre the camera and the tool's
+            home pose are placed from, and the viewed plane's unit normal towards the robots.
+    """
+
+    gripper: str
+    scene_config: str
+    make_scene: Callable[[int, Any], Any]
+    add_scene: Callable[[MultibodyPlant, Any], ModelInstanceIndex]
+    view: Callable[[Scenario, Any], tuple[np.ndarray, np.ndarray]]
+
+
+TASK_LAYOUTS = {
+    "unveil": TaskLayout("unveil_gripper", "vine_scene", MakeVineScene, AddVineScene, _VineView),
+    "clutter": TaskLayout(
+        "rg2_gripper", "clutter_scene", MakeClutterScene, AddClutterScene, _TableView
+    ),
+}
+"""Task name (`rgb2dmp.diagrams.scenario.TASKS`) -> its TaskLayout."""
+
+_FINGERED_GRIPPER = "rg2_gripper"
+"""The end effector with PD-controlled fingers: it starts open and has the tool_gripper ports."""
+
+
+def _MakeScene(scenario: Scenario, layout: TaskLayout):
+    """The task's scene from the scenario's seed and scene config; None if `scenario.scene` is
+    False."""
     if not scenario.scene:
         return None
-    if scenario.task == "unveil":
-        from rgb2dmp.diagrams.vine_scene import MakeVineScene
+    return layout.make_scene(scenario.scene_seed, getattr(scenario, layout.scene_config))
 
-        return MakeVineScene(scenario.scene_seed, scenario.vine_scene)
-    from rgb2dmp.diagrams.clutter_scene import MakeClutterScene
 
-    return MakeClutterScene(scenario.scene_seed, scenario.clutter_scene)
+def _TaskPlane(scene, p_WV, n_W) -> tuple[np.ndarray, np.ndarray]:
+    """The plane the tool moves in (point, unit normal): the scene's; without a scene, a copy of
+    the viewed plane (`p_WV`, `n_W`)."""
+    return (p_WV.copy(), n_W.copy()) if scene is None else _ScenePlane(scene)
+
+
+# --- the plant's models -----------------------------------------------------------------------
 
 
 def _AddArm(plant: MultibodyPlant, name: str, X_WB: RigidTransform) -> ModelInstanceIndex:
@@ -384,6 +469,62 @@ def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:
         actuator.set_controller_gains(PdControllerGains(p=p, d=d))
 
 
+def _AddStationArm(
+    plant: MultibodyPlant,
+    name: str,
+    config: ArmConfig,
+    end_effector: str,
+    end_effector_name: str,
+    with_gains: bool,
+) -> tuple[ModelInstanceIndex, ModelInstanceIndex]:
+    """Adds the arm `name` at config.X_WB with its end effector (AddArmWithEndEffector) and,
+    `with_gains`, its joints' SAP PD gains config.kp, config.kd.
+
+    Returns:
+        (the arm's model instance, the end effector's).
+    """
+    arm, end = AddArmWithEndEffector(
+        plant, name, config.X_WB.GetDeterministicValue(), end_effector, end_effector_name
+    )
+    if with_gains:
+        _SetGains(plant, arm, config.kp, config.kd)
+    return arm, end
+
+
+@dataclass(frozen=True)
+class _Instances:
+    """The station plant's model instances (the scene's is None without a scene)."""
+
+    camera_arm: ModelInstanceIndex
+    camera_mount: ModelInstanceIndex
+    tool_arm: ModelInstanceIndex
+    tool_gripper: ModelInstanceIndex
+    scene: ModelInstanceIndex | None
+
+
+def _AddModels(
+    plant: MultibodyPlant, scenario: Scenario, layout: TaskLayout, scene, with_gains: bool
+) -> _Instances:
+    """Adds the camera arm with the camera mount, the tool arm with the task's gripper
+    (`with_gains`: their PD gains, the fingers' included), the scene and the scenario's
+    directives to `plant`, and finalizes it."""
+    camera_arm, camera_mount = _AddStationArm(
+        plant, "camera_arm", scenario.camera_arm, "camera_mount", "camera_mount", with_gains
+    )
+    tool_arm, tool_gripper = _AddStationArm(
+        plant, "tool_arm", scenario.tool_arm, layout.gripper, "tool_gripper", with_gains
+    )
+    if with_gains and layout.gripper == _FINGERED_GRIPPER:
+        _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
+    scene_instance = None if scene is None else layout.add_scene(plant, scene)
+    if scenario.directives:
+        ProcessModelDirectives(
+            ModelDirectives(directives=scenario.directives), plant, MakeParser(plant)
+        )
+    plant.Finalize()
+    return _Instances(camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance)
+
+
 def _ExcludeWithin(plant: MultibodyPlant, scene_graph: SceneGraph, models) -> None:
     bodies = [plant.get_body(b) for m in models for b in plant.GetBodyIndices(m)]
     geometries = plant.CollectRegisteredGeometries(bodies)
@@ -392,42 +533,328 @@ def _ExcludeWithin(plant: MultibodyPlant, scene_graph: SceneGraph, models) -> No
     )
 
 
-def _Populate(plant: MultibodyPlant, scenario: Scenario, scene, with_gains: bool):
-    """Adds the arms, end effectors, scene and directives to `plant` and finalizes it.
+def _FilterArmSelfCollisions(
+    plant: MultibodyPlant, scene_graph: SceneGraph, instances: _Instances
+) -> None:
+    """Excludes the collisions within each arm and its end effector."""
+    _ExcludeWithin(plant, scene_graph, [instances.camera_arm, instances.camera_mount])
+    _ExcludeWithin(plant, scene_graph, [instances.tool_arm, instances.tool_gripper])
+
+
+def _SetStartPositions(
+    plant: MultibodyPlant, instances: _Instances, gripper: str, q_camera, q_tool_home
+) -> None:
+    """Sets the arms' default positions to the viewpoint and the tool's home; fingers open."""
+    plant.SetDefaultPositions(instances.camera_arm, q_camera)
+    plant.SetDefaultPositions(instances.tool_arm, q_tool_home)
+    if gripper == _FINGERED_GRIPPER:
+        plant.SetDefaultPositions(instances.tool_gripper, [0.04, 0.04])
+
+
+# --- the diagram's systems --------------------------------------------------------------------
+
+
+def _AddPlant(builder: DiagramBuilder, scenario: Scenario) -> tuple[MultibodyPlant, SceneGraph]:
+    """Adds the MultibodyPlant "plant" and its SceneGraph "scene_graph" with
+    scenario.plant_config; no port exported."""
+    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
+    plant.set_name("plant")
+    scene_graph.set_name("scene_graph")
+    return plant, scene_graph
+
+
+def _AddRenderMirror(
+    builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario, layout: TaskLayout, scene
+) -> tuple[MultibodyPlant, SceneGraph]:
+    """Adds the camera's mirror of `plant`: a continuous "render_plant" (not a system) with the
+    same models in the SceneGraph "render_scene_graph", posed from plant.state by
+    "render_plant.to_geometry_pose"; no port exported.
+
+    A SceneGraph with a render engine updates every render geometry's pose on every plant step
+    (costly with the vine's many visuals), the mirror only when an image is asked for.
+    """
+    render_plant = MultibodyPlant(0.0)
+    render_plant.set_name("render_plant")
+    render_scene_graph = builder.AddNamedSystem("render_scene_graph", SceneGraph())
+    render_plant.RegisterAsSourceForSceneGraph(render_scene_graph)
+    _AddModels(render_plant, scenario, layout, scene, with_gains=False)
+    if render_plant.num_positions() != plant.num_positions():
+        raise RuntimeError("the render plant does not mirror the station plant")
+    to_pose = builder.AddNamedSystem(
+        "render_plant.to_geometry_pose",
+        MultibodyPositionToGeometryPose(render_plant, input_multibody_state=True),
+    )
+    builder.Connect(plant.get_state_output_port(), to_pose.get_input_port())
+    builder.Connect(
+        to_pose.get_output_port(),
+        render_scene_graph.get_source_pose_port(render_plant.get_source_id()),
+    )
+    return render_plant, render_scene_graph
+
+
+def _SolveCameraViewpoint(
+    scenario: Scenario, model: ArmModel, p_WV, n_W
+) -> tuple[np.ndarray, RigidTransform]:
+    """(q_camera, X_WC) of scenario.viewpoint looking at `p_WV` (see SolveViewpoint)."""
+    viewpoint = scenario.viewpoint
+    return SolveViewpoint(
+        model,
+        viewpoint.distance,
+        viewpoint.yaw_deg,
+        viewpoint.pitch_deg,
+        p_WV,
+        n_W,
+        scenario.camera_arm.q_seeds,
+    )
+
+
+def _SolveToolHome(
+    scenario: Scenario, model: ArmModel, p_WV, n_W
+) -> tuple[np.ndarray, RigidTransform]:
+    """(q_tool_home, X_WT_home): the tool facing into the viewed plane at scenario.tool_home_offset
+    from `p_WV` (in the untilted camera axes).
+
+    Raises:
+        InputError: the tool arm cannot reach it (the message names tool_home_offset).
+    """
+    R_WT = PlaneRotation(n_W)
+    X_WT_home = RigidTransform(R_WT, p_WV + R_WT @ np.asarray(scenario.tool_home_offset))
+    what = f"tool home pose (tool_home_offset={scenario.tool_home_offset} m)"
+    try:
+        q = SolveArmIk(model, X_WT_home, _Seeds(scenario.tool_arm.q_seeds), what)
+    except ValueError as err:
+        raise InputError(str(err)) from err
+    return q, X_WT_home
+
+
+def _ExportArmState(builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex):
+    """Adds "<arm>.state_demux"; exports <arm>.position_measured and <arm>.velocity_estimated."""
+    name = plant.GetModelInstanceName(arm)
+    state_demux = builder.AddNamedSystem(f"{name}.state_demux", Demultiplexer([6, 6]))
+    builder.Connect(plant.get_state_output_port(arm), state_demux.get_input_port())
+    builder.ExportOutput(state_demux.get_output_port(0), f"{name}.position_measured")
+    builder.ExportOutput(state_demux.get_output_port(1), f"{name}.velocity_estimated")
+
+
+def _AddGravityCompensation(
+    builder: DiagramBuilder, plant: MultibodyPlant, arm: ModelInstanceIndex, model: ArmModel
+) -> None:
+    """Adds "<arm>.gravity_compensation": -tau_g(q) of the arm model (UR5 + lumped end effector)
+    at the measured q into the arm's actuation input; no port exported.
+
+    Drake's InverseDynamics runs in C++: a Python LeafSystem here costs about 50 us per arm and
+    step.
+    """
+    gravity = builder.AddNamedSystem(
+        f"{plant.GetModelInstanceName(arm)}.gravity_compensation",
+        InverseDynamics(model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation),
+    )
+    builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port())
+    builder.Connect(gravity.get_output_port(), plant.get_actuation_input_port(arm))
+
+
+def _AddArmFeedback(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    arm: ModelInstanceIndex,
+    model: ArmModel,
+    config: ArmConfig,
+) -> None:
+    """Exports the arm's measured state; adds its gravity feed-forward if config asks for it."""
+    _ExportArmState(builder, plant, arm)
+    if config.gravity_compensation:
+        _AddGravityCompensation(builder, plant, arm, model)
+
+
+def _AddCameraArmCommand(
+    builder: DiagramBuilder, plant: MultibodyPlant, camera_arm: ModelInstanceIndex, q_camera
+) -> ConstantVectorSource:
+    """Adds "camera_arm.desired_state" (the viewpoint at rest) into the arm's PD actuators and
+    "camera_arm.command_demux"; exports camera_arm.position_commanded.
 
     Returns:
-        (camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance or None).
+        The desired state's source (SetViewpoint changes its value).
     """
-    gripper_kind = GRIPPER_OF_TASK[scenario.task]
-    camera_arm, camera_mount = AddArmWithEndEffector(
-        plant,
-        "camera_arm",
-        scenario.camera_arm.X_WB.GetDeterministicValue(),
-        "camera_mount",
-        "camera_mount",
+    source = builder.AddNamedSystem(
+        "camera_arm.desired_state", ConstantVectorSource(np.r_[q_camera, np.zeros(6)])
     )
-    tool_arm, tool_gripper = AddArmWithEndEffector(
-        plant,
-        "tool_arm",
-        scenario.tool_arm.X_WB.GetDeterministicValue(),
-        gripper_kind,
-        "tool_gripper",
+    builder.Connect(source.get_output_port(), plant.get_desired_state_input_port(camera_arm))
+    command = builder.AddNamedSystem("camera_arm.command_demux", Demultiplexer([6, 6]))
+    builder.Connect(source.get_output_port(), command.get_input_port())
+    builder.ExportOutput(command.get_output_port(0), "camera_arm.position_commanded")
+    return source
+
+
+def _DiffIkParameters(
+    model: ArmModel, config: DiffIkConfig, q_nominal
+) -> DifferentialInverseKinematicsParameters:
+    """The tool arm's joint and tool speed limits and joint limits, nominal posture `q_nominal`."""
+    params = DifferentialInverseKinematicsParameters(6, 6)
+    lower = model.plant.GetPositionLowerLimits()
+    upper = model.plant.GetPositionUpperLimits()
+    params.set_joint_position_limits((lower, upper))
+    v_max = np.full(6, config.max_joint_speed)
+    params.set_joint_velocity_limits((-v_max, v_max))
+    v_tool = np.full(3, config.max_tool_speed)
+    params.set_end_effector_translational_velocity_limits(-v_tool, v_tool)
+    params.set_end_effector_angular_speed_limit(config.max_tool_angular_speed)
+    params.set_nominal_joint_position(q_nominal)
+    return params
+
+
+def _AddToolArmDiffIk(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    tool_arm: ModelInstanceIndex,
+    model: ArmModel,
+    config: DiffIkConfig,
+    q_nominal,
+) -> DifferentialInverseKinematicsIntegrator:
+    """Adds "tool_arm.diff_ik" and "tool_arm.desired_state" (its positions and their discrete
+    derivative) into the tool arm's PD actuators; exports the input tool_arm.desired_pose and
+    the output tool_arm.position_commanded."""
+    diff_ik = builder.AddNamedSystem(
+        "tool_arm.diff_ik",
+        DifferentialInverseKinematicsIntegrator(
+            model.plant,
+            model.plant.world_frame(),
+            model.frame_E,
+            config.time_step,
+            _DiffIkParameters(model, config, q_nominal),
+        ),
     )
-    if with_gains:
-        _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
-        _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
-        if gripper_kind == "rg2_gripper":
-            _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
-    scene_instance = None
-    if scene is not None:
-        scene_instance = MakeParser(plant).AddModelsFromString(scene.sdf, "sdf")[0]
-        plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", scene_instance))
-    if scenario.directives:
-        ProcessModelDirectives(
-            ModelDirectives(directives=scenario.directives), plant, MakeParser(plant)
+    builder.ExportInput(diff_ik.GetInputPort("X_AE_desired"), "tool_arm.desired_pose")
+    interpolator = builder.AddNamedSystem(
+        "tool_arm.desired_state", StateInterpolatorWithDiscreteDerivative(6, config.time_step, True)
+    )
+    builder.Connect(diff_ik.GetOutputPort("joint_positions"), interpolator.get_input_port())
+    builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(tool_arm))
+    builder.ExportOutput(diff_ik.GetOutputPort("joint_positions"), "tool_arm.position_commanded")
+    return diff_ik
+
+
+def _AddToolPose(
+    builder: DiagramBuilder, plant: MultibodyPlant, tool_gripper: ModelInstanceIndex, gripper: str
+) -> Frame:
+    """Adds "tool_arm.tool_pose"; exports tool_arm.X_WT.
+
+    Returns:
+        The gripper's tool frame.
+    """
+    tool_frame = plant.GetFrameByName(END_EFFECTORS[gripper][2], tool_gripper)
+    tool_pose = builder.AddNamedSystem("tool_arm.tool_pose", FramePose(tool_frame))
+    builder.Connect(plant.get_body_poses_output_port(), tool_pose.get_input_port())
+    builder.ExportOutput(tool_pose.get_output_port(), "tool_arm.X_WT")
+    return tool_frame
+
+
+def _AddGripperPorts(
+    builder: DiagramBuilder, plant: MultibodyPlant, tool_gripper: ModelInstanceIndex
+) -> None:
+    """Adds "tool_gripper.width_to_state" (each finger at half the width, at rest) into the
+    fingers' PD actuators; exports tool_gripper.width_commanded and
+    tool_gripper.state_estimated."""
+    width_to_state = builder.AddNamedSystem(
+        "tool_gripper.width_to_state", MatrixGain(np.array([[0.5], [0.5], [0.0], [0.0]]))
+    )
+    builder.ExportInput(width_to_state.get_input_port(), "tool_gripper.width_commanded")
+    builder.Connect(
+        width_to_state.get_output_port(), plant.get_desired_state_input_port(tool_gripper)
+    )
+    builder.ExportOutput(plant.get_state_output_port(tool_gripper), "tool_gripper.state_estimated")
+
+
+def _CameraFrame(plant: MultibodyPlant, config: CameraConfig) -> Frame:
+    """The plant frame config.X_PB.base_frame ("instance::frame") the camera is attached to.
+
+    Raises:
+        InputError: no such frame (the message names camera.X_PB.base_frame).
+    """
+    frame_name = config.X_PB.base_frame or "camera_mount::camera_optical"
+    instance_name, _, short_name = frame_name.rpartition("::")
+    if not plant.HasModelInstanceNamed(instance_name) or not plant.HasFrameNamed(
+        short_name, plant.GetModelInstanceByName(instance_name)
+    ):
+        raise InputError(f"camera.X_PB.base_frame: no frame named {frame_name!r} in the station")
+    return plant.GetFrameByName(short_name, plant.GetModelInstanceByName(instance_name))
+
+
+def _AddCamera(
+    builder: DiagramBuilder,
+    render_plant: MultibodyPlant,
+    render_scene_graph: SceneGraph,
+    camera_frame: Frame,
+    config: CameraConfig,
+) -> CameraInfo:
+    """Adds the RgbdSensor `config.name` on `camera_frame`'s body, rendering from the mirror
+    (config.renderer_name: a RenderEngineVtk with the background colour); exports
+    <name>.rgb_image, <name>.depth_image, <name>.label_image and <name>.X_WC.
+
+    Returns:
+        The colour camera's intrinsics.
+    """
+    if not render_scene_graph.HasRenderer(config.renderer_name):
+        render_scene_graph.AddRenderer(
+            config.renderer_name,
+            MakeRenderEngineVtk(
+                RenderEngineVtkParams(default_clear_color=config.background.rgba[:3])
+            ),
         )
-    plant.Finalize()
-    return camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance
+    color_camera, depth_camera = config.MakeCameras()
+    X_PB = camera_frame.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
+    render_body = render_plant.get_body(camera_frame.body().index())
+    sensor = builder.AddNamedSystem(
+        config.name,
+        RgbdSensor(
+            render_plant.GetBodyFrameIdOrThrow(render_body.index()),
+            X_PB,
+            color_camera,
+            depth_camera,
+        ),
+    )
+    builder.Connect(render_scene_graph.get_query_output_port(), sensor.query_object_input_port())
+    builder.ExportOutput(sensor.color_image_output_port(), f"{config.name}.rgb_image")
+    builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{config.name}.depth_image")
+    builder.ExportOutput(sensor.label_image_output_port(), f"{config.name}.label_image")
+    builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{config.name}.X_WC")
+    return color_camera.core().intrinsics()
+
+
+def _ExportPlantPorts(
+    builder: DiagramBuilder, plant: MultibodyPlant, scene_graph: SceneGraph
+) -> None:
+    """Exports plant.state, plant.body_poses, plant.contact_results, scene_graph.query_object."""
+    builder.ExportOutput(plant.get_state_output_port(), "plant.state")
+    builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
+    builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
+    builder.ExportOutput(scene_graph.get_query_output_port(), "scene_graph.query_object")
+
+
+def _AddVisualization(
+    builder: DiagramBuilder,
+    scenario: Scenario,
+    plant: MultibodyPlant,
+    scene_graph: SceneGraph,
+    meshcat: Meshcat | None,
+) -> list:
+    """Adds scenario.visualization's visualizers into `meshcat` (none without one); no port
+    exported.
+
+    Returns:
+        What the diagram's life needs kept alive (the in-memory LCM), empty without a Meshcat.
+    """
+    if meshcat is None:
+        return []
+    lcm = DrakeLcm("memq://rgb2dmp_station")
+    ApplyVisualizationConfig(
+        scenario.visualization,
+        builder,
+        plant=plant,
+        scene_graph=scene_graph,
+        meshcat=meshcat,
+        lcm=lcm,
+    )
+    return [lcm]
 
 
 def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
@@ -441,216 +868,42 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         Station(diagram, info).
 
     Raises:
-        ValueError: an unreachable viewpoint or tool home pose (the message names it), or a
-            camera frame that does not exist.
+        InputError: an unreachable viewpoint (UnreachableViewpointError) or tool home pose, or a
+            camera frame that does not exist (the message names the scenario's field).
     """
-    import copy
-    import time
-
     start = time.perf_counter()
     scenario = copy.deepcopy(scenario)
+    layout = TASK_LAYOUTS[scenario.task]
     builder = DiagramBuilder()
-    plant, scene_graph = AddMultibodyPlant(scenario.plant_config, builder)
-    plant.set_name("plant")
-    scene_graph.set_name("scene_graph")
+    plant, scene_graph = _AddPlant(builder, scenario)
+    scene = _MakeScene(scenario, layout)
+    instances = _AddModels(plant, scenario, layout, scene, with_gains=True)
+    _FilterArmSelfCollisions(plant, scene_graph, instances)
+    render_plant, render_scene_graph = _AddRenderMirror(builder, plant, scenario, layout, scene)
 
-    X_WB_camera = scenario.camera_arm.X_WB.GetDeterministicValue()
-    X_WB_tool = scenario.tool_arm.X_WB.GetDeterministicValue()
-    gripper_kind = GRIPPER_OF_TASK[scenario.task]
-    scene = _MakeScene(scenario)
-    camera_arm, camera_mount, tool_arm, tool_gripper, scene_instance = _Populate(
-        plant, scenario, scene, with_gains=True
+    p_WV, n_W = layout.view(scenario, scene)
+    task_plane_point_W, task_plane_normal_W = _TaskPlane(scene, p_WV, n_W)
+    camera_model = MakeArmModel(scenario.camera_arm.X_WB.GetDeterministicValue(), "camera_mount")
+    tool_model = MakeArmModel(scenario.tool_arm.X_WB.GetDeterministicValue(), layout.gripper)
+    q_camera, X_WC = _SolveCameraViewpoint(scenario, camera_model, p_WV, n_W)
+    q_tool_home, X_WT_home = _SolveToolHome(scenario, tool_model, p_WV, n_W)
+    _SetStartPositions(plant, instances, layout.gripper, q_camera, q_tool_home)
+
+    _AddArmFeedback(builder, plant, instances.camera_arm, camera_model, scenario.camera_arm)
+    _AddArmFeedback(builder, plant, instances.tool_arm, tool_model, scenario.tool_arm)
+    camera_source = _AddCameraArmCommand(builder, plant, instances.camera_arm, q_camera)
+    diff_ik = _AddToolArmDiffIk(
+        builder, plant, instances.tool_arm, tool_model, scenario.diff_ik, q_tool_home
     )
-    _ExcludeWithin(plant, scene_graph, [camera_arm, camera_mount])
-    _ExcludeWithin(plant, scene_graph, [tool_arm, tool_gripper])
-    # The camera renders a mirror of the plant in its own SceneGraph: a SceneGraph with a
-    # render engine updates every render geometry's pose on every plant step (costly with the
-    # vine's many visuals), the mirror only when an image is asked for.
-    render_plant = MultibodyPlant(0.0)
-    render_plant.set_name("render_plant")
-    render_scene_graph = builder.AddNamedSystem("render_scene_graph", SceneGraph())
-    render_plant.RegisterAsSourceForSceneGraph(render_scene_graph)
-    _Populate(render_plant, scenario, scene, with_gains=False)
-    if render_plant.num_positions() != plant.num_positions():
-        raise RuntimeError("the render plant does not mirror the station plant")
-    to_pose = builder.AddNamedSystem(
-        "render_plant.to_geometry_pose",
-        MultibodyPositionToGeometryPose(render_plant, input_multibody_state=True),
+    tool_frame = _AddToolPose(builder, plant, instances.tool_gripper, layout.gripper)
+    if layout.gripper == _FINGERED_GRIPPER:
+        _AddGripperPorts(builder, plant, instances.tool_gripper)
+    camera_frame = _CameraFrame(plant, scenario.camera)
+    camera_info = _AddCamera(
+        builder, render_plant, render_scene_graph, camera_frame, scenario.camera
     )
-    builder.Connect(plant.get_state_output_port(), to_pose.get_input_port())
-    builder.Connect(
-        to_pose.get_output_port(),
-        render_scene_graph.get_source_pose_port(render_plant.get_source_id()),
-    )
-
-    p_WV, n_W = DEFAULT_P_WV.copy(), DEFAULT_N_W.copy()
-    if scenario.task == "clutter":
-        # Without a scene, where the table top would be.
-        table = scenario.clutter_scene
-        p_WV = np.array([table.table_centre_x, 0.0, table.table_top_z])
-        n_W = np.array([0.0, 0.0, 1.0])
-    task_plane_point_W, task_plane_normal_W = p_WV.copy(), n_W.copy()
-    if scene is not None:
-        task_plane_point_W = np.asarray(scene.task_plane_point_W, dtype=float)
-        task_plane_normal_W = np.asarray(scene.task_plane_normal_W, dtype=float)
-        if scenario.task == "clutter":
-            # The camera looks down at the table top's centre.
-            p_WV, n_W = task_plane_point_W.copy(), task_plane_normal_W.copy()
-
-    # Arm models: control (gravity compensation, differential IK) and IK.
-    camera_model = MakeArmModel(X_WB_camera, "camera_mount")
-    tool_model = MakeArmModel(X_WB_tool, gripper_kind)
-    viewpoint = scenario.viewpoint
-    q_camera, X_WC = SolveViewpoint(
-        camera_model,
-        viewpoint.distance,
-        viewpoint.yaw_deg,
-        viewpoint.pitch_deg,
-        p_WV,
-        n_W,
-        scenario.camera_arm.q_seeds,
-    )
-    R_WT = PlaneRotation(n_W)
-    X_WT_home = RigidTransform(R_WT, p_WV + R_WT @ np.asarray(scenario.tool_home_offset))
-    q_tool_home = SolveArmIk(
-        tool_model,
-        X_WT_home,
-        _Seeds(scenario.tool_arm.q_seeds),
-        f"tool home pose (tool_home_offset={scenario.tool_home_offset} m)",
-    )
-    plant.SetDefaultPositions(camera_arm, q_camera)
-    plant.SetDefaultPositions(tool_arm, q_tool_home)
-    if gripper_kind == "rg2_gripper":
-        plant.SetDefaultPositions(tool_gripper, [0.04, 0.04])
-
-    # Position control: desired states into the SAP PD actuators, gravity as feed-forward.
-    for arm, model, config in (
-        (camera_arm, camera_model, scenario.camera_arm),
-        (tool_arm, tool_model, scenario.tool_arm),
-    ):
-        name = plant.GetModelInstanceName(arm)
-        state_demux = builder.AddNamedSystem(f"{name}.state_demux", Demultiplexer([6, 6]))
-        builder.Connect(plant.get_state_output_port(arm), state_demux.get_input_port())
-        builder.ExportOutput(state_demux.get_output_port(0), f"{name}.position_measured")
-        builder.ExportOutput(state_demux.get_output_port(1), f"{name}.velocity_estimated")
-        if config.gravity_compensation:
-            # -tau_g(q) of the arm model (UR5 + lumped end effector) at the measured q, in C++:
-            # a Python LeafSystem here costs about 50 us per arm and step.
-            gravity = builder.AddNamedSystem(
-                f"{name}.gravity_compensation",
-                InverseDynamics(
-                    model.plant, InverseDynamics.InverseDynamicsMode.kGravityCompensation
-                ),
-            )
-            builder.Connect(plant.get_state_output_port(arm), gravity.get_input_port())
-            builder.Connect(gravity.get_output_port(), plant.get_actuation_input_port(arm))
-
-    camera_source = builder.AddNamedSystem(
-        "camera_arm.desired_state", ConstantVectorSource(np.r_[q_camera, np.zeros(6)])
-    )
-    builder.Connect(camera_source.get_output_port(), plant.get_desired_state_input_port(camera_arm))
-    camera_command = builder.AddNamedSystem("camera_arm.command_demux", Demultiplexer([6, 6]))
-    builder.Connect(camera_source.get_output_port(), camera_command.get_input_port())
-    builder.ExportOutput(camera_command.get_output_port(0), "camera_arm.position_commanded")
-
-    ik_config = scenario.diff_ik
-    params = DifferentialInverseKinematicsParameters(6, 6)
-    lower = tool_model.plant.GetPositionLowerLimits()
-    upper = tool_model.plant.GetPositionUpperLimits()
-    params.set_joint_position_limits((lower, upper))
-    v_max = np.full(6, ik_config.max_joint_speed)
-    params.set_joint_velocity_limits((-v_max, v_max))
-    v_tool = np.full(3, ik_config.max_tool_speed)
-    params.set_end_effector_translational_velocity_limits(-v_tool, v_tool)
-    params.set_end_effector_angular_speed_limit(ik_config.max_tool_angular_speed)
-    params.set_nominal_joint_position(q_tool_home)
-    diff_ik = builder.AddNamedSystem(
-        "tool_arm.diff_ik",
-        DifferentialInverseKinematicsIntegrator(
-            tool_model.plant,
-            tool_model.plant.world_frame(),
-            tool_model.frame_E,
-            ik_config.time_step,
-            params,
-        ),
-    )
-    builder.ExportInput(diff_ik.GetInputPort("X_AE_desired"), "tool_arm.desired_pose")
-    interpolator = builder.AddNamedSystem(
-        "tool_arm.desired_state",
-        StateInterpolatorWithDiscreteDerivative(6, ik_config.time_step, True),
-    )
-    builder.Connect(diff_ik.GetOutputPort("joint_positions"), interpolator.get_input_port())
-    builder.Connect(interpolator.get_output_port(), plant.get_desired_state_input_port(tool_arm))
-    builder.ExportOutput(diff_ik.GetOutputPort("joint_positions"), "tool_arm.position_commanded")
-
-    tool_frame = plant.GetFrameByName(END_EFFECTORS[gripper_kind][2], tool_gripper)
-    tool_pose = builder.AddNamedSystem("tool_arm.tool_pose", FramePose(tool_frame))
-    builder.Connect(plant.get_body_poses_output_port(), tool_pose.get_input_port())
-    builder.ExportOutput(tool_pose.get_output_port(), "tool_arm.X_WT")
-
-    if gripper_kind == "rg2_gripper":
-        width_to_state = builder.AddNamedSystem(
-            "tool_gripper.width_to_state", MatrixGain(np.array([[0.5], [0.5], [0.0], [0.0]]))
-        )
-        builder.ExportInput(width_to_state.get_input_port(), "tool_gripper.width_commanded")
-        builder.Connect(
-            width_to_state.get_output_port(), plant.get_desired_state_input_port(tool_gripper)
-        )
-        builder.ExportOutput(
-            plant.get_state_output_port(tool_gripper), "tool_gripper.state_estimated"
-        )
-
-    # The wrist camera.
-    camera_config = scenario.camera
-    frame_name = camera_config.X_PB.base_frame or "camera_mount::camera_optical"
-    instance_name, _, short_name = frame_name.rpartition("::")
-    if not plant.HasModelInstanceNamed(instance_name) or not plant.HasFrameNamed(
-        short_name, plant.GetModelInstanceByName(instance_name)
-    ):
-        raise ValueError(f"camera.X_PB.base_frame: no frame named {frame_name!r} in the station")
-    camera_frame = plant.GetFrameByName(short_name, plant.GetModelInstanceByName(instance_name))
-    if not render_scene_graph.HasRenderer(camera_config.renderer_name):
-        render_scene_graph.AddRenderer(
-            camera_config.renderer_name,
-            MakeRenderEngineVtk(
-                RenderEngineVtkParams(default_clear_color=camera_config.background.rgba[:3])
-            ),
-        )
-    color_camera, depth_camera = camera_config.MakeCameras()
-    X_PB = camera_frame.GetFixedPoseInBodyFrame() @ camera_config.X_PB.GetDeterministicValue()
-    render_body = render_plant.get_body(camera_frame.body().index())
-    sensor = builder.AddNamedSystem(
-        camera_config.name,
-        RgbdSensor(
-            render_plant.GetBodyFrameIdOrThrow(render_body.index()),
-            X_PB,
-            color_camera,
-            depth_camera,
-        ),
-    )
-    builder.Connect(render_scene_graph.get_query_output_port(), sensor.query_object_input_port())
-    builder.ExportOutput(sensor.color_image_output_port(), f"{camera_config.name}.rgb_image")
-    builder.ExportOutput(sensor.depth_image_32F_output_port(), f"{camera_config.name}.depth_image")
-    builder.ExportOutput(sensor.label_image_output_port(), f"{camera_config.name}.label_image")
-    builder.ExportOutput(sensor.body_pose_in_world_output_port(), f"{camera_config.name}.X_WC")
-
-    builder.ExportOutput(plant.get_state_output_port(), "plant.state")
-    builder.ExportOutput(plant.get_body_poses_output_port(), "plant.body_poses")
-    builder.ExportOutput(plant.get_contact_results_output_port(), "plant.contact_results")
-    builder.ExportOutput(scene_graph.get_query_output_port(), "scene_graph.query_object")
-
-    keep_alive: list = [render_plant]
-    if meshcat is not None:
-        lcm = DrakeLcm("memq://rgb2dmp_station")
-        keep_alive.append(lcm)
-        ApplyVisualizationConfig(
-            scenario.visualization,
-            builder,
-            plant=plant,
-            scene_graph=scene_graph,
-            meshcat=meshcat,
-            lcm=lcm,
-        )
+    _ExportPlantPorts(builder, plant, scene_graph)
+    keep_alive = [render_plant, *_AddVisualization(builder, scenario, plant, scene_graph, meshcat)]
 
     diagram = builder.Build()
     diagram.set_name("station")
@@ -658,11 +911,11 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         scenario=scenario,
         plant=plant,
         scene_graph=scene_graph,
-        camera_arm=camera_arm,
-        camera_mount=camera_mount,
-        tool_arm=tool_arm,
-        tool_gripper=tool_gripper,
-        scene_instance=scene_instance,
+        camera_arm=instances.camera_arm,
+        camera_mount=instances.camera_mount,
+        tool_arm=instances.tool_arm,
+        tool_gripper=instances.tool_gripper,
+        scene_instance=instances.scene,
         scene=scene,
         camera_arm_model=camera_model,
         tool_arm_model=tool_model,
@@ -676,7 +929,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
         X_WC=X_WC,
         q_tool_home=q_tool_home,
         X_WT_home=X_WT_home,
-        camera_info=color_camera.core().intrinsics(),
+        camera_info=camera_info,
         diff_ik=diff_ik,
         camera_arm_source=camera_source,
         render_plant=render_plant,

@@ -1,18 +1,15 @@
 """The closed-loop stem-unveiling diagram: camera image -> policy -> DMP -> plane -> tool arm.
 
     station "camera.rgb_image" --> ZeroOrderHold (sampled once, at capture_time) --> policy
-    policy "weights" (2K, normalised image coordinates) --> PathScaling (with
-        options.path_scale other than (1, 1): the path scaled about its start)
-        --> ClearViewSide (with options.clear_view: the path or its mirror, whichever leaves
-        the stem in view)
-    path weights --> DmpTrajectorySource (T_f = tau, starting at the approach's end)
+    policy "weights" (2K, normalised image coordinates)
+        --> DmpTrajectorySource (T_f = tau, starting at the approach's end)
         --> x (width, height) --> ImageToPlaneProjection --> ApproachThenFollow "p_W_path"
-    path weights --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
+    policy "weights" --> PathEndpoints --> x (width, height) --> ImageToPlaneProjection (x2)
         --> ApproachThenFollow "p_W_start", "p_W_end"
-    station "camera.X_WC" --> ZeroOrderHold (same instant) --> the projections, ClearViewSide,
-        and the policy's "X_WC" input where it has one (a view-conditioned network, with the
-        station's task plane and the camera's intrinsics on its "task_plane" and
-        "camera_intrinsics" inputs)
+    station "camera.X_WC" --> ZeroOrderHold (same instant) --> the projections and the
+        policy's "X_WC" input where it has one (a view-conditioned network, with the station's
+        task plane and the camera's intrinsics on its "task_plane" and "camera_intrinsics"
+        inputs)
     ApproachThenFollow "X_WT" --> station "tool_arm.desired_pose" (differential IK, tool arm)
 
 The image and the camera pose are latched once, so the policy (a network) runs once per
@@ -23,9 +20,8 @@ few millimetres of the task plane) without touching the stems and bunches behind
 
 Exported output ports: ``camera.rgb_image``, ``camera.label_image``, ``camera.X_WC`` and
 ``tool_arm.X_WT`` (the station's, live), ``camera.rgb_image_captured`` and
-``camera.X_WC_captured`` (the latched image and pose), ``policy.weights`` (2 K, the policy's),
-``path.weights`` (2 K, executed), ``clear_view.decision`` (with options.clear_view: mirrored,
-coverage of the policy's path, coverage of its mirror; see `rgb2dmp.diagrams.clear_view`).
+``camera.X_WC_captured`` (the latched image and pose), ``policy.weights`` (2 K, the policy's,
+executed as they are: the DMP and the endpoints read them).
 
 `RunUnveilEpisode` builds the diagram, simulates until the tool has held the path's end for
 `hold_duration`, and measures the success from the camera (`rgb2dmp.diagrams.success`).
@@ -51,15 +47,14 @@ from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuil
 from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.systems.sensors import ImageRgba8U
 
-from rgb2dmp.diagrams.clear_view import ClearViewSide
 from rgb2dmp.diagrams.scenario import Scenario
-from rgb2dmp.diagrams.station import MakeStation, Station
+from rgb2dmp.diagrams.station import InitializeStationContext, MakeStation, Station
 from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.pinhole import project_pixel_to_plane
 from rgb2dmp.system.projection import ImageToPlaneProjection
-from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints, PathScaling
+from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints
 
 __all__ = [
     "EpisodeTiming",
@@ -95,10 +90,6 @@ class UnveilOptions:
         insertion_depth: how far behind the task plane (along -normal) the tool's finger tips
             move (m); see the module docstring.
         n_path_samples: phases at which the result's path is sampled.
-        clear_view: put `ClearViewSide` between the policy and the DMP (the path's mirror is
-            executed when the tool arm holding the path's end would hide the stem).
-        path_scale: (x, y) factors on the policy's path about its start in the image (the
-            DMP's spatial scaling, `PathScaling`); (1, 1), the default, executes it as it is.
     """
 
     capture_time: float = 0.0
@@ -109,8 +100,6 @@ class UnveilOptions:
     hold_duration: float = 0.5
     insertion_depth: float = 0.012
     n_path_samples: int = 100
-    clear_view: bool = False
-    path_scale: tuple[float, float] = (1.0, 1.0)
 
     def Validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -129,9 +118,6 @@ class UnveilOptions:
             )
         if self.n_path_samples < 2:
             raise ValueError(f"n_path_samples must be >= 2; got {self.n_path_samples!r}")
-        scale = np.asarray(self.path_scale, dtype=float)
-        if scale.shape != (N_DOFS,) or not np.all(np.isfinite(scale)) or np.any(scale <= 0):
-            raise ValueError(f"path_scale must be two finite factors > 0; got {self.path_scale!r}")
 
     @property
     def follow_start_time(self) -> float:
@@ -159,7 +145,6 @@ class UnveilDiagram:
         dmp: the DmpTrajectorySource (normalised image coordinates).
         path_projection: ImageToPlaneProjection of the path point.
         motion: the ApproachThenFollow system.
-        clear_view: the ClearViewSide system, or None (options.clear_view false).
         plane_point_W, plane_normal_W: the plane the tool moves in (m, world).
         meshcat: the Meshcat visualised in, or None.
     """
@@ -176,7 +161,6 @@ class UnveilDiagram:
     motion: ApproachThenFollow
     plane_point_W: np.ndarray
     plane_normal_W: np.ndarray
-    clear_view: ClearViewSide | None = None
     meshcat: Meshcat | None = None
 
     @property
@@ -187,9 +171,7 @@ class UnveilDiagram:
     def CreateContext(self) -> Context:
         """A default context, with the station's differential IK initialised."""
         context = self.diagram.CreateDefaultContext()
-        info = self.station.info
-        q = info.plant.GetPositions(info.plant.GetMyContextFromRoot(context), info.tool_arm)
-        info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(context), q)
+        InitializeStationContext(self.station.info, context)
         return context
 
 
@@ -201,7 +183,6 @@ class EpisodeTiming:
         build: building the diagram (0 when an existing one was reused).
         capture: rendering the camera image at capture time (and the steps up to it).
         perception: the policy's one evaluation of its weights.
-        clear_view: the ClearViewSide decision (0 without it).
         simulation: simulating from the capture to the end.
         rendering: the final colour and label images and the reference render.
         total: all of the above.
@@ -211,7 +192,6 @@ class EpisodeTiming:
     build: float = 0.0
     capture: float = 0.0
     perception: float = 0.0
-    clear_view: float = 0.0
     simulation: float = 0.0
     rendering: float = 0.0
     total: float = 0.0
@@ -234,12 +214,8 @@ class UnveilResult:
         visibility: the metric's details.
         image_before: the RGB image the policy saw, uint8, shape (H, W, 3).
         image_after: the RGB image at the end, uint8, shape (H, W, 3).
-        weights: the executed weights W, shape (2, K), normalised image coordinates (the
-            policy's, scaled by options.path_scale, or their mirror when ClearViewSide chose
-            it).
-        policy_weights: the policy's weights, shape (2, K).
-        mirrored: whether ClearViewSide executed the mirror (False without it).
-        coverage: ClearViewSide's (path, mirror) stem-window coverages, or None without it.
+        weights: the policy's weights W (executed as they are), shape (2, K), normalised
+            image coordinates.
         path_px: the path W phi(s) in pixels at n_path_samples phases, shape (N, 2).
         path_W: the same path on the tool's plane, world (m), shape (N, 3).
         tool_path_W: the tool frame's position every TOOL_SAMPLE_PERIOD from the DMP's start
@@ -255,9 +231,6 @@ class UnveilResult:
     image_before: np.ndarray
     image_after: np.ndarray
     weights: np.ndarray
-    policy_weights: np.ndarray
-    mirrored: bool
-    coverage: tuple[float, float] | None
     path_px: np.ndarray
     path_W: np.ndarray
     tool_path_W: np.ndarray
@@ -412,25 +385,6 @@ def MakeUnveilDiagram(
             builder.Connect(source.get_output_port(), policy.GetInputPort(name))
     weights = policy.GetOutputPort("weights")
     builder.ExportOutput(weights, "policy.weights")
-    if tuple(options.path_scale) != (1.0, 1.0):
-        scaling = builder.AddNamedSystem(
-            "path_scaling", PathScaling(N_DOFS, n_kernels, options.path_scale)
-        )
-        builder.Connect(weights, scaling.GetInputPort("weights"))
-        weights = scaling.GetOutputPort("weights")
-    clear_view = None
-    if options.clear_view:
-        clear_view = builder.AddNamedSystem(
-            "clear_view",
-            ClearViewSide(
-                info.tool_arm_model, info.q_tool_home, camera, plane_point_W, n_W, n_kernels
-            ),
-        )
-        builder.Connect(weights, clear_view.GetInputPort("weights"))
-        builder.Connect(pose_hold.get_output_port(), clear_view.GetInputPort("X_WC"))
-        builder.ExportOutput(clear_view.GetOutputPort("decision"), "clear_view.decision")
-        weights = clear_view.GetOutputPort("weights")
-    builder.ExportOutput(weights, "path.weights")
 
     dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
     builder.Connect(weights, dmp.GetInputPort("weights"))
@@ -492,7 +446,6 @@ def MakeUnveilDiagram(
         motion=motion,
         plane_point_W=plane_point_W,
         plane_normal_W=n_W,
-        clear_view=clear_view,
         meshcat=meshcat,
     )
 
@@ -544,19 +497,11 @@ def RunUnveil(
     simulator.AdvanceTo(capture_end)
     timing.capture = time.perf_counter() - t0
     t0 = time.perf_counter()
-    policy_weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
+    weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
     timing.perception = time.perf_counter() - t0
-    policy_weights = policy_weights.reshape(N_DOFS, unveil.n_kernels)
-    if not np.all(np.isfinite(policy_weights)):
-        raise ValueError(f"policy {unveil.policy.get_name()!r} output non-finite weights")
-    t0 = time.perf_counter()
-    weights = np.array(diagram.GetOutputPort("path.weights").Eval(context), dtype=float)
     weights = weights.reshape(N_DOFS, unveil.n_kernels)
-    mirrored, coverage = False, None
-    if unveil.clear_view is not None:
-        decision = diagram.GetOutputPort("clear_view.decision").Eval(context)
-        mirrored, coverage = bool(decision[0]), (float(decision[1]), float(decision[2]))
-    timing.clear_view = time.perf_counter() - t0
+    if not np.all(np.isfinite(weights)):
+        raise ValueError(f"policy {unveil.policy.get_name()!r} output non-finite weights")
     width, height = unveil.image_size_wh
     ends_px = (weights @ kernel_matrix([0.0, 1.0], unveil.n_kernels)).T * [width, height]
     if np.linalg.norm(ends_px[1] - ends_px[0]) < MIN_CHORD_PX:
@@ -620,9 +565,6 @@ def RunUnveil(
         image_before=image_before,
         image_after=image_after,
         weights=weights,
-        policy_weights=policy_weights,
-        mirrored=mirrored,
-        coverage=coverage,
         path_px=path_px,
         path_W=path_W,
         tool_path_W=np.array(tool_p).reshape(-1, 3),

@@ -1,22 +1,18 @@
-"""One closed-loop stem-unveiling episode in Drake, headless, with the shipped sim checkpoint.
+"""One closed-loop stem-unveiling episode in Drake, headless, with the shipped sim policy.
 
-The camera arm holds the wrist camera 0.68 m in front of a generated vine; the Resnet-DMP
-trained on simulated demonstrations (learned/checkpoints/unveil_sim_resnet18) looks at the
-camera image once and predicts the DMP weights of an image-plane path to each side, and its
-side network (learned/checkpoints/unveil_sim_side_net) picks the side from where the
-other leaves hinge beside the stem; the path is projected
-onto the leaves' plane (Algorithm 1), the tool arm approaches its start and follows the DMP for
-T_f = 4 s through differential IK, and the visible fraction of the target stem is measured from
-the camera at the end.
+The pipeline, step by step: a generated vine whose leaves hide the target stem (the scenario);
+the Resnet-DMP with its side network (learned/checkpoints/unveil_sim_side_net) as a perception
+LeafSystem that looks at the camera image once and outputs the DMP weights of an image-plane
+path; the unveil diagram that projects the path onto the leaves' plane and drives the tool arm
+along it through differential IK; the simulation; the visible fraction of the target stem,
+measured from the camera at the end (success at >= 0.8).
 
-Writes (under --out, default out/unveil/):
-    episode.html  the Meshcat recording of the episode (open it in a browser),
-    before.png    the image the network saw, with its predicted path drawn (start: circle),
-    after.png     the camera image at the end.
-The last stdout line is one JSON object: success, visible_stem_fraction, the paths written.
+Writes episode.html (the Meshcat recording; open it in a browser), before.png (the image the
+network saw, its path drawn, a circle at the start) and after.png (the camera at the end) into
+--out, a new or empty folder; without --out, into the next free out/unveil/NNN/ (001, 002, ...),
+so a second run never overwrites the first. The last stdout line is one JSON object.
 
-Usage: .venv/bin/python examples/unveil.py [--seed 7000] [--policy CKPT_DIR|demonstrator]
-       [--out out/unveil]
+Usage: .venv/bin/python examples/unveil.py [--seed 7001] [--checkpoint DIR] [--out DIR]
 """
 
 from __future__ import annotations
@@ -24,24 +20,35 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-import time
 from pathlib import Path
 
 import cv2
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.episodes import EpisodeRunner, EpisodeSpec
+from rgb2dmp.diagrams.episode_runner import CheckOutFolder
 from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
+from rgb2dmp.diagrams.unveil import MakeUnveilDiagram, RunUnveil
+from rgb2dmp.diagrams.unveil_task import UnveilScenario, UnveilSpec
+from rgb2dmp.learned.perception import DmpPerception
+from rgb2dmp.system.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
-DEFAULT_SEED = 7000
-"""A scene outside the sim demos' seeds (see rgb2dmp.diagrams.episodes)."""
+DEFAULT_SEED = 7001
+"""A scene of `seeds.TEST_SEEDS` (no policy trained or was chosen on it) that the shipped policy
+unveils (fraction 1.00: `rgb2dmp episodes --task unveil --policy
+learned/checkpoints/unveil_sim_side_net --seeds 7001`). It fails some scenes: 7000 is one."""
+
+SHIPPED_RATE = (
+    "the shipped policy unveils 26 of 27 new scenes from random viewpoints (`rgb2dmp episodes "
+    "--task unveil --policy learned/checkpoints/unveil_sim_side_net --seeds 5000:5027 "
+    "--viewpoint random`) and 781 of 844 new scenes in all (92.5 %, README.md)"
+)
 
 
 def DrawPath(rgb: np.ndarray, path_px: np.ndarray) -> np.ndarray:
-    """A copy of `rgb` with the path (pixels, shape (N, 2)) drawn; a circle marks its start."""
+    """A BGR copy of `rgb` with the path (pixels, shape (N, 2)) drawn; a circle at its start."""
     image = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
     points = np.round(path_px).astype(np.int32).reshape(-1, 1, 2)
     cv2.polylines(image, [points], False, (0, 0, 255), 2, cv2.LINE_AA)
@@ -49,59 +56,49 @@ def DrawPath(rgb: np.ndarray, path_px: np.ndarray) -> np.ndarray:
     return image
 
 
+def OutFolder(out: Path | None) -> Path:
+    """`out` checked new or empty and writable, or the next free out/unveil/NNN/."""
+    if out is None:
+        runs = [int(p.name) for p in (ROOT / "out" / "unveil").glob("[0-9][0-9][0-9]")]
+        out = ROOT / "out" / "unveil" / f"{max(runs, default=0) + 1:03d}"
+    return CheckOutFolder(out)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed")
-    parser.add_argument(
-        "--policy", default=str(CHECKPOINT), help="checkpoint folder or 'demonstrator'"
-    )
-    parser.add_argument("--out", type=Path, default=ROOT / "out" / "unveil")
+    parser.add_argument("--checkpoint", type=Path, default=CHECKPOINT, help="checkpoint folder")
+    parser.add_argument("--out", type=Path, default=None, help="new or empty folder")
     args = parser.parse_args(argv)
     if args.seed < 0:
-        raise ValueError(f"--seed must be >= 0; got {args.seed}")
+        raise InputError(f"--seed must be >= 0; got {args.seed}")
+    if not args.checkpoint.is_dir():
+        raise InputError(f"--checkpoint {args.checkpoint} is not a folder")
+    out = OutFolder(args.out)
 
-    start = time.perf_counter()
-    print(f"policy: {args.policy}", flush=True)
-    runner = EpisodeRunner(args.policy, threads=1)
-    print(
-        f"scene seed {args.seed}: a vine with spring-hinged leaves over the target stem; the "
-        "camera 0.68 m away, image plane parallel to the vine",
-        flush=True,
-    )
-    print(
-        "running: capture the image -> predict the DMP -> project it onto the leaves' plane -> "
-        "approach (1.6 s) -> follow the DMP (4 s) -> hold (0.5 s) -> measure the stem",
-        flush=True,
-    )
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    html = out / "episode.html"
-    record, result = runner.Run(EpisodeSpec(args.seed), meshcat=Meshcat(), record_html=html)
+    print(f"scene seed {args.seed}: leaves on spring hinges hide the target stem", flush=True)
+    scenario = UnveilScenario(UnveilSpec(args.seed))
+    perception = DmpPerception.FromCheckpoint(args.checkpoint, threads=1)
+    unveil = MakeUnveilDiagram(scenario, perception, Meshcat())
+    print("image -> DMP -> leaves' plane -> approach 1.6 s, follow 4 s, hold 0.5 s", flush=True)
+    result = RunUnveil(unveil, record_html=out / "episode.html")
+
     before, after = out / "before.png", out / "after.png"
     cv2.imwrite(str(before), DrawPath(result.image_before, result.path_px))
     cv2.imwrite(str(after), cv2.cvtColor(result.image_after, cv2.COLOR_RGB2BGR))
-    timing = record["timing"]
+    outcome = "success" if result.success else "failure"
     print(
-        f"path from ({result.path_px[0, 0]:.0f}, {result.path_px[0, 1]:.0f}) px to "
-        f"({result.path_px[-1, 0]:.0f}, {result.path_px[-1, 1]:.0f}) px; episode "
-        f"{timing['simulated']:.1f} s simulated in {timing['total']:.1f} s (build "
-        f"{timing['build']:.1f}, perception {timing['perception'] * 1e3:.0f} ms, simulation "
-        f"{timing['simulation']:.1f}, rendering {timing['rendering']:.1f})",
+        f"{outcome}: visible stem fraction {result.visible_stem_fraction:.3f} (success at "
+        f">= {SUCCESS_VISIBLE_FRACTION}); for comparison, {SHIPPED_RATE}",
         flush=True,
     )
-    print(
-        f"{'success' if record['success'] else 'failure'}: visible stem fraction "
-        f"{record['visible_stem_fraction']:.3f} (success at >= {SUCCESS_VISIBLE_FRACTION}; "
-        f"{record['visible_pixels']} of {record['unoccluded_pixels']} stem pixels)",
-        flush=True,
-    )
-    print(f"wrote {html}, {before}, {after} ({time.perf_counter() - start:.1f} s)", flush=True)
+    print(f"wrote {result.record_html}, {before}, {after}", flush=True)
     summary = {
-        "success": record["success"],
-        "visible_stem_fraction": record["visible_stem_fraction"],
+        "success": result.success,
+        "visible_stem_fraction": result.visible_stem_fraction,
         "seed": args.seed,
-        "policy": str(args.policy),
-        "recording_html": str(html),
+        "checkpoint": str(args.checkpoint),
+        "recording_html": result.record_html,
         "before_png": str(before),
         "after_png": str(after),
     }
@@ -110,4 +107,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    try:
+        sys.exit(main())
+    except InputError as error:
+        print(f"unveil.py: error: {error}", file=sys.stderr)
+        sys.exit(2)

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 from pathlib import Path
 from typing import Any
 
@@ -24,12 +25,15 @@ from torch import nn
 
 from rgb2dmp.learned.resnet_dmp import resnet18_dmp
 from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, vimednet
+from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
+from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "CONFIG_FILE",
     "FORMAT_VERSION",
     "MODEL_FILE",
     "ARCHITECTURES",
+    "SIDE_ARCHITECTURE",
     "build_model",
     "check_savable",
     "check_tensors_match",
@@ -49,6 +53,9 @@ CONFIG_FILE = "config.json"
 FORMAT_VERSION = 1
 ARCHITECTURES = {"resnet18_dmp": resnet18_dmp, "vimednet": vimednet}
 STORAGE_DTYPES = {"float32": torch.float32, "float16": torch.float16}
+SIDE_ARCHITECTURE = "neighbour_side"
+"""The architecture of a side checkpoint (`rgb2dmp.learned.side_checkpoint`), which
+`load_checkpoint` refuses by name."""
 
 # key -> allowed Python types; every checkpoint's config.json has all of them.
 _REQUIRED = {
@@ -168,8 +175,10 @@ def save_checkpoint(
     config: dict[str, Any],
     *,
     storage_dtype: str = "float32",
+    overwrite: bool = False,
 ) -> Path:
-    """Writes ``model.safetensors`` + ``config.json`` into `folder` (created if missing).
+    """Writes ``model.safetensors`` + ``config.json`` into `folder` (created if missing), each
+    atomically (`write_checkpoint_files`).
 
     Args:
         folder: checkpoint folder.
@@ -177,9 +186,14 @@ def save_checkpoint(
         config: a full config: `model_config(...)` plus command, data_hash, epoch,
             best_dev_loss, wall_time_s, device.
         storage_dtype: "float32" or "float16" for floating-point tensors (loaded as float32).
+        overwrite: replace a checkpoint already in `folder` (a run saving its best model
+            again); without it one there is refused.
 
     Returns:
         The folder.
+
+    Raises:
+        InputError: `folder` already holds a checkpoint and not `overwrite`.
     """
     if storage_dtype not in STORAGE_DTYPES:
         raise ValueError(
@@ -197,7 +211,7 @@ def save_checkpoint(
         if value.is_floating_point():
             value = value.to(dtype)
         tensors[name] = value.contiguous()
-    return write_checkpoint_files(folder, tensors, config)
+    return write_checkpoint_files(folder, tensors, config, overwrite=overwrite)
 
 
 def check_savable(model: torch.nn.Module) -> None:
@@ -210,81 +224,134 @@ def check_savable(model: torch.nn.Module) -> None:
         )
 
 
-def write_checkpoint_files(folder: Path, tensors: dict, config: dict[str, Any]) -> Path:
-    """Writes ``model.safetensors`` and ``config.json`` into an existing folder under temporary
-    names, then renames them: a crash never leaves a half-written checkpoint."""
-    tmp_model, tmp_config = folder / (MODEL_FILE + ".tmp"), folder / (CONFIG_FILE + ".tmp")
-    save_file(tensors, str(tmp_model), metadata={"format_version": str(FORMAT_VERSION)})
-    tmp_config.write_text(json.dumps(config, indent=2, sort_keys=True) + "\n")
-    tmp_model.replace(folder / MODEL_FILE)
-    tmp_config.replace(folder / CONFIG_FILE)
+def write_checkpoint_files(
+    folder: Path, tensors: dict, config: dict[str, Any], *, overwrite: bool = False
+) -> Path:
+    """Writes ``model.safetensors`` and ``config.json`` into an existing folder, each atomically:
+    written to a temporary file of a unique name in the same folder, flushed to disk, then
+    renamed over its final name (`os.replace`), so a reader or a crash never sees a half-written
+    file. The model is renamed first: a crash between the two renames leaves the new weights
+    beside the old config, which `load_checkpoint` refuses if they do not match.
+
+    Args:
+        folder: the checkpoint folder (exists).
+        tensors: name -> tensor, as saved.
+        config: the JSON object of ``config.json``.
+        overwrite: replace the files of a checkpoint already in `folder`.
+
+    Raises:
+        InputError: `folder` already holds ``model.safetensors`` or ``config.json`` and not
+            `overwrite`.
+    """
+    folder = Path(folder)
+    present = [name for name in (MODEL_FILE, CONFIG_FILE) if (folder / name).exists()]
+    if present and not overwrite:
+        raise InputError(
+            f"checkpoint folder {folder} already holds {' and '.join(present)}; saving there "
+            "again needs overwrite=True (or remove them first)"
+        )
+    text = json.dumps(config, indent=2, sort_keys=True) + "\n"
+    metadata = {"format_version": str(FORMAT_VERSION)}
+    write_atomic(folder / MODEL_FILE, lambda tmp: save_file(tensors, str(tmp), metadata=metadata))
+    write_text_atomic(folder / CONFIG_FILE, text)
     return folder
 
 
 def _check_config(config: dict[str, Any], source: str) -> None:
     missing = [k for k in _REQUIRED if k not in config]
     if missing:
-        raise ValueError(f"{source} is missing keys {missing}")
+        raise InputError(f"{source} is missing keys {missing}")
     for key, types in _REQUIRED.items():
         value = config[key]
         if isinstance(value, bool) and bool not in types:
-            raise ValueError(f"{source}: {key} must be {types}; got {value!r}")
+            raise InputError(f"{source}: {key} must be {types}; got {value!r}")
         if not isinstance(value, types):
-            raise ValueError(
+            raise InputError(
                 f"{source}: {key} must be {[t.__name__ for t in types]}; got {value!r}"
             )
     if config["format_version"] != FORMAT_VERSION:
-        raise ValueError(
+        raise InputError(
             f"{source}: format_version {config['format_version']} is not {FORMAT_VERSION}"
         )
     if config["architecture"] not in ARCHITECTURES:
-        raise ValueError(
+        raise InputError(
             f"{source}: architecture must be one of {sorted(ARCHITECTURES)}; "
             f"got {config['architecture']!r}"
         )
     if config["storage_dtype"] not in STORAGE_DTYPES:
-        raise ValueError(f"{source}: storage_dtype {config['storage_dtype']!r} is unknown")
+        raise InputError(f"{source}: storage_dtype {config['storage_dtype']!r} is unknown")
     c = config["in_channels"]
     if len(config["mean"]) != c or len(config["std"]) != c:
-        raise ValueError(f"{source}: mean and std need in_channels = {c} values")
+        raise InputError(f"{source}: mean and std need in_channels = {c} values")
     if config["grayscale"] != (config["architecture"] == "vimednet"):
-        raise ValueError(f"{source}: grayscale does not match architecture")
+        raise InputError(f"{source}: grayscale does not match architecture")
     if len(config["image_size_hw"]) != 2 or min(config["image_size_hw"]) < 1:
-        raise ValueError(f"{source}: image_size_hw must be [height, width] > 0")
+        raise InputError(f"{source}: image_size_hw must be [height, width] > 0")
     if config["best_dev_loss"] is not None and not math.isfinite(config["best_dev_loss"]):
-        raise ValueError(f"{source}: best_dev_loss must be finite or null")
+        raise InputError(f"{source}: best_dev_loss must be finite or null")
+    train_config = config.get("train_config")
+    trained_at = config["input_size"]
+    if isinstance(train_config, dict):
+        trained_at = train_config.get("input_size", trained_at)
+    if trained_at != config["input_size"]:
+        raise InputError(
+            f"{source}: input_size {config['input_size']} is not the size its weights were "
+            f"trained at (train_config.input_size {trained_at}); the networks pool adaptively, so "
+            "nothing else would notice"
+        )
+
+
+def _refuse_side_checkpoint(folder: Path, config: dict[str, Any]) -> None:
+    """InputError naming a side checkpoint and its path checkpoint, where a path checkpoint is
+    needed."""
+    if config.get("architecture") != SIDE_ARCHITECTURE:
+        return
+    paths = config.get("paths_checkpoint")
+    paths = os.path.normpath(folder / paths) if isinstance(paths, str) else "its path network"
+    raise InputError(
+        f"checkpoint {folder} is a side checkpoint (the side network of {paths}), not a path "
+        f"checkpoint; give a path checkpoint such as {paths}"
+    )
 
 
 def read_config_json(folder: str | Path, what: str = "checkpoint") -> dict[str, Any]:
     """The JSON object in ``config.json`` of a checkpoint folder, unchecked.
 
     Raises:
-        ValueError: naming `what` and the folder: no folder, no file, not JSON, not an object.
+        InputError: naming `what` and the folder: no folder, no file, not JSON, not an object.
     """
     folder = Path(folder)
     if not folder.is_dir():
-        raise ValueError(f"{what} folder {folder} does not exist")
+        raise InputError(f"{what} folder {folder} does not exist")
     path = folder / CONFIG_FILE
     if not path.is_file():
-        raise ValueError(f"{what} {folder} has no {CONFIG_FILE}")
+        raise InputError(f"{what} {folder} has no {CONFIG_FILE}")
     try:
         config = json.loads(path.read_text())
     except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise ValueError(f"{what} {path} is not valid JSON: {e}") from e
+        raise InputError(f"{what} {path} is not valid JSON: {e}") from e
     if not isinstance(config, dict):
-        raise ValueError(f"{what} {path} must hold a JSON object")
+        raise InputError(f"{what} {path} must hold a JSON object")
     return config
 
 
 def load_config(folder: str | Path) -> dict[str, Any]:
-    """Reads and validates ``config.json`` of a checkpoint folder."""
+    """Reads and validates ``config.json`` of a (path) checkpoint folder.
+
+    Raises:
+        InputError: naming the folder or file: no folder or file, invalid JSON, a side
+            checkpoint (named as such, with its path checkpoint), missing or mistyped keys,
+            inconsistent values, an ``input_size`` other than the one the weights were trained
+            at (``train_config.input_size``, where recorded).
+    """
     config = read_config_json(folder)
+    _refuse_side_checkpoint(Path(folder), config)
     _check_config(config, source=str(Path(folder) / CONFIG_FILE))
     return config
 
 
 def check_tensors_match(tensors: dict, expected: dict, source: str, target: str) -> None:
-    """Raises ValueError naming the tensors of `expected` (a state dict) that `tensors` lacks
+    """Raises InputError naming the tensors of `expected` (a state dict) that `tensors` lacks
     (missing), those of `tensors` beyond them (unexpected), or the first of another shape.
 
     Args:
@@ -296,13 +363,13 @@ def check_tensors_match(tensors: dict, expected: dict, source: str, target: str)
     missing = sorted(set(expected) - set(tensors))
     unexpected = sorted(set(tensors) - set(expected))
     if missing or unexpected:
-        raise ValueError(
+        raise InputError(
             f"{source} does not match {target}: missing tensors {missing[:5]}, "
             f"unexpected tensors {unexpected[:5]}"
         )
     for name, ref in expected.items():
         if tuple(tensors[name].shape) != tuple(ref.shape):
-            raise ValueError(
+            raise InputError(
                 f"{source}: tensor {name} has shape {tuple(tensors[name].shape)}, "
                 f"{target} needs {tuple(ref.shape)}"
             )
@@ -326,7 +393,7 @@ def load_checkpoint(
         (model, config).
 
     Raises:
-        ValueError: missing folder or files, invalid or inconsistent config, a config that
+        InputError: missing folder or files, invalid or inconsistent config, a config that
             differs from `expect`, a corrupt safetensors file, missing or unexpected tensors,
             wrong tensor shapes or dtypes, non-finite values.
     """
@@ -334,19 +401,19 @@ def load_checkpoint(
     config = load_config(folder)
     for key, value in (expect or {}).items():
         if key not in config:
-            raise ValueError(f"checkpoint {folder}: expected key {key!r} is not in its config")
+            raise InputError(f"checkpoint {folder}: expected key {key!r} is not in its config")
         have = config[key]
         if isinstance(value, tuple):
             value = list(value)
         if have != value:
-            raise ValueError(f"checkpoint {folder}: {key} is {have!r}, expected {value!r}")
+            raise InputError(f"checkpoint {folder}: {key} is {have!r}, expected {value!r}")
     path = folder / MODEL_FILE
     if not path.is_file():
-        raise ValueError(f"checkpoint {folder} has no {MODEL_FILE}")
+        raise InputError(f"checkpoint {folder} has no {MODEL_FILE}")
     try:
         tensors = load_file(str(path))
     except (SafetensorError, OSError, RuntimeError, ValueError) as e:
-        raise ValueError(f"checkpoint {path} is not a readable safetensors file: {e}") from e
+        raise InputError(f"checkpoint {path} is not a readable safetensors file: {e}") from e
     model = build_model(config)
     expected = model.state_dict()
     check_tensors_match(
@@ -362,20 +429,20 @@ def load_checkpoint(
         value = tensors[name]
         if ref.is_floating_point():
             if value.dtype != storage:
-                raise ValueError(
+                raise InputError(
                     f"checkpoint {path}: tensor {name} is {value.dtype}, config says "
                     f"{config['storage_dtype']}"
                 )
             value = value.to(torch.float32)
             if not torch.isfinite(value).all():
-                raise ValueError(f"checkpoint {path}: tensor {name} has non-finite values")
+                raise InputError(f"checkpoint {path}: tensor {name} has non-finite values")
         elif value.dtype != ref.dtype:
-            raise ValueError(f"checkpoint {path}: tensor {name} is {value.dtype}, not {ref.dtype}")
+            raise InputError(f"checkpoint {path}: tensor {name} is {value.dtype}, not {ref.dtype}")
         state[name] = value
     if not torch.allclose(state["mean"], torch.tensor(config["mean"]), atol=1e-3) or not (
         torch.allclose(state["std"], torch.tensor(config["std"]), atol=1e-3)
     ):
-        raise ValueError(f"checkpoint {path}: stored normalisation differs from config.json")
+        raise InputError(f"checkpoint {path}: stored normalisation differs from config.json")
     model.load_state_dict(state)
     model.to(device).eval()
     return model, config

@@ -19,33 +19,42 @@ from pathlib import Path
 import torch
 
 from rgb2dmp.learned.checkpoint import (
+    CONFIG_FILE,
     MODEL_FILE,
     STORAGE_DTYPES,
     load_checkpoint,
     save_checkpoint,
 )
+from rgb2dmp.learned.run_folder import CSV_FILE, PLOT_FILE
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
     load_side_checkpoint,
     save_side_checkpoint,
 )
-from rgb2dmp.learned.train import CSV_FILE, PLOT_FILE
+from rgb2dmp.system.errors import InputError
 
 __all__ = ["add_arguments", "copy_checkpoint", "main"]
 
 
 def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "float16") -> float:
-    """Copies checkpoint `source` to folder `out` (which must not hold a checkpoint yet).
+    """Copies checkpoint `source` to folder `out`, which must not exist yet (a copy never
+    replaces a checkpoint, nor writes into a folder that holds other files).
 
     Returns:
         The largest change of a floating-point weight or buffer by the storage dtype, relative
         to the largest magnitude in its tensor (float16: about 5e-4).
+
+    Raises:
+        InputError: `out` exists (or is `source`), `source` is not a checkpoint, or a side
+            checkpoint is asked for float16 storage.
     """
     source, out = Path(source), Path(out)
     if source.resolve() == out.resolve():
-        raise ValueError(f"out: {out} is the source checkpoint itself")
-    if (out / MODEL_FILE).exists():
-        raise ValueError(f"out: {out} already holds a checkpoint; remove it first")
+        raise InputError(f"out: {out} is the source checkpoint itself")
+    if (out / MODEL_FILE).exists() or (out / CONFIG_FILE).exists():
+        raise InputError(f"out: {out} already holds a checkpoint; remove it first")
+    if out.exists():
+        raise InputError(f"out: {out} exists; the copy goes into a new folder")
     if is_side_checkpoint(source):
         return _copy_side_checkpoint(source, out, storage_dtype)
     model, config = load_checkpoint(source)
@@ -72,7 +81,7 @@ def _copy_run_files(source: Path, out: Path) -> None:
 
 def _copy_side_checkpoint(source: Path, out: Path, storage_dtype: str) -> float:
     if storage_dtype != "float32":
-        raise ValueError(
+        raise InputError(
             f"a side checkpoint is stored as float32; got --storage-dtype {storage_dtype}"
         )
     net, config, _, _ = load_side_checkpoint(source)

@@ -20,9 +20,10 @@ reader returns RGB).
   ``mp.centers``                ``"linspace(0, 1, n_kernels)"`` (informative only).
   ``mp.weights_normalized_xy``  W, shape (2, K): y(s) = W phi(s); row 0 is x / width, row 1 is
                                 y / height (image coordinates, origin top-left, y down).
-  ``trajectory_px_xy``          the path, shape (N, 2), N >= 2, ``[[x, y], ...]`` in pixels,
+  ``trajectory_px_xy``          the path, shape (N, 2), N >= 3, ``[[x, y], ...]`` in pixels,
                                 sampled at N equally spaced phases s in [0, 1] (the real set
-                                has N = 100 samples of W phi(s)).
+                                has N = 100 samples of W phi(s)); every point within
+                                `PATH_MARGIN` of the image.
   ``trajectory_normalized_xy``  optional (written by ``write_sample``): the same path, shape
                                 (N, 2), as (x / width, y / height).
   ``meta``                      optional dict, all keys optional: ``scene_seed`` (int),
@@ -34,7 +35,8 @@ reader returns RGB).
   ============================  ============================================================
 
 On load every sample is validated; a missing file, an unreadable or wrongly sized image, a
-malformed JSON, a wrong shape or a non-finite number raises ``ValueError`` naming the sample
+malformed JSON, a wrong shape, a non-finite number or a path farther outside the image than
+`PATH_MARGIN` raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
 directory and what is wrong.
 """
 
@@ -56,6 +58,7 @@ import torch
 
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.viewpoint import augment_view, view_features
 
 if TYPE_CHECKING:
@@ -63,6 +66,8 @@ if TYPE_CHECKING:
 
 __all__ = [
     "IMAGE_SIZE_HW",
+    "PATH_MARGIN",
+    "check_path_in_image",
     "DemoSample",
     "DemoDataset",
     "dataset_hash",
@@ -76,6 +81,18 @@ __all__ = [
 
 IMAGE_SIZE_HW = (480, 640)
 """(height, width) in pixels of every dataset image."""
+
+PATH_MARGIN = 0.5
+"""How far a sample's path may lie outside the image, as a fraction of the image's width (in x)
+and height (in y): every point within [-0.5 W, 1.5 W] x [-0.5 H, 1.5 H], i.e. within
+[-0.5, 1.5] in normalised coordinates. A path drawn on the image starts on it (the stem is in
+view) and may leave it only by the reach of a sweep; the real set's paths stay inside
+(x 208-503 px, y 9.6-316 px). A point farther out is a corrupt or mislabelled sample, and one
+such sample dominates both a training loss and an RMSE (an outlier of 334,250 px was seen)."""
+
+MIN_PATH_POINTS = 3
+"""Fewest points of a sample's path: more than its two DoFs, as `rgb2dmp.system.dmp.fit_weights`
+needs (`check_path_shape`)."""
 
 IMAGE_FILE = "rgb.png"
 DEMO_FILE = "demo.json"
@@ -138,16 +155,36 @@ def list_samples(root, split: str) -> list[Path]:
         split: e.g. ``"train"``, ``"dev"``, ``"test"``.
 
     Raises:
-        ValueError: if ``root/split`` is not a directory.
+        InputError: if ``root`` or ``root/split`` is not a directory.
     """
-    split_dir = Path(root) / split
+    root = Path(root)
+    if not root.is_dir():
+        raise InputError(f"dataset directory {root} does not exist")
+    split_dir = root / split
     if not split_dir.is_dir():
-        raise ValueError(f"split {split!r}: {split_dir} is not a directory")
+        have = sorted(p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
+        raise InputError(f"split {split!r}: {split_dir} is not a directory (splits there: {have})")
     return sorted(p for p in split_dir.iterdir() if p.is_dir() and not p.name.startswith("."))
 
 
-def _fail(sample_dir: Path, what: str) -> ValueError:
-    return ValueError(f"sample {sample_dir}: {what}")
+def check_path_in_image(path_px: np.ndarray, what: str) -> None:
+    """InputError naming `what` when a path (pixels, shape (N, 2)) has a point farther outside
+    the image than `PATH_MARGIN`."""
+    h, w = IMAGE_SIZE_HW
+    normalized = path_px / np.array([w, h], dtype=float)
+    outside = np.maximum(-normalized, normalized - 1.0).max(axis=1)
+    worst = int(np.argmax(outside))
+    if outside[worst] > PATH_MARGIN:
+        x, y = path_px[worst]
+        raise InputError(
+            f"{what}: point {worst} ({x:.1f}, {y:.1f}) px lies outside the {w}x{h} image by more "
+            f"than the margin of {PATH_MARGIN} of its size (x in [{-PATH_MARGIN * w:g}, "
+            f"{(1 + PATH_MARGIN) * w:g}], y in [{-PATH_MARGIN * h:g}, {(1 + PATH_MARGIN) * h:g}])"
+        )
+
+
+def _fail(sample_dir: Path, what: str) -> InputError:
+    return InputError(f"sample {sample_dir}: {what}")
 
 
 def _array(sample_dir: Path, value: Any, key: str, shape: tuple) -> np.ndarray:
@@ -207,7 +244,7 @@ def load_sample(sample_dir) -> DemoSample:
         The sample, named ``"<split>/<sample>"``.
 
     Raises:
-        ValueError: naming the sample directory and what is wrong.
+        InputError: naming the sample directory and what is wrong.
     """
     sample_dir = Path(sample_dir)
     if not sample_dir.is_dir():
@@ -237,8 +274,12 @@ def load_sample(sample_dir) -> DemoSample:
         sample_dir, mp["weights_normalized_xy"], "mp.weights_normalized_xy", (2, n_kernels)
     )
     path_px = _array(sample_dir, demo["trajectory_px_xy"], "trajectory_px_xy", (None, 2))
-    if len(path_px) < 2:
-        raise _fail(sample_dir, f"trajectory_px_xy needs >= 2 points; got {len(path_px)}")
+    if len(path_px) < MIN_PATH_POINTS:
+        raise _fail(
+            sample_dir,
+            f"trajectory_px_xy needs >= {MIN_PATH_POINTS} points; got {len(path_px)}",
+        )
+    check_path_in_image(path_px, f"sample {sample_dir}: trajectory_px_xy")
     h, w = IMAGE_SIZE_HW
     if "trajectory_normalized_xy" in demo:
         norm = _array(
@@ -289,7 +330,8 @@ def write_sample(
     Args:
         sample_dir: ``DIR/<split>/<sample>``.
         image: RGB image, uint8, shape (480, 640, 3).
-        path_px: path in pixels, shape (N, 2), N >= 2, at equally spaced phases.
+        path_px: path in pixels, shape (N, 2), N >= 3, at equally spaced phases, within
+            `PATH_MARGIN` of the image.
         n_kernels: K of the stored weights.
         meta: JSON-serialisable metadata (see the module docstring).
         scene: scene label; default ``"multi_grapebunch"`` if ``meta["n_bunches"] > 1``, else
@@ -301,26 +343,29 @@ def write_sample(
         ``sample_dir`` as a Path.
 
     Raises:
-        ValueError: on a wrongly shaped image or path, or if the sample exists and not
-            ``overwrite``.
+        InputError: on a wrongly shaped image or path, a path farther outside the image than
+            `PATH_MARGIN`, or if the sample exists and not ``overwrite``.
     """
     sample_dir = Path(sample_dir)
     h, w = IMAGE_SIZE_HW
     image = np.asarray(image)
     if image.dtype != np.uint8 or image.shape != (h, w, 3):
-        raise ValueError(
+        raise InputError(
             f"image must be uint8 with shape {(h, w, 3)}; got {image.dtype} {image.shape}"
         )
     path_px = np.asarray(path_px, dtype=float)
-    if path_px.ndim != 2 or path_px.shape[1] != 2 or len(path_px) < 2:
-        raise ValueError(f"path_px must have shape (N >= 2, 2); got {path_px.shape}")
+    if path_px.ndim != 2 or path_px.shape[1] != 2 or len(path_px) < MIN_PATH_POINTS:
+        raise InputError(
+            f"path_px must have shape (N >= {MIN_PATH_POINTS}, 2); got {path_px.shape}"
+        )
     if not np.all(np.isfinite(path_px)):
-        raise ValueError("path_px contains non-finite values (NaN or inf)")
+        raise InputError("path_px contains non-finite values (NaN or inf)")
+    check_path_in_image(path_px, "path_px")
     meta = {} if meta is None else dict(meta)
     if scene is None:
         scene = "multi_grapebunch" if int(meta.get("n_bunches", 1)) > 1 else "single_grapebunch"
     if sample_dir.exists() and not overwrite:
-        raise ValueError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
+        raise InputError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
     normalized = path_px / np.array([w, h], dtype=float)
     weights = fit_weights(normalized.T, n_kernels, kernel_width_factor=kernel_width_factor)
     demo = {
@@ -344,7 +389,7 @@ def write_sample(
     tmp.mkdir()
     try:
         if not cv2.imwrite(str(tmp / IMAGE_FILE), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
-            raise ValueError(f"sample_dir {sample_dir}: cv2 could not write {IMAGE_FILE}")
+            raise InputError(f"sample_dir {sample_dir}: cv2 could not write {IMAGE_FILE}")
         (tmp / DEMO_FILE).write_text(text, encoding="utf-8")
         if sample_dir.exists():
             shutil.rmtree(sample_dir)
@@ -373,9 +418,9 @@ def resample_path(path, n_points: int) -> np.ndarray:
     """
     p = np.asarray(path, dtype=float)
     if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
-        raise ValueError(f"path must have shape (N >= 2, 2); got {p.shape}")
+        raise InputError(f"path must have shape (N >= 2, 2); got {p.shape}")
     if int(n_points) != n_points or n_points < 2:
-        raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
+        raise InputError(f"n_points must be an integer >= 2; got {n_points}")
     if len(p) == n_points:
         return p.copy()
     s_in = np.linspace(0.0, 1.0, len(p))
@@ -384,11 +429,26 @@ def resample_path(path, n_points: int) -> np.ndarray:
 
 
 def dataset_roots(root) -> list[Path]:
-    """One dataset directory or a sequence of them, as a non-empty list of Paths."""
+    """One dataset directory or a sequence of them, as a non-empty list of Paths.
+
+    Raises:
+        InputError: none given, or one folder given twice (by any spelling of its path): its
+            samples would count twice.
+    """
     roots = [root] if isinstance(root, (str, Path)) else list(root)
     if not roots or any(str(r) == "" for r in roots):
-        raise ValueError(f"no dataset directory given (got {root!r})")
-    return [Path(r) for r in roots]
+        raise InputError(f"no dataset directory given (got {root!r})")
+    roots = [Path(r) for r in roots]
+    seen: dict[Path, Path] = {}
+    for r in roots:
+        key = r.resolve()
+        if key in seen:
+            raise InputError(
+                f"dataset directory {r} is given twice (also as {seen[key]}): its samples would "
+                "count twice"
+            )
+        seen[key] = r
+    return roots
 
 
 def dataset_hash(root, splits: str | Sequence[str]) -> str:
@@ -418,7 +478,7 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
 def _first_try(sample: DemoSample, where: str) -> bool:
     tries = sample.meta.get("tries")
     if isinstance(tries, bool) or not isinstance(tries, int) or tries < 1:
-        raise ValueError(
+        raise InputError(
             f"sample {sample.name} in {where}: first_try_only needs meta.tries (the "
             f"demonstrator's attempts, an integer >= 1); got {tries!r}"
         )
@@ -441,7 +501,7 @@ def sample_view_features(sample: DemoSample) -> np.ndarray:
         size_wh = (sample.image.shape[1], sample.image.shape[0])
         return view_features(X_WC, intrinsics, size_wh, plane["p_WP"], plane["n_W"])
     except (KeyError, TypeError, ValueError) as e:
-        raise ValueError(
+        raise InputError(
             f"sample {sample.name}: view features need meta.camera {{fx, fy, cx, cy, X_WC}} "
             f"and meta.task_plane {{p_WP, n_W}}: {type(e).__name__}: {e}"
         ) from None
@@ -495,13 +555,13 @@ class DemoDataset(torch.utils.data.Dataset):
     ):
         super().__init__()
         if int(n_points) != n_points or n_points < 2:
-            raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
+            raise InputError(f"n_points must be an integer >= 2; got {n_points}")
         if int(input_size) != input_size or input_size < 1:
-            raise ValueError(f"input_size must be an integer >= 1; got {input_size}")
+            raise InputError(f"input_size must be an integer >= 1; got {input_size}")
         if int(copies) != copies or copies < 1:
-            raise ValueError(f"copies must be an integer >= 1; got {copies}")
+            raise InputError(f"copies must be an integer >= 1; got {copies}")
         if augmentation is not None and not callable(augmentation):
-            raise ValueError(f"augmentation must be an Augmentation or None; got {augmentation!r}")
+            raise InputError(f"augmentation must be an Augmentation or None; got {augmentation!r}")
         self.roots = dataset_roots(root)
         self.split = split
         self.n_points = int(n_points)
@@ -517,7 +577,7 @@ class DemoDataset(torch.utils.data.Dataset):
             self.samples = [s for s in self.samples if _first_try(s, where)]
         if not self.samples:
             kept = " at their first try" if first_try_only else ""
-            raise ValueError(f"split {split!r}: no samples{kept} in {where}")
+            raise InputError(f"split {split!r}: no samples{kept} in {where}")
         self.views = None
         if view_features:
             self.views = np.stack([sample_view_features(s) for s in self.samples])

@@ -9,7 +9,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, kernel_matrix
+from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights_shape, kernel_matrix
+from rgb2dmp.system.errors import InputError
 
 
 class DmpDecoder(nn.Module):
@@ -17,7 +18,7 @@ class DmpDecoder(nn.Module):
 
     Args:
         n_kernels: K.
-        n_points: N, number of phase samples of the output path.
+        n_points: N, number of phase samples of the output path, >= 2.
         kernel_width_factor: a_h.
     """
 
@@ -28,14 +29,18 @@ class DmpDecoder(nn.Module):
         kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
     ):
         super().__init__()
+        if isinstance(n_points, bool) or int(n_points) != n_points or n_points < 2:
+            raise InputError(f"n_points must be an integer >= 2; got {n_points!r}")
         phi = kernel_matrix(np.linspace(0.0, 1.0, n_points), n_kernels, kernel_width_factor)
         self.n_kernels = n_kernels
         self.register_buffer("phi", torch.as_tensor(phi, dtype=torch.float32))  # (K, N)
 
     def forward(self, weights: torch.Tensor) -> torch.Tensor:
-        """weights: (B, n, K) -> path (B, n, N)."""
+        """weights: (B, n, K), n <= K (`rgb2dmp.system.dmp.check_weights_shape`) -> path
+        (B, n, N)."""
         if weights.ndim != 3 or weights.shape[-1] != self.n_kernels:
-            raise ValueError(
+            raise InputError(
                 f"weights must have shape (B, n_dofs, {self.n_kernels}); got {tuple(weights.shape)}"
             )
+        check_weights_shape(weights.shape[1], self.n_kernels, "weights (B, n_dofs, n_kernels)")
         return weights @ self.phi.to(weights.dtype)

@@ -26,16 +26,27 @@ import cv2
 import numpy as np
 import torch
 
+from rgb2dmp.learned.batches import predict, resolve_device
 from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.losses import path_rmse_px
 from rgb2dmp.learned.network_base import INFERENCE_MODES
-from rgb2dmp.learned.train import path_rmse_px, predict, resolve_device
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
-__all__ = ["EVAL_POINTS", "add_arguments", "evaluate_checkpoint", "format_table", "main"]
+__all__ = [
+    "DEFAULT_SPLITS",
+    "EVAL_POINTS",
+    "add_arguments",
+    "evaluate_checkpoint",
+    "format_table",
+    "main",
+]
 
 EVAL_POINTS = 50
+DEFAULT_SPLITS = ("train", "dev", "test")
+"""The splits evaluated when none are named: those of them the dataset has."""
 _DEMO_COLOR = (40, 200, 40)  # RGB
 _PRED_COLOR = (230, 40, 40)
 
@@ -90,10 +101,14 @@ def _per_sample(names: list[str], raw: np.ndarray, protocol: np.ndarray) -> list
     return sorted(rows, key=lambda row: -row["rmse_px"])
 
 
+def _has_samples(data: str | Path, split: str) -> bool:
+    return (Path(data) / split).is_dir() and bool(list_samples(data, split))
+
+
 def evaluate_checkpoint(
     checkpoint: str | Path,
     data: str | Path,
-    splits: list[str],
+    splits: list[str] | None,
     *,
     augment_copies: int = 0,
     seed: int = 0,
@@ -110,7 +125,8 @@ def evaluate_checkpoint(
     Args:
         checkpoint: checkpoint folder.
         data: dataset directory.
-        splits: split names; those missing from `data` or empty are skipped (and logged).
+        splits: split names, each a split of `data` with samples; None for those of
+            `DEFAULT_SPLITS` that `data` has (the others are skipped and logged).
         augment_copies: N > 0 evaluates N augmented copies per sample (raw reported beside).
         seed: seed of the augmented copies.
         overlays: folder for ``<split>/<sample>.png`` overlays of the raw predictions.
@@ -130,17 +146,33 @@ def evaluate_checkpoint(
         "raw_rmse_px"}]}}}``, the interval [low, high] (None for a one-sample split); without
         augmentation the top-level figures are the raw ones; "samples" holds every sample, its
         RMSE the mean over its copies, the largest first.
+
+    Raises:
+        InputError: `data` or a requested split is missing, a split has no samples, the
+            checkpoint is not an xy path checkpoint (a side checkpoint is named as such), or
+            any sample or checkpoint file is refused on load.
     """
     if augment_copies < 0:
-        raise ValueError(f"augment_copies must be >= 0; got {augment_copies}")
-    if not splits:
-        raise ValueError("splits must name at least one split")
+        raise InputError(f"augment_copies must be >= 0; got {augment_copies}")
+    if splits is not None and not splits:
+        raise InputError("splits must name at least one split")
+    if not Path(data).is_dir():
+        raise InputError(f"data: dataset directory {data} does not exist")
+    skipped = []
+    if splits is None:
+        skipped = [s for s in DEFAULT_SPLITS if not _has_samples(data, s)]
+        splits = [s for s in DEFAULT_SPLITS if s not in skipped]
+        if not splits:
+            raise InputError(f"data: {data} has none of the splits {list(DEFAULT_SPLITS)}")
+    for split in splits:  # list_samples refuses a split that is not there, naming those that are
+        if not list_samples(data, split):
+            raise InputError(f"split {split!r}: no samples in {Path(data) / split}")
     dev = resolve_device(device)
     model, config = load_checkpoint(checkpoint, device=dev)
     model = model.for_inference(inference)
     if config["n_dofs"] != 2:
-        raise ValueError(
-            f"checkpoint: evaluation needs an xy checkpoint; n_dofs={config['n_dofs']}"
+        raise InputError(
+            f"checkpoint {checkpoint}: evaluation needs an xy checkpoint; n_dofs={config['n_dofs']}"
         )
     decoder = DmpDecoder(config["n_kernels"], EVAL_POINTS, config["kernel_width_factor"]).to(dev)
     common = dict(
@@ -158,14 +190,12 @@ def evaluate_checkpoint(
         "seed": int(seed),
         "first_try_only": bool(first_try_only),
         "inference": inference,
-        "skipped": [],
+        "skipped": skipped,
         "splits": {},
     }
+    for split in skipped:
+        log(f"split {split!r} is not in {data} or has no samples: skipped")
     for split in splits:
-        if not (Path(data) / split).is_dir() or not list_samples(data, split):
-            log(f"split {split!r} is not in {data} or has no samples: skipped")
-            result["skipped"].append(split)
-            continue
         raw_set = DemoDataset(data, split, augmentation=None, **common)
         raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
@@ -241,7 +271,12 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--checkpoint", required=True, help="checkpoint folder")
     parser.add_argument("--data", required=True, help="dataset directory")
-    parser.add_argument("--splits", default="train,dev,test", help="comma-separated split names")
+    parser.add_argument(
+        "--splits",
+        default=None,
+        help="comma-separated split names, each one the dataset has (default: those of "
+        f"{','.join(DEFAULT_SPLITS)} it has)",
+    )
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--overlays", default=None, help="folder for prediction-vs-demo PNGs")
     parser.add_argument(
@@ -273,10 +308,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     if args.worst < 0:
-        raise ValueError(f"--worst must be >= 0; got {args.worst}")
+        raise InputError(f"--worst must be >= 0; got {args.worst}")
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
-    splits = [s.strip() for s in args.splits.split(",") if s.strip()]
+    splits = None
+    if args.splits is not None:
+        splits = [s.strip() for s in args.splits.split(",") if s.strip()]
     result = evaluate_checkpoint(
         args.checkpoint,
         args.data,

@@ -17,6 +17,7 @@ import numpy as np
 from rgb2dmp.learned.augment import Augmentation
 from rgb2dmp.learned.dataset import DemoSample, list_samples, load_sample
 from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.errors import InputError
 
 TILE_WH = (320, 240)
 COLUMNS = 4
@@ -64,10 +65,10 @@ def render_grid(
 ) -> tuple[np.ndarray, list[str]]:
     """Grid image (RGB) of n samples of a split picked with the seed, and their names."""
     if n < 1:
-        raise ValueError(f"n must be >= 1; got {n}")
+        raise InputError(f"n must be >= 1; got {n}")
     dirs = list_samples(root, split)
     if not dirs:
-        raise ValueError(f"split {split!r}: no samples in {Path(root) / split}")
+        raise InputError(f"split {split!r}: no samples in {Path(root) / split}")
     rng = np.random.default_rng(seed)
     picked = sorted(rng.choice(len(dirs), size=min(n, len(dirs)), replace=False))
     tiles, names = [], []
@@ -87,11 +88,15 @@ def render_grid(
 
 
 def main(args: argparse.Namespace) -> int:
+    if args.out.suffix.lower() != ".png":
+        raise InputError(
+            f"--out {args.out}: the grid is written as PNG; give a path ending in .png"
+        )
     aug = Augmentation() if args.augment else None
     grid, names = render_grid(args.dir, args.split, args.n, args.seed, aug)
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(args.out), cv2.cvtColor(grid, cv2.COLOR_RGB2BGR)):
-        raise ValueError(f"--out {args.out}: could not write the PNG")
+        raise InputError(f"--out {args.out}: could not write the PNG")
     what = "augmented " if aug else ""
     print(f"wrote {args.out}: {len(names)} {what}samples of {args.dir}/{args.split}")
     return 0

@@ -26,6 +26,7 @@ from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
     FORMAT_VERSION,
     MODEL_FILE,
+    SIDE_ARCHITECTURE,
     check_savable,
     check_tensors_match,
     load_checkpoint,
@@ -40,6 +41,7 @@ from rgb2dmp.learned.side_net import (
     SIDE_WINDOW_UP_M,
     NeighbourSideNet,
 )
+from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "SIDE_ARCHITECTURE",
@@ -48,8 +50,6 @@ __all__ = [
     "load_side_config",
     "save_side_checkpoint",
 ]
-
-SIDE_ARCHITECTURE = "neighbour_side"
 
 
 def _window() -> dict[str, Any]:
@@ -75,14 +75,18 @@ def is_side_checkpoint(folder: str | Path) -> bool:
     return isinstance(config, dict) and config.get("architecture") == SIDE_ARCHITECTURE
 
 
-def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[str, Any]) -> Path:
-    """Writes the side network and its config into `folder` (created if missing).
+def save_side_checkpoint(
+    folder: str | Path, net: nn.Module, provenance: dict[str, Any], *, overwrite: bool = False
+) -> Path:
+    """Writes the side network and its config into `folder` (created if missing), each file
+    atomically (`rgb2dmp.learned.checkpoint.write_checkpoint_files`).
 
     Args:
         folder: the checkpoint folder.
         net: the NeighbourSideNet.
         provenance: ``paths_checkpoint`` (the path network's folder, as a path from the current
             directory) plus the run's command, data_hash, epoch, dev figures, wall time, device.
+        overwrite: replace a checkpoint already in `folder`; without it one there is refused.
     """
     check_savable(net)
     folder = Path(folder)
@@ -99,35 +103,35 @@ def save_side_checkpoint(folder: str | Path, net: nn.Module, provenance: dict[st
         torch_version=torch.__version__,
     )
     tensors = {k: v.detach().to("cpu").contiguous() for k, v in net.state_dict().items()}
-    return write_checkpoint_files(folder, tensors, config)
+    return write_checkpoint_files(folder, tensors, config, overwrite=overwrite)
 
 
 def load_side_config(folder: str | Path) -> dict[str, Any]:
     """Reads and checks a side checkpoint's ``config.json`` (not its tensors or path network).
 
     Raises:
-        ValueError: a missing or invalid file, another architecture or window, a missing key.
+        InputError: a missing or invalid file, another architecture or window, a missing key.
     """
     path = Path(folder) / CONFIG_FILE
     config = read_config_json(folder, "side checkpoint")
     if config.get("architecture") != SIDE_ARCHITECTURE:
         got = config.get("architecture")
-        raise ValueError(f"{path}: architecture must be {SIDE_ARCHITECTURE!r}; got {got!r}")
+        raise InputError(f"{path}: architecture must be {SIDE_ARCHITECTURE!r}; got {got!r}")
     keys = ("format_version", "model_kwargs", "window", "min_probability", "data")
     for key in (*keys, "paths_checkpoint", "paths_model_sha256"):
         if key not in config:
-            raise ValueError(f"{path} is missing key {key!r}")
+            raise InputError(f"{path} is missing key {key!r}")
     if config["format_version"] != FORMAT_VERSION:
-        raise ValueError(
+        raise InputError(
             f"{path}: format_version {config['format_version']} is not {FORMAT_VERSION}"
         )
     if config["window"] != _window():
-        raise ValueError(
+        raise InputError(
             f"{path}: window {config['window']} differs from this version's {_window()}"
         )
     p = config["min_probability"]
     if isinstance(p, bool) or not isinstance(p, (int, float)) or not 0.0 <= p <= 1.0:
-        raise ValueError(f"{path}: min_probability must be a number in [0, 1]; got {p!r}")
+        raise InputError(f"{path}: min_probability must be a number in [0, 1]; got {p!r}")
     return config
 
 
@@ -138,7 +142,7 @@ def load_side_checkpoint(folder: str | Path):
         (side_net, side_config, path_model, path_config).
 
     Raises:
-        ValueError: a missing or invalid config or model file, another architecture or window,
+        InputError: a missing or invalid config or model file, another architecture or window,
             missing or mis-shaped tensors, a path checkpoint that is missing or whose weights
             are not the ones the side network was trained with.
     """
@@ -147,23 +151,23 @@ def load_side_checkpoint(folder: str | Path):
     path = folder / CONFIG_FILE
     paths = folder / config["paths_checkpoint"]
     if not (paths / MODEL_FILE).is_file():
-        raise ValueError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")
+        raise InputError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")
     if _sha256(paths / MODEL_FILE) != config["paths_model_sha256"]:
-        raise ValueError(
+        raise InputError(
             f"{path}: the path checkpoint {paths} is not the one the side network was trained "
             "with (its model.safetensors has another SHA-256)"
         )
     try:
         tensors = load_file(str(folder / MODEL_FILE))
     except (SafetensorError, OSError, RuntimeError, ValueError) as e:
-        raise ValueError(f"side checkpoint {folder / MODEL_FILE} is not readable: {e}") from e
+        raise InputError(f"side checkpoint {folder / MODEL_FILE} is not readable: {e}") from e
     net = NeighbourSideNet(**config["model_kwargs"])
     check_tensors_match(tensors, net.state_dict(), f"side checkpoint {folder}", "NeighbourSideNet")
     for name, value in tensors.items():
         if value.is_floating_point() and not torch.isfinite(value).all():
-            raise ValueError(f"side checkpoint {folder}: tensor {name} has non-finite values")
+            raise InputError(f"side checkpoint {folder}: tensor {name} has non-finite values")
     net.load_state_dict(tensors)
     model, path_config = load_checkpoint(paths)
     if getattr(model, "view_head", None) is None:
-        raise ValueError(f"{path}: its path checkpoint {paths} is not two-sided")
+        raise InputError(f"{path}: its path checkpoint {paths} is not two-sided")
     return net.eval(), config, model, path_config

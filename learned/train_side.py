@@ -15,24 +15,33 @@ each epoch ``min_probability`` is chosen on the dev split from OVERRIDE_PROBABIL
 lowest of the best); the weighted loss makes the classes of the other leaves' sides more
 frequent than they are, and the threshold takes that back where it costs sides.
 
-Outputs in ``--out``: ``model.safetensors`` + ``config.json`` (`rgb2dmp.learned.side_checkpoint`),
-``losses.csv`` / ``losses.png`` per epoch, and ``last/`` to resume the same command.
+Outputs in ``--out`` (`rgb2dmp.learned.run_folder`): ``model.safetensors`` + ``config.json``
+(`rgb2dmp.learned.side_checkpoint`), ``losses.csv`` / ``losses.png`` per epoch, and ``last/`` to
+resume the same command; a folder holding another run or a checkpoint is refused, and an epoch
+whose loss diverges is logged, never kept, and stops the run.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import json
+import sys
 import time
-from pathlib import Path
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load_file
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
-from rgb2dmp.learned.checkpoint import flatten_optimizer, load_checkpoint, unflatten_optimizer
+from rgb2dmp.learned.batches import describe_device, resolve_device
+from rgb2dmp.learned.checkpoint import MODEL_FILE, load_checkpoint
+from rgb2dmp.learned.config_flags import (
+    add_config_arguments,
+    command_line,
+    config_from_args,
+    flag,
+)
 from rgb2dmp.learned.dataset import (
     dataset_hash,
     dataset_roots,
@@ -41,6 +50,7 @@ from rgb2dmp.learned.dataset import (
     sample_view_features,
 )
 from rgb2dmp.learned.perception import network_input
+from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence, save_tensors_atomic
 from rgb2dmp.learned.side_checkpoint import load_side_checkpoint, save_side_checkpoint
 from rgb2dmp.learned.side_net import (
     SIDE_CLASSES,
@@ -49,16 +59,10 @@ from rgb2dmp.learned.side_net import (
     side_crop,
     side_from_logits,
 )
-from rgb2dmp.learned.train import (
-    CSV_FILE,
-    PLOT_FILE,
-    command_line,
-    describe_device,
-    resolve_device,
-)
 from rgb2dmp.learned.view_head import side_of_logit
+from rgb2dmp.system.errors import InputError
 
-__all__ = ["SideData", "add_arguments", "main", "path_starts", "train_side"]
+__all__ = ["SideData", "SideTrainConfig", "add_arguments", "main", "path_starts", "train_side"]
 
 CSV_COLUMNS = (
     "epoch",
@@ -69,9 +73,70 @@ CSV_COLUMNS = (
     "paths_agreement",
     "min_probability",
 )
-RESUME_FIELDS = ("paths", "data", "epochs", "lr", "lr_halve_every", "batch_size", "seed")
+PANELS = (
+    Panel("weighted cross-entropy (3 classes)", (("train_loss", "train"), ("dev_loss", "dev"))),
+    Panel(
+        "dev sides equal to the demos'",
+        (("dev_agreement", "with the side network"), ("paths_agreement", "path network alone")),
+    ),
+)
+RESUMABLE_CHANGES = frozenset({"epochs", "max_minutes", "threads", "progress"})
+"""Fields a resumed run may change; all others must equal the run's."""
 OVERRIDE_PROBABILITIES = tuple(np.round(np.arange(0.0, 1.0, 0.05), 2).tolist())
 """The thresholds `min_probability` is chosen from."""
+
+
+@dataclass
+class SideTrainConfig:
+    """The settings of ``rgb2dmp train-side`` (the CLI flags); each field's help (its
+    metadata) says what it is."""
+
+    paths: str = field(
+        default="", metadata=flag("two-sided path checkpoint (frozen)", required=True)
+    )
+    data: list[str] = field(
+        default_factory=list,
+        metadata=flag(
+            "demo sets with meta.neighbour_balance (each with train/, dev/)", required=True
+        ),
+    )
+    out: str = field(default="", metadata=flag("checkpoint folder (created)", required=True))
+    epochs: int = field(default=30, metadata=flag("passes over the training windows"))
+    lr: float = field(default=1e-3, metadata=flag("initial Adam learning rate"))
+    lr_halve_every: int = field(
+        default=10, metadata=flag("epochs between halvings of the learning rate")
+    )
+    batch_size: int = field(default=32, metadata=flag("windows per step"))
+    start_jitter: float = field(
+        default=0.005, metadata=flag("start jitter, m on the plane (standard deviation)")
+    )
+    seed: int = field(default=0, metadata=flag("seed of initialisation, order and jitter"))
+    threads: int = field(default=2, metadata=flag("torch CPU threads"))
+    max_minutes: float | None = field(
+        default=None,
+        metadata=flag("stop after the epoch that overruns this wall time, min; none: no limit"),
+    )
+    progress: bool = field(default=True, metadata=flag("no tqdm progress bar"))
+
+    def __post_init__(self):
+        for name in ("epochs", "batch_size", "lr_halve_every", "threads"):
+            if getattr(self, name) < 1:
+                raise InputError(f"{name} must be >= 1; got {getattr(self, name)}")
+        if not self.lr > 0 or not self.start_jitter >= 0:
+            raise InputError(
+                f"lr must be > 0 and start_jitter >= 0; got {self.lr}, {self.start_jitter}"
+            )
+        if self.max_minutes is not None and not self.max_minutes > 0:
+            raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
+        if not (self.paths and self.data and self.out):
+            raise InputError("paths, data and out must be given")
+        self.paths = str(self.paths)
+        self.out = str(self.out)
+        self.data = [str(r) for r in dataset_roots([str(d) for d in self.data])]
+
+    def settings(self) -> dict:
+        """The fields a resumed run must share with the run it continues."""
+        return {k: v for k, v in asdict(self).items() if k not in RESUMABLE_CHANGES}
 
 
 def path_starts(model, config: dict, images, views) -> tuple[np.ndarray, np.ndarray]:
@@ -95,21 +160,21 @@ class SideData:
     and sides, the balance classes and the demos' sides.
 
     Raises:
-        ValueError: a sample without ``meta.neighbour_balance`` or its camera (naming it).
+        InputError: a sample without ``meta.neighbour_balance`` or its side (naming it).
     """
 
     def __init__(self, roots, split: str, model, config: dict):
         samples = [load_sample(d) for r in roots for d in list_samples(r, split)]
         if not samples:
-            raise ValueError(f"split {split!r}: no samples in {[str(r) for r in roots]}")
+            raise InputError(f"split {split!r}: no samples in {[str(r) for r in roots]}")
         for s in samples:
             if "neighbour_balance" not in s.meta:
-                raise ValueError(
+                raise InputError(
                     f"sample {s.name}: meta has no 'neighbour_balance'; relabel the set with "
                     "`rgb2dmp redraw-demos --first-side neighbours`"
                 )
             if s.meta.get("sweep", {}).get("side") not in (-1, 1):
-                raise ValueError(f"sample {s.name}: meta.sweep.side must be -1 or 1 (its side)")
+                raise InputError(f"sample {s.name}: meta.sweep.side must be -1 or 1 (its side)")
         self.images = [s.image for s in samples]
         views = [sample_view_features(s) for s in samples]
         self.fx = np.array([float(s.meta["camera"]["fx"]) for s in samples])
@@ -164,49 +229,33 @@ def _evaluate(net, data: SideData, class_weight) -> dict:
     }
 
 
-def _write_history(out: Path, history: list[dict]) -> None:
-    with open(out / CSV_FILE, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=CSV_COLUMNS, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(history)
-    import matplotlib
+def train_side(cfg: SideTrainConfig, command: str) -> dict:
+    """Runs (or resumes) a training run; see the module docstring.
 
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
+    Returns:
+        Summary: best (the kept epoch's record, None if none), diverged (the message of a
+        diverged run, else None).
 
-    epochs = [r["epoch"] + 1 for r in history]
-    fig, (ax0, ax1) = plt.subplots(1, 2, figsize=(10, 4))
-    for key in ("train_loss", "dev_loss"):
-        ax0.plot(epochs, [r[key] for r in history], label=key.split("_")[0])
-    ax0.set(xlabel="epoch", ylabel="weighted cross-entropy (3 classes)")
-    ax0.legend()
-    ax1.plot(epochs, [r["dev_agreement"] for r in history], label="with the side network")
-    ax1.plot(epochs, [r["paths_agreement"] for r in history], label="path network alone")
-    ax1.set(xlabel="epoch", ylabel="dev sides equal to the demos'")
-    ax1.legend()
-    fig.tight_layout()
-    fig.savefig(out / PLOT_FILE, dpi=100)
-    plt.close(fig)
-
-
-def train_side(args: argparse.Namespace, command: str) -> dict:
-    """Runs (or resumes) a training run; see the module docstring. Returns the best record."""
+    Raises:
+        InputError: ``cfg.out`` holds a run this one may not write into (`RunFolder.open`),
+            ``cfg.paths`` is not a two-sided checkpoint, or the data are refused.
+    """
     from tqdm import tqdm
 
-    torch.manual_seed(args.seed)  # the network's initial weights
-    torch.set_num_threads(args.threads)
+    run = RunFolder(cfg.out)
+    state = run.open(cfg.settings())
+    torch.manual_seed(cfg.seed)  # the network's initial weights
+    torch.set_num_threads(cfg.threads)
     device = resolve_device("cpu")
-    out = Path(args.out)
-    roots = dataset_roots([str(d) for d in args.data])
-    model, config = load_checkpoint(args.paths)
+    model, config = load_checkpoint(cfg.paths)
     if getattr(model, "view_head", None) is None:
-        raise ValueError(f"--paths {args.paths}: not a two-sided (view-conditioned) checkpoint")
+        raise InputError(f"--paths {cfg.paths}: not a two-sided (view-conditioned) checkpoint")
     t0 = time.perf_counter()
-    train, dev = (SideData(roots, s, model, config) for s in ("train", "dev"))
+    train, dev = (SideData(cfg.data, s, model, config) for s in ("train", "dev"))
     counts = np.bincount(train.labels, minlength=3)
     named = dict(zip(SIDE_CLASSES, counts.tolist(), strict=True))
     if counts.min() == 0:
-        raise ValueError(f"the training split lacks a class: counts {named}")
+        raise InputError(f"the training split lacks a class: counts {named}")
     class_weight = torch.tensor(counts.sum() / (3.0 * counts), dtype=torch.float32)
     print(
         f"train-side: {len(train)} train / {len(dev)} dev windows "
@@ -215,40 +264,28 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
         flush=True,
     )
     net = NeighbourSideNet()
-    optimizer = torch.optim.Adam(net.parameters(), lr=args.lr)
-    settings = {k: getattr(args, k) for k in RESUME_FIELDS}
-    settings["data"] = [str(r) for r in roots]
-    settings["paths"] = str(args.paths)
+    optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     history, best, start_epoch = [], None, 0
-    last = out / "last"
-    if (last / "state.json").is_file():
-        state = json.loads((last / "state.json").read_text())
-        old = {k: state["settings"].get(k) for k in RESUME_FIELDS if k != "epochs"}
-        new = {k: settings[k] for k in RESUME_FIELDS if k != "epochs"}
-        if old != new:
-            raise ValueError(
-                f"--out {out} holds a run with other settings {old}; use another --out"
-            )
-        net.load_state_dict(load_file(str(last / "model.safetensors")))
-        optimizer.load_state_dict(
-            unflatten_optimizer(load_file(str(last / "optimizer.safetensors")), state["optimizer"])
-        )
+    if state is not None:
+        net.load_state_dict(load_file(str(run.last / MODEL_FILE)))
+        run.load_optimizer(optimizer, state)
         history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
-    data_hash = dataset_hash([str(r) for r in roots], ("train", "dev"))
-    for epoch in range(start_epoch, args.epochs):
-        lr = args.lr * 0.5 ** (epoch // args.lr_halve_every)
+    data_hash = dataset_hash(cfg.data, ("train", "dev"))
+    diverged = None
+    for epoch in range(start_epoch, cfg.epochs):
+        lr = cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
         for group in optimizer.param_groups:
             group["lr"] = lr
         net.train()
-        epoch_rng = np.random.default_rng([args.seed, epoch])
+        epoch_rng = np.random.default_rng([cfg.seed, epoch])
         order = epoch_rng.permutation(len(train))
         torch.manual_seed(int(epoch_rng.integers(2**62)))  # dropout: the same after a resume
         losses, t_epoch = [], time.perf_counter()
-        batches = range(0, len(order), args.batch_size)
-        for i in tqdm(batches, desc=f"epoch {epoch + 1}/{args.epochs}", disable=args.no_progress):
-            idx = order[i : i + args.batch_size]
-            rng = np.random.default_rng([args.seed, epoch, int(idx[0])])
-            x = train.windows(idx, rng, args.start_jitter)
+        batches = range(0, len(order), cfg.batch_size)
+        for i in tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not cfg.progress):
+            idx = order[i : i + cfg.batch_size]
+            rng = np.random.default_rng([cfg.seed, epoch, int(idx[0])])
+            x = train.windows(idx, rng, cfg.start_jitter)
             loss = F.cross_entropy(net(x), torch.from_numpy(train.labels[idx]), weight=class_weight)
             optimizer.zero_grad()
             loss.backward()
@@ -257,6 +294,11 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
         record = {"epoch": epoch, "lr": lr, "train_loss": float(np.mean(losses))}
         record.update(_evaluate(net, dev, class_weight))
         history.append({k: v for k, v in record.items() if k != "confusion"})
+        diverged = divergence(record, ("train_loss", "dev_loss"))
+        if diverged is not None:
+            run.write_log(history, CSV_COLUMNS, PANELS)
+            print(f"epoch {epoch + 1}: {diverged}", file=sys.stderr, flush=True)
+            break
         print(
             f"epoch {epoch + 1}: train loss {record['train_loss']:.3f}, dev loss "
             f"{record['dev_loss']:.3f}, dev sides {record['dev_agreement']:.3f} at min "
@@ -269,69 +311,46 @@ def train_side(args: argparse.Namespace, command: str) -> dict:
         if best is None or record["dev_agreement"] > best["dev_agreement"]:
             best = record
             save_side_checkpoint(
-                out,
+                run.out,
                 net,
                 {
-                    "paths_checkpoint": str(args.paths),
+                    "paths_checkpoint": cfg.paths,
                     "min_probability": record["min_probability"],
                     "command": command,
-                    "data": settings["data"],
+                    "data": cfg.data,
                     "data_hash": data_hash,
                     "epoch": epoch,
                     "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
                     "train_classes": counts.tolist(),
                     "wall_time_s": time.perf_counter() - t0,
-                    "device": describe_device(device, args.threads),
+                    "device": describe_device(device, cfg.threads),
                 },
+                overwrite=True,
             )
-        _write_history(out, history)
-        last.mkdir(parents=True, exist_ok=True)
-        save_file(
-            {k: v.contiguous() for k, v in net.state_dict().items()},
-            str(last / "model.safetensors"),
+        run.write_log(history, CSV_COLUMNS, PANELS)
+        run.last.mkdir(exist_ok=True)
+        save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
+        run.save_state(
+            optimizer,
+            {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
         )
-        tensors, meta = flatten_optimizer(optimizer)
-        save_file(tensors, str(last / "optimizer.safetensors"))
-        state = {
-            "settings": settings,
-            "epoch": epoch,
-            "history": history,
-            "best": best,
-            "optimizer": meta,
-        }
-        (last / "state.json").write_text(json.dumps(state, indent=1) + "\n")
-        if args.max_minutes and time.perf_counter() - t0 > 60 * args.max_minutes:
-            print(f"stopping after epoch {epoch + 1}: --max-minutes {args.max_minutes}", flush=True)
+        if cfg.max_minutes and time.perf_counter() - t0 > 60 * cfg.max_minutes:
+            print(f"stopping after epoch {epoch + 1}: --max-minutes {cfg.max_minutes}", flush=True)
             break
-    load_side_checkpoint(out)  # the kept model loads and matches its path network
-    return best
+    if best is not None:
+        load_side_checkpoint(run.out)  # the kept model loads and matches its path network
+    return {"best": best, "diverged": diverged}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--paths", required=True, type=Path, help="two-sided path checkpoint")
-    parser.add_argument("--data", required=True, type=Path, nargs="+", help="demo sets")
-    parser.add_argument("--out", required=True, type=Path, help="checkpoint folder")
-    parser.add_argument("--epochs", type=int, default=30)
-    parser.add_argument("--lr", type=float, default=1e-3)
-    parser.add_argument("--lr-halve-every", type=int, default=10)
-    parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument(
-        "--start-jitter", type=float, default=0.005, help="start jitter, m on the plane (std)"
-    )
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--threads", type=int, default=2, help="torch CPU threads")
-    parser.add_argument("--max-minutes", type=float, default=None)
-    parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
+    add_config_arguments(parser, SideTrainConfig)
 
 
 def main(args: argparse.Namespace) -> int:
-    for name in ("epochs", "batch_size", "lr_halve_every", "threads"):
-        if getattr(args, name) < 1:
-            raise ValueError(f"--{name.replace('_', '-')} must be >= 1; got {getattr(args, name)}")
-    if not args.lr > 0 or not args.start_jitter >= 0:
-        raise ValueError(
-            f"--lr must be > 0 and --start-jitter >= 0; got {args.lr}, {args.start_jitter}"
-        )
-    best = train_side(args, command_line(args, "train-side"))
-    print(json.dumps({"out": str(args.out), "best": best}))
+    cfg = config_from_args(SideTrainConfig, args)
+    summary = train_side(cfg, command_line(SideTrainConfig, args, "train-side"))
+    print(json.dumps({"out": cfg.out, "best": summary["best"]}))
+    if summary["diverged"] is not None:
+        print(f"rgb2dmp train-side: {summary['diverged']}", file=sys.stderr)
+        return 1
     return 0

@@ -17,7 +17,7 @@ with the foot's, so the side needs the start, not the 512 image features (a line
 on the predicted start and the foot pixel reproduces 97 % of the sides of the camera-rule demos;
 on the features and the view, 76 % of the dev demos).
 
-Training (`rgb2dmp.learned.train`) fits the path of the demo's own side and the side with a
+Training (`rgb2dmp.learned.losses`) fits the path of the demo's own side and the side with a
 logistic loss; inference returns the path of the chosen side.
 """
 
@@ -78,16 +78,16 @@ class TwoSidedHead(nn.Module):
     def init_other_as_mirror(self, head: nn.Linear) -> None:
         """Starts the left path as the mirror of the right head's path (x rows mirrored)."""
         K = self.n_kernels
-        # Each column of the x rows is the x weights of one feature's contribution: mirror all.
+        # Each column of the x rows is the x weights of one feature's contribution, a 1-DoF
+        # DMP (1, K): mirror each.
         x_weight = head.weight[:K].detach().double().numpy().T  # (F, K)
-        x_bias = head.bias[:K].detach().double().numpy()[None]  # (1, K)
+        x_bias = head.bias[:K].detach().double().numpy()  # (K,)
+        mirrored = np.vstack([mirror_about_start(row[None], [0]) for row in x_weight])
         with torch.no_grad():
             self.other.weight.copy_(head.weight)
             self.other.bias.copy_(head.bias)
-            self.other.weight[:K] = torch.from_numpy(
-                mirror_about_start(x_weight, np.arange(len(x_weight))).T
-            )
-            self.other.bias[:K] = torch.from_numpy(mirror_about_start(x_bias, [0])[0])
+            self.other.weight[:K] = torch.from_numpy(mirrored.T)
+            self.other.bias[:K] = torch.from_numpy(mirror_about_start(x_bias[None], [0])[0])
 
     def path_start(self, right: torch.Tensor, left: torch.Tensor) -> torch.Tensor:
         """The two paths' mean start point (B, 2): x / width, y / height."""

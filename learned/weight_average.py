@@ -13,10 +13,11 @@ from pathlib import Path
 
 import torch
 from safetensors import SafetensorError, safe_open
-from safetensors.torch import save_file
 from torch import nn
 
 from rgb2dmp.learned.checkpoint import check_tensors_match
+from rgb2dmp.learned.run_folder import save_tensors_atomic
+from rgb2dmp.system.errors import InputError
 
 __all__ = ["AVERAGE_FILE", "WeightAverage"]
 
@@ -68,32 +69,31 @@ class WeightAverage:
         self.model.eval()
 
     def save(self, folder: str | Path) -> None:
-        """Writes the averaged state (weights and BatchNorm statistics) into `folder`."""
-        tensors = {k: v.detach().cpu().contiguous() for k, v in self.model.state_dict().items()}
+        """Writes the averaged state (weights and BatchNorm statistics) into `folder`,
+        atomically."""
         path = Path(folder) / AVERAGE_FILE
-        save_file(tensors, str(path) + ".tmp", metadata={"count": str(self.count)})
-        Path(str(path) + ".tmp").replace(path)
+        save_tensors_atomic(path, self.model.state_dict(), metadata={"count": str(self.count)})
 
     def load(self, folder: str | Path) -> None:
         """Reads the state `save` wrote (with the number of epochs it holds).
 
         Raises:
-            ValueError: the file is missing or unreadable, lacks its epoch count, or its
+            InputError: the file is missing or unreadable, lacks its epoch count, or its
                 tensors' names or shapes differ from the network's (named in the message).
         """
         path = Path(folder) / AVERAGE_FILE
         if not path.is_file():
-            raise ValueError(f"resume state: {path} is missing (the run averages weights)")
+            raise InputError(f"resume state: {path} is missing (the run averages weights)")
         try:
             with safe_open(str(path), "pt") as f:
                 count = (f.metadata() or {}).get("count")
                 tensors = {name: f.get_tensor(name) for name in f.keys()}
         except (OSError, SafetensorError) as error:
-            raise ValueError(
+            raise InputError(
                 f"resume state: {path} is not a readable safetensors file: {error}"
             ) from error
         if count is None or not count.isdigit():  # 0 before the first averaged epoch
-            raise ValueError(
+            raise InputError(
                 f"resume state: {path} has no valid epoch count in its metadata (got {count!r})"
             )
         check_tensors_match(tensors, self.model.state_dict(), f"resume state {path}", "the network")

@@ -1,7 +1,13 @@
 """Dynamic Movement Primitive math (the paper's Section II), pure numpy.
 
-Weight layout everywhere: ``W`` is an array of shape (n_dofs, n_kernels), one row per DoF.
+Weight layout everywhere: ``W`` is an array of shape (n_dofs, n_kernels), one row per DoF;
+paths are arrays of shape (n_dofs, n_points), one row per DoF. A transposed array would be read
+as another layout without an error, so the entry points refuse the shapes that contradict it
+(`check_weights_shape`, `check_path_shape`): a DMP has at least as many kernels as DoFs
+(n_dofs <= n_kernels) and a path more points than DoFs (n_dofs < n_points). A square (2, 2)
+weight matrix is read as 2 DoFs by 2 kernels; a (2, 2) path is refused.
 The phase ``s`` runs from 0 to 1 over the duration ``tau`` (seconds): ds/dt = 1 / tau.
+Refused input raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the argument.
 
 Forms:
   * Reparameterised (what the network predicts): y_s(s) = W' phi(s).
@@ -18,6 +24,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from rgb2dmp.system.errors import InputError
+
 DEFAULT_KERNEL_WIDTH_FACTOR = 1.5
 # On a DoF where |g_hat - y0_hat| is below this, spatial scaling is ill-conditioned: see
 # `spatial_scaling`.
@@ -26,18 +34,46 @@ SCALING_EPS = 1e-6
 
 def _check_finite(name: str, value: np.ndarray) -> None:
     if not np.all(np.isfinite(value)):
-        raise ValueError(f"{name} contains non-finite values (NaN or inf)")
+        raise InputError(f"{name} contains non-finite values (NaN or inf)")
+
+
+def check_weights_shape(n_dofs: int, n_kernels: int, name: str = "weights") -> None:
+    """Refuses a weight layout (n_dofs, n_kernels) that contradicts "one row per DoF":
+    n_dofs >= 1, n_kernels >= 2 and n_dofs <= n_kernels (more rows than columns is a transposed
+    (n_kernels, n_dofs) matrix)."""
+    if n_dofs < 1 or n_kernels < 2:
+        raise InputError(
+            f"{name} must have shape (n_dofs >= 1, n_kernels >= 2); got ({n_dofs}, {n_kernels})"
+        )
+    if n_dofs > n_kernels:
+        raise InputError(
+            f"{name} must have shape (n_dofs, n_kernels) with n_dofs <= n_kernels; got "
+            f"({n_dofs}, {n_kernels}), more DoFs than kernels: a transposed weight matrix?"
+        )
+
+
+def check_path_shape(shape: tuple[int, ...], name: str = "y") -> None:
+    """Refuses a path shape that contradicts (n_dofs, n_points): two dimensions, n_dofs >= 1,
+    n_points >= 2 and n_dofs < n_points (a path has more points than DoFs; an (n_points, n_dofs)
+    array is a transposed path)."""
+    if len(shape) != 2 or shape[0] < 1 or shape[1] < 2:
+        raise InputError(f"{name} must have shape (n_dofs, n_points >= 2); got {shape}")
+    if shape[0] >= shape[1]:
+        raise InputError(
+            f"{name} must have shape (n_dofs, n_points) with n_dofs < n_points; got {shape}, "
+            "no more points than DoFs: a transposed (n_points, n_dofs) path?"
+        )
 
 
 def check_weights(weights, n_kernels: int | None = None) -> np.ndarray:
-    """Validates a weight matrix, shape (n_dofs, n_kernels), and returns it as float array."""
+    """Validates a weight matrix, shape (n_dofs, n_kernels) with n_dofs <= n_kernels
+    (`check_weights_shape`), and returns it as float array."""
     w = np.asarray(weights, dtype=float)
     if w.ndim != 2:
-        raise ValueError(f"weights must have shape (n_dofs, n_kernels); got shape {w.shape}")
-    if w.shape[1] < 2:
-        raise ValueError(f"weights need n_kernels >= 2 columns; got shape {w.shape}")
+        raise InputError(f"weights must have shape (n_dofs, n_kernels); got shape {w.shape}")
     if n_kernels is not None and w.shape[1] != n_kernels:
-        raise ValueError(f"weights must have {n_kernels} columns (n_kernels); got {w.shape}")
+        raise InputError(f"weights must have {n_kernels} columns (n_kernels); got {w.shape}")
+    check_weights_shape(*w.shape)
     _check_finite("weights", w)
     return w
 
@@ -46,7 +82,7 @@ def check_tau(tau: float) -> float:
     """Validates the duration tau (s), which must be finite and > 0."""
     tau = float(tau)
     if not np.isfinite(tau) or tau <= 0.0:
-        raise ValueError(f"tau must be a finite duration > 0 s; got {tau}")
+        raise InputError(f"tau must be a finite duration > 0 s; got {tau}")
     return tau
 
 
@@ -55,9 +91,9 @@ def check_n_kernels(n_kernels) -> int:
     if isinstance(n_kernels, (bool, np.bool_)) or not isinstance(
         n_kernels, (int, np.integer, float, np.floating)
     ):
-        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
+        raise InputError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
     if not np.isfinite(n_kernels) or int(n_kernels) != n_kernels or n_kernels < 2:
-        raise ValueError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
+        raise InputError(f"n_kernels must be an integer >= 2; got {n_kernels!r}")
     return int(n_kernels)
 
 
@@ -75,7 +111,7 @@ def kernel_widths(
         or not np.isfinite(kernel_width_factor)
         or kernel_width_factor <= 0
     ):
-        raise ValueError(
+        raise InputError(
             f"kernel_width_factor must be a finite number > 0; got {kernel_width_factor!r}"
         )
     c = kernel_centers(n_kernels)
@@ -86,7 +122,7 @@ def kernel_widths(
 def _phase(s) -> np.ndarray:
     s = np.atleast_1d(np.asarray(s, dtype=float))
     if s.ndim != 1:
-        raise ValueError(f"phase s must be a scalar or 1-D array; got shape {s.shape}")
+        raise InputError(f"phase s must be a scalar or 1-D array; got shape {s.shape}")
     _check_finite("phase s", s)
     return s
 
@@ -151,7 +187,7 @@ def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max
 
 def _check_derivative(derivative) -> int:
     if derivative not in (0, 1, 2) or isinstance(derivative, bool):
-        raise ValueError(f"derivative must be 0, 1 or 2; got {derivative!r}")
+        raise InputError(f"derivative must be 0, 1 or 2; got {derivative!r}")
     return int(derivative)
 
 
@@ -172,7 +208,7 @@ def kernel_matrix(
         Array, shape (n_kernels, n_points).
 
     Raises:
-        ValueError: bad n_kernels, kernel_width_factor, derivative or non-finite s.
+        InputError: bad n_kernels, kernel_width_factor, derivative or non-finite s.
     """
     derivative = _check_derivative(derivative)
     return _kernel_stack(_phase(s), n_kernels, kernel_width_factor, derivative)[derivative]
@@ -191,8 +227,9 @@ def fit_weights(
     """Fits W so that W phi(s) reproduces a demonstrated position path.
 
     Args:
-        y: demonstrated positions, shape (n_dofs, n_points).
-        n_kernels: K.
+        y: demonstrated positions, shape (n_dofs, n_points), n_dofs < n_points
+            (`check_path_shape`: an (n_points, n_dofs) path is refused).
+        n_kernels: K, >= n_dofs.
         s: phase of each point, shape (n_points,); default equally spaced on [0, 1].
         method: "ls" (regularised least squares over all kernels) or "lwr" (locally weighted
             regression: each weight fitted on its own kernel's activation).
@@ -203,23 +240,27 @@ def fit_weights(
 
     Returns:
         W, shape (n_dofs, n_kernels).
+
+    Raises:
+        InputError: a shape that contradicts the layouts (`check_path_shape`,
+            `check_weights_shape`), non-finite values, a bad s, method or regularization.
     """
     y = np.asarray(y, dtype=float)
-    if y.ndim != 2 or y.shape[1] < 2:
-        raise ValueError(f"y must have shape (n_dofs, n_points >= 2); got {y.shape}")
+    check_path_shape(y.shape)
     _check_finite("y", y)
     if s is None:
         s = np.linspace(0.0, 1.0, y.shape[1])
     s = _phase(s)
     if s.shape[0] != y.shape[1]:
-        raise ValueError(f"s has {s.shape[0]} points but y has {y.shape[1]}")
+        raise InputError(f"s has {s.shape[0]} points but y has {y.shape[1]}")
     if not np.isfinite(regularization) or regularization < 0:
-        raise ValueError(f"regularization must be finite and >= 0; got {regularization}")
+        raise InputError(f"regularization must be finite and >= 0; got {regularization}")
     n_kernels = check_n_kernels(n_kernels)
+    check_weights_shape(y.shape[0], n_kernels, "the fitted weights")
     phi = kernel_matrix(s, n_kernels, kernel_width_factor)  # (K, N)
     if method == "lwr":
         if constrain_ends:
-            raise ValueError("constrain_ends is supported by method='ls' only")
+            raise InputError("constrain_ends is supported by method='ls' only")
         psi = np.exp(
             -kernel_widths(n_kernels, kernel_width_factor)[:, None]
             * (s[None, :] - kernel_centers(n_kernels)[:, None]) ** 2
@@ -228,7 +269,7 @@ def fit_weights(
         # weighted by its own (unnormalised) activation.
         return (y @ psi.T) / (psi.sum(axis=1)[None, :] + regularization)
     if method != "ls":
-        raise ValueError(f"method must be 'ls' or 'lwr'; got {method!r}")
+        raise InputError(f"method must be 'ls' or 'lwr'; got {method!r}")
     a = phi @ phi.T + regularization * np.eye(n_kernels)
     b = phi @ y.T  # (K, n)
     if not constrain_ends:
@@ -307,7 +348,7 @@ def scale_about_start(weights, scale, kernel_width_factor: float = DEFAULT_KERNE
     w = check_weights(weights)
     k_s = np.broadcast_to(np.asarray(scale, dtype=float), (w.shape[0],))
     if not np.all(np.isfinite(k_s)) or np.any(k_s <= 0):
-        raise ValueError(f"scale must be finite and > 0 per DoF; got {scale!r}")
+        raise InputError(f"scale must be finite and > 0 per DoF; got {scale!r}")
     return _about_start(w, k_s, kernel_width_factor)
 
 
@@ -337,7 +378,7 @@ def check_point(name: str, value, n_dofs: int) -> np.ndarray:
     """Validates a finite point of shape (n_dofs,) called name; returns it as float array."""
     v = np.asarray(value, dtype=float).reshape(-1)
     if v.shape != (n_dofs,):
-        raise ValueError(f"{name} must have shape ({n_dofs},) to match weights; got {v.shape}")
+        raise InputError(f"{name} must have shape ({n_dofs},) to match weights; got {v.shape}")
     _check_finite(name, v)
     return v
 
@@ -435,9 +476,9 @@ def check_gain(name: str, value, n_dofs: int) -> np.ndarray:
     v = np.asarray(value, dtype=float)
     v = np.full(n_dofs, float(v)) if v.ndim == 0 else v.reshape(-1)
     if v.shape != (n_dofs,):
-        raise ValueError(f"{name} must be a scalar or shape ({n_dofs},); got {np.shape(value)}")
+        raise InputError(f"{name} must be a scalar or shape ({n_dofs},); got {np.shape(value)}")
     if not np.all(np.isfinite(v)) or np.any(v < 0):
-        raise ValueError(f"{name} must be finite and >= 0; got {value}")
+        raise InputError(f"{name} must be finite and >= 0; got {value}")
     return v
 
 
@@ -479,7 +520,7 @@ def error_dynamics_discretization(stiffness, damping, time_step: float, n_dofs: 
     """
     h = float(time_step)
     if not np.isfinite(h) or h <= 0:
-        raise ValueError(f"time_step must be a finite duration > 0 s; got {time_step}")
+        raise InputError(f"time_step must be a finite duration > 0 s; got {time_step}")
     k = check_gain("stiffness", stiffness, n_dofs)
     d = check_gain("damping", damping, n_dofs)
     m = np.zeros((n_dofs, 3, 3))
@@ -578,7 +619,7 @@ class Dmp:
         """
         dt = float(dt)
         if not np.isfinite(dt) or dt <= 0 or dt > self.tau:
-            raise ValueError(f"dt must be a time step in (0, tau = {self.tau}] s; got {dt}")
+            raise InputError(f"dt must be a time step in (0, tau = {self.tau}] s; got {dt}")
         n_steps = int(round(self.tau / dt)) + 1
         t = np.arange(n_steps) * dt
         ref_y, ref_yd, ref_ydd = self.closed_form(t, reverse)

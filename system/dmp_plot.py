@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.system.dmp import Dmp, check_n_kernels, check_tau
+from rgb2dmp.system.errors import InputError
 
 __all__ = ["add_arguments", "main", "synthetic_demo"]
 
@@ -59,7 +60,9 @@ def _simulate_reverse(d: Dmp, step: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--out", type=Path, default=Path("out/dmp_demo.png"), help="PNG path")
+    parser.add_argument(
+        "--out", type=Path, default=Path("out/dmp_demo.png"), help="PNG path (ending in .png)"
+    )
     parser.add_argument("--seed", type=int, default=0, help="seed of the synthetic demo")
     parser.add_argument("--n-kernels", type=int, default=10, help="K, kernels per DoF")
     parser.add_argument("--tau", type=float, default=2.0, help="duration of the motion (s)")
@@ -71,6 +74,10 @@ def main(args: argparse.Namespace) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    if args.out.suffix.lower() != ".png":
+        raise InputError(
+            f"--out {args.out}: the plot is written as PNG; give a path ending in .png"
+        )
     n_kernels = check_n_kernels(args.n_kernels)
     tau = check_tau(args.tau)
     demo = synthetic_demo(args.seed)

@@ -18,6 +18,7 @@ from rgb2dmp.system.dmp import (
     check_point,
     check_tau,
     check_weights,
+    check_weights_shape,
     closed_form_trajectory,
     error_dynamics_discretization,
     kernel_widths,
@@ -56,7 +57,7 @@ class DmpTrajectorySource(LeafSystem):
 
     Args:
         n_dofs: n, >= 1.
-        n_kernels: K, >= 2.
+        n_kernels: K, >= 2 and >= n_dofs (`rgb2dmp.system.dmp.check_weights_shape`).
         tau: duration of the motion (s), > 0.
         kernel_width_factor: a_h.
         stiffness: K of Eq. 3 (1/s^2), scalar or (n_dofs,), used with coupling only.
@@ -92,6 +93,7 @@ class DmpTrajectorySource(LeafSystem):
                 raise ValueError(f"{name} must be a bool; got {flag!r}")
         self._n = n = int(n_dofs)
         self._k = check_n_kernels(n_kernels)
+        check_weights_shape(n, self._k, "the weights (n_dofs, n_kernels)")
         self._tau = check_tau(tau)
         kernel_widths(self._k, kernel_width_factor)  # validates a_h
         self._a_h = float(kernel_width_factor)

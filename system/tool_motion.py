@@ -18,7 +18,6 @@ from rgb2dmp.system.dmp import (
     check_weights,
     kernel_centers,
     kernel_matrix,
-    scale_about_start,
 )
 
 
@@ -97,43 +96,6 @@ class PathEndpoints(LeafSystem):
     def _calc(self, context, output, column):
         w = check_weights(self._weights.Eval(context).reshape(self._shape))
         output.SetFromVector(w @ self._phi_ends[:, column])
-
-
-class PathScaling(LeafSystem):
-    """Scales the path y_s = W phi(s) about its start, per DoF (`scale_about_start`).
-
-    The DMP's own spatial scaling (Eq. 2 with the goal moved to y0 + scale (g_hat - y0)): the
-    path keeps its start and shape and its extent along DoF i is multiplied by scale[i].
-
-    Input port: weights (n_dofs * n_kernels, row-major W). Output port: weights (the same size).
-    """
-
-    def __init__(
-        self,
-        n_dofs: int,
-        n_kernels: int,
-        scale,
-        kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
-    ):
-        super().__init__()
-        kernel_centers(n_kernels)  # validates K
-        if n_dofs < 1:
-            raise ValueError(f"n_dofs must be >= 1; got {n_dofs}")
-        self._shape = (n_dofs, n_kernels)
-        self._a_h = float(kernel_width_factor)
-        self._scale = np.broadcast_to(np.asarray(scale, dtype=float), (n_dofs,)).copy()
-        scale_about_start(np.zeros(self._shape), self._scale, self._a_h)  # validates scale
-        self._weights = self.DeclareVectorInputPort("weights", BasicVector(n_dofs * n_kernels))
-        self.DeclareVectorOutputPort(
-            "weights",
-            n_dofs * n_kernels,
-            self._calc,
-            prerequisites_of_calc={self._weights.ticket()},
-        )
-
-    def _calc(self, context, output):
-        w = self._weights.Eval(context).reshape(self._shape)
-        output.SetFromVector(scale_about_start(w, self._scale, self._a_h).ravel())
 
 
 class ApproachThenFollow(LeafSystem):

@@ -5,7 +5,6 @@ import importlib.util
 import json
 from pathlib import Path
 
-import numpy as np
 import pytest
 
 from rgb2dmp.system.sample_stats import exact_sign_test_p
@@ -18,72 +17,6 @@ def _load(name: str):
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-@pytest.fixture(scope="module")
-def mirror_failures():
-    return _load("mirror_failures")
-
-
-@pytest.fixture(scope="module")
-def sweep_sides():
-    return _load("sweep_sides")
-
-
-def test_a_file_that_is_not_an_episodes_record_is_named(mirror_failures, tmp_path):
-    bad = tmp_path / "episodes.json"
-    bad.write_text("{not json")
-    with pytest.raises(SystemExit, match="is not an episodes.json"):
-        mirror_failures.main([str(bad)])
-    bad.write_text(json.dumps({"episodes": []}))
-    with pytest.raises(SystemExit, match="viewpoint"):
-        mirror_failures.main([str(bad)])
-
-
-def test_runs_with_other_path_options_are_refused(mirror_failures, tmp_path):
-    records = tmp_path / "episodes.json"
-    run = {"policy": "p", "episodes": [], "viewpoint": "random", "background": "white"}
-    records.write_text(json.dumps({**run, "path_scale": [1.2, 1.0]}))
-    with pytest.raises(SystemExit, match="path-scale"):
-        mirror_failures.main([str(records)])
-
-
-def test_no_failed_episode_runs_nothing(mirror_failures, tmp_path, capsys):
-    records = tmp_path / "episodes.json"
-    episode = {"seed": 1, "success": True, "visible_stem_fraction": 1.0, "weights": [[0] * 10] * 2}
-    run = {"policy": "p", "episodes": [episode], "viewpoint": "random", "background": "white"}
-    records.write_text(json.dumps(run))
-    assert mirror_failures.main([str(records), "--json"]) == 0
-    out = capsys.readouterr().out.splitlines()
-    assert "0 of 1 episodes failed" in out[0]
-    assert json.loads(out[-1]) == {"records": str(records), "failed": 0, "fixed": 0, "rows": []}
-
-
-def test_a_side_decided_by_the_hinge_is_found_and_the_camera_alone_misses_it(sweep_sides):
-    rng = np.random.default_rng(0)
-    records, features = [], []
-    for _ in range(200):
-        names = sweep_sides.GROUND_TRUTH_FEATURES
-        f = dict(zip(names, rng.normal(size=len(names)), strict=True))
-        right = f["hinge_offset"] > 0  # only the side of the hinge unveils
-        records.append({"tool_side": 1, "tool": float(right), "other": float(not right)})
-        features.append(f)
-    rules = sweep_sides.SideRules(records, features, threshold=0.8)
-    assert rules["camera_angle+hinge_offset"] >= 195
-    assert rules["camera_angle"] < 150
-
-
-def test_rule_neighbours_follows_the_balance_else_the_recorded_camera_side(sweep_sides):
-    # tool side +1; "tool"/"other": the visible fractions swept to image right / left.
-    records = [
-        {"tool_side": 1, "rule_side": -1, "tool": 1.0, "other": 0.0},  # balance right: right
-        {"tool_side": 1, "rule_side": 1, "tool": 1.0, "other": 0.0},  # balance left: left, fails
-        {"tool_side": 1, "rule_side": -1, "tool": 0.0, "other": 1.0},  # even: the camera's left
-        {"tool_side": -1, "rule_side": 1, "tool": 0.0, "other": 1.0},  # even: right = "other"
-    ]
-    balances = [2.0, -1.0, 0.0, 0.0]
-    features = [{"neighbour_balance": b} for b in balances]
-    assert sweep_sides.NeighboursRule(records, features, threshold=0.8) == 3
 
 
 @pytest.fixture(scope="module")

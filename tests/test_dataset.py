@@ -11,23 +11,17 @@ import pytest
 import torch
 
 from rgb2dmp.learned.dataset import (
+    PATH_MARGIN,
     DemoDataset,
     dataset_hash,
-    default_real_data_root,
+    dataset_roots,
     list_samples,
     load_sample,
     resample_path,
     write_sample,
 )
 from rgb2dmp.system.dmp import decode
-
-REAL = default_real_data_root()
-
-
-def real_root():
-    if not (REAL / "train").is_dir():
-        pytest.skip(f"real demo set not found at {REAL}; set RGB2DMP_REAL_DATA")
-    return REAL
+from rgb2dmp.system.errors import InputError
 
 
 def synthetic_image(seed: int) -> np.ndarray:
@@ -58,8 +52,8 @@ def tiny_root(tmp_path):
     return tmp_path
 
 
-def test_real_set_counts_and_shapes():
-    root = real_root()
+def test_real_set_counts_and_shapes(real_data):
+    root = real_data
     assert len(list_samples(root, "train")) == 93
     assert len(list_samples(root, "dev")) == 25
     for d in list_samples(root, "dev")[:5]:
@@ -74,9 +68,9 @@ def test_real_set_counts_and_shapes():
         np.testing.assert_allclose(y, s.path_normalized, atol=1e-5)
 
 
-def test_real_set_is_rgb_not_bgr():
+def test_real_set_is_rgb_not_bgr(real_data):
     # The real images are on a white background with green leaves: G dominates B on average.
-    s = load_sample(list_samples(real_root(), "train")[0])
+    s = load_sample(list_samples(real_data, "train")[0])
     mean = s.image.reshape(-1, 3).mean(axis=0)
     assert mean[1] > mean[2]
 
@@ -166,8 +160,8 @@ def test_corrupt_sample_names_the_sample(tmp_path, corrupt, message):
         DemoDataset(tmp_path, "train")
 
 
-def test_real_sample_copy_with_wrong_size_names_it(tmp_path):
-    src = list_samples(real_root(), "dev")[0]
+def test_real_sample_copy_with_wrong_size_names_it(tmp_path, real_data):
+    src = list_samples(real_data, "dev")[0]
     d = tmp_path / "dev" / src.name
     shutil.copytree(src, d)
     image = cv2.imread(str(d / "rgb.png"))
@@ -177,8 +171,61 @@ def test_real_sample_copy_with_wrong_size_names_it(tmp_path):
 
 
 def test_list_samples_missing_split(tmp_path):
-    with pytest.raises(ValueError, match="split 'test'"):
+    (tmp_path / "train").mkdir()
+    with pytest.raises(InputError, match=r"split 'test'.*splits there: \['train'\]"):
         list_samples(tmp_path, "test")
+    with pytest.raises(InputError, match="dataset directory .*missing does not exist"):
+        list_samples(tmp_path / "missing", "train")
+
+
+def _far_path(offset_px) -> np.ndarray:
+    """The synthetic path with its last point moved by offset_px (x, y)."""
+    path = synthetic_path()
+    path[-1] += offset_px
+    return path
+
+
+def _set_last_point(d, point) -> None:
+    def edit(demo):
+        demo["trajectory_px_xy"][-1] = point
+        demo.pop("trajectory_normalized_xy", None)
+
+    _edit_json(d, edit)
+
+
+def test_a_path_outside_the_image_beyond_the_margin_is_refused(tmp_path):
+    w, h = 640, 480
+    to_margin = (1 + PATH_MARGIN) * w - synthetic_path()[-1, 0]
+    d = write_sample(tmp_path / "train" / "edge", synthetic_image(2), _far_path([to_margin - 1, 0]))
+    assert load_sample(d).path_px[-1, 0] == pytest.approx((1 + PATH_MARGIN) * w - 1)
+    with pytest.raises(InputError, match=r"path_px: point 99 .* outside the 640x480 image"):
+        write_sample(tmp_path / "train" / "far", synthetic_image(2), _far_path([to_margin + 1, 0]))
+    # Hand-edited like the outlier seen in a copy (334,250 px): the sample is named.
+    for point in ([334250.0, 100.0], [300.0, -PATH_MARGIN * h - 1]):
+        _set_last_point(d, point)
+        with pytest.raises(InputError, match="trajectory_px_xy: point 99") as info:
+            load_sample(d)
+        assert str(d) in str(info.value)
+        with pytest.raises(InputError, match="edge"):
+            DemoDataset(tmp_path, "train")
+
+
+def test_the_real_set_lies_inside_the_image(real_data):
+    """The margin refuses none of the real demos: their paths stay inside the image."""
+    for split in ("train", "dev"):
+        for d in list_samples(real_data, split):
+            p = load_sample(d).path_normalized
+            assert p.min() >= 0.0 and p.max() <= 1.0, d
+
+
+def test_the_same_folder_given_twice_is_refused(tiny_root):
+    assert len(DemoDataset([tiny_root], "train")) == 3
+    for twice in ([tiny_root, tiny_root], [tiny_root, tiny_root / "dev" / ".."]):
+        with pytest.raises(InputError, match="dataset directory .* is given twice"):
+            DemoDataset(twice, "train")
+        with pytest.raises(InputError, match="count twice"):
+            dataset_hash(twice, "train")
+    assert dataset_roots(tiny_root) == [tiny_root]
 
 
 def test_resample_path():
@@ -186,14 +233,16 @@ def test_resample_path():
     q = resample_path(p, 50)
     assert q.shape == (50, 2)
     np.testing.assert_allclose(q[[0, -1]], p[[0, -1]])
-    s = load_sample(list_samples(real_root(), "train")[0]) if REAL.is_dir() else None
-    if s is not None:
-        decoded = decode(s.weights, np.linspace(0, 1, 50), s.kernel_width_factor).T * [640, 480]
-        assert np.abs(resample_path(s.path_px, 50) - decoded).max() < 0.5
     with pytest.raises(ValueError, match="n_points"):
         resample_path(p, 1)
     with pytest.raises(ValueError, match="path"):
         resample_path(np.zeros((3, 3)), 10)
+
+
+def test_resampled_real_path_matches_its_weights(real_data):
+    s = load_sample(list_samples(real_data, "train")[0])
+    decoded = decode(s.weights, np.linspace(0, 1, 50), s.kernel_width_factor).T * [640, 480]
+    assert np.abs(resample_path(s.path_px, 50) - decoded).max() < 0.5
 
 
 def test_dataset_hash(tiny_root):
@@ -247,8 +296,8 @@ def test_first_try_only_keeps_the_demos_of_a_first_sweep(tmp_path):
         DemoDataset(tmp_path, "other", first_try_only=True)
 
 
-def test_demo_dataset_real_set_centre_crop():
-    ds = DemoDataset(real_root(), "dev", input_size=224)
+def test_demo_dataset_real_set_centre_crop(real_data):
+    ds = DemoDataset(real_data, "dev", input_size=224)
     assert len(ds) == 25
     item = ds[0]
     # Centre crop of the middle 480x480 block resized to 224: pixel (112, 112) ~ source (320, 240).

@@ -16,17 +16,17 @@ from rgb2dmp.diagrams.demonstrator import (
     FIRST_SIDE_RULES,
     NEIGHBOUR_REACH,
     CameraSideAngle,
-    MakeDemonstratorPolicy,
     NeighbourHingeBalance,
     PreferredSide,
     ProposeSweep,
     SampleSweep,
     SweepParams,
 )
-from rgb2dmp.diagrams.episodes import EpisodeScenario, RandomViewpoint
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.unveil import RunUnveilEpisode
+from rgb2dmp.diagrams.unveil_task import UnveilScenario
+from rgb2dmp.diagrams.viewpoints import RandomViewpoint
 from rgb2dmp.diagrams.vine_scene import MakeVineScene
 from rgb2dmp.learned.dataset import dataset_hash, list_samples, load_sample
 from rgb2dmp.system.pinhole import project_world_to_pixel
@@ -159,6 +159,7 @@ def _Args(out, **kw):
     return argparse.Namespace(**args)
 
 
+@pytest.mark.slow
 def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tmp_path, capsys):
     out = tmp_path / "sim"
     assert generate_demos.main(_Args(out)) == 0
@@ -196,6 +197,7 @@ def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tm
     assert dataset_hash(again, generate_demos.SPLITS) == dataset_hash(out, generate_demos.SPLITS)
 
 
+@pytest.mark.slow
 def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
     out = tmp_path / "random"
     args = _Args(out, n=1, seed=1500, split="1,0,0", viewpoint="random")
@@ -204,7 +206,7 @@ def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
     (sample_dir,) = list_samples(out, "train")
     meta = load_sample(sample_dir).meta
     drawn = {k: meta["viewpoint"][k] for k in ("distance", "yaw_deg", "pitch_deg")}
-    assert drawn in [RandomViewpoint(meta["scene_seed"], k) for k in range(8)]
+    assert drawn in [dataclasses.asdict(RandomViewpoint(meta["scene_seed"], k)) for k in range(8)]
     assert drawn != {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0}
     X_WC = np.asarray(meta["camera"]["X_WC"])
     assert abs(np.linalg.norm(X_WC[:3, 3] - [0.0, 0.0, 1.0]) - drawn["distance"]) < 0.05
@@ -220,10 +222,11 @@ def test_demo_backgrounds_never_use_the_success_tables_textures(tmp_path, monkey
         generate_demos.SlotEpisode(2, "default", "foliage", 0)
     with pytest.raises(ValueError, match="--background must be one of"):
         generate_demos.SlotEpisode(1000, "default", "busy", 0)
-    scenario = EpisodeScenario(kinds[1])
+    scenario = UnveilScenario(kinds[1])
     assert scenario.vine_scene.texture_cache_dir == str(tmp_path / "textures")
 
 
+@pytest.mark.slow
 def test_generate_demos_on_a_textured_background(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path / "cache"))
     out = tmp_path / "shapes"
@@ -237,15 +240,3 @@ def test_generate_demos_on_a_textured_background(tmp_path, capsys, monkeypatch):
     assert sample.meta["texture"] == f"shapes_{sample.meta['scene_seed']}.png"
     assert (tmp_path / "cache" / "textures" / sample.meta["texture"]).is_file()
     assert sample.image[-40:].std() > 25.0  # the board below the bunches is not plain white
-
-
-def test_demonstrator_policy_plugs_into_the_episode():
-    # Scene 4's stem stands 6 cm to image left of the default camera (the camera looks from the
-    # tool arm's side): rule "camera" sweeps to image left, away from it; "tool" to the right.
-    scenario = LoadScenario("unveil", overrides="{scene_seed: 4}")
-    assert MakeDemonstratorPolicy(scenario).params.side == 1
-    policy = MakeDemonstratorPolicy(scenario, first_side="camera")
-    assert policy.n_kernels == 10 and policy.params.side == -1
-    result = RunUnveilEpisode(scenario, policy)
-    np.testing.assert_allclose(result.path_px, policy.path_px, atol=2.0)
-    assert result.success

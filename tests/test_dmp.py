@@ -5,6 +5,7 @@ import pytest
 
 from rgb2dmp.system import dmp
 from rgb2dmp.system.dmp import Dmp
+from rgb2dmp.system.errors import InputError
 
 N_POINTS = 300
 T = np.linspace(0.0, 1.0, N_POINTS)
@@ -363,3 +364,23 @@ def test_mirror_about_start_reflects_the_chosen_dofs_through_their_start():
     np.testing.assert_allclose(ym[[0, 2]], 2 * y[[0, 2], :1] - y[[0, 2]], atol=1e-12)
     np.testing.assert_allclose(ym[1], y[1], atol=1e-15)
     np.testing.assert_allclose(dmp.mirror_about_start(m, [0, 2]), w, atol=1e-12)
+
+
+def test_shapes_that_contradict_the_layout_are_refused():
+    """Paths are (n_dofs, n_points) with n_dofs < n_points; weights (n_dofs, K), n_dofs <= K."""
+    y = smooth_demo()  # (2, N)
+    assert dmp.fit_weights(y, 10).shape == (2, 10)
+    with pytest.raises(InputError, match=r"n_dofs < n_points.*transposed"):
+        dmp.fit_weights(y.T, 10)  # (N, 2): would be N DoFs of 2 points
+    for shape in ((2, 2), (5, 5), (1, 1)):
+        with pytest.raises(InputError, match="y must have shape"):
+            dmp.fit_weights(np.zeros(shape), 4)
+    assert dmp.fit_weights(np.zeros((2, 3)), 4).shape == (2, 4)
+    with pytest.raises(InputError, match="n_dofs <= n_kernels"):
+        dmp.fit_weights(np.zeros((3, 50)), 2)
+    w = dmp.fit_weights(y, 10)
+    with pytest.raises(InputError, match=r"n_dofs <= n_kernels; got \(10, 2\)"):
+        dmp.decode(w.T, T)
+    with pytest.raises(InputError, match="n_dofs <= n_kernels"):
+        Dmp(w.T)
+    assert dmp.decode(np.eye(2), T).shape == (2, len(T))  # square: 2 DoFs, 2 kernels

@@ -183,6 +183,7 @@ def test_port_sizes():
         ({"damping": np.inf}, "damping"),
         ({"time_step": 0.0}, "time_step"),
         ({"reverse": "yes"}, "reverse"),
+        ({"n_dofs": 3, "n_kernels": 2}, r"n_dofs <= n_kernels; got \(3, 2\)"),
     ],
 )
 def test_bad_constructor_arguments_are_value_errors_naming_them(kwargs, name):
@@ -258,5 +259,7 @@ def test_dmp_demo_subcommand_writes_a_png(tmp_path, capsys):
     again = tmp_path / "again.png"
     cli.main(["dmp-demo", "--out", str(again), "--seed", "3"])
     assert again.read_bytes() == data  # seeded: same seed, same plot
-    with pytest.raises(ValueError, match="n_kernels"):
-        cli.main(["dmp-demo", "--out", str(out), "--n-kernels", "1"])
+    capsys.readouterr()
+    assert cli.main(["dmp-demo", "--out", str(out), "--n-kernels", "1"]) == 2
+    (line,) = capsys.readouterr().err.splitlines()
+    assert line.startswith("rgb2dmp dmp-demo: error: n_kernels")

@@ -6,6 +6,7 @@ import torch
 
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.system import dmp
+from rgb2dmp.system.errors import InputError
 
 
 @pytest.mark.parametrize("n_kernels,n_points", [(2, 5), (10, 4000), (25, 100)])
@@ -34,6 +35,7 @@ def test_torch_decoder_uses_the_kernel_width_factor():
     assert np.abs(dmp.decode(w[0], s, 0.7) - dmp.decode(w[0], s)).max() > 1e-2
 
 
+@pytest.mark.slow  # gradcheck in float64: 6-15 s on 2 shared cores
 def test_gradients_flow_to_the_weights():
     torch.manual_seed(0)
     decoder = DmpDecoder(10, 64).double()
@@ -56,3 +58,11 @@ def test_gradients_flow_to_the_weights():
 def test_bad_weight_shape_is_a_value_error_naming_weights(shape):
     with pytest.raises(ValueError, match="weights"):
         DmpDecoder(10, 20)(torch.zeros(shape))
+
+
+def test_a_transposed_weight_batch_and_a_one_point_path_are_refused():
+    with pytest.raises(InputError, match=r"n_dofs <= n_kernels; got \(10, 2\)"):
+        DmpDecoder(2, 20)(torch.zeros(4, 10, 2))  # (B, K, n) read as 10 DoFs of 2 kernels
+    assert DmpDecoder(2, 20)(torch.zeros(4, 2, 2)).shape == (4, 2, 20)
+    with pytest.raises(InputError, match="n_points"):
+        DmpDecoder(10, 1)

@@ -1,64 +1,196 @@
-"""`rgb2dmp episodes`: success-rate regression of the shipped sim Resnet-DMP, the JSON contract.
+"""`rgb2dmp episodes`: the task seam (a fake task through the runner and the command), the seed
+registry, viewpoints, the unveil task, and the shipped policy's success-rate regression.
 
-The regression episodes use seeds from `episodes.TEST_SEEDS`, disjoint from the sim demos'
-scenes (`episodes.SIM_DEMO_SEEDS`) and from the success table's scenes.
+The regression episodes use seeds from `seeds.TEST_SEEDS`, disjoint from the sim demos' scenes
+(`seeds.SIM_DEMO_SEEDS`) and from the success table's scenes.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams import episodes
-from rgb2dmp.diagrams.episodes import (
+from rgb2dmp.diagrams import cli, episodes
+from rgb2dmp.diagrams.contact_sheet import ContactSheet
+from rgb2dmp.diagrams.episode_runner import EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.seeds import (
     EVAL_BUSY_SEEDS,
     EVAL_LARGE_SEEDS,
     EVAL_RANDOM_VIEW_SEEDS,
-    MAX_TILT_DEG,
     SIM_DEMO_SEEDS,
     TEST_SEEDS,
     VALIDATION_SEEDS,
-    BuildAtViewpoint,
-    ContactSheet,
-    EpisodeSpec,
     ParseSeeds,
-    RandomViewpoint,
-    RunEpisodes,
     TrainingSeeds,
 )
 from rgb2dmp.diagrams.station import UnreachableViewpointError
-from rgb2dmp.system import dmp
+from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, UnveilSpec, UnveilTask
+from rgb2dmp.diagrams.viewpoints import MAX_TILT_DEG, BuildAtViewpoint, RandomViewpoint
+from rgb2dmp.system.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
 SHIPPED_POLICY = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
-"""The shipped sim Resnet-DMP with its side network (session 16)."""
+"""The shipped sim Resnet-DMP with its side network."""
 
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
 REGRESSION_MIN_SUCCESSES = 6
-"""Measured with the shipped policy (session 16, the side network choosing 2 of the 6 sides;
-`runs/s16_regression_side.sh`): 6/6, all fractions 1.00 (session 6's two-sided network alone:
-6/6, 7015 at 0.87; session 5's: 6/6, session 3's: 5/6)."""
+"""Measured with the shipped policy (`rgb2dmp episodes --task unveil --policy
+learned/checkpoints/unveil_sim_side_net --seeds 7010:7016 --workers 2`): 6/6, all fractions
+1.00."""
 
 RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
 RANDOM_VIEW_MIN_SUCCESSES = 8
-"""Measured with the shipped policy (session 16, 1 side of 8 changed): 8/8, all fractions 1.00
-(session 6's network alone: 8/8, 7027 at 0.95; session 5's: 7/8, session 3's: 7/8)."""
+"""Measured likewise (``--seeds 7020:7028 --viewpoint random``): 8/8, all fractions 1.00."""
 
 BUSY_SEEDS = range(7030, 7036)
 """Busy background (the success table's textures), default viewpoint, new scenes."""
 BUSY_MIN_SUCCESSES = 6
-"""Measured with the shipped policy (session 16, 1 side of 6 changed): 6/6, all fractions 1.00
-(session 6's network alone: 6/6; session 5's: 6/6, session 3's: 4/6)."""
+"""Measured likewise (``--seeds 7030:7036 --background busy``): 6/6, all fractions 1.00."""
+
+
+@dataclass(frozen=True)
+class ParitySpec:
+    seed: int
+    offset: int
+
+
+class ParityTask(EpisodeTask):
+    """A task of a few lines: an episode succeeds when seed + offset is even; its frame is a
+    grey image of the seed's value. Policy "parity" or a folder."""
+
+    name = "parity"
+    policies = ("parity",)
+
+    def AddArguments(self, group):
+        group.add_argument("--parity-offset", type=int, default=0)
+
+    def Specs(self, seeds, args):
+        if args.parity_offset < 0:
+            raise InputError(f"--parity-offset must be >= 0; got {args.parity_offset}")
+        return [ParitySpec(s, args.parity_offset) for s in seeds]
+
+    def Settings(self, args):
+        return {"parity_offset": args.parity_offset}
+
+    def CheckPolicy(self, policy, seeds):
+        if policy != "parity":
+            raise InputError(f"--policy must be 'parity'; got {policy!r}")
+        return ["parity policies are not trained"]
+
+    def LoadPolicy(self, policy):
+        return {"pid": os.getpid()}
+
+    def RunEpisode(self, policy, spec):
+        record = {"seed": spec.seed, "success": (spec.seed + spec.offset) % 2 == 0, **policy}
+        return record, np.full((48, 64, 3), spec.seed % 256, np.uint8)
+
+    def Label(self, record):
+        return f"seed {record['seed']}"
+
+    def Describe(self, record):
+        return f"worker {record['pid']}"
+
+    def SummaryExtras(self, records):
+        return {"workers_used": len({r["pid"] for r in records})}
+
+
+@pytest.fixture
+def parity_task(monkeypatch):
+    monkeypatch.setitem(episodes.TASKS, "parity", ParityTask())
+
+
+def test_a_task_of_a_few_lines_runs_in_seed_order_and_is_summarised():
+    task = ParityTask()
+    specs = task.Specs(range(10, 16), argparse.Namespace(parity_offset=1))
+    finished = []
+    records, thumbs = RunEpisodes(task, "parity", specs, progress=False, on_record=finished.append)
+    assert [r["seed"] for r in records] == [r["seed"] for r in finished] == list(range(10, 16))
+    assert [r["success"] for r in records] == [False, True] * 3
+    for record, thumb in zip(records, thumbs, strict=True):
+        assert thumb.shape == (160, 213, 3) and thumb[0, 0, 0] == record["seed"]
+    summary = Summary(records, {"task": "parity"}, task.SummaryExtras(records))
+    assert (summary["n"], summary["successes"], summary["success_rate"]) == (6, 3, 0.5)
+    assert summary["episodes"] == records and summary["workers_used"] == 1
+    with pytest.raises(InputError, match="workers"):
+        RunEpisodes(task, "parity", specs, workers=0)
+    with pytest.raises(InputError, match="no episodes"):
+        RunEpisodes(task, "parity", [])
+
+
+@pytest.mark.slow
+def test_spawned_workers_load_the_policy_once_each_and_keep_the_seed_order():
+    task = ParityTask()
+    specs = task.Specs(range(10, 20), argparse.Namespace(parity_offset=0))
+    records, _ = RunEpisodes(task, "parity", specs, workers=2, progress=False)
+    assert [r["seed"] for r in records] == list(range(10, 20))
+    assert os.getpid() not in {r["pid"] for r in records}
+    assert len({r["pid"] for r in records}) <= 2
+
+
+def test_the_command_runs_a_registered_task_and_writes_a_new_folder(parity_task, tmp_path, capsys):
+    out = tmp_path / "run"
+    argv = ["episodes", "--task", "parity", "--policy", "parity", "--seeds", "4:7"]
+    assert cli.main([*argv, "--parity-offset", "1", "--out", str(out), "--json"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0] == "note: parity policies are not trained"
+    assert lines[2].startswith("seed 4: failure, worker ")
+    summary = json.loads(lines[-1])
+    assert summary["task"] == "parity" and summary["parity_offset"] == 1
+    assert [e["seed"] for e in summary["episodes"]] == [4, 5, 6]
+    assert (summary["successes"], summary["n"]) == (1, 3)
+    assert json.loads((out / "episodes.json").read_text()) == summary
+    sheet = cv2.imread(summary["contact_sheet"])  # BGR: red frames for failures
+    assert sheet.shape == (2 * (160 + 28), 2 * (213 + 10), 3)
+    np.testing.assert_array_equal(sheet[2, 2], (0, 0, 210))
+    np.testing.assert_array_equal(sheet[2, 213 + 12], (0, 170, 0))
+    # Nothing is overwritten: the folder now holds the run, so it is refused.
+    assert cli.main([*argv, "--out", str(out)]) == 2
+    assert "is not empty" in capsys.readouterr().err
+
+
+def _Refused(argv, capsys) -> str:
+    assert cli.main(argv) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rgb2dmp episodes: error: "), captured.err
+    assert "seed " not in captured.out  # no episode ran
+    return lines[0]
+
+
+def test_refused_input_is_one_line_and_exit_2_before_any_episode(parity_task, tmp_path, capsys):
+    argv = ["episodes", "--task", "parity", "--policy", "parity"]
+    assert "--seeds must be A:B" in _Refused([*argv, "--seeds", "7:3"], capsys)
+    assert "--workers must be >= 1" in _Refused([*argv, "--seeds", "1:3", "--workers", "0"], capsys)
+    assert "--policy must be" in _Refused(
+        ["episodes", "--task", "parity", "--policy", "x", "--seeds", "1"], capsys
+    )
+    assert "--parity-offset" in _Refused([*argv, "--seeds", "1", "--parity-offset", "-1"], capsys)
+    (tmp_path / "full").mkdir()
+    (tmp_path / "full" / "keep.txt").write_text("mine")
+    assert "not empty" in _Refused([*argv, "--seeds", "1", "--out", str(tmp_path / "full")], capsys)
+    assert (tmp_path / "full" / "keep.txt").read_text() == "mine"
+    assert "is a file" in _Refused(
+        [*argv, "--seeds", "1", "--out", str(tmp_path / "full" / "keep.txt")], capsys
+    )
+    (tmp_path / "locked").mkdir(mode=0o500)
+    if not os.access(tmp_path / "locked", os.W_OK):  # root may write anywhere
+        assert "cannot be written" in _Refused(
+            [*argv, "--seeds", "1", "--out", str(tmp_path / "locked" / "run")], capsys
+        )
+    unveil = ["episodes", "--task", "unveil", "--seeds", "1"]
+    assert "checkpoint folder or one of" in _Refused([*unveil, "--policy", "no/such"], capsys)
 
 
 def test_seed_ranges_are_disjoint():
@@ -74,7 +206,7 @@ def test_seed_ranges_are_disjoint():
         for b in ranges[i + 1 :]:
             assert not set(a) & set(b), (a, b)
     assert len(EVAL_RANDOM_VIEW_SEEDS) == 27 and len(EVAL_BUSY_SEEDS) == 17
-    for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS):
+    for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS, BUSY_SEEDS):
         assert set(seeds) <= set(TEST_SEEDS)
 
 
@@ -82,7 +214,7 @@ def test_parse_seeds():
     assert ParseSeeds("3:7") == range(3, 7)
     assert ParseSeeds("5") == range(5, 6)
     for bad in ("7:3", "3:3", "-1:2", "a:b", "1:2:3", ""):
-        with pytest.raises(ValueError, match="--seeds"):
+        with pytest.raises(InputError, match="--seeds"):
             ParseSeeds(bad)
 
 
@@ -90,42 +222,40 @@ def test_random_viewpoints_are_seeded_and_in_range():
     draws = [RandomViewpoint(seed) for seed in range(200)]
     assert RandomViewpoint(17) == draws[17]
     assert RandomViewpoint(17, draw=1) != draws[17]
-    distances = np.array([d["distance"] for d in draws])
-    tilts = np.array([[d["yaw_deg"], d["pitch_deg"]] for d in draws])
+    distances = np.array([d.distance for d in draws])
+    tilts = np.array([[d.yaw_deg, d.pitch_deg] for d in draws])
     assert distances.min() >= 0.5 and distances.max() <= 1.0
     assert distances.max() - distances.min() > 0.4  # spread over the range
     assert np.abs(tilts).max() <= MAX_TILT_DEG and np.abs(tilts).max() > 0.8 * MAX_TILT_DEG
 
 
-def test_episode_spec_rejects_bad_values():
+def test_unveil_specs_and_policies_are_checked():
     for spec, name in (
-        (EpisodeSpec(-1), "seed"),
-        (EpisodeSpec(1, viewpoint="left"), "viewpoint"),
-        (EpisodeSpec(1, background="black"), "background"),
+        (UnveilSpec(-1), "seed"),
+        (UnveilSpec(1, viewpoint="left"), "viewpoint"),
+        (UnveilSpec(1, background="black"), "background"),
     ):
-        with pytest.raises(ValueError, match=name):
+        with pytest.raises(InputError, match=name):
             spec.Validate()
-    with pytest.raises(ValueError, match="policy"):
-        episodes.EpisodeRunner("no/such/checkpoint")
+    with pytest.raises(InputError, match="policy"):
+        LoadUnveilPolicy("no/such/checkpoint")
+    assert UnveilTask().CheckPolicy("demonstrator-camera", range(3)) == []
 
 
 def test_contact_sheet_frames_success_green_and_failure_red():
     thumbs = [np.full((160, 213, 3), 128, np.uint8) for _ in range(3)]
-    records = [
-        {"seed": 1, "success": True, "visible_stem_fraction": 1.0},
-        {"seed": 2, "success": False, "visible_stem_fraction": 0.1},
-        {"seed": 3, "success": True, "visible_stem_fraction": 0.9},
-    ]
-    sheet = ContactSheet(records, thumbs)
+    sheet = ContactSheet(["seed 1", "seed 2", "seed 3"], [True, False, True], thumbs)
     cell_w, cell_h = 213 + 10, 160 + 10 + 18
     assert sheet.shape == (2 * cell_h, 2 * cell_w, 3)
     np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
     np.testing.assert_array_equal(sheet[2, cell_w + 2], (210, 0, 0))
     np.testing.assert_array_equal(sheet[cell_h + 2, 2], (0, 170, 0))
     np.testing.assert_array_equal(sheet[80, 100], (128, 128, 128))
+    with pytest.raises(ValueError, match="one length"):
+        ContactSheet(["seed 1"], [True, False], thumbs[:2])
 
 
-def test_training_seeds_are_refused(tmp_path):
+def test_training_seeds_are_refused(tmp_path, capsys):
     data = tmp_path / "data"
     sample = data / "train" / "sim_00000"
     sample.mkdir(parents=True)
@@ -141,11 +271,8 @@ def test_training_seeds_are_refused(tmp_path):
     (checkpoint / "config.json").write_text(json.dumps(config))
     seeds, folder = TrainingSeeds(checkpoint)
     assert seeds == {42, 44, 50} and folder == str(data)
-    parser = argparse.ArgumentParser()
-    episodes.add_arguments(parser)
-    args = parser.parse_args(["--policy", str(checkpoint), "--seeds", "40:45", "--json"])
-    with pytest.raises(ValueError, match="overlaps the training scenes"):
-        episodes.main(args)
+    argv = ["episodes", "--policy", str(checkpoint), "--seeds", "40:45", "--json"]
+    assert "overlaps the training scenes" in _Refused(argv, capsys)
 
     # Several data folders (a pooled training run): all are read; one missing, none is known.
     other = tmp_path / "other"
@@ -158,37 +285,43 @@ def test_training_seeds_are_refused(tmp_path):
     config["train_config"]["data"] = [str(data), str(tmp_path / "gone")]
     (checkpoint / "config.json").write_text(json.dumps(config))
     assert TrainingSeeds(checkpoint) == (set(), None)
+    assert UnveilTask().CheckPolicy(str(checkpoint), range(40, 45)) == [
+        f"training data of {checkpoint} not found; seeds not checked against it"
+    ]
 
 
 def test_unreachable_random_viewpoints_are_redrawn_and_other_errors_pass():
     tried = []
 
-    def build(scenario):
-        tried.append(scenario.viewpoint.distance)
+    def build(viewpoint):
+        tried.append(viewpoint.distance)
         if len(tried) < 3:
             raise UnreachableViewpointError("viewpoint (distance=...) is unreachable")
         return "built"
 
-    value, viewpoint = BuildAtViewpoint(EpisodeSpec(5, "random"), build)
+    value, viewpoint = BuildAtViewpoint(5, "random", build)
     assert value == "built" and viewpoint["draws"] == 3
-    assert tried == [RandomViewpoint(5, k)["distance"] for k in range(3)]
-    assert viewpoint["distance"] == RandomViewpoint(5, 2)["distance"]
-    _, viewpoint = BuildAtViewpoint(EpisodeSpec(5), lambda scenario: None)
+    assert tried == [RandomViewpoint(5, k).distance for k in range(3)]
+    assert viewpoint == {**asdict(RandomViewpoint(5, 2)), "draws": 3}
+    _, viewpoint = BuildAtViewpoint(5, "default", lambda viewpoint: None)
     assert viewpoint == {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0, "draws": 1}
 
-    def broken(scenario):
+    def broken(viewpoint):
         raise ValueError("something else about the viewpoint")
 
     with pytest.raises(ValueError, match="something else about the viewpoint"):
-        BuildAtViewpoint(EpisodeSpec(5, "random"), broken)
+        BuildAtViewpoint(5, "random", broken)
 
-    def never(scenario):
+    def never(viewpoint):
         raise UnreachableViewpointError("viewpoint unreachable")
 
     with pytest.raises(UnreachableViewpointError, match="viewpoint unreachable"):
-        BuildAtViewpoint(EpisodeSpec(5, "random"), never)
+        BuildAtViewpoint(5, "random", never)
+    with pytest.raises(InputError, match="viewpoint must be one of"):
+        BuildAtViewpoint(5, "left", never)
 
 
+@pytest.mark.slow
 def test_cli_json_contract_with_the_demonstrator(tmp_path):
     out = tmp_path / "episodes"
     command = [
@@ -204,10 +337,6 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
         "7001:7003",
         "--workers",
         "2",
-        "--clear-view",
-        "--path-scale",
-        "1",
-        "1.05",
         "--out",
         str(out),
         "--json",
@@ -215,7 +344,8 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
     run = subprocess.run(command, capture_output=True, text=True, timeout=300, check=False)
     assert run.returncode == 0, run.stderr[-2000:]
     summary = json.loads(run.stdout.strip().splitlines()[-1])
-    assert summary["n"] == 2 and summary["seeds"] == [7001, 7003] and summary["clear_view"]
+    assert summary["n"] == 2 and summary["seeds"] == [7001, 7003]
+    assert summary["viewpoint"] == "default" and summary["background"] == "white"
     assert set(summary["visible_stem_fraction"]) == {"7001", "7002"}
     assert summary["success_rate"] == np.mean([r["success"] for r in summary["episodes"]])
     for record in summary["episodes"]:
@@ -224,19 +354,11 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
             summary["visible_stem_fraction"][str(record["seed"])]
             == (record["visible_stem_fraction"])
         )
-        assert record["viewpoint"]["distance"] == 0.68
-        # The flags reach the spawned workers; both paths' coverages are reported.
-        assert record["clear_view"] and len(record["clear_view_coverage"]) == 2
-        assert record["path_scale"] == summary["path_scale"] == [1.0, 1.05]
-        assert record["sweep"] == summary["sweep"] == {}
-        assert record["mirrored"] == (
-            record["clear_view_coverage"][0] > 0.2
-            and record["clear_view_coverage"][1] < record["clear_view_coverage"][0]
-        )
+        assert record["viewpoint"]["distance"] == 0.68 and record["sides"] is None
+        assert np.asarray(record["weights"]).shape == (2, 10)
         for part in ("build", "perception", "simulation", "rendering", "total"):
             assert record["timing"][part] >= 0.0
-    # The demonstrator unveils these scenes (measured: 2/2, fractions 1.0; also with the path
-    # 5 % taller).
+    # The demonstrator unveils these scenes (measured by this command: 2/2, fractions 1.0).
     assert summary["success_rate"] == 1.0
     assert json.loads((out / "episodes.json").read_text()) == summary
     sheet = cv2.imread(str(out / "contact_sheet.png"))
@@ -245,37 +367,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
     np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
 
 
-def test_demonstrator_sweep_changes_are_parsed_checked_and_executed():
-    assert episodes.ParseSweep(["radius_ratio=1.3", "end_angle=1"]) == {
-        "radius_ratio": 1.3,
-        "end_angle": 1.0,
-    }
-    for bad, match in (
-        (["radius_ratio"], "expected FIELD=VALUE"),
-        (["radius_ratio=big"], "not a finite number"),
-        (["radius_ratio=nan"], "not a finite number"),
-        (["end_angle=1", "end_angle=1.1"], "given twice"),
-    ):
-        with pytest.raises(ValueError, match=match):
-            episodes.ParseSweep(bad)
-    with pytest.raises(ValueError, match="unknown field"):
-        episodes.CheckSweep({"side": -1.0}, True)
-    with pytest.raises(ValueError, match="radius_ratio must be in"):
-        episodes.CheckSweep({"radius_ratio": 9.0}, True)
-    with pytest.raises(ValueError, match="demonstrators only"):
-        episodes.CheckSweep({"radius_ratio": 1.3}, False)
-
-    spec = episodes.EpisodeSpec(7001)
-    nominal, _ = episodes.EpisodeRunner("demonstrator-tool").Run(spec)
-    changed, _ = episodes.EpisodeRunner("demonstrator-tool", sweep={"radius_ratio": 1.2}).Run(spec)
-    assert nominal["sweep"] == {} and changed["sweep"] == {"radius_ratio": 1.2}
-    w0, w1 = np.asarray(nominal["weights"]), np.asarray(changed["weights"])
-    # A shorter sweep from the same start: the path's end moves towards its start.
-    (start0, end0), (start1, end1) = (dmp.decode(w, np.array([0.0, 1.0])).T for w in (w0, w1))
-    np.testing.assert_allclose(start1, start0, atol=2e-3)
-    assert np.linalg.norm(end1 - start0) < np.linalg.norm(end0 - start0) - 0.01
-
-
+@pytest.mark.slow
 @pytest.mark.parametrize(
     ("seeds", "viewpoint", "background", "min_successes"),
     [
@@ -285,9 +377,9 @@ def test_demonstrator_sweep_changes_are_parsed_checked_and_executed():
     ],
 )
 def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_successes):
-    records, _ = RunEpisodes(
-        SHIPPED_POLICY, seeds, viewpoint=viewpoint, background=background, workers=2, progress=False
-    )
+    task = UnveilTask()
+    specs = task.Specs(seeds, argparse.Namespace(viewpoint=viewpoint, background=background))
+    records, _ = RunEpisodes(task, str(SHIPPED_POLICY), specs, workers=2, progress=False)
     assert all(r["sides"]["chosen"] in (-1, 1) for r in records)  # the side network ran
     successes = sum(r["success"] for r in records)
     fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}

@@ -9,8 +9,8 @@ import torch
 from rgb2dmp.learned import cpu_info
 from rgb2dmp.learned.checkpoint import model_config, save_checkpoint
 from rgb2dmp.learned.dmp_torch import DmpDecoder
+from rgb2dmp.learned.losses import dmp_loss, path_rmse_px
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
-from rgb2dmp.learned.train import dmp_loss, path_rmse_px
 from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, VimedNet, vimednet
 
 

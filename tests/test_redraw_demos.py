@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from rgb2dmp.diagrams import generate_demos, redraw_demos
-from rgb2dmp.diagrams.demonstrator import SweepParams
+from rgb2dmp.diagrams.demonstrator import FIRST_SIDE_RULES
 from rgb2dmp.learned.dataset import list_samples, load_sample
+from rgb2dmp.system.errors import InputError
 
 
 @pytest.fixture(scope="module")
@@ -33,11 +34,11 @@ def demo_set(tmp_path_factory):
     return out
 
 
-def _Args(data, out, first_side=None, **sweep):
-    fields = {f: sweep.get(f) for f in redraw_demos.SWEEP_CHANGE_FIELDS}
-    return argparse.Namespace(data=data, out=out, workers=1, first_side=first_side, **fields)
+def _Args(data, out, first_side="tool", workers=1):
+    return argparse.Namespace(data=data, out=out, workers=workers, first_side=first_side)
 
 
+@pytest.mark.slow
 def test_first_side_rule_copies_samples_on_its_side_and_redraws_the_others(demo_set, tmp_path):
     flipped = 0
     for rule in ("tool", "camera", "neighbours"):
@@ -77,50 +78,41 @@ def test_first_side_rule_copies_samples_on_its_side_and_redraws_the_others(demo_
     assert flipped  # some rule disagrees with the demos' own (rule "camera" first, retries)
 
 
-def test_redrawn_paths_keep_image_and_side_and_follow_the_new_sweep(demo_set, tmp_path):
-    out = tmp_path / "rr13"
-    assert redraw_demos.main(_Args(demo_set, out, radius_ratio=1.3)) == 0
-    for split in ("train", "dev"):
-        (before_dir,) = list_samples(demo_set, split)
-        (after_dir,) = list_samples(out, split)
-        before, after = load_sample(before_dir), load_sample(after_dir)
-        assert after_dir.name == before_dir.name
-        np.testing.assert_array_equal(after.image, before.image)
-        assert after.meta["sweep"]["radius_ratio"] == 1.3
-        assert after.meta["sweep"]["side"] == before.meta["sweep"]["side"]
-        assert after.meta["redrawn"]["executed"] is False
-        assert after.meta["redrawn"]["sweep_before"] == before.meta["sweep"]
-        # Same start; the sweep's radius grows less, so the end is nearer the start.
-        np.testing.assert_allclose(after.path_px[0], before.path_px[0], atol=1.0)
-        reach = lambda s: np.linalg.norm(s.path_px[-1] - s.path_px[0])  # noqa: E731
-        if before.meta["tries"] <= 2:  # a nominal sweep (radius ratio 1.5)
-            assert reach(after) < reach(before) - 5.0
-        # The new nominal sweep redrawn with the old parameters gives the old path back.
-        (again,) = redraw_demos.RedrawPaths(after.meta, [SweepParams(**before.meta["sweep"])])
-        np.testing.assert_allclose(again, before.path_px, atol=1.0)
-
-
+@pytest.mark.slow
 def test_a_meta_that_does_not_reproduce_its_path_fails_naming_the_sample(demo_set, tmp_path):
-    (sample_dir,) = list_samples(demo_set, "train")
-    bad = tmp_path / "bad" / "train" / sample_dir.name
+    # A sample that some rule moves to its other side (so it is redrawn, not copied).
+    split, rule = next(
+        (split, rule)
+        for split in ("train", "dev")
+        for rule in FIRST_SIDE_RULES
+        if redraw_demos.RuleSide(load_sample(list_samples(demo_set, split)[0]).meta, rule)
+        != load_sample(list_samples(demo_set, split)[0]).meta["sweep"]["side"]
+    )
+    (sample_dir,) = list_samples(demo_set, split)
+    bad = tmp_path / "bad" / split / sample_dir.name
     bad.mkdir(parents=True)
     (bad / "rgb.png").write_bytes((sample_dir / "rgb.png").read_bytes())
     demo = json.loads((sample_dir / "demo.json").read_text())
-    demo["meta"]["scene_seed"] += 1
+    demo["meta"]["sweep"]["start_drop"] += 0.01  # 1 cm lower than the path recorded
     (bad / "demo.json").write_text(json.dumps(demo))
-    with pytest.raises(ValueError, match=rf"{sample_dir.name}.*px off the recorded path"):
-        redraw_demos.main(_Args(tmp_path / "bad", tmp_path / "out"))
+    with pytest.raises(InputError, match=rf"{sample_dir.name}.*px off the recorded path"):
+        redraw_demos.main(_Args(tmp_path / "bad", tmp_path / "out", rule))
     del demo["meta"]["camera"]
     (bad / "demo.json").write_text(json.dumps(demo))
-    with pytest.raises(ValueError, match="meta has no 'camera'"):
-        redraw_demos.main(_Args(tmp_path / "bad", tmp_path / "out2"))
+    with pytest.raises(InputError, match="meta has no 'camera'"):
+        redraw_demos.main(_Args(tmp_path / "bad", tmp_path / "out2", rule))
 
 
-def test_bad_arguments_are_refused(demo_set, tmp_path):
-    with pytest.raises(ValueError, match="radius_ratio must be in"):
-        redraw_demos.main(_Args(demo_set, tmp_path / "x", radius_ratio=9.0))
+def test_bad_arguments_are_refused(tmp_path):
+    (tmp_path / "data").mkdir()
     (tmp_path / "exists").mkdir()
-    with pytest.raises(ValueError, match="exists; redraw into a new folder"):
-        redraw_demos.main(_Args(demo_set, tmp_path / "exists"))
-    with pytest.raises(ValueError, match="is not a folder"):
+    with pytest.raises(InputError, match="exists; redraw into a new folder"):
+        redraw_demos.main(_Args(tmp_path / "data", tmp_path / "exists"))
+    with pytest.raises(InputError, match="is not a folder"):
         redraw_demos.main(_Args(tmp_path / "missing", tmp_path / "y"))
+    with pytest.raises(InputError, match="has no samples"):
+        redraw_demos.main(_Args(tmp_path / "data", tmp_path / "y"))
+    with pytest.raises(InputError, match="--workers"):
+        redraw_demos.main(_Args(tmp_path / "data", tmp_path / "y", workers=0))
+    with pytest.raises(InputError, match="--first-side"):
+        redraw_demos.main(_Args(tmp_path / "data", tmp_path / "y", first_side="left"))

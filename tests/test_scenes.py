@@ -218,9 +218,13 @@ def test_vine_parses_with_springs_and_own_bodies(seed):
         assert scene.texture_path is not None and scene.texture_path.endswith(".png")
 
 
-def test_vine_same_seed_same_sdf_and_image_different_seed_different():
+def test_vine_same_seed_same_sdf_different_seed_different():
+    assert MakeVineScene(11).sdf == MakeVineScene(11).sdf != MakeVineScene(12).sdf
+
+
+@pytest.mark.slow
+def test_vine_same_seed_same_image_different_seed_different():
     a, b, c = MakeVineScene(11), MakeVineScene(11), MakeVineScene(12)
-    assert a.sdf == b.sdf and a.sdf != c.sdf
     rgb_a, _ = _render(_build(a.sdf, camera=True))
     rgb_b, _ = _render(_build(b.sdf, camera=True))
     rgb_c, _ = _render(_build(c.sdf, camera=True))
@@ -254,6 +258,7 @@ def test_vine_berries_keep_their_spacing():
     assert np.all(gaps[off_diagonal] >= limits[off_diagonal])
 
 
+@pytest.mark.slow
 def test_vine_labels_mark_leaves_stems_and_target_is_hidden_at_rest():
     for seed in (0, 3):
         scene = MakeVineScene(seed)
@@ -356,7 +361,7 @@ def test_shapes_textures_are_seeded_and_unlike_the_busy_ones(tmp_path):
         MakeShapesTexture(-1)
 
 
-@pytest.mark.parametrize("kind", ["busy", "shapes"])
+@pytest.mark.parametrize("kind", ["busy", pytest.param("shapes", marks=pytest.mark.slow)])
 def test_textured_backgrounds_render_textured(kind, tmp_path):
     white = MakeVineScene(8, VineSceneConfig(background="white"))
     busy = MakeVineScene(8, VineSceneConfig(background=kind, texture_cache_dir=str(tmp_path)))

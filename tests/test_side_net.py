@@ -10,6 +10,7 @@ import torch
 from pydrake.math import RigidTransform, RollPitchYaw
 from torch import nn
 
+from rgb2dmp.diagrams import cli
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.learned.perception import DmpPerception, network_input
@@ -171,7 +172,7 @@ def _args(paths, data, out, **kwargs):
         seed=0,
         threads=1,
         max_minutes=None,
-        no_progress=True,
+        progress=False,
     )
     base.update(kwargs)
     return argparse.Namespace(**base)
@@ -210,12 +211,12 @@ def test_tiny_training_lowers_the_loss_and_keeps_the_best_dev_model(side_run):
 def test_a_run_resumes_where_it_stopped_and_refuses_other_settings(side_run, tmp_path):
     paths, data, out = side_run
     first = tmp_path / "first"
+    assert train_side_main(_args(paths, data, first, epochs=1)) == 0
     assert train_side_main(_args(paths, data, first, epochs=2)) == 0
-    assert train_side_main(_args(paths, data, first, epochs=4)) == 0
     resumed = (first / "losses.csv").read_text().splitlines()
     straight = (out / "losses.csv").read_text().splitlines()
-    assert len(resumed) == len(straight) == 5
-    for a, b in zip(resumed[1:], straight[1:], strict=True):
+    assert len(resumed) == 3
+    for a, b in zip(resumed[1:], straight[1:3], strict=True):
         np.testing.assert_allclose(
             [float(v) for v in a.split(",")], [float(v) for v in b.split(",")], rtol=1e-4
         )
@@ -245,7 +246,7 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
         load_side_checkpoint(bad / "side")
     torch.manual_seed(1)  # another path network in the place of the one trained with
     path_config = json.loads((paths / "config.json").read_text())
-    save_checkpoint(bad / "paths", build_model(path_config), path_config)
+    save_checkpoint(bad / "paths", build_model(path_config), path_config, overwrite=True)
     with pytest.raises(ValueError, match="not the one the side network was trained with"):
         load_side_checkpoint(bad / "side")
     shutil.rmtree(bad / "paths")
@@ -264,7 +265,7 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
 
 
 def test_the_training_scenes_of_a_side_checkpoint_are_its_own_and_its_path_networks(side_run):
-    from rgb2dmp.diagrams.episodes import TrainingSeeds
+    from rgb2dmp.diagrams.seeds import TrainingSeeds
 
     paths, data, out = side_run
     seeds, folders = TrainingSeeds(out)
@@ -334,7 +335,7 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
     assert folded._side_net.inference_only and not exact._side_net.inference_only
 
 
-def test_demos_without_the_balance_are_named(side_run, tmp_path):
+def test_demos_without_the_balance_are_named(side_run, tmp_path, capsys):
     import shutil
 
     paths, data, _ = side_run
@@ -346,11 +347,47 @@ def test_demos_without_the_balance_are_named(side_run, tmp_path):
     demo_file.write_text(json.dumps(demo))
     with pytest.raises(ValueError, match=r"sim_00003: meta has no 'neighbour_balance'"):
         train_side_main(_args(paths, unlabelled, tmp_path / "out"))
-    with pytest.raises(ValueError, match="not a two-sided"):
-        one_sided = tmp_path / "one_sided"
-        arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
-        provenance = dict(command="t", data_hash="0" * 64, epoch=0, best_dev_loss=None)
-        save_checkpoint(
-            one_sided, build_model(arch), dict(arch, **provenance, wall_time_s=0.0, device="cpu")
-        )
-        train_side_main(_args(one_sided, data, tmp_path / "out2"))
+    one_sided = tmp_path / "one_sided"
+    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
+    provenance = dict(command="t", data_hash="0" * 64, epoch=0, best_dev_loss=None)
+    save_checkpoint(
+        one_sided, build_model(arch), dict(arch, **provenance, wall_time_s=0.0, device="cpu")
+    )
+    argv = ["train-side", "--paths", str(one_sided), "--data", str(data)]
+    assert cli.main(argv + ["--out", str(tmp_path / "out2"), "--no-progress"]) == 2
+    assert capsys.readouterr().err.splitlines() == [
+        f"rgb2dmp train-side: error: --paths {one_sided}: not a two-sided (view-conditioned) "
+        "checkpoint"
+    ]
+
+
+def test_a_side_run_never_replaces_a_checkpoint_or_keeps_a_diverged_epoch(
+    side_run, tmp_path, monkeypatch, capsys
+):
+    from rgb2dmp.learned import train_side
+
+    paths, data, _ = side_run
+    before = (paths / "model.safetensors").read_bytes()
+    argv = ["train-side", "--paths", str(paths), "--data", str(data), "--no-progress"]
+    assert cli.main(argv + ["--out", str(paths)]) == 2  # the path network's own folder
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and f"--out {paths} holds model.safetensors, config.json" in err[0]
+    assert (paths / "model.safetensors").read_bytes() == before
+
+    evaluate = train_side._evaluate
+    calls = []
+
+    def diverging(net, dev, class_weight):  # the second epoch's dev loss is not finite
+        calls.append(1)
+        record = evaluate(net, dev, class_weight)
+        return dict(record, dev_loss=float("nan")) if len(calls) == 2 else record
+
+    monkeypatch.setattr(train_side, "_evaluate", diverging)
+    out = tmp_path / "diverged"
+    args = _args(paths, data, out, epochs=2)
+    assert train_side_main(args) == 1
+    assert "diverged at epoch 2: dev_loss nan" in capsys.readouterr().err
+    config = json.loads((out / "config.json").read_text())
+    assert config["epoch"] == 0
+    assert json.loads((out / "last" / "state.json").read_text())["epoch"] == 0
+    assert len((out / "losses.csv").read_text().splitlines()) == 3

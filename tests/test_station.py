@@ -1,5 +1,7 @@
 """The station: scenario loading, arm reach (IK), differential-IK tracking, the camera, scenes."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
@@ -8,15 +10,24 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
+from rgb2dmp.diagrams.clutter_scene import ClutterScene, MakeClutterScene
 from rgb2dmp.diagrams.motion import (
+    END_EFFECTORS,
     LinearPoseTrajectory,
     PlaneRotation,
     PoseTrajectorySource,
     SolveArmIk,
     ViewpointPose,
 )
-from rgb2dmp.diagrams.scenario import SCENARIOS_DIR, DumpScenario, LoadScenario, Scenario
+from rgb2dmp.diagrams.scenario import (
+    SCENARIOS_DIR,
+    TASKS,
+    DumpScenario,
+    LoadScenario,
+    Scenario,
+)
 from rgb2dmp.diagrams.station import (
+    TASK_LAYOUTS,
     BodyLabel,
     InitializeStationContext,
     MakeStation,
@@ -25,6 +36,7 @@ from rgb2dmp.diagrams.station import (
     ToolPose,
     UnreachableViewpointError,
 )
+from rgb2dmp.system.errors import InputError
 
 
 @pytest.fixture(scope="module")
@@ -35,6 +47,11 @@ def unveil():
 @pytest.fixture(scope="module")
 def empty():
     return MakeStation(LoadScenario("unveil", overrides="scene: false"))
+
+
+@pytest.fixture(scope="module")
+def clutter():
+    return MakeStation(LoadScenario("clutter"))
 
 
 def _Simulate(station, trajectory, duration, sample_period=0.02, on_sample=None):
@@ -91,7 +108,7 @@ def test_scenario_files_load_with_their_tasks():
 def test_malformed_scenario_yaml_names_file_and_key(tmp_path, text, key):
     path = tmp_path / "broken.yaml"
     path.write_text(text + "\n")
-    with pytest.raises(ValueError) as error:
+    with pytest.raises(InputError) as error:
         LoadScenario(path)
     assert str(path) in str(error.value) and key in str(error.value)
 
@@ -99,9 +116,9 @@ def test_malformed_scenario_yaml_names_file_and_key(tmp_path, text, key):
 def test_unparsable_yaml_names_the_file(tmp_path):
     path = tmp_path / "syntax.yaml"
     path.write_text("viewpoint: {distance: [0.7\n")
-    with pytest.raises(ValueError, match="syntax.yaml"):
+    with pytest.raises(InputError, match="syntax.yaml"):
         LoadScenario(path)
-    with pytest.raises(ValueError, match="filename"):
+    with pytest.raises(InputError, match="filename"):
         LoadScenario(tmp_path / "missing.yaml")
 
 
@@ -195,12 +212,24 @@ def test_unreachable_viewpoint_and_pose_raise_clear_errors(empty):
             _ToolSeeds(empty),
             "tool target",
         )
-    with pytest.raises(ValueError, match="viewpoint"):
+    with pytest.raises(InputError, match="viewpoint"):
         MakeStation(
             LoadScenario(
                 "unveil", overrides="{scene: false, viewpoint: {distance: 1.0, pitch_deg: 85}}"
             )
         )
+
+
+@pytest.mark.parametrize(
+    "overrides, field",
+    [
+        ("{scene: false, tool_home_offset: [0.3, 0.2, -2.0]}", "tool_home_offset"),
+        ("{scene: false, camera: {X_PB: {base_frame: 'camera_mount::lens'}}}", "camera.X_PB"),
+    ],
+)
+def test_refused_scenario_raises_input_error_naming_the_field(overrides, field):
+    with pytest.raises(InputError, match=field):
+        MakeStation(LoadScenario("unveil", overrides=overrides))
 
 
 # --- control ----------------------------------------------------------------------------------
@@ -299,6 +328,7 @@ def test_same_seed_same_image_and_labels_mark_stems_and_leaves(unveil):
     assert 0.5 < np.median(depth[np.isfinite(depth)]) < 0.75  # the vine, ~0.68 m away
 
 
+@pytest.mark.slow
 def test_pushed_leaf_moves_and_springs_back():
     """The gripper sweeps through the leaves in the task plane and withdraws."""
     unveil = MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
@@ -335,8 +365,31 @@ def test_pushed_leaf_moves_and_springs_back():
 # --- clutter and meshcat ----------------------------------------------------------------------
 
 
-def test_clutter_station_looks_down_and_closes_the_gripper():
-    station = MakeStation(LoadScenario("clutter"))
+def test_task_layouts_cover_the_scenario_tasks():
+    assert set(TASK_LAYOUTS) == set(TASKS)
+    fields = {f.name for f in dataclasses.fields(Scenario)}
+    for layout in TASK_LAYOUTS.values():
+        assert layout.gripper in END_EFFECTORS and layout.scene_config in fields
+
+
+def test_clutter_layout_builds_the_table_scene_with_the_rg2_gripper(clutter):
+    """The seam the grasp task builds on: the scenario's table scene, the tool arm with the
+    RG2-like gripper, the camera above the table top's centre."""
+    info = clutter.info
+    expected = MakeClutterScene(info.scenario.scene_seed, info.scenario.clutter_scene)
+    assert isinstance(info.scene, ClutterScene) and info.scene.sdf == expected.sdf
+    plant = info.plant
+    assert plant.GetModelInstanceName(info.scene_instance) == expected.model_name
+    for item in expected.objects:
+        assert plant.HasBodyNamed(item.name, info.scene_instance)
+    assert plant.num_positions(info.tool_gripper) == 2  # the two fingers
+    np.testing.assert_array_equal(info.p_WV, expected.task_plane_point_W)
+    np.testing.assert_array_equal(info.n_W, [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(info.X_WC.translation(), info.p_WV + [0, 0, 0.68], atol=1e-9)
+
+
+def test_clutter_station_looks_down_and_closes_the_gripper(clutter):
+    station = clutter
     info = station.info
     np.testing.assert_allclose(info.X_WC.rotation().col(2), [0.0, 0.0, -1.0], atol=1e-3)
     context = station.CreateContext()

@@ -13,7 +13,6 @@ from rgb2dmp.diagrams.motion import PlaneRotation, SolveArmIk
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.station import MakeStation
 from rgb2dmp.diagrams.success import (
-    SUCCESS_VISIBLE_FRACTION,
     LabelImageArray,
     MeasureStemVisibility,
     TargetFromImage,
@@ -61,6 +60,10 @@ def test_leaves_swung_aside_unveil_the_stem_and_the_context_is_untouched(station
     np.testing.assert_array_equal(LabelImageArray(port.Eval(context)), before)
     again = MeasureStemVisibility(station.diagram, station.info, context)
     assert again == visibility
+    # The threshold decides: the same view fails a bar just above its fraction.
+    fraction = visibility.visible_stem_fraction
+    stricter = MeasureStemVisibility(station.diagram, station.info, context, fraction + 0.01)
+    assert stricter.visible_stem_fraction == fraction and not stricter.success
 
 
 def test_the_gripper_in_front_of_the_stem_counts_as_an_occluder(station):
@@ -92,10 +95,6 @@ def test_in_place_gives_the_same_figures(station):
 def test_target_is_the_bunch_nearest_the_image_centre(station):
     visibility = MeasureStemVisibility(station.diagram, station.info, station.CreateContext())
     assert visibility.stem_index == visibility.scene_target_index == station.info.scene.target_index
-
-
-def test_threshold_is_strictly_inside_the_unit_interval():
-    assert 0.5 <= SUCCESS_VISIBLE_FRACTION < 1.0
 
 
 def test_visible_fraction_and_target_on_synthetic_labels():

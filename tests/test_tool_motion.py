@@ -4,11 +4,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from rgb2dmp.system.dmp import decode, fit_weights, scale_about_start
+from rgb2dmp.system.dmp import decode, fit_weights
 from rgb2dmp.system.tool_motion import (
     ApproachThenFollow,
     PathEndpoints,
-    PathScaling,
     approach_position,
     quintic_blend,
     tool_rotation,
@@ -58,22 +57,6 @@ def test_path_endpoints_match_decode():
     system.get_input_port().FixValue(context, np.full(20, np.nan))
     with pytest.raises(ValueError, match="non-finite"):
         system.GetOutputPort("start").Eval(context)
-
-
-def test_path_scaling_outputs_the_scaled_weights_and_refuses_bad_factors():
-    s = np.linspace(0, 1, 50)
-    W = fit_weights(np.vstack([0.4 + 0.2 * s, 0.5 - 0.1 * s**2]), 10)
-    system = PathScaling(2, 10, [1.5, 1.2])
-    context = system.CreateDefaultContext()
-    system.get_input_port().FixValue(context, W.reshape(-1))
-    out = system.get_output_port().Eval(context).reshape(2, 10)
-    np.testing.assert_allclose(out, scale_about_start(W, [1.5, 1.2]), atol=1e-15, rtol=0)
-    start, end = decode(out, [0.0, 1.0]).T
-    np.testing.assert_allclose(start, decode(W, [0.0])[:, 0], atol=1e-12)
-    np.testing.assert_allclose(end - start, [1.5 * 0.2, 1.2 * -0.1], atol=1e-3)
-    for bad in ([1.0, 0.0], [np.nan, 1.0], -2.0):
-        with pytest.raises(ValueError, match="scale must be finite and > 0"):
-            PathScaling(2, 10, bad)
 
 
 def test_approach_then_follow_phases():

@@ -1,6 +1,8 @@
 """Training, checkpoints and evaluation on a tiny synthetic dataset (fast: 32 px inputs)."""
 
 import json
+import math
+import shutil
 import subprocess
 import sys
 
@@ -19,8 +21,10 @@ from rgb2dmp.learned.checkpoint import (
 )
 from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
-from rgb2dmp.learned.train import TrainConfig, train
+from rgb2dmp.learned.train_config import TrainConfig
+from rgb2dmp.learned.train_loop import train
 from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
 H, W = 480, 640
@@ -108,9 +112,9 @@ def test_resume_continues_exactly(data, trained, tmp_path):
     _, summary = trained
     out = tmp_path / "resumed"
     train(_config(data, out, epochs=1), command="test")
-    resumed = train(_config(data, out, epochs=3), command="test")
-    assert len(resumed["history"]) == 3
-    for a, b in zip(resumed["history"], summary["history"], strict=True):
+    resumed = train(_config(data, out, epochs=2), command="test")
+    assert len(resumed["history"]) == 2
+    for a, b in zip(resumed["history"], summary["history"][:2], strict=True):
         assert a["train_loss"] == pytest.approx(b["train_loss"], rel=1e-4)
     with pytest.raises(ValueError, match="other settings"):
         train(_config(data, out, epochs=5, copies=2), command="test")
@@ -134,6 +138,7 @@ def test_weight_average_is_the_mean_and_measures_batchnorm_afresh():
     assert bn.momentum == 0.1 and not average.model.training
 
 
+@pytest.mark.slow
 def test_an_averaging_run_keeps_the_average_and_resumes_it(data, tmp_path):
     out = tmp_path / "average"
     train(_config(data, out, epochs=2, average_from=2), command="test")
@@ -156,6 +161,7 @@ def test_an_averaging_run_keeps_the_average_and_resumes_it(data, tmp_path):
         _config(data, out, average_from=0)
 
 
+@pytest.mark.slow
 def test_a_bfloat16_run_lowers_the_loss_and_saves_a_float32_model(data, tmp_path):
     summary = train(_config(data, tmp_path / "bf16", bfloat16=True), command="test")
     history = summary["history"]
@@ -180,10 +186,10 @@ def test_copy_checkpoint_stores_float16_and_keeps_the_run_files(trained, tmp_pat
     x = torch.randint(0, 256, (2, 3, 32, 32), dtype=torch.uint8)
     with torch.no_grad():
         torch.testing.assert_close(model(x), original(x), atol=2e-3, rtol=1e-2)
-    with pytest.raises(ValueError, match="already holds a checkpoint"):
-        cli.main(["copy-checkpoint", str(out), str(copy)])
-    with pytest.raises(ValueError, match="does not exist"):
-        cli.main(["copy-checkpoint", str(tmp_path / "missing"), str(tmp_path / "x")])
+    assert cli.main(["copy-checkpoint", str(out), str(copy)]) == 2
+    assert "already holds a checkpoint" in capsys.readouterr().err
+    assert cli.main(["copy-checkpoint", str(tmp_path / "missing"), str(tmp_path / "x")]) == 2
+    assert "does not exist" in capsys.readouterr().err
 
 
 def test_train_and_evaluate_commands(data, tmp_path, capsys):
@@ -196,38 +202,36 @@ def test_train_and_evaluate_commands(data, tmp_path, capsys):
     assert config["command"].startswith("rgb2dmp train --model vimednet")
     capsys.readouterr()
     argv = ["evaluate", "--checkpoint", str(out), "--data", str(data)]
-    (data / "empty").mkdir()  # a split folder without samples, as generate-demos leaves "test"
+    (data / "test").mkdir()  # a split folder without samples, as generate-demos leaves it
     try:
-        assert cli.main(argv + ["--splits", "train,dev,test,empty", "--json"]) == 0
+        assert cli.main(argv + ["--json"]) == 0
     finally:
-        (data / "empty").rmdir()
+        (data / "test").rmdir()
     text = capsys.readouterr().out
     result = json.loads(text.strip().splitlines()[-1])
-    assert "skipped" in text and result["skipped"] == ["test", "empty"]
+    assert "skipped" in text and result["skipped"] == ["test"]
     assert result["splits"]["train"]["n"] == 6 and result["splits"]["dev"]["n"] == 2
     assert result["splits"]["dev"]["rmse_mean_px"] > 0
 
 
-def test_several_data_folders_are_pooled_and_the_flip_and_beta_are_flags(data, tmp_path, capsys):
+def test_several_data_folders_are_pooled_and_the_flip_is_a_flag(data, tmp_path):
+    other = tmp_path / "other"
+    shutil.copytree(data, other)
     out = tmp_path / "pooled"
-    argv = ["train", "--model", "vimednet", "--data", str(data), str(data), "--out", str(out)]
+    argv = ["train", "--model", "vimednet", "--data", str(data), str(other), "--out", str(out)]
     argv += ["--epochs", "1", "--copies", "1", "--dev-copies", "0", "--input-size", "240"]
-    argv += ["--smooth-l1-beta", "0.02"]
     assert cli.main(argv + ["--batch-size", "4", "--flip-p", "0", "--no-progress"]) == 0
     _, config = load_checkpoint(out)
-    assert config["train_config"]["smooth_l1_beta"] == 0.02
-    assert config["train_config"]["data"] == [str(data), str(data)]
+    assert config["train_config"]["data"] == [str(data), str(other)]
     assert config["train_config"]["flip_p"] == 0.0
-    assert f"--data {data} {data}" in config["command"] and "--flip-p 0.0" in config["command"]
-    assert config["data_hash"] == dataset_hash([data, data], ["train", "dev"])
+    assert f"--data {data} {other}" in config["command"] and "--flip-p 0.0" in config["command"]
+    assert config["data_hash"] == dataset_hash([data, other], ["train", "dev"])
     assert dataset_hash([data], "train") == dataset_hash(data, "train")
-    assert dataset_hash([data, data], "train") != dataset_hash(data, "train")
-    pooled = DemoDataset([data, data], "train", input_size=32)
+    assert dataset_hash([data, other], "train") != dataset_hash(data, "train")
+    pooled = DemoDataset([data, other], "train", input_size=32)
     assert pooled.n_samples == 2 * DemoDataset(data, "train", input_size=32).n_samples
-    with pytest.raises(ValueError, match="flip_p"):
+    with pytest.raises(InputError, match="flip_p"):
         _config(data, tmp_path / "bad", flip_p=1.5)
-    with pytest.raises(ValueError, match="smooth_l1_beta"):
-        _config(data, tmp_path / "bad", smooth_l1_beta=0.0)
     with pytest.raises(ValueError, match="no samples in .*nothing/dev"):
         (tmp_path / "nothing" / "dev").mkdir(parents=True)
         DemoDataset([tmp_path / "nothing"], "dev")
@@ -441,7 +445,7 @@ def test_a_two_sided_network_learns_the_path_of_the_demos_own_side():
     from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
     from rgb2dmp.learned.dmp_torch import DmpDecoder
-    from rgb2dmp.learned.train import dmp_loss, training_loss
+    from rgb2dmp.learned.losses import dmp_loss, training_loss
 
     torch.manual_seed(0)
     model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3))
@@ -454,12 +458,12 @@ def test_a_two_sided_network_learns_the_path_of_the_demos_own_side():
         "path": torch.stack([to_right, to_left]),
         "view": torch.tensor([[0.5, 0.5, 0.7], [0.6, 0.5, 0.7]]),
     }
-    loss = training_loss(model.train(), batch, decoder, 1.0, "cpu")
+    loss = training_loss(model.train(), batch, decoder, "cpu")
     torch.manual_seed(0)  # the same network again (the call above updated its batch norms)
     model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3))
     right, left, logit = model.train().forward_sides(batch["image"], batch["view"])
     own = torch.stack([right[0], left[1]])
-    expected = dmp_loss(own, batch["path"], decoder, 1.0) + F.binary_cross_entropy_with_logits(
+    expected = dmp_loss(own, batch["path"], decoder) + F.binary_cross_entropy_with_logits(
         logit, torch.tensor([0.0, 1.0])
     )
     torch.testing.assert_close(loss, expected)
@@ -492,68 +496,7 @@ def test_weight_average_load_names_what_is_wrong(tmp_path):
         restored.load(tmp_path / "elsewhere")
 
 
-def test_the_mirror_of_a_batch_is_the_flipped_image_with_its_mirrored_path(data):
-    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
-    from rgb2dmp.learned.train import mirror_paths
-
-    plain = DemoDataset(data, "train", input_size=64)
-    flipped = DemoDataset(
-        data,
-        "train",
-        input_size=64,
-        augmentation=Augmentation(AugmentationConfig.identity(flip_p=1.0)),
-    )
-    for i in range(plain.n_samples):
-        a, b = plain[i], flipped[i]
-        # The centre crop is symmetric: flipping its output is cropping the flipped image.
-        assert torch.equal(torch.flip(a["image"], dims=[-1]), b["image"])
-        torch.testing.assert_close(mirror_paths(a["path"][None])[0], b["path"])
-    with pytest.raises(ValueError, match=r"paths must have shape \(B, 2, N\)"):
-        mirror_paths(torch.zeros(1, 3, 10))
-
-
-def test_flip_consistency_trains_each_batch_with_its_mirror(data, tmp_path):
-    from rgb2dmp.learned.dmp_torch import DmpDecoder
-    from rgb2dmp.learned.train import mirror_paths, training_loss
-
-    torch.manual_seed(0)
-    model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32)).eval()
-    decoder = DmpDecoder(6, 50)
-    items = [DemoDataset(data, "train", input_size=32)[i] for i in (0, 1)]
-    batch = {key: torch.stack([item[key] for item in items]) for key in ("image", "path")}
-    mirrored = {"image": torch.flip(batch["image"], dims=[-1]), "path": mirror_paths(batch["path"])}
-    with torch.no_grad():
-        plain, mirror = (training_loss(model, b, decoder, 1.0, "cpu") for b in (batch, mirrored))
-        off, one, two = (
-            training_loss(model, batch, decoder, 1.0, "cpu", w) for w in (0.0, 1.0, 2.0)
-        )
-    # Both halves are fitted; the disagreement of an untrained network is not zero and enters
-    # linearly with its weight.
-    torch.testing.assert_close(off, (plain + mirror) / 2)
-    assert one > off
-    torch.testing.assert_close(two - off, 2 * (one - off))
-
-    out = tmp_path / "mirror"
-    argv = ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out)]
-    argv += ["--epochs", "3", "--copies", "3", "--dev-copies", "1", "--input-size", "32"]
-    argv += ["--batch-size", "3", "--lr", "3e-3", "--flip-consistency", "1", "--no-progress"]
-    assert cli.main(argv) == 0
-    _, config = load_checkpoint(out)
-    assert config["train_config"]["flip_consistency"] == 1.0
-    assert "--flip-consistency 1.0" in config["command"]
-    history = json.loads((out / "last" / "state.json").read_text())["history"]
-    assert history[-1]["train_loss"] < history[0]["train_loss"]
-
-    resumable = tmp_path / "resumable"
-    train(_config(data, resumable, epochs=1, flip_consistency=1.0), command="test")
-    with pytest.raises(ValueError, match=r"other settings \{'flip_consistency': \(1.0, None\)\}"):
-        train(_config(data, resumable, epochs=2), command="test")
-    with pytest.raises(ValueError, match="flip_consistency must be >= 0"):
-        _config(data, tmp_path / "bad", flip_consistency=-1.0)
-    with pytest.raises(ValueError, match="flip_consistency does not work with view_features"):
-        _config(data, tmp_path / "bad", flip_consistency=1.0, view_features=True)
-
-
+@pytest.mark.slow
 def test_training_and_evaluation_need_no_drake(data, tmp_path):
     """`rgb2dmp train` and `evaluate` run where Drake is not installed (a GPU machine's image):
     the learning side imports the numpy camera model, not the Drake systems."""
@@ -582,3 +525,139 @@ assert not [m for m in sys.modules if m.startswith("pydrake")]
     )
     assert run.returncode == 0, run.stderr[-2000:]
     assert (out / "model.safetensors").is_file() and "dev:" in run.stdout
+
+
+# --- nothing lost: what a run refuses to replace ---------------------------------------------
+
+
+def _argv(data, out, *extra):
+    """The `rgb2dmp train` flags of `_config` (the `trained` run's settings)."""
+    argv = ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out)]
+    argv += ["--epochs", "3", "--batch-size", "6", "--lr", "3e-3", "--lr-halve-every", "2"]
+    argv += ["--input-size", "32", "--copies", "3", "--dev-copies", "1", "--no-progress"]
+    return argv + list(extra)
+
+
+def _files(out):
+    return {p: p.read_bytes() for p in sorted(out.rglob("*")) if p.is_file()}
+
+
+def test_a_run_of_other_settings_or_no_resume_is_refused_and_replaces_nothing(
+    trained, data, capsys
+):
+    out, _ = trained
+    before = _files(out)
+    capsys.readouterr()
+    assert cli.main(_argv(data, out, "--input-size", "64", "--epochs", "1")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [
+        f"rgb2dmp train: error: --out {out} holds a run with other settings (input_size 32 -> "
+        "64); resuming needs the same settings, a new run an empty or new folder"
+    ]
+    assert cli.main(_argv(data, out, "--no-resume")) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and f"--out {out} holds model.safetensors" in err[0]
+    assert "a new run needs an empty or new folder" in err[0]
+    # The same settings resume: the run is done, so nothing is trained or written.
+    assert cli.main(_argv(data, out)) == 0
+    assert "resuming" in capsys.readouterr().out
+    assert _files(out) == before
+
+
+def test_a_checkpoint_folder_without_resume_state_is_refused(trained, data, tmp_path):
+    out, _ = trained
+    copy = tmp_path / "shipped_like"
+    copy.mkdir()
+    for name in ("model.safetensors", "config.json", "losses.csv"):
+        shutil.copy(out / name, copy / name)
+    before = _files(copy)
+    with pytest.raises(InputError, match=f"--out {copy} holds .* but no resume state"):
+        train(_config(data, copy, epochs=1, input_size=64), command="test")
+    assert _files(copy) == before
+
+
+def test_a_diverged_epoch_is_never_kept_and_stops_the_run(data, tmp_path, monkeypatch, capsys):
+    from rgb2dmp.learned import train_loop
+
+    evaluate = train_loop._evaluate
+    calls = []
+
+    def diverging(model, data_, *args, **kwargs):  # the second epoch's dev loss is not finite
+        calls.append(1)
+        loss, rmse = evaluate(model, data_, *args, **kwargs)
+        return (math.nan, rmse) if len(calls) in (3, 4) else (loss, rmse)
+
+    monkeypatch.setattr(train_loop, "_evaluate", diverging)
+    out = tmp_path / "diverged"
+    argv = _argv(data, out, "--epochs", "3", "--copies", "1")
+    assert cli.main(argv) == 1
+    err = capsys.readouterr().err
+    assert "diverged at epoch 2: dev_loss nan, dev_raw_loss nan" in err
+    _, config = load_checkpoint(out)
+    assert config["epoch"] == 0 and math.isfinite(config["best_dev_loss"])
+    state = json.loads((out / "last" / "state.json").read_text())
+    assert state["epoch"] == 0 and state["best_epoch"] == 0
+    rows = (out / "losses.csv").read_text().splitlines()
+    assert len(rows) == 3 and rows[2].split(",")[3] == "nan"  # the log shows the diverged epoch
+
+
+def test_the_flags_are_the_config_fields_and_the_command_reproduces_the_run(data, tmp_path):
+    import argparse
+    import dataclasses
+
+    from rgb2dmp.learned import train as train_command
+    from rgb2dmp.learned.config_flags import command_line, config_from_args
+
+    parser = argparse.ArgumentParser()
+    train_command.add_arguments(parser)
+    flags = {a.dest for a in parser._actions} - {"help"}
+    assert flags == {f.name for f in dataclasses.fields(TrainConfig)}
+    for removed in ("--smooth-l1-beta", "--flip-consistency", "--no-channels-last"):
+        with pytest.raises(SystemExit):
+            parser.parse_args(_argv(data, tmp_path)[1:] + [removed, "1"])
+    argv = _argv(data, tmp_path, "--bfloat16", "--average-from", "2", "--max-minutes", "3")
+    args = parser.parse_args(argv[1:])
+    cfg = config_from_args(TrainConfig, args)
+    assert (cfg.bfloat16, cfg.progress, cfg.resume, cfg.average_from) == (True, False, True, 2)
+    command = command_line(TrainConfig, args, "train")
+    assert "--no-progress" in command and "--no-resume" not in command
+    again = parser.parse_args(command.split()[2:])
+    assert config_from_args(TrainConfig, again) == cfg
+
+
+def test_a_shipped_checkpoint_with_settings_since_removed_starts_a_run(data, tmp_path):
+    from conftest import CHECKPOINTS
+
+    shipped = CHECKPOINTS / "unveil_real_resnet18"
+    train_config = json.loads((shipped / "config.json").read_text())["train_config"]
+    assert {"smooth_l1_beta", "channels_last"} <= set(train_config)
+    out = tmp_path / "fine"
+    train(_config(data, out, epochs=1, copies=1, lr=1e-30, init_from=str(shipped)), "test")
+    _, config = load_checkpoint(out)
+    assert config["init_from"] == str(shipped) and config["init_from_input_size"] == 128
+    assert "smooth_l1_beta" not in config["train_config"]
+
+
+def test_the_shipped_checkpoints_commands_still_parse(capsys):
+    """Each shipped checkpoint's command and the command of the run it started from parse with
+    today's flags once ``--smooth-l1-beta 1.0`` (the fixed beta, spelled out by the commands of
+    that time) is dropped: every other option of their lineage is kept."""
+    import argparse
+    import shlex
+
+    from conftest import CHECKPOINTS
+
+    from rgb2dmp.learned import train as train_command
+    from rgb2dmp.learned import train_side
+
+    modules = {"train": train_command, "train-side": train_side}
+    commands = []
+    for config_file in sorted(CHECKPOINTS.glob("*/config.json")):
+        config = json.loads(config_file.read_text())
+        commands += [config[k] for k in ("command", "init_from_command") if config.get(k)]
+    assert len(commands) >= 6
+    for command in commands:
+        argv = shlex.split(command.replace(" --smooth-l1-beta 1.0", ""))
+        parser = argparse.ArgumentParser(exit_on_error=False)
+        modules[argv[1]].add_arguments(parser)
+        parser.parse_args(argv[2:])

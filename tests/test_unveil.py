@@ -49,6 +49,7 @@ class CountingPolicy(FixedWeightsPolicy):
         super()._CalcWeights(context, output)
 
 
+@pytest.mark.slow
 def test_tool_follows_the_projected_path_within_a_few_mm(tmp_path):
     weights = WeightsFromPixelPath(_FreeSpacePath())
     policy = CountingPolicy(weights)
@@ -91,6 +92,7 @@ def test_tool_follows_the_projected_path_within_a_few_mm(tmp_path):
     assert result.record_html == str(html) and html.stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_one_diagram_runs_many_episodes_with_new_weights():
     policy = FixedWeightsPolicy(WeightsFromPixelPath(_FreeSpacePath()))
     unveil = MakeUnveilDiagram(_Scenario(), policy)
@@ -107,25 +109,13 @@ def test_one_diagram_runs_many_episodes_with_new_weights():
         policy.SetWeights(policy.GetMyMutableContextFromRoot(unveil.CreateContext()), shifted.T)
 
 
-def test_path_scale_executes_the_policy_path_scaled_about_its_start():
-    weights = WeightsFromPixelPath(_FreeSpacePath())
-    options = UnveilOptions(path_scale=(1.25, 0.5))
-    unveil = MakeUnveilDiagram(_Scenario(), FixedWeightsPolicy(weights), options=options)
-    context = unveil.CreateContext()
-    diagram = unveil.diagram
-    np.testing.assert_allclose(
-        diagram.GetOutputPort("policy.weights").Eval(context), weights.ravel()
-    )
-    executed = diagram.GetOutputPort("path.weights").Eval(context).reshape(2, -1)
-    ends = (executed @ kernel_matrix([0.0, 1.0], 10)).T * [640.0, 480.0]
-    np.testing.assert_allclose(ends[0], _FreeSpacePath()[0], atol=2.0)
-    chord = _FreeSpacePath()[-1] - _FreeSpacePath()[0]
-    np.testing.assert_allclose(ends[1] - ends[0], chord * [1.25, 0.5], atol=3.0)
-    # The path's end point that the tool's orientation and projection use is the executed one.
-    pixel = diagram.GetSubsystemByName("end.to_pixels").get_output_port()
-    np.testing.assert_allclose(
-        pixel.Eval(pixel.get_system().GetMyContextFromRoot(context)), ends[1], atol=1e-9
-    )
+def test_a_fresh_context_starts_the_differential_ik_at_the_tool_arms_positions():
+    unveil = MakeUnveilDiagram(_Scenario(), FixedWeightsPolicy(np.zeros((2, 10))))
+    info, context = unveil.station.info, unveil.CreateContext()
+    q = info.plant.GetPositions(info.plant.GetMyContextFromRoot(context), info.tool_arm)
+    ik = info.diff_ik.get_output_port().Eval(info.diff_ik.GetMyContextFromRoot(context))
+    assert np.any(q != 0.0)
+    np.testing.assert_allclose(ik, q)
 
 
 class _BadPolicy(LeafSystem):
@@ -166,9 +156,6 @@ def test_bad_policies_are_refused_with_clear_errors():
         )
     with pytest.raises(ValueError, match="tau"):
         UnveilOptions(tau=0.0).Validate()
-    for scale in ((1.0, 0.0), (np.nan, 1.0), (1.0, 1.0, 1.0)):
-        with pytest.raises(ValueError, match="path_scale"):
-            UnveilOptions(path_scale=scale).Validate()
     unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.full((2, 10), 0.5)))
     with pytest.raises(ValueError, match="meshcat"):
         RunUnveil(unveil, record_html="x.html")
@@ -190,6 +177,7 @@ def _FreeSpaceNetwork(**kwargs):
     return model, config, weights
 
 
+@pytest.mark.slow
 def test_resnet_perception_plugs_in_and_runs_once_per_episode():
     model, config, weights = _FreeSpaceNetwork()
     perception = DmpPerception(model.eval(), config, threads=1)
@@ -200,6 +188,7 @@ def test_resnet_perception_plugs_in_and_runs_once_per_episode():
     np.testing.assert_allclose(result.tool_path_W[-1], result.path_W[-1], atol=0.001)
 
 
+@pytest.mark.slow
 def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_plane():
     from rgb2dmp.learned.perception import network_input
     from rgb2dmp.system.viewpoint import view_features
@@ -221,7 +210,7 @@ def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_p
     with torch.no_grad():
         x = network_input(result.image_before, config)
         direct = model(x, torch.tensor(view, dtype=torch.float32)[None])[0].numpy()
-    np.testing.assert_allclose(result.policy_weights, direct, atol=1e-6)
+    np.testing.assert_allclose(result.weights, direct, atol=1e-6)
     mirrored = weights.copy()
     mirrored[0] = 2 * (weights[0] @ kernel_matrix(np.zeros(1), 10)[:, 0]) - weights[0]
-    np.testing.assert_allclose(result.policy_weights, mirrored, atol=1e-5)
+    np.testing.assert_allclose(result.weights, mirrored, atol=1e-5)

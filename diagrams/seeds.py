@@ -1,0 +1,131 @@
+"""Scene seed registry: which scene seeds each use may take, and the checks that keep them apart.
+
+Scene seed ranges (disjoint, so no evaluation scene was ever seen in training):
+    SIM_DEMO_SEEDS: the sim demos. ``rgb2dmp generate-demos --n N --seed S --max-scenes 3``
+        tries the scenes S + slot + j * N, j < 3, i.e. [S, S + 3 N): [1000, 1429) for the 143
+        default-view demos (N = 143, S = 1000), [10000, 11200) for the 400 extra default-view
+        ones (S = 10000), [20000, 21500) for the 500 random-view ones (S = 20000), [30000,
+        31440) and [40000, 41440) for the two sets of 480 random-view ones on mixed
+        backgrounds (S = 30000, 40000), [50000, 50720) for 240 more with the tool arm's side
+        first (S = 50000, --first-side tool), [60000, 61080) for 360 on each scene's own
+        foliage background (S = 60000, --background foliage), [70000, 71200) for 400
+        random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
+        80480) for 160 default-view ones likewise (S = 80000).
+    EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
+    EVAL_LARGE_SEEDS: 800 more scenes for the success table's policies.
+    TEST_SEEDS: the regression tests (tests/test_episodes.py) and examples/unveil.py.
+    VALIDATION_SEEDS: choosing between models and settings.
+
+`TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
+episodes` refuses evaluation seeds that a checkpoint was trained on.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from rgb2dmp.system.errors import InputError
+
+__all__ = [
+    "EVAL_BUSY_SEEDS",
+    "EVAL_LARGE_SEEDS",
+    "EVAL_RANDOM_VIEW_SEEDS",
+    "SIM_DEMO_SEEDS",
+    "TEST_SEEDS",
+    "VALIDATION_SEEDS",
+    "ParseSeeds",
+    "TrainingSeeds",
+]
+
+SIM_DEMO_SEEDS = (
+    range(1000, 1429),
+    range(10000, 11200),
+    range(20000, 21500),
+    range(30000, 31440),
+    range(40000, 41440),
+    range(50000, 50720),
+    range(60000, 61080),
+    range(70000, 71200),
+    range(80000, 80480),
+)
+"""Scene seed ranges the sim demos may use (see the module docstring)."""
+
+EVAL_RANDOM_VIEW_SEEDS = range(5000, 5027)
+"""The 27 new scenes of the random-viewpoint success table."""
+
+EVAL_BUSY_SEEDS = range(6000, 6017)
+"""The 17 new scenes of the busy-background success table."""
+
+TEST_SEEDS = range(7000, 7100)
+"""Scene seeds reserved for the regression tests and the example (examples/unveil.py)."""
+
+VALIDATION_SEEDS = range(8000, 8100)
+"""Scene seeds for choosing between models and settings (8000-8039 with random viewpoints,
+8040-8059 on the busy background), so that the success table's scenes measure the choice
+instead of making it."""
+
+EVAL_LARGE_SEEDS = range(9000, 9800)
+"""800 more new scenes, to measure the success table's policies with a smaller spread:
+9000-9099, 9200-9299 and 9400-9599 with random viewpoints, 9100-9199, 9300-9399 and 9600-9799
+on the busy background; never used to choose."""
+
+
+def ParseSeeds(text: str) -> range:
+    """The seeds of ``A:B`` (A inclusive, B exclusive, 0 <= A < B), or of a single ``A``.
+
+    Raises:
+        InputError: anything else (the message names --seeds).
+    """
+    parts = str(text).split(":")
+    try:
+        values = [int(p) for p in parts]
+    except ValueError:
+        raise InputError(f"--seeds must be A:B with integers 0 <= A < B; got {text!r}") from None
+    if len(values) == 1:
+        values = [values[0], values[0] + 1]
+    if len(values) != 2 or values[0] < 0 or values[1] <= values[0]:
+        raise InputError(f"--seeds must be A:B with integers 0 <= A < B; got {text!r}")
+    return range(values[0], values[1])
+
+
+def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
+    """Scene seeds of a checkpoint's training data, when its data folders are readable.
+
+    Reads ``train_config.data`` of the checkpoint's config (one folder or a list; relative
+    paths from the current directory, as the training ran), or for a side checkpoint its
+    ``data`` and its path checkpoint's, and collects ``meta.scene_seed`` and
+    ``meta.scenes_rejected`` of every sample.
+
+    Returns:
+        (seeds, the folders read joined by ", "), or (empty set, None) when any folder is
+        not there (the seeds cannot all be known).
+    """
+    from rgb2dmp.learned.checkpoint import load_config
+    from rgb2dmp.learned.dataset import dataset_roots
+    from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
+
+    if is_side_checkpoint(checkpoint):
+        config = load_side_config(checkpoint)
+        paths_seeds, paths_data = TrainingSeeds(Path(checkpoint) / config["paths_checkpoint"])
+        folders = dataset_roots(config["data"])
+        if paths_data is None:
+            return set(), None
+    else:
+        config = load_config(checkpoint)
+        data = config.get("train_config", {}).get("data")
+        folders = dataset_roots(data) if data else []
+        paths_seeds, paths_data = set(), None
+    if not folders or not all(f.is_dir() for f in folders):
+        return set(), None
+    seeds: set[int] = set()
+    for demo in (demo for f in folders for demo in f.glob("*/*/demo.json")):
+        try:
+            meta = json.loads(demo.read_text(encoding="utf-8")).get("meta", {})
+        except (json.JSONDecodeError, UnicodeDecodeError, OSError):
+            continue
+        if isinstance(meta.get("scene_seed"), int):
+            seeds.add(meta["scene_seed"])
+        seeds.update(s for s in meta.get("scenes_rejected", []) if isinstance(s, int))
+    read = ", ".join(str(f) for f in folders)
+    return seeds | paths_seeds, read if paths_data is None else f"{read}, {paths_data}"

@@ -1,0 +1,212 @@
+"""A training run's folder (``rgb2dmp train``, ``rgb2dmp train-side``): what may be written
+there, its resume state, its per-epoch loss log and plot, every file written atomically.
+
+Layout of ``out``:
+  * ``model.safetensors`` + ``config.json``: the best model so far (written by the trainer).
+  * ``losses.csv`` and ``losses.png``: one row per finished epoch, and its plot.
+  * ``last/``: the resume state after the last finished epoch: the trainer's model files,
+    ``optimizer.safetensors`` and ``state.json`` (written last: it commits the epoch).
+
+A folder that holds any of these is only ever continued by a run of the same settings
+(`RunFolder.open`): a run of other settings, or one that asks not to resume, is refused
+instead of replacing the model and the log there.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError
+from safetensors.torch import load_file, save_file
+
+from rgb2dmp.learned.checkpoint import (
+    CONFIG_FILE,
+    MODEL_FILE,
+    flatten_optimizer,
+    unflatten_optimizer,
+)
+from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
+from rgb2dmp.system.errors import InputError
+
+__all__ = [
+    "CSV_FILE",
+    "DIVERGED_LOSS",
+    "LAST_DIR",
+    "PLOT_FILE",
+    "Panel",
+    "RunFolder",
+    "divergence",
+    "save_tensors_atomic",
+]
+
+LAST_DIR = "last"
+STATE_FILE = "state.json"
+OPTIMIZER_FILE = "optimizer.safetensors"
+CSV_FILE = "losses.csv"
+PLOT_FILE = "losses.png"
+RUN_FILES = (MODEL_FILE, CONFIG_FILE, CSV_FILE, PLOT_FILE, LAST_DIR)
+"""What makes a folder a run's (or a checkpoint's): a new run there would replace them."""
+
+DIVERGED_LOSS = 1e6
+"""A loss above this (or not finite) means the run has diverged: both trainers' losses are
+near 1 or below at chance (normalised image units, a 3-class cross-entropy)."""
+
+
+def save_tensors_atomic(
+    path: str | Path, tensors: dict[str, torch.Tensor], metadata: dict[str, str] | None = None
+) -> None:
+    """`write_atomic` of a safetensors file of CPU copies of `tensors`."""
+    tensors = {k: v.detach().to("cpu").contiguous() for k, v in tensors.items()}
+    write_atomic(path, lambda tmp: save_file(tensors, str(tmp), metadata=metadata))
+
+
+def divergence(record: dict[str, Any], keys: Sequence[str]) -> str | None:
+    """Why an epoch's `record` shows a diverged run (a loss in `keys` not finite or above
+    DIVERGED_LOSS), or None. Such an epoch is never the best one, and the run stops."""
+    bad = [
+        f"{key} {record[key]:.3g}"
+        for key in keys
+        if not (math.isfinite(record[key]) and abs(record[key]) <= DIVERGED_LOSS)
+    ]
+    if not bad:
+        return None
+    return (
+        f"diverged at epoch {record['epoch'] + 1}: {', '.join(bad)} (not finite or above "
+        f"{DIVERGED_LOSS:.0e}); stopped without saving it (lower the learning rate)"
+    )
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One plot of ``losses.png``: curves (history key, legend label) over the epochs.
+
+    Attributes:
+        ylabel: the y-axis label, units included.
+        curves: (history key, legend label) pairs.
+        log: a logarithmic y-axis.
+    """
+
+    ylabel: str
+    curves: tuple[tuple[str, str], ...]
+    log: bool = False
+
+
+class RunFolder:
+    """The folder ``out`` of a training run.
+
+    Args:
+        out: the folder (created by `open` when a run may start there).
+        flag: how the command line names it, for messages (``--out``).
+    """
+
+    def __init__(self, out: str | Path, flag: str = "--out"):
+        self.out = Path(out)
+        self.last = self.out / LAST_DIR
+        self.flag = flag
+
+    def open(self, settings: dict[str, Any], *, resume: bool = True) -> dict | None:
+        """Checks that a run of `settings` may write into the folder and creates it.
+
+        Args:
+            settings: the JSON-able settings a continuation must share (those a resumed run
+                may change, such as the number of epochs, left out).
+            resume: continue a run there of the same settings (else only a new folder).
+
+        Returns:
+            The resume state (`save_state`'s, with ``settings``), or None for a new run.
+
+        Raises:
+            InputError: the folder holds a run and not `resume`, a checkpoint without resume
+                state, a run of other settings (naming each: old -> new), or a corrupt state.
+        """
+        present = [name for name in RUN_FILES if (self.out / name).exists()]
+        if not present:
+            self.out.mkdir(parents=True, exist_ok=True)
+            return None
+        where = f"{self.flag} {self.out} holds {', '.join(present)}"
+        state_file = self.last / STATE_FILE
+        if not resume:
+            raise InputError(f"{where}; a new run needs an empty or new folder")
+        if not state_file.is_file():
+            raise InputError(
+                f"{where} but no resume state ({LAST_DIR}/{STATE_FILE}); a new run needs an "
+                "empty or new folder"
+            )
+        try:
+            state = json.loads(state_file.read_text())
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(
+                f"{self.flag}: resume state {state_file} is corrupt ({error})"
+            ) from None
+        old = state.get("settings") if isinstance(state, dict) else None
+        if not isinstance(old, dict):
+            raise InputError(
+                f"{self.flag}: resume state {state_file} records no settings (corrupt, or written "
+                "by an older rgb2dmp); a new run needs an empty or new folder"
+            )
+        differ = [
+            f"{key} {old.get(key)!r} -> {value!r}"
+            for key, value in settings.items()
+            if old.get(key) != value
+        ]
+        differ += [f"{key} {old[key]!r} -> (none)" for key in old if key not in settings]
+        if differ:
+            raise InputError(
+                f"{self.flag} {self.out} holds a run with other settings ({'; '.join(differ)}); "
+                "resuming needs the same settings, a new run an empty or new folder"
+            )
+        return state
+
+    def save_state(self, optimizer: torch.optim.Optimizer, state: dict[str, Any]) -> None:
+        """Writes ``last/optimizer.safetensors`` and then ``last/state.json`` (which commits
+        the epoch); the trainer writes its model files into `last` before."""
+        tensors, meta = flatten_optimizer(optimizer)
+        save_tensors_atomic(self.last / OPTIMIZER_FILE, tensors)
+        text = json.dumps(dict(state, optimizer=meta), indent=1) + "\n"
+        write_text_atomic(self.last / STATE_FILE, text)
+
+    def load_optimizer(self, optimizer: torch.optim.Optimizer, state: dict[str, Any]) -> None:
+        """Restores `optimizer` from the resume state `open` returned."""
+        path = self.last / OPTIMIZER_FILE
+        try:
+            tensors = load_file(str(path))
+        except (OSError, SafetensorError) as error:
+            raise InputError(f"{self.flag}: resume state {path} is unreadable ({error})") from None
+        optimizer.load_state_dict(unflatten_optimizer(tensors, state["optimizer"]))
+
+    def write_log(
+        self, history: list[dict[str, Any]], columns: Sequence[str], panels: Sequence[Panel]
+    ) -> None:
+        """Writes ``losses.csv`` (`columns` of each history row) and ``losses.png`` (`panels`
+        side by side over the 1-based epochs)."""
+        text = io.StringIO(newline="")
+        writer = csv.DictWriter(text, fieldnames=list(columns), extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(history)
+        write_text_atomic(self.out / CSV_FILE, text.getvalue())
+
+        import matplotlib
+
+        matplotlib.use("Agg")
+        from matplotlib import pyplot as plt
+
+        epochs = [row["epoch"] + 1 for row in history]
+        fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4), squeeze=False)
+        for ax, panel in zip(axes[0], panels, strict=True):
+            for key, label in panel.curves:
+                ax.plot(epochs, [row[key] for row in history], label=label)
+            if panel.log:
+                ax.set_yscale("log")
+            ax.set(xlabel="epoch", ylabel=panel.ylabel)
+            ax.legend()
+        fig.tight_layout()
+        write_atomic(self.out / PLOT_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
+        plt.close(fig)
