@@ -14,32 +14,8 @@
 # $RGB2DMP_REAL_DATA, else ../shared/datasets/unveil_real beside the checkout.
 source "$(dirname "$0")/common.sh"
 
-# NOTE: these four sets (tool arm's side first) were made by older code and have not been
-# regenerated since; the recorded data hash is not reproduced (older demos held their wall time).
-# data/unveil_sim: 143 default-view demos, white backboard, tool arm's side first; ~7 min
-step rgb2dmp generate-demos --task unveil --n 143 --seed 1000 --out data/unveil_sim --workers 1
-# data/unveil_sim_extra: 400 more default-view demos, all training; ~20 min
-step rgb2dmp generate-demos --task unveil --n 400 --seed 10000 --split 400,0,0 \
-  --out data/unveil_sim_extra --workers 1
-# data/unveil_sim_random: 500 random-view demos on white; ~25 min
-step rgb2dmp generate-demos --task unveil --n 500 --seed 20000 --split 460,40,0 \
-  --viewpoint random --out data/unveil_sim_random --workers 1
-# data/unveil_sim_tool: 240 random-view demos, mixed backboards; ~9 min
-step rgb2dmp generate-demos --task unveil --n 240 --seed 50000 --split 220,20,0 \
-  --viewpoint random --background mixed --first-side tool --out data/unveil_sim_tool --workers 2
-
-# runs/sim2_resnet18: ResNet18 from random weights on the first three sets, 128 px; ~75 min
-# (1 thread). NOTE: recorded with --epochs 60 --max-minutes 75, stopped by the limit after 55.
-step rgb2dmp train --model resnet18_dmp --data data/unveil_sim data/unveil_sim_extra \
-  data/unveil_sim_random --out runs/sim2_resnet18 --epochs 55 --batch-size 32 --lr 0.001 \
-  --lr-halve-every 15 --input-size 128 --copies 2 --dev-copies 2 --n-kernels 10 --seed 0 \
-  --workers 1 --device cpu --threads 1 --storage-dtype float16 --flip-p 0.0 --no-progress
-# runs/sim4_resnet18: fine-tuned with data/unveil_sim_tool added; 40 epochs, ~18 min
-step rgb2dmp train --model resnet18_dmp --data data/unveil_sim data/unveil_sim_extra \
-  data/unveil_sim_random data/unveil_sim_tool --out runs/sim4_resnet18 --epochs 40 \
-  --batch-size 32 --lr 0.0002 --lr-halve-every 8 --input-size 128 --copies 1 --dev-copies 2 \
-  --n-kernels 10 --seed 0 --workers 1 --device cpu --threads 2 --storage-dtype float16 \
-  --flip-p 0.0 --init-from runs/sim2_resnet18 --no-progress
+# four simulated demo sets, runs/sim2_resnet18 -> runs/sim4_resnet18 (common.sh); about 4 h
+sim_resnet18_pretraining
 # runs/real_resnet18_s4sim: the sim model trained on the real set, 128 px; ~48 min (1 thread).
 # NOTE: recorded with --epochs 80 --max-minutes 48, stopped by the limit after 74 (losses.csv
 # in git at eb3a877); best dev epoch 56.

@@ -16,19 +16,7 @@ if [ -z "${SIDE_NET_PATHS:-}" ]; then
 fi
 
 # the four rule-"camera" demo sets (made already when unveil_sim_resnet18.sh ran)
-# data/unveil_sim_mixed: 480 random-view demos, mixed backboards, rule "camera"; ~20 min
-step rgb2dmp generate-demos --task unveil --n 480 --seed 30000 --split 440,40,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_mixed --workers 2
-# data/unveil_sim_mixed2: the same with another seed; ~20 min
-step rgb2dmp generate-demos --task unveil --n 480 --seed 40000 --split 440,40,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_mixed2 --workers 2
-# data/unveil_sim_camera: 400 more rule-"camera" random-view demos; ~20 min (40 beside training)
-step rgb2dmp generate-demos --task unveil --n 400 --seed 70000 --split 380,20,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_camera --workers 1
-# data/unveil_sim_camera_default: 160 rule-"camera" default-view demos; ~6 min
-step rgb2dmp generate-demos --task unveil --n 160 --seed 80000 --split 150,10,0 \
-  --viewpoint default --background mixed --first-side camera \
-  --out data/unveil_sim_camera_default --workers 2
+demo_set unveil_sim_mixed unveil_sim_mixed2 unveil_sim_camera unveil_sim_camera_default
 
 # data/<set>_nb: each set relabelled by rule "neighbours" (sides changed on 170 of 1520 demos,
 # each demo's neighbour_balance recorded); ~9 min for the four

@@ -9,39 +9,9 @@
 # it ran (the rate schedule depends on the epoch only). NOTE lines mark what is not known exactly.
 source "$(dirname "$0")/common.sh"
 
-# NOTE: the first five sets (tool arm's side first) were made by older code and have not been
-# regenerated since; the last four were regenerated with these commands and gave the shipped
-# networks' dev RMSE to 0.01 px. No set reproduces the recorded data hash (older demos held
-# their wall time).
-
-# data/unveil_sim: 143 default-view demos, white backboard, tool arm's side first; ~7 min
-step rgb2dmp generate-demos --task unveil --n 143 --seed 1000 --out data/unveil_sim --workers 1
-# data/unveil_sim_extra: 400 more default-view demos, all training; ~20 min
-step rgb2dmp generate-demos --task unveil --n 400 --seed 10000 --split 400,0,0 \
-  --out data/unveil_sim_extra --workers 1
-# data/unveil_sim_random: 500 random-view demos on white; ~25 min
-step rgb2dmp generate-demos --task unveil --n 500 --seed 20000 --split 460,40,0 \
-  --viewpoint random --out data/unveil_sim_random --workers 1
-# data/unveil_sim_tool: 240 random-view demos, mixed backboards; ~9 min
-step rgb2dmp generate-demos --task unveil --n 240 --seed 50000 --split 220,20,0 \
-  --viewpoint random --background mixed --first-side tool --out data/unveil_sim_tool --workers 2
-# data/unveil_sim_foliage: 360 random-view demos on the scene's foliage; ~25 min
-step rgb2dmp generate-demos --task unveil --n 360 --seed 60000 --split 340,20,0 \
-  --viewpoint random --background foliage --first-side tool --out data/unveil_sim_foliage \
-  --workers 1
-# data/unveil_sim_mixed: 480 random-view demos, mixed backboards, rule "camera"; ~20 min
-step rgb2dmp generate-demos --task unveil --n 480 --seed 30000 --split 440,40,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_mixed --workers 2
-# data/unveil_sim_mixed2: the same with another seed; ~20 min
-step rgb2dmp generate-demos --task unveil --n 480 --seed 40000 --split 440,40,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_mixed2 --workers 2
-# data/unveil_sim_camera: 400 more rule-"camera" random-view demos; ~20 min (40 beside training)
-step rgb2dmp generate-demos --task unveil --n 400 --seed 70000 --split 380,20,0 \
-  --viewpoint random --background mixed --first-side camera --out data/unveil_sim_camera --workers 1
-# data/unveil_sim_camera_default: 160 rule-"camera" default-view demos; ~6 min
-step rgb2dmp generate-demos --task unveil --n 160 --seed 80000 --split 150,10,0 \
-  --viewpoint default --background mixed --first-side camera \
-  --out data/unveil_sim_camera_default --workers 2
+# the nine simulated demo sets (common.sh lists them; about 2.5 h)
+demo_set unveil_sim unveil_sim_extra unveil_sim_random unveil_sim_tool unveil_sim_foliage \
+  unveil_sim_mixed unveil_sim_mixed2 unveil_sim_camera unveil_sim_camera_default
 
 # runs/sim2_vimednet: VIMEDNet from random weights on the first three sets, 240 px; 60 epochs,
 # ~60 min (1 thread). NOTE: no config.json records this command; the notebook gives it as the
