@@ -1,19 +1,27 @@
-"""Wall time of one closed-loop unveil episode and its parts, on this CPU.
+"""Wall time of one closed-loop episode and its parts, on this CPU.
 
-Runs one episode per seed (default viewpoint, white background) with a policy (the shipped sim
-Resnet-DMP with its side network by default) and prints, per episode and as the median over the
+Runs one episode per seed with a policy and prints, per episode and as the median over the
 seeds:
-    build        MakeUnveilDiagram (scene, station, camera-arm IK, the diagram),
+    build        the diagram (scene, station, camera-arm IK),
     capture      the steps up to the capture and the first camera frame,
-    perception   the policy's one evaluation (network forward pass, 640 x 480 in),
-    simulation   the simulation from the capture to the end (approach, DMP, hold),
-    rendering    the final colour and label images and the reference render (success metric),
+    perception   the policy's evaluations (unveil: the network's forward pass, 640 x 480 in),
+    simulation   the simulation from the capture to the end,
+    rendering    the final images (unveil: colour, label and the reference render),
     total        all of the above,
-and the real-time factor: simulated time over wall time, with and without the build
-(goal: >= 2 for the whole episode).
+and the real-time factor: simulated time over wall time, with and without the build, and the
+CPU time of the process over the episodes (on a shared machine wall time also counts the others'
+load; the simulation is one thread).
 
-Usage: .venv/bin/python benchmarks/episode.py [--policy CKPT_DIR|demonstrator-tool]
-       [--seeds 7000:7003] [--threads 1] [--json]
+Tasks (``--task``):
+    unveil   default viewpoint, white background; policy: the shipped sim Resnet-DMP with its
+             side network by default; goal: a real-time factor >= 2 for the whole episode.
+    grasp    a target in clutter (`rgb2dmp.diagrams.grasp_task`, target kinds by seed); policy
+             ``demonstrator`` (default) or ``straight``; seeds from GRASP_VALIDATION_SEEDS;
+             goal: a real-time factor >= 1 on 2 cores.
+
+Usage: .venv/bin/python benchmarks/episode.py [--task unveil|grasp]
+       [--policy CKPT_DIR|demonstrator-tool|straight|demonstrator] [--seeds A:B] [--threads 1]
+       [--json]
 
 One torch thread by default: measured on the 2-core machine, the forward pass inside the
 episode takes 25 ms with 1 thread and 0.3-0.7 s with 2 (the simulation's thread and torch's pool
@@ -25,50 +33,84 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.seeds import ParseSeeds
+from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.seeds import GRASP_VALIDATION_SEEDS, ParseSeeds
 from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
 from rgb2dmp.learned.cpu_info import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
-RTF_GOAL = 2.0
+RTF_GOALS = {"unveil": 2.0, "grasp": 1.0}
+DEFAULT_POLICIES = {"unveil": str(CHECKPOINT), "grasp": "demonstrator"}
+DEFAULT_SEEDS = {
+    "unveil": "7000:7003",
+    "grasp": f"{GRASP_VALIDATION_SEEDS.start}:{GRASP_VALIDATION_SEEDS.start + 4}",
+}
 PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
+
+
+def _EpisodeRunner(task: str, policy_name: str, threads: int):
+    """seed -> (record's timing, success) of one episode of `task`."""
+    if task == "grasp":
+
+        def run(seed):
+            record, _ = RunGraspSpec(policy_name, GraspSpec(seed, TargetKind(seed, None)))
+            return record["timing"], record["success"]
+
+        return run
+    policy = LoadUnveilPolicy(policy_name, threads=threads)
+
+    def run(seed):
+        record, _ = RunUnveilSpec(policy, UnveilSpec(seed))
+        return record["timing"], record["success"]
+
+    return run
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--task", choices=sorted(RTF_GOALS), default="unveil")
     parser.add_argument(
-        "--policy", default=str(CHECKPOINT), help="checkpoint or 'demonstrator-tool'"
+        "--policy",
+        default=None,
+        help="unveil: a checkpoint or 'demonstrator-tool'; grasp: 'straight' or 'demonstrator'",
     )
-    parser.add_argument("--seeds", default="7000:7003", help="scene seeds A:B")
+    parser.add_argument("--seeds", default=None, help="scene seeds A:B")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
-    seeds = ParseSeeds(args.seeds)
+    policy = DEFAULT_POLICIES[args.task] if args.policy is None else args.policy
+    seeds_text = DEFAULT_SEEDS[args.task] if args.seeds is None else args.seeds
+    seeds = ParseSeeds(seeds_text)
     torch.set_num_threads(args.threads)
-    policy = LoadUnveilPolicy(args.policy, threads=args.threads)
-    print(f"policy {args.policy}; {torch.get_num_threads()} torch thread(s); seeds {args.seeds}")
+    run = _EpisodeRunner(args.task, policy, args.threads)
+    goal = RTF_GOALS[args.task]
+    print(
+        f"task {args.task}; policy {policy}; {torch.get_num_threads()} torch thread(s); "
+        f"seeds {seeds_text}"
+    )
     cpu = cpu_description()
     print(f"CPU: {cpu}")
     header = " ".join(f"{p:>11}" for p in PARTS)
     print(f"{'seed':>6} {header} {'simulated':>10} {'RTF':>6} {'RTF+build':>10} success")
     rows = []
+    cpu_start = time.process_time()
     for seed in seeds:
-        record, _ = RunUnveilSpec(policy, UnveilSpec(seed))
-        t = record["timing"]
+        t, success = run(seed)
         rtf_all = t["simulated"] / t["total"]
-        rows.append({**t, "real_time_factor_with_build": rtf_all, "success": record["success"]})
+        rows.append({**t, "seed": seed, "real_time_factor_with_build": rtf_all, "success": success})
         parts = " ".join(f"{t[p]:>10.3f}s" for p in PARTS)
         print(
             f"{seed:>6} {parts} {t['simulated']:>9.2f}s {t['real_time_factor']:>6.2f} "
-            f"{rtf_all:>10.2f} {record['success']}",
+            f"{rtf_all:>10.2f} {success}",
             flush=True,
         )
     median = {k: float(np.median([r[k] for r in rows])) for k in (*PARTS, "simulated")}
@@ -81,14 +123,26 @@ def main(argv: list[str] | None = None) -> int:
         f"{'median':>6} {parts} {median['simulated']:>9.2f}s {median['real_time_factor']:>6.2f} "
         f"{median['real_time_factor_with_build']:>10.2f}"
     )
-    verdict = "meets" if median["real_time_factor_with_build"] >= RTF_GOAL else "misses"
+    cpu_s = time.process_time() - cpu_start
+    rtf_cpu = sum(r["simulated"] for r in rows) / cpu_s
+    verdict = "meets" if median["real_time_factor_with_build"] >= goal else "misses"
     print(
         f"real-time factor of the whole episode {median['real_time_factor_with_build']:.2f} "
-        f"({median['real_time_factor']:.2f} without the build): {verdict} the goal >= {RTF_GOAL}"
+        f"({median['real_time_factor']:.2f} without the build; {rtf_cpu:.2f} over the process's "
+        f"CPU time): {verdict} the goal >= {goal}"
     )
     if args.json:
         print(
-            json.dumps({"policy": str(args.policy), "cpu": cpu, "median": median, "episodes": rows})
+            json.dumps(
+                {
+                    "task": args.task,
+                    "policy": str(policy),
+                    "cpu": cpu,
+                    "median": median,
+                    "real_time_factor_cpu": rtf_cpu,
+                    "episodes": rows,
+                }
+            )
         )
     return 0
 

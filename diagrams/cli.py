@@ -33,6 +33,15 @@ SUBCOMMANDS = {
         "copy a checkpoint for shipping (float16 storage)",
     ),
     "episodes": ("rgb2dmp.diagrams.episodes", "closed-loop episodes and success rates"),
+    "generate-segmentation": (
+        "rgb2dmp.diagrams.segmentation_data",
+        "render segmentation samples (image, class mask) of clutter scenes",
+    ),
+    "train-segmenter": ("rgb2dmp.learned.train_segmenter", "train the clutter segmenter"),
+    "evaluate-segmenter": (
+        "rgb2dmp.learned.evaluate_segmenter",
+        "per-class and target-mask IoU of a segmenter on data splits",
+    ),
 }
 
 

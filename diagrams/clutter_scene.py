@@ -13,7 +13,8 @@ Layout (world W, z up, metres):
   on its bottom face, z up. Footprints (circles in the table plane) never overlap, with a
   gap of at least 8 mm.
 - One target, of one of four kinds ("mug", "can", "box", "ball"), is placed near the table
-  centre and surrounded by 3-5 neighbours within 1-4 cm of it; the rest are scattered.
+  centre and surrounded by 3-5 neighbours within 1-4 cm of it; the rest are scattered. The
+  target is the scene's only object of its kind (the others are drawn from the other kinds).
 
 Kinds (sizes in m, masses in kg, within realistic ranges):
 
@@ -44,6 +45,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 
 from rgb2dmp.diagrams import sdf_text
+from rgb2dmp.system.target_kinds import TARGET_KINDS
 
 __all__ = [
     "DISTRACTOR_KINDS",
@@ -55,11 +57,9 @@ __all__ = [
     "MakeClutterScene",
 ]
 
-TARGET_KINDS = ("mug", "can", "box", "ball")
-"""Kinds a target can be."""
 
 DISTRACTOR_KINDS = ("mug", "can", "box", "ball", "bottle", "block", "book")
-"""Kinds the other objects are drawn from."""
+"""Kinds the other objects are drawn from (all but the target's)."""
 
 _DISTRACTOR_WEIGHTS = np.array([2.0, 2.0, 2.0, 1.5, 1.5, 1.5, 0.5]) / 11.0
 
@@ -410,8 +410,13 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         target_kind = config.target_kind
     else:
         target_kind = config.target_kinds[int(rng.integers(len(config.target_kinds)))]
-    drawn = rng.choice(len(DISTRACTOR_KINDS), size=n - 1, p=_DISTRACTOR_WEIGHTS)
-    kinds = [target_kind] + [DISTRACTOR_KINDS[int(i)] for i in drawn]
+    # The user names the target by its kind: no other object is of that kind.
+    others = [k for k in DISTRACTOR_KINDS if k != target_kind]
+    weights = np.array(
+        [w for k, w in zip(DISTRACTOR_KINDS, _DISTRACTOR_WEIGHTS, strict=True) if k != target_kind]
+    )
+    drawn = rng.choice(len(others), size=n - 1, p=weights / weights.sum())
+    kinds = [target_kind] + [others[int(i)] for i in drawn]
     made = []
     for i, kind in enumerate(kinds):
         name = f"object_{i}"  # the target is object_0

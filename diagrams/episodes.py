@@ -3,6 +3,8 @@
     rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator-tool|-camera|-neighbours
         --seeds A:B [--viewpoint default|random] [--background white|busy|shapes]
         [--workers N] [--out DIR] [--json] [--no-progress]
+    rgb2dmp episodes --task grasp --policy straight|demonstrator --seeds A:B [--target KIND]
+        [--workers N] [--out DIR] [--json] [--no-progress]
 
 One episode per scene seed in [A, B) (`rgb2dmp.diagrams.seeds` says which seeds serve what), run
 by the task picked from TASKS (`rgb2dmp.diagrams.unveil_task` says what an unveil episode is and
@@ -11,10 +13,12 @@ which policies it takes) in ``--workers`` processes (`episode_runner.RunEpisodes
 Output: a tqdm progress bar on stderr, one line per episode and a summary on stdout; with
 ``--json`` the last stdout line is one JSON object (`episode_runner.Summary`): the settings,
 ``success_rate``, ``n``, ``successes``, the task's figures (unveil: ``visible_stem_fraction``,
-seed -> fraction, its mean and the mean timing), ``episodes`` (the per-seed records) and the
-paths written. ``--out DIR`` (new or empty; checked writable before any episode runs) receives
-``DIR/episodes.json`` (the same object) and ``DIR/contact_sheet.png`` (the final camera frame of
-each episode framed green for success, red for failure, labelled by the task).
+seed -> fraction, its mean and the mean timing; grasp: ``successes_first_attempt``,
+``successes_second_attempt``, ``per_kind`` counts, ``failures`` by reason), ``episodes`` (the
+per-seed records) and the paths written. ``--out DIR`` (new or empty; checked writable before
+any episode runs) receives ``DIR/episodes.json`` (the same object) and ``DIR/contact_sheet.png``
+(the final camera frame of each episode framed green for success, red for failure, labelled by
+the task).
 """
 
 from __future__ import annotations
@@ -25,13 +29,14 @@ import time
 from pathlib import Path
 
 from rgb2dmp.diagrams.episode_runner import CheckOutFolder, EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.grasp_task import GraspTask
 from rgb2dmp.diagrams.seeds import ParseSeeds
 from rgb2dmp.diagrams.unveil_task import UnveilTask
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["TASKS", "add_arguments", "main"]
 
-TASKS: dict[str, EpisodeTask] = {"unveil": UnveilTask()}
+TASKS: dict[str, EpisodeTask] = {"unveil": UnveilTask(), "grasp": GraspTask()}
 """The tasks ``--task`` picks from, by name."""
 
 

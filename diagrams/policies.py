@@ -1,8 +1,10 @@
-"""Policy plug-ins of the unveil diagram besides the networks: fixed weights (the demonstrator's).
+"""Policy plug-ins of the unveil and grasp diagrams besides the networks: fixed weights (the
+demonstrators').
 
 A *policy* is any LeafSystem with an abstract input port "color_image" (ImageRgba8U, the
-camera image latched once at capture time) and a vector output port "weights" of size n * K:
-the DMP weights W (n = 2 DoFs, row-major, row 0 = x / width, row 1 = y / height) of the path
+camera image latched at capture time) and a vector output port "weights" of size n * K: the
+DMP weights W (row-major, row 0 = x / width, row 1 = y / height; the grasp's n = 3 adds row 2
+= the gripper's image yaw / (2 pi), `rgb2dmp.system.grasp_geometry`) of the path
 y_s(s) = W phi(s) in normalised image coordinates (origin top-left, y down). The learned
 perception systems (`rgb2dmp.learned.perception`) have the same ports.
 """
@@ -29,26 +31,28 @@ def WeightsFromPixelPath(
 
     Args:
         path_px: the path in pixels (x right, y down), shape (N, 2), N >= 2, at equally spaced
-            phases s in [0, 1].
+            phases s in [0, 1]; shape (N, 3) for a grasp path, column 2 the gripper's image yaw
+            (rad).
         image_size_wh: (width, height) of the image in pixels.
         n_kernels: K.
         kernel_width_factor: a_h.
 
     Returns:
-        W, shape (2, K): row 0 fits x / width, row 1 fits y / height.
+        W, shape (2, K) (or (3, K)): row 0 fits x / width, row 1 y / height (row 2 yaw / 2 pi).
 
     Raises:
         ValueError: a wrongly shaped or non-finite path, or a bad image size.
     """
     path = np.asarray(path_px, dtype=float)
-    if path.ndim != 2 or path.shape[1] != 2 or len(path) < 2:
-        raise ValueError(f"path_px must have shape (N >= 2, 2); got {path.shape}")
+    if path.ndim != 2 or path.shape[1] not in (2, 3) or len(path) < 2:
+        raise ValueError(f"path_px must have shape (N >= 2, 2) or (N >= 2, 3); got {path.shape}")
     if not np.all(np.isfinite(path)):
         raise ValueError("path_px contains non-finite values (NaN or inf)")
     size = np.asarray(image_size_wh, dtype=float)
     if size.shape != (2,) or not np.all(size > 0):
         raise ValueError(f"image_size_wh must be (width, height) > 0 pixels; got {image_size_wh}")
-    return fit_weights((path / size).T, n_kernels, kernel_width_factor=kernel_width_factor)
+    scale = np.r_[size, 2.0 * np.pi][: path.shape[1]]
+    return fit_weights((path / scale).T, n_kernels, kernel_width_factor=kernel_width_factor)
 
 
 class FixedWeightsPolicy(LeafSystem):

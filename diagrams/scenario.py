@@ -191,7 +191,8 @@ class Scenario:
         tool_arm: the tool arm.
         tool_home_offset: the tool's start pose, as the offset of the tool frame from the view
             centre p_WV in the untilted camera axes (m: right, down, into the plane); the tool
-            faces into the plane.
+            has the task's home orientation (unveil: facing into the plane; clutter: the planar
+            grasp's, approach axis horizontal along world +x).
         diff_ik: differential IK settings of the tool arm.
         gripper_kp: PD stiffness of each RG2-like finger (N/m); its 40 N effort limit bounds the
             grip force.

@@ -16,6 +16,11 @@ Scene seed ranges (disjoint, so no evaluation scene was ever seen in training):
     TEST_SEEDS: the regression tests (tests/test_episodes.py) and examples/unveil.py.
     VALIDATION_SEEDS: choosing between models and settings.
 
+Grasp scenes (the clutter table; disjoint from the above and from each other):
+    GRASP_DEMO_SEEDS: the grasp demos. GRASP_VALIDATION_SEEDS: choosing between grasp models
+    and settings. GRASP_TEST_SEEDS: the grasp regression tests and example. GRASP_EVAL_SEEDS:
+    the 80 scenes of the grasp success table (20 per target kind: TARGET_KINDS[seed % 4]).
+
 `TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
 episodes` refuses evaluation seeds that a checkpoint was trained on.
 """
@@ -31,9 +36,14 @@ __all__ = [
     "EVAL_BUSY_SEEDS",
     "EVAL_LARGE_SEEDS",
     "EVAL_RANDOM_VIEW_SEEDS",
+    "GRASP_DEMO_SEEDS",
+    "GRASP_EVAL_SEEDS",
+    "GRASP_TEST_SEEDS",
+    "GRASP_VALIDATION_SEEDS",
     "SIM_DEMO_SEEDS",
     "TEST_SEEDS",
     "VALIDATION_SEEDS",
+    "SEGMENTATION_SEEDS",
     "ParseSeeds",
     "TrainingSeeds",
 ]
@@ -69,6 +79,27 @@ EVAL_LARGE_SEEDS = range(9000, 9800)
 """800 more new scenes, to measure the success table's policies with a smaller spread:
 9000-9099, 9200-9299 and 9400-9599 with random viewpoints, 9100-9199, 9300-9399 and 9600-9799
 on the busy background; never used to choose."""
+
+
+GRASP_DEMO_SEEDS = range(120000, 130000)
+"""Scene seeds the grasp demos may use."""
+
+GRASP_VALIDATION_SEEDS = range(130000, 130200)
+"""Grasp scenes for choosing between models and settings."""
+
+GRASP_TEST_SEEDS = range(130200, 130300)
+"""Grasp scenes of the regression tests and the example."""
+
+GRASP_EVAL_SEEDS = range(130300, 130380)
+"""The 80 new scenes of the grasp success table, 20 per target kind; never used to choose."""
+
+SEGMENTATION_SEEDS = {
+    "train": range(100000, 103000),
+    "dev": range(103000, 103200),
+    "test": range(103200, 103400),
+}
+"""Clutter scene seeds of the segmentation data (`rgb2dmp generate-segmentation`), by split;
+disjoint from every other range here."""
 
 
 def ParseSeeds(text: str) -> range:

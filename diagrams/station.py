@@ -20,13 +20,17 @@ adding named systems and exporting the ports its docstring lists.
 Exported ports (``<instance>.<signal>``):
     inputs:
         tool_arm.desired_pose            RigidTransform X_WT of the tool frame (abstract).
-        tool_gripper.width_commanded     finger opening (m), shape (1,); "clutter" task only.
+        tool_gripper.width_commanded     finger opening (m), shape (1,); "clutter" task only. Each
+                                         finger's PD actuator pushes at most its 40 N effort
+                                         limit, so a command narrower than the object grips it
+                                         with a bounded force (the RG2's force-limited closing).
     outputs:
         tool_arm.position_commanded      differential IK output (rad), shape (6,).
         tool_arm.position_measured       (rad), shape (6,).
         tool_arm.velocity_estimated      (rad/s), shape (6,).
         tool_arm.X_WT                    RigidTransform of the tool frame in world (abstract).
         tool_gripper.state_estimated     finger positions and velocities; "clutter" task only.
+        tool_gripper.width_measured      finger opening (m), shape (1,); "clutter" task only.
         camera_arm.position_commanded    the viewpoint's joint positions (rad), shape (6,).
         camera_arm.position_measured     (rad), shape (6,).
         camera.rgb_image                 ImageRgba8U, 640 x 480.
@@ -63,7 +67,7 @@ from pydrake.geometry import (
     SceneGraph,
 )
 from pydrake.lcm import DrakeLcm
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,
     DifferentialInverseKinematicsParameters,
@@ -103,11 +107,13 @@ from rgb2dmp.diagrams.motion import (
 from rgb2dmp.diagrams.scenario import ArmConfig, DiffIkConfig, Scenario
 from rgb2dmp.diagrams.vine_scene import AddVineScene, MakeVineScene
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
 __all__ = [
     "AddArmWithEndEffector",
     "DEFAULT_P_WV",
     "DEFAULT_N_W",
+    "GRIPPER_OPEN_WIDTH",
     "BodyLabel",
     "InitializeStationContext",
     "MakeStation",
@@ -282,7 +288,8 @@ def SetViewpoint(
 
 
 def ToolPose(info: StationInfo, p_WT) -> RigidTransform:
-    """X_WT with the tool at `p_WT` (m, world) facing into the task plane (as at home)."""
+    """X_WT with the tool at `p_WT` (m, world) in its home orientation (unveil: facing into the
+    task plane; clutter: horizontal, approaching along world +x)."""
     return RigidTransform(info.X_WT_home.rotation(), np.asarray(p_WT, dtype=float))
 
 
@@ -379,6 +386,7 @@ class TaskLayout:
             plant with ``base`` welded to the world.
         view: (scenario, scene or None) -> (p_WV, n_W): the view centre the camera and the tool's
             home pose are placed from, and the viewed plane's unit normal towards the robots.
+        tool_rotation: n_W -> R_WT, the tool's orientation at home.
     """
 
     gripper: str
@@ -386,18 +394,36 @@ class TaskLayout:
     make_scene: Callable[[int, Any], Any]
     add_scene: Callable[[MultibodyPlant, Any], ModelInstanceIndex]
     view: Callable[[Scenario, Any], tuple[np.ndarray, np.ndarray]]
+    tool_rotation: Callable[[np.ndarray], RotationMatrix]
+
+
+def _PlanarGraspHome(n_W) -> RotationMatrix:
+    """The planar grasp's home orientation: approach axis horizontal along world +x, fingers
+    closing along world y (`rgb2dmp.system.grasp_geometry.planar_tool_rotation` at yaw 0)."""
+    return RotationMatrix(planar_tool_rotation(0.0))
 
 
 TASK_LAYOUTS = {
-    "unveil": TaskLayout("unveil_gripper", "vine_scene", MakeVineScene, AddVineScene, _VineView),
+    "unveil": TaskLayout(
+        "unveil_gripper", "vine_scene", MakeVineScene, AddVineScene, _VineView, PlaneRotation
+    ),
     "clutter": TaskLayout(
-        "rg2_gripper", "clutter_scene", MakeClutterScene, AddClutterScene, _TableView
+        "rg2_gripper",
+        "clutter_scene",
+        MakeClutterScene,
+        AddClutterScene,
+        _TableView,
+        _PlanarGraspHome,
     ),
 }
 """Task name (`rgb2dmp.diagrams.scenario.TASKS`) -> its TaskLayout."""
 
 _FINGERED_GRIPPER = "rg2_gripper"
 """The end effector with PD-controlled fingers: it starts open and has the tool_gripper ports."""
+
+GRIPPER_OPEN_WIDTH = 0.106
+"""The RG2-like gripper's opening at the start (m; each finger at half of it, 2 mm short of its
+0.055 m limit): wide enough for the widest target, a 90 mm mug."""
 
 
 def _MakeScene(scenario: Scenario, layout: TaskLayout):
@@ -548,7 +574,7 @@ def _SetStartPositions(
     plant.SetDefaultPositions(instances.camera_arm, q_camera)
     plant.SetDefaultPositions(instances.tool_arm, q_tool_home)
     if gripper == _FINGERED_GRIPPER:
-        plant.SetDefaultPositions(instances.tool_gripper, [0.04, 0.04])
+        plant.SetDefaultPositions(instances.tool_gripper, [GRIPPER_OPEN_WIDTH / 2] * 2)
 
 
 # --- the diagram's systems --------------------------------------------------------------------
@@ -609,16 +635,16 @@ def _SolveCameraViewpoint(
 
 
 def _SolveToolHome(
-    scenario: Scenario, model: ArmModel, p_WV, n_W
+    scenario: Scenario, model: ArmModel, p_WV, n_W, layout: TaskLayout
 ) -> tuple[np.ndarray, RigidTransform]:
-    """(q_tool_home, X_WT_home): the tool facing into the viewed plane at scenario.tool_home_offset
-    from `p_WV` (in the untilted camera axes).
+    """(q_tool_home, X_WT_home): the tool in the layout's home orientation at
+    scenario.tool_home_offset from `p_WV` (in the untilted camera axes, PlaneRotation(n_W)).
 
     Raises:
         InputError: the tool arm cannot reach it (the message names tool_home_offset).
     """
-    R_WT = PlaneRotation(n_W)
-    X_WT_home = RigidTransform(R_WT, p_WV + R_WT @ np.asarray(scenario.tool_home_offset))
+    offset_W = PlaneRotation(n_W) @ np.asarray(scenario.tool_home_offset)
+    X_WT_home = RigidTransform(layout.tool_rotation(n_W), p_WV + offset_W)
     what = f"tool home pose (tool_home_offset={scenario.tool_home_offset} m)"
     try:
         q = SolveArmIk(model, X_WT_home, _Seeds(scenario.tool_arm.q_seeds), what)
@@ -752,8 +778,9 @@ def _AddGripperPorts(
     builder: DiagramBuilder, plant: MultibodyPlant, tool_gripper: ModelInstanceIndex
 ) -> None:
     """Adds "tool_gripper.width_to_state" (each finger at half the width, at rest) into the
-    fingers' PD actuators; exports tool_gripper.width_commanded and
-    tool_gripper.state_estimated."""
+    fingers' PD actuators and "tool_gripper.width_sensor" (the sum of the finger positions);
+    exports tool_gripper.width_commanded, tool_gripper.state_estimated and
+    tool_gripper.width_measured."""
     width_to_state = builder.AddNamedSystem(
         "tool_gripper.width_to_state", MatrixGain(np.array([[0.5], [0.5], [0.0], [0.0]]))
     )
@@ -762,6 +789,11 @@ def _AddGripperPorts(
         width_to_state.get_output_port(), plant.get_desired_state_input_port(tool_gripper)
     )
     builder.ExportOutput(plant.get_state_output_port(tool_gripper), "tool_gripper.state_estimated")
+    width_sensor = builder.AddNamedSystem(
+        "tool_gripper.width_sensor", MatrixGain(np.array([[1.0, 1.0, 0.0, 0.0]]))
+    )
+    builder.Connect(plant.get_state_output_port(tool_gripper), width_sensor.get_input_port())
+    builder.ExportOutput(width_sensor.get_output_port(), "tool_gripper.width_measured")
 
 
 def _CameraFrame(plant: MultibodyPlant, config: CameraConfig) -> Frame:
@@ -886,7 +918,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     camera_model = MakeArmModel(scenario.camera_arm.X_WB.GetDeterministicValue(), "camera_mount")
     tool_model = MakeArmModel(scenario.tool_arm.X_WB.GetDeterministicValue(), layout.gripper)
     q_camera, X_WC = _SolveCameraViewpoint(scenario, camera_model, p_WV, n_W)
-    q_tool_home, X_WT_home = _SolveToolHome(scenario, tool_model, p_WV, n_W)
+    q_tool_home, X_WT_home = _SolveToolHome(scenario, tool_model, p_WV, n_W, layout)
     _SetStartPositions(plant, instances, layout.gripper, q_camera, q_tool_home)
 
     _AddArmFeedback(builder, plant, instances.camera_arm, camera_model, scenario.camera_arm)

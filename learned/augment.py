@@ -9,6 +9,13 @@ stays on what it was drawn on. A draw that puts the path's start outside the ima
 network's centre crop when an output size is given) is redrawn.
 Photometric transforms (colour jitter, Gaussian noise) then act on the (small) output image.
 
+A grasp path (x, y, yaw: `rgb2dmp.learned.dataset`) keeps its yaw, the direction of the
+approach axis in the image, pointing the same way on the warped image: the direction is mapped
+by H's Jacobian at its point, so a horizontal flip maps yaw to pi - yaw, a rotation by theta
+(x towards y: clockwise on screen, y being down) adds theta, and scale and translation leave it
+(`map_yaw`). The target's mask is warped with the image, by nearest neighbour, and the draw
+keeps a pixel of the target, not the path's start, in view (the grasp input is built from it).
+
 Defaults are the paper's (its authors' released settings); see ``AugmentationConfig``.
 """
 
@@ -21,9 +28,10 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from rgb2dmp.learned.grasp_input import check_target_mask, target_point, warp_target
 from rgb2dmp.learned.preprocess import apply_to_points, center_crop_resize_matrix
 
-__all__ = ["AugmentationConfig", "Augmentation"]
+__all__ = ["AugmentationConfig", "Augmentation", "map_yaw"]
 
 _BORDERS = {
     "constant": cv2.BORDER_CONSTANT,
@@ -165,6 +173,35 @@ def _about_centre(a: np.ndarray, height: int, width: int) -> np.ndarray:
     return m
 
 
+def map_yaw(matrix: np.ndarray, points_xy: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """Image directions under a homography: the yaw at each point after the map.
+
+    The direction (cos yaw, sin yaw) at point p goes to J(p) (cos yaw, sin yaw), J the map's
+    Jacobian at p. The result keeps the branch of the exact formula (pi - yaw where J reverses
+    orientation, as a flip, else yaw) and adds the small turn the map gives on top (a
+    rotation's theta, a perspective's skew), so a continuous yaw stays continuous.
+
+    Args:
+        matrix: 3x3, source pixels -> output pixels.
+        points_xy: where each direction sits, source pixels, shape (N, 2).
+        yaw: rad, shape (N,), from image +x towards image +y.
+
+    Returns:
+        The yaw in the output image, rad, shape (N,).
+    """
+    m = np.asarray(matrix, dtype=float)
+    p = np.asarray(points_xy, dtype=float)
+    yaw = np.asarray(yaw, dtype=float)
+    w = p @ m[2, :2] + m[2, 2]
+    q = apply_to_points(m, p)
+    # J = (A - q v^T) / w with A = m[:2, :2], v = m[2, :2].
+    jac = (m[None, :2, :2] - q[:, :, None] * m[None, None, 2, :2]) / w[:, None, None]
+    d = np.einsum("nij,nj->ni", jac, np.stack([np.cos(yaw), np.sin(yaw)], axis=1))
+    base = np.where(np.linalg.det(jac) < 0.0, math.pi - yaw, yaw)
+    turn = np.arctan2(d[:, 1], d[:, 0]) - base
+    return base + (turn + math.pi) % (2.0 * math.pi) - math.pi
+
+
 class Augmentation:
     """Random geometric + photometric augmentation of an image and its path.
 
@@ -225,9 +262,9 @@ class Augmentation:
             rng: source of randomness.
             height, width: image size in pixels.
             multi_target: several targets in view (the smaller x translation range).
-            start_xy: the path's start (x, y) in pixels; if given, a draw mapping it outside
-                the visible region is redrawn (up to ``max_redraws`` times, then the identity is
-                returned).
+            start_xy: the point (x, y) in pixels to keep in view (the path's start; a pixel of
+                the target for a grasp sample); if given, a draw mapping it outside the visible
+                region is redrawn (up to ``max_redraws`` times, then the identity is returned).
             visible_xyxy: the visible region (x_min, y_min, x_max, y_max) in pixels of the
                 augmented image; default the whole image [0, width - 1] x [0, height - 1].
 
@@ -307,12 +344,14 @@ class Augmentation:
         multi_target: bool,
         output_size: int | None = None,
         return_matrix: bool = False,
+        mask: np.ndarray | None = None,
     ) -> tuple[np.ndarray, ...]:
-        """Augments an image and the path drawn on it.
+        """Augments an image and the path drawn on it (and the target's mask).
 
         Args:
             image: RGB, uint8, shape (H, W, 3) (640 x 480 in the datasets).
-            path_px: path in pixels of ``image``, shape (N, 2).
+            path_px: path in pixels of ``image``, shape (N, 2), or (N, 3) with the yaw (rad)
+                last (see the module docstring).
             rng: source of randomness (``numpy.random.default_rng(...)``).
             multi_target: several targets in view (see ``AugmentationConfig``).
             output_size: if given, the augmented image is also centre-cropped by its short side
@@ -320,11 +359,15 @@ class Augmentation:
                 start is kept inside that crop (else inside the whole image).
             return_matrix: also return the geometric transform H (3 x 3, source pixels ->
                 augmented pixels at the original size).
+            mask: the target's mask, shape (H, W), nonzero = target, not empty: warped with the
+                image (nearest neighbour, outside the source not target), and a pixel of it
+                (`target_point`) kept in view instead of the path's start.
 
         Returns:
-            (image_out, path_out[, H]): image_out RGB uint8, shape (H, W, 3) or (S, S, 3);
-            path_out shape (N, 2), pixels of the augmented image at the ORIGINAL size (H, W),
-            whatever ``output_size`` (the network's targets are normalised by W and H).
+            (image_out, path_out[, mask_out][, H]): image_out RGB uint8, shape (H, W, 3) or
+            (S, S, 3); path_out shape (N, 2) or (N, 3), pixels of the augmented image at the
+            ORIGINAL size (H, W), whatever ``output_size`` (the network's targets are
+            normalised by W and H), and the yaw in it; mask_out bool, the size of image_out.
         """
         image = np.asarray(image)
         if image.dtype != np.uint8 or image.ndim != 3 or image.shape[2] != 3:
@@ -332,9 +375,13 @@ class Augmentation:
                 f"image must be uint8 RGB with shape (H, W, 3); got {image.dtype} {image.shape}"
             )
         path = np.asarray(path_px, dtype=float)
-        if path.ndim != 2 or path.shape[1] != 2 or len(path) < 1:
-            raise ValueError(f"path_px must have shape (N, 2); got {path.shape}")
+        if path.ndim != 2 or path.shape[1] not in (2, 3) or len(path) < 1:
+            raise ValueError(f"path_px must have shape (N, 2) or (N, 3); got {path.shape}")
         h, w = image.shape[:2]
+        keep = path[0, :2]
+        if mask is not None:
+            mask = check_target_mask(mask, (h, w))
+            keep = target_point(mask)
         if output_size is None:
             visible = None
         else:
@@ -344,8 +391,10 @@ class Augmentation:
             side = min(h, w)
             x0, y0 = (w - side) / 2.0, (h - side) / 2.0
             visible = (x0, y0, x0 + side - 1.0, y0 + side - 1.0)
-        m = self.sample_matrix(rng, h, w, multi_target, start_xy=path[0], visible_xyxy=visible)
-        path_out = apply_to_points(m, path)
+        m = self.sample_matrix(rng, h, w, multi_target, start_xy=keep, visible_xyxy=visible)
+        path_out = apply_to_points(m, path[:, :2])
+        if path.shape[1] == 3:
+            path_out = np.c_[path_out, map_yaw(m, path[:, :2], path[:, 2])]
         if output_size is None:
             warp_m, size = m, (w, h)
         else:
@@ -361,4 +410,5 @@ class Augmentation:
             borderValue=fill,
         )
         out = self.photometric(out, rng)
-        return (out, path_out, m) if return_matrix else (out, path_out)
+        masks = () if mask is None else (warp_target(mask, warp_m, size),)
+        return (out, path_out, *masks) + ((m,) if return_matrix else ())

@@ -33,12 +33,14 @@ __all__ = [
     "FORMAT_VERSION",
     "MODEL_FILE",
     "ARCHITECTURES",
+    "SEGMENTER_ARCHITECTURE",
     "SIDE_ARCHITECTURE",
     "build_model",
     "check_savable",
     "check_tensors_match",
     "config_view_features",
     "flatten_optimizer",
+    "is_grasp_config",
     "load_checkpoint",
     "load_config",
     "model_config",
@@ -55,6 +57,9 @@ ARCHITECTURES = {"resnet18_dmp": resnet18_dmp, "vimednet": vimednet}
 STORAGE_DTYPES = {"float32": torch.float32, "float16": torch.float16}
 SIDE_ARCHITECTURE = "neighbour_side"
 """The architecture of a side checkpoint (`rgb2dmp.learned.side_checkpoint`), which
+`load_checkpoint` refuses by name."""
+SEGMENTER_ARCHITECTURE = "segmenter"
+"""The architecture of a segmenter checkpoint (`rgb2dmp.learned.segmenter_checkpoint`), which
 `load_checkpoint` refuses by name."""
 
 # key -> allowed Python types; every checkpoint's config.json has all of them.
@@ -154,6 +159,13 @@ def model_config(
 def config_view_features(config: dict[str, Any]) -> int:
     """How many view features a checkpoint's network takes (0: the image only)."""
     return int(config.get("model_kwargs", {}).get("n_view_features", 0))
+
+
+def is_grasp_config(config: dict[str, Any]) -> bool:
+    """Whether a checkpoint's network is a grasp network: x, y and yaw (n_dofs 3) from the RGB
+    image with the target's disc masked out plus the disc (in_channels 4,
+    `rgb2dmp.learned.grasp_input`)."""
+    return (config.get("n_dofs"), config.get("in_channels")) == (3, 4)
 
 
 def build_model(config: dict[str, Any]) -> nn.Module:
@@ -301,9 +313,14 @@ def _check_config(config: dict[str, Any], source: str) -> None:
         )
 
 
-def _refuse_side_checkpoint(folder: Path, config: dict[str, Any]) -> None:
-    """InputError naming a side checkpoint and its path checkpoint, where a path checkpoint is
-    needed."""
+def _refuse_other_checkpoint(folder: Path, config: dict[str, Any]) -> None:
+    """InputError naming a side checkpoint and its path checkpoint, or a segmenter checkpoint,
+    where a path checkpoint is needed."""
+    if config.get("architecture") == SEGMENTER_ARCHITECTURE:
+        raise InputError(
+            f"checkpoint {folder} is a segmenter checkpoint (`rgb2dmp train-segmenter`), not a "
+            "path checkpoint"
+        )
     if config.get("architecture") != SIDE_ARCHITECTURE:
         return
     paths = config.get("paths_checkpoint")
@@ -340,12 +357,13 @@ def load_config(folder: str | Path) -> dict[str, Any]:
 
     Raises:
         InputError: naming the folder or file: no folder or file, invalid JSON, a side
-            checkpoint (named as such, with its path checkpoint), missing or mistyped keys,
+            checkpoint (named as such, with its path checkpoint) or a segmenter checkpoint,
+            missing or mistyped keys,
             inconsistent values, an ``input_size`` other than the one the weights were trained
             at (``train_config.input_size``, where recorded).
     """
     config = read_config_json(folder)
-    _refuse_side_checkpoint(Path(folder), config)
+    _refuse_other_checkpoint(Path(folder), config)
     _check_config(config, source=str(Path(folder) / CONFIG_FILE))
     return config
 

@@ -7,7 +7,8 @@ float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as flo
 shipped copies' RMSE equals the float32 model's to 0.01 px (learned/checkpoints/README.md).
 A side checkpoint (`rgb2dmp.learned.side_checkpoint`, float32, a few MB) is copied with its
 path checkpoint's relative path rewritten for the new folder (the path checkpoint itself stays
-where it is and must be the one trained with).
+where it is and must be the one trained with). A segmenter checkpoint
+(`rgb2dmp.learned.segmenter_checkpoint`) is copied like a path checkpoint.
 """
 
 from __future__ import annotations
@@ -26,6 +27,11 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
 )
 from rgb2dmp.learned.run_folder import CSV_FILE, PLOT_FILE
+from rgb2dmp.learned.segmenter_checkpoint import (
+    is_segmenter_checkpoint,
+    load_segmenter,
+    save_segmenter,
+)
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
     load_side_checkpoint,
@@ -57,13 +63,18 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
         raise InputError(f"out: {out} exists; the copy goes into a new folder")
     if is_side_checkpoint(source):
         return _copy_side_checkpoint(source, out, storage_dtype)
+    if is_segmenter_checkpoint(source):
+        return _copy_segmenter_checkpoint(source, out, storage_dtype)
     model, config = load_checkpoint(source)
     shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
     save_checkpoint(
         out, model, dict(config, shipped_from=shipped_from), storage_dtype=storage_dtype
     )
     _copy_run_files(source, out)
-    copy, _ = load_checkpoint(out)
+    return _largest_change(model, load_checkpoint(out)[0])
+
+
+def _largest_change(model: torch.nn.Module, copy: torch.nn.Module) -> float:
     ref = model.state_dict()
     changes = [
         float((v - ref[k]).abs().max() / ref[k].abs().max().clamp_min(1e-12))
@@ -71,6 +82,17 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
         if v.is_floating_point() and v.numel()
     ]
     return max(changes, default=0.0)
+
+
+def _copy_segmenter_checkpoint(source: Path, out: Path, storage_dtype: str) -> float:
+    segmenter, config = load_segmenter(source)
+    shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
+    provenance = dict(config, shipped_from=shipped_from)
+    save_segmenter(
+        out, segmenter.model, config["input_hw"], provenance, storage_dtype=storage_dtype
+    )
+    _copy_run_files(source, out)
+    return _largest_change(segmenter.model, load_segmenter(out)[0].model)
 
 
 def _copy_run_files(source: Path, out: Path) -> None:

@@ -7,6 +7,13 @@ renames, so an interrupted write never looks like a sample).
 ``rgb.png``: 640 x 480 (W x H), 8-bit, 3 channels (stored as PNG, i.e. BGR in cv2 terms; the
 reader returns RGB).
 
+A grasp sample (``meta.task == "grasp"``, paper Section V-B) has three DoFs, x, y and the yaw
+(rad) of the gripper's approach axis in the image, from image +x towards image +y
+(``atan2(dy, dx)`` in pixels, y down), continuous along the path (unwrapped: no step larger
+than pi); its target's mask is ``target_mask.png`` (8-bit grey, 640 x 480, 0 or 255, not
+empty) and ``meta.target_kind`` one of `rgb2dmp.system.target_kinds.TARGET_KINDS`. The network
+input is built from that mask (`rgb2dmp.learned.grasp_input`).
+
 ``demo.json`` (the real set's keys, plus optional ones; the real set in
 ``../shared/datasets/unveil_real`` loads through this reader unchanged):
 
@@ -18,25 +25,28 @@ reader returns RGB).
   ``mp.n_kernels``              K, kernels per DoF.
   ``mp.kernel_width_factor``    a_h (``rgb2dmp.system.dmp``), 1.5 by default.
   ``mp.centers``                ``"linspace(0, 1, n_kernels)"`` (informative only).
-  ``mp.weights_normalized_xy``  W, shape (2, K): y(s) = W phi(s); row 0 is x / width, row 1 is
-                                y / height (image coordinates, origin top-left, y down).
-  ``trajectory_px_xy``          the path, shape (N, 2), N >= 3, ``[[x, y], ...]`` in pixels,
+  ``mp.weights_normalized_xy``  W, shape (n, K), n = 2 DoFs (3 for a grasp sample):
+                                y(s) = W phi(s); row 0 is x / width, row 1 is y / height (image
+                                coordinates, origin top-left, y down), row 2 yaw / (2 pi).
+  ``trajectory_px_xy``          the path, shape (N, n), N >= 3, ``[[x, y], ...]`` in pixels
+                                (``[[x, y, yaw], ...]``, yaw in rad, for a grasp sample),
                                 sampled at N equally spaced phases s in [0, 1] (the real set
                                 has N = 100 samples of W phi(s)); every point within
                                 `PATH_MARGIN` of the image.
   ``trajectory_normalized_xy``  optional (written by ``write_sample``): the same path, shape
-                                (N, 2), as (x / width, y / height).
+                                (N, n), as (x / width, y / height[, yaw / (2 pi)]).
   ``meta``                      optional dict, all keys optional: ``scene_seed`` (int),
                                 ``task`` (e.g. ``"unveil"``), ``camera`` {``fx``, ``fy``,
                                 ``cx``, ``cy`` (pixels), ``X_WC`` (4 x 4 pose of camera C in
                                 world W, metres)}, ``task_plane`` {``p_WP`` (point, metres),
-                                ``n_W`` (unit normal)}, ``yaw`` (rad, clutter task),
+                                ``n_W`` (unit normal)}, ``target_kind`` (grasp task),
                                 ``n_bunches`` (int), ``tries`` (demonstrator attempts), ...
   ============================  ============================================================
 
 On load every sample is validated; a missing file, an unreadable or wrongly sized image, a
-malformed JSON, a wrong shape, a non-finite number or a path farther outside the image than
-`PATH_MARGIN` raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
+malformed JSON, a wrong shape, a non-finite number, a path farther outside the image than
+`PATH_MARGIN`, a grasp path whose yaw jumps by more than pi or a missing or empty target mask
+raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
 directory and what is wrong.
 """
 
@@ -56,24 +66,30 @@ import cv2
 import numpy as np
 import torch
 
+from rgb2dmp.learned.grasp_input import check_target_mask, grasp_channels, grasp_input
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.target_kinds import check_target_kind
 from rgb2dmp.system.viewpoint import augment_view, view_features
 
 if TYPE_CHECKING:
     from rgb2dmp.learned.augment import Augmentation
 
 __all__ = [
+    "GRASP_TASK",
     "IMAGE_SIZE_HW",
     "PATH_MARGIN",
+    "YAW_SCALE",
     "check_path_in_image",
+    "check_yaw_continuous",
     "DemoSample",
     "DemoDataset",
     "dataset_hash",
     "default_real_data_root",
     "list_samples",
     "load_sample",
+    "path_scale",
     "resample_path",
     "sample_view_features",
     "write_sample",
@@ -94,9 +110,17 @@ MIN_PATH_POINTS = 3
 """Fewest points of a sample's path: more than its two DoFs, as `rgb2dmp.system.dmp.fit_weights`
 needs (`check_path_shape`)."""
 
+GRASP_TASK = "grasp"
+"""``meta.task`` of a grasp sample (three DoFs and a target mask)."""
+
+YAW_SCALE = 2.0 * math.pi
+"""What a path's yaw (rad) is divided by in its normalised form (the paper's yaw / 2 pi)."""
+
 IMAGE_FILE = "rgb.png"
 DEMO_FILE = "demo.json"
-# Tolerance (pixels) between trajectory_px_xy and trajectory_normalized_xy * (width, height).
+MASK_FILE = "target_mask.png"
+# Tolerance (pixels; rad for a yaw) between trajectory_px_xy and trajectory_normalized_xy times
+# `path_scale`.
 _NORMALIZED_TOLERANCE_PX = 0.01
 
 
@@ -115,13 +139,14 @@ class DemoSample:
     Attributes:
         name: ``"<split>/<sample>"``.
         image: RGB image, uint8, shape (480, 640, 3).
-        path_px: path in pixels (x right, y down), float, shape (N, 2), at N equally spaced
-            phases in [0, 1].
+        path_px: path in pixels (x right, y down), float, shape (N, n), at N equally spaced
+            phases in [0, 1]; n = 2, or 3 for a grasp sample (third column the yaw, rad).
         image_size_hw: (height, width) in pixels.
-        weights: DMP weights of the normalised path, shape (2, K).
+        weights: DMP weights of the normalised path, shape (n, K).
         kernel_width_factor: a_h of those weights.
         scene: scene label, e.g. ``"single_grapebunch"``.
         meta: optional metadata (see the module docstring); empty for the real set.
+        target_mask: a grasp sample's target mask, bool, shape (480, 640); else None.
     """
 
     name: str
@@ -132,12 +157,17 @@ class DemoSample:
     kernel_width_factor: float
     scene: str
     meta: dict = field(default_factory=dict)
+    target_mask: np.ndarray | None = None
+
+    @property
+    def n_dofs(self) -> int:
+        """n: 2 (x, y) or 3 (x, y, yaw; a grasp sample)."""
+        return self.path_px.shape[1]
 
     @property
     def path_normalized(self) -> np.ndarray:
-        """The path as (x / width, y / height), shape (N, 2)."""
-        h, w = self.image_size_hw
-        return self.path_px / np.array([w, h], dtype=float)
+        """The path as (x / width, y / height[, yaw / (2 pi)]), shape (N, n)."""
+        return self.path_px / path_scale(self.n_dofs, self.image_size_hw)
 
     @property
     def multi_target(self) -> bool:
@@ -167,11 +197,18 @@ def list_samples(root, split: str) -> list[Path]:
     return sorted(p for p in split_dir.iterdir() if p.is_dir() and not p.name.startswith("."))
 
 
+def path_scale(n_dofs: int, image_size_hw: tuple[int, int] = IMAGE_SIZE_HW) -> np.ndarray:
+    """What a path's columns are divided by to normalise it: (width, height) for 2 DoFs,
+    (width, height, 2 pi) for 3 (x, y, yaw); shape (n_dofs,)."""
+    h, w = image_size_hw
+    return np.array([w, h] if n_dofs == 2 else [w, h, YAW_SCALE], dtype=float)
+
+
 def check_path_in_image(path_px: np.ndarray, what: str) -> None:
-    """InputError naming `what` when a path (pixels, shape (N, 2)) has a point farther outside
-    the image than `PATH_MARGIN`."""
+    """InputError naming `what` when a path (pixels, shape (N, 2), or (N, 3) with the yaw
+    last) has a point farther outside the image than `PATH_MARGIN`."""
     h, w = IMAGE_SIZE_HW
-    normalized = path_px / np.array([w, h], dtype=float)
+    normalized = path_px[:, :2] / np.array([w, h], dtype=float)
     outside = np.maximum(-normalized, normalized - 1.0).max(axis=1)
     worst = int(np.argmax(outside))
     if outside[worst] > PATH_MARGIN:
@@ -181,6 +218,24 @@ def check_path_in_image(path_px: np.ndarray, what: str) -> None:
             f"than the margin of {PATH_MARGIN} of its size (x in [{-PATH_MARGIN * w:g}, "
             f"{(1 + PATH_MARGIN) * w:g}], y in [{-PATH_MARGIN * h:g}, {(1 + PATH_MARGIN) * h:g}])"
         )
+
+
+def check_yaw_continuous(yaw: np.ndarray, what: str) -> None:
+    """InputError naming `what` when a yaw sequence (rad, shape (N,)) steps by more than pi
+    between consecutive points: a wrapped, not unwrapped, angle (``numpy.unwrap`` mends it)."""
+    steps = np.abs(np.diff(yaw))
+    if len(steps) and steps.max() > math.pi:
+        i = int(np.argmax(steps))
+        raise InputError(
+            f"{what}: the yaw jumps by {steps[i]:.3f} rad > pi between points {i} and {i + 1} "
+            f"({yaw[i]:.3f} -> {yaw[i + 1]:.3f}); a path's yaw must be continuous (unwrapped)"
+        )
+
+
+def _check_grasp_meta(meta: dict, what: str) -> None:
+    if "target_kind" not in meta:
+        raise InputError(f"{what}: a grasp sample needs meta.target_kind")
+    check_target_kind(meta["target_kind"], f"{what}: meta.target_kind")
 
 
 def _fail(sample_dir: Path, what: str) -> InputError:
@@ -219,6 +274,27 @@ def _read_image(sample_dir: Path) -> np.ndarray:
     if bgr.shape[:2] != (h, w):
         raise _fail(sample_dir, f"{IMAGE_FILE} must be {w}x{h}; got {bgr.shape[1]}x{bgr.shape[0]}")
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
+
+
+def _read_mask(sample_dir: Path) -> np.ndarray:
+    path = sample_dir / MASK_FILE
+    if not path.is_file():
+        raise _fail(sample_dir, f"a grasp sample needs {MASK_FILE}; it is missing")
+    grey = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if grey is None:
+        raise _fail(sample_dir, f"{MASK_FILE} is not a readable image")
+    if grey.dtype != np.uint8 or grey.shape != IMAGE_SIZE_HW:
+        raise _fail(
+            sample_dir,
+            f"{MASK_FILE} must be 8-bit grey of shape {IMAGE_SIZE_HW}; got {grey.dtype} "
+            f"{grey.shape}",
+        )
+    if not np.isin(grey, (0, 255)).all():
+        raise _fail(sample_dir, f"{MASK_FILE} must hold only 0 and 255")
+    try:
+        return check_target_mask(grey, IMAGE_SIZE_HW, MASK_FILE)
+    except InputError as e:
+        raise _fail(sample_dir, str(e)) from None
 
 
 def _read_json(sample_dir: Path) -> dict:
@@ -270,33 +346,38 @@ def load_sample(sample_dir) -> DemoSample:
     a_h = mp.get("kernel_width_factor", DEFAULT_KERNEL_WIDTH_FACTOR)
     if not isinstance(a_h, (int, float)) or not math.isfinite(a_h) or a_h <= 0:
         raise _fail(sample_dir, f"mp.kernel_width_factor must be a number > 0; got {a_h!r}")
+    meta = demo.get("meta", {})
+    if not isinstance(meta, dict):
+        raise _fail(sample_dir, f"meta must be a JSON object; got {type(meta).__name__}")
+    grasp = meta.get("task") == GRASP_TASK
+    if grasp:
+        _check_grasp_meta(meta, f"sample {sample_dir}")
+    n_dofs = 3 if grasp else 2
     weights = _array(
-        sample_dir, mp["weights_normalized_xy"], "mp.weights_normalized_xy", (2, n_kernels)
+        sample_dir, mp["weights_normalized_xy"], "mp.weights_normalized_xy", (n_dofs, n_kernels)
     )
-    path_px = _array(sample_dir, demo["trajectory_px_xy"], "trajectory_px_xy", (None, 2))
+    path_px = _array(sample_dir, demo["trajectory_px_xy"], "trajectory_px_xy", (None, n_dofs))
     if len(path_px) < MIN_PATH_POINTS:
         raise _fail(
             sample_dir,
             f"trajectory_px_xy needs >= {MIN_PATH_POINTS} points; got {len(path_px)}",
         )
     check_path_in_image(path_px, f"sample {sample_dir}: trajectory_px_xy")
-    h, w = IMAGE_SIZE_HW
+    if grasp:
+        check_yaw_continuous(path_px[:, 2], f"sample {sample_dir}: trajectory_px_xy")
     if "trajectory_normalized_xy" in demo:
         norm = _array(
             sample_dir,
             demo["trajectory_normalized_xy"],
             "trajectory_normalized_xy",
-            (len(path_px), 2),
+            (len(path_px), n_dofs),
         )
-        err = np.abs(norm * [w, h] - path_px).max()
+        err = np.abs(norm * path_scale(n_dofs) - path_px).max()
         if err > _NORMALIZED_TOLERANCE_PX:
             raise _fail(
                 sample_dir,
                 f"trajectory_normalized_xy disagrees with trajectory_px_xy by {err:.3g} px",
             )
-    meta = demo.get("meta", {})
-    if not isinstance(meta, dict):
-        raise _fail(sample_dir, f"meta must be a JSON object; got {type(meta).__name__}")
     image = _read_image(sample_dir)
     return DemoSample(
         name=f"{sample_dir.parent.name}/{sample_dir.name}",
@@ -307,6 +388,7 @@ def load_sample(sample_dir) -> DemoSample:
         kernel_width_factor=float(a_h),
         scene=demo["scene"],
         meta=meta,
+        target_mask=_read_mask(sample_dir) if grasp else None,
     )
 
 
@@ -320,8 +402,10 @@ def write_sample(
     scene: str | None = None,
     kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
     overwrite: bool = False,
+    target_mask=None,
 ) -> Path:
-    """Writes one sample (``rgb.png`` + ``demo.json``), atomically.
+    """Writes one sample (``rgb.png`` + ``demo.json``, + ``target_mask.png`` for a grasp
+    sample), atomically.
 
     The DMP weights are fitted (least squares, ``rgb2dmp.system.dmp.fit_weights``) to the
     normalised path with its points at equally spaced phases. The files are written to a hidden
@@ -331,20 +415,26 @@ def write_sample(
         sample_dir: ``DIR/<split>/<sample>``.
         image: RGB image, uint8, shape (480, 640, 3).
         path_px: path in pixels, shape (N, 2), N >= 3, at equally spaced phases, within
-            `PATH_MARGIN` of the image.
+            `PATH_MARGIN` of the image; for a grasp sample (N, 3), the third column the yaw
+            (rad, continuous: see the module docstring).
         n_kernels: K of the stored weights.
-        meta: JSON-serialisable metadata (see the module docstring).
-        scene: scene label; default ``"multi_grapebunch"`` if ``meta["n_bunches"] > 1``, else
-            ``"single_grapebunch"``.
+        meta: JSON-serialisable metadata (see the module docstring); ``task: "grasp"`` and
+            ``target_kind`` make a grasp sample.
+        scene: scene label; default ``"clutter"`` for a grasp sample, else
+            ``"multi_grapebunch"`` if ``meta["n_bunches"] > 1``, else ``"single_grapebunch"``.
         kernel_width_factor: a_h of the fitted weights.
         overwrite: replace an existing sample directory instead of raising.
+        target_mask: a grasp sample's target mask, bool or integer (nonzero = target), shape
+            (480, 640), not empty; None for any other sample.
 
     Returns:
         ``sample_dir`` as a Path.
 
     Raises:
         InputError: on a wrongly shaped image or path, a path farther outside the image than
-            `PATH_MARGIN`, or if the sample exists and not ``overwrite``.
+            `PATH_MARGIN`, a grasp sample without its kind or mask or with a yaw that jumps
+            by more than pi, a mask for another sample, or if the sample exists and not
+            ``overwrite``.
     """
     sample_dir = Path(sample_dir)
     h, w = IMAGE_SIZE_HW
@@ -353,20 +443,35 @@ def write_sample(
         raise InputError(
             f"image must be uint8 with shape {(h, w, 3)}; got {image.dtype} {image.shape}"
         )
+    meta = {} if meta is None else dict(meta)
+    grasp = meta.get("task") == GRASP_TASK
+    n_dofs = 3 if grasp else 2
     path_px = np.asarray(path_px, dtype=float)
-    if path_px.ndim != 2 or path_px.shape[1] != 2 or len(path_px) < MIN_PATH_POINTS:
+    if path_px.ndim != 2 or path_px.shape[1] != n_dofs or len(path_px) < MIN_PATH_POINTS:
+        kind = " (a grasp sample: x, y, yaw)" if grasp else ""
         raise InputError(
-            f"path_px must have shape (N >= {MIN_PATH_POINTS}, 2); got {path_px.shape}"
+            f"path_px must have shape (N >= {MIN_PATH_POINTS}, {n_dofs}){kind}; got {path_px.shape}"
         )
     if not np.all(np.isfinite(path_px)):
         raise InputError("path_px contains non-finite values (NaN or inf)")
     check_path_in_image(path_px, "path_px")
-    meta = {} if meta is None else dict(meta)
+    if grasp:
+        check_yaw_continuous(path_px[:, 2], "path_px")
+        _check_grasp_meta(meta, "meta")
+        if target_mask is None:
+            raise InputError("target_mask: a grasp sample needs its target's mask")
+        target_mask = check_target_mask(target_mask, IMAGE_SIZE_HW, "target_mask")
+    elif target_mask is not None:
+        raise InputError(f"target_mask is only for a grasp sample (meta.task {GRASP_TASK!r})")
     if scene is None:
-        scene = "multi_grapebunch" if int(meta.get("n_bunches", 1)) > 1 else "single_grapebunch"
+        if grasp:
+            scene = "clutter"
+        else:
+            many = int(meta.get("n_bunches", 1)) > 1
+            scene = "multi_grapebunch" if many else "single_grapebunch"
     if sample_dir.exists() and not overwrite:
         raise InputError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
-    normalized = path_px / np.array([w, h], dtype=float)
+    normalized = path_px / path_scale(n_dofs)
     weights = fit_weights(normalized.T, n_kernels, kernel_width_factor=kernel_width_factor)
     demo = {
         "image_size_hw": [h, w],
@@ -390,6 +495,9 @@ def write_sample(
     try:
         if not cv2.imwrite(str(tmp / IMAGE_FILE), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
             raise InputError(f"sample_dir {sample_dir}: cv2 could not write {IMAGE_FILE}")
+        grey = None if target_mask is None else np.where(target_mask, 255, 0).astype(np.uint8)
+        if grey is not None and not cv2.imwrite(str(tmp / MASK_FILE), grey):
+            raise InputError(f"sample_dir {sample_dir}: cv2 could not write {MASK_FILE}")
         (tmp / DEMO_FILE).write_text(text, encoding="utf-8")
         if sample_dir.exists():
             shutil.rmtree(sample_dir)
@@ -410,22 +518,23 @@ def resample_path(path, n_points: int) -> np.ndarray:
     decoded weights by well under a pixel.
 
     Args:
-        path: shape (N, 2), N >= 2, any units.
+        path: shape (N, n), N >= 2, n = 2 (x, y) or 3 (x, y, yaw; the yaw is continuous, so it
+            interpolates as the coordinates do), any units.
         n_points: number of output points, >= 2.
 
     Returns:
-        Array, shape (n_points, 2), first and last points equal to the input's.
+        Array, shape (n_points, n), first and last points equal to the input's.
     """
     p = np.asarray(path, dtype=float)
-    if p.ndim != 2 or p.shape[1] != 2 or len(p) < 2:
-        raise InputError(f"path must have shape (N >= 2, 2); got {p.shape}")
+    if p.ndim != 2 or p.shape[1] not in (2, 3) or len(p) < 2:
+        raise InputError(f"path must have shape (N >= 2, 2 or 3); got {p.shape}")
     if int(n_points) != n_points or n_points < 2:
         raise InputError(f"n_points must be an integer >= 2; got {n_points}")
     if len(p) == n_points:
         return p.copy()
     s_in = np.linspace(0.0, 1.0, len(p))
     s_out = np.linspace(0.0, 1.0, int(n_points))
-    return np.stack([np.interp(s_out, s_in, p[:, 0]), np.interp(s_out, s_in, p[:, 1])], axis=1)
+    return np.stack([np.interp(s_out, s_in, column) for column in p.T], axis=1)
 
 
 def dataset_roots(root) -> list[Path]:
@@ -452,7 +561,8 @@ def dataset_roots(root) -> list[Path]:
 
 
 def dataset_hash(root, splits: str | Sequence[str]) -> str:
-    """sha256 (hex) over the relative names and bytes of every sample file in the splits.
+    """sha256 (hex) over the relative names and bytes of every sample file in the splits (a
+    grasp sample's target mask after its image).
 
     Args:
         root: a dataset directory, or a sequence of them (hashed in order; one directory
@@ -466,7 +576,8 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
         prefix = f"{position}:" if len(roots) > 1 else ""
         for split in splits:
             for sample_dir in list_samples(root_dir, split):
-                for name in (DEMO_FILE, IMAGE_FILE):
+                mask = (MASK_FILE,) if (sample_dir / MASK_FILE).is_file() else ()
+                for name in (DEMO_FILE, IMAGE_FILE, *mask):
                     f = sample_dir / name
                     if not f.is_file():
                         raise _fail(sample_dir, f"missing {name}")
@@ -533,10 +644,12 @@ class DemoDataset(torch.utils.data.Dataset):
             sample without its camera is an error), moved with the image by its augmentation
             (`rgb2dmp.system.viewpoint.augment_view`).
 
-    Items are dicts: ``"image"`` uint8 tensor (C, S, S), C = 3 (RGB) or 1 (the augmentation,
-    centre crop and resize applied as one warp); ``"path"`` float32 tensor (2, N): x / 640 and
-    y / 480 in the original (uncropped) image frame after augmentation; ``"index"``: int;
-    with ``view_features``, ``"view"`` float32 tensor (3,).
+    A split is all grasp samples or none (`grasp`). Items are dicts: ``"image"`` uint8 tensor
+    (C, S, S), C = 3 (RGB) or 1 (the augmentation, centre crop and resize applied as one warp),
+    or for grasp samples 4 (`rgb2dmp.learned.grasp_input.grasp_channels` of the warped image
+    and target mask); ``"path"`` float32 tensor (n, N): x / 640 and y / 480 in the original
+    (uncropped) image frame after augmentation (and the yaw / (2 pi)); ``"index"``: int; with
+    ``view_features``, ``"view"`` float32 tensor (3,).
     """
 
     def __init__(
@@ -578,16 +691,36 @@ class DemoDataset(torch.utils.data.Dataset):
         if not self.samples:
             kept = " at their first try" if first_try_only else ""
             raise InputError(f"split {split!r}: no samples{kept} in {where}")
+        self.grasp = self.samples[0].target_mask is not None
+        odd = [s.name for s in self.samples if (s.target_mask is not None) != self.grasp]
+        if odd:
+            raise InputError(
+                f"split {split!r} in {where} mixes grasp samples and others: "
+                f"{self.samples[0].name} and {odd[0]}"
+            )
+        if self.grasp and self.grayscale:
+            raise InputError(f"split {split!r}: grasp samples need RGB (4 channels), not grey")
+        if self.grasp and view_features:
+            raise InputError(
+                f"split {split!r}: view features (--view-features) are for the unveil task; "
+                "these are grasp samples"
+            )
         self.views = None
         if view_features:
             self.views = np.stack([sample_view_features(s) for s in self.samples])
         h, w = IMAGE_SIZE_HW
         self._scale_xy = np.array([w, h], dtype=float)
+        self._path_scale = path_scale(self.n_dofs)
         self._crop = center_crop_resize_matrix(h, w, self.input_size)
 
     @property
     def n_samples(self) -> int:
         return len(self.samples)
+
+    @property
+    def n_dofs(self) -> int:
+        """n of every path: 3 for grasp samples, else 2."""
+        return self.samples[0].n_dofs
 
     def set_epoch(self, epoch: int) -> None:
         """Selects the epoch whose augmentations ``__getitem__`` draws."""
@@ -602,22 +735,32 @@ class DemoDataset(torch.utils.data.Dataset):
             raise IndexError(f"index {index} out of range for a dataset of {len(self)}")
         sample = self.samples[index % self.n_samples]
         matrix = None
-        if self.augmentation is None:
+        if self.augmentation is None and self.grasp:
+            image = grasp_input(sample.image, sample.target_mask, self._crop, self.input_size)
+            path_px = sample.path_px
+        elif self.augmentation is None:
             image = warp(sample.image, self._crop, self.input_size)
             path_px = sample.path_px
         else:
             rng = np.random.default_rng([self.seed, self.epoch, index])
-            image, path_px, matrix = self.augmentation(
+            image, path_px, *rest = self.augmentation(
                 sample.image,
                 sample.path_px,
                 rng,
                 multi_target=sample.multi_target,
                 output_size=self.input_size,
                 return_matrix=True,
+                mask=sample.target_mask,
             )
+            matrix = rest[-1]
+            if self.grasp:
+                try:
+                    image = grasp_channels(image, rest[0])
+                except InputError as e:  # a target too small to survive the resize
+                    raise InputError(f"sample {sample.name}, item {index}: {e}") from None
         if self.grayscale:
             image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
-        path = resample_path(path_px, self.n_points) / self._scale_xy
+        path = resample_path(path_px, self.n_points) / self._path_scale
         item = {
             "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
             "path": torch.from_numpy(np.ascontiguousarray(path.T, dtype=np.float32)),

@@ -7,6 +7,11 @@ bootstrap interval of the mean that resamples the samples (with their copies: th
 image are not independent), seeded by ``--seed``: with 25 dev samples it is several px wide, the
 resolution of a comparison with another figure on the same set.
 
+For a grasp checkpoint (4 channels, x, y and yaw: `rgb2dmp.learned.grasp_input`) on a grasp
+set, each path also has its yaw error in degrees: the mean over the points of the absolute
+difference, wrapped to [-180, 180] (`rgb2dmp.learned.losses.yaw_error_deg`), reported per split
+as the RMSE is (``yaw_error_*_deg`` keys beside the ``rmse_*_px`` ones).
+
 Protocols:
   * raw: every sample once, centre-cropped and resized, no augmentation.
   * ``--augment-copies N --seed S``: every sample as N copies drawn with the default
@@ -27,10 +32,10 @@ import numpy as np
 import torch
 
 from rgb2dmp.learned.batches import predict, resolve_device
-from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
+from rgb2dmp.learned.checkpoint import config_view_features, is_grasp_config, load_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.losses import path_rmse_px
+from rgb2dmp.learned.losses import path_rmse_px, yaw_error_deg
 from rgb2dmp.learned.network_base import INFERENCE_MODES
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
@@ -53,15 +58,20 @@ _PRED_COLOR = (230, 40, 40)
 
 @torch.no_grad()
 def _split_rmse(model, dataset: DemoDataset, decoder, device, batch_size: int, workers: int):
+    """(RMSE px, shape (n,); yaw error in degrees, shape (n,), or None for 2-DoF paths;
+    predicted paths, shape (n, n_dofs, N)) of the dataset's items."""
     loader = torch.utils.data.DataLoader(
         dataset, batch_size=batch_size, shuffle=False, num_workers=workers
     )
-    rmses, preds = [], []
+    rmses, yaws, preds = [], [], []
     for batch in loader:
         pred = decoder(predict(model, batch, device)).cpu()
         rmses.append(path_rmse_px(pred[:, :2], batch["path"][:, :2]))
+        if dataset.grasp:
+            yaws.append(yaw_error_deg(pred, batch["path"]))
         preds.append(pred)
-    return torch.cat(rmses).numpy(), torch.cat(preds).numpy()
+    yaw = torch.cat(yaws).numpy() if yaws else None
+    return torch.cat(rmses).numpy(), yaw, torch.cat(preds).numpy()
 
 
 def _draw_overlay(image: np.ndarray, demo_norm: np.ndarray, pred_norm: np.ndarray) -> np.ndarray:
@@ -75,29 +85,38 @@ def _draw_overlay(image: np.ndarray, demo_norm: np.ndarray, pred_norm: np.ndarra
     return out
 
 
-def _stats(rmse: np.ndarray, n_samples: int, seed: int) -> dict[str, Any]:
+def _stats(
+    rmse: np.ndarray, n_samples: int, seed: int, yaw: np.ndarray | None = None
+) -> dict[str, Any]:
     """Mean and std over the paths; the mean's 95 % interval by resampling the samples, in the
     split's (name) order (item i is copy i // n_samples of sample i % n_samples: a sample's
-    copies are not independent)."""
-    per_sample = rmse.reshape(-1, n_samples).mean(axis=0)
-    ci = list(bootstrap_mean_ci(per_sample, seed=seed)) if n_samples > 1 else None
-    return {
-        "n": int(len(rmse)),
-        "rmse_mean_px": float(np.mean(rmse)),
-        "rmse_std_px": float(np.std(rmse)),
-        "rmse_mean_ci95_px": ci,
-    }
+    copies are not independent); the same of the yaw errors where given."""
+    stats = {"n": int(len(rmse))}
+    errors = [("rmse", rmse, "px")] + ([] if yaw is None else [("yaw_error", yaw, "deg")])
+    for name, values, unit in errors:
+        per_sample = values.reshape(-1, n_samples).mean(axis=0)
+        ci = list(bootstrap_mean_ci(per_sample, seed=seed)) if n_samples > 1 else None
+        stats[f"{name}_mean_{unit}"] = float(np.mean(values))
+        stats[f"{name}_std_{unit}"] = float(np.std(values))
+        stats[f"{name}_mean_ci95_{unit}"] = ci
+    return stats
 
 
-def _per_sample(names: list[str], raw: np.ndarray, protocol: np.ndarray) -> list[dict[str, Any]]:
+def _per_sample(
+    names: list[str], raw: np.ndarray, protocol: np.ndarray, yaw: np.ndarray | None
+) -> list[dict[str, Any]]:
     """Each sample's raw RMSE and its RMSE under the protocol (the mean over its copies: item
-    i of an augmented split is copy i // n of sample i % n), largest protocol RMSE first."""
+    i of an augmented split is copy i // n of sample i % n), and its yaw error under the
+    protocol where given, largest protocol RMSE first."""
     n = len(names)
     per = protocol.reshape(-1, n).mean(axis=0)
     rows = [
         {"name": name, "rmse_px": float(p), "raw_rmse_px": float(r)}
         for name, p, r in zip(names, per, raw, strict=True)
     ]
+    if yaw is not None:
+        for row, y in zip(rows, yaw.reshape(-1, n).mean(axis=0), strict=True):
+            row["yaw_error_deg"] = float(y)
     return sorted(rows, key=lambda row: -row["rmse_px"])
 
 
@@ -145,12 +164,15 @@ def evaluate_checkpoint(
         "rmse_mean_px", "rmse_std_px", "rmse_mean_ci95_px"}, "samples": [{"name", "rmse_px",
         "raw_rmse_px"}]}}}``, the interval [low, high] (None for a one-sample split); without
         augmentation the top-level figures are the raw ones; "samples" holds every sample, its
-        RMSE the mean over its copies, the largest first.
+        RMSE the mean over its copies, the largest first. For a grasp checkpoint each split
+        entry and its "raw" also hold "yaw_error_mean_deg", "yaw_error_std_deg" and
+        "yaw_error_mean_ci95_deg", and each sample "yaw_error_deg".
 
     Raises:
         InputError: `data` or a requested split is missing, a split has no samples, the
-            checkpoint is not an xy path checkpoint (a side checkpoint is named as such), or
-            any sample or checkpoint file is refused on load.
+            checkpoint is neither an xy path checkpoint nor a grasp one (a side checkpoint is
+            named as such), a grasp checkpoint on other data or the reverse, or any sample or
+            checkpoint file is refused on load.
     """
     if augment_copies < 0:
         raise InputError(f"augment_copies must be >= 0; got {augment_copies}")
@@ -170,9 +192,11 @@ def evaluate_checkpoint(
     dev = resolve_device(device)
     model, config = load_checkpoint(checkpoint, device=dev)
     model = model.for_inference(inference)
-    if config["n_dofs"] != 2:
+    grasp = is_grasp_config(config)
+    if config["n_dofs"] != 2 and not grasp:
         raise InputError(
-            f"checkpoint {checkpoint}: evaluation needs an xy checkpoint; n_dofs={config['n_dofs']}"
+            f"checkpoint {checkpoint}: evaluation needs an xy checkpoint or a grasp one (x, y, "
+            f"yaw from 4 channels); n_dofs={config['n_dofs']}, in_channels={config['in_channels']}"
         )
     decoder = DmpDecoder(config["n_kernels"], EVAL_POINTS, config["kernel_width_factor"]).to(dev)
     common = dict(
@@ -197,11 +221,17 @@ def evaluate_checkpoint(
         log(f"split {split!r} is not in {data} or has no samples: skipped")
     for split in splits:
         raw_set = DemoDataset(data, split, augmentation=None, **common)
-        raw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
+        if raw_set.grasp != grasp:
+            samples = "grasp samples" if raw_set.grasp else "not grasp samples"
+            raise InputError(
+                f"checkpoint {checkpoint} is {'a' if grasp else 'not a'} grasp checkpoint, the "
+                f"samples of {Path(data) / split} are {samples}"
+            )
+        raw, raw_yaw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
         n_samples = len(names)
-        raw_stats = _stats(raw, n_samples, seed)
-        entry, protocol_rmse = dict(raw_stats, raw=raw_stats), raw
+        raw_stats = _stats(raw, n_samples, seed, raw_yaw)
+        entry, protocol_rmse, protocol_yaw = dict(raw_stats, raw=raw_stats), raw, raw_yaw
         if augment_copies:
             from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 
@@ -214,14 +244,22 @@ def evaluate_checkpoint(
                 **common,
             )
             aug_set.set_epoch(0)
-            protocol_rmse, _ = _split_rmse(model, aug_set, decoder, dev, batch_size, workers)
-            entry.update(_stats(protocol_rmse, n_samples, seed))
-        entry["samples"] = _per_sample(names, raw, protocol_rmse)
+            protocol_rmse, protocol_yaw, _ = _split_rmse(
+                model, aug_set, decoder, dev, batch_size, workers
+            )
+            entry.update(_stats(protocol_rmse, n_samples, seed, protocol_yaw))
+        entry["samples"] = _per_sample(names, raw, protocol_rmse, protocol_yaw)
         result["splits"][split] = entry
+        yaw = ""
+        if grasp:
+            yaw = (
+                f", yaw {entry['yaw_error_mean_deg']:.2f} ± {entry['yaw_error_std_deg']:.2f} deg "
+                f"(raw {entry['raw']['yaw_error_mean_deg']:.2f} deg)"
+            )
         log(
             f"{split}: {entry['rmse_mean_px']:.2f} ± {entry['rmse_std_px']:.2f} px "
             f"(n={entry['n']}; raw {entry['raw']['rmse_mean_px']:.2f} ± "
-            f"{entry['raw']['rmse_std_px']:.2f} px)"
+            f"{entry['raw']['rmse_std_px']:.2f} px){yaw}"
         )
         if overlays is not None:
             folder = Path(overlays) / split
@@ -234,21 +272,30 @@ def evaluate_checkpoint(
     return result
 
 
-def _cell(stats: dict[str, Any]) -> str:
-    """'mean ± std [low, high]' of one `_stats` entry."""
-    ci = stats["rmse_mean_ci95_px"]
+def _cell(stats: dict[str, Any], key: str = "rmse_{}_px") -> str:
+    """'mean ± std [low, high]' of one `_stats` entry (the RMSE, or the yaw error with `key`
+    "yaw_error_{}_deg")."""
+    ci = stats[key.format("mean_ci95")]
     interval = f" [{ci[0]:.1f}, {ci[1]:.1f}]" if ci is not None else ""
-    return f"{stats['rmse_mean_px']:>6.2f} ± {stats['rmse_std_px']:.2f}{interval}"
+    return f"{stats[key.format('mean')]:>6.2f} ± {stats[key.format('std')]:.2f}{interval}"
 
 
 def format_table(result: dict[str, Any], worst: int = 0) -> str:
-    """A table like the paper's: one row per split, RMSE mean ± std in px; then, with `worst`
-    > 0, that many samples of each split with the largest RMSE."""
+    """A table like the paper's: one row per split, RMSE mean ± std in px (and for a grasp
+    checkpoint the yaw error in degrees); then, with `worst` > 0, that many samples of each
+    split with the largest RMSE."""
     protocol = result["protocol"]
+    grasp = any("yaw_error_mean_deg" in e for e in result["splits"].values())
+    yaw = "yaw_error_{}_deg"
     head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<38}{'raw RMSE [px]':<20}"
+    if grasp:
+        head = f"{head:<86}{'yaw error [deg] (' + protocol + ')':<38}raw yaw error [deg]"
     lines = [head, "-" * len(head)]
     for split, e in result["splits"].items():
-        lines.append(f"{split:<8}{e['n']:>6}  {_cell(e):<38}{_cell(e['raw'])}")
+        row = f"{split:<8}{e['n']:>6}  {_cell(e):<38}{_cell(e['raw'])}"
+        if grasp:
+            row = f"{row:<86}{_cell(e, yaw):<38}{_cell(e['raw'], yaw)}"
+        lines.append(row)
     for split in result["skipped"]:
         lines.append(f"{split:<8}  (not in the dataset or empty: skipped)")
     h, w = IMAGE_SIZE_HW
@@ -256,13 +303,20 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
         f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image: mean ± std over "
         "the paths [95 % interval of the mean over the samples]."
     )
+    if grasp:
+        lines.append(
+            "Yaw error: the mean over the points of |predicted - demonstrated yaw|, wrapped to "
+            "[-180, 180] degrees, as the RMSE."
+        )
     if worst > 0:
         for split, e in result["splits"].items():
             lines.append(
-                f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw)"
+                f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw"
+                f"{'; yaw error [deg]' if grasp else ''})"
             )
             lines.extend(
                 f"  {row['name']:<32}{row['rmse_px']:>7.2f}{row['raw_rmse_px']:>9.2f}"
+                + (f"{row['yaw_error_deg']:>9.2f}" if grasp else "")
                 for row in e["samples"][:worst]
             )
     return "\n".join(lines)

@@ -1,4 +1,4 @@
-"""The training losses of Resnet-DMP / VIMEDNet and the path error in pixels.
+"""The training losses of Resnet-DMP / VIMEDNet and the path errors (pixels; degrees of yaw).
 
 Paths are compared decoded (`rgb2dmp.learned.dmp_torch.DmpDecoder`), as (B, n, N) arrays of
 N points normalised by the image size (x / width, y / height; yaw / 2 pi for a third DoF), by a
@@ -12,10 +12,10 @@ from torch import nn
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.learned.batches import predict
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, YAW_SCALE
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 
-__all__ = ["dmp_loss", "path_losses", "path_rmse_px", "training_loss"]
+__all__ = ["dmp_loss", "path_losses", "path_rmse_px", "training_loss", "yaw_error_deg"]
 
 
 def dmp_loss(pred_weights: torch.Tensor, path: torch.Tensor, decoder: DmpDecoder) -> torch.Tensor:
@@ -45,6 +45,23 @@ def path_rmse_px(
     scale = torch.tensor([w, h], dtype=pred.dtype, device=pred.device).view(1, 2, 1)
     d = (pred[:, :2] - path[:, :2]) * scale
     return d.square().sum(dim=1).mean(dim=1).sqrt()
+
+
+def yaw_error_deg(pred: torch.Tensor, path: torch.Tensor) -> torch.Tensor:
+    """Per-path yaw error in degrees: the mean over points of |pred - demo|, each difference
+    wrapped to [-180, 180].
+
+    Args:
+        pred: predicted paths, shape (B, 3, N), normalised (row 2 yaw / 2 pi).
+        path: demonstrated paths, same shape.
+
+    Returns:
+        Tensor, shape (B,), degrees.
+    """
+    if pred.shape[1] != 3:
+        raise ValueError(f"paths must have 3 rows (x, y, yaw); got shape {tuple(pred.shape)}")
+    d = torch.rad2deg((pred[:, 2] - path[:, 2]) * YAW_SCALE)
+    return torch.remainder(d + 180.0, 360.0).sub(180.0).abs().mean(dim=1)
 
 
 def training_loss(model: nn.Module, batch: dict, decoder: DmpDecoder, device) -> torch.Tensor:

@@ -22,7 +22,11 @@ Ports:
 The network predicts paths normalised by the training image size (640 x 480) under the same
 centre crop. For an input of another size the crop differs, so the prediction is mapped through
 training crop -> network input -> input crop^-1. That map is a per-axis scale and offset, and
-the DMP kernels sum to one, so it applies to the weights exactly as to the path.
+the DMP kernels sum to one, so it applies to the weights exactly as to the path
+(`weights_in_image`; a yaw row is left as it is: the crop and resize scale x and y alike).
+
+A grasp checkpoint (x, y and yaw from the target's disc, `is_grasp_config`) is refused here:
+`rgb2dmp.learned.grasp_perception.GraspPerception` builds its input and runs it.
 
 The network runs at most once per distinct image: the outputs depend only on a cache entry
 whose prerequisites are the input ports, and that entry also remembers the last image's bytes,
@@ -41,7 +45,7 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
+from rgb2dmp.learned.checkpoint import config_view_features, is_grasp_config, load_checkpoint
 from rgb2dmp.learned.preprocess import (
     apply_to_points,
     center_crop_resize,
@@ -53,7 +57,7 @@ from rgb2dmp.learned.view_head import path_of_side, side_of_logit
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
-__all__ = ["DmpPerception", "load_perception_parts", "network_input"]
+__all__ = ["DmpPerception", "load_perception_parts", "network_input", "weights_in_image"]
 
 
 def network_input(rgb: np.ndarray, config: dict, mask: np.ndarray | None = None) -> torch.Tensor:
@@ -92,6 +96,16 @@ def _axis_affine(config: dict, height: int, width: int) -> tuple[np.ndarray, np.
     corners = np.array([[0.0, 0.0], [1.0, 1.0]])
     px = apply_to_points(inp @ ref, corners * [w_ref, h_ref]) / [width, height]
     return px[1] - px[0], px[0]
+
+
+def weights_in_image(weights: np.ndarray, config: dict, height: int, width: int) -> np.ndarray:
+    """The network's weights W' (n_dofs, K), normalised by the training images under their
+    crop, in the normalised coordinates of an input image of (height, width) under its own crop
+    (see the module docstring); a copy."""
+    scale, offset = _axis_affine(config, height, width)
+    w = np.array(weights, dtype=float)
+    w[:2] = w[:2] * scale[:, None] + offset[:, None]
+    return w
 
 
 def load_perception_parts(folder: str | Path) -> dict:
@@ -154,6 +168,11 @@ class DmpPerception(LeafSystem):
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
         if config["n_dofs"] < 2:
             raise ValueError(f"config n_dofs must be >= 2; got {config['n_dofs']}")
+        if is_grasp_config(config):
+            raise ValueError(
+                "a grasp checkpoint (x, y, yaw from the target's disc) runs in "
+                "rgb2dmp.learned.grasp_perception.GraspPerception, not DmpPerception"
+            )
         self._model = model.for_inference(inference)
         # Trained weights give subnormal activations that make the CPU forward pass ~5x slower;
         # flushing them to zero is a process-wide torch setting (x86 only, harmless elsewhere).
@@ -286,8 +305,7 @@ class DmpPerception(LeafSystem):
             else:
                 w = self._WithSideNet(rgb, args, scale, offset, fx)
         self.num_network_evaluations += 1
-        w[:2] = w[:2] * scale[:, None] + offset[:, None]
-        return w
+        return weights_in_image(w, self._config, rgb.shape[0], rgb.shape[1])
 
     def _WithSideNet(self, rgb, args, scale, offset, fx) -> np.ndarray:
         """The path of the side the side network chooses (see the module docstring)."""

@@ -37,18 +37,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def draw_tile(
     sample: DemoSample, image: np.ndarray, path_px: np.ndarray, show_dmp: bool
 ) -> np.ndarray:
-    """Draws the path on an RGB image and shrinks it to one tile (RGB, TILE_WH)."""
+    """Draws the path (its xy; a grasp path's yaw is not drawn) on an RGB image and shrinks it
+    to one tile (RGB, TILE_WH)."""
     h, w = image.shape[:2]
     sx, sy = TILE_WH[0] / w, TILE_WH[1] / h
     tile = cv2.resize(image, TILE_WH, interpolation=cv2.INTER_AREA)
     shift = 4  # sub-pixel drawing: coordinates in 1/16 px
 
     def pts(p):
-        return np.round(np.asarray(p) * [sx, sy] * (1 << shift)).astype(np.int32).reshape(-1, 1, 2)
+        xy = np.asarray(p)[:, :2]
+        return np.round(xy * [sx, sy] * (1 << shift)).astype(np.int32).reshape(-1, 1, 2)
 
     if show_dmp:
         s = np.linspace(0.0, 1.0, 200)
-        dmp = decode(sample.weights, s, sample.kernel_width_factor).T * [w, h]
+        dmp = decode(sample.weights[:2], s, sample.kernel_width_factor).T * [w, h]
         cv2.polylines(tile, [pts(dmp)], False, (0, 200, 255), 1, cv2.LINE_AA, shift)
     cv2.polylines(tile, [pts(path_px)], False, (255, 140, 0), 2, cv2.LINE_AA, shift)
     start, end = pts(path_px[:1])[0, 0], pts(path_px[-1:])[0, 0]

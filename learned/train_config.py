@@ -21,6 +21,10 @@ RESUMABLE_CHANGES = frozenset(
 class TrainConfig:
     """Training settings (the CLI flags); each field's help (its metadata) says what it is.
 
+    The data choose the network's shape: a grasp set (`rgb2dmp.learned.dataset`) trains a
+    4-channel, 3-DoF network (x, y, yaw), any other set a 3-channel, 2-DoF one; the checkpoint
+    records them as ``in_channels`` and ``n_dofs``.
+
     Checkpoints trained before record ``smooth_l1_beta`` (always 1.0), ``flip_consistency``
     (always None) and ``channels_last`` (always True) in their ``train_config`` too: the loss and
     the memory layout of every run since.

@@ -24,7 +24,8 @@ fine-tuning at the backbone's rate (1e-4 - 2e-4) leaves near chance for tens of 
 
 
 def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
-    """Mean least-squares DMP weights of the raw training paths, shape (2, n_kernels)."""
+    """Mean least-squares DMP weights of the raw training paths (normalised, the yaw / 2 pi of a
+    grasp set), shape (n_dofs, n_kernels)."""
     w = [fit_weights(s.path_normalized.T, n_kernels) for s in dataset.samples]
     return np.mean(w, axis=0)
 

@@ -13,6 +13,11 @@ best model is chosen on the augmented copies, or on the raw samples with dev_cop
 evaluated and kept. The run folder (`rgb2dmp.learned.run_folder`) holds the best model, the
 loss log and the resume state; an epoch whose loss diverges is logged, never kept, and stops
 the run.
+
+The data choose the network: a grasp set (`rgb2dmp.learned.dataset`, x, y and yaw with the
+target's mask) trains a 4-channel, 3-DoF Resnet-DMP (`rgb2dmp.learned.grasp_input`; the loss
+on the yaw as yaw / 2 pi), recorded as ``in_channels`` and ``n_dofs`` in its config, and its
+loss log adds the dev yaw error in degrees; any other set the 3-channel, 2-DoF network.
 """
 
 from __future__ import annotations
@@ -30,11 +35,12 @@ from rgb2dmp.learned.batches import batches, describe_device, predict, resolve_d
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.learned.losses import path_losses, path_rmse_px, training_loss
+from rgb2dmp.learned.losses import path_losses, path_rmse_px, training_loss, yaw_error_deg
 from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_init import init_model, mean_demo_weights, parameter_groups
 from rgb2dmp.learned.weight_average import WeightAverage
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = ["BN_CALIBRATION_IMAGES", "CSV_COLUMNS", "train"]
@@ -57,6 +63,11 @@ PANELS = (
         "path RMSE [px, 640x480]",
         (("dev_rmse_px", "dev (augmented)"), ("dev_raw_rmse_px", "dev (raw)")),
     ),
+)
+YAW_COLUMNS = ("dev_yaw_deg", "dev_raw_yaw_deg")
+"""The columns a grasp run's loss log adds: the dev yaw error (mean absolute, degrees)."""
+YAW_PANEL = Panel(
+    "yaw error [deg]", (("dev_yaw_deg", "dev (augmented)"), ("dev_raw_yaw_deg", "dev (raw)"))
 )
 BN_CALIBRATION_IMAGES = 512
 """Augmented training images on which a weight average's BatchNorm statistics are measured."""
@@ -82,16 +93,19 @@ def _calibration_set(
 
 
 @torch.no_grad()
-def _evaluate(model, data, decoder, device, batch_size=64) -> tuple[float, float]:
-    """(mean loss, mean path RMSE in px) of `model` on a stacked batch dict."""
+def _evaluate(model, data, decoder, device, batch_size=64) -> tuple[float, ...]:
+    """(mean loss, mean path RMSE in px[, mean yaw error in degrees for 3-DoF paths]) of
+    `model` on a stacked batch dict."""
     model.eval()
-    losses, rmses = [], []
+    errors = {path_losses: [], path_rmse_px: []}
+    if data["path"].shape[1] == 3:
+        errors[yaw_error_deg] = []
     for batch in batches(data, batch_size):
         y = batch["path"].to(device)
         pred = decoder(predict(model, batch, device))
-        losses.append(path_losses(pred, y))
-        rmses.append(path_rmse_px(pred, y))
-    return float(torch.cat(losses).mean()), float(torch.cat(rmses).mean())
+        for error, values in errors.items():
+            values.append(error(pred, y))
+    return tuple(float(torch.cat(values).mean()) for values in errors.values())
 
 
 def _lr_at(cfg: TrainConfig, epoch: int) -> float:
@@ -167,7 +181,14 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     train_set = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
     )
-    dev_data = stack(DemoDataset(cfg.data, "dev", augmentation=None, **common))
+    grasp = train_set.grasp
+    dev_raw = DemoDataset(cfg.data, "dev", augmentation=None, **common)
+    if dev_raw.grasp != grasp:
+        raise InputError(
+            f"data: the train split {'is' if grasp else 'is not'} a grasp set, the dev split "
+            f"{'is' if dev_raw.grasp else 'is not'}"
+        )
+    dev_data = stack(dev_raw)
     dev_aug_data = dev_data
     if cfg.dev_copies > 0:
         dev_aug = DemoDataset(
@@ -182,6 +203,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
 
     arch = model_config(
         cfg.model,
+        n_dofs=train_set.n_dofs,
+        in_channels=4 if grasp else None,
         n_kernels=cfg.n_kernels,
         input_size=cfg.input_size,
         n_points=cfg.n_points,
@@ -228,6 +251,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         best, best_epoch = state["best_dev_loss"], state["best_epoch"]
         history, wall0 = state["history"], state["wall_time_s"]
         print(f"resuming {run.out} after epoch {start_epoch} (best dev loss {best:.3g})")
+    columns = CSV_COLUMNS + YAW_COLUMNS if grasp else CSV_COLUMNS
+    panels = PANELS + (YAW_PANEL,) if grasp else PANELS
     t_start = time.perf_counter()
 
     def wall() -> float:
@@ -252,8 +277,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
                 batches(calibration, cfg.batch_size), lambda m, b: predict(m, b, device)
             )
             kept = average.model
-        dev_loss, dev_rmse = _evaluate(kept, dev_aug_data, decoder, device)
-        dev_raw_loss, dev_raw_rmse = _evaluate(kept, dev_data, decoder, device)
+        dev_loss, dev_rmse, *dev_yaw = _evaluate(kept, dev_aug_data, decoder, device)
+        dev_raw_loss, dev_raw_rmse, *dev_raw_yaw = _evaluate(kept, dev_data, decoder, device)
         row = {
             "epoch": epoch,
             "lr": lr,
@@ -265,11 +290,13 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             "epoch_time_s": time.perf_counter() - t_epoch,
             "averaged_epochs": 0 if kept is model else average.count,
         }
+        if grasp:
+            row.update(zip(YAW_COLUMNS, dev_yaw + dev_raw_yaw, strict=True))
         row["wall_time_s"] = wall()
         history.append(row)
         diverged = divergence(row, ("train_loss", "dev_loss", "dev_raw_loss"))
         if diverged is not None:
-            run.write_log(history, CSV_COLUMNS, PANELS)
+            run.write_log(history, columns, panels)
             print(f"epoch {epoch + 1}/{cfg.epochs}: {diverged}", file=sys.stderr, flush=True)
             break
         selected = dev_loss if cfg.dev_copies > 0 else dev_raw_loss
@@ -297,10 +324,11 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
                 "wall_time_s": row["wall_time_s"],
             },
         )
-        run.write_log(history, CSV_COLUMNS, PANELS)
+        run.write_log(history, columns, panels)
+        yaw = f"; yaw {dev_yaw[0]:.1f} deg, raw {dev_raw_yaw[0]:.1f} deg" if grasp else ""
         print(
             f"epoch {epoch + 1}/{cfg.epochs} lr {lr:.2e} train {row['train_loss']:.4g} "
-            f"dev {dev_loss:.4g} ({dev_rmse:.1f} px; raw {dev_raw_rmse:.1f} px) "
+            f"dev {dev_loss:.4g} ({dev_rmse:.1f} px; raw {dev_raw_rmse:.1f} px{yaw}) "
             f"{row['epoch_time_s']:.0f} s"
             f"{f' (average of {average.count})' if kept is not model else ''}"
             f"{' *' if best_epoch == epoch else ''}",

@@ -202,3 +202,102 @@ def test_the_returned_matrix_maps_the_path():
         )
         np.testing.assert_allclose(path_out, apply_to_points(H, path))
         assert out.shape == image.shape
+
+
+# --- grasp paths: the yaw and the target's mask follow the image --------------------------------
+
+
+def bar_image(p, yaw, length=80):
+    """A white image with a thick black bar from p along yaw (rad, image x towards image y)."""
+    image = np.full((H, W, 3), 255, np.uint8)
+    q = p + length * np.array([np.cos(yaw), np.sin(yaw)])
+    cv2.line(image, tuple(int(v) for v in p), tuple(int(v) for v in q), (0, 0, 0), 7)
+    return image
+
+
+def axis_angle(image):
+    """The principal axis of the dark pixels, rad in [0, pi)."""
+    ys, xs = np.nonzero(image[:, :, 0] < 128)
+    cov = np.cov(np.stack([xs, ys]))
+    vals, vecs = np.linalg.eigh(cov)
+    v = vecs[:, np.argmax(vals)]
+    return np.arctan2(v[1], v[0]) % np.pi
+
+
+def test_the_yaw_follows_flip_rotation_scale_and_translation_exactly():
+    yaw = np.linspace(2.9, 3.6, 20)  # continuous through pi
+    path = np.c_[np.linspace(280, 360, 20), np.linspace(200, 260, 20), yaw]
+    image = np.zeros((H, W, 3), np.uint8)
+    transforms = {
+        "flip": (dict(flip_p=1.0), lambda m: np.pi - yaw),
+        "rotation": (dict(rotation_deg=10.0), lambda m: yaw + np.arctan2(m[1, 0], m[0, 0])),
+        "scale": (dict(scale=(0.9, 1.2)), lambda m: yaw),
+        "translation": (dict(translate_x_px=150.0, translate_y_px=60.0), lambda m: yaw),
+    }
+    for name, (changes, expected) in transforms.items():
+        aug = Augmentation(AugmentationConfig.identity(**changes))
+        for seed in range(5):
+            _, out, m = aug(
+                image, path, np.random.default_rng(seed), multi_target=False, return_matrix=True
+            )
+            np.testing.assert_allclose(out[:, :2], apply_to_points(m, path[:, :2]), err_msg=name)
+            np.testing.assert_allclose(out[:, 2], expected(m), atol=1e-9, err_msg=name)
+    rotation = Augmentation(AugmentationConfig.identity(rotation_deg=10.0))
+    thetas = [
+        np.arctan2(
+            *rotation(
+                image, path, np.random.default_rng(s), multi_target=False, return_matrix=True
+            )[2][[1, 0], 0]
+        )
+        for s in range(20)
+    ]
+    assert min(thetas) < -0.05 and max(thetas) > 0.05  # both senses were checked
+
+
+def test_the_yaw_points_along_what_the_image_shows_after_any_transform():
+    p = np.array([300.0, 220.0])
+    aug = Augmentation(AugmentationConfig.identity(**GEOMETRIC["composed"], fill=255))
+    for seed, yaw in enumerate(np.linspace(-3.0, 3.0, 8)):
+        path = np.array([[*p, yaw], [*(p + [40 * np.cos(yaw), 40 * np.sin(yaw)]), yaw]])
+        out, path_out = aug(
+            bar_image(p, yaw), path, np.random.default_rng(seed), multi_target=False
+        )
+        shown = axis_angle(out)
+        mapped = path_out[0, 2] % np.pi
+        diff = abs((shown - mapped + np.pi / 2) % np.pi - np.pi / 2)
+        assert np.degrees(diff) < 2.5, (seed, np.degrees(shown), np.degrees(mapped))
+        # The direction, not only the axis: the mapped yaw points from the first point to the
+        # second (a straight bar stays straight under a homography).
+        step = path_out[1, :2] - path_out[0, :2]
+        assert np.cos(np.arctan2(step[1], step[0]) - path_out[0, 2]) > 0.99
+
+
+def test_the_mask_follows_the_image_by_nearest_neighbour_and_stays_in_view():
+    image = np.full((H, W, 3), 255, np.uint8)
+    mask = np.zeros((H, W), bool)
+    mask[300:340, 430:470] = True  # near the right edge of the centre crop
+    image[mask] = (255, 0, 0)
+    path = np.array([[100.0, 100.0, 0.3], [450.0, 320.0, 0.3]])  # starts outside the crop
+    aug = Augmentation(
+        AugmentationConfig(
+            brightness=(1.0, 1.0), saturation=(1.0, 1.0), contrast=(1.0, 1.0), hue=0.0, noise_p=0.0
+        )
+    )
+    for seed in range(20):
+        out, _, warped, m = aug(
+            image,
+            path,
+            np.random.default_rng(seed),
+            multi_target=False,
+            output_size=64,
+            return_matrix=True,
+            mask=mask,
+        )
+        assert warped.dtype == bool and warped.shape == (64, 64) and warped.any()
+        red = (out[:, :, 1] < 128) & (out[:, :, 0] > 128)
+        assert (warped & red).sum() / (warped | red).sum() > 0.7
+    unchanged = Augmentation(AugmentationConfig.identity())
+    out, _, warped = unchanged(image, path, np.random.default_rng(0), multi_target=False, mask=mask)
+    np.testing.assert_array_equal(warped, mask)
+    with pytest.raises(ValueError, match="empty"):
+        unchanged(image, path, np.random.default_rng(0), multi_target=False, mask=mask & False)

@@ -236,7 +236,7 @@ def test_resample_path():
     with pytest.raises(ValueError, match="n_points"):
         resample_path(p, 1)
     with pytest.raises(ValueError, match="path"):
-        resample_path(np.zeros((3, 3)), 10)
+        resample_path(np.zeros((3, 4)), 10)  # (N, 3) is a grasp path: x, y, yaw
 
 
 def test_resampled_real_path_matches_its_weights(real_data):
@@ -379,3 +379,118 @@ def test_view_features_come_from_the_camera_and_move_with_the_image(tmp_path):
     write_sample(tmp_path / "dev" / "sim_0000", synthetic_image(2), synthetic_path(), meta={})
     with pytest.raises(ValueError, match=r"sim_0000: view features need meta.camera \{fx"):
         DemoDataset(tmp_path, "dev", view_features=True)
+
+
+# --- grasp samples: x, y, yaw and the target's mask ---------------------------------------------
+
+
+def grasp_path(n: int = 40, yaw0: float = 2.8) -> np.ndarray:
+    """A curved approach whose yaw (the tangent's direction) passes pi: continuous, unwrapped."""
+    s = np.linspace(0.0, 1.0, n)
+    yaw = yaw0 + 0.8 * s
+    return np.stack([400 - 150 * s, 200 + 60 * s**2, yaw], axis=1)
+
+
+def grasp_mask() -> np.ndarray:
+    mask = np.zeros((480, 640), bool)
+    mask[180:230, 230:270] = True
+    return mask
+
+
+GRASP_META = {"task": "grasp", "target_kind": "box", "scene_seed": 3}
+
+
+def test_a_grasp_sample_round_trips_with_its_mask(tmp_path):
+    d = write_sample(
+        tmp_path / "train" / "g",
+        synthetic_image(0),
+        grasp_path(),
+        8,
+        GRASP_META,
+        target_mask=grasp_mask(),
+    )
+    s = load_sample(d)
+    assert s.n_dofs == 3 and s.weights.shape == (3, 8) and s.scene == "clutter"
+    np.testing.assert_array_equal(s.target_mask, grasp_mask())
+    np.testing.assert_allclose(s.path_px, grasp_path())
+    np.testing.assert_allclose(s.path_normalized[:, 2], grasp_path()[:, 2] / (2 * np.pi))
+    fitted = decode(s.weights, np.linspace(0, 1, 40)).T * [640, 480, 2 * np.pi]
+    assert np.abs(fitted[:, :2] - grasp_path()[:, :2]).max() < 1.0
+    assert np.abs(fitted[:, 2] - grasp_path()[:, 2]).max() < 0.01
+    grey = cv2.imread(str(d / "target_mask.png"), cv2.IMREAD_UNCHANGED)
+    assert grey.dtype == np.uint8 and set(np.unique(grey)) == {0, 255}
+    h = dataset_hash(tmp_path, "train")
+    cv2.imwrite(str(d / "target_mask.png"), np.roll(grey, 5, axis=1))
+    assert dataset_hash(tmp_path, "train") != h
+    np.testing.assert_array_equal(resample_path(s.path_px, 40), s.path_px)
+    assert resample_path(s.path_px, 79)[1, 2] == pytest.approx(
+        (s.path_px[0, 2] + s.path_px[1, 2]) / 2
+    )
+
+
+def test_a_grasp_sample_is_refused_without_its_kind_mask_or_continuous_yaw(tmp_path):
+    image, path, mask = synthetic_image(0), grasp_path(), grasp_mask()
+    wrapped = path.copy()
+    wrapped[:, 2] = np.angle(np.exp(1j * path[:, 2]))  # wraps past pi to -pi
+    cases = [
+        (dict(path_px=wrapped), "jumps by .* rad > pi between points"),
+        (dict(target_mask=None), "needs its target's mask"),
+        (dict(target_mask=np.zeros_like(mask)), "target_mask is empty"),
+        (dict(target_mask=mask[:100]), r"target_mask must be .* shape \(480, 640\)"),
+        (dict(path_px=path[:, :2]), r"shape \(N >= 3, 3\) \(a grasp sample"),
+        (dict(meta=dict(GRASP_META, target_kind="teapot")), r"\['mug', 'can', 'box', 'ball'\]"),
+        (dict(meta={"task": "grasp"}), "needs meta.target_kind"),
+        (dict(meta={}, path_px=path[:, :2]), "only for a grasp sample"),
+    ]
+    for change, message in cases:
+        args = dict(path_px=path, meta=GRASP_META, target_mask=mask) | change
+        with pytest.raises(InputError, match=message):
+            write_sample(tmp_path / "train" / "g", image, n_kernels=8, **args)
+    assert not (tmp_path / "train" / "g").exists()
+
+
+@pytest.mark.parametrize(
+    "corrupt, message",
+    [
+        (lambda d: (d / "target_mask.png").unlink(), "needs target_mask.png"),
+        (
+            lambda d: cv2.imwrite(str(d / "target_mask.png"), np.full((480, 640), 128, np.uint8)),
+            "only 0 and 255",
+        ),
+        (
+            lambda d: cv2.imwrite(str(d / "target_mask.png"), np.zeros((480, 640), np.uint8)),
+            "empty",
+        ),
+        (
+            lambda d: _edit_json(d, lambda j: j["trajectory_px_xy"][5].__setitem__(2, -3.0)),
+            "yaw jumps",
+        ),
+        (lambda d: _edit_json(d, lambda j: j["meta"].pop("target_kind")), "target_kind"),
+    ],
+)
+def test_a_corrupt_grasp_sample_names_the_sample(tmp_path, corrupt, message):
+    d = write_sample(
+        tmp_path / "train" / "grasp_0001",
+        synthetic_image(1),
+        grasp_path(),
+        8,
+        GRASP_META,
+        target_mask=grasp_mask(),
+    )
+    corrupt(d)
+    with pytest.raises(InputError, match=message) as info:
+        load_sample(d)
+    assert "grasp_0001" in str(info.value)
+
+
+def test_a_split_of_grasp_and_unveil_samples_is_refused(tiny_root):
+    write_sample(
+        tiny_root / "train" / "zz_grasp",
+        synthetic_image(2),
+        grasp_path(),
+        8,
+        GRASP_META,
+        target_mask=grasp_mask(),
+    )
+    with pytest.raises(InputError, match="mixes grasp samples and others"):
+        DemoDataset(tiny_root, "train")

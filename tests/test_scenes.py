@@ -460,7 +460,14 @@ def test_clutter_target_kind_can_be_chosen(kind):
     assert scene.target_kind == kind and len(scene.objects) == 6
 
 
-@pytest.mark.parametrize("seed", [0, 2])
+def test_clutter_target_is_the_only_object_of_its_kind():
+    for seed in range(12):
+        scene = MakeClutterScene(seed, ClutterSceneConfig(num_objects=(15, 15)))
+        kinds = [o.kind for o in scene.objects]
+        assert kinds.count(scene.target_kind) == 1
+
+
+@pytest.mark.parametrize("seed", [0, 3])
 def test_clutter_settles_without_explosion(seed):
     scene = MakeClutterScene(seed, ClutterSceneConfig(num_objects=(12, 15)))
     sim = _build(scene.sdf)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
@@ -37,6 +37,7 @@ from rgb2dmp.diagrams.station import (
     UnreachableViewpointError,
 )
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
 
 @pytest.fixture(scope="module")
@@ -164,7 +165,10 @@ def test_tool_arm_reaches_sampled_poses_over_the_viewed_area(empty):
         np.testing.assert_allclose(X.rotation().col(2), [1.0, 0.0, 0.0], atol=2e-3)
 
 
-def test_clutter_arms_reach_the_table_from_above():
+def test_clutter_arms_reach_the_table_for_planar_grasps():
+    """The camera looks down from above; the tool reaches the table's middle with the gripper
+    horizontal at the grasp height, at yaws within +-70 degrees of the arm's direction, with its
+    wrist above the approach axis."""
     station = MakeStation(LoadScenario("clutter", overrides="scene: false"))
     info = station.info
     for distance in (0.5, 0.75, 1.0):
@@ -181,15 +185,30 @@ def test_clutter_arms_reach_the_table_from_above():
             np.linalg.norm(info.camera_arm_model.CalcPose(q).translation() - X_WC.translation())
             < 1e-3
         )
-    R_WT = PlaneRotation([0.0, 0.0, 1.0])
     rng = np.random.default_rng(5)
     top = info.p_WV[2]
+    arm = info.tool_arm_model
     for _ in range(10):
-        p = [rng.uniform(-0.2, 0.3), rng.uniform(-0.33, 0.33), top + rng.uniform(0.03, 0.2)]
-        q = SolveArmIk(info.tool_arm_model, RigidTransform(R_WT, p), _ToolSeeds(station), "p")
-        X = info.tool_arm_model.CalcPose(q)
+        p = [rng.uniform(-0.1, 0.2), rng.uniform(-0.15, 0.15), top + 0.042]
+        yaw = rng.uniform(-np.deg2rad(70), np.deg2rad(70))
+        R_WT = RotationMatrix(planar_tool_rotation(yaw))
+        q = SolveArmIk(arm, RigidTransform(R_WT, p), info.scenario.tool_arm.q_seeds, "p")
+        X = arm.CalcPose(q)
         assert np.linalg.norm(X.translation() - p) < 1e-3
-        np.testing.assert_allclose(X.rotation().col(2), [0.0, 0.0, -1.0], atol=2e-3)
+        assert abs(X.rotation().col(2)[2]) < 2e-3  # the approach axis is horizontal
+        wrist = arm.plant.GetBodyByName("wrist_2_link").EvalPoseInWorld(arm.context)
+        assert wrist.translation()[2] > top + 0.08
+
+
+def test_clutter_tool_waits_out_of_the_camera_view(clutter):
+    info = clutter.info
+    np.testing.assert_allclose(info.X_WT_home.rotation().matrix(), planar_tool_rotation(0.0))
+    context = clutter.CreateContext()
+    labels = clutter.diagram.GetOutputPort("camera.label_image").Eval(context).data[:, :, 0]
+    tool = [
+        int(b) for m in (info.tool_arm, info.tool_gripper) for b in info.plant.GetBodyIndices(m)
+    ]
+    assert not np.isin(labels, tool).any()
 
 
 def _ToolSeeds(station):
@@ -401,6 +420,8 @@ def test_clutter_station_looks_down_and_closes_the_gripper(clutter):
     simulator.AdvanceTo(0.5)
     fingers = station.diagram.GetOutputPort("tool_gripper.state_estimated").Eval(context)[:2]
     np.testing.assert_allclose(fingers, 0.01, atol=2e-3)
+    width = station.diagram.GetOutputPort("tool_gripper.width_measured").Eval(context)
+    np.testing.assert_allclose(width, fingers.sum())
 
 
 def test_meshcat_recording_saves_self_contained_html(tmp_path):

@@ -4,6 +4,11 @@
   symmetrically. Each finger joint's position is its pad's distance from the centre line (m,
   0 to 0.055, so the opening is 0 to 110 mm); each finger is position-controlled by a PD actuator
   whose effort limit (40 N, the RG2's maximum grip force) makes the closing force-limited.
+  The finger pads are compliant hydroelastic (1e6 Pa, Hunt-Crossley dissipation 5 s/m, margin
+  0.1 mm, friction 1.0): a pad touches an object over a patch, not at a point, so the grasp
+  resists torque about the jaw axis and holds off-centre grasps (measured on this model:
+  a box grasped 30 mm off its centre slips 22.7 mm with point-contact pads, under 1 mm with
+  these); the margin damps the flat-on-flat pad contact under SAP.
   The model's origin is the flange frame (weld `body` to the arm's `tool0`). `tool` is at the
   middle of the finger tips (0.185 m in front of the flange), `grasp` between the pad centres;
   both have z along the approach axis and the fingers moving along y.
@@ -57,6 +62,10 @@
       <origin xyz="0 0.006 0.0425"/>
       <geometry><box size="0.02 0.012 0.085"/></geometry>
       <drake:proximity_properties>
+        <drake:compliant_hydroelastic/>
+        <drake:hydroelastic_modulus value="1.0e6"/>
+        <drake:hunt_crossley_dissipation value="5.0"/>
+        <drake:hydroelastic_margin value="1.0e-4"/>
         <drake:mu_dynamic value="1.0"/>
         <drake:mu_static value="1.0"/>
       </drake:proximity_properties>
@@ -86,6 +95,10 @@
       <origin xyz="0 -0.006 0.0425"/>
       <geometry><box size="0.02 0.012 0.085"/></geometry>
       <drake:proximity_properties>
+        <drake:compliant_hydroelastic/>
+        <drake:hydroelastic_modulus value="1.0e6"/>
+        <drake:hunt_crossley_dissipation value="5.0"/>
+        <drake:hydroelastic_margin value="1.0e-4"/>
         <drake:mu_dynamic value="1.0"/>
         <drake:mu_static value="1.0"/>
       </drake:proximity_properties>

@@ -1,0 +1,810 @@
+"""The closed-loop grasp diagram: camera image -> policy -> 3-DoF DMP -> table -> tool arm.
+
+    station "camera.rgb_image" --> ZeroOrderHold (sampled at capture_time; RunGrasp writes a
+        new image into it before a second attempt) --> policy
+    policy "weights" (3 K: x / width, y / height, image yaw / 2 pi)
+        --> DmpTrajectorySource "dmp" (forward) and "dmp.reverse" (s from 1 to 0)
+        --> NormalizedToImage --> ImageToPlaneProjection (x, y onto the table top)
+                              --> ImageYawToWorld (the yaw through the camera pose)
+        --> GraspMotion "p_W_path", "yaw_path" (and "p_W_reverse", "yaw_reverse")
+    policy "weights" --> PathEndpoints "start" --> the same --> GraspMotion "p_W_start", ...
+    GraspMotion "X_WT" --> station "tool_arm.desired_pose" (differential IK)
+    GraspMotion "width_commanded" --> ZeroOrderHold (the differential IK's period)
+        --> station "tool_gripper.width_commanded"
+    GraspMotion "follow_start_time", "reverse_start_time" --> the two DMP sources
+
+One attempt (GraspOptions, times from the attempt's capture t0, s): the tool waits at home
+(out of the camera's view) while the image is taken; it moves above the path's start and comes
+down to the grasp height there (`approach_position`, the unveil approach), follows the DMP
+(pushing the clutter aside) with its approach axis horizontal along the DMP's yaw, closes its
+fingers (the command ramps to 0; each finger's PD saturates at 40 N) and settles. Then the robot
+judges its grasp from its finger opening (`tool_gripper.width_measured`): fingers that closed
+past `empty_width` hold nothing. Holding something: lift `lift_height` and hold. Empty: open,
+run the DMP reversed back to the path's start, go back home, take a new image and try again
+(`max_attempts`). The ground truth (never read by the policy or the judgement) decides the
+success: the target between the fingers and at least `success_height` above the table at the
+start and at the end of the hold.
+
+Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
+``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,
+``camera.X_WC_captured`` (the latched ones) and ``policy.weights``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import Meshcat
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ZeroOrderHold
+from pydrake.systems.sensors import ImageRgba8U
+
+from rgb2dmp.diagrams.scenario import Scenario
+from rgb2dmp.diagrams.station import (
+    GRIPPER_OPEN_WIDTH,
+    InitializeStationContext,
+    MakeStation,
+    Station,
+)
+from rgb2dmp.diagrams.unveil import EpisodeTiming
+from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_source import DmpTrajectorySource
+from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
+from rgb2dmp.system.pinhole import project_pixel_to_plane
+from rgb2dmp.system.projection import ImageToPlaneProjection
+from rgb2dmp.system.tool_motion import PathEndpoints, approach_position, quintic_blend
+
+__all__ = [
+    "N_DOFS",
+    "GraspAttempt",
+    "GraspDiagram",
+    "GraspMotion",
+    "GraspOptions",
+    "GraspResult",
+    "ImageYawToWorld",
+    "MakeGraspDiagram",
+    "NormalizedToImage",
+    "RunGrasp",
+]
+
+N_DOFS = 3
+"""The grasp path's DoFs: image x, image y and the gripper's image yaw."""
+
+
+@dataclass
+class GraspOptions:
+    """Timing and geometry of a grasp episode (times in s, lengths in m).
+
+    Attributes:
+        capture_time: when the first image (and the camera pose) is latched.
+        wait: from an attempt's capture to the tool leaving home.
+        approach_duration: home -> above the path's start -> down to it (quintic blends); at
+            2.5 s the tool reaches the start within 2 mm where nothing stands under it (1.5 s
+            left it 15-40 mm above: the differential IK's speed limits).
+        standoff: how far above the grasp height the approach comes down from.
+        tau: duration T_f of the DMP (each way).
+        close_duration: the finger command ramps from open to 0 over it.
+        settle_duration: from the end of the ramp to the judgement, and from the reversed DMP's
+            end to the retreat.
+        lift_height, lift_duration: the lift after a grasp (quintic).
+        hold_duration: the hold after the lift; the success is measured at its start and end.
+        open_duration: the command ramps back open over it before the reversed DMP.
+        grasp_height: height of the tool frame (the finger tips' centre line) above the table
+            top while grasping: the pads (20 mm tall) span 32-52 mm, across every ball's equator.
+        empty_width: a finger opening under it after closing means the hand is empty.
+        success_height: the target's lowest point must be this far above the table top.
+        max_attempts: 1 or 2.
+        n_path_samples: phases at which the result's paths are sampled.
+    """
+
+    capture_time: float = 0.0
+    wait: float = 0.2
+    approach_duration: float = 2.5
+    standoff: float = 0.20
+    tau: float = 3.0
+    close_duration: float = 0.8
+    settle_duration: float = 0.3
+    lift_height: float = 0.10
+    lift_duration: float = 1.0
+    hold_duration: float = 1.0
+    open_duration: float = 0.4
+    grasp_height: float = 0.042
+    empty_width: float = 0.02
+    success_height: float = 0.05
+    max_attempts: int = 2
+    n_path_samples: int = 100
+
+    def Validate(self) -> None:
+        """Raises ValueError naming the first bad field."""
+        positive = (
+            "approach_duration",
+            "tau",
+            "close_duration",
+            "lift_duration",
+            "open_duration",
+            "grasp_height",
+            "empty_width",
+        )
+        for name in positive:
+            value = getattr(self, name)
+            if not np.isfinite(value) or value <= 0:
+                raise ValueError(f"{name} must be > 0; got {value!r}")
+        for name in ("capture_time", "wait", "standoff", "settle_duration", "lift_height"):
+            value = getattr(self, name)
+            if not np.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be >= 0; got {value!r}")
+        if not np.isfinite(self.hold_duration) or self.hold_duration < 0:
+            raise ValueError(f"hold_duration must be >= 0; got {self.hold_duration!r}")
+        if self.max_attempts not in (1, 2):
+            raise ValueError(f"max_attempts must be 1 or 2; got {self.max_attempts!r}")
+        if self.n_path_samples < 2:
+            raise ValueError(f"n_path_samples must be >= 2; got {self.n_path_samples!r}")
+
+    # Times of an attempt whose image is taken at t0.
+    def FollowStart(self, t0: float) -> float:
+        """When the DMP starts."""
+        return t0 + self.wait + self.approach_duration
+
+    def CloseStart(self, t0: float) -> float:
+        """When the fingers start closing (the DMP's end)."""
+        return self.FollowStart(t0) + self.tau
+
+    def JudgeTime(self, t0: float) -> float:
+        """When the robot reads its finger opening."""
+        return self.CloseStart(t0) + self.close_duration + self.settle_duration
+
+    def HoldStart(self, t0: float) -> float:
+        """When the lift ends and the hold begins."""
+        return self.JudgeTime(t0) + self.lift_duration
+
+    def EndTime(self, t0: float) -> float:
+        """When a held attempt ends."""
+        return self.HoldStart(t0) + self.hold_duration
+
+    def ReverseStart(self, t0: float) -> float:
+        """When the reversed DMP starts, after an empty grasp."""
+        return self.JudgeTime(t0) + self.open_duration
+
+    def RetreatEnd(self, t0: float) -> float:
+        """When the tool is back home after an empty grasp (the next attempt's capture)."""
+        return self.ReverseStart(t0) + self.tau + self.settle_duration + self.approach_duration
+
+
+class NormalizedToImage(LeafSystem):
+    """A grasp DMP point (x / width, y / height, image yaw / 2 pi) -> pixels and radians.
+
+    Input port: normalized (3). Output ports: pixel_xy (2, pixels), image_yaw (1, rad); both
+    computed from the input only.
+    """
+
+    def __init__(self, width: float, height: float):
+        super().__init__()
+        scale = np.array([float(width), float(height), 2.0 * np.pi])
+        self._input = self.DeclareVectorInputPort("normalized", BasicVector(3))
+        only_input = {self._input.ticket()}
+        self.DeclareVectorOutputPort(
+            "pixel_xy",
+            BasicVector(2),
+            lambda c, o: o.SetFromVector(self._input.Eval(c)[:2] * scale[:2]),
+            prerequisites_of_calc=only_input,
+        )
+        self.DeclareVectorOutputPort(
+            "image_yaw",
+            BasicVector(1),
+            lambda c, o: o.SetFromVector(self._input.Eval(c)[2:] * scale[2]),
+            prerequisites_of_calc=only_input,
+        )
+
+
+class ImageYawToWorld(LeafSystem):
+    """The gripper's yaw in the image -> its world yaw about +z
+    (`rgb2dmp.system.grasp_geometry.image_yaw_to_world`).
+
+    Input ports: image_yaw (1, rad); X_WC (abstract RigidTransform, the camera pose).
+    Output port: yaw_W (1, rad).
+    """
+
+    def __init__(self):
+        super().__init__()
+        self._yaw = self.DeclareVectorInputPort("image_yaw", BasicVector(1))
+        self._X_WC = self.DeclareAbstractInputPort("X_WC", AbstractValue.Make(RigidTransform()))
+        self.DeclareVectorOutputPort(
+            "yaw_W",
+            BasicVector(1),
+            self._Calc,
+            prerequisites_of_calc={self._yaw.ticket(), self._X_WC.ticket()},
+        )
+
+    def _Calc(self, context, output) -> None:
+        R_WC = self._X_WC.Eval(context).rotation().matrix()
+        output.SetFromVector(np.atleast_1d(image_yaw_to_world(self._yaw.Eval(context)[0], R_WC)))
+
+
+def _PlanarPose(p_W, yaw_W) -> RigidTransform:
+    return RigidTransform(RotationMatrix(planar_tool_rotation(float(yaw_W))), p_W)
+
+
+class GraspMotion(LeafSystem):
+    """The tool's desired pose and finger opening over an attempt (see the module docstring).
+
+    Numeric parameters (set by RunGrasp between attempts): [t0, retract]: the attempt's capture
+    time (s) and 1 after an empty grasp (open, reverse, go home), else 0.
+
+    Input ports (points on the table top, m, world; yaws about +z, rad):
+        p_W_path, yaw_path: the forward DMP's point.
+        p_W_reverse, yaw_reverse: the reversed DMP's point.
+        p_W_start, yaw_start: the path's start.
+    Output ports:
+        X_WT: abstract RigidTransform of the tool frame, at the grasp height above the points.
+        width_commanded (1, m): the finger opening command.
+        follow_start_time, reverse_start_time (1, s): the DMP sources' start times (from the
+            parameters only).
+
+    Args:
+        X_WT_home: the tool's home pose.
+        table_top_z: height of the table top (m).
+        options: the GraspOptions.
+    """
+
+    def __init__(self, X_WT_home: RigidTransform, table_top_z: float, options: GraspOptions):
+        super().__init__()
+        self._home = RigidTransform(X_WT_home)
+        self._lift_W = np.array([0.0, 0.0, 1.0])
+        self._height_W = np.array([0.0, 0.0, table_top_z + options.grasp_height])
+        self._options = options
+        self._parameter = self.DeclareNumericParameter(BasicVector([options.capture_time, 0.0]))
+        self._inputs = {
+            name: self.DeclareVectorInputPort(name, BasicVector(size))
+            for name, size in (
+                ("p_W_path", 3),
+                ("yaw_path", 1),
+                ("p_W_reverse", 3),
+                ("yaw_reverse", 1),
+                ("p_W_start", 3),
+                ("yaw_start", 1),
+            )
+        }
+        parameters_only = {self.all_parameters_ticket()}
+        self.DeclareVectorOutputPort(
+            "follow_start_time",
+            BasicVector(1),
+            lambda c, o: o.SetFromVector([options.FollowStart(self._T0(c))]),
+            prerequisites_of_calc=parameters_only,
+        )
+        self.DeclareVectorOutputPort(
+            "reverse_start_time",
+            BasicVector(1),
+            lambda c, o: o.SetFromVector([options.ReverseStart(self._T0(c))]),
+            prerequisites_of_calc=parameters_only,
+        )
+        self.DeclareAbstractOutputPort(
+            "X_WT", lambda: AbstractValue.Make(RigidTransform()), self._CalcPose
+        )
+        self.DeclareVectorOutputPort("width_commanded", BasicVector(1), self._CalcWidth)
+
+    def _T0(self, context) -> float:
+        return float(context.get_numeric_parameter(0).GetAtIndex(0))
+
+    def _Retracting(self, context) -> bool:
+        return context.get_numeric_parameter(0).GetAtIndex(1) > 0.5
+
+    def SetAttempt(self, context, t0: float, retract: bool) -> None:
+        """Sets the attempt's capture time t0 (s) and whether it retracts, in this system's
+        `context` (GetMyMutableContextFromRoot of a root context)."""
+        context.get_mutable_numeric_parameter(0).SetFromVector([float(t0), float(retract)])
+
+    def _Point(self, context, name: str) -> tuple[np.ndarray, float]:
+        p = self._inputs[f"p_W_{name}"].Eval(context) + self._height_W
+        p[2] = self._height_W[2]
+        return p, float(self._inputs[f"yaw_{name}"].Eval(context)[0])
+
+    def _Approach(self, t: float, t_begin: float, p_start, yaw_start) -> RigidTransform:
+        """The approach home -> above the start -> the start, at t (reversed for the retreat
+        by the caller)."""
+        o = self._options
+        p = approach_position(
+            t,
+            self._home.translation(),
+            p_start,
+            self._lift_W,
+            t_begin,
+            o.approach_duration,
+            o.standoff,
+        )
+        u = quintic_blend((t - t_begin) / o.approach_duration)
+        R_start = RotationMatrix(planar_tool_rotation(yaw_start))
+        q = self._home.rotation().ToQuaternion().slerp(u, R_start.ToQuaternion())
+        return RigidTransform(RotationMatrix(q), p)
+
+    def _CalcPose(self, context, output) -> None:
+        o, t, t0 = self._options, context.get_time(), self._T0(context)
+        t_leave = t0 + o.wait
+        if self._Retracting(context) and t >= o.JudgeTime(t0):
+            t_reverse = o.ReverseStart(t0)
+            if t < t_reverse:
+                output.set_value(_PlanarPose(*self._Point(context, "path")))
+            elif t < t_reverse + o.tau + o.settle_duration:
+                output.set_value(_PlanarPose(*self._Point(context, "reverse")))
+            else:
+                # Settled at the start: the approach played backwards, up, then home.
+                t_back = t_reverse + o.tau + o.settle_duration
+                mirrored = 2.0 * t_back + o.approach_duration - t
+                output.set_value(self._Approach(mirrored, t_back, *self._Point(context, "start")))
+            return
+        if t <= t_leave:
+            output.set_value(self._home)
+        elif t < o.FollowStart(t0):
+            output.set_value(self._Approach(t, t_leave, *self._Point(context, "start")))
+        elif t < o.JudgeTime(t0):
+            output.set_value(_PlanarPose(*self._Point(context, "path")))
+        else:
+            p, yaw = self._Point(context, "path")
+            rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
+            output.set_value(_PlanarPose(p + rise * self._lift_W, yaw))
+
+    def _CalcWidth(self, context, output) -> None:
+        o, t, t0 = self._options, context.get_time(), self._T0(context)
+        closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
+        if self._Retracting(context) and t >= o.JudgeTime(t0):
+            closing = 1.0 - np.clip((t - o.JudgeTime(t0)) / o.open_duration, 0.0, 1.0)
+        output.SetFromVector([GRIPPER_OPEN_WIDTH * (1.0 - closing)])
+
+
+@dataclass
+class GraspDiagram:
+    """A built grasp diagram and handles into it.
+
+    Attributes:
+        diagram: the Diagram.
+        station: the station inside it.
+        policy: the policy system.
+        n_kernels: K of the policy's weights.
+        options: the GraspOptions used.
+        image_hold, pose_hold: the ZeroOrderHolds of the camera image and pose.
+        dmp, dmp_reverse: the forward and reversed DmpTrajectorySources (normalised units).
+        motion: the GraspMotion system.
+        width_hold: the ZeroOrderHold of the finger command (open in a new context).
+        meshcat: the Meshcat visualised in, or None.
+    """
+
+    diagram: Diagram
+    station: Station
+    policy: LeafSystem
+    n_kernels: int
+    options: GraspOptions
+    image_hold: ZeroOrderHold
+    pose_hold: ZeroOrderHold
+    dmp: DmpTrajectorySource
+    dmp_reverse: DmpTrajectorySource
+    motion: GraspMotion
+    width_hold: ZeroOrderHold
+    meshcat: Meshcat | None = None
+
+    @property
+    def image_size_wh(self) -> tuple[int, int]:
+        camera = self.station.info.camera_info
+        return camera.width(), camera.height()
+
+    def CreateContext(self) -> Context:
+        """A default context, with the station's differential IK initialised and the fingers
+        commanded open."""
+        context = self.diagram.CreateDefaultContext()
+        InitializeStationContext(self.station.info, context)
+        self.width_hold.GetMyMutableContextFromRoot(context).SetDiscreteState([GRIPPER_OPEN_WIDTH])
+        return context
+
+
+def _PolicyKernels(policy: LeafSystem) -> int:
+    """K of a policy's 3 K "weights" output, after checking its ports."""
+    if not isinstance(policy, LeafSystem):
+        raise ValueError(f"policy must be a LeafSystem; got {type(policy).__name__}")
+    for kind, name in (("input", "color_image"), ("output", "weights")):
+        has = policy.HasInputPort(name) if kind == "input" else policy.HasOutputPort(name)
+        if not has:
+            raise ValueError(f"policy {policy.get_name()!r} has no {kind} port {name!r}")
+    size = policy.GetOutputPort("weights").size()
+    if size % N_DOFS != 0 or size < 2 * N_DOFS:
+        raise ValueError(
+            f"policy {policy.get_name()!r}: output 'weights' has size {size}; expected "
+            f"{N_DOFS} x K with K >= 2 (x, y and yaw rows of the DMP weights)"
+        )
+    return size // N_DOFS
+
+
+def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold):
+    """Adds "<name>.to_image", "<name>.projection" and "<name>.yaw" for a normalised DMP point
+    `port`; returns their (p_W, yaw_W) output ports."""
+    to_image = builder.AddNamedSystem(f"{name}.to_image", NormalizedToImage(width, height))
+    projection = builder.AddNamedSystem(
+        f"{name}.projection", ImageToPlaneProjection.FromCameraInfo(camera, *plane)
+    )
+    yaw = builder.AddNamedSystem(f"{name}.yaw", ImageYawToWorld())
+    builder.Connect(port, to_image.get_input_port())
+    builder.Connect(to_image.GetOutputPort("pixel_xy"), projection.GetInputPort("pixel_xy"))
+    builder.Connect(to_image.GetOutputPort("image_yaw"), yaw.GetInputPort("image_yaw"))
+    for system in (projection, yaw):
+        builder.Connect(pose_hold.get_output_port(), system.GetInputPort("X_WC"))
+    return projection.GetOutputPort("p_W"), yaw.GetOutputPort("yaw_W")
+
+
+def MakeGraspDiagram(
+    scenario: Scenario,
+    policy: LeafSystem,
+    meshcat: Meshcat | None = None,
+    *,
+    options: GraspOptions | None = None,
+) -> GraspDiagram:
+    """Builds the grasp diagram around the clutter station (see the module docstring).
+
+    Args:
+        scenario: a "clutter" scenario with a scene (copied by the station, never modified).
+        policy: a LeafSystem with input "color_image" (ImageRgba8U) and output "weights"
+            (3 K: x / width, y / height, image yaw / 2 pi); not yet part of any diagram.
+        meshcat: a Meshcat to visualise in, or None.
+        options: GraspOptions; None for the defaults.
+
+    Raises:
+        ValueError: a scenario that is not a clutter task with a scene, a policy without the
+            ports or with a weights size that is not 3 x K, bad options.
+    """
+    if not isinstance(scenario, Scenario):
+        raise ValueError(f"scenario must be a Scenario; got {type(scenario).__name__}")
+    if scenario.task != "clutter" or not scenario.scene:
+        raise ValueError(
+            f"scenario must be a 'clutter' task with scene: true; got task={scenario.task!r}, "
+            f"scene={scenario.scene!r}"
+        )
+    n_kernels = _PolicyKernels(policy)
+    options = GraspOptions() if options is None else options
+    if not isinstance(options, GraspOptions):
+        raise ValueError(f"options must be GraspOptions; got {type(options).__name__}")
+    options.Validate()
+
+    station = MakeStation(scenario, meshcat)
+    info = station.info
+    camera = info.camera_info
+    width, height = camera.width(), camera.height()
+    plane = (info.scene.task_plane_point_W, info.scene.task_plane_normal_W)
+
+    builder = DiagramBuilder()
+    builder.AddNamedSystem("station", station.diagram)
+    never_again = 1e6  # sampled once by the simulation; RunGrasp writes the second image
+    image_hold = builder.AddNamedSystem(
+        "camera.image_hold",
+        ZeroOrderHold(
+            never_again, AbstractValue.Make(ImageRgba8U(width, height)), options.capture_time
+        ),
+    )
+    builder.Connect(station.diagram.GetOutputPort("camera.rgb_image"), image_hold.get_input_port())
+    pose_hold = builder.AddNamedSystem(
+        "camera.pose_hold",
+        ZeroOrderHold(never_again, AbstractValue.Make(RigidTransform()), options.capture_time),
+    )
+    builder.Connect(station.diagram.GetOutputPort("camera.X_WC"), pose_hold.get_input_port())
+    if not policy.get_name():
+        policy.set_name("policy")
+    builder.AddSystem(policy)
+    builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
+    weights = policy.GetOutputPort("weights")
+    builder.ExportOutput(weights, "policy.weights")
+
+    motion = builder.AddNamedSystem(
+        "grasp_motion", GraspMotion(info.X_WT_home, info.scene.table_top_z, options)
+    )
+    dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
+    dmp_reverse = builder.AddNamedSystem(
+        "dmp.reverse", DmpTrajectorySource(N_DOFS, n_kernels, options.tau, reverse=True)
+    )
+    endpoints = builder.AddNamedSystem("dmp.endpoints", PathEndpoints(N_DOFS, n_kernels))
+    for system in (dmp, dmp_reverse, endpoints):
+        builder.Connect(weights, system.GetInputPort("weights"))
+    builder.Connect(motion.GetOutputPort("follow_start_time"), dmp.GetInputPort("start_time"))
+    builder.Connect(
+        motion.GetOutputPort("reverse_start_time"), dmp_reverse.GetInputPort("start_time")
+    )
+    for name, port in (
+        ("path", dmp.GetOutputPort("position")),
+        ("reverse", dmp_reverse.GetOutputPort("position")),
+        ("start", endpoints.GetOutputPort("start")),
+    ):
+        p_W, yaw_W = _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold)
+        builder.Connect(p_W, motion.GetInputPort(f"p_W_{name}"))
+        builder.Connect(yaw_W, motion.GetInputPort(f"yaw_{name}"))
+    builder.Connect(
+        motion.GetOutputPort("X_WT"), station.diagram.GetInputPort("tool_arm.desired_pose")
+    )
+    # The finger command at the differential IK's rate, not at every plant step.
+    width_hold = builder.AddNamedSystem(
+        "tool_gripper.command_hold", ZeroOrderHold(scenario.diff_ik.time_step, 1)
+    )
+    builder.Connect(motion.GetOutputPort("width_commanded"), width_hold.get_input_port())
+    builder.Connect(
+        width_hold.get_output_port(), station.diagram.GetInputPort("tool_gripper.width_commanded")
+    )
+    for name in (
+        "camera.rgb_image",
+        "camera.label_image",
+        "camera.X_WC",
+        "tool_arm.X_WT",
+        "tool_gripper.width_measured",
+    ):
+        builder.ExportOutput(station.diagram.GetOutputPort(name), name)
+    builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
+    builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
+    diagram = builder.Build()
+    diagram.set_name("grasp")
+    return GraspDiagram(
+        diagram=diagram,
+        station=station,
+        policy=policy,
+        n_kernels=n_kernels,
+        options=options,
+        image_hold=image_hold,
+        pose_hold=pose_hold,
+        dmp=dmp,
+        dmp_reverse=dmp_reverse,
+        motion=motion,
+        width_hold=width_hold,
+        meshcat=meshcat,
+    )
+
+
+@dataclass
+class GraspAttempt:
+    """One attempt of a grasp episode.
+
+    Attributes:
+        t0: its capture time (s).
+        weights: the policy's W, shape (3, K) (x / width, y / height, image yaw / 2 pi).
+        path_px: the path W phi(s) in pixels and its image yaw (rad), shape (N, 3).
+        path_W: the path's points on the table top (m, world), shape (N, 3).
+        width_closed: the finger opening the robot read after closing (m).
+        held: the robot's judgement: width_closed >= empty_width.
+        success: the ground truth's (only for a held attempt; False otherwise).
+        slip: the target's displacement in the tool frame from the judgement to the end of the
+            hold (m); None when not held.
+        image: the RGB image the policy saw, uint8, shape (H, W, 3).
+    """
+
+    t0: float
+    weights: np.ndarray
+    path_px: np.ndarray
+    path_W: np.ndarray
+    width_closed: float
+    held: bool
+    success: bool
+    slip: float | None
+    image: np.ndarray
+
+
+@dataclass
+class GraspResult:
+    """The outcome of one grasp episode.
+
+    Attributes:
+        success: the target grasped and held (ground truth) within the allowed attempts.
+        success_attempt: 1 or 2, or None on failure.
+        failure: None on success, else why: "target toppled", "target left the table",
+            "target dropped" (held by the robot's judgement, not by the ground truth) or
+            "empty grasp" (the last attempt's fingers closed on nothing).
+        attempts: the attempts run.
+        target_height: the target's lowest point above the table top at the end (m).
+        image_after: the RGB image at the end, uint8, shape (H, W, 3).
+        timing: wall-clock times (perception summed over the attempts).
+        record_html: the Meshcat recording written, or None.
+    """
+
+    success: bool
+    success_attempt: int | None
+    failure: str | None
+    attempts: list[GraspAttempt]
+    target_height: float
+    image_after: np.ndarray
+    timing: EpisodeTiming = field(default_factory=EpisodeTiming)
+    record_html: str | None = None
+
+
+def _Rgb(image) -> np.ndarray:
+    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
+
+
+class _TargetState:
+    """The target's ground truth in a root context (never read by the policy)."""
+
+    def __init__(self, grasp: GraspDiagram):
+        info = grasp.station.info
+        self._plant = info.plant
+        self._body = info.plant.GetBodyByName(info.scene.target_name, info.scene_instance)
+        self._target = info.scene.target
+        self._tool_frame = info.tool_frame
+        self._top = info.scene.table_top_z
+        self._table = (info.scene.table_centre_W[:2], np.array(info.scene.table_size_xy) / 2)
+
+    def Pose(self, context) -> RigidTransform:
+        plant_context = self._plant.GetMyContextFromRoot(context)
+        return self._plant.EvalBodyPoseInWorld(plant_context, self._body)
+
+    def InTool(self, context) -> np.ndarray:
+        """p_TO: the target's centre (half its height up its axis) in the tool frame (m)."""
+        plant_context = self._plant.GetMyContextFromRoot(context)
+        X_WO = self.Pose(context)
+        p_WO = X_WO @ np.array([0.0, 0.0, self._target.height / 2])
+        return self._tool_frame.CalcPoseInWorld(plant_context).inverse() @ p_WO
+
+    def Height(self, context) -> float:
+        """The target's lowest point above the table top (m): a ball's exactly, another's
+        approximated by its bounding footprint circle about its tilted axis."""
+        X_WO = self.Pose(context)
+        if self._target.kind == "ball":  # rolls: its lowest point is its centre less its radius
+            centre = X_WO @ np.array([0.0, 0.0, self._target.height / 2])
+            return float(centre[2] - self._target.height / 2 - self._top)
+        axis = X_WO.rotation().col(2)
+        spread = self._target.footprint_radius * np.sqrt(max(0.0, 1.0 - axis[2] ** 2))
+        lowest = min(X_WO.translation()[2], (X_WO @ [0, 0, self._target.height])[2]) - spread
+        return float(lowest - self._top)
+
+    def Held(self, context, width: float, success_height: float) -> bool:
+        """Between the fingers (within the opening across, between the tips and the palm) and
+        at least `success_height` above the table."""
+        p_TO = self.InTool(context)
+        between = abs(p_TO[1]) <= width / 2 + 0.01 and -0.14 <= p_TO[2] <= 0.01
+        return bool(between and self.Height(context) >= success_height)
+
+    def Failure(self, context) -> str | None:
+        """ "target toppled" (axis over 45 degrees from vertical; not for a ball), "target left
+        the table", or None."""
+        X_WO = self.Pose(context)
+        centre, half = self._table
+        if X_WO.translation()[2] < self._top - 0.02 or np.any(
+            np.abs(X_WO.translation()[:2] - centre) > half
+        ):
+            return "target left the table"
+        upright = X_WO.rotation().col(2)[2] >= np.cos(np.deg2rad(45.0))
+        if self._target.kind != "ball" and not upright:  # a ball rolls, it does not topple
+            return "target toppled"
+        return None
+
+
+def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
+    """(path_px with image yaw, shape (N, 3); path_W on the table top, shape (N, 3))."""
+    width, height = grasp.image_size_wh
+    s = np.linspace(0.0, 1.0, grasp.options.n_path_samples)
+    path = (weights @ kernel_matrix(s, grasp.n_kernels)).T * np.array([width, height, 2 * np.pi])
+    camera = grasp.station.info.camera_info
+    scene = grasp.station.info.scene
+    path_W = project_pixel_to_plane(
+        path[:, :2],
+        camera.focal_x(),
+        camera.focal_y(),
+        camera.center_x(),
+        camera.center_y(),
+        X_WC,
+        scene.task_plane_point_W,
+        scene.task_plane_normal_W,
+    )
+    return path, path_W
+
+
+def RunGrasp(
+    grasp: GraspDiagram,
+    *,
+    configure: Callable[[Context], None] | None = None,
+    replan: Callable[[Context], None] | None = None,
+    record_html: str | Path | None = None,
+) -> GraspResult:
+    """Simulates one grasp episode of a built grasp diagram in a fresh context.
+
+    Args:
+        grasp: the diagram (reusable: every call starts from its default context).
+        configure: called with the fresh root context before the simulation starts (e.g. to
+            set a fixed-weights policy's weights).
+        replan: called with the root context before a second attempt's perception, after its
+            new image is latched (a ground-truth policy replans on the changed scene there; a
+            network predicts from the new image without it).
+        record_html: write the Meshcat recording to this HTML file; needs a Meshcat.
+
+    Returns:
+        The GraspResult.
+
+    Raises:
+        ValueError: `record_html` without a Meshcat; non-finite weights.
+    """
+    if record_html is not None and grasp.meshcat is None:
+        raise ValueError("record_html needs a diagram built with a meshcat (MakeGraspDiagram)")
+    options, diagram = grasp.options, grasp.diagram
+    info = grasp.station.info
+    timing = EpisodeTiming()
+    start = time.perf_counter()
+    context = grasp.CreateContext()
+    if configure is not None:
+        configure(context)
+    simulator = Simulator(diagram, context)
+    if grasp.meshcat is not None and record_html is not None:
+        grasp.meshcat.StartRecording(set_visualizations_while_recording=False)
+    simulator.Initialize()
+    target = _TargetState(grasp)
+    motion_context = grasp.motion.GetMyMutableContextFromRoot(context)
+    width_port = diagram.GetOutputPort("tool_gripper.width_measured")
+
+    attempts: list[GraspAttempt] = []
+    t0 = options.capture_time
+    t_sim = time.perf_counter()
+    simulator.AdvanceTo(t0 + info.plant.time_step())  # the latch samples the first image
+    timing.capture = time.perf_counter() - t_sim
+    failure = "empty grasp"
+    for attempt in range(1, options.max_attempts + 1):
+        if attempt > 1:
+            image = diagram.GetOutputPort("camera.rgb_image").Eval(context)
+            grasp.image_hold.GetMyMutableContextFromRoot(context).SetAbstractState(0, image)
+            if replan is not None:
+                replan(context)
+        t_percept = time.perf_counter()
+        weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
+        timing.perception += time.perf_counter() - t_percept
+        weights = weights.reshape(N_DOFS, grasp.n_kernels)
+        if not np.all(np.isfinite(weights)):
+            raise ValueError(f"policy {grasp.policy.get_name()!r} output non-finite weights")
+        X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
+        image_seen = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+        path_px, path_W = _Path(grasp, weights, X_WC)
+
+        simulator.AdvanceTo(options.JudgeTime(t0))
+        width_closed = float(width_port.Eval(context)[0])
+        held = width_closed >= options.empty_width
+        record = GraspAttempt(
+            t0, weights, path_px, path_W, width_closed, held, False, None, image_seen
+        )
+        attempts.append(record)
+        if held:
+            p_before = target.InTool(context)
+            simulator.AdvanceTo(options.HoldStart(t0))
+            lifted = target.Held(
+                context, float(width_port.Eval(context)[0]), options.success_height
+            )
+            simulator.AdvanceTo(options.EndTime(t0))
+            width_end = float(width_port.Eval(context)[0])
+            record.slip = float(np.linalg.norm(target.InTool(context) - p_before))
+            record.success = lifted and target.Held(context, width_end, options.success_height)
+            failure = None if record.success else (target.Failure(context) or "target dropped")
+            break
+        failure = target.Failure(context) or "empty grasp"
+        if failure != "empty grasp" or attempt == options.max_attempts:
+            break
+        grasp.motion.SetAttempt(motion_context, t0, retract=True)
+        simulator.AdvanceTo(options.RetreatEnd(t0))
+        t0 = options.RetreatEnd(t0)
+        grasp.motion.SetAttempt(motion_context, t0, retract=False)
+    timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
+
+    t_render = time.perf_counter()
+    image_after = _Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    timing.rendering = time.perf_counter() - t_render
+    written = None
+    if grasp.meshcat is not None and record_html is not None:
+        grasp.meshcat.StopRecording()
+        grasp.meshcat.PublishRecording()
+        path = Path(record_html)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(grasp.meshcat.StaticHtml(), encoding="utf-8")
+        grasp.meshcat.DeleteRecording()
+        written = str(path)
+    timing.total = time.perf_counter() - start
+    timing.simulated = context.get_time()
+    success = failure is None
+    return GraspResult(
+        success=success,
+        success_attempt=len(attempts) if success else None,
+        failure=failure,
+        attempts=attempts,
+        target_height=target.Height(context),
+        image_after=image_after,
+        timing=timing,
+        record_html=written,
+    )

@@ -1,0 +1,215 @@
+"""The grasp task of `rgb2dmp episodes`: a target in clutter, pushed free and grasped.
+
+One episode per scene seed: the clutter scene is generated from the seed with the target's kind
+(``--target KIND``, or TARGET_KINDS[seed % 4] so that the kinds come in equal numbers), the
+policy sees the camera image and the tool arm executes its 3-DoF DMP (`rgb2dmp.diagrams.grasp`),
+with a second attempt after an empty grasp.
+
+Policies (``--policy``): ``straight`` and ``demonstrator`` (`rgb2dmp.diagrams.grasp_policies`,
+planned from the ground truth, replanned on the changed scene before a second attempt). A
+checkpoint folder of the 4-channel grasp network is refused until its perception system exists.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from dataclasses import asdict, dataclass, replace
+
+import numpy as np
+
+from rgb2dmp.diagrams.episode_runner import EpisodeTask
+from rgb2dmp.diagrams.scenario import LoadScenario, Scenario
+from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
+
+__all__ = ["GraspSpec", "GraspTask", "GraspScenario", "RunGraspSpec", "TargetKind"]
+
+TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
+
+
+def TargetKind(seed: int, target: str | None) -> str:
+    """The episode's target kind: `target`, or TARGET_KINDS[seed % 4].
+
+    Raises:
+        InputError: a kind that is not one of TARGET_KINDS.
+    """
+    if target is None:
+        return TARGET_KINDS[int(seed) % len(TARGET_KINDS)]
+    check_target_kind(target, "--target")
+    return target
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """One grasp episode: the scene seed and the target's kind (one of TARGET_KINDS)."""
+
+    seed: int
+    target: str
+
+    def Validate(self) -> None:
+        """Raises InputError naming the first bad field."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
+            raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
+        if self.seed < 0:
+            raise InputError(f"seed must be >= 0; got {self.seed}")
+        TargetKind(self.seed, self.target)
+
+
+def GraspScenario(spec: GraspSpec) -> Scenario:
+    """The "clutter" Scenario of an episode: its scene seed and target kind."""
+    spec.Validate()
+    base = LoadScenario("clutter")
+    scene = replace(base.clutter_scene, target_kind=spec.target)
+    return replace(base, scene_seed=int(spec.seed), clutter_scene=scene)
+
+
+def _CurrentScene(grasp, root_context):
+    """The station's scene with every object at its pose in `root_context` (ground truth)."""
+    info = grasp.station.info
+    plant_context = info.plant.GetMyContextFromRoot(root_context)
+    objects = [
+        dataclasses.replace(
+            item,
+            pose=info.plant.EvalBodyPoseInWorld(
+                plant_context, info.plant.GetBodyByName(item.name, info.scene_instance)
+            ),
+        )
+        for item in info.scene.objects
+    ]
+    return dataclasses.replace(info.scene, objects=objects)
+
+
+def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None):
+    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator").
+
+    Returns:
+        (record, result): the JSON-ready record (seed, target, success, success_attempt,
+        failure, per-attempt finger openings, judgements, slips and weights, timing in s) and
+        the `GraspResult`.
+    """
+    from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
+    from rgb2dmp.diagrams.grasp_policies import PlanGrasp
+    from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+
+    spec.Validate()
+    start = time.perf_counter()
+    scenario = GraspScenario(spec)
+    system = FixedWeightsPolicy(np.zeros((3, 10)))
+    system.set_name(policy)
+    grasp = MakeGraspDiagram(scenario, system, meshcat)
+    info = grasp.station.info
+    base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
+    build_s = time.perf_counter() - start
+
+    def plan(root, scene):
+        weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info)
+        system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
+
+    result = RunGrasp(
+        grasp,
+        configure=lambda root: plan(root, info.scene),
+        replan=lambda root: plan(root, _CurrentScene(grasp, root)),
+        record_html=record_html,
+    )
+    timing = result.timing
+    timing.build = build_s
+    timing.total += build_s
+    record = {
+        "seed": int(spec.seed),
+        "target": spec.target,
+        "success": bool(result.success),
+        "success_attempt": result.success_attempt,
+        "failure": result.failure,
+        "attempts": [
+            {
+                "width_closed": round(a.width_closed, 5),
+                "held": a.held,
+                "success": a.success,
+                "slip": None if a.slip is None else round(a.slip, 5),
+                "weights": np.round(a.weights, 6).tolist(),
+            }
+            for a in result.attempts
+        ],
+        "target_height": round(result.target_height, 4),
+        "timing": {
+            **{k: round(float(v), 4) for k, v in asdict(timing).items()},
+            "real_time_factor": round(float(timing.real_time_factor), 3),
+        },
+    }
+    return record, result
+
+
+class GraspTask(EpisodeTask):
+    """The grasp task (see the module docstring)."""
+
+    name = "grasp"
+    policies = ("straight", "demonstrator")
+
+    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+        group.add_argument(
+            "--target",
+            default=None,
+            help=f"the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
+        )
+
+    def Specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
+        target = getattr(args, "target", None)
+        return [GraspSpec(int(s), TargetKind(int(s), target)) for s in seeds]
+
+    def Settings(self, args: argparse.Namespace) -> dict:
+        return {"target": getattr(args, "target", None)}
+
+    def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
+        if str(policy) not in self.policies:
+            raise InputError(
+                f"--policy for --task grasp must be one of {list(self.policies)} (a grasp "
+                f"checkpoint needs the 4-channel perception, not built yet); got {str(policy)!r}"
+            )
+        return []
+
+    def LoadPolicy(self, policy: str) -> str:
+        return str(policy)
+
+    def RunEpisode(self, policy: str, spec: GraspSpec) -> tuple[dict, np.ndarray]:
+        record, result = RunGraspSpec(policy, spec)
+        return record, result.image_after
+
+    def Label(self, record: dict) -> str:
+        attempt = record["success_attempt"]
+        return f"seed {record['seed']} {record['target']}: " + (
+            f"attempt {attempt}" if attempt else record["failure"]
+        )
+
+    def Describe(self, record: dict) -> str:
+        outcome = (
+            f"attempt {record['success_attempt']}"
+            if record["success"]
+            else f"failure: {record['failure']}"
+        )
+        return (
+            f"target {record['target']}, {outcome}, {len(record['attempts'])} attempt(s) "
+            f"({record['timing']['total']:.1f} s)"
+        )
+
+    def SummaryExtras(self, records: list[dict]) -> dict:
+        kinds = {
+            kind: {
+                "n": sum(r["target"] == kind for r in records),
+                "successes": sum(r["target"] == kind and r["success"] for r in records),
+            }
+            for kind in TARGET_KINDS
+        }
+        return {
+            "successes_first_attempt": sum(r["success_attempt"] == 1 for r in records),
+            "successes_second_attempt": sum(r["success_attempt"] == 2 for r in records),
+            "per_kind": kinds,
+            "failures": {
+                reason: sum(r["failure"] == reason for r in records)
+                for reason in sorted({r["failure"] for r in records if r["failure"]})
+            },
+            "mean_timing_s": {
+                k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in TIMING_KEYS
+            },
+        }
