@@ -30,7 +30,10 @@ import numpy as np
 from rgb2dmp.diagrams.contact_sheet import Thumbnail
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["EpisodeTask", "CheckOutFolder", "RunEpisodes", "Summary"]
+__all__ = ["EpisodeTask", "CheckOutFolder", "MeanTiming", "RunEpisodes", "Summary"]
+
+TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
+"""The parts of an episode's wall time averaged in the summary (`EpisodeTiming`)."""
 
 
 class EpisodeTask(abc.ABC):
@@ -177,6 +180,11 @@ def RunEpisodes(
             pool.close()
             pool.join()
     return [done[i][0] for i in range(len(jobs))], [done[i][1] for i in range(len(jobs))]
+
+
+def MeanTiming(records: list[dict]) -> dict[str, float]:
+    """The mean of each of TIMING_KEYS over the records' "timing" (s, rounded to 0.1 ms)."""
+    return {k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in TIMING_KEYS}
 
 
 def Summary(records: list[dict], settings: dict, extras: dict | None = None) -> dict:

@@ -36,14 +36,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
@@ -253,13 +252,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _InitWorker() -> None:
-    # One thread per worker: the workers are the parallelism.
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -303,25 +295,19 @@ def main(args: argparse.Namespace) -> int:
     bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
     # Worker processes even for one worker: every built station keeps some tens of MB that
     # Python cannot free (pydrake systems defined in Python), so workers are replaced after
-    # --tasks-per-worker slots. Spawned children inherit the one-thread setting.
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    pool = multiprocessing.get_context("spawn").Pool(
-        max(1, min(args.workers, len(jobs))),
-        initializer=_InitWorker,
-        maxtasksperchild=args.tasks_per_worker,
-    )
-    results = pool.imap_unordered(CollectSlot, jobs)
+    # --tasks-per-worker slots.
     try:
-        for record in results:
-            records.append(record)
-            accepted = sum(r["accepted"] for r in records)
-            tries = sum(r["tries"] for r in records)
-            bar.set_postfix(accepted=f"{accepted}/{len(records)}", tries=tries)
-            bar.update(1)
+        with SpawnedWorkerResults(
+            CollectSlot, jobs, args.workers, args.tasks_per_worker
+        ) as results:
+            for record in results:
+                records.append(record)
+                accepted = sum(r["accepted"] for r in records)
+                tries = sum(r["tries"] for r in records)
+                bar.set_postfix(accepted=f"{accepted}/{len(records)}", tries=tries)
+                bar.update(1)
     finally:
         bar.close()
-        pool.close()
-        pool.join()
     wall = time.perf_counter() - start
     accepted = [r for r in records if r["accepted"]]
     tries = sum(r["tries"] for r in records)

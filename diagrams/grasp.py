@@ -41,11 +41,21 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
-from pydrake.systems.sensors import ImageRgba8U
 
+from rgb2dmp.diagrams.camera_policy import (
+    AddCameraLatches,
+    AddPolicy,
+    CheckedOptions,
+    CheckSceneScenario,
+    ExportStationOutputs,
+    PolicyKernels,
+    ProjectPixelPath,
+    Rgb,
+    StartEpisode,
+    WriteEpisodeRecording,
+)
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import (
     GRIPPER_OPEN_WIDTH,
@@ -57,7 +67,6 @@ from rgb2dmp.diagrams.unveil import EpisodeTiming
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
-from rgb2dmp.system.pinhole import project_pixel_to_plane
 from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import PathEndpoints, approach_position, quintic_blend
 
@@ -401,23 +410,6 @@ class GraspDiagram:
         return context
 
 
-def _PolicyKernels(policy: LeafSystem) -> int:
-    """K of a policy's 3 K "weights" output, after checking its ports."""
-    if not isinstance(policy, LeafSystem):
-        raise ValueError(f"policy must be a LeafSystem; got {type(policy).__name__}")
-    for kind, name in (("input", "color_image"), ("output", "weights")):
-        has = policy.HasInputPort(name) if kind == "input" else policy.HasOutputPort(name)
-        if not has:
-            raise ValueError(f"policy {policy.get_name()!r} has no {kind} port {name!r}")
-    size = policy.GetOutputPort("weights").size()
-    if size % N_DOFS != 0 or size < 2 * N_DOFS:
-        raise ValueError(
-            f"policy {policy.get_name()!r}: output 'weights' has size {size}; expected "
-            f"{N_DOFS} x K with K >= 2 (x, y and yaw rows of the DMP weights)"
-        )
-    return size // N_DOFS
-
-
 def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold):
     """Adds "<name>.to_image", "<name>.projection" and "<name>.yaw" for a normalised DMP point
     `port`; returns their (p_W, yaw_W) output ports."""
@@ -454,18 +446,9 @@ def MakeGraspDiagram(
         ValueError: a scenario that is not a clutter task with a scene, a policy without the
             ports or with a weights size that is not 3 x K, bad options.
     """
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"scenario must be a Scenario; got {type(scenario).__name__}")
-    if scenario.task != "clutter" or not scenario.scene:
-        raise ValueError(
-            f"scenario must be a 'clutter' task with scene: true; got task={scenario.task!r}, "
-            f"scene={scenario.scene!r}"
-        )
-    n_kernels = _PolicyKernels(policy)
-    options = GraspOptions() if options is None else options
-    if not isinstance(options, GraspOptions):
-        raise ValueError(f"options must be GraspOptions; got {type(options).__name__}")
-    options.Validate()
+    CheckSceneScenario(scenario, "clutter")
+    n_kernels = PolicyKernels(policy, N_DOFS, "x, y and yaw")
+    options = CheckedOptions(options, GraspOptions)
 
     station = MakeStation(scenario, meshcat)
     info = station.info
@@ -475,25 +458,9 @@ def MakeGraspDiagram(
 
     builder = DiagramBuilder()
     builder.AddNamedSystem("station", station.diagram)
-    never_again = 1e6  # sampled once by the simulation; RunGrasp writes the second image
-    image_hold = builder.AddNamedSystem(
-        "camera.image_hold",
-        ZeroOrderHold(
-            never_again, AbstractValue.Make(ImageRgba8U(width, height)), options.capture_time
-        ),
-    )
-    builder.Connect(station.diagram.GetOutputPort("camera.rgb_image"), image_hold.get_input_port())
-    pose_hold = builder.AddNamedSystem(
-        "camera.pose_hold",
-        ZeroOrderHold(never_again, AbstractValue.Make(RigidTransform()), options.capture_time),
-    )
-    builder.Connect(station.diagram.GetOutputPort("camera.X_WC"), pose_hold.get_input_port())
-    if not policy.get_name():
-        policy.set_name("policy")
-    builder.AddSystem(policy)
-    builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
-    weights = policy.GetOutputPort("weights")
-    builder.ExportOutput(weights, "policy.weights")
+    # Sampled once by the simulation; RunGrasp writes the second image.
+    image_hold, pose_hold = AddCameraLatches(builder, station, options.capture_time)
+    weights = AddPolicy(builder, policy, image_hold)
 
     motion = builder.AddNamedSystem(
         "grasp_motion", GraspMotion(info.X_WT_home, info.scene.table_top_z, options)
@@ -528,16 +495,19 @@ def MakeGraspDiagram(
     builder.Connect(
         width_hold.get_output_port(), station.diagram.GetInputPort("tool_gripper.width_commanded")
     )
-    for name in (
-        "camera.rgb_image",
-        "camera.label_image",
-        "camera.X_WC",
-        "tool_arm.X_WT",
-        "tool_gripper.width_measured",
-    ):
-        builder.ExportOutput(station.diagram.GetOutputPort(name), name)
-    builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
-    builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
+    ExportStationOutputs(
+        builder,
+        station,
+        (
+            "camera.rgb_image",
+            "camera.label_image",
+            "camera.X_WC",
+            "tool_arm.X_WT",
+            "tool_gripper.width_measured",
+        ),
+        image_hold,
+        pose_hold,
+    )
     diagram = builder.Build()
     diagram.set_name("grasp")
     return GraspDiagram(
@@ -611,10 +581,6 @@ class GraspResult:
     record_html: str | None = None
 
 
-def _Rgb(image) -> np.ndarray:
-    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
-
-
 class _TargetState:
     """The target's ground truth in a root context (never read by the policy)."""
 
@@ -677,17 +643,13 @@ def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
     width, height = grasp.image_size_wh
     s = np.linspace(0.0, 1.0, grasp.options.n_path_samples)
     path = (weights @ kernel_matrix(s, grasp.n_kernels)).T * np.array([width, height, 2 * np.pi])
-    camera = grasp.station.info.camera_info
-    scene = grasp.station.info.scene
-    path_W = project_pixel_to_plane(
+    info = grasp.station.info
+    path_W = ProjectPixelPath(
         path[:, :2],
-        camera.focal_x(),
-        camera.focal_y(),
-        camera.center_x(),
-        camera.center_y(),
+        info.camera_info,
         X_WC,
-        scene.task_plane_point_W,
-        scene.task_plane_normal_W,
+        info.scene.task_plane_point_W,
+        info.scene.task_plane_normal_W,
     )
     return path, path_W
 
@@ -716,19 +678,11 @@ def RunGrasp(
     Raises:
         ValueError: `record_html` without a Meshcat; non-finite weights.
     """
-    if record_html is not None and grasp.meshcat is None:
-        raise ValueError("record_html needs a diagram built with a meshcat (MakeGraspDiagram)")
     options, diagram = grasp.options, grasp.diagram
     info = grasp.station.info
     timing = EpisodeTiming()
     start = time.perf_counter()
-    context = grasp.CreateContext()
-    if configure is not None:
-        configure(context)
-    simulator = Simulator(diagram, context)
-    if grasp.meshcat is not None and record_html is not None:
-        grasp.meshcat.StartRecording(set_visualizations_while_recording=False)
-    simulator.Initialize()
+    context, simulator = StartEpisode(grasp, configure, record_html, "MakeGraspDiagram")
     target = _TargetState(grasp)
     motion_context = grasp.motion.GetMyMutableContextFromRoot(context)
     width_port = diagram.GetOutputPort("tool_gripper.width_measured")
@@ -752,7 +706,7 @@ def RunGrasp(
         if not np.all(np.isfinite(weights)):
             raise ValueError(f"policy {grasp.policy.get_name()!r} output non-finite weights")
         X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
-        image_seen = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+        image_seen = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
         path_px, path_W = _Path(grasp, weights, X_WC)
 
         simulator.AdvanceTo(options.JudgeTime(t0))
@@ -784,17 +738,9 @@ def RunGrasp(
     timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
 
     t_render = time.perf_counter()
-    image_after = _Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    image_after = Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
     timing.rendering = time.perf_counter() - t_render
-    written = None
-    if grasp.meshcat is not None and record_html is not None:
-        grasp.meshcat.StopRecording()
-        grasp.meshcat.PublishRecording()
-        path = Path(record_html)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(grasp.meshcat.StaticHtml(), encoding="utf-8")
-        grasp.meshcat.DeleteRecording()
-        written = str(path)
+    written = WriteEpisodeRecording(grasp.meshcat, record_html)
     timing.total = time.perf_counter() - start
     timing.simulated = context.get_time()
     success = failure is None

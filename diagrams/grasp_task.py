@@ -19,14 +19,12 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from rgb2dmp.diagrams.episode_runner import EpisodeTask
+from rgb2dmp.diagrams.episode_runner import EpisodeTask, MeanTiming
 from rgb2dmp.diagrams.scenario import LoadScenario, Scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
 
 __all__ = ["GraspSpec", "GraspTask", "GraspScenario", "RunGraspSpec", "TargetKind"]
-
-TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
 
 def TargetKind(seed: int, target: str | None) -> str:
@@ -209,7 +207,5 @@ class GraspTask(EpisodeTask):
                 reason: sum(r["failure"] == reason for r in records)
                 for reason in sorted({r["failure"] for r in records if r["failure"]})
             },
-            "mean_timing_s": {
-                k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in TIMING_KEYS
-            },
+            "mean_timing_s": MeanTiming(records),
         }

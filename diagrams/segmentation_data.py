@@ -22,14 +22,13 @@ holds a complete sample is skipped (a sample is written into a hidden folder, th
 from __future__ import annotations
 
 import argparse
-import multiprocessing
-import os
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
+from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["RenderSegmentationSample", "SampleDir", "WriteSceneSample", "add_arguments", "main"]
@@ -164,13 +163,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
 
 
-def _InitWorker() -> None:
-    # One thread per worker: the workers are the parallelism.
-    import torch
-
-    torch.set_num_threads(1)
-
-
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -205,21 +197,16 @@ def main(args: argparse.Namespace) -> int:
         return 0
     start = time.perf_counter()
     bar = tqdm(total=len(jobs), unit="scene", file=sys.stderr, disable=args.no_progress)
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    pool = multiprocessing.get_context("spawn").Pool(
-        min(args.workers, len(jobs)),
-        initializer=_InitWorker,
-        maxtasksperchild=args.tasks_per_worker,
-    )
     render_times = []
     try:
-        for record in pool.imap_unordered(WriteSceneSample, jobs):
-            render_times.append(record["wall_time"])
-            bar.update(1)
+        with SpawnedWorkerResults(
+            WriteSceneSample, jobs, args.workers, args.tasks_per_worker
+        ) as records:
+            for record in records:
+                render_times.append(record["wall_time"])
+                bar.update(1)
     finally:
         bar.close()
-        pool.close()
-        pool.join()
     wall = time.perf_counter() - start
     print(
         f"generate-segmentation: {len(jobs)} scenes in {wall:.0f} s ({wall / len(jobs):.2f} s "

@@ -39,20 +39,27 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
-from pydrake.math import RigidTransform
-from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
-from pydrake.systems.sensors import ImageRgba8U
 
+from rgb2dmp.diagrams.camera_policy import (
+    AddCameraLatches,
+    AddPolicy,
+    CheckedOptions,
+    CheckSceneScenario,
+    ExportStationOutputs,
+    PolicyKernels,
+    ProjectPixelPath,
+    Rgb,
+    StartEpisode,
+    WriteEpisodeRecording,
+)
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import InitializeStationContext, MakeStation, Station
 from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
-from rgb2dmp.system.pinhole import project_pixel_to_plane
 from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints
 
@@ -281,30 +288,6 @@ class NormalizedToPixels(LeafSystem):
         )
 
 
-def _PolicyKernels(policy: LeafSystem) -> int:
-    """K of a policy's "weights" output, after checking its ports."""
-    if not isinstance(policy, LeafSystem):
-        raise ValueError(f"policy must be a LeafSystem; got {type(policy).__name__}")
-    if not policy.HasInputPort("color_image"):
-        raise ValueError(f"policy {policy.get_name()!r} has no input port 'color_image'")
-    if not policy.HasOutputPort("weights"):
-        raise ValueError(f"policy {policy.get_name()!r} has no output port 'weights'")
-    size = policy.GetOutputPort("weights").size()
-    declared = getattr(policy, "n_kernels", None)
-    if size % N_DOFS != 0 or size < 2 * N_DOFS:
-        raise ValueError(
-            f"policy {policy.get_name()!r}: output 'weights' has size {size}; expected "
-            f"{N_DOFS} x K with K >= 2 (x and y rows of the DMP weights)"
-        )
-    k = size // N_DOFS
-    if declared is not None and int(declared) != k:
-        raise ValueError(
-            f"policy {policy.get_name()!r}: output 'weights' has size {size} but the policy "
-            f"declares n_kernels = {declared} (expected size {N_DOFS * int(declared)})"
-        )
-    return k
-
-
 def MakeUnveilDiagram(
     scenario: Scenario,
     policy: LeafSystem,
@@ -328,18 +311,9 @@ def MakeUnveilDiagram(
         ValueError: a scenario that is not an unveil task with a scene, a policy without the
             ports or with a weights size that is not 2 x K, bad options.
     """
-    if not isinstance(scenario, Scenario):
-        raise ValueError(f"scenario must be a Scenario; got {type(scenario).__name__}")
-    if scenario.task != "unveil" or not scenario.scene:
-        raise ValueError(
-            f"scenario must be an 'unveil' task with scene: true; got task={scenario.task!r}, "
-            f"scene={scenario.scene!r}"
-        )
-    n_kernels = _PolicyKernels(policy)
-    options = UnveilOptions() if options is None else options
-    if not isinstance(options, UnveilOptions):
-        raise ValueError(f"options must be UnveilOptions; got {type(options).__name__}")
-    options.Validate()
+    CheckSceneScenario(scenario, "unveil")
+    n_kernels = PolicyKernels(policy, N_DOFS, "x and y")
+    options = CheckedOptions(options, UnveilOptions)
 
     station = MakeStation(scenario, meshcat)
     info = station.info
@@ -354,25 +328,8 @@ def MakeUnveilDiagram(
 
     builder = DiagramBuilder()
     builder.AddNamedSystem("station", station.diagram)
-    # Sampled once: the period is longer than any episode.
-    never_again = 1e6
-    image_hold = builder.AddNamedSystem(
-        "camera.image_hold",
-        ZeroOrderHold(
-            never_again, AbstractValue.Make(ImageRgba8U(width, height)), options.capture_time
-        ),
-    )
-    builder.Connect(station.diagram.GetOutputPort("camera.rgb_image"), image_hold.get_input_port())
-    pose_hold = builder.AddNamedSystem(
-        "camera.pose_hold",
-        ZeroOrderHold(never_again, AbstractValue.Make(RigidTransform()), options.capture_time),
-    )
-    builder.Connect(station.diagram.GetOutputPort("camera.X_WC"), pose_hold.get_input_port())
-
-    if not policy.get_name():
-        policy.set_name("policy")
-    builder.AddSystem(policy)
-    builder.Connect(image_hold.get_output_port(), policy.GetInputPort("color_image"))
+    image_hold, pose_hold = AddCameraLatches(builder, station, options.capture_time)
+    weights = AddPolicy(builder, policy, image_hold)
     if policy.HasInputPort("X_WC"):
         builder.Connect(pose_hold.get_output_port(), policy.GetInputPort("X_WC"))
     constants = {
@@ -383,8 +340,6 @@ def MakeUnveilDiagram(
         if policy.HasInputPort(name):
             source = builder.AddNamedSystem(name, ConstantVector(value))
             builder.Connect(source.get_output_port(), policy.GetInputPort(name))
-    weights = policy.GetOutputPort("weights")
-    builder.ExportOutput(weights, "policy.weights")
 
     dmp = builder.AddNamedSystem("dmp", DmpTrajectorySource(N_DOFS, n_kernels, options.tau))
     builder.Connect(weights, dmp.GetInputPort("weights"))
@@ -427,10 +382,13 @@ def MakeUnveilDiagram(
     builder.Connect(
         motion.GetOutputPort("X_WT"), station.diagram.GetInputPort("tool_arm.desired_pose")
     )
-    for name in ("camera.rgb_image", "camera.label_image", "tool_arm.X_WT", "camera.X_WC"):
-        builder.ExportOutput(station.diagram.GetOutputPort(name), name)
-    builder.ExportOutput(image_hold.get_output_port(), "camera.rgb_image_captured")
-    builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
+    ExportStationOutputs(
+        builder,
+        station,
+        ("camera.rgb_image", "camera.label_image", "tool_arm.X_WT", "camera.X_WC"),
+        image_hold,
+        pose_hold,
+    )
     diagram = builder.Build()
     diagram.set_name("unveil")
     return UnveilDiagram(
@@ -448,10 +406,6 @@ def MakeUnveilDiagram(
         plane_normal_W=n_W,
         meshcat=meshcat,
     )
-
-
-def _Rgb(image) -> np.ndarray:
-    return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
 
 
 def RunUnveil(
@@ -477,19 +431,11 @@ def RunUnveil(
             whose path's start and end are under MIN_CHORD_PX apart (checked before the tool
             moves).
     """
-    if record_html is not None and unveil.meshcat is None:
-        raise ValueError("record_html needs a diagram built with a meshcat (MakeUnveilDiagram)")
     options = unveil.options
     diagram, info = unveil.diagram, unveil.station.info
     timing = EpisodeTiming()
     start = time.perf_counter()
-    context = unveil.CreateContext()
-    if configure is not None:
-        configure(context)
-    simulator = Simulator(diagram, context)
-    if unveil.meshcat is not None and record_html is not None:
-        unveil.meshcat.StartRecording(set_visualizations_while_recording=False)
-    simulator.Initialize()
+    context, simulator = StartEpisode(unveil, configure, record_html, "MakeUnveilDiagram")
 
     # The capture: the latch samples at capture_time, at the start of the next step.
     t0 = time.perf_counter()
@@ -511,7 +457,7 @@ def RunUnveil(
             "orientation (fingers set by the start -> end direction) is undefined"
         )
     X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
-    image_before = _Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+    image_before = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
 
     # The rest, with the tool's position sampled every TOOL_SAMPLE_PERIOD from the DMP's start.
     t0 = time.perf_counter()
@@ -529,32 +475,16 @@ def RunUnveil(
     timing.simulation = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    image_after = _Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    image_after = Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
     visibility = MeasureStemVisibility(unveil.station.diagram, info, context, in_place=True)
     timing.rendering = time.perf_counter() - t0
 
-    written = None
-    if unveil.meshcat is not None and record_html is not None:
-        unveil.meshcat.StopRecording()
-        unveil.meshcat.PublishRecording()
-        path = Path(record_html)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(unveil.meshcat.StaticHtml(), encoding="utf-8")
-        unveil.meshcat.DeleteRecording()
-        written = str(path)
+    written = WriteEpisodeRecording(unveil.meshcat, record_html)
 
     s = np.linspace(0.0, 1.0, options.n_path_samples)
     path_px = (weights @ kernel_matrix(s, unveil.n_kernels)).T * np.array([width, height])
-    camera = info.camera_info
-    path_W = project_pixel_to_plane(
-        path_px,
-        camera.focal_x(),
-        camera.focal_y(),
-        camera.center_x(),
-        camera.center_y(),
-        X_WC,
-        unveil.plane_point_W,
-        unveil.plane_normal_W,
+    path_W = ProjectPixelPath(
+        path_px, info.camera_info, X_WC, unveil.plane_point_W, unveil.plane_normal_W
     )
     timing.total = time.perf_counter() - start
     timing.simulated = options.end_time

@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.diagrams.backgrounds import BACKGROUNDS
-from rgb2dmp.diagrams.episode_runner import EpisodeTask
+from rgb2dmp.diagrams.episode_runner import EpisodeTask, MeanTiming
 from rgb2dmp.diagrams.scenario import LoadScenario, Scenario, ViewpointConfig
 from rgb2dmp.diagrams.viewpoints import (
     DEFAULT_DISTANCE,
@@ -53,9 +53,6 @@ DEMONSTRATORS = {
     "demonstrator-neighbours": "neighbours",
 }
 """The demonstrator policies and the rule of their first sweep's side (`PreferredSide`)."""
-
-TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
-"""The parts of an episode's wall time averaged in the summary (`EpisodeTiming`)."""
 
 
 @dataclass(frozen=True)
@@ -297,7 +294,5 @@ class UnveilTask(EpisodeTask):
         return {
             "visible_stem_fraction": {str(r["seed"]): r["visible_stem_fraction"] for r in records},
             "mean_visible_stem_fraction": float(np.mean(fractions)),
-            "mean_timing_s": {
-                k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in TIMING_KEYS
-            },
+            "mean_timing_s": MeanTiming(records),
         }

@@ -40,6 +40,7 @@ __all__ = [
     "check_tensors_match",
     "config_view_features",
     "flatten_optimizer",
+    "has_architecture",
     "is_grasp_config",
     "load_checkpoint",
     "load_config",
@@ -329,6 +330,15 @@ def _refuse_other_checkpoint(folder: Path, config: dict[str, Any]) -> None:
         f"checkpoint {folder} is a side checkpoint (the side network of {paths}), not a path "
         f"checkpoint; give a path checkpoint such as {paths}"
     )
+
+
+def has_architecture(folder: str | Path, architecture: str) -> bool:
+    """True when `folder`'s config.json names `architecture` (no other checks)."""
+    try:
+        config = json.loads((Path(folder) / CONFIG_FILE).read_text())
+    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
+        return False
+    return isinstance(config, dict) and config.get("architecture") == architecture
 
 
 def read_config_json(folder: str | Path, what: str = "checkpoint") -> dict[str, Any]:

@@ -32,11 +32,23 @@ from torch import nn
 
 from rgb2dmp.learned import cpu_info
 
-__all__ = ["INFERENCE_MODES", "NetworkBase"]
+__all__ = ["INFERENCE_MODES", "NetworkBase", "double_conv"]
 
 INFERENCE_MODES = ("exact", "folded", "folded-bfloat16")
 """How a network runs for inference (`NetworkBase.for_inference`): as it is, its float32
 inference copy, its inference copy with the bfloat16 trunk."""
+
+
+def double_conv(c_in: int, c_out: int) -> nn.Sequential:
+    """Two 3 x 3 convolutions (no bias), each followed by BatchNorm and ReLU."""
+    return nn.Sequential(
+        nn.Conv2d(c_in, c_out, 3, padding=1, bias=False),
+        nn.BatchNorm2d(c_out),
+        nn.ReLU(inplace=True),
+        nn.Conv2d(c_out, c_out, 3, padding=1, bias=False),
+        nn.BatchNorm2d(c_out),
+        nn.ReLU(inplace=True),
+    )
 
 
 class NetworkBase(nn.Module):

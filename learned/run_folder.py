@@ -1,5 +1,7 @@
-"""A training run's folder (``rgb2dmp train``, ``rgb2dmp train-side``): what may be written
-there, its resume state, its per-epoch loss log and plot, every file written atomically.
+"""A training run's folder (``rgb2dmp train``, ``rgb2dmp train-side``, ``rgb2dmp
+train-segmenter``): what may be written there, its resume state, its per-epoch loss log and
+plot, every file written atomically; and the epoch loop of the side and segmenter trainers
+(`run_epochs`) and their command line `main` (`trainer_main`).
 
 Layout of ``out``:
   * ``model.safetensors`` + ``config.json``: the best model so far (written by the trainer).
@@ -14,15 +16,19 @@ instead of replacing the model and the log there.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import io
 import json
 import math
-from collections.abc import Sequence
+import sys
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import torch
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
@@ -33,6 +39,7 @@ from rgb2dmp.learned.checkpoint import (
     flatten_optimizer,
     unflatten_optimizer,
 )
+from rgb2dmp.learned.config_flags import command_line, config_from_args
 from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
 from rgb2dmp.system.errors import InputError
 
@@ -44,7 +51,9 @@ __all__ = [
     "Panel",
     "RunFolder",
     "divergence",
+    "run_epochs",
     "save_tensors_atomic",
+    "trainer_main",
 ]
 
 LAST_DIR = "last"
@@ -210,3 +219,108 @@ class RunFolder:
         fig.tight_layout()
         write_atomic(self.out / PLOT_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
         plt.close(fig)
+
+
+def run_epochs(
+    run: RunFolder,
+    state: dict | None,
+    cfg: Any,
+    net: torch.nn.Module,
+    optimizer: torch.optim.Optimizer,
+    *,
+    epoch_order: Callable[[int], np.ndarray],
+    batch_loss: Callable[[int, int, np.ndarray], torch.Tensor],
+    evaluate: Callable[[], dict[str, Any]],
+    best_key: str,
+    unlogged: str,
+    describe: Callable[[dict[str, Any]], str],
+    save_best: Callable[[dict[str, Any]], None],
+    columns: Sequence[str],
+    panels: Sequence[Panel],
+    t0: float,
+) -> dict[str, Any]:
+    """Trains `net` epoch by epoch from `state` (`RunFolder.open`'s; None: a new run) and keeps
+    the model of the highest dev figure in the folder.
+
+    Each epoch sets the learning rate (``cfg.lr`` halved every ``cfg.lr_halve_every``
+    epochs), steps Adam over the training items in the order `epoch_order` (epoch) draws, in
+    batches of ``cfg.batch_size`` whose loss is `batch_loss` (epoch, offset, indices), then
+    adds `evaluate` () to the epoch's record. A diverged epoch (`divergence`) is logged and
+    stops the run; else the line `describe` (record) is printed, `save_best` (record) is called
+    when ``record[best_key]`` is the highest yet, and the log and ``last/`` are written. The
+    run stops after ``cfg.epochs``, or after the epoch that overruns ``cfg.max_minutes`` since
+    `t0`.
+
+    Args:
+        cfg: a trainer's config: epochs, lr, lr_halve_every, batch_size, progress,
+            max_minutes and settings().
+        unlogged: the record's key left out of the history (a per-class figure).
+
+    Returns:
+        best (the kept epoch's record, None if none), diverged (the message, else None).
+    """
+    from tqdm import tqdm
+
+    history, best, start_epoch = [], None, 0
+    if state is not None:
+        net.load_state_dict(load_file(str(run.last / MODEL_FILE)))
+        run.load_optimizer(optimizer, state)
+        history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
+    diverged = None
+    for epoch in range(start_epoch, cfg.epochs):
+        lr = cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
+        net.train()
+        order = epoch_order(epoch)
+        losses, t_epoch = [], time.perf_counter()
+        batches = range(0, len(order), cfg.batch_size)
+        for b in tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not cfg.progress):
+            loss = batch_loss(epoch, b, order[b : b + cfg.batch_size])
+            optimizer.zero_grad()
+            loss.backward()
+            optimizer.step()
+            losses.append(loss.item())
+        record = {"epoch": epoch, "lr": lr, "train_loss": float(np.mean(losses))}
+        record.update(evaluate())
+        history.append({k: v for k, v in record.items() if k != unlogged})
+        diverged = divergence(record, ("train_loss", "dev_loss"))
+        if diverged is not None:
+            run.write_log(history, columns, panels)
+            print(f"epoch {epoch + 1}: {diverged}", file=sys.stderr, flush=True)
+            break
+        print(
+            f"epoch {epoch + 1}: {describe(record)}, {time.perf_counter() - t_epoch:.0f} s",
+            flush=True,
+        )
+        if best is None or record[best_key] > best[best_key]:
+            best = record
+            save_best(record)
+        run.write_log(history, columns, panels)
+        run.last.mkdir(exist_ok=True)
+        save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
+        run.save_state(
+            optimizer,
+            {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
+        )
+        if cfg.max_minutes and time.perf_counter() - t0 > 60 * cfg.max_minutes:
+            print(f"stopping after epoch {epoch + 1}: --max-minutes {cfg.max_minutes}", flush=True)
+            break
+    return {"best": best, "diverged": diverged}
+
+
+def trainer_main(
+    args: argparse.Namespace,
+    config_class: type,
+    train: Callable[[Any, str], dict[str, Any]],
+    subcommand: str,
+) -> int:
+    """The `main` of a trainer built on `run_epochs`: runs `train` (config, command line) and
+    prints its folder and best epoch as JSON; 1 for a diverged run, else 0."""
+    cfg = config_from_args(config_class, args)
+    summary = train(cfg, command_line(config_class, args, subcommand))
+    print(json.dumps({"out": cfg.out, "best": summary["best"]}))
+    if summary["diverged"] is not None:
+        print(f"rgb2dmp {subcommand}: {summary['diverged']}", file=sys.stderr)
+        return 1
+    return 0

@@ -34,7 +34,7 @@ from torch import nn
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from rgb2dmp.learned.network_base import NetworkBase
+from rgb2dmp.learned.network_base import NetworkBase, double_conv
 from rgb2dmp.learned.resnet_dmp import IMAGENET_MEAN, IMAGENET_STD, normalize_image
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
@@ -79,17 +79,6 @@ def resize_image(rgb: np.ndarray, input_hw: Sequence[int]) -> np.ndarray:
     return cv2.resize(np.ascontiguousarray(rgb), (w, h), interpolation=cv2.INTER_AREA)
 
 
-def _double_conv(c_in: int, c_out: int) -> nn.Sequential:
-    return nn.Sequential(
-        nn.Conv2d(c_in, c_out, 3, padding=1, bias=False),
-        nn.BatchNorm2d(c_out),
-        nn.ReLU(inplace=True),
-        nn.Conv2d(c_out, c_out, 3, padding=1, bias=False),
-        nn.BatchNorm2d(c_out),
-        nn.ReLU(inplace=True),
-    )
-
-
 class _UNetTrunk(nn.Module):
     """Stem, encoder and decoder (see the module docstring): (B, 3, h, w) normalised ->
     (B, widths[0], h / 2, w / 2) features."""
@@ -103,14 +92,14 @@ class _UNetTrunk(nn.Module):
         )
         channels = [stem, *widths]
         self.down = nn.ModuleList(
-            _double_conv(channels[i], channels[i + 1]) for i in range(len(widths))
+            double_conv(channels[i], channels[i + 1]) for i in range(len(widths))
         )
         self.up = nn.ModuleList(
             nn.ConvTranspose2d(widths[i + 1], widths[i], 2, stride=2)
             for i in reversed(range(len(widths) - 1))
         )
         self.decode = nn.ModuleList(
-            _double_conv(2 * widths[i], widths[i]) for i in reversed(range(len(widths) - 1))
+            double_conv(2 * widths[i], widths[i]) for i in reversed(range(len(widths) - 1))
         )
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:

@@ -10,7 +10,6 @@ checkpoint by name, as `rgb2dmp.learned.checkpoint.load_checkpoint` refuses a se
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
@@ -26,6 +25,7 @@ from rgb2dmp.learned.checkpoint import (
     STORAGE_DTYPES,
     check_savable,
     check_tensors_match,
+    has_architecture,
     read_config_json,
     write_checkpoint_files,
 )
@@ -43,11 +43,7 @@ __all__ = [
 
 def is_segmenter_checkpoint(folder: str | Path) -> bool:
     """True when `folder`'s config.json names the segmenter architecture (no other checks)."""
-    try:
-        config = json.loads((Path(folder) / CONFIG_FILE).read_text())
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
-        return False
-    return isinstance(config, dict) and config.get("architecture") == SEGMENTER_ARCHITECTURE
+    return has_architecture(folder, SEGMENTER_ARCHITECTURE)
 
 
 def save_segmenter(

@@ -12,7 +12,6 @@ is missing or is not the one trained with, or the window differs from this versi
 from __future__ import annotations
 
 import hashlib
-import json
 import os
 from pathlib import Path
 from typing import Any
@@ -29,6 +28,7 @@ from rgb2dmp.learned.checkpoint import (
     SIDE_ARCHITECTURE,
     check_savable,
     check_tensors_match,
+    has_architecture,
     load_checkpoint,
     read_config_json,
     write_checkpoint_files,
@@ -68,11 +68,7 @@ def _sha256(path: Path) -> str:
 
 def is_side_checkpoint(folder: str | Path) -> bool:
     """True when `folder`'s config.json names the side architecture (no other checks)."""
-    try:
-        config = json.loads((Path(folder) / CONFIG_FILE).read_text())
-    except (OSError, json.JSONDecodeError, UnicodeDecodeError):
-        return False
-    return isinstance(config, dict) and config.get("architecture") == SIDE_ARCHITECTURE
+    return has_architecture(folder, SIDE_ARCHITECTURE)
 
 
 def save_side_checkpoint(

@@ -31,7 +31,7 @@ import torch
 from torch import nn
 from torch.nn.utils.fusion import fuse_conv_bn_eval
 
-from rgb2dmp.learned.network_base import NetworkBase
+from rgb2dmp.learned.network_base import NetworkBase, double_conv
 from rgb2dmp.learned.resnet_dmp import IMAGENET_MEAN, IMAGENET_STD, normalize_image
 
 __all__ = [
@@ -107,15 +107,7 @@ def side_crop(rgb: np.ndarray, start_px, fx_px: float, distance_m: float) -> np.
 
 
 def _block(c_in: int, c_out: int) -> nn.Sequential:
-    return nn.Sequential(
-        nn.Conv2d(c_in, c_out, 3, padding=1, bias=False),
-        nn.BatchNorm2d(c_out),
-        nn.ReLU(inplace=True),
-        nn.Conv2d(c_out, c_out, 3, padding=1, bias=False),
-        nn.BatchNorm2d(c_out),
-        nn.ReLU(inplace=True),
-        nn.MaxPool2d(2),
-    )
+    return nn.Sequential(*double_conv(c_in, c_out), nn.MaxPool2d(2))
 
 
 class NeighbourSideNet(NetworkBase):

@@ -20,26 +20,20 @@ and an epoch whose loss diverges is logged, never kept, and stops the run.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
-from safetensors.torch import load_file
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.learned.batches import describe_device
-from rgb2dmp.learned.checkpoint import MODEL_FILE
 from rgb2dmp.learned.config_flags import (
     add_config_arguments,
-    command_line,
-    config_from_args,
     flag,
 )
 from rgb2dmp.learned.evaluate_segmenter import class_iou, predicted_classes
-from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence, save_tensors_atomic
+from rgb2dmp.learned.run_folder import Panel, RunFolder, run_epochs, trainer_main
 from rgb2dmp.learned.segmentation_dataset import SegmentationSplit, segmentation_data_hash
 from rgb2dmp.learned.segmenter import (
     CLASSES,
@@ -177,8 +171,6 @@ def train_segmenter(cfg: SegmenterTrainConfig, command: str) -> dict:
         InputError: ``cfg.out`` holds a run this one may not write into (`RunFolder.open`),
             or the data are refused.
     """
-    from tqdm import tqdm
-
     run = RunFolder(cfg.out)
     state = run.open(cfg.settings())
     torch.manual_seed(cfg.seed)  # the network's initial weights
@@ -196,79 +188,62 @@ def train_segmenter(cfg: SegmenterTrainConfig, command: str) -> dict:
     )
     net = unet_segmenter(stem=cfg.width, widths=[cfg.width * 2**i for i in range(4)])
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    history, best, start_epoch = [], None, 0
-    if state is not None:
-        net.load_state_dict(load_file(str(run.last / MODEL_FILE)))
-        run.load_optimizer(optimizer, state)
-        history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
     data_hash = segmentation_data_hash(cfg.data, ("train", "dev"))
-    diverged = None
-    for epoch in range(start_epoch, cfg.epochs):
-        lr = cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
-        for group in optimizer.param_groups:
-            group["lr"] = lr
-        net.train()
-        order = np.random.default_rng([cfg.seed, epoch]).permutation(len(train))
-        losses, t_epoch = [], time.perf_counter()
-        batches = range(0, len(order), cfg.batch_size)
-        for b in tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not cfg.progress):
-            idx = torch.from_numpy(order[b : b + cfg.batch_size])
-            rng = np.random.default_rng([cfg.seed, epoch, b])
-            x, y = augment_batch(train.inputs[idx], train.labels[idx], rng)
-            loss = F.cross_entropy(net(x), y, weight=weight)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-        record = {"epoch": epoch, "lr": lr, "train_loss": float(np.mean(losses))}
-        record.update(_dev_figures(net, dev, weight, cfg.input_hw))
-        history.append({k: v for k, v in record.items() if k != "dev_iou"})
-        diverged = divergence(record, ("train_loss", "dev_loss"))
-        if diverged is not None:
-            run.write_log(history, CSV_COLUMNS, PANELS)
-            print(f"epoch {epoch + 1}: {diverged}", file=sys.stderr, flush=True)
-            break
-        print(
-            f"epoch {epoch + 1}: train loss {record['train_loss']:.3f}, dev loss "
+
+    def batch_loss(epoch: int, offset: int, indices: np.ndarray) -> torch.Tensor:
+        idx = torch.from_numpy(indices)
+        rng = np.random.default_rng([cfg.seed, epoch, offset])
+        x, y = augment_batch(train.inputs[idx], train.labels[idx], rng)
+        return F.cross_entropy(net(x), y, weight=weight)
+
+    def describe(record: dict) -> str:
+        return (
+            f"train loss {record['train_loss']:.3f}, dev loss "
             f"{record['dev_loss']:.3f}, dev IoU of the target kinds "
             f"{record['dev_target_miou']:.3f} (per class "
-            f"{ {k: round(v, 3) for k, v in record['dev_iou'].items()} }), "
-            f"{time.perf_counter() - t_epoch:.0f} s",
-            flush=True,
+            f"{ {k: round(v, 3) for k, v in record['dev_iou'].items()} })"
         )
-        if best is None or record["dev_target_miou"] > best["dev_target_miou"]:
-            best = record
-            save_segmenter(
-                run.out,
-                net,
-                cfg.input_hw,
-                {
-                    "command": command,
-                    "data": cfg.data,
-                    "data_hash": data_hash,
-                    "train_config": asdict(cfg),
-                    "epoch": epoch,
-                    "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
-                    "class_weights": weight.tolist(),
-                    "train_images": len(train),
-                    "wall_time_s": time.perf_counter() - t0,
-                    "device": describe_device(torch.device("cpu"), cfg.threads),
-                },
-                overwrite=True,
-            )
-        run.write_log(history, CSV_COLUMNS, PANELS)
-        run.last.mkdir(exist_ok=True)
-        save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
-        run.save_state(
-            optimizer,
-            {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
+
+    def save_best(record: dict) -> None:
+        save_segmenter(
+            run.out,
+            net,
+            cfg.input_hw,
+            {
+                "command": command,
+                "data": cfg.data,
+                "data_hash": data_hash,
+                "train_config": asdict(cfg),
+                "epoch": record["epoch"],
+                "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
+                "class_weights": weight.tolist(),
+                "train_images": len(train),
+                "wall_time_s": time.perf_counter() - t0,
+                "device": describe_device(torch.device("cpu"), cfg.threads),
+            },
+            overwrite=True,
         )
-        if cfg.max_minutes and time.perf_counter() - t0 > 60 * cfg.max_minutes:
-            print(f"stopping after epoch {epoch + 1}: --max-minutes {cfg.max_minutes}", flush=True)
-            break
-    if best is not None:
+
+    summary = run_epochs(
+        run,
+        state,
+        cfg,
+        net,
+        optimizer,
+        epoch_order=lambda epoch: np.random.default_rng([cfg.seed, epoch]).permutation(len(train)),
+        batch_loss=batch_loss,
+        evaluate=lambda: _dev_figures(net, dev, weight, cfg.input_hw),
+        best_key="dev_target_miou",
+        unlogged="dev_iou",
+        describe=describe,
+        save_best=save_best,
+        columns=CSV_COLUMNS,
+        panels=PANELS,
+        t0=t0,
+    )
+    if summary["best"] is not None:
         load_segmenter(run.out)  # the kept model loads
-    return {"best": best, "diverged": diverged}
+    return summary
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -276,10 +251,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    cfg = config_from_args(SegmenterTrainConfig, args)
-    summary = train_segmenter(cfg, command_line(SegmenterTrainConfig, args, "train-segmenter"))
-    print(json.dumps({"out": cfg.out, "best": summary["best"]}))
-    if summary["diverged"] is not None:
-        print(f"rgb2dmp train-segmenter: {summary['diverged']}", file=sys.stderr)
-        return 1
-    return 0
+    return trainer_main(args, SegmenterTrainConfig, train_segmenter, "train-segmenter")

@@ -24,22 +24,17 @@ whose loss diverges is logged, never kept, and stops the run.
 from __future__ import annotations
 
 import argparse
-import json
-import sys
 import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 import torch
-from safetensors.torch import load_file
 from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.learned.batches import describe_device, resolve_device
-from rgb2dmp.learned.checkpoint import MODEL_FILE, load_checkpoint
+from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.config_flags import (
     add_config_arguments,
-    command_line,
-    config_from_args,
     flag,
 )
 from rgb2dmp.learned.dataset import (
@@ -50,7 +45,7 @@ from rgb2dmp.learned.dataset import (
     sample_view_features,
 )
 from rgb2dmp.learned.perception import network_input
-from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence, save_tensors_atomic
+from rgb2dmp.learned.run_folder import Panel, RunFolder, run_epochs, trainer_main
 from rgb2dmp.learned.side_checkpoint import load_side_checkpoint, save_side_checkpoint
 from rgb2dmp.learned.side_net import (
     SIDE_CLASSES,
@@ -240,8 +235,6 @@ def train_side(cfg: SideTrainConfig, command: str) -> dict:
         InputError: ``cfg.out`` holds a run this one may not write into (`RunFolder.open`),
             ``cfg.paths`` is not a two-sided checkpoint, or the data are refused.
     """
-    from tqdm import tqdm
-
     run = RunFolder(cfg.out)
     state = run.open(cfg.settings())
     torch.manual_seed(cfg.seed)  # the network's initial weights
@@ -265,81 +258,67 @@ def train_side(cfg: SideTrainConfig, command: str) -> dict:
     )
     net = NeighbourSideNet()
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
-    history, best, start_epoch = [], None, 0
-    if state is not None:
-        net.load_state_dict(load_file(str(run.last / MODEL_FILE)))
-        run.load_optimizer(optimizer, state)
-        history, best, start_epoch = state["history"], state["best"], state["epoch"] + 1
     data_hash = dataset_hash(cfg.data, ("train", "dev"))
-    diverged = None
-    for epoch in range(start_epoch, cfg.epochs):
-        lr = cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
-        for group in optimizer.param_groups:
-            group["lr"] = lr
-        net.train()
+
+    def epoch_order(epoch: int) -> np.ndarray:
         epoch_rng = np.random.default_rng([cfg.seed, epoch])
         order = epoch_rng.permutation(len(train))
         torch.manual_seed(int(epoch_rng.integers(2**62)))  # dropout: the same after a resume
-        losses, t_epoch = [], time.perf_counter()
-        batches = range(0, len(order), cfg.batch_size)
-        for i in tqdm(batches, desc=f"epoch {epoch + 1}/{cfg.epochs}", disable=not cfg.progress):
-            idx = order[i : i + cfg.batch_size]
-            rng = np.random.default_rng([cfg.seed, epoch, int(idx[0])])
-            x = train.windows(idx, rng, cfg.start_jitter)
-            loss = F.cross_entropy(net(x), torch.from_numpy(train.labels[idx]), weight=class_weight)
-            optimizer.zero_grad()
-            loss.backward()
-            optimizer.step()
-            losses.append(loss.item())
-        record = {"epoch": epoch, "lr": lr, "train_loss": float(np.mean(losses))}
-        record.update(_evaluate(net, dev, class_weight))
-        history.append({k: v for k, v in record.items() if k != "confusion"})
-        diverged = divergence(record, ("train_loss", "dev_loss"))
-        if diverged is not None:
-            run.write_log(history, CSV_COLUMNS, PANELS)
-            print(f"epoch {epoch + 1}: {diverged}", file=sys.stderr, flush=True)
-            break
-        print(
-            f"epoch {epoch + 1}: train loss {record['train_loss']:.3f}, dev loss "
+        return order
+
+    def batch_loss(epoch: int, offset: int, idx: np.ndarray) -> torch.Tensor:
+        rng = np.random.default_rng([cfg.seed, epoch, int(idx[0])])
+        x = train.windows(idx, rng, cfg.start_jitter)
+        return F.cross_entropy(net(x), torch.from_numpy(train.labels[idx]), weight=class_weight)
+
+    def describe(record: dict) -> str:
+        return (
+            f"train loss {record['train_loss']:.3f}, dev loss "
             f"{record['dev_loss']:.3f}, dev sides {record['dev_agreement']:.3f} at min "
             f"probability {record['min_probability']} ({record['dev_agreement_argmax']:.3f} at "
             f"0; path network alone {record['paths_agreement']:.3f}), confusion "
-            f"{record['confusion']}, "
-            f"{time.perf_counter() - t_epoch:.0f} s",
-            flush=True,
+            f"{record['confusion']}"
         )
-        if best is None or record["dev_agreement"] > best["dev_agreement"]:
-            best = record
-            save_side_checkpoint(
-                run.out,
-                net,
-                {
-                    "paths_checkpoint": cfg.paths,
-                    "min_probability": record["min_probability"],
-                    "command": command,
-                    "data": cfg.data,
-                    "data_hash": data_hash,
-                    "epoch": epoch,
-                    "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
-                    "train_classes": counts.tolist(),
-                    "wall_time_s": time.perf_counter() - t0,
-                    "device": describe_device(device, cfg.threads),
-                },
-                overwrite=True,
-            )
-        run.write_log(history, CSV_COLUMNS, PANELS)
-        run.last.mkdir(exist_ok=True)
-        save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
-        run.save_state(
-            optimizer,
-            {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
+
+    def save_best(record: dict) -> None:
+        save_side_checkpoint(
+            run.out,
+            net,
+            {
+                "paths_checkpoint": cfg.paths,
+                "min_probability": record["min_probability"],
+                "command": command,
+                "data": cfg.data,
+                "data_hash": data_hash,
+                "epoch": record["epoch"],
+                "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
+                "train_classes": counts.tolist(),
+                "wall_time_s": time.perf_counter() - t0,
+                "device": describe_device(device, cfg.threads),
+            },
+            overwrite=True,
         )
-        if cfg.max_minutes and time.perf_counter() - t0 > 60 * cfg.max_minutes:
-            print(f"stopping after epoch {epoch + 1}: --max-minutes {cfg.max_minutes}", flush=True)
-            break
-    if best is not None:
+
+    summary = run_epochs(
+        run,
+        state,
+        cfg,
+        net,
+        optimizer,
+        epoch_order=epoch_order,
+        batch_loss=batch_loss,
+        evaluate=lambda: _evaluate(net, dev, class_weight),
+        best_key="dev_agreement",
+        unlogged="confusion",
+        describe=describe,
+        save_best=save_best,
+        columns=CSV_COLUMNS,
+        panels=PANELS,
+        t0=t0,
+    )
+    if summary["best"] is not None:
         load_side_checkpoint(run.out)  # the kept model loads and matches its path network
-    return {"best": best, "diverged": diverged}
+    return summary
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -347,10 +326,4 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    cfg = config_from_args(SideTrainConfig, args)
-    summary = train_side(cfg, command_line(SideTrainConfig, args, "train-side"))
-    print(json.dumps({"out": cfg.out, "best": summary["best"]}))
-    if summary["diverged"] is not None:
-        print(f"rgb2dmp train-side: {summary['diverged']}", file=sys.stderr)
-        return 1
-    return 0
+    return trainer_main(args, SideTrainConfig, train_side, "train-side")

@@ -400,15 +400,20 @@ def grasp_mask() -> np.ndarray:
 GRASP_META = {"task": "grasp", "target_kind": "box", "scene_seed": 3}
 
 
-def test_a_grasp_sample_round_trips_with_its_mask(tmp_path):
-    d = write_sample(
-        tmp_path / "train" / "g",
-        synthetic_image(0),
+def _write_grasp_sample(sample_dir, image_seed: int):
+    """A grasp sample (`grasp_path`, `grasp_mask`, GRASP_META) of `synthetic_image`."""
+    return write_sample(
+        sample_dir,
+        synthetic_image(image_seed),
         grasp_path(),
         8,
         GRASP_META,
         target_mask=grasp_mask(),
     )
+
+
+def test_a_grasp_sample_round_trips_with_its_mask(tmp_path):
+    d = _write_grasp_sample(tmp_path / "train" / "g", 0)
     s = load_sample(d)
     assert s.n_dofs == 3 and s.weights.shape == (3, 8) and s.scene == "clutter"
     np.testing.assert_array_equal(s.target_mask, grasp_mask())
@@ -469,14 +474,7 @@ def test_a_grasp_sample_is_refused_without_its_kind_mask_or_continuous_yaw(tmp_p
     ],
 )
 def test_a_corrupt_grasp_sample_names_the_sample(tmp_path, corrupt, message):
-    d = write_sample(
-        tmp_path / "train" / "grasp_0001",
-        synthetic_image(1),
-        grasp_path(),
-        8,
-        GRASP_META,
-        target_mask=grasp_mask(),
-    )
+    d = _write_grasp_sample(tmp_path / "train" / "grasp_0001", 1)
     corrupt(d)
     with pytest.raises(InputError, match=message) as info:
         load_sample(d)
@@ -484,13 +482,6 @@ def test_a_corrupt_grasp_sample_names_the_sample(tmp_path, corrupt, message):
 
 
 def test_a_split_of_grasp_and_unveil_samples_is_refused(tiny_root):
-    write_sample(
-        tiny_root / "train" / "zz_grasp",
-        synthetic_image(2),
-        grasp_path(),
-        8,
-        GRASP_META,
-        target_mask=grasp_mask(),
-    )
+    _write_grasp_sample(tiny_root / "train" / "zz_grasp", 2)
     with pytest.raises(InputError, match="mixes grasp samples and others"):
         DemoDataset(tiny_root, "train")

@@ -7,18 +7,16 @@ import math
 import numpy as np
 import pytest
 import torch
+from helpers import rgba_image, untrained_checkpoint
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
-from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
+from pydrake.systems.sensors import ImageGrey8U
 
 from rgb2dmp.diagrams import cli
 from rgb2dmp.learned.checkpoint import (
-    build_model,
     load_checkpoint,
     load_config,
-    model_config,
-    save_checkpoint,
 )
 from rgb2dmp.learned.dataset import DemoDataset, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
@@ -73,25 +71,10 @@ def grasp_data(tmp_path_factory):
     return root
 
 
-def _rgba(rgb):
-    image = ImageRgba8U(rgb.shape[1], rgb.shape[0])
-    image.mutable_data[:, :, :3] = rgb
-    image.mutable_data[:, :, 3] = 255
-    return image
-
-
-def _checkpoint(folder, **kwargs):
-    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32, **kwargs)
-    torch.manual_seed(0)
-    model = build_model(arch)
-    provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
-    return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
-
-
 @pytest.fixture(scope="module")
 def grasp_checkpoint(tmp_path_factory):
     """An untrained grasp checkpoint (3 DoFs, 4 channels, K = 6, 32 px)."""
-    return _checkpoint(tmp_path_factory.mktemp("ckpt") / "grasp", n_dofs=3, in_channels=4)
+    return untrained_checkpoint(tmp_path_factory.mktemp("ckpt") / "grasp", n_dofs=3, in_channels=4)
 
 
 @pytest.fixture(scope="module")
@@ -210,7 +193,7 @@ def test_grasp_and_unveil_checkpoints_and_data_do_not_mix(
         evaluate_checkpoint(grasp_checkpoint, unveil, ["dev"], log=print)
     with pytest.raises(ValueError, match="GraspPerception"):
         DmpPerception(*grasp_network)
-    xy = _checkpoint(tmp_path / "xy")
+    xy = untrained_checkpoint(tmp_path / "xy")
     with pytest.raises(InputError, match="n_dofs is 2, expected 3"):
         GraspPerception.FromCheckpoint(xy, segmenter=ColourSegmenter())
 
@@ -241,7 +224,9 @@ def picture(centre, seed=3):
 def _diagram(perception, rgb, kind):
     builder = DiagramBuilder()
     builder.AddNamedSystem("perception", perception)
-    image = builder.AddNamedSystem("camera", ConstantValueSource(AbstractValue.Make(_rgba(rgb))))
+    image = builder.AddNamedSystem(
+        "camera", ConstantValueSource(AbstractValue.Make(rgba_image(rgb)))
+    )
     name = builder.AddNamedSystem("kind", ConstantValueSource(AbstractValue.Make(kind)))
     builder.Connect(image.get_output_port(), perception.get_color_image_input_port())
     builder.Connect(name.get_output_port(), perception.get_target_kind_input_port())
@@ -293,7 +278,7 @@ def test_the_oracle_mode_takes_the_mask_and_any_image_size(grasp_network):
     big = np.kron(rgb, np.ones((2, 2, 1), np.uint8))
     mask = ImageGrey8U(W // 2, H // 2)
     mask.mutable_data[100:140, 140:180, 0] = 255
-    system.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    system.get_color_image_input_port().FixValue(context, rgba_image(rgb))
     system.get_target_kind_input_port().FixValue(context, "ball")
     system.get_target_mask_input_port().FixValue(context, mask)
     small = system.GetOutputPort("weights").Eval(context).copy()

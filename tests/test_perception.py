@@ -3,27 +3,13 @@
 import numpy as np
 import pytest
 import torch
+from helpers import rgba_image, untrained_checkpoint
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
+from pydrake.systems.sensors import ImageGrey8U
 
-from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
+from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.perception import DmpPerception, _axis_affine, network_input
 from rgb2dmp.system.dmp import kernel_matrix
-
-
-def _checkpoint(folder, **kwargs):
-    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32, **kwargs)
-    torch.manual_seed(0)
-    model = build_model(arch)
-    provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
-    return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
-
-
-def _rgba(rgb):
-    image = ImageRgba8U(rgb.shape[1], rgb.shape[0])
-    image.mutable_data[:, :, :3] = rgb
-    image.mutable_data[:, :, 3] = 255
-    return image
 
 
 def _picture(seed, height=480, width=640):
@@ -34,7 +20,7 @@ def _picture(seed, height=480, width=640):
 
 @pytest.fixture(scope="module")
 def diagram(tmp_path_factory):
-    folder = _checkpoint(tmp_path_factory.mktemp("ckpt") / "rgb")
+    folder = untrained_checkpoint(tmp_path_factory.mktemp("ckpt") / "rgb")
     builder = DiagramBuilder()
     perception = builder.AddNamedSystem("perception", DmpPerception.FromCheckpoint(folder))
     builder.ExportInput(perception.get_input_port(0), "camera.rgb_image")
@@ -47,7 +33,7 @@ def test_diagram_outputs_the_networks_weights_and_path(diagram):
     d, perception = diagram
     context = d.CreateDefaultContext()
     rgb = _picture(1)
-    d.GetInputPort("camera.rgb_image").FixValue(context, _rgba(rgb))
+    d.GetInputPort("camera.rgb_image").FixValue(context, rgba_image(rgb))
     weights = d.GetOutputPort("perception.weights").Eval(context)
     path = d.GetOutputPort("perception.path_xy").Eval(context)
     model = perception.network
@@ -59,11 +45,11 @@ def test_diagram_outputs_the_networks_weights_and_path(diagram):
 
 
 def test_fast_inference_stays_close_to_the_network(tmp_path):
-    model, config = load_checkpoint(_checkpoint(tmp_path / "rgb"))
+    model, config = load_checkpoint(untrained_checkpoint(tmp_path / "rgb"))
     fast = DmpPerception(model, config, inference="folded-bfloat16")
     context = fast.CreateDefaultContext()
     rgb = _picture(2)
-    fast.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    fast.get_color_image_input_port().FixValue(context, rgba_image(rgb))
     weights = fast.GetOutputPort("weights").Eval(context)
     with torch.no_grad():
         direct = model(network_input(rgb, config))[0].numpy().reshape(-1)
@@ -72,7 +58,7 @@ def test_fast_inference_stays_close_to_the_network(tmp_path):
     assert not model.inference_only and not model.bfloat16_trunk  # the network is left alone
     folded = DmpPerception(model, config, inference="folded")
     context = folded.CreateDefaultContext()
-    folded.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    folded.get_color_image_input_port().FixValue(context, rgba_image(rgb))
     np.testing.assert_allclose(folded.GetOutputPort("weights").Eval(context), direct, atol=1e-5)
     with pytest.raises(ValueError, match="inference mode"):
         DmpPerception(model, config, inference="fast")
@@ -82,16 +68,16 @@ def test_network_runs_once_per_new_image(diagram):
     d, perception = diagram
     context = d.CreateDefaultContext()
     port = d.GetInputPort("camera.rgb_image")
-    port.FixValue(context, _rgba(_picture(2)))
+    port.FixValue(context, rgba_image(_picture(2)))
     start = perception.num_network_evaluations
     first = d.GetOutputPort("perception.weights").Eval(context).copy()
     d.GetOutputPort("perception.path_xy").Eval(context)
     d.GetOutputPort("perception.weights").Eval(context)
     assert perception.num_network_evaluations == start + 1
-    port.FixValue(context, _rgba(_picture(2)))  # a new value with the same pixels
+    port.FixValue(context, rgba_image(_picture(2)))  # a new value with the same pixels
     np.testing.assert_array_equal(d.GetOutputPort("perception.weights").Eval(context), first)
     assert perception.num_network_evaluations == start + 1
-    port.FixValue(context, _rgba(_picture(3)))
+    port.FixValue(context, rgba_image(_picture(3)))
     d.GetOutputPort("perception.path_xy").Eval(context)
     assert perception.num_network_evaluations == start + 2
 
@@ -113,12 +99,12 @@ def test_any_image_size_maps_into_its_own_normalised_coordinates(diagram):
 
 
 def test_mask_input_for_four_channel_checkpoints(tmp_path):
-    system = DmpPerception.FromCheckpoint(_checkpoint(tmp_path / "mask", in_channels=4))
+    system = DmpPerception.FromCheckpoint(untrained_checkpoint(tmp_path / "mask", in_channels=4))
     context = system.CreateDefaultContext()
     rgb = _picture(5)
     mask = ImageGrey8U(640, 480)
     mask.mutable_data[200:300, 300:400, 0] = 255
-    system.get_color_image_input_port().FixValue(context, _rgba(rgb))
+    system.get_color_image_input_port().FixValue(context, rgba_image(rgb))
     system.get_mask_input_port().FixValue(context, mask)
     with_mask = system.GetOutputPort("weights").Eval(context).copy()
     mask.mutable_data[:] = 0
@@ -128,13 +114,13 @@ def test_mask_input_for_four_channel_checkpoints(tmp_path):
 
 
 def test_wrong_checkpoints_fail_clearly(tmp_path):
-    folder = _checkpoint(tmp_path / "bad")
+    folder = untrained_checkpoint(tmp_path / "bad")
     (folder / "model.safetensors").write_bytes(b"garbage")
     with pytest.raises(ValueError, match="not a readable safetensors"):
         DmpPerception.FromCheckpoint(folder)
     with pytest.raises(ValueError, match="does not exist"):
         DmpPerception.FromCheckpoint(tmp_path / "missing")
-    rgb_only = _checkpoint(tmp_path / "rgb")
+    rgb_only = untrained_checkpoint(tmp_path / "rgb")
     with pytest.raises(ValueError, match="takes no mask"):
         DmpPerception.FromCheckpoint(rgb_only).get_mask_input_port()
 
@@ -144,7 +130,7 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
 
     from rgb2dmp.system.viewpoint import view_features
 
-    folder = _checkpoint(tmp_path / "view", n_view_features=3)
+    folder = untrained_checkpoint(tmp_path / "view", n_view_features=3)
     model, config = load_checkpoint(folder)
     with torch.no_grad():  # a side classifier that sweeps left when the foot is right of centre
         side = model.view_head.side
@@ -160,7 +146,7 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
     context = d.CreateDefaultContext()
     rgb = _picture(6)
     plane = np.array([-0.05, 0.0, 1.0, -1.0, 0.0, 0.0])
-    d.GetInputPort("color_image").FixValue(context, _rgba(rgb))
+    d.GetInputPort("color_image").FixValue(context, rgba_image(rgb))
     d.GetInputPort("task_plane").FixValue(context, plane)
     intrinsics = np.array([615.0, 615.0, 319.5, 239.5])
     d.GetInputPort("camera_intrinsics").FixValue(context, intrinsics)
@@ -181,4 +167,4 @@ def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_pa
     with pytest.raises(ValueError, match=r"view must have shape \(3,\)"):
         perception.Predict(rgb)
     with pytest.raises(ValueError, match="takes no camera pose"):
-        DmpPerception.FromCheckpoint(_checkpoint(tmp_path / "rgb")).get_X_WC_input_port()
+        DmpPerception.FromCheckpoint(untrained_checkpoint(tmp_path / "rgb")).get_X_WC_input_port()

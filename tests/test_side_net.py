@@ -7,6 +7,7 @@ import json
 import numpy as np
 import pytest
 import torch
+from helpers import save_test_checkpoint
 from pydrake.math import RigidTransform, RollPitchYaw
 from torch import nn
 
@@ -127,10 +128,8 @@ def _paths_checkpoint(folder, data=None):
         for layer in (model.head, model.view_head.other):
             layer.weight.mul_(1e-3)
             layer.bias.fill_(0.5)
-    provenance = dict(command="test", data_hash="0" * 64, epoch=0, best_dev_loss=None)
-    if data is not None:
-        provenance["train_config"] = {"data": [str(data)]}
-    return save_checkpoint(folder, model, dict(arch, **provenance, wall_time_s=0.0, device="cpu"))
+    trained_on = {} if data is None else {"train_config": {"data": [str(data)]}}
+    return save_test_checkpoint(folder, model, arch, **trained_on)
 
 
 def _demo_set(root, seed=0):
@@ -349,10 +348,7 @@ def test_demos_without_the_balance_are_named(side_run, tmp_path, capsys):
         train_side_main(_args(paths, unlabelled, tmp_path / "out"))
     one_sided = tmp_path / "one_sided"
     arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
-    provenance = dict(command="t", data_hash="0" * 64, epoch=0, best_dev_loss=None)
-    save_checkpoint(
-        one_sided, build_model(arch), dict(arch, **provenance, wall_time_s=0.0, device="cpu")
-    )
+    save_test_checkpoint(one_sided, build_model(arch), arch)
     argv = ["train-side", "--paths", str(one_sided), "--data", str(data)]
     assert cli.main(argv + ["--out", str(tmp_path / "out2"), "--no-progress"]) == 2
     assert capsys.readouterr().err.splitlines() == [

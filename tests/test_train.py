@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 import torch
+from helpers import save_test_checkpoint
 from safetensors.torch import load_file, save_file
 
 from rgb2dmp.diagrams import cli
@@ -318,16 +319,7 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
 @pytest.fixture()
 def tiny_checkpoint(tmp_path):
     arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
-    config = dict(
-        arch,
-        command="test",
-        data_hash="0" * 64,
-        epoch=0,
-        best_dev_loss=None,
-        wall_time_s=0.0,
-        device="cpu",
-    )
-    return save_checkpoint(tmp_path / "ckpt", build_model(arch), config)
+    return save_test_checkpoint(tmp_path / "ckpt", build_model(arch), arch)
 
 
 def test_missing_folder_and_files(tiny_checkpoint, tmp_path):
