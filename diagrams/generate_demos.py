@@ -3,6 +3,7 @@
     rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
         [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
         [--background white|foliage|shapes|mixed] [--first-side tool|camera]
+    rgb2dmp generate-demos --task grasp --n N --seed S --out DIR [--workers W] [--split a,b,c]
 
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
@@ -25,6 +26,17 @@ shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
 tool arm's side, the default, as for the shipped sim checkpoints' demos), "camera" or
 "neighbours".
 
+``--task grasp`` (paper Section V-B): a slot's scene is the clutter table of its scene seed with
+the target kind TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp_task`), every scene seed in
+`GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp_policies`) plans one
+push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept only if
+that grasps and lifts the target (ground truth), its path lies in the image and the target is
+seen, else the slot tries its next scene. The sample (a grasp sample of ``learned.dataset``):
+the captured image the path was planned on, the executed DMP path in pixels with its image yaw,
+the target's mask from the label image (ground truth), and in ``meta`` the scene seed, the
+target kind, the outcome and the scenes rejected. The unveil options (--max-tries,
+--viewpoint, --background, --first-side) keep their defaults.
+
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
 holds a complete sample (``demo.json`` + ``rgb.png`` that load) is skipped; ``write_sample``
@@ -38,12 +50,17 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
 from rgb2dmp.system.errors import InputError
+
+if TYPE_CHECKING:
+    from rgb2dmp.diagrams.unveil import EpisodeTiming
 
 __all__ = [
     "DEMO_BACKGROUNDS",
@@ -57,7 +74,7 @@ __all__ = [
 ]
 
 SPLITS = ("train", "dev", "test")
-TASKS = ("unveil",)
+TASKS = ("unveil", "grasp")
 DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
 MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
 
@@ -147,22 +164,84 @@ def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
     return UnveilSpec(scene_seed, viewpoint, "shapes")
 
 
+@dataclass
+class _SceneDemo:
+    """One scene's collection: its proposals, the last episode's timing and, when accepted,
+    the sample's image, path, meta and target mask (None but for a grasp sample)."""
+
+    tries: int
+    timing: EpisodeTiming
+    sample: tuple | None
+
+
+def _UnveilScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
+    """The unveil demonstrator's collection on one scene."""
+    from rgb2dmp.diagrams.demonstrator import CollectDemonstration
+    from rgb2dmp.diagrams.unveil_task import UnveilScenario
+    from rgb2dmp.diagrams.viewpoints import BuildAtViewpoint
+
+    spec = SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"])
+    demo, _ = BuildAtViewpoint(
+        scene_seed,
+        spec.viewpoint,
+        lambda viewpoint: CollectDemonstration(
+            UnveilScenario(spec, viewpoint),
+            seed=variation,
+            max_tries=job["max_tries"],
+            first_side=job["first_side"],
+        ),
+    )
+    sample = (demo.image, demo.path_px, demo.meta, None) if demo.accepted else None
+    return _SceneDemo(demo.tries, demo.result.timing, sample)
+
+
+def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
+    """The grasp demonstrator's one attempt on one scene (see the module docstring); the
+    demonstrator is deterministic, so `variation` is unused."""
+    from rgb2dmp.diagrams.grasp import GraspOptions
+    from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+    from rgb2dmp.learned.dataset import GRASP_TASK, IMAGE_SIZE_HW
+
+    kind = TargetKind(scene_seed, None)
+    record, result = RunGraspSpec(
+        "demonstrator", GraspSpec(scene_seed, kind), options=GraspOptions(max_attempts=1)
+    )
+    attempt = result.attempts[0]
+    h, w = IMAGE_SIZE_HW
+    ends = attempt.path_px[[0, -1], :2]
+    inside = bool(np.all((ends >= 0) & (ends < [w, h])))
+    if not (result.success and inside and attempt.target_mask.any()):
+        return _SceneDemo(1, result.timing, None)
+    meta = {
+        "task": GRASP_TASK,
+        "scene_seed": scene_seed,
+        "target_kind": kind,
+        "policy": "demonstrator",
+        "outcome": {
+            "success_attempt": result.success_attempt,
+            "width_closed": record["attempts"][0]["width_closed"],
+            "slip": record["attempts"][0]["slip"],
+            "target_height": record["target_height"],
+        },
+    }
+    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
+    return _SceneDemo(1, result.timing, (attempt.image, path, meta, attempt.target_mask))
+
+
 def CollectSlot(job: dict) -> dict:
     """Collects one slot's demonstration and writes it; runs in a worker process.
 
     Args:
-        job: {"slot", "seed", "n", "sample_dir", "max_tries", "max_scenes", "viewpoint",
-            "background", "first_side"}.
+        job: {"task", "slot", "seed", "n", "sample_dir", "max_tries", "max_scenes",
+            "viewpoint", "background", "first_side"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
          "episode": {timing of the last episode}}.
     """
-    from rgb2dmp.diagrams.demonstrator import CollectDemonstration
-    from rgb2dmp.diagrams.unveil_task import UnveilScenario
-    from rgb2dmp.diagrams.viewpoints import BuildAtViewpoint
     from rgb2dmp.learned.dataset import write_sample
 
+    collect = {"unveil": _UnveilScene, "grasp": _GraspScene}[job["task"]]
     start = time.perf_counter()
     tries = 0
     scene_seeds = []
@@ -170,25 +249,16 @@ def CollectSlot(job: dict) -> dict:
     for j in range(job["max_scenes"]):
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
-        spec = SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"])
-        demo, _ = BuildAtViewpoint(
-            scene_seed,
-            spec.viewpoint,
-            lambda viewpoint, spec=spec, variation=variation: CollectDemonstration(
-                UnveilScenario(spec, viewpoint),
-                seed=variation,
-                max_tries=job["max_tries"],
-                first_side=job["first_side"],
-            ),
-        )
+        demo = collect(job, scene_seed, variation)
         tries += demo.tries
-        if demo.accepted:
+        if demo.sample is not None:
             break
     wall = time.perf_counter() - start
-    timing = demo.result.timing
+    timing = demo.timing
+    accepted = demo.sample is not None
     record = {
         "slot": job["slot"],
-        "accepted": bool(demo.accepted),
+        "accepted": accepted,
         "tries": tries,
         "scenes": len(scene_seeds),
         "scene_seed": scene_seeds[-1],
@@ -202,18 +272,27 @@ def CollectSlot(job: dict) -> dict:
             "simulated": timing.simulated,
         },
     }
-    if demo.accepted:
-        meta = dict(demo.meta)
+    if accepted:
+        image, path_px, meta, target_mask = demo.sample
+        meta = dict(meta)
         meta["scenes_rejected"] = scene_seeds[:-1]
         meta["slot"] = job["slot"]
-        write_sample(Path(job["sample_dir"]), demo.image, demo.path_px, 10, meta, overwrite=True)
+        write_sample(
+            Path(job["sample_dir"]),
+            image,
+            path_px,
+            10,
+            meta,
+            overwrite=True,
+            target_mask=target_mask,
+        )
     return record
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from rgb2dmp.diagrams.demonstrator import FIRST_SIDE_RULES
 
-    parser.add_argument("--task", default="unveil", choices=TASKS, help="task (unveil)")
+    parser.add_argument("--task", default="unveil", help="task: unveil or grasp")
     parser.add_argument("--n", type=int, required=True, help="number of samples")
     parser.add_argument("--seed", type=int, required=True, help="base seed S")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory")
@@ -252,6 +331,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
+def _CheckTask(args: argparse.Namespace) -> None:
+    """Raises InputError for an unknown task, or for a grasp run with an unveil option changed
+    or a scene seed outside GRASP_DEMO_SEEDS."""
+    from rgb2dmp.diagrams.seeds import GRASP_DEMO_SEEDS
+
+    if args.task not in TASKS:
+        raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
+    if args.task != "grasp":
+        return
+    unveil_defaults = {
+        "max_tries": 8,
+        "viewpoint": "default",
+        "background": "white",
+        "first_side": "tool",
+    }
+    for name, default in unveil_defaults.items():
+        if getattr(args, name) != default:
+            raise InputError(
+                f"--{name.replace('_', '-')} is an unveil option, not for --task grasp"
+            )
+    last = args.seed + args.n * args.max_scenes - 1
+    if args.seed not in GRASP_DEMO_SEEDS or last not in GRASP_DEMO_SEEDS:
+        raise InputError(
+            f"--task grasp scene seeds must lie in GRASP_DEMO_SEEDS [{GRASP_DEMO_SEEDS.start}, "
+            f"{GRASP_DEMO_SEEDS.stop}); --seed {args.seed} --n {args.n} --max-scenes "
+            f"{args.max_scenes} use [{args.seed}, {last + 1})"
+        )
+
+
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -261,6 +369,7 @@ def main(args: argparse.Namespace) -> int:
             raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
+    _CheckTask(args)
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)
     for split in SPLITS:
@@ -273,6 +382,7 @@ def main(args: argparse.Namespace) -> int:
             continue
         jobs.append(
             {
+                "task": args.task,
                 "slot": slot,
                 "seed": args.seed,
                 "n": args.n,

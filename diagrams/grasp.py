@@ -59,6 +59,7 @@ from rgb2dmp.diagrams.camera_policy import (
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import (
     GRIPPER_OPEN_WIDTH,
+    BodyLabel,
     InitializeStationContext,
     MakeStation,
     Station,
@@ -541,6 +542,8 @@ class GraspAttempt:
         slip: the target's displacement in the tool frame from the judgement to the end of the
             hold (m); None when not held.
         image: the RGB image the policy saw, uint8, shape (H, W, 3).
+        target_mask: the target's pixels in that image (ground truth: the label image read
+            with it, a plant step after the first image's latch), bool, shape (H, W).
     """
 
     t0: float
@@ -552,6 +555,7 @@ class GraspAttempt:
     success: bool
     slip: float | None
     image: np.ndarray
+    target_mask: np.ndarray
 
 
 @dataclass
@@ -588,10 +592,15 @@ class _TargetState:
         info = grasp.station.info
         self._plant = info.plant
         self._body = info.plant.GetBodyByName(info.scene.target_name, info.scene_instance)
+        self._label = BodyLabel(info.plant, self._body)
         self._target = info.scene.target
         self._tool_frame = info.tool_frame
         self._top = info.scene.table_top_z
         self._table = (info.scene.table_centre_W[:2], np.array(info.scene.table_size_xy) / 2)
+
+    def Mask(self, label_image) -> np.ndarray:
+        """The target's pixels in a label image (ImageLabel16I), bool, shape (H, W)."""
+        return np.asarray(label_image.data[:, :, 0]) == self._label
 
     def Pose(self, context) -> RigidTransform:
         plant_context = self._plant.GetMyContextFromRoot(context)
@@ -707,13 +716,14 @@ def RunGrasp(
             raise ValueError(f"policy {grasp.policy.get_name()!r} output non-finite weights")
         X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
         image_seen = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+        target_mask = target.Mask(diagram.GetOutputPort("camera.label_image").Eval(context))
         path_px, path_W = _Path(grasp, weights, X_WC)
 
         simulator.AdvanceTo(options.JudgeTime(t0))
         width_closed = float(width_port.Eval(context)[0])
         held = width_closed >= options.empty_width
         record = GraspAttempt(
-            t0, weights, path_px, path_W, width_closed, held, False, None, image_seen
+            t0, weights, path_px, path_W, width_closed, held, False, None, image_seen, target_mask
         )
         attempts.append(record)
         if held:

@@ -79,8 +79,9 @@ def _CurrentScene(grasp, root_context):
     return dataclasses.replace(info.scene, objects=objects)
 
 
-def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None):
-    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator").
+def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None, options=None):
+    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator"), with
+    `options` (GraspOptions; None for the defaults).
 
     Returns:
         (record, result): the JSON-ready record (seed, target, success, success_attempt,
@@ -96,7 +97,7 @@ def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None
     scenario = GraspScenario(spec)
     system = FixedWeightsPolicy(np.zeros((3, 10)))
     system.set_name(policy)
-    grasp = MakeGraspDiagram(scenario, system, meshcat)
+    grasp = MakeGraspDiagram(scenario, system, meshcat, options=options)
     info = grasp.station.info
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
     build_s = time.perf_counter() - start
