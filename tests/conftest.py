@@ -19,7 +19,7 @@ CHECKPOINTS = ROOT / "learned" / "checkpoints"
 """The shipped checkpoints."""
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def real_data() -> Path:
     """The authors' real demo set ($RGB2DMP_REAL_DATA, else ../shared/datasets/unveil_real);
     the test is skipped, with that reason, where it is absent."""
