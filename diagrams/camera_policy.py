@@ -29,7 +29,7 @@ from pydrake.systems.sensors import CameraInfo, ImageRgba8U
 
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import Station
-from rgb2dmp.system.pinhole import project_pixel_to_plane
+from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_pixel_to_plane
 
 __all__ = [
     "AddCameraLatches",
@@ -167,14 +167,7 @@ def ProjectPixelPath(
 ) -> np.ndarray:
     """Pixel points (N, 2) -> their rays' hits on the plane (m, world), shape (N, 3)."""
     return project_pixel_to_plane(
-        path_px,
-        camera.focal_x(),
-        camera.focal_y(),
-        camera.center_x(),
-        camera.center_y(),
-        X_WC,
-        plane_point_W,
-        plane_normal_W,
+        path_px, *intrinsics_from_camera_info(camera), X_WC, plane_point_W, plane_normal_W
     )
 
 

@@ -204,7 +204,9 @@ def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
 
     kind = TargetKind(scene_seed, None)
     record, result = RunGraspSpec(
-        "demonstrator", GraspSpec(scene_seed, kind), options=GraspOptions(max_attempts=1)
+        "demonstrator",
+        GraspSpec(scene_seed, kind),
+        options=GraspOptions(max_attempts=1, record_target_mask=True),
     )
     attempt = result.attempts[0]
     h, w = IMAGE_SIZE_HW

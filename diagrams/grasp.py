@@ -112,6 +112,8 @@ class GraspOptions:
         success_height: the target's lowest point must be this far above the table top.
         max_attempts: 1 or 2.
         n_path_samples: phases at which the result's paths are sampled.
+        record_target_mask: also read each attempt's target mask from the label image (for
+            the grasp demonstrations; off, the label image is never rendered).
     """
 
     capture_time: float = 0.0
@@ -130,6 +132,7 @@ class GraspOptions:
     success_height: float = 0.05
     max_attempts: int = 2
     n_path_samples: int = 100
+    record_target_mask: bool = False
 
     def Validate(self) -> None:
         """Raises ValueError naming the first bad field."""
@@ -543,7 +546,8 @@ class GraspAttempt:
             hold (m); None when not held.
         image: the RGB image the policy saw, uint8, shape (H, W, 3).
         target_mask: the target's pixels in that image (ground truth: the label image read
-            with it, a plant step after the first image's latch), bool, shape (H, W).
+            with it, a plant step after the first image's latch), bool, shape (H, W); None
+            unless GraspOptions.record_target_mask.
     """
 
     t0: float
@@ -555,7 +559,7 @@ class GraspAttempt:
     success: bool
     slip: float | None
     image: np.ndarray
-    target_mask: np.ndarray
+    target_mask: np.ndarray | None
 
 
 @dataclass
@@ -716,7 +720,11 @@ def RunGrasp(
             raise ValueError(f"policy {grasp.policy.get_name()!r} output non-finite weights")
         X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
         image_seen = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
-        target_mask = target.Mask(diagram.GetOutputPort("camera.label_image").Eval(context))
+        target_mask = (
+            target.Mask(diagram.GetOutputPort("camera.label_image").Eval(context))
+            if options.record_target_mask
+            else None
+        )
         path_px, path_W = _Path(grasp, weights, X_WC)
 
         simulator.AdvanceTo(options.JudgeTime(t0))

@@ -47,6 +47,7 @@ __all__ = [
     "model_config",
     "read_config_json",
     "save_checkpoint",
+    "storage_tensors",
     "unflatten_optimizer",
     "write_checkpoint_files",
 ]
@@ -217,6 +218,13 @@ def save_checkpoint(
     _check_config(config, source="config")
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    tensors = storage_tensors(model, storage_dtype)
+    return write_checkpoint_files(folder, tensors, config, overwrite=overwrite)
+
+
+def storage_tensors(model: nn.Module, storage_dtype: str) -> dict[str, torch.Tensor]:
+    """`model`'s state dict as saved: CPU, contiguous, floating-point tensors in
+    `storage_dtype` (a key of STORAGE_DTYPES)."""
     dtype = STORAGE_DTYPES[storage_dtype]
     tensors = {}
     for name, value in model.state_dict().items():
@@ -224,7 +232,7 @@ def save_checkpoint(
         if value.is_floating_point():
             value = value.to(dtype)
         tensors[name] = value.contiguous()
-    return write_checkpoint_files(folder, tensors, config, overwrite=overwrite)
+    return tensors
 
 
 def check_savable(model: torch.nn.Module) -> None:

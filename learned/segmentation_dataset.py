@@ -41,7 +41,7 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.dataset import list_samples
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, list_samples
 from rgb2dmp.learned.segmenter import CLASSES, resize_image
 from rgb2dmp.system.errors import InputError
 
@@ -55,8 +55,6 @@ __all__ = [
     "write_segmentation_sample",
 ]
 
-IMAGE_SIZE_HW = (480, 640)
-"""(height, width) of every sample's images, pixels."""
 RGB_FILE, MASK_FILE, OBJECTS_FILE, SAMPLE_FILE = "rgb.png", "mask.png", "objects.png", "sample.json"
 SAMPLE_FILES = (RGB_FILE, MASK_FILE, OBJECTS_FILE, SAMPLE_FILE)
 """A sample's files."""

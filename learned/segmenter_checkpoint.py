@@ -27,6 +27,7 @@ from rgb2dmp.learned.checkpoint import (
     check_tensors_match,
     has_architecture,
     read_config_json,
+    storage_tensors,
     write_checkpoint_files,
 )
 from rgb2dmp.learned.segmenter import CLASSES, Segmenter, SegmenterUNet, unet_segmenter
@@ -83,11 +84,7 @@ def save_segmenter(
         storage_dtype=storage_dtype,
         torch_version=torch.__version__,
     )
-    dtype = STORAGE_DTYPES[storage_dtype]
-    tensors = {
-        k: (v.to(dtype) if v.is_floating_point() else v).detach().to("cpu").contiguous()
-        for k, v in model.state_dict().items()
-    }
+    tensors = storage_tensors(model, storage_dtype)
     return write_checkpoint_files(folder, tensors, config, overwrite=overwrite)
 
 

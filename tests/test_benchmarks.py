@@ -6,10 +6,11 @@ import json
 from pathlib import Path
 
 import pytest
+from conftest import ROOT
 
 from rgb2dmp.system.sample_stats import exact_sign_test_p
 
-BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+BENCHMARKS = ROOT / "benchmarks"
 
 
 def _load(name: str):

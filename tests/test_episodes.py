@@ -13,11 +13,11 @@ import os
 import subprocess
 import sys
 from dataclasses import asdict, dataclass
-from pathlib import Path
 
 import cv2
 import numpy as np
 import pytest
+from conftest import CHECKPOINTS
 
 from rgb2dmp.diagrams import cli, episodes
 from rgb2dmp.diagrams.contact_sheet import ContactSheet
@@ -42,9 +42,8 @@ from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, UnveilSpec, UnveilTas
 from rgb2dmp.diagrams.viewpoints import MAX_TILT_DEG, BuildAtViewpoint, RandomViewpoint
 from rgb2dmp.system.errors import InputError
 
-ROOT = Path(__file__).resolve().parents[1]
-SIM_RESNET = ROOT / "learned" / "checkpoints" / "unveil_sim_resnet18"
-SHIPPED_POLICY = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
+SIM_RESNET = CHECKPOINTS / "unveil_sim_resnet18"
+SHIPPED_POLICY = CHECKPOINTS / "unveil_sim_side_net"
 """The shipped sim Resnet-DMP with its side network."""
 
 REGRESSION_SEEDS = range(7010, 7016)

@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 import torch
-from helpers import save_test_checkpoint
+from helpers import untrained_checkpoint
 from safetensors.torch import load_file, save_file
 
 from rgb2dmp.diagrams import cli
@@ -318,8 +318,7 @@ def test_evaluate_augmented_copies_and_overlays(trained, data, tmp_path):
 
 @pytest.fixture()
 def tiny_checkpoint(tmp_path):
-    arch = model_config("resnet18_dmp", n_kernels=6, input_size=32)
-    return save_test_checkpoint(tmp_path / "ckpt", build_model(arch), arch)
+    return untrained_checkpoint(tmp_path / "ckpt")
 
 
 def test_missing_folder_and_files(tiny_checkpoint, tmp_path):

@@ -11,10 +11,10 @@ from pathlib import Path
 
 import cv2
 import pytest
+from conftest import ROOT
 
 from rgb2dmp.system.errors import InputError
 
-ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "unveil.py"
 
 # Loaded at collection, with torch: importing torch after VTK has rendered can crash.
