@@ -32,6 +32,7 @@ from rgb2dmp.diagrams.station import Station
 from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_pixel_to_plane
 
 __all__ = [
+    "NEVER_AGAIN",
     "AddCameraLatches",
     "AddPolicy",
     "CheckSceneScenario",

@@ -17,6 +17,10 @@ from rgb2dmp.system.errors import InputError
 SUBCOMMANDS = {
     "dmp-demo": ("rgb2dmp.system.dmp_plot", "fit a DMP to a synthetic demo and plot it (PNG)"),
     "generate-demos": ("rgb2dmp.diagrams.generate_demos", "collect simulated demonstrations"),
+    "vary-grasp-demos": (
+        "rgb2dmp.diagrams.vary_grasp_demos",
+        "scene variants of grasp demos (objects moved away from the swept region)",
+    ),
     "redraw-demos": (
         "rgb2dmp.diagrams.redraw_demos",
         "redraw a sim demo set's paths for another first-side rule",
@@ -47,7 +51,7 @@ SUBCOMMANDS = {
 
 def _usage() -> str:
     lines = ["usage: rgb2dmp <command> [options]", "", "commands:"]
-    lines += [f"  {name:<16}{help_}" for name, (_, help_) in SUBCOMMANDS.items()]
+    lines += [f"  {name:<22}{help_}" for name, (_, help_) in SUBCOMMANDS.items()]
     lines += ["", "`rgb2dmp <command> --help` describes each command."]
     return "\n".join(lines)
 

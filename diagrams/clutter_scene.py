@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -55,6 +55,10 @@ __all__ = [
     "ClutterSceneConfig",
     "AddClutterScene",
     "MakeClutterScene",
+    "OBJECT_GAP",
+    "SPARE_PARKING_W",
+    "TableArea",
+    "WithSpareObjects",
 ]
 
 
@@ -66,7 +70,8 @@ _DISTRACTOR_WEIGHTS = np.array([2.0, 2.0, 2.0, 1.5, 1.5, 1.5, 0.5]) / 11.0
 TABLE_SIZE_XY = (0.60, 1.00)
 TABLE_THICKNESS = 0.04
 _EDGE_MARGIN = 0.04
-_GAP = 0.008
+OBJECT_GAP = 0.008
+"""The least gap between two objects' footprints as placed (m)."""
 _DROP = 0.001
 
 
@@ -129,6 +134,7 @@ class ClutterObject:
         height: Height (m).
         mass: Mass (kg).
         dims: Kind-specific sizes (m): radius/height, box size, ...
+        link_body: The SDF of its link's inertial, visuals and collisions (no pose).
     """
 
     name: str
@@ -138,6 +144,7 @@ class ClutterObject:
     height: float
     mass: float
     dims: dict
+    link_body: str = field(default="", repr=False)
 
 
 @dataclass
@@ -350,7 +357,7 @@ def _place(rng, radii, n_near, neighbour_gap, cx, x_lim, y_lim) -> dict | None:
     def fits(x: float, y: float, r: float) -> bool:
         if not (x_lim[0] + r <= x <= x_lim[1] - r and y_lim[0] + r <= y <= y_lim[1] - r):
             return False
-        return all(math.hypot(x - px, y - py) >= r + pr + _GAP for px, py, pr in placed)
+        return all(math.hypot(x - px, y - py) >= r + pr + OBJECT_GAP for px, py, pr in placed)
 
     r_t = radii[0]
     x_t = cx + float(rng.uniform(-0.05, 0.05))
@@ -435,28 +442,17 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
             "lower num_objects"
         )
 
-    objects, links = [], []
+    objects = []
     for k, (name, kind, footprint, h, m, dims, body) in enumerate(made):
         x, y = placed_at[k]
         yaw = float(rng.uniform(-math.pi, math.pi))
-        # Rounded as the SDF writes them, so that `pose` is exactly the parsed default pose.
-        x, y, z, yaw = (round(v, 6) for v in (x, y, top_z + _DROP, yaw))
-        X_WO = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
-        links.append(
-            f'<link name="{name}">{sdf_text.pose(X_WO.translation(), (0.0, 0.0, yaw))}{body}</link>'
-        )
-        objects.append(ClutterObject(name, kind, X_WO, footprint, h, m, dims))
+        X_WO = _RoundedPose(x, y, top_z + _DROP, yaw)
+        objects.append(ClutterObject(name, kind, X_WO, footprint, h, m, dims, body))
 
-    sdf = (
-        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
-        f'<model name="{model_name}">\n<link name="base">{_table_xml(cx, top_z)}</link>\n'
-        + "\n".join(links)
-        + "\n</model>\n</sdf>\n"
-    )
     return ClutterScene(
         seed=int(seed),
         config=config,
-        sdf=sdf,
+        sdf=_SceneSdf(model_name, cx, top_z, objects),
         model_name=model_name,
         table_top_z=top_z,
         table_centre_W=np.array([cx, 0.0, top_z]),
@@ -466,6 +462,84 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
         target_kind=target_kind,
         task_plane_point_W=np.array([cx, 0.0, top_z]),
         task_plane_normal_W=np.array([0.0, 0.0, 1.0]),
+    )
+
+
+def _RoundedPose(x: float, y: float, z: float, yaw: float) -> RigidTransform:
+    """An upright pose rounded as the SDF writes it, so that it is exactly the parsed default
+    pose."""
+    x, y, z, yaw = (round(float(v), 6) for v in (x, y, z, yaw))
+    return RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
+
+
+def _SceneSdf(model_name: str, cx: float, top_z: float, objects: list[ClutterObject]) -> str:
+    """The SDF of the table and `objects` at their (upright) poses."""
+    links = []
+    for item in objects:
+        p, yaw = item.pose.translation(), RollPitchYaw(item.pose.rotation()).yaw_angle()
+        links.append(
+            f'<link name="{item.name}">{sdf_text.pose(p, (0.0, 0.0, yaw))}{item.link_body}</link>'
+        )
+    return (
+        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
+        f'<model name="{model_name}">\n<link name="base">{_table_xml(cx, top_z)}</link>\n'
+        + "\n".join(links)
+        + "\n</model>\n</sdf>\n"
+    )
+
+
+SPARE_PARKING_W = np.array([3.0, 3.0, 0.0])
+"""Where `WithSpareObjects` parks its spares (m, world): far outside any camera's view."""
+
+
+def WithSpareObjects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
+    """The scene with `n` more objects ("spares") of the distractor kinds other than the
+    target's, drawn from `seed`, parked in a row from SPARE_PARKING_W (0.3 m apart along x),
+    to be moved onto the table by setting their free bodies' poses (scene variants).
+
+    Args:
+        scene: a scene of `MakeClutterScene` (not modified).
+        seed: the spares' seed (sizes, colours, kinds).
+        n: how many, >= 0.
+
+    Returns:
+        A new ClutterScene whose objects are the scene's followed by the spares
+        ``object_<len(scene.objects) + k>``, with its SDF.
+    """
+    if isinstance(n, bool) or not isinstance(n, int) or n < 0:
+        raise ValueError(f"n: expected an integer >= 0, got {n!r}")
+    rng = np.random.default_rng(sdf_text.check_seed(seed))
+    others = [k for k in DISTRACTOR_KINDS if k != scene.target_kind]
+    weights = np.array(
+        [
+            w
+            for k, w in zip(DISTRACTOR_KINDS, _DISTRACTOR_WEIGHTS, strict=True)
+            if k != scene.target_kind
+        ]
+    )
+    objects = list(scene.objects)
+    for k in range(n):
+        kind = others[int(rng.choice(len(others), p=weights / weights.sum()))]
+        name = f"object_{len(scene.objects) + k}"
+        footprint, h, m, dims, body = _make_object(rng, kind, name)
+        p = SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]
+        objects.append(
+            ClutterObject(name, kind, _RoundedPose(*p, 0.0), footprint, h, m, dims, body)
+        )
+    cx, top_z = float(scene.table_centre_W[0]), float(scene.table_top_z)
+    return dataclasses.replace(
+        scene, objects=objects, sdf=_SceneSdf(scene.model_name, cx, top_z, objects)
+    )
+
+
+def TableArea(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
+    margin (m, world)."""
+    cx = float(scene.table_centre_W[0])
+    depth, width = scene.table_size_xy
+    return (
+        (cx - depth / 2 + _EDGE_MARGIN, cx + depth / 2 - _EDGE_MARGIN),
+        (-width / 2 + _EDGE_MARGIN, width / 2 - _EDGE_MARGIN),
     )
 
 

@@ -121,18 +121,6 @@ def _SlotDir(out: Path, counts: list[int], slot: int) -> Path:
     return out / split / f"sim_{slot:05d}"
 
 
-def _IsComplete(sample_dir: Path) -> bool:
-    from rgb2dmp.learned.dataset import load_sample
-
-    if not (sample_dir / "demo.json").is_file() or not (sample_dir / "rgb.png").is_file():
-        return False
-    try:
-        load_sample(sample_dir)
-    except ValueError:
-        return False
-    return True
-
-
 def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
     """The UnveilSpec a slot's scene is collected in (see the module docstring).
 
@@ -365,6 +353,8 @@ def _CheckTask(args: argparse.Namespace) -> None:
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
+    from rgb2dmp.learned.dataset import is_complete_sample
+
     for name in ("n", "workers", "max_tries", "max_scenes", "tasks_per_worker"):
         value = getattr(args, name)
         if value < 1:
@@ -379,7 +369,7 @@ def main(args: argparse.Namespace) -> int:
     jobs, done = [], 0
     for slot in range(args.n):
         sample_dir = _SlotDir(out, counts, slot)
-        if _IsComplete(sample_dir):
+        if is_complete_sample(sample_dir):
             done += 1
             continue
         jobs.append(

@@ -42,9 +42,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ZeroOrderHold
+from pydrake.systems.primitives import ConstantValueSource, ZeroOrderHold
+from pydrake.systems.sensors import ImageGrey8U, ImageLabel16I
 
 from rgb2dmp.diagrams.camera_policy import (
+    NEVER_AGAIN,
     AddCameraLatches,
     AddPolicy,
     CheckedOptions,
@@ -240,6 +242,34 @@ class ImageYawToWorld(LeafSystem):
         output.SetFromVector(np.atleast_1d(image_yaw_to_world(self._yaw.Eval(context)[0], R_WC)))
 
 
+class LabelToTargetMask(LeafSystem):
+    """The target's pixels of a label image: the oracle mask of a perception's comparison run
+    (never part of a shipped policy).
+
+    Input port: label_image (ImageLabel16I). Output port: target_mask (ImageGrey8U of the same
+    size, 255 where the label is `label`, else 0).
+    """
+
+    def __init__(self, label: int, width: int, height: int):
+        super().__init__()
+        self._label = int(label)
+        self._input = self.DeclareAbstractInputPort(
+            "label_image", AbstractValue.Make(ImageLabel16I(width, height))
+        )
+        self.DeclareAbstractOutputPort(
+            "target_mask",
+            lambda: AbstractValue.Make(ImageGrey8U(width, height)),
+            self._Calc,
+            prerequisites_of_calc={self._input.ticket()},
+        )
+
+    def _Calc(self, context, output) -> None:
+        label = np.asarray(self._input.Eval(context).data[:, :, 0])
+        image = output.get_mutable_value()
+        image.resize(label.shape[1], label.shape[0])
+        image.mutable_data[:, :, 0] = np.where(label == self._label, 255, 0).astype(np.uint8)
+
+
 def _PlanarPose(p_W, yaw_W) -> RigidTransform:
     return RigidTransform(RotationMatrix(planar_tool_rotation(float(yaw_W))), p_W)
 
@@ -381,6 +411,8 @@ class GraspDiagram:
         n_kernels: K of the policy's weights.
         options: the GraspOptions used.
         image_hold, pose_hold: the ZeroOrderHolds of the camera image and pose.
+        latches: the holds RunGrasp samples anew before a second attempt: the image's and,
+            for a policy with a "target_mask" input, the oracle mask's.
         dmp, dmp_reverse: the forward and reversed DmpTrajectorySources (normalised units).
         motion: the GraspMotion system.
         width_hold: the ZeroOrderHold of the finger command (open in a new context).
@@ -394,6 +426,7 @@ class GraspDiagram:
     options: GraspOptions
     image_hold: ZeroOrderHold
     pose_hold: ZeroOrderHold
+    latches: list[ZeroOrderHold]
     dmp: DmpTrajectorySource
     dmp_reverse: DmpTrajectorySource
     motion: GraspMotion
@@ -430,6 +463,37 @@ def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hol
     return projection.GetOutputPort("p_W"), yaw.GetOutputPort("yaw_W")
 
 
+def _AddTargetInputs(builder, station, policy, capture_time: float) -> list[ZeroOrderHold]:
+    """Connects a policy's "target_kind" (the scene's) and "target_mask" (the oracle mask,
+    latched at `capture_time`) inputs where it has them; returns the mask's latch, if any."""
+    info = station.info
+    if policy.HasInputPort("target_kind"):
+        kind = builder.AddNamedSystem(
+            "target_kind", ConstantValueSource(AbstractValue.Make(info.scene.target_kind))
+        )
+        builder.Connect(kind.get_output_port(), policy.GetInputPort("target_kind"))
+    if not policy.HasInputPort("target_mask"):
+        return []
+    camera = info.camera_info
+    body = info.plant.GetBodyByName(info.scene.target_name, info.scene_instance)
+    to_mask = builder.AddNamedSystem(
+        "oracle.target_mask",
+        LabelToTargetMask(BodyLabel(info.plant, body), camera.width(), camera.height()),
+    )
+    builder.Connect(station.diagram.GetOutputPort("camera.label_image"), to_mask.get_input_port())
+    hold = builder.AddNamedSystem(
+        "oracle.target_mask_hold",
+        ZeroOrderHold(
+            NEVER_AGAIN,
+            AbstractValue.Make(ImageGrey8U(camera.width(), camera.height())),
+            capture_time,
+        ),
+    )
+    builder.Connect(to_mask.get_output_port(), hold.get_input_port())
+    builder.Connect(hold.get_output_port(), policy.GetInputPort("target_mask"))
+    return [hold]
+
+
 def MakeGraspDiagram(
     scenario: Scenario,
     policy: LeafSystem,
@@ -442,7 +506,11 @@ def MakeGraspDiagram(
     Args:
         scenario: a "clutter" scenario with a scene (copied by the station, never modified).
         policy: a LeafSystem with input "color_image" (ImageRgba8U) and output "weights"
-            (3 K: x / width, y / height, image yaw / 2 pi); not yet part of any diagram.
+            (3 K: x / width, y / height, image yaw / 2 pi); not yet part of any diagram. An
+            input "target_kind" (abstract str) is given the scene's target kind; an input
+            "target_mask" (ImageGrey8U) the target's pixels from the label image, latched with
+            the colour image (the oracle masks of `GraspPerception`); an output "target_found"
+            (1: 1.0 found) is read before each attempt (`RunGrasp`).
         meshcat: a Meshcat to visualise in, or None.
         options: GraspOptions; None for the defaults.
 
@@ -465,6 +533,7 @@ def MakeGraspDiagram(
     # Sampled once by the simulation; RunGrasp writes the second image.
     image_hold, pose_hold = AddCameraLatches(builder, station, options.capture_time)
     weights = AddPolicy(builder, policy, image_hold)
+    latches = [image_hold] + _AddTargetInputs(builder, station, policy, options.capture_time)
 
     motion = builder.AddNamedSystem(
         "grasp_motion", GraspMotion(info.X_WT_home, info.scene.table_top_z, options)
@@ -522,6 +591,7 @@ def MakeGraspDiagram(
         options=options,
         image_hold=image_hold,
         pose_hold=pose_hold,
+        latches=latches,
         dmp=dmp,
         dmp_reverse=dmp_reverse,
         motion=motion,
@@ -570,8 +640,9 @@ class GraspResult:
         success: the target grasped and held (ground truth) within the allowed attempts.
         success_attempt: 1 or 2, or None on failure.
         failure: None on success, else why: "target toppled", "target left the table",
-            "target dropped" (held by the robot's judgement, not by the ground truth) or
-            "empty grasp" (the last attempt's fingers closed on nothing).
+            "target dropped" (held by the robot's judgement, not by the ground truth),
+            "empty grasp" (the last attempt's fingers closed on nothing) or "target not found"
+            (the policy's "target_found" output was 0 before an attempt: no attempt is run).
         attempts: the attempts run.
         target_height: the target's lowest point above the table top at the end (m).
         image_after: the RGB image at the end, uint8, shape (H, W, 3).
@@ -699,6 +770,7 @@ def RunGrasp(
     target = _TargetState(grasp)
     motion_context = grasp.motion.GetMyMutableContextFromRoot(context)
     width_port = diagram.GetOutputPort("tool_gripper.width_measured")
+    policy_context = grasp.policy.GetMyContextFromRoot(context)
 
     attempts: list[GraspAttempt] = []
     t0 = options.capture_time
@@ -708,13 +780,21 @@ def RunGrasp(
     failure = "empty grasp"
     for attempt in range(1, options.max_attempts + 1):
         if attempt > 1:
-            image = diagram.GetOutputPort("camera.rgb_image").Eval(context)
-            grasp.image_hold.GetMyMutableContextFromRoot(context).SetAbstractState(0, image)
+            for hold in grasp.latches:
+                hold_context = hold.GetMyMutableContextFromRoot(context)
+                value = hold.get_input_port().Eval(hold_context)
+                hold_context.SetAbstractState(0, value)
             if replan is not None:
                 replan(context)
         t_percept = time.perf_counter()
         weights = np.array(diagram.GetOutputPort("policy.weights").Eval(context), dtype=float)
+        found = not grasp.policy.HasOutputPort("target_found") or bool(
+            grasp.policy.GetOutputPort("target_found").Eval(policy_context)[0] > 0.5
+        )
         timing.perception += time.perf_counter() - t_percept
+        if not found:
+            failure = "target not found"
+            break
         weights = weights.reshape(N_DOFS, grasp.n_kernels)
         if not np.all(np.isfinite(weights)):
             raise ValueError(f"policy {grasp.policy.get_name()!r} output non-finite weights")

@@ -6,8 +6,12 @@ policy sees the camera image and the tool arm executes its 3-DoF DMP (`rgb2dmp.d
 with a second attempt after an empty grasp.
 
 Policies (``--policy``): ``straight`` and ``demonstrator`` (`rgb2dmp.diagrams.grasp_policies`,
-planned from the ground truth, replanned on the changed scene before a second attempt). A
-checkpoint folder of the 4-channel grasp network is refused until its perception system exists.
+planned from the ground truth, replanned on the changed scene before a second attempt), or a
+grasp checkpoint folder (`rgb2dmp.diagrams.grasp_checkpoint`: the 4-channel Resnet-DMP and its
+segmenter, in a `GraspPerception` that sees only the camera image and the target's kind; it
+predicts again from the new image before a second attempt). ``--masks oracle`` gives the
+checkpoint's network the label image's target mask instead of the segmenter's (a comparison
+row). A checkpoint is refused on scene seeds of the grasp demos or of the segmentation data.
 """
 
 from __future__ import annotations
@@ -16,10 +20,12 @@ import argparse
 import dataclasses
 import time
 from dataclasses import asdict, dataclass, replace
+from pathlib import Path
 
 import numpy as np
 
 from rgb2dmp.diagrams.episode_runner import EpisodeTask, MeanTiming
+from rgb2dmp.diagrams.grasp_checkpoint import MASK_SOURCES
 from rgb2dmp.diagrams.scenario import LoadScenario, Scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
@@ -41,10 +47,13 @@ def TargetKind(seed: int, target: str | None) -> str:
 
 @dataclass(frozen=True)
 class GraspSpec:
-    """One grasp episode: the scene seed and the target's kind (one of TARGET_KINDS)."""
+    """One grasp episode: the scene seed, the target's kind (one of TARGET_KINDS) and where a
+    checkpoint policy's target mask comes from (one of MASK_SOURCES; unused by the ground-truth
+    policies)."""
 
     seed: int
     target: str
+    masks: str = "segmenter"
 
     def Validate(self) -> None:
         """Raises InputError naming the first bad field."""
@@ -53,6 +62,8 @@ class GraspSpec:
         if self.seed < 0:
             raise InputError(f"seed must be >= 0; got {self.seed}")
         TargetKind(self.seed, self.target)
+        if self.masks not in MASK_SOURCES:
+            raise InputError(f"--masks must be one of {list(MASK_SOURCES)}; got {self.masks!r}")
 
 
 def GraspScenario(spec: GraspSpec) -> Scenario:
@@ -79,14 +90,15 @@ def _CurrentScene(grasp, root_context):
     return dataclasses.replace(info.scene, objects=objects)
 
 
-def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None, options=None):
-    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator"), with
+def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, options=None):
+    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator") or a
+    loaded grasp checkpoint (`GraspCheckpointPolicy`, masks from ``spec.masks``), with
     `options` (GraspOptions; None for the defaults).
 
     Returns:
-        (record, result): the JSON-ready record (seed, target, success, success_attempt,
-        failure, per-attempt finger openings, judgements, slips and weights, timing in s) and
-        the `GraspResult`.
+        (record, result): the JSON-ready record (seed, target, masks, success,
+        success_attempt, failure, per-attempt finger openings, judgements, slips and weights,
+        timing in s) and the `GraspResult`.
     """
     from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
     from rgb2dmp.diagrams.grasp_policies import PlanGrasp
@@ -95,8 +107,12 @@ def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None
     spec.Validate()
     start = time.perf_counter()
     scenario = GraspScenario(spec)
-    system = FixedWeightsPolicy(np.zeros((3, 10)))
-    system.set_name(policy)
+    learned = not isinstance(policy, str)
+    if learned:
+        system = policy.Perception(spec.masks)
+    else:
+        system = FixedWeightsPolicy(np.zeros((3, 10)))
+        system.set_name(policy)
     grasp = MakeGraspDiagram(scenario, system, meshcat, options=options)
     info = grasp.station.info
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
@@ -108,8 +124,8 @@ def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None
 
     result = RunGrasp(
         grasp,
-        configure=lambda root: plan(root, info.scene),
-        replan=lambda root: plan(root, _CurrentScene(grasp, root)),
+        configure=None if learned else lambda root: plan(root, info.scene),
+        replan=None if learned else lambda root: plan(root, _CurrentScene(grasp, root)),
         record_html=record_html,
     )
     timing = result.timing
@@ -118,6 +134,7 @@ def RunGraspSpec(policy: str, spec: GraspSpec, *, meshcat=None, record_html=None
     record = {
         "seed": int(spec.seed),
         "target": spec.target,
+        "masks": spec.masks if learned else None,
         "success": bool(result.success),
         "success_attempt": result.success_attempt,
         "failure": result.failure,
@@ -152,26 +169,52 @@ class GraspTask(EpisodeTask):
             default=None,
             help=f"the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
         )
+        group.add_argument(
+            "--masks",
+            default="segmenter",
+            help="a checkpoint's target masks: segmenter (as shipped) or oracle (the label "
+            "image's, for comparison)",
+        )
 
     def Specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
-        target = getattr(args, "target", None)
-        return [GraspSpec(int(s), TargetKind(int(s), target)) for s in seeds]
+        target, masks = getattr(args, "target", None), getattr(args, "masks", "segmenter")
+        specs = [GraspSpec(int(s), TargetKind(int(s), target), masks) for s in seeds]
+        for spec in specs:
+            spec.Validate()
+        return specs
 
     def Settings(self, args: argparse.Namespace) -> dict:
-        return {"target": getattr(args, "target", None)}
+        return {"target": getattr(args, "target", None), "masks": getattr(args, "masks", None)}
 
     def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
-        if str(policy) not in self.policies:
+        from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
+        from rgb2dmp.diagrams.seeds import GRASP_DEMO_SEEDS, SEGMENTATION_SEEDS
+
+        if str(policy) in self.policies:
+            return []
+        if not Path(policy).is_dir():
             raise InputError(
-                f"--policy for --task grasp must be one of {list(self.policies)} (a grasp "
-                f"checkpoint needs the 4-channel perception, not built yet); got {str(policy)!r}"
+                f"--policy for --task grasp must be one of {list(self.policies)} or a grasp "
+                f"checkpoint folder; got {str(policy)!r}"
+            )
+        LoadGraspCheckpoint(policy)
+        trained = [GRASP_DEMO_SEEDS, *SEGMENTATION_SEEDS.values()]
+        overlap = sorted(s for s in seeds if any(s in r for r in trained))
+        if overlap:
+            raise InputError(
+                f"--seeds {seeds.start}:{seeds.stop} overlaps the grasp demo or segmentation "
+                f"scenes (diagrams/seeds.py): {overlap[:10]}; pick seeds outside them"
             )
         return []
 
-    def LoadPolicy(self, policy: str) -> str:
-        return str(policy)
+    def LoadPolicy(self, policy: str):
+        from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
 
-    def RunEpisode(self, policy: str, spec: GraspSpec) -> tuple[dict, np.ndarray]:
+        if str(policy) in self.policies:
+            return str(policy)
+        return LoadGraspCheckpoint(policy)
+
+    def RunEpisode(self, policy, spec: GraspSpec) -> tuple[dict, np.ndarray]:
         record, result = RunGraspSpec(policy, spec)
         return record, result.image_after
 

@@ -889,12 +889,14 @@ def _AddVisualization(
     return [lcm]
 
 
-def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
+def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None, *, scene=None) -> Station:
     """Builds the station diagram (see the module docstring for its ports).
 
     Args:
         scenario: the scenario; it is copied, never modified.
         meshcat: a (headless) Meshcat to visualise in, or None for no visualisation.
+        scene: a scene of the scenario's task (e.g. a ClutterScene with objects added or
+            moved) in place of the one made from the scenario's seed; None makes that one.
 
     Returns:
         Station(diagram, info).
@@ -908,7 +910,10 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None) -> Station:
     layout = TASK_LAYOUTS[scenario.task]
     builder = DiagramBuilder()
     plant, scene_graph = _AddPlant(builder, scenario)
-    scene = _MakeScene(scenario, layout)
+    if scene is None:
+        scene = _MakeScene(scenario, layout)
+    elif not scenario.scene:
+        raise ValueError("scene given for a scenario with scene: false")
     instances = _AddModels(plant, scenario, layout, scene, with_gains=True)
     _FilterArmSelfCollisions(plant, scene_graph, instances)
     render_plant, render_scene_graph = _AddRenderMirror(builder, plant, scenario, layout, scene)

@@ -88,6 +88,7 @@ __all__ = [
     "dataset_hash",
     "default_real_data_root",
     "list_samples",
+    "is_complete_sample",
     "load_sample",
     "path_scale",
     "resample_path",
@@ -390,6 +391,18 @@ def load_sample(sample_dir) -> DemoSample:
         meta=meta,
         target_mask=_read_mask(sample_dir) if grasp else None,
     )
+
+
+def is_complete_sample(sample_dir) -> bool:
+    """Whether `sample_dir` holds a sample that loads (`load_sample`)."""
+    sample_dir = Path(sample_dir)
+    if not (sample_dir / DEMO_FILE).is_file() or not (sample_dir / IMAGE_FILE).is_file():
+        return False
+    try:
+        load_sample(sample_dir)
+    except ValueError:
+        return False
+    return True
 
 
 def write_sample(
