@@ -22,8 +22,8 @@ judges its grasp from its finger opening (`tool_gripper.width_measured`): finger
 past `empty_width` hold nothing. Holding something: lift `lift_height` and hold. Empty: open,
 run the DMP reversed back to the path's start, go back home, take a new image and try again
 (`max_attempts`). The ground truth (never read by the policy or the judgement) decides the
-success: the target between the fingers and at least `success_height` above the table at the
-start and at the end of the hold.
+success: the target between the fingers (touched by both: Drake's contact results) and at least
+`success_height` above the table at the start and at the end of the hold.
 
 Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
 ``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,
@@ -672,6 +672,11 @@ class _TargetState:
         self._tool_frame = info.tool_frame
         self._top = info.scene.table_top_z
         self._table = (info.scene.table_centre_W[:2], np.array(info.scene.table_size_xy) / 2)
+        self._inspector = info.scene_graph.model_inspector()
+        self._fingers = {
+            info.plant.GetBodyByName(name, info.tool_gripper).index()
+            for name in ("left_finger", "right_finger")
+        }
 
     def Mask(self, label_image) -> np.ndarray:
         """The target's pixels in a label image (ImageLabel16I), bool, shape (H, W)."""
@@ -700,12 +705,31 @@ class _TargetState:
         lowest = min(X_WO.translation()[2], (X_WO @ [0, 0, self._target.height])[2]) - spread
         return float(lowest - self._top)
 
-    def Held(self, context, width: float, success_height: float) -> bool:
-        """Between the fingers (within the opening across, between the tips and the palm) and
-        at least `success_height` above the table."""
-        p_TO = self.InTool(context)
-        between = abs(p_TO[1]) <= width / 2 + 0.01 and -0.14 <= p_TO[2] <= 0.01
-        return bool(between and self.Height(context) >= success_height)
+    def Squeezed(self, context) -> bool:
+        """Both fingers touch the target: a hydroelastic or point contact of each finger body
+        with it in the plant's contact results."""
+        plant_context = self._plant.GetMyContextFromRoot(context)
+        results = self._plant.get_contact_results_output_port().Eval(plant_context)
+        pairs = [
+            (c.bodyA_index(), c.bodyB_index())
+            for c in (
+                results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts())
+            )
+        ]
+        for i in range(results.num_hydroelastic_contacts()):
+            surface = results.hydroelastic_contact_info(i).contact_surface()
+            pairs.append((self._BodyOf(surface.id_M()), self._BodyOf(surface.id_N())))
+        target = self._body.index()
+        touching = {b for a, b in pairs if a == target} | {a for a, b in pairs if b == target}
+        return self._fingers <= touching
+
+    def _BodyOf(self, geometry_id):
+        return self._plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id)).index()
+
+    def Held(self, context, success_height: float) -> bool:
+        """Squeezed between the fingers (`Squeezed`) and at least `success_height` above the
+        table."""
+        return bool(self.Squeezed(context) and self.Height(context) >= success_height)
 
     def Failure(self, context) -> str | None:
         """ "target toppled" (axis over 45 degrees from vertical; not for a ball), "target left
@@ -817,13 +841,10 @@ def RunGrasp(
         if held:
             p_before = target.InTool(context)
             simulator.AdvanceTo(options.HoldStart(t0))
-            lifted = target.Held(
-                context, float(width_port.Eval(context)[0]), options.success_height
-            )
+            lifted = target.Held(context, options.success_height)
             simulator.AdvanceTo(options.EndTime(t0))
-            width_end = float(width_port.Eval(context)[0])
             record.slip = float(np.linalg.norm(target.InTool(context) - p_before))
-            record.success = lifted and target.Held(context, width_end, options.success_height)
+            record.success = lifted and target.Held(context, options.success_height)
             failure = None if record.success else (target.Failure(context) or "target dropped")
             break
         failure = target.Failure(context) or "empty grasp"

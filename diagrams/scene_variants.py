@@ -222,7 +222,9 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
 
     scenario = GraspScenario(GraspSpec(int(scene_seed), target_kind))
     base = MakeClutterScene(scenario.scene_seed, scenario.clutter_scene)
-    scene = WithSpareObjects(base, seed, N_SPARES)
+    # The spares and the edits of each demo's scene are its own: drawn from (seed, scene seed).
+    spare_seed = int(np.random.default_rng([int(seed), int(scene_seed), 0]).integers(2**31))
+    scene = WithSpareObjects(base, spare_seed, N_SPARES)
     station = MakeStation(scenario, scene=scene)
     info = station.info
     plant = info.plant
@@ -264,7 +266,7 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
             _VIEW_MARGIN <= u < width - _VIEW_MARGIN and _VIEW_MARGIN <= v < height - _VIEW_MARGIN
         )
 
-    rng = np.random.default_rng([int(seed), int(scene_seed)])
+    rng = np.random.default_rng([int(seed), int(scene_seed), 1])
     variants = []
     for _ in range(int(n)):
         layout, edits = PlanVariant(scene, len(base.objects), swept, in_view, rng)

@@ -46,7 +46,7 @@ def _Calls(script_name: str, tmp_path) -> list[list[str]]:
 
 def test_every_shipped_checkpoint_has_a_lineage_script():
     assert SHIPPED, "no shipped checkpoints found"
-    assert sorted(p.stem for p in LINEAGE.glob("unveil_*.sh")) == SHIPPED
+    assert sorted(p.stem for p in LINEAGE.glob("*.sh") if p.stem != "common") == SHIPPED
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -61,5 +61,9 @@ def test_the_lineage_runs_commands_rgb2dmp_accepts_and_ends_with_the_copy(name, 
             parser.parse_args(argv[1:])
         except (argparse.ArgumentError, SystemExit) as error:
             pytest.fail(f"{name}.sh: `rgb2dmp {shlex.join(argv)}` is refused: {error}")
-    assert calls[-1][0] == "copy-checkpoint" and calls[-1][2].endswith(name)
+    assert calls[-1][0] == "copy-checkpoint"
+    copies = [argv[2] for argv in calls if argv[0] == "copy-checkpoint"]
+    assert any(out.endswith(f"/{name}") for out in copies), copies
+    # A grasp checkpoint's segmenter is copied into it, after the network.
+    assert all(out.endswith((f"/{name}", f"/{name}/segmenter")) for out in copies), copies
     assert any(argv[0] in ("train", "train-side") for argv in calls)

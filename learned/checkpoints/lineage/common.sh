@@ -15,6 +15,8 @@ CKPT=${LINEAGE_OUT:-runs/checkpoints}
 #   train(-side)    OUT/losses.csv with a row for each of --epochs (an unfinished run resumes
 #                   from OUT/last/)
 #   copy-checkpoint OUT/config.json (written as SRC OUT, options after them)
+#   train-segmenter OUT/losses.csv as for train
+# generate-segmentation and vary-grasp-demos always run: they skip the samples already complete.
 step() {
   local sub=$2 out="" epochs=0 prev="" complete=false
   for arg in "$@"; do
@@ -25,7 +27,7 @@ step() {
   case $sub in
     generate-demos) if [ -f "$out/generation.json" ]; then complete=true; fi ;;
     redraw-demos) if [ -d "$out" ]; then complete=true; fi ;;
-    train | train-side)
+    train | train-side | train-segmenter)
       if [ -f "$out/losses.csv" ] && [ $(($(wc -l <"$out/losses.csv") - 1)) -ge "$epochs" ]; then
         complete=true
       fi ;;

@@ -1,0 +1,134 @@
+"""One closed-loop grasp in clutter in Drake, headless, with the shipped grasp policy.
+
+The pipeline, step by step: a cluttered table whose target (named by its kind) stands among
+neighbours (the scenario); the segmenter finds the target's mask in the camera image; its
+minimum enclosing circle, masked out of the image and given as a fourth channel, goes into the
+4-channel Resnet-DMP (learned/checkpoints/grasp_sim_resnet18), which outputs a 3-DoF DMP: the
+gripper's path in the image and its yaw; the grasp diagram projects the path onto the table and
+drives the tool arm along it at a fixed height, pushing the clutter aside, then closes the
+fingers until their force limit, judges the grasp from the finger opening and lifts; an empty
+grasp runs the DMP reversed, takes a new image and tries once more. The success (the target
+held 5 cm above the table for 1 s) comes from the ground truth, never read by the policy.
+
+Writes episode.html (the Meshcat recording; open it in a browser), before.png (the image the
+network saw, with the target's circle and the path drawn; a circle at the path's start) and
+after.png (the camera at the end) into --out, a new or empty folder; without --out, into the
+next free out/grasp/NNN/. The last stdout line is one JSON object.
+
+Usage: .venv/bin/python examples/grasp_clutter.py [--seed S] [--target KIND] [--checkpoint DIR]
+    [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+from pydrake.geometry import Meshcat
+
+from rgb2dmp.diagrams.episode_runner import CheckOutFolder
+from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.learned.grasp_input import enclosing_circle
+from rgb2dmp.system.errors import InputError
+
+ROOT = Path(__file__).resolve().parents[1]
+CHECKPOINT = ROOT / "learned" / "checkpoints" / "grasp_sim_resnet18"
+DEFAULT_SEED = 130201
+"""A scene of `seeds.GRASP_TEST_SEEDS` (no model was trained or chosen on it) whose target the
+shipped policy grasps at its first attempt."""
+
+SHIPPED_RATE = "see README.md for the shipped policy's success on 80 new scenes"
+
+
+def DrawGrasp(rgb: np.ndarray, path_px: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
+    """A BGR copy of `rgb` with the target's enclosing circle (green) and the path (pixels,
+    shape (N, 2+), red; a circle at its start) drawn."""
+    image = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    if mask is not None and mask.any():
+        x, y, r = enclosing_circle(mask)
+        cv2.circle(image, (round(x), round(y)), round(r), (0, 200, 0), 2, cv2.LINE_AA)
+    points = np.round(path_px[:, :2]).astype(np.int32).reshape(-1, 1, 2)
+    cv2.polylines(image, [points], False, (0, 0, 255), 2, cv2.LINE_AA)
+    cv2.circle(image, tuple(int(v) for v in points[0, 0]), 6, (0, 0, 255), 2, cv2.LINE_AA)
+    return image
+
+
+def OutFolder(out: Path | None) -> Path:
+    """`out` checked new or empty and writable, or the next free out/grasp/NNN/."""
+    if out is None:
+        runs = [int(p.name) for p in (ROOT / "out" / "grasp").glob("[0-9][0-9][0-9]")]
+        out = ROOT / "out" / "grasp" / f"{max(runs, default=0) + 1:03d}"
+    return CheckOutFolder(out)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed")
+    parser.add_argument(
+        "--target", default=None, help="the target's kind: mug, can, box or ball (default: by seed)"
+    )
+    parser.add_argument("--checkpoint", type=Path, default=CHECKPOINT, help="checkpoint folder")
+    parser.add_argument("--out", type=Path, default=None, help="new or empty folder")
+    args = parser.parse_args(argv)
+    if args.seed < 0:
+        raise InputError(f"--seed must be >= 0; got {args.seed}")
+    spec = GraspSpec(args.seed, TargetKind(args.seed, args.target))
+    policy = LoadGraspCheckpoint(args.checkpoint)
+    out = OutFolder(args.out)
+
+    print(f"scene seed {args.seed}: a {spec.target} among the clutter on the table", flush=True)
+    print(
+        "image -> segmenter -> target circle -> 4-channel Resnet-DMP -> x, y, yaw on the table "
+        "-> push and grasp, force-limited closing, lift (2 attempts at most)",
+        flush=True,
+    )
+    record, result = RunGraspSpec(policy, spec, meshcat=Meshcat(), record_html=out / "episode.html")
+
+    before, after = out / "before.png", out / "after.png"
+    if result.attempts:
+        first = result.attempts[0]
+        mask = policy.segmenter.target_mask(first.image, spec.target)
+        cv2.imwrite(str(before), DrawGrasp(first.image, first.path_px, mask))
+    else:  # the target was not found: the image as seen
+        cv2.imwrite(str(before), cv2.cvtColor(result.image_after, cv2.COLOR_RGB2BGR))
+    cv2.imwrite(str(after), cv2.cvtColor(result.image_after, cv2.COLOR_RGB2BGR))
+    outcome = (
+        f"success at attempt {result.success_attempt}"
+        if result.success
+        else f"failure ({result.failure})"
+    )
+    print(
+        f"{outcome}: the {spec.target} {result.target_height * 100:.1f} cm above the table at "
+        f"the end; {SHIPPED_RATE}",
+        flush=True,
+    )
+    print(f"wrote {result.record_html}, {before}, {after}", flush=True)
+    summary = {
+        "success": result.success,
+        "success_attempt": result.success_attempt,
+        "failure": result.failure,
+        "seed": args.seed,
+        "target": spec.target,
+        "checkpoint": str(args.checkpoint),
+        "attempts": len(result.attempts),
+        "target_height_m": round(result.target_height, 4),
+        "wall_time_s": round(result.timing.total, 2),
+        "recording_html": result.record_html,
+        "before_png": str(before),
+        "after_png": str(after),
+    }
+    print(json.dumps(summary), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    try:
+        sys.exit(main())
+    except InputError as error:
+        print(f"grasp_clutter.py: error: {error}", file=sys.stderr)
+        sys.exit(2)
