@@ -16,7 +16,8 @@ Tasks (``--task``):
     unveil   default viewpoint, white background; policy: the shipped sim Resnet-DMP with its
              side network by default; goal: a real-time factor >= 2 for the whole episode.
     grasp    a target in clutter (`rgb2dmp.diagrams.grasp_task`, target kinds by seed); policy
-             ``demonstrator`` (default) or ``straight``; seeds from GRASP_VALIDATION_SEEDS;
+             ``demonstrator`` (default), ``straight`` or a grasp checkpoint (its segmenter's
+             masks); seeds from GRASP_VALIDATION_SEEDS;
              goal: a real-time factor >= 1 on 2 cores.
 
 Usage: .venv/bin/python benchmarks/episode.py [--task unveil|grasp]
@@ -39,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.grasp_task import GraspSpec, GraspTask, RunGraspSpec, TargetKind
 from rgb2dmp.diagrams.seeds import GRASP_VALIDATION_SEEDS, ParseSeeds
 from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
 from rgb2dmp.learned.cpu_info import cpu_description
@@ -58,9 +59,10 @@ PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 def _EpisodeRunner(task: str, policy_name: str, threads: int):
     """seed -> (record's timing, success) of one episode of `task`."""
     if task == "grasp":
+        grasp_policy = GraspTask().LoadPolicy(policy_name)
 
         def run(seed):
-            record, _ = RunGraspSpec(policy_name, GraspSpec(seed, TargetKind(seed, None)))
+            record, _ = RunGraspSpec(grasp_policy, GraspSpec(seed, TargetKind(seed, None)))
             return record["timing"], record["success"]
 
         return run
@@ -79,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--policy",
         default=None,
-        help="unveil: a checkpoint or 'demonstrator-tool'; grasp: 'straight' or 'demonstrator'",
+        help="unveil: a checkpoint or 'demonstrator-tool'; grasp: a grasp checkpoint, "
+        "'straight' or 'demonstrator'",
     )
     parser.add_argument("--seeds", default=None, help="scene seeds A:B")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")

@@ -8,7 +8,8 @@ Every grasp sample ``DEMOS/<split>/<name>`` serves N variants, N drawn in [--min
 (S, the sample's scene seed); variant k goes to ``DIR/<split>/<name>_v<k:02d>`` with the demo's
 path, the variant's image and target mask, and in ``meta`` the demo's meta plus
 ``variant_of`` ("<split>/<name>"), ``variant`` (k), ``variant_seed`` (S) and ``edits``. A
-variant keeps its demo's split, so a demo's scene never serves two splits. Train on both
+variant keeps its demo's split, so a demo's scene never serves two splits; every split folder
+of DEMOS is made in DIR, empty where not varied. Train on both
 folders (``rgb2dmp train --data DEMOS DIR``).
 
 Resumable: a demo whose N variants are all complete is skipped (the rendering is deterministic:
@@ -115,9 +116,15 @@ def main(args: argparse.Namespace) -> int:
         if getattr(args, name) < 1:
             raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {getattr(args, name)}")
     data, out = Path(args.data), Path(args.out)
+    if not data.is_dir():
+        raise InputError(f"--data {data} is not a folder")
     if data.resolve() == out.resolve():
         raise InputError(f"--out {out} is the demo set itself; give another folder")
     splits = [s for s in args.splits.split(",") if s]
+    # The demo set's splits all exist in the output (empty where not varied), so that the two
+    # folders pool as one data set (`rgb2dmp train --data DEMOS DIR`).
+    for split_dir in sorted(p for p in data.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        (out / split_dir.name).mkdir(parents=True, exist_ok=True)
     jobs, done, total = [], 0, 0
     for split in splits:
         for sample_dir in list_samples(data, split):

@@ -145,6 +145,7 @@ def test_vary_grasp_demos_writes_resumes_and_refuses(demo_set, tmp_path, capsys)
     args = ["vary-grasp-demos", "--data", str(root), "--out", str(out), "--seed", "5"]
     assert cli.main([*args, "--min", "2", "--max", "3", "--splits", "train"]) == 0
     names = [p.name for p in list_samples(out, "train")]
+    assert list_samples(out, "dev") == []  # made, not varied
     assert names[0] == "sim_00000_v00" and len(names) in (2, 3)
     sample = load_sample(out / "train" / names[-1])
     assert sample.meta["variant_of"] == "train/sim_00000" and sample.meta["edits"]
@@ -157,6 +158,13 @@ def test_vary_grasp_demos_writes_resumes_and_refuses(demo_set, tmp_path, capsys)
     assert "is the demo set itself" in capsys.readouterr().err
     assert cli.main([*args, "--min", "4", "--max", "3"]) == 2
     assert "--min and --max" in capsys.readouterr().err
+    assert (
+        cli.main(
+            ["vary-grasp-demos", "--data", str(tmp_path / "none"), "--out", str(out), "--seed", "1"]
+        )
+        == 2
+    )
+    assert "is not a folder" in capsys.readouterr().err
     unveil = tmp_path / "unveil"
     write_sample(unveil / "train" / "u", np.zeros((480, 640, 3), np.uint8), path[:, :2], 10, {})
     assert (

@@ -3,7 +3,7 @@
 # its segmenter) from scratch: the segmentation scenes, the segmenter, two grasp demo sets and
 # their scene variants, the network, copied to $LINEAGE_OUT/grasp_sim_resnet18 with the
 # segmenter in its segmenter/ (default runs/checkpoints/). Resumable: run it again after an
-# interruption. Times are those measured on the 2-core AMD EPYC the checkpoint was made on,
+# interruption. Times are those measured on the 2-core Intel Xeon with AMX it was made on,
 # beside the other jobs of this script.
 source "$(dirname "$0")/common.sh"
 
@@ -19,23 +19,26 @@ done
 step rgb2dmp train-segmenter --data data/seg_default_v2 --out runs/segmenter_v2 --epochs 12 \
   --lr-halve-every 5 --threads 1 --no-progress
 
-# data/grasp_demos_v1, _v2: 2 x 240 demo slots of the ground-truth demonstrator, kept when its
-# first attempt grasps and lifts the target; ~30 min each (2 workers)
+# data/grasp_demos_v1: 240 demo slots (train/dev/test 192/24/24) of the ground-truth
+# demonstrator, kept when its first attempt grasps and lifts the target; ~30 min (2 workers).
+# NOTE: collected before the success was read from the fingers' contacts (a tool-frame box
+# then), which rejected some fingertip grasps the demonstrator now keeps.
 step rgb2dmp generate-demos --task grasp --n 240 --seed 120000 --split 192,24,24 \
   --out data/grasp_demos_v1 --workers 2
-step rgb2dmp generate-demos --task grasp --n 240 --seed 120720 --split 192,24,24 \
+# data/grasp_demos_v2: 120 more training demos; ~15 min
+step rgb2dmp generate-demos --task grasp --n 120 --seed 120720 --split 120,0,0 \
   --out data/grasp_demos_v2 --workers 2
-# data/grasp_variants_v1, _v2: 5-20 scene variants of every demo; ~10 min each
+# data/grasp_variants_v1, _v2: 5-20 scene variants of every demo, in the demo's split; ~10 min
 step rgb2dmp vary-grasp-demos --data data/grasp_demos_v1 --out data/grasp_variants_v1 --seed 1 \
   --workers 1
 step rgb2dmp vary-grasp-demos --data data/grasp_demos_v2 --out data/grasp_variants_v2 --seed 2 \
-  --workers 2
+  --workers 2 --splits train
 
 # runs/grasp_v1: the network from random weights on the demos and their variants
 step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_variants_v1 \
-  data/grasp_demos_v2 data/grasp_variants_v2 --out runs/grasp_v1 --epochs 30 --batch-size 32 \
-  --lr 0.001 --lr-halve-every 12 --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 \
-  --seed 0 --workers 0 --device cpu --threads 2 --no-progress
+  data/grasp_demos_v2 data/grasp_variants_v2 --out runs/grasp_v1 --epochs 40 --batch-size 32 \
+  --lr 0.001 --lr-halve-every 16 --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 \
+  --seed 0 --workers 0 --device cpu --threads 2 --bfloat16 --no-progress
 
 # the shipped folder: the network (float16), then its segmenter (float16) inside it; seconds
 step rgb2dmp copy-checkpoint runs/grasp_v1 "$CKPT/grasp_sim_resnet18"
