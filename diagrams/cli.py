@@ -17,6 +17,10 @@ from rgb2dmp.system.errors import InputError
 SUBCOMMANDS = {
     "dmp-demo": ("rgb2dmp.system.dmp_plot", "fit a DMP to a synthetic demo and plot it (PNG)"),
     "generate-demos": ("rgb2dmp.diagrams.generate_demos", "collect simulated demonstrations"),
+    "annotate": (
+        "rgb2dmp.diagrams.annotate",
+        "a person's demonstrations: draw paths on camera images in a browser",
+    ),
     "vary-grasp-demos": (
         "rgb2dmp.diagrams.vary_grasp_demos",
         "scene variants of grasp demos (objects moved away from the swept region)",

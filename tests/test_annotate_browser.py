@@ -1,0 +1,375 @@
+"""`rgb2dmp annotate` in a real headless browser (Debian's chromium through its chromedriver and
+Selenium): strokes drawn with mouse events, the stored demo.json checked against the drawn
+pixels, the page's outcome and refusal texts. The tests skip where chromium, chromedriver or
+selenium is absent; `.ci/run` installs them.
+
+Each test writes screenshots of the page's states into its tmp_path and prints the folder (run
+pytest with -s to see it)."""
+
+import contextlib
+import json
+import os
+import queue
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+import urllib.request
+
+import cv2
+import numpy as np
+import pytest
+
+from rgb2dmp.diagrams.annotate_scenes import ImageAnnotation
+from rgb2dmp.diagrams.annotate_server import MakeAnnotateApp, MakeServer, OneThread
+from rgb2dmp.learned.dataset import load_sample
+
+CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
+
+SLOW_STROKE = [(150, 320), (152, 318), (153, 317), (200, 260), (260, 230), (330, 225)]
+"""A stroke in image pixels, its points bunched at the start."""
+
+SEED = 1000
+"""A scene of the sim demos' seeds (SIM_DEMO_SEEDS): the demonstrator's nominal sweep to the
+tool arm's side unveils its stem (fraction 1.00), the one to the other side leaves it hidden
+behind the arm and the leaves (0.00)."""
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless chromium (1400 x 1000 window, device scale 1)."""
+    if CHROMIUM is None or CHROMEDRIVER is None:
+        pytest.skip(
+            "chromium and chromedriver not found (apt-get install chromium chromium-driver)"
+        )
+    webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = CHROMIUM
+    for flag in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--disable-gpu",
+        "--window-size=1400,1000",
+        "--force-device-scale-factor=1",
+    ):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(executable_path=CHROMEDRIVER), options=options)
+    yield driver
+    driver.quit()
+
+
+@contextlib.contextmanager
+def _Serving(annotation_type, *args):
+    """The page of an annotation built on its worker thread, served on a free port in a
+    thread of this process; yields its URL."""
+    run = OneThread()
+    annotation = run(annotation_type, *args)
+    server = MakeServer(MakeAnnotateApp(annotation, run), 0)
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    try:
+        yield f"http://127.0.0.1:{server.port}/"
+    finally:
+        server.shutdown()
+        server.server_close()
+        run.Shutdown()
+
+
+class _Page:
+    """The page in the browser: its elements, drawing and screenshots."""
+
+    def __init__(self, driver, url, shots):
+        from selenium.webdriver.common.by import By
+
+        self.driver, self.shots, self.by = driver, shots, By
+        shots.mkdir(parents=True, exist_ok=True)
+        driver.get(url)
+
+    def Text(self, element_id: str) -> str:
+        return self.driver.find_element(self.by.ID, element_id).text
+
+    def Wait(self, condition, timeout: float = 30.0):
+        from selenium.webdriver.support.ui import WebDriverWait
+
+        return WebDriverWait(self.driver, timeout, poll_frequency=0.1).until(
+            lambda driver: condition()
+        )
+
+    def WaitForScene(self, name: str) -> None:
+        """Until the canvas shows the image of scene `name`."""
+        self.Wait(
+            lambda: (
+                self.driver.execute_script("return document.getElementById('canvas').dataset.scene")
+                == name
+            )
+        )
+
+    def Draw(self, points_px, *, release: bool = True) -> np.ndarray:
+        """One stroke through `points_px` (image pixels) with the mouse; returns where its
+        points fall in image pixels (the viewport's integer pixels, mapped back)."""
+        from selenium.webdriver.common.actions.action_builder import ActionBuilder
+
+        left, top, width, height = self.driver.execute_script(
+            "const r = document.getElementById('canvas').getBoundingClientRect();"
+            "return [r.left, r.top, r.width, r.height];"
+        )
+        scale = np.array([640 / width, 480 / height])
+        origin = np.array([left, top])
+        viewport = np.round(origin + np.asarray(points_px, dtype=float) / scale).astype(int)
+        actions = ActionBuilder(self.driver, duration=0)
+        mouse = actions.pointer_action
+        mouse.move_to_location(*map(int, viewport[0]))
+        mouse.pointer_down()
+        for x, y in viewport[1:]:
+            mouse.move_to_location(int(x), int(y))
+        if release:
+            mouse.pointer_up()
+        actions.perform()
+        return (viewport - origin) * scale
+
+    def Click(self, element_id: str) -> None:
+        self.driver.find_element(self.by.ID, element_id).click()
+
+    def Shot(self, name: str) -> None:
+        self.driver.save_screenshot(str(self.shots / f"{name}.png"))
+
+
+def _DistanceToPolyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """Each point's distance (px) to the polyline, shape (N,)."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    t = np.clip(
+        np.einsum("pij,ij->pi", points[:, None] - a, ab) / np.maximum((ab**2).sum(1), 1e-12),
+        0,
+        1,
+    )
+    return np.linalg.norm(points[:, None] - (a + t[..., None] * ab), axis=2).min(axis=1)
+
+
+def _AssertPathIsTheDrawnOne(stored: np.ndarray, drawn: np.ndarray) -> None:
+    """The stored path runs along the drawn strokes within 1 px, from the first drawn point to
+    the last, and passes within 1 px of every drawn point."""
+    assert np.linalg.norm(stored[0] - drawn[0]) <= 1.0, (stored[0], drawn[0])
+    assert np.linalg.norm(stored[-1] - drawn[-1]) <= 1.0, (stored[-1], drawn[-1])
+    assert _DistanceToPolyline(stored, drawn).max() <= 1.0
+    assert _DistanceToPolyline(drawn, stored).max() <= 1.0
+
+
+@pytest.fixture
+def images(tmp_path):
+    """Two 640x480 PNGs (seeded random blocks), a.png and b.png."""
+    folder = tmp_path / "images"
+    folder.mkdir()
+    for i, name in enumerate("ab"):
+        blocks = np.random.default_rng(i).integers(0, 256, (6, 8, 3), dtype=np.uint8)
+        cv2.imwrite(
+            str(folder / f"{name}.png"),
+            cv2.resize(blocks, (640, 480), interpolation=cv2.INTER_NEAREST),
+        )
+    return folder
+
+
+def test_images_page_stores_the_drawn_stroke_and_moves_on(browser, images, tmp_path):
+    shots = tmp_path / "screenshots"
+    print(f"screenshots: {shots}")
+    with _Serving(ImageAnnotation, images, tmp_path / "data", "train") as url:
+        page = _Page(browser, url, shots)
+        page.WaitForScene("a")
+        assert "image a.png: 1 of 2" in page.Text("scene-label")
+        page.Shot("images_1_empty")
+        first = page.Draw(SLOW_STROKE[:3])
+        second = page.Draw(SLOW_STROKE[3:])  # a lifted pen continues the path
+        page.Shot("images_2_drawn")
+        page.Click("submit")
+        page.Wait(lambda: "stored as" in page.Text("outcome-text"))
+        page.WaitForScene("b")
+        page.Shot("images_3_stored")
+        assert page.Text("outcome-text") == "image a.png: stored as train/a."
+        assert "Scenes: 1 stored, 0 skipped, 1 left of 2" in page.Text("progress")
+        assert "image b.png: 2 of 2" in page.Text("scene-label")
+
+    sample = load_sample(tmp_path / "data" / "train" / "a")
+    _AssertPathIsTheDrawnOne(sample.path_px, np.vstack([first, second]))
+    assert sample.meta["policy"] == "person"
+
+
+def test_images_page_shows_the_server_s_refusal(browser, images, tmp_path):
+    shots = tmp_path / "screenshots"
+    print(f"screenshots: {shots}")
+    with _Serving(ImageAnnotation, images, tmp_path / "data", "train") as url:
+        page = _Page(browser, url, shots)
+        page.WaitForScene("a")
+        page.Click("submit")
+        page.Wait(lambda: page.Text("message"))
+        assert page.Text("message") == "path has 0 point(s); draw a path of at least 2 points"
+        page.Draw([(300, 200)])  # a click: one point
+        page.Click("submit")
+        page.Wait(lambda: "1 point" in page.Text("message"))
+        assert page.Text("message") == "path has 1 point(s); draw a path of at least 2 points"
+        assert browser.find_element(page.by.ID, "message").get_attribute("class") == "error"
+        page.Shot("images_4_refused")
+        page.Click("undo")
+        page.Draw([(600, 50), (640 + 40, 60), (640 + 80, 70), (630, 80)])  # leaves the image
+        page.Click("submit")
+        page.Wait(lambda: "stored as" in page.Text("outcome-text"))
+    sample = load_sample(tmp_path / "data" / "train" / "a")
+    assert sample.path_px[:, 0].max() <= 640  # the points off the image were not taken
+
+
+class _Annotate:
+    """``rgb2dmp annotate --seeds SEED:SEED+2`` in its own process (the console command), its
+    stdout collected by a thread; stderr goes to `log`."""
+
+    def __init__(self, out, log):
+        argv = [sys.executable, "-m", "rgb2dmp.diagrams.cli", "annotate", "--task", "unveil"]
+        argv += ["--seeds", f"{SEED}:{SEED + 2}", "--out", str(out), "--port", "0"]
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        self.process = subprocess.Popen(
+            argv, stdout=subprocess.PIPE, stderr=log, text=True, env=env
+        )
+        self.lines = queue.Queue()
+        self.stdout = []
+        self.reader = threading.Thread(target=self._Read, daemon=True)
+        self.reader.start()
+
+    def _Read(self):
+        for line in self.process.stdout:
+            self.stdout.append(line)
+            self.lines.put(line)
+
+    def Url(self, deadline_s: float = 120.0) -> str:
+        """The page's URL, once the command prints it."""
+        end = time.monotonic() + deadline_s
+        while time.monotonic() < end:
+            try:
+                line = self.lines.get(timeout=1.0)
+            except queue.Empty:
+                if self.process.poll() is not None:
+                    break
+                continue
+            if "open http://" in line:
+                return line.split("open ")[1].split()[0]
+        raise AssertionError(f"no URL printed by the server; stdout: {self.stdout}")
+
+    def Stop(self) -> str:
+        """Ctrl-C; returns the whole stdout once the command has ended (exit status 0)."""
+        self.process.send_signal(signal.SIGINT)
+        try:
+            status = self.process.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait()
+            raise
+        self.reader.join(timeout=10)
+        assert status == 0, self.stdout
+        return "".join(self.stdout)
+
+
+def _NominalSweeps() -> dict[str, np.ndarray]:
+    """The demonstrator's nominal sweeps of scene SEED (pixels, shape (100, 2)): to the tool
+    arm's side ("unveils") and to the other ("fails")."""
+    import rgb2dmp.learned  # noqa: F401  (torch before VTK)
+    from rgb2dmp.diagrams.demonstrator import N_KERNELS, FirstSide, NominalSweep, SweepWeights
+    from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+    from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
+    from rgb2dmp.diagrams.unveil_task import UnveilScenario, UnveilSpec
+
+    unveil = MakeUnveilDiagram(
+        UnveilScenario(UnveilSpec(SEED)), FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
+    )
+    side = FirstSide(unveil, "tool")
+    return {
+        name: SweepWeights(unveil, NominalSweep(s))[1]
+        for name, s in (("unveils", side), ("fails", -side))
+    }
+
+
+@pytest.mark.slow
+def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
+    shots = tmp_path / "screenshots"
+    print(f"screenshots: {shots}")
+    sweeps = _NominalSweeps()
+    out = tmp_path / "data"
+    with open(tmp_path / "server.log", "w") as log:
+        command = _Annotate(out, log)
+        try:
+            url = command.Url()
+            assert url.startswith("http://127.0.0.1:")
+            page = _Page(browser, url, shots)
+            page.WaitForScene("person_001000")
+            assert "scene seed 1000: 1 of 2 (0 tries so far)" in page.Text("scene-label")
+            page.Shot("unveil_1_empty")
+
+            # Every fourth point of the sweep, as mouse moves.
+            drawn_fail = page.Draw(sweeps["fails"][::4])
+            page.Shot("unveil_2_drawn")
+            start = time.perf_counter()
+            page.Click("submit")
+            page.Wait(lambda: "try 1" in page.Text("outcome-text"), 180)
+            seconds_fail = time.perf_counter() - start
+            text = page.Text("outcome-text")
+            assert text.startswith("scene seed 1000, try 1: not unveiled, visible stem fraction")
+            assert text.endswith("(success at ≥ 0.8); draw again.")
+            page.Wait(
+                lambda: (
+                    browser.execute_script(
+                        "return document.getElementById('outcome-image').naturalWidth"
+                    )
+                    == 640
+                )
+            )
+            page.Shot("unveil_3_outcome_failure")
+            link = browser.find_element(page.by.ID, "recording-link").get_attribute("href")
+            with urllib.request.urlopen(link) as reply:
+                assert reply.headers.get_content_type() == "text/html"
+                assert b"meshcat" in reply.read().lower()
+            assert "(1 try so far)" in page.Text("scene-label")
+
+            drawn = page.Draw(sweeps["unveils"][::4])
+            start = time.perf_counter()
+            page.Click("submit")
+            page.Wait(lambda: "try 2" in page.Text("outcome-text"), 180)
+            seconds = time.perf_counter() - start
+            text = page.Text("outcome-text")
+            assert text.startswith("scene seed 1000, try 2: unveiled, visible stem fraction")
+            assert text.endswith("stored as train/person_001000. On to the next scene.")
+            page.WaitForScene("person_001001")
+            page.Wait(
+                lambda: browser.execute_script(
+                    "return document.getElementById('outcome-image').complete"
+                )
+            )
+            page.Shot("unveil_4_outcome_success")
+            progress = page.Text("progress")
+            assert "1 stored (unveiled), 0 skipped, 1 left of 2; 2 tries in all" in progress
+            print(f"submit -> outcome: {seconds_fail:.1f} s (failure), {seconds:.1f} s (success)")
+        finally:
+            stdout = command.Stop()
+        assert "scene seed 1000: try 2, visible stem fraction" in stdout
+        assert stdout.endswith("annotate: 1 stored, 0 skipped, 1 left\n")
+
+    sample = load_sample(out / "train" / "person_001000")
+    _AssertPathIsTheDrawnOne(sample.path_px, drawn)
+    meta = sample.meta
+    assert meta["policy"] == "person" and meta["scene_seed"] == SEED and meta["tries"] == 2
+    fractions = meta["visible_stem_fraction_per_try"]
+    assert fractions[0] < 0.8 <= fractions[1] == round(meta["visible_stem_fraction"], 4)
+    tries = json.loads((out / "annotate" / "train" / "person_001000" / "tries.json").read_text())
+    assert [t["success"] for t in tries["tries"]] == [False, True]
+    _AssertPathIsTheDrawnOne(np.array(tries["tries"][0]["path_px"]), drawn_fail)
+
+    # A restart resumes at the next scene.
+    with open(tmp_path / "server_again.log", "w") as log:
+        command = _Annotate(out, log)
+        try:
+            with urllib.request.urlopen(command.Url() + "api/state") as reply:
+                state = json.load(reply)
+        finally:
+            command.Stop()
+    assert state["scene"]["name"] == "person_001001"
+    assert state["progress"] == {"total": 2, "stored": 1, "skipped": 0, "left": 1, "tries": 2}
