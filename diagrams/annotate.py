@@ -2,18 +2,31 @@
 
     rgb2dmp annotate --task unveil --seeds A:B --out DIR [--split train|dev|test]
         [--viewpoint default|random] [--background white|foliage|shapes|mixed] [--port 8765]
+    rgb2dmp annotate --task grasp --seeds A:B [--target mug|can|box|ball] --out DIR
+        [--split train|dev|test] [--port 8765]
     rgb2dmp annotate --images DIR --out DIR [--split train|dev|test] [--port 8765]
 
 Starts a web server on 127.0.0.1 (the port and the page's URL are printed) serving one page:
 the current scene's image, on which the person draws the path with the mouse, a pen or a
 finger (undo, clear, submit, skip). With ``--seeds`` (the paper's procedure) each scene is a
-simulated unveil scene: on submit the DMP is fitted to the path, which is projected onto the
-vine plane (Algorithm 1) and executed in the Drake station; the page shows the camera image at
-the end, the visible stem fraction and a link to the episode's Meshcat recording. A success
-(fraction >= 0.8) is stored and the page moves to the next scene; a failure is recorded and the
-person draws again. With ``--images`` each PNG of a folder (640 x 480, e.g. from a real camera)
-is a scene and a drawn path is stored at once. The page shows the scenes stored, skipped and
-left, and the tries.
+simulated scene: on submit the DMP is fitted to the path, which is projected onto the task
+plane (Algorithm 1) and executed in the Drake station; the page shows the camera image at the
+end, the outcome and a link to the episode's Meshcat recording. A success is stored and the
+page moves to the next scene; a failure is recorded and the person draws again.
+
+``--task unveil``: a vine scene; success is the stem unveiled (visible fraction >= 0.8).
+``--task grasp``: a clutter table; the page names the target (its kind, ``--target`` or
+TARGET_KINDS[seed % 4]; one object of that kind is on the table) and the person draws the
+approach of the gripper's finger tips, from free table away from the target to where the tips
+stop; the gripper keeps one yaw along the path, the direction from the drawn start to the
+drawn end (the ground-truth policies' straight paths). A try is one grasp attempt; success is
+the target grasped and lifted (`rgb2dmp.diagrams.annotate_scenes.GraspAnnotation`), the sample
+a grasp sample (x, y, yaw path, target kind, target mask), as ``generate-demos --task grasp``
+writes.
+
+With ``--images`` each PNG of a folder (640 x 480, e.g. from a real camera) is a scene and a
+drawn unveil path is stored at once (unveil only: a grasp sample needs its target's mask, which
+one's own images lack). The page shows the scenes stored, skipped and left, and the tries.
 
 Samples go to ``DIR/<split>/<name>/`` in the dataset format (`rgb2dmp.learned.dataset`, for
 ``rgb2dmp train`` and ``rgb2dmp show-dataset``; ``meta.policy`` "person"), the tries' files to
@@ -22,8 +35,11 @@ DIR resumes: stored and skipped scenes are not shown again. ``rgb2dmp train`` re
 train and dev: annotate other scenes with ``--split dev``.
 
 Scene seeds: a person's demos are training data, so seeds of the evaluation, validation and
-test ranges (`rgb2dmp.diagrams.seeds`: EVAL_*, VALIDATION_SEEDS, TEST_SEEDS) are refused; the
-sim demos' scenes (SIM_DEMO_SEEDS, e.g. 1000:1143, the paper-style default-view ones) serve.
+test ranges (`rgb2dmp.diagrams.seeds`) are refused: for unveil EVAL_*, VALIDATION_SEEDS,
+TEST_SEEDS, where the sim demos' scenes (SIM_DEMO_SEEDS, e.g. 1000:1143, the paper-style
+default-view ones) serve; for grasp GRASP_VALIDATION_SEEDS, GRASP_TEST_SEEDS, GRASP_EVAL_SEEDS
+and SEGMENTATION_SEEDS, where the grasp demos' scenes (GRASP_DEMO_SEEDS, e.g. 120000:120100)
+serve.
 
 Ctrl-C stops the server; what is stored stays stored.
 """
@@ -44,8 +60,9 @@ DEFAULT_PORT = 8765
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from rgb2dmp.diagrams.generate_demos import DEMO_BACKGROUNDS, SPLITS
+    from rgb2dmp.system.target_kinds import TARGET_KINDS
 
-    parser.add_argument("--task", default="unveil", help="the task (unveil)")
+    parser.add_argument("--task", default="unveil", help="the task: unveil or grasp")
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--seeds", help="simulated scenes A:B (B exclusive), executed on submit")
     source.add_argument("--images", type=Path, help="a folder of 640x480 PNGs, no execution")
@@ -66,24 +83,42 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="--seeds: the backboard, as for generate-demos",
     )
     parser.add_argument(
+        "--target",
+        default=None,
+        help=f"--task grasp: the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
+    )
+    parser.add_argument(
         "--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: free)"
     )
 
 
 def _CheckArguments(args: argparse.Namespace) -> None:
-    if args.task != "unveil":
+    from rgb2dmp.diagrams.generate_demos import TASKS
+
+    if args.task not in TASKS:
+        raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
+    if args.images is not None and args.task != "unveil":
         raise InputError(
-            f"--task must be 'unveil' (a grasp path also needs its yaw and target mask); "
-            f"got {args.task!r}"
+            f"--images stores unveil paths only: a {args.task} sample needs its target's mask, "
+            "which one's own images lack; give --seeds for simulated grasp scenes"
         )
-    if args.images is not None:
-        for name, default in (("viewpoint", "default"), ("background", "white")):
-            if getattr(args, name) != default:
-                raise InputError(f"--{name} is for simulated scenes (--seeds), not --images")
+    if args.target is not None and args.task != "grasp":
+        raise InputError("--target is for --task grasp")
+    for name, default in (("viewpoint", "default"), ("background", "white")):
+        if getattr(args, name) == default:
+            continue
+        if args.images is not None:
+            raise InputError(f"--{name} is for simulated scenes (--seeds), not --images")
+        if args.task != "unveil":
+            raise InputError(f"--{name} is an unveil option, not for --task {args.task}")
 
 
 def main(args: argparse.Namespace) -> int:
-    from rgb2dmp.diagrams.annotate_scenes import ImageAnnotation, UnveilAnnotation
+    from rgb2dmp.diagrams.annotate_scenes import (
+        GraspAnnotation,
+        ImageAnnotation,
+        UnveilAnnotation,
+    )
     from rgb2dmp.diagrams.annotate_server import HOST, MakeAnnotateApp, MakeServer, OneThread
     from rgb2dmp.diagrams.seeds import ParseSeeds
 
@@ -92,7 +127,9 @@ def main(args: argparse.Namespace) -> int:
     run = OneThread()
     try:
         if seeds is None:
-            annotation = run(ImageAnnotation, args.images, args.out, args.split, args.task)
+            annotation = run(ImageAnnotation, args.images, args.out, args.split)
+        elif args.task == "grasp":
+            annotation = run(GraspAnnotation, seeds, args.out, args.split, args.target)
         else:
             annotation = run(
                 UnveilAnnotation, seeds, args.out, args.split, args.viewpoint, args.background

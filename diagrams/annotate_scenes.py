@@ -2,36 +2,54 @@
 demonstrations (the web page and its server are `rgb2dmp.diagrams.annotate_server`, the command
 `rgb2dmp.diagrams.annotate`).
 
-The paper's procedure: a person draws the unveiling path on the camera image, the path is
-projected onto the vine plane (Algorithm 1) and executed, and the image and the path are kept
-only if the stem ends unveiled; else the person draws again. Two kinds of scenes:
+The paper's procedure: a person draws the path on the camera image, the path is projected onto
+the task plane (Algorithm 1) and executed, and the image and the path are kept only if the
+task succeeds; else the person draws again. Three kinds of scenes:
 
-    UnveilAnnotation: one simulated unveil scene per seed. The scene's station is built once
-        (a `FixedWeightsPolicy` named "person", weights set per try) and its camera image at
-        t = 0 is shown; a try fits the DMP to the drawn path, runs the episode (`RunUnveil`,
-        the Meshcat recording written as a static HTML file) and measures the visible stem
-        fraction (`rgb2dmp.diagrams.success`, success at >= 0.8). A success stores the sample
-        and moves on; a failure is recorded and the person draws again.
+    UnveilAnnotation: one simulated unveil scene per seed. A try fits the DMP to the drawn
+        path, runs the episode (`RunUnveil`) and measures the visible stem fraction
+        (`rgb2dmp.diagrams.success`, success at >= 0.8).
+    GraspAnnotation: one simulated clutter table per seed, its target of kind
+        `grasp_task.TargetKind` (the scene holds one object of that kind; the page names it).
+        The person draws the approach of the gripper's finger tips (start away from the target,
+        end at it: the fingers close on what lies `grasp_policies.PAD_SETBACK` behind the tips
+        where the path ends); the gripper's yaw is constant along the path, the direction
+        from the drawn start to the drawn end (`FitGraspPath`), as the ground-truth policies'
+        straight paths have it. A try is one attempt, executed as `grasp_task.RunGraspSpec`
+        executes the ground-truth policies (`RunGrasp` with `generate_demos.GraspDemoOptions`:
+        one attempt, a failed try means "draw again"); success is the target grasped and
+        lifted (`GraspResult.success`).
     ImageAnnotation: one scene per PNG file of a folder (e.g. a real camera's 640 x 480
-        images), nothing executed: a drawn path is stored at once.
+        images), nothing executed: a drawn unveil path is stored at once. (A grasp sample
+        needs its target's mask, which one's own images lack: grasp scenes are simulated.)
+
+The two simulated kinds share `SimulatedAnnotation`: the scene's station is built once while it
+is the current scene (a `FixedWeightsPolicy` named "person", its weights set per try) and its
+camera image at t = 0 is shown; a try runs the episode with the Meshcat recording written as a
+static HTML file; a success stores the sample and moves on, a failure is recorded and the
+person draws again.
 
 A drawn path: the pointer's points in image pixels (x right, y down, continuous coordinates in
 which pixel (u, v) covers [u, u + 1) x [v, v + 1), as `rgb2dmp.system.pinhole` measures
 Drake's images), in drawing order; `FitDrawnPath` checks it and resamples it to N_PATH_POINTS
 points equally spaced along its length (the DMP's phase then runs at a constant speed along
-the drawn curve, whatever the pointer's event rate), the sample's ``trajectory_px_xy``; the DMP
-weights (K = N_KERNELS) are fitted to those points, as `write_sample` fits them.
+the drawn curve, whatever the pointer's event rate); the DMP weights (K = N_KERNELS) are fitted
+to those points, as `write_sample` fits them. An unveil sample's ``trajectory_px_xy`` is that
+path; a grasp sample's is the executed DMP path W phi(s) with its yaw, as the grasp demos'
+(`generate_demos.GraspSample`).
 
 Files under the output folder DIR (``--out``):
-    DIR/<split>/<name>/rgb.png + demo.json: a stored sample (`rgb2dmp.learned.dataset`,
-        written atomically by `write_sample`), readable by ``rgb2dmp train`` and
-        ``rgb2dmp show-dataset``. ``meta.policy`` is "person"; an unveil sample's meta has the
-        demonstrator's fields where they apply (`rgb2dmp.diagrams.demonstrator`: scene seed,
-        camera, task plane, viewpoint, background, ``tries``, the visible fraction of each try).
+    DIR/<split>/<name>/rgb.png + demo.json (+ target_mask.png for a grasp sample): a stored
+        sample (`rgb2dmp.learned.dataset`, written atomically by `write_sample`), readable by
+        ``rgb2dmp train`` and ``rgb2dmp show-dataset``. ``meta.policy`` is "person"; the meta
+        has the demonstrators' fields where they apply (unveil, `rgb2dmp.diagrams.
+        demonstrator`: scene seed, camera, task plane, viewpoint, background, the visible
+        fraction of each try; grasp, `generate_demos.GraspSample`: scene seed, target kind,
+        outcome, the failure of each try) and ``tries``.
     DIR/annotate/<split>/<name>/tries.json: the scene's tries (each try's path and outcome)
         and whether it was skipped, rewritten atomically after each try.
-    DIR/annotate/<split>/<name>/try_NN_after.png, try_NN_episode.html: an unveil try's camera
-        image at the end (the executed path drawn in red) and its Meshcat recording.
+    DIR/annotate/<split>/<name>/try_NN_after.png, try_NN_episode.html: an executed try's
+        camera image at the end (the executed path drawn in red) and its Meshcat recording.
 
 Resuming: a scene whose sample loads, or which was skipped, is not shown again; a scene's
 tries.json carries its tries over a restart, so a closed tab or a stopped server loses at most
@@ -50,7 +68,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from rgb2dmp.diagrams.generate_demos import SPLITS
+from rgb2dmp.diagrams import seeds as seed_ranges
+from rgb2dmp.diagrams.generate_demos import SPLITS, GraspDemoOptions, GraspSample
+from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK
+from rgb2dmp.diagrams.policies import WeightsFromPixelPath
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, is_complete_sample, write_sample
 from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
 from rgb2dmp.system.dmp import fit_weights, kernel_matrix
@@ -59,17 +80,24 @@ from rgb2dmp.system.errors import InputError
 __all__ = [
     "FILES_FOLDER",
     "MAX_PATH_POINTS",
+    "MIN_GRASP_CHORD_PX",
     "MIN_PATH_LENGTH_PX",
     "N_KERNELS",
     "N_PATH_POINTS",
     "PERSON_POLICY",
-    "RESERVED_SEEDS",
+    "GRASP_RESERVED_SEEDS",
+    "UNVEIL_RESERVED_SEEDS",
     "Annotation",
     "CheckPersonSeeds",
     "FitDrawnPath",
+    "FitGraspPath",
+    "GraspAnnotation",
+    "GraspOutcomeText",
     "ImageAnnotation",
     "Scene",
+    "SimulatedAnnotation",
     "UnveilAnnotation",
+    "UnveilOutcomeText",
 ]
 
 FILES_FOLDER = "annotate"
@@ -79,7 +107,7 @@ N_PATH_POINTS = 100
 """Points of a stored path (the real set's N)."""
 
 N_KERNELS = 10
-"""K of the DMP fitted to a drawn path (the paper's, the demonstrator's)."""
+"""K of the DMP fitted to a drawn path (the paper's, the demonstrators')."""
 
 MAX_PATH_POINTS = 20000
 """Most pointer points a drawn path may have (a minute of drawing at 300 events per second)."""
@@ -91,32 +119,60 @@ MIN_CHORD_PX = 1.0
 """Least distance (pixels) between the fitted path's start and end: the tool's orientation is
 set by the start -> end direction (`rgb2dmp.diagrams.unveil.MIN_CHORD_PX`, the same value)."""
 
+MIN_GRASP_CHORD_PX = 10.0
+"""Least distance (pixels) between a drawn grasp approach's start and end, whose direction is
+the gripper's yaw (`FitGraspPath`)."""
+
 PERSON_POLICY = "person"
 """``meta.policy`` of a sample drawn by a person."""
 
-RESERVED_SEEDS = {
+UNVEIL_RESERVED_SEEDS = {
     "EVAL_RANDOM_VIEW_SEEDS": "the random-viewpoint success table",
     "EVAL_BUSY_SEEDS": "the busy-background success table",
     "EVAL_LARGE_SEEDS": "the 800 larger-sample scenes",
     "VALIDATION_SEEDS": "choosing between models",
     "TEST_SEEDS": "the regression tests and the example",
 }
-"""The ranges of `rgb2dmp.diagrams.seeds` that a person's demos (training data) stay out of."""
+"""The ranges of `rgb2dmp.diagrams.seeds` that a person's unveil demos (training data) stay
+out of, with their use."""
+
+GRASP_RESERVED_SEEDS = {
+    "GRASP_VALIDATION_SEEDS": "choosing between grasp models",
+    "GRASP_TEST_SEEDS": "the grasp regression tests and the example",
+    "GRASP_EVAL_SEEDS": "the grasp success table",
+    "SEGMENTATION_SEEDS": "the segmentation data",
+}
+"""The ranges of `rgb2dmp.diagrams.seeds` that a person's grasp demos stay out of."""
 
 
-def CheckPersonSeeds(seeds: range) -> None:
-    """Raises InputError when `seeds` overlaps a range of RESERVED_SEEDS, naming it."""
-    from rgb2dmp.diagrams import seeds as registry
+def CheckPersonSeeds(seeds: range, reserved: dict[str, str], advice: str) -> None:
+    """Refuses scene seeds of the evaluation, validation and test ranges: a person's demos are
+    training data.
 
-    for name, use in RESERVED_SEEDS.items():
-        reserved = getattr(registry, name)
-        overlap = range(max(seeds.start, reserved.start), min(seeds.stop, reserved.stop))
-        if len(overlap):
-            raise InputError(
-                f"--seeds {seeds.start}:{seeds.stop} overlaps {name} [{reserved.start}, "
-                f"{reserved.stop}) ({use}); a person's demos are training data: use scenes "
-                "outside the evaluation, validation and test ranges, e.g. 1000:1143"
+    Args:
+        seeds: the scene seeds asked for.
+        reserved: names of ranges of `rgb2dmp.diagrams.seeds` (a range, or a dict of ranges
+            by split) -> what they are for.
+        advice: the seeds to use instead, for the message (e.g. "e.g. 1000:1143").
+
+    Raises:
+        InputError: `seeds` overlaps a reserved range; the message names it.
+    """
+    for name, use in reserved.items():
+        value = getattr(seed_ranges, name)
+        named = value.items() if isinstance(value, dict) else [(None, value)]
+        for split, reserved_range in named:
+            overlap = range(
+                max(seeds.start, reserved_range.start), min(seeds.stop, reserved_range.stop)
             )
+            if len(overlap):
+                label = name if split is None else f"{name}[{split!r}]"
+                raise InputError(
+                    f"--seeds {seeds.start}:{seeds.stop} overlaps {label} "
+                    f"[{reserved_range.start}, {reserved_range.stop}) ({use}); a person's demos "
+                    f"are training data: use scenes outside the evaluation, validation and test "
+                    f"ranges, {advice}"
+                )
 
 
 def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
@@ -177,6 +233,40 @@ def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
     return path, weights
 
 
+def FitGraspPath(points_px) -> tuple[np.ndarray, np.ndarray]:
+    """A drawn grasp approach checked, resampled and fitted as a 3-DoF grasp path.
+
+    The x, y of the path are `FitDrawnPath`'s; its third DoF, the gripper's image yaw, is
+    constant: the direction from the drawn start to the drawn end (atan2(dy, dx) in pixels,
+    from image +x towards +y), as the ground-truth policies' straight paths have it
+    (`rgb2dmp.diagrams.grasp_policies`).
+
+    Args:
+        points_px: the pointer's points, as for `FitDrawnPath`.
+
+    Returns:
+        (path_px, weights): the path, shape (N_PATH_POINTS, 3) (x px, y px, yaw rad); its DMP
+        weights W, shape (3, N_KERNELS) (x / width, y / height, yaw / 2 pi;
+        `policies.WeightsFromPixelPath`).
+
+    Raises:
+        InputError: a path `FitDrawnPath` refuses, or a drawn start and end under
+            MIN_GRASP_CHORD_PX apart (no direction to approach along).
+    """
+    h, w = IMAGE_SIZE_HW
+    path_xy, _ = FitDrawnPath(points_px)
+    dx, dy = path_xy[-1] - path_xy[0]
+    chord = float(np.hypot(dx, dy))
+    if chord < MIN_GRASP_CHORD_PX:
+        raise InputError(
+            f"the path's start and end are {chord:.1f} px apart; the gripper approaches from "
+            f"the start towards the end: draw them at least {MIN_GRASP_CHORD_PX:g} px apart"
+        )
+    yaw = np.full(len(path_xy), np.arctan2(dy, dx))
+    path = np.column_stack([path_xy, yaw])
+    return path, WeightsFromPixelPath(path, (w, h), N_KERNELS)
+
+
 @dataclass(frozen=True)
 class Scene:
     """One scene to draw on.
@@ -184,14 +274,16 @@ class Scene:
     Attributes:
         name: its sample's folder name (``person_SSSSSS`` for scene seed S, the PNG's stem).
         label: how the page names it.
-        seed: the scene seed (UnveilAnnotation); None for an image.
+        seed: the scene seed (a simulated scene); None for an image.
         image_file: the PNG (ImageAnnotation); None for a simulated scene.
+        target: the grasp target's kind (GraspAnnotation); None otherwise.
     """
 
     name: str
     label: str
     seed: int | None = None
     image_file: Path | None = None
+    target: str | None = None
 
 
 def _PngBytes(rgb: np.ndarray) -> bytes:
@@ -216,7 +308,11 @@ class Annotation(abc.ABC):
     """
 
     mode = ""
-    """The page's wording: "unveil" or "images"."""
+    """The page's wording: "unveil", "grasp" or "images"."""
+
+    kept = None
+    """What a stored scene's try achieved, for the page ("unveiled", "grasped"); None where
+    nothing is executed."""
 
     def __init__(self, scenes: list[Scene], out: Path, split: str, task: str):
         if split not in SPLITS:
@@ -285,8 +381,9 @@ class Annotation(abc.ABC):
         }
 
     def State(self) -> dict:
-        """What the page shows: the mode, the split, the current scene (None when all are done)
-        and the progress."""
+        """What the page shows: the mode, what a kept try achieved, the split, the current
+        scene (with its instructions and grasp target; None when all are done) and the
+        progress."""
         scene = self.Current()
         current = None
         if scene is not None:
@@ -297,9 +394,12 @@ class Annotation(abc.ABC):
                 "index": index,
                 "image_url": f"/api/scenes/{index}/image.png",
                 "tries": len(self._logs[scene.name]["tries"]),
+                "target": scene.target,
+                "help": self.Help(scene),
             }
         return {
             "mode": self.mode,
+            "kept": self.kept,
             "task": self.task,
             "split": self.split,
             "out": str(self.out),
@@ -336,6 +436,10 @@ class Annotation(abc.ABC):
         return _PngBytes(self.Image(current))
 
     @abc.abstractmethod
+    def Help(self, scene: Scene) -> str:
+        """The page's instructions for drawing on `scene`."""
+
+    @abc.abstractmethod
     def Image(self, scene: Scene) -> np.ndarray:
         """The scene's image, RGB uint8, shape (480, 640, 3)."""
 
@@ -345,11 +449,12 @@ class Annotation(abc.ABC):
 
         Returns:
             The outcome: {"scene", "label", "try", "success", "stored_as" (``<split>/<name>``
-            or None), "seconds"} and, for an executed try, "visible_stem_fraction",
-            "threshold", "after_url", "recording_url".
+            or None), "seconds"} and, for an executed try, "result" (the outcome in words),
+            the task's measures (`SimulatedAnnotation.Submit`), "after_url",
+            "recording_url".
 
         Raises:
-            InputError: not the current scene, or a bad path (`FitDrawnPath`).
+            InputError: not the current scene, or a bad path.
         """
 
     def Skip(self, name: str) -> dict:
@@ -363,21 +468,37 @@ class Annotation(abc.ABC):
         self._WriteLog(scene)
         return {"scene": scene.name, "label": scene.label, "skipped": True}
 
-    def _Store(self, scene: Scene, image: np.ndarray, path_px: np.ndarray, meta: dict) -> str:
+    def _Store(
+        self,
+        scene: Scene,
+        image: np.ndarray,
+        path_px: np.ndarray,
+        meta: dict,
+        target_mask: np.ndarray | None = None,
+    ) -> str:
         """Writes the sample (over an incomplete folder of the same name); returns
         ``<split>/<name>``."""
-        write_sample(self.SampleDir(scene), image, path_px, N_KERNELS, meta, overwrite=True)
+        write_sample(
+            self.SampleDir(scene),
+            image,
+            path_px,
+            N_KERNELS,
+            meta,
+            overwrite=True,
+            target_mask=target_mask,
+        )
         self._stored.add(scene.name)
         return f"{self.split}/{scene.name}"
 
 
 class ImageAnnotation(Annotation):
-    """The page on one's own images (see the module docstring): each PNG of a folder.
+    """The page on one's own images (see the module docstring): each PNG of a folder, an
+    unveil path stored at once.
 
     Args:
         images: a folder of 640 x 480 PNG files (``*.png``, any case; hidden files ignored),
             shown in name order; a sample is named by its file's stem.
-        out, split, task: as for `Annotation`.
+        out, split: as for `Annotation`.
 
     Raises:
         InputError: no such folder, no PNG in it, two files with one stem, or a file that is
@@ -386,7 +507,7 @@ class ImageAnnotation(Annotation):
 
     mode = "images"
 
-    def __init__(self, images: Path, out: Path, split: str, task: str = "unveil"):
+    def __init__(self, images: Path, out: Path, split: str):
         images = Path(images)
         if not images.is_dir():
             raise InputError(f"--images {images} is not a folder")
@@ -408,7 +529,13 @@ class ImageAnnotation(Annotation):
                 got = "not a readable PNG" if size is None else f"{size[0]}x{size[1]}"
                 raise InputError(f"--images: {path} must be a {w}x{h} PNG; it is {got}")
         scenes = [Scene(p.stem, f"image {p.name}", image_file=p) for p in files]
-        super().__init__(scenes, out, split, task)
+        super().__init__(scenes, out, split, "unveil")
+
+    def Help(self, scene: Scene) -> str:
+        return (
+            "Draw the unveiling path (start by the stem, at the top of the bunch). Submit "
+            "stores it and shows the next image."
+        )
 
     def Image(self, scene: Scene) -> np.ndarray:
         bgr = cv2.imread(str(scene.image_file), cv2.IMREAD_COLOR)
@@ -448,55 +575,99 @@ def _PngSize(path: Path) -> tuple[int, int] | None:
 
 @dataclass
 class _BuiltScene:
-    """A scene's diagram, its policy and what the camera sees at t = 0."""
+    """A scene's diagram (the task's: an UnveilDiagram, a GraspDiagram), its policy and what
+    the camera sees at t = 0."""
 
     name: str
-    unveil: object
+    episode: object
     policy: object
     image: np.ndarray
 
 
-class UnveilAnnotation(Annotation):
-    """The simulated unveil scenes of `seeds` (see the module docstring).
+@dataclass
+class _Executed:
+    """One executed try.
+
+    Attributes:
+        success: the task's success.
+        measures: JSON-ready figures of the outcome, into tries.json and the page's outcome.
+        text: the outcome in words (`UnveilOutcomeText`, `GraspOutcomeText`).
+        path_px: the executed path in the image (pixels), shape (N, 2), drawn on the image
+            after.
+        image_after: the camera image at the end, RGB uint8.
+        result: the episode's result (RunUnveil's, RunGrasp's).
+    """
+
+    success: bool
+    measures: dict
+    text: str
+    path_px: np.ndarray
+    image_after: np.ndarray
+    result: object
+
+
+def _WriteAfterPng(path: Path, image_after: np.ndarray, path_px: np.ndarray) -> None:
+    """The camera image at the end with the executed path in red, written atomically."""
+    after_bgr = cv2.cvtColor(image_after, cv2.COLOR_RGB2BGR)
+    points = np.round(path_px * 16).astype(np.int32).reshape(-1, 1, 2)
+    cv2.polylines(after_bgr, [points], False, (0, 0, 255), 2, cv2.LINE_AA, 4)
+    ok, encoded = cv2.imencode(".png", after_bgr)
+    assert ok, "PNG encoding of a uint8 image does not fail"
+    write_atomic(path, lambda tmp: tmp.write_bytes(encoded.tobytes()))
+
+
+class SimulatedAnnotation(Annotation):
+    """Simulated scenes, one per seed, each try executed in the station and a success stored
+    (see the module docstring): what the unveil and grasp annotations share.
 
     Builds Drake objects and a Meshcat: construct it, and call it, on one thread.
 
-    Args:
-        seeds: scene seeds, none in RESERVED_SEEDS.
-        out, split: as for `Annotation`.
-        viewpoint: "default" or "random" (each scene's random viewpoint).
-        background: one of `generate_demos.DEMO_BACKGROUNDS` ("mixed": by the seed's place
-            in `seeds`, as generate-demos does by slot).
+    A task fills in (its constructor checks its seeds with `CheckPersonSeeds` first):
+        _FitPath(points_px): the drawn path checked and fitted: (path_px, weights).
+        _BuildScene(scene, meshcat): the scene's `_BuiltScene`, its policy `_PersonPolicy`.
+        _Execute(scene, built, configure, record_html): one episode, as an `_Executed`.
+        _Sample(scene, built, path_px, executed, log): a success's (image, path_px, meta,
+            target_mask) for `write_sample`, `log` holding every try.
 
-    Raises:
-        InputError: reserved seeds, a bad viewpoint or background.
+    Args:
+        scenes, out, split, task: as for `Annotation`; each scene has its seed.
     """
 
-    mode = "unveil"
-
-    def __init__(
-        self,
-        seeds: range,
-        out: Path,
-        split: str,
-        viewpoint: str = "default",
-        background: str = "white",
-    ):
-        CheckPersonSeeds(seeds)
+    def __init__(self, scenes: list[Scene], out: Path, split: str, task: str):
         # torch (through rgb2dmp.learned) before anything renders with VTK (DEVELOPERS.md).
         import rgb2dmp.learned  # noqa: F401
-        from rgb2dmp.diagrams.generate_demos import SlotEpisode
 
-        self._specs = {
-            int(seed): SlotEpisode(int(seed), viewpoint, background, slot)
-            for slot, seed in enumerate(seeds)
-        }
-        for spec in self._specs.values():
-            spec.Validate()
-        scenes = [Scene(f"person_{s:06d}", f"scene seed {s}", seed=s) for s in seeds]
-        super().__init__(scenes, out, split, "unveil")
+        super().__init__(scenes, out, split, task)
         self._built: _BuiltScene | None = None
         self._meshcat = None
+
+    @staticmethod
+    def _PersonPolicy(n_dofs: int):
+        """The FixedWeightsPolicy "person" of n_dofs x N_KERNELS weights, set per try."""
+        from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+
+        policy = FixedWeightsPolicy(np.zeros((n_dofs, N_KERNELS)))
+        policy.set_name(PERSON_POLICY)
+        return policy
+
+    @abc.abstractmethod
+    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+        """(path_px, weights) of a drawn path; InputError for a bad one."""
+
+    @abc.abstractmethod
+    def _BuildScene(self, scene: Scene, meshcat) -> _BuiltScene:
+        """The scene's diagram visualised in `meshcat`, its policy and its image at t = 0."""
+
+    @abc.abstractmethod
+    def _Execute(self, scene: Scene, built: _BuiltScene, configure, record_html: Path):
+        """One episode of `built` (`configure` sets the weights in its fresh root context),
+        the Meshcat recording written to `record_html`; returns an `_Executed`."""
+
+    @abc.abstractmethod
+    def _Sample(
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+    ) -> tuple:
+        """A success's (image, path_px, meta, target_mask or None)."""
 
     def _Build(self, scene: Scene) -> _BuiltScene:
         """The scene's diagram, built once while it is the current one."""
@@ -504,40 +675,23 @@ class UnveilAnnotation(Annotation):
             return self._built
         from pydrake.geometry import Meshcat, MeshcatParams
 
-        from rgb2dmp.diagrams.camera_policy import Rgb
-        from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-        from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
-        from rgb2dmp.diagrams.unveil_task import UnveilScenario
-        from rgb2dmp.diagrams.viewpoints import BuildAtViewpoint
-
         self._built = None
         if self._meshcat is None:
             self._meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
         self._meshcat.Delete()
-        spec = self._specs[scene.seed]
-        policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
-        policy.set_name(PERSON_POLICY)
-        unveil, _ = BuildAtViewpoint(
-            scene.seed,
-            spec.viewpoint,
-            lambda viewpoint: MakeUnveilDiagram(
-                UnveilScenario(spec, viewpoint), policy, self._meshcat
-            ),
-        )
-        image = Rgb(unveil.diagram.GetOutputPort("camera.rgb_image").Eval(unveil.CreateContext()))
-        self._built = _BuiltScene(scene.name, unveil, policy, image)
+        self._built = self._BuildScene(scene, self._meshcat)
         return self._built
 
     def Image(self, scene: Scene) -> np.ndarray:
         return self._Build(scene).image
 
     def Submit(self, name: str, points_px) -> dict:
-        from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
-        from rgb2dmp.diagrams.unveil import RunUnveil
-
+        """See `Annotation.Submit`; the outcome also holds the task's measures
+        (`_Executed.measures`: unveil "visible_stem_fraction"; grasp "success_attempt",
+        "failure", "target_height" (m), "width_closed" (m))."""
         start = time.perf_counter()
         scene = self._CheckCurrent(name)
-        path_px, weights = FitDrawnPath(points_px)
+        path_px, weights = self._FitPath(points_px)
         built = self._Build(scene)
         log = self._logs[scene.name]
         k = len(log["tries"]) + 1
@@ -548,19 +702,13 @@ class UnveilAnnotation(Annotation):
         def configure(root):
             built.policy.SetWeights(built.policy.GetMyMutableContextFromRoot(root), weights)
 
-        result = RunUnveil(built.unveil, configure=configure, record_html=html)
-        after_bgr = cv2.cvtColor(result.image_after, cv2.COLOR_RGB2BGR)
-        points = np.round(result.path_px * 16).astype(np.int32).reshape(-1, 1, 2)
-        cv2.polylines(after_bgr, [points], False, (0, 0, 255), 2, cv2.LINE_AA, 4)
-        ok, encoded = cv2.imencode(".png", after_bgr)
-        assert ok, "PNG encoding of a uint8 image does not fail"
-        write_atomic(after, lambda tmp: tmp.write_bytes(encoded.tobytes()))
-        fraction = float(result.visible_stem_fraction)
+        executed = self._Execute(scene, built, configure, html)
+        _WriteAfterPng(after, executed.image_after, executed.path_px)
         log["tries"].append(
             {
                 "try": k,
-                "success": bool(result.success),
-                "visible_stem_fraction": round(fraction, 4),
+                "success": executed.success,
+                **executed.measures,
                 "path_px": np.round(path_px, 3).tolist(),
                 "after_png": after.name,
                 "episode_html": html.name,
@@ -569,33 +717,130 @@ class UnveilAnnotation(Annotation):
         )
         self._WriteLog(scene)
         stored_as = None
-        if result.success:
-            stored_as = self._Store(scene, built.image, path_px, self._Meta(built, result, log))
+        if executed.success:
+            stored_as = self._Store(scene, *self._Sample(scene, built, path_px, executed, log))
         relative = f"/files/{self.split}/{scene.name}"
         return {
             "scene": scene.name,
             "label": scene.label,
             "try": k,
-            "success": bool(result.success),
-            "visible_stem_fraction": fraction,
-            "threshold": SUCCESS_VISIBLE_FRACTION,
+            "success": executed.success,
+            **executed.measures,
+            "result": executed.text,
             "stored_as": stored_as,
             "after_url": f"{relative}/{after.name}",
             "recording_url": f"{relative}/{html.name}",
             "seconds": round(time.perf_counter() - start, 2),
         }
 
-    def _Meta(self, built: _BuiltScene, result, log: dict) -> dict:
-        """The sample's meta: the demonstrator's fields that apply to a person's path."""
-        unveil = built.unveil
+    def Close(self) -> None:
+        """Drops the scene's diagram and the Meshcat (call it on the thread that made them)."""
+        self._built = None
+        self._meshcat = None
+
+
+def UnveilOutcomeText(success: bool, visible_stem_fraction: float) -> str:
+    """An unveil try's outcome in words: unveiled or not, and the fraction against the
+    threshold (`rgb2dmp.diagrams.success`)."""
+    from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
+
+    verdict = "unveiled" if success else "not unveiled"
+    return (
+        f"{verdict}, visible stem fraction {visible_stem_fraction:.2f} "
+        f"(success at \u2265 {SUCCESS_VISIBLE_FRACTION:g})"
+    )
+
+
+class UnveilAnnotation(SimulatedAnnotation):
+    """The simulated unveil scenes of `seeds` (see the module docstring).
+
+    Args:
+        seeds: scene seeds, none in `reserved_seeds`.
+        out, split: as for `Annotation`.
+        viewpoint: "default" or "random" (each scene's random viewpoint).
+        background: one of `generate_demos.DEMO_BACKGROUNDS` ("mixed": by the seed's place
+            in `seeds`, as generate-demos does by slot).
+
+    Raises:
+        InputError: reserved seeds, a bad viewpoint or background.
+    """
+
+    mode = "unveil"
+    kept = "unveiled"
+
+    def __init__(
+        self,
+        seeds: range,
+        out: Path,
+        split: str,
+        viewpoint: str = "default",
+        background: str = "white",
+    ):
+        from rgb2dmp.diagrams.generate_demos import SlotEpisode
+
+        CheckPersonSeeds(seeds, UNVEIL_RESERVED_SEEDS, "e.g. 1000:1143 (SIM_DEMO_SEEDS)")
+        self._specs = {
+            int(seed): SlotEpisode(int(seed), viewpoint, background, slot)
+            for slot, seed in enumerate(seeds)
+        }
+        for spec in self._specs.values():
+            spec.Validate()
+        scenes = [Scene(f"person_{s:06d}", f"scene seed {s}", seed=s) for s in seeds]
+        super().__init__(scenes, out, split, "unveil")
+
+    def Help(self, scene: Scene) -> str:
+        return (
+            "Draw the path the tool's fingers follow to sweep the leaves off the target stem "
+            "(start by the stem, at the top of the bunch). Submit executes it in the simulated "
+            "station (a few seconds); an unveiled stem stores the scene, else draw again."
+        )
+
+    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+        return FitDrawnPath(points_px)
+
+    def _BuildScene(self, scene: Scene, meshcat) -> _BuiltScene:
+        from rgb2dmp.diagrams.camera_policy import Rgb
+        from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
+        from rgb2dmp.diagrams.unveil_task import UnveilScenario
+        from rgb2dmp.diagrams.viewpoints import BuildAtViewpoint
+
+        spec = self._specs[scene.seed]
+        policy = self._PersonPolicy(2)
+        unveil, _ = BuildAtViewpoint(
+            scene.seed,
+            spec.viewpoint,
+            lambda viewpoint: MakeUnveilDiagram(UnveilScenario(spec, viewpoint), policy, meshcat),
+        )
+        image = Rgb(unveil.diagram.GetOutputPort("camera.rgb_image").Eval(unveil.CreateContext()))
+        return _BuiltScene(scene.name, unveil, policy, image)
+
+    def _Execute(self, scene: Scene, built: _BuiltScene, configure, record_html: Path):
+        from rgb2dmp.diagrams.unveil import RunUnveil
+
+        result = RunUnveil(built.episode, configure=configure, record_html=record_html)
+        fraction = float(result.visible_stem_fraction)
+        return _Executed(
+            success=bool(result.success),
+            measures={"visible_stem_fraction": round(fraction, 4)},
+            text=UnveilOutcomeText(bool(result.success), fraction),
+            path_px=result.path_px,
+            image_after=result.image_after,
+            result=result,
+        )
+
+    def _Sample(
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+    ) -> tuple:
+        """The drawn path on the image shown, with the demonstrator's fields that apply."""
+        unveil, result = built.episode, executed.result
         info = unveil.station.info
-        camera, scene = info.camera_info, info.scene
-        return {
+        camera, unveil_scene = info.camera_info, info.scene
+        meta = {
             "task": "unveil",
             "policy": PERSON_POLICY,
             "scene_seed": int(info.scenario.scene_seed),
-            "n_bunches": len(scene.stems),
-            "target_index": int(scene.target_index),
+            "n_bunches": len(unveil_scene.stems),
+            "target_index": int(unveil_scene.target_index),
             "camera": {
                 "fx": camera.focal_x(),
                 "fy": camera.focal_y(),
@@ -604,19 +849,129 @@ class UnveilAnnotation(Annotation):
                 "X_WC": np.asarray(result.X_WC).tolist(),
             },
             "task_plane": {
-                "p_WP": np.asarray(scene.task_plane_point_W, dtype=float).tolist(),
-                "n_W": np.asarray(scene.task_plane_normal_W, dtype=float).tolist(),
+                "p_WP": np.asarray(unveil_scene.task_plane_point_W, dtype=float).tolist(),
+                "n_W": np.asarray(unveil_scene.task_plane_normal_W, dtype=float).tolist(),
             },
             "tool_plane_p_WP": np.asarray(unveil.plane_point_W, dtype=float).tolist(),
             "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
-            "background": scene.background,
-            "texture": Path(scene.texture_path).name if scene.texture_path else None,
+            "background": unveil_scene.background,
+            "texture": Path(unveil_scene.texture_path).name if unveil_scene.texture_path else None,
             "tries": len(log["tries"]),
             "visible_stem_fraction": float(result.visible_stem_fraction),
             "visible_stem_fraction_per_try": [t["visible_stem_fraction"] for t in log["tries"]],
         }
+        return built.image, path_px, meta, None
 
-    def Close(self) -> None:
-        """Drops the scene's diagram and the Meshcat (call it on the thread that made them)."""
-        self._built = None
-        self._meshcat = None
+
+def GraspOutcomeText(result, kind: str, success_height: float) -> str:
+    """A grasp try's outcome in words: grasped at which attempt, or the failure
+    (`GraspResult.failure`), and the target's height.
+
+    Args:
+        result: the try's `GraspResult`.
+        kind: the target's kind.
+        success_height: `GraspOptions.success_height` (m).
+    """
+    verdict = (
+        f"grasped and lifted at attempt {result.success_attempt}"
+        if result.success
+        else f"not grasped ({result.failure})"
+    )
+    return (
+        f"{verdict}, the {kind}'s lowest point {100 * result.target_height:.1f} cm above the "
+        f"table (success: held by both fingers, {100 * success_height:g} cm up)"
+    )
+
+
+class GraspAnnotation(SimulatedAnnotation):
+    """The simulated clutter tables of `seeds`, a target of one kind on each (see the module
+    docstring).
+
+    Args:
+        seeds: scene seeds, none in `reserved_seeds`.
+        out, split: as for `Annotation`.
+        target: the targets' kind (one of `TARGET_KINDS`), or None for TARGET_KINDS[seed % 4]
+            (`grasp_task.TargetKind`).
+
+    Raises:
+        InputError: reserved seeds, an unknown target kind.
+    """
+
+    mode = "grasp"
+    kept = "grasped"
+
+    def __init__(self, seeds: range, out: Path, split: str, target: str | None = None):
+        from rgb2dmp.diagrams.grasp_task import GraspSpec, TargetKind
+
+        demos = seed_ranges.GRASP_DEMO_SEEDS
+        advice = f"e.g. {demos.start}:{demos.start + 100} (GRASP_DEMO_SEEDS)"
+        CheckPersonSeeds(seeds, GRASP_RESERVED_SEEDS, advice)
+        specs = [GraspSpec(int(s), TargetKind(int(s), target)) for s in seeds]
+        for spec in specs:
+            spec.Validate()
+        scenes = [
+            Scene(f"person_{s.seed:06d}", f"scene seed {s.seed}", seed=s.seed, target=s.target)
+            for s in specs
+        ]
+        super().__init__(scenes, out, split, "grasp")
+
+    def Help(self, scene: Scene) -> str:
+        kind = scene.target
+        return (
+            f"Grasp the {kind}: draw the path of the gripper's finger tips across the table, "
+            f"from free table away from the {kind} to where the tips stop, about "
+            f"{100 * PAD_SETBACK:.0f} cm past its centre (the fingers close on what lies just "
+            "behind their tips); what stands in the way is pushed. The robot stands below the "
+            "image: approach from below. The gripper points from your path's start to its end "
+            "all along (the arrow). Submit executes it in the simulated station (several "
+            f"seconds); a grasped and lifted {kind} stores the scene, else draw again."
+        )
+
+    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+        return FitGraspPath(points_px)
+
+    def _BuildScene(self, scene: Scene, meshcat) -> _BuiltScene:
+        from rgb2dmp.diagrams.camera_policy import Rgb
+        from rgb2dmp.diagrams.grasp import N_DOFS, MakeGraspDiagram
+        from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec
+
+        policy = self._PersonPolicy(N_DOFS)
+        grasp = MakeGraspDiagram(
+            GraspScenario(GraspSpec(scene.seed, scene.target)),
+            policy,
+            meshcat,
+            options=GraspDemoOptions(),
+        )
+        image = Rgb(grasp.diagram.GetOutputPort("camera.rgb_image").Eval(grasp.CreateContext()))
+        return _BuiltScene(scene.name, grasp, policy, image)
+
+    def _Execute(self, scene: Scene, built: _BuiltScene, configure, record_html: Path):
+        from rgb2dmp.diagrams.grasp import RunGrasp
+
+        result = RunGrasp(built.episode, configure=configure, record_html=record_html)
+        attempt = result.attempts[0]
+        return _Executed(
+            success=bool(result.success),
+            measures={
+                "success_attempt": result.success_attempt,
+                "failure": result.failure,
+                "target_height": round(result.target_height, 4),
+                "width_closed": round(attempt.width_closed, 5),
+            },
+            text=GraspOutcomeText(result, scene.target, built.episode.options.success_height),
+            path_px=attempt.path_px[:, :2],
+            image_after=result.image_after,
+            result=result,
+        )
+
+    def _Sample(
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+    ) -> tuple:
+        """The grasp demos' sample of the attempt (`generate_demos.GraspSample`: its image,
+        the executed path, the target's mask) with the tries."""
+        image, path, meta, target_mask = GraspSample(
+            executed.result, int(scene.seed), scene.target, PERSON_POLICY
+        )
+        meta["tries"] = len(log["tries"])
+        meta["failure_per_try"] = [t["failure"] for t in log["tries"]]
+        return image, path, meta, target_mask

@@ -13,11 +13,11 @@ Routes:
                                      Meshcat recordings)
 
 Refused input (malformed JSON, a missing or unknown key, a path that is not a list of [x, y]
-number pairs, a path `FitDrawnPath` refuses, a scene that is not the current one or is already
-stored) answers status 400 with ``{"error": one line}``, which the page shows; an unknown route
-or file 404, a wrong method 405, a body over MAX_BODY_BYTES 413, all in the same form. Any
-other exception is a bug: its traceback goes to the server's stderr and the page gets status
-500 with one line naming it.
+number pairs, a path the task refuses (`FitDrawnPath`, `FitGraspPath`), a scene that is not
+the current one or is already stored) answers status 400 with ``{"error": one line}``, which
+the page shows; an unknown route or file 404, a wrong method 405, a body over MAX_BODY_BYTES
+413, all in the same form. Any other exception is a bug: its traceback goes to the server's
+stderr and the page gets status 500 with one line naming it.
 
 Threads: the HTTP server answers each request on a thread of its own; every call into the
 Annotation runs on one worker thread (`OneThread`), one at a time: Drake's Meshcat answers only
@@ -159,8 +159,8 @@ def MakeAnnotateApp(
             report(f"{outcome['label']}: skipped")
             return
         line = f"{outcome['label']}: try {outcome['try']}"
-        if "visible_stem_fraction" in outcome:
-            line += f", visible stem fraction {outcome['visible_stem_fraction']:.3f}"
+        if "result" in outcome:
+            line += f", {outcome['result']}"
         stored = outcome["stored_as"]
         line += f", stored as {stored}" if stored else ", not kept"
         report(f"{line} ({outcome['seconds']:.1f} s)")

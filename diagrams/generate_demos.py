@@ -66,6 +66,8 @@ __all__ = [
     "DEMO_BACKGROUNDS",
     "MIXED_BACKGROUNDS",
     "CollectSlot",
+    "GraspDemoOptions",
+    "GraspSample",
     "SlotEpisode",
     "SlotSeeds",
     "SplitCounts",
@@ -183,18 +185,58 @@ def _UnveilScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
     return _SceneDemo(demo.tries, demo.result.timing, sample)
 
 
+def GraspDemoOptions():
+    """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
+    recorded for the sample."""
+    from rgb2dmp.diagrams.grasp import GraspOptions
+
+    return GraspOptions(max_attempts=1, record_target_mask=True)
+
+
+def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
+    """The grasp sample of an episode's first attempt (see the module docstring).
+
+    Args:
+        result: the episode's `GraspResult`, run with ``record_target_mask``.
+        scene_seed: its scene seed.
+        target_kind: its target's kind.
+        policy: ``meta.policy``.
+
+    Returns:
+        (image, path_px, meta, target_mask) for `write_sample`: the image the attempt's path
+        was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
+        (task, scene seed, target kind, policy, outcome) and the target's mask.
+    """
+    from rgb2dmp.learned.dataset import GRASP_TASK
+
+    attempt = result.attempts[0]
+    meta = {
+        "task": GRASP_TASK,
+        "scene_seed": scene_seed,
+        "target_kind": target_kind,
+        "policy": policy,
+        "outcome": {
+            "success_attempt": result.success_attempt,
+            "width_closed": round(attempt.width_closed, 5),
+            "slip": None if attempt.slip is None else round(attempt.slip, 5),
+            "target_height": round(result.target_height, 4),
+        },
+    }
+    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
+    return attempt.image, path, meta, attempt.target_mask
+
+
 def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
     """The grasp demonstrator's one attempt on one scene (see the module docstring); the
     demonstrator is deterministic, so `variation` is unused."""
-    from rgb2dmp.diagrams.grasp import GraspOptions
     from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
-    from rgb2dmp.learned.dataset import GRASP_TASK, IMAGE_SIZE_HW
+    from rgb2dmp.learned.dataset import IMAGE_SIZE_HW
 
     kind = TargetKind(scene_seed, None)
-    record, result = RunGraspSpec(
+    _, result = RunGraspSpec(
         "demonstrator",
         GraspSpec(scene_seed, kind),
-        options=GraspOptions(max_attempts=1, record_target_mask=True),
+        options=GraspDemoOptions(),
     )
     attempt = result.attempts[0]
     h, w = IMAGE_SIZE_HW
@@ -202,20 +244,7 @@ def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
     inside = bool(np.all((ends >= 0) & (ends < [w, h])))
     if not (result.success and inside and attempt.target_mask.any()):
         return _SceneDemo(1, result.timing, None)
-    meta = {
-        "task": GRASP_TASK,
-        "scene_seed": scene_seed,
-        "target_kind": kind,
-        "policy": "demonstrator",
-        "outcome": {
-            "success_attempt": result.success_attempt,
-            "width_closed": record["attempts"][0]["width_closed"],
-            "slip": record["attempts"][0]["slip"],
-            "target_height": record["target_height"],
-        },
-    }
-    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
-    return _SceneDemo(1, result.timing, (attempt.image, path, meta, attempt.target_mask))
+    return _SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
 
 
 def CollectSlot(job: dict) -> dict:

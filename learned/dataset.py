@@ -82,6 +82,7 @@ __all__ = [
     "PATH_MARGIN",
     "YAW_SCALE",
     "check_path_in_image",
+    "canonical_yaw",
     "check_yaw_continuous",
     "DemoSample",
     "DemoDataset",
@@ -219,6 +220,19 @@ def check_path_in_image(path_px: np.ndarray, what: str) -> None:
             f"than the margin of {PATH_MARGIN} of its size (x in [{-PATH_MARGIN * w:g}, "
             f"{(1 + PATH_MARGIN) * w:g}], y in [{-PATH_MARGIN * h:g}, {(1 + PATH_MARGIN) * h:g}])"
         )
+
+
+def canonical_yaw(path_px: np.ndarray) -> np.ndarray:
+    """A grasp path (N, 3) with its yaw shifted by the multiple of 2 pi that puts its first
+    point's yaw in [-pi, pi]; a 2-DoF path as it is. A yaw and the same yaw plus 2 pi are one
+    direction, but not one regression target: a horizontal flip maps yaw to pi - yaw (an
+    approach at -pi/2 to 3 pi / 2), so without this a flipped copy's label lies a full turn
+    from the unflipped one's."""
+    path_px = np.asarray(path_px, dtype=float)
+    if path_px.shape[1] != 3:
+        return path_px
+    turns = np.round(path_px[0, 2] / (2.0 * math.pi))
+    return np.c_[path_px[:, :2], path_px[:, 2] - turns * 2.0 * math.pi]
 
 
 def check_yaw_continuous(yaw: np.ndarray, what: str) -> None:
@@ -773,7 +787,7 @@ class DemoDataset(torch.utils.data.Dataset):
                     raise InputError(f"sample {sample.name}, item {index}: {e}") from None
         if self.grayscale:
             image = cv2.cvtColor(image, cv2.COLOR_RGB2GRAY)[:, :, None]
-        path = resample_path(path_px, self.n_points) / self._path_scale
+        path = resample_path(canonical_yaw(path_px), self.n_points) / self._path_scale
         item = {
             "image": torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1))),
             "path": torch.from_numpy(np.ascontiguousarray(path.T, dtype=np.float32)),

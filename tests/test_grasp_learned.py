@@ -288,3 +288,19 @@ def test_the_oracle_mode_takes_the_mask_and_any_image_size(grasp_network):
     mask.mutable_data[:] = 0
     system.get_target_mask_input_port().FixValue(context, mask)
     assert system.GetOutputPort("target_found").Eval(context)[0] == 0.0
+
+
+def test_flipped_copies_keep_the_yaw_label_on_one_branch(grasp_data):
+    """A horizontal flip maps an approach at yaw to pi - yaw: the label is put back on the
+    branch of [-pi, pi] at the path's start, so flipped and plain copies share one target."""
+    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
+    from rgb2dmp.learned.dataset import canonical_yaw
+
+    path = np.c_[np.linspace(300, 320, 5), np.linspace(400, 200, 5), np.full(5, -np.pi / 2)]
+    assert np.allclose(canonical_yaw(path[:, [0, 1, 2]] + [0, 0, 2 * np.pi]), path)
+    assert np.array_equal(canonical_yaw(path[:, :2]), path[:, :2])
+    flip = Augmentation(AugmentationConfig(flip_p=1.0))
+    data = DemoDataset(grasp_data, "train", input_size=32, augmentation=flip, n_points=20)
+    for i in range(len(data)):
+        yaw = data[i]["path"][2].numpy() * 2 * np.pi
+        assert -np.pi <= yaw[0] <= np.pi

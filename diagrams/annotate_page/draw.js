@@ -2,25 +2,18 @@
 // current scene's image with a mouse, a pen or a finger (pointer events), and submits it.
 // A path is the strokes in the order drawn (lifting the pen and drawing on continues it), in
 // image pixels: x right, y down, pixel (u, v) covering [u, u + 1) x [v, v + 1). The server
-// checks everything; its one-line messages are shown under the buttons.
+// checks everything; its one-line messages are shown under the buttons. The wording of each
+// task (the instructions, the outcome in words) comes from the server's state and outcomes.
 "use strict";
 
 const canvas = document.getElementById("canvas");
 const pen = canvas.getContext("2d");
 const ui = {};
-for (const id of ["progress", "scene-label", "help", "undo", "clear", "submit", "skip",
+for (const id of ["progress", "scene-label", "target", "help", "undo", "clear", "submit", "skip",
   "message", "outcome", "outcome-text", "outcome-image", "recording-link", "drawing", "done",
   "done-text"]) {
   ui[id] = document.getElementById(id);
 }
-
-const HELP = {
-  unveil: "Draw the path the tool's fingers follow to sweep the leaves off the target stem " +
-    "(start by the stem, at the top of the bunch). Submit executes it in the simulated " +
-    "station (a few seconds); an unveiled stem stores the scene, else draw again.",
-  images: "Draw the unveiling path (start by the stem, at the top of the bunch). Submit " +
-    "stores it and shows the next image.",
-};
 
 let state = null; // the server's /api/state
 let sceneImage = null; // the current scene's image, loaded
@@ -76,6 +69,32 @@ function redraw() {
   pen.beginPath();
   pen.arc(path[0][0], path[0][1], 6, 0, 2 * Math.PI);
   pen.stroke();
+  if (state && state.mode === "grasp") {
+    drawYawArrow(path[0], path[path.length - 1]);
+  }
+}
+
+// A grasp's gripper keeps one yaw, the direction from the path's start to its end: an arrow
+// at the end shows it.
+function drawYawArrow(start, end) {
+  const dx = end[0] - start[0];
+  const dy = end[1] - start[1];
+  const length = Math.hypot(dx, dy);
+  if (length < 1) {
+    return;
+  }
+  const [ux, uy] = [dx / length, dy / length];
+  const [tipX, tipY] = [end[0] + 14 * ux, end[1] + 14 * uy];
+  pen.strokeStyle = "rgb(20, 90, 230)";
+  pen.lineWidth = 3;
+  pen.beginPath();
+  pen.moveTo(end[0], end[1]);
+  pen.lineTo(tipX, tipY);
+  for (const side of [-1, 1]) {
+    pen.moveTo(tipX, tipY);
+    pen.lineTo(tipX - 10 * ux - side * 6 * uy, tipY - 10 * uy + side * 6 * ux);
+  }
+  pen.stroke();
 }
 
 function updateButtons() {
@@ -113,10 +132,10 @@ function tries(n) {
 }
 
 function progressText(progress) {
-  const kept = state.mode === "unveil" ? "stored (unveiled)" : "stored";
+  const kept = state.kept ? `stored (${state.kept})` : "stored";
   let text = `Scenes: ${progress.stored} ${kept}, ${progress.skipped} skipped, ` +
     `${progress.left} left of ${progress.total}`;
-  if (state.mode === "unveil") {
+  if (state.kept) {
     text += `; ${tries(progress.tries)} in all`;
   }
   return `${text}. Storing into ${state.out}/${state.split}.`;
@@ -146,7 +165,6 @@ function applyState(next) {
   const previous = state && state.scene ? state.scene.name : null;
   state = next;
   ui.progress.textContent = progressText(next.progress);
-  ui.help.textContent = HELP[next.mode];
   const scene = next.scene;
   if (!scene) {
     ui.drawing.hidden = true;
@@ -156,9 +174,12 @@ function applyState(next) {
     updateButtons();
     return;
   }
-  const sofar = next.mode === "unveil" ? ` (${tries(scene.tries)} so far)` : "";
+  const sofar = next.kept ? ` (${tries(scene.tries)} so far)` : "";
   ui["scene-label"].textContent =
     `${scene.label}: ${scene.index + 1} of ${next.progress.total}${sofar}`;
+  ui.target.hidden = !scene.target;
+  ui.target.textContent = scene.target ? `Target: the ${scene.target}` : "";
+  ui.help.textContent = scene.help;
   if (scene.name !== previous) {
     strokes = [];
     delete canvas.dataset.scene;
@@ -179,20 +200,17 @@ function showOutcome(outcome) {
     text.className = "";
     return;
   }
-  if (outcome.visible_stem_fraction === undefined) {
+  if (outcome.result === undefined) {
     text.textContent = `${outcome.label}: stored as ${outcome.stored_as}.`;
     text.className = "success";
     return;
   }
-  const fraction = outcome.visible_stem_fraction.toFixed(2);
-  const rule = `visible stem fraction ${fraction} (success at \u2265 ${outcome.threshold})`;
+  const tried = `${outcome.label}, try ${outcome.try}: ${outcome.result}`;
   if (outcome.success) {
-    text.textContent = `${outcome.label}, try ${outcome.try}: unveiled, ${rule}; ` +
-      `stored as ${outcome.stored_as}. On to the next scene.`;
+    text.textContent = `${tried}; stored as ${outcome.stored_as}. On to the next scene.`;
     text.className = "success";
   } else {
-    text.textContent = `${outcome.label}, try ${outcome.try}: not unveiled, ${rule}; ` +
-      "draw again.";
+    text.textContent = `${tried}; draw again.`;
     text.className = "failure";
   }
   image.src = outcome.after_url;
@@ -273,7 +291,7 @@ ui.clear.addEventListener("click", () => {
   updateButtons();
 });
 ui.submit.addEventListener("click", () => {
-  const doing = state.mode === "unveil"
+  const doing = state.kept
     ? "Executing the path in the simulated station\u2026"
     : "Storing\u2026";
   send("/api/submit", {scene: state.scene.name, path: strokes.flat()}, doing);
