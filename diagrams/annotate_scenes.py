@@ -71,7 +71,7 @@ import numpy as np
 from rgb2dmp.diagrams import seeds as seed_ranges
 from rgb2dmp.diagrams.generate_demos import SPLITS, GraspDemoOptions, GraspSample
 from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK
-from rgb2dmp.diagrams.policies import WeightsFromPixelPath
+from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, is_complete_sample, write_sample
 from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
 from rgb2dmp.system.dmp import fit_weights, kernel_matrix
@@ -79,13 +79,13 @@ from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "FILES_FOLDER",
+    "GRASP_RESERVED_SEEDS",
     "MAX_PATH_POINTS",
     "MIN_GRASP_CHORD_PX",
     "MIN_PATH_LENGTH_PX",
     "N_KERNELS",
     "N_PATH_POINTS",
     "PERSON_POLICY",
-    "GRASP_RESERVED_SEEDS",
     "UNVEIL_RESERVED_SEEDS",
     "Annotation",
     "CheckPersonSeeds",
@@ -644,8 +644,6 @@ class SimulatedAnnotation(Annotation):
     @staticmethod
     def _PersonPolicy(n_dofs: int):
         """The FixedWeightsPolicy "person" of n_dofs x N_KERNELS weights, set per try."""
-        from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-
         policy = FixedWeightsPolicy(np.zeros((n_dofs, N_KERNELS)))
         policy.set_name(PERSON_POLICY)
         return policy
@@ -665,7 +663,7 @@ class SimulatedAnnotation(Annotation):
 
     @abc.abstractmethod
     def _Sample(
-        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log: dict
     ) -> tuple:
         """A success's (image, path_px, meta, target_mask or None)."""
 
@@ -755,7 +753,7 @@ class UnveilAnnotation(SimulatedAnnotation):
     """The simulated unveil scenes of `seeds` (see the module docstring).
 
     Args:
-        seeds: scene seeds, none in `reserved_seeds`.
+        seeds: scene seeds, none in UNVEIL_RESERVED_SEEDS.
         out, split: as for `Annotation`.
         viewpoint: "default" or "random" (each scene's random viewpoint).
         background: one of `generate_demos.DEMO_BACKGROUNDS` ("mixed": by the seed's place
@@ -829,7 +827,7 @@ class UnveilAnnotation(SimulatedAnnotation):
         )
 
     def _Sample(
-        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log: dict
     ) -> tuple:
         """The drawn path on the image shown, with the demonstrator's fields that apply."""
         unveil, result = built.episode, executed.result
@@ -888,7 +886,7 @@ class GraspAnnotation(SimulatedAnnotation):
     docstring).
 
     Args:
-        seeds: scene seeds, none in `reserved_seeds`.
+        seeds: scene seeds, none in GRASP_RESERVED_SEEDS.
         out, split: as for `Annotation`.
         target: the targets' kind (one of `TARGET_KINDS`), or None for TARGET_KINDS[seed % 4]
             (`grasp_task.TargetKind`).
@@ -965,7 +963,7 @@ class GraspAnnotation(SimulatedAnnotation):
         )
 
     def _Sample(
-        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log
+        self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log: dict
     ) -> tuple:
         """The grasp demos' sample of the attempt (`generate_demos.GraspSample`: its image,
         the executed path, the target's mask) with the tries."""

@@ -319,8 +319,8 @@ def test_command_refuses_reserved_seeds_and_mixed_options(capsys, tmp_path, imag
     assert line.startswith("rgb2dmp annotate: error: --seeds 7098:7102 overlaps TEST_SEEDS")
     line = _Refused(capsys, ["annotate", "--seeds", "5026", "--out", out])
     assert "overlaps EVAL_RANDOM_VIEW_SEEDS [5000, 5027)" in line
-    line = _Refused(capsys, ["annotate", "--task", "grasp", "--seeds", "1000:1001", "--out", out])
-    assert "--task must be 'unveil'" in line
+    line = _Refused(capsys, ["annotate", "--task", "push", "--seeds", "1000:1001", "--out", out])
+    assert line.endswith("--task must be one of ['unveil', 'grasp']; got 'push'")
     argv = ["annotate", "--images", str(images[0]), "--viewpoint", "random", "--out", out]
     assert "--viewpoint is for simulated scenes" in _Refused(capsys, argv)
     argv = ["annotate", "--images", str(tmp_path / "none"), "--out", out]

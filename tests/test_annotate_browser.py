@@ -1,7 +1,7 @@
 """`rgb2dmp annotate` in a real headless browser (Debian's chromium through its chromedriver and
 Selenium): strokes drawn with mouse events, the stored demo.json checked against the drawn
-pixels, the page's outcome and refusal texts. The tests skip where chromium, chromedriver or
-selenium is absent; `.ci/run` installs them.
+pixels, the page's outcome and refusal texts; for images, unveil scenes and a grasp scene. The
+tests skip where chromium, chromedriver or selenium is absent; `.ci/run` installs them.
 
 Each test writes screenshots of the page's states into its tmp_path and prints the folder (run
 pytest with -s to see it)."""
@@ -22,7 +22,7 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams.annotate_scenes import ImageAnnotation
+from rgb2dmp.diagrams.annotate_scenes import GraspAnnotation, ImageAnnotation, SimulatedAnnotation
 from rgb2dmp.diagrams.annotate_server import MakeAnnotateApp, MakeServer, OneThread
 from rgb2dmp.learned.dataset import load_sample
 
@@ -35,6 +35,11 @@ SEED = 1000
 """A scene of the sim demos' seeds (SIM_DEMO_SEEDS): the demonstrator's nominal sweep to the
 tool arm's side unveils its stem (fraction 1.00), the one to the other side leaves it hidden
 behind the arm and the leaves (0.00)."""
+
+GRASP_SEED = 120007
+"""A grasp scene of GRASP_DEMO_SEEDS whose target, a ball (TARGET_KINDS[seed % 4]), the
+`straight` policy grasps and lifts at its first attempt, drawn exactly or moved by a pixel
+(9.7-9.8 cm up; the box of seed 120006 came up 5.1-9.2 cm); the next seed's target is a mug."""
 
 
 @pytest.fixture(scope="module")
@@ -77,6 +82,8 @@ def _Serving(annotation_type, *args):
     finally:
         server.shutdown()
         server.server_close()
+        if isinstance(annotation, SimulatedAnnotation):
+            run(annotation.Close)  # its Meshcat is dropped on the thread that made it
         run.Shutdown()
 
 
@@ -350,7 +357,7 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             print(f"submit -> outcome: {seconds_fail:.1f} s (failure), {seconds:.1f} s (success)")
         finally:
             stdout = command.Stop()
-        assert "scene seed 1000: try 2, visible stem fraction" in stdout
+        assert "scene seed 1000: try 2, unveiled, visible stem fraction" in stdout
         assert stdout.endswith("annotate: 1 stored, 0 skipped, 1 left\n")
 
     sample = load_sample(out / "train" / "person_001000")
@@ -373,3 +380,84 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             command.Stop()
     assert state["scene"]["name"] == "person_001001"
     assert state["progress"] == {"total": 2, "stored": 1, "skipped": 0, "left": 1, "tries": 2}
+
+
+def _StraightApproach(seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """The `straight` policy's path of grasp scene `seed` in pixels, shape (50, 2) (a straight
+    line at constant yaw), and the target's centre in pixels."""
+    import rgb2dmp.learned  # noqa: F401  (torch before VTK)
+    from rgb2dmp.diagrams.grasp import MakeGraspDiagram
+    from rgb2dmp.diagrams.grasp_policies import StraightGrasp
+    from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec, TargetKind
+    from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+    from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
+
+    scenario = GraspScenario(GraspSpec(seed, TargetKind(seed, None)))
+    info = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10)))).station.info
+    base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
+    path_W, _ = StraightGrasp(info.scene, base_xy)
+    intrinsics = intrinsics_from_camera_info(info.camera_info)
+    centre_W = info.scene.target.pose.translation()[None, :]
+    return (
+        project_world_to_pixel(path_W, *intrinsics, info.X_WC),
+        project_world_to_pixel(centre_W, *intrinsics, info.X_WC)[0],
+    )
+
+
+@pytest.mark.slow
+def test_grasp_page_names_the_target_and_keeps_the_drawn_approach_that_lifts_it(browser, tmp_path):
+    shots = tmp_path / "screenshots"
+    print(f"screenshots: {shots}")
+    approach, target_px = _StraightApproach(GRASP_SEED)
+    out = tmp_path / "data"
+    name, label = f"person_{GRASP_SEED:06d}", f"scene seed {GRASP_SEED}"
+    with _Serving(GraspAnnotation, range(GRASP_SEED, GRASP_SEED + 2), out, "train") as url:
+        page = _Page(browser, url, shots)
+        page.WaitForScene(name)
+        with urllib.request.urlopen(url + "api/scenes/0/image.png") as reply:
+            shown = cv2.imdecode(np.frombuffer(reply.read(), np.uint8), cv2.IMREAD_COLOR)
+        assert f"{label}: 1 of 2 (0 tries so far)" in page.Text("scene-label")
+        assert page.Text("target") == "Target: the ball"
+        assert page.Text("help").startswith("Grasp the ball: draw the path of the gripper's")
+        page.Shot("grasp_1_empty")
+
+        drawn = page.Draw(approach[::7])  # every seventh point, the last one included
+        page.Shot("grasp_2_drawn")
+        start = time.perf_counter()
+        page.Click("submit")
+        page.Wait(lambda: "try 1" in page.Text("outcome-text"), 180)
+        seconds = time.perf_counter() - start
+        text = page.Text("outcome-text")
+        assert text.startswith(
+            f"{label}, try 1: grasped and lifted at attempt 1, the ball's lowest point "
+        )
+        assert text.endswith(f"stored as train/{name}. On to the next scene.")
+        page.WaitForScene(f"person_{GRASP_SEED + 1:06d}")
+        assert page.Text("target") == "Target: the mug"
+        page.Wait(
+            lambda: browser.execute_script(
+                "return document.getElementById('outcome-image').complete"
+            )
+        )
+        page.Shot("grasp_3_outcome_success")
+        progress = page.Text("progress")
+        assert "1 stored (grasped), 0 skipped, 1 left of 2; 1 try in all" in progress
+        print(f"submit -> outcome: {seconds:.1f} s (grasp, success)")
+
+    sample = load_sample(out / "train" / name)
+    np.testing.assert_array_equal(sample.image, cv2.cvtColor(shown, cv2.COLOR_BGR2RGB))
+    _AssertPathIsTheDrawnOne(sample.path_px[:, :2], drawn)
+    dx, dy = drawn[-1] - drawn[0]
+    np.testing.assert_allclose(sample.path_px[:, 2], np.arctan2(dy, dx), atol=1e-6)
+    meta = sample.meta
+    assert (meta["task"], meta["policy"], meta["scene_seed"], meta["target_kind"]) == (
+        "grasp",
+        "person",
+        GRASP_SEED,
+        "ball",
+    )
+    assert meta["tries"] == 1 and meta["failure_per_try"] == [None]
+    assert meta["outcome"]["success_attempt"] == 1 and meta["outcome"]["target_height"] >= 0.05
+    mask = sample.target_mask
+    assert 500 < mask.sum() < 0.05 * mask.size
+    assert mask[int(target_px[1]), int(target_px[0])]  # the ball's centre is in its mask
