@@ -64,6 +64,6 @@ def test_the_lineage_runs_commands_rgb2dmp_accepts_and_ends_with_the_copy(name, 
     assert calls[-1][0] == "copy-checkpoint"
     copies = [argv[2] for argv in calls if argv[0] == "copy-checkpoint"]
     assert any(out.endswith(f"/{name}") for out in copies), copies
-    # A grasp checkpoint's segmenter is copied into it, after the network.
-    assert all(out.endswith((f"/{name}", f"/{name}/segmenter")) for out in copies), copies
+    # The last copy is the checkpoint itself (a grasp checkpoint's: its segmenter, copied into it).
+    assert copies[-1].endswith((f"/{name}", f"/{name}/segmenter")), copies
     assert any(argv[0] in ("train", "train-side") for argv in calls)

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from conftest import CHECKPOINTS
 
+from rgb2dmp.diagrams.grasp_checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
 from rgb2dmp.learned.checkpoint import MODEL_FILE, config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import list_samples, load_sample
 from rgb2dmp.learned.network_base import NetworkBase
@@ -19,7 +20,8 @@ from rgb2dmp.system.viewpoint import view_features
 
 FOLDERS = sorted(p.name for p in CHECKPOINTS.iterdir() if (p / MODEL_FILE).is_file())
 SIDE = [name for name in FOLDERS if is_side_checkpoint(CHECKPOINTS / name)]
-SHIPPED = [name for name in FOLDERS if name not in SIDE]
+GRASP = [name for name in FOLDERS if (CHECKPOINTS / name / SEGMENTER_FOLDER).is_dir()]
+SHIPPED = [name for name in FOLDERS if name not in SIDE + GRASP]
 MAX_BYTES = 50 * 1024 * 1024
 """The size budget of one shipped checkpoint's weights."""
 
@@ -52,6 +54,7 @@ def _path_inside_the_image(weights: np.ndarray) -> None:
 
 def test_the_shipped_set_is_the_documented_one():
     assert SIDE == ["unveil_sim_side_net"]
+    assert GRASP == ["grasp_sim_resnet18"]
     assert SHIPPED == [
         "unveil_real_resnet18",
         "unveil_real_resnet18_simpretrained",
@@ -106,3 +109,25 @@ def test_the_shipped_policy_predicts_a_path_inside_the_image(real_image):
     """The side checkpoint through the perception system, as the episodes run it."""
     perception = DmpPerception.FromCheckpoint(CHECKPOINTS / SIDE[0])
     _path_inside_the_image(perception.Predict(real_image, view=VIEW, fx=INTRINSICS[0]))
+
+
+@pytest.mark.slow
+def test_the_grasp_checkpoint_finds_its_target_and_predicts_a_grasp_in_the_image():
+    """On a rendered clutter scene of the test seeds the segmenter finds the target and the
+    network's path (x, y) stays in the image, its yaw finite."""
+    from rgb2dmp.diagrams.camera_policy import Rgb
+    from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec
+    from rgb2dmp.diagrams.station import MakeStation
+
+    folder = CHECKPOINTS / GRASP[0]
+    assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES
+    policy = LoadGraspCheckpoint(folder)
+    station = MakeStation(GraspScenario(GraspSpec(130201, "can")))
+    rgb = Rgb(station.diagram.GetOutputPort("camera.rgb_image").Eval(station.CreateContext()))
+    mask = policy.segmenter.target_mask(rgb, "can")
+    assert mask is not None and 500 < mask.sum() < 20000
+    weights = policy.Perception().Predict(rgb, "can")
+    assert weights.shape == (3, 10)
+    path = decode(weights, np.linspace(0.0, 1.0, 50))
+    assert path[:2].min() >= 0.0 and path[:2].max() <= 1.0
+    assert np.all(np.isfinite(path[2]))

@@ -108,3 +108,19 @@ sim_resnet18_pretraining() {
     --n-kernels 10 --seed 0 --workers 1 --device cpu --threads 2 --storage-dtype float16 \
     --flip-p 0.0 --init-from runs/sim2_resnet18 --no-progress
 }
+
+# grasp_segmenter: the segmentation scenes and the segmenter of the grasp checkpoints (their
+# segmenter/), steps shared by the grasp lineage scripts.
+grasp_segmenter() {
+  # data/seg_default_v2: 800 / 100 / 100 clutter scenes from the default camera, labelled from
+  # Drake's label image; ~12 min (1 worker)
+  for split in train dev test; do
+    n=100
+    if [ "$split" = train ]; then n=800; fi
+    step rgb2dmp generate-segmentation --split "$split" --n "$n" --out data/seg_default_v2 \
+      --viewpoint default --workers 1
+  done
+  # runs/segmenter_v2: the U-Net from random weights, 320 x 240; ~22 min (1 thread)
+  step rgb2dmp train-segmenter --data data/seg_default_v2 --out runs/segmenter_v2 --epochs 12 \
+    --lr-halve-every 5 --threads 1 --no-progress
+}

@@ -7,17 +7,8 @@
 # beside the other jobs of this script.
 source "$(dirname "$0")/common.sh"
 
-# data/seg_default_v2: 800 / 100 / 100 clutter scenes from the default camera, labelled from
-# Drake's label image; ~12 min (1 worker)
-for split in train dev test; do
-  n=100
-  if [ "$split" = train ]; then n=800; fi
-  step rgb2dmp generate-segmentation --split "$split" --n "$n" --out data/seg_default_v2 \
-    --viewpoint default --workers 1
-done
-# runs/segmenter_v2: the U-Net from random weights, 320 x 240; ~22 min (1 thread)
-step rgb2dmp train-segmenter --data data/seg_default_v2 --out runs/segmenter_v2 --epochs 12 \
-  --lr-halve-every 5 --threads 1 --no-progress
+# data/seg_default_v2 and runs/segmenter_v2 (common.sh); about 35 min
+grasp_segmenter
 
 # data/grasp_demos_v1: 240 demo slots (train/dev/test 192/24/24) of the ground-truth
 # demonstrator, kept when its first attempt grasps and lifts the target; ~30 min (2 workers).
@@ -36,8 +27,8 @@ step rgb2dmp vary-grasp-demos --data data/grasp_demos_v2 --out data/grasp_varian
 
 # runs/grasp_v1: the network from random weights on the demos and their variants
 step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_variants_v1 \
-  data/grasp_demos_v2 data/grasp_variants_v2 --out runs/grasp_v1 --epochs 40 --batch-size 32 \
-  --lr 0.001 --lr-halve-every 16 --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 \
+  data/grasp_demos_v2 data/grasp_variants_v2 --out runs/grasp_v1 --epochs 30 --batch-size 32 \
+  --lr 0.001 --lr-halve-every 12 --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 \
   --seed 0 --workers 0 --device cpu --threads 2 --bfloat16 --no-progress
 
 # the shipped folder: the network (float16), then its segmenter (float16) inside it; seconds
