@@ -59,7 +59,6 @@ the path being drawn. A skipped scene comes back when its tries.json is deleted.
 from __future__ import annotations
 
 import abc
-import dataclasses
 import json
 import time
 from dataclasses import dataclass
@@ -830,30 +829,12 @@ class UnveilAnnotation(SimulatedAnnotation):
         self, scene: Scene, built: _BuiltScene, path_px: np.ndarray, executed: _Executed, log: dict
     ) -> tuple:
         """The drawn path on the image shown, with the demonstrator's fields that apply."""
+        from rgb2dmp.diagrams.demonstrator import UnveilSceneMeta
+
         unveil, result = built.episode, executed.result
-        info = unveil.station.info
-        camera, unveil_scene = info.camera_info, info.scene
         meta = {
-            "task": "unveil",
+            **UnveilSceneMeta(unveil, result),
             "policy": PERSON_POLICY,
-            "scene_seed": int(info.scenario.scene_seed),
-            "n_bunches": len(unveil_scene.stems),
-            "target_index": int(unveil_scene.target_index),
-            "camera": {
-                "fx": camera.focal_x(),
-                "fy": camera.focal_y(),
-                "cx": camera.center_x(),
-                "cy": camera.center_y(),
-                "X_WC": np.asarray(result.X_WC).tolist(),
-            },
-            "task_plane": {
-                "p_WP": np.asarray(unveil_scene.task_plane_point_W, dtype=float).tolist(),
-                "n_W": np.asarray(unveil_scene.task_plane_normal_W, dtype=float).tolist(),
-            },
-            "tool_plane_p_WP": np.asarray(unveil.plane_point_W, dtype=float).tolist(),
-            "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
-            "background": unveil_scene.background,
-            "texture": Path(unveil_scene.texture_path).name if unveil_scene.texture_path else None,
             "tries": len(log["tries"]),
             "visible_stem_fraction": float(result.visible_stem_fraction),
             "visible_stem_fraction_per_try": [t["visible_stem_fraction"] for t in log["tries"]],

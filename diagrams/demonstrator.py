@@ -52,6 +52,7 @@ __all__ = [
     "FIRST_SIDE_RULES",
     "NEIGHBOUR_REACH",
     "CameraPose",
+    "UnveilSceneMeta",
     "DEFAULT_MAX_TRIES",
     "CameraSideAngle",
     "Demonstration",
@@ -339,7 +340,10 @@ class Demonstration:
     meta: dict = field(default_factory=dict)
 
 
-def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, first_side: str):
+def UnveilSceneMeta(unveil: UnveilDiagram, result: UnveilResult) -> dict:
+    """The scene's fields of an unveil sample's meta (`rgb2dmp.learned.dataset`): task, scene
+    seed, bunches, target, the camera (intrinsics and the latched X_WC), the task and tool
+    planes, the viewpoint and the background, from the diagram and an episode's result."""
     info = unveil.station.info
     camera = info.camera_info
     scene = info.scene
@@ -363,6 +367,12 @@ def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, firs
         "viewpoint": dataclasses.asdict(info.scenario.viewpoint),
         "background": scene.background,
         "texture": Path(scene.texture_path).name if scene.texture_path else None,
+    }
+
+
+def _Meta(unveil: UnveilDiagram, result: UnveilResult, demo: Demonstration, first_side: str):
+    return {
+        **UnveilSceneMeta(unveil, result),
         "first_side": first_side,
         "tries": int(demo.tries),
         "sweep": dataclasses.asdict(demo.params[-1]),

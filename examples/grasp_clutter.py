@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.episode_runner import CheckOutFolder
+from rgb2dmp.diagrams.example_files import DrawPath, OutFolder
 from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
 from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
 from rgb2dmp.learned.grasp_input import enclosing_circle
@@ -46,24 +46,12 @@ SHIPPED_RATE = "see README.md for the shipped policy's success on 80 new scenes"
 
 
 def DrawGrasp(rgb: np.ndarray, path_px: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """A BGR copy of `rgb` with the target's enclosing circle (green) and the path (pixels,
-    shape (N, 2+), red; a circle at its start) drawn."""
-    image = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
+    """`DrawPath` with the target's enclosing circle (green) drawn too."""
+    image = DrawPath(rgb, path_px)
     if mask is not None and mask.any():
         x, y, r = enclosing_circle(mask)
         cv2.circle(image, (round(x), round(y)), round(r), (0, 200, 0), 2, cv2.LINE_AA)
-    points = np.round(path_px[:, :2]).astype(np.int32).reshape(-1, 1, 2)
-    cv2.polylines(image, [points], False, (0, 0, 255), 2, cv2.LINE_AA)
-    cv2.circle(image, tuple(int(v) for v in points[0, 0]), 6, (0, 0, 255), 2, cv2.LINE_AA)
     return image
-
-
-def OutFolder(out: Path | None) -> Path:
-    """`out` checked new or empty and writable, or the next free out/grasp/NNN/."""
-    if out is None:
-        runs = [int(p.name) for p in (ROOT / "out" / "grasp").glob("[0-9][0-9][0-9]")]
-        out = ROOT / "out" / "grasp" / f"{max(runs, default=0) + 1:03d}"
-    return CheckOutFolder(out)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -79,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     spec = GraspSpec(args.seed, TargetKind(args.seed, args.target))
     policy = LoadGraspCheckpoint(args.checkpoint)
-    out = OutFolder(args.out)
+    out = OutFolder(ROOT, "grasp", args.out)
 
     print(f"scene seed {args.seed}: a {spec.target} among the clutter on the table", flush=True)
     print(

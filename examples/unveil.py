@@ -23,10 +23,9 @@ import sys
 from pathlib import Path
 
 import cv2
-import numpy as np
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.episode_runner import CheckOutFolder
+from rgb2dmp.diagrams.example_files import DrawPath, OutFolder
 from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
 from rgb2dmp.diagrams.unveil import MakeUnveilDiagram, RunUnveil
 from rgb2dmp.diagrams.unveil_task import UnveilScenario, UnveilSpec
@@ -47,23 +46,6 @@ SHIPPED_RATE = (
 )
 
 
-def DrawPath(rgb: np.ndarray, path_px: np.ndarray) -> np.ndarray:
-    """A BGR copy of `rgb` with the path (pixels, shape (N, 2)) drawn; a circle at its start."""
-    image = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-    points = np.round(path_px).astype(np.int32).reshape(-1, 1, 2)
-    cv2.polylines(image, [points], False, (0, 0, 255), 2, cv2.LINE_AA)
-    cv2.circle(image, tuple(int(v) for v in points[0, 0]), 6, (0, 0, 255), 2, cv2.LINE_AA)
-    return image
-
-
-def OutFolder(out: Path | None) -> Path:
-    """`out` checked new or empty and writable, or the next free out/unveil/NNN/."""
-    if out is None:
-        runs = [int(p.name) for p in (ROOT / "out" / "unveil").glob("[0-9][0-9][0-9]")]
-        out = ROOT / "out" / "unveil" / f"{max(runs, default=0) + 1:03d}"
-    return CheckOutFolder(out)
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed")
@@ -74,7 +56,7 @@ def main(argv: list[str] | None = None) -> int:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     if not args.checkpoint.is_dir():
         raise InputError(f"--checkpoint {args.checkpoint} is not a folder")
-    out = OutFolder(args.out)
+    out = OutFolder(ROOT, "unveil", args.out)
 
     print(f"scene seed {args.seed}: leaves on spring hinges hide the target stem", flush=True)
     scenario = UnveilScenario(UnveilSpec(args.seed))

@@ -13,6 +13,7 @@ import cv2
 import pytest
 from conftest import ROOT
 
+from rgb2dmp.diagrams.example_files import OutFolder
 from rgb2dmp.system.errors import InputError
 
 EXAMPLE = ROOT / "examples" / "unveil.py"
@@ -52,9 +53,7 @@ def test_the_example_unveils_its_default_scene_and_its_last_line_is_the_json(tmp
         assert image is not None and image.shape == (480, 640, 3), key
 
 
-def test_a_folder_with_files_is_refused_and_the_default_is_a_new_numbered_one(
-    tmp_path, monkeypatch
-):
+def test_a_folder_with_files_is_refused_and_the_default_is_a_new_numbered_one(tmp_path):
     (tmp_path / "full").mkdir()
     (tmp_path / "full" / "episode.html").write_text("an earlier run")
     with pytest.raises(InputError, match="not empty"):
@@ -62,6 +61,5 @@ def test_a_folder_with_files_is_refused_and_the_default_is_a_new_numbered_one(
     assert (tmp_path / "full" / "episode.html").read_text() == "an earlier run"
     with pytest.raises(InputError, match="--seed must be >= 0"):
         unveil_example.main(["--seed", "-1"])
-    monkeypatch.setattr(unveil_example, "ROOT", tmp_path)
     (tmp_path / "out" / "unveil" / "002").mkdir(parents=True)
-    assert unveil_example.OutFolder(None) == tmp_path / "out" / "unveil" / "003"
+    assert OutFolder(tmp_path, "unveil", None) == tmp_path / "out" / "unveil" / "003"
