@@ -34,6 +34,7 @@ from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_pixel_to
 __all__ = [
     "NEVER_AGAIN",
     "AddCameraLatches",
+    "AddLatch",
     "AddPolicy",
     "CheckSceneScenario",
     "CheckedOptions",
@@ -104,26 +105,32 @@ def PolicyKernels(policy: LeafSystem, n_dofs: int, rows: str) -> int:
     return k
 
 
+def AddLatch(
+    builder: DiagramBuilder, name: str, model_value, source: OutputPort, capture_time: float
+) -> ZeroOrderHold:
+    """Adds the ZeroOrderHold `name` of abstract values like `model_value` that samples
+    `source` once, at `capture_time` (s); returns it."""
+    hold = builder.AddNamedSystem(
+        name, ZeroOrderHold(NEVER_AGAIN, AbstractValue.Make(model_value), capture_time)
+    )
+    builder.Connect(source, hold.get_input_port())
+    return hold
+
+
 def AddCameraLatches(
     builder: DiagramBuilder, station: Station, capture_time: float
 ) -> tuple[ZeroOrderHold, ZeroOrderHold]:
     """Adds "camera.image_hold" and "camera.pose_hold", latching the station's camera image and
     pose at `capture_time` (s); returns them (image, pose)."""
     camera = station.info.camera_info
-    image_hold = builder.AddNamedSystem(
-        "camera.image_hold",
-        ZeroOrderHold(
-            NEVER_AGAIN,
-            AbstractValue.Make(ImageRgba8U(camera.width(), camera.height())),
-            capture_time,
-        ),
+    ports = station.diagram.GetOutputPort
+    image = ImageRgba8U(camera.width(), camera.height())
+    image_hold = AddLatch(
+        builder, "camera.image_hold", image, ports("camera.rgb_image"), capture_time
     )
-    builder.Connect(station.diagram.GetOutputPort("camera.rgb_image"), image_hold.get_input_port())
-    pose_hold = builder.AddNamedSystem(
-        "camera.pose_hold",
-        ZeroOrderHold(NEVER_AGAIN, AbstractValue.Make(RigidTransform()), capture_time),
+    pose_hold = AddLatch(
+        builder, "camera.pose_hold", RigidTransform(), ports("camera.X_WC"), capture_time
     )
-    builder.Connect(station.diagram.GetOutputPort("camera.X_WC"), pose_hold.get_input_port())
     return image_hold, pose_hold
 
 

@@ -46,8 +46,8 @@ from pydrake.systems.primitives import ConstantValueSource, ZeroOrderHold
 from pydrake.systems.sensors import ImageGrey8U, ImageLabel16I
 
 from rgb2dmp.diagrams.camera_policy import (
-    NEVER_AGAIN,
     AddCameraLatches,
+    AddLatch,
     AddPolicy,
     CheckedOptions,
     CheckSceneScenario,
@@ -481,15 +481,10 @@ def _AddTargetInputs(builder, station, policy, capture_time: float) -> list[Zero
         LabelToTargetMask(BodyLabel(info.plant, body), camera.width(), camera.height()),
     )
     builder.Connect(station.diagram.GetOutputPort("camera.label_image"), to_mask.get_input_port())
-    hold = builder.AddNamedSystem(
-        "oracle.target_mask_hold",
-        ZeroOrderHold(
-            NEVER_AGAIN,
-            AbstractValue.Make(ImageGrey8U(camera.width(), camera.height())),
-            capture_time,
-        ),
+    mask = ImageGrey8U(camera.width(), camera.height())
+    hold = AddLatch(
+        builder, "oracle.target_mask_hold", mask, to_mask.get_output_port(), capture_time
     )
-    builder.Connect(to_mask.get_output_port(), hold.get_input_port())
     builder.Connect(hold.get_output_port(), policy.GetInputPort("target_mask"))
     return [hold]
 

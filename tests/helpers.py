@@ -3,6 +3,7 @@
 import torch
 from pydrake.systems.sensors import ImageRgba8U
 
+from rgb2dmp.diagrams import cli
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
 
 PROVENANCE = {
@@ -35,3 +36,12 @@ def rgba_image(rgb):
     image.mutable_data[:, :, :3] = rgb
     image.mutable_data[:, :, 3] = 255
     return image
+
+
+def refused_line(capsys, argv) -> str:
+    """The one stderr line of `rgb2dmp ARGV` refusing its input (exit status 2)."""
+    capsys.readouterr()
+    assert cli.main(argv) == 2
+    lines = capsys.readouterr().err.splitlines()
+    assert len(lines) == 1, lines
+    return lines[0]

@@ -7,6 +7,7 @@ import socket
 import cv2
 import numpy as np
 import pytest
+from helpers import refused_line
 
 from rgb2dmp.diagrams import cli
 from rgb2dmp.diagrams.annotate_scenes import (
@@ -305,26 +306,20 @@ def test_busy_port_is_refused(tmp_path, images):
         MakeServer(None, 70000)
 
 
-def _Refused(capsys, argv) -> str:
-    capsys.readouterr()
-    assert cli.main(argv) == 2
-    lines = capsys.readouterr().err.splitlines()
-    assert len(lines) == 1, lines
-    return lines[0]
-
-
 def test_command_refuses_reserved_seeds_and_mixed_options(capsys, tmp_path, images):
     out = str(tmp_path / "data")
-    line = _Refused(capsys, ["annotate", "--seeds", "7098:7102", "--out", out])
+    line = refused_line(capsys, ["annotate", "--seeds", "7098:7102", "--out", out])
     assert line.startswith("rgb2dmp annotate: error: --seeds 7098:7102 overlaps TEST_SEEDS")
-    line = _Refused(capsys, ["annotate", "--seeds", "5026", "--out", out])
+    line = refused_line(capsys, ["annotate", "--seeds", "5026", "--out", out])
     assert "overlaps EVAL_RANDOM_VIEW_SEEDS [5000, 5027)" in line
-    line = _Refused(capsys, ["annotate", "--task", "push", "--seeds", "1000:1001", "--out", out])
+    line = refused_line(
+        capsys, ["annotate", "--task", "push", "--seeds", "1000:1001", "--out", out]
+    )
     assert line.endswith("--task must be one of ['unveil', 'grasp']; got 'push'")
     argv = ["annotate", "--images", str(images[0]), "--viewpoint", "random", "--out", out]
-    assert "--viewpoint is for simulated scenes" in _Refused(capsys, argv)
+    assert "--viewpoint is for simulated scenes" in refused_line(capsys, argv)
     argv = ["annotate", "--images", str(tmp_path / "none"), "--out", out]
-    assert "is not a folder" in _Refused(capsys, argv)
+    assert "is not a folder" in refused_line(capsys, argv)
     assert not (tmp_path / "data").exists()
 
 

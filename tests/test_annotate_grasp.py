@@ -10,8 +10,8 @@ from types import SimpleNamespace
 import cv2
 import numpy as np
 import pytest
+from helpers import refused_line
 
-from rgb2dmp.diagrams import cli
 from rgb2dmp.diagrams.annotate_scenes import (
     MIN_GRASP_CHORD_PX,
     N_KERNELS,
@@ -239,14 +239,6 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
     assert np.array(tries["tries"][0]["path_px"]).shape == (N_PATH_POINTS, 3)
 
 
-def _Refused(capsys, argv) -> str:
-    capsys.readouterr()
-    assert cli.main(argv) == 2
-    lines = capsys.readouterr().err.splitlines()
-    assert len(lines) == 1, lines
-    return lines[0]
-
-
 @pytest.mark.parametrize(
     ("seeds", "overlap"),
     [
@@ -260,7 +252,7 @@ def test_command_refuses_the_grasp_evaluation_and_segmentation_seeds(
     capsys, tmp_path, seeds, overlap
 ):
     argv = ["annotate", "--task", "grasp", "--seeds", seeds, "--out", str(tmp_path / "data")]
-    line = _Refused(capsys, argv)
+    line = refused_line(capsys, argv)
     assert line.startswith(f"rgb2dmp annotate: error: --seeds {overlap}")
     assert line.endswith("e.g. 120000:120100 (GRASP_DEMO_SEEDS)")
     assert not (tmp_path / "data").exists()
@@ -276,7 +268,7 @@ def test_command_refuses_the_grasp_evaluation_and_segmentation_seeds(
 )
 def test_command_refuses_bad_grasp_options(capsys, tmp_path, options, message):
     argv = ["annotate", "--task", "grasp", "--seeds", "120000:120002", *options]
-    line = _Refused(capsys, [*argv, "--out", str(tmp_path / "data")])
+    line = refused_line(capsys, [*argv, "--out", str(tmp_path / "data")])
     assert line.endswith(message)
     assert not (tmp_path / "data").exists()
 
@@ -285,10 +277,10 @@ def test_command_keeps_images_and_target_to_their_tasks(capsys, tmp_path):
     out = str(tmp_path / "data")
     argv = ["annotate", "--task", "grasp", "--images", str(tmp_path), "--out", out]
     assert "--images stores unveil paths only: a grasp sample needs its target's mask" in (
-        _Refused(capsys, argv)
+        refused_line(capsys, argv)
     )
     argv = ["annotate", "--seeds", "1000:1001", "--target", "mug", "--out", out]
-    assert _Refused(capsys, argv).endswith("--target is for --task grasp")
+    assert refused_line(capsys, argv).endswith("--target is for --task grasp")
     assert not (tmp_path / "data").exists()
 
 
