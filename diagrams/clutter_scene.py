@@ -408,9 +408,7 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
     rng = np.random.default_rng(int(seed))
     model_name = "clutter"
     top_z, cx = float(config.table_top_z), float(config.table_centre_x)
-    depth, width = TABLE_SIZE_XY
-    x_lim = (cx - depth / 2 + _EDGE_MARGIN, cx + depth / 2 - _EDGE_MARGIN)
-    y_lim = (-width / 2 + _EDGE_MARGIN, width / 2 - _EDGE_MARGIN)
+    x_lim, y_lim = _PlacementArea(cx)
 
     n = int(rng.integers(config.num_objects[0], config.num_objects[1] + 1))
     if config.target_kind is not None:
@@ -532,15 +530,19 @@ def WithSpareObjects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
     )
 
 
-def TableArea(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
-    """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
-    margin (m, world)."""
-    cx = float(scene.table_centre_W[0])
-    depth, width = scene.table_size_xy
+def _PlacementArea(cx: float) -> tuple[tuple[float, float], tuple[float, float]]:
+    """(x range, y range) of the table top centred at x = `cx` less its edge margin (m)."""
+    depth, width = TABLE_SIZE_XY
     return (
         (cx - depth / 2 + _EDGE_MARGIN, cx + depth / 2 - _EDGE_MARGIN),
         (-width / 2 + _EDGE_MARGIN, width / 2 - _EDGE_MARGIN),
     )
+
+
+def TableArea(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
+    """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
+    margin (m, world)."""
+    return _PlacementArea(float(scene.table_centre_W[0]))
 
 
 def AddClutterScene(plant, scene: ClutterScene):

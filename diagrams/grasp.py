@@ -411,8 +411,8 @@ class GraspDiagram:
         n_kernels: K of the policy's weights.
         options: the GraspOptions used.
         image_hold, pose_hold: the ZeroOrderHolds of the camera image and pose.
-        latches: the holds RunGrasp samples anew before a second attempt: the image's and,
-            for a policy with a "target_mask" input, the oracle mask's.
+        mask_hold: the ZeroOrderHold of the oracle mask, for a policy with a "target_mask"
+            input; else None.
         dmp, dmp_reverse: the forward and reversed DmpTrajectorySources (normalised units).
         motion: the GraspMotion system.
         width_hold: the ZeroOrderHold of the finger command (open in a new context).
@@ -426,12 +426,18 @@ class GraspDiagram:
     options: GraspOptions
     image_hold: ZeroOrderHold
     pose_hold: ZeroOrderHold
-    latches: list[ZeroOrderHold]
+    mask_hold: ZeroOrderHold | None
     dmp: DmpTrajectorySource
     dmp_reverse: DmpTrajectorySource
     motion: GraspMotion
     width_hold: ZeroOrderHold
     meshcat: Meshcat | None = None
+
+    @property
+    def latches(self) -> list[ZeroOrderHold]:
+        """The holds RunGrasp samples anew before a second attempt: the image's and, where
+        there is one, the oracle mask's."""
+        return [self.image_hold] + ([] if self.mask_hold is None else [self.mask_hold])
 
     @property
     def image_size_wh(self) -> tuple[int, int]:
@@ -463,9 +469,9 @@ def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hol
     return projection.GetOutputPort("p_W"), yaw.GetOutputPort("yaw_W")
 
 
-def _AddTargetInputs(builder, station, policy, capture_time: float) -> list[ZeroOrderHold]:
+def _AddTargetInputs(builder, station, policy, capture_time: float) -> ZeroOrderHold | None:
     """Connects a policy's "target_kind" (the scene's) and "target_mask" (the oracle mask,
-    latched at `capture_time`) inputs where it has them; returns the mask's latch, if any."""
+    latched at `capture_time`) inputs where it has them; returns the mask's latch or None."""
     info = station.info
     if policy.HasInputPort("target_kind"):
         kind = builder.AddNamedSystem(
@@ -473,7 +479,7 @@ def _AddTargetInputs(builder, station, policy, capture_time: float) -> list[Zero
         )
         builder.Connect(kind.get_output_port(), policy.GetInputPort("target_kind"))
     if not policy.HasInputPort("target_mask"):
-        return []
+        return None
     camera = info.camera_info
     body = info.plant.GetBodyByName(info.scene.target_name, info.scene_instance)
     to_mask = builder.AddNamedSystem(
@@ -486,7 +492,7 @@ def _AddTargetInputs(builder, station, policy, capture_time: float) -> list[Zero
         builder, "oracle.target_mask_hold", mask, to_mask.get_output_port(), capture_time
     )
     builder.Connect(hold.get_output_port(), policy.GetInputPort("target_mask"))
-    return [hold]
+    return hold
 
 
 def MakeGraspDiagram(
@@ -528,7 +534,7 @@ def MakeGraspDiagram(
     # Sampled once by the simulation; RunGrasp writes the second image.
     image_hold, pose_hold = AddCameraLatches(builder, station, options.capture_time)
     weights = AddPolicy(builder, policy, image_hold)
-    latches = [image_hold] + _AddTargetInputs(builder, station, policy, options.capture_time)
+    mask_hold = _AddTargetInputs(builder, station, policy, options.capture_time)
 
     motion = builder.AddNamedSystem(
         "grasp_motion", GraspMotion(info.X_WT_home, info.scene.table_top_z, options)
@@ -586,7 +592,7 @@ def MakeGraspDiagram(
         options=options,
         image_hold=image_hold,
         pose_hold=pose_hold,
-        latches=latches,
+        mask_hold=mask_hold,
         dmp=dmp,
         dmp_reverse=dmp_reverse,
         motion=motion,

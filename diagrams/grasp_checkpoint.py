@@ -24,10 +24,22 @@ from rgb2dmp.learned.segmenter import Segmenter
 from rgb2dmp.learned.segmenter_checkpoint import is_segmenter_checkpoint, load_segmenter
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["MASK_SOURCES", "SEGMENTER_FOLDER", "GraspCheckpointPolicy", "LoadGraspCheckpoint"]
+__all__ = [
+    "MASK_SOURCES",
+    "CheckMaskSource",
+    "SEGMENTER_FOLDER",
+    "GraspCheckpointPolicy",
+    "LoadGraspCheckpoint",
+]
 
 SEGMENTER_FOLDER = "segmenter"
 MASK_SOURCES = ("segmenter", "oracle")
+
+
+def CheckMaskSource(masks: str, what: str = "masks") -> None:
+    """Raises InputError naming `what` unless `masks` is one of MASK_SOURCES."""
+    if masks not in MASK_SOURCES:
+        raise InputError(f"{what} must be one of {list(MASK_SOURCES)}; got {masks!r}")
 
 
 @dataclass
@@ -42,8 +54,7 @@ class GraspCheckpointPolicy:
     def Perception(self, masks: str = "segmenter") -> GraspPerception:
         """A new GraspPerception of the network (one torch thread) with the masks from
         `masks` (one of MASK_SOURCES): the segmenter, or the oracle's ``target_mask`` input."""
-        if masks not in MASK_SOURCES:
-            raise InputError(f"masks must be one of {list(MASK_SOURCES)}; got {masks!r}")
+        CheckMaskSource(masks)
         segmenter = self.segmenter if masks == "segmenter" else None
         system = GraspPerception(self.model, self.config, segmenter, threads=1)
         system.set_name(Path(self.folder).name)

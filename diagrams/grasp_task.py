@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.diagrams.episode_runner import EpisodeTask, MeanTiming
-from rgb2dmp.diagrams.grasp_checkpoint import MASK_SOURCES
+from rgb2dmp.diagrams.grasp_checkpoint import CheckMaskSource
 from rgb2dmp.diagrams.scenario import LoadScenario, Scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
@@ -62,8 +62,7 @@ class GraspSpec:
         if self.seed < 0:
             raise InputError(f"seed must be >= 0; got {self.seed}")
         TargetKind(self.seed, self.target)
-        if self.masks not in MASK_SOURCES:
-            raise InputError(f"--masks must be one of {list(MASK_SOURCES)}; got {self.masks!r}")
+        CheckMaskSource(self.masks, "--masks")
 
 
 def GraspScenario(spec: GraspSpec) -> Scenario:
