@@ -14,7 +14,11 @@ from rgb2dmp.diagrams.grasp_policies import GraspWeights, StraightGrasp
 from rgb2dmp.diagrams.grasp_task import GraspSpec
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
 from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.target_finders import OracleTargetFinder, SegmenterTargetFinder
+from rgb2dmp.diagrams.target_finders import (
+    OracleTargetFinder,
+    RobotLabels,
+    SegmenterTargetFinder,
+)
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 from rgb2dmp.system.grasp_look import hand_followed, mask_centroid
@@ -131,8 +135,8 @@ class _Segmenter:
     def __init__(self):
         self.asked = []
 
-    def target_mask(self, rgb, kind):
-        self.asked.append((rgb, kind))
+    def target_mask(self, rgb, kind, ignore=None):
+        self.asked.append((rgb, kind, ignore))
         return rgb[:, :, 0] > 0
 
 
@@ -147,9 +151,12 @@ def test_the_finders_read_the_cameras_current_image():
     assert oracle.sum() > 500 and np.array_equal(oracle, label == int(body.index()))
     segmenter = _Segmenter()
     SegmenterTargetFinder(grasp, segmenter)(context)
-    ((rgb, kind),) = segmenter.asked
+    ((rgb, kind, ignore),) = segmenter.asked
     image = grasp.diagram.GetOutputPort("camera.rgb_image").Eval(context).data[:, :, :3]
     assert kind == info.scene.target_kind == "box" and np.array_equal(rgb, image)
+    # The robot's own pixels are ignored, no object's.
+    robot = np.isin(label, RobotLabels(grasp))
+    assert np.array_equal(ignore, robot) and not (ignore & oracle).any()
 
 
 @pytest.mark.slow
