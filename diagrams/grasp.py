@@ -25,12 +25,6 @@ run the DMP reversed back to the path's start, go back home, take a new image an
 success: the target between the fingers (touched by both: Drake's contact results) and at least
 `success_height` above the table at the start and at the end of the hold.
 
-The look (when another attempt is left and RunGrasp has a target finder): fingers that hold
-something may hold a neighbour, so after the hold the robot takes an image, carries the lifted
-hand back along its approach axis (`look_shift`), takes another and asks whether the target's
-mask followed the hand's image shift (`rgb2dmp.system.grasp_look`). Seen left behind: the hand
-carries forward again, comes down, opens, and retracts as after an empty grasp.
-
 Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
 ``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,
 ``camera.X_WC_captured`` (the latched ones) and ``policy.weights``.
@@ -76,14 +70,11 @@ from rgb2dmp.diagrams.unveil import EpisodeTiming
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
-from rgb2dmp.system.grasp_look import hand_followed
-from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import PathEndpoints, approach_position, quintic_blend
 
 __all__ = [
     "N_DOFS",
-    "RETRACTS",
     "GraspAttempt",
     "GraspDiagram",
     "GraspMotion",
@@ -116,12 +107,6 @@ class GraspOptions:
             end to the retreat.
         lift_height, lift_duration: the lift after a grasp (quintic).
         hold_duration: the hold after the lift; the success is measured at its start and end.
-        look_shift, look_duration: the look after the hold, when another attempt is left and
-            the run has a target finder: the lifted hand carries back along its approach axis
-            by `look_shift` over `look_duration` (quintic) between two images; 0 m: no look.
-            A hand seen empty carries back again, comes down (`lift_duration`) and opens there.
-        look_fraction: the share of the hand's image shift the target's mask must follow for
-            the look to see it held (`rgb2dmp.system.grasp_look.hand_followed`).
         open_duration: the command ramps back open over it before the reversed DMP.
         grasp_height: height of the tool frame (the finger tips' centre line) above the table
             top while grasping: the pads (20 mm tall) span 32-52 mm, across every ball's equator.
@@ -143,9 +128,6 @@ class GraspOptions:
     lift_height: float = 0.10
     lift_duration: float = 1.0
     hold_duration: float = 1.0
-    look_shift: float = 0.10
-    look_duration: float = 1.0
-    look_fraction: float = 0.5
     open_duration: float = 0.4
     grasp_height: float = 0.042
     empty_width: float = 0.02
@@ -162,7 +144,6 @@ class GraspOptions:
             "close_duration",
             "lift_duration",
             "open_duration",
-            "look_duration",
             "grasp_height",
             "empty_width",
         )
@@ -170,21 +151,12 @@ class GraspOptions:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be > 0; got {value!r}")
-        for name in (
-            "capture_time",
-            "wait",
-            "standoff",
-            "settle_duration",
-            "lift_height",
-            "look_shift",
-        ):
+        for name in ("capture_time", "wait", "standoff", "settle_duration", "lift_height"):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be >= 0; got {value!r}")
         if not np.isfinite(self.hold_duration) or self.hold_duration < 0:
             raise ValueError(f"hold_duration must be >= 0; got {self.hold_duration!r}")
-        if not 0.0 < self.look_fraction <= 1.0:
-            raise ValueError(f"look_fraction must be in (0, 1]; got {self.look_fraction!r}")
         if self.max_attempts not in (1, 2):
             raise ValueError(f"max_attempts must be 1 or 2; got {self.max_attempts!r}")
         if self.n_path_samples < 2:
@@ -211,39 +183,13 @@ class GraspOptions:
         """When a held attempt ends."""
         return self.HoldStart(t0) + self.hold_duration
 
-    def LookEnd(self, t0: float) -> float:
-        """When the look's second image is taken (the first at EndTime)."""
-        return self.EndTime(t0) + self.look_duration
+    def ReverseStart(self, t0: float) -> float:
+        """When the reversed DMP starts, after an empty grasp."""
+        return self.JudgeTime(t0) + self.open_duration
 
-    def ReleaseTime(self, t0: float, retract: str = "empty") -> float:
-        """When the fingers start opening at the path's end, after a grasp judged empty by the
-        opening (`retract` "empty") or by the look ("look")."""
-        _CheckRetract(retract)
-        if retract == "empty":
-            return self.JudgeTime(t0)
-        return self.LookEnd(t0) + self.look_duration + self.lift_duration
-
-    def ReverseStart(self, t0: float, retract: str = "empty") -> float:
-        """When the reversed DMP starts, after a grasp judged empty."""
-        return self.ReleaseTime(t0, retract) + self.open_duration
-
-    def RetreatEnd(self, t0: float, retract: str = "empty") -> float:
-        """When the tool is back home after a grasp judged empty (the next attempt's capture)."""
-        return (
-            self.ReverseStart(t0, retract)
-            + self.tau
-            + self.settle_duration
-            + self.approach_duration
-        )
-
-
-RETRACTS = ("empty", "look")
-"""Why an attempt retracts: its fingers closed on nothing, or its look saw the target stay."""
-
-
-def _CheckRetract(retract) -> None:
-    if retract not in RETRACTS:
-        raise ValueError(f"retract must be one of {list(RETRACTS)}; got {retract!r}")
+    def RetreatEnd(self, t0: float) -> float:
+        """When the tool is back home after an empty grasp (the next attempt's capture)."""
+        return self.ReverseStart(t0) + self.tau + self.settle_duration + self.approach_duration
 
 
 class NormalizedToImage(LeafSystem):
@@ -332,8 +278,7 @@ class GraspMotion(LeafSystem):
     """The tool's desired pose and finger opening over an attempt (see the module docstring).
 
     Numeric parameters (set by RunGrasp between attempts): [t0, retract]: the attempt's capture
-    time (s) and why it retracts (0: it does not; 1 + the index in RETRACTS: open, reverse, go
-    home, after the look also carry back and come down first).
+    time (s) and 1 after an empty grasp (open, reverse, go home), else 0.
 
     Input ports (points on the table top, m, world; yaws about +z, rad):
         p_W_path, yaw_path: the forward DMP's point.
@@ -379,9 +324,7 @@ class GraspMotion(LeafSystem):
         self.DeclareVectorOutputPort(
             "reverse_start_time",
             BasicVector(1),
-            lambda c, o: o.SetFromVector(
-                [options.ReverseStart(self._T0(c), self._Retract(c) or "empty")]
-            ),
+            lambda c, o: o.SetFromVector([options.ReverseStart(self._T0(c))]),
             prerequisites_of_calc=parameters_only,
         )
         self.DeclareAbstractOutputPort(
@@ -392,19 +335,13 @@ class GraspMotion(LeafSystem):
     def _T0(self, context) -> float:
         return float(context.get_numeric_parameter(0).GetAtIndex(0))
 
-    def _Retract(self, context) -> str | None:
-        code = int(round(context.get_numeric_parameter(0).GetAtIndex(1)))
-        return RETRACTS[code - 1] if code else None
+    def _Retracting(self, context) -> bool:
+        return context.get_numeric_parameter(0).GetAtIndex(1) > 0.5
 
-    def SetAttempt(self, context, t0: float, retract: str | None = None) -> None:
-        """Sets the attempt's capture time t0 (s) and why it retracts (one of RETRACTS, or None:
-        it does not), in this system's `context` (GetMyMutableContextFromRoot of a root
-        context)."""
-        code = 0
-        if retract is not None:
-            _CheckRetract(retract)
-            code = 1 + RETRACTS.index(retract)
-        context.get_mutable_numeric_parameter(0).SetFromVector([float(t0), float(code)])
+    def SetAttempt(self, context, t0: float, retract: bool) -> None:
+        """Sets the attempt's capture time t0 (s) and whether it retracts, in this system's
+        `context` (GetMyMutableContextFromRoot of a root context)."""
+        context.get_mutable_numeric_parameter(0).SetFromVector([float(t0), float(retract)])
 
     def _Point(self, context, name: str) -> tuple[np.ndarray, float]:
         p = self._inputs[f"p_W_{name}"].Eval(context) + self._height_W
@@ -429,26 +366,11 @@ class GraspMotion(LeafSystem):
         q = self._home.rotation().ToQuaternion().slerp(u, R_start.ToQuaternion())
         return RigidTransform(RotationMatrix(q), p)
 
-    def _Lifted(self, t: float, t0: float, retract: str | None, p, yaw) -> RigidTransform:
-        """After the judgement: the lift, the hold, the look's carry back along the approach
-        axis and, after a look that saw the hand empty, the carry forward and down again."""
-        o = self._options
-        rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
-        carry = o.look_shift * quintic_blend((t - o.EndTime(t0)) / o.look_duration)
-        t_seen = o.LookEnd(t0)
-        if retract == "look" and t >= t_seen:
-            carry = o.look_shift * (1.0 - quintic_blend((t - t_seen) / o.look_duration))
-            lower = (t - t_seen - o.look_duration) / o.lift_duration
-            rise = o.lift_height * (1.0 - quintic_blend(lower))
-        back_W = -np.array([np.cos(yaw), np.sin(yaw), 0.0])
-        return _PlanarPose(p + rise * self._lift_W + carry * back_W, yaw)
-
     def _CalcPose(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
         t_leave = t0 + o.wait
-        retract = self._Retract(context)
-        if retract is not None and t >= o.ReleaseTime(t0, retract):
-            t_reverse = o.ReverseStart(t0, retract)
+        if self._Retracting(context) and t >= o.JudgeTime(t0):
+            t_reverse = o.ReverseStart(t0)
             if t < t_reverse:
                 output.set_value(_PlanarPose(*self._Point(context, "path")))
             elif t < t_reverse + o.tau + o.settle_duration:
@@ -466,15 +388,15 @@ class GraspMotion(LeafSystem):
         elif t < o.JudgeTime(t0):
             output.set_value(_PlanarPose(*self._Point(context, "path")))
         else:
-            output.set_value(self._Lifted(t, t0, retract, *self._Point(context, "path")))
+            p, yaw = self._Point(context, "path")
+            rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
+            output.set_value(_PlanarPose(p + rise * self._lift_W, yaw))
 
     def _CalcWidth(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
         closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
-        retract = self._Retract(context)
-        if retract is not None and t >= o.ReleaseTime(t0, retract):
-            t_release = o.ReleaseTime(t0, retract)
-            closing = 1.0 - np.clip((t - t_release) / o.open_duration, 0.0, 1.0)
+        if self._Retracting(context) and t >= o.JudgeTime(t0):
+            closing = 1.0 - np.clip((t - o.JudgeTime(t0)) / o.open_duration, 0.0, 1.0)
         output.SetFromVector([GRIPPER_OPEN_WIDTH * (1.0 - closing)])
 
 
@@ -690,14 +612,9 @@ class GraspAttempt:
         path_W: the path's points on the table top (m, world), shape (N, 3).
         width_closed: the finger opening the robot read after closing (m).
         held: the robot's judgement: width_closed >= empty_width.
-        success: the ground truth's at the end of the hold (only for a held attempt; False
-            otherwise).
+        success: the ground truth's (only for a held attempt; False otherwise).
         slip: the target's displacement in the tool frame from the judgement to the end of the
             hold (m); None when not held.
-        followed: the look's share of the hand's image shift the target's mask followed
-            (`hand_followed`); None when the robot did not look or could not tell.
-        seen_held: the look's verdict (followed >= GraspOptions.look_fraction); None when the
-            robot did not look or could not tell (then the opening's judgement stands).
         image: the RGB image the policy saw, uint8, shape (H, W, 3).
         target_mask: the target's pixels in that image (ground truth: the label image read
             with it, a plant step after the first image's latch), bool, shape (H, W); None
@@ -714,8 +631,6 @@ class GraspAttempt:
     slip: float | None
     image: np.ndarray
     target_mask: np.ndarray | None
-    followed: float | None = None
-    seen_held: bool | None = None
 
 
 @dataclass
@@ -848,43 +763,11 @@ def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
     return path, path_W
 
 
-TargetFinder = Callable[[Context], "np.ndarray | None"]
-"""The look's target finder: the target's mask (bool (H, W)) in the camera's current image of a
-root context, or None where it finds none (`rgb2dmp.diagrams.target_finders`)."""
-
-
-def _HandPixel(grasp: GraspDiagram, context) -> np.ndarray:
-    """Where the tool frame's origin appears in the camera's current image (pixels), from the
-    arm's kinematics and the camera's pose."""
-    diagram, camera = grasp.diagram, grasp.station.info.camera_info
-    p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
-    X_WC = diagram.GetOutputPort("camera.X_WC").Eval(context)
-    return project_world_to_pixel(p_WT, *intrinsics_from_camera_info(camera), X_WC)
-
-
-def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timing):
-    """The look after the hold (at EndTime(t0)): an image, the carry back, another image;
-    returns `hand_followed` of the target's masks in them (the finder's time is added to
-    `timing.perception`)."""
-
-    def Seen():
-        start = time.perf_counter()
-        mask = find_target(context)
-        timing.perception += time.perf_counter() - start
-        return mask, _HandPixel(grasp, context)
-
-    before, hand_before = Seen()
-    simulator.AdvanceTo(grasp.options.LookEnd(t0))
-    after, hand_after = Seen()
-    return hand_followed(before, after, hand_after - hand_before)
-
-
 def RunGrasp(
     grasp: GraspDiagram,
     *,
     configure: Callable[[Context], None] | None = None,
     replan: Callable[[Context], None] | None = None,
-    find_target: TargetFinder | None = None,
     record_html: str | Path | None = None,
 ) -> GraspResult:
     """Simulates one grasp episode of a built grasp diagram in a fresh context.
@@ -896,8 +779,6 @@ def RunGrasp(
         replan: called with the root context before a second attempt's perception, after its
             new image is latched (a ground-truth policy replans on the changed scene there; a
             network predicts from the new image without it).
-        find_target: the look's target finder; None: no look (the finger opening alone
-            judges the grasp).
         record_html: write the Meshcat recording to this HTML file; needs a Meshcat.
 
     Returns:
@@ -958,7 +839,6 @@ def RunGrasp(
             t0, weights, path_px, path_W, width_closed, held, False, None, image_seen, target_mask
         )
         attempts.append(record)
-        last = attempt == options.max_attempts
         if held:
             p_before = target.InTool(context)
             simulator.AdvanceTo(options.HoldStart(t0))
@@ -967,27 +847,14 @@ def RunGrasp(
             record.slip = float(np.linalg.norm(target.InTool(context) - p_before))
             record.success = lifted and target.Held(context, options.success_height)
             failure = None if record.success else (target.Failure(context) or "target dropped")
-            if last or find_target is None or options.look_shift == 0:
-                break
-            record.followed = _Look(grasp, simulator, context, find_target, t0, timing)
-            if record.followed is not None:
-                record.seen_held = record.followed >= options.look_fraction
-            if record.seen_held is not False:
-                break
-            # Seen empty-handed: whatever it holds goes back down, the hand opens and retracts.
-            retract = "look"
-        else:
-            failure = target.Failure(context) or "empty grasp"
-            if failure != "empty grasp" or last:
-                break
-            retract = "empty"
-        grasp.motion.SetAttempt(motion_context, t0, retract=retract)
-        simulator.AdvanceTo(options.RetreatEnd(t0, retract))
-        t0 = options.RetreatEnd(t0, retract)
-        grasp.motion.SetAttempt(motion_context, t0)
-        if retract == "look" and target.Failure(context):
-            failure = target.Failure(context)
             break
+        failure = target.Failure(context) or "empty grasp"
+        if failure != "empty grasp" or attempt == options.max_attempts:
+            break
+        grasp.motion.SetAttempt(motion_context, t0, retract=True)
+        simulator.AdvanceTo(options.RetreatEnd(t0))
+        t0 = options.RetreatEnd(t0)
+        grasp.motion.SetAttempt(motion_context, t0, retract=False)
     timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
 
     t_render = time.perf_counter()
