@@ -7,9 +7,10 @@ its episodes and gathers them, whatever the task:
     records, thumbnails = RunEpisodes(task, policy, specs, workers=2)
     summary = Summary(records, settings, task.SummaryExtras(records))
 
-Each worker process loads the policy once (`EpisodeTask.LoadPolicy`) and runs its share of the
-specs (`EpisodeTask.RunEpisode`), one episode at a time; the records come back in the specs'
-order. `rgb2dmp episodes` (`rgb2dmp.diagrams.episodes`) picks the task by name from its TASKS
+Each worker process (spawned, or a Ray worker with ``ray_address``: `worker_pool.WorkerResults`)
+loads the policy once (`EpisodeTask.LoadPolicy`) and runs its share of the specs
+(`EpisodeTask.RunEpisode`), one episode at a time; the records come back in the specs' order.
+`rgb2dmp episodes` (`rgb2dmp.diagrams.episodes`) picks the task by name from its TASKS
 registry: a new task is one module with an EpisodeTask subclass and one entry there.
 """
 
@@ -17,17 +18,18 @@ from __future__ import annotations
 
 import abc
 import argparse
-import multiprocessing
 import os
 import sys
 import tempfile
 from collections.abc import Callable, Sequence
+from contextlib import nullcontext
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from rgb2dmp.diagrams.contact_sheet import Thumbnail
+from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["EpisodeTask", "CheckOutFolder", "MeanTiming", "RunEpisodes", "Summary"]
@@ -126,8 +128,11 @@ def RunEpisodes(
     workers: int = 1,
     progress: bool = True,
     on_record: Callable[[dict], None] | None = None,
+    ray_address: str | None = None,
 ) -> tuple[list[dict], list[np.ndarray]]:
-    """Runs one episode per spec, in `workers` spawned processes (1: in this process).
+    """Runs one episode per spec, in `workers` spawned processes (1: in this process), or as
+    Ray tasks with `ray_address` (`ray_pool.RayResults`; "local": a new local cluster of
+    `workers` CPUs).
 
     Args:
         task: the task.
@@ -136,13 +141,14 @@ def RunEpisodes(
         workers: processes.
         progress: show a tqdm bar with the running success count on stderr.
         on_record: called with each record as it finishes (in finishing order).
+        ray_address: the Ray cluster's address (``--ray``); None: this machine's processes.
 
     Returns:
         (records, thumbnails) in the order of `specs`; thumbnails are the final frames resized
         to `contact_sheet.THUMBNAIL_WH`, RGB uint8.
 
     Raises:
-        InputError: no specs, or `workers` not an integer >= 1.
+        InputError: no specs, `workers` not an integer >= 1, or `ray_address` without Ray.
     """
     from tqdm import tqdm
 
@@ -152,33 +158,35 @@ def RunEpisodes(
         raise InputError(f"--workers must be an integer >= 1; got {workers!r}")
     jobs = list(enumerate(specs))
     done: dict[int, tuple[dict, np.ndarray]] = {}
+    global _WORKER
+    if ray_address is None and (workers == 1 or len(jobs) == 1):
+        _WORKER = (task, task.LoadPolicy(policy))
+        pool = nullcontext(map(_RunJob, jobs))
+    else:
+        pool = WorkerResults(
+            _RunJob,
+            jobs,
+            workers,
+            None,
+            initializer=_InitWorker,
+            initargs=(task, str(policy)),
+            ray_address=ray_address,
+        )
     bar = tqdm(
         total=len(jobs), unit="episode", file=sys.stderr, disable=not progress, dynamic_ncols=True
     )
-    pool = None
-    global _WORKER
     try:
-        if workers == 1 or len(jobs) == 1:
-            _WORKER = (task, task.LoadPolicy(policy))
-            results = map(_RunJob, jobs)
-        else:
-            pool = multiprocessing.get_context("spawn").Pool(
-                min(workers, len(jobs)), initializer=_InitWorker, initargs=(task, str(policy))
-            )
-            results = pool.imap_unordered(_RunJob, jobs)
-        for index, record, thumbnail in results:
-            done[index] = (record, thumbnail)
-            successes = sum(r["success"] for r, _ in done.values())
-            bar.set_postfix(success=f"{successes}/{len(done)}")
-            bar.update(1)
-            if on_record is not None:
-                on_record(record)
+        with pool as results:
+            for index, record, thumbnail in results:
+                done[index] = (record, thumbnail)
+                successes = sum(r["success"] for r, _ in done.values())
+                bar.set_postfix(success=f"{successes}/{len(done)}")
+                bar.update(1)
+                if on_record is not None:
+                    on_record(record)
     finally:
         bar.close()
         _WORKER = None
-        if pool is not None:
-            pool.close()
-            pool.join()
     return [done[i][0] for i in range(len(jobs))], [done[i][1] for i in range(len(jobs))]
 
 

@@ -2,13 +2,16 @@
 
     rgb2dmp episodes --task unveil --policy CKPT_DIR|demonstrator-tool|-camera|-neighbours
         --seeds A:B [--viewpoint default|random] [--background white|busy|shapes]
-        [--workers N] [--out DIR] [--json] [--no-progress]
+        [--workers N] [--ray ADDRESS] [--out DIR] [--json] [--no-progress]
     rgb2dmp episodes --task grasp --policy straight|demonstrator --seeds A:B [--target KIND]
-        [--workers N] [--out DIR] [--json] [--no-progress]
+        [--workers N] [--ray ADDRESS] [--out DIR] [--json] [--no-progress]
 
 One episode per scene seed in [A, B) (`rgb2dmp.diagrams.seeds` says which seeds serve what), run
 by the task picked from TASKS (`rgb2dmp.diagrams.unveil_task` says what an unveil episode is and
-which policies it takes) in ``--workers`` processes (`episode_runner.RunEpisodes`).
+which policies it takes) in ``--workers`` processes (`episode_runner.RunEpisodes`), or with
+``--ray ADDRESS`` one Ray task a scene on that cluster (`rgb2dmp.diagrams.ray_pool`; "local": a
+new local cluster of ``--workers`` CPUs). Either backend gives the same records but for their
+``timing``, and the same contact sheet.
 
 Output: a tqdm progress bar on stderr, one line per episode and a summary on stdout; with
 ``--json`` the last stdout line is one JSON object (`episode_runner.Summary`): the settings,
@@ -30,6 +33,7 @@ from pathlib import Path
 
 from rgb2dmp.diagrams.episode_runner import CheckOutFolder, EpisodeTask, RunEpisodes, Summary
 from rgb2dmp.diagrams.grasp_task import GraspTask
+from rgb2dmp.diagrams.ray_pool import AddRayArgument, ImportRay
 from rgb2dmp.diagrams.seeds import ParseSeeds
 from rgb2dmp.diagrams.unveil_task import UnveilTask
 from rgb2dmp.system.errors import InputError
@@ -48,6 +52,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--seeds", required=True, help="scene seeds A:B (B exclusive)")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    AddRayArgument(parser)
     parser.add_argument("--out", type=Path, default=None, help="new folder for sheet and records")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
@@ -70,6 +75,8 @@ def main(args: argparse.Namespace) -> int:
     seeds = ParseSeeds(args.seeds)
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")
+    if args.ray is not None:
+        ImportRay()
     notes = task.CheckPolicy(args.policy, seeds)
     specs = task.Specs(seeds, args)
     out = None if args.out is None else CheckOutFolder(args.out)
@@ -79,6 +86,7 @@ def main(args: argparse.Namespace) -> int:
         "seeds": [seeds.start, seeds.stop],
         **task.Settings(args),
         "workers": args.workers,
+        **({} if args.ray is None else {"ray": args.ray}),
     }
     for note in notes:
         print(f"note: {note}", flush=True)
@@ -100,6 +108,7 @@ def main(args: argparse.Namespace) -> int:
         workers=args.workers,
         progress=not args.no_progress,
         on_record=report,
+        ray_address=args.ray,
     )
     wall = time.perf_counter() - start
     summary = Summary(

@@ -38,10 +38,14 @@ target kind, the outcome and the scenes rejected. The unveil options (--max-trie
 --viewpoint, --background, --first-side) keep their defaults.
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
-slots (a built station holds memory that Python cannot free). Resumable: a slot whose directory
-holds a complete sample (``demo.json`` + ``rgb.png`` that load) is skipped; ``write_sample``
-writes atomically, so an interrupted run leaves no partial sample. The run's figures (acceptance
-rate, time per accepted demo) are printed and written to ``DIR/generation.json``.
+slots (a built station holds memory that Python cannot free), or with ``--ray ADDRESS`` as one
+Ray task a slot on that cluster (`rgb2dmp.diagrams.ray_pool`; "local": a new local cluster of
+``--workers`` CPUs; ``DIR`` must be a folder every node writes to). Either backend writes the
+same sample files, byte for byte; a slot whose worker dies is rerun and written once.
+Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
+load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
+sample. The run's figures (acceptance rate, time per accepted demo) are printed and written
+to ``DIR/generation.json``.
 """
 
 from __future__ import annotations
@@ -56,7 +60,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
+from rgb2dmp.diagrams.ray_pool import AddRayArgument, ImportRay
+from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
 if TYPE_CHECKING:
@@ -316,6 +321,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, required=True, help="base seed S")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    AddRayArgument(parser)
     parser.add_argument(
         "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
     )
@@ -391,6 +397,8 @@ def main(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     _CheckTask(args)
+    if args.ray is not None:
+        ImportRay()
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)
     for split in SPLITS:
@@ -415,10 +423,10 @@ def main(args: argparse.Namespace) -> int:
                 "first_side": args.first_side,
             }
         )
+    backend = f"{args.workers} worker(s)" if args.ray is None else f"Ray tasks on {args.ray}"
     print(
         f"generate-demos: {args.n} samples (train/dev/test {counts[0]}/{counts[1]}/{counts[2]})"
-        f" in {out}; {done} already complete, {len(jobs)} to collect with {args.workers} "
-        "worker(s)",
+        f" in {out}; {done} already complete, {len(jobs)} to collect with {backend}",
         flush=True,
     )
     start = time.perf_counter()
@@ -428,8 +436,8 @@ def main(args: argparse.Namespace) -> int:
     # Python cannot free (pydrake systems defined in Python), so workers are replaced after
     # --tasks-per-worker slots.
     try:
-        with SpawnedWorkerResults(
-            CollectSlot, jobs, args.workers, args.tasks_per_worker
+        with WorkerResults(
+            CollectSlot, jobs, args.workers, args.tasks_per_worker, ray_address=args.ray
         ) as results:
             for record in results:
                 records.append(record)
@@ -440,6 +448,7 @@ def main(args: argparse.Namespace) -> int:
     finally:
         bar.close()
     wall = time.perf_counter() - start
+    records.sort(key=lambda r: r["slot"])
     accepted = [r for r in records if r["accepted"]]
     tries = sum(r["tries"] for r in records)
     scenes = sum(r["scenes"] for r in records)
@@ -449,6 +458,7 @@ def main(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "split_counts": dict(zip(SPLITS, counts, strict=True)),
         "workers": args.workers,
+        **({} if args.ray is None else {"ray": args.ray}),
         "max_tries": args.max_tries,
         "max_scenes": args.max_scenes,
         "viewpoint": args.viewpoint,

@@ -1,5 +1,6 @@
-"""The spawned worker pool the data generators (generate-demos, generate-segmentation) run
-their jobs in: one torch and OpenMP thread a worker, each replaced after a number of jobs."""
+"""The worker pools long runs (episodes, generate-demos, generate-segmentation,
+vary-grasp-demos) run their jobs in: spawned processes on this machine, or Ray tasks on a
+cluster (`rgb2dmp.diagrams.ray_pool`); either yields the results in finishing order."""
 
 from __future__ import annotations
 
@@ -9,11 +10,11 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["SpawnedWorkerResults"]
+__all__ = ["SpawnedWorkerResults", "WorkerResults"]
 
 
 def _OneThreadWorker() -> None:
-    # One thread per worker: the workers are the parallelism.
+    """A worker's initializer: one torch thread (the workers are the parallelism)."""
     import torch
 
     torch.set_num_threads(1)
@@ -21,16 +22,23 @@ def _OneThreadWorker() -> None:
 
 @contextmanager
 def SpawnedWorkerResults(
-    function: Callable[[Any], Any], jobs: Sequence, workers: int, tasks_per_worker: int
+    function: Callable[[Any], Any],
+    jobs: Sequence,
+    workers: int,
+    tasks_per_worker: int | None,
+    *,
+    initializer: Callable[..., None] = _OneThreadWorker,
+    initargs: tuple = (),
 ) -> Iterator[Iterator[Any]]:
     """Runs `function` on every job in min(workers, len(jobs)) spawned processes (at least
-    one), each replaced after `tasks_per_worker` jobs; yields the results in finishing order
-    and closes and joins the pool on leaving. Spawned children inherit OMP_NUM_THREADS=1
-    unless it is set."""
+    one), each started with ``initializer(*initargs)`` and replaced after `tasks_per_worker`
+    jobs (None: never); yields the results in finishing order and closes and joins the pool
+    on leaving. Spawned children inherit OMP_NUM_THREADS=1 unless it is set."""
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     pool = multiprocessing.get_context("spawn").Pool(
         max(1, min(workers, len(jobs))),
-        initializer=_OneThreadWorker,
+        initializer=initializer,
+        initargs=initargs,
         maxtasksperchild=tasks_per_worker,
     )
     try:
@@ -38,3 +46,36 @@ def SpawnedWorkerResults(
     finally:
         pool.close()
         pool.join()
+
+
+@contextmanager
+def WorkerResults(
+    function: Callable[[Any], Any],
+    jobs: Sequence,
+    workers: int,
+    tasks_per_worker: int | None,
+    *,
+    initializer: Callable[..., None] = _OneThreadWorker,
+    initargs: tuple = (),
+    ray_address: str | None = None,
+) -> Iterator[Iterator[Any]]:
+    """`SpawnedWorkerResults`, or with `ray_address` (``--ray``) `ray_pool.RayResults`: one
+    Ray task a job, the same function, initializer and results in finishing order."""
+    if ray_address is None:
+        pool = SpawnedWorkerResults(
+            function, jobs, workers, tasks_per_worker, initializer=initializer, initargs=initargs
+        )
+    else:
+        from rgb2dmp.diagrams.ray_pool import RayResults
+
+        pool = RayResults(
+            function,
+            jobs,
+            ray_address,
+            workers=workers,
+            tasks_per_worker=tasks_per_worker,
+            initializer=initializer,
+            initargs=initargs,
+        )
+    with pool as results:
+        yield results

@@ -8,6 +8,9 @@ The flags are the fields of `rgb2dmp.learned.train_config.TrainConfig`; the run 
     safetensors, ``state.json``, and with ``--average-from`` the running weight average);
     running the same command again continues from it. A folder holding another run (other
     settings, or any run with ``--no-resume``) or a checkpoint is refused.
+
+Under ``torchrun --nproc-per-node N rgb2dmp train ...`` N processes share each batch
+(`rgb2dmp.learned.distributed`, docs/scaling.md); rank 0 prints and writes ``--out``.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     cfg = config_from_args(TrainConfig, args)
     summary = train(cfg, command=command_line(TrainConfig, args, "train"))
+    if summary["rank"] != 0:  # under torchrun rank 0 reports
+        return 0
     if summary["best_epoch"] < 0:
         print("no checkpoint written (no epoch finished)")
     else:

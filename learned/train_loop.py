@@ -18,6 +18,10 @@ The data choose the network: a grasp set (`rgb2dmp.learned.dataset`, x, y and ya
 target's mask) trains a 4-channel, 3-DoF Resnet-DMP (`rgb2dmp.learned.grasp_input`; the loss
 on the yaw as yaw / 2 pi), recorded as ``in_channels`` and ``n_dofs`` in its config, and its
 loss log adds the dev yaw error in degrees; any other set the 3-channel, 2-DoF network.
+
+Under ``torchrun --nproc-per-node N`` the ranks share each global batch of ``batch_size``
+items (`rgb2dmp.learned.distributed`); rank 0 evaluates and writes the run folder. One process
+runs exactly as without torchrun.
 """
 
 from __future__ import annotations
@@ -30,10 +34,12 @@ from typing import Any
 
 import numpy as np
 import torch
+from torch import nn
 
 from rgb2dmp.learned.batches import batches, describe_device, predict, resolve_device, stack
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash
+from rgb2dmp.learned.distributed import Ranks, start_ranks
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.losses import path_losses, path_rmse_px, training_loss, yaw_error_deg
 from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence
@@ -112,20 +118,37 @@ def _lr_at(cfg: TrainConfig, epoch: int) -> float:
     return cfg.lr * 0.5 ** (epoch // cfg.lr_halve_every)
 
 
-def _train_epoch(cfg, epoch, model, optimizer, decoder, train_set, device) -> float:
-    """One pass over the augmented training copies; the mean training loss."""
+class _BatchLoss(nn.Module):
+    """`training_loss` of a batch as a module's forward (what DistributedDataParallel wraps)."""
+
+    def __init__(self, model: nn.Module, decoder: DmpDecoder, device: torch.device):
+        super().__init__()
+        self.model, self.decoder, self.device = model, decoder, device
+
+    def forward(self, batch: dict) -> torch.Tensor:
+        return training_loss(self.model, batch, self.decoder, self.device)
+
+
+def _train_epoch(cfg, epoch, model, batch_loss, optimizer, train_set, device, ranks) -> float:
+    """One pass over the augmented training copies, this rank's shard of each batch; the mean
+    training loss over all ranks' items."""
     from tqdm import tqdm
 
     train_set.set_epoch(epoch)
     generator = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
+    global_batch = min(cfg.batch_size, len(train_set))
+    # What DataLoader(shuffle=True, generator=generator) samples, sharded over the ranks.
+    batches = torch.utils.data.BatchSampler(
+        torch.utils.data.RandomSampler(train_set, generator=generator),
+        cfg.batch_size,
+        drop_last=len(train_set) > cfg.batch_size,
+    )
     loader = torch.utils.data.DataLoader(
         train_set,
-        batch_size=cfg.batch_size,
-        shuffle=True,
+        batch_sampler=ranks.shard(batches),
         generator=generator,
         num_workers=cfg.workers,
         pin_memory=device.type == "cuda",
-        drop_last=len(train_set) > cfg.batch_size,
     )
     model.train()
     total, count = 0.0, 0
@@ -133,18 +156,22 @@ def _train_epoch(cfg, epoch, model, optimizer, decoder, train_set, device) -> fl
         loader,
         desc=f"epoch {epoch + 1}/{cfg.epochs}",
         leave=False,
-        disable=not cfg.progress,
+        disable=not (cfg.progress and ranks.main),
         file=sys.stderr,
     )
     for batch in bar:
-        loss = training_loss(model, batch, decoder, device)
+        n = len(batch["path"])
+        loss = batch_loss(batch)
         optimizer.zero_grad(set_to_none=True)
-        loss.backward()
+        # The ranks' gradients are averaged: each rank's mean loss weighted by its share of
+        # the global batch gives the global batch's mean (a factor of 1 on one rank).
+        (loss * (n * ranks.world_size / global_batch)).backward()
         optimizer.step()
-        total += loss.item() * len(batch["path"])
-        count += len(batch["path"])
+        total += loss.item() * n
+        count += n
         bar.set_postfix(loss=f"{total / count:.3g}")
     bar.close()
+    total, count = ranks.sum([total, count])
     return total / max(count, 1)
 
 
@@ -156,18 +183,31 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         command: the exact command line, recorded in the checkpoint.
 
     Returns:
-        Summary: best_epoch, best_dev_loss, epochs_done, wall_time_s, history (list of rows),
-        diverged (the message of a diverged run, else None).
+        Summary: rank (this process's; the others but rank 0 only train), best_epoch,
+        best_dev_loss, epochs_done, wall_time_s, history (list of rows), diverged (the message
+        of a diverged run, else None).
 
     Raises:
         InputError: ``cfg.out`` holds a run this one may not write into (`RunFolder.open`),
             or the data or ``init_from`` are refused.
     """
+    ranks, device = start_ranks(resolve_device(cfg.device))
+    try:
+        return _train(cfg, command, ranks, device)
+    finally:
+        ranks.stop()
+
+
+def _train(cfg: TrainConfig, command: str, ranks: Ranks, device: torch.device) -> dict[str, Any]:
+    """`train` as one of `ranks`, on `device`."""
     run = RunFolder(cfg.out)
-    state = run.open(cfg.settings(), resume=cfg.resume)
+    # Rank 0 checks and creates the folder before the others read it.
+    state = run.open(cfg.settings(), resume=cfg.resume) if ranks.main else None
+    ranks.barrier()
+    if not ranks.main:
+        state = run.open(cfg.settings(), resume=cfg.resume)
     torch.set_num_threads(cfg.threads)
     torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
-    device = resolve_device(cfg.device)
     torch.manual_seed(cfg.seed)
     np.random.seed(cfg.seed)
     augmentation = _augmentation(cfg)
@@ -181,6 +221,11 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     train_set = DemoDataset(
         cfg.data, "train", augmentation=augmentation, copies=cfg.copies, seed=cfg.seed, **common
     )
+    if min(cfg.batch_size, len(train_set)) < ranks.world_size:
+        raise InputError(
+            f"batch_size {cfg.batch_size} over {len(train_set)} training items leaves some of "
+            f"the {ranks.world_size} ranks no item; give each rank at least one"
+        )
     grasp = train_set.grasp
     dev_raw = DemoDataset(cfg.data, "dev", augmentation=None, **common)
     if dev_raw.grasp != grasp:
@@ -228,6 +273,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
     model.use_channels_last()
     model.use_bfloat16_trunk(cfg.bfloat16)
     decoder = DmpDecoder(cfg.n_kernels, cfg.n_points).to(device)
+    batch_loss = ranks.wrap(_BatchLoss(model, decoder, device), device)
     optimizer = torch.optim.Adam(parameter_groups(model), lr=cfg.lr)
     provenance.update(
         command=command,
@@ -236,9 +282,11 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         torch_version=torch.__version__,
         train_config=asdict(cfg),
     )
+    if ranks.world_size > 1:
+        provenance["ranks"] = ranks.world_size
 
     average = calibration = None
-    if cfg.average_from is not None:
+    if cfg.average_from is not None and ranks.main:
         average = WeightAverage(model)
         calibration = _calibration_set(cfg, train_set.n_samples, augmentation, common)
     start_epoch, best, best_epoch, history, wall0 = 0, math.inf, -1, [], 0.0
@@ -250,7 +298,8 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         start_epoch = state["epoch"] + 1
         best, best_epoch = state["best_dev_loss"], state["best_epoch"]
         history, wall0 = state["history"], state["wall_time_s"]
-        print(f"resuming {run.out} after epoch {start_epoch} (best dev loss {best:.3g})")
+        if ranks.main:
+            print(f"resuming {run.out} after epoch {start_epoch} (best dev loss {best:.3g})")
     columns = CSV_COLUMNS + YAW_COLUMNS if grasp else CSV_COLUMNS
     panels = PANELS + (YAW_PANEL,) if grasp else PANELS
     t_start = time.perf_counter()
@@ -260,16 +309,26 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
 
     diverged = None
     for epoch in range(start_epoch, cfg.epochs):
-        if cfg.max_minutes is not None and history:
-            per_epoch = history[-1]["epoch_time_s"]
-            if wall() + per_epoch > 60.0 * cfg.max_minutes:
+        out_of_time = (
+            cfg.max_minutes is not None
+            and bool(history)
+            and wall() + history[-1]["epoch_time_s"] > 60.0 * cfg.max_minutes
+        )
+        if ranks.agree(out_of_time):
+            if ranks.main:
                 print(f"stopping before epoch {epoch + 1}: --max-minutes {cfg.max_minutes} reached")
-                break
+            break
         t_epoch = time.perf_counter()
         lr = _lr_at(cfg, epoch)
         for group in optimizer.param_groups:
             group["lr"] = lr * group.get("lr_scale", 1.0)
-        train_loss = _train_epoch(cfg, epoch, model, optimizer, decoder, train_set, device)
+        train_loss = _train_epoch(
+            cfg, epoch, model, batch_loss, optimizer, train_set, device, ranks
+        )
+        if not ranks.main:  # rank 0 evaluates and writes; the others follow its divergence
+            if ranks.agree(False):
+                break
+            continue
         kept = model
         if average is not None and epoch + 1 >= cfg.average_from:
             average.update(model)
@@ -295,7 +354,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
         row["wall_time_s"] = wall()
         history.append(row)
         diverged = divergence(row, ("train_loss", "dev_loss", "dev_raw_loss"))
-        if diverged is not None:
+        if ranks.agree(diverged is not None):
             run.write_log(history, columns, panels)
             print(f"epoch {epoch + 1}/{cfg.epochs}: {diverged}", file=sys.stderr, flush=True)
             break
@@ -335,6 +394,7 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
             flush=True,
         )
     return {
+        "rank": ranks.rank,
         "best_epoch": best_epoch,
         "best_dev_loss": best,
         "epochs_done": len(history),
