@@ -54,7 +54,7 @@ def _path_inside_the_image(weights: np.ndarray) -> None:
 
 def test_the_shipped_set_is_the_documented_one():
     assert SIDE == ["unveil_sim_side_net"]
-    assert GRASP == ["grasp_sim_resnet18"]
+    assert GRASP == ["grasp_paper_resnet18", "grasp_sim_resnet18"]
     assert SHIPPED == [
         "unveil_real_resnet18",
         "unveil_real_resnet18_simpretrained",
@@ -112,14 +112,15 @@ def test_the_shipped_policy_predicts_a_path_inside_the_image(real_image):
 
 
 @pytest.mark.slow
-def test_the_grasp_checkpoint_finds_its_target_and_predicts_a_grasp_in_the_image():
+@pytest.mark.parametrize("name", GRASP)
+def test_the_grasp_checkpoint_finds_its_target_and_predicts_a_grasp_in_the_image(name):
     """On a rendered clutter scene of the test seeds the segmenter finds the target and the
     network's path (x, y) stays in the image, its yaw finite."""
     from rgb2dmp.diagrams.camera_policy import Rgb
     from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec
     from rgb2dmp.diagrams.station import MakeStation
 
-    folder = CHECKPOINTS / GRASP[0]
+    folder = CHECKPOINTS / name
     assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES
     policy = LoadGraspCheckpoint(folder)
     station = MakeStation(GraspScenario(GraspSpec(130201, "can")))
