@@ -151,6 +151,7 @@ def _Args(out, **kw):
         "max_tries": 6,
         "max_scenes": 2,
         "tasks_per_worker": 10,
+        "ray": None,
         "viewpoint": "default",
         "background": "white",
         "first_side": "tool",

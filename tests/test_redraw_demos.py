@@ -26,6 +26,7 @@ def demo_set(tmp_path_factory):
         max_tries=6,
         max_scenes=2,
         tasks_per_worker=10,
+        ray=None,
         viewpoint="random",
         background="white",
         first_side="camera",
