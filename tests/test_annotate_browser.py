@@ -145,6 +145,23 @@ class _Page:
     def Shot(self, name: str) -> None:
         self.driver.save_screenshot(str(self.shots / f"{name}.png"))
 
+    def Submit(self, outcome: str, timeout: float = 180.0) -> float:
+        """Clicks submit and waits until the outcome text holds `outcome` ("try 2"); the
+        seconds it took."""
+        start = time.perf_counter()
+        self.Click("submit")
+        self.Wait(lambda: outcome in self.Text("outcome-text"), timeout)
+        return time.perf_counter() - start
+
+    def ShotOfOutcome(self, name: str) -> None:
+        """A screenshot once the outcome image has loaded."""
+        self.Wait(
+            lambda: self.driver.execute_script(
+                "return document.getElementById('outcome-image').complete"
+            )
+        )
+        self.Shot(name)
+
 
 def _DistanceToPolyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
     """Each point's distance (px) to the polyline, shape (N,)."""
@@ -192,8 +209,7 @@ def test_images_page_stores_the_drawn_stroke_and_moves_on(browser, images, tmp_p
         first = page.Draw(SLOW_STROKE[:3])
         second = page.Draw(SLOW_STROKE[3:])  # a lifted pen continues the path
         page.Shot("images_2_drawn")
-        page.Click("submit")
-        page.Wait(lambda: "stored as" in page.Text("outcome-text"))
+        page.Submit("stored as")
         page.WaitForScene("b")
         page.Shot("images_3_stored")
         assert page.Text("outcome-text") == "image a.png: stored as train/a."
@@ -222,8 +238,7 @@ def test_images_page_shows_the_server_s_refusal(browser, images, tmp_path):
         page.Shot("images_4_refused")
         page.Click("undo")
         page.Draw([(600, 50), (640 + 40, 60), (640 + 80, 70), (630, 80)])  # leaves the image
-        page.Click("submit")
-        page.Wait(lambda: "stored as" in page.Text("outcome-text"))
+        page.Submit("stored as")
     sample = load_sample(tmp_path / "data" / "train" / "a")
     assert sample.path_px[:, 0].max() <= 640  # the points off the image were not taken
 
@@ -315,10 +330,7 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             # Every fourth point of the sweep, as mouse moves.
             drawn_fail = page.Draw(sweeps["fails"][::4])
             page.Shot("unveil_2_drawn")
-            start = time.perf_counter()
-            page.Click("submit")
-            page.Wait(lambda: "try 1" in page.Text("outcome-text"), 180)
-            seconds_fail = time.perf_counter() - start
+            seconds_fail = page.Submit("try 1")
             text = page.Text("outcome-text")
             assert text.startswith("scene seed 1000, try 1: not unveiled, visible stem fraction")
             assert text.endswith("(success at ≥ 0.8); draw again.")
@@ -338,20 +350,12 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             assert "(1 try so far)" in page.Text("scene-label")
 
             drawn = page.Draw(sweeps["unveils"][::4])
-            start = time.perf_counter()
-            page.Click("submit")
-            page.Wait(lambda: "try 2" in page.Text("outcome-text"), 180)
-            seconds = time.perf_counter() - start
+            seconds = page.Submit("try 2")
             text = page.Text("outcome-text")
             assert text.startswith("scene seed 1000, try 2: unveiled, visible stem fraction")
             assert text.endswith("stored as train/person_001000. On to the next scene.")
             page.WaitForScene("person_001001")
-            page.Wait(
-                lambda: browser.execute_script(
-                    "return document.getElementById('outcome-image').complete"
-                )
-            )
-            page.Shot("unveil_4_outcome_success")
+            page.ShotOfOutcome("unveil_4_outcome_success")
             progress = page.Text("progress")
             assert "1 stored (unveiled), 0 skipped, 1 left of 2; 2 tries in all" in progress
             print(f"submit -> outcome: {seconds_fail:.1f} s (failure), {seconds:.1f} s (success)")
@@ -423,10 +427,7 @@ def test_grasp_page_names_the_target_and_keeps_the_drawn_approach_that_lifts_it(
 
         drawn = page.Draw(approach[::7])  # every seventh point, the last one included
         page.Shot("grasp_2_drawn")
-        start = time.perf_counter()
-        page.Click("submit")
-        page.Wait(lambda: "try 1" in page.Text("outcome-text"), 180)
-        seconds = time.perf_counter() - start
+        seconds = page.Submit("try 1")
         text = page.Text("outcome-text")
         assert text.startswith(
             f"{label}, try 1: grasped and lifted at attempt 1, the ball's lowest point "
@@ -434,12 +435,7 @@ def test_grasp_page_names_the_target_and_keeps_the_drawn_approach_that_lifts_it(
         assert text.endswith(f"stored as train/{name}. On to the next scene.")
         page.WaitForScene(f"person_{GRASP_SEED + 1:06d}")
         assert page.Text("target") == "Target: the mug"
-        page.Wait(
-            lambda: browser.execute_script(
-                "return document.getElementById('outcome-image').complete"
-            )
-        )
-        page.Shot("grasp_3_outcome_success")
+        page.ShotOfOutcome("grasp_3_outcome_success")
         progress = page.Text("progress")
         assert "1 stored (grasped), 0 skipped, 1 left of 2; 1 try in all" in progress
         print(f"submit -> outcome: {seconds:.1f} s (grasp, success)")
