@@ -33,7 +33,7 @@ from pathlib import Path
 
 from rgb2dmp.diagrams.episode_runner import CheckOutFolder, EpisodeTask, RunEpisodes, Summary
 from rgb2dmp.diagrams.grasp_task import GraspTask
-from rgb2dmp.diagrams.ray_pool import AddRayArgument, ImportRay
+from rgb2dmp.diagrams.ray_pool import AddRayArgument, RaySetting
 from rgb2dmp.diagrams.seeds import ParseSeeds
 from rgb2dmp.diagrams.unveil_task import UnveilTask
 from rgb2dmp.system.errors import InputError
@@ -75,8 +75,7 @@ def main(args: argparse.Namespace) -> int:
     seeds = ParseSeeds(args.seeds)
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")
-    if args.ray is not None:
-        ImportRay()
+    ray_setting = RaySetting(args.ray)
     notes = task.CheckPolicy(args.policy, seeds)
     specs = task.Specs(seeds, args)
     out = None if args.out is None else CheckOutFolder(args.out)
@@ -86,7 +85,7 @@ def main(args: argparse.Namespace) -> int:
         "seeds": [seeds.start, seeds.stop],
         **task.Settings(args),
         "workers": args.workers,
-        **({} if args.ray is None else {"ray": args.ray}),
+        **ray_setting,
     }
     for note in notes:
         print(f"note: {note}", flush=True)

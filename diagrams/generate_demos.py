@@ -60,7 +60,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from rgb2dmp.diagrams.ray_pool import AddRayArgument, ImportRay
+from rgb2dmp.diagrams.ray_pool import AddRayArgument, RaySetting
 from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
@@ -397,8 +397,7 @@ def main(args: argparse.Namespace) -> int:
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     _CheckTask(args)
-    if args.ray is not None:
-        ImportRay()
+    ray_setting = RaySetting(args.ray)
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)
     for split in SPLITS:
@@ -458,7 +457,7 @@ def main(args: argparse.Namespace) -> int:
         "seed": args.seed,
         "split_counts": dict(zip(SPLITS, counts, strict=True)),
         "workers": args.workers,
-        **({} if args.ray is None else {"ray": args.ray}),
+        **ray_setting,
         "max_tries": args.max_tries,
         "max_scenes": args.max_scenes,
         "viewpoint": args.viewpoint,

@@ -1,7 +1,8 @@
 """Jobs as Ray tasks (``--ray ADDRESS`` of ``rgb2dmp episodes`` and ``generate-demos``).
 
-One task a job, results in finishing order, like `worker_pool.SpawnedWorkerResults`: the same
-job function runs on the same job, so a seeded job gives the same result on either backend.
+One task a job, results in finishing order, like the spawned pool of `worker_pool.WorkerResults`:
+the same job function runs on the same job, so a seeded job gives the same result on either
+backend.
 Each worker process runs the initializer once (the pool's per-worker setup: one torch thread,
 a loaded policy) before its first job of the run. A task whose worker process dies (killed,
 out of memory) is rerun, up to RAY_RETRIES times; its job's one result comes back once.
@@ -21,7 +22,7 @@ from typing import Any
 
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["RAY_RETRIES", "AddRayArgument", "ImportRay", "RayResults"]
+__all__ = ["RAY_RETRIES", "AddRayArgument", "ImportRay", "RayResults", "RaySetting"]
 
 RAY_RETRIES = 3
 """Reruns of a task whose worker process died (Ray's ``max_retries``)."""
@@ -55,6 +56,19 @@ def ImportRay():
     except ImportError:
         raise InputError('--ray needs Ray, an optional extra: pip install -e ".[ray]"') from None
     return ray
+
+
+def RaySetting(address: str | None) -> dict:
+    """A run's settings entry for ``--ray``: {} without it, else {"ray": address}, once Ray is
+    found (so that a run without it stops before any work).
+
+    Raises:
+        InputError: an address given and Ray not installed.
+    """
+    if address is None:
+        return {}
+    ImportRay()
+    return {"ray": address}
 
 
 def _RunInWorker(

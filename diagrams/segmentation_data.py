@@ -28,7 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
+from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["RenderSegmentationSample", "SampleDir", "WriteSceneSample", "add_arguments", "main"]
@@ -199,9 +199,7 @@ def main(args: argparse.Namespace) -> int:
     bar = tqdm(total=len(jobs), unit="scene", file=sys.stderr, disable=args.no_progress)
     render_times = []
     try:
-        with SpawnedWorkerResults(
-            WriteSceneSample, jobs, args.workers, args.tasks_per_worker
-        ) as records:
+        with WorkerResults(WriteSceneSample, jobs, args.workers, args.tasks_per_worker) as records:
             for record in records:
                 render_times.append(record["wall_time"])
                 bar.update(1)

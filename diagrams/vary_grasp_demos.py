@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.worker_pool import SpawnedWorkerResults
+from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["VariantCount", "VaryDemo", "add_arguments", "main"]
@@ -160,7 +160,7 @@ def main(args: argparse.Namespace) -> int:
     rendered = 0
     bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
     try:
-        with SpawnedWorkerResults(VaryDemo, jobs, args.workers, args.tasks_per_worker) as results:
+        with WorkerResults(VaryDemo, jobs, args.workers, args.tasks_per_worker) as results:
             for record in results:
                 rendered += record["n"]
                 bar.set_postfix(variants=rendered)

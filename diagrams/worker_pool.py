@@ -10,7 +10,7 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["SpawnedWorkerResults", "WorkerResults"]
+__all__ = ["WorkerResults"]
 
 
 def _OneThreadWorker() -> None:
@@ -18,34 +18,6 @@ def _OneThreadWorker() -> None:
     import torch
 
     torch.set_num_threads(1)
-
-
-@contextmanager
-def SpawnedWorkerResults(
-    function: Callable[[Any], Any],
-    jobs: Sequence,
-    workers: int,
-    tasks_per_worker: int | None,
-    *,
-    initializer: Callable[..., None] = _OneThreadWorker,
-    initargs: tuple = (),
-) -> Iterator[Iterator[Any]]:
-    """Runs `function` on every job in min(workers, len(jobs)) spawned processes (at least
-    one), each started with ``initializer(*initargs)`` and replaced after `tasks_per_worker`
-    jobs (None: never); yields the results in finishing order and closes and joins the pool
-    on leaving. Spawned children inherit OMP_NUM_THREADS=1 unless it is set."""
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
-    pool = multiprocessing.get_context("spawn").Pool(
-        max(1, min(workers, len(jobs))),
-        initializer=initializer,
-        initargs=initargs,
-        maxtasksperchild=tasks_per_worker,
-    )
-    try:
-        yield pool.imap_unordered(function, jobs)
-    finally:
-        pool.close()
-        pool.join()
 
 
 @contextmanager
@@ -59,16 +31,17 @@ def WorkerResults(
     initargs: tuple = (),
     ray_address: str | None = None,
 ) -> Iterator[Iterator[Any]]:
-    """`SpawnedWorkerResults`, or with `ray_address` (``--ray``) `ray_pool.RayResults`: one
-    Ray task a job, the same function, initializer and results in finishing order."""
-    if ray_address is None:
-        pool = SpawnedWorkerResults(
-            function, jobs, workers, tasks_per_worker, initializer=initializer, initargs=initargs
-        )
-    else:
+    """Runs `function` on every job and yields the results in finishing order.
+
+    Without `ray_address`: in min(workers, len(jobs)) spawned processes (at least one), each
+    started with ``initializer(*initargs)`` and replaced after `tasks_per_worker` jobs (None:
+    never), closed and joined on leaving; spawned children inherit OMP_NUM_THREADS=1 unless it
+    is set. With `ray_address` (``--ray``): `ray_pool.RayResults`, one Ray task a job, the same
+    function and initializer."""
+    if ray_address is not None:
         from rgb2dmp.diagrams.ray_pool import RayResults
 
-        pool = RayResults(
+        with RayResults(
             function,
             jobs,
             ray_address,
@@ -76,6 +49,18 @@ def WorkerResults(
             tasks_per_worker=tasks_per_worker,
             initializer=initializer,
             initargs=initargs,
-        )
-    with pool as results:
-        yield results
+        ) as results:
+            yield results
+        return
+    os.environ.setdefault("OMP_NUM_THREADS", "1")
+    pool = multiprocessing.get_context("spawn").Pool(
+        max(1, min(workers, len(jobs))),
+        initializer=initializer,
+        initargs=initargs,
+        maxtasksperchild=tasks_per_worker,
+    )
+    try:
+        yield pool.imap_unordered(function, jobs)
+    finally:
+        pool.close()
+        pool.join()
