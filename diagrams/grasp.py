@@ -25,6 +25,14 @@ run the DMP reversed back to the path's start, go back home, take a new image an
 success: the target between the fingers (touched by both: Drake's contact results) and at least
 `success_height` above the table at the start and at the end of the hold.
 
+The look (when another attempt is left and RunGrasp has a target finder): fingers that hold
+something may hold a neighbour, so after the hold the robot takes an image, carries the lifted
+hand back along its approach axis (`look_shift`), takes another and asks whether the target's
+mask followed the hand's image shift (`rgb2dmp.system.grasp_look`). Seen left behind, the hand
+holds something else: it sets it aside (rises `aside_height`, carries it to a free spot of the
+table seen in the look's second image, `set_aside_spot`, puts it down and opens), goes home,
+and the next attempt's image shows the target without it.
+
 Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
 ``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,
 ``camera.X_WC_captured`` (the latched ones) and ``policy.weights``.
@@ -58,6 +66,8 @@ from rgb2dmp.diagrams.camera_policy import (
     StartEpisode,
     WriteEpisodeRecording,
 )
+from rgb2dmp.diagrams.clutter_scene import TableArea
+from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import (
     GRIPPER_OPEN_WIDTH,
@@ -70,17 +80,30 @@ from rgb2dmp.diagrams.unveil import EpisodeTiming
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
+from rgb2dmp.system.grasp_look import (
+    hand_followed,
+    look_verdict,
+    mask_centroid,
+    set_aside_spot,
+)
+from rgb2dmp.system.pinhole import (
+    intrinsics_from_camera_info,
+    project_pixel_to_plane_with_camera_info,
+    project_world_to_pixel,
+)
 from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import PathEndpoints, approach_position, quintic_blend
 
 __all__ = [
     "N_DOFS",
+    "RETRACTS",
     "GraspAttempt",
     "GraspDiagram",
     "GraspMotion",
     "GraspOptions",
     "GraspResult",
     "ImageYawToWorld",
+    "LookImage",
     "MakeGraspDiagram",
     "NormalizedToImage",
     "RunGrasp",
@@ -107,6 +130,18 @@ class GraspOptions:
             end to the retreat.
         lift_height, lift_duration: the lift after a grasp (quintic).
         hold_duration: the hold after the lift; the success is measured at its start and end.
+        look_shift, look_duration: the look after the hold, when another attempt is left and
+            the run has a target finder: the lifted hand carries back along its approach axis
+            by `look_shift` over `look_duration` (quintic) between two images; 0 m: no look.
+        aside_height, aside_duration, place_duration: setting aside what a hand seen without
+            the target holds: it rises to `aside_height` above the grasp height
+            (`lift_duration`; above the tallest object, a 20 cm bottle), carries it over the
+            spot (`aside_duration`), comes down to `place_height` (`place_duration`), opens
+            (`open_duration`) and goes home (the approach played backwards).
+        place_height: the tool frame's height above the table top where it lets go (m): the
+            grasp height and 1 cm, so that the object meets the table from 1 cm at most.
+        look_fraction: the share of the hand's image shift the target's mask must follow for
+            the look to see it held (`rgb2dmp.system.grasp_look.hand_followed`).
         open_duration: the command ramps back open over it before the reversed DMP.
         grasp_height: height of the tool frame (the finger tips' centre line) above the table
             top while grasping: the pads (20 mm tall) span 32-52 mm, across every ball's equator.
@@ -128,6 +163,13 @@ class GraspOptions:
     lift_height: float = 0.10
     lift_duration: float = 1.0
     hold_duration: float = 1.0
+    look_shift: float = 0.10
+    look_duration: float = 1.0
+    look_fraction: float = 0.5
+    aside_height: float = 0.25
+    aside_duration: float = 2.0
+    place_duration: float = 1.5
+    place_height: float = 0.052
     open_duration: float = 0.4
     grasp_height: float = 0.042
     empty_width: float = 0.02
@@ -144,19 +186,33 @@ class GraspOptions:
             "close_duration",
             "lift_duration",
             "open_duration",
+            "look_duration",
+            "aside_duration",
+            "place_duration",
             "grasp_height",
+            "place_height",
             "empty_width",
         )
         for name in positive:
             value = getattr(self, name)
             if not np.isfinite(value) or value <= 0:
                 raise ValueError(f"{name} must be > 0; got {value!r}")
-        for name in ("capture_time", "wait", "standoff", "settle_duration", "lift_height"):
+        for name in (
+            "capture_time",
+            "wait",
+            "standoff",
+            "settle_duration",
+            "lift_height",
+            "look_shift",
+            "aside_height",
+        ):
             value = getattr(self, name)
             if not np.isfinite(value) or value < 0:
                 raise ValueError(f"{name} must be >= 0; got {value!r}")
         if not np.isfinite(self.hold_duration) or self.hold_duration < 0:
             raise ValueError(f"hold_duration must be >= 0; got {self.hold_duration!r}")
+        if not 0.0 < self.look_fraction <= 1.0:
+            raise ValueError(f"look_fraction must be in (0, 1]; got {self.look_fraction!r}")
         if self.max_attempts not in (1, 2):
             raise ValueError(f"max_attempts must be 1 or 2; got {self.max_attempts!r}")
         if self.n_path_samples < 2:
@@ -183,13 +239,37 @@ class GraspOptions:
         """When a held attempt ends."""
         return self.HoldStart(t0) + self.hold_duration
 
-    def ReverseStart(self, t0: float) -> float:
-        """When the reversed DMP starts, after an empty grasp."""
-        return self.JudgeTime(t0) + self.open_duration
+    def LookEnd(self, t0: float) -> float:
+        """When the look's second image is taken (the first at EndTime)."""
+        return self.EndTime(t0) + self.look_duration
 
-    def RetreatEnd(self, t0: float) -> float:
-        """When the tool is back home after an empty grasp (the next attempt's capture)."""
-        return self.ReverseStart(t0) + self.tau + self.settle_duration + self.approach_duration
+    def ReleaseTime(self, t0: float, retract: str = "empty") -> float:
+        """When the fingers start opening: at the path's end after a grasp judged empty by the
+        opening (`retract` "empty"), over the set-aside spot after the look ("look")."""
+        _CheckRetract(retract)
+        if retract == "empty":
+            return self.JudgeTime(t0)
+        return self.LookEnd(t0) + self.lift_duration + self.aside_duration + self.place_duration
+
+    def ReverseStart(self, t0: float) -> float:
+        """When the reversed DMP starts, after a grasp judged empty by the opening."""
+        return self.ReleaseTime(t0) + self.open_duration
+
+    def RetreatEnd(self, t0: float, retract: str = "empty") -> float:
+        """When the tool is back home after a retract (the next attempt's capture)."""
+        if retract == "empty":
+            return self.ReverseStart(t0) + self.tau + self.settle_duration + self.approach_duration
+        return self.ReleaseTime(t0, retract) + self.open_duration + self.approach_duration
+
+
+RETRACTS = ("empty", "look")
+"""Why an attempt retracts: its fingers closed on nothing (they open and the DMP runs reversed),
+or its look saw the target stay (what the hand holds is set aside)."""
+
+
+def _CheckRetract(retract) -> None:
+    if retract not in RETRACTS:
+        raise ValueError(f"retract must be one of {list(RETRACTS)}; got {retract!r}")
 
 
 class NormalizedToImage(LeafSystem):
@@ -277,8 +357,10 @@ def _PlanarPose(p_W, yaw_W) -> RigidTransform:
 class GraspMotion(LeafSystem):
     """The tool's desired pose and finger opening over an attempt (see the module docstring).
 
-    Numeric parameters (set by RunGrasp between attempts): [t0, retract]: the attempt's capture
-    time (s) and 1 after an empty grasp (open, reverse, go home), else 0.
+    Numeric parameters (set by RunGrasp between attempts): [t0, retract, x, y]: the attempt's
+    capture time (s), why it retracts (0: it does not; 1 + the index in RETRACTS: "empty" opens,
+    runs the DMP reversed and goes home; "look" sets what it holds aside, its pads' centre at
+    (x, y) on the table, m, world, and goes home).
 
     Input ports (points on the table top, m, world; yaws about +z, rad):
         p_W_path, yaw_path: the forward DMP's point.
@@ -302,7 +384,10 @@ class GraspMotion(LeafSystem):
         self._lift_W = np.array([0.0, 0.0, 1.0])
         self._height_W = np.array([0.0, 0.0, table_top_z + options.grasp_height])
         self._options = options
-        self._parameter = self.DeclareNumericParameter(BasicVector([options.capture_time, 0.0]))
+        self._place_z = table_top_z + options.place_height
+        self._parameter = self.DeclareNumericParameter(
+            BasicVector([options.capture_time, 0.0, 0.0, 0.0])
+        )
         self._inputs = {
             name: self.DeclareVectorInputPort(name, BasicVector(size))
             for name, size in (
@@ -335,22 +420,39 @@ class GraspMotion(LeafSystem):
     def _T0(self, context) -> float:
         return float(context.get_numeric_parameter(0).GetAtIndex(0))
 
-    def _Retracting(self, context) -> bool:
-        return context.get_numeric_parameter(0).GetAtIndex(1) > 0.5
+    def _Retract(self, context) -> str | None:
+        code = int(round(context.get_numeric_parameter(0).GetAtIndex(1)))
+        return RETRACTS[code - 1] if code else None
 
-    def SetAttempt(self, context, t0: float, retract: bool) -> None:
-        """Sets the attempt's capture time t0 (s) and whether it retracts, in this system's
-        `context` (GetMyMutableContextFromRoot of a root context)."""
-        context.get_mutable_numeric_parameter(0).SetFromVector([float(t0), float(retract)])
+    def SetAttempt(self, context, t0: float, retract: str | None = None, spot_xy=None) -> None:
+        """Sets the attempt's capture time t0 (s), why it retracts (one of RETRACTS, or None: it
+        does not) and, for "look", the spot (x, y) on the table it sets aside at (m, world), in
+        this system's `context` (GetMyMutableContextFromRoot of a root context).
+
+        Raises:
+            ValueError: an unknown retract; "look" without a finite spot, or a spot without it.
+        """
+        code = 0
+        if retract is not None:
+            _CheckRetract(retract)
+            code = 1 + RETRACTS.index(retract)
+        spot = np.zeros(2) if spot_xy is None else np.asarray(spot_xy, dtype=float)
+        if (retract == "look") != (spot_xy is not None):
+            raise ValueError(
+                f"a spot_xy goes with retract 'look' only; got {retract!r}, {spot_xy!r}"
+            )
+        if spot.shape != (2,) or not np.all(np.isfinite(spot)):
+            raise ValueError(f"spot_xy must be 2 finite numbers (m); got {spot_xy!r}")
+        context.get_mutable_numeric_parameter(0).SetFromVector([float(t0), float(code), *spot])
 
     def _Point(self, context, name: str) -> tuple[np.ndarray, float]:
         p = self._inputs[f"p_W_{name}"].Eval(context) + self._height_W
         p[2] = self._height_W[2]
         return p, float(self._inputs[f"yaw_{name}"].Eval(context)[0])
 
-    def _Approach(self, t: float, t_begin: float, p_start, yaw_start) -> RigidTransform:
-        """The approach home -> above the start -> the start, at t (reversed for the retreat
-        by the caller)."""
+    def _Approach(self, t: float, t_begin: float, p_start, yaw_start, standoff) -> RigidTransform:
+        """The approach home -> `standoff` above the start -> the start, at t (reversed for the
+        retreat by the caller)."""
         o = self._options
         p = approach_position(
             t,
@@ -359,17 +461,58 @@ class GraspMotion(LeafSystem):
             self._lift_W,
             t_begin,
             o.approach_duration,
-            o.standoff,
+            standoff,
         )
         u = quintic_blend((t - t_begin) / o.approach_duration)
         R_start = RotationMatrix(planar_tool_rotation(yaw_start))
         q = self._home.rotation().ToQuaternion().slerp(u, R_start.ToQuaternion())
         return RigidTransform(RotationMatrix(q), p)
 
+    def _Spot(self, context, yaw: float) -> np.ndarray:
+        """Where the tool frame lets go after a "look": PAD_SETBACK in front of the spot along
+        the approach axis (what the pads hold stands on the spot), at the place height (m)."""
+        x, y = context.get_numeric_parameter(0).value()[2:4]
+        ahead = PAD_SETBACK * np.array([np.cos(yaw), np.sin(yaw)])
+        return np.array([x + ahead[0], y + ahead[1], self._place_z])
+
+    def _Lifted(self, t: float, t0: float, retract: str | None, p, yaw, spot) -> RigidTransform:
+        """After the judgement: the lift, the hold, the look's carry back along the approach
+        axis and, after a look that saw the hand without the target, the rise, the carry over
+        `spot` and the descent to it (until the release)."""
+        o = self._options
+        rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
+        carry = o.look_shift * quintic_blend((t - o.EndTime(t0)) / o.look_duration)
+        back_W = -np.array([np.cos(yaw), np.sin(yaw), 0.0])
+        p_lifted = p + rise * self._lift_W + carry * back_W
+        t_seen = o.LookEnd(t0)
+        if retract != "look" or t < t_seen:
+            return _PlanarPose(p_lifted, yaw)
+        high = p[2] + o.aside_height
+        t_carry = t_seen + o.lift_duration
+        t_lower = t_carry + o.aside_duration
+        z = p_lifted[2] + (high - p_lifted[2]) * quintic_blend((t - t_seen) / o.lift_duration)
+        if t >= t_lower:
+            z = high + (spot[2] - high) * quintic_blend((t - t_lower) / o.place_duration)
+        u = quintic_blend((t - t_carry) / o.aside_duration)
+        xy = p_lifted[:2] + (spot[:2] - p_lifted[:2]) * u
+        return _PlanarPose(np.array([xy[0], xy[1], z]), yaw)
+
     def _CalcPose(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
         t_leave = t0 + o.wait
-        if self._Retracting(context) and t >= o.JudgeTime(t0):
+        retract = self._Retract(context)
+        if retract == "look" and t >= o.ReleaseTime(t0, retract):
+            yaw = self._Point(context, "path")[1]
+            spot = self._Spot(context, yaw)
+            t_open = o.ReleaseTime(t0, retract) + o.open_duration
+            if t < t_open:
+                output.set_value(_PlanarPose(spot, yaw))
+            else:  # opened over the spot: up above the clutter, then home
+                mirrored = 2.0 * t_open + o.approach_duration - t
+                standoff = o.grasp_height + o.aside_height - o.place_height
+                output.set_value(self._Approach(mirrored, t_open, spot, yaw, standoff))
+            return
+        if retract == "empty" and t >= o.ReleaseTime(t0, retract):
             t_reverse = o.ReverseStart(t0)
             if t < t_reverse:
                 output.set_value(_PlanarPose(*self._Point(context, "path")))
@@ -379,24 +522,26 @@ class GraspMotion(LeafSystem):
                 # Settled at the start: the approach played backwards, up, then home.
                 t_back = t_reverse + o.tau + o.settle_duration
                 mirrored = 2.0 * t_back + o.approach_duration - t
-                output.set_value(self._Approach(mirrored, t_back, *self._Point(context, "start")))
+                start = self._Point(context, "start")
+                output.set_value(self._Approach(mirrored, t_back, *start, o.standoff))
             return
         if t <= t_leave:
             output.set_value(self._home)
         elif t < o.FollowStart(t0):
-            output.set_value(self._Approach(t, t_leave, *self._Point(context, "start")))
+            output.set_value(self._Approach(t, t_leave, *self._Point(context, "start"), o.standoff))
         elif t < o.JudgeTime(t0):
             output.set_value(_PlanarPose(*self._Point(context, "path")))
         else:
             p, yaw = self._Point(context, "path")
-            rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
-            output.set_value(_PlanarPose(p + rise * self._lift_W, yaw))
+            output.set_value(self._Lifted(t, t0, retract, p, yaw, self._Spot(context, yaw)))
 
     def _CalcWidth(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
         closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
-        if self._Retracting(context) and t >= o.JudgeTime(t0):
-            closing = 1.0 - np.clip((t - o.JudgeTime(t0)) / o.open_duration, 0.0, 1.0)
+        retract = self._Retract(context)
+        if retract is not None and t >= o.ReleaseTime(t0, retract):
+            t_release = o.ReleaseTime(t0, retract)
+            closing = 1.0 - np.clip((t - t_release) / o.open_duration, 0.0, 1.0)
         output.SetFromVector([GRIPPER_OPEN_WIDTH * (1.0 - closing)])
 
 
@@ -612,9 +757,17 @@ class GraspAttempt:
         path_W: the path's points on the table top (m, world), shape (N, 3).
         width_closed: the finger opening the robot read after closing (m).
         held: the robot's judgement: width_closed >= empty_width.
-        success: the ground truth's (only for a held attempt; False otherwise).
+        success: the ground truth's at the end of the hold (only for a held attempt; False
+            otherwise).
         slip: the target's displacement in the tool frame from the judgement to the end of the
             hold (m); None when not held.
+        followed: the look's share of the hand's image shift the target's mask followed
+            (`hand_followed`); None when the robot did not look or could not tell.
+        seen_held: the look's verdict (`rgb2dmp.system.grasp_look.look_verdict`); None when
+            the robot did not look or could not tell (then the opening's judgement stands).
+        set_aside: where a hand seen without the target set what it held down, (x, y) on the
+            table (m, world): a free spot, or where the pads closed when the image showed none;
+            None when it did not.
         image: the RGB image the policy saw, uint8, shape (H, W, 3).
         target_mask: the target's pixels in that image (ground truth: the label image read
             with it, a plant step after the first image's latch), bool, shape (H, W); None
@@ -631,6 +784,9 @@ class GraspAttempt:
     slip: float | None
     image: np.ndarray
     target_mask: np.ndarray | None
+    followed: float | None = None
+    seen_held: bool | None = None
+    set_aside: np.ndarray | None = None
 
 
 @dataclass
@@ -763,11 +919,87 @@ def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
     return path, path_W
 
 
+@dataclass
+class LookImage:
+    """What the look finds in one camera image.
+
+    Attributes:
+        target: the target's mask, bool (H, W), or None where it finds none.
+        occupied: bool (H, W): the pixels that show an object or the robot (not free table).
+    """
+
+    target: np.ndarray | None
+    occupied: np.ndarray
+
+
+TargetFinder = Callable[[Context], LookImage]
+"""The look's finder: a LookImage of the camera's current image of a root context
+(`rgb2dmp.diagrams.target_finders`)."""
+
+
+def _HandPixel(grasp: GraspDiagram, context) -> np.ndarray:
+    """Where the tool frame's origin appears in the camera's current image (pixels), from the
+    arm's kinematics and the camera's pose."""
+    diagram, camera = grasp.diagram, grasp.station.info.camera_info
+    p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
+    X_WC = diagram.GetOutputPort("camera.X_WC").Eval(context)
+    return project_world_to_pixel(p_WT, *intrinsics_from_camera_info(camera), X_WC)
+
+
+def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timing):
+    """The look after the hold (at EndTime(t0)): an image, the carry back, another image;
+    returns `hand_followed` of the target's masks in them and the second LookImage (the
+    finder's time is added to `timing.perception`)."""
+
+    def Seen():
+        start = time.perf_counter()
+        seen = find_target(context)
+        timing.perception += time.perf_counter() - start
+        return seen, _HandPixel(grasp, context)
+
+    before, hand_before = Seen()
+    simulator.AdvanceTo(grasp.options.LookEnd(t0))
+    after, hand_after = Seen()
+    return hand_followed(before.target, after.target, hand_after - hand_before), after
+
+
+def _SeenXY(grasp: GraspDiagram, context, mask, height: float) -> np.ndarray | None:
+    """Where the ray through a mask's centroid in the camera's current image meets the
+    horizontal plane at `height` (m, world z): its xy (m), or None for no mask."""
+    centroid = mask_centroid(mask)
+    if centroid is None:
+        return None
+    X_WC = grasp.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    plane = ([0.0, 0.0, float(height)], [0.0, 0.0, 1.0])
+    camera = grasp.station.info.camera_info
+    return project_pixel_to_plane_with_camera_info(centroid, camera, X_WC, *plane)[:2]
+
+
+def _SetAsideSpot(grasp: GraspDiagram, context, seen: LookImage, target_xy) -> np.ndarray | None:
+    """`set_aside_spot` in the look's second image, away from the target at `target_xy`, the
+    hand where it is now."""
+    info = grasp.station.info
+    X_WC = grasp.diagram.GetOutputPort("camera.X_WC").Eval(context)
+    hand_xy = grasp.diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()[:2]
+    base_xy = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
+    return set_aside_spot(
+        seen.occupied,
+        intrinsics_from_camera_info(info.camera_info),
+        X_WC,
+        info.scene.table_top_z,
+        TableArea(info.scene),
+        target_xy,
+        hand_xy,
+        base_xy,
+    )
+
+
 def RunGrasp(
     grasp: GraspDiagram,
     *,
     configure: Callable[[Context], None] | None = None,
     replan: Callable[[Context], None] | None = None,
+    find_target: TargetFinder | None = None,
     record_html: str | Path | None = None,
 ) -> GraspResult:
     """Simulates one grasp episode of a built grasp diagram in a fresh context.
@@ -779,6 +1011,8 @@ def RunGrasp(
         replan: called with the root context before a second attempt's perception, after its
             new image is latched (a ground-truth policy replans on the changed scene there; a
             network predicts from the new image without it).
+        find_target: the look's target finder; None: no look (the finger opening alone
+            judges the grasp).
         record_html: write the Meshcat recording to this HTML file; needs a Meshcat.
 
     Returns:
@@ -839,6 +1073,7 @@ def RunGrasp(
             t0, weights, path_px, path_W, width_closed, held, False, None, image_seen, target_mask
         )
         attempts.append(record)
+        last = attempt == options.max_attempts
         if held:
             p_before = target.InTool(context)
             simulator.AdvanceTo(options.HoldStart(t0))
@@ -847,14 +1082,41 @@ def RunGrasp(
             record.slip = float(np.linalg.norm(target.InTool(context) - p_before))
             record.success = lifted and target.Held(context, options.success_height)
             failure = None if record.success else (target.Failure(context) or "target dropped")
+            if last or find_target is None or options.look_shift == 0:
+                break
+            record.followed, seen = _Look(grasp, simulator, context, find_target, t0, timing)
+            yaw_W = float(image_yaw_to_world(path_px[-1, 2], X_WC.rotation().matrix()))
+            pads_W = path_W[-1, :2] - PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
+            p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
+            hand_W = p_WT[:2] - PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
+            target_xy = _SeenXY(grasp, context, seen.target, info.scene.table_top_z)
+            record.seen_held = look_verdict(
+                record.followed,
+                options.look_fraction,
+                _SeenXY(grasp, context, seen.target, p_WT[2]),
+                target_xy,
+                hand_W,
+                pads_W,
+            )
+            if record.seen_held is not False:
+                break
+            # Seen without the target: what it holds goes to a free spot (or back where it was).
+            retract = "look"
+            spot = _SetAsideSpot(grasp, context, seen, target_xy)
+            record.set_aside = pads_W if spot is None else spot
+        else:
+            failure = target.Failure(context) or "empty grasp"
+            if failure != "empty grasp" or last:
+                break
+            retract = "empty"
+        spot_xy = record.set_aside if retract == "look" else None
+        grasp.motion.SetAttempt(motion_context, t0, retract=retract, spot_xy=spot_xy)
+        simulator.AdvanceTo(options.RetreatEnd(t0, retract))
+        t0 = options.RetreatEnd(t0, retract)
+        grasp.motion.SetAttempt(motion_context, t0)
+        if retract == "look" and target.Failure(context):
+            failure = target.Failure(context)
             break
-        failure = target.Failure(context) or "empty grasp"
-        if failure != "empty grasp" or attempt == options.max_attempts:
-            break
-        grasp.motion.SetAttempt(motion_context, t0, retract=True)
-        simulator.AdvanceTo(options.RetreatEnd(t0))
-        t0 = options.RetreatEnd(t0)
-        grasp.motion.SetAttempt(motion_context, t0, retract=False)
     timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
 
     t_render = time.perf_counter()

@@ -12,6 +12,12 @@ segmenter, in a `GraspPerception` that sees only the camera image and the target
 predicts again from the new image before a second attempt). ``--masks oracle`` gives the
 checkpoint's network the label image's target mask instead of the segmenter's (a comparison
 row). A checkpoint is refused on scene seeds of the grasp demos or of the segmentation data.
+
+After a grasp the robot looks before it trusts its fingers (`RunGrasp`'s look): the target is
+found by the checkpoint's segmenter, or, for ``--masks oracle`` and the ground-truth policies,
+in the label image (`rgb2dmp.diagrams.target_finders`); a hand seen holding something else
+sets it aside on free table before the second attempt. ``--no-look`` leaves the judgement to
+the finger opening alone (a comparison row).
 """
 
 from __future__ import annotations
@@ -47,13 +53,14 @@ def TargetKind(seed: int, target: str | None) -> str:
 
 @dataclass(frozen=True)
 class GraspSpec:
-    """One grasp episode: the scene seed, the target's kind (one of TARGET_KINDS) and where a
+    """One grasp episode: the scene seed, the target's kind (one of TARGET_KINDS), where a
     checkpoint policy's target mask comes from (one of MASK_SOURCES; unused by the ground-truth
-    policies)."""
+    policies) and whether the robot looks after a grasp."""
 
     seed: int
     target: str
     masks: str = "segmenter"
+    look: bool = True
 
     def Validate(self) -> None:
         """Raises InputError naming the first bad field."""
@@ -63,6 +70,8 @@ class GraspSpec:
             raise InputError(f"seed must be >= 0; got {self.seed}")
         TargetKind(self.seed, self.target)
         CheckMaskSource(self.masks, "--masks")
+        if not isinstance(self.look, bool):
+            raise InputError(f"look must be true or false; got {self.look!r}")
 
 
 def GraspScenario(spec: GraspSpec) -> Scenario:
@@ -95,13 +104,14 @@ def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, opt
     `options` (GraspOptions; None for the defaults).
 
     Returns:
-        (record, result): the JSON-ready record (seed, target, masks, success,
-        success_attempt, failure, per-attempt finger openings, judgements, slips and weights,
-        timing in s) and the `GraspResult`.
+        (record, result): the JSON-ready record (seed, target, masks, look, success,
+        success_attempt, failure, per-attempt finger openings, judgements, slips, looks, set-aside
+        spots and weights, timing in s) and the `GraspResult`.
     """
     from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
     from rgb2dmp.diagrams.grasp_policies import PlanGrasp
     from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+    from rgb2dmp.diagrams.target_finders import OracleTargetFinder, SegmenterTargetFinder
 
     spec.Validate()
     start = time.perf_counter()
@@ -121,10 +131,19 @@ def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, opt
         weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info)
         system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
 
+    find_target = None
+    if spec.look:
+        segmented = learned and spec.masks == "segmenter"
+        find_target = (
+            SegmenterTargetFinder(grasp, policy.segmenter)
+            if segmented
+            else OracleTargetFinder(grasp)
+        )
     result = RunGrasp(
         grasp,
         configure=None if learned else lambda root: plan(root, info.scene),
         replan=None if learned else lambda root: plan(root, _CurrentScene(grasp, root)),
+        find_target=find_target,
         record_html=record_html,
     )
     timing = result.timing
@@ -134,6 +153,7 @@ def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, opt
         "seed": int(spec.seed),
         "target": spec.target,
         "masks": spec.masks if learned else None,
+        "look": spec.look,
         "success": bool(result.success),
         "success_attempt": result.success_attempt,
         "failure": result.failure,
@@ -143,6 +163,9 @@ def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, opt
                 "held": a.held,
                 "success": a.success,
                 "slip": None if a.slip is None else round(a.slip, 5),
+                "followed": None if a.followed is None else round(a.followed, 4),
+                "seen_held": a.seen_held,
+                "set_aside": None if a.set_aside is None else np.round(a.set_aside, 4).tolist(),
                 "weights": np.round(a.weights, 6).tolist(),
             }
             for a in result.attempts
@@ -174,16 +197,28 @@ class GraspTask(EpisodeTask):
             help="a checkpoint's target masks: segmenter (as shipped) or oracle (the label "
             "image's, for comparison)",
         )
+        group.add_argument(
+            "--no-look",
+            dest="look",
+            action="store_false",
+            help="judge a grasp by the finger opening alone, without the look after the lift "
+            "(for comparison)",
+        )
 
     def Specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
         target, masks = getattr(args, "target", None), getattr(args, "masks", "segmenter")
-        specs = [GraspSpec(int(s), TargetKind(int(s), target), masks) for s in seeds]
+        look = getattr(args, "look", True)
+        specs = [GraspSpec(int(s), TargetKind(int(s), target), masks, look) for s in seeds]
         for spec in specs:
             spec.Validate()
         return specs
 
     def Settings(self, args: argparse.Namespace) -> dict:
-        return {"target": getattr(args, "target", None), "masks": getattr(args, "masks", None)}
+        return {
+            "target": getattr(args, "target", None),
+            "masks": getattr(args, "masks", None),
+            "look": getattr(args, "look", True),
+        }
 
     def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
         from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint

@@ -207,20 +207,45 @@ class Segmenter:
         x = torch.from_numpy(resize_image(rgb, self.input_hw).transpose(2, 0, 1).copy())[None]
         return self.logits(x, rgb.shape[:2])[0].argmax(0).to(torch.uint8).numpy()
 
-    def target_mask(self, rgb: np.ndarray, kind: str) -> np.ndarray | None:
+    def target_mask(self, rgb: np.ndarray, kind: str, ignore=None) -> np.ndarray | None:
         """The mask of the object of `kind` in an RGB image: the largest connected component of
-        the pixels predicted as that kind.
+        the pixels predicted as that kind, less the `ignore` pixels (`look`'s first half).
 
         Args:
             rgb: uint8, shape (H, W, 3) (the camera's 480 x 640).
             kind: one of KINDS.
+            ignore: bool (H, W) of pixels no object is looked for in (e.g. the robot's own
+                body), or None.
 
         Returns:
             bool, shape (H, W), or None when no pixel is of that kind.
 
         Raises:
-            InputError: `kind` is not one of KINDS (the message lists them), or `rgb` is not
-                an RGB uint8 image.
+            InputError: `kind` is not one of KINDS (the message lists them), `rgb` is not an
+                RGB uint8 image, or `ignore` is not a mask of its size.
+        """
+        return self.look(rgb, kind, ignore)[0]
+
+    def look(self, rgb: np.ndarray, kind: str, ignore=None) -> tuple[np.ndarray | None, np.ndarray]:
+        """The target's mask (as `target_mask`) and the occupied pixels (any object, and the
+        `ignore` pixels: nothing is known of what they hide), from one prediction.
+
+        Returns:
+            (target mask or None, occupied bool (H, W)).
+
+        Raises:
+            InputError: as `target_mask`.
         """
         check_target_kind(kind, "kind")
-        return largest_component(self.predict(rgb) == CLASSES.index(kind))
+        classes = self.predict(rgb)
+        candidates = classes == CLASSES.index(kind)
+        occupied = classes != CLASSES.index("background")
+        if ignore is not None:
+            ignore = np.asarray(ignore)
+            if ignore.shape != candidates.shape:
+                raise InputError(
+                    f"ignore must be a mask of the image's {candidates.shape}; got {ignore.shape}"
+                )
+            candidates &= ~ignore.astype(bool)
+            occupied |= ignore.astype(bool)
+        return largest_component(candidates), occupied

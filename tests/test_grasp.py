@@ -106,14 +106,14 @@ def test_grasp_motion_waits_approaches_follows_closes_and_lifts():
 
 def test_grasp_motion_retracts_along_the_reversed_dmp_and_goes_home():
     motion, context, home, o = _Motion()
-    motion.SetAttempt(context, 0.0, retract=True)
+    motion.SetAttempt(context, 0.0, retract="empty")
     _, width = _At(motion, context, o.ReverseStart(0.0))
     assert width == pytest.approx(0.106)  # open again
     X, _ = _At(motion, context, o.ReverseStart(0.0) + 0.1)
     np.testing.assert_allclose(X.translation(), [0.0, 0.05, 0.72 + o.grasp_height])
     X, _ = _At(motion, context, o.RetreatEnd(0.0))
     np.testing.assert_allclose(X.translation(), home.translation(), atol=1e-9)
-    motion.SetAttempt(context, o.RetreatEnd(0.0), retract=False)
+    motion.SetAttempt(context, o.RetreatEnd(0.0))
     np.testing.assert_allclose(
         motion.GetOutputPort("follow_start_time").Eval(context), o.FollowStart(o.RetreatEnd(0.0))
     )
@@ -202,7 +202,7 @@ def test_reversed_dmp_returns_the_gripper_to_its_start():
     o = grasp.options
     context = grasp.CreateContext()
     policy.SetWeights(policy.GetMyMutableContextFromRoot(context), weights)
-    grasp.motion.SetAttempt(grasp.motion.GetMyMutableContextFromRoot(context), 0.0, retract=True)
+    grasp.motion.SetAttempt(grasp.motion.GetMyMutableContextFromRoot(context), 0.0, retract="empty")
     simulator = Simulator(grasp.diagram, context)
     tool = grasp.diagram.GetOutputPort("tool_arm.X_WT")
     simulator.AdvanceTo(o.FollowStart(0.0))

@@ -39,7 +39,7 @@ class _Masks:
     def __init__(self, mask):
         self.mask, self.calls = mask, 0
 
-    def target_mask(self, rgb, kind):
+    def target_mask(self, rgb, kind, ignore=None):
         self.calls += 1
         return self.mask
 

@@ -137,6 +137,24 @@ def test_an_unknown_kind_is_refused_with_the_kinds():
         segmenter.target_mask(rgb.astype(float), "mug")
 
 
+def test_ignored_pixels_are_no_candidates_of_the_target(monkeypatch):
+    segmenter = Segmenter(unet_segmenter(stem=4, widths=(4, 8, 16, 32)), (96, 128))
+    classes = np.zeros((48, 64), np.uint8)
+    classes[2:6, 2:6], classes[20:40, 20:40] = 3, 3  # two "box" blobs, the larger one ignored
+    monkeypatch.setattr(segmenter, "predict", lambda rgb: classes.copy())
+    rgb = np.zeros((48, 64, 3), np.uint8)
+    assert segmenter.target_mask(rgb, "box").sum() == 400
+    ignore = np.zeros((48, 64), bool)
+    ignore[15:45, 15:45] = True
+    mask = segmenter.target_mask(rgb, "box", ignore=ignore)
+    assert mask.sum() == 16 and mask[3, 3]
+    with pytest.raises(ValueError, match="ignore must be a mask"):
+        segmenter.target_mask(rgb, "box", ignore=ignore[:10])
+    target, occupied = segmenter.look(rgb, "box", ignore=ignore)
+    assert np.array_equal(target, mask)
+    assert np.array_equal(occupied, (classes != 0) | ignore)  # any object, and the ignored
+
+
 def test_augmentation_flips_image_and_labels_together():
     x = torch.arange(2 * 3 * 4 * 6, dtype=torch.uint8).reshape(2, 3, 4, 6)
     y = x[:, 0].long()
