@@ -28,10 +28,11 @@ success: the target between the fingers (touched by both: Drake's contact result
 The look (when another attempt is left and RunGrasp has a target finder): fingers that hold
 something may hold a neighbour, so after the hold the robot takes an image, carries the lifted
 hand back along its approach axis (`look_shift`), takes another and asks whether the target's
-mask followed the hand's image shift (`rgb2dmp.system.grasp_look`). Seen left behind, the hand
-holds something else: it sets it aside (rises `aside_height`, carries it to a free spot of the
-table seen in the look's second image, `set_aside_spot`, puts it down and opens), goes home,
-and the next attempt's image shows the target without it.
+mask followed the hand's image shift, or stayed on the table where the pads closed
+(`rgb2dmp.system.grasp_look.look_verdict`; anything else leaves the judgement to the opening).
+Seen left behind, the hand holds something else: it sets it aside (rises `aside_height`,
+carries it to a free spot of the table seen in the look's second image, `set_aside_spot`, puts
+it down and opens), goes home, and the next attempt's image shows the target without it.
 
 Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
 ``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,

@@ -1,10 +1,14 @@
-"""Test data shared by the learned-network tests: tiny checkpoints and Drake images."""
+"""Test data shared by the tests: tiny checkpoints, Drake images, a grasp motion with fixed
+inputs."""
 
 import torch
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.grasp import GraspMotion, GraspOptions
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
+from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
 PROVENANCE = {
     "command": "test",
@@ -45,3 +49,24 @@ def refused_line(capsys, argv) -> str:
     lines = capsys.readouterr().err.splitlines()
     assert len(lines) == 1, lines
     return lines[0]
+
+
+def fixed_grasp_motion(options=None):
+    """A GraspMotion (home at (-0.2, -0.2, 0.97) m, table top 0.72 m) whose inputs are fixed:
+    the path's point (0.1, 0, 0.72) at yaw 0.3 rad, the reversed path's and the start's
+    (0, 0.05, 0.72) at 0.2 rad. Returns (motion, context, X_WT home, options)."""
+    options = options or GraspOptions()
+    home = RigidTransform(RotationMatrix(planar_tool_rotation(0.0)), [-0.2, -0.2, 0.97])
+    motion = GraspMotion(home, 0.72, options)
+    context = motion.CreateDefaultContext()
+    values = {
+        "p_W_path": [0.1, 0.0, 0.72],
+        "yaw_path": [0.3],
+        "p_W_reverse": [0.0, 0.05, 0.72],
+        "yaw_reverse": [0.2],
+        "p_W_start": [0.0, 0.05, 0.72],
+        "yaw_start": [0.2],
+    }
+    for name, value in values.items():
+        motion.GetInputPort(name).FixValue(context, value)
+    return motion, context, home, options

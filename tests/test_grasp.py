@@ -4,12 +4,13 @@ import argparse
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from helpers import fixed_grasp_motion
+from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
 from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS
 from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.grasp import GraspMotion, GraspOptions, MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
 from rgb2dmp.diagrams.grasp_policies import GraspWeights, PlanGrasp, StraightGrasp
 from rgb2dmp.diagrams.grasp_task import GraspSpec, TargetKind
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
@@ -62,24 +63,6 @@ def test_weights_from_a_pixel_path_with_yaw_reproduce_it():
     assert np.abs(decoded - path).max(axis=0) == pytest.approx([0, 0, 0], abs=1.0)
 
 
-def _Motion(options=None):
-    options = options or GraspOptions()
-    home = RigidTransform(RotationMatrix(planar_tool_rotation(0.0)), [-0.2, -0.2, 0.97])
-    motion = GraspMotion(home, 0.72, options)
-    context = motion.CreateDefaultContext()
-    values = {
-        "p_W_path": [0.1, 0.0, 0.72],
-        "yaw_path": [0.3],
-        "p_W_reverse": [0.0, 0.05, 0.72],
-        "yaw_reverse": [0.2],
-        "p_W_start": [0.0, 0.05, 0.72],
-        "yaw_start": [0.2],
-    }
-    for name, value in values.items():
-        motion.GetInputPort(name).FixValue(context, value)
-    return motion, context, home, options
-
-
 def _At(motion, context, t):
     context.SetTime(t)
     X = motion.GetOutputPort("X_WT").Eval(context)
@@ -87,7 +70,7 @@ def _At(motion, context, t):
 
 
 def test_grasp_motion_waits_approaches_follows_closes_and_lifts():
-    motion, context, home, o = _Motion()
+    motion, context, home, o = fixed_grasp_motion()
     X, width = _At(motion, context, 0.1)
     assert X.IsExactlyEqualTo(home) and width > 0.1
     X, _ = _At(motion, context, o.FollowStart(0.0) - 1e-6)  # at the path's start
@@ -105,7 +88,7 @@ def test_grasp_motion_waits_approaches_follows_closes_and_lifts():
 
 
 def test_grasp_motion_retracts_along_the_reversed_dmp_and_goes_home():
-    motion, context, home, o = _Motion()
+    motion, context, home, o = fixed_grasp_motion()
     motion.SetAttempt(context, 0.0, retract="empty")
     _, width = _At(motion, context, o.ReverseStart(0.0))
     assert width == pytest.approx(0.106)  # open again

@@ -6,10 +6,10 @@ import dataclasses
 
 import numpy as np
 import pytest
-from pydrake.math import RigidTransform, RotationMatrix
+from helpers import fixed_grasp_motion
 
 from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.grasp import GraspMotion, GraspOptions, MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
 from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK, GraspWeights, StraightGrasp
 from rgb2dmp.diagrams.grasp_task import GraspSpec
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
@@ -20,7 +20,6 @@ from rgb2dmp.diagrams.target_finders import (
     SegmenterTargetFinder,
 )
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 from rgb2dmp.system.grasp_look import (
     hand_followed,
     look_verdict,
@@ -97,23 +96,6 @@ def test_the_episodes_look_unless_told_not_to():
         GraspSpec(0, "mug", look="no").Validate()
 
 
-def _Motion():
-    options = GraspOptions()
-    home = RigidTransform(RotationMatrix(planar_tool_rotation(0.0)), [-0.2, -0.2, 0.97])
-    motion = GraspMotion(home, 0.72, options)
-    context = motion.CreateDefaultContext()
-    for name, value in {
-        "p_W_path": [0.1, 0.0, 0.72],
-        "yaw_path": [0.3],
-        "p_W_reverse": [0.0, 0.05, 0.72],
-        "yaw_reverse": [0.2],
-        "p_W_start": [0.0, 0.05, 0.72],
-        "yaw_start": [0.2],
-    }.items():
-        motion.GetInputPort(name).FixValue(context, value)
-    return motion, context, home, options
-
-
 def _At(motion, context, t):
     context.SetTime(t)
     X = motion.GetOutputPort("X_WT").Eval(context)
@@ -121,7 +103,7 @@ def _At(motion, context, t):
 
 
 def test_the_look_carries_the_lifted_hand_back_along_its_approach():
-    motion, context, _, o = _Motion()
+    motion, context, _, o = fixed_grasp_motion()
     lifted = np.array([0.1, 0.0, 0.72 + o.grasp_height + o.lift_height])
     p, width = _At(motion, context, o.EndTime(0.0))
     np.testing.assert_allclose(p, lifted, atol=1e-12)
@@ -132,7 +114,7 @@ def test_the_look_carries_the_lifted_hand_back_along_its_approach():
 
 
 def test_a_hand_seen_without_the_target_sets_what_it_holds_aside_and_goes_home():
-    motion, context, home, o = _Motion()
+    motion, context, home, o = fixed_grasp_motion()
     pads = np.array([-0.05, 0.25])
     motion.SetAttempt(context, 0.0, retract="look", spot_xy=pads)
     spot = pads + PAD_SETBACK * np.array([np.cos(0.3), np.sin(0.3)])  # where the tool frame goes
