@@ -1,6 +1,7 @@
 """Closed-loop grasp success of the shipped grasp policy on fixed new scenes (the full tier):
 the segmenter finds the target, the 4-channel Resnet-DMP predicts the push-and-grasp, the
-station executes it with a second attempt after an empty grasp."""
+station executes it, looks after the lift, sets a neighbour grasped instead aside, and tries a
+second time after that or an empty grasp."""
 
 from __future__ import annotations
 
@@ -16,10 +17,10 @@ from rgb2dmp.diagrams.seeds import GRASP_TEST_SEEDS
 SHIPPED = CHECKPOINTS / "grasp_sim_resnet18"
 REGRESSION_SEEDS = range(GRASP_TEST_SEEDS.start, GRASP_TEST_SEEDS.start + 12)
 """Three scenes of each target kind that no model was trained or chosen on."""
-REGRESSION_MIN_SUCCESSES = 5
+REGRESSION_MIN_SUCCESSES = 10
 """Measured: `rgb2dmp episodes --task grasp --policy learned/checkpoints/grasp_sim_resnet18
---seeds 130200:130212 --workers 2` grasps 5 of the 12 (2 cans, 3 balls; one can at its second
-attempt)."""
+--seeds 130200:130212 --workers 2` grasps 10 of the 12 (3 mugs, 3 cans, 1 box, 3 balls; 6 at
+the second attempt, 5 of them after a neighbour set aside); without the look (`--no-look`) 5."""
 
 
 @pytest.mark.slow
