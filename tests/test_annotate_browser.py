@@ -250,7 +250,8 @@ class _Annotate:
     def __init__(self, out, log):
         argv = [sys.executable, "-m", "rgb2dmp.diagrams.cli", "annotate", "--task", "unveil"]
         argv += ["--seeds", f"{SEED}:{SEED + 2}", "--out", str(out), "--port", "0"]
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        # Faulthandler: a SIGABRT writes every thread's stack to `log` (a stop that hangs).
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
         self.process = subprocess.Popen(
             argv, stdout=subprocess.PIPE, stderr=log, text=True, env=env
         )
@@ -284,9 +285,16 @@ class _Annotate:
         try:
             status = self.process.wait(timeout=60)
         except subprocess.TimeoutExpired:
-            self.process.kill()
-            self.process.wait()
-            raise
+            self.process.send_signal(signal.SIGABRT)  # the threads' stacks into the log
+            try:
+                self.process.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+            raise AssertionError(
+                f"the command did not stop within 60 s of Ctrl-C (thread stacks in its stderr "
+                f"log); stdout: {self.stdout}"
+            ) from None
         self.reader.join(timeout=10)
         assert status == 0, self.stdout
         return "".join(self.stdout)
