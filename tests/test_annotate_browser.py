@@ -252,8 +252,15 @@ class _Annotate:
         argv += ["--seeds", f"{SEED}:{SEED + 2}", "--out", str(out), "--port", "0"]
         # Faulthandler: a SIGABRT writes every thread's stack to `log` (a stop that hangs).
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
+        # Ctrl-C as at a terminal: a test run started in the background (a shell's `&`) passes
+        # SIGINT on ignored, and Python keeps an ignored SIGINT ignored.
         self.process = subprocess.Popen(
-            argv, stdout=subprocess.PIPE, stderr=log, text=True, env=env
+            argv,
+            stdout=subprocess.PIPE,
+            stderr=log,
+            text=True,
+            env=env,
+            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
         )
         self.lines = queue.Queue()
         self.stdout = []
