@@ -98,10 +98,24 @@ def _CurrentScene(grasp, root_context):
     return dataclasses.replace(info.scene, objects=objects)
 
 
-def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, options=None):
+def _Watched(find_target, watch):
+    """The finder `find_target` that first calls `watch` with the root context."""
+
+    def Find(root):
+        watch(root)
+        return find_target(root)
+
+    return Find
+
+
+def RunGraspSpec(
+    policy, spec: GraspSpec, *, meshcat=None, record_html=None, options=None, watch_look=None
+):
     """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator") or a
     loaded grasp checkpoint (`GraspCheckpointPolicy`, masks from ``spec.masks``), with
-    `options` (GraspOptions; None for the defaults).
+    `options` (GraspOptions; None for the defaults). `watch_look`, if given, is called with
+    the grasp diagram and the root context at each of the look's images, before the finder
+    (e.g. to record them).
 
     Returns:
         (record, result): the JSON-ready record (seed, target, masks, look, success,
@@ -139,6 +153,8 @@ def RunGraspSpec(policy, spec: GraspSpec, *, meshcat=None, record_html=None, opt
             if segmented
             else OracleTargetFinder(grasp)
         )
+        if watch_look is not None:
+            find_target = _Watched(find_target, lambda root: watch_look(grasp, root))
     result = RunGrasp(
         grasp,
         configure=None if learned else lambda root: plan(root, info.scene),
