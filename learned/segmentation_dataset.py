@@ -41,7 +41,7 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, list_samples
+from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, dataset_roots, list_samples
 from rgb2dmp.learned.segmenter import CLASSES, resize_image
 from rgb2dmp.system.errors import InputError
 
@@ -170,14 +170,18 @@ def read_segmentation_sample(sample_dir: str | Path):
     return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), mask, objects, record
 
 
-def segmentation_data_hash(root: str | Path, splits) -> str:
-    """sha256 (hex) over the relative names and bytes of every sample file of the splits."""
+def segmentation_data_hash(root, splits) -> str:
+    """sha256 (hex) over the relative names and bytes of every sample file of the splits, of
+    one data set or of a sequence of them (hashed in order; one hashes as itself)."""
+    roots = dataset_roots(root)
     digest = hashlib.sha256()
-    for split in splits:
-        for sample_dir in list_samples(root, split):
-            for name in SAMPLE_FILES:
-                digest.update(f"{split}/{sample_dir.name}/{name}\n".encode())
-                digest.update((sample_dir / name).read_bytes())
+    for position, root_dir in enumerate(roots):
+        prefix = f"{position}:" if len(roots) > 1 else ""
+        for split in splits:
+            for sample_dir in list_samples(root_dir, split):
+                for name in SAMPLE_FILES:
+                    digest.update(f"{prefix}{split}/{sample_dir.name}/{name}\n".encode())
+                    digest.update((sample_dir / name).read_bytes())
     return digest.hexdigest()
 
 
@@ -186,7 +190,7 @@ class SegmentationSplit:
     """One split in memory.
 
     Attributes:
-        names: the sample folders' names.
+        names: the sample folders' names (``<data set>/<sample>`` when read from several).
         inputs: the images resized to the network's input, uint8, shape (N, 3, h, w).
         labels: the class masks resized alike (nearest), int64, shape (N, h, w).
         masks: the full-size class masks, uint8, shape (N, 480, 640) (None unless `full`).
@@ -202,15 +206,14 @@ class SegmentationSplit:
     records: list[dict[str, Any]]
 
     @classmethod
-    def load(
-        cls, root: str | Path, split: str, input_hw: tuple[int, int], *, full: bool = True
-    ) -> SegmentationSplit:
-        """Reads every sample of `split` (`full`: keep the full-size masks too).
+    def load(cls, root, split: str, input_hw: tuple[int, int], *, full: bool = True):
+        """Reads every sample of `split` of one data set, or of a sequence of them in order
+        (`full`: keep the full-size masks too).
 
         Raises:
             InputError: no samples, or a sample the reader refuses.
         """
-        dirs = list_samples(root, split)
+        dirs = [d for r in dataset_roots(root) for d in list_samples(r, split)]
         if not dirs:
             raise InputError(f"split {split!r} of {root} holds no samples")
         inputs, labels, masks, objects, records = [], [], [], [], []
@@ -223,8 +226,9 @@ class SegmentationSplit:
                 masks.append(mask)
                 objects.append(obj)
             records.append(record)
+        several = len(dataset_roots(root)) > 1
         return cls(
-            names=[d.name for d in dirs],
+            names=[f"{d.parent.parent.name}/{d.name}" if several else d.name for d in dirs],
             inputs=torch.from_numpy(np.stack(inputs)),
             labels=torch.from_numpy(np.stack(labels).astype(np.int64)),
             masks=np.stack(masks) if full else None,

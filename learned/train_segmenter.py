@@ -1,5 +1,6 @@
 """`rgb2dmp train-segmenter`: trains the clutter segmenter (`rgb2dmp.learned.segmenter`) from
-scratch on a segmentation data set (`rgb2dmp generate-segmentation`).
+scratch, or on from a segmenter checkpoint's weights (``--init-from``), on one or more
+segmentation data sets (`rgb2dmp generate-segmentation`; their splits are joined).
 
 The images are resized to ``--input-hw`` (area interpolation) and their class masks alike
 (nearest); each training batch is flipped horizontally and vertically at random and its colours
@@ -32,6 +33,7 @@ from rgb2dmp.learned.config_flags import (
     add_config_arguments,
     flag,
 )
+from rgb2dmp.learned.dataset import dataset_roots
 from rgb2dmp.learned.evaluate_segmenter import class_iou, predicted_classes
 from rgb2dmp.learned.run_folder import Panel, RunFolder, run_epochs, trainer_main
 from rgb2dmp.learned.segmentation_dataset import SegmentationSplit, segmentation_data_hash
@@ -71,8 +73,12 @@ class SegmenterTrainConfig:
     """The settings of ``rgb2dmp train-segmenter`` (the CLI flags); each field's help (its
     metadata) says what it is."""
 
-    data: str = field(
-        default="", metadata=flag("segmentation data set (with train/, dev/)", required=True)
+    data: list[str] = field(
+        default_factory=list,
+        metadata=flag(
+            "segmentation data set(s), each with train/ and dev/ (their splits are joined)",
+            required=True,
+        ),
     )
     out: str = field(default="", metadata=flag("checkpoint folder (created)", required=True))
     epochs: int = field(default=40, metadata=flag("passes over the training images"))
@@ -87,6 +93,12 @@ class SegmenterTrainConfig:
     )
     width: int = field(default=16, metadata=flag("channels of the stem and the first level"))
     seed: int = field(default=0, metadata=flag("seed of initialisation, order and augmentation"))
+    init_from: str | None = field(
+        default=None,
+        metadata=flag(
+            "segmenter checkpoint whose weights start the run (its --width); none: from scratch"
+        ),
+    )
     threads: int = field(default=1, metadata=flag("torch CPU threads"))
     max_minutes: float | None = field(
         default=None,
@@ -109,7 +121,12 @@ class SegmenterTrainConfig:
             raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
         if not (self.data and self.out):
             raise InputError("data and out must be given")
-        self.data, self.out = str(self.data), str(self.out)
+        self.data = [
+            str(d) for d in dataset_roots([self.data] if isinstance(self.data, str) else self.data)
+        ]
+        self.out = str(self.out)
+        if self.init_from is not None:
+            self.init_from = str(self.init_from)
 
     def settings(self) -> dict:
         """The fields a resumed run must share with the run it continues."""
@@ -140,6 +157,29 @@ def augment_batch(
     shift = torch.from_numpy(rng.uniform(-20.0, 20.0, (len(inputs), 3, 1, 1))).float()
     jittered = (inputs.float() * gain + shift).clamp(0, 255).round().to(torch.uint8)
     return jittered, labels
+
+
+def _start_network(cfg: SegmenterTrainConfig):
+    """The network the run starts from, and what the checkpoint records of its start: a new
+    U-Net of the run's width, or ``cfg.init_from``'s weights (float32).
+
+    Raises:
+        InputError: ``init_from`` is not a segmenter checkpoint of the run's width.
+    """
+    kwargs = {"stem": cfg.width, "widths": [cfg.width * 2**i for i in range(4)]}
+    if cfg.init_from is None:
+        return unet_segmenter(**kwargs), {}
+    segmenter, config = load_segmenter(cfg.init_from)
+    if config["model_kwargs"] != kwargs:
+        raise InputError(
+            f"--init-from {cfg.init_from}: its network {config['model_kwargs']} is not the "
+            f"run's (--width {cfg.width}: {kwargs})"
+        )
+    return segmenter.model.train(), {
+        "init_from": cfg.init_from,
+        "init_from_command": config.get("command", ""),
+        "init_from_data_hash": config.get("data_hash", ""),
+    }
 
 
 def _dev_figures(net, dev: SegmentationSplit, weight: torch.Tensor, input_hw) -> dict:
@@ -186,7 +226,7 @@ def train_segmenter(cfg: SegmenterTrainConfig, command: str) -> dict:
         f"{time.perf_counter() - t0:.0f} s",
         flush=True,
     )
-    net = unet_segmenter(stem=cfg.width, widths=[cfg.width * 2**i for i in range(4)])
+    net, init = _start_network(cfg)
     optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     data_hash = segmentation_data_hash(cfg.data, ("train", "dev"))
 
@@ -218,6 +258,7 @@ def train_segmenter(cfg: SegmenterTrainConfig, command: str) -> dict:
                 "dev": {k: v for k, v in record.items() if k not in ("epoch", "lr")},
                 "class_weights": weight.tolist(),
                 "train_images": len(train),
+                **init,
                 "wall_time_s": time.perf_counter() - t0,
                 "device": describe_device(torch.device("cpu"), cfg.threads),
             },

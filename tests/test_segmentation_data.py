@@ -10,7 +10,13 @@ import pytest
 import rgb2dmp.learned  # noqa: F401 (torch before VTK renders)
 from rgb2dmp.diagrams.clutter_scene import MakeClutterScene
 from rgb2dmp.diagrams.seeds import SEGMENTATION_SEEDS
-from rgb2dmp.diagrams.segmentation_data import SampleDir, WriteSceneSample, main
+from rgb2dmp.diagrams.segmentation_data import (
+    LookPolicy,
+    LookSampleDir,
+    SampleDir,
+    WriteSceneSample,
+    main,
+)
 from rgb2dmp.learned.segmentation_dataset import read_segmentation_sample
 from rgb2dmp.learned.segmenter import class_of_kind
 from rgb2dmp.system.pinhole import project_world_to_pixel
@@ -64,6 +70,7 @@ def test_complete_samples_are_skipped_and_seeds_stay_in_their_split(samples, cap
         n=2,
         seed=SEEDS[0],
         out=samples,
+        scenes="home",
         viewpoint="random",
         workers=1,
         tasks_per_worker=40,
@@ -76,3 +83,46 @@ def test_complete_samples_are_skipped_and_seeds_stay_in_their_split(samples, cap
         main(args)
     ranges = sorted(SEGMENTATION_SEEDS.values(), key=lambda r: r.start)
     assert all(a.stop <= b.start for a, b in zip(ranges, ranges[1:], strict=False))
+
+
+LOOK_SEED = 103384
+"""A test-split scene whose demonstrator grasp holds its target (a mug) and looks."""
+
+
+@pytest.mark.slow
+def test_look_samples_show_the_held_object_following_the_hand(tmp_path, capsys):
+    assert LookPolicy(LOOK_SEED) == "demonstrator"
+    args = argparse.Namespace(
+        split="test",
+        n=1,
+        seed=LOOK_SEED,
+        out=tmp_path,
+        scenes="look",
+        viewpoint=None,
+        workers=1,
+        tasks_per_worker=40,
+        no_progress=True,
+    )
+    assert main(args) == 0
+    assert "1 scenes, 2 samples" in capsys.readouterr().out
+    looks = [
+        read_segmentation_sample(LookSampleDir(tmp_path, "test", LOOK_SEED, k)) for k in (1, 2)
+    ]
+    centroids = []
+    for k, (_, mask, objects, record) in enumerate(looks, start=1):
+        assert record["look_image"] == k and record["grasp_policy"] == "demonstrator"
+        assert record["target"]["kind"] == "mug" and record["robot_pixels"] > 5000
+        index = next(
+            i for i, o in enumerate(record["objects"]) if o["name"] == record["target"]["name"]
+        )
+        held = objects == index + 1
+        assert held.sum() > 500 and np.all(mask[held] == class_of_kind("mug"))
+        centroids.append(np.argwhere(held).mean(axis=0))
+    # The hand carries the mug 10 cm back between the images: it moves in the image.
+    assert np.linalg.norm(centroids[1] - centroids[0]) > 20
+    # Done scenes are skipped; look scenes keep the episode's own viewpoint.
+    assert main(args) == 0
+    assert "1 already complete, 0 to render" in capsys.readouterr().out
+    args.viewpoint = "random"
+    with pytest.raises(ValueError, match="leave --viewpoint out with --scenes look"):
+        main(args)

@@ -30,6 +30,7 @@ from rgb2dmp.learned.segmenter import (
 from rgb2dmp.learned.segmenter_checkpoint import load_segmenter, save_segmenter
 from rgb2dmp.learned.train_segmenter import augment_batch, class_weights
 from rgb2dmp.learned.train_segmenter import main as train_main
+from rgb2dmp.system.errors import InputError
 
 # A colour per class, so that a tiny network learns the synthetic scenes in two epochs.
 _COLOURS = {
@@ -81,7 +82,7 @@ def synthetic_data(tmp_path_factory):
 
 def _train_args(data, out, **kwargs):
     base = dict(
-        data=str(data),
+        data=[str(data)],
         out=str(out),
         epochs=2,
         lr=1e-2,
@@ -90,6 +91,7 @@ def _train_args(data, out, **kwargs):
         input_hw=[96, 128],
         width=4,
         seed=0,
+        init_from=None,
         threads=1,
         max_minutes=None,
         progress=False,
@@ -184,6 +186,34 @@ def test_tiny_training_lowers_the_loss_and_writes_a_segmenter(trained, synthetic
     assert mask is None or (mask.shape == (480, 640) and mask.dtype == bool)
     with pytest.raises(ValueError, match="holds a run with other settings"):
         train_main(_train_args(synthetic_data, trained, lr=1e-3))
+
+
+def test_a_run_goes_on_from_a_checkpoint_on_joined_data_sets(trained, synthetic_data, tmp_path):
+    more = tmp_path / "more"
+    rng = np.random.default_rng(1)
+    for split, n in (("train", 4), ("dev", 2)):
+        for i in range(n):
+            write_segmentation_sample(more / split / f"scene_{i:06d}", *_synthetic_sample(rng))
+    out = tmp_path / "tuned"
+    args = _train_args(synthetic_data, out, epochs=1, lr=1e-3, init_from=str(trained))
+    args.data = [str(synthetic_data), str(more)]
+    assert train_main(args) == 0
+    _, config = load_segmenter(out)
+    assert config["train_images"] == 12 and config["init_from"] == str(trained)
+    assert config["init_from_command"].startswith("rgb2dmp train-segmenter --data")
+    assert "--init-from" in config["command"] and str(more) in config["command"]
+    # Started from the trained weights: its first epoch is below the scratch run's first.
+    tuned = float((out / "losses.csv").read_text().splitlines()[1].split(",")[2])
+    scratch = float((trained / "losses.csv").read_text().splitlines()[1].split(",")[2])
+    assert tuned < scratch
+    dev = SegmentationSplit.load([synthetic_data, more], "dev", (96, 128))
+    assert len(dev) == 6 and dev.names[-1] == "more/scene_000001"
+    with pytest.raises(InputError, match="is not the run's"):
+        train_main(_train_args(synthetic_data, tmp_path / "wide", width=8, init_from=str(trained)))
+    with pytest.raises(InputError, match="given twice"):
+        twice = _train_args(synthetic_data, tmp_path / "twice")
+        twice.data = [str(more), str(more / ".." / "more")]
+        train_main(twice)
 
 
 @pytest.mark.slow
