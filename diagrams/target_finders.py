@@ -3,10 +3,12 @@ image (`rgb2dmp.diagrams.grasp.RunGrasp`'s ``find_target``, returning a `LookIma
 
 - `SegmenterTargetFinder`: the segmenter's mask of the target's kind in the RGB image, as the
   shipped policy sees (the robot's own sensing), outside the robot's own body: the look's
-  images show the lifted arm and hand, which the segmenter never saw in training and takes
-  for objects (its links for a box). The robot's pixels are those of its bodies in the label
-  image, what a robot gets by rendering its own model at its measured joints (a self-filter;
-  nothing about the scene's objects is read there); taken: any object class, and the robot;
+  images show the lifted arm and hand, which a segmenter trained with the arm at home takes
+  for objects (its links for a box; the shipped one is trained on the look's images too,
+  `rgb2dmp generate-segmentation --scenes look`). The robot's pixels are those of its bodies
+  in the label image, what a robot gets by rendering its own model at its measured joints (a
+  self-filter; nothing about the scene's objects is read there); taken: any object class, and
+  the robot;
 - `OracleTargetFinder`: the target's pixels in Drake's label image, for the ground-truth
   policies and the oracle-mask comparison row (never a shipped policy's); taken: the pixels
   of the scene's objects and of the robot.

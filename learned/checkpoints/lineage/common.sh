@@ -123,4 +123,16 @@ grasp_segmenter() {
   # runs/segmenter_v2: the U-Net from random weights, 320 x 240; ~22 min (1 thread)
   step rgb2dmp train-segmenter --data data/seg_default_v2 --out runs/segmenter_v2 --epochs 12 \
     --lr-halve-every 5 --threads 1 --no-progress
+  # data/seg_look_v1: the look's images of ground-truth grasp episodes (the lifted hand holding
+  # what it grasped), 40 / 300 / 40 scenes (70 / 544 / 76 images); ~35 min (2 workers)
+  step rgb2dmp generate-segmentation --scenes look --split dev --n 40 --seed 103100 \
+    --out data/seg_look_v1 --workers 2
+  step rgb2dmp generate-segmentation --scenes look --split train --n 300 --seed 101000 \
+    --out data/seg_look_v1 --workers 2
+  step rgb2dmp generate-segmentation --scenes look --split test --n 40 --seed 103300 \
+    --out data/seg_look_v1 --workers 2
+  # runs/segmenter_look2: segmenter_v2 trained on with both sets; ~16 min (2 threads)
+  step rgb2dmp train-segmenter --data data/seg_default_v2 data/seg_look_v1 \
+    --out runs/segmenter_look2 --epochs 16 --lr 0.0005 --lr-halve-every 5 \
+    --init-from runs/segmenter_v2 --threads 2 --no-progress
 }

@@ -6,7 +6,8 @@
 # segmenter/. Resumable. Times measured on the 2-core Intel Xeon with AMX it was made on.
 source "$(dirname "$0")/common.sh"
 
-# data/seg_default_v2 and runs/segmenter_v2 (common.sh); about 35 min
+# data/seg_default_v2, data/seg_look_v1, runs/segmenter_v2, runs/segmenter_look2 (common.sh);
+# about 90 min
 grasp_segmenter
 
 # data/grasp_demos_paper: 20 demos of the ground-truth demonstrator (16 train, 4 dev; 23 scenes
@@ -27,4 +28,4 @@ step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_paper data/grasp
 
 # the shipped folder: the network (float16), then the segmenter (float16) inside it; seconds
 step rgb2dmp copy-checkpoint runs/grasp_paper "$CKPT/grasp_paper_resnet18"
-step rgb2dmp copy-checkpoint runs/segmenter_v2 "$CKPT/grasp_paper_resnet18/segmenter"
+step rgb2dmp copy-checkpoint runs/segmenter_look2 "$CKPT/grasp_paper_resnet18/segmenter"

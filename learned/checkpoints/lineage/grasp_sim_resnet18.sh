@@ -7,7 +7,8 @@
 # beside the other jobs of this script.
 source "$(dirname "$0")/common.sh"
 
-# data/seg_default_v2 and runs/segmenter_v2 (common.sh); about 35 min
+# data/seg_default_v2, data/seg_look_v1, runs/segmenter_v2, runs/segmenter_look2 (common.sh);
+# about 90 min
 grasp_segmenter
 
 # data/grasp_demos_v1: 240 demo slots (train/dev/test 192/24/24) of the ground-truth
@@ -33,4 +34,4 @@ step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_va
 
 # the shipped folder: the network (float16), then its segmenter (float16) inside it; seconds
 step rgb2dmp copy-checkpoint runs/grasp_v1 "$CKPT/grasp_sim_resnet18"
-step rgb2dmp copy-checkpoint runs/segmenter_v2 "$CKPT/grasp_sim_resnet18/segmenter"
+step rgb2dmp copy-checkpoint runs/segmenter_look2 "$CKPT/grasp_sim_resnet18/segmenter"
