@@ -168,13 +168,13 @@ def RenderLookSamples(seed: int):
     samples = []
 
     def Watch(grasp, root):
-        camera = grasp.diagram
+        diagram = grasp.diagram
         extra = {"viewpoint": "episode", "look_image": len(samples) + 1, "grasp_policy": policy}
         samples.append(
             _LabelledSample(
                 grasp.station.info,
-                camera.GetOutputPort("camera.rgb_image").Eval(root).data[:, :, :3],
-                camera.GetOutputPort("camera.label_image").Eval(root).data[:, :, 0],
+                diagram.GetOutputPort("camera.rgb_image").Eval(root).data[:, :, :3],
+                diagram.GetOutputPort("camera.label_image").Eval(root).data[:, :, 0],
                 extra,
             )
         )
@@ -214,7 +214,7 @@ def WriteSceneSample(job: dict) -> dict:
 
     start = time.perf_counter()
     split, out, seed = job["split"], job["out"], job["seed"]
-    if job.get("scenes", "home") == "home":
+    if job["scenes"] == "home":
         rgb, mask, objects, record = RenderSegmentationSample(seed, job["viewpoint"])
         samples = [(SampleDir(out, split, seed), rgb, mask, objects, record)]
     else:

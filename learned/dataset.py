@@ -87,6 +87,7 @@ __all__ = [
     "DemoSample",
     "DemoDataset",
     "dataset_hash",
+    "hash_sample_files",
     "default_real_data_root",
     "list_samples",
     "is_complete_sample",
@@ -596,6 +597,22 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
             hashes as itself).
         splits: the split names.
     """
+
+    def files(sample_dir: Path) -> tuple[str, ...]:
+        mask = (MASK_FILE,) if (sample_dir / MASK_FILE).is_file() else ()
+        return (DEMO_FILE, IMAGE_FILE, *mask)
+
+    return hash_sample_files(root, splits, files)
+
+
+def hash_sample_files(root, splits: str | Sequence[str], files) -> str:
+    """sha256 (hex) over the relative names and bytes of the files `files(sample_dir)` (names,
+    in order) of every sample in the splits of one dataset directory or of a sequence of them
+    (hashed in order, each name prefixed with its position; one directory hashes as itself).
+
+    Raises:
+        InputError: a sample lacks one of its files.
+    """
     splits = [splits] if isinstance(splits, str) else list(splits)
     roots = dataset_roots(root)
     digest = hashlib.sha256()
@@ -603,8 +620,7 @@ def dataset_hash(root, splits: str | Sequence[str]) -> str:
         prefix = f"{position}:" if len(roots) > 1 else ""
         for split in splits:
             for sample_dir in list_samples(root_dir, split):
-                mask = (MASK_FILE,) if (sample_dir / MASK_FILE).is_file() else ()
-                for name in (DEMO_FILE, IMAGE_FILE, *mask):
+                for name in files(sample_dir):
                     f = sample_dir / name
                     if not f.is_file():
                         raise _fail(sample_dir, f"missing {name}")

@@ -29,7 +29,6 @@ looks like a sample. The reader validates sizes, dtypes, class indices and the J
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import shutil
@@ -41,7 +40,12 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, dataset_roots, list_samples
+from rgb2dmp.learned.dataset import (
+    IMAGE_SIZE_HW,
+    dataset_roots,
+    hash_sample_files,
+    list_samples,
+)
 from rgb2dmp.learned.segmenter import CLASSES, resize_image
 from rgb2dmp.system.errors import InputError
 
@@ -172,17 +176,8 @@ def read_segmentation_sample(sample_dir: str | Path):
 
 def segmentation_data_hash(root, splits) -> str:
     """sha256 (hex) over the relative names and bytes of every sample file of the splits, of
-    one data set or of a sequence of them (hashed in order; one hashes as itself)."""
-    roots = dataset_roots(root)
-    digest = hashlib.sha256()
-    for position, root_dir in enumerate(roots):
-        prefix = f"{position}:" if len(roots) > 1 else ""
-        for split in splits:
-            for sample_dir in list_samples(root_dir, split):
-                for name in SAMPLE_FILES:
-                    digest.update(f"{prefix}{split}/{sample_dir.name}/{name}\n".encode())
-                    digest.update((sample_dir / name).read_bytes())
-    return digest.hexdigest()
+    one data set or of a sequence of them (`rgb2dmp.learned.dataset.hash_sample_files`)."""
+    return hash_sample_files(root, splits, lambda sample_dir: SAMPLE_FILES)
 
 
 @dataclass
@@ -213,7 +208,8 @@ class SegmentationSplit:
         Raises:
             InputError: no samples, or a sample the reader refuses.
         """
-        dirs = [d for r in dataset_roots(root) for d in list_samples(r, split)]
+        roots = dataset_roots(root)
+        dirs = [d for r in roots for d in list_samples(r, split)]
         if not dirs:
             raise InputError(f"split {split!r} of {root} holds no samples")
         inputs, labels, masks, objects, records = [], [], [], [], []
@@ -226,9 +222,8 @@ class SegmentationSplit:
                 masks.append(mask)
                 objects.append(obj)
             records.append(record)
-        several = len(dataset_roots(root)) > 1
         return cls(
-            names=[f"{d.parent.parent.name}/{d.name}" if several else d.name for d in dirs],
+            names=[f"{d.parent.parent.name}/{d.name}" if len(roots) > 1 else d.name for d in dirs],
             inputs=torch.from_numpy(np.stack(inputs)),
             labels=torch.from_numpy(np.stack(labels).astype(np.int64)),
             masks=np.stack(masks) if full else None,

@@ -121,9 +121,7 @@ class SegmenterTrainConfig:
             raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
         if not (self.data and self.out):
             raise InputError("data and out must be given")
-        self.data = [
-            str(d) for d in dataset_roots([self.data] if isinstance(self.data, str) else self.data)
-        ]
+        self.data = [str(d) for d in dataset_roots(self.data)]
         self.out = str(self.out)
         if self.init_from is not None:
             self.init_from = str(self.init_from)

@@ -29,7 +29,8 @@ SEEDS = (103398, 103399)
 def samples(tmp_path_factory):
     out = tmp_path_factory.mktemp("segmentation")
     for seed in SEEDS:
-        WriteSceneSample({"seed": seed, "split": "test", "out": str(out), "viewpoint": "random"})
+        job = {"seed": seed, "split": "test", "out": str(out), "scenes": "home"}
+        WriteSceneSample({**job, "viewpoint": "random"})
     return out
 
 
