@@ -51,7 +51,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.geometry import Meshcat
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import ConstantValueSource, ZeroOrderHold
+from pydrake.systems.primitives import ZeroOrderHold
 from pydrake.systems.sensors import ImageGrey8U, ImageLabel16I
 
 from rgb2dmp.diagrams.camera_policy import (
@@ -78,6 +78,7 @@ from rgb2dmp.diagrams.station import (
     Station,
 )
 from rgb2dmp.diagrams.unveil import EpisodeTiming
+from rgb2dmp.system.constant_sources import ConstantValue
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
@@ -621,7 +622,7 @@ def _AddTargetInputs(builder, station, policy, capture_time: float) -> ZeroOrder
     info = station.info
     if policy.HasInputPort("target_kind"):
         kind = builder.AddNamedSystem(
-            "target_kind", ConstantValueSource(AbstractValue.Make(info.scene.target_kind))
+            "target_kind", ConstantValue(AbstractValue.Make(info.scene.target_kind))
         )
         builder.Connect(kind.get_output_port(), policy.GetInputPort("target_kind"))
     if not policy.HasInputPort("target_mask"):

@@ -58,6 +58,7 @@ from rgb2dmp.diagrams.camera_policy import (
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import InitializeStationContext, MakeStation, Station
 from rgb2dmp.diagrams.success import MeasureStemVisibility, StemVisibility
+from rgb2dmp.system.constant_sources import ConstantVector
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.projection import ImageToPlaneProjection
@@ -245,27 +246,6 @@ class UnveilResult:
     X_WC: np.ndarray
     timing: EpisodeTiming = field(default_factory=EpisodeTiming)
     record_html: str | None = None
-
-
-class ConstantVector(LeafSystem):
-    """A vector output that never changes. Measured: a cache that depends on a
-    ConstantVectorSource's output is recomputed at every simulation step (610 times an
-    episode), so the view-conditioned perception re-checked its image each step and the
-    episode simulated 60 % slower; this output has no prerequisites.
-
-    Output port:
-        y: the value given, a vector.
-    """
-
-    def __init__(self, value):
-        super().__init__()
-        v = np.asarray(value, dtype=float).reshape(-1)
-        self.DeclareVectorOutputPort(
-            "y",
-            BasicVector(v.size),
-            lambda context, output: output.SetFromVector(v),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
 
 
 class NormalizedToPixels(LeafSystem):
