@@ -329,6 +329,13 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
     return footprint, h, m, dims, link_body
 
 
+FLOOR_SIZE = 10.0
+"""Side of the square floor under the table, centred below it (m; the spares' parking,
+SPARE_PARKING_W, stands on it)."""
+FLOOR_THICKNESS = 0.1
+"""The floor slab's thickness (m); its top face is z = 0, where the table's legs end."""
+
+
 def _table_xml(centre_x: float, top_z: float) -> str:
     depth, width = TABLE_SIZE_XY
     wood = (0.62, 0.45, 0.28, 1.0)
@@ -346,6 +353,12 @@ def _table_xml(centre_x: float, top_z: float) -> str:
         xml += _collision(
             f"leg_{i}", sdf_text.pose(p), sdf_text.box((0.04, 0.04, leg_h)), 0.5, None
         )
+    # The floor the legs stand on, collision only (no camera sees it): an object knocked off
+    # the table comes to rest there instead of falling without end (measured: a bottle 590 m
+    # down after 12 s, then a non-finite pose that ended the episode's process).
+    floor = (FLOOR_SIZE, FLOOR_SIZE, FLOOR_THICKNESS)
+    floor_c = (centre_x, 0.0, -FLOOR_THICKNESS / 2)
+    xml += _collision("floor", sdf_text.pose(floor_c), sdf_text.box(floor), 0.5, None)
     return xml
 
 

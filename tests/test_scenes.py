@@ -486,6 +486,28 @@ def test_clutter_settles_without_explosion(seed):
         assert np.linalg.norm(V.translational()) < 0.01 and np.linalg.norm(V.rotational()) < 0.1
 
 
+def test_an_object_knocked_off_the_table_rests_on_the_floor_nobody_sees():
+    scene = MakeClutterScene(4)
+    sim = _build(scene.sdf)
+    plant, model = sim["plant"], sim["model"]
+    inspector = sim["scene_graph"].model_inspector()
+    floors = [g for g in inspector.GetAllGeometryIds() if inspector.GetName(g).endswith("floor")]
+    assert len(floors) == 1
+    assert inspector.GetProximityProperties(floors[0]) is not None
+    assert inspector.GetIllustrationProperties(floors[0]) is None
+    assert inspector.GetPerceptionProperties(floors[0]) is None
+    simulator = Simulator(sim["diagram"])
+    context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    body = plant.GetBodyByName(scene.objects[1].name, model)
+    beside = scene.table_centre_W + [0.0, scene.table_size_xy[1] / 2 + 0.3, 0.0]
+    plant.SetFreeBodyPose(context, body, RigidTransform(beside))
+    simulator.AdvanceTo(1.5)
+    X_WO = plant.EvalBodyPoseInWorld(context, body)
+    assert -0.01 < X_WO.translation()[2] < 0.2, X_WO.translation()
+    V = plant.EvalBodySpatialVelocityInWorld(context, body)
+    assert np.linalg.norm(V.translational()) < 0.05
+
+
 @pytest.mark.parametrize(
     "field, value",
     [
