@@ -37,9 +37,9 @@ train and dev: annotate other scenes with ``--split dev``.
 Scene seeds: a person's demos are training data, so seeds of the evaluation, validation and
 test ranges (`rgb2dmp.diagrams.seeds`) are refused: for unveil EVAL_*, VALIDATION_SEEDS,
 TEST_SEEDS, where the sim demos' scenes (SIM_DEMO_SEEDS, e.g. 1000:1143, the paper-style
-default-view ones) serve; for grasp GRASP_VALIDATION_SEEDS, GRASP_TEST_SEEDS, GRASP_EVAL_SEEDS
-and SEGMENTATION_SEEDS, where the grasp demos' scenes (GRASP_DEMO_SEEDS, e.g. 120000:120100)
-serve.
+default-view ones) serve; for grasp GRASP_VALIDATION_SEEDS, GRASP_TEST_SEEDS, GRASP_EVAL_SEEDS,
+GRASP_CONFIRM_SEEDS and SEGMENTATION_SEEDS, where the grasp demos' scenes (GRASP_DEMO_SEEDS,
+e.g. 120000:120100) serve.
 
 Ctrl-C stops the server; what is stored stays stored.
 """

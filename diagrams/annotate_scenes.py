@@ -139,6 +139,7 @@ GRASP_RESERVED_SEEDS = {
     "GRASP_VALIDATION_SEEDS": "choosing between grasp models",
     "GRASP_TEST_SEEDS": "the grasp regression tests and the example",
     "GRASP_EVAL_SEEDS": "the grasp success table",
+    "GRASP_CONFIRM_SEEDS": "the grasp success table's second sample",
     "SEGMENTATION_SEEDS": "the segmentation data",
 }
 """The ranges of `rgb2dmp.diagrams.seeds` that a person's grasp demos stay out of."""

@@ -19,7 +19,8 @@ Scene seed ranges (disjoint, so no evaluation scene was ever seen in training):
 Grasp scenes (the clutter table; disjoint from the above and from each other):
     GRASP_DEMO_SEEDS: the grasp demos. GRASP_VALIDATION_SEEDS: choosing between grasp models
     and settings. GRASP_TEST_SEEDS: the grasp regression tests and example. GRASP_EVAL_SEEDS:
-    the 80 scenes of the grasp success table (20 per target kind: TARGET_KINDS[seed % 4]).
+    the 80 scenes of the grasp success table (20 per target kind: TARGET_KINDS[seed % 4]);
+    GRASP_CONFIRM_SEEDS: 80 more, its second sample.
 
 `TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
 episodes` refuses evaluation seeds that a checkpoint was trained on.
@@ -36,6 +37,7 @@ __all__ = [
     "EVAL_BUSY_SEEDS",
     "EVAL_LARGE_SEEDS",
     "EVAL_RANDOM_VIEW_SEEDS",
+    "GRASP_CONFIRM_SEEDS",
     "GRASP_DEMO_SEEDS",
     "GRASP_EVAL_SEEDS",
     "GRASP_TEST_SEEDS",
@@ -92,6 +94,10 @@ GRASP_TEST_SEEDS = range(130200, 130300)
 
 GRASP_EVAL_SEEDS = range(130300, 130380)
 """The 80 new scenes of the grasp success table, 20 per target kind; never used to choose."""
+
+GRASP_CONFIRM_SEEDS = range(130400, 130480)
+"""80 more new grasp scenes, 20 per target kind, to confirm a success-table change measured on
+GRASP_EVAL_SEEDS with a second sample; never used to choose."""
 
 SEGMENTATION_SEEDS = {
     "train": range(100000, 103000),

@@ -245,6 +245,7 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
         ("130000:130001", "130000:130001 overlaps GRASP_VALIDATION_SEEDS [130000, 130200) ("),
         ("130250", "130250:130251 overlaps GRASP_TEST_SEEDS [130200, 130300)"),
         ("130379:130400", "130379:130400 overlaps GRASP_EVAL_SEEDS [130300, 130380) (the grasp"),
+        ("130470", "130470:130471 overlaps GRASP_CONFIRM_SEEDS [130400, 130480) (the grasp"),
         ("103100:103101", "103100:103101 overlaps SEGMENTATION_SEEDS['dev'] [103000, 103200)"),
     ],
 )

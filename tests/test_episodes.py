@@ -26,6 +26,7 @@ from rgb2dmp.diagrams.seeds import (
     EVAL_BUSY_SEEDS,
     EVAL_LARGE_SEEDS,
     EVAL_RANDOM_VIEW_SEEDS,
+    GRASP_CONFIRM_SEEDS,
     GRASP_DEMO_SEEDS,
     GRASP_EVAL_SEEDS,
     GRASP_TEST_SEEDS,
@@ -209,13 +210,14 @@ def test_seed_ranges_are_disjoint():
         GRASP_VALIDATION_SEEDS,
         GRASP_TEST_SEEDS,
         GRASP_EVAL_SEEDS,
+        GRASP_CONFIRM_SEEDS,
         *SEGMENTATION_SEEDS.values(),
     ]
     for i, a in enumerate(ranges):
         for b in ranges[i + 1 :]:
             assert not set(a) & set(b), (a, b)
     assert len(EVAL_RANDOM_VIEW_SEEDS) == 27 and len(EVAL_BUSY_SEEDS) == 17
-    assert len(GRASP_EVAL_SEEDS) == 80
+    assert len(GRASP_EVAL_SEEDS) == len(GRASP_CONFIRM_SEEDS) == 80
     for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS, BUSY_SEEDS):
         assert set(seeds) <= set(TEST_SEEDS)
 
