@@ -23,14 +23,6 @@ result is cached with them). Its mask goes through
 `rgb2dmp.learned.grasp_input.grasp_network_input` (the input the network was trained on) and the
 network; as `rgb2dmp.learned.perception.DmpPerception`, they run at most once per distinct image
 and kind (and mask, in the oracle mode).
-
-By default the network runs twice, on the image and on its mirror image (left to right, the
-mask too), and the path's x and y are the average of the two, the mirrored one mirrored back
-(`mirrored_average`; the yaw is the unmirrored pass's): the prediction is then exactly
-mirror-equivariant in x and y. Measured with `grasp_sim_resnet18` (`rgb2dmp episodes --task
-grasp`): validation scenes 130000-130039 35/40 against 32/40 with one pass, the 80 new scenes
-72/80 against 71/80 (7 scenes gained, 6 lost); on the demos' dev and test samples the pads'
-lateral error at the path's end, 90th percentile, 16.0 -> 10.8 px.
 """
 
 from __future__ import annotations
@@ -48,26 +40,7 @@ from rgb2dmp.learned.grasp_input import grasp_network_input, target_visible
 from rgb2dmp.learned.perception import weights_in_image
 from rgb2dmp.system.target_kinds import check_target_kind
 
-__all__ = ["GraspPerception", "mirrored_average"]
-
-
-def mirrored_average(weights, mirrored_weights, width: int) -> np.ndarray:
-    """The average of a grasp prediction and the prediction on the image mirrored left to right,
-    mirrored back: x and y averaged, the yaw the first one's.
-
-    Args:
-        weights, mirrored_weights: W', shape (3, K), each in the normalised coordinates of its
-            image (row 0 x / width, row 1 y / height, row 2 yaw / (2 pi)).
-        width: the images' width (px): the mirror maps pixel x to width - 1 - x.
-
-    Returns:
-        W'', shape (3, K).
-    """
-    w = np.array(weights, dtype=float)
-    back_x = (width - 1.0) / width - np.asarray(mirrored_weights, dtype=float)[0]
-    w[0] = 0.5 * (w[0] + back_x)
-    w[1] = 0.5 * (w[1] + np.asarray(mirrored_weights, dtype=float)[1])
-    return w
+__all__ = ["GraspPerception"]
 
 
 class GraspPerception(LeafSystem):
@@ -81,14 +54,9 @@ class GraspPerception(LeafSystem):
         threads: torch CPU threads for the forward pass (None: leave torch's setting).
         inference: how the network runs, one of INFERENCE_MODES
             (`rgb2dmp.learned.network_base`), as for `DmpPerception`.
-        mirror_average: also run the network on the image and mask mirrored left to right and
-            average the two paths' x and y (the mirrored one mirrored back; the yaw stays the
-            unmirrored pass's); the network was trained with mirrored copies, so the two are two
-            looks at one scene. See `mirrored_average`.
 
     Attributes:
-        num_network_evaluations: how many forward passes ran (two a prediction with
-            `mirror_average`).
+        num_network_evaluations: how many forward passes ran.
         last_mask: the target mask of the last prediction (bool, input image size), or None
             when the target was not found.
     """
@@ -101,7 +69,6 @@ class GraspPerception(LeafSystem):
         *,
         threads=None,
         inference: str = "exact",
-        mirror_average: bool = True,
     ):
         super().__init__()
         if not is_grasp_config(config):
@@ -118,7 +85,6 @@ class GraspPerception(LeafSystem):
         self._config = dict(config)
         self._segmenter = segmenter
         self._threads = threads
-        self._mirror_average = bool(mirror_average)
         self._shape = (config["n_dofs"], config["n_kernels"])
         self._device = next(model.parameters()).device
         self.num_network_evaluations = 0
@@ -208,23 +174,13 @@ class GraspPerception(LeafSystem):
         if mask is None or not target_visible(mask, size):
             self.last_mask = None
             return None
+        x = grasp_network_input(rgb, mask, size).to(self._device)
         if self._threads is not None:
             torch.set_num_threads(self._threads)
-        self.last_mask = np.asarray(mask) != 0
-        w = self._Forward(rgb, self.last_mask)
-        if not self._mirror_average:
-            return w
-        mirrored = self._Forward(rgb[:, ::-1], self.last_mask[:, ::-1])
-        return mirrored_average(w, mirrored, rgb.shape[1])
-
-    def _Forward(self, rgb: np.ndarray, mask: np.ndarray) -> np.ndarray:
-        """One forward pass: the weights in the image's normalised coordinates, (3, K)."""
-        x = grasp_network_input(
-            np.ascontiguousarray(rgb), np.ascontiguousarray(mask), self._config["input_size"]
-        ).to(self._device)
         with torch.no_grad():
             w = self._model(x)[0].cpu().numpy().astype(float)
         self.num_network_evaluations += 1
+        self.last_mask = np.asarray(mask) != 0
         return weights_in_image(w, self._config, rgb.shape[0], rgb.shape[1])
 
     def _CalcNetwork(self, context, value) -> None:

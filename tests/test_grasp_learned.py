@@ -26,7 +26,7 @@ from rgb2dmp.learned.grasp_input import (
     grasp_channels,
     grasp_network_input,
 )
-from rgb2dmp.learned.grasp_perception import GraspPerception, mirrored_average
+from rgb2dmp.learned.grasp_perception import GraspPerception
 from rgb2dmp.learned.losses import yaw_error_deg
 from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.learned.train_config import TrainConfig
@@ -243,42 +243,18 @@ def test_grasp_perception_in_a_diagram_follows_the_mask(grasp_checkpoint, grasp_
     weights = diagram.GetOutputPort("weights").Eval(context).copy()
     assert weights.shape == (3 * 6,) and np.isfinite(weights).all()
     assert diagram.GetOutputPort("target_found").Eval(context)[0] == 1.0
-    rgb, mask = picture((300, 200)), disc(300, 200, 30)
     with torch.no_grad():
-        direct, mirrored = (
-            perception.network(
-                grasp_network_input(np.ascontiguousarray(i), np.ascontiguousarray(m), 32)
-            )[0].numpy()
-            for i, m in ((rgb, mask), (rgb[:, ::-1], mask[:, ::-1]))
-        )
-    # Same size as the training images: the network's own weights and its mirrored pass's.
-    np.testing.assert_allclose(
-        weights, mirrored_average(direct, mirrored, W).reshape(-1), atol=1e-6
-    )
+        x = grasp_network_input(picture((300, 200)), disc(300, 200, 30), 32)
+        direct = perception.network(x)[0].numpy()
+    # Same size as the training images: the weights are the network's own.
+    np.testing.assert_allclose(weights, direct.reshape(-1), atol=1e-6)
     diagram.GetOutputPort("weights").Eval(context)
-    assert perception.num_network_evaluations == 2 and segmenter.calls == 1
+    assert perception.num_network_evaluations == 1 and segmenter.calls == 1
 
     moved, _ = _diagram(GraspPerception(*grasp_network, segmenter), picture((380, 300)), "mug")
     assert not np.allclose(
         moved.GetOutputPort("weights").Eval(moved.CreateDefaultContext()), weights
     )
-
-
-def test_the_mirror_averaged_prediction_of_a_mirrored_image_is_the_mirror_image(grasp_network):
-    rgb = picture((250, 180), seed=5)
-    mask = disc(250, 180, 30)
-    flipped = (np.ascontiguousarray(rgb[:, ::-1]), np.ascontiguousarray(mask[:, ::-1]))
-    for average in (True, False):
-        system = GraspPerception(*grasp_network, mirror_average=average)
-        w, wm = system.Predict(rgb, "box", mask), system.Predict(flipped[0], "box", flipped[1])
-        assert system.num_network_evaluations == (4 if average else 2)
-        x_back = (W - 1) / W - wm[0]
-        mirror_exact = np.allclose(w[0], x_back, atol=1e-9) and np.allclose(w[1], wm[1], atol=1e-9)
-        assert mirror_exact == average  # the network alone is not mirror-symmetric
-    np.testing.assert_allclose(
-        mirrored_average(w, wm, W)[:2], [(w[0] + x_back) / 2, (w[1] + wm[1]) / 2]
-    )
-    np.testing.assert_array_equal(mirrored_average(w, wm, W)[2], w[2])
 
 
 def test_a_target_not_found_and_an_unknown_kind(grasp_network):
