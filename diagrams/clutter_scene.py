@@ -330,8 +330,7 @@ def _make_object(rng: np.random.Generator, kind: str, name: str):
 
 
 FLOOR_SIZE = 10.0
-"""Side of the square floor under the table, centred below it (m; the spares' parking,
-SPARE_PARKING_W, stands on it)."""
+"""Side of the square floor under the table, centred below it (m)."""
 FLOOR_THICKNESS = 0.1
 """The floor slab's thickness (m); its top face is z = 0, where the table's legs end."""
 
