@@ -41,16 +41,17 @@ def _simulate_reverse(d: Dmp, step: float) -> tuple[np.ndarray, np.ndarray]:
     """Runs the DMP backwards in a Drake diagram; returns (t, position (2, n))."""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
+    from pydrake.systems.primitives import VectorLogSink
 
+    from rgb2dmp.system.constant_sources import ConstantVector
     from rgb2dmp.system.dmp_source import DmpTrajectorySource
 
     builder = DiagramBuilder()
     source = builder.AddSystem(
         DmpTrajectorySource(d.n_dofs, d.n_kernels, d.tau, d.kernel_width_factor, reverse=True)
     )
-    weights = builder.AddSystem(ConstantVectorSource(d.weights.reshape(-1)))
-    builder.Connect(weights.get_output_port(), source.GetInputPort("weights"))
+    weights = builder.AddSystem(ConstantVector(d.weights.reshape(-1)))
+    builder.Connect(weights.get_output_port(0), source.GetInputPort("weights"))
     log = builder.AddSystem(VectorLogSink(d.n_dofs, publish_period=step))
     builder.Connect(source.GetOutputPort("position"), log.get_input_port())
     simulator = Simulator(builder.Build())

@@ -25,7 +25,6 @@ class CountingCache(LeafSystem):
             ValueProducer(allocate=lambda: AbstractValue.Make(0), calc=self._Calc),
             prerequisites_of_calc={self.input_port_ticket(port.get_index())},
         )
-        self._port = port
         self.DeclareAbstractOutputPort(
             "y",
             lambda: AbstractValue.Make(0),

@@ -29,8 +29,14 @@ SEEDS = (103398, 103399)
 def samples(tmp_path_factory):
     out = tmp_path_factory.mktemp("segmentation")
     for seed in SEEDS:
-        job = {"seed": seed, "split": "test", "out": str(out), "scenes": "home"}
-        WriteSceneSample({**job, "viewpoint": "random"})
+        job = {
+            "seed": seed,
+            "split": "test",
+            "out": str(out),
+            "scenes": "home",
+            "viewpoint": "random",
+        }
+        WriteSceneSample(job)
     return out
 
 
