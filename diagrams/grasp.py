@@ -86,7 +86,6 @@ from rgb2dmp.system.grasp_look import (
     hand_followed,
     look_verdict,
     mask_centroid,
-    others_moved,
     set_aside_spot,
 )
 from rgb2dmp.system.pinhole import (
@@ -145,11 +144,6 @@ class GraspOptions:
             grasp height and 1 cm, so that the object meets the table from 1 cm at most.
         look_fraction: the share of the hand's image shift the target's mask must follow for
             the look to see it held (`rgb2dmp.system.grasp_look.hand_followed`).
-        look_radius_px, look_moved_px: where the target's mask did not follow, more than
-            `look_moved_px` pixels of other objects changed within `look_radius_px` of the hand
-            between the look's images (`rgb2dmp.system.grasp_look.others_moved`; pixels of the
-            task's 640 x 480 camera, chosen on validation scenes: docs/experiments.md) show
-            the hand carrying another object: left behind.
         open_duration: the command ramps back open over it before the reversed DMP.
         grasp_height: height of the tool frame (the finger tips' centre line) above the table
             top while grasping: the pads (20 mm tall) span 32-52 mm, across every ball's equator.
@@ -174,8 +168,6 @@ class GraspOptions:
     look_shift: float = 0.10
     look_duration: float = 1.0
     look_fraction: float = 0.5
-    look_radius_px: float = 120.0
-    look_moved_px: int = 5000
     aside_height: float = 0.25
     aside_duration: float = 2.0
     place_duration: float = 1.5
@@ -197,8 +189,6 @@ class GraspOptions:
             "lift_duration",
             "open_duration",
             "look_duration",
-            "look_radius_px",
-            "look_moved_px",
             "aside_duration",
             "place_duration",
             "grasp_height",
@@ -775,8 +765,6 @@ class GraspAttempt:
             hold (m); None when not held.
         followed: the look's share of the hand's image shift the target's mask followed
             (`hand_followed`); None when the robot did not look or could not tell.
-        others_moved: the pixels of other objects that changed near the hand between the look's
-            images (`rgb2dmp.system.grasp_look.others_moved`); None when the robot did not look.
         seen_held: the look's verdict (`rgb2dmp.system.grasp_look.look_verdict`); None when
             the robot did not look or could not tell (then the opening's judgement stands).
         set_aside: where a hand seen without the target set what it held down, (x, y) on the
@@ -799,7 +787,6 @@ class GraspAttempt:
     image: np.ndarray
     target_mask: np.ndarray | None
     followed: float | None = None
-    others_moved: int | None = None
     seen_held: bool | None = None
     set_aside: np.ndarray | None = None
 
@@ -941,13 +928,10 @@ class LookImage:
     Attributes:
         target: the target's mask, bool (H, W), or None where it finds none.
         occupied: bool (H, W): the pixels that show an object or the robot (not free table).
-        others: bool (H, W): the pixels of objects the finder tells from the target (other
-            kinds, or other objects), not the robot's.
     """
 
     target: np.ndarray | None
     occupied: np.ndarray
-    others: np.ndarray
 
 
 TargetFinder = Callable[[Context], LookImage]
@@ -966,9 +950,8 @@ def _HandPixel(grasp: GraspDiagram, context) -> np.ndarray:
 
 def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timing):
     """The look after the hold (at EndTime(t0)): an image, the carry back, another image;
-    returns `hand_followed` of the target's masks in them, `others_moved` near the hand (the
-    robot's and the target's kind's pixels excluded) and the second LookImage (the finder's
-    time is added to `timing.perception`)."""
+    returns `hand_followed` of the target's masks in them and the second LookImage (the
+    finder's time is added to `timing.perception`)."""
 
     def Seen():
         start = time.perf_counter()
@@ -979,11 +962,7 @@ def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timin
     before, hand_before = Seen()
     simulator.AdvanceTo(grasp.options.LookEnd(t0))
     after, hand_after = Seen()
-    excluded = (before.occupied & ~before.others) | (after.occupied & ~after.others)
-    moved = others_moved(
-        before.others, after.others, excluded, hand_before, hand_after, grasp.options.look_radius_px
-    )
-    return hand_followed(before.target, after.target, hand_after - hand_before), moved, after
+    return hand_followed(before.target, after.target, hand_after - hand_before), after
 
 
 def _SeenXY(grasp: GraspDiagram, context, mask, height: float) -> np.ndarray | None:
@@ -1107,9 +1086,7 @@ def RunGrasp(
             failure = None if record.success else (target.Failure(context) or "target dropped")
             if last or find_target is None or options.look_shift == 0:
                 break
-            record.followed, record.others_moved, seen = _Look(
-                grasp, simulator, context, find_target, t0, timing
-            )
+            record.followed, seen = _Look(grasp, simulator, context, find_target, t0, timing)
             yaw_W = float(image_yaw_to_world(path_px[-1, 2], X_WC.rotation().matrix()))
             pads_W = path_W[-1, :2] - PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
             p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
@@ -1122,14 +1099,12 @@ def RunGrasp(
                 target_xy,
                 hand_W,
                 pads_W,
-                carried_other=record.others_moved > options.look_moved_px,
             )
             if record.seen_held is not False:
                 break
-            # Seen without the target: what it holds goes to a free spot (or back where it was),
-            # away from the target (where the pads closed when it is not seen).
+            # Seen without the target: what it holds goes to a free spot (or back where it was).
             retract = "look"
-            spot = _SetAsideSpot(grasp, context, seen, pads_W if target_xy is None else target_xy)
+            spot = _SetAsideSpot(grasp, context, seen, target_xy)
             record.set_aside = pads_W if spot is None else spot
         else:
             failure = target.Failure(context) or "empty grasp"

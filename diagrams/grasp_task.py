@@ -119,9 +119,8 @@ def RunGraspSpec(
 
     Returns:
         (record, result): the JSON-ready record (seed, target, masks, look, success,
-        success_attempt, failure, per-attempt finger openings, judgements, slips, looks (the
-        target's follow, the other objects' pixels moved), set-aside spots and weights, timing
-        in s) and the `GraspResult`.
+        success_attempt, failure, per-attempt finger openings, judgements, slips, looks, set-aside
+        spots and weights, timing in s) and the `GraspResult`.
     """
     from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
     from rgb2dmp.diagrams.grasp_policies import PlanGrasp
@@ -181,7 +180,6 @@ def RunGraspSpec(
                 "success": a.success,
                 "slip": None if a.slip is None else round(a.slip, 5),
                 "followed": None if a.followed is None else round(a.followed, 4),
-                "others_moved": a.others_moved,
                 "seen_held": a.seen_held,
                 "set_aside": None if a.set_aside is None else np.round(a.set_aside, 4).tolist(),
                 "weights": np.round(a.weights, 6).tolist(),

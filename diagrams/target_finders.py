@@ -8,10 +8,10 @@ image (`rgb2dmp.diagrams.grasp.RunGrasp`'s ``find_target``, returning a `LookIma
   `rgb2dmp generate-segmentation --scenes look`). The robot's pixels are those of its bodies
   in the label image, what a robot gets by rendering its own model at its measured joints (a
   self-filter; nothing about the scene's objects is read there); taken: any object class, and
-  the robot; others: the classes of the other kinds;
+  the robot;
 - `OracleTargetFinder`: the target's pixels in Drake's label image, for the ground-truth
   policies and the oracle-mask comparison row (never a shipped policy's); taken: the pixels
-  of the scene's objects and of the robot; others: the other objects' pixels.
+  of the scene's objects and of the robot.
 """
 
 from __future__ import annotations
@@ -55,9 +55,8 @@ def SegmenterTargetFinder(grasp: GraspDiagram, segmenter) -> TargetFinder:
 
 
 def OracleTargetFinder(grasp: GraspDiagram) -> TargetFinder:
-    """A finder that reads the target's pixels (None where none is visible), those of every
-    object and of the robot, and those of the other objects from the camera's current label
-    image."""
+    """A finder that reads the target's pixels (None where none is visible) and those of every
+    object and of the robot from the camera's current label image."""
     info = grasp.station.info
     port = grasp.diagram.GetOutputPort("camera.label_image")
     objects = [
@@ -70,7 +69,6 @@ def OracleTargetFinder(grasp: GraspDiagram) -> TargetFinder:
     def Find(context) -> LookImage:
         image = np.asarray(port.Eval(context).data[:, :, 0])
         mask = image == label
-        others = np.isin(image, objects) & ~mask
-        return LookImage(mask if mask.any() else None, np.isin(image, taken), others)
+        return LookImage(mask if mask.any() else None, np.isin(image, taken))
 
     return Find

@@ -226,15 +226,12 @@ class Segmenter:
         """
         return self.look(rgb, kind, ignore)[0]
 
-    def look(
-        self, rgb: np.ndarray, kind: str, ignore=None
-    ) -> tuple[np.ndarray | None, np.ndarray, np.ndarray]:
-        """The target's mask (as `target_mask`), the occupied pixels (any object, and the
-        `ignore` pixels: nothing is known of what they hide) and the pixels of objects of other
-        kinds than `kind` (outside `ignore`), from one prediction.
+    def look(self, rgb: np.ndarray, kind: str, ignore=None) -> tuple[np.ndarray | None, np.ndarray]:
+        """The target's mask (as `target_mask`) and the occupied pixels (any object, and the
+        `ignore` pixels: nothing is known of what they hide), from one prediction.
 
         Returns:
-            (target mask or None, occupied bool (H, W), others bool (H, W)).
+            (target mask or None, occupied bool (H, W)).
 
         Raises:
             InputError: as `target_mask`.
@@ -243,7 +240,6 @@ class Segmenter:
         classes = self.predict(rgb)
         candidates = classes == CLASSES.index(kind)
         occupied = classes != CLASSES.index("background")
-        others = occupied & ~candidates
         if ignore is not None:
             ignore = np.asarray(ignore)
             if ignore.shape != candidates.shape:
@@ -251,6 +247,5 @@ class Segmenter:
                     f"ignore must be a mask of the image's {candidates.shape}; got {ignore.shape}"
                 )
             candidates &= ~ignore.astype(bool)
-            others &= ~ignore.astype(bool)
             occupied |= ignore.astype(bool)
-        return largest_component(candidates), occupied, others
+        return largest_component(candidates), occupied

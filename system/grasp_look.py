@@ -7,9 +7,7 @@ target's mask lies in the two. A held target moves with the hand by about the ha
 shift (the projection of the tool's displacement, from the arm's kinematics and the camera
 pose); a target left on the table stays where it was. A hand seen holding something else sets
 it aside (`set_aside_spot`: a free place on the table, from the same image) before the next
-attempt, so that the next image shows the target without it. A neighbour carried with the hand
-shows in the same two images too (`others_moved`): where the target's mask does not follow,
-that is what the hand holds. Numpy only.
+attempt, so that the next image shows the target without it. Numpy only.
 """
 
 from __future__ import annotations
@@ -18,7 +16,7 @@ import numpy as np
 
 from rgb2dmp.system.pinhole import check_pose, project_world_to_pixel
 
-__all__ = ["hand_followed", "look_verdict", "mask_centroid", "others_moved", "set_aside_spot"]
+__all__ = ["hand_followed", "look_verdict", "mask_centroid", "set_aside_spot"]
 
 
 def mask_centroid(mask) -> np.ndarray | None:
@@ -61,42 +59,6 @@ def hand_followed(mask_before, mask_after, hand_shift_px) -> float | None:
     return float((after - before) @ shift) / length**2
 
 
-def others_moved(others_before, others_after, excluded, hand_px_before, hand_px_after, radius_px):
-    """How many pixels near the hand show another object in one of the look's two images and
-    not in the other: within `radius_px` of the hand's pixel in either image, outside
-    `excluded`. A neighbour carried with the hand changes about twice the area it covers;
-    objects that stay on the table change none.
-
-    Args:
-        others_before, others_after: bool (H, W), the pixels of objects other than the target
-            (as the finder tells them) in the two images.
-        excluded: bool (H, W), pixels whose change tells nothing of the others: the robot's and
-            the target's (or its kind's) in either image.
-        hand_px_before, hand_px_after: the hand's pixel (x, y) in each image.
-        radius_px: the neighbourhood's radius (pixels).
-
-    Raises:
-        ValueError: masks that are not of one (H, W) shape, a hand pixel that is not 2 finite
-            numbers, a radius that is not > 0.
-    """
-    masks = [np.asarray(m, dtype=bool) for m in (others_before, others_after, excluded)]
-    if masks[0].ndim != 2 or any(m.shape != masks[0].shape for m in masks):
-        raise ValueError(
-            f"others_moved needs three masks of one (H, W) shape; got {[m.shape for m in masks]}"
-        )
-    hands = [np.asarray(h, dtype=float) for h in (hand_px_before, hand_px_after)]
-    for h, given in zip(hands, (hand_px_before, hand_px_after), strict=True):
-        if h.shape != (2,) or not np.all(np.isfinite(h)):
-            raise ValueError(f"a hand pixel must be 2 finite numbers; got {given!r}")
-    if not np.isfinite(radius_px) or radius_px <= 0:
-        raise ValueError(f"radius_px must be > 0; got {radius_px!r}")
-    ys, xs = np.mgrid[: masks[0].shape[0], : masks[0].shape[1]]
-    near = np.zeros(masks[0].shape, bool)
-    for hx, hy in hands:
-        near |= (xs - hx) ** 2 + (ys - hy) ** 2 < radius_px**2
-    return int(((masks[0] != masks[1]) & near & ~masks[2]).sum())
-
-
 def look_verdict(
     followed,
     fraction: float,
@@ -105,7 +67,6 @@ def look_verdict(
     hand_xy,
     closed_xy,
     *,
-    carried_other: bool = False,
     away: float = 0.06,
     near: float = 0.15,
 ) -> bool | None:
@@ -113,11 +74,10 @@ def look_verdict(
     (the look cannot tell; the finger opening's judgement stands).
 
     Held: the mask followed at least `fraction` of the hand's image shift (`hand_followed`).
-    Left behind: otherwise, another object was seen carried with the hand (`carried_other`,
-    from `others_moved`), or the target's mask in the second image is more than `away` from
-    the pads where they are now (its centroid's ray met at the pads' height) and within `near`
-    of where they closed (the ray met on the table): a mask elsewhere is another object taken
-    for the target, or the target pushed off, and tells nothing by itself.
+    Left behind: otherwise, the target's mask in the second image is more than `away` from the
+    pads where they are now (its centroid's ray met at the pads' height) and within `near` of
+    where they closed (the ray met on the table): a mask elsewhere is another object taken for
+    the target, or the target pushed off, and tells nothing.
 
     Args:
         followed: `hand_followed`'s share, or None.
@@ -126,12 +86,9 @@ def look_verdict(
             the second image meets the horizontal plane of the pads, and the table (m, xy); None
             for no mask.
         hand_xy, closed_xy: the pads' centre now and when the fingers closed (m, xy).
-        carried_other: another object moved with the hand between the two images.
     """
     if followed is not None and followed >= fraction:
         return True
-    if carried_other:
-        return False
     if seen_at_hand_xy is None or seen_on_table_xy is None:
         return None
     at_hand = np.asarray(seen_at_hand_xy, dtype=float) - np.asarray(hand_xy, dtype=float)

@@ -24,7 +24,6 @@ from rgb2dmp.system.grasp_look import (
     hand_followed,
     look_verdict,
     mask_centroid,
-    others_moved,
     set_aside_spot,
 )
 
@@ -74,49 +73,11 @@ def test_the_verdict_sees_a_target_left_where_the_pads_closed_and_nothing_else()
     # Neither at the hand nor where the pads closed: another object taken for the target.
     assert Verdict(0.0, [0.10, 0.30]) is None
     assert Verdict(0.0, None) is None
-    # Unless another object was seen carried with the hand: then the target was left.
-    for followed, seen in ((0.0, [0.10, 0.30]), (0.0, None), (None, None), (0.1, [0.02, 0.01])):
-        assert look_verdict(followed, 0.5, seen, seen, hand, closed, carried_other=True) is False
-    # A target that followed is held, whatever else moved with it.
-    assert look_verdict(0.9, 0.5, None, None, hand, closed, carried_other=True) is True
-
-
-def test_a_neighbour_carried_with_the_hand_changes_its_pixels_one_left_behind_none():
-    hand_before, hand_after = np.array([60.0, 60.0]), np.array([90.0, 60.0])
-    robot = _Disc(hand_before, 8) | _Disc(hand_after, 8)
-    still = _Disc((20, 100), 10)  # a neighbour on the table, far from the hand
-    carried_before, carried_after = _Disc((60, 75), 10), _Disc((90, 75), 10)
-
-    def Moved(before, after, excluded=robot, radius=50):
-        return others_moved(before, after, excluded, hand_before, hand_after, radius)
-
-    assert Moved(still, still) == 0
-    # Carried: it leaves its old pixels and covers new ones, outside the robot's.
-    moved = Moved(still | carried_before, still | carried_after)
-    assert moved == int(((carried_before ^ carried_after) & ~robot).sum()) > 400
-    # Only near the hand: the same change far from it is not counted.
-    far_before, far_after = _Disc((20, 20), 10), _Disc((50, 20), 10)
-    assert Moved(far_before, far_after, radius=20) == 0
-    # Changes under the excluded pixels (the robot, the target's kind) tell nothing.
-    assert Moved(carried_before, carried_after, robot | carried_before | carried_after) == 0
-    with pytest.raises(ValueError, match="one \\(H, W\\) shape"):
-        Moved(still, still[:10])
-    with pytest.raises(ValueError, match="hand pixel"):
-        others_moved(still, still, robot, [np.nan, 0.0], hand_after, 50)
-    with pytest.raises(ValueError, match="radius_px"):
-        Moved(still, still, radius=0)
 
 
 @pytest.mark.parametrize(
     "field, value",
-    [
-        ("look_fraction", 0.0),
-        ("look_fraction", 1.5),
-        ("look_shift", -0.1),
-        ("look_duration", 0),
-        ("look_radius_px", 0.0),
-        ("look_moved_px", -1),
-    ],
+    [("look_fraction", 0.0), ("look_fraction", 1.5), ("look_shift", -0.1), ("look_duration", 0)],
 )
 def test_look_options_are_checked(field, value):
     with pytest.raises(ValueError, match=field):
@@ -255,7 +216,7 @@ class _Segmenter:
 
     def look(self, rgb, kind, ignore=None):
         self.asked.append((rgb, kind, ignore))
-        return rgb[:, :, 0] > 0, ignore, rgb[:, :, 1] > 0
+        return rgb[:, :, 0] > 0, ignore
 
 
 def test_the_finders_read_the_cameras_current_image():
@@ -276,8 +237,6 @@ def test_the_finders_read_the_cameras_current_image():
         oracle.occupied & ~np.isin(label, RobotLabels(grasp)), np.isin(label, objects)
     )
     assert (oracle.target <= oracle.occupied).all() and 0.02 < oracle.occupied.mean() < 0.5
-    # Others: every object's pixels but the target's.
-    assert np.array_equal(oracle.others, np.isin(label, objects) & ~oracle.target)
     segmenter = _Segmenter()
     seen = SegmenterTargetFinder(grasp, segmenter)(context)
     ((rgb, kind, ignore),) = segmenter.asked
@@ -287,7 +246,6 @@ def test_the_finders_read_the_cameras_current_image():
     robot = np.isin(label, RobotLabels(grasp))
     assert np.array_equal(ignore, robot) and not (ignore & oracle.target).any()
     assert np.array_equal(seen.occupied, robot)
-    assert np.array_equal(seen.others, image[:, :, 1] > 0)
 
 
 @pytest.mark.slow
@@ -326,8 +284,6 @@ def test_a_neighbour_grasped_instead_is_seen_and_the_second_attempt_grasps_the_t
     first, second = result.attempts
     assert first.held and not first.success
     assert first.followed < 0.2 and first.seen_held is False
-    # The can carried with the hand shows in the look's images as another object moved.
-    assert first.others_moved > grasp.options.look_moved_px
     # The can was set down on free table, away from the target, and stands there.
     spot = first.set_aside
     target_xy = info.scene.target.pose.translation()[:2]

@@ -143,7 +143,6 @@ def test_ignored_pixels_are_no_candidates_of_the_target(monkeypatch):
     segmenter = Segmenter(unet_segmenter(stem=4, widths=(4, 8, 16, 32)), (96, 128))
     classes = np.zeros((48, 64), np.uint8)
     classes[2:6, 2:6], classes[20:40, 20:40] = 3, 3  # two "box" blobs, the larger one ignored
-    classes[2:6, 50:60], classes[42:47, 42:47] = 1, 5  # a "mug", an "other" partly ignored
     monkeypatch.setattr(segmenter, "predict", lambda rgb: classes.copy())
     rgb = np.zeros((48, 64, 3), np.uint8)
     assert segmenter.target_mask(rgb, "box").sum() == 400
@@ -153,12 +152,9 @@ def test_ignored_pixels_are_no_candidates_of_the_target(monkeypatch):
     assert mask.sum() == 16 and mask[3, 3]
     with pytest.raises(ValueError, match="ignore must be a mask"):
         segmenter.target_mask(rgb, "box", ignore=ignore[:10])
-    target, occupied, others = segmenter.look(rgb, "box", ignore=ignore)
+    target, occupied = segmenter.look(rgb, "box", ignore=ignore)
     assert np.array_equal(target, mask)
     assert np.array_equal(occupied, (classes != 0) | ignore)  # any object, and the ignored
-    # Others: the objects of other kinds, outside the ignored pixels.
-    assert np.array_equal(others, np.isin(classes, (1, 5)) & ~ignore)
-    assert others.sum() == 40 + 16 and not others[3, 3]
 
 
 def test_augmentation_flips_image_and_labels_together():
