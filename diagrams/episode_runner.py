@@ -32,7 +32,7 @@ from rgb2dmp.diagrams.contact_sheet import Thumbnail
 from rgb2dmp.diagrams.worker_pool import WorkerResults
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["EpisodeTask", "CheckOutFolder", "MeanTiming", "RunEpisodes", "Summary"]
+__all__ = ["EpisodeError", "EpisodeTask", "CheckOutFolder", "MeanTiming", "RunEpisodes", "Summary"]
 
 TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
 """The parts of an episode's wall time averaged in the summary (`EpisodeTiming`)."""
@@ -113,10 +113,21 @@ def _InitWorker(task: EpisodeTask, policy: str) -> None:
     _WORKER = (task, task.LoadPolicy(policy))
 
 
+class EpisodeError(RuntimeError):
+    """An episode that raised: the message names its seed and the error (a bug, not an
+    outcome; the episodes finished before it are kept by ``on_record``)."""
+
+
 def _RunJob(job: tuple[int, Any]) -> tuple[int, dict, np.ndarray]:
     index, spec = job
     task, policy = _WORKER
-    record, frame = task.RunEpisode(policy, spec)
+    try:
+        record, frame = task.RunEpisode(policy, spec)
+    except Exception as error:
+        seed = getattr(spec, "seed", index)
+        raise EpisodeError(
+            f"the episode of seed {seed} raised {type(error).__name__}: {error}"
+        ) from error
     return index, record, Thumbnail(frame)
 
 
@@ -149,6 +160,7 @@ def RunEpisodes(
 
     Raises:
         InputError: no specs, `workers` not an integer >= 1, or `ray_address` without Ray.
+        EpisodeError: an episode raised (the run stops; `on_record` has seen those finished).
     """
     from tqdm import tqdm
 

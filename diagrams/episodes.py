@@ -19,9 +19,11 @@ Output: a tqdm progress bar on stderr, one line per episode and a summary on std
 seed -> fraction, its mean and the mean timing; grasp: ``successes_first_attempt``,
 ``successes_second_attempt``, ``per_kind`` counts, ``failures`` by reason), ``episodes`` (the
 per-seed records) and the paths written. ``--out DIR`` (new or empty; checked writable before
-any episode runs) receives ``DIR/episodes.json`` (the same object) and ``DIR/contact_sheet.png``
-(the final camera frame of each episode framed green for success, red for failure, labelled by
-the task).
+any episode runs) receives ``DIR/episodes.jsonl`` (each record as its episode finishes, one JSON
+object a line: what a run stopped by an error or an interrupt keeps), then
+``DIR/episodes.json`` (the same object as the last line) and ``DIR/contact_sheet.png`` (the final
+camera frame of each episode framed green for success, red for failure, labelled by the task).
+An episode that raises stops the run with an `EpisodeError` naming its seed.
 """
 
 from __future__ import annotations
@@ -95,20 +97,29 @@ def main(args: argparse.Namespace) -> int:
         flush=True,
     )
 
+    finished = None if out is None else open(out / "episodes.jsonl", "x", encoding="utf-8")
+
     def report(record: dict) -> None:
         outcome = "success" if record["success"] else "failure"
         print(f"seed {record['seed']}: {outcome}, {task.Describe(record)}", flush=True)
+        if finished is not None:
+            finished.write(json.dumps(record) + "\n")
+            finished.flush()
 
     start = time.perf_counter()
-    records, thumbnails = RunEpisodes(
-        task,
-        args.policy,
-        specs,
-        workers=args.workers,
-        progress=not args.no_progress,
-        on_record=report,
-        ray_address=args.ray,
-    )
+    try:
+        records, thumbnails = RunEpisodes(
+            task,
+            args.policy,
+            specs,
+            workers=args.workers,
+            progress=not args.no_progress,
+            on_record=report,
+            ray_address=args.ray,
+        )
+    finally:
+        if finished is not None:
+            finished.close()
     wall = time.perf_counter() - start
     summary = Summary(
         records, {**settings, "wall_time_s": round(wall, 2)}, task.SummaryExtras(records)
@@ -123,6 +134,7 @@ def main(args: argparse.Namespace) -> int:
         )
         summary["contact_sheet"] = str(sheet_path)
         summary["records"] = str(records_path)
+        summary["finished_records"] = finished.name
         _Write(records_path, json.dumps(summary, indent=1).encode("utf-8"))
         print(f"wrote {sheet_path} and {records_path}", flush=True)
     print(

@@ -21,7 +21,7 @@ from conftest import CHECKPOINTS
 
 from rgb2dmp.diagrams import cli, episodes
 from rgb2dmp.diagrams.contact_sheet import ContactSheet
-from rgb2dmp.diagrams.episode_runner import EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.episode_runner import EpisodeError, EpisodeTask, RunEpisodes, Summary
 from rgb2dmp.diagrams.seeds import (
     EVAL_BUSY_SEEDS,
     EVAL_LARGE_SEEDS,
@@ -69,6 +69,7 @@ BUSY_MIN_SUCCESSES = 6
 class ParitySpec:
     seed: int
     offset: int
+    raises: int | None = None
 
 
 class ParityTask(EpisodeTask):
@@ -80,11 +81,13 @@ class ParityTask(EpisodeTask):
 
     def AddArguments(self, group):
         group.add_argument("--parity-offset", type=int, default=0)
+        group.add_argument("--parity-raises", type=int, default=None)
 
     def Specs(self, seeds, args):
         if args.parity_offset < 0:
             raise InputError(f"--parity-offset must be >= 0; got {args.parity_offset}")
-        return [ParitySpec(s, args.parity_offset) for s in seeds]
+        raises = getattr(args, "parity_raises", None)
+        return [ParitySpec(s, args.parity_offset, raises) for s in seeds]
 
     def Settings(self, args):
         return {"parity_offset": args.parity_offset}
@@ -98,6 +101,8 @@ class ParityTask(EpisodeTask):
         return {"pid": os.getpid()}
 
     def RunEpisode(self, policy, spec):
+        if spec.seed == spec.raises:
+            raise ZeroDivisionError("a bug in the episode")
         record = {"seed": spec.seed, "success": (spec.seed + spec.offset) % 2 == 0, **policy}
         return record, np.full((48, 64, 3), spec.seed % 256, np.uint8)
 
@@ -156,6 +161,8 @@ def test_the_command_runs_a_registered_task_and_writes_a_new_folder(parity_task,
     assert [e["seed"] for e in summary["episodes"]] == [4, 5, 6]
     assert (summary["successes"], summary["n"]) == (1, 3)
     assert json.loads((out / "episodes.json").read_text()) == summary
+    finished = (out / "episodes.jsonl").read_text().splitlines()
+    assert [json.loads(line) for line in finished] == summary["episodes"]
     sheet = cv2.imread(summary["contact_sheet"])  # BGR: red frames for failures
     assert sheet.shape == (2 * (160 + 28), 2 * (213 + 10), 3)
     np.testing.assert_array_equal(sheet[2, 2], (0, 0, 210))
@@ -163,6 +170,19 @@ def test_the_command_runs_a_registered_task_and_writes_a_new_folder(parity_task,
     # Nothing is overwritten: the folder now holds the run, so it is refused.
     assert cli.main([*argv, "--out", str(out)]) == 2
     assert "is not empty" in capsys.readouterr().err
+
+
+def test_an_episode_that_raises_names_its_seed_and_the_finished_records_are_kept(
+    parity_task, tmp_path
+):
+    out = tmp_path / "run"
+    argv = ["episodes", "--task", "parity", "--policy", "parity", "--seeds", "4:9"]
+    with pytest.raises(EpisodeError, match="seed 6 raised ZeroDivisionError: a bug") as error:
+        cli.main([*argv, "--parity-raises", "6", "--out", str(out)])
+    assert isinstance(error.value.__cause__, ZeroDivisionError)
+    finished = [json.loads(line) for line in (out / "episodes.jsonl").read_text().splitlines()]
+    assert [r["seed"] for r in finished] == [4, 5]
+    assert not (out / "episodes.json").exists()
 
 
 def _Refused(argv, capsys) -> str:
