@@ -38,7 +38,7 @@ from rgb2dmp.system.errors import InputError
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKPOINT = ROOT / "learned" / "checkpoints" / "grasp_sim_resnet18"
-DEFAULT_SEED = 130201
+DEFAULT_SEED = 130200
 """A scene of `seeds.GRASP_TEST_SEEDS` (no model was trained or chosen on it) whose target the
 shipped policy grasps at its first attempt."""
 
