@@ -97,29 +97,25 @@ def main(args: argparse.Namespace) -> int:
         flush=True,
     )
 
-    finished = None if out is None else open(out / "episodes.jsonl", "x", encoding="utf-8")
+    finished = None if out is None else out / "episodes.jsonl"
 
     def report(record: dict) -> None:
         outcome = "success" if record["success"] else "failure"
         print(f"seed {record['seed']}: {outcome}, {task.Describe(record)}", flush=True)
-        if finished is not None:
-            finished.write(json.dumps(record) + "\n")
-            finished.flush()
+        if finished is not None:  # the folder was new or empty: this run's lines only
+            with open(finished, "a", encoding="utf-8") as f:
+                f.write(json.dumps(record) + "\n")
 
     start = time.perf_counter()
-    try:
-        records, thumbnails = RunEpisodes(
-            task,
-            args.policy,
-            specs,
-            workers=args.workers,
-            progress=not args.no_progress,
-            on_record=report,
-            ray_address=args.ray,
-        )
-    finally:
-        if finished is not None:
-            finished.close()
+    records, thumbnails = RunEpisodes(
+        task,
+        args.policy,
+        specs,
+        workers=args.workers,
+        progress=not args.no_progress,
+        on_record=report,
+        ray_address=args.ray,
+    )
     wall = time.perf_counter() - start
     summary = Summary(
         records, {**settings, "wall_time_s": round(wall, 2)}, task.SummaryExtras(records)
@@ -134,7 +130,7 @@ def main(args: argparse.Namespace) -> int:
         )
         summary["contact_sheet"] = str(sheet_path)
         summary["records"] = str(records_path)
-        summary["finished_records"] = finished.name
+        summary["finished_records"] = str(finished)
         _Write(records_path, json.dumps(summary, indent=1).encode("utf-8"))
         print(f"wrote {sheet_path} and {records_path}", flush=True)
     print(
