@@ -124,9 +124,8 @@ def _RunJob(job: tuple[int, Any]) -> tuple[int, dict, np.ndarray]:
     try:
         record, frame = task.RunEpisode(policy, spec)
     except Exception as error:
-        seed = getattr(spec, "seed", index)
         raise EpisodeError(
-            f"the episode of seed {seed} raised {type(error).__name__}: {error}"
+            f"the episode of seed {spec.seed} raised {type(error).__name__}: {error}"
         ) from error
     return index, record, Thumbnail(frame)
 
