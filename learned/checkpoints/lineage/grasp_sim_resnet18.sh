@@ -48,15 +48,5 @@ step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_va
   --threads 2 --bfloat16 --init-from runs/grasp_v1 --max-minutes 50 --no-progress
 
 # the shipped folder: the network (float16), then its segmenter (float16) inside it; seconds
-step rgb2dmp generate-demos --task grasp --n 300 --seed 122000 --split 300,0,0 --max-tries 3 \
-  --out data/grasp_demos_v4 --workers 2
-step rgb2dmp vary-grasp-demos --data data/grasp_demos_v4 --out data/grasp_variants_v4 --seed 4 \
-  --workers 2 --splits train
-step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_variants_v1 \
-  data/grasp_demos_v2 data/grasp_variants_v2 data/grasp_demos_v3 data/grasp_variants_v3 \
-  data/grasp_demos_v4 data/grasp_variants_v4 --out runs/grasp_v3 --epochs 12 --batch-size 32 \
-  --lr 0.0005 --lr-halve-every 4 --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 \
-  --seed 0 --workers 0 --device cpu --threads 2 --bfloat16 --init-from runs/grasp_v2 \
-  --max-minutes 40 --no-progress
-step rgb2dmp copy-checkpoint runs/grasp_v3 "$CKPT/grasp_sim_resnet18"
+step rgb2dmp copy-checkpoint runs/grasp_v2 "$CKPT/grasp_sim_resnet18"
 step rgb2dmp copy-checkpoint runs/segmenter_look2 "$CKPT/grasp_sim_resnet18/segmenter"
