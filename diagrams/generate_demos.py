@@ -4,7 +4,6 @@
         [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
         [--background white|foliage|shapes|mixed] [--first-side tool|camera]
     rgb2dmp generate-demos --task grasp --n N --seed S --out DIR [--workers W] [--split a,b,c]
-        [--max-tries 1]
 
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
@@ -32,14 +31,11 @@ the target kind TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp_task`), every sc
 `GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp_policies`) plans one
 push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept only if
 that grasps and lifts the target (ground truth), its path lies in the image and the target is
-seen. With ``--max-tries`` T above 1 a scene whose path fails is tried again from its start
-with the demonstrator's next candidate approach (`DemonstratorCandidates`, best first), up to
-T paths; then the slot tries its next scene. The sample (a grasp sample of ``learned.dataset``):
+seen, else the slot tries its next scene. The sample (a grasp sample of ``learned.dataset``):
 the captured image the path was planned on, the executed DMP path in pixels with its image yaw,
 the target's mask from the label image (ground truth), and in ``meta`` the scene seed, the
-target kind, the outcome, the candidate's rank and the scenes rejected. The unveil options
-(--viewpoint, --background, --first-side) keep their defaults; ``--max-tries`` defaults to 8
-sweeps for unveil and to 1 path (the demonstrator's best) for grasp.
+target kind, the outcome and the scenes rejected. The unveil options (--max-tries,
+--viewpoint, --background, --first-side) keep their defaults.
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free), or with ``--ray ADDRESS`` as one
@@ -236,34 +232,24 @@ def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple
 
 
 def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
-    """The grasp demonstrator's attempts on one scene, its candidates best first, up to
-    ``job["max_tries"]`` (see the module docstring); the demonstrator is deterministic, so
-    `variation` is unused."""
-    from rgb2dmp.diagrams.grasp_task import GraspSpec, NoCandidateError, RunGraspSpec, TargetKind
+    """The grasp demonstrator's one attempt on one scene (see the module docstring); the
+    demonstrator is deterministic, so `variation` is unused."""
+    from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
     from rgb2dmp.learned.dataset import IMAGE_SIZE_HW
 
     kind = TargetKind(scene_seed, None)
+    _, result = RunGraspSpec(
+        "demonstrator",
+        GraspSpec(scene_seed, kind),
+        options=GraspDemoOptions(),
+    )
+    attempt = result.attempts[0]
     h, w = IMAGE_SIZE_HW
-    tries, result = 0, None
-    for rank in range(job["max_tries"]):
-        try:
-            _, result = RunGraspSpec(
-                "demonstrator",
-                GraspSpec(scene_seed, kind),
-                options=GraspDemoOptions(),
-                candidate=rank,
-            )
-        except NoCandidateError:
-            break
-        tries += 1
-        attempt = result.attempts[0]
-        ends = attempt.path_px[[0, -1], :2]
-        inside = bool(np.all((ends >= 0) & (ends < [w, h])))
-        if result.success and inside and attempt.target_mask.any():
-            sample = GraspSample(result, scene_seed, kind, "demonstrator")
-            sample[2]["candidate"] = rank
-            return _SceneDemo(tries, result.timing, sample)
-    return _SceneDemo(tries, result.timing, None)
+    ends = attempt.path_px[[0, -1], :2]
+    inside = bool(np.all((ends >= 0) & (ends < [w, h])))
+    if not (result.success and inside and attempt.target_mask.any()):
+        return _SceneDemo(1, result.timing, None)
+    return _SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
 
 
 def CollectSlot(job: dict) -> dict:
@@ -328,7 +314,7 @@ def CollectSlot(job: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from rgb2dmp.diagrams.demonstrator import DEFAULT_MAX_TRIES, FIRST_SIDE_RULES
+    from rgb2dmp.diagrams.demonstrator import FIRST_SIDE_RULES
 
     parser.add_argument("--task", default="unveil", help="task: unveil or grasp")
     parser.add_argument("--n", type=int, required=True, help="number of samples")
@@ -339,13 +325,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
     )
-    parser.add_argument(
-        "--max-tries",
-        type=int,
-        default=None,
-        help=f"proposals per scene (unveil: sweeps, default {DEFAULT_MAX_TRIES}; grasp: the "
-        "demonstrator's candidate paths, best first, default 1)",
-    )
+    parser.add_argument("--max-tries", type=int, default=8, help="proposals per scene (default 8)")
     parser.add_argument(
         "--viewpoint",
         default="default",
@@ -386,6 +366,7 @@ def _CheckTask(args: argparse.Namespace) -> None:
     if args.task != "grasp":
         return
     unveil_defaults = {
+        "max_tries": 8,
         "viewpoint": "default",
         "background": "white",
         "first_side": "tool",
@@ -404,14 +385,6 @@ def _CheckTask(args: argparse.Namespace) -> None:
         )
 
 
-def DefaultMaxTries(task: str) -> int:
-    """Proposals per scene when ``--max-tries`` is not given: the unveil demonstrator's
-    DEFAULT_MAX_TRIES sweeps, the grasp demonstrator's best path alone."""
-    from rgb2dmp.diagrams.demonstrator import DEFAULT_MAX_TRIES
-
-    return DEFAULT_MAX_TRIES if task == "unveil" else 1
-
-
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -419,13 +392,11 @@ def main(args: argparse.Namespace) -> int:
 
     for name in ("n", "workers", "max_tries", "max_scenes", "tasks_per_worker"):
         value = getattr(args, name)
-        if value is not None and value < 1:
+        if value < 1:
             raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     _CheckTask(args)
-    if args.max_tries is None:
-        args.max_tries = DefaultMaxTries(args.task)
     ray_setting = RaySetting(args.ray)
     counts = SplitCounts(args.n, args.split)
     out = Path(args.out)

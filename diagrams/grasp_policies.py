@@ -26,7 +26,6 @@ from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to
 
 __all__ = [
     "GRASP_POLICIES",
-    "DemonstratorCandidates",
     "DemonstratorGrasp",
     "GraspWeights",
     "PlanGrasp",
@@ -130,55 +129,30 @@ def _CandidateYaws(scene, base_yaw: float) -> np.ndarray:
     return base_yaw + np.angle(np.exp(1j * (np.array(yaws) - base_yaw)))
 
 
-def DemonstratorCandidates(scene, base_xy) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The demonstrator's candidate approaches as (path, yaws), best first: the most clearance
-    first, a candidate within 5 mm of the best left going to the earlier one (`_CandidateYaws`'
-    order)."""
+def DemonstratorGrasp(scene, base_xy):
+    """The demonstrator's (path, yaws): the candidate approach with the most clearance."""
     target = scene.target
     c = target.pose.translation()[:2]
     d = c - np.asarray(base_xy, dtype=float)
     base_yaw = float(np.arctan2(d[1], d[0]))
     start = target.footprint_radius + PUSH_RUN
-    yaws = []
-    for yaw in _CandidateYaws(scene, base_yaw):  # a box's axes repeat every 2 pi: once each
-        if all(abs(np.angle(np.exp(1j * (yaw - y)))) > 1e-9 for y in yaws):
-            yaws.append(float(yaw))
-    if not yaws:  # a box whose axes are all beyond the range: the nearest direction
-        yaws = [base_yaw]
-    scores = [_Clearance(scene, c, y, start) for y in yaws]
-    ranked = []
-    while yaws:
-        best = max(scores)
-        k = next(i for i, score in enumerate(scores) if score >= best - 0.005)
-        ranked.append(_Line(c, float(yaws.pop(k)), start, scene.table_top_z))
-        scores.pop(k)
-    return ranked
+    yaws = _CandidateYaws(scene, base_yaw)
+    if len(yaws) == 0:  # a box whose axes are all beyond the range: the nearest direction
+        yaws = np.array([base_yaw])
+    # The most clearance; ties (within 5 mm) go to the earlier candidate.
+    scores = np.array([_Clearance(scene, c, y, start) for y in yaws])
+    best = int(np.flatnonzero(scores >= scores.max() - 0.005)[0])
+    return _Line(c, float(yaws[best]), start, scene.table_top_z)
 
 
-def DemonstratorGrasp(scene, base_xy):
-    """The demonstrator's (path, yaws): its best candidate (`DemonstratorCandidates`)."""
-    return DemonstratorCandidates(scene, base_xy)[0]
-
-
-def PlanGrasp(
-    name: str, scene, base_xy, X_WC, camera_info, n_kernels: int = 10, candidate: int = 0
-) -> np.ndarray | None:
-    """The weights (3, K) of ground-truth policy `name` (one of GRASP_POLICIES) on `scene`;
-    for the demonstrator, of its candidate of rank `candidate` (`DemonstratorCandidates`; 0:
-    its best), None when it has no more candidates.
+def PlanGrasp(name: str, scene, base_xy, X_WC, camera_info, n_kernels: int = 10) -> np.ndarray:
+    """The weights (3, K) of ground-truth policy `name` (one of GRASP_POLICIES) on `scene`.
 
     Raises:
-        ValueError: an unknown name; a `candidate` other than 0 for ``straight`` or below 0.
+        ValueError: an unknown name.
     """
-    if name not in GRASP_POLICIES:
+    planners = {"straight": StraightGrasp, "demonstrator": DemonstratorGrasp}
+    if name not in planners:
         raise ValueError(f"name must be one of {GRASP_POLICIES}; got {name!r}")
-    if candidate < 0 or (candidate and name != "demonstrator"):
-        raise ValueError(f"candidate {candidate!r}: the demonstrator ranks candidates from 0")
-    if name == "straight":
-        path, yaws = StraightGrasp(scene, base_xy)
-    else:
-        candidates = DemonstratorCandidates(scene, base_xy)
-        if candidate >= len(candidates):
-            return None
-        path, yaws = candidates[candidate]
+    path, yaws = planners[name](scene, base_xy)
     return GraspWeights(path, yaws, X_WC, camera_info, n_kernels)

@@ -36,18 +36,7 @@ from rgb2dmp.diagrams.scenario import LoadScenario, Scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
 
-__all__ = [
-    "GraspSpec",
-    "GraspTask",
-    "GraspScenario",
-    "NoCandidateError",
-    "RunGraspSpec",
-    "TargetKind",
-]
-
-
-class NoCandidateError(LookupError):
-    """The demonstrator has no candidate approach of the asked rank on a scene."""
+__all__ = ["GraspSpec", "GraspTask", "GraspScenario", "RunGraspSpec", "TargetKind"]
 
 
 def TargetKind(seed: int, target: str | None) -> str:
@@ -120,24 +109,13 @@ def _Watched(find_target, watch):
 
 
 def RunGraspSpec(
-    policy,
-    spec: GraspSpec,
-    *,
-    meshcat=None,
-    record_html=None,
-    options=None,
-    watch_look=None,
-    candidate: int = 0,
+    policy, spec: GraspSpec, *, meshcat=None, record_html=None, options=None, watch_look=None
 ):
     """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator") or a
     loaded grasp checkpoint (`GraspCheckpointPolicy`, masks from ``spec.masks``), with
     `options` (GraspOptions; None for the defaults). `watch_look`, if given, is called with
     the grasp diagram and the root context at each of the look's images, before the finder
-    (e.g. to record them). `candidate`: the demonstrator's first attempt takes its candidate
-    of that rank (`DemonstratorCandidates`; 0, its best, for every replan).
-
-    Raises:
-        NoCandidateError: the demonstrator has no candidate of rank `candidate` on the scene.
+    (e.g. to record them).
 
     Returns:
         (record, result): the JSON-ready record (seed, target, masks, look, success,
@@ -150,8 +128,6 @@ def RunGraspSpec(
     from rgb2dmp.diagrams.target_finders import OracleTargetFinder, SegmenterTargetFinder
 
     spec.Validate()
-    if candidate and policy != "demonstrator":
-        raise ValueError(f"candidate {candidate!r} is the demonstrator's; the policy is {policy!r}")
     start = time.perf_counter()
     scenario = GraspScenario(spec)
     learned = not isinstance(policy, str)
@@ -165,10 +141,8 @@ def RunGraspSpec(
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
     build_s = time.perf_counter() - start
 
-    def plan(root, scene, rank=0):
-        weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info, candidate=rank)
-        if weights is None:
-            raise NoCandidateError(f"the demonstrator has no candidate {rank} on scene {spec.seed}")
+    def plan(root, scene):
+        weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info)
         system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
 
     find_target = None
@@ -183,7 +157,7 @@ def RunGraspSpec(
             find_target = _Watched(find_target, lambda root: watch_look(grasp, root))
     result = RunGrasp(
         grasp,
-        configure=None if learned else lambda root: plan(root, info.scene, candidate),
+        configure=None if learned else lambda root: plan(root, info.scene),
         replan=None if learned else lambda root: plan(root, _CurrentScene(grasp, root)),
         find_target=find_target,
         record_html=record_html,

@@ -1,6 +1,5 @@
-"""`rgb2dmp generate-demos --task grasp`: grasp demos kept when the demonstrator's attempt
-grasps and lifts the target (its next candidate tried with ``--max-tries``), written as
-4-channel, 3-DoF samples."""
+"""`rgb2dmp generate-demos --task grasp`: grasp demos kept when the demonstrator's first
+attempt grasps and lifts the target, written as 4-channel, 3-DoF samples."""
 
 from __future__ import annotations
 
@@ -51,7 +50,6 @@ def test_grasp_demos_load_as_4_channel_3_dof_samples_with_the_target_masked(tmp_
     assert "accepted 2/2 slots" in capsys.readouterr().out
     summary = json.loads((out / "generation.json").read_text())
     assert summary["task"] == "grasp" and summary["collected"] == 2
-    assert summary["max_tries"] == 1
 
     for split in ("train", "dev"):
         dataset = DemoDataset(out, split, input_size=96)
@@ -63,7 +61,7 @@ def test_grasp_demos_load_as_4_channel_3_dof_samples_with_the_target_masked(tmp_
         assert meta["task"] == "grasp" and meta["scene_seed"] in GRASP_DEMO_SEEDS
         assert meta["target_kind"] == TARGET_KINDS[meta["scene_seed"] % 4]
         assert meta["outcome"]["success_attempt"] == 1
-        assert meta["scenes_rejected"] == [] and meta["candidate"] == 0
+        assert meta["scenes_rejected"] == []
         assert sample.weights.shape == (3, 10)
         (h, w), path = sample.image.shape[:2], sample.path_px
         for x, y in path[[0, -1], :2]:
@@ -80,17 +78,3 @@ def test_grasp_demos_load_as_4_channel_3_dof_samples_with_the_target_masked(tmp_
     # Resumable: a second run collects nothing.
     assert generate_demos.main(_Args(out)) == 0
     assert "2 already complete, 0 to collect" in capsys.readouterr().out
-
-
-@pytest.mark.slow
-def test_max_tries_takes_the_demonstrators_next_candidate_where_its_best_fails(tmp_path):
-    """Scene 122015 (a ball): the demonstrator's best path fails, its second grasps
-    (measured)."""
-    out = tmp_path / "grasp"
-    args = _Args(out, seed=122015, n=1, split="1,0,0", max_tries=2)
-    assert generate_demos.main(args) == 0
-    summary = json.loads((out / "generation.json").read_text())
-    assert summary["collected"] == 1 and summary["proposals"] == 2
-    meta = load_sample(list_samples(out, "train")[0]).meta
-    assert meta["scene_seed"] == 122015 and meta["candidate"] == 1
-    assert meta["scenes_rejected"] == []

@@ -11,15 +11,8 @@ from pydrake.systems.analysis import Simulator
 from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS
 from rgb2dmp.diagrams.episodes import TASKS
 from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
-from rgb2dmp.diagrams.grasp_policies import (
-    DemonstratorCandidates,
-    DemonstratorGrasp,
-    GraspWeights,
-    PlanGrasp,
-    StraightGrasp,
-    _Clearance,
-)
-from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.grasp_policies import GraspWeights, PlanGrasp, StraightGrasp
+from rgb2dmp.diagrams.grasp_task import GraspSpec, TargetKind
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.seeds import (
@@ -170,34 +163,6 @@ def _StraightGrasp(seed):
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
     weights = PlanGrasp("straight", info.scene, base_xy, info.X_WC, info.camera_info)
     return grasp, policy, weights
-
-
-@pytest.mark.parametrize("seed", [1, 130000, 130002])
-def test_demonstrator_candidates_rank_by_clearance_and_run_out(seed):
-    """Seed 1 holds a box (its axes only), 130002 a box too and seed 130000 a mug: the ranked
-    candidates start with the demonstrator's choice, each keeps within 5 mm of the best of
-    those after it, and a rank past the last plans nothing."""
-    grasp, _, _ = _StraightGrasp(seed)
-    info = grasp.station.info
-    scene = info.scene
-    base_xy = LoadScenario("clutter").tool_arm.X_WB.GetDeterministicValue().translation()[:2]
-    ranked = DemonstratorCandidates(scene, base_xy)
-    path, yaws = DemonstratorGrasp(scene, base_xy)
-    assert np.array_equal(ranked[0][0], path) and np.array_equal(ranked[0][1], yaws)
-    centre = scene.target.pose.translation()[:2]
-    start = float(np.linalg.norm(ranked[0][0][0, :2] - centre))
-    scores = [_Clearance(scene, centre, float(y[0]), start) for _, y in ranked]
-    for k in range(len(scores) - 1):
-        assert scores[k] >= max(scores[k + 1 :]) - 0.005
-    assert len({round(float(y[0]), 6) for _, y in ranked}) == len(ranked)
-    n = len(ranked)
-    args = (scene, base_xy, info.X_WC, info.camera_info)
-    assert PlanGrasp("demonstrator", *args, candidate=n - 1).shape == (3, 10)
-    assert PlanGrasp("demonstrator", *args, candidate=n) is None
-    with pytest.raises(ValueError, match="the demonstrator ranks candidates"):
-        PlanGrasp("straight", *args, candidate=1)
-    with pytest.raises(ValueError, match="is the demonstrator's"):
-        RunGraspSpec("straight", GraspSpec(seed, TargetKind(seed, None)), candidate=1)
 
 
 @pytest.mark.slow
