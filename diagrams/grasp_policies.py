@@ -7,15 +7,11 @@ weights of its image path (`GraspWeights`), through a `FixedWeightsPolicy`:
 - ``straight``: approach the target's centre along the direction from the tool arm's base,
   the gripper aligned with the approach, starting `START_CLEARANCE` from the target's footprint;
   whatever stands in the way is pushed.
-- ``demonstrator``: an approach direction within +-`MAX_YAW_DEG` of the arm's whose jaws scoop
-  no other object (`_Scoops`: an object standing between the open fingers on the way to the
-  target is carried into the jaws and pushes the target out of them), else one within
-  +-`WIDE_YAW_DEG` that scoops none, else any within +-`MAX_YAW_DEG`; among those the one whose
-  swept corridor (the gripper's footprint from the path's start back to the wrist, out to the
-  path's end) keeps the most clearance from the other objects. A box is approached along one of
-  its axes so that the fingers close across a side that fits the opening. Its path starts
-  further out (`PUSH_RUN`), so the corridor's neighbours are pushed aside before the fingers
-  close.
+- ``demonstrator``: the approach direction, within +-`MAX_YAW_DEG` of the arm's, whose swept
+  corridor (the gripper's footprint from the path's start back to the wrist, out to the path's
+  end) keeps the most clearance from the other objects; a box is approached along one of its
+  axes so that the fingers close across a side that fits the opening. Its path starts further
+  out (`PUSH_RUN`), so the corridor's neighbours are pushed aside before the fingers close.
 
 The grasp ends with the target's centre between the pad centres (`PAD_SETBACK` behind the tips).
 """
@@ -56,16 +52,6 @@ GRIPPER_LENGTH = 0.28
 
 MAX_YAW_DEG = 70.0
 """The demonstrator's approach stays within this of the direction from the arm's base."""
-
-WIDE_YAW_DEG = 90.0
-"""How far from the arm's direction it turns (deg) when none within MAX_YAW_DEG scoops nothing;
-the planar grasp reaches approach yaws within +-90 degrees of world +x (scenarios/clutter.yaml)."""
-
-JAW_HALF_OPENING = 0.055
-"""The open fingers' inner faces from the approach axis (m; the 110 mm opening)."""
-
-FINGER_REACH = 0.10
-"""How far behind the finger tips (m) an object stands between the fingers as they come down."""
 
 N_PATH_POINTS = 50
 
@@ -126,65 +112,33 @@ def _Clearance(scene, centre_xy, yaw: float, start_distance: float) -> float:
     return min(gaps, default=np.inf)
 
 
-def _Scoops(scene, centre_xy, yaw: float, start_distance: float) -> bool:
-    """Whether another object's centre lies between the open fingers' inner faces anywhere from
-    where they come down (`start_distance` before the target's centre, plus FINGER_REACH) to
-    the target: the fingers carry it into the jaws."""
-    a = np.array([np.cos(yaw), np.sin(yaw)])
-    n = np.array([-a[1], a[0]])
-    for item in scene.objects:
-        if item.name == scene.target_name:
-            continue
-        d = item.pose.translation()[:2] - centre_xy
-        if -start_distance - FINGER_REACH < d @ a < 0.0 and abs(d @ n) < JAW_HALF_OPENING:
-            return True
-    return False
-
-
-def _CandidateYaws(scene, base_yaw: float, limit_deg: float = MAX_YAW_DEG) -> np.ndarray:
-    """Approach yaws (rad) within `limit_deg` of `base_yaw`: every 10 degrees, or for a box
-    its axes (across its short side first), each once."""
-    limit = np.deg2rad(limit_deg)
+def _CandidateYaws(scene, base_yaw: float) -> np.ndarray:
+    """Approach yaws (rad) within MAX_YAW_DEG of `base_yaw`: every 10 degrees, or for a box
+    its axes (across its short side first)."""
+    limit = np.deg2rad(MAX_YAW_DEG)
     target = scene.target
     if target.kind != "box":
-        return base_yaw + np.deg2rad(np.arange(-limit_deg, limit_deg + 1e-9, 10.0))
+        return base_yaw + np.deg2rad(np.arange(-MAX_YAW_DEG, MAX_YAW_DEG + 1e-9, 10.0))
     box_yaw = float(target.pose.rotation().ToRollPitchYaw().yaw_angle())
     size = target.dims["size"]
     # Approaching along the box's x axis closes the fingers across its y side.
-    along_x = [box_yaw, box_yaw + np.pi]
-    along_y = [box_yaw + np.pi / 2, box_yaw - np.pi / 2]
+    along_x = [box_yaw + k * np.pi for k in range(-2, 3)]
+    along_y = [box_yaw + np.pi / 2 + k * np.pi for k in range(-2, 3)]
     order = along_x + along_y if size[1] <= size[0] else along_y + along_x
-    offsets = [float(np.angle(np.exp(1j * (y - base_yaw)))) for y in order]
-    return base_yaw + np.array([o for o in offsets if abs(o) <= limit])
-
-
-def _ApproachYaws(scene, centre_xy, base_yaw: float, start_distance: float) -> np.ndarray:
-    """The yaws the demonstrator chooses among (see the module docstring), in order."""
-    near = _CandidateYaws(scene, base_yaw)
-    free = [y for y in near if not _Scoops(scene, centre_xy, y, start_distance)]
-    if free:
-        return np.array(free)
-    wide = _CandidateYaws(scene, base_yaw, WIDE_YAW_DEG)
-    outer = sorted(
-        (y for y in wide if abs(y - base_yaw) > np.deg2rad(MAX_YAW_DEG) + 1e-9),
-        key=lambda y: abs(y - base_yaw),
-    )
-    free = [y for y in outer if not _Scoops(scene, centre_xy, y, start_distance)]
-    if free:
-        return np.array(free)
-    if len(near) == 0:  # a box whose axes are all beyond the range: the nearest direction
-        return np.array([base_yaw])
-    return near
+    yaws = [y for y in order if abs(np.angle(np.exp(1j * (y - base_yaw)))) <= limit]
+    return base_yaw + np.angle(np.exp(1j * (np.array(yaws) - base_yaw)))
 
 
 def DemonstratorGrasp(scene, base_xy):
-    """The demonstrator's (path, yaws): see the module docstring."""
+    """The demonstrator's (path, yaws): the candidate approach with the most clearance."""
     target = scene.target
     c = target.pose.translation()[:2]
     d = c - np.asarray(base_xy, dtype=float)
     base_yaw = float(np.arctan2(d[1], d[0]))
     start = target.footprint_radius + PUSH_RUN
-    yaws = _ApproachYaws(scene, c, base_yaw, start)
+    yaws = _CandidateYaws(scene, base_yaw)
+    if len(yaws) == 0:  # a box whose axes are all beyond the range: the nearest direction
+        yaws = np.array([base_yaw])
     # The most clearance; ties (within 5 mm) go to the earlier candidate.
     scores = np.array([_Clearance(scene, c, y, start) for y in yaws])
     best = int(np.flatnonzero(scores >= scores.max() - 0.005)[0])

@@ -48,27 +48,5 @@ step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v1 data/grasp_va
   --threads 2 --bfloat16 --init-from runs/grasp_v1 --max-minutes 50 --no-progress
 
 # the shipped folder: the network (float16), then its segmenter (float16) inside it; seconds
-# data/grasp_demos_v5-v7: the first three sets' slots and seeds again with the demonstrator that
-# carries no neighbour into the jaws where it can (grasp_policies._Scoops; v1-v3 above were
-# collected with the clearance-only demonstrator of c284b31); ~10, 5 and 9 min (2 workers), their
-# variants ~1.5 min each. runs/grasp_v4: the shipped network trained on with them (15 epochs at
-# 5e-4 halved every 5, 55 s each on a 2-core AMD EPYC, kept epoch 5); 14 min
-step rgb2dmp generate-demos --task grasp --n 240 --seed 120000 --split 192,24,24 \
-  --out data/grasp_demos_v5 --workers 2
-step rgb2dmp generate-demos --task grasp --n 120 --seed 120720 --split 120,0,0 \
-  --out data/grasp_demos_v6 --workers 2
-step rgb2dmp generate-demos --task grasp --n 240 --seed 121200 --split 240,0,0 \
-  --out data/grasp_demos_v7 --workers 2
-step rgb2dmp vary-grasp-demos --data data/grasp_demos_v5 --out data/grasp_variants_v5 --seed 1 \
-  --workers 2
-step rgb2dmp vary-grasp-demos --data data/grasp_demos_v6 --out data/grasp_variants_v6 --seed 2 \
-  --workers 2 --splits train
-step rgb2dmp vary-grasp-demos --data data/grasp_demos_v7 --out data/grasp_variants_v7 --seed 3 \
-  --workers 2 --splits train
-step rgb2dmp train --model resnet18_dmp --data data/grasp_demos_v5 data/grasp_variants_v5 \
-  data/grasp_demos_v6 data/grasp_variants_v6 data/grasp_demos_v7 data/grasp_variants_v7 \
-  --out runs/grasp_v4 --epochs 15 --batch-size 32 --lr 0.0005 --lr-halve-every 5 \
-  --input-size 128 --copies 1 --dev-copies 2 --n-kernels 10 --seed 0 --workers 0 --device cpu \
-  --threads 2 --bfloat16 --init-from runs/grasp_v2 --max-minutes 50 --no-progress
-step rgb2dmp copy-checkpoint runs/grasp_v4 "$CKPT/grasp_sim_resnet18"
+step rgb2dmp copy-checkpoint runs/grasp_v2 "$CKPT/grasp_sim_resnet18"
 step rgb2dmp copy-checkpoint runs/segmenter_look2 "$CKPT/grasp_sim_resnet18/segmenter"
