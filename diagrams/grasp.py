@@ -16,7 +16,8 @@
 One attempt (GraspOptions, times from the attempt's capture t0, s): the tool waits at home
 (out of the camera's view) while the image is taken; it moves above the path's start and comes
 down to the grasp height there (`approach_position`, the unveil approach), follows the DMP
-(pushing the clutter aside) with its approach axis horizontal along the DMP's yaw, closes its
+(pushing the clutter aside) with its approach axis horizontal along the DMP's yaw, its fingers
+nearly closed on the way in and open before they reach the target (`widen_distances`), closes its
 fingers (the command ramps to 0; each finger's PD saturates at 40 N) and settles. Then the robot
 judges its grasp from its finger opening (`tool_gripper.width_measured`): fingers that closed
 past `empty_width` hold nothing. Holding something: lift `lift_height` and hold. Empty: open,
@@ -127,6 +128,13 @@ class GraspOptions:
             left it 15-40 mm above: the differential IK's speed limits).
         standoff: how far above the grasp height the approach comes down from.
         tau: duration T_f of the DMP (each way).
+        approach_width, widen_distances: the finger opening (m) on the way in while the
+            DMP's point is more than `widen_distances[0]` (m, on the table) from the path's
+            end; it ramps open (GRIPPER_OPEN_WIDTH) until `widen_distances[1]` and stays open.
+            Nearly closed fingers push the neighbours met on the way in aside, where open ones
+            took them between them and they pushed the target out of the jaws; the tips reach
+            the target at the path's last 42.5 mm (PAD_SETBACK) plus its footprint radius,
+            open. A path that starts closer (the `straight` baseline's) is open sooner.
         close_duration: the finger command ramps from open to 0 over it.
         settle_duration: from the end of the ramp to the judgement, and from the reversed DMP's
             end to the retreat.
@@ -160,6 +168,8 @@ class GraspOptions:
     approach_duration: float = 2.5
     standoff: float = 0.20
     tau: float = 3.0
+    approach_width: float = 0.04
+    widen_distances: tuple[float, float] = (0.12, 0.10)
     close_duration: float = 0.8
     settle_duration: float = 0.3
     lift_height: float = 0.10
@@ -215,6 +225,16 @@ class GraspOptions:
             raise ValueError(f"hold_duration must be >= 0; got {self.hold_duration!r}")
         if not 0.0 < self.look_fraction <= 1.0:
             raise ValueError(f"look_fraction must be in (0, 1]; got {self.look_fraction!r}")
+        if not 0.0 < self.approach_width <= GRIPPER_OPEN_WIDTH:
+            raise ValueError(
+                f"approach_width must be in (0, {GRIPPER_OPEN_WIDTH}] m; "
+                f"got {self.approach_width!r}"
+            )
+        distances = tuple(self.widen_distances)
+        if len(distances) != 2 or not distances[0] > distances[1] >= 0.0:
+            raise ValueError(
+                f"widen_distances must be two distances a > b >= 0 (m); got {distances!r}"
+            )
         if self.max_attempts not in (1, 2):
             raise ValueError(f"max_attempts must be 1 or 2; got {self.max_attempts!r}")
         if self.n_path_samples < 2:
@@ -368,6 +388,7 @@ class GraspMotion(LeafSystem):
         p_W_path, yaw_path: the forward DMP's point.
         p_W_reverse, yaw_reverse: the reversed DMP's point.
         p_W_start, yaw_start: the path's start.
+        p_W_end: the path's end.
     Output ports:
         X_WT: abstract RigidTransform of the tool frame, at the grasp height above the points.
         width_commanded (1, m): the finger opening command.
@@ -399,6 +420,7 @@ class GraspMotion(LeafSystem):
                 ("yaw_reverse", 1),
                 ("p_W_start", 3),
                 ("yaw_start", 1),
+                ("p_W_end", 3),
             )
         }
         parameters_only = {self.all_parameters_ticket()}
@@ -539,6 +561,12 @@ class GraspMotion(LeafSystem):
 
     def _CalcWidth(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
+        if t < o.CloseStart(t0):  # nearly closed on the way in, open near the path's end
+            p, end = self._inputs["p_W_path"].Eval(context), self._inputs["p_W_end"].Eval(context)
+            far, near = o.widen_distances
+            u = np.clip((far - np.linalg.norm((end - p)[:2])) / (far - near), 0.0, 1.0)
+            output.SetFromVector([o.approach_width + (GRIPPER_OPEN_WIDTH - o.approach_width) * u])
+            return
         closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
         retract = self._Retract(context)
         if retract is not None and t >= o.ReleaseTime(t0, retract):
@@ -701,10 +729,12 @@ def MakeGraspDiagram(
         ("path", dmp.GetOutputPort("position")),
         ("reverse", dmp_reverse.GetOutputPort("position")),
         ("start", endpoints.GetOutputPort("start")),
+        ("end", endpoints.GetOutputPort("end")),
     ):
         p_W, yaw_W = _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold)
         builder.Connect(p_W, motion.GetInputPort(f"p_W_{name}"))
-        builder.Connect(yaw_W, motion.GetInputPort(f"yaw_{name}"))
+        if motion.HasInputPort(f"yaw_{name}"):  # the end's position only
+            builder.Connect(yaw_W, motion.GetInputPort(f"yaw_{name}"))
     builder.Connect(
         motion.GetOutputPort("X_WT"), station.diagram.GetInputPort("tool_arm.desired_pose")
     )

@@ -54,7 +54,8 @@ def refused_line(capsys, argv) -> str:
 def fixed_grasp_motion(options=None):
     """A GraspMotion (home at (-0.2, -0.2, 0.97) m, table top 0.72 m) whose inputs are fixed:
     the path's point (0.1, 0, 0.72) at yaw 0.3 rad, the reversed path's and the start's
-    (0, 0.05, 0.72) at 0.2 rad. Returns (motion, context, X_WT home, options)."""
+    (0, 0.05, 0.72) at 0.2 rad, the path's end (0.15, 0, 0.72), 5 cm ahead of its point.
+    Returns (motion, context, X_WT home, options)."""
     options = options or GraspOptions()
     home = RigidTransform(RotationMatrix(planar_tool_rotation(0.0)), [-0.2, -0.2, 0.97])
     motion = GraspMotion(home, 0.72, options)
@@ -66,6 +67,7 @@ def fixed_grasp_motion(options=None):
         "yaw_reverse": [0.2],
         "p_W_start": [0.0, 0.05, 0.72],
         "yaw_start": [0.2],
+        "p_W_end": [0.15, 0.0, 0.72],
     }
     for name, value in values.items():
         motion.GetInputPort(name).FixValue(context, value)

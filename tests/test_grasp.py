@@ -12,7 +12,7 @@ from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS
 from rgb2dmp.diagrams.episodes import TASKS
 from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
 from rgb2dmp.diagrams.grasp_policies import GraspWeights, PlanGrasp, StraightGrasp
-from rgb2dmp.diagrams.grasp_task import GraspSpec, TargetKind
+from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
 from rgb2dmp.diagrams.scenario import LoadScenario
 from rgb2dmp.diagrams.seeds import (
@@ -23,6 +23,7 @@ from rgb2dmp.diagrams.seeds import (
     GRASP_VALIDATION_SEEDS,
     SIM_DEMO_SEEDS,
 )
+from rgb2dmp.diagrams.station import GRIPPER_OPEN_WIDTH
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import (
@@ -85,6 +86,31 @@ def test_grasp_motion_waits_approaches_follows_closes_and_lifts():
     assert width == 0.0
     assert X.translation()[2] == pytest.approx(0.72 + o.grasp_height + o.lift_height)
     np.testing.assert_allclose(motion.GetOutputPort("follow_start_time").Eval(context), 2.7)
+
+
+def test_grasp_fingers_stay_nearly_closed_on_the_way_in_and_open_near_the_paths_end():
+    motion, context, _, o = fixed_grasp_motion()
+    far, near = o.widen_distances
+    t_follow = o.FollowStart(0.0) + 0.1  # the DMP's point is (0.1, 0, 0.72)
+    for remaining, width in (
+        (0.25, o.approach_width),
+        (far, o.approach_width),
+        ((far + near) / 2, (o.approach_width + GRIPPER_OPEN_WIDTH) / 2),
+        (near, GRIPPER_OPEN_WIDTH),
+        (0.02, GRIPPER_OPEN_WIDTH),
+    ):
+        motion.GetInputPort("p_W_end").FixValue(context, [0.1, remaining, 0.72])
+        assert _At(motion, context, t_follow)[1] == pytest.approx(width)
+    # At home and coming down to a far start: nearly closed too. Closing ramps from open.
+    motion.GetInputPort("p_W_end").FixValue(context, [0.1, 0.25, 0.72])
+    assert _At(motion, context, 0.1)[1] == pytest.approx(o.approach_width)
+    assert _At(motion, context, o.CloseStart(0.0) + o.close_duration / 2)[1] == pytest.approx(
+        GRIPPER_OPEN_WIDTH / 2
+    )
+    with pytest.raises(ValueError, match="approach_width"):
+        GraspOptions(approach_width=0.2).Validate()
+    with pytest.raises(ValueError, match="widen_distances"):
+        GraspOptions(widen_distances=(0.1, 0.12)).Validate()
 
 
 def test_grasp_motion_retracts_along_the_reversed_dmp_and_goes_home():
@@ -224,3 +250,17 @@ def test_an_empty_first_grasp_retracts_and_the_second_attempt_grasps():
     assert second.t0 == pytest.approx(grasp.options.RetreatEnd(0.0))
     np.testing.assert_allclose(second.weights, weights)
     assert second.held and result.success and result.success_attempt == 2
+
+
+@pytest.mark.slow
+def test_nearly_closed_fingers_push_a_neighbour_aside_that_open_ones_take_into_the_jaws():
+    """Measured (demo scene 120017, a can; the demonstrator's path, one attempt): with the
+    fingers open all the way in, a neighbour the path meets ends between them (they close at
+    58.5 mm on it, the can is left on the table); nearly closed on the way in, the fingers
+    push it aside and close on the can (55.8 mm)."""
+    spec = GraspSpec(120017, TargetKind(120017, None), look=False)
+    open_all_the_way = GraspOptions(max_attempts=1, approach_width=GRIPPER_OPEN_WIDTH)
+    _, before = RunGraspSpec("demonstrator", spec, options=open_all_the_way)
+    _, after = RunGraspSpec("demonstrator", spec, options=GraspOptions(max_attempts=1))
+    assert before.attempts[0].held and not before.success
+    assert after.attempts[0].held and after.success

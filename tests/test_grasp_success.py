@@ -17,12 +17,12 @@ from rgb2dmp.diagrams.seeds import GRASP_TEST_SEEDS
 SHIPPED = CHECKPOINTS / "grasp_sim_resnet18"
 REGRESSION_SEEDS = range(GRASP_TEST_SEEDS.start, GRASP_TEST_SEEDS.start + 12)
 """Three scenes of each target kind that no model was trained or chosen on."""
-REGRESSION_MIN_SUCCESSES = 10
-"""Measured: `rgb2dmp episodes --task grasp --policy learned/checkpoints/grasp_sim_resnet18
---seeds 130200:130212 --workers 2` grasps 10 of the 12 (2 mugs, 3 cans, 2 boxes, 3 balls; 4 at
-the second attempt; the mug of 130208 and the box of 130210 toppled). The network before its
-third demo set grasped 11 (chosen against it on validation scenes, 173 against 165 of 200:
-learned/checkpoints/README.md)."""
+REGRESSION_MIN_SUCCESSES = 11
+"""Measured on a 2-core AMD EPYC: `rgb2dmp episodes --task grasp --policy
+learned/checkpoints/grasp_sim_resnet18 --seeds 130200:130212 --workers 2` grasps 11 of the 12
+(3 at the second attempt; the box of 130210 toppled), with the fingers nearly closed on the way
+in (`GraspOptions.approach_width`). Open all the way in, it grasped 10 on a 2-core AMX Xeon
+(learned/checkpoints/README.md)."""
 
 
 @pytest.mark.slow
