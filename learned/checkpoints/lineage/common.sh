@@ -124,7 +124,9 @@ grasp_segmenter() {
   step rgb2dmp train-segmenter --data data/seg_default_v2 --out runs/segmenter_v2 --epochs 12 \
     --lr-halve-every 5 --threads 1 --no-progress
   # data/seg_look_v1: the look's images of ground-truth grasp episodes (the lifted hand holding
-  # what it grasped), 40 / 300 / 40 scenes (70 / 544 / 76 images); ~35 min (2 workers)
+  # what it grasped), 40 / 300 / 40 scenes (70 / 544 / 76 images); ~35 min (2 workers). NOTE:
+  # made with the fingers open all the way in (before GraspOptions.approach_width), so some
+  # hands then held a neighbour where they now hold the target.
   step rgb2dmp generate-segmentation --scenes look --split dev --n 40 --seed 103100 \
     --out data/seg_look_v1 --workers 2
   step rgb2dmp generate-segmentation --scenes look --split train --n 300 --seed 101000 \

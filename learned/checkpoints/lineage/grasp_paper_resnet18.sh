@@ -11,7 +11,8 @@ source "$(dirname "$0")/common.sh"
 grasp_segmenter
 
 # data/grasp_demos_paper: 20 demos of the ground-truth demonstrator (16 train, 4 dev; 23 scenes
-# tried); ~5 min (1 worker)
+# tried); ~5 min (1 worker). NOTE: collected with the fingers open all the way in (before
+# GraspOptions.approach_width); regenerated, other scenes may fill the slots.
 step rgb2dmp generate-demos --task grasp --n 20 --seed 121080 --split 16,4,0 \
   --out data/grasp_demos_paper --workers 1
 # data/grasp_variants_paper: 224 scene variants of the 20 demos, in the demo's split; ~1 min

@@ -14,7 +14,9 @@ grasp_segmenter
 # data/grasp_demos_v1: 240 demo slots (train/dev/test 192/24/24) of the ground-truth
 # demonstrator, kept when its first attempt grasps and lifts the target; ~30 min (2 workers).
 # NOTE: collected before the success was read from the fingers' contacts (a tool-frame box
-# then), which rejected some fingertip grasps the demonstrator now keeps.
+# then), which rejected some fingertip grasps the demonstrator now keeps. NOTE: all demo sets
+# here were collected with the fingers open all the way in (before GraspOptions.approach_width);
+# regenerated, more of the demonstrator's first attempts grasp, so the sets differ.
 step rgb2dmp generate-demos --task grasp --n 240 --seed 120000 --split 192,24,24 \
   --out data/grasp_demos_v1 --workers 2
 # data/grasp_demos_v2: 120 more training demos; ~15 min
