@@ -132,9 +132,10 @@ class GraspOptions:
             DMP's point is more than `widen_distances[0]` (m, on the table) from the path's
             end; it ramps open (GRIPPER_OPEN_WIDTH) until `widen_distances[1]` and stays open.
             Nearly closed fingers push the neighbours met on the way in aside, where open ones
-            took them between them and they pushed the target out of the jaws; the tips reach
-            the target at the path's last 42.5 mm (PAD_SETBACK) plus its footprint radius,
-            open. A path that starts closer (the `straight` baseline's) is open sooner.
+            took them between them and they pushed the target out of the jaws. The tips reach
+            the target with PAD_SETBACK (42.5 mm) plus its footprint radius of the path to go,
+            when they are open; a path that starts closer (the `straight` baseline's) opens
+            sooner.
         close_duration: the finger command ramps from open to 0 over it.
         settle_duration: from the end of the ramp to the judgement, and from the reversed DMP's
             end to the retreat.

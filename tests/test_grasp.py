@@ -255,9 +255,9 @@ def test_an_empty_first_grasp_retracts_and_the_second_attempt_grasps():
 @pytest.mark.slow
 def test_nearly_closed_fingers_push_a_neighbour_aside_that_open_ones_take_into_the_jaws():
     """Measured (demo scene 120017, a can; the demonstrator's path, one attempt): with the
-    fingers open all the way in, a neighbour the path meets ends between them (they close at
-    58.5 mm on it, the can is left on the table); nearly closed on the way in, the fingers
-    push it aside and close on the can (55.8 mm)."""
+    fingers open all the way in, they close at 58.5 mm and the can is not held after the lift
+    (a neighbour the path met ends between them); nearly closed on the way in, they push it
+    aside and close on the can (55.8 mm)."""
     spec = GraspSpec(120017, TargetKind(120017, None), look=False)
     open_all_the_way = GraspOptions(max_attempts=1, approach_width=GRIPPER_OPEN_WIDTH)
     _, before = RunGraspSpec("demonstrator", spec, options=open_all_the_way)
