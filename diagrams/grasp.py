@@ -82,6 +82,7 @@ from rgb2dmp.diagrams.unveil import EpisodeTiming
 from rgb2dmp.system.constant_sources import ConstantValue
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
 from rgb2dmp.system.grasp_look import (
     hand_followed,
@@ -563,8 +564,11 @@ class GraspMotion(LeafSystem):
     def _CalcWidth(self, context, output) -> None:
         o, t, t0 = self._options, context.get_time(), self._T0(context)
         if t < o.CloseStart(t0):  # nearly closed on the way in, open near the path's end
-            p, end = self._inputs["p_W_path"].Eval(context), self._inputs["p_W_end"].Eval(context)
             far, near = o.widen_distances
+            try:
+                p, end = (self._inputs[f"p_W_{name}"].Eval(context) for name in ("path", "end"))
+            except InputError:  # no target found (non-finite weights): the episode ends here
+                p, end = np.zeros(3), np.full(3, np.inf)
             u = np.clip((far - np.linalg.norm((end - p)[:2])) / (far - near), 0.0, 1.0)
             output.SetFromVector([o.approach_width + (GRIPPER_OPEN_WIDTH - o.approach_width) * u])
             return
