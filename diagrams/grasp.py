@@ -567,9 +567,9 @@ class GraspMotion(LeafSystem):
             far, near = o.widen_distances
             try:
                 p, end = (self._inputs[f"p_W_{name}"].Eval(context) for name in ("path", "end"))
+                u = np.clip((far - np.linalg.norm((end - p)[:2])) / (far - near), 0.0, 1.0)
             except InputError:  # no target found (non-finite weights): the episode ends here
-                p, end = np.zeros(3), np.full(3, np.inf)
-            u = np.clip((far - np.linalg.norm((end - p)[:2])) / (far - near), 0.0, 1.0)
+                u = 0.0
             output.SetFromVector([o.approach_width + (GRIPPER_OPEN_WIDTH - o.approach_width) * u])
             return
         closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
@@ -633,20 +633,22 @@ class GraspDiagram:
         return context
 
 
-def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold):
-    """Adds "<name>.to_image", "<name>.projection" and "<name>.yaw" for a normalised DMP point
-    `port`; returns their (p_W, yaw_W) output ports."""
+def _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold, yaw=True):
+    """Adds "<name>.to_image", "<name>.projection" and (with `yaw`) "<name>.yaw" for a
+    normalised DMP point `port`; returns their (p_W, yaw_W) output ports (yaw_W None without)."""
     to_image = builder.AddNamedSystem(f"{name}.to_image", NormalizedToImage(width, height))
     projection = builder.AddNamedSystem(
         f"{name}.projection", ImageToPlaneProjection.FromCameraInfo(camera, *plane)
     )
-    yaw = builder.AddNamedSystem(f"{name}.yaw", ImageYawToWorld())
     builder.Connect(port, to_image.get_input_port())
     builder.Connect(to_image.GetOutputPort("pixel_xy"), projection.GetInputPort("pixel_xy"))
-    builder.Connect(to_image.GetOutputPort("image_yaw"), yaw.GetInputPort("image_yaw"))
-    for system in (projection, yaw):
-        builder.Connect(pose_hold.get_output_port(), system.GetInputPort("X_WC"))
-    return projection.GetOutputPort("p_W"), yaw.GetOutputPort("yaw_W")
+    builder.Connect(pose_hold.get_output_port(), projection.GetInputPort("X_WC"))
+    if not yaw:
+        return projection.GetOutputPort("p_W"), None
+    to_world = builder.AddNamedSystem(f"{name}.yaw", ImageYawToWorld())
+    builder.Connect(to_image.GetOutputPort("image_yaw"), to_world.GetInputPort("image_yaw"))
+    builder.Connect(pose_hold.get_output_port(), to_world.GetInputPort("X_WC"))
+    return projection.GetOutputPort("p_W"), to_world.GetOutputPort("yaw_W")
 
 
 def _AddTargetInputs(builder, station, policy, capture_time: float) -> ZeroOrderHold | None:
@@ -734,12 +736,22 @@ def MakeGraspDiagram(
         ("path", dmp.GetOutputPort("position")),
         ("reverse", dmp_reverse.GetOutputPort("position")),
         ("start", endpoints.GetOutputPort("start")),
-        ("end", endpoints.GetOutputPort("end")),
     ):
         p_W, yaw_W = _AddImageToTable(builder, name, port, width, height, camera, plane, pose_hold)
         builder.Connect(p_W, motion.GetInputPort(f"p_W_{name}"))
-        if motion.HasInputPort(f"yaw_{name}"):  # the end's position only
-            builder.Connect(yaw_W, motion.GetInputPort(f"yaw_{name}"))
+        builder.Connect(yaw_W, motion.GetInputPort(f"yaw_{name}"))
+    p_W_end, _ = _AddImageToTable(
+        builder,
+        "end",
+        endpoints.GetOutputPort("end"),
+        width,
+        height,
+        camera,
+        plane,
+        pose_hold,
+        yaw=False,
+    )
+    builder.Connect(p_W_end, motion.GetInputPort("p_W_end"))
     builder.Connect(
         motion.GetOutputPort("X_WT"), station.diagram.GetInputPort("tool_arm.desired_pose")
     )
