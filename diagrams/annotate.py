@@ -8,7 +8,9 @@
 
 Starts a web server on 127.0.0.1 (the port and the page's URL are printed) serving one page:
 the current scene's image, on which the person draws the path with the mouse, a pen or a
-finger (undo, clear, submit, skip). With ``--seeds`` (the paper's procedure) each scene is a
+finger (undo, clear, submit, skip). The server obeys only its own page: a request under another
+host name, and a submit or skip from another page of the browser, are refused
+(`rgb2dmp.diagrams.annotate_server`). With ``--seeds`` (the paper's procedure) each scene is a
 simulated scene: on submit the DMP is fitted to the path, which is projected onto the task
 plane (Algorithm 1) and executed in the Drake station; the page shows the camera image at the
 end, the outcome and a link to the episode's Meshcat recording. A success is stored and the

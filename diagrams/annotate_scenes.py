@@ -80,7 +80,7 @@ __all__ = [
     "FILES_FOLDER",
     "GRASP_RESERVED_SEEDS",
     "MAX_PATH_POINTS",
-    "MIN_GRASP_CHORD_PX",
+    "MIN_DRAWN_CHORD_PX",
     "MIN_PATH_LENGTH_PX",
     "N_KERNELS",
     "N_PATH_POINTS",
@@ -118,9 +118,10 @@ MIN_CHORD_PX = 1.0
 """Least distance (pixels) between the fitted path's start and end: the tool's orientation is
 set by the start -> end direction (`rgb2dmp.diagrams.unveil.MIN_CHORD_PX`, the same value)."""
 
-MIN_GRASP_CHORD_PX = 10.0
-"""Least distance (pixels) between a drawn grasp approach's start and end, whose direction is
-the gripper's yaw (`FitGraspPath`)."""
+MIN_DRAWN_CHORD_PX = 10.0
+"""Least distance (pixels) between a drawn path's start and end (`FitDrawnPath`): the end is the
+DMP's goal and the start -> end direction the tool's orientation (unveil: the fingers' line;
+grasp: the gripper's yaw, `FitGraspPath`), which a closed loop lacks."""
 
 PERSON_POLICY = "person"
 """``meta.policy`` of a sample drawn by a person."""
@@ -189,8 +190,9 @@ def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
 
     Raises:
         InputError: fewer than 2 or more than MAX_PATH_POINTS points, a non-finite or
-            off-image point, a path shorter than MIN_PATH_LENGTH_PX, or a fitted path whose
-            start and end are under MIN_CHORD_PX apart.
+            off-image point, a path shorter than MIN_PATH_LENGTH_PX, a drawn start and end
+            under MIN_DRAWN_CHORD_PX apart (a closed loop), or a fitted path whose start and
+            end are under MIN_CHORD_PX apart.
     """
     h, w = IMAGE_SIZE_HW
     points = np.asarray(points_px, dtype=float)
@@ -218,6 +220,13 @@ def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
     if along[-1] < MIN_PATH_LENGTH_PX:
         raise InputError(
             f"path is {along[-1]:.1f} px long; draw a path at least {MIN_PATH_LENGTH_PX:g} px long"
+        )
+    drawn_chord = float(np.linalg.norm(points[-1] - points[0]))
+    if drawn_chord < MIN_DRAWN_CHORD_PX:
+        raise InputError(
+            f"the path's start and end are {drawn_chord:.1f} px apart: a closed loop gives no "
+            "goal or direction (the end is the goal, start -> end the tool's orientation); end "
+            f"the path at least {MIN_DRAWN_CHORD_PX:g} px from its start"
         )
     at = np.linspace(0.0, along[-1], N_PATH_POINTS)
     path = np.stack([np.interp(at, along, column) for column in points[moved].T], axis=1)
@@ -250,18 +259,12 @@ def FitGraspPath(points_px) -> tuple[np.ndarray, np.ndarray]:
         `policies.WeightsFromPixelPath`).
 
     Raises:
-        InputError: a path `FitDrawnPath` refuses, or a drawn start and end under
-            MIN_GRASP_CHORD_PX apart (no direction to approach along).
+        InputError: a path `FitDrawnPath` refuses (among them a drawn start and end under
+            MIN_DRAWN_CHORD_PX apart: no direction to approach along).
     """
     h, w = IMAGE_SIZE_HW
     path_xy, _ = FitDrawnPath(points_px)
     dx, dy = path_xy[-1] - path_xy[0]
-    chord = float(np.hypot(dx, dy))
-    if chord < MIN_GRASP_CHORD_PX:
-        raise InputError(
-            f"the path's start and end are {chord:.1f} px apart; the gripper approaches from "
-            f"the start towards the end: draw them at least {MIN_GRASP_CHORD_PX:g} px apart"
-        )
     yaw = np.full(len(path_xy), np.arctan2(dy, dx))
     path = np.column_stack([path_xy, yaw])
     return path, WeightsFromPixelPath(path, (w, h), N_KERNELS)

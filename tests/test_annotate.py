@@ -1,7 +1,7 @@
 """`rgb2dmp annotate` without a browser: the drawn path's checks and fit, the server's request
-validation, the --images mode's storing, skipping and resuming, and the command's refusals."""
+validation, the --images mode's storing, skipping and resuming, and the command's refusals.
+The server's refusals of requests from other pages are tests/test_annotate_security.py."""
 
-import json
 import socket
 
 import cv2
@@ -13,12 +13,14 @@ from rgb2dmp.diagrams import cli
 from rgb2dmp.diagrams.annotate_scenes import (
     MAX_PATH_POINTS,
     MIN_CHORD_PX,
+    MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
     FitDrawnPath,
     ImageAnnotation,
 )
 from rgb2dmp.diagrams.annotate_server import (
+    TOKEN_CONFIG,
     MakeAnnotateApp,
     MakeServer,
     OneThread,
@@ -34,6 +36,24 @@ CURVE = [[100.0, 300.0], [101.0, 299.0], [102.0, 298.5], [180.0, 250.0], [260.0,
 
 CIRCLE = [[320 + 50 * np.cos(a), 240 + 50 * np.sin(a)] for a in np.linspace(0, 2 * np.pi, 60)]
 """A closed path: it ends where it starts."""
+
+NEARLY_CLOSED = CIRCLE[:-1] + [[370.0, 238.0]]
+"""A loop that ends 2 px from its start (its fitted ends 2.6 px apart)."""
+
+
+def _WiggleAtTheEnd() -> list:
+    """A path drawn along +x to 12 px from its start (400 points) that swings +-50 px along x
+    over its last fifth: its fitted end comes back to 0.13 px from its fitted start."""
+    t = np.linspace(0, 1, 400)
+    swing = np.sin(2 * np.pi * 10 * t - np.pi / 2) * np.sin(np.pi * (t - 0.8) / 0.2) * (t > 0.8)
+    return np.c_[100 + 12 * t + 50 * swing, np.full_like(t, 240.0)].tolist()
+
+
+def _PageClient(app):
+    """A test client of `app` that sends the run's token with each request, as the page does."""
+    client = app.test_client()
+    client.environ_base["HTTP_X_ANNOTATE_TOKEN"] = app.config[TOKEN_CONFIG]
+    return client
 
 
 def _DistanceToPolyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
@@ -73,7 +93,17 @@ def test_drawn_path_is_resampled_along_its_length_and_fitted():
         ([[10, 10], [float("nan"), 10]], "non-finite"),
         ([[10, 10], [13, 14]], "path is 5.0 px long; draw a path at least 10 px long"),
         ([[10, 10], [10, 10]], "path is 0.0 px long"),
-        (CIRCLE, "the fitted path's start and end are"),
+        (
+            CIRCLE,
+            "the path's start and end are 0.0 px apart: a closed loop gives no goal or direction",
+        ),
+        (
+            NEARLY_CLOSED,
+            f"2.0 px apart: a closed loop gives no goal or direction (the end is the "
+            f"goal, start -> end the tool's orientation); end the path at least "
+            f"{MIN_DRAWN_CHORD_PX:g} px from its start",
+        ),
+        (_WiggleAtTheEnd(), "the fitted path's start and end are 0.13 px apart (under 1)"),
         ([[1.0, 1.0]] * (MAX_PATH_POINTS + 1), f"at most {MAX_PATH_POINTS} are taken"),
         ([[1, 2, 3], [4, 5, 6]], "path must be a list of [x, y] points"),
     ],
@@ -98,14 +128,25 @@ def test_chord_limit_is_the_unveil_diagram_s():
         (b'[["a"]]', "must be a JSON object; got list"),
         (b'{"path": []}', "lacks key 'scene'"),
         (b'{"scene": "a", "path": [], "extra": 1}', "unknown key 'extra'"),
-        (b'{"scene": 3, "path": []}', "scene must be a scene's name (a string); got 3"),
+        (
+            b'{"scene": 3, "path": []}',
+            "scene must be a scene's name (a string of at most 255 characters); got 3",
+        ),
         (b'{"scene": "a", "path": [[1, Infinity]]}', "holds Infinity"),
+        (b'{"scene": "a", "path": [[1, NaN]]}', "holds NaN"),
+        (b'{"scene": "a", "path": [[1, -1e999]]}', "a number that overflows to -inf (-1e999)"),
+        (b'{"scene": "a", "path": [[1, ' + b"9" * 5000 + b"]]}", "holds a 5000-digit integer"),
+        (b"[" * 100_000 + b"]" * 100_000, "the request body is nested too deeply"),
+        (b'{"scene": "a", "path": [], "scene": "b"}', "repeats key 'scene'"),
+        (b'"a"', "must be a JSON object; got str"),
+        (b'{"scene": "' + b"a" * 256 + b'", "path": []}', "at most 255 characters); got"),
+        (b'{"scene": ["a"], "path": []}', "got ['a']"),
     ],
 )
 def test_request_bodies_are_checked(body, message):
     with pytest.raises(InputError) as refused:
         ParseRequestBody(body, ("scene", "path"))
-    assert message in str(refused.value)
+    assert message in str(refused.value) and len(str(refused.value)) < 200
 
 
 @pytest.mark.parametrize(
@@ -152,7 +193,7 @@ def serve(tmp_path, images):
         run = OneThread()
         threads.append(run)
         annotation = run(ImageAnnotation, images[0], tmp_path / "data", "train")
-        return MakeAnnotateApp(annotation, run).test_client()
+        return _PageClient(MakeAnnotateApp(annotation, run))
 
     yield make
     for run in threads:
@@ -160,7 +201,12 @@ def serve(tmp_path, images):
 
 
 def _Submit(client, scene, path):
-    return client.post("/api/submit", data=json.dumps({"scene": scene, "path": path}))
+    return client.post("/api/submit", json={"scene": scene, "path": path})
+
+
+def _Post(client, url, body: bytes):
+    """A POST of the raw JSON `body` to `url`."""
+    return client.post(url, data=body, content_type="application/json")
 
 
 def test_images_mode_stores_the_drawn_path_and_moves_on(serve, images, tmp_path):
@@ -190,15 +236,15 @@ def test_images_mode_stores_the_drawn_path_and_moves_on(serve, images, tmp_path)
 def test_server_refuses_bad_requests_with_one_line_and_stores_nothing(serve, tmp_path):
     client = serve()
     bad = [
-        (client.post("/api/submit", data=b"{not json"), 400, "not valid JSON"),
+        (_Post(client, "/api/submit", b"{not json"), 400, "not valid JSON"),
         (_Submit(client, "a", [[5, 5]]), 400, "path has 1 point(s)"),
         (_Submit(client, "a", [[5, 5], [641, 5]]), 400, "is off the 640x480 image"),
         (_Submit(client, "b", CURVE), 400, "'b' is not the current scene, 'a'"),
         (_Submit(client, "zzz", CURVE), 400, "'zzz' is not one of this run's scenes"),
-        (client.post("/api/skip", data=b'{"scene": "a", "path": []}'), 400, "unknown key"),
+        (_Post(client, "/api/skip", b'{"scene": "a", "path": []}'), 400, "unknown key"),
         (client.get("/api/scenes/1/image.png"), 400, "scene 1 is not the current scene"),
         (client.get("/api/scenes/99/image.png"), 400, "scene 99 is not the current scene"),
-        (client.post("/api/submit", data=b"[" * 2_000_001), 413, "over 2000000 bytes"),
+        (_Post(client, "/api/submit", b"[" * 2_000_001), 413, "over 2000000 bytes"),
         (client.get("/api/submit"), 405, "405 Method Not Allowed: GET /api/submit"),
         (client.get("/no/such/page"), 404, "nothing at /no/such/page"),
         (client.get("/files/../data/x"), 404, "nothing at"),
@@ -228,7 +274,7 @@ def test_a_bug_answers_one_line_and_logs_its_traceback(tmp_path, images, capsys)
             raise RuntimeError("disk on fire\nsecond line")
 
         annotation.Submit = broken
-        reply = _Submit(MakeAnnotateApp(annotation, run).test_client(), "a", CURVE)
+        reply = _Submit(_PageClient(MakeAnnotateApp(annotation, run)), "a", CURVE)
     finally:
         run.Shutdown()
     assert reply.status_code == 500
@@ -241,7 +287,7 @@ def test_a_bug_answers_one_line_and_logs_its_traceback(tmp_path, images, capsys)
 def test_restart_resumes_after_the_stored_and_skipped_scenes(serve, tmp_path):
     client = serve()
     assert _Submit(client, "a", CURVE).status_code == 200
-    skipped = client.post("/api/skip", data=b'{"scene": "b"}').get_json()
+    skipped = _Post(client, "/api/skip", b'{"scene": "b"}').get_json()
     assert skipped["outcome"]["skipped"] and skipped["state"]["scene"]["name"] == "c"
     (tmp_path / "data" / "train" / ".tmp_half_written").mkdir()
 
@@ -257,7 +303,7 @@ def test_restart_resumes_after_the_stored_and_skipped_scenes(serve, tmp_path):
 
 def test_bad_tries_file_is_refused_at_start(serve, tmp_path):
     client = serve()
-    client.post("/api/skip", data=b'{"scene": "a"}')
+    _Post(client, "/api/skip", b'{"scene": "a"}')
     (tmp_path / "data" / "annotate" / "train" / "a" / "tries.json").write_text("{", "utf-8")
     with pytest.raises(InputError, match="tries.json is not readable JSON"):
         serve()

@@ -1,12 +1,14 @@
 """`rgb2dmp annotate` in a real headless browser (Debian's chromium through its chromedriver and
 Selenium): strokes drawn with mouse events, the stored demo.json checked against the drawn
-pixels, the page's outcome and refusal texts; for images, unveil scenes and a grasp scene. The
-tests skip where chromium, chromedriver or selenium is absent; `.ci/run` installs them.
+pixels, the page's outcome and refusal texts; for images, unveil scenes and a grasp scene; a
+page of another origin that posts to the server and changes nothing. The tests skip where
+chromium, chromedriver or selenium is absent; `.ci/run` installs them.
 
 Each test writes screenshots of the page's states into its tmp_path and prints the folder (run
 pytest with -s to see it)."""
 
 import contextlib
+import http.server
 import json
 import os
 import queue
@@ -68,20 +70,47 @@ def browser():
     driver.quit()
 
 
+def _Recording(wsgi_app, seen: list):
+    """`wsgi_app` appending (method, path, status) of each request it answers to `seen`."""
+
+    def app(environ, start_response):
+        def start(status, headers, *exc_info):
+            seen.append((environ["REQUEST_METHOD"], environ["PATH_INFO"], int(status[:3])))
+            return start_response(status, headers, *exc_info)
+
+        return wsgi_app(environ, start)
+
+    return app
+
+
 @contextlib.contextmanager
-def _Serving(annotation_type, *args):
-    """The page of an annotation built on its worker thread, served on a free port in a
-    thread of this process; yields its URL."""
-    run = OneThread()
-    annotation = run(annotation_type, *args)
-    server = MakeServer(MakeAnnotateApp(annotation, run), 0)
+def _ServingForever(server):
+    """`server.serve_forever()` on a thread of this process until the block ends; then the
+    server is shut down and closed."""
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     try:
-        yield f"http://127.0.0.1:{server.port}/"
+        yield
     finally:
         server.shutdown()
         server.server_close()
+
+
+@contextlib.contextmanager
+def _Serving(annotation_type, *args, seen: list | None = None):
+    """The page of an annotation built on its worker thread, served on a free port in a
+    thread of this process; yields its URL. With `seen`, each request's (method, path,
+    status) is appended to it."""
+    run = OneThread()
+    annotation = run(annotation_type, *args)
+    app = MakeAnnotateApp(annotation, run)
+    if seen is not None:
+        app.wsgi_app = _Recording(app.wsgi_app, seen)
+    server = MakeServer(app, 0)
+    try:
+        with _ServingForever(server):
+            yield f"http://127.0.0.1:{server.port}/"
+    finally:
         if isinstance(annotation, SimulatedAnnotation):
             run(annotation.Close)  # its Meshcat is dropped on the thread that made it
         run.Shutdown()
@@ -241,6 +270,106 @@ def test_images_page_shows_the_server_s_refusal(browser, images, tmp_path):
         page.Submit("stored as")
     sample = load_sample(tmp_path / "data" / "train" / "a")
     assert sample.path_px[:, 0].max() <= 640  # the points off the image were not taken
+
+
+ATTACK_PAGE = r"""<!doctype html>
+<html><body>
+<iframe name="text-sink"></iframe><iframe name="form-sink"></iframe>
+<form id="text" method="POST" action="ANNOTATE/api/submit" enctype="text/plain"
+      target="text-sink"><input name='SUBMIT_NAME' value='SUBMIT_VALUE'></form>
+<form id="form" method="POST" action="ANNOTATE/api/skip" target="form-sink">
+  <input name="scene" value="a"></form>
+<script>
+(async () => {
+  const submit = JSON.stringify({scene: "a", path: PATH});
+  const tries = [
+    ["/api/submit", {method: "POST", mode: "no-cors", body: submit}],
+    ["/api/submit", {method: "POST", mode: "no-cors", body: new URLSearchParams({scene: "a"})}],
+    ["/api/skip", {method: "POST", mode: "no-cors", body: JSON.stringify({scene: "a"})}],
+    ["/api/submit", {method: "POST", mode: "cors", body: submit,
+                     headers: {"Content-Type": "application/json"}}],
+  ];
+  const outcomes = [];
+  for (const [path, init] of tries) {
+    try {
+      await fetch("ANNOTATE" + path, init);
+      outcomes.push("answered");
+    } catch (error) {
+      outcomes.push("blocked");
+    }
+  }
+  document.getElementById("text").submit();
+  document.getElementById("form").submit();
+  const sandboxed = document.createElement("iframe");  // its requests' Origin is "null"
+  sandboxed.sandbox = "allow-forms allow-scripts";
+  sandboxed.srcdoc = '<form method="POST" action="ANNOTATE/api/skip">' +
+    '<input name="scene" value="a"></form><script>document.forms[0].submit()<\/script>';
+  document.body.appendChild(sandboxed);
+  document.title = outcomes.join(" ");
+})();
+</script>
+</body></html>
+"""
+"""A page of another origin that tries to store a path for scene "a" and to skip it: "simple"
+fetches (no preflight; text/plain and form bodies), a fetch that needs a preflight, a
+text/plain form whose body reads as JSON, a form-encoded form, and a form of a sandboxed frame
+(Origin "null"); its title lists the fetches' outcomes. ANNOTATE stands for the server's URL,
+PATH for the path, SUBMIT_NAME and SUBMIT_VALUE for the text/plain form's field."""
+
+
+@contextlib.contextmanager
+def _AttackPage(annotate_url: str, path_px):
+    """ATTACK_PAGE aimed at `annotate_url` (no trailing slash), served on a free port of
+    127.0.0.1 (another origin: another port) by a thread of this process; yields its URL."""
+    # A text/plain form's body is name=value: {"scene": "a", "path": [...], "pad": "="}.
+    submit = json.dumps({"scene": "a", "path": path_px, "pad": ""})
+    name, value = submit[:-2], submit[-2:]
+    page = (
+        ATTACK_PAGE.replace("ANNOTATE", annotate_url)
+        .replace("SUBMIT_NAME", name)
+        .replace("SUBMIT_VALUE", value)
+        .replace("PATH", json.dumps(path_px))
+        .encode()
+    )
+
+    class Handler(http.server.BaseHTTPRequestHandler):
+        def do_GET(self):
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html; charset=utf-8")
+            self.send_header("Content-Length", str(len(page)))
+            self.end_headers()
+            self.wfile.write(page)
+
+        def log_message(self, *args):
+            pass
+
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), Handler)
+    with _ServingForever(server):
+        yield f"http://127.0.0.1:{server.server_address[1]}/"
+
+
+def test_a_page_of_another_origin_cannot_store_or_skip(browser, images, tmp_path):
+    seen = []
+    drawn = [list(map(float, p)) for p in SLOW_STROKE]
+    with _Serving(ImageAnnotation, images, tmp_path / "data", "train", seen=seen) as url:
+        annotate = url.rstrip("/")
+        with _AttackPage(annotate, drawn) as attack_url:
+            page = _Page(browser, attack_url, tmp_path / "screenshots")
+            page.Wait(lambda: browser.title)
+            # The simple fetches reach the server (their answers unreadable); the preflight is
+            # refused, so its POST is never sent.
+            assert browser.title == "answered answered answered blocked"
+            page.Wait(lambda: sum(method == "POST" for method, _, _ in seen) == 6, timeout=20)
+        time.sleep(0.5)  # nothing more arrives
+        posts = sorted(s for s in seen if s[0] == "POST")
+        assert posts == [("POST", "/api/skip", 403)] * 3 + [("POST", "/api/submit", 403)] * 3, seen
+        assert [s for s in seen if s[0] == "OPTIONS"] == [("OPTIONS", "/api/submit", 403)]
+        with urllib.request.urlopen(url + "api/state") as reply:
+            state = json.load(reply)
+    assert state["scene"]["name"] == "a" and state["scene"]["tries"] == 0
+    assert state["progress"] == {"total": 2, "stored": 0, "skipped": 0, "left": 2, "tries": 0}
+    assert not any((tmp_path / "data" / "train").iterdir())
+    assert not (tmp_path / "data" / "annotate" / "train" / "a").exists()
 
 
 class _Annotate:

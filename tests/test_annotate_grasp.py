@@ -13,7 +13,7 @@ import pytest
 from helpers import refused_line
 
 from rgb2dmp.diagrams.annotate_scenes import (
-    MIN_GRASP_CHORD_PX,
+    MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
     FitDrawnPath,
@@ -22,7 +22,7 @@ from rgb2dmp.diagrams.annotate_scenes import (
     GraspOutcomeText,
     _BuiltScene,
 )
-from rgb2dmp.diagrams.annotate_server import MakeAnnotateApp, OneThread
+from rgb2dmp.diagrams.annotate_server import TOKEN_CONFIG, MakeAnnotateApp, OneThread
 from rgb2dmp.diagrams.generate_demos import GraspSample
 from rgb2dmp.diagrams.grasp import GraspAttempt, GraspResult
 from rgb2dmp.learned.dataset import load_sample
@@ -64,8 +64,9 @@ def test_grasp_yaw_runs_from_image_x_towards_image_y(end, yaw):
     [
         (
             [[100, 100], [200, 100], [200, 200], [104, 103]],
-            f"the path's start and end are 5.0 px apart; the gripper approaches from the start "
-            f"towards the end: draw them at least {MIN_GRASP_CHORD_PX:g} px apart",
+            f"the path's start and end are 5.0 px apart: a closed loop gives no goal or "
+            f"direction (the end is the goal, start -> end the tool's orientation); end the path "
+            f"at least {MIN_DRAWN_CHORD_PX:g} px from its start",
         ),
         ([[10, 10]], "path has 1 point(s); draw a path of at least 2 points"),
         ([[10, 10], [10, 700]], "path point 1 (10.0, 700.0) px is off the 640x480 image"),
@@ -184,7 +185,9 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
     run = OneThread()
     annotation = run(_StandInGrasp, SEEDS, tmp_path / "data", "train")
     try:
-        client = MakeAnnotateApp(annotation, run).test_client()
+        app = MakeAnnotateApp(annotation, run)
+        client = app.test_client()
+        client.environ_base["HTTP_X_ANNOTATE_TOKEN"] = app.config[TOKEN_CONFIG]
         state = client.get("/api/state").get_json()
         assert (state["mode"], state["kept"], state["task"]) == ("grasp", "grasped", "grasp")
         scene = state["scene"]
@@ -237,6 +240,31 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
     )
     assert [t["failure"] for t in tries["tries"]] == ["empty grasp", None]
     assert np.array(tries["tries"][0]["path_px"]).shape == (N_PATH_POINTS, 3)
+
+
+def test_grasp_closed_loop_is_refused_before_a_try(tmp_path, monkeypatch):
+    from rgb2dmp.diagrams import grasp
+
+    calls = []
+    monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
+    loop = [[300.0, 420.0], [360.0, 330.0], [240.0, 330.0], [302.0, 416.0]]
+    run = OneThread()
+    annotation = run(_StandInGrasp, SEEDS, tmp_path / "data", "train")
+    try:
+        app = MakeAnnotateApp(annotation, run)
+        reply = app.test_client().post(
+            "/api/submit",
+            json={"scene": "person_120006", "path": loop},
+            headers={"X-Annotate-Token": app.config[TOKEN_CONFIG]},
+        )
+        state = app.test_client().get("/api/state").get_json()
+    finally:
+        run(annotation.Close)
+        run.Shutdown()
+    assert reply.status_code == 400 and reply.get_json()["error"].startswith(
+        "the path's start and end are 4.5 px apart: a closed loop gives no goal or direction"
+    )
+    assert not calls and state["scene"]["tries"] == 0
 
 
 @pytest.mark.parametrize(

@@ -4,7 +4,11 @@
 // image pixels: x right, y down, pixel (u, v) covering [u, u + 1) x [v, v + 1). The server
 // checks everything; its one-line messages are shown under the buttons. The wording of each
 // task (the instructions, the outcome in words) comes from the server's state and outcomes.
+// Each POST carries the run's token, which the server wrote into the page, in the
+// X-Annotate-Token header, and a JSON body: the server refuses a POST without them.
 "use strict";
+
+const token = document.querySelector('meta[name="csrf-token"]').content;
 
 const canvas = document.getElementById("canvas");
 const pen = canvas.getContext("2d");
@@ -110,10 +114,10 @@ async function call(url, body) {
   let response;
   let reply;
   try {
-    response = await fetch(url, {
-      method: body === undefined ? "GET" : "POST",
-      headers: {"Content-Type": "application/json"},
-      body: body === undefined ? undefined : JSON.stringify(body),
+    response = await fetch(url, body === undefined ? {} : {
+      method: "POST",
+      headers: {"Content-Type": "application/json", "X-Annotate-Token": token},
+      body: JSON.stringify(body),
     });
     reply = await response.json();
   } catch (error) {
