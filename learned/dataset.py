@@ -27,12 +27,15 @@ input is built from that mask (`rgb2dmp.learned.grasp_input`).
   ``mp.centers``                ``"linspace(0, 1, n_kernels)"`` (informative only).
   ``mp.weights_normalized_xy``  W, shape (n, K), n = 2 DoFs (3 for a grasp sample):
                                 y(s) = W phi(s); row 0 is x / width, row 1 is y / height (image
-                                coordinates, origin top-left, y down), row 2 yaw / (2 pi).
+                                coordinates, origin top-left, y down), row 2 yaw / (2 pi);
+                                W phi(s) within `WEIGHTS_TOLERANCE_PX` (and
+                                `WEIGHTS_TOLERANCE_YAW`) of the path at its N phases.
   ``trajectory_px_xy``          the path, shape (N, n), N >= 3, ``[[x, y], ...]`` in pixels
                                 (``[[x, y, yaw], ...]``, yaw in rad, for a grasp sample),
                                 sampled at N equally spaced phases s in [0, 1] (the real set
                                 has N = 100 samples of W phi(s)); every point within
-                                `PATH_MARGIN` of the image.
+                                `PATH_MARGIN` of the image, at least `MIN_PATH_LENGTH_PX`
+                                long in x, y.
   ``trajectory_normalized_xy``  optional (written by ``write_sample``): the same path, shape
                                 (N, n), as (x / width, y / height[, yaw / (2 pi)]).
   ``meta``                      optional dict, all keys optional: ``scene_seed`` (int),
@@ -45,8 +48,9 @@ input is built from that mask (`rgb2dmp.learned.grasp_input`).
 
 On load every sample is validated; a missing file, an unreadable or wrongly sized image, a
 malformed JSON, a wrong shape, a non-finite number, a path farther outside the image than
-`PATH_MARGIN`, a grasp path whose yaw jumps by more than pi or a missing or empty target mask
-raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
+`PATH_MARGIN` or shorter than `MIN_PATH_LENGTH_PX`, weights that do not reproduce the path
+(`WEIGHTS_TOLERANCE_PX`), a grasp path whose yaw jumps by more than pi or a missing or empty
+target mask raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
 directory and what is wrong.
 """
 
@@ -68,7 +72,7 @@ import torch
 
 from rgb2dmp.learned.grasp_input import check_target_mask, grasp_channels, grasp_input
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, fit_weights
+from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, decode, fit_weights
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import check_target_kind
 from rgb2dmp.system.viewpoint import augment_view, view_features
@@ -79,9 +83,14 @@ if TYPE_CHECKING:
 __all__ = [
     "GRASP_TASK",
     "IMAGE_SIZE_HW",
+    "MIN_PATH_LENGTH_PX",
     "PATH_MARGIN",
+    "WEIGHTS_TOLERANCE_PX",
+    "WEIGHTS_TOLERANCE_YAW",
     "YAW_SCALE",
     "check_path_in_image",
+    "check_path_length",
+    "weights_mismatch",
     "canonical_yaw",
     "check_yaw_continuous",
     "DemoSample",
@@ -107,7 +116,32 @@ and height (in y): every point within [-0.5 W, 1.5 W] x [-0.5 H, 1.5 H], i.e. wi
 [-0.5, 1.5] in normalised coordinates. A path drawn on the image starts on it (the stem is in
 view) and may leave it only by the reach of a sweep; the real set's paths stay inside
 (x 208-503 px, y 9.6-316 px). A point farther out is a corrupt or mislabelled sample, and one
-such sample dominates both a training loss and an RMSE (an outlier of 334,250 px was seen)."""
+such sample dominates both a training loss and an RMSE."""
+
+MIN_PATH_LENGTH_PX = 1.0
+"""Shortest path a sample may hold: the length of its x, y polyline in pixels. A path whose
+points all lie in one pixel has no direction and no motion: nothing to train on or score.
+Honest paths are far longer: the real set's shortest is 114 px, the demonstrator's sweeps' 32.8
+px (4800 sweeps over 300 scenes), and a person's drawn path is at least 10 px
+(`rgb2dmp.diagrams.annotate_scenes`)."""
+
+WEIGHTS_TOLERANCE_PX = 32.0
+"""Largest distance (pixels, in x, y) between a sample's path and its stored weights' W phi(s)
+at the path's N phases; weights farther off belong to another path (or other units: weights
+in pixels, or scaled, put W phi(s) hundreds of pixels off). Measured honest discrepancies:
+the real set (its paths are samples of W phi(s), K = 8) 0.0007 px; the demonstrator's sweeps
+fitted with K = 10 as `write_sample` fits them, 4800 sweeps over scenes 0-299 at the default
+and the random viewpoints, 2.30 px; a grasp demo's path is its executed W phi(s), refitted
+exactly; a person's strokes through `rgb2dmp.diagrams.annotate_scenes.FitDrawnPath` (K = 10):
+an arc 0.5 px, an arc with 1.5 px hand jitter 5.1, a right angle 5.8, a sharp V 9.3, a hairpin
+11.2, a three-tooth zigzag 19.8. 32 px (5 % of the image's width) is 14 times the
+demonstrator's worst and 3 times a hairpin's."""
+
+WEIGHTS_TOLERANCE_YAW = 0.05
+"""Largest difference (rad) between a grasp path's yaw and its stored weights' 2 pi W phi(s):
+the grasp demos' paths are their executed W phi(s) and a person's grasp yaw is constant, both
+refitted exactly (below 1e-6 rad); weights of the yaw in degrees or not divided by 2 pi are
+radians off."""
 
 MIN_PATH_POINTS = 3
 """Fewest points of a sample's path: more than its two DoFs, as `rgb2dmp.system.dmp.fit_weights`
@@ -221,6 +255,41 @@ def check_path_in_image(path_px: np.ndarray, what: str) -> None:
             f"than the margin of {PATH_MARGIN} of its size (x in [{-PATH_MARGIN * w:g}, "
             f"{(1 + PATH_MARGIN) * w:g}], y in [{-PATH_MARGIN * h:g}, {(1 + PATH_MARGIN) * h:g}])"
         )
+
+
+def check_path_length(path_px: np.ndarray, what: str) -> None:
+    """InputError naming `what` when a path (pixels, shape (N, 2), or (N, 3) with the yaw
+    last) is shorter than `MIN_PATH_LENGTH_PX` in x, y."""
+    length = float(np.linalg.norm(np.diff(path_px[:, :2], axis=0), axis=1).sum())
+    if length < MIN_PATH_LENGTH_PX:
+        raise InputError(
+            f"{what}: the path is {length:.3g} px long (its points lie within one pixel); a "
+            f"path must be at least {MIN_PATH_LENGTH_PX:g} px long"
+        )
+
+
+def weights_mismatch(weights, path_px: np.ndarray, kernel_width_factor: float) -> str | None:
+    """Where W phi(s) (weights of the normalised path, shape (n, K)) departs from a path
+    (pixels, shape (N, n), at N equally spaced phases) by more than `WEIGHTS_TOLERANCE_PX` in
+    x, y or `WEIGHTS_TOLERANCE_YAW` in a grasp path's yaw, in words; None where it does not."""
+    n_points, n_dofs = path_px.shape
+    decoded = decode(weights, np.linspace(0.0, 1.0, n_points), kernel_width_factor).T
+    decoded *= path_scale(n_dofs)
+    off_xy = np.linalg.norm(decoded[:, :2] - path_px[:, :2], axis=1)
+    i = int(np.argmax(off_xy))
+    if off_xy[i] > WEIGHTS_TOLERANCE_PX:
+        return (
+            f"{off_xy[i]:.4g} px from the path at point {i} (at most {WEIGHTS_TOLERANCE_PX:g} px)"
+        )
+    if n_dofs == 3:
+        off_yaw = np.abs(decoded[:, 2] - path_px[:, 2])
+        i = int(np.argmax(off_yaw))
+        if off_yaw[i] > WEIGHTS_TOLERANCE_YAW:
+            return (
+                f"{off_yaw[i]:.4g} rad from the path's yaw at point {i} (at most "
+                f"{WEIGHTS_TOLERANCE_YAW:g} rad)"
+            )
+    return None
 
 
 def canonical_yaw(path_px: np.ndarray) -> np.ndarray:
@@ -379,8 +448,15 @@ def load_sample(sample_dir) -> DemoSample:
             f"trajectory_px_xy needs >= {MIN_PATH_POINTS} points; got {len(path_px)}",
         )
     check_path_in_image(path_px, f"sample {sample_dir}: trajectory_px_xy")
+    check_path_length(path_px, f"sample {sample_dir}: trajectory_px_xy")
     if grasp:
         check_yaw_continuous(path_px[:, 2], f"sample {sample_dir}: trajectory_px_xy")
+    mismatch = weights_mismatch(weights, path_px, a_h)
+    if mismatch:
+        raise _fail(
+            sample_dir,
+            f"mp.weights_normalized_xy do not fit trajectory_px_xy: W phi(s) lies {mismatch}",
+        )
     if "trajectory_normalized_xy" in demo:
         norm = _array(
             sample_dir,
@@ -443,8 +519,9 @@ def write_sample(
         sample_dir: ``DIR/<split>/<sample>``.
         image: RGB image, uint8, shape (480, 640, 3).
         path_px: path in pixels, shape (N, 2), N >= 3, at equally spaced phases, within
-            `PATH_MARGIN` of the image; for a grasp sample (N, 3), the third column the yaw
-            (rad, continuous: see the module docstring).
+            `PATH_MARGIN` of the image, at least `MIN_PATH_LENGTH_PX` long; for a grasp
+            sample (N, 3), the third column the yaw (rad, continuous: see the module
+            docstring).
         n_kernels: K of the stored weights.
         meta: JSON-serialisable metadata (see the module docstring); ``task: "grasp"`` and
             ``target_kind`` make a grasp sample.
@@ -460,9 +537,10 @@ def write_sample(
 
     Raises:
         InputError: on a wrongly shaped image or path, a path farther outside the image than
-            `PATH_MARGIN`, a grasp sample without its kind or mask or with a yaw that jumps
-            by more than pi, a mask for another sample, or if the sample exists and not
-            ``overwrite``.
+            `PATH_MARGIN` or shorter than `MIN_PATH_LENGTH_PX`, a path its fitted weights do
+            not follow (`weights_mismatch`), a grasp sample without its kind or mask or with a
+            yaw that jumps by more than pi, a mask for another sample, or if the sample exists
+            and not ``overwrite``.
     """
     sample_dir = Path(sample_dir)
     h, w = IMAGE_SIZE_HW
@@ -483,6 +561,7 @@ def write_sample(
     if not np.all(np.isfinite(path_px)):
         raise InputError("path_px contains non-finite values (NaN or inf)")
     check_path_in_image(path_px, "path_px")
+    check_path_length(path_px, "path_px")
     if grasp:
         check_yaw_continuous(path_px[:, 2], "path_px")
         _check_grasp_meta(meta, "meta")
@@ -501,6 +580,12 @@ def write_sample(
         raise InputError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
     normalized = path_px / path_scale(n_dofs)
     weights = fit_weights(normalized.T, n_kernels, kernel_width_factor=kernel_width_factor)
+    mismatch = weights_mismatch(weights, path_px, kernel_width_factor)
+    if mismatch:
+        raise InputError(
+            f"path_px: its DMP fit with n_kernels = {n_kernels} lies {mismatch}; the reader "
+            "would refuse the sample (give a smoother path or more kernels)"
+        )
     demo = {
         "image_size_hw": [h, w],
         "scene": scene,

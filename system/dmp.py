@@ -27,9 +27,26 @@ import numpy as np
 from rgb2dmp.system.errors import InputError
 
 DEFAULT_KERNEL_WIDTH_FACTOR = 1.5
-# On a DoF where |g_hat - y0_hat| is below this, spatial scaling is ill-conditioned: see
-# `spatial_scaling`.
-SCALING_EPS = 1e-6
+
+DEGENERATE_SPAN_FRACTION = 0.1
+"""Eq. 2 divides by the demo's net displacement g_hat - y0_hat; on a DoF where that is at most
+this fraction of the demo's extent there (the range of W phi(s) over s in [0, 1]), the path
+nearly returns to its start and `spatial_scaling` translates and shears it instead of scaling.
+Eq. 2 makes the generalised path's extent in a DoF |g - y0| times extent / |g_hat - y0_hat|:
+at the limit 10 times the new start-goal distance, below it without bound (a loop whose net
+displacement is 0.24 % of its 0.6 extent takes K_s = 138 for a new goal 0.2 away: an extent of
+83). The real demos move monotonically in x and y (net displacement >= 99.99 % of the extent),
+far from the limit."""
+
+TAU_RANGE = (1e-6, 1e6)
+"""Durations tau (s) a DMP takes, a microsecond to 11.6 days: every motion here lies within,
+and it lies well inside where the time derivatives (divided by tau and tau^2) stay finite in
+float64 (tau^2 overflows beyond about 1e154 s, 1 / tau^2 below about 1e-154 s: accelerations
+of inf and NaN)."""
+
+_FIXED_PHASES = {"ends": np.array([0.0, 1.0]), "extent": np.linspace(0.0, 1.0, 201)}
+"""Phases whose kernels are cached: the path's two ends, and where a DoF's extent is measured
+for the guard above (201, equally spaced on [0, 1])."""
 
 
 def _check_finite(name: str, value: np.ndarray) -> None:
@@ -79,10 +96,11 @@ def check_weights(weights, n_kernels: int | None = None) -> np.ndarray:
 
 
 def check_tau(tau: float) -> float:
-    """Validates the duration tau (s), which must be finite and > 0."""
+    """Validates the duration tau (s), which must lie in TAU_RANGE."""
     tau = float(tau)
-    if not np.isfinite(tau) or tau <= 0.0:
-        raise InputError(f"tau must be a finite duration > 0 s; got {tau}")
+    lo, hi = TAU_RANGE
+    if not np.isfinite(tau) or not lo <= tau <= hi:
+        raise InputError(f"tau must be a duration in [{lo:g}, {hi:g}] s; got {tau}")
     return tau
 
 
@@ -127,6 +145,17 @@ def _phase(s) -> np.ndarray:
     return s
 
 
+def _phase_in_range(s) -> np.ndarray:
+    """`_phase`, refusing values outside the motion's phase range [0, 1]."""
+    s = _phase(s)
+    if s.min() < 0.0 or s.max() > 1.0:
+        raise InputError(
+            f"phase s must lie in [0, 1] (0 at the start, 1 at the goal); got values in "
+            f"[{s.min():g}, {s.max():g}]"
+        )
+    return s
+
+
 @lru_cache(maxsize=64)
 def _kernel_geometry(n_kernels, kernel_width_factor) -> tuple[np.ndarray, np.ndarray]:
     """Read-only centres and widths as columns, shape (n_kernels, 1) each (validated, cached)."""
@@ -137,19 +166,24 @@ def _kernel_geometry(n_kernels, kernel_width_factor) -> tuple[np.ndarray, np.nda
     return c, h
 
 
-@lru_cache(maxsize=64)
-def _end_kernels(n_kernels, kernel_width_factor) -> np.ndarray:
-    """Read-only [phi(0), phi(1)], shape (n_kernels, 2) (cached)."""
-    phi = _kernel_stack(np.array([0.0, 1.0]), n_kernels, kernel_width_factor, 0)[0]
+@lru_cache(maxsize=128)
+def _fixed_kernels(which: str, n_kernels, kernel_width_factor) -> np.ndarray:
+    """Read-only phi at the phases _FIXED_PHASES[which], shape (n_kernels, n_phases) (cached)."""
+    phi = _kernel_stack(_FIXED_PHASES[which], n_kernels, kernel_width_factor, 0)[0]
     phi.flags.writeable = False
     return phi
 
 
-def _ends(n_kernels, kernel_width_factor) -> np.ndarray:
+def _kernels_at(which: str, n_kernels, kernel_width_factor) -> np.ndarray:
     try:
-        return _end_kernels(n_kernels, kernel_width_factor)
+        return _fixed_kernels(which, n_kernels, kernel_width_factor)
     except TypeError:  # unhashable arguments: let the validators name them
-        return kernel_matrix([0.0, 1.0], n_kernels, kernel_width_factor)
+        return kernel_matrix(_FIXED_PHASES[which], n_kernels, kernel_width_factor)
+
+
+def _ends(n_kernels, kernel_width_factor) -> np.ndarray:
+    """[phi(0), phi(1)], shape (n_kernels, 2)."""
+    return _kernels_at("ends", n_kernels, kernel_width_factor)
 
 
 def _kernel_stack(s: np.ndarray, n_kernels: int, kernel_width_factor: float, max_derivative: int):
@@ -230,7 +264,8 @@ def fit_weights(
         y: demonstrated positions, shape (n_dofs, n_points), n_dofs < n_points
             (`check_path_shape`: an (n_points, n_dofs) path is refused).
         n_kernels: K, >= n_dofs.
-        s: phase of each point, shape (n_points,); default equally spaced on [0, 1].
+        s: phase of each point, shape (n_points,), in [0, 1] and not all equal; default
+            equally spaced on [0, 1].
         method: "ls" (regularised least squares over all kernels) or "lwr" (locally weighted
             regression: each weight fitted on its own kernel's activation).
         constrain_ends: if True, W phi(0) and W phi(1) equal the demo's first and last point
@@ -243,16 +278,21 @@ def fit_weights(
 
     Raises:
         InputError: a shape that contradicts the layouts (`check_path_shape`,
-            `check_weights_shape`), non-finite values, a bad s, method or regularization.
+            `check_weights_shape`), non-finite values, a bad s (outside [0, 1], all equal),
+            method or regularization.
     """
     y = np.asarray(y, dtype=float)
     check_path_shape(y.shape)
     _check_finite("y", y)
     if s is None:
         s = np.linspace(0.0, 1.0, y.shape[1])
-    s = _phase(s)
+    s = _phase_in_range(s)
     if s.shape[0] != y.shape[1]:
         raise InputError(f"s has {s.shape[0]} points but y has {y.shape[1]}")
+    if s.min() == s.max():
+        raise InputError(
+            f"phase s must not be all equal (all {s[0]:g}): a fit needs points at distinct phases"
+        )
     if not np.isfinite(regularization) or regularization < 0:
         raise InputError(f"regularization must be finite and >= 0; got {regularization}")
     n_kernels = check_n_kernels(n_kernels)
@@ -305,10 +345,12 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
 
     y_s(s) = K_s (W phi(s) - y0_hat) + y0 + s * offset_slope.
 
-    On a DoF where |g_hat - y0_hat| < SCALING_EPS (the demo ends where it started) the ratio
-    (g - y0) / (g_hat - y0_hat) is undefined; there K_s = 1 and the path is translated to y0 and
-    sheared linearly in phase by (g - y0) - (g_hat - y0_hat), so that start and goal are still
-    reached exactly. Elsewhere offset_slope = 0 and this is the paper's Eq. 2.
+    On a DoF where |g_hat - y0_hat| <= DEGENERATE_SPAN_FRACTION times the demo's extent there
+    (the demo ends near where it started; a span within rounding of the weights' magnitude, a
+    constant DoF included, counts as zero) the ratio (g - y0) / (g_hat - y0_hat) is undefined or
+    blows the path's shape up; there K_s = 1 and the path is translated to y0 and sheared
+    linearly in phase by (g - y0) - (g_hat - y0_hat), so that start and goal are still reached
+    exactly. Elsewhere offset_slope = 0 and this is the paper's Eq. 2.
 
     Args:
         weights: W, shape (n_dofs, n_kernels).
@@ -325,7 +367,10 @@ def spatial_scaling(weights, y0, g, kernel_width_factor: float = DEFAULT_KERNEL_
     ends = w @ _ends(w.shape[1], kernel_width_factor)
     y0_hat, g_hat = ends[:, 0], ends[:, 1]
     span_hat = g_hat - y0_hat
-    degenerate = np.abs(span_hat) < SCALING_EPS
+    profile = w @ _kernels_at("extent", w.shape[1], kernel_width_factor)
+    rounding = 64.0 * np.finfo(float).eps * np.abs(w).max(axis=1)
+    limit = np.maximum(DEGENERATE_SPAN_FRACTION * np.ptp(profile, axis=1), rounding)
+    degenerate = np.abs(span_hat) <= limit
     k_s = np.where(degenerate, 1.0, (g - y0) / np.where(degenerate, 1.0, span_hat))
     slope = np.where(degenerate, (g - y0) - span_hat, 0.0)
     return k_s, slope, y0_hat
@@ -396,15 +441,19 @@ def _generalized(w, phi_k, s, y0, k_s, slope, y0_hat, derivative):
 def generalize(weights, s, y0, g, kernel_width_factor=DEFAULT_KERNEL_WIDTH_FACTOR, derivative=0):
     """Generalised path y_s(s) for a new start y0 and goal g (Eq. 2), shape (n_dofs, n_points).
 
-    derivative selects d^k y_s / ds^k (k = 0, 1, 2); divide by tau^k for time derivatives.
-    y_s(0) = y0 and y_s(1) = g exactly (to rounding), also in the degenerate case documented in
-    `spatial_scaling`.
+    s: phases in [0, 1] (a scalar or shape (n_points,)); Eq. 2 runs from y0 at s = 0 to g at
+    s = 1 and is not extrapolated. derivative selects d^k y_s / ds^k (k = 0, 1, 2); divide by
+    tau^k for time derivatives. y_s(0) = y0 and y_s(1) = g exactly (to rounding), also in the
+    degenerate case documented in `spatial_scaling`.
+
+    Raises:
+        InputError: bad weights, y0, g or derivative; a phase outside [0, 1] or non-finite.
     """
     derivative = _check_derivative(derivative)
     w = check_weights(weights)
     k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
     y0 = check_point("y0", y0, w.shape[0])
-    s_arr = _phase(s)
+    s_arr = _phase_in_range(s)
     phi_k = _kernel_stack(s_arr, w.shape[1], kernel_width_factor, derivative)[derivative]
     return _generalized(w, phi_k, s_arr, y0, k_s, slope, y0_hat, derivative)
 
@@ -459,12 +508,15 @@ def closed_form_trajectory(
     t = np.atleast_1d(np.asarray(t, dtype=float))
     s = phase(t, tau, reverse)
     phis = _kernel_stack(s, w.shape[1], kernel_width_factor, 2)
-    if y0 is None or g is None:
+    if y0 is None and g is None:  # the reparameterised form: Eq. 2 with K_s = I
+        y0 = y0_hat = w @ _ends(w.shape[1], kernel_width_factor)[:, 0]
+        k_s, slope = np.ones(w.shape[0]), np.zeros(w.shape[0])
+    else:
         ends = w @ _ends(w.shape[1], kernel_width_factor)
         y0 = ends[:, 0] if y0 is None else y0
         g = ends[:, 1] if g is None else g
-    k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
-    y0 = check_point("y0", y0, w.shape[0])
+        k_s, slope, y0_hat = spatial_scaling(w, y0, g, kernel_width_factor)
+        y0 = check_point("y0", y0, w.shape[0])
     moving = ((t >= 0.0) & (t < tau)).astype(float)[None, :]
     sign = -1.0 if reverse else 1.0
     y, dy, ddy = (_generalized(w, phis[k], s, y0, k_s, slope, y0_hat, k) for k in range(3))

@@ -14,10 +14,15 @@ import numpy as np
 from rgb2dmp.system.dmp import Dmp, check_n_kernels, check_tau
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["add_arguments", "main", "synthetic_demo"]
+__all__ = ["DEMO_POINTS", "add_arguments", "main", "synthetic_demo"]
+
+DEMO_POINTS = 250
+"""Samples of the synthetic demo; also the most kernels ``--n-kernels`` takes: more kernels
+than points leave the fit underdetermined, and its normal equations take 8 K^2 bytes (74 GiB
+at K = 100000)."""
 
 
-def synthetic_demo(seed: int, n_points: int = 250) -> np.ndarray:
+def synthetic_demo(seed: int, n_points: int = DEMO_POINTS) -> np.ndarray:
     """A smooth seeded 2-D demo in pixels, shape (2, n_points): a minimum-jerk stroke with bumps.
 
     Args:
@@ -50,7 +55,7 @@ def _simulate_reverse(d: Dmp, step: float) -> tuple[np.ndarray, np.ndarray]:
     source = builder.AddSystem(
         DmpTrajectorySource(d.n_dofs, d.n_kernels, d.tau, d.kernel_width_factor, reverse=True)
     )
-    weights = builder.AddSystem(ConstantVector(d.weights.reshape(-1)))
+    weights = builder.AddSystem(ConstantVector(source.WeightsVector(d.weights)))
     builder.Connect(weights.get_output_port(0), source.GetInputPort("weights"))
     log = builder.AddSystem(VectorLogSink(d.n_dofs, publish_period=step))
     builder.Connect(source.GetOutputPort("position"), log.get_input_port())
@@ -80,7 +85,14 @@ def main(args: argparse.Namespace) -> int:
             f"--out {args.out}: the plot is written as PNG; give a path ending in .png"
         )
     n_kernels = check_n_kernels(args.n_kernels)
+    if n_kernels > DEMO_POINTS:
+        raise InputError(
+            f"n_kernels (--n-kernels) must be at most {DEMO_POINTS}, the synthetic demo's "
+            f"points; got {n_kernels}"
+        )
     tau = check_tau(args.tau)
+    if args.seed < 0:
+        raise InputError(f"--seed must be an integer >= 0; got {args.seed}")
     demo = synthetic_demo(args.seed)
     t_demo = np.linspace(0.0, tau, demo.shape[1])
     d = Dmp.from_demo(demo, tau=tau, n_kernels=n_kernels)

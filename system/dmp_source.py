@@ -23,6 +23,7 @@ from rgb2dmp.system.dmp import (
     error_dynamics_discretization,
     kernel_widths,
 )
+from rgb2dmp.system.errors import InputError
 
 __all__ = ["DmpTrajectorySource"]
 
@@ -32,7 +33,8 @@ class DmpTrajectorySource(LeafSystem):
 
     Input ports:
         weights: W flattened row-major, size n_dofs * n_kernels (row i = DoF i), in the units
-            of the trajectory (e.g. m or pixels).
+            of the trajectory (e.g. m or pixels). A flat vector cannot tell W from its
+            transpose: flatten a weight matrix with `WeightsVector`, which checks its shape.
         y0, g: start and goal, size n_dofs each (same units); declared only when
             use_start_goal. Without them the path is the reparameterised y_s = W phi(s).
         start_time: size 1, s. The motion starts at that simulation time; before it the source
@@ -165,6 +167,24 @@ class DmpTrajectorySource(LeafSystem):
     def tau(self) -> float:
         """Duration of the motion (s)."""
         return self._tau
+
+    def WeightsVector(self, weights) -> np.ndarray:
+        """The "weights" input's value for W, an array of shape (n_dofs, n_kernels) exactly:
+        W flattened row-major, size n_dofs * n_kernels.
+
+        Raises:
+            InputError: another shape (naming the expected and the given one; a transposed
+                (n_kernels, n_dofs) W has the same size), non-finite values.
+        """
+        w = np.asarray(weights, dtype=float)
+        expected = (self._n, self._k)
+        if w.shape != expected:
+            transposed = ": a transposed weight matrix?" if w.shape == expected[::-1] else ""
+            raise InputError(
+                f"weights must have shape (n_dofs, n_kernels) = {expected}; got {w.shape}"
+                f"{transposed}"
+            )
+        return check_weights(w, self._k).reshape(-1)
 
     def _StartTime(self, context) -> float:
         if not self._start_port.HasValue(context):

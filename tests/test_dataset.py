@@ -179,10 +179,10 @@ def test_list_samples_missing_split(tmp_path):
 
 
 def _far_path(offset_px) -> np.ndarray:
-    """The synthetic path with its last point moved by offset_px (x, y)."""
+    """The synthetic path stretched so that its last point moves by offset_px (x, y), each
+    point in proportion to its phase (a smooth path its weights still follow)."""
     path = synthetic_path()
-    path[-1] += offset_px
-    return path
+    return path + np.linspace(0.0, 1.0, len(path))[:, None] * np.asarray(offset_px, float)
 
 
 def _set_last_point(d, point) -> None:

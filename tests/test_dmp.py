@@ -130,7 +130,8 @@ def test_degenerate_dof_falls_back_to_translation_plus_shear_and_still_hits_the_
     y = loop_demo()
     w = dmp.fit_weights(y, 15, constrain_ends=True)
     y0_hat, g_hat = dmp.decode(w, [0.0, 1.0]).T
-    assert abs(g_hat[0] - y0_hat[0]) < dmp.SCALING_EPS  # DoF 0 is degenerate
+    extent = np.ptp(dmp.decode(w, T)[0])
+    assert abs(g_hat[0] - y0_hat[0]) < dmp.DEGENERATE_SPAN_FRACTION * extent  # DoF 0 is degenerate
     y0, g = np.array([1.0, 0.0]), np.array([1.5, 2.0])
     k_s, slope, _ = dmp.spatial_scaling(w, y0, g)
     assert k_s[0] == 1.0 and np.isfinite(k_s).all()
