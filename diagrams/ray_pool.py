@@ -7,25 +7,41 @@ Each worker process runs the initializer once (the pool's per-worker setup: one 
 a loaded policy) before its first job of the run. A task whose worker process dies (killed,
 out of memory) is rerun, up to RAY_RETRIES times; its job's one result comes back once.
 
-Ray is an optional extra (``pip install -e ".[ray]"``); docs/scaling.md says how to start a
-cluster and point a run at it.
+Ray is an optional extra (``pip install -e ".[ray]"``; a ``ray://`` address also needs the Ray
+client, ``pip install "ray[client]"``); docs/scaling.md says how to start a cluster and point a
+run at it. An address is checked before any work (`RaySetting`): its form, and that the
+cluster's port accepts a connection within RAY_CONNECT_TIMEOUT_S (Ray itself retries an address
+where nothing answers for minutes).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import itertools
 import os
+import socket
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["RAY_RETRIES", "AddRayArgument", "ImportRay", "RayResults", "RaySetting"]
+__all__ = [
+    "RAY_CONNECT_TIMEOUT_S",
+    "RAY_RETRIES",
+    "AddRayArgument",
+    "ImportRay",
+    "RayResults",
+    "RaySetting",
+]
 
 RAY_RETRIES = 3
 """Reruns of a task whose worker process died (Ray's ``max_retries``)."""
+
+RAY_CONNECT_TIMEOUT_S = 10.0
+"""How long the port of a ``--ray HOST:PORT`` or ``ray://HOST:PORT`` address is given to accept
+a connection, s."""
 
 _RUNS = itertools.count()
 """Numbers the runs of this driver process: a worker initialises once per run."""
@@ -40,8 +56,9 @@ def AddRayArgument(parser: argparse.ArgumentParser) -> None:
         "--ray",
         default=None,
         metavar="ADDRESS",
-        help="run each job as a Ray task on the cluster at ADDRESS (host:port, ray://host:port, "
-        "auto), or 'local': a new local cluster of --workers CPUs; needs the ray extra",
+        help="run each job as a Ray task on the cluster at ADDRESS (host:port, ray://host:port "
+        "with the ray[client] extra, auto), or 'local': a new local cluster of --workers CPUs; "
+        "needs the ray extra",
     )
 
 
@@ -58,17 +75,65 @@ def ImportRay():
     return ray
 
 
+def _HostPort(address: str) -> tuple[str, int] | None:
+    """(host, port) of ``HOST:PORT`` or ``ray://HOST:PORT`` (an IPv6 host in brackets), else
+    None."""
+    host, colon, port = address.removeprefix("ray://").rpartition(":")
+    host = host.removeprefix("[").removesuffix("]")
+    if not (colon and host and port.isdigit() and 0 < int(port) < 65536):
+        return None
+    return host, int(port)
+
+
 def RaySetting(address: str | None) -> dict:
     """A run's settings entry for ``--ray``: {} without it, else {"ray": address}, once Ray is
-    found (so that a run without it stops before any work).
+    found, the address is one Ray takes and a cluster answers there (so that a run stops
+    before any work).
 
     Raises:
-        InputError: an address given and Ray not installed.
+        InputError: an address given and Ray not installed; an address that is none of
+            HOST:PORT, ray://HOST:PORT, auto and local; a ray:// address without the Ray
+            client (the ray[client] extra); a port that accepts no connection within
+            RAY_CONNECT_TIMEOUT_S.
     """
     if address is None:
         return {}
     ImportRay()
+    if address not in ("local", "auto") and _HostPort(address) is None:
+        raise InputError(
+            f"--ray must be HOST:PORT, ray://HOST:PORT, auto or local; got {address!r}"
+        )
+    if address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401 (the Ray client's transport)
+        except ImportError:
+            raise InputError(
+                f'--ray {address}: a ray:// address needs the Ray client: pip install "ray[client]"'
+            ) from None
+    _CheckAnswers(address)
     return {"ray": address}
+
+
+def _NoCluster(address: str, reason: str) -> InputError:
+    return InputError(
+        f"--ray {address}: no Ray cluster answers there ({reason}); start one with `ray start "
+        "--head`, or give --ray local"
+    )
+
+
+@functools.cache
+def _CheckAnswers(address: str) -> None:
+    """Raises InputError unless the port of a HOST:PORT address (its form checked) accepts a
+    TCP connection within RAY_CONNECT_TIMEOUT_S ("local" and "auto" pass); once it has, the
+    address is not probed again in this process."""
+    if address in ("local", "auto"):
+        return
+    try:
+        socket.create_connection(_HostPort(address), timeout=RAY_CONNECT_TIMEOUT_S).close()
+    except TimeoutError:
+        raise _NoCluster(address, f"no connection within {RAY_CONNECT_TIMEOUT_S:g} s") from None
+    except OSError as error:
+        raise _NoCluster(address, error.strerror or str(error)) from None
 
 
 def _RunInWorker(
@@ -106,11 +171,14 @@ def RayResults(
     never). Worker output goes to Ray's log files, not to this process's stdout.
 
     Raises:
-        InputError: Ray is not installed, or no cluster answers at `address`.
+        InputError: Ray is not installed, `address` is refused by `RaySetting`, or Ray does
+            not connect there (its own error, such as a missing authentication token, passed
+            on).
     """
     ray = ImportRay()
     connected = not ray.is_initialized()
     if connected:
+        RaySetting(address)
         try:
             ray.init(
                 address=address,
@@ -118,11 +186,10 @@ def RayResults(
                 include_dashboard=False,
                 log_to_driver=False,
             )
-        except ConnectionError:
-            raise InputError(
-                f"--ray {address}: no Ray cluster answers there (start one with `ray start "
-                "--head`, or give --ray local)"
-            ) from None
+        except ray.exceptions.AuthenticationError as error:
+            raise InputError(f"--ray {address}: {error}") from None
+        except ConnectionError as error:
+            raise _NoCluster(address, str(error).splitlines()[0]) from None
     task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, max_calls=tasks_per_worker or 0)(
         _RunInWorker
     )

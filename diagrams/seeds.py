@@ -23,7 +23,8 @@ Grasp scenes (the clutter table; disjoint from the above and from each other):
     GRASP_CONFIRM_SEEDS: 80 more, its second sample.
 
 `TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
-episodes` refuses evaluation seeds that a checkpoint was trained on.
+episodes` refuses evaluation seeds that a checkpoint was trained on (`CheckTrainingSeeds`);
+`CheckDemoScenes` keeps `rgb2dmp generate-demos` to its task's demo seed ranges.
 """
 
 from __future__ import annotations
@@ -46,6 +47,8 @@ __all__ = [
     "TEST_SEEDS",
     "VALIDATION_SEEDS",
     "SEGMENTATION_SEEDS",
+    "CheckDemoScenes",
+    "CheckTrainingSeeds",
     "ParseSeeds",
     "TrainingSeeds",
 ]
@@ -126,36 +129,105 @@ def ParseSeeds(text: str) -> range:
     return range(values[0], values[1])
 
 
+def _Range(r: range) -> str:
+    return f"[{r.start}, {r.stop})"
+
+
+def _Meets(a: range, b: range) -> bool:
+    return a.start < b.stop and b.start < a.stop
+
+
+def _NamedRanges() -> list[tuple[str, range]]:
+    """Every range of this registry with its name."""
+    return [
+        *(("SIM_DEMO_SEEDS", r) for r in SIM_DEMO_SEEDS),
+        ("EVAL_RANDOM_VIEW_SEEDS", EVAL_RANDOM_VIEW_SEEDS),
+        ("EVAL_BUSY_SEEDS", EVAL_BUSY_SEEDS),
+        ("TEST_SEEDS", TEST_SEEDS),
+        ("VALIDATION_SEEDS", VALIDATION_SEEDS),
+        ("EVAL_LARGE_SEEDS", EVAL_LARGE_SEEDS),
+        ("GRASP_DEMO_SEEDS", GRASP_DEMO_SEEDS),
+        ("GRASP_VALIDATION_SEEDS", GRASP_VALIDATION_SEEDS),
+        ("GRASP_TEST_SEEDS", GRASP_TEST_SEEDS),
+        ("GRASP_EVAL_SEEDS", GRASP_EVAL_SEEDS),
+        ("GRASP_CONFIRM_SEEDS", GRASP_CONFIRM_SEEDS),
+        *((f"SEGMENTATION_SEEDS[{split!r}]", r) for split, r in SEGMENTATION_SEEDS.items()),
+    ]
+
+
+def _Met(scenes: range, names: tuple[str, ...] | None = None) -> str:
+    """The registry's ranges (of `names`; None: all) that `scenes` meets: "NAME [a, b), ..."."""
+    return ", ".join(
+        f"{name} {_Range(r)}"
+        for name, r in _NamedRanges()
+        if (names is None or name in names) and _Meets(r, scenes)
+    )
+
+
+def CheckDemoScenes(task: str, scenes: range, tried_by: str) -> None:
+    """Refuses demo scenes outside the task's demo seed ranges.
+
+    Args:
+        task: "unveil" (SIM_DEMO_SEEDS: `scenes` within one of its ranges) or "grasp"
+            (GRASP_DEMO_SEEDS).
+        scenes: every scene seed a run would try, consecutive.
+        tried_by: the arguments that give `scenes`, for the message.
+
+    Raises:
+        InputError: a scene outside them, naming the registry's ranges the scenes meet.
+    """
+    ranges = {"unveil": SIM_DEMO_SEEDS, "grasp": (GRASP_DEMO_SEEDS,)}[task]
+    if any(r.start <= scenes.start and scenes.stop <= r.stop for r in ranges):
+        return
+    allowed = (
+        f"GRASP_DEMO_SEEDS {_Range(GRASP_DEMO_SEEDS)}"
+        if task == "grasp"
+        else f"one range of SIM_DEMO_SEEDS ({', '.join(_Range(r) for r in SIM_DEMO_SEEDS)})"
+    )
+    met = _Met(scenes)
+    raise InputError(
+        f"--task {task} scene seeds must lie in {allowed}; {tried_by} use {_Range(scenes)}"
+        + (f", which meet {met}" if met else "")
+    )
+
+
 def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
-    """Scene seeds of a checkpoint's training data, when its data folders are readable.
+    """Scene seeds of a checkpoint's training data, when all of its data folders are readable.
 
     Reads ``train_config.data`` of the checkpoint's config (one folder or a list; relative
-    paths from the current directory, as the training ran), or for a side checkpoint its
-    ``data`` and its path checkpoint's, and collects ``meta.scene_seed`` and
-    ``meta.scenes_rejected`` of every sample.
+    paths from the current directory, as the training ran) and, for a run that started from
+    another checkpoint's weights (``init_from``, relative likewise), that checkpoint's training
+    seeds in turn; for a side checkpoint its ``data`` and its path checkpoint's. Collects
+    ``meta.scene_seed`` and ``meta.scenes_rejected`` of every sample.
 
     Returns:
-        (seeds, the folders read joined by ", "), or (empty set, None) when any folder is
-        not there (the seeds cannot all be known).
+        (seeds, the folders read joined by ", "), or (empty set, None) when any folder or
+        checkpoint of that chain is not there (the seeds cannot all be known).
     """
-    from rgb2dmp.learned.checkpoint import load_config
+    from rgb2dmp.learned.checkpoint import CONFIG_FILE, load_config
     from rgb2dmp.learned.dataset import dataset_roots
     from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
 
     if is_side_checkpoint(checkpoint):
         config = load_side_config(checkpoint)
-        paths_seeds, paths_data = TrainingSeeds(Path(checkpoint) / config["paths_checkpoint"])
-        folders = dataset_roots(config["data"])
-        if paths_data is None:
-            return set(), None
+        data, parent = config["data"], Path(checkpoint) / config["paths_checkpoint"]
     else:
         config = load_config(checkpoint)
         data = config.get("train_config", {}).get("data")
-        folders = dataset_roots(data) if data else []
-        paths_seeds, paths_data = set(), None
+        parent = config.get("init_from")
+    folders = dataset_roots(data) if data else []
     if not folders or not all(f.is_dir() for f in folders):
         return set(), None
     seeds: set[int] = set()
+    read = [str(f) for f in folders]
+    if parent is not None:
+        if not (Path(parent) / CONFIG_FILE).is_file():
+            return set(), None
+        parent_seeds, parent_read = TrainingSeeds(parent)
+        if parent_read is None:
+            return set(), None
+        seeds |= parent_seeds
+        read.append(parent_read)
     for demo in (demo for f in folders for demo in f.glob("*/*/demo.json")):
         try:
             meta = json.loads(demo.read_text(encoding="utf-8")).get("meta", {})
@@ -164,5 +236,35 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         if isinstance(meta.get("scene_seed"), int):
             seeds.add(meta["scene_seed"])
         seeds.update(s for s in meta.get("scenes_rejected", []) if isinstance(s, int))
-    read = ", ".join(str(f) for f in folders)
-    return seeds | paths_seeds, read if paths_data is None else f"{read}, {paths_data}"
+    return seeds, ", ".join(read)
+
+
+def CheckTrainingSeeds(checkpoint: str | Path, seeds: range) -> list[str]:
+    """Refuses episode seeds a checkpoint may have been trained on: the scenes of its training
+    data (`TrainingSeeds`), or, where those cannot all be read, every demo scene
+    (SIM_DEMO_SEEDS and GRASP_DEMO_SEEDS).
+
+    Returns:
+        Notes for the run: one where the training data was not found.
+
+    Raises:
+        InputError: `seeds` meet those scenes (the message names them).
+    """
+    trained, data = TrainingSeeds(checkpoint)
+    described = f"--seeds {seeds.start}:{seeds.stop}"
+    if data is not None:
+        overlap = sorted(set(seeds) & trained)
+        if overlap:
+            raise InputError(
+                f"{described} overlaps the training scenes of {checkpoint} (data {data}): "
+                f"{overlap[:10]}; pick seeds outside them"
+            )
+        return []
+    demos = _Met(seeds, ("SIM_DEMO_SEEDS", "GRASP_DEMO_SEEDS"))
+    if demos:
+        raise InputError(
+            f"{described} meets the demo scenes {demos}, and the training data of {checkpoint} "
+            "is not found, so its training scenes are not known; pick seeds outside the demo "
+            f"ranges, e.g. in VALIDATION_SEEDS {_Range(VALIDATION_SEEDS)}"
+        )
+    return [f"training data of {checkpoint} not found; seeds not checked against it"]

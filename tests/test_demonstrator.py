@@ -201,7 +201,7 @@ def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tm
 @pytest.mark.slow
 def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
     out = tmp_path / "random"
-    args = _Args(out, n=1, seed=1500, split="1,0,0", viewpoint="random")
+    args = _Args(out, n=1, seed=1400, split="1,0,0", viewpoint="random")
     assert generate_demos.main(args) == 0
     assert json.loads((out / "generation.json").read_text())["viewpoint"] == "random"
     (sample_dir,) = list_samples(out, "train")
