@@ -8,12 +8,13 @@
 Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
 Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
-seed outside [S, S + N * max_scenes)) until the demonstrator unveils one, at most
-``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). The demos are
-collected from the default viewpoint as in the paper or, with ``--viewpoint random``, from each
-scene's random viewpoint (`rgb2dmp.diagrams.viewpoints.RandomViewpoint`: the same distribution as
-the evaluation's random viewpoints, drawn from the scene seed, so disjoint scene seeds give
-disjoint scenes and viewpoints).
+seed outside [S, S + N * max_scenes), which must lie in one range of `seeds.SIM_DEMO_SEEDS`)
+until the demonstrator unveils one, at most ``--max-scenes`` of them; the demonstrator's
+variations are seeded by (S, i, j). The demos are collected from the default viewpoint as in
+the paper or, with ``--viewpoint random``, from each scene's random viewpoint
+(`rgb2dmp.diagrams.viewpoints.RandomViewpoint`: the same distribution as the evaluation's random
+viewpoints, drawn from the scene seed, so disjoint scene seeds give disjoint scenes and
+viewpoints).
 
 Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay unseen);
 "foliage", the busy texture of each scene's own seed (`rgb2dmp.diagrams.backgrounds`, generated
@@ -44,8 +45,12 @@ Ray task a slot on that cluster (`rgb2dmp.diagrams.ray_pool`; "local": a new loc
 same sample files, byte for byte; a slot whose worker dies is rerun and written once.
 Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
 load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
-sample. The run's figures (acceptance rate, time per accepted demo) are printed and written
-to ``DIR/generation.json``.
+sample. The settings the samples are generated with (task, n, seed, split counts, max tries and
+scenes, viewpoint, background, first side) go to ``DIR/generation_settings.json`` before the
+first sample; a ``DIR`` holding samples is only resumed with the same settings: other settings
+(each named), samples without that record (a set not generated here, such as the real demos)
+or samples outside the run's slots are refused. The run's figures (acceptance rate, time per
+accepted demo) are printed and written to ``DIR/generation.json`` at the end.
 """
 
 from __future__ import annotations
@@ -62,6 +67,8 @@ import numpy as np
 
 from rgb2dmp.diagrams.ray_pool import AddRayArgument, RaySetting
 from rgb2dmp.diagrams.worker_pool import WorkerResults
+from rgb2dmp.system.arguments import check_at_least
+from rgb2dmp.system.atomic_files import check_output_folder, output_folder, write_text_atomic
 from rgb2dmp.system.errors import InputError
 
 if TYPE_CHECKING:
@@ -84,6 +91,10 @@ SPLITS = ("train", "dev", "test")
 TASKS = ("unveil", "grasp")
 DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
 MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
+SETTINGS_FILE = "generation_settings.json"
+"""The settings of a set's samples (`_GenerationSettings`), written before the first sample."""
+SUMMARY_FILE = "generation.json"
+"""A finished run's settings and figures."""
 
 
 def SplitCounts(n: int, spec: str) -> list[int]:
@@ -357,14 +368,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _CheckTask(args: argparse.Namespace) -> None:
-    """Raises InputError for an unknown task, or for a grasp run with an unveil option changed
-    or a scene seed outside GRASP_DEMO_SEEDS."""
-    from rgb2dmp.diagrams.seeds import GRASP_DEMO_SEEDS
+    """Raises InputError for an unknown task, a grasp run with an unveil option changed, or a
+    scene the run would try (S + slot + j N, j < max-scenes) outside the task's demo seeds
+    (`seeds.CheckDemoScenes`: SIM_DEMO_SEEDS, GRASP_DEMO_SEEDS)."""
+    from rgb2dmp.diagrams.seeds import CheckDemoScenes
 
     if args.task not in TASKS:
         raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
-    if args.task != "grasp":
-        return
     unveil_defaults = {
         "max_tries": 8,
         "viewpoint": "default",
@@ -372,36 +382,114 @@ def _CheckTask(args: argparse.Namespace) -> None:
         "first_side": "tool",
     }
     for name, default in unveil_defaults.items():
-        if getattr(args, name) != default:
+        if args.task == "grasp" and getattr(args, name) != default:
             raise InputError(
                 f"--{name.replace('_', '-')} is an unveil option, not for --task grasp"
             )
-    last = args.seed + args.n * args.max_scenes - 1
-    if args.seed not in GRASP_DEMO_SEEDS or last not in GRASP_DEMO_SEEDS:
+    CheckDemoScenes(
+        args.task,
+        range(args.seed, args.seed + args.n * args.max_scenes),
+        f"--seed {args.seed} --n {args.n} --max-scenes {args.max_scenes}",
+    )
+
+
+def _GenerationSettings(args: argparse.Namespace, counts: list[int]) -> dict:
+    """The settings that make a run's samples (the backend, workers and Ray, do not)."""
+    return {
+        "task": args.task,
+        "n": args.n,
+        "seed": args.seed,
+        "split_counts": dict(zip(SPLITS, counts, strict=True)),
+        "max_tries": args.max_tries,
+        "max_scenes": args.max_scenes,
+        "viewpoint": args.viewpoint,
+        "background": args.background,
+        "first_side": args.first_side,
+    }
+
+
+def _Samples(out: Path) -> list[str]:
+    """The sample folders (``<split>/<name>``) of `out`'s splits, sorted."""
+    from rgb2dmp.learned.dataset import list_samples
+
+    return [
+        f"{split}/{sample.name}"
+        for split in SPLITS
+        if (out / split).is_dir()
+        for sample in list_samples(out, split)
+    ]
+
+
+def _CheckOutSet(out: Path, settings: dict) -> None:
+    """Raises InputError where the samples in `out` are not the run of `settings`'s: a record
+    of other settings (``SETTINGS_FILE`` or a finished run's ``SUMMARY_FILE``), no record, or a
+    sample outside the run's slots. A folder without samples takes any run."""
+    samples = _Samples(out)
+    if not samples:
+        return
+    records = [out / name for name in (SETTINGS_FILE, SUMMARY_FILE) if (out / name).is_file()]
+    if not records:
         raise InputError(
-            f"--task grasp scene seeds must lie in GRASP_DEMO_SEEDS [{GRASP_DEMO_SEEDS.start}, "
-            f"{GRASP_DEMO_SEEDS.stop}); --seed {args.seed} --n {args.n} --max-scenes "
-            f"{args.max_scenes} use [{args.seed}, {last + 1})"
+            f"--out {out} holds samples ({samples[0]}, ...) without a generation record "
+            f"({SETTINGS_FILE}): not a demo set of generate-demos; give a new or empty folder"
+        )
+    for path in records:
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+        differ = [
+            f"{key} {record.get(key)!r} -> {value!r}"
+            for key, value in settings.items()
+            if record.get(key) != value
+        ]
+        if differ:
+            raise InputError(
+                f"--out {out} holds samples generated with other settings ({'; '.join(differ)}; "
+                f"{path.name}); resuming needs the same settings, a new set a new or empty folder"
+            )
+    counts = list(settings["split_counts"].values())
+    slots = {str(_SlotDir(Path(), counts, slot)) for slot in range(settings["n"])}
+    foreign = [name for name in samples if name not in slots]
+    if foreign:
+        raise InputError(
+            f"--out {out} holds samples outside this run's {settings['n']} slots ({foreign[0]}"
+            f"{', ...' if len(foreign) > 1 else ''}); give a new or empty folder"
         )
 
 
 def main(args: argparse.Namespace) -> int:
+    check_at_least(
+        args,
+        {"n": 1, "workers": 1, "max_tries": 1, "max_scenes": 1, "tasks_per_worker": 1, "seed": 0},
+    )
+    _CheckTask(args)
+    ray_setting = RaySetting(args.ray)
+    counts = SplitCounts(args.n, args.split)
+    out = check_output_folder(args.out, "--out")
+    settings = _GenerationSettings(args, counts)
+    _CheckOutSet(out, settings)
+    with output_folder(out, "--out"):
+        try:
+            return _Generate(args, out, counts, settings, ray_setting)
+        except BaseException:
+            if not _Samples(out):  # the record of no sample goes with the folders made
+                (out / SETTINGS_FILE).unlink(missing_ok=True)
+            raise
+
+
+def _Generate(
+    args: argparse.Namespace, out: Path, counts: list[int], settings: dict, ray_setting: dict
+) -> int:
+    """`main`'s run once its input is checked: writes the settings record, collects the slots
+    not complete yet and writes the summary (`settings` and `ray_setting` in it)."""
     from tqdm import tqdm
 
     from rgb2dmp.learned.dataset import is_complete_sample
 
-    for name in ("n", "workers", "max_tries", "max_scenes", "tasks_per_worker"):
-        value = getattr(args, name)
-        if value < 1:
-            raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {value}")
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0; got {args.seed}")
-    _CheckTask(args)
-    ray_setting = RaySetting(args.ray)
-    counts = SplitCounts(args.n, args.split)
-    out = Path(args.out)
     for split in SPLITS:
         (out / split).mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / SETTINGS_FILE, json.dumps(settings, indent=1) + "\n")
     jobs, done = [], 0
     for slot in range(args.n):
         sample_dir = _SlotDir(out, counts, slot)
@@ -452,17 +540,9 @@ def main(args: argparse.Namespace) -> int:
     tries = sum(r["tries"] for r in records)
     scenes = sum(r["scenes"] for r in records)
     summary = {
-        "task": args.task,
-        "n": args.n,
-        "seed": args.seed,
-        "split_counts": dict(zip(SPLITS, counts, strict=True)),
+        **settings,
         "workers": args.workers,
         **ray_setting,
-        "max_tries": args.max_tries,
-        "max_scenes": args.max_scenes,
-        "viewpoint": args.viewpoint,
-        "background": args.background,
-        "first_side": args.first_side,
         "already_complete": done,
         "collected": len(accepted),
         "slots_failed": [r["slot"] for r in records if not r["accepted"]],
@@ -483,7 +563,7 @@ def main(args: argparse.Namespace) -> int:
         if records
         else None,
     }
-    (out / "generation.json").write_text(json.dumps(summary, indent=1), encoding="utf-8")
+    write_text_atomic(out / SUMMARY_FILE, json.dumps(summary, indent=1))
     if records:
         print(
             f"accepted {len(accepted)}/{len(records)} slots; {tries} proposals on {scenes} "
@@ -497,7 +577,7 @@ def main(args: argparse.Namespace) -> int:
             ),
             flush=True,
         )
-    print(f"wrote {out / 'generation.json'}", flush=True)
+    print(f"wrote {out / SUMMARY_FILE}", flush=True)
     if len(accepted) < len(records):
         print(f"slots without a demo: {summary['slots_failed']}", flush=True)
     return 0

@@ -26,6 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.diagrams.worker_pool import WorkerResults
+from rgb2dmp.system.arguments import check_at_least
+from rgb2dmp.system.atomic_files import check_output_folder
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["VariantCount", "VaryDemo", "add_arguments", "main"]
@@ -106,25 +108,19 @@ def main(args: argparse.Namespace) -> int:
 
     from rgb2dmp.learned.dataset import GRASP_TASK, is_complete_sample, list_samples, load_sample
 
-    if args.seed < 0:
-        raise InputError(f"--seed must be >= 0; got {args.seed}")
+    check_at_least(args, {"seed": 0, "workers": 1, "tasks_per_worker": 1})
     if not 0 <= args.min <= args.max:
         raise InputError(
             f"--min and --max must satisfy 0 <= min <= max; got {args.min}, {args.max}"
         )
-    for name in ("workers", "tasks_per_worker"):
-        if getattr(args, name) < 1:
-            raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {getattr(args, name)}")
-    data, out = Path(args.data), Path(args.out)
+    data, out = Path(args.data), check_output_folder(args.out, "--out")
     if not data.is_dir():
         raise InputError(f"--data {data} is not a folder")
     if data.resolve() == out.resolve():
         raise InputError(f"--out {out} is the demo set itself; give another folder")
     splits = [s for s in args.splits.split(",") if s]
-    # The demo set's splits all exist in the output (empty where not varied), so that the two
-    # folders pool as one data set (`rgb2dmp train --data DEMOS DIR`).
-    for split_dir in sorted(p for p in data.iterdir() if p.is_dir() and not p.name.startswith(".")):
-        (out / split_dir.name).mkdir(parents=True, exist_ok=True)
+    if not splits:
+        raise InputError(f"--splits must name at least one split; got {args.splits!r}")
     jobs, done, total = [], 0, 0
     for split in splits:
         for sample_dir in list_samples(data, split):
@@ -133,7 +129,13 @@ def main(args: argparse.Namespace) -> int:
                 raise InputError(
                     f"{sample_dir} is not a grasp sample (meta.task {meta.get('task')!r})"
                 )
-            n = VariantCount(args.seed, meta["scene_seed"], args.min, args.max)
+            scene_seed = meta.get("scene_seed")
+            if isinstance(scene_seed, bool) or not isinstance(scene_seed, int) or scene_seed < 0:
+                raise InputError(
+                    f"{sample_dir}: meta.scene_seed must be its scene's seed (an integer >= 0) "
+                    f"to render the scene's variants; got {scene_seed!r}"
+                )
+            n = VariantCount(args.seed, scene_seed, args.min, args.max)
             total += n
             if all(
                 is_complete_sample(_VariantDir(out, split, sample_dir.name, k)) for k in range(n)
@@ -149,6 +151,11 @@ def main(args: argparse.Namespace) -> int:
                     "n": n,
                 }
             )
+    # Made once every sample passed (a refusal makes no folder). The demo set's splits all exist
+    # in the output (empty where not varied), so that the two folders pool as one data set
+    # (`rgb2dmp train --data DEMOS DIR`).
+    for split_dir in sorted(p for p in data.iterdir() if p.is_dir() and not p.name.startswith(".")):
+        (out / split_dir.name).mkdir(parents=True, exist_ok=True)
     print(
         f"vary-grasp-demos: {total} variants of {done + len(jobs)} demos ({args.splits}) in {out}; "
         f"{done} demos already complete, {len(jobs)} to vary with {args.workers} worker(s)",

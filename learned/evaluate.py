@@ -37,6 +37,8 @@ from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.losses import path_rmse_px, yaw_error_deg
 from rgb2dmp.learned.network_base import INFERENCE_MODES
+from rgb2dmp.system.arguments import check_at_least
+from rgb2dmp.system.atomic_files import output_folder
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 
@@ -361,26 +363,29 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    if args.worst < 0:
-        raise InputError(f"--worst must be >= 0; got {args.worst}")
+    check_at_least(
+        args,
+        {"batch_size": 1, "threads": 1, "workers": 0, "augment_copies": 0, "seed": 0, "worst": 0},
+    )
     torch.set_num_threads(args.threads)
     torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
     splits = None
     if args.splits is not None:
         splits = [s.strip() for s in args.splits.split(",") if s.strip()]
-    result = evaluate_checkpoint(
-        args.checkpoint,
-        args.data,
-        splits,
-        augment_copies=args.augment_copies,
-        seed=args.seed,
-        overlays=args.overlays,
-        batch_size=args.batch_size,
-        workers=args.workers,
-        device=args.device,
-        first_try_only=args.first_try_only,
-        inference=args.inference,
-    )
+    with output_folder(args.overlays, "--overlays"):
+        result = evaluate_checkpoint(
+            args.checkpoint,
+            args.data,
+            splits,
+            augment_copies=args.augment_copies,
+            seed=args.seed,
+            overlays=args.overlays,
+            batch_size=args.batch_size,
+            workers=args.workers,
+            device=args.device,
+            first_try_only=args.first_try_only,
+            inference=args.inference,
+        )
     print(format_table(result, worst=args.worst))
     if args.json:
         print(json.dumps(result))

@@ -11,7 +11,10 @@ Layout of ``out``:
 
 A folder that holds any of these is only ever continued by a run of the same settings
 (`RunFolder.open`): a run of other settings, or one that asks not to resume, is refused
-instead of replacing the model and the log there.
+instead of replacing the model and the log there. A new run that ends before its first epoch is
+committed (refused data, an error, Ctrl-C, a diverged first epoch) leaves the folder as it found
+it (`RunFolder.opened`); an epoch's files are written together, Ctrl-C held back meanwhile, so an
+interrupted run resumes from its last finished epoch.
 """
 
 from __future__ import annotations
@@ -21,9 +24,11 @@ import csv
 import io
 import json
 import math
+import shutil
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -40,17 +45,25 @@ from rgb2dmp.learned.checkpoint import (
     unflatten_optimizer,
 )
 from rgb2dmp.learned.config_flags import command_line, config_from_args
-from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
+from rgb2dmp.system.atomic_files import (
+    check_output_folder,
+    deferred_interrupt,
+    output_folder,
+    write_atomic,
+    write_text_atomic,
+)
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "CSV_FILE",
     "DIVERGED_LOSS",
+    "INTERRUPTED_STATUS",
     "LAST_DIR",
     "PLOT_FILE",
     "Panel",
     "RunFolder",
     "divergence",
+    "interrupted",
     "run_epochs",
     "save_tensors_atomic",
     "trainer_main",
@@ -67,6 +80,8 @@ RUN_FILES = (MODEL_FILE, CONFIG_FILE, CSV_FILE, PLOT_FILE, LAST_DIR)
 DIVERGED_LOSS = 1e6
 """A loss above this (or not finite) means the run has diverged: both trainers' losses are
 near 1 or below at chance (normalised image units, a 3-class cross-entropy)."""
+INTERRUPTED_STATUS = 130
+"""The exit status of a run stopped by Ctrl-C (128 + SIGINT, as a shell reports it)."""
 
 
 def save_tensors_atomic(
@@ -133,9 +148,11 @@ class RunFolder:
             The resume state (`save_state`'s, with ``settings``), or None for a new run.
 
         Raises:
-            InputError: the folder holds a run and not `resume`, a checkpoint without resume
-                state, a run of other settings (naming each: old -> new), or a corrupt state.
+            InputError: the folder is a file, holds a run and not `resume`, a checkpoint
+                without resume state, a run of other settings (naming each: old -> new), or a
+                corrupt state.
         """
+        check_output_folder(self.out, self.flag)
         present = [name for name in RUN_FILES if (self.out / name).exists()]
         if not present:
             self.out.mkdir(parents=True, exist_ok=True)
@@ -173,6 +190,45 @@ class RunFolder:
                 "resuming needs the same settings, a new run an empty or new folder"
             )
         return state
+
+    @contextmanager
+    def opened(self, settings: dict[str, Any], *, resume: bool = True) -> Iterator[dict | None]:
+        """`open` for the block that runs the training. Where a new run's block ends (returning
+        or raising) before it committed an epoch (no resume state), the run's files it wrote
+        are removed, and the folders made for it (`output_folder`): the folder is as it was.
+
+        Yields:
+            `open`'s resume state, or None for a new run.
+        """
+        with output_folder(self.out, self.flag, keep_empty=False):
+            state = self.open(settings, resume=resume)
+            try:
+                yield state
+            finally:
+                if state is None and not self.resumable:
+                    # `open` found none of RUN_FILES: those there now are this run's.
+                    for name in RUN_FILES:
+                        path = self.out / name
+                        if path.is_dir():
+                            shutil.rmtree(path)
+                        else:
+                            path.unlink(missing_ok=True)
+
+    @property
+    def resumable(self) -> bool:
+        """Whether the folder holds a resume state (a committed epoch)."""
+        return (self.last / STATE_FILE).is_file()
+
+    def stopped_note(self) -> str:
+        """Where a stopped run left its resume state (or that it left none), for the line the
+        command ends with."""
+        if not self.resumable:
+            return f"no epoch finished, nothing kept in {self.flag} {self.out}"
+        epoch = json.loads((self.last / STATE_FILE).read_text())["epoch"]
+        return (
+            f"the resume state after epoch {epoch + 1} is in {self.last}; the same command "
+            "continues the run"
+        )
 
     def save_state(self, optimizer: torch.optim.Optimizer, state: dict[str, Any]) -> None:
         """Writes ``last/optimizer.safetensors`` and then ``last/state.json`` (which commits
@@ -286,23 +342,25 @@ def run_epochs(
         history.append({k: v for k, v in record.items() if k != unlogged})
         diverged = divergence(record, ("train_loss", "dev_loss"))
         if diverged is not None:
-            run.write_log(history, columns, panels)
+            if run.resumable:  # else nothing of the run is kept (`RunFolder.opened`)
+                run.write_log(history, columns, panels)
             print(f"epoch {epoch + 1}: {diverged}", file=sys.stderr, flush=True)
             break
         print(
             f"epoch {epoch + 1}: {describe(record)}, {time.perf_counter() - t_epoch:.0f} s",
             flush=True,
         )
-        if best is None or record[best_key] > best[best_key]:
-            best = record
-            save_best(record)
-        run.write_log(history, columns, panels)
-        run.last.mkdir(exist_ok=True)
-        save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
-        run.save_state(
-            optimizer,
-            {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
-        )
+        with deferred_interrupt():  # the epoch's files, all or none
+            if best is None or record[best_key] > best[best_key]:
+                best = record
+                save_best(record)
+            run.write_log(history, columns, panels)
+            run.last.mkdir(exist_ok=True)
+            save_tensors_atomic(run.last / MODEL_FILE, net.state_dict())
+            run.save_state(
+                optimizer,
+                {"settings": cfg.settings(), "epoch": epoch, "history": history, "best": best},
+            )
         if cfg.max_minutes and time.perf_counter() - t0 > 60 * cfg.max_minutes:
             print(f"stopping after epoch {epoch + 1}: --max-minutes {cfg.max_minutes}", flush=True)
             break
@@ -316,11 +374,22 @@ def trainer_main(
     subcommand: str,
 ) -> int:
     """The `main` of a trainer built on `run_epochs`: runs `train` (config, command line) and
-    prints its folder and best epoch as JSON; 1 for a diverged run, else 0."""
+    prints its folder and best epoch as JSON; 1 for a diverged run, `interrupted`'s status for
+    one stopped by Ctrl-C, else 0."""
     cfg = config_from_args(config_class, args)
-    summary = train(cfg, command_line(config_class, args, subcommand))
+    try:
+        summary = train(cfg, command_line(config_class, args, subcommand))
+    except KeyboardInterrupt:
+        return interrupted(RunFolder(cfg.out), subcommand)
     print(json.dumps({"out": cfg.out, "best": summary["best"]}))
     if summary["diverged"] is not None:
         print(f"rgb2dmp {subcommand}: {summary['diverged']}", file=sys.stderr)
         return 1
     return 0
+
+
+def interrupted(run: RunFolder, subcommand: str) -> int:
+    """Prints the line a run stopped by Ctrl-C ends with (where its resume state is) on stderr;
+    returns INTERRUPTED_STATUS."""
+    print(f"rgb2dmp {subcommand}: interrupted; {run.stopped_note()}", file=sys.stderr, flush=True)
+    return INTERRUPTED_STATUS

@@ -7,7 +7,9 @@ The flags are the fields of `rgb2dmp.learned.train_config.TrainConfig`; the run 
   * ``last/``: the resume state after the last finished epoch (model, optimizer flattened into
     safetensors, ``state.json``, and with ``--average-from`` the running weight average);
     running the same command again continues from it. A folder holding another run (other
-    settings, or any run with ``--no-resume``) or a checkpoint is refused.
+    settings, or any run with ``--no-resume``) or a checkpoint is refused; a new run that
+    finishes no epoch (refused data, a diverged first epoch, Ctrl-C) leaves the folder as it
+    was. Ctrl-C ends the command with a line saying where the resume state is (exit status 130).
 
 Under ``torchrun --nproc-per-node N rgb2dmp train ...`` N processes share each batch
 (`rgb2dmp.learned.distributed`, docs/scaling.md); rank 0 prints and writes ``--out``.
@@ -20,6 +22,7 @@ import sys
 
 from rgb2dmp.learned.checkpoint import load_config
 from rgb2dmp.learned.config_flags import add_config_arguments, command_line, config_from_args
+from rgb2dmp.learned.run_folder import RunFolder, interrupted
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_loop import train
 
@@ -32,7 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def main(args: argparse.Namespace) -> int:
     cfg = config_from_args(TrainConfig, args)
-    summary = train(cfg, command=command_line(TrainConfig, args, "train"))
+    try:
+        summary = train(cfg, command=command_line(TrainConfig, args, "train"))
+    except KeyboardInterrupt:
+        return interrupted(RunFolder(cfg.out), "train")
     if summary["rank"] != 0:  # under torchrun rank 0 reports
         return 0
     if summary["best_epoch"] < 0:

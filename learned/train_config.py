@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
-from rgb2dmp.learned.checkpoint import ARCHITECTURES
+from rgb2dmp.learned.checkpoint import ARCHITECTURES, MIN_INPUT_SIZES
 from rgb2dmp.learned.config_flags import flag
 from rgb2dmp.learned.dataset import dataset_roots
 from rgb2dmp.system.errors import InputError
@@ -15,6 +16,19 @@ RESUMABLE_CHANGES = frozenset(
     {"epochs", "max_minutes", "workers", "device", "threads", "bfloat16", "progress", "resume"}
 )
 """Fields a resumed run may change; all others must equal the run's (`TrainConfig.settings`)."""
+_MINIMUMS = {
+    "epochs": 1,
+    "batch_size": 1,
+    "lr_halve_every": 1,
+    "copies": 1,
+    "threads": 1,
+    "n_kernels": 2,
+    "n_points": 2,
+    "dev_copies": 0,
+    "workers": 0,
+    "seed": 0,
+}
+"""The smallest value of each integer setting (input_size: the model's `MIN_INPUT_SIZES`)."""
 
 
 @dataclass
@@ -25,9 +39,9 @@ class TrainConfig:
     4-channel, 3-DoF network (x, y, yaw), any other set a 3-channel, 2-DoF one; the checkpoint
     records them as ``in_channels`` and ``n_dofs``.
 
-    Checkpoints trained before record ``smooth_l1_beta`` (always 1.0), ``flip_consistency``
-    (always None) and ``channels_last`` (always True) in their ``train_config`` too: the loss and
-    the memory layout of every run since.
+    The shipped unveil networks' ``train_config`` also holds ``smooth_l1_beta`` (1.0),
+    ``flip_consistency`` (None) and ``channels_last`` (True): the loss and the memory layout
+    every run here has, so they are not fields.
     """
 
     model: str = field(
@@ -142,24 +156,29 @@ class TrainConfig:
             raise InputError(f"model must be one of {sorted(ARCHITECTURES)}; got {self.model!r}")
         if self.input_size is None:
             self.input_size = 256 if self.model == "vimednet" else 224
-        for name in ("epochs", "batch_size", "lr_halve_every", "input_size", "copies", "threads"):
-            if int(getattr(self, name)) < 1:
-                raise InputError(f"{name} must be >= 1; got {getattr(self, name)}")
-        if self.dev_copies < 0 or self.workers < 0:
-            raise InputError("dev_copies and workers must be >= 0")
-        if not self.lr > 0:
-            raise InputError(f"lr must be > 0; got {self.lr}")
+        for name, low in {**_MINIMUMS, "input_size": MIN_INPUT_SIZES[self.model]}.items():
+            if int(getattr(self, name)) < low:
+                raise InputError(f"{name} must be >= {low}; got {getattr(self, name)}")
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise InputError(f"lr must be a finite number > 0; got {self.lr}")
         if self.device not in ("cpu", "cuda", "auto"):
             raise InputError(f"device must be cpu, cuda or auto; got {self.device!r}")
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
+        if self.max_minutes is not None and not (
+            math.isfinite(self.max_minutes) and self.max_minutes > 0
+        ):
+            raise InputError(
+                f"max_minutes must be a finite number > 0 (none: no limit); got {self.max_minutes}"
+            )
         if not self.out:
             raise InputError("data and out must be given")
         self.data = [str(d) for d in dataset_roots(self.data)]
         if not 0.0 <= self.flip_p <= 1.0:
             raise InputError(f"flip_p must be in [0, 1]; got {self.flip_p}")
-        if self.average_from is not None and int(self.average_from) < 1:
-            raise InputError(f"average_from must be an epoch >= 1; got {self.average_from}")
+        if self.average_from is not None and not 1 <= int(self.average_from) <= self.epochs:
+            raise InputError(
+                f"average_from must be an epoch in [1, epochs = {self.epochs}] (from a later one "
+                f"none is averaged); got {self.average_from}"
+            )
 
     def settings(self) -> dict:
         """The fields a resumed run must share with the run it continues."""

@@ -12,7 +12,7 @@ best model is chosen on the augmented copies, or on the raw samples with dev_cop
 (`rgb2dmp.learned.weight_average`) and from epoch E on the averaged network is the one
 evaluated and kept. The run folder (`rgb2dmp.learned.run_folder`) holds the best model, the
 loss log and the resume state; an epoch whose loss diverges is logged, never kept, and stops
-the run.
+the run (a new run that keeps no epoch leaves the folder as it found it, Ctrl-C included).
 
 The data choose the network: a grasp set (`rgb2dmp.learned.dataset`, x, y and yaw with the
 target's mask) trains a 4-channel, 3-DoF Resnet-DMP (`rgb2dmp.learned.grasp_input`; the loss
@@ -29,6 +29,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from contextlib import nullcontext
 from dataclasses import asdict
 from typing import Any
 
@@ -46,6 +47,7 @@ from rgb2dmp.learned.run_folder import Panel, RunFolder, divergence
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_init import init_model, mean_demo_weights, parameter_groups
 from rgb2dmp.learned.weight_average import WeightAverage
+from rgb2dmp.system.atomic_files import deferred_interrupt
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
@@ -159,18 +161,18 @@ def _train_epoch(cfg, epoch, model, batch_loss, optimizer, train_set, device, ra
         disable=not (cfg.progress and ranks.main),
         file=sys.stderr,
     )
-    for batch in bar:
-        n = len(batch["path"])
-        loss = batch_loss(batch)
-        optimizer.zero_grad(set_to_none=True)
-        # The ranks' gradients are averaged: each rank's mean loss weighted by its share of
-        # the global batch gives the global batch's mean (a factor of 1 on one rank).
-        (loss * (n * ranks.world_size / global_batch)).backward()
-        optimizer.step()
-        total += loss.item() * n
-        count += n
-        bar.set_postfix(loss=f"{total / count:.3g}")
-    bar.close()
+    with bar:  # closed however the epoch ends (Ctrl-C included)
+        for batch in bar:
+            n = len(batch["path"])
+            loss = batch_loss(batch)
+            optimizer.zero_grad(set_to_none=True)
+            # The ranks' gradients are averaged: each rank's mean loss weighted by its share of
+            # the global batch gives the global batch's mean (a factor of 1 on one rank).
+            (loss * (n * ranks.world_size / global_batch)).backward()
+            optimizer.step()
+            total += loss.item() * n
+            count += n
+            bar.set_postfix(loss=f"{total / count:.3g}")
     total, count = ranks.sum([total, count])
     return total / max(count, 1)
 
@@ -199,13 +201,27 @@ def train(cfg: TrainConfig, command: str = "") -> dict[str, Any]:
 
 
 def _train(cfg: TrainConfig, command: str, ranks: Ranks, device: torch.device) -> dict[str, Any]:
-    """`train` as one of `ranks`, on `device`."""
+    """`train` as one of `ranks`, on `device`; rank 0 holds the run folder open
+    (`RunFolder.opened`: a new run that commits no epoch leaves no trace there)."""
     run = RunFolder(cfg.out)
     # Rank 0 checks and creates the folder before the others read it.
-    state = run.open(cfg.settings(), resume=cfg.resume) if ranks.main else None
-    ranks.barrier()
-    if not ranks.main:
-        state = run.open(cfg.settings(), resume=cfg.resume)
+    with run.opened(cfg.settings(), resume=cfg.resume) if ranks.main else nullcontext() as state:
+        ranks.barrier()
+        if not ranks.main:
+            state = run.open(cfg.settings(), resume=cfg.resume)
+        return _run(cfg, command, ranks, device, run, state)
+
+
+def _run(
+    cfg: TrainConfig,
+    command: str,
+    ranks: Ranks,
+    device: torch.device,
+    run: RunFolder,
+    state: dict | None,
+) -> dict[str, Any]:
+    """The run of `_train` in its folder `run`, from the resume state `state` (None: a new
+    run)."""
     torch.set_num_threads(cfg.threads)
     torch.set_flush_denormal(True)  # subnormal activations slow CPU convolutions several-fold
     torch.manual_seed(cfg.seed)
@@ -355,35 +371,37 @@ def _train(cfg: TrainConfig, command: str, ranks: Ranks, device: torch.device) -
         history.append(row)
         diverged = divergence(row, ("train_loss", "dev_loss", "dev_raw_loss"))
         if ranks.agree(diverged is not None):
-            run.write_log(history, columns, panels)
+            if run.resumable:  # else nothing of the run is kept (`RunFolder.opened`)
+                run.write_log(history, columns, panels)
             print(f"epoch {epoch + 1}/{cfg.epochs}: {diverged}", file=sys.stderr, flush=True)
             break
         selected = dev_loss if cfg.dev_copies > 0 else dev_raw_loss
         config = dict(arch, **provenance, epoch=epoch, wall_time_s=row["wall_time_s"])
-        if selected < best:
-            best, best_epoch = selected, epoch
-            save_checkpoint(
-                run.out,
-                kept,
-                dict(config, best_dev_loss=best, averaged_epochs=row["averaged_epochs"]),
-                storage_dtype=cfg.storage_dtype,
-                overwrite=True,
+        with deferred_interrupt():  # the epoch's files, all or none
+            if selected < best:
+                best, best_epoch = selected, epoch
+                save_checkpoint(
+                    run.out,
+                    kept,
+                    dict(config, best_dev_loss=best, averaged_epochs=row["averaged_epochs"]),
+                    storage_dtype=cfg.storage_dtype,
+                    overwrite=True,
+                )
+            save_checkpoint(run.last, model, dict(config, best_dev_loss=best), overwrite=True)
+            if average is not None:
+                average.save(run.last)
+            run.save_state(
+                optimizer,
+                {
+                    "settings": cfg.settings(),
+                    "epoch": epoch,
+                    "best_dev_loss": best,
+                    "best_epoch": best_epoch,
+                    "history": history,
+                    "wall_time_s": row["wall_time_s"],
+                },
             )
-        save_checkpoint(run.last, model, dict(config, best_dev_loss=best), overwrite=True)
-        if average is not None:
-            average.save(run.last)
-        run.save_state(
-            optimizer,
-            {
-                "settings": cfg.settings(),
-                "epoch": epoch,
-                "best_dev_loss": best,
-                "best_epoch": best_epoch,
-                "history": history,
-                "wall_time_s": row["wall_time_s"],
-            },
-        )
-        run.write_log(history, columns, panels)
+            run.write_log(history, columns, panels)
         yaw = f"; yaw {dev_yaw[0]:.1f} deg, raw {dev_raw_yaw[0]:.1f} deg" if grasp else ""
         print(
             f"epoch {epoch + 1}/{cfg.epochs} lr {lr:.2e} train {row['train_loss']:.4g} "

@@ -15,12 +15,14 @@ highest mean IoU over the four target kinds is kept.
 Outputs in ``--out`` (`rgb2dmp.learned.run_folder`): ``model.safetensors`` + ``config.json``
 (`rgb2dmp.learned.segmenter_checkpoint`), ``losses.csv`` / ``losses.png`` per epoch, and
 ``last/`` to resume the same command; a folder holding another run or a checkpoint is refused,
-and an epoch whose loss diverges is logged, never kept, and stops the run.
+and an epoch whose loss diverges is logged, never kept, and stops the run; a new run that
+keeps no epoch (refused data, Ctrl-C, a diverged first epoch) leaves the folder as it found it.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -110,15 +112,19 @@ class SegmenterTrainConfig:
         for name in ("epochs", "batch_size", "lr_halve_every", "threads", "width"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be >= 1; got {getattr(self, name)}")
-        if not self.lr > 0:
-            raise InputError(f"lr must be > 0; got {self.lr}")
+        if self.seed < 0:
+            raise InputError(f"seed must be >= 0; got {self.seed}")
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise InputError(f"lr must be a finite number > 0; got {self.lr}")
         self.input_hw = [int(v) for v in self.input_hw]
         if len(self.input_hw) != 2 or any(v < 16 or v % 16 for v in self.input_hw):
             raise InputError(
                 f"input_hw must be a height and a width, multiples of 16; got {self.input_hw}"
             )
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
+        if self.max_minutes is not None and not (
+            math.isfinite(self.max_minutes) and self.max_minutes > 0
+        ):
+            raise InputError(f"max_minutes must be a finite number > 0; got {self.max_minutes}")
         if not (self.data and self.out):
             raise InputError("data and out must be given")
         self.data = [str(d) for d in dataset_roots(self.data)]
@@ -210,7 +216,15 @@ def train_segmenter(cfg: SegmenterTrainConfig, command: str) -> dict:
             or the data are refused.
     """
     run = RunFolder(cfg.out)
-    state = run.open(cfg.settings())
+    with run.opened(cfg.settings()) as state:
+        return _train_segmenter(cfg, command, run, state)
+
+
+def _train_segmenter(
+    cfg: SegmenterTrainConfig, command: str, run: RunFolder, state: dict | None
+) -> dict:
+    """`train_segmenter` in its opened folder `run`, from the resume state `state` (None: a new
+    run)."""
     torch.manual_seed(cfg.seed)  # the network's initial weights
     torch.set_num_threads(cfg.threads)
     t0 = time.perf_counter()

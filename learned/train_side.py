@@ -18,12 +18,14 @@ frequent than they are, and the threshold takes that back where it costs sides.
 Outputs in ``--out`` (`rgb2dmp.learned.run_folder`): ``model.safetensors`` + ``config.json``
 (`rgb2dmp.learned.side_checkpoint`), ``losses.csv`` / ``losses.png`` per epoch, and ``last/`` to
 resume the same command; a folder holding another run or a checkpoint is refused, and an epoch
-whose loss diverges is logged, never kept, and stops the run.
+whose loss diverges is logged, never kept, and stops the run; a new run that keeps no epoch
+(refused data, Ctrl-C, a diverged first epoch) leaves the folder as it found it.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
 from dataclasses import asdict, dataclass, field
 
@@ -117,12 +119,16 @@ class SideTrainConfig:
         for name in ("epochs", "batch_size", "lr_halve_every", "threads"):
             if getattr(self, name) < 1:
                 raise InputError(f"{name} must be >= 1; got {getattr(self, name)}")
-        if not self.lr > 0 or not self.start_jitter >= 0:
-            raise InputError(
-                f"lr must be > 0 and start_jitter >= 0; got {self.lr}, {self.start_jitter}"
-            )
-        if self.max_minutes is not None and not self.max_minutes > 0:
-            raise InputError(f"max_minutes must be > 0; got {self.max_minutes}")
+        if self.seed < 0:
+            raise InputError(f"seed must be >= 0; got {self.seed}")
+        if not (math.isfinite(self.lr) and self.lr > 0):
+            raise InputError(f"lr must be a finite number > 0; got {self.lr}")
+        if not (math.isfinite(self.start_jitter) and self.start_jitter >= 0):
+            raise InputError(f"start_jitter must be a finite number >= 0; got {self.start_jitter}")
+        if self.max_minutes is not None and not (
+            math.isfinite(self.max_minutes) and self.max_minutes > 0
+        ):
+            raise InputError(f"max_minutes must be a finite number > 0; got {self.max_minutes}")
         if not (self.paths and self.data and self.out):
             raise InputError("paths, data and out must be given")
         self.paths = str(self.paths)
@@ -236,7 +242,13 @@ def train_side(cfg: SideTrainConfig, command: str) -> dict:
             ``cfg.paths`` is not a two-sided checkpoint, or the data are refused.
     """
     run = RunFolder(cfg.out)
-    state = run.open(cfg.settings())
+    with run.opened(cfg.settings()) as state:
+        return _train_side(cfg, command, run, state)
+
+
+def _train_side(cfg: SideTrainConfig, command: str, run: RunFolder, state: dict | None) -> dict:
+    """`train_side` in its opened folder `run`, from the resume state `state` (None: a new
+    run)."""
     torch.manual_seed(cfg.seed)  # the network's initial weights
     torch.set_num_threads(cfg.threads)
     device = resolve_device("cpu")
