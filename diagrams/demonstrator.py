@@ -146,7 +146,7 @@ the other side 0.93, and from the other side by more, 0.93 and 0.73 of 189 (a le
 towards the camera's side, being in front of the stem, moves towards the line of sight to the
 stem; and the arm ends between the camera and the stem). The first sweep by this rule unveils
 0.92 of the 500 scenes (rule "camera"), the tool arm's side alone 0.84 (rule "tool")
-(`benchmarks/sweep_sides.py` at tag experiments-2026-12)."""
+(`benchmarks/sweep_sides.py` at commit ec87bf1)."""
 
 
 def CameraSideAngle(scene, X_WC) -> float:
@@ -164,7 +164,7 @@ NEIGHBOUR_REACH = 0.08
 another leaf's hinge counts for rule "neighbours".
 
 Measured by sweeping the 480 random-view scenes of data/unveil_sim_mixed to both sides
-(`benchmarks/sweep_sides.py` at tag experiments-2026-12): where such hinges sit on one side
+(`benchmarks/sweep_sides.py` at commit ec87bf1): where such hinges sit on one side
 only, sweeping towards them unveils 154 of 175 scenes and away from them 83 (the rule "camera":
 140); the rule "neighbours" unveils 446 of the 480 scenes, the rule "camera" 432. Held out: 455
 against 435 of the 480 of data/unveil_sim_mixed2; 89 each of the 100 validation scenes."""

@@ -34,9 +34,9 @@ MAX_TILT_DEG = 10.0
 """Largest yaw and pitch tilt of a random viewpoint (degrees).
 
 Why 10: beyond it, a camera turned towards the tool arm's side (yaw > 0, pitch < 0) sees the
-tool arm's links pass in front of the lens while the gripper holds the leaves (measured: seed
-5000 at yaw +13, pitch -14 deg ends with the whole image covered by the arm, whatever the
-policy), which measures the station's layout, not the policy."""
+tool arm's links pass in front of the lens while the gripper holds the leaves (at yaw +13,
+pitch -14 deg the arm covers the whole image at the end, whatever the policy): the success
+would measure the station's layout, not the policy."""
 
 DEFAULT_DISTANCE = 0.68
 """The demos' camera distance (m)."""

@@ -12,10 +12,9 @@ The network is a small U-Net trained from scratch (no pretrained weights; nothin
       -> 1 x 1 convolution to len(CLASSES) logits, bilinearly upsampled to (h, w).
 
 The stride-2 stem is what makes it trainable on a 2-core CPU: the full-resolution level of a
-plain U-Net costs most of its time (one torch thread, batch 8, 320 x 240, AMD EPYC: 2.0 images/s
-for a plain U-Net of 16-128 channels, 6.8 with the stem; LRASPP-MobileNetV3-large from scratch
-2.8), while the objects stay 10 px or more in radius on the half-resolution grid (a 3.3 cm ball
-seen from 1 m is about 20 px in radius in the 640 x 480 image).
+plain U-Net costs most of its time (docs/experiments.md gives the training throughputs), while
+the objects stay 10 px or more in radius on the half-resolution grid (a 3.3 cm ball seen from
+1 m is about 20 px in radius in the 640 x 480 image).
 
 `Segmenter` runs a trained network on camera images (`predict`: the class of every pixel at the
 image's size) and gives a target's mask (`target_mask`: the largest connected component of the

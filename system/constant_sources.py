@@ -2,9 +2,9 @@
 
 Drake's ConstantVectorSource and ConstantValueSource declare their outputs with the default
 prerequisites, time among them, so a cache downstream of one is recomputed at every simulation
-step. Measured: the view-conditioned unveil perception re-checked its image each step (610 times
-an episode, the episode 60 % slower), and the grasp perception fed its target kind by a
-ConstantValueSource re-keyed its 640 x 480 image every 10 ms (1.5 s of a 9 s episode). These
+step: a view-conditioned unveil perception fed by one re-checks its image at each step (610
+times an episode, which runs 60 % slower), a grasp perception given its target kind by a
+ConstantValueSource re-keys its 640 x 480 image every 10 ms (1.5 s of a 9 s episode). These
 outputs have no prerequisites.
 """
 
