@@ -36,8 +36,16 @@ carries it to a free spot of the table seen in the look's second image, `set_asi
 it down and opens), goes home, and the next attempt's image shows the target without it.
 
 Exported output ports: the station's ``camera.rgb_image``, ``camera.label_image``,
-``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``; ``camera.rgb_image_captured``,
-``camera.X_WC_captured`` (the latched ones) and ``policy.weights``.
+``camera.X_WC``, ``tool_arm.X_WT``, ``tool_gripper.width_measured``,
+``tool_gripper.state_estimated``, ``camera_arm.position_measured``,
+``tool_arm.position_measured``; ``camera.rgb_image_captured``, ``camera.X_WC_captured`` (the
+latched ones) and ``policy.weights``.
+
+What the robot reads and what judges it are apart: the policy, the look and the motion read a
+`RobotView` (the camera's images and calibrated pose, the arms' measured joints and
+kinematics, the finger opening, the robot's own model); only the judge
+(`rgb2dmp.diagrams.grasp_judge.GraspJudge`) reads the target's pose, the contacts and the label
+image.
 """
 
 from __future__ import annotations
@@ -69,6 +77,7 @@ from rgb2dmp.diagrams.camera_policy import (
     WriteEpisodeRecording,
 )
 from rgb2dmp.diagrams.clutter_scene import TableArea
+from rgb2dmp.diagrams.grasp_judge import GraspJudge
 from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK
 from rgb2dmp.diagrams.scenario import Scenario
 from rgb2dmp.diagrams.station import (
@@ -76,6 +85,7 @@ from rgb2dmp.diagrams.station import (
     BodyLabel,
     InitializeStationContext,
     MakeStation,
+    RobotModel,
     Station,
 )
 from rgb2dmp.diagrams.unveil import EpisodeTiming
@@ -110,6 +120,7 @@ __all__ = [
     "LookImage",
     "MakeGraspDiagram",
     "NormalizedToImage",
+    "RobotView",
     "RunGrasp",
 ]
 
@@ -125,15 +136,15 @@ class GraspOptions:
         capture_time: when the first image (and the camera pose) is latched.
         wait: from an attempt's capture to the tool leaving home.
         approach_duration: home -> above the path's start -> down to it (quintic blends); at
-            2.5 s the tool reaches the start within 2 mm where nothing stands under it (1.5 s
-            left it 15-40 mm above: the differential IK's speed limits).
+            2.5 s the tool reaches the start within 2 mm where nothing stands under it (at 1.5 s
+            the differential IK's speed limits leave it 15-40 mm above).
         standoff: how far above the grasp height the approach comes down from.
         tau: duration T_f of the DMP (each way).
         approach_width, widen_distances: the finger opening (m) on the way in while the
             DMP's point is more than `widen_distances[0]` (m, on the table) from the path's
             end; it ramps open (GRIPPER_OPEN_WIDTH) until `widen_distances[1]` and stays open.
-            Nearly closed fingers push the neighbours met on the way in aside, where open ones
-            took them between them and they pushed the target out of the jaws. The tips reach
+            Nearly closed fingers push the neighbours met on the way in aside; open ones would
+            take them between them, where they push the target out of the jaws. The tips reach
             the target with PAD_SETBACK (42.5 mm) plus its footprint radius of the path to go,
             when they are open; a path that starts closer (the `straight` baseline's) opens
             sooner.
@@ -772,6 +783,9 @@ def MakeGraspDiagram(
             "camera.X_WC",
             "tool_arm.X_WT",
             "tool_gripper.width_measured",
+            "tool_gripper.state_estimated",
+            "camera_arm.position_measured",
+            "tool_arm.position_measured",
         ),
         image_hold,
         pose_hold,
@@ -866,92 +880,6 @@ class GraspResult:
     record_html: str | None = None
 
 
-class _TargetState:
-    """The target's ground truth in a root context (never read by the policy)."""
-
-    def __init__(self, grasp: GraspDiagram):
-        info = grasp.station.info
-        self._plant = info.plant
-        self._body = info.plant.GetBodyByName(info.scene.target_name, info.scene_instance)
-        self._label = BodyLabel(info.plant, self._body)
-        self._target = info.scene.target
-        self._tool_frame = info.tool_frame
-        self._top = info.scene.table_top_z
-        self._table = (info.scene.table_centre_W[:2], np.array(info.scene.table_size_xy) / 2)
-        self._inspector = info.scene_graph.model_inspector()
-        self._fingers = {
-            info.plant.GetBodyByName(name, info.tool_gripper).index()
-            for name in ("left_finger", "right_finger")
-        }
-
-    def Mask(self, label_image) -> np.ndarray:
-        """The target's pixels in a label image (ImageLabel16I), bool, shape (H, W)."""
-        return np.asarray(label_image.data[:, :, 0]) == self._label
-
-    def Pose(self, context) -> RigidTransform:
-        plant_context = self._plant.GetMyContextFromRoot(context)
-        return self._plant.EvalBodyPoseInWorld(plant_context, self._body)
-
-    def InTool(self, context) -> np.ndarray:
-        """p_TO: the target's centre (half its height up its axis) in the tool frame (m)."""
-        plant_context = self._plant.GetMyContextFromRoot(context)
-        X_WO = self.Pose(context)
-        p_WO = X_WO @ np.array([0.0, 0.0, self._target.height / 2])
-        return self._tool_frame.CalcPoseInWorld(plant_context).inverse() @ p_WO
-
-    def Height(self, context) -> float:
-        """The target's lowest point above the table top (m): a ball's exactly, another's
-        approximated by its bounding footprint circle about its tilted axis."""
-        X_WO = self.Pose(context)
-        if self._target.kind == "ball":  # rolls: its lowest point is its centre less its radius
-            centre = X_WO @ np.array([0.0, 0.0, self._target.height / 2])
-            return float(centre[2] - self._target.height / 2 - self._top)
-        axis = X_WO.rotation().col(2)
-        spread = self._target.footprint_radius * np.sqrt(max(0.0, 1.0 - axis[2] ** 2))
-        lowest = min(X_WO.translation()[2], (X_WO @ [0, 0, self._target.height])[2]) - spread
-        return float(lowest - self._top)
-
-    def Squeezed(self, context) -> bool:
-        """Both fingers touch the target: a hydroelastic or point contact of each finger body
-        with it in the plant's contact results."""
-        plant_context = self._plant.GetMyContextFromRoot(context)
-        results = self._plant.get_contact_results_output_port().Eval(plant_context)
-        pairs = [
-            (c.bodyA_index(), c.bodyB_index())
-            for c in (
-                results.point_pair_contact_info(i) for i in range(results.num_point_pair_contacts())
-            )
-        ]
-        for i in range(results.num_hydroelastic_contacts()):
-            surface = results.hydroelastic_contact_info(i).contact_surface()
-            pairs.append((self._BodyOf(surface.id_M()), self._BodyOf(surface.id_N())))
-        target = self._body.index()
-        touching = {b for a, b in pairs if a == target} | {a for a, b in pairs if b == target}
-        return self._fingers <= touching
-
-    def _BodyOf(self, geometry_id):
-        return self._plant.GetBodyFromFrameId(self._inspector.GetFrameId(geometry_id)).index()
-
-    def Held(self, context, success_height: float) -> bool:
-        """Squeezed between the fingers (`Squeezed`) and at least `success_height` above the
-        table."""
-        return bool(self.Squeezed(context) and self.Height(context) >= success_height)
-
-    def Failure(self, context) -> str | None:
-        """ "target toppled" (axis over 45 degrees from vertical; not for a ball), "target left
-        the table", or None."""
-        X_WO = self.Pose(context)
-        centre, half = self._table
-        if X_WO.translation()[2] < self._top - 0.02 or np.any(
-            np.abs(X_WO.translation()[:2] - centre) > half
-        ):
-            return "target left the table"
-        upright = X_WO.rotation().col(2)[2] >= np.cos(np.deg2rad(45.0))
-        if self._target.kind != "ball" and not upright:  # a ball rolls, it does not topple
-            return "target toppled"
-        return None
-
-
 def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
     """(path_px with image yaw, shape (N, 3); path_W on the table top, shape (N, 3))."""
     width, height = grasp.image_size_wh
@@ -966,6 +894,67 @@ def _Path(grasp: GraspDiagram, weights: np.ndarray, X_WC: RigidTransform):
         info.scene.task_plane_normal_W,
     )
     return path, path_W
+
+
+class RobotView:
+    """What the robot's policy, look and controller read of a grasp diagram's root context:
+    its own sensors and model, never the plant, a free body's pose or a label image (the ground
+    truth is `rgb2dmp.diagrams.grasp_judge.GraspJudge`'s).
+
+    Attributes:
+        robot: the robot's own model (`RobotModel`: the arms' bases, the gripper, the camera's
+            calibration).
+        camera_info: the camera's intrinsics.
+        target_kind: the kind of object the task asks for.
+        table_top_z: the table top's height (m, world).
+        table_area: ((x_min, x_max), (y_min, y_max)) of the table top objects stand on (m).
+    """
+
+    def __init__(self, grasp: GraspDiagram):
+        info = grasp.station.info
+        self._port = {name: grasp.diagram.GetOutputPort(name) for name in _ROBOT_PORTS}
+        self.robot = RobotModel.FromScenario(info.scenario)
+        self.camera_info = info.camera_info
+        self.target_kind = str(info.scene.target_kind)
+        self.table_top_z = float(info.scene.table_top_z)
+        self.table_area = TableArea(info.scene)
+
+    def Rgb(self, context) -> np.ndarray:
+        """The camera's current colour image, uint8 (H, W, 3)."""
+        return Rgb(self._port["camera.rgb_image"].Eval(context))
+
+    def X_WC(self, context) -> RigidTransform:
+        """The camera's pose (the camera arm's kinematics and the camera's calibration)."""
+        return self._port["camera.X_WC"].Eval(context)
+
+    def X_WT(self, context) -> RigidTransform:
+        """The tool frame's pose (the tool arm's kinematics)."""
+        return self._port["tool_arm.X_WT"].Eval(context)
+
+    def FingerWidth(self, context) -> float:
+        """The measured finger opening (m)."""
+        return float(self._port["tool_gripper.width_measured"].Eval(context)[0])
+
+    def JointPositions(self, context) -> dict[str, np.ndarray]:
+        """The measured joint positions of "camera_arm" and "tool_arm" (rad, shape (6,)) and of
+        "tool_gripper" (each finger's, m, shape (2,))."""
+        return {
+            "camera_arm": np.array(self._port["camera_arm.position_measured"].Eval(context)),
+            "tool_arm": np.array(self._port["tool_arm.position_measured"].Eval(context)),
+            "tool_gripper": np.array(self._port["tool_gripper.state_estimated"].Eval(context))[:2],
+        }
+
+
+_ROBOT_PORTS = (
+    "camera.rgb_image",
+    "camera.X_WC",
+    "tool_arm.X_WT",
+    "tool_gripper.width_measured",
+    "camera_arm.position_measured",
+    "tool_arm.position_measured",
+    "tool_gripper.state_estimated",
+)
+"""The grasp diagram's output ports a RobotView reads."""
 
 
 @dataclass
@@ -986,17 +975,16 @@ TargetFinder = Callable[[Context], LookImage]
 (`rgb2dmp.diagrams.target_finders`)."""
 
 
-def _HandPixel(grasp: GraspDiagram, context) -> np.ndarray:
+def _HandPixel(view: RobotView, context) -> np.ndarray:
     """Where the tool frame's origin appears in the camera's current image (pixels), from the
     arm's kinematics and the camera's pose."""
-    diagram, camera = grasp.diagram, grasp.station.info.camera_info
-    p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
-    X_WC = diagram.GetOutputPort("camera.X_WC").Eval(context)
-    return project_world_to_pixel(p_WT, *intrinsics_from_camera_info(camera), X_WC)
+    p_WT = view.X_WT(context).translation()
+    intrinsics = intrinsics_from_camera_info(view.camera_info)
+    return project_world_to_pixel(p_WT, *intrinsics, view.X_WC(context))
 
 
-def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timing):
-    """The look after the hold (at EndTime(t0)): an image, the carry back, another image;
+def _Look(view: RobotView, simulator, context, find_target: TargetFinder, t_end: float, timing):
+    """The look after the hold: an image, the carry back until `t_end` (s), another image;
     returns `hand_followed` of the target's masks in them and the second LookImage (the
     finder's time is added to `timing.perception`)."""
 
@@ -1004,42 +992,37 @@ def _Look(grasp, simulator, context, find_target: TargetFinder, t0: float, timin
         start = time.perf_counter()
         seen = find_target(context)
         timing.perception += time.perf_counter() - start
-        return seen, _HandPixel(grasp, context)
+        return seen, _HandPixel(view, context)
 
     before, hand_before = Seen()
-    simulator.AdvanceTo(grasp.options.LookEnd(t0))
+    simulator.AdvanceTo(t_end)
     after, hand_after = Seen()
     return hand_followed(before.target, after.target, hand_after - hand_before), after
 
 
-def _SeenXY(grasp: GraspDiagram, context, mask, height: float) -> np.ndarray | None:
+def _SeenXY(view: RobotView, context, mask, height: float) -> np.ndarray | None:
     """Where the ray through a mask's centroid in the camera's current image meets the
     horizontal plane at `height` (m, world z): its xy (m), or None for no mask."""
     centroid = mask_centroid(mask)
     if centroid is None:
         return None
-    X_WC = grasp.diagram.GetOutputPort("camera.X_WC").Eval(context)
     plane = ([0.0, 0.0, float(height)], [0.0, 0.0, 1.0])
-    camera = grasp.station.info.camera_info
-    return project_pixel_to_plane_with_camera_info(centroid, camera, X_WC, *plane)[:2]
+    X_WC = view.X_WC(context)
+    return project_pixel_to_plane_with_camera_info(centroid, view.camera_info, X_WC, *plane)[:2]
 
 
-def _SetAsideSpot(grasp: GraspDiagram, context, seen: LookImage, target_xy) -> np.ndarray | None:
+def _SetAsideSpot(view: RobotView, context, seen: LookImage, target_xy) -> np.ndarray | None:
     """`set_aside_spot` in the look's second image, away from the target at `target_xy`, the
     hand where it is now."""
-    info = grasp.station.info
-    X_WC = grasp.diagram.GetOutputPort("camera.X_WC").Eval(context)
-    hand_xy = grasp.diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()[:2]
-    base_xy = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
     return set_aside_spot(
         seen.occupied,
-        intrinsics_from_camera_info(info.camera_info),
-        X_WC,
-        info.scene.table_top_z,
-        TableArea(info.scene),
+        intrinsics_from_camera_info(view.camera_info),
+        view.X_WC(context),
+        view.table_top_z,
+        view.table_area,
         target_xy,
-        hand_xy,
-        base_xy,
+        view.X_WT(context).translation()[:2],
+        view.robot.tool_arm_X_WB.translation()[:2],
     )
 
 
@@ -1075,9 +1058,9 @@ def RunGrasp(
     timing = EpisodeTiming()
     start = time.perf_counter()
     context, simulator = StartEpisode(grasp, configure, record_html, "MakeGraspDiagram")
-    target = _TargetState(grasp)
+    judge = GraspJudge(info)
+    view = RobotView(grasp)
     motion_context = grasp.motion.GetMyMutableContextFromRoot(context)
-    width_port = diagram.GetOutputPort("tool_gripper.width_measured")
     policy_context = grasp.policy.GetMyContextFromRoot(context)
 
     attempts: list[GraspAttempt] = []
@@ -1109,14 +1092,14 @@ def RunGrasp(
         X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
         image_seen = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
         target_mask = (
-            target.Mask(diagram.GetOutputPort("camera.label_image").Eval(context))
+            judge.Mask(diagram.GetOutputPort("camera.label_image").Eval(context))
             if options.record_target_mask
             else None
         )
         path_px, path_W = _Path(grasp, weights, X_WC)
 
         simulator.AdvanceTo(options.JudgeTime(t0))
-        width_closed = float(width_port.Eval(context)[0])
+        width_closed = view.FingerWidth(context)
         held = width_closed >= options.empty_width
         record = GraspAttempt(
             t0, weights, path_px, path_W, width_closed, held, False, None, image_seen, target_mask
@@ -1124,25 +1107,27 @@ def RunGrasp(
         attempts.append(record)
         last = attempt == options.max_attempts
         if held:
-            p_before = target.InTool(context)
+            p_before = judge.InTool(context)
             simulator.AdvanceTo(options.HoldStart(t0))
-            lifted = target.Held(context, options.success_height)
+            lifted = judge.Held(context, options.success_height)
             simulator.AdvanceTo(options.EndTime(t0))
-            record.slip = float(np.linalg.norm(target.InTool(context) - p_before))
-            record.success = lifted and target.Held(context, options.success_height)
-            failure = None if record.success else (target.Failure(context) or "target dropped")
+            record.slip = float(np.linalg.norm(judge.InTool(context) - p_before))
+            record.success = lifted and judge.Held(context, options.success_height)
+            failure = None if record.success else (judge.Failure(context) or "target dropped")
             if last or find_target is None or options.look_shift == 0:
                 break
-            record.followed, seen = _Look(grasp, simulator, context, find_target, t0, timing)
+            record.followed, seen = _Look(
+                view, simulator, context, find_target, options.LookEnd(t0), timing
+            )
             yaw_W = float(image_yaw_to_world(path_px[-1, 2], X_WC.rotation().matrix()))
             pads_W = path_W[-1, :2] - PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
-            p_WT = diagram.GetOutputPort("tool_arm.X_WT").Eval(context).translation()
+            p_WT = view.X_WT(context).translation()
             hand_W = p_WT[:2] - PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
-            target_xy = _SeenXY(grasp, context, seen.target, info.scene.table_top_z)
+            target_xy = _SeenXY(view, context, seen.target, view.table_top_z)
             record.seen_held = look_verdict(
                 record.followed,
                 options.look_fraction,
-                _SeenXY(grasp, context, seen.target, p_WT[2]),
+                _SeenXY(view, context, seen.target, p_WT[2]),
                 target_xy,
                 hand_W,
                 pads_W,
@@ -1151,10 +1136,10 @@ def RunGrasp(
                 break
             # Seen without the target: what it holds goes to a free spot (or back where it was).
             retract = "look"
-            spot = _SetAsideSpot(grasp, context, seen, target_xy)
+            spot = _SetAsideSpot(view, context, seen, target_xy)
             record.set_aside = pads_W if spot is None else spot
         else:
-            failure = target.Failure(context) or "empty grasp"
+            failure = judge.Failure(context) or "empty grasp"
             if failure != "empty grasp" or last:
                 break
             retract = "empty"
@@ -1163,8 +1148,8 @@ def RunGrasp(
         simulator.AdvanceTo(options.RetreatEnd(t0, retract))
         t0 = options.RetreatEnd(t0, retract)
         grasp.motion.SetAttempt(motion_context, t0)
-        if retract == "look" and target.Failure(context):
-            failure = target.Failure(context)
+        if retract == "look" and judge.Failure(context):
+            failure = judge.Failure(context)
             break
     timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
 
@@ -1180,7 +1165,7 @@ def RunGrasp(
         success_attempt=len(attempts) if success else None,
         failure=failure,
         attempts=attempts,
-        target_height=target.Height(context),
+        target_height=judge.Height(context),
         image_after=image_after,
         timing=timing,
         record_html=written,

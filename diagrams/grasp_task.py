@@ -14,10 +14,11 @@ checkpoint's network the label image's target mask instead of the segmenter's (a
 row). A checkpoint is refused on scene seeds of the grasp demos or of the segmentation data.
 
 After a grasp the robot looks before it trusts its fingers (`RunGrasp`'s look): the target is
-found by the checkpoint's segmenter, or, for ``--masks oracle`` and the ground-truth policies,
-in the label image (`rgb2dmp.diagrams.target_finders`); a hand seen holding something else
-sets it aside on free table before the second attempt. ``--no-look`` leaves the judgement to
-the finger opening alone (a comparison row).
+found by the checkpoint's segmenter, its own pixels ignored by rendering its own model (reading
+only a `RobotView`), or, for ``--masks oracle`` and the ground-truth policies, in the label
+image (`rgb2dmp.diagrams.target_finders`); a hand seen holding something else sets it aside on
+free table before the second attempt. ``--no-look`` leaves the judgement to the finger opening
+alone (a comparison row).
 """
 
 from __future__ import annotations
@@ -122,7 +123,7 @@ def RunGraspSpec(
         success_attempt, failure, per-attempt finger openings, judgements, slips, looks, set-aside
         spots and weights, timing in s) and the `GraspResult`.
     """
-    from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
+    from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RobotView, RunGrasp
     from rgb2dmp.diagrams.grasp_policies import PlanGrasp
     from rgb2dmp.diagrams.policies import FixedWeightsPolicy
     from rgb2dmp.diagrams.target_finders import OracleTargetFinder, SegmenterTargetFinder
@@ -149,7 +150,7 @@ def RunGraspSpec(
     if spec.look:
         segmented = learned and spec.masks == "segmenter"
         find_target = (
-            SegmenterTargetFinder(grasp, policy.segmenter)
+            SegmenterTargetFinder(RobotView(grasp), policy.segmenter)
             if segmented
             else OracleTargetFinder(grasp)
         )

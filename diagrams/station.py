@@ -114,9 +114,12 @@ __all__ = [
     "DEFAULT_P_WV",
     "DEFAULT_N_W",
     "GRIPPER_OPEN_WIDTH",
+    "AddRobotModels",
     "BodyLabel",
+    "CameraMountPose",
     "InitializeStationContext",
     "MakeStation",
+    "RobotModel",
     "Station",
     "StationInfo",
     "SetViewpoint",
@@ -495,26 +498,41 @@ def _SetGains(plant: MultibodyPlant, model: ModelInstanceIndex, kp, kd) -> None:
         actuator.set_controller_gains(PdControllerGains(p=p, d=d))
 
 
-def _AddStationArm(
-    plant: MultibodyPlant,
-    name: str,
-    config: ArmConfig,
-    end_effector: str,
-    end_effector_name: str,
-    with_gains: bool,
-) -> tuple[ModelInstanceIndex, ModelInstanceIndex]:
-    """Adds the arm `name` at config.X_WB with its end effector (AddArmWithEndEffector) and,
-    `with_gains`, its joints' SAP PD gains config.kp, config.kd.
+@dataclass(frozen=True)
+class RobotModel:
+    """The robot as its own calibration knows it, without any scene: where the two UR5s' bases
+    stand (m, world), the tool arm's end effector (a key of END_EFFECTORS) and the camera
+    (`CameraConfig`: its intrinsics and its pose X_PB on the camera mount's frame)."""
 
-    Returns:
-        (the arm's model instance, the end effector's).
-    """
-    arm, end = AddArmWithEndEffector(
-        plant, name, config.X_WB.GetDeterministicValue(), end_effector, end_effector_name
+    camera_arm_X_WB: RigidTransform
+    tool_arm_X_WB: RigidTransform
+    gripper: str
+    camera: CameraConfig
+
+    @classmethod
+    def FromScenario(cls, scenario: Scenario) -> RobotModel:
+        """The robot of `scenario`'s station (its task's gripper; the camera config copied)."""
+        return cls(
+            scenario.camera_arm.X_WB.GetDeterministicValue(),
+            scenario.tool_arm.X_WB.GetDeterministicValue(),
+            TASK_LAYOUTS[scenario.task].gripper,
+            copy.deepcopy(scenario.camera),
+        )
+
+
+def AddRobotModels(
+    plant: MultibodyPlant, robot: RobotModel
+) -> tuple[ModelInstanceIndex, ModelInstanceIndex, ModelInstanceIndex, ModelInstanceIndex]:
+    """Adds the camera arm with the camera mount and the tool arm with its gripper to an
+    unfinalized `plant` (AddArmWithEndEffector); returns the model instances "camera_arm",
+    "camera_mount", "tool_arm" and "tool_gripper" in that order."""
+    camera_arm, camera_mount = AddArmWithEndEffector(
+        plant, "camera_arm", robot.camera_arm_X_WB, "camera_mount", "camera_mount"
     )
-    if with_gains:
-        _SetGains(plant, arm, config.kp, config.kd)
-    return arm, end
+    tool_arm, tool_gripper = AddArmWithEndEffector(
+        plant, "tool_arm", robot.tool_arm_X_WB, robot.gripper, "tool_gripper"
+    )
+    return camera_arm, camera_mount, tool_arm, tool_gripper
 
 
 @dataclass(frozen=True)
@@ -531,17 +549,17 @@ class _Instances:
 def _AddModels(
     plant: MultibodyPlant, scenario: Scenario, layout: TaskLayout, scene, with_gains: bool
 ) -> _Instances:
-    """Adds the camera arm with the camera mount, the tool arm with the task's gripper
-    (`with_gains`: their PD gains, the fingers' included), the scene and the scenario's
-    directives to `plant`, and finalizes it."""
-    camera_arm, camera_mount = _AddStationArm(
-        plant, "camera_arm", scenario.camera_arm, "camera_mount", "camera_mount", with_gains
+    """Adds the robot (AddRobotModels; `with_gains`: the arms' SAP PD gains config.kp,
+    config.kd, the fingers' included), the scene and the scenario's directives to `plant`, and
+    finalizes it."""
+    camera_arm, camera_mount, tool_arm, tool_gripper = AddRobotModels(
+        plant, RobotModel.FromScenario(scenario)
     )
-    tool_arm, tool_gripper = _AddStationArm(
-        plant, "tool_arm", scenario.tool_arm, layout.gripper, "tool_gripper", with_gains
-    )
-    if with_gains and layout.gripper == _FINGERED_GRIPPER:
-        _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
+    if with_gains:
+        _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)
+        _SetGains(plant, tool_arm, scenario.tool_arm.kp, scenario.tool_arm.kd)
+        if layout.gripper == _FINGERED_GRIPPER:
+            _SetGains(plant, tool_gripper, [scenario.gripper_kp] * 2, [scenario.gripper_kd] * 2)
     scene_instance = None if scene is None else layout.add_scene(plant, scene)
     if scenario.directives:
         ProcessModelDirectives(
@@ -811,16 +829,27 @@ def _CameraFrame(plant: MultibodyPlant, config: CameraConfig) -> Frame:
     return plant.GetFrameByName(short_name, plant.GetModelInstanceByName(instance_name))
 
 
+def CameraMountPose(plant: MultibodyPlant, config: CameraConfig) -> tuple[Body, RigidTransform]:
+    """The body of `plant` the camera of `config` is fixed to (that of config.X_PB.base_frame)
+    and the camera's pose X_BC in it.
+
+    Raises:
+        InputError: no such frame (the message names camera.X_PB.base_frame).
+    """
+    frame = _CameraFrame(plant, config)
+    return frame.body(), frame.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
+
+
 def _AddCamera(
     builder: DiagramBuilder,
     render_plant: MultibodyPlant,
     render_scene_graph: SceneGraph,
-    camera_frame: Frame,
     config: CameraConfig,
 ) -> CameraInfo:
-    """Adds the RgbdSensor `config.name` on `camera_frame`'s body, rendering from the mirror
-    (config.renderer_name: a RenderEngineVtk with the background colour); exports
-    <name>.rgb_image, <name>.depth_image, <name>.label_image and <name>.X_WC.
+    """Adds the RgbdSensor `config.name` on the camera mount's body of the mirror `render_plant`
+    (`CameraMountPose`), rendering from the mirror (config.renderer_name: a RenderEngineVtk
+    with the background colour); exports <name>.rgb_image, <name>.depth_image,
+    <name>.label_image and <name>.X_WC.
 
     Returns:
         The colour camera's intrinsics.
@@ -833,13 +862,12 @@ def _AddCamera(
             ),
         )
     color_camera, depth_camera = config.MakeCameras()
-    X_PB = camera_frame.GetFixedPoseInBodyFrame() @ config.X_PB.GetDeterministicValue()
-    render_body = render_plant.get_body(camera_frame.body().index())
+    render_body, X_BC = CameraMountPose(render_plant, config)
     sensor = builder.AddNamedSystem(
         config.name,
         RgbdSensor(
             render_plant.GetBodyFrameIdOrThrow(render_body.index()),
-            X_PB,
+            X_BC,
             color_camera,
             depth_camera,
         ),
@@ -936,9 +964,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None, *, scene=Non
     if layout.gripper == _FINGERED_GRIPPER:
         _AddGripperPorts(builder, plant, instances.tool_gripper)
     camera_frame = _CameraFrame(plant, scenario.camera)
-    camera_info = _AddCamera(
-        builder, render_plant, render_scene_graph, camera_frame, scenario.camera
-    )
+    camera_info = _AddCamera(builder, render_plant, render_scene_graph, scenario.camera)
     _ExportPlantPorts(builder, plant, scene_graph)
     keep_alive = [render_plant, *_AddVisualization(builder, scenario, plant, scene_graph, meshcat)]
 

@@ -9,7 +9,7 @@ import pytest
 from helpers import fixed_grasp_motion
 
 from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RobotView, RunGrasp
 from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK, GraspWeights, StraightGrasp
 from rgb2dmp.diagrams.grasp_task import GraspSpec
 from rgb2dmp.diagrams.policies import FixedWeightsPolicy
@@ -238,14 +238,40 @@ def test_the_finders_read_the_cameras_current_image():
     )
     assert (oracle.target <= oracle.occupied).all() and 0.02 < oracle.occupied.mean() < 0.5
     segmenter = _Segmenter()
-    seen = SegmenterTargetFinder(grasp, segmenter)(context)
+    seen = SegmenterTargetFinder(RobotView(grasp), segmenter)(context)
     ((rgb, kind, ignore),) = segmenter.asked
     image = grasp.diagram.GetOutputPort("camera.rgb_image").Eval(context).data[:, :, :3]
     assert kind == info.scene.target_kind == "box" and np.array_equal(rgb, image)
-    # The robot's own pixels are ignored, no object's.
-    robot = np.isin(label, RobotLabels(grasp))
-    assert np.array_equal(ignore, robot) and not (ignore & oracle.target).any()
-    assert np.array_equal(seen.occupied, robot)
+    assert np.array_equal(seen.occupied, ignore)
+
+
+def test_the_shipped_look_ignores_the_robot_rendered_from_its_own_model():
+    """The segmenter's finder ignores the robot's pixels from its own model at its measured
+    joints: every pixel the label image shows of the robot, and beyond them only pixels where
+    an object stands in front of it."""
+    scenario = LoadScenario("clutter", overrides="scene_seed: 1")
+    grasp = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10))))
+    context = grasp.CreateContext()
+    info = grasp.station.info
+    finder = SegmenterTargetFinder(RobotView(grasp), _Segmenter())
+    labels = grasp.diagram.GetOutputPort("camera.label_image")
+    objects = [
+        int(info.plant.GetBodyByName(o.name, info.scene_instance).index())
+        for o in info.scene.objects
+    ]
+    plant_context = info.plant.GetMyMutableContextFromRoot(context)
+    shown = []
+    for q in (info.q_tool_home, scenario.tool_arm.q_seeds[0]):  # home; over the table's middle
+        info.plant.SetPositions(plant_context, info.tool_arm, q)
+        ignore = finder(context).occupied
+        label = labels.Eval(context).data[:, :, 0]
+        robot = np.isin(label, RobotLabels(grasp))
+        assert (robot <= ignore).all()
+        assert np.isin(label[ignore & ~robot], objects).all()
+        shown.append((robot.sum(), ignore.sum()))
+    (home, home_ignored), (over, over_ignored) = shown
+    assert home == home_ignored == 0  # the tool waits out of view
+    assert over > 5000 and over_ignored < 1.5 * over
 
 
 @pytest.mark.slow
