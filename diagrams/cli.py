@@ -40,6 +40,10 @@ SUBCOMMANDS = {
         "rgb2dmp.learned.copy_checkpoint",
         "copy a checkpoint for shipping (float16 storage)",
     ),
+    "sum-checkpoint": (
+        "rgb2dmp.learned.sum_checkpoint",
+        "record the SHA-256 sums of a checkpoint written without them",
+    ),
     "episodes": ("rgb2dmp.diagrams.episodes", "closed-loop episodes and success rates"),
     "generate-segmentation": (
         "rgb2dmp.diagrams.segmentation_data",

@@ -38,6 +38,7 @@ from rgb2dmp.diagrams.grasp_task import GraspTask
 from rgb2dmp.diagrams.ray_pool import AddRayArgument, RaySetting
 from rgb2dmp.diagrams.seeds import ParseSeeds
 from rgb2dmp.diagrams.unveil_task import UnveilTask
+from rgb2dmp.system.atomic_files import output_folder
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["TASKS", "add_arguments", "main"]
@@ -69,6 +70,11 @@ def _Write(path: Path, data: bytes) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
+    with output_folder(args.out, "--out"):  # a run refused later leaves no folder it made
+        return _Run(args)
+
+
+def _Run(args: argparse.Namespace) -> int:
     import cv2
 
     from rgb2dmp.diagrams.contact_sheet import ContactSheet
@@ -78,6 +84,10 @@ def main(args: argparse.Namespace) -> int:
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")
     ray_setting = RaySetting(args.ray)
+    if Path(args.policy).is_dir():
+        from rgb2dmp.diagrams.grasp_checkpoint import CheckCheckpointTask
+
+        CheckCheckpointTask(args.policy, task.name)
     notes = task.CheckPolicy(args.policy, seeds)
     specs = task.Specs(seeds, args)
     out = None if args.out is None else CheckOutFolder(args.out)

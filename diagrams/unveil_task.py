@@ -10,7 +10,8 @@ Policies (``--policy``):
         (`rgb2dmp.learned.perception.DmpPerception`). Each worker process loads the network
         once and puts a fresh perception LeafSystem around it in every episode (the scene is
         part of the plant, so every seed needs its own diagram). Seeds that its training data
-        holds (`seeds.TrainingSeeds`) are refused.
+        holds are refused, and every demo scene where that data is not found
+        (`seeds.CheckTrainingSeeds`).
     demonstrator-tool, demonstrator-camera, demonstrator-neighbours: the demonstrator's
         first proposal (the nominal sweep, drawn from the scene's ground truth, not from the
         image) to the side its rule "tool", "camera" or "neighbours" picks (`PreferredSide`),
@@ -255,21 +256,14 @@ class UnveilTask(EpisodeTask):
         return {"viewpoint": args.viewpoint, "background": args.background}
 
     def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
-        from rgb2dmp.diagrams.seeds import TrainingSeeds
+        from rgb2dmp.diagrams.seeds import CheckTrainingSeeds
 
         _CheckPolicyName(policy)
         if str(policy) in DEMONSTRATORS:
             return []
-        trained, data = TrainingSeeds(policy)
-        overlap = sorted(set(seeds) & trained)
-        if overlap:
-            raise InputError(
-                f"--seeds {seeds.start}:{seeds.stop} overlaps the training scenes of {policy} "
-                f"(data {data}): {overlap[:10]}; pick seeds outside them"
-            )
-        if data is None:
-            return [f"training data of {policy} not found; seeds not checked against it"]
-        return []
+        notes = CheckTrainingSeeds(policy, seeds)
+        LoadUnveilPolicy(policy)  # refused here, not in a worker process
+        return notes
 
     def LoadPolicy(self, policy: str) -> UnveilPolicy:
         return LoadUnveilPolicy(policy)

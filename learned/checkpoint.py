@@ -3,8 +3,12 @@
 ``config.json`` holds everything needed to rebuild and use the network: the architecture and
 its arguments, n_dofs, K, kernel width factor, input size, channels, normalisation, n_points,
 the reference image size the paths are normalised by, and the provenance (the exact command,
-the data hash, epoch, best dev loss, wall time, device). `load_checkpoint` rebuilds the model
-and checks all of it against the tensors and against what the caller expects.
+the data hash, epoch, best dev loss, wall time, device), and under ``sha256`` the SHA-256 of
+``model.safetensors`` (hex), written by `write_checkpoint_files` from the bytes it writes.
+`load_checkpoint` checks the bytes it read against that sum before it uses the tensors (a
+file changed on disk, or one without a recorded sum, is refused naming the file), then rebuilds
+the model and checks the config against the tensors and against what the caller expects. The
+config itself is not summed: it holds the sums, and its values are checked against the tensors.
 
 The training resume state (``<out>/last/``) uses the same format plus ``optimizer.safetensors``
 and ``state.json``: the optimizer state is flattened into named tensors (`flatten_optimizer`).
@@ -12,6 +16,7 @@ and ``state.json``: the optimizer state is flattened into named tensors (`flatte
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import os
@@ -20,7 +25,7 @@ from typing import Any
 
 import torch
 from safetensors import SafetensorError
-from safetensors.torch import load_file, save_file
+from safetensors.torch import load, save
 from torch import nn
 
 from rgb2dmp.learned.resnet_dmp import resnet18_dmp
@@ -32,7 +37,9 @@ __all__ = [
     "CONFIG_FILE",
     "FORMAT_VERSION",
     "MODEL_FILE",
+    "SUMS_KEY",
     "ARCHITECTURES",
+    "MIN_INPUT_SIZES",
     "SEGMENTER_ARCHITECTURE",
     "SIDE_ARCHITECTURE",
     "build_model",
@@ -46,6 +53,8 @@ __all__ = [
     "load_config",
     "model_config",
     "read_config_json",
+    "read_weights",
+    "record_sums",
     "save_checkpoint",
     "storage_tensors",
     "unflatten_optimizer",
@@ -55,7 +64,11 @@ __all__ = [
 MODEL_FILE = "model.safetensors"
 CONFIG_FILE = "config.json"
 FORMAT_VERSION = 1
+SUMS_KEY = "sha256"
+"""The config.json key of a checkpoint's sums: file name in the folder -> SHA-256 (hex)."""
 ARCHITECTURES = {"resnet18_dmp": resnet18_dmp, "vimednet": vimednet}
+MIN_INPUT_SIZES = {"resnet18_dmp": 16, "vimednet": MIN_INPUT_SIZE}
+"""The smallest network input side, px, of each architecture (`model_config`)."""
 STORAGE_DTYPES = {"float32": torch.float32, "float16": torch.float16}
 SIDE_ARCHITECTURE = "neighbour_side"
 """The architecture of a side checkpoint (`rgb2dmp.learned.side_checkpoint`), which
@@ -129,15 +142,14 @@ def model_config(
         if in_channels not in (None, 1):
             raise ValueError(f"in_channels must be 1 for vimednet; got {in_channels}")
         in_channels = 1
-        if input_size < MIN_INPUT_SIZE:
-            raise ValueError(
-                f"input_size must be >= {MIN_INPUT_SIZE} for vimednet; got {input_size}"
-            )
     else:
         in_channels = 3 if in_channels is None else int(in_channels)
         kwargs["in_channels"] = in_channels
-    if input_size < 16:
-        raise ValueError(f"input_size must be >= 16 px; got {input_size}")
+    if input_size < MIN_INPUT_SIZES[architecture]:
+        raise ValueError(
+            f"input_size must be >= {MIN_INPUT_SIZES[architecture]} px for {architecture}; "
+            f"got {input_size}"
+        )
     if n_points < 2:
         raise ValueError(f"n_points must be >= 2; got {n_points}")
     model = ARCHITECTURES[architecture](n_dofs=n_dofs, n_kernels=n_kernels, **kwargs)
@@ -251,13 +263,14 @@ def write_checkpoint_files(
     """Writes ``model.safetensors`` and ``config.json`` into an existing folder, each atomically:
     written to a temporary file of a unique name in the same folder, flushed to disk, then
     renamed over its final name (`os.replace`), so a reader or a crash never sees a half-written
-    file. The model is renamed first: a crash between the two renames leaves the new weights
-    beside the old config, which `load_checkpoint` refuses if they do not match.
+    file. The config records the SHA-256 of the model file's bytes under SUMS_KEY (replacing
+    any sums `config` holds: a copy's are its own). The model is renamed first: a crash between
+    the two renames leaves the new weights beside the old config, whose sum they fail.
 
     Args:
         folder: the checkpoint folder (exists).
         tensors: name -> tensor, as saved.
-        config: the JSON object of ``config.json``.
+        config: the JSON object of ``config.json`` (without sums; any there are replaced).
         overwrite: replace the files of a checkpoint already in `folder`.
 
     Raises:
@@ -271,11 +284,97 @@ def write_checkpoint_files(
             f"checkpoint folder {folder} already holds {' and '.join(present)}; saving there "
             "again needs overwrite=True (or remove them first)"
         )
-    text = json.dumps(config, indent=2, sort_keys=True) + "\n"
-    metadata = {"format_version": str(FORMAT_VERSION)}
-    write_atomic(folder / MODEL_FILE, lambda tmp: save_file(tensors, str(tmp), metadata=metadata))
-    write_text_atomic(folder / CONFIG_FILE, text)
+    data = save(tensors, metadata={"format_version": str(FORMAT_VERSION)})
+    write_atomic(folder / MODEL_FILE, lambda tmp: tmp.write_bytes(data))
+    _write_config(folder, config, data)
     return folder
+
+
+def _write_config(folder: Path, config: dict[str, Any], model_bytes: bytes) -> None:
+    """Writes ``config.json`` atomically (keys sorted, two-space indent): `config` with the
+    SHA-256 of `model_bytes`, the bytes of ``model.safetensors``, under SUMS_KEY."""
+    sums = {MODEL_FILE: hashlib.sha256(model_bytes).hexdigest()}
+    text = json.dumps(dict(config, **{SUMS_KEY: sums}), indent=2, sort_keys=True) + "\n"
+    write_text_atomic(folder / CONFIG_FILE, text)
+
+
+def _read_safetensors(path: Path, what: str) -> tuple[bytes, dict]:
+    """(the bytes, the tensors) of safetensors file `path` of a `what`; InputError naming it
+    where it is missing or unreadable."""
+    if not path.is_file():
+        raise InputError(f"{what} {path.parent} has no {path.name}")
+    try:
+        data = path.read_bytes()
+        return data, load(data)
+    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
+        raise InputError(f"{what} {path} is not a readable safetensors file: {e}") from None
+
+
+def read_weights(folder: Path, config: dict[str, Any], what: str = "checkpoint") -> dict:
+    """The tensors of ``model.safetensors`` of checkpoint `folder`, whose config.json holds
+    `config`, read once and refused unless their bytes have the SHA-256 the config records.
+
+    Args:
+        folder: the checkpoint folder.
+        config: its config (a JSON object).
+        what: the kind of checkpoint, for the messages (e.g. "side checkpoint").
+
+    Returns:
+        name -> tensor, as stored.
+
+    Raises:
+        InputError: naming the file: missing, unreadable or not safetensors; its config records
+            no SHA-256 of it (a checkpoint written without sums: `record_sums`); another
+            SHA-256 than the recorded one (the file changed after it was written).
+    """
+    path = Path(folder) / MODEL_FILE
+    data, tensors = _read_safetensors(path, what)
+    sums = config.get(SUMS_KEY)
+    recorded = sums.get(MODEL_FILE) if isinstance(sums, dict) else None
+    if not isinstance(recorded, str):
+        raise InputError(
+            f"{what} {path}: its {CONFIG_FILE} records no SHA-256 of it under {SUMS_KEY!r} (a "
+            "checkpoint written without sums is not loaded); if its files are known good, "
+            f"`rgb2dmp sum-checkpoint {folder}` records them as they are"
+        )
+    actual = hashlib.sha256(data).hexdigest()
+    if actual != recorded:
+        raise InputError(
+            f"{what} {path} changed after it was written: its SHA-256 is {actual[:16]}..., its "
+            f"{CONFIG_FILE} records {recorded[:16]}...; restore the file or rebuild the checkpoint"
+        )
+    return tensors
+
+
+def record_sums(folder: str | Path) -> str:
+    """Records the SHA-256 of ``model.safetensors`` of a checkpoint written without sums in its
+    ``config.json`` (rewritten atomically, nothing else changed): the file as it is now, so
+    only for files known good (`rgb2dmp sum-checkpoint`).
+
+    Returns:
+        The SHA-256 (hex).
+
+    Raises:
+        InputError: naming the folder: no checkpoint (config.json of a known architecture and a
+            readable model.safetensors), or one whose config records sums already (sums are
+            never replaced).
+    """
+    folder = Path(folder)
+    config = read_config_json(folder)
+    known = (*ARCHITECTURES, SIDE_ARCHITECTURE, SEGMENTER_ARCHITECTURE)
+    if config.get("architecture") not in known:
+        raise InputError(
+            f"checkpoint {folder}: architecture {config.get('architecture')!r} is none of "
+            f"{list(known)}"
+        )
+    if SUMS_KEY in config:
+        raise InputError(
+            f"checkpoint {folder} records sums already ({SUMS_KEY!r} in its {CONFIG_FILE}); "
+            "they are never replaced"
+        )
+    data, _ = _read_safetensors(folder / MODEL_FILE, "checkpoint")
+    _write_config(folder, config, data)
+    return hashlib.sha256(data).hexdigest()
 
 
 def _check_config(config: dict[str, Any], source: str) -> None:
@@ -430,8 +529,9 @@ def load_checkpoint(
 
     Raises:
         InputError: missing folder or files, invalid or inconsistent config, a config that
-            differs from `expect`, a corrupt safetensors file, missing or unexpected tensors,
-            wrong tensor shapes or dtypes, non-finite values.
+            differs from `expect`, a corrupt safetensors file, weights without a recorded
+            SHA-256 or with another one (`read_weights`), missing or unexpected tensors, wrong
+            tensor shapes or dtypes, non-finite values.
     """
     folder = Path(folder)
     config = load_config(folder)
@@ -444,12 +544,7 @@ def load_checkpoint(
         if have != value:
             raise InputError(f"checkpoint {folder}: {key} is {have!r}, expected {value!r}")
     path = folder / MODEL_FILE
-    if not path.is_file():
-        raise InputError(f"checkpoint {folder} has no {MODEL_FILE}")
-    try:
-        tensors = load_file(str(path))
-    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
-        raise InputError(f"checkpoint {path} is not a readable safetensors file: {e}") from e
+    tensors = read_weights(folder, config)
     model = build_model(config)
     expected = model.state_dict()
     check_tensors_match(

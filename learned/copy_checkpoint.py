@@ -1,13 +1,17 @@
 """`rgb2dmp copy-checkpoint`: a checkpoint copied for shipping, optionally stored as float16.
 
-Copies ``model.safetensors`` + ``config.json`` (re-saved, so the copy is validated on load and
-records its storage dtype and, as ``shipped_from``, its source) and the run's ``losses.csv`` /
-``losses.png`` when present, and prints the largest weight change the storage dtype makes.
-float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as float32; the
-shipped copies' RMSE equals the float32 model's to 0.01 px (learned/checkpoints/README.md).
-A side checkpoint (`rgb2dmp.learned.side_checkpoint`, float32, a few MB) is copied with its
-path checkpoint's relative path rewritten for the new folder (the path checkpoint itself stays
-where it is and must be the one trained with). A segmenter checkpoint
+Loads the source, its weights checked against the SHA-256 its config records (a source that
+fails them, or records none, is refused before anything is written), and re-saves
+``model.safetensors`` + ``config.json``: the copy records its storage dtype, as
+``shipped_from`` its source, and the SHA-256 of its own weights. Copies the run's
+``losses.csv`` / ``losses.png`` when present, and prints the largest weight change the storage
+dtype makes. float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as
+float32; the shipped copies' RMSE equals the float32 model's to 0.01 px
+(learned/checkpoints/README.md). Every part comes along: a grasp checkpoint's segmenter in
+``segmenter/`` (`rgb2dmp.diagrams.grasp_checkpoint`) is copied into the copy's, in the same
+storage dtype; a side checkpoint (`rgb2dmp.learned.side_checkpoint`, float32, a few MB) with
+its path checkpoint's relative path rewritten for the new folder (the path checkpoint itself
+stays where it is and must be the one trained with). A segmenter checkpoint
 (`rgb2dmp.learned.segmenter_checkpoint`) is copied like a path checkpoint.
 """
 
@@ -27,7 +31,9 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
 )
 from rgb2dmp.learned.run_folder import CSV_FILE, PLOT_FILE
+from rgb2dmp.learned.segmenter import Segmenter
 from rgb2dmp.learned.segmenter_checkpoint import (
+    SEGMENTER_FOLDER,
     is_segmenter_checkpoint,
     load_segmenter,
     save_segmenter,
@@ -51,8 +57,10 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
         to the largest magnitude in its tensor (float16: about 5e-4).
 
     Raises:
-        InputError: `out` exists (or is `source`), `source` is not a checkpoint, or a side
-            checkpoint is asked for float16 storage.
+        InputError: `out` exists (or is `source`), `source` is not a checkpoint or fails the
+            loader's checks (its weights' SHA-256 included; a grasp checkpoint's segmenter too),
+            its ``segmenter/`` is not a segmenter checkpoint, or a side checkpoint is asked for
+            float16 storage.
     """
     source, out = Path(source), Path(out)
     if source.resolve() == out.resolve():
@@ -64,14 +72,27 @@ def copy_checkpoint(source: str | Path, out: str | Path, storage_dtype: str = "f
     if is_side_checkpoint(source):
         return _copy_side_checkpoint(source, out, storage_dtype)
     if is_segmenter_checkpoint(source):
-        return _copy_segmenter_checkpoint(source, out, storage_dtype)
+        return _copy_segmenter(source, load_segmenter(source), out, storage_dtype)
     model, config = load_checkpoint(source)
+    segmenter = None
+    if (source / SEGMENTER_FOLDER).exists():
+        if not is_segmenter_checkpoint(source / SEGMENTER_FOLDER):
+            raise InputError(
+                f"checkpoint {source}: its {SEGMENTER_FOLDER}/ is not a segmenter checkpoint"
+            )
+        segmenter = load_segmenter(source / SEGMENTER_FOLDER)
     shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
     save_checkpoint(
         out, model, dict(config, shipped_from=shipped_from), storage_dtype=storage_dtype
     )
     _copy_run_files(source, out)
-    return _largest_change(model, load_checkpoint(out)[0])
+    change = _largest_change(model, load_checkpoint(out)[0])
+    if segmenter is not None:
+        part = _copy_segmenter(
+            source / SEGMENTER_FOLDER, segmenter, out / SEGMENTER_FOLDER, storage_dtype
+        )
+        change = max(change, part)
+    return change
 
 
 def _largest_change(model: torch.nn.Module, copy: torch.nn.Module) -> float:
@@ -84,8 +105,11 @@ def _largest_change(model: torch.nn.Module, copy: torch.nn.Module) -> float:
     return max(changes, default=0.0)
 
 
-def _copy_segmenter_checkpoint(source: Path, out: Path, storage_dtype: str) -> float:
-    segmenter, config = load_segmenter(source)
+def _copy_segmenter(
+    source: Path, loaded: tuple[Segmenter, dict], out: Path, storage_dtype: str
+) -> float:
+    """Saves segmenter checkpoint `source`, `loaded` (`load_segmenter`'s), as `out`."""
+    segmenter, config = loaded
     shipped_from = f"{source} ({config['storage_dtype']} tensors stored as {storage_dtype})"
     provenance = dict(config, shipped_from=shipped_from)
     save_segmenter(

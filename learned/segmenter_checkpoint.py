@@ -4,8 +4,11 @@
 ``config.json``: the architecture ``"segmenter"``, the network's arguments (``model_kwargs``),
 the input size it was trained at (``input_hw``, height and width), the class names
 (``classes``), the tensors' storage dtype, and the provenance (command, data, data hash, epoch,
-dev figures, class weights, wall time, device). `load_segmenter` refuses a path or side
-checkpoint by name, as `rgb2dmp.learned.checkpoint.load_checkpoint` refuses a segmenter one.
+dev figures, class weights, wall time, device), and the SHA-256 of ``model.safetensors``
+(``sha256``, as every checkpoint's: `rgb2dmp.learned.checkpoint.read_weights`), which
+`load_segmenter` checks. It refuses a path or side checkpoint by name, as
+`rgb2dmp.learned.checkpoint.load_checkpoint` refuses a segmenter one. A grasp checkpoint holds
+its segmenter in the folder SEGMENTER_FOLDER (`rgb2dmp.diagrams.grasp_checkpoint`).
 """
 
 from __future__ import annotations
@@ -14,8 +17,6 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file
 
 from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
@@ -27,6 +28,7 @@ from rgb2dmp.learned.checkpoint import (
     check_tensors_match,
     has_architecture,
     read_config_json,
+    read_weights,
     storage_tensors,
     write_checkpoint_files,
 )
@@ -35,11 +37,15 @@ from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "SEGMENTER_ARCHITECTURE",
+    "SEGMENTER_FOLDER",
     "is_segmenter_checkpoint",
     "load_segmenter",
     "load_segmenter_config",
     "save_segmenter",
 ]
+
+SEGMENTER_FOLDER = "segmenter"
+"""The folder of a grasp checkpoint that holds its segmenter checkpoint."""
 
 
 def is_segmenter_checkpoint(folder: str | Path) -> bool:
@@ -132,17 +138,14 @@ def load_segmenter(folder: str | Path) -> tuple[Segmenter, dict[str, Any]]:
         (the Segmenter, its config).
 
     Raises:
-        InputError: as `load_segmenter_config`; a missing or unreadable model file, missing,
-            unexpected or mis-shaped tensors, another storage dtype than the config's,
-            non-finite values.
+        InputError: as `load_segmenter_config`; a missing or unreadable model file, weights
+            without a recorded SHA-256 or with another one, missing, unexpected or mis-shaped
+            tensors, another storage dtype than the config's, non-finite values.
     """
     folder = Path(folder)
     config = load_segmenter_config(folder)
     path = folder / MODEL_FILE
-    try:
-        tensors = load_file(str(path))
-    except (SafetensorError, OSError, RuntimeError, ValueError) as error:
-        raise InputError(f"segmenter checkpoint {path} is not readable: {error}") from None
+    tensors = read_weights(folder, config, "segmenter checkpoint")
     try:
         model = unet_segmenter(**config["model_kwargs"])
     except (TypeError, ValueError) as error:

@@ -4,9 +4,11 @@ A folder with ``model.safetensors`` (`rgb2dmp.learned.side_net.NeighbourSideNet`
 ``config.json``: the architecture ``"neighbour_side"``, the window it was trained on, the
 ``min_probability`` below which it leaves the side to the path network, the path
 checkpoint (``paths_checkpoint``, relative to this folder) with the SHA-256 of its
-``model.safetensors``, and the provenance (command, data hash, epoch, dev figures, wall time,
-device). `load_side_checkpoint` loads both networks and fails clearly when the path checkpoint
-is missing or is not the one trained with, or the window differs from this version's.
+``model.safetensors``, the provenance (command, data hash, epoch, dev figures, wall time,
+device), and the SHA-256 of its own ``model.safetensors`` (``sha256``, as every checkpoint's:
+`rgb2dmp.learned.checkpoint.read_weights`). `load_side_checkpoint` loads both networks, each
+file checked against its sum, and fails clearly when the path checkpoint is missing or is not
+the one trained with, or the window differs from this version's.
 """
 
 from __future__ import annotations
@@ -17,8 +19,6 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError
-from safetensors.torch import load_file
 from torch import nn
 
 from rgb2dmp.learned.checkpoint import (
@@ -26,11 +26,13 @@ from rgb2dmp.learned.checkpoint import (
     FORMAT_VERSION,
     MODEL_FILE,
     SIDE_ARCHITECTURE,
+    SUMS_KEY,
     check_savable,
     check_tensors_match,
     has_architecture,
     load_checkpoint,
     read_config_json,
+    read_weights,
     write_checkpoint_files,
 )
 from rgb2dmp.learned.side_net import (
@@ -138,9 +140,10 @@ def load_side_checkpoint(folder: str | Path):
         (side_net, side_config, path_model, path_config).
 
     Raises:
-        InputError: a missing or invalid config or model file, another architecture or window,
-            missing or mis-shaped tensors, a path checkpoint that is missing or whose weights
-            are not the ones the side network was trained with.
+        InputError: a missing or invalid config or model file, weights without a recorded
+            SHA-256 or with another one, another architecture or window, missing or
+            mis-shaped tensors, a path checkpoint that is missing or whose weights are not the
+            ones the side network was trained with (or fail their own sum).
     """
     folder = Path(folder)
     config = load_side_config(folder)
@@ -148,15 +151,15 @@ def load_side_checkpoint(folder: str | Path):
     paths = folder / config["paths_checkpoint"]
     if not (paths / MODEL_FILE).is_file():
         raise InputError(f"{path}: its path checkpoint {paths} has no {MODEL_FILE}")
-    if _sha256(paths / MODEL_FILE) != config["paths_model_sha256"]:
+    # The path checkpoint's recorded sum names its weights; `load_checkpoint` below checks the
+    # file against it (a file changed on disk is refused as such, not as another network).
+    sums = read_config_json(paths).get(SUMS_KEY)
+    if isinstance(sums, dict) and sums.get(MODEL_FILE) != config["paths_model_sha256"]:
         raise InputError(
             f"{path}: the path checkpoint {paths} is not the one the side network was trained "
             "with (its model.safetensors has another SHA-256)"
         )
-    try:
-        tensors = load_file(str(folder / MODEL_FILE))
-    except (SafetensorError, OSError, RuntimeError, ValueError) as e:
-        raise InputError(f"side checkpoint {folder / MODEL_FILE} is not readable: {e}") from e
+    tensors = read_weights(folder, config, "side checkpoint")
     net = NeighbourSideNet(**config["model_kwargs"])
     check_tensors_match(tensors, net.state_dict(), f"side checkpoint {folder}", "NeighbourSideNet")
     for name, value in tensors.items():

@@ -1,5 +1,6 @@
 """The network a training run starts from, and its optimizer's parameter groups: from scratch
-with the head at the mean demo, or from a checkpoint's weights (``--init-from``)."""
+with the head at the mean demo, or from a checkpoint's weights (``--init-from``, refused where
+they fail the SHA-256 its config records, as every load refuses them)."""
 
 from __future__ import annotations
 
@@ -30,6 +31,17 @@ def mean_demo_weights(dataset: DemoDataset, n_kernels: int) -> np.ndarray:
     return np.mean(w, axis=0)
 
 
+def _expected(arch: dict, init_views: int) -> dict:
+    """The config values an ``--init-from`` checkpoint with `init_views` view features must
+    share with the run's architecture config `arch`: all but the input size and the view
+    features."""
+    same = {key: value for key, value in arch.items() if key != "input_size"}
+    same["model_kwargs"] = {k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"}
+    if init_views:
+        same["model_kwargs"]["n_view_features"] = init_views
+    return same
+
+
 def init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     """The run's model started from a checkpoint: same architecture config but the input size
     (the weights do not depend on it: a 128 px model may start a 224 px run) and the view
@@ -38,14 +50,15 @@ def init_model(arch: dict, init_from: str) -> tuple[nn.Module, dict]:
     and right path). Returns the model and the checkpoint's config.
 
     Raises:
-        InputError: the checkpoint's architecture or tensors do not fit the run's network.
+        InputError: naming ``--init-from``: the checkpoint is refused by `load_checkpoint` (its
+            weights' SHA-256 included), or its architecture or tensors do not fit the run's
+            network.
     """
-    init_views = config_view_features(load_config(init_from))
-    same = {key: value for key, value in arch.items() if key != "input_size"}
-    same["model_kwargs"] = {k: v for k, v in arch["model_kwargs"].items() if k != "n_view_features"}
-    if init_views:
-        same["model_kwargs"]["n_view_features"] = init_views
-    init, init_config = load_checkpoint(init_from, expect=same)
+    try:
+        init_views = config_view_features(load_config(init_from))
+        init, init_config = load_checkpoint(init_from, expect=_expected(arch, init_views))
+    except InputError as error:
+        raise InputError(f"--init-from {init_from}: {error}") from None
     if init_views == config_view_features(arch):
         return init, init_config
     model = build_model(arch)

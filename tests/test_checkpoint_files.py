@@ -1,7 +1,9 @@
-"""Checkpoint files: atomic writes, no silent replacement, refusals by name."""
+"""Checkpoint files: atomic writes, the weights' SHA-256 in the config, no silent replacement,
+refusals by name."""
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shutil
@@ -14,8 +16,10 @@ from rgb2dmp.learned import checkpoint
 from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
     MODEL_FILE,
+    SUMS_KEY,
     load_checkpoint,
     load_config,
+    read_weights,
     write_checkpoint_files,
 )
 from rgb2dmp.system.errors import InputError
@@ -43,13 +47,26 @@ def test_files_are_written_under_temporary_names_in_the_folder_and_renamed(tmp_p
     assert _files(tmp_path) == [CONFIG_FILE, MODEL_FILE]  # no temporary file left
 
 
+def _config_value(folder):
+    return json.loads((folder / CONFIG_FILE).read_text())["k"]
+
+
 def test_an_existing_checkpoint_is_replaced_only_when_asked(tmp_path):
     write_checkpoint_files(tmp_path, {"a": torch.zeros(2)}, {"k": 1})
     with pytest.raises(InputError, match=f"{tmp_path} already holds model.safetensors and config"):
         write_checkpoint_files(tmp_path, {"a": torch.ones(2)}, {"k": 2})
-    assert json.loads((tmp_path / CONFIG_FILE).read_text()) == {"k": 1}
+    assert _config_value(tmp_path) == 1
     write_checkpoint_files(tmp_path, {"a": torch.ones(2)}, {"k": 2}, overwrite=True)
-    assert json.loads((tmp_path / CONFIG_FILE).read_text()) == {"k": 2}
+    assert _config_value(tmp_path) == 2
+
+
+def test_the_config_records_the_sha256_of_the_weights_it_was_written_with(tmp_path):
+    stale = {SUMS_KEY: {MODEL_FILE: "0" * 64}}  # a source's sums, as a copy passes them on
+    write_checkpoint_files(tmp_path, {"a": torch.arange(3.0)}, {"k": 1, **stale})
+    config = json.loads((tmp_path / CONFIG_FILE).read_text())
+    digest = hashlib.sha256((tmp_path / MODEL_FILE).read_bytes()).hexdigest()
+    assert config[SUMS_KEY] == {MODEL_FILE: digest}
+    assert read_weights(tmp_path, config)["a"].tolist() == [0.0, 1.0, 2.0]
 
 
 def test_a_failed_write_leaves_the_old_checkpoint_and_no_temporary_file(tmp_path, monkeypatch):

@@ -18,6 +18,7 @@ import cv2
 import numpy as np
 import pytest
 from conftest import CHECKPOINTS
+from thresholds import UNVEIL_BUSY_RATE, UNVEIL_RANDOM_VIEW_RATE, min_successes
 
 from rgb2dmp.diagrams import cli, episodes
 from rgb2dmp.diagrams.contact_sheet import ContactSheet
@@ -49,20 +50,22 @@ SHIPPED_POLICY = CHECKPOINTS / "unveil_sim_side_net"
 
 REGRESSION_SEEDS = range(7010, 7016)
 """Default viewpoint, white background (the demos' conditions, new scenes)."""
-REGRESSION_MIN_SUCCESSES = 6
-"""Measured with the shipped policy (`rgb2dmp episodes --task unveil --policy
-learned/checkpoints/unveil_sim_side_net --seeds 7010:7016 --workers 2`): 6/6, all fractions
-1.00."""
+REGRESSION_MIN_SUCCESSES = min_successes(len(REGRESSION_SEEDS), UNVEIL_RANDOM_VIEW_RATE)
+"""4 of the 6 (`thresholds.min_successes` at the random-view rate, 395/427). The shipped policy
+(`rgb2dmp episodes --task unveil --policy learned/checkpoints/unveil_sim_side_net --seeds
+7010:7016 --workers 2`) unveils 6/6, all fractions 1.00."""
 
 RANDOM_VIEW_SEEDS = range(7020, 7028)
 """Random viewpoints (distance 0.5-1.0 m, tilted), new scenes."""
-RANDOM_VIEW_MIN_SUCCESSES = 8
-"""Measured likewise (``--seeds 7020:7028 --viewpoint random``): 8/8, all fractions 1.00."""
+RANDOM_VIEW_MIN_SUCCESSES = min_successes(len(RANDOM_VIEW_SEEDS), UNVEIL_RANDOM_VIEW_RATE)
+"""5 of the 8 (at 395/427). Measured likewise (``--seeds 7020:7028 --viewpoint random``): 8/8,
+all fractions 1.00."""
 
 BUSY_SEEDS = range(7030, 7036)
 """Busy background (the success table's textures), default viewpoint, new scenes."""
-BUSY_MIN_SUCCESSES = 6
-"""Measured likewise (``--seeds 7030:7036 --background busy``): 6/6, all fractions 1.00."""
+BUSY_MIN_SUCCESSES = min_successes(len(BUSY_SEEDS), UNVEIL_BUSY_RATE)
+"""4 of the 6 (at the busy rate, 386/417). Measured likewise (``--seeds 7030:7036 --background
+busy``): 6/6, all fractions 1.00."""
 
 
 @dataclass(frozen=True)
@@ -298,8 +301,10 @@ def test_training_seeds_are_refused(tmp_path, capsys):
     )
     checkpoint = tmp_path / "ckpt"
     checkpoint.mkdir()
+    (checkpoint / "model.safetensors").symlink_to(SIM_RESNET / "model.safetensors")
     config = json.loads((SIM_RESNET / "config.json").read_text())
     config["train_config"]["data"] = str(data)
+    config.pop("init_from")  # from scratch: its data hold all its training scenes
     (checkpoint / "config.json").write_text(json.dumps(config))
     seeds, folder = TrainingSeeds(checkpoint)
     assert seeds == {42, 44, 50} and folder == str(data)

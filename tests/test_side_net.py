@@ -241,7 +241,7 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
         load_side_checkpoint(bad / "side")
     config_file.write_text(json.dumps(config))
     (bad / "side" / "model.safetensors").write_bytes(b"not safetensors")
-    with pytest.raises(ValueError, match="side checkpoint .* is not readable"):
+    with pytest.raises(ValueError, match="side checkpoint .* is not a readable safetensors file"):
         load_side_checkpoint(bad / "side")
     torch.manual_seed(1)  # another path network in the place of the one trained with
     path_config = json.loads((paths / "config.json").read_text())

@@ -17,8 +17,10 @@ from rgb2dmp.learned.checkpoint import (
     MODEL_FILE,
     build_model,
     load_checkpoint,
+    load_config,
     model_config,
     save_checkpoint,
+    write_checkpoint_files,
 )
 from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
 from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
@@ -365,7 +367,7 @@ def test_missing_or_wrong_tensors(tiny_checkpoint):
     path = tiny_checkpoint / MODEL_FILE
     tensors = load_file(str(path))
     del tensors["backbone.fc.bias"]
-    save_file(tensors, str(path))
+    write_checkpoint_files(tiny_checkpoint, tensors, load_config(tiny_checkpoint), overwrite=True)
     with pytest.raises(ValueError, match=r"missing tensors \['backbone.fc.bias'\]"):
         load_checkpoint(tiny_checkpoint)
 
