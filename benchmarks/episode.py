@@ -15,7 +15,7 @@ load; the simulation is one thread).
 Tasks (``--task``):
     unveil   default viewpoint, white background; policy: the shipped sim Resnet-DMP with its
              side network by default; goal: a real-time factor >= 2 for the whole episode.
-    grasp    a target in clutter (`rgb2dmp.diagrams.grasp_task`, target kinds by seed); policy
+    grasp    a target in clutter (`rgb2dmp.diagrams.grasp.task`, target kinds by seed); policy
              ``demonstrator`` (default), ``straight`` or a grasp checkpoint (its segmenter's
              masks); seeds from GRASP_VALIDATION_SEEDS;
              goal: a real-time factor >= 1 on 2 cores.
@@ -40,9 +40,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.grasp_task import GraspSpec, GraspTask, RunGraspSpec, TargetKind
-from rgb2dmp.diagrams.seeds import GRASP_VALIDATION_SEEDS, ParseSeeds
-from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
+from rgb2dmp.diagrams.episodes.seeds import GRASP_VALIDATION_SEEDS, ParseSeeds
+from rgb2dmp.diagrams.grasp.task import GraspSpec, GraspTask, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
 from rgb2dmp.learned.cpu_info import cpu_description
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -20,10 +20,10 @@ import os
 import sys
 import time
 
-from rgb2dmp.diagrams.episode_runner import RunEpisodes
-from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.ray_pool import ImportRay
-from rgb2dmp.diagrams.seeds import ParseSeeds
+from rgb2dmp.diagrams.commands.episodes import TASKS
+from rgb2dmp.diagrams.episodes.ray_pool import ImportRay
+from rgb2dmp.diagrams.episodes.runner import RunEpisodes
+from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
 from rgb2dmp.learned.cpu_info import cpu_description
 
 

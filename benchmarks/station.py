@@ -26,9 +26,9 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.motion import LinearPoseTrajectory, PoseTrajectorySource
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.station import InitializeStationContext, MakeStation
+from rgb2dmp.diagrams.station.arm_models import LinearPoseTrajectory, PoseTrajectorySource
+from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation
 
 RTF_GOAL = 2.0
 SWEEP_DURATION = 6.0

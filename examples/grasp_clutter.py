@@ -30,9 +30,9 @@ import cv2
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.example_files import DrawPath, OutFolder
-from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
-from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.episodes.example_files import DrawPath, OutFolder
+from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
 from rgb2dmp.learned.grasp_input import enclosing_circle
 from rgb2dmp.system.errors import InputError
 

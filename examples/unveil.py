@@ -25,10 +25,10 @@ from pathlib import Path
 import cv2
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.example_files import DrawPath, OutFolder
-from rgb2dmp.diagrams.success import SUCCESS_VISIBLE_FRACTION
-from rgb2dmp.diagrams.unveil import MakeUnveilDiagram, RunUnveil
-from rgb2dmp.diagrams.unveil_task import UnveilScenario, UnveilSpec
+from rgb2dmp.diagrams.episodes.example_files import DrawPath, OutFolder
+from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
+from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
+from rgb2dmp.diagrams.unveil.task import UnveilScenario, UnveilSpec
 from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.system.errors import InputError
 

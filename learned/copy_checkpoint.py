@@ -8,7 +8,7 @@ fails them, or records none, is refused before anything is written), and re-save
 dtype makes. float16 storage halves the size (ResNet18: 22 MB instead of 45) and loads as
 float32; the shipped copies' RMSE equals the float32 model's to 0.01 px
 (learned/checkpoints/README.md). Every part comes along: a grasp checkpoint's segmenter in
-``segmenter/`` (`rgb2dmp.diagrams.grasp_checkpoint`) is copied into the copy's, in the same
+``segmenter/`` (`rgb2dmp.diagrams.grasp.checkpoint`) is copied into the copy's, in the same
 storage dtype; a side checkpoint (`rgb2dmp.learned.side_checkpoint`, float32, a few MB) with
 its path checkpoint's relative path rewritten for the new folder (the path checkpoint itself
 stays where it is and must be the one trained with). A segmenter checkpoint

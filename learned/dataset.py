@@ -123,7 +123,7 @@ MIN_PATH_LENGTH_PX = 1.0
 points all lie in one pixel has no direction and no motion: nothing to train on or score.
 Honest paths are far longer: the real set's shortest is 114 px, the demonstrator's sweeps' 32.8
 px (4800 sweeps over 300 scenes), and a person's drawn path is at least 10 px
-(`rgb2dmp.diagrams.annotate_scenes`)."""
+(`rgb2dmp.diagrams.annotate.scenes`)."""
 
 WEIGHTS_TOLERANCE_PX = 32.0
 """Largest distance (pixels, in x, y) between a sample's path and its stored weights' W phi(s)
@@ -132,7 +132,7 @@ in pixels, or scaled, put W phi(s) hundreds of pixels off). Measured honest disc
 the real set (its paths are samples of W phi(s), K = 8) 0.0007 px; the demonstrator's sweeps
 fitted with K = 10 as `write_sample` fits them, 4800 sweeps over scenes 0-299 at the default
 and the random viewpoints, 2.30 px; a grasp demo's path is its executed W phi(s), refitted
-exactly; a person's strokes through `rgb2dmp.diagrams.annotate_scenes.FitDrawnPath` (K = 10):
+exactly; a person's strokes through `rgb2dmp.diagrams.annotate.scenes.FitDrawnPath` (K = 10):
 an arc 0.5 px, an arc with 1.5 px hand jitter 5.1, a right angle 5.8, a sharp V 9.3, a hairpin
 11.2, a three-tooth zigzag 19.8. 32 px (5 % of the image's width) is 14 times the
 demonstrator's worst and 3 times a hairpin's."""

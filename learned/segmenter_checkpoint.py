@@ -8,7 +8,7 @@ dev figures, class weights, wall time, device), and the SHA-256 of ``model.safet
 (``sha256``, as every checkpoint's: `rgb2dmp.learned.checkpoint.read_weights`), which
 `load_segmenter` checks. It refuses a path or side checkpoint by name, as
 `rgb2dmp.learned.checkpoint.load_checkpoint` refuses a segmenter one. A grasp checkpoint holds
-its segmenter in the folder SEGMENTER_FOLDER (`rgb2dmp.diagrams.grasp_checkpoint`).
+its segmenter in the folder SEGMENTER_FOLDER (`rgb2dmp.diagrams.grasp.checkpoint`).
 """
 
 from __future__ import annotations

@@ -27,9 +27,10 @@ from pydrake.multibody.tree import FixedOffsetFrame_, Frame_, RigidBody_, RigidB
 from pydrake.systems.framework import OutputPort_
 from pydrake.systems.sensors import RgbdSensor
 
-import rgb2dmp.diagrams.grasp as grasp_module
-import rgb2dmp.diagrams.unveil as unveil_module
-from rgb2dmp.diagrams import grasp_judge, success
+import rgb2dmp.diagrams.grasp.episode as grasp_module
+import rgb2dmp.diagrams.unveil.episode as unveil_module
+from rgb2dmp.diagrams.grasp import judge as grasp_judge
+from rgb2dmp.diagrams.unveil import success
 
 JUDGES = ((grasp_judge.__file__, ""), (success.__file__, ""))
 """The code that may read the ground truth, as (source file, qualified name prefix): the

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from helpers import refused_line
 
-from rgb2dmp.diagrams import cli
-from rgb2dmp.diagrams.annotate_scenes import (
+from rgb2dmp.diagrams.annotate.scenes import (
     MAX_PATH_POINTS,
     MIN_CHORD_PX,
     MIN_DRAWN_CHORD_PX,
@@ -19,7 +18,7 @@ from rgb2dmp.diagrams.annotate_scenes import (
     FitDrawnPath,
     ImageAnnotation,
 )
-from rgb2dmp.diagrams.annotate_server import (
+from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
     MakeAnnotateApp,
     MakeServer,
@@ -27,6 +26,7 @@ from rgb2dmp.diagrams.annotate_server import (
     ParsePath,
     ParseRequestBody,
 )
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.dataset import load_sample
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
@@ -115,7 +115,7 @@ def test_bad_drawn_paths_are_refused_with_one_line(points, message):
 
 
 def test_chord_limit_is_the_unveil_diagram_s():
-    from rgb2dmp.diagrams import unveil
+    from rgb2dmp.diagrams.unveil import episode as unveil
 
     assert MIN_CHORD_PX == unveil.MIN_CHORD_PX
 

@@ -24,8 +24,8 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams.annotate_scenes import GraspAnnotation, ImageAnnotation, SimulatedAnnotation
-from rgb2dmp.diagrams.annotate_server import MakeAnnotateApp, MakeServer, OneThread
+from rgb2dmp.diagrams.annotate.scenes import GraspAnnotation, ImageAnnotation, SimulatedAnnotation
+from rgb2dmp.diagrams.annotate.server import MakeAnnotateApp, MakeServer, OneThread
 from rgb2dmp.learned.dataset import load_sample
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
@@ -377,7 +377,14 @@ class _Annotate:
     stdout collected by a thread; stderr goes to `log`."""
 
     def __init__(self, out, log):
-        argv = [sys.executable, "-m", "rgb2dmp.diagrams.cli", "annotate", "--task", "unveil"]
+        argv = [
+            sys.executable,
+            "-m",
+            "rgb2dmp.diagrams.commands.cli",
+            "annotate",
+            "--task",
+            "unveil",
+        ]
         argv += ["--seeds", f"{SEED}:{SEED + 2}", "--out", str(out), "--port", "0"]
         # Faulthandler: a SIGABRT writes every thread's stack to `log` (a stop that hangs).
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONFAULTHANDLER": "1"}
@@ -440,10 +447,15 @@ def _NominalSweeps() -> dict[str, np.ndarray]:
     """The demonstrator's nominal sweeps of scene SEED (pixels, shape (100, 2)): to the tool
     arm's side ("unveils") and to the other ("fails")."""
     import rgb2dmp.learned  # noqa: F401  (torch before VTK)
-    from rgb2dmp.diagrams.demonstrator import N_KERNELS, FirstSide, NominalSweep, SweepWeights
-    from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-    from rgb2dmp.diagrams.unveil import MakeUnveilDiagram
-    from rgb2dmp.diagrams.unveil_task import UnveilScenario, UnveilSpec
+    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+    from rgb2dmp.diagrams.unveil.demonstrator import (
+        N_KERNELS,
+        FirstSide,
+        NominalSweep,
+        SweepWeights,
+    )
+    from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram
+    from rgb2dmp.diagrams.unveil.task import UnveilScenario, UnveilSpec
 
     unveil = MakeUnveilDiagram(
         UnveilScenario(UnveilSpec(SEED)), FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
@@ -534,10 +546,10 @@ def _StraightApproach(seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The `straight` policy's path of grasp scene `seed` in pixels, shape (50, 2) (a straight
     line at constant yaw), and the target's centre in pixels."""
     import rgb2dmp.learned  # noqa: F401  (torch before VTK)
-    from rgb2dmp.diagrams.grasp import MakeGraspDiagram
-    from rgb2dmp.diagrams.grasp_policies import StraightGrasp
-    from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec, TargetKind
-    from rgb2dmp.diagrams.policies import FixedWeightsPolicy
+    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+    from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram
+    from rgb2dmp.diagrams.grasp.policies import StraightGrasp
+    from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, TargetKind
     from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 
     scenario = GraspScenario(GraspSpec(seed, TargetKind(seed, None)))

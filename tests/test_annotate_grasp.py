@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from helpers import refused_line
 
-from rgb2dmp.diagrams.annotate_scenes import (
+from rgb2dmp.diagrams.annotate.scenes import (
     MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
@@ -22,9 +22,9 @@ from rgb2dmp.diagrams.annotate_scenes import (
     GraspOutcomeText,
     _BuiltScene,
 )
-from rgb2dmp.diagrams.annotate_server import TOKEN_CONFIG, MakeAnnotateApp, OneThread
-from rgb2dmp.diagrams.generate_demos import GraspSample
-from rgb2dmp.diagrams.grasp import GraspAttempt, GraspResult
+from rgb2dmp.diagrams.annotate.server import TOKEN_CONFIG, MakeAnnotateApp, OneThread
+from rgb2dmp.diagrams.commands.generate_demos import GraspSample
+from rgb2dmp.diagrams.grasp.episode import GraspAttempt, GraspResult
 from rgb2dmp.learned.dataset import load_sample
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
@@ -147,7 +147,7 @@ class _StandInGrasp(GraspAnnotation):
     TARGET_PX, no station (`_StandInRunGrasp` runs its tries)."""
 
     def _BuildScene(self, scene, meshcat):
-        from rgb2dmp.diagrams.generate_demos import GraspDemoOptions
+        from rgb2dmp.diagrams.commands.generate_demos import GraspDemoOptions
 
         image = np.full((480, 640, 3), 90, np.uint8)
         cv2.circle(image, TARGET_PX, 30, (200, 40, 40), -1)
@@ -177,7 +177,7 @@ def _StandInRunGrasp(calls: list):
 
 
 def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams import grasp
+    from rgb2dmp.diagrams.grasp import episode as grasp
 
     calls = []
     monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
@@ -243,7 +243,7 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
 
 
 def test_grasp_closed_loop_is_refused_before_a_try(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams import grasp
+    from rgb2dmp.diagrams.grasp import episode as grasp
 
     calls = []
     monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))

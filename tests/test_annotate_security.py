@@ -15,8 +15,8 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams.annotate_scenes import ImageAnnotation
-from rgb2dmp.diagrams.annotate_server import (
+from rgb2dmp.diagrams.annotate.scenes import ImageAnnotation
+from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
     TOKEN_HEADER,
     MakeAnnotateApp,

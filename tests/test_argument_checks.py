@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from conftest import CHECKPOINTS
 
-from rgb2dmp.diagrams import cli, ray_pool
-from rgb2dmp.diagrams.seeds import (
+from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.episodes import ray_pool
+from rgb2dmp.diagrams.episodes.seeds import (
     SIM_DEMO_SEEDS,
     CheckDemoScenes,
     CheckTrainingSeeds,

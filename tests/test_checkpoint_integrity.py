@@ -15,7 +15,7 @@ from conftest import CHECKPOINTS
 from helpers import PROVENANCE, refused_line, untrained_checkpoint
 from safetensors.torch import load
 
-from rgb2dmp.diagrams.grasp_checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
 from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
     MODEL_FILE,
@@ -99,7 +99,7 @@ def test_a_side_checkpoints_path_network_changed_on_disk_is_refused_naming_its_f
 
 
 def test_a_checkpoint_without_sums_is_refused_until_sum_checkpoint_records_them(tmp_path, capsys):
-    from rgb2dmp.diagrams import cli
+    from rgb2dmp.diagrams.commands import cli
 
     folder = untrained_checkpoint(tmp_path / "old")
     config = read_config_json(folder)
@@ -133,7 +133,7 @@ def test_copy_checkpoint_refuses_a_source_whose_weights_changed(tmp_path, capsys
 
 
 def test_a_copy_of_a_grasp_checkpoint_keeps_its_segmenter_and_loads(tmp_path, capsys):
-    from rgb2dmp.diagrams import cli
+    from rgb2dmp.diagrams.commands import cli
 
     source, copy = _grasp(tmp_path / "grasp"), tmp_path / "shipped"
     assert cli.main(["copy-checkpoint", str(source), str(copy)]) == 0

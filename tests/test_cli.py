@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import CHECKPOINTS
 
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 
 
 def test_help_lists_every_subcommand(capsys):
@@ -26,7 +26,7 @@ def test_unknown_subcommand_is_an_error(capsys):
 
 def test_console_script_runs_without_importing_torch():
     code = (
-        "import sys; from rgb2dmp.diagrams import cli; cli.main(['--help']); "
+        "import sys; from rgb2dmp.diagrams.commands import cli; cli.main(['--help']); "
         "assert 'torch' not in sys.modules"
     )
     subprocess.run([sys.executable, "-c", code], check=True, capture_output=True)

@@ -332,7 +332,7 @@ def test_demo_dataset_augmented_is_deterministic_across_workers(tiny_root):
 
 @pytest.mark.parametrize("augment", [False, True])
 def test_show_dataset_cli(tiny_root, tmp_path, augment):
-    from rgb2dmp.diagrams.cli import main
+    from rgb2dmp.diagrams.commands.cli import main
 
     out = tmp_path / "grid.png"
     argv = ["show-dataset", str(tiny_root), "--out", str(out), "--split", "train", "--n", "5"]

@@ -10,8 +10,11 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 
-from rgb2dmp.diagrams import generate_demos
-from rgb2dmp.diagrams.demonstrator import (
+from rgb2dmp.diagrams.commands import generate_demos
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.viewpoints import RandomViewpoint
+from rgb2dmp.diagrams.unveil.demonstrator import (
     CAMERA_SIDE_MARGIN,
     FIRST_SIDE_RULES,
     NEIGHBOUR_REACH,
@@ -22,12 +25,9 @@ from rgb2dmp.diagrams.demonstrator import (
     SampleSweep,
     SweepParams,
 )
-from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.unveil import RunUnveilEpisode
-from rgb2dmp.diagrams.unveil_task import UnveilScenario
-from rgb2dmp.diagrams.viewpoints import RandomViewpoint
-from rgb2dmp.diagrams.vine_scene import MakeVineScene
+from rgb2dmp.diagrams.unveil.episode import RunUnveilEpisode
+from rgb2dmp.diagrams.unveil.scene import MakeVineScene
+from rgb2dmp.diagrams.unveil.task import UnveilScenario
 from rgb2dmp.learned.dataset import dataset_hash, list_samples, load_sample
 from rgb2dmp.system.pinhole import project_world_to_pixel
 

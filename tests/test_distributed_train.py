@@ -65,7 +65,7 @@ def test_two_gloo_ranks_reach_the_one_process_losses(tmp_path):
     train(TrainConfig(data=[str(data)], out=str(tmp_path / "one"), **SETTINGS))
     flags = [f"--{k.replace('_', '-')}={v}" for k, v in SETTINGS.items() if k != "progress"]
     command = [sys.executable, "-m", "torch.distributed.run", "--standalone"]
-    command += ["--nproc-per-node", "2", "-m", "rgb2dmp.diagrams.cli", "train", *flags]
+    command += ["--nproc-per-node", "2", "-m", "rgb2dmp.diagrams.commands.cli", "train", *flags]
     command += ["--no-progress", "--data", str(data), "--out", str(tmp_path / "two")]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     done = subprocess.run(command, capture_output=True, text=True, env=env, timeout=600)

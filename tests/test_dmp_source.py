@@ -248,7 +248,7 @@ def test_dmp_in_pixels_projected_to_the_task_plane_in_one_diagram():
 
 
 def test_dmp_demo_subcommand_writes_a_png(tmp_path, capsys):
-    from rgb2dmp.diagrams import cli
+    from rgb2dmp.diagrams.commands import cli
 
     out = tmp_path / "plots" / "demo.png"
     assert cli.main(["dmp-demo", "--out", str(out), "--seed", "3"]) == 0

@@ -20,10 +20,10 @@ import pytest
 from conftest import CHECKPOINTS
 from thresholds import UNVEIL_BUSY_RATE, UNVEIL_RANDOM_VIEW_RATE, min_successes
 
-from rgb2dmp.diagrams import cli, episodes
-from rgb2dmp.diagrams.contact_sheet import ContactSheet
-from rgb2dmp.diagrams.episode_runner import EpisodeError, EpisodeTask, RunEpisodes, Summary
-from rgb2dmp.diagrams.seeds import (
+from rgb2dmp.diagrams.commands import cli, episodes
+from rgb2dmp.diagrams.episodes.contact_sheet import ContactSheet
+from rgb2dmp.diagrams.episodes.runner import EpisodeError, EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.episodes.seeds import (
     EVAL_BUSY_SEEDS,
     EVAL_LARGE_SEEDS,
     EVAL_RANDOM_VIEW_SEEDS,
@@ -39,9 +39,9 @@ from rgb2dmp.diagrams.seeds import (
     ParseSeeds,
     TrainingSeeds,
 )
-from rgb2dmp.diagrams.station import UnreachableViewpointError
-from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, UnveilSpec, UnveilTask
-from rgb2dmp.diagrams.viewpoints import MAX_TILT_DEG, BuildAtViewpoint, RandomViewpoint
+from rgb2dmp.diagrams.station.station import UnreachableViewpointError
+from rgb2dmp.diagrams.station.viewpoints import MAX_TILT_DEG, BuildAtViewpoint, RandomViewpoint
+from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, UnveilSpec, UnveilTask
 from rgb2dmp.system.errors import InputError
 
 SIM_RESNET = CHECKPOINTS / "unveil_sim_resnet18"
@@ -364,7 +364,7 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
     command = [
         sys.executable,
         "-m",
-        "rgb2dmp.diagrams.cli",
+        "rgb2dmp.diagrams.commands.cli",
         "episodes",
         "--task",
         "unveil",

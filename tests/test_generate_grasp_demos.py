@@ -9,8 +9,8 @@ import json
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams import generate_demos
-from rgb2dmp.diagrams.seeds import GRASP_DEMO_SEEDS
+from rgb2dmp.diagrams.commands import generate_demos
+from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS
 from rgb2dmp.learned.dataset import DemoDataset, list_samples, load_sample
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS

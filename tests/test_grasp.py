@@ -8,14 +8,9 @@ from helpers import fixed_grasp_motion
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
-from rgb2dmp.diagrams.clutter_scene import TARGET_KINDS
-from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RunGrasp
-from rgb2dmp.diagrams.grasp_policies import GraspWeights, PlanGrasp, StraightGrasp
-from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
-from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.seeds import (
+from rgb2dmp.diagrams.commands.episodes import TASKS
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy, WeightsFromPixelPath
+from rgb2dmp.diagrams.episodes.seeds import (
     EVAL_LARGE_SEEDS,
     GRASP_DEMO_SEEDS,
     GRASP_EVAL_SEEDS,
@@ -23,7 +18,12 @@ from rgb2dmp.diagrams.seeds import (
     GRASP_VALIDATION_SEEDS,
     SIM_DEMO_SEEDS,
 )
-from rgb2dmp.diagrams.station import GRIPPER_OPEN_WIDTH
+from rgb2dmp.diagrams.grasp.episode import GraspOptions, MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp.policies import GraspWeights, PlanGrasp, StraightGrasp
+from rgb2dmp.diagrams.grasp.scene import TARGET_KINDS
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.station import GRIPPER_OPEN_WIDTH
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import (

@@ -10,10 +10,10 @@ import torch
 from helpers import PROVENANCE, untrained_checkpoint
 from pydrake.systems.analysis import Simulator
 
-from rgb2dmp.diagrams import cli
-from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RunGrasp
-from rgb2dmp.diagrams.grasp_checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
-from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec, GraspTask, RunGraspSpec
+from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, GraspTask, RunGraspSpec
 from rgb2dmp.learned.segmenter import unet_segmenter
 from rgb2dmp.learned.segmenter_checkpoint import save_segmenter
 from rgb2dmp.system.errors import InputError

@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantValueSource
 from pydrake.systems.sensors import ImageGrey8U
 
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import (
     load_checkpoint,
     load_config,

@@ -8,17 +8,17 @@ import numpy as np
 import pytest
 from helpers import fixed_grasp_motion
 
-from rgb2dmp.diagrams.episodes import TASKS
-from rgb2dmp.diagrams.grasp import GraspOptions, MakeGraspDiagram, RobotView, RunGrasp
-from rgb2dmp.diagrams.grasp_policies import PAD_SETBACK, GraspWeights, StraightGrasp
-from rgb2dmp.diagrams.grasp_task import GraspSpec
-from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.target_finders import (
+from rgb2dmp.diagrams.commands.episodes import TASKS
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.grasp.episode import GraspOptions, MakeGraspDiagram, RobotView, RunGrasp
+from rgb2dmp.diagrams.grasp.policies import PAD_SETBACK, GraspWeights, StraightGrasp
+from rgb2dmp.diagrams.grasp.target_finders import (
     OracleTargetFinder,
     RobotLabels,
     SegmenterTargetFinder,
 )
+from rgb2dmp.diagrams.grasp.task import GraspSpec
+from rgb2dmp.diagrams.station.scenario import LoadScenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_look import (
     hand_followed,

@@ -11,9 +11,9 @@ import pytest
 from conftest import CHECKPOINTS
 from thresholds import GRASP_SHIPPED_RATE, GRASP_STRAIGHT_RATE, min_successes, separates
 
-from rgb2dmp.diagrams.episode_runner import RunEpisodes
-from rgb2dmp.diagrams.grasp_task import GraspTask
-from rgb2dmp.diagrams.seeds import GRASP_TEST_SEEDS
+from rgb2dmp.diagrams.episodes.runner import RunEpisodes
+from rgb2dmp.diagrams.episodes.seeds import GRASP_TEST_SEEDS
+from rgb2dmp.diagrams.grasp.task import GraspTask
 
 SHIPPED = CHECKPOINTS / "grasp_sim_resnet18"
 REGRESSION_SEEDS = range(GRASP_TEST_SEEDS.start, GRASP_TEST_SEEDS.start + 48)

@@ -17,7 +17,7 @@ import subprocess
 import pytest
 from conftest import CHECKPOINTS
 
-from rgb2dmp.diagrams.cli import SUBCOMMANDS
+from rgb2dmp.diagrams.commands.cli import SUBCOMMANDS
 
 LINEAGE = CHECKPOINTS / "lineage"
 SHIPPED = sorted(p.name for p in CHECKPOINTS.iterdir() if (p / "model.safetensors").is_file())

@@ -16,7 +16,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from rgb2dmp.diagrams.motion import MakeArmModel, MakeParser
+from rgb2dmp.diagrams.station.arm_models import MakeArmModel, MakeParser
 from rgb2dmp.models import MODELS_DIR, PACKAGE_XML
 
 URDFS = ["ur5", "camera_mount", "unveil_gripper", "rg2_gripper"]

@@ -13,7 +13,7 @@ import pytest
 from conftest import CHECKPOINTS
 from helpers import refused_line, untrained_checkpoint
 
-from rgb2dmp.diagrams import cli, generate_demos
+from rgb2dmp.diagrams.commands import cli, generate_demos
 from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.system.atomic_files import deferred_interrupt, output_folder
 from rgb2dmp.system.errors import InputError

@@ -7,11 +7,11 @@ import pytest
 from conftest import CHECKPOINTS
 from policy_fence import Fence, GroundTruthReadError
 
-from rgb2dmp.diagrams.grasp import MakeGraspDiagram, RobotView
-from rgb2dmp.diagrams.grasp_judge import GraspJudge
-from rgb2dmp.diagrams.policies import FixedWeightsPolicy
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.target_finders import OracleTargetFinder, SegmenterTargetFinder
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RobotView
+from rgb2dmp.diagrams.grasp.judge import GraspJudge
+from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
+from rgb2dmp.diagrams.station.scenario import LoadScenario
 
 GRASP_SEED = 130006  # a validation scene whose first grasp holds the target: the robot looks
 UNVEIL_SEED = 7000
@@ -87,8 +87,8 @@ def test_the_shipped_look_reads_only_the_robots_view(monkeypatch):
 def test_the_shipped_grasp_policy_reads_no_ground_truth(monkeypatch):
     """The shipped checkpoint's episode, with its look after the held first grasp, under the
     fence; the judge alone reads the target's pose and contacts."""
-    from rgb2dmp.diagrams.grasp_checkpoint import LoadGraspCheckpoint
-    from rgb2dmp.diagrams.grasp_task import GraspSpec, RunGraspSpec, TargetKind
+    from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
+    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
 
     policy = LoadGraspCheckpoint(CHECKPOINTS / "grasp_sim_resnet18")
     fence = Fence(monkeypatch)
@@ -104,7 +104,7 @@ def test_the_shipped_grasp_policy_reads_no_ground_truth(monkeypatch):
 def test_the_shipped_unveil_policy_reads_no_ground_truth(monkeypatch):
     """The shipped side network's episode under the fence; the judge (the stem's visibility in
     the label images at the end) alone reads the label image."""
-    from rgb2dmp.diagrams.unveil_task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
+    from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
 
     policy = LoadUnveilPolicy(CHECKPOINTS / "unveil_sim_side_net")
     fence = Fence(monkeypatch)

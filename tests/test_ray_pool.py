@@ -17,8 +17,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams import cli
-from rgb2dmp.diagrams.episode_runner import EpisodeTask, RunEpisodes
+from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, RunEpisodes
 from rgb2dmp.learned.dataset import list_samples
 
 TESTS = Path(__file__).resolve().parent

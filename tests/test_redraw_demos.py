@@ -6,8 +6,8 @@ import json
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams import generate_demos, redraw_demos
-from rgb2dmp.diagrams.demonstrator import FIRST_SIDE_RULES
+from rgb2dmp.diagrams.commands import generate_demos, redraw_demos
+from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
 from rgb2dmp.learned.dataset import list_samples, load_sample
 from rgb2dmp.system.errors import InputError
 

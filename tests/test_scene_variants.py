@@ -7,25 +7,25 @@ import math
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams import cli
-from rgb2dmp.diagrams.camera_policy import Rgb
-from rgb2dmp.diagrams.clutter_scene import (
+from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
+from rgb2dmp.diagrams.grasp.policies import GRIPPER_HALF_WIDTH, PlanGrasp
+from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
     MakeClutterScene,
     TableArea,
     WithSpareObjects,
 )
-from rgb2dmp.diagrams.grasp_policies import GRIPPER_HALF_WIDTH, PlanGrasp
-from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec
-from rgb2dmp.diagrams.scene_variants import (
+from rgb2dmp.diagrams.grasp.scene_variants import (
     CLEARANCE,
     N_SPARES,
     PlanVariant,
     RenderVariants,
     SweptPoints,
 )
-from rgb2dmp.diagrams.station import MakeStation
+from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
+from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.learned.dataset import list_samples, load_sample, write_sample
 from rgb2dmp.system.dmp import kernel_matrix
 

@@ -46,8 +46,14 @@ from pydrake.systems.primitives import TrajectorySource
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 from pydrake.trajectories import PiecewisePolynomial
 
-from rgb2dmp.diagrams import vine_scene
-from rgb2dmp.diagrams.backgrounds import (
+from rgb2dmp.diagrams.grasp.scene import (
+    TARGET_KINDS,
+    AddClutterScene,
+    ClutterSceneConfig,
+    MakeClutterScene,
+)
+from rgb2dmp.diagrams.unveil import scene as vine_scene
+from rgb2dmp.diagrams.unveil.backgrounds import (
     COMMITTED_TEXTURE_SEEDS,
     CommittedTexturePath,
     MakeBusyTexture,
@@ -55,13 +61,7 @@ from rgb2dmp.diagrams.backgrounds import (
     MakeTexture,
     TexturePath,
 )
-from rgb2dmp.diagrams.clutter_scene import (
-    TARGET_KINDS,
-    AddClutterScene,
-    ClutterSceneConfig,
-    MakeClutterScene,
-)
-from rgb2dmp.diagrams.vine_scene import AddVineScene, MakeVineScene, VineSceneConfig
+from rgb2dmp.diagrams.unveil.scene import AddVineScene, MakeVineScene, VineSceneConfig
 
 TIME_STEP = 0.002
 

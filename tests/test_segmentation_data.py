@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 import rgb2dmp.learned  # noqa: F401 (torch before VTK renders)
-from rgb2dmp.diagrams.clutter_scene import MakeClutterScene
-from rgb2dmp.diagrams.seeds import SEGMENTATION_SEEDS
-from rgb2dmp.diagrams.segmentation_data import (
+from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
+from rgb2dmp.diagrams.grasp.scene import MakeClutterScene
+from rgb2dmp.diagrams.grasp.segmentation_data import (
     LookPolicy,
     LookSampleDir,
     SampleDir,

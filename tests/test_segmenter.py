@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import torch
 
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.copy_checkpoint import copy_checkpoint
 from rgb2dmp.learned.segmentation_dataset import (

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from conftest import CHECKPOINTS
 
-from rgb2dmp.diagrams.grasp_checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
 from rgb2dmp.learned.checkpoint import MODEL_FILE, config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import list_samples, load_sample
 from rgb2dmp.learned.network_base import NetworkBase
@@ -116,9 +116,9 @@ def test_the_shipped_policy_predicts_a_path_inside_the_image(real_image):
 def test_the_grasp_checkpoint_finds_its_target_and_predicts_a_grasp_in_the_image(name):
     """On a rendered clutter scene of the test seeds the segmenter finds the target and the
     network's path (x, y) stays in the image, its yaw finite."""
-    from rgb2dmp.diagrams.camera_policy import Rgb
-    from rgb2dmp.diagrams.grasp_task import GraspScenario, GraspSpec
-    from rgb2dmp.diagrams.station import MakeStation
+    from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
+    from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
+    from rgb2dmp.diagrams.station.station import MakeStation
 
     folder = CHECKPOINTS / name
     assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES

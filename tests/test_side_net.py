@@ -11,7 +11,7 @@ from helpers import save_test_checkpoint
 from pydrake.math import RigidTransform, RollPitchYaw
 from torch import nn
 
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.learned.perception import DmpPerception, network_input
@@ -264,7 +264,7 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
 
 
 def test_the_training_scenes_of_a_side_checkpoint_are_its_own_and_its_path_networks(side_run):
-    from rgb2dmp.diagrams.seeds import TrainingSeeds
+    from rgb2dmp.diagrams.episodes.seeds import TrainingSeeds
 
     paths, data, out = side_run
     seeds, folders = TrainingSeeds(out)

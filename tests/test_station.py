@@ -10,8 +10,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.clutter_scene import ClutterScene, MakeClutterScene
-from rgb2dmp.diagrams.motion import (
+from rgb2dmp.diagrams.grasp.scene import ClutterScene, MakeClutterScene
+from rgb2dmp.diagrams.station.arm_models import (
     END_EFFECTORS,
     LinearPoseTrajectory,
     PlaneRotation,
@@ -19,14 +19,14 @@ from rgb2dmp.diagrams.motion import (
     SolveArmIk,
     ViewpointPose,
 )
-from rgb2dmp.diagrams.scenario import (
+from rgb2dmp.diagrams.station.scenario import (
     SCENARIOS_DIR,
     TASKS,
     DumpScenario,
     LoadScenario,
     Scenario,
 )
-from rgb2dmp.diagrams.station import (
+from rgb2dmp.diagrams.station.station import (
     TASK_LAYOUTS,
     BodyLabel,
     InitializeStationContext,

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from rgb2dmp.diagrams.motion import PlaneRotation, SolveArmIk
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.station import MakeStation
-from rgb2dmp.diagrams.success import (
+from rgb2dmp.diagrams.station.arm_models import PlaneRotation, SolveArmIk
+from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.station import MakeStation
+from rgb2dmp.diagrams.unveil.success import (
     LabelImageArray,
     MeasureStemVisibility,
     TargetFromImage,

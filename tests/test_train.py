@@ -12,7 +12,7 @@ import torch
 from helpers import untrained_checkpoint
 from safetensors.torch import load_file, save_file
 
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import (
     MODEL_FILE,
     build_model,
@@ -507,7 +507,7 @@ class NoDrake:
             raise ImportError(f"Drake is not installed here ({{name}})")
 
 sys.meta_path.insert(0, NoDrake())
-from rgb2dmp.diagrams import cli
+from rgb2dmp.diagrams.commands import cli
 
 assert cli.main({train_argv!r}) == 0
 assert cli.main({evaluate_argv!r}) == 0

@@ -9,9 +9,9 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from rgb2dmp.diagrams.policies import FixedWeightsPolicy, WeightsFromPixelPath
-from rgb2dmp.diagrams.scenario import LoadScenario
-from rgb2dmp.diagrams.unveil import (
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy, WeightsFromPixelPath
+from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.unveil.episode import (
     MakeUnveilDiagram,
     RunUnveil,
     RunUnveilEpisode,

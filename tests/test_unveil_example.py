@@ -13,7 +13,7 @@ import cv2
 import pytest
 from conftest import ROOT
 
-from rgb2dmp.diagrams.example_files import OutFolder
+from rgb2dmp.diagrams.episodes.example_files import OutFolder
 from rgb2dmp.system.errors import InputError
 
 EXAMPLE = ROOT / "examples" / "unveil.py"

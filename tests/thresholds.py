@@ -47,7 +47,8 @@ UNVEIL_BUSY_RATE = Fraction(386, 417)
 
 UNVEIL_AT_REST_RATE = Fraction(0, 40)
 """Stems behind their resting leaves, 40 default-view scenes: none is 0.8 visible (the
-measurement in `rgb2dmp.diagrams.success`): what a policy that leaves the leaves alone gets."""
+measurement in `rgb2dmp.diagrams.unveil.success`): what a policy that leaves the leaves alone
+gets."""
 
 UNVEIL_DEFAULT_VIEW_ONLY_RATE = Fraction(15, 27)
 """A Resnet-DMP trained on 143 default-view demos only, on the 27 random-view table scenes

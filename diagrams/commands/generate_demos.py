@@ -1,0 +1,583 @@
+"""``rgb2dmp generate-demos``: simulated demonstrations collected by the demonstrator.
+
+    rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
+        [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
+        [--background white|foliage|shapes|mixed] [--first-side tool|camera]
+    rgb2dmp generate-demos --task grasp --n N --seed S --out DIR [--workers W] [--split a,b,c]
+
+Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
+the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
+Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
+seed outside [S, S + N * max_scenes), which must lie in one range of `seeds.SIM_DEMO_SEEDS`)
+until the demonstrator unveils one, at most ``--max-scenes`` of them; the demonstrator's
+variations are seeded by (S, i, j). The demos are collected from the default viewpoint as in
+the paper or, with ``--viewpoint random``, from each scene's random viewpoint
+(`rgb2dmp.diagrams.station.viewpoints.RandomViewpoint`: the same distribution as the evaluation's
+random viewpoints, drawn from the scene seed, so disjoint scene seeds give disjoint scenes and
+viewpoints).
+
+Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay unseen);
+"foliage", the busy texture of each scene's own seed (`rgb2dmp.diagrams.unveil.backgrounds`,
+generated into the texture cache), never one of the four committed textures of the busy-background
+success table (those are seeds 0-3; demo scene seeds are >= 1000, and a seed below 4 is
+refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles white, foliage,
+shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
+
+``--first-side`` is the rule of the demonstrator's first sweep (`PreferredSide`): "tool" (the
+tool arm's side, the default, as for the shipped sim checkpoints' demos), "camera" or
+"neighbours".
+
+``--task grasp`` (paper Section V-B): a slot's scene is the clutter table of its scene seed with
+the target kind TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp.task`), every scene seed in
+`GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp.policies`) plans one
+push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept only if
+that grasps and lifts the target (ground truth), its path lies in the image and the target is
+seen, else the slot tries its next scene. The sample (a grasp sample of ``learned.dataset``):
+the captured image the path was planned on, the executed DMP path in pixels with its image yaw,
+the target's mask from the label image (ground truth), and in ``meta`` the scene seed, the
+target kind, the outcome and the scenes rejected. The unveil options (--max-tries,
+--viewpoint, --background, --first-side) keep their defaults.
+
+The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
+slots (a built station holds memory that Python cannot free), or with ``--ray ADDRESS`` as one
+Ray task a slot on that cluster (`rgb2dmp.diagrams.episodes.ray_pool`; "local": a new local cluster
+of ``--workers`` CPUs; ``DIR`` must be a folder every node writes to). Either backend writes the
+same sample files, byte for byte; a slot whose worker dies is rerun and written once.
+Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
+load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
+sample. The settings the samples are generated with (task, n, seed, split counts, max tries and
+scenes, viewpoint, background, first side) go to ``DIR/generation_settings.json`` before the
+first sample; a ``DIR`` holding samples is only resumed with the same settings: other settings
+(each named), samples without that record (a set not generated here, such as the real demos)
+or samples outside the run's slots are refused. The run's figures (acceptance rate, time per
+accepted demo) are printed and written to ``DIR/generation.json`` at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from rgb2dmp.diagrams.episodes.ray_pool import AddRayArgument, RaySetting
+from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.system.arguments import check_at_least
+from rgb2dmp.system.atomic_files import check_output_folder, output_folder, write_text_atomic
+from rgb2dmp.system.errors import InputError
+
+if TYPE_CHECKING:
+    from rgb2dmp.diagrams.unveil.episode import EpisodeTiming
+
+__all__ = [
+    "DEMO_BACKGROUNDS",
+    "MIXED_BACKGROUNDS",
+    "CollectSlot",
+    "GraspDemoOptions",
+    "GraspSample",
+    "SlotEpisode",
+    "SlotSeeds",
+    "SplitCounts",
+    "add_arguments",
+    "main",
+]
+
+SPLITS = ("train", "dev", "test")
+TASKS = ("unveil", "grasp")
+DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
+MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
+SETTINGS_FILE = "generation_settings.json"
+"""The settings of a set's samples (`_GenerationSettings`), written before the first sample."""
+SUMMARY_FILE = "generation.json"
+"""A finished run's settings and figures."""
+
+
+def SplitCounts(n: int, spec: str) -> list[int]:
+    """Samples per split (train, dev, test) for `n` samples.
+
+    Args:
+        n: total number of samples, >= 1.
+        spec: three comma-separated numbers: counts when they are integers summing to `n`,
+            otherwise proportions (e.g. "93,25,25" for n = 143 is counts; for n = 30 it is
+            proportions, giving 20/5/5). Remainders go to the largest fractional parts.
+
+    Raises:
+        InputError: a malformed spec, negative numbers or a zero sum.
+    """
+    try:
+        parts = [float(p) for p in spec.split(",")]
+    except ValueError:
+        raise InputError(f"--split must be three numbers like 93,25,25; got {spec!r}") from None
+    if len(parts) != 3 or any(not np.isfinite(p) or p < 0 for p in parts) or sum(parts) <= 0:
+        raise InputError(f"--split must be three non-negative numbers like 93,25,25; got {spec!r}")
+    if all(p == int(p) for p in parts) and int(sum(parts)) == n:
+        return [int(p) for p in parts]
+    exact = np.asarray(parts) / sum(parts) * n
+    counts = np.floor(exact).astype(int)
+    for k in np.argsort(-(exact - counts), kind="stable")[: n - counts.sum()]:
+        counts[k] += 1
+    return counts.tolist()
+
+
+def SlotSeeds(seed: int, n: int, slot: int, scene_try: int) -> tuple[int, int]:
+    """(scene seed, demonstrator seed) of a slot's `scene_try`-th scene."""
+    scene_seed = int(seed) + int(slot) + int(scene_try) * int(n)
+    variation = int(
+        np.random.SeedSequence([int(seed), int(slot), int(scene_try)]).generate_state(1)[0]
+    )
+    return scene_seed, variation
+
+
+def _SlotDir(out: Path, counts: list[int], slot: int) -> Path:
+    bounds = np.cumsum(counts)
+    split = SPLITS[int(np.searchsorted(bounds, slot, side="right"))]
+    return out / split / f"sim_{slot:05d}"
+
+
+def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
+    """The UnveilSpec a slot's scene is collected in (see the module docstring).
+
+    Args:
+        scene_seed: the scene seed (>= len(COMMITTED_TEXTURE_SEEDS) for a textured one).
+        viewpoint: "default" or "random".
+        background: one of DEMO_BACKGROUNDS.
+        slot: the slot index (picks the "mixed" background).
+
+    Raises:
+        InputError: an unknown background; a seed of the success table's busy textures.
+    """
+    from rgb2dmp.diagrams.unveil.backgrounds import COMMITTED_TEXTURE_SEEDS, DefaultTextureCacheDir
+    from rgb2dmp.diagrams.unveil.task import UnveilSpec
+
+    if background not in DEMO_BACKGROUNDS:
+        raise InputError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
+    if background == "mixed":
+        background = MIXED_BACKGROUNDS[slot % len(MIXED_BACKGROUNDS)]
+    if background == "white":
+        return UnveilSpec(scene_seed, viewpoint, "white")
+    if scene_seed in COMMITTED_TEXTURE_SEEDS:
+        raise InputError(
+            f"scene seed {scene_seed} would texture its demo with a busy texture of the "
+            "success table; use seeds >= 1000"
+        )
+    if background == "foliage":
+        return UnveilSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
+    return UnveilSpec(scene_seed, viewpoint, "shapes")
+
+
+@dataclass
+class _SceneDemo:
+    """One scene's collection: its proposals, the last episode's timing and, when accepted,
+    the sample's image, path, meta and target mask (None but for a grasp sample)."""
+
+    tries: int
+    timing: EpisodeTiming
+    sample: tuple | None
+
+
+def _UnveilScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
+    """The unveil demonstrator's collection on one scene."""
+    from rgb2dmp.diagrams.station.viewpoints import BuildAtViewpoint
+    from rgb2dmp.diagrams.unveil.demonstrator import CollectDemonstration
+    from rgb2dmp.diagrams.unveil.task import UnveilScenario
+
+    spec = SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"])
+    demo, _ = BuildAtViewpoint(
+        scene_seed,
+        spec.viewpoint,
+        lambda viewpoint: CollectDemonstration(
+            UnveilScenario(spec, viewpoint),
+            seed=variation,
+            max_tries=job["max_tries"],
+            first_side=job["first_side"],
+        ),
+    )
+    sample = (demo.image, demo.path_px, demo.meta, None) if demo.accepted else None
+    return _SceneDemo(demo.tries, demo.result.timing, sample)
+
+
+def GraspDemoOptions():
+    """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
+    recorded for the sample."""
+    from rgb2dmp.diagrams.grasp.episode import GraspOptions
+
+    return GraspOptions(max_attempts=1, record_target_mask=True)
+
+
+def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
+    """The grasp sample of an episode's first attempt (see the module docstring).
+
+    Args:
+        result: the episode's `GraspResult`, run with ``record_target_mask``.
+        scene_seed: its scene seed.
+        target_kind: its target's kind.
+        policy: ``meta.policy``.
+
+    Returns:
+        (image, path_px, meta, target_mask) for `write_sample`: the image the attempt's path
+        was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
+        (task, scene seed, target kind, policy, outcome) and the target's mask.
+    """
+    from rgb2dmp.learned.dataset import GRASP_TASK
+
+    attempt = result.attempts[0]
+    meta = {
+        "task": GRASP_TASK,
+        "scene_seed": scene_seed,
+        "target_kind": target_kind,
+        "policy": policy,
+        "outcome": {
+            "success_attempt": result.success_attempt,
+            "width_closed": round(attempt.width_closed, 5),
+            "slip": None if attempt.slip is None else round(attempt.slip, 5),
+            "target_height": round(result.target_height, 4),
+        },
+    }
+    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
+    return attempt.image, path, meta, attempt.target_mask
+
+
+def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
+    """The grasp demonstrator's one attempt on one scene (see the module docstring); the
+    demonstrator is deterministic, so `variation` is unused."""
+    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+    from rgb2dmp.learned.dataset import IMAGE_SIZE_HW
+
+    kind = TargetKind(scene_seed, None)
+    _, result = RunGraspSpec(
+        "demonstrator",
+        GraspSpec(scene_seed, kind),
+        options=GraspDemoOptions(),
+    )
+    attempt = result.attempts[0]
+    h, w = IMAGE_SIZE_HW
+    ends = attempt.path_px[[0, -1], :2]
+    inside = bool(np.all((ends >= 0) & (ends < [w, h])))
+    if not (result.success and inside and attempt.target_mask.any()):
+        return _SceneDemo(1, result.timing, None)
+    return _SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
+
+
+def CollectSlot(job: dict) -> dict:
+    """Collects one slot's demonstration and writes it; runs in a worker process.
+
+    Args:
+        job: {"task", "slot", "seed", "n", "sample_dir", "max_tries", "max_scenes",
+            "viewpoint", "background", "first_side"}.
+
+    Returns:
+        {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
+         "episode": {timing of the last episode}}.
+    """
+    from rgb2dmp.learned.dataset import write_sample
+
+    collect = {"unveil": _UnveilScene, "grasp": _GraspScene}[job["task"]]
+    start = time.perf_counter()
+    tries = 0
+    scene_seeds = []
+    demo = None
+    for j in range(job["max_scenes"]):
+        scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
+        scene_seeds.append(scene_seed)
+        demo = collect(job, scene_seed, variation)
+        tries += demo.tries
+        if demo.sample is not None:
+            break
+    wall = time.perf_counter() - start
+    timing = demo.timing
+    accepted = demo.sample is not None
+    record = {
+        "slot": job["slot"],
+        "accepted": accepted,
+        "tries": tries,
+        "scenes": len(scene_seeds),
+        "scene_seed": scene_seeds[-1],
+        "wall_time": wall,
+        "episode": {
+            "capture": timing.capture,
+            "perception": timing.perception,
+            "simulation": timing.simulation,
+            "rendering": timing.rendering,
+            "total": timing.total,
+            "simulated": timing.simulated,
+        },
+    }
+    if accepted:
+        image, path_px, meta, target_mask = demo.sample
+        meta = dict(meta)
+        meta["scenes_rejected"] = scene_seeds[:-1]
+        meta["slot"] = job["slot"]
+        write_sample(
+            Path(job["sample_dir"]),
+            image,
+            path_px,
+            10,
+            meta,
+            overwrite=True,
+            target_mask=target_mask,
+        )
+    return record
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
+
+    parser.add_argument("--task", default="unveil", help="task: unveil or grasp")
+    parser.add_argument("--n", type=int, required=True, help="number of samples")
+    parser.add_argument("--seed", type=int, required=True, help="base seed S")
+    parser.add_argument("--out", type=Path, required=True, help="dataset directory")
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    AddRayArgument(parser)
+    parser.add_argument(
+        "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
+    )
+    parser.add_argument("--max-tries", type=int, default=8, help="proposals per scene (default 8)")
+    parser.add_argument(
+        "--viewpoint",
+        default="default",
+        choices=("default", "random"),
+        help="the demos' camera viewpoint: the default one, or each scene's random one",
+    )
+    parser.add_argument(
+        "--background",
+        default="white",
+        choices=DEMO_BACKGROUNDS,
+        help="the demos' backboard: white, the scene's own foliage or shapes texture, or mixed",
+    )
+    parser.add_argument(
+        "--first-side",
+        default="tool",
+        choices=FIRST_SIDE_RULES,
+        help="rule of the demonstrator's first sweep: the tool arm's side, away from the camera, "
+        "or towards nearby leaf hinges (PreferredSide)",
+    )
+    parser.add_argument(
+        "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
+    )
+    parser.add_argument(
+        "--tasks-per-worker",
+        type=int,
+        default=10,
+        help="slots a worker process collects before it is replaced (bounds its memory)",
+    )
+
+
+def _CheckTask(args: argparse.Namespace) -> None:
+    """Raises InputError for an unknown task, a grasp run with an unveil option changed, or a
+    scene the run would try (S + slot + j N, j < max-scenes) outside the task's demo seeds
+    (`seeds.CheckDemoScenes`: SIM_DEMO_SEEDS, GRASP_DEMO_SEEDS)."""
+    from rgb2dmp.diagrams.episodes.seeds import CheckDemoScenes
+
+    if args.task not in TASKS:
+        raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
+    unveil_defaults = {
+        "max_tries": 8,
+        "viewpoint": "default",
+        "background": "white",
+        "first_side": "tool",
+    }
+    for name, default in unveil_defaults.items():
+        if args.task == "grasp" and getattr(args, name) != default:
+            raise InputError(
+                f"--{name.replace('_', '-')} is an unveil option, not for --task grasp"
+            )
+    CheckDemoScenes(
+        args.task,
+        range(args.seed, args.seed + args.n * args.max_scenes),
+        f"--seed {args.seed} --n {args.n} --max-scenes {args.max_scenes}",
+    )
+
+
+def _GenerationSettings(args: argparse.Namespace, counts: list[int]) -> dict:
+    """The settings that make a run's samples (the backend, workers and Ray, do not)."""
+    return {
+        "task": args.task,
+        "n": args.n,
+        "seed": args.seed,
+        "split_counts": dict(zip(SPLITS, counts, strict=True)),
+        "max_tries": args.max_tries,
+        "max_scenes": args.max_scenes,
+        "viewpoint": args.viewpoint,
+        "background": args.background,
+        "first_side": args.first_side,
+    }
+
+
+def _Samples(out: Path) -> list[str]:
+    """The sample folders (``<split>/<name>``) of `out`'s splits, sorted."""
+    from rgb2dmp.learned.dataset import list_samples
+
+    return [
+        f"{split}/{sample.name}"
+        for split in SPLITS
+        if (out / split).is_dir()
+        for sample in list_samples(out, split)
+    ]
+
+
+def _CheckOutSet(out: Path, settings: dict) -> None:
+    """Raises InputError where the samples in `out` are not the run of `settings`'s: a record
+    of other settings (``SETTINGS_FILE`` or a finished run's ``SUMMARY_FILE``), no record, or a
+    sample outside the run's slots. A folder without samples takes any run."""
+    samples = _Samples(out)
+    if not samples:
+        return
+    records = [out / name for name in (SETTINGS_FILE, SUMMARY_FILE) if (out / name).is_file()]
+    if not records:
+        raise InputError(
+            f"--out {out} holds samples ({samples[0]}, ...) without a generation record "
+            f"({SETTINGS_FILE}): not a demo set of generate-demos; give a new or empty folder"
+        )
+    for path in records:
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+        differ = [
+            f"{key} {record.get(key)!r} -> {value!r}"
+            for key, value in settings.items()
+            if record.get(key) != value
+        ]
+        if differ:
+            raise InputError(
+                f"--out {out} holds samples generated with other settings ({'; '.join(differ)}; "
+                f"{path.name}); resuming needs the same settings, a new set a new or empty folder"
+            )
+    counts = list(settings["split_counts"].values())
+    slots = {str(_SlotDir(Path(), counts, slot)) for slot in range(settings["n"])}
+    foreign = [name for name in samples if name not in slots]
+    if foreign:
+        raise InputError(
+            f"--out {out} holds samples outside this run's {settings['n']} slots ({foreign[0]}"
+            f"{', ...' if len(foreign) > 1 else ''}); give a new or empty folder"
+        )
+
+
+def main(args: argparse.Namespace) -> int:
+    check_at_least(
+        args,
+        {"n": 1, "workers": 1, "max_tries": 1, "max_scenes": 1, "tasks_per_worker": 1, "seed": 0},
+    )
+    _CheckTask(args)
+    ray_setting = RaySetting(args.ray)
+    counts = SplitCounts(args.n, args.split)
+    out = check_output_folder(args.out, "--out")
+    settings = _GenerationSettings(args, counts)
+    _CheckOutSet(out, settings)
+    with output_folder(out, "--out"):
+        try:
+            return _Generate(args, out, counts, settings, ray_setting)
+        except BaseException:
+            if not _Samples(out):  # the record of no sample goes with the folders made
+                (out / SETTINGS_FILE).unlink(missing_ok=True)
+            raise
+
+
+def _Generate(
+    args: argparse.Namespace, out: Path, counts: list[int], settings: dict, ray_setting: dict
+) -> int:
+    """`main`'s run once its input is checked: writes the settings record, collects the slots
+    not complete yet and writes the summary (`settings` and `ray_setting` in it)."""
+    from tqdm import tqdm
+
+    from rgb2dmp.learned.dataset import is_complete_sample
+
+    for split in SPLITS:
+        (out / split).mkdir(parents=True, exist_ok=True)
+    write_text_atomic(out / SETTINGS_FILE, json.dumps(settings, indent=1) + "\n")
+    jobs, done = [], 0
+    for slot in range(args.n):
+        sample_dir = _SlotDir(out, counts, slot)
+        if is_complete_sample(sample_dir):
+            done += 1
+            continue
+        jobs.append(
+            {
+                "task": args.task,
+                "slot": slot,
+                "seed": args.seed,
+                "n": args.n,
+                "sample_dir": str(sample_dir),
+                "max_tries": args.max_tries,
+                "max_scenes": args.max_scenes,
+                "viewpoint": args.viewpoint,
+                "background": args.background,
+                "first_side": args.first_side,
+            }
+        )
+    backend = f"{args.workers} worker(s)" if args.ray is None else f"Ray tasks on {args.ray}"
+    print(
+        f"generate-demos: {args.n} samples (train/dev/test {counts[0]}/{counts[1]}/{counts[2]})"
+        f" in {out}; {done} already complete, {len(jobs)} to collect with {backend}",
+        flush=True,
+    )
+    start = time.perf_counter()
+    records = []
+    bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
+    # Worker processes even for one worker: every built station keeps some tens of MB that
+    # Python cannot free (pydrake systems defined in Python), so workers are replaced after
+    # --tasks-per-worker slots.
+    try:
+        with WorkerResults(
+            CollectSlot, jobs, args.workers, args.tasks_per_worker, ray_address=args.ray
+        ) as results:
+            for record in results:
+                records.append(record)
+                accepted = sum(r["accepted"] for r in records)
+                tries = sum(r["tries"] for r in records)
+                bar.set_postfix(accepted=f"{accepted}/{len(records)}", tries=tries)
+                bar.update(1)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    records.sort(key=lambda r: r["slot"])
+    accepted = [r for r in records if r["accepted"]]
+    tries = sum(r["tries"] for r in records)
+    scenes = sum(r["scenes"] for r in records)
+    summary = {
+        **settings,
+        "workers": args.workers,
+        **ray_setting,
+        "already_complete": done,
+        "collected": len(accepted),
+        "slots_failed": [r["slot"] for r in records if not r["accepted"]],
+        "proposals": tries,
+        "scenes": scenes,
+        "acceptance_rate_per_proposal": len(accepted) / tries if tries else None,
+        "acceptance_rate_per_scene": len(accepted) / scenes if scenes else None,
+        "tries_per_accepted": tries / len(accepted) if accepted else None,
+        "wall_time_s": wall,
+        "seconds_per_accepted_demo": wall / len(accepted) if accepted else None,
+        "cpu_seconds_per_accepted_demo": (
+            sum(r["wall_time"] for r in records) / len(accepted) if accepted else None
+        ),
+        "episode_mean_s": {
+            key: float(np.mean([r["episode"][key] for r in records]))
+            for key in ("capture", "perception", "simulation", "rendering", "total", "simulated")
+        }
+        if records
+        else None,
+    }
+    write_text_atomic(out / SUMMARY_FILE, json.dumps(summary, indent=1))
+    if records:
+        print(
+            f"accepted {len(accepted)}/{len(records)} slots; {tries} proposals on {scenes} "
+            f"scenes: acceptance rate {summary['acceptance_rate_per_proposal']:.2f} per "
+            f"proposal, {summary['acceptance_rate_per_scene']:.2f} per scene; "
+            + (
+                f"{summary['seconds_per_accepted_demo']:.1f} s per accepted demo "
+                f"({summary['cpu_seconds_per_accepted_demo']:.1f} s of one worker)"
+                if accepted
+                else "no demo accepted"
+            ),
+            flush=True,
+        )
+    print(f"wrote {out / SUMMARY_FILE}", flush=True)
+    if len(accepted) < len(records):
+        print(f"slots without a demo: {summary['slots_failed']}", flush=True)
+    return 0

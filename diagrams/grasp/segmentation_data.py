@@ -1,0 +1,342 @@
+"""``rgb2dmp generate-segmentation``: segmentation samples rendered from clutter scenes.
+
+    rgb2dmp generate-segmentation --split train|dev|test --n N [--seed S] --out DIR
+        [--scenes home|look] [--viewpoint random|default] [--workers W]
+
+Scene seed S + i (0 <= i < N; S defaults to the start of the split's range) goes to
+``DIR/<split>/scene_<seed>/`` (`rgb2dmp.learned.segmentation_dataset` format); the seeds must lie
+in the split's range of `rgb2dmp.diagrams.episodes.seeds.SEGMENTATION_SEEDS`, so the splits never
+share a scene.
+
+``--scenes home`` (the default): each scene is the station of ``LoadScenario("clutter")`` at
+that seed, seen from the scene's random viewpoint (`rgb2dmp.diagrams.station.viewpoints.
+RandomViewpoint`, redrawn where the camera arm cannot reach it) or the default one, with both
+arms at the station's start posture (the tool arm's home). The camera's colour image is the
+sample's image; its label image (the render label of a pixel is the index of the body it
+shows, `station.BodyLabel`) gives each pixel's object, and the object's kind its class
+(`rgb2dmp.learned.segmenter.class_of_kind`): the table, both robots and anything else are
+background.
+
+``--scenes look``: each scene is a grasp episode (`RenderLookSamples`: a ground-truth grasp,
+`LookPolicy`) and its samples are the images of the look after a held grasp, the lifted hand
+holding what it grasped, in ``DIR/<split>/look_<seed>_<1|2>/``; what the segmenter must read
+in the shipped policy's look, which the home scenes never show. An episode whose grasp held
+nothing leaves a hidden ``.look_<seed>_none`` file instead.
+
+The scenes run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
+scenes (every built station keeps memory Python cannot free). Resumable: a scene whose folder
+holds a complete sample (or a look scene's marker) is skipped (a sample is written into a
+hidden folder, then renamed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.system.errors import InputError
+
+__all__ = [
+    "LookPolicy",
+    "LookSampleDir",
+    "RenderLookSamples",
+    "RenderSegmentationSample",
+    "SCENES",
+    "SampleDir",
+    "WriteSceneSample",
+    "add_arguments",
+    "main",
+]
+
+SCENES = ("home", "look")
+"""What the samples show (``--scenes``; see the module docstring)."""
+
+
+def SampleDir(out: Path, split: str, seed: int) -> Path:
+    """The folder of scene `seed`'s sample."""
+    return Path(out) / split / f"scene_{seed:06d}"
+
+
+def _LabelledSample(info, rgb, label, extra: dict):
+    """The sample of one camera image of a station (its StationInfo `info`): (rgb, class mask,
+    object mask, record) from the colour image (H, W, 3) and Drake's label image (H, W) as in
+    RenderSegmentationSample; `extra` goes into the record after ``seed``."""
+    from rgb2dmp.diagrams.station.station import BodyLabel
+    from rgb2dmp.learned.segmenter import CLASSES, class_of_kind
+
+    rgb = np.array(rgb, dtype=np.uint8)
+    label = np.asarray(label).astype(np.int64)
+    plant, scene = info.plant, info.scene
+    # Lookup tables from a label (body index; negative labels: nothing there) to the
+    # pixel's class and object.
+    size = max(plant.num_bodies(), int(label.max()) + 1)
+    to_class, to_object = np.zeros(size, np.uint8), np.zeros(size, np.uint8)
+    objects = []
+    for k, item in enumerate(scene.objects):
+        value = BodyLabel(plant, plant.GetBodyByName(item.name, info.scene_instance))
+        to_class[value], to_object[value] = class_of_kind(item.kind), k + 1
+        objects.append({"name": item.name, "kind": item.kind, "class": class_of_kind(item.kind)})
+    seen = label >= 0
+    mask, object_mask = np.zeros(label.shape, np.uint8), np.zeros(label.shape, np.uint8)
+    mask[seen], object_mask[seen] = to_class[label[seen]], to_object[label[seen]]
+    counts = np.bincount(object_mask.ravel(), minlength=len(objects) + 1)
+    for k, entry in enumerate(objects):
+        entry["pixels"] = int(counts[k + 1])
+    robot = [
+        BodyLabel(plant, plant.get_body(b))
+        for instance in (info.tool_arm, info.tool_gripper)
+        for b in plant.GetBodyIndices(instance)
+    ]
+    record = {
+        "seed": int(info.scenario.scene_seed),
+        **extra,
+        "kinds_present": sorted({o["kind"] for o in objects if o["pixels"]}),
+        "objects": objects,
+        "target": {"name": scene.target_name, "kind": scene.target_kind},
+        "classes": list(CLASSES),
+        "image_size_hw": list(rgb.shape[:2]),
+        "camera": {
+            "fx": info.camera_info.focal_x(),
+            "fy": info.camera_info.focal_y(),
+            "cx": info.camera_info.center_x(),
+            "cy": info.camera_info.center_y(),
+            "X_WC": info.X_WC.GetAsMatrix4().tolist(),
+        },
+        "robot_pixels": int(np.isin(label, robot).sum()),
+    }
+    return rgb, mask, object_mask, record
+
+
+def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
+    """Renders clutter scene `seed` and labels its pixels.
+
+    Args:
+        seed: the scene seed.
+        viewpoint: "random" (the scene's random viewpoint) or "default".
+
+    Returns:
+        (rgb (480, 640, 3), mask (480, 640) class indices, objects (480, 640): 0 or k + 1 for
+        the k-th entry of the record's ``objects``, the record of ``sample.json`` less
+        ``split``), all arrays uint8.
+    """
+    import rgb2dmp.learned  # noqa: F401 (torch before VTK renders; DEVELOPERS.md)
+    from rgb2dmp.diagrams.station.scenario import LoadScenario
+    from rgb2dmp.diagrams.station.station import MakeStation
+    from rgb2dmp.diagrams.station.viewpoints import BuildAtViewpoint
+
+    def Build(config):
+        scenario = LoadScenario("clutter", overrides=f"{{scene_seed: {int(seed)}}}")
+        scenario.viewpoint = config
+        return MakeStation(scenario)
+
+    station, used = BuildAtViewpoint(seed, viewpoint, Build)
+    info, diagram = station.info, station.diagram
+    context = station.CreateContext()
+    color = diagram.GetOutputPort(f"{info.scenario.camera.name}.rgb_image").Eval(context)
+    label = diagram.GetOutputPort(f"{info.scenario.camera.name}.label_image").Eval(context)
+    return _LabelledSample(info, color.data[:, :, :3], label.data[:, :, 0], {"viewpoint": used})
+
+
+def LookPolicy(seed: int) -> str:
+    """The ground-truth grasp policy of look scene `seed`: the demonstrator and `straight` in
+    turn by ``seed // 4`` (so that each takes every target kind, ``seed % 4``)."""
+    return ("demonstrator", "straight")[(int(seed) // 4) % 2]
+
+
+def RenderLookSamples(seed: int):
+    """The look's images of a grasp episode on clutter scene `seed` and their labels.
+
+    The episode is `rgb2dmp.diagrams.grasp.task.RunGraspSpec` with `LookPolicy(seed)`, the
+    target kind TARGET_KINDS[seed % 4], from the episode's own viewpoint: after a held first
+    grasp the robot looks (the lifted hand, then the hand carried back), and each image is
+    labelled as RenderSegmentationSample's are (the held object keeps its kind's class; the
+    robot is background).
+
+    Returns:
+        A list (empty when no grasp held anything) of (rgb, mask, objects, record) as
+        RenderSegmentationSample returns, the record with ``viewpoint`` "episode",
+        ``look_image`` (1 or 2) and ``grasp_policy``.
+    """
+    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+
+    policy = LookPolicy(seed)
+    samples = []
+
+    def Watch(grasp, root):
+        diagram = grasp.diagram
+        extra = {"viewpoint": "episode", "look_image": len(samples) + 1, "grasp_policy": policy}
+        samples.append(
+            _LabelledSample(
+                grasp.station.info,
+                diagram.GetOutputPort("camera.rgb_image").Eval(root).data[:, :, :3],
+                diagram.GetOutputPort("camera.label_image").Eval(root).data[:, :, 0],
+                extra,
+            )
+        )
+
+    RunGraspSpec(policy, GraspSpec(int(seed), TargetKind(seed, None)), watch_look=Watch)
+    return samples
+
+
+def LookSampleDir(out: Path, split: str, seed: int, image: int) -> Path:
+    """The folder of look scene `seed`'s sample of look image `image` (1 or 2)."""
+    return Path(out) / split / f"look_{seed:06d}_{image}"
+
+
+def _NoLookMarker(out: Path, split: str, seed: int) -> Path:
+    """The hidden file that says look scene `seed`'s episode held nothing (no images)."""
+    return Path(out) / split / f".look_{seed:06d}_none"
+
+
+def _LookDone(out: Path, split: str, seed: int) -> bool:
+    from rgb2dmp.learned.segmentation_dataset import is_complete_sample
+
+    return is_complete_sample(LookSampleDir(out, split, seed, 1)) or (
+        _NoLookMarker(out, split, seed).is_file()
+    )
+
+
+def WriteSceneSample(job: dict) -> dict:
+    """Renders and writes one scene's samples; runs in a worker process.
+
+    Args:
+        job: {"seed", "split", "out", "scenes" ("home" or "look"), "viewpoint"}.
+
+    Returns:
+        {"seed", "wall_time" (s), "kinds_present", "samples" (the number written)}.
+    """
+    from rgb2dmp.learned.segmentation_dataset import write_segmentation_sample
+
+    start = time.perf_counter()
+    split, out, seed = job["split"], job["out"], job["seed"]
+    if job["scenes"] == "home":
+        rgb, mask, objects, record = RenderSegmentationSample(seed, job["viewpoint"])
+        samples = [(SampleDir(out, split, seed), rgb, mask, objects, record)]
+    else:
+        samples = [
+            (LookSampleDir(out, split, seed, record["look_image"]), rgb, mask, objects, record)
+            for rgb, mask, objects, record in RenderLookSamples(seed)
+        ]
+    for folder, rgb, mask, objects, record in samples:
+        write_segmentation_sample(folder, rgb, mask, objects, {"split": split, **record})
+    if not samples:
+        _NoLookMarker(out, split, seed).write_text("the grasp held nothing: no look\n")
+    return {
+        "seed": seed,
+        "wall_time": time.perf_counter() - start,
+        "kinds_present": sorted({k for *_, r in samples for k in r["kinds_present"]}),
+        "samples": len(samples),
+    }
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
+    from rgb2dmp.diagrams.station.viewpoints import VIEWPOINTS
+
+    parser.add_argument(
+        "--split", required=True, choices=tuple(SEGMENTATION_SEEDS), help="the split to render"
+    )
+    parser.add_argument("--n", type=int, required=True, help="number of scenes")
+    parser.add_argument(
+        "--seed", type=int, default=None, help="first scene seed (default: the split's first)"
+    )
+    parser.add_argument("--out", type=Path, required=True, help="data set folder")
+    parser.add_argument(
+        "--scenes",
+        default="home",
+        choices=SCENES,
+        help="home: the arms at their start posture; look: the look's images of a grasp "
+        "episode (default: home)",
+    )
+    parser.add_argument(
+        "--viewpoint",
+        default=None,
+        choices=VIEWPOINTS,
+        help="home scenes: each scene's random camera viewpoint, or the default one (default: "
+        "random); look scenes are seen from the episode's (default) viewpoint",
+    )
+    parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
+    parser.add_argument(
+        "--tasks-per-worker",
+        type=int,
+        default=40,
+        help="scenes a worker renders before it is replaced (bounds its memory)",
+    )
+    parser.add_argument("--no-progress", action="store_true", help="no tqdm progress bar")
+
+
+def main(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
+    from rgb2dmp.learned.segmentation_dataset import is_complete_sample
+
+    allowed = SEGMENTATION_SEEDS[args.split]
+    for name in ("n", "workers", "tasks_per_worker"):
+        if getattr(args, name) < 1:
+            raise InputError(f"--{name.replace('_', '-')} must be >= 1; got {getattr(args, name)}")
+    first = allowed.start if args.seed is None else int(args.seed)
+    seeds = range(first, first + args.n)
+    if seeds.start < allowed.start or seeds.stop > allowed.stop:
+        raise InputError(
+            f"--seed {first} --n {args.n}: the scenes [{seeds.start}, {seeds.stop}) must lie in "
+            f"the {args.split} split's seeds [{allowed.start}, {allowed.stop}) "
+            "(diagrams/episodes/seeds.py SEGMENTATION_SEEDS)"
+        )
+    look = args.scenes == "look"
+    if look and args.viewpoint is not None:
+        raise InputError(
+            f"--viewpoint {args.viewpoint}: look scenes are seen from the grasp episode's own "
+            "viewpoint; leave --viewpoint out with --scenes look"
+        )
+    viewpoint = args.viewpoint or "random"
+
+    def Done(seed: int) -> bool:
+        if look:
+            return _LookDone(args.out, args.split, seed)
+        return is_complete_sample(SampleDir(args.out, args.split, seed))
+
+    (Path(args.out) / args.split).mkdir(parents=True, exist_ok=True)
+    jobs = [
+        {
+            "seed": s,
+            "split": args.split,
+            "out": str(args.out),
+            "scenes": args.scenes,
+            "viewpoint": viewpoint,
+        }
+        for s in seeds
+        if not Done(s)
+    ]
+    print(
+        f"generate-segmentation: {args.split} scenes [{seeds.start}, {seeds.stop}) in "
+        f"{args.out}; {len(seeds) - len(jobs)} already complete, {len(jobs)} to render with "
+        f"{args.workers} worker(s)",
+        flush=True,
+    )
+    if not jobs:
+        return 0
+    start = time.perf_counter()
+    bar = tqdm(total=len(jobs), unit="scene", file=sys.stderr, disable=args.no_progress)
+    render_times, written = [], 0
+    try:
+        with WorkerResults(WriteSceneSample, jobs, args.workers, args.tasks_per_worker) as records:
+            for record in records:
+                render_times.append(record["wall_time"])
+                written += record["samples"]
+                bar.update(1)
+    finally:
+        bar.close()
+    wall = time.perf_counter() - start
+    print(
+        f"generate-segmentation: {len(jobs)} scenes, {written} samples in {wall:.0f} s "
+        f"({wall / len(jobs):.2f} s per scene, {np.mean(render_times):.2f} s per scene in a "
+        "worker)",
+        flush=True,
+    )
+    return 0

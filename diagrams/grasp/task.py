@@ -1,0 +1,306 @@
+"""The grasp task of `rgb2dmp episodes`: a target in clutter, pushed free and grasped.
+
+One episode per scene seed: the clutter scene is generated from the seed with the target's kind
+(``--target KIND``, or TARGET_KINDS[seed % 4] so that the kinds come in equal numbers), the
+policy sees the camera image and the tool arm executes its 3-DoF DMP
+(`rgb2dmp.diagrams.grasp.episode`), with a second attempt after an empty grasp.
+
+Policies (``--policy``): ``straight`` and ``demonstrator`` (`rgb2dmp.diagrams.grasp.policies`,
+planned from the ground truth, replanned on the changed scene before a second attempt), or a
+grasp checkpoint folder (`rgb2dmp.diagrams.grasp.checkpoint`: the 4-channel Resnet-DMP and its
+segmenter, in a `GraspPerception` that sees only the camera image and the target's kind; it
+predicts again from the new image before a second attempt). ``--masks oracle`` gives the
+checkpoint's network the label image's target mask instead of the segmenter's (a comparison
+row). A checkpoint is refused on scene seeds of the grasp demos or of the segmentation data.
+
+After a grasp the robot looks before it trusts its fingers (`RunGrasp`'s look): the target is
+found by the checkpoint's segmenter, its own pixels ignored by rendering its own model (reading
+only a `RobotView`), or, for ``--masks oracle`` and the ground-truth policies, in the label
+image (`rgb2dmp.diagrams.grasp.target_finders`); a hand seen holding something else sets it aside on
+free table before the second attempt. ``--no-look`` leaves the judgement to the finger opening
+alone (a comparison row).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
+from rgb2dmp.diagrams.grasp.checkpoint import CheckMaskSource
+from rgb2dmp.diagrams.station.scenario import LoadScenario, Scenario
+from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
+
+__all__ = ["GraspSpec", "GraspTask", "GraspScenario", "RunGraspSpec", "TargetKind"]
+
+
+def TargetKind(seed: int, target: str | None) -> str:
+    """The episode's target kind: `target`, or TARGET_KINDS[seed % 4].
+
+    Raises:
+        InputError: a kind that is not one of TARGET_KINDS.
+    """
+    if target is None:
+        return TARGET_KINDS[int(seed) % len(TARGET_KINDS)]
+    check_target_kind(target, "--target")
+    return target
+
+
+@dataclass(frozen=True)
+class GraspSpec:
+    """One grasp episode: the scene seed, the target's kind (one of TARGET_KINDS), where a
+    checkpoint policy's target mask comes from (one of MASK_SOURCES; unused by the ground-truth
+    policies) and whether the robot looks after a grasp."""
+
+    seed: int
+    target: str
+    masks: str = "segmenter"
+    look: bool = True
+
+    def Validate(self) -> None:
+        """Raises InputError naming the first bad field."""
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
+            raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
+        if self.seed < 0:
+            raise InputError(f"seed must be >= 0; got {self.seed}")
+        TargetKind(self.seed, self.target)
+        CheckMaskSource(self.masks, "--masks")
+        if not isinstance(self.look, bool):
+            raise InputError(f"look must be true or false; got {self.look!r}")
+
+
+def GraspScenario(spec: GraspSpec) -> Scenario:
+    """The "clutter" Scenario of an episode: its scene seed and target kind."""
+    spec.Validate()
+    base = LoadScenario("clutter")
+    scene = replace(base.clutter_scene, target_kind=spec.target)
+    return replace(base, scene_seed=int(spec.seed), clutter_scene=scene)
+
+
+def _CurrentScene(grasp, root_context):
+    """The station's scene with every object at its pose in `root_context` (ground truth)."""
+    info = grasp.station.info
+    plant_context = info.plant.GetMyContextFromRoot(root_context)
+    objects = [
+        dataclasses.replace(
+            item,
+            pose=info.plant.EvalBodyPoseInWorld(
+                plant_context, info.plant.GetBodyByName(item.name, info.scene_instance)
+            ),
+        )
+        for item in info.scene.objects
+    ]
+    return dataclasses.replace(info.scene, objects=objects)
+
+
+def _Watched(find_target, watch):
+    """The finder `find_target` that first calls `watch` with the root context."""
+
+    def Find(root):
+        watch(root)
+        return find_target(root)
+
+    return Find
+
+
+def RunGraspSpec(
+    policy, spec: GraspSpec, *, meshcat=None, record_html=None, options=None, watch_look=None
+):
+    """Runs one grasp episode with a ground-truth policy ("straight" or "demonstrator") or a
+    loaded grasp checkpoint (`GraspCheckpointPolicy`, masks from ``spec.masks``), with
+    `options` (GraspOptions; None for the defaults). `watch_look`, if given, is called with
+    the grasp diagram and the root context at each of the look's images, before the finder
+    (e.g. to record them).
+
+    Returns:
+        (record, result): the JSON-ready record (seed, target, masks, look, success,
+        success_attempt, failure, per-attempt finger openings, judgements, slips, looks, set-aside
+        spots and weights, timing in s) and the `GraspResult`.
+    """
+    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+    from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RobotView, RunGrasp
+    from rgb2dmp.diagrams.grasp.policies import PlanGrasp
+    from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
+
+    spec.Validate()
+    start = time.perf_counter()
+    scenario = GraspScenario(spec)
+    learned = not isinstance(policy, str)
+    if learned:
+        system = policy.Perception(spec.masks)
+    else:
+        system = FixedWeightsPolicy(np.zeros((3, 10)))
+        system.set_name(policy)
+    grasp = MakeGraspDiagram(scenario, system, meshcat, options=options)
+    info = grasp.station.info
+    base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
+    build_s = time.perf_counter() - start
+
+    def plan(root, scene):
+        weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info)
+        system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
+
+    find_target = None
+    if spec.look:
+        segmented = learned and spec.masks == "segmenter"
+        find_target = (
+            SegmenterTargetFinder(RobotView(grasp), policy.segmenter)
+            if segmented
+            else OracleTargetFinder(grasp)
+        )
+        if watch_look is not None:
+            find_target = _Watched(find_target, lambda root: watch_look(grasp, root))
+    result = RunGrasp(
+        grasp,
+        configure=None if learned else lambda root: plan(root, info.scene),
+        replan=None if learned else lambda root: plan(root, _CurrentScene(grasp, root)),
+        find_target=find_target,
+        record_html=record_html,
+    )
+    timing = result.timing
+    timing.build = build_s
+    timing.total += build_s
+    record = {
+        "seed": int(spec.seed),
+        "target": spec.target,
+        "masks": spec.masks if learned else None,
+        "look": spec.look,
+        "success": bool(result.success),
+        "success_attempt": result.success_attempt,
+        "failure": result.failure,
+        "attempts": [
+            {
+                "width_closed": round(a.width_closed, 5),
+                "held": a.held,
+                "success": a.success,
+                "slip": None if a.slip is None else round(a.slip, 5),
+                "followed": None if a.followed is None else round(a.followed, 4),
+                "seen_held": a.seen_held,
+                "set_aside": None if a.set_aside is None else np.round(a.set_aside, 4).tolist(),
+                "weights": np.round(a.weights, 6).tolist(),
+            }
+            for a in result.attempts
+        ],
+        "target_height": round(result.target_height, 4),
+        "timing": {
+            **{k: round(float(v), 4) for k, v in asdict(timing).items()},
+            "real_time_factor": round(float(timing.real_time_factor), 3),
+        },
+    }
+    return record, result
+
+
+class GraspTask(EpisodeTask):
+    """The grasp task (see the module docstring)."""
+
+    name = "grasp"
+    policies = ("straight", "demonstrator")
+
+    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+        group.add_argument(
+            "--target",
+            default=None,
+            help=f"the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
+        )
+        group.add_argument(
+            "--masks",
+            default="segmenter",
+            help="a checkpoint's target masks: segmenter (as shipped) or oracle (the label "
+            "image's, for comparison)",
+        )
+        group.add_argument(
+            "--no-look",
+            dest="look",
+            action="store_false",
+            help="judge a grasp by the finger opening alone, without the look after the lift "
+            "(for comparison)",
+        )
+
+    def Specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
+        target, masks = getattr(args, "target", None), getattr(args, "masks", "segmenter")
+        look = getattr(args, "look", True)
+        specs = [GraspSpec(int(s), TargetKind(int(s), target), masks, look) for s in seeds]
+        for spec in specs:
+            spec.Validate()
+        return specs
+
+    def Settings(self, args: argparse.Namespace) -> dict:
+        return {
+            "target": getattr(args, "target", None),
+            "masks": getattr(args, "masks", None),
+            "look": getattr(args, "look", True),
+        }
+
+    def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
+        from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS, SEGMENTATION_SEEDS
+        from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
+
+        if str(policy) in self.policies:
+            return []
+        if not Path(policy).is_dir():
+            raise InputError(
+                f"--policy for --task grasp must be one of {list(self.policies)} or a grasp "
+                f"checkpoint folder; got {str(policy)!r}"
+            )
+        LoadGraspCheckpoint(policy)
+        trained = [GRASP_DEMO_SEEDS, *SEGMENTATION_SEEDS.values()]
+        overlap = sorted(s for s in seeds if any(s in r for r in trained))
+        if overlap:
+            raise InputError(
+                f"--seeds {seeds.start}:{seeds.stop} overlaps the grasp demo or segmentation "
+                f"scenes (diagrams/episodes/seeds.py): {overlap[:10]}; pick seeds outside them"
+            )
+        return []
+
+    def LoadPolicy(self, policy: str):
+        from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
+
+        if str(policy) in self.policies:
+            return str(policy)
+        return LoadGraspCheckpoint(policy)
+
+    def RunEpisode(self, policy, spec: GraspSpec) -> tuple[dict, np.ndarray]:
+        record, result = RunGraspSpec(policy, spec)
+        return record, result.image_after
+
+    def Label(self, record: dict) -> str:
+        attempt = record["success_attempt"]
+        return f"seed {record['seed']} {record['target']}: " + (
+            f"attempt {attempt}" if attempt else record["failure"]
+        )
+
+    def Describe(self, record: dict) -> str:
+        outcome = (
+            f"attempt {record['success_attempt']}"
+            if record["success"]
+            else f"failure: {record['failure']}"
+        )
+        return (
+            f"target {record['target']}, {outcome}, {len(record['attempts'])} attempt(s) "
+            f"({record['timing']['total']:.1f} s)"
+        )
+
+    def SummaryExtras(self, records: list[dict]) -> dict:
+        kinds = {
+            kind: {
+                "n": sum(r["target"] == kind for r in records),
+                "successes": sum(r["target"] == kind and r["success"] for r in records),
+            }
+            for kind in TARGET_KINDS
+        }
+        return {
+            "successes_first_attempt": sum(r["success_attempt"] == 1 for r in records),
+            "successes_second_attempt": sum(r["success_attempt"] == 2 for r in records),
+            "per_kind": kinds,
+            "failures": {
+                reason: sum(r["failure"] == reason for r in records)
+                for reason in sorted({r["failure"] for r in records if r["failure"]})
+            },
+            "mean_timing_s": MeanTiming(records),
+        }
