@@ -32,6 +32,10 @@ dissipation 5 s/m) and the table a rigid hydroelastic top, so the station's plan
 ``contact_model: hydroelastic_with_fallback`` (Drake's default); pairs without hydroelastic
 properties on both sides (e.g. a gripper finger) fall back to point contact. Friction
 coefficients: objects 0.4-0.8, table 0.5.
+
+Generation is two steps: `draw_clutter_layout` draws a `ClutterLayout` from (seed, config),
+every random choice of the scene; `write_clutter_sdf` writes its SDF and draws nothing.
+`MakeClutterScene` composes them.
 """
 
 from __future__ import annotations
@@ -50,15 +54,21 @@ from rgb2dmp.system.target_kinds import TARGET_KINDS
 __all__ = [
     "DISTRACTOR_KINDS",
     "TARGET_KINDS",
+    "ClutterLayout",
     "ClutterObject",
     "ClutterScene",
     "ClutterSceneConfig",
+    "ObjectLayout",
+    "ObjectShape",
+    "TableLayout",
     "AddClutterScene",
     "MakeClutterScene",
     "OBJECT_GAP",
     "SPARE_PARKING_W",
     "TableArea",
     "WithSpareObjects",
+    "draw_clutter_layout",
+    "write_clutter_sdf",
 ]
 
 
@@ -73,6 +83,8 @@ _EDGE_MARGIN = 0.04
 OBJECT_GAP = 0.008
 """The least gap between two objects' footprints as placed (m)."""
 _DROP = 0.001
+"""Height of an object's bottom above the table top as placed (m)."""
+_MODEL_NAME = "clutter"
 
 
 @dataclass
@@ -185,6 +197,79 @@ class ClutterScene:
         return next(o for o in self.objects if o.name == self.target_name)
 
 
+@dataclass(frozen=True)
+class ObjectShape:
+    """An object's drawn shape and material, in its body frame O (bottom-face centre, z up).
+
+    Attributes:
+        kind: One of DISTRACTOR_KINDS.
+        size: Kind-specific sizes (m): (radius, height) for "mug", "can" and "bottle" (the
+            bottle's height includes its neck); (x, y, z) extents for "box", "block" and
+            "book"; (radius,) for "ball".
+        mass: Mass (kg).
+        rgba: Colour.
+        friction: Coulomb friction coefficient (static and dynamic).
+        modulus: Hydroelastic modulus (Pa).
+    """
+
+    kind: str
+    size: tuple[float, ...]
+    mass: float
+    rgba: tuple[float, float, float, float]
+    friction: float
+    modulus: float
+
+
+@dataclass(frozen=True)
+class ObjectLayout:
+    """One object as drawn: its name, shape and upright pose.
+
+    Attributes:
+        name: Body name (also the SDF link name).
+        shape: Its shape and material.
+        pose: (x, y, z, yaw) of X_WO (m, rad; world, upright), rounded to 1e-6 as the SDF
+            writes it.
+    """
+
+    name: str
+    shape: ObjectShape
+    pose: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class TableLayout:
+    """The table: its top's upper face is the plane z = ``top_z`` (m), centred at
+    (``centre_x``, 0) (m, world), TABLE_SIZE_XY wide, on four legs over a floor at z = 0."""
+
+    centre_x: float
+    top_z: float
+
+
+@dataclass(frozen=True)
+class ClutterLayout:
+    """Everything `draw_clutter_layout` draws for one scene; `write_clutter_sdf` writes it.
+
+    Attributes:
+        table: The table.
+        objects: The objects; ``objects[0]`` is the target.
+    """
+
+    table: TableLayout
+    objects: tuple[ObjectLayout, ...]
+
+    @property
+    def target_kind(self) -> str:
+        """The target's kind, one of TARGET_KINDS."""
+        return self.objects[0].shape.kind
+
+
+_CYLINDER_KINDS = ("mug", "can", "bottle")
+_BOX_KINDS = ("box", "block", "book")
+_HANDLE_REACH = 0.028
+"""How far the mug's handle reaches out from its cylinder (m), 4 mm of it inside the wall."""
+_HANDLE_THICKNESS = 0.008
+
+
 def _collision(
     name: str,
     pose_xml: str,
@@ -207,6 +292,22 @@ def _collision(
             f"<drake:mesh_resolution_hint>{sdf_text.fmt(resolution)}</drake:mesh_resolution_hint>"
         )
     return sdf_text.collision(name, pose_xml, geometry, mu, props)
+
+
+def _solid(
+    name: str,
+    p,
+    geometry: str,
+    rgba,
+    mu: float,
+    modulus: float | None,
+    resolution: float | None = None,
+) -> str:
+    """A visual and a collision of one geometry at position ``p`` (m, link frame)."""
+    pose_xml = sdf_text.pose(p)
+    return sdf_text.visual(name, pose_xml, geometry, rgba) + _collision(
+        name, pose_xml, geometry, mu, modulus, resolution
+    )
 
 
 def _cylinder_inertia(m: float, r: float, h: float):
@@ -232,101 +333,119 @@ _COLOURS = [
 ]
 
 
-def _make_object(rng: np.random.Generator, kind: str, name: str):
-    """Draws sizes and mass; returns (footprint radius, height, mass, dims, link body XML)."""
-    colour = _COLOURS[int(rng.integers(len(_COLOURS)))]
+def _draw_shape(rng: np.random.Generator, kind: str) -> ObjectShape:
+    """Draws the colour, friction, modulus, sizes and mass of an object of ``kind``."""
+    rgba = _COLOURS[int(rng.integers(len(_COLOURS)))]
     mu = float(rng.uniform(0.4, 0.8))
     modulus = float(rng.uniform(5e5, 2e6))
-    if kind in ("mug", "can", "bottle"):
-        if kind == "mug":
-            r, h, m = rng.uniform(0.040, 0.045), rng.uniform(0.090, 0.100), rng.uniform(0.30, 0.36)
-        elif kind == "can":
-            r, h, m = 0.033, rng.uniform(0.115, 0.123), rng.uniform(0.33, 0.37)
-        else:
-            r, h, m = rng.uniform(0.032, 0.038), rng.uniform(0.16, 0.20), rng.uniform(0.35, 0.55)
-        r, h, m = float(r), float(h), float(m)
-        body_h = h if kind != "bottle" else 0.78 * h
-        centre = (0.0, 0.0, body_h / 2)
-        xml = sdf_text.visual("body", sdf_text.pose(centre), sdf_text.cylinder(r, body_h), colour)
-        xml += _collision(
-            "body", sdf_text.pose(centre), sdf_text.cylinder(r, body_h), mu, modulus, 0.03
-        )
-        dims = {"radius": r, "height": h}
-        footprint = r
-        if kind == "mug":
-            # A C-shaped handle on the +x side: two arms and an upright, 8 mm thick.
-            t, reach = 0.008, 0.028
-            arm = (reach, 0.012, t)
-            for z, tag in ((0.78 * h, "top"), (0.25 * h, "bottom")):
-                p = (r + reach / 2 - 0.004, 0.0, z)
-                xml += sdf_text.visual(f"handle_{tag}", sdf_text.pose(p), sdf_text.box(arm), colour)
-                xml += _collision(f"handle_{tag}", sdf_text.pose(p), sdf_text.box(arm), mu, modulus)
-            upright = (t, 0.012, 0.53 * h + t)
-            p = (r + reach - 0.004 - t / 2, 0.0, 0.515 * h)
-            xml += sdf_text.visual(
-                "handle_upright", sdf_text.pose(p), sdf_text.box(upright), colour
-            )
-            xml += _collision(
-                "handle_upright", sdf_text.pose(p), sdf_text.box(upright), mu, modulus
-            )
-            xml += sdf_text.visual(
-                "coffee",
-                sdf_text.pose((0, 0, h + 0.0005)),
-                sdf_text.cylinder(0.85 * r, 0.001),
-                (0.25, 0.15, 0.08, 1.0),
-            )
-            footprint = r + reach - 0.004
-            dims["handle_reach"] = reach
-        elif kind == "can":
-            xml += sdf_text.visual(
-                "lid",
-                sdf_text.pose((0, 0, h + 0.0005)),
-                sdf_text.cylinder(0.9 * r, 0.001),
-                (0.75, 0.75, 0.78, 1.0),
-            )
-        else:
-            neck_r, neck_h = 0.4 * r, 0.22 * h
-            p = (0.0, 0.0, body_h + neck_h / 2)
-            xml += sdf_text.visual(
-                "neck", sdf_text.pose(p), sdf_text.cylinder(neck_r, neck_h), colour
-            )
-            xml += _collision(
-                "neck", sdf_text.pose(p), sdf_text.cylinder(neck_r, neck_h), mu, modulus, 0.03
-            )
-        ixx, iyy, izz = _cylinder_inertia(m, r, h)
-        com = (0.0, 0.0, h / 2)
-    elif kind in ("box", "block", "book"):
-        if kind == "box":
-            size = (rng.uniform(0.06, 0.10), rng.uniform(0.04, 0.07), rng.uniform(0.10, 0.16))
-            m = rng.uniform(0.15, 0.45)
-        elif kind == "block":
-            s = rng.uniform(0.04, 0.06)
-            size, m = (s, s, s), rng.uniform(0.05, 0.15)
-        else:
-            size = (rng.uniform(0.12, 0.15), rng.uniform(0.16, 0.20), rng.uniform(0.02, 0.035))
-            m = rng.uniform(0.25, 0.45)
-        size, m = tuple(float(s) for s in size), float(m)
-        h = size[2]
-        com = (0.0, 0.0, h / 2)
-        xml = sdf_text.visual("body", sdf_text.pose(com), sdf_text.box(size), colour)
-        xml += _collision("body", sdf_text.pose(com), sdf_text.box(size), mu, modulus)
-        ixx, iyy, izz = _box_inertia(m, size)
-        footprint = math.hypot(size[0], size[1]) / 2
-        dims = {"size": size}
+    if kind == "mug":
+        size, m = (rng.uniform(0.040, 0.045), rng.uniform(0.090, 0.100)), rng.uniform(0.30, 0.36)
+    elif kind == "can":
+        size, m = (0.033, rng.uniform(0.115, 0.123)), rng.uniform(0.33, 0.37)
+    elif kind == "bottle":
+        size, m = (rng.uniform(0.032, 0.038), rng.uniform(0.16, 0.20)), rng.uniform(0.35, 0.55)
+    elif kind == "box":
+        size = (rng.uniform(0.06, 0.10), rng.uniform(0.04, 0.07), rng.uniform(0.10, 0.16))
+        m = rng.uniform(0.15, 0.45)
+    elif kind == "block":
+        s = rng.uniform(0.04, 0.06)
+        size, m = (s, s, s), rng.uniform(0.05, 0.15)
+    elif kind == "book":
+        size = (rng.uniform(0.12, 0.15), rng.uniform(0.16, 0.20), rng.uniform(0.02, 0.035))
+        m = rng.uniform(0.25, 0.45)
     elif kind == "ball":
-        r, m = float(rng.uniform(0.033, 0.045)), float(rng.uniform(0.055, 0.15))
-        h = 2 * r
-        com = (0.0, 0.0, r)
-        xml = sdf_text.visual("body", sdf_text.pose(com), sdf_text.sphere(r), colour)
-        xml += _collision("body", sdf_text.pose(com), sdf_text.sphere(r), mu, modulus, 0.03)
-        i = 2 * m * r * r / 3  # a hollow ball (tennis, toy)
-        ixx = iyy = izz = i
-        footprint = r
-        dims = {"radius": r}
+        size, m = (rng.uniform(0.033, 0.045),), rng.uniform(0.055, 0.15)
     else:
         raise ValueError(f"kind: expected one of {DISTRACTOR_KINDS}, got {kind!r}")
-    link_body = sdf_text.inertial(m, com, ixx, iyy, izz) + xml
-    return footprint, h, m, dims, link_body
+    return ObjectShape(kind, tuple(float(s) for s in size), float(m), rgba, mu, modulus)
+
+
+def _footprint_radius(shape: ObjectShape) -> float:
+    """Radius of the circle in the table plane, centred at O, that contains the object (m)."""
+    if shape.kind in _BOX_KINDS:
+        return math.hypot(shape.size[0], shape.size[1]) / 2
+    if shape.kind == "mug":
+        return shape.size[0] + _HANDLE_REACH - 0.004
+    return shape.size[0]
+
+
+def _height(shape: ObjectShape) -> float:
+    """Height of the object above its bottom face (m)."""
+    if shape.kind in _BOX_KINDS:
+        return shape.size[2]
+    if shape.kind == "ball":
+        return 2 * shape.size[0]
+    return shape.size[1]
+
+
+def _dims(shape: ObjectShape) -> dict:
+    """`ClutterObject.dims` of the shape."""
+    if shape.kind in _BOX_KINDS:
+        return {"size": shape.size}
+    if shape.kind == "ball":
+        return {"radius": shape.size[0]}
+    dims = {"radius": shape.size[0], "height": shape.size[1]}
+    if shape.kind == "mug":
+        dims["handle_reach"] = _HANDLE_REACH
+    return dims
+
+
+def _cylinder_kind_xml(shape: ObjectShape) -> str:
+    """Visuals and collisions of a mug, can or bottle in frame O."""
+    (r, h), rgba, mu, modulus = shape.size, shape.rgba, shape.friction, shape.modulus
+    body_h = h if shape.kind != "bottle" else 0.78 * h
+    xml = _solid(
+        "body", (0.0, 0.0, body_h / 2), sdf_text.cylinder(r, body_h), rgba, mu, modulus, 0.03
+    )
+    if shape.kind == "mug":
+        # A C-shaped handle on the +x side: two arms and an upright.
+        t, reach = _HANDLE_THICKNESS, _HANDLE_REACH
+        arm = sdf_text.box((reach, 0.012, t))
+        for z, tag in ((0.78 * h, "top"), (0.25 * h, "bottom")):
+            p = (r + reach / 2 - 0.004, 0.0, z)
+            xml += _solid(f"handle_{tag}", p, arm, rgba, mu, modulus)
+        upright = sdf_text.box((t, 0.012, 0.53 * h + t))
+        p = (r + reach - 0.004 - t / 2, 0.0, 0.515 * h)
+        xml += _solid("handle_upright", p, upright, rgba, mu, modulus)
+        xml += sdf_text.visual(
+            "coffee",
+            sdf_text.pose((0, 0, h + 0.0005)),
+            sdf_text.cylinder(0.85 * r, 0.001),
+            (0.25, 0.15, 0.08, 1.0),
+        )
+    elif shape.kind == "can":
+        xml += sdf_text.visual(
+            "lid",
+            sdf_text.pose((0, 0, h + 0.0005)),
+            sdf_text.cylinder(0.9 * r, 0.001),
+            (0.75, 0.75, 0.78, 1.0),
+        )
+    else:
+        neck_r, neck_h = 0.4 * r, 0.22 * h
+        p = (0.0, 0.0, body_h + neck_h / 2)
+        xml += _solid("neck", p, sdf_text.cylinder(neck_r, neck_h), rgba, mu, modulus, 0.03)
+    return xml
+
+
+def _link_body(shape: ObjectShape) -> str:
+    """The SDF of the object's link in frame O: its inertial, visuals and collisions."""
+    rgba, mu, modulus, m = shape.rgba, shape.friction, shape.modulus, shape.mass
+    if shape.kind in _CYLINDER_KINDS:
+        r, h = shape.size
+        xml = _cylinder_kind_xml(shape)
+        inertia = _cylinder_inertia(m, r, h)
+        com = (0.0, 0.0, h / 2)
+    elif shape.kind in _BOX_KINDS:
+        com = (0.0, 0.0, shape.size[2] / 2)
+        xml = _solid("body", com, sdf_text.box(shape.size), rgba, mu, modulus)
+        inertia = _box_inertia(m, shape.size)
+    else:
+        (r,) = shape.size
+        com = (0.0, 0.0, r)
+        xml = _solid("body", com, sdf_text.sphere(r), rgba, mu, modulus, 0.03)
+        i = 2 * m * r * r / 3  # a hollow ball (tennis, toy)
+        inertia = (i, i, i)
+    return sdf_text.inertial(m, com, *inertia) + xml
 
 
 FLOOR_SIZE = 10.0
@@ -336,25 +455,19 @@ FLOOR_THICKNESS = 0.1
 
 
 def _table_xml(centre_x: float, top_z: float) -> str:
+    """The table's inertial, top, legs and floor, rigid hydroelastic, in the base frame (world)."""
     depth, width = TABLE_SIZE_XY
     wood = (0.62, 0.45, 0.28, 1.0)
     top_c = (centre_x, 0.0, top_z - TABLE_THICKNESS / 2)
-    top = (depth, width, TABLE_THICKNESS)
     xml = sdf_text.inertial(20.0, top_c, 1.4, 0.6, 2.0)
-    xml += sdf_text.visual("top", sdf_text.pose(top_c), sdf_text.box(top), wood)
-    xml += _collision("top", sdf_text.pose(top_c), sdf_text.box(top), 0.5, None)
+    xml += _solid("top", top_c, sdf_text.box((depth, width, TABLE_THICKNESS)), wood, 0.5, None)
     leg_h = top_z - TABLE_THICKNESS
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         p = (centre_x + sx * (depth / 2 - 0.04), sy * (width / 2 - 0.04), leg_h / 2)
-        xml += sdf_text.visual(
-            f"leg_{i}", sdf_text.pose(p), sdf_text.box((0.04, 0.04, leg_h)), wood
-        )
-        xml += _collision(
-            f"leg_{i}", sdf_text.pose(p), sdf_text.box((0.04, 0.04, leg_h)), 0.5, None
-        )
+        xml += _solid(f"leg_{i}", p, sdf_text.box((0.04, 0.04, leg_h)), wood, 0.5, None)
     # The floor the legs stand on, collision only (no camera sees it): an object knocked off
-    # the table comes to rest there instead of falling without end (measured: a bottle 590 m
-    # down after 12 s, then a non-finite pose that ended the episode's process).
+    # the table comes to rest there instead of falling without end (a bottle falls 590 m in
+    # 12 s, and then its pose goes non-finite and ends the episode's process).
     floor = (FLOOR_SIZE, FLOOR_SIZE, FLOOR_THICKNESS)
     floor_c = (centre_x, 0.0, -FLOOR_THICKNESS / 2)
     xml += _collision("floor", sdf_text.pose(floor_c), sdf_text.box(floor), 0.5, None)
@@ -398,8 +511,128 @@ def _place(rng, radii, n_near, neighbour_gap, cx, x_lim, y_lim) -> dict | None:
     return placed_at
 
 
+def _checked_config(config: ClutterSceneConfig | None) -> ClutterSceneConfig:
+    """A validated copy of ``config`` (None: the defaults); raises ValueError naming a field."""
+    if config is not None and not isinstance(config, ClutterSceneConfig):
+        raise ValueError(f"config: expected a ClutterSceneConfig, got {type(config).__name__}")
+    config = dataclasses.replace(config) if config is not None else ClutterSceneConfig()
+    config.Validate()
+    return config
+
+
+def _other_kinds(target_kind: str) -> tuple[list[str], np.ndarray]:
+    """The distractor kinds other than ``target_kind`` and their probabilities."""
+    others = [k for k in DISTRACTOR_KINDS if k != target_kind]
+    weights = np.array(
+        [w for k, w in zip(DISTRACTOR_KINDS, _DISTRACTOR_WEIGHTS, strict=True) if k != target_kind]
+    )
+    return others, weights / weights.sum()
+
+
+def _rounded_pose(x: float, y: float, z: float, yaw: float) -> tuple[float, float, float, float]:
+    """(x, y, z, yaw) rounded to 1e-6 as the SDF writes them."""
+    return tuple(round(float(v), 6) for v in (x, y, z, yaw))
+
+
+def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> ClutterLayout:
+    """Draws the random table of ``seed``: every random choice of the scene is made here.
+
+    The draws come from ``numpy.random.default_rng(seed)`` in this order: the number of
+    objects, the target's kind (unless the config names it), the other objects' kinds, each
+    object's shape (`ObjectShape`), the number of neighbours, the footprint placement (whole
+    placements redrawn until one fits, at most 40), each object's yaw.
+
+    Args:
+        seed: A non-negative integer.
+        config: Parameters; None uses ``ClutterSceneConfig()``. Not modified.
+
+    Returns:
+        The layout; equal (seed, config) give equal layouts.
+
+    Raises:
+        ValueError: If ``seed`` is not a non-negative integer, a config field is out of range
+            (the message names it), or the objects cannot be placed without overlap.
+    """
+    seed = sdf_text.check_seed(seed)
+    config = _checked_config(config)
+    rng = np.random.default_rng(seed)
+    top_z, cx = float(config.table_top_z), float(config.table_centre_x)
+
+    n = int(rng.integers(config.num_objects[0], config.num_objects[1] + 1))
+    if config.target_kind is not None:
+        target_kind = config.target_kind
+    else:
+        target_kind = config.target_kinds[int(rng.integers(len(config.target_kinds)))]
+    # The user names the target by its kind: no other object is of that kind.
+    others, p = _other_kinds(target_kind)
+    kinds = [target_kind] + [others[int(i)] for i in rng.choice(len(others), size=n - 1, p=p)]
+    shapes = [_draw_shape(rng, kind) for kind in kinds]
+
+    radii = [_footprint_radius(shape) for shape in shapes]
+    n_near = min(int(rng.integers(config.num_neighbours[0], config.num_neighbours[1] + 1)), n - 1)
+    x_lim, y_lim = _placement_area(cx)
+    for _ in range(40):
+        placed_at = _place(rng, radii, n_near, config.neighbour_gap, cx, x_lim, y_lim)
+        if placed_at is not None:
+            break
+    else:
+        raise ValueError(
+            f"config: could not place {n} objects without overlap on the table (seed {seed}); "
+            "lower num_objects"
+        )
+
+    objects = []
+    for k, shape in enumerate(shapes):
+        x, y = placed_at[k]
+        yaw = float(rng.uniform(-math.pi, math.pi))
+        pose = _rounded_pose(x, y, top_z + _DROP, yaw)
+        objects.append(ObjectLayout(f"object_{k}", shape, pose))  # the target is object_0
+    return ClutterLayout(TableLayout(cx, top_z), tuple(objects))
+
+
+def _clutter_object(item: ObjectLayout) -> ClutterObject:
+    """The scene's object of a drawn one, its link body written."""
+    x, y, z, yaw = item.pose
+    return ClutterObject(
+        item.name,
+        item.shape.kind,
+        RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z]),
+        _footprint_radius(item.shape),
+        _height(item.shape),
+        item.shape.mass,
+        _dims(item.shape),
+        _link_body(item.shape),
+    )
+
+
+def _scene_sdf(model_name: str, cx: float, top_z: float, objects: list[ClutterObject]) -> str:
+    """The SDF of the table and ``objects`` at their (upright) poses."""
+    links = []
+    for item in objects:
+        p, yaw = item.pose.translation(), RollPitchYaw(item.pose.rotation()).yaw_angle()
+        links.append(
+            f'<link name="{item.name}">{sdf_text.pose(p, (0.0, 0.0, yaw))}{item.link_body}</link>'
+        )
+    return (
+        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
+        f'<model name="{model_name}">\n<link name="base">{_table_xml(cx, top_z)}</link>\n'
+        + "\n".join(links)
+        + "\n</model>\n</sdf>\n"
+    )
+
+
+def write_clutter_sdf(layout: ClutterLayout) -> str:
+    """The SDFormat 1.9 text of ``layout``: one model ``clutter``, coordinates in world.
+
+    The root link ``base`` is the table (and the floor); each object is a free link at its
+    pose. Draws nothing: equal layouts give equal text.
+    """
+    objects = [_clutter_object(item) for item in layout.objects]
+    return _scene_sdf(_MODEL_NAME, layout.table.centre_x, layout.table.top_z, objects)
+
+
 def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> ClutterScene:
-    """Generates a random cluttered table.
+    """Generates a random cluttered table: `draw_clutter_layout`, then `write_clutter_sdf`.
 
     Args:
         seed: Seed of ``numpy.random.default_rng``; equal (seed, config) give identical SDF.
@@ -413,88 +646,22 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
             (the message names it), or the objects cannot be placed without overlap.
     """
     seed = sdf_text.check_seed(seed)
-    if config is not None and not isinstance(config, ClutterSceneConfig):
-        raise ValueError(f"config: expected a ClutterSceneConfig, got {type(config).__name__}")
-    config = dataclasses.replace(config) if config is not None else ClutterSceneConfig()
-    config.Validate()
-    rng = np.random.default_rng(int(seed))
-    model_name = "clutter"
-    top_z, cx = float(config.table_top_z), float(config.table_centre_x)
-    x_lim, y_lim = _PlacementArea(cx)
-
-    n = int(rng.integers(config.num_objects[0], config.num_objects[1] + 1))
-    if config.target_kind is not None:
-        target_kind = config.target_kind
-    else:
-        target_kind = config.target_kinds[int(rng.integers(len(config.target_kinds)))]
-    # The user names the target by its kind: no other object is of that kind.
-    others = [k for k in DISTRACTOR_KINDS if k != target_kind]
-    weights = np.array(
-        [w for k, w in zip(DISTRACTOR_KINDS, _DISTRACTOR_WEIGHTS, strict=True) if k != target_kind]
-    )
-    drawn = rng.choice(len(others), size=n - 1, p=weights / weights.sum())
-    kinds = [target_kind] + [others[int(i)] for i in drawn]
-    made = []
-    for i, kind in enumerate(kinds):
-        name = f"object_{i}"  # the target is object_0
-        made.append((name, kind, *_make_object(rng, kind, name)))
-
-    radii = [m[2] for m in made]
-    n_near = min(int(rng.integers(config.num_neighbours[0], config.num_neighbours[1] + 1)), n - 1)
-    # Whole layouts are redrawn (from the same generator, so still deterministic) until one fits.
-    for _ in range(40):
-        placed_at = _place(rng, radii, n_near, config.neighbour_gap, cx, x_lim, y_lim)
-        if placed_at is not None:
-            break
-    else:
-        raise ValueError(
-            f"config: could not place {n} objects without overlap on the table (seed {seed}); "
-            "lower num_objects"
-        )
-
-    objects = []
-    for k, (name, kind, footprint, h, m, dims, body) in enumerate(made):
-        x, y = placed_at[k]
-        yaw = float(rng.uniform(-math.pi, math.pi))
-        X_WO = _RoundedPose(x, y, top_z + _DROP, yaw)
-        objects.append(ClutterObject(name, kind, X_WO, footprint, h, m, dims, body))
-
+    config = _checked_config(config)
+    layout = draw_clutter_layout(seed, config)
+    cx, top_z = layout.table.centre_x, layout.table.top_z
     return ClutterScene(
-        seed=int(seed),
+        seed=seed,
         config=config,
-        sdf=_SceneSdf(model_name, cx, top_z, objects),
-        model_name=model_name,
+        sdf=write_clutter_sdf(layout),
+        model_name=_MODEL_NAME,
         table_top_z=top_z,
         table_centre_W=np.array([cx, 0.0, top_z]),
         table_size_xy=TABLE_SIZE_XY,
-        objects=objects,
-        target_name="object_0",
-        target_kind=target_kind,
+        objects=[_clutter_object(item) for item in layout.objects],
+        target_name=layout.objects[0].name,
+        target_kind=layout.target_kind,
         task_plane_point_W=np.array([cx, 0.0, top_z]),
         task_plane_normal_W=np.array([0.0, 0.0, 1.0]),
-    )
-
-
-def _RoundedPose(x: float, y: float, z: float, yaw: float) -> RigidTransform:
-    """An upright pose rounded as the SDF writes it, so that it is exactly the parsed default
-    pose."""
-    x, y, z, yaw = (round(float(v), 6) for v in (x, y, z, yaw))
-    return RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
-
-
-def _SceneSdf(model_name: str, cx: float, top_z: float, objects: list[ClutterObject]) -> str:
-    """The SDF of the table and `objects` at their (upright) poses."""
-    links = []
-    for item in objects:
-        p, yaw = item.pose.translation(), RollPitchYaw(item.pose.rotation()).yaw_angle()
-        links.append(
-            f'<link name="{item.name}">{sdf_text.pose(p, (0.0, 0.0, yaw))}{item.link_body}</link>'
-        )
-    return (
-        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
-        f'<model name="{model_name}">\n<link name="base">{_table_xml(cx, top_z)}</link>\n'
-        + "\n".join(links)
-        + "\n</model>\n</sdf>\n"
     )
 
 
@@ -519,30 +686,20 @@ def WithSpareObjects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
     if isinstance(n, bool) or not isinstance(n, int) or n < 0:
         raise ValueError(f"n: expected an integer >= 0, got {n!r}")
     rng = np.random.default_rng(sdf_text.check_seed(seed))
-    others = [k for k in DISTRACTOR_KINDS if k != scene.target_kind]
-    weights = np.array(
-        [
-            w
-            for k, w in zip(DISTRACTOR_KINDS, _DISTRACTOR_WEIGHTS, strict=True)
-            if k != scene.target_kind
-        ]
-    )
+    others, p = _other_kinds(scene.target_kind)
     objects = list(scene.objects)
     for k in range(n):
-        kind = others[int(rng.choice(len(others), p=weights / weights.sum()))]
+        kind = others[int(rng.choice(len(others), p=p))]
         name = f"object_{len(scene.objects) + k}"
-        footprint, h, m, dims, body = _make_object(rng, kind, name)
-        p = SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]
-        objects.append(
-            ClutterObject(name, kind, _RoundedPose(*p, 0.0), footprint, h, m, dims, body)
-        )
+        parked = _rounded_pose(*(SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]), 0.0)
+        objects.append(_clutter_object(ObjectLayout(name, _draw_shape(rng, kind), parked)))
     cx, top_z = float(scene.table_centre_W[0]), float(scene.table_top_z)
     return dataclasses.replace(
-        scene, objects=objects, sdf=_SceneSdf(scene.model_name, cx, top_z, objects)
+        scene, objects=objects, sdf=_scene_sdf(scene.model_name, cx, top_z, objects)
     )
 
 
-def _PlacementArea(cx: float) -> tuple[tuple[float, float], tuple[float, float]]:
+def _placement_area(cx: float) -> tuple[tuple[float, float], tuple[float, float]]:
     """(x range, y range) of the table top centred at x = `cx` less its edge margin (m)."""
     depth, width = TABLE_SIZE_XY
     return (
@@ -554,7 +711,7 @@ def _PlacementArea(cx: float) -> tuple[tuple[float, float], tuple[float, float]]
 def TableArea(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
     """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
     margin (m, world)."""
-    return _PlacementArea(float(scene.table_centre_W[0]))
+    return _placement_area(float(scene.table_centre_W[0]))
 
 
 def AddClutterScene(plant, scene: ClutterScene):

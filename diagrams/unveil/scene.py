@@ -27,6 +27,10 @@ thick across the task plane so a finger in the plane catches them.
 
 The default camera of DEVELOPERS.md sits at (-0.68, 0, 1.0) looking along +x (fx ~ 615 px,
 640 x 480) and sees about 0.7 m x 0.53 m of the board; every bunch lies inside that view.
+
+Generation is two steps: `draw_vine_layout` draws a `VineLayout` from (seed, config), every
+random choice of the scene; `write_vine_sdf` writes its SDF and draws nothing. `MakeVineScene`
+composes them.
 """
 
 from __future__ import annotations
@@ -34,6 +38,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
@@ -44,12 +49,18 @@ from rgb2dmp.diagrams.unveil.backgrounds import BACKGROUNDS, COMMITTED_TEXTURE_S
 
 __all__ = [
     "DEFAULT_CAMERA_POSITION_W",
+    "BranchLayout",
+    "BunchLayout",
     "Leaf",
+    "LeafLayout",
     "Stem",
+    "VineLayout",
     "VineScene",
     "VineSceneConfig",
     "AddVineScene",
     "MakeVineScene",
+    "draw_vine_layout",
+    "write_vine_sdf",
 ]
 
 GRAVITY = 9.81
@@ -59,7 +70,14 @@ BOARD_SIZE_YZ = (1.2, 1.0)
 VIEW_CENTRE_W = np.array([0.0, 0.0, 1.0])
 DEFAULT_CAMERA_POSITION_W = np.array([-0.68, 0.0, 1.0])
 _FOCAL_PX = 615.0
-_IMAGE_SIZE = (640, 480)
+_MODEL_NAME = "vine"
+_BOARD_CENTRE_W = (BOARD_FRONT_X + BOARD_THICKNESS / 2, 0.0, VIEW_CENTRE_W[2])
+_BOARD_SIZE = (BOARD_THICKNESS, *BOARD_SIZE_YZ)
+_WHITE_BOARD_RGBA = (0.95, 0.95, 0.95, 1.0)
+_BRANCH_X = -0.005
+"""x of the branch's axis (m, world)."""
+_BARK_RGBA = (0.40, 0.28, 0.16, 1.0)
+_STEM_RGBA = (0.45, 0.50, 0.20, 1.0)
 
 
 @dataclass
@@ -252,6 +270,109 @@ class VineScene:
         return {n: int(plant.GetBodyByName(n, model_instance).index()) for n in names}
 
 
+Vec3 = tuple[float, float, float]
+RGBA = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class BranchLayout:
+    """The branch across the board: cylinders between the points, a knot sphere at each inner one.
+
+    Attributes:
+        radius: Cylinder radius (m).
+        points_W: Polyline vertices (m, world), y from -0.6 to 0.6 in equal steps.
+    """
+
+    radius: float
+    points_W: tuple[Vec3, ...]
+
+    def z_at(self, y: float) -> float:
+        """Height (m) of the polyline at world ``y``, linear between vertices."""
+        points = np.asarray(self.points_W)
+        return float(np.interp(y, points[:, 1], points[:, 2]))
+
+
+@dataclass(frozen=True)
+class BunchLayout:
+    """One stem hanging from the branch and the bunch of berries at its lower end.
+
+    The bunch frame B has the world's axes and its origin at ``stem_bottom_W``.
+
+    Attributes:
+        stem_top_W: Stem top, on the branch (m, world).
+        stem_bottom_W: Stem bottom, the bunch top (m, world).
+        stem_length: Distance from top to bottom as drawn (m).
+        stem_radius: Stem radius (m).
+        length: Bunch length below B's origin (m); the rachis runs 0.8 of it.
+        berry_centres_B: Berry centres (m, frame B; z < 0).
+        berry_radii: Berry radii (m), one per centre.
+        berry_rgba: Berry colours, one per centre.
+    """
+
+    stem_top_W: Vec3
+    stem_bottom_W: Vec3
+    stem_length: float
+    stem_radius: float
+    length: float
+    berry_centres_B: tuple[Vec3, ...]
+    berry_radii: tuple[float, ...]
+    berry_rgba: tuple[RGBA, ...]
+
+
+@dataclass(frozen=True)
+class LeafLayout:
+    """One leaf and its spring hinge.
+
+    The leaf frame L has its origin at the hinge and is the world frame turned by
+    ``rest_tilt`` about +x; the blade hangs along -z of L.
+
+    Attributes:
+        hinge_W: Hinge point (m, world), in front of the branch.
+        length: Blade length (m).
+        width: Blade width (m).
+        rest_tilt: In-plane tilt at rest from hanging straight down, about world +x (rad).
+        mass: Mass (kg).
+        stiffness: Hinge spring stiffness (N m/rad).
+        damping: Hinge damping (N m s/rad).
+        spring_reference: Spring reference angle (rad) that balances gravity at q = 0.
+        rgba: Blade colour.
+        friction: Coulomb friction coefficient of the blade's collision box.
+        occludes: Index into ``VineLayout.bunches`` of the stem it was hung over, or -1.
+    """
+
+    hinge_W: Vec3
+    length: float
+    width: float
+    rest_tilt: float
+    mass: float
+    stiffness: float
+    damping: float
+    spring_reference: float
+    rgba: RGBA
+    friction: float
+    occludes: int
+
+
+@dataclass(frozen=True)
+class VineLayout:
+    """Everything `draw_vine_layout` draws for one scene; `write_vine_sdf` writes it.
+
+    Attributes:
+        texture_path: Absolute path of the backboard texture PNG, or None for a white board.
+        branch: The branch.
+        bunches: The stems with their bunches.
+        leaves: The leaves, their hinges and springs.
+        target_index: Index into ``bunches`` of the bunch nearest the image centre from the
+            default viewpoint.
+    """
+
+    texture_path: str | None
+    branch: BranchLayout
+    bunches: tuple[BunchLayout, ...]
+    leaves: tuple[LeafLayout, ...]
+    target_index: int
+
+
 def _rpy_z_along(direction: np.ndarray) -> np.ndarray:
     """Roll-pitch-yaw of a frame whose z axis is ``direction`` (a cylinder's axis)."""
     R = RotationMatrix.MakeFromOneVector(np.asarray(direction, float), 2)
@@ -259,6 +380,7 @@ def _rpy_z_along(direction: np.ndarray) -> np.ndarray:
 
 
 def _cylinder_between(name: str, p0, p1, radius: float, rgba) -> str:
+    """A cylinder visual from point ``p0`` to ``p1`` (m, in the link frame)."""
     p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
     d = p1 - p0
     length = float(np.linalg.norm(d))
@@ -270,8 +392,56 @@ def _cylinder_between(name: str, p0, p1, radius: float, rgba) -> str:
     )
 
 
-def _branch_z(branch: np.ndarray, y: float) -> float:
-    return float(np.interp(y, branch[:, 1], branch[:, 2]))
+def _vec(p) -> tuple[float, ...]:
+    """The entries of ``p`` as a tuple of floats."""
+    return tuple(float(v) for v in p)
+
+
+def _stem_name(i: int) -> str:
+    return f"stem_{i}"
+
+
+def _bunch_name(i: int) -> str:
+    return f"bunch_{i}"
+
+
+def _leaf_name(k: int) -> str:
+    return f"leaf_{k}"
+
+
+# --------------------------------------------------------------------------- drawing
+
+
+def _checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
+    """A validated copy of ``config`` (None: the defaults); raises ValueError naming a field."""
+    if config is not None and not isinstance(config, VineSceneConfig):
+        raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")
+    config = dataclasses.replace(config) if config is not None else VineSceneConfig()
+    config.Validate()
+    return config
+
+
+def _draw_texture_path(rng: np.random.Generator, seed: int, config: VineSceneConfig) -> str | None:
+    """The backboard texture's absolute path, or None for "white".
+
+    "busy" without a cache folder draws one of the committed textures; otherwise the texture
+    of ``seed`` is generated into the cache folder if it is not there yet.
+    """
+    if config.background == "white":
+        return None
+    if config.background == "busy" and config.texture_cache_dir is None:
+        k = int(rng.integers(len(COMMITTED_TEXTURE_SEEDS)))
+        return str(TexturePath(COMMITTED_TEXTURE_SEEDS[k]))
+    return str(TexturePath(seed, config.texture_cache_dir, kind=config.background))
+
+
+def _draw_branch(rng: np.random.Generator) -> BranchLayout:
+    """A branch of radius 8-12 mm at x = _BRANCH_X, z 1.06-1.12 m with +-15 mm of wobble."""
+    radius = float(rng.uniform(0.008, 0.012))
+    z0 = float(rng.uniform(1.06, 1.12))
+    ys = np.linspace(-0.6, 0.6, 7)
+    points = np.stack([np.full(7, _BRANCH_X), ys, z0 + rng.uniform(-0.015, 0.015, 7)], axis=1)
+    return BranchLayout(radius, tuple(_vec(p) for p in points))
 
 
 def _sample_bunch_ys(rng: np.random.Generator, n: int) -> list[float]:
@@ -315,6 +485,264 @@ def _berries(rng, length: float, width: float, r_mean: float, r_spread: float):
     return centres[:n], radii[:n]
 
 
+def _berry_rgba(rng: np.random.Generator, red: bool) -> RGBA:
+    """Dark purple (red grapes) or yellow-green (white grapes), a little varied."""
+    if red:
+        return (0.25 + 0.1 * rng.random(), 0.08, 0.25 + 0.12 * rng.random(), 1.0)
+    return (0.62 + 0.1 * rng.random(), 0.72 + 0.1 * rng.random(), 0.30, 1.0)
+
+
+def _draw_bunch(
+    rng: np.random.Generator, branch: BranchLayout, y: float, red: bool, config: VineSceneConfig
+) -> BunchLayout:
+    """The stem hanging from the branch at world ``y``, leaning up to 0.15 rad, and its bunch."""
+    stem_length = float(rng.uniform(*config.stem_length))
+    lean = float(rng.uniform(-0.15, 0.15))
+    top = np.array([0.0, y, branch.z_at(y) - 0.5 * branch.radius])
+    bottom = top + stem_length * np.array([0.0, math.sin(lean), -math.cos(lean)])
+    length = float(rng.uniform(*config.bunch_length))
+    width = float(rng.uniform(*config.bunch_width))
+    r_lo, r_hi = config.berry_radius
+    centres, radii = _berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
+    return BunchLayout(
+        stem_top_W=_vec(top),
+        stem_bottom_W=_vec(bottom),
+        stem_length=stem_length,
+        stem_radius=config.stem_radius,
+        length=length,
+        berry_centres_B=tuple(_vec(c) for c in centres),
+        berry_radii=_vec(radii),
+        berry_rgba=tuple(_berry_rgba(rng, red) for _ in radii),
+    )
+
+
+def _draw_bunches(
+    rng: np.random.Generator, branch: BranchLayout, config: VineSceneConfig
+) -> tuple[BunchLayout, ...]:
+    """The bunches along the branch, all of one grape colour."""
+    lo, hi = config.num_bunches
+    ys = _sample_bunch_ys(rng, int(rng.integers(lo, hi + 1)))
+    red = rng.uniform(0.0, 1.0) < 0.6
+    return tuple(_draw_bunch(rng, branch, y, red, config) for y in ys)
+
+
+def _bunch_box(bunch: BunchLayout) -> tuple[np.ndarray, np.ndarray]:
+    """(centre, half extents) of the berries' bounding box (m, bunch frame B)."""
+    centres, radii = np.asarray(bunch.berry_centres_B), np.asarray(bunch.berry_radii)
+    lo = (centres - radii[:, None]).min(axis=0)
+    hi = (centres + radii[:, None]).max(axis=0)
+    return (lo + hi) / 2, (hi - lo) / 2
+
+
+def _bunch_centre_W(bunch: BunchLayout) -> np.ndarray:
+    """Centre of the bunch's bounding box (m, world)."""
+    return np.asarray(bunch.stem_bottom_W) + _bunch_box(bunch)[0]
+
+
+def _leaf_plans(
+    rng: np.random.Generator, n_bunches: int, target_index: int, config: VineSceneConfig
+) -> list[int]:
+    """What each leaf hangs over: a bunch index, or -1 for anywhere along the branch.
+
+    The target's occluders come first, then each other bunch's with probability 0.7, then the
+    extra leaves.
+    """
+    lo, hi = config.occluding_leaves
+    plans = [target_index] * int(rng.integers(lo, hi + 1))
+    plans += [i for i in range(n_bunches) if i != target_index and rng.random() < 0.7]
+    lo, hi = config.extra_leaves
+    return plans + [-1] * int(rng.integers(lo, hi + 1))
+
+
+def _blade_offset(length: float) -> float:
+    """Distance from the hinge to the blade centre (m): the petiole, then half the blade."""
+    return 0.15 * length + length / 2
+
+
+def _blade_moments(length: float, width: float, mass: float) -> tuple[float, float, float]:
+    """Principal moments of inertia (kg m^2) of the blade about its centre, along L's axes.
+
+    The blade is a plate of an effective 3 mm thickness along x (strictly physical inertia).
+    """
+    thick = 0.003
+    ixx = mass * (width**2 + length**2) / 12  # about the blade normal (x)
+    iyy = mass * (length**2 + thick**2) / 12
+    izz = mass * (width**2 + thick**2) / 12
+    return ixx, iyy, izz
+
+
+def _draw_leaf(
+    rng: np.random.Generator,
+    branch: BranchLayout,
+    bunches: tuple[BunchLayout, ...],
+    occludes: int,
+    x_leaf: float,
+    config: VineSceneConfig,
+) -> LeafLayout:
+    """One leaf at depth ``x_leaf`` (m), hung over ``bunches[occludes]`` or, for -1, anywhere.
+
+    A leaf over a stem is long enough to cover it (stem length + 3 cm, within
+    ``leaf_length``). The spring reference makes gravity and spring balance at q = 0.
+    """
+    if occludes >= 0:
+        stem = bunches[occludes]
+        need = float(stem.stem_top_W[2] - stem.stem_bottom_W[2]) + 0.03
+        l_lo = min(max(config.leaf_length[0], need / 1.15), config.leaf_length[1])
+        length = float(rng.uniform(l_lo, config.leaf_length[1]))
+        tilt = float(rng.uniform(-0.5, 0.5) * config.leaf_rest_tilt)
+        y_hinge = float(
+            stem.stem_top_W[1] + rng.uniform(-0.015, 0.015) - 0.6 * length * math.sin(tilt)
+        )
+    else:
+        length = float(rng.uniform(*config.leaf_length))
+        tilt = float(rng.uniform(-1.0, 1.0) * config.leaf_rest_tilt)
+        y_hinge = float(rng.uniform(-0.40, 0.40))
+    width = length * float(rng.uniform(0.85, 1.0))
+    z_hinge = float(branch.z_at(y_hinge) + rng.uniform(0.0, 0.015))
+    stiffness = float(rng.uniform(*config.leaf_stiffness))
+    # Blade ~ 0.7 of its bounding rectangle; the petiole adds a little.
+    mass = config.leaf_areal_density * 0.7 * length * width + 0.0003
+    d = _blade_offset(length)
+    i_hinge = _blade_moments(length, width, mass)[0] + mass * d**2
+    # Gravity torque about +x at rest is -m g r_y with r_y = d sin(tilt); the spring
+    # torque -k (q - q_ref) at q = 0 must cancel it.
+    q_ref = mass * GRAVITY * d * math.sin(tilt) / stiffness
+    shade = float(rng.uniform(-0.06, 0.06))
+    return LeafLayout(
+        hinge_W=(x_leaf, y_hinge, z_hinge),
+        length=length,
+        width=width,
+        rest_tilt=tilt,
+        mass=mass,
+        stiffness=stiffness,
+        damping=2.0 * config.leaf_damping_ratio * math.sqrt(stiffness * i_hinge),
+        spring_reference=q_ref,
+        rgba=(0.22 + shade, 0.52 + 1.5 * shade, 0.16, 1.0),
+        friction=config.leaf_friction,
+        occludes=int(occludes),
+    )
+
+
+def _draw_leaves(
+    rng: np.random.Generator,
+    branch: BranchLayout,
+    bunches: tuple[BunchLayout, ...],
+    target_index: int,
+    config: VineSceneConfig,
+) -> tuple[LeafLayout, ...]:
+    """The leaves, at distinct depths 3 mm apart centred on the task plane, in random order."""
+    plans = _leaf_plans(rng, len(bunches), target_index, config)
+    n = len(plans)
+    depth_offsets = (np.arange(n) - (n - 1) / 2) * 0.003
+    depth_offsets = depth_offsets[rng.permutation(n)]
+    return tuple(
+        _draw_leaf(rng, branch, bunches, occludes, config.task_plane_x + float(dx), config)
+        for occludes, dx in zip(plans, depth_offsets, strict=True)
+    )
+
+
+def draw_vine_layout(seed: int, config: VineSceneConfig | None = None) -> VineLayout:
+    """Draws the random vine of ``seed``: every random choice of the scene is made here.
+
+    The draws come from ``numpy.random.default_rng(seed)`` in this order: the committed
+    texture (a "busy" board without a cache folder), the branch, the bunches (count, places,
+    grape colour, then stem, bunch and berries of each), the leaves (what each hangs over,
+    their depth order, then each leaf). A texture the background needs is generated into its
+    cache folder if it is not there yet.
+
+    Args:
+        seed: A non-negative integer.
+        config: Parameters; None uses ``VineSceneConfig()``. Not modified.
+
+    Returns:
+        The layout; equal (seed, config) give equal layouts.
+
+    Raises:
+        ValueError: If ``seed`` is not a non-negative integer or a config field is out of range
+            (the message names the field).
+    """
+    seed = sdf_text.check_seed(seed)
+    config = _checked_config(config)
+    rng = np.random.default_rng(seed)
+    texture_path = _draw_texture_path(rng, seed, config)
+    branch = _draw_branch(rng)
+    bunches = _draw_bunches(rng, branch, config)
+    target_index = _nearest_to_image_centre([_bunch_centre_W(b) for b in bunches])
+    leaves = _draw_leaves(rng, branch, bunches, target_index, config)
+    return VineLayout(texture_path, branch, bunches, leaves, target_index)
+
+
+# --------------------------------------------------------------------------- writing
+
+
+def _board_xml(texture_path: str | None) -> str:
+    """The backboard's visual (white, or textured) and collision, in the base frame (world)."""
+    rgba = _WHITE_BOARD_RGBA if texture_path is None else (1.0, 1.0, 1.0, 1.0)
+    uri = None if texture_path is None else Path(texture_path).as_uri()
+    pose, box = sdf_text.pose(_BOARD_CENTRE_W), sdf_text.box(_BOARD_SIZE)
+    return sdf_text.visual("board", pose, box, rgba, uri) + sdf_text.collision(
+        "board", pose, box, 0.5
+    )
+
+
+def _branch_xml(branch: BranchLayout) -> str:
+    """The branch's cylinders and knots, in the base frame (world)."""
+    xml = ""
+    points, r = branch.points_W, branch.radius
+    for i in range(len(points) - 1):
+        xml += _cylinder_between(f"branch_{i}", points[i], points[i + 1], r, _BARK_RGBA)
+        xml += sdf_text.visual(
+            f"branch_knot_{i}", sdf_text.pose(points[i + 1]), sdf_text.sphere(r), _BARK_RGBA
+        )
+    return xml
+
+
+def _weld(parent: str, child: str) -> str:
+    return (
+        f'<joint name="{child}_weld" type="fixed"><parent>{parent}</parent>'
+        f"<child>{child}</child></joint>"
+    )
+
+
+def _stem_link(name: str, bunch: BunchLayout) -> str:
+    """The stem's link: frame at the stem's midpoint with the world's axes, 1000 kg/m^3."""
+    top, bottom = np.asarray(bunch.stem_top_W), np.asarray(bunch.stem_bottom_W)
+    mid = (top + bottom) / 2
+    r, length = bunch.stem_radius, bunch.stem_length
+    xml = _cylinder_between("stem", top - mid, bottom - mid, r, _STEM_RGBA)
+    xml += sdf_text.collision(
+        "stem",
+        sdf_text.pose((0, 0, 0), _rpy_z_along(bottom - top)),
+        sdf_text.cylinder(r, length),
+        0.5,
+    )
+    mass = 1000.0 * math.pi * r**2 * length
+    ic = mass * length**2 / 12
+    return (
+        f'<link name="{name}">{sdf_text.pose(mid)}'
+        f"{sdf_text.inertial(mass, (0, 0, 0), ic, ic, ic)}{xml}</link>"
+    )
+
+
+def _bunch_link(name: str, bunch: BunchLayout) -> str:
+    """The bunch's link in frame B: berries, rachis, an ellipsoid collision around the berries
+    and the inertia of that ellipsoid with the berries' mass (1050 kg/m^3)."""
+    xml = ""
+    berries = zip(bunch.berry_centres_B, bunch.berry_radii, bunch.berry_rgba, strict=True)
+    for j, (c, r, rgba) in enumerate(berries):
+        xml += sdf_text.visual(f"berry_{j}", sdf_text.pose(c), sdf_text.sphere(r), rgba)
+    rachis_end = np.array([0.0, 0.0, -0.8 * bunch.length])
+    xml += _cylinder_between("rachis", (0, 0, 0.002), rachis_end, 0.0025, _STEM_RGBA)
+    centre, half = _bunch_box(bunch)
+    xml += sdf_text.collision("bunch", sdf_text.pose(centre), sdf_text.ellipsoid(*half), 0.5)
+    mass = float(np.sum(1050.0 * 4 / 3 * math.pi * np.asarray(bunch.berry_radii) ** 3))
+    a2, b2, c2 = half**2
+    inertial = sdf_text.inertial(
+        mass, centre, mass * (b2 + c2) / 5, mass * (a2 + c2) / 5, mass * (a2 + b2) / 5
+    )
+    return f'<link name="{name}">{sdf_text.pose(bunch.stem_bottom_W)}{inertial}{xml}</link>'
+
+
 def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:
     """Three thin ellipsoid lobes in the leaf frame (hinge at origin, blade hanging along -z)."""
     petiole = 0.15 * length
@@ -341,8 +769,123 @@ def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:
     return out
 
 
+def _leaf_link(name: str, leaf: LeafLayout) -> str:
+    """The leaf's link in frame L: inertia, lobes and a 16 mm thick collision box."""
+    d = _blade_offset(leaf.length)
+    body = sdf_text.inertial(
+        leaf.mass, (0, 0, -d), *_blade_moments(leaf.length, leaf.width, leaf.mass)
+    )
+    body += _leaf_visuals(name, leaf.length, leaf.width, leaf.rgba)
+    body += sdf_text.collision(
+        "blade",
+        sdf_text.pose((0, 0, -d)),
+        sdf_text.box((0.016, 0.75 * leaf.width, 0.85 * leaf.length)),
+        leaf.friction,
+    )
+    pose = sdf_text.pose(leaf.hinge_W, (leaf.rest_tilt, 0.0, 0.0))
+    return f'<link name="{name}">{pose}{body}</link>'
+
+
+def _leaf_hinge(name: str, leaf: LeafLayout) -> str:
+    """The revolute joint about world +x with its limits, spring and damping."""
+    return (
+        f'<joint name="{name}_hinge" type="revolute"><parent>base</parent>'
+        f'<child>{name}</child><axis><xyz expressed_in="__model__">1 0 0</xyz>'
+        f"<limit><lower>-1.4</lower><upper>1.4</upper></limit>"
+        f"<dynamics><damping>{leaf.damping:.9e}</damping><friction>0</friction>"
+        f"<spring_reference>{leaf.spring_reference:.9e}</spring_reference>"
+        f"<spring_stiffness>{leaf.stiffness:.9e}</spring_stiffness></dynamics></axis></joint>"
+    )
+
+
+def _stalk_xml(name: str, leaf: LeafLayout, branch: BranchLayout) -> str:
+    """The leaf's stalk from the branch to its hinge, in the base frame (world)."""
+    y = leaf.hinge_W[1]
+    start = np.array([_BRANCH_X, y, branch.z_at(y)])
+    return _cylinder_between(f"{name}_stalk", start, leaf.hinge_W, 0.002, _BARK_RGBA)
+
+
+def _collision_filter_group(names: list[str]) -> str:
+    """The group ``vine`` of ``names`` that ignores itself."""
+    members = "".join(f"<drake:member>{n}</drake:member>" for n in names)
+    return (
+        f'<drake:collision_filter_group name="vine">{members}'
+        "<drake:ignored_collision_filter_group>vine</drake:ignored_collision_filter_group>"
+        "</drake:collision_filter_group>"
+    )
+
+
+def write_vine_sdf(layout: VineLayout) -> str:
+    """The SDFormat 1.9 text of ``layout``: one model ``vine``, coordinates in world.
+
+    Links: ``base`` (board, branch, stalks), then ``stem_<i>`` and ``bunch_<i>`` with their
+    welds for each bunch, then ``leaf_<k>`` with its hinge for each leaf; all of them in the
+    collision filter group ``vine``. Draws nothing: equal layouts give equal text.
+    """
+    base = _board_xml(layout.texture_path) + _branch_xml(layout.branch)
+    links = []
+    for i, bunch in enumerate(layout.bunches):
+        stem_name, bunch_name = _stem_name(i), _bunch_name(i)
+        links += [_stem_link(stem_name, bunch), _weld("base", stem_name)]
+        links += [_bunch_link(bunch_name, bunch), _weld(stem_name, bunch_name)]
+    for k, leaf in enumerate(layout.leaves):
+        name = _leaf_name(k)
+        links += [_leaf_link(name, leaf), _leaf_hinge(name, leaf)]
+        base += _stalk_xml(name, leaf, layout.branch)
+    base_inertial = sdf_text.inertial(5.0, _BOARD_CENTRE_W, 0.5, 0.5, 0.5)
+    n = len(layout.bunches)
+    names = ["base"] + [_stem_name(i) for i in range(n)] + [_bunch_name(i) for i in range(n)]
+    names += [_leaf_name(k) for k in range(len(layout.leaves))]
+    return (
+        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
+        f'<model name="{_MODEL_NAME}">\n'
+        f'<link name="base">{base_inertial}{base}</link>\n'
+        + "\n".join(links)
+        + "\n"
+        + _collision_filter_group(names)
+        + "\n</model>\n</sdf>\n"
+    )
+
+
+# --------------------------------------------------------------------------- the scene
+
+
+def _stem(i: int, bunch: BunchLayout) -> Stem:
+    return Stem(
+        _stem_name(i),
+        _bunch_name(i),
+        np.array(bunch.stem_top_W),
+        np.array(bunch.stem_bottom_W),
+        bunch.stem_radius,
+        bunch.length,
+        _bunch_centre_W(bunch),
+        len(bunch.berry_radii),
+    )
+
+
+def _leaf(k: int, leaf: LeafLayout) -> Leaf:
+    name = _leaf_name(k)
+    hinge = np.array(leaf.hinge_W)
+    R_WL = RotationMatrix(RollPitchYaw((leaf.rest_tilt, 0.0, 0.0)))
+    blade_centre = hinge + R_WL.multiply(np.array([0, 0, -_blade_offset(leaf.length)]))
+    return Leaf(
+        name,
+        f"{name}_hinge",
+        hinge,
+        leaf.length,
+        leaf.width,
+        leaf.rest_tilt,
+        leaf.mass,
+        leaf.stiffness,
+        leaf.damping,
+        leaf.spring_reference,
+        blade_centre,
+        leaf.occludes,
+    )
+
+
 def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene:
-    """Generates a random vine scene.
+    """Generates a random vine scene: `draw_vine_layout`, then `write_vine_sdf`.
 
     Args:
         seed: Seed of ``numpy.random.default_rng``; equal (seed, config) give identical SDF.
@@ -356,255 +899,21 @@ def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene
             (the message names the field).
     """
     seed = sdf_text.check_seed(seed)
-    config = dataclasses.replace(config) if config is not None else VineSceneConfig()
-    if not isinstance(config, VineSceneConfig):
-        raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")
-    config.Validate()
-    rng = np.random.default_rng(int(seed))
-    model_name = "vine"
-    links = []
-
-    # --- Backboard and branch (on base). ---
-    texture_path = None
-    texture_uri = None
-    board_rgba = (0.95, 0.95, 0.95, 1.0)
-    if config.background != "white":
-        if config.background == "busy" and config.texture_cache_dir is None:
-            k = int(rng.integers(len(COMMITTED_TEXTURE_SEEDS)))
-            path = TexturePath(COMMITTED_TEXTURE_SEEDS[k])
-        else:
-            path = TexturePath(int(seed), config.texture_cache_dir, kind=config.background)
-        texture_path = str(path)
-        texture_uri = path.as_uri()
-        board_rgba = (1.0, 1.0, 1.0, 1.0)
-    board_centre = (BOARD_FRONT_X + BOARD_THICKNESS / 2, 0.0, VIEW_CENTRE_W[2])
-    board_size = (BOARD_THICKNESS, *BOARD_SIZE_YZ)
-    base = sdf_text.visual(
-        "board", sdf_text.pose(board_centre), sdf_text.box(board_size), board_rgba, texture_uri
-    )
-    base += sdf_text.collision("board", sdf_text.pose(board_centre), sdf_text.box(board_size), 0.5)
-
-    branch_x = -0.005
-    branch_r = float(rng.uniform(0.008, 0.012))
-    z0 = float(rng.uniform(1.06, 1.12))
-    ys = np.linspace(-0.6, 0.6, 7)
-    branch = np.stack([np.full(7, branch_x), ys, z0 + rng.uniform(-0.015, 0.015, 7)], axis=1)
-    bark = (0.40, 0.28, 0.16, 1.0)
-    for i in range(len(branch) - 1):
-        base += _cylinder_between(f"branch_{i}", branch[i], branch[i + 1], branch_r, bark)
-        base += sdf_text.visual(
-            f"branch_knot_{i}", sdf_text.pose(branch[i + 1]), sdf_text.sphere(branch_r), bark
-        )
-
-    # --- Bunches and stems. ---
-    lo, hi = config.num_bunches
-    n_bunches = int(rng.integers(lo, hi + 1))
-    bunch_ys = _sample_bunch_ys(rng, n_bunches)
-    stems: list[Stem] = []
-    grape_hue = rng.uniform(0.0, 1.0)
-    for i, y in enumerate(bunch_ys):
-        stem_len = float(rng.uniform(*config.stem_length))
-        lean = float(rng.uniform(-0.15, 0.15))
-        top = np.array([0.0, y, _branch_z(branch, y) - 0.5 * branch_r])
-        bottom = top + stem_len * np.array([0.0, math.sin(lean), -math.cos(lean)])
-        length = float(rng.uniform(*config.bunch_length))
-        width = float(rng.uniform(*config.bunch_width))
-        r_lo, r_hi = config.berry_radius
-        centres, radii = _berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
-        stem_name, bunch_name = f"stem_{i}", f"bunch_{i}"
-        stem_rgba = (0.45, 0.50, 0.20, 1.0)
-        mid = (top + bottom) / 2
-        stem_link = _cylinder_between(
-            "stem", top - mid, bottom - mid, config.stem_radius, stem_rgba
-        )
-        stem_link += sdf_text.collision(
-            "stem",
-            sdf_text.pose((0, 0, 0), _rpy_z_along(bottom - top)),
-            sdf_text.cylinder(config.stem_radius, stem_len),
-            0.5,
-        )
-        stem_mass = 1000.0 * math.pi * config.stem_radius**2 * stem_len
-        ic = stem_mass * stem_len**2 / 12
-        links.append(
-            f'<link name="{stem_name}">{sdf_text.pose(mid)}'
-            f"{sdf_text.inertial(stem_mass, (0, 0, 0), ic, ic, ic)}{stem_link}</link>"
-        )
-        links.append(
-            f'<joint name="{stem_name}_weld" type="fixed"><parent>base</parent>'
-            f"<child>{stem_name}</child></joint>"
-        )
-        # Berries: dark purple (red grapes) or yellow-green (white grapes), one kind per scene.
-        bunch = ""
-        for j, (c, r) in enumerate(zip(centres, radii, strict=True)):
-            if grape_hue < 0.6:
-                rgba = (0.25 + 0.1 * rng.random(), 0.08, 0.25 + 0.12 * rng.random(), 1.0)
-            else:
-                rgba = (0.62 + 0.1 * rng.random(), 0.72 + 0.1 * rng.random(), 0.30, 1.0)
-            bunch += sdf_text.visual(f"berry_{j}", sdf_text.pose(c), sdf_text.sphere(r), rgba)
-        rachis_end = np.array([0.0, 0.0, -0.8 * length])
-        bunch += _cylinder_between("rachis", (0, 0, 0.002), rachis_end, 0.0025, stem_rgba)
-        box_lo = (centres - radii[:, None]).min(axis=0)
-        box_hi = (centres + radii[:, None]).max(axis=0)
-        centre_local = (box_lo + box_hi) / 2
-        half = (box_hi - box_lo) / 2
-        bunch += sdf_text.collision(
-            "bunch", sdf_text.pose(centre_local), sdf_text.ellipsoid(*half), 0.5
-        )
-        bunch_mass = float(np.sum(1050.0 * 4 / 3 * math.pi * radii**3))
-        a2, b2, c2 = half**2
-        links.append(
-            f'<link name="{bunch_name}">{sdf_text.pose(bottom)}'
-            + sdf_text.inertial(
-                bunch_mass,
-                centre_local,
-                bunch_mass * (b2 + c2) / 5,
-                bunch_mass * (a2 + c2) / 5,
-                bunch_mass * (a2 + b2) / 5,
-            )
-            + f"{bunch}</link>"
-        )
-        links.append(
-            f'<joint name="{bunch_name}_weld" type="fixed"><parent>{stem_name}</parent>'
-            f"<child>{bunch_name}</child></joint>"
-        )
-        stems.append(
-            Stem(
-                stem_name,
-                bunch_name,
-                top,
-                bottom,
-                config.stem_radius,
-                length,
-                bottom + centre_local,
-                len(radii),
-            )
-        )
-
-    target_index = _nearest_to_image_centre([s.bunch_centre_W for s in stems])
-
-    # --- Leaves. ---
-    # (y of the stem to hide or None, stem index): occluders of the target first.
-    plans = []
-    lo, hi = config.occluding_leaves
-    for _ in range(int(rng.integers(lo, hi + 1))):
-        plans.append(target_index)
-    for i in range(len(stems)):
-        if i != target_index and rng.random() < 0.7:
-            plans.append(i)
-    lo, hi = config.extra_leaves
-    for _ in range(int(rng.integers(lo, hi + 1))):
-        plans.append(-1)
-    n_leaves = len(plans)
-    # Distinct depths, 3 mm apart, centred on the task plane, in random order.
-    depth_offsets = (np.arange(n_leaves) - (n_leaves - 1) / 2) * 0.003
-    depth_offsets = depth_offsets[rng.permutation(n_leaves)]
-    leaves: list[Leaf] = []
-    k_lo, k_hi = config.leaf_stiffness
-    for k, target in enumerate(plans):
-        if target >= 0:
-            stem = stems[target]
-            need = float(stem.top_W[2] - stem.bottom_W[2]) + 0.03
-            l_lo = min(max(config.leaf_length[0], need / 1.15), config.leaf_length[1])
-            length = float(rng.uniform(l_lo, config.leaf_length[1]))
-            tilt = float(rng.uniform(-0.5, 0.5) * config.leaf_rest_tilt)
-            y_hinge = float(
-                stem.top_W[1] + rng.uniform(-0.015, 0.015) - 0.6 * length * math.sin(tilt)
-            )
-        else:
-            length = float(rng.uniform(*config.leaf_length))
-            tilt = float(rng.uniform(-1.0, 1.0) * config.leaf_rest_tilt)
-            y_hinge = float(rng.uniform(-0.40, 0.40))
-        width = length * float(rng.uniform(0.85, 1.0))
-        x_leaf = config.task_plane_x + float(depth_offsets[k])
-        hinge = np.array([x_leaf, y_hinge, _branch_z(branch, y_hinge) + rng.uniform(0.0, 0.015)])
-        stiffness = float(rng.uniform(k_lo, k_hi))
-        # Blade ~ 0.7 of its bounding rectangle; the petiole adds a little.
-        mass = config.leaf_areal_density * 0.7 * length * width + 0.0003
-        d = 0.15 * length + length / 2  # hinge to blade centre (m)
-        ixx_c = mass * (width**2 + length**2) / 12  # about the blade normal (x)
-        thick = 0.003  # an effective thickness keeps the inertia strictly physical
-        iyy_c = mass * (length**2 + thick**2) / 12
-        izz_c = mass * (width**2 + thick**2) / 12
-        i_hinge = ixx_c + mass * d**2
-        damping = 2.0 * config.leaf_damping_ratio * math.sqrt(stiffness * i_hinge)
-        # Gravity torque about +x at rest is -m g r_y with r_y = d sin(tilt); the spring
-        # torque -k (q - q_ref) at q = 0 must cancel it.
-        q_ref = mass * GRAVITY * d * math.sin(tilt) / stiffness
-        shade = rng.uniform(-0.06, 0.06)
-        rgba = (0.22 + shade, 0.52 + 1.5 * shade, 0.16, 1.0)
-        name = f"leaf_{k}"
-        rpy = (tilt, 0.0, 0.0)
-        body = sdf_text.inertial(mass, (0, 0, -d), ixx_c, iyy_c, izz_c)
-        body += _leaf_visuals(name, length, width, rgba)
-        body += sdf_text.collision(
-            "blade",
-            sdf_text.pose((0, 0, -d)),
-            sdf_text.box((0.016, 0.75 * width, 0.85 * length)),
-            config.leaf_friction,
-        )
-        links.append(f'<link name="{name}">{sdf_text.pose(hinge, rpy)}{body}</link>')
-        links.append(
-            f'<joint name="{name}_hinge" type="revolute"><parent>base</parent>'
-            f'<child>{name}</child><axis><xyz expressed_in="__model__">1 0 0</xyz>'
-            f"<limit><lower>-1.4</lower><upper>1.4</upper></limit>"
-            f"<dynamics><damping>{damping:.9e}</damping><friction>0</friction>"
-            f"<spring_reference>{q_ref:.9e}</spring_reference>"
-            f"<spring_stiffness>{stiffness:.9e}</spring_stiffness></dynamics></axis></joint>"
-        )
-        stalk_from = np.array([branch_x, y_hinge, _branch_z(branch, y_hinge)])
-        base += _cylinder_between(f"{name}_stalk", stalk_from, hinge, 0.002, bark)
-        blade_centre = hinge + RotationMatrix(RollPitchYaw(rpy)).multiply(np.array([0, 0, -d]))
-        leaves.append(
-            Leaf(
-                name,
-                f"{name}_hinge",
-                hinge,
-                length,
-                width,
-                tilt,
-                mass,
-                stiffness,
-                damping,
-                q_ref,
-                blade_centre,
-                int(target),
-            )
-        )
-
-    base_link = (
-        f'<link name="base">{sdf_text.inertial(5.0, board_centre, 0.5, 0.5, 0.5)}{base}</link>'
-    )
-    names = ["base"] + [s.body_name for s in stems] + [s.bunch_body_name for s in stems]
-    names += [leaf.body_name for leaf in leaves]
-    members = "".join(f"<drake:member>{n}</drake:member>" for n in names)
-    group = (
-        f'<drake:collision_filter_group name="vine">{members}'
-        "<drake:ignored_collision_filter_group>vine</drake:ignored_collision_filter_group>"
-        "</drake:collision_filter_group>"
-    )
-    sdf = (
-        '<?xml version="1.0"?>\n<sdf version="1.9" xmlns:drake="http://drake.mit.edu">\n'
-        f'<model name="{model_name}">\n'
-        + base_link
-        + "\n"
-        + "\n".join(links)
-        + "\n"
-        + group
-        + "\n</model>\n</sdf>\n"
-    )
+    config = _checked_config(config)
+    layout = draw_vine_layout(seed, config)
     return VineScene(
-        seed=int(seed),
+        seed=seed,
         config=config,
-        sdf=sdf,
-        model_name=model_name,
+        sdf=write_vine_sdf(layout),
+        model_name=_MODEL_NAME,
         task_plane_point_W=np.array([config.task_plane_x, 0.0, VIEW_CENTRE_W[2]]),
         task_plane_normal_W=np.array([-1.0, 0.0, 0.0]),
-        stems=stems,
-        leaves=leaves,
-        target_index=target_index,
+        stems=[_stem(i, bunch) for i, bunch in enumerate(layout.bunches)],
+        leaves=[_leaf(k, leaf) for k, leaf in enumerate(layout.leaves)],
+        target_index=layout.target_index,
         background=config.background,
-        texture_path=texture_path,
-        branch_points_W=branch,
+        texture_path=layout.texture_path,
+        branch_points_W=np.array(layout.branch.points_W),
     )
 
 
