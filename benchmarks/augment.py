@@ -17,8 +17,9 @@ import numpy as np
 import torch
 
 from rgb2dmp.learned.augment import Augmentation
-from rgb2dmp.learned.dataset import DemoDataset, default_real_data_root
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.learned.preprocess import center_crop_resize
+from rgb2dmp.system.sample_sets import default_real_data_root
 
 TRAINING_IMAGES_PER_S = 18.0  # ResNet18, 224 px, batch 32, MEASURED.md
 

@@ -12,7 +12,9 @@ and the real-time factor: simulated time over wall time, with and without the bu
 CPU time of the process over the episodes (on a shared machine wall time also counts the others'
 load; the simulation is one thread).
 
-Tasks (``--task``):
+Tasks (``--task``, from the registry `rgb2dmp.diagrams.tasks`): the task's episodes at the
+defaults of its ``rgb2dmp episodes`` options; the default policy, seeds and real-time factor
+goal are the task's `EpisodeBenchmark` (its lane module):
     unveil   default viewpoint, white background; policy: the shipped sim Resnet-DMP with its
              side network by default; goal: a real-time factor >= 2 for the whole episode.
     grasp    a target in clutter (`rgb2dmp.diagrams.grasp.task`, target kinds by seed); policy
@@ -35,41 +37,26 @@ import argparse
 import json
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.episodes.seeds import GRASP_VALIDATION_SEEDS, ParseSeeds
-from rgb2dmp.diagrams.grasp.task import GraspSpec, GraspTask, RunGraspSpec, TargetKind
-from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
+from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
+from rgb2dmp.diagrams.tasks import DEFAULT_TASK, GetTask, OptionDefaults, Task, TaskNames
 from rgb2dmp.learned.cpu_info import cpu_description
 
-ROOT = Path(__file__).resolve().parents[1]
-CHECKPOINT = ROOT / "learned" / "checkpoints" / "unveil_sim_side_net"
-RTF_GOALS = {"unveil": 2.0, "grasp": 1.0}
-DEFAULT_POLICIES = {"unveil": str(CHECKPOINT), "grasp": "demonstrator"}
-DEFAULT_SEEDS = {
-    "unveil": "7000:7003",
-    "grasp": f"{GRASP_VALIDATION_SEEDS.start}:{GRASP_VALIDATION_SEEDS.start + 4}",
-}
 PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
 
-def _EpisodeRunner(task: str, policy_name: str, threads: int):
-    """seed -> (record's timing, success) of one episode of `task`."""
-    if task == "grasp":
-        grasp_policy = GraspTask().LoadPolicy(policy_name)
-
-        def run(seed):
-            record, _ = RunGraspSpec(grasp_policy, GraspSpec(seed, TargetKind(seed, None)))
-            return record["timing"], record["success"]
-
-        return run
-    policy = LoadUnveilPolicy(policy_name, threads=threads)
+def _EpisodeRunner(task: Task, policy_name: str, threads: int):
+    """seed -> (record's timing, success) of one episode of `task` at its options' defaults."""
+    episodes, load = task.episodes, task.benchmark.load_policy
+    policy = episodes.LoadPolicy(policy_name) if load is None else load(policy_name, threads)
+    defaults = OptionDefaults(episodes)
 
     def run(seed):
-        record, _ = RunUnveilSpec(policy, UnveilSpec(seed))
+        (spec,) = episodes.Specs(range(seed, seed + 1), defaults)
+        record, _ = episodes.RunEpisode(policy, spec)
         return record["timing"], record["success"]
 
     return run
@@ -77,7 +64,7 @@ def _EpisodeRunner(task: str, policy_name: str, threads: int):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--task", choices=sorted(RTF_GOALS), default="unveil")
+    parser.add_argument("--task", choices=TaskNames(), default=DEFAULT_TASK)
     parser.add_argument(
         "--policy",
         default=None,
@@ -90,12 +77,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
-    policy = DEFAULT_POLICIES[args.task] if args.policy is None else args.policy
-    seeds_text = DEFAULT_SEEDS[args.task] if args.seeds is None else args.seeds
+    task = GetTask(args.task)
+    defaults = task.benchmark
+    policy = defaults.policy if args.policy is None else args.policy
+    seeds_text = (
+        f"{defaults.seeds.start}:{defaults.seeds.stop}" if args.seeds is None else args.seeds
+    )
     seeds = ParseSeeds(seeds_text)
     torch.set_num_threads(args.threads)
-    run = _EpisodeRunner(args.task, policy, args.threads)
-    goal = RTF_GOALS[args.task]
+    run = _EpisodeRunner(task, policy, args.threads)
+    goal = defaults.rtf_goal
     print(
         f"task {args.task}; policy {policy}; {torch.get_num_threads()} torch thread(s); "
         f"seeds {seeds_text}"

@@ -20,10 +20,10 @@ import os
 import sys
 import time
 
-from rgb2dmp.diagrams.commands.episodes import TASKS
 from rgb2dmp.diagrams.episodes.ray_pool import ImportRay
 from rgb2dmp.diagrams.episodes.runner import RunEpisodes
 from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
+from rgb2dmp.diagrams.tasks import DEFAULT_TASK, GetTask, OptionDefaults, TaskNames
 from rgb2dmp.learned.cpu_info import cpu_description
 
 
@@ -38,7 +38,7 @@ def _without_timing(records: list[dict]) -> list[dict]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--task", choices=sorted(TASKS), default="unveil")
+    parser.add_argument("--task", choices=TaskNames(), default=DEFAULT_TASK)
     parser.add_argument("--policy", default="demonstrator-tool", help="the task's --policy")
     parser.add_argument("--seeds", default="7000:7024", help="scene seeds A:B")
     parser.add_argument("--workers", type=int, default=2, help="processes, and the cluster's CPUs")
@@ -47,8 +47,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.workers < 1:
         parser.error(f"--workers must be >= 1; got {args.workers}")
     ray = ImportRay()
-    task, seeds = TASKS[args.task], ParseSeeds(args.seeds)
-    specs = task.Specs(seeds, _TaskDefaults(task))
+    task, seeds = GetTask(args.task).episodes, ParseSeeds(args.seeds)
+    specs = task.Specs(seeds, OptionDefaults(task))
     print(f"{len(specs)} {args.task} episodes, policy {args.policy}, {args.workers} workers")
     print(f"CPU: {cpu_description()} ({os.cpu_count()} cores); load average {_load()}")
 
@@ -90,13 +90,6 @@ def main(argv: list[str] | None = None) -> int:
         }
         print(json.dumps(result))
     return 0
-
-
-def _TaskDefaults(task) -> argparse.Namespace:
-    """The task's options of `rgb2dmp episodes` at their defaults."""
-    parser = argparse.ArgumentParser()
-    task.AddArguments(parser.add_argument_group())
-    return parser.parse_args([])
 
 
 if __name__ == "__main__":

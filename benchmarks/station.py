@@ -26,7 +26,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.station.arm_models import LinearPoseTrajectory, PoseTrajectorySource
+from rgb2dmp.diagrams.station.control import LinearPoseTrajectory, PoseTrajectorySource
 from rgb2dmp.diagrams.station.scenario import LoadScenario
 from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation
 

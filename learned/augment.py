@@ -9,7 +9,7 @@ stays on what it was drawn on. A draw that puts the path's start outside the ima
 network's centre crop when an output size is given) is redrawn.
 Photometric transforms (colour jitter, Gaussian noise) then act on the (small) output image.
 
-A grasp path (x, y, yaw: `rgb2dmp.learned.dataset`) keeps its yaw, the direction of the
+A grasp path (x, y, yaw: `rgb2dmp.system.samples`) keeps its yaw, the direction of the
 approach axis in the image, pointing the same way on the warped image: the direction is mapped
 by H's Jacobian at its point, so a horizontal flip maps yaw to pi - yaw, a rotation by theta
 (x towards y: clockwise on screen, y being down) adds theta, and scale and translation leave it
@@ -28,8 +28,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from rgb2dmp.learned.grasp_input import check_target_mask, target_point, warp_target
+from rgb2dmp.learned.grasp_input import target_point, warp_target
 from rgb2dmp.learned.preprocess import apply_to_points, center_crop_resize_matrix
+from rgb2dmp.system.samples import check_target_mask
 
 __all__ = ["AugmentationConfig", "Augmentation", "map_yaw"]
 

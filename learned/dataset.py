@@ -1,294 +1,64 @@
-"""Demonstration datasets: one PNG + one JSON per sample, a validating reader, a torch Dataset.
+"""The torch Dataset of demonstration samples (`DemoDataset`): network inputs and normalised
+paths, augmented online, for training and evaluation.
 
-Layout: ``DIR/<split>/<sample>/rgb.png`` and ``DIR/<split>/<sample>/demo.json``. Sample
-directories whose name starts with "." are ignored (``write_sample`` writes there first and then
-renames, so an interrupted write never looks like a sample).
-
-``rgb.png``: 640 x 480 (W x H), 8-bit, 3 channels (stored as PNG, i.e. BGR in cv2 terms; the
-reader returns RGB).
-
-A grasp sample (``meta.task == "grasp"``, paper Section V-B) has three DoFs, x, y and the yaw
-(rad) of the gripper's approach axis in the image, from image +x towards image +y
-(``atan2(dy, dx)`` in pixels, y down), continuous along the path (unwrapped: no step larger
-than pi); its target's mask is ``target_mask.png`` (8-bit grey, 640 x 480, 0 or 255, not
-empty) and ``meta.target_kind`` one of `rgb2dmp.system.target_kinds.TARGET_KINDS`. The network
-input is built from that mask (`rgb2dmp.learned.grasp_input`).
-
-``demo.json`` (the real set's keys, plus optional ones; the real set in
-``../shared/datasets/unveil_real`` loads through this reader unchanged):
-
-  ============================  ============================================================
-  key                           meaning
-  ============================  ============================================================
-  ``image_size_hw``             ``[480, 640]``: image height and width in pixels.
-  ``scene``                     ``"single_grapebunch"`` or ``"multi_grapebunch"`` (any str).
-  ``mp.n_kernels``              K, kernels per DoF.
-  ``mp.kernel_width_factor``    a_h (``rgb2dmp.system.dmp``), 1.5 by default.
-  ``mp.centers``                ``"linspace(0, 1, n_kernels)"`` (informative only).
-  ``mp.weights_normalized_xy``  W, shape (n, K), n = 2 DoFs (3 for a grasp sample):
-                                y(s) = W phi(s); row 0 is x / width, row 1 is y / height (image
-                                coordinates, origin top-left, y down), row 2 yaw / (2 pi);
-                                W phi(s) within `WEIGHTS_TOLERANCE_PX` (and
-                                `WEIGHTS_TOLERANCE_YAW`) of the path at its N phases.
-  ``trajectory_px_xy``          the path, shape (N, n), N >= 3, ``[[x, y], ...]`` in pixels
-                                (``[[x, y, yaw], ...]``, yaw in rad, for a grasp sample),
-                                sampled at N equally spaced phases s in [0, 1] (the real set
-                                has N = 100 samples of W phi(s)); every point within
-                                `PATH_MARGIN` of the image, at least `MIN_PATH_LENGTH_PX`
-                                long in x, y.
-  ``trajectory_normalized_xy``  optional (written by ``write_sample``): the same path, shape
-                                (N, n), as (x / width, y / height[, yaw / (2 pi)]).
-  ``meta``                      optional dict, all keys optional: ``scene_seed`` (int),
-                                ``task`` (e.g. ``"unveil"``), ``camera`` {``fx``, ``fy``,
-                                ``cx``, ``cy`` (pixels), ``X_WC`` (4 x 4 pose of camera C in
-                                world W, metres)}, ``task_plane`` {``p_WP`` (point, metres),
-                                ``n_W`` (unit normal)}, ``target_kind`` (grasp task),
-                                ``n_bunches`` (int), ``tries`` (demonstrator attempts), ...
-  ============================  ============================================================
-
-On load every sample is validated; a missing file, an unreadable or wrongly sized image, a
-malformed JSON, a wrong shape, a non-finite number, a path farther outside the image than
-`PATH_MARGIN` or shorter than `MIN_PATH_LENGTH_PX`, weights that do not reproduce the path
-(`WEIGHTS_TOLERANCE_PX`), a grasp path whose yaw jumps by more than pi or a missing or empty
-target mask raises `rgb2dmp.system.errors.InputError` (a ValueError) naming the sample
-directory and what is wrong.
+The samples are read through `rgb2dmp.system.samples` (the format and a sample's kind) and
+`rgb2dmp.system.sample_sets` (splits, listing). A split is of one `SampleKind`; the kind
+chooses the items: a kind with a target mask gives 4-channel images
+(`rgb2dmp.learned.grasp_input`), any other 3 (RGB) or 1 (grey); the path has the kind's DoFs.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
-import os
-import shutil
-from collections.abc import Sequence
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.grasp_input import check_target_mask, grasp_channels, grasp_input
+from rgb2dmp.learned.grasp_input import grasp_channels, grasp_input
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, decode, fit_weights
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.target_kinds import check_target_kind
+from rgb2dmp.system.sample_sets import dataset_roots, list_samples
+from rgb2dmp.system.samples import (
+    IMAGE_SIZE_HW,
+    SAMPLE_KINDS,
+    DemoSample,
+    SampleKind,
+    load_sample,
+    path_scale,
+    resample_path,
+)
 from rgb2dmp.system.viewpoint import augment_view, view_features
 
 if TYPE_CHECKING:
     from rgb2dmp.learned.augment import Augmentation
 
 __all__ = [
-    "GRASP_TASK",
-    "IMAGE_SIZE_HW",
-    "MIN_PATH_LENGTH_PX",
-    "PATH_MARGIN",
-    "WEIGHTS_TOLERANCE_PX",
-    "WEIGHTS_TOLERANCE_YAW",
-    "YAW_SCALE",
-    "check_path_in_image",
-    "check_path_length",
-    "weights_mismatch",
-    "canonical_yaw",
-    "check_yaw_continuous",
-    "DemoSample",
     "DemoDataset",
-    "dataset_hash",
-    "hash_sample_files",
-    "default_real_data_root",
-    "list_samples",
-    "is_complete_sample",
-    "load_sample",
-    "path_scale",
-    "resample_path",
+    "canonical_yaw",
+    "checkpoint_kind",
+    "input_channels",
     "sample_view_features",
-    "write_sample",
 ]
 
-IMAGE_SIZE_HW = (480, 640)
-"""(height, width) in pixels of every dataset image."""
 
-PATH_MARGIN = 0.5
-"""How far a sample's path may lie outside the image, as a fraction of the image's width (in x)
-and height (in y): every point within [-0.5 W, 1.5 W] x [-0.5 H, 1.5 H], i.e. within
-[-0.5, 1.5] in normalised coordinates. A path drawn on the image starts on it (the stem is in
-view) and may leave it only by the reach of a sweep; the real set's paths stay inside
-(x 208-503 px, y 9.6-316 px). A point farther out is a corrupt or mislabelled sample, and one
-such sample dominates both a training loss and an RMSE."""
-
-MIN_PATH_LENGTH_PX = 1.0
-"""Shortest path a sample may hold: the length of its x, y polyline in pixels. A path whose
-points all lie in one pixel has no direction and no motion: nothing to train on or score.
-Honest paths are far longer: the real set's shortest is 114 px, the demonstrator's sweeps' 32.8
-px (4800 sweeps over 300 scenes), and a person's drawn path is at least 10 px
-(`rgb2dmp.diagrams.annotate.scenes`)."""
-
-WEIGHTS_TOLERANCE_PX = 32.0
-"""Largest distance (pixels, in x, y) between a sample's path and its stored weights' W phi(s)
-at the path's N phases; weights farther off belong to another path (or other units: weights
-in pixels, or scaled, put W phi(s) hundreds of pixels off). Measured honest discrepancies:
-the real set (its paths are samples of W phi(s), K = 8) 0.0007 px; the demonstrator's sweeps
-fitted with K = 10 as `write_sample` fits them, 4800 sweeps over scenes 0-299 at the default
-and the random viewpoints, 2.30 px; a grasp demo's path is its executed W phi(s), refitted
-exactly; a person's strokes through `rgb2dmp.diagrams.annotate.scenes.FitDrawnPath` (K = 10):
-an arc 0.5 px, an arc with 1.5 px hand jitter 5.1, a right angle 5.8, a sharp V 9.3, a hairpin
-11.2, a three-tooth zigzag 19.8. 32 px (5 % of the image's width) is 14 times the
-demonstrator's worst and 3 times a hairpin's."""
-
-WEIGHTS_TOLERANCE_YAW = 0.05
-"""Largest difference (rad) between a grasp path's yaw and its stored weights' 2 pi W phi(s):
-the grasp demos' paths are their executed W phi(s) and a person's grasp yaw is constant, both
-refitted exactly (below 1e-6 rad); weights of the yaw in degrees or not divided by 2 pi are
-radians off."""
-
-MIN_PATH_POINTS = 3
-"""Fewest points of a sample's path: more than its two DoFs, as `rgb2dmp.system.dmp.fit_weights`
-needs (`check_path_shape`)."""
-
-GRASP_TASK = "grasp"
-"""``meta.task`` of a grasp sample (three DoFs and a target mask)."""
-
-YAW_SCALE = 2.0 * math.pi
-"""What a path's yaw (rad) is divided by in its normalised form (the paper's yaw / 2 pi)."""
-
-IMAGE_FILE = "rgb.png"
-DEMO_FILE = "demo.json"
-MASK_FILE = "target_mask.png"
-# Tolerance (pixels; rad for a yaw) between trajectory_px_xy and trajectory_normalized_xy times
-# `path_scale`.
-_NORMALIZED_TOLERANCE_PX = 0.01
+def input_channels(kind: SampleKind, grayscale: bool = False) -> int:
+    """Channels of the network input for samples of `kind`: 4 for a kind with a target mask
+    (the RGB image with the target's disc, plus the disc: `rgb2dmp.learned.grasp_input`), else
+    1 with `grayscale`, else 3."""
+    if kind.has_mask:
+        return 4
+    return 1 if grayscale else 3
 
 
-def default_real_data_root() -> Path:
-    """The real demo set: ``$RGB2DMP_REAL_DATA``, else ``<repo>/../shared/datasets/unveil_real``."""
-    env = os.environ.get("RGB2DMP_REAL_DATA")
-    if env:
-        return Path(env)
-    return Path(__file__).resolve().parents[1].parent / "shared" / "datasets" / "unveil_real"
-
-
-@dataclass
-class DemoSample:
-    """One demonstration: an image and the path drawn on it.
-
-    Attributes:
-        name: ``"<split>/<sample>"``.
-        image: RGB image, uint8, shape (480, 640, 3).
-        path_px: path in pixels (x right, y down), float, shape (N, n), at N equally spaced
-            phases in [0, 1]; n = 2, or 3 for a grasp sample (third column the yaw, rad).
-        image_size_hw: (height, width) in pixels.
-        weights: DMP weights of the normalised path, shape (n, K).
-        kernel_width_factor: a_h of those weights.
-        scene: scene label, e.g. ``"single_grapebunch"``.
-        meta: optional metadata (see the module docstring); empty for the real set.
-        target_mask: a grasp sample's target mask, bool, shape (480, 640); else None.
-    """
-
-    name: str
-    image: np.ndarray
-    path_px: np.ndarray
-    image_size_hw: tuple[int, int]
-    weights: np.ndarray
-    kernel_width_factor: float
-    scene: str
-    meta: dict = field(default_factory=dict)
-    target_mask: np.ndarray | None = None
-
-    @property
-    def n_dofs(self) -> int:
-        """n: 2 (x, y) or 3 (x, y, yaw; a grasp sample)."""
-        return self.path_px.shape[1]
-
-    @property
-    def path_normalized(self) -> np.ndarray:
-        """The path as (x / width, y / height[, yaw / (2 pi)]), shape (N, n)."""
-        return self.path_px / path_scale(self.n_dofs, self.image_size_hw)
-
-    @property
-    def multi_target(self) -> bool:
-        """True when the scene has several bunches (``meta["n_bunches"]`` or the scene label)."""
-        if "n_bunches" in self.meta:
-            return int(self.meta["n_bunches"]) > 1
-        return self.scene.startswith("multi")
-
-
-def list_samples(root, split: str) -> list[Path]:
-    """Sample directories of one split, sorted by name.
-
-    Args:
-        root: dataset directory (holds one directory per split).
-        split: e.g. ``"train"``, ``"dev"``, ``"test"``.
-
-    Raises:
-        InputError: if ``root`` or ``root/split`` is not a directory.
-    """
-    root = Path(root)
-    if not root.is_dir():
-        raise InputError(f"dataset directory {root} does not exist")
-    split_dir = root / split
-    if not split_dir.is_dir():
-        have = sorted(p.name for p in root.iterdir() if p.is_dir() and not p.name.startswith("."))
-        raise InputError(f"split {split!r}: {split_dir} is not a directory (splits there: {have})")
-    return sorted(p for p in split_dir.iterdir() if p.is_dir() and not p.name.startswith("."))
-
-
-def path_scale(n_dofs: int, image_size_hw: tuple[int, int] = IMAGE_SIZE_HW) -> np.ndarray:
-    """What a path's columns are divided by to normalise it: (width, height) for 2 DoFs,
-    (width, height, 2 pi) for 3 (x, y, yaw); shape (n_dofs,)."""
-    h, w = image_size_hw
-    return np.array([w, h] if n_dofs == 2 else [w, h, YAW_SCALE], dtype=float)
-
-
-def check_path_in_image(path_px: np.ndarray, what: str) -> None:
-    """InputError naming `what` when a path (pixels, shape (N, 2), or (N, 3) with the yaw
-    last) has a point farther outside the image than `PATH_MARGIN`."""
-    h, w = IMAGE_SIZE_HW
-    normalized = path_px[:, :2] / np.array([w, h], dtype=float)
-    outside = np.maximum(-normalized, normalized - 1.0).max(axis=1)
-    worst = int(np.argmax(outside))
-    if outside[worst] > PATH_MARGIN:
-        x, y = path_px[worst]
-        raise InputError(
-            f"{what}: point {worst} ({x:.1f}, {y:.1f}) px lies outside the {w}x{h} image by more "
-            f"than the margin of {PATH_MARGIN} of its size (x in [{-PATH_MARGIN * w:g}, "
-            f"{(1 + PATH_MARGIN) * w:g}], y in [{-PATH_MARGIN * h:g}, {(1 + PATH_MARGIN) * h:g}])"
-        )
-
-
-def check_path_length(path_px: np.ndarray, what: str) -> None:
-    """InputError naming `what` when a path (pixels, shape (N, 2), or (N, 3) with the yaw
-    last) is shorter than `MIN_PATH_LENGTH_PX` in x, y."""
-    length = float(np.linalg.norm(np.diff(path_px[:, :2], axis=0), axis=1).sum())
-    if length < MIN_PATH_LENGTH_PX:
-        raise InputError(
-            f"{what}: the path is {length:.3g} px long (its points lie within one pixel); a "
-            f"path must be at least {MIN_PATH_LENGTH_PX:g} px long"
-        )
-
-
-def weights_mismatch(weights, path_px: np.ndarray, kernel_width_factor: float) -> str | None:
-    """Where W phi(s) (weights of the normalised path, shape (n, K)) departs from a path
-    (pixels, shape (N, n), at N equally spaced phases) by more than `WEIGHTS_TOLERANCE_PX` in
-    x, y or `WEIGHTS_TOLERANCE_YAW` in a grasp path's yaw, in words; None where it does not."""
-    n_points, n_dofs = path_px.shape
-    decoded = decode(weights, np.linspace(0.0, 1.0, n_points), kernel_width_factor).T
-    decoded *= path_scale(n_dofs)
-    off_xy = np.linalg.norm(decoded[:, :2] - path_px[:, :2], axis=1)
-    i = int(np.argmax(off_xy))
-    if off_xy[i] > WEIGHTS_TOLERANCE_PX:
-        return (
-            f"{off_xy[i]:.4g} px from the path at point {i} (at most {WEIGHTS_TOLERANCE_PX:g} px)"
-        )
-    if n_dofs == 3:
-        off_yaw = np.abs(decoded[:, 2] - path_px[:, 2])
-        i = int(np.argmax(off_yaw))
-        if off_yaw[i] > WEIGHTS_TOLERANCE_YAW:
-            return (
-                f"{off_yaw[i]:.4g} rad from the path's yaw at point {i} (at most "
-                f"{WEIGHTS_TOLERANCE_YAW:g} rad)"
-            )
+def checkpoint_kind(config: dict[str, Any]) -> SampleKind | None:
+    """The sample kind a checkpoint's network reads: the one of its ``n_dofs`` whose input has
+    its ``in_channels`` (`input_channels` under its ``grayscale``); None where no kind has."""
+    for kind in SAMPLE_KINDS:
+        channels = input_channels(kind, bool(config.get("grayscale")))
+        if (kind.n_dofs, channels) == (config.get("n_dofs"), config.get("in_channels")):
+            return kind
     return None
 
 
@@ -303,415 +73,6 @@ def canonical_yaw(path_px: np.ndarray) -> np.ndarray:
         return path_px
     turns = np.round(path_px[0, 2] / (2.0 * math.pi))
     return np.c_[path_px[:, :2], path_px[:, 2] - turns * 2.0 * math.pi]
-
-
-def check_yaw_continuous(yaw: np.ndarray, what: str) -> None:
-    """InputError naming `what` when a yaw sequence (rad, shape (N,)) steps by more than pi
-    between consecutive points: a wrapped, not unwrapped, angle (``numpy.unwrap`` mends it)."""
-    steps = np.abs(np.diff(yaw))
-    if len(steps) and steps.max() > math.pi:
-        i = int(np.argmax(steps))
-        raise InputError(
-            f"{what}: the yaw jumps by {steps[i]:.3f} rad > pi between points {i} and {i + 1} "
-            f"({yaw[i]:.3f} -> {yaw[i + 1]:.3f}); a path's yaw must be continuous (unwrapped)"
-        )
-
-
-def _check_grasp_meta(meta: dict, what: str) -> None:
-    if "target_kind" not in meta:
-        raise InputError(f"{what}: a grasp sample needs meta.target_kind")
-    check_target_kind(meta["target_kind"], f"{what}: meta.target_kind")
-
-
-def _fail(sample_dir: Path, what: str) -> InputError:
-    return InputError(f"sample {sample_dir}: {what}")
-
-
-def _array(sample_dir: Path, value: Any, key: str, shape: tuple) -> np.ndarray:
-    """Converts a JSON value to a finite float array; None in ``shape`` matches any length."""
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError) as e:
-        raise _fail(sample_dir, f"{key} is not a numeric array ({e})") from None
-    if a.ndim != len(shape) or any(
-        s is not None and s != n for s, n in zip(shape, a.shape, strict=True)
-    ):
-        want = "(" + ", ".join("N" if s is None else str(s) for s in shape) + ")"
-        raise _fail(sample_dir, f"{key} must have shape {want}; got {a.shape}")
-    if not np.all(np.isfinite(a)):
-        raise _fail(sample_dir, f"{key} contains non-finite values (NaN or inf)")
-    return a
-
-
-def _read_image(sample_dir: Path) -> np.ndarray:
-    path = sample_dir / IMAGE_FILE
-    if not path.is_file():
-        raise _fail(sample_dir, f"missing {IMAGE_FILE}")
-    bgr = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if bgr is None:
-        raise _fail(sample_dir, f"{IMAGE_FILE} is not a readable image")
-    h, w = IMAGE_SIZE_HW
-    if bgr.dtype != np.uint8 or bgr.ndim != 3 or bgr.shape[2] != 3:
-        raise _fail(
-            sample_dir,
-            f"{IMAGE_FILE} must be 8-bit with 3 channels; got dtype {bgr.dtype}, shape {bgr.shape}",
-        )
-    if bgr.shape[:2] != (h, w):
-        raise _fail(sample_dir, f"{IMAGE_FILE} must be {w}x{h}; got {bgr.shape[1]}x{bgr.shape[0]}")
-    return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
-
-
-def _read_mask(sample_dir: Path) -> np.ndarray:
-    path = sample_dir / MASK_FILE
-    if not path.is_file():
-        raise _fail(sample_dir, f"a grasp sample needs {MASK_FILE}; it is missing")
-    grey = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if grey is None:
-        raise _fail(sample_dir, f"{MASK_FILE} is not a readable image")
-    if grey.dtype != np.uint8 or grey.shape != IMAGE_SIZE_HW:
-        raise _fail(
-            sample_dir,
-            f"{MASK_FILE} must be 8-bit grey of shape {IMAGE_SIZE_HW}; got {grey.dtype} "
-            f"{grey.shape}",
-        )
-    if not np.isin(grey, (0, 255)).all():
-        raise _fail(sample_dir, f"{MASK_FILE} must hold only 0 and 255")
-    try:
-        return check_target_mask(grey, IMAGE_SIZE_HW, MASK_FILE)
-    except InputError as e:
-        raise _fail(sample_dir, str(e)) from None
-
-
-def _read_json(sample_dir: Path) -> dict:
-    path = sample_dir / DEMO_FILE
-    if not path.is_file():
-        raise _fail(sample_dir, f"missing {DEMO_FILE}")
-    try:
-        demo = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as e:
-        raise _fail(sample_dir, f"{DEMO_FILE} is malformed JSON ({e})") from None
-    if not isinstance(demo, dict):
-        raise _fail(sample_dir, f"{DEMO_FILE} must hold a JSON object; got {type(demo).__name__}")
-    return demo
-
-
-def load_sample(sample_dir) -> DemoSample:
-    """Reads and validates one sample directory.
-
-    Args:
-        sample_dir: ``DIR/<split>/<sample>``.
-
-    Returns:
-        The sample, named ``"<split>/<sample>"``.
-
-    Raises:
-        InputError: naming the sample directory and what is wrong.
-    """
-    sample_dir = Path(sample_dir)
-    if not sample_dir.is_dir():
-        raise _fail(sample_dir, "is not a directory")
-    demo = _read_json(sample_dir)
-    for key in ("image_size_hw", "scene", "mp", "trajectory_px_xy"):
-        if key not in demo:
-            raise _fail(sample_dir, f"{DEMO_FILE} lacks key {key!r}")
-    size_hw = _array(sample_dir, demo["image_size_hw"], "image_size_hw", (2,))
-    if tuple(size_hw) != IMAGE_SIZE_HW:
-        raise _fail(sample_dir, f"image_size_hw must be {list(IMAGE_SIZE_HW)}; got {size_hw}")
-    if not isinstance(demo["scene"], str):
-        raise _fail(sample_dir, f"scene must be a string; got {demo['scene']!r}")
-    mp = demo["mp"]
-    if not isinstance(mp, dict):
-        raise _fail(sample_dir, "mp must be a JSON object")
-    for key in ("n_kernels", "weights_normalized_xy"):
-        if key not in mp:
-            raise _fail(sample_dir, f"mp lacks key {key!r}")
-    n_kernels = mp["n_kernels"]
-    if not isinstance(n_kernels, int) or isinstance(n_kernels, bool) or n_kernels < 2:
-        raise _fail(sample_dir, f"mp.n_kernels must be an integer >= 2; got {n_kernels!r}")
-    a_h = mp.get("kernel_width_factor", DEFAULT_KERNEL_WIDTH_FACTOR)
-    if not isinstance(a_h, (int, float)) or not math.isfinite(a_h) or a_h <= 0:
-        raise _fail(sample_dir, f"mp.kernel_width_factor must be a number > 0; got {a_h!r}")
-    meta = demo.get("meta", {})
-    if not isinstance(meta, dict):
-        raise _fail(sample_dir, f"meta must be a JSON object; got {type(meta).__name__}")
-    grasp = meta.get("task") == GRASP_TASK
-    if grasp:
-        _check_grasp_meta(meta, f"sample {sample_dir}")
-    n_dofs = 3 if grasp else 2
-    weights = _array(
-        sample_dir, mp["weights_normalized_xy"], "mp.weights_normalized_xy", (n_dofs, n_kernels)
-    )
-    path_px = _array(sample_dir, demo["trajectory_px_xy"], "trajectory_px_xy", (None, n_dofs))
-    if len(path_px) < MIN_PATH_POINTS:
-        raise _fail(
-            sample_dir,
-            f"trajectory_px_xy needs >= {MIN_PATH_POINTS} points; got {len(path_px)}",
-        )
-    check_path_in_image(path_px, f"sample {sample_dir}: trajectory_px_xy")
-    check_path_length(path_px, f"sample {sample_dir}: trajectory_px_xy")
-    if grasp:
-        check_yaw_continuous(path_px[:, 2], f"sample {sample_dir}: trajectory_px_xy")
-    mismatch = weights_mismatch(weights, path_px, a_h)
-    if mismatch:
-        raise _fail(
-            sample_dir,
-            f"mp.weights_normalized_xy do not fit trajectory_px_xy: W phi(s) lies {mismatch}",
-        )
-    if "trajectory_normalized_xy" in demo:
-        norm = _array(
-            sample_dir,
-            demo["trajectory_normalized_xy"],
-            "trajectory_normalized_xy",
-            (len(path_px), n_dofs),
-        )
-        err = np.abs(norm * path_scale(n_dofs) - path_px).max()
-        if err > _NORMALIZED_TOLERANCE_PX:
-            raise _fail(
-                sample_dir,
-                f"trajectory_normalized_xy disagrees with trajectory_px_xy by {err:.3g} px",
-            )
-    image = _read_image(sample_dir)
-    return DemoSample(
-        name=f"{sample_dir.parent.name}/{sample_dir.name}",
-        image=image,
-        path_px=path_px,
-        image_size_hw=IMAGE_SIZE_HW,
-        weights=weights,
-        kernel_width_factor=float(a_h),
-        scene=demo["scene"],
-        meta=meta,
-        target_mask=_read_mask(sample_dir) if grasp else None,
-    )
-
-
-def is_complete_sample(sample_dir) -> bool:
-    """Whether `sample_dir` holds a sample that loads (`load_sample`)."""
-    sample_dir = Path(sample_dir)
-    if not (sample_dir / DEMO_FILE).is_file() or not (sample_dir / IMAGE_FILE).is_file():
-        return False
-    try:
-        load_sample(sample_dir)
-    except ValueError:
-        return False
-    return True
-
-
-def write_sample(
-    sample_dir,
-    image: np.ndarray,
-    path_px,
-    n_kernels: int = 10,
-    meta: dict | None = None,
-    *,
-    scene: str | None = None,
-    kernel_width_factor: float = DEFAULT_KERNEL_WIDTH_FACTOR,
-    overwrite: bool = False,
-    target_mask=None,
-) -> Path:
-    """Writes one sample (``rgb.png`` + ``demo.json``, + ``target_mask.png`` for a grasp
-    sample), atomically.
-
-    The DMP weights are fitted (least squares, ``rgb2dmp.system.dmp.fit_weights``) to the
-    normalised path with its points at equally spaced phases. The files are written to a hidden
-    sibling directory which is then renamed, so a crash never leaves a half-written sample.
-
-    Args:
-        sample_dir: ``DIR/<split>/<sample>``.
-        image: RGB image, uint8, shape (480, 640, 3).
-        path_px: path in pixels, shape (N, 2), N >= 3, at equally spaced phases, within
-            `PATH_MARGIN` of the image, at least `MIN_PATH_LENGTH_PX` long; for a grasp
-            sample (N, 3), the third column the yaw (rad, continuous: see the module
-            docstring).
-        n_kernels: K of the stored weights.
-        meta: JSON-serialisable metadata (see the module docstring); ``task: "grasp"`` and
-            ``target_kind`` make a grasp sample.
-        scene: scene label; default ``"clutter"`` for a grasp sample, else
-            ``"multi_grapebunch"`` if ``meta["n_bunches"] > 1``, else ``"single_grapebunch"``.
-        kernel_width_factor: a_h of the fitted weights.
-        overwrite: replace an existing sample directory instead of raising.
-        target_mask: a grasp sample's target mask, bool or integer (nonzero = target), shape
-            (480, 640), not empty; None for any other sample.
-
-    Returns:
-        ``sample_dir`` as a Path.
-
-    Raises:
-        InputError: on a wrongly shaped image or path, a path farther outside the image than
-            `PATH_MARGIN` or shorter than `MIN_PATH_LENGTH_PX`, a path its fitted weights do
-            not follow (`weights_mismatch`), a grasp sample without its kind or mask or with a
-            yaw that jumps by more than pi, a mask for another sample, or if the sample exists
-            and not ``overwrite``.
-    """
-    sample_dir = Path(sample_dir)
-    h, w = IMAGE_SIZE_HW
-    image = np.asarray(image)
-    if image.dtype != np.uint8 or image.shape != (h, w, 3):
-        raise InputError(
-            f"image must be uint8 with shape {(h, w, 3)}; got {image.dtype} {image.shape}"
-        )
-    meta = {} if meta is None else dict(meta)
-    grasp = meta.get("task") == GRASP_TASK
-    n_dofs = 3 if grasp else 2
-    path_px = np.asarray(path_px, dtype=float)
-    if path_px.ndim != 2 or path_px.shape[1] != n_dofs or len(path_px) < MIN_PATH_POINTS:
-        kind = " (a grasp sample: x, y, yaw)" if grasp else ""
-        raise InputError(
-            f"path_px must have shape (N >= {MIN_PATH_POINTS}, {n_dofs}){kind}; got {path_px.shape}"
-        )
-    if not np.all(np.isfinite(path_px)):
-        raise InputError("path_px contains non-finite values (NaN or inf)")
-    check_path_in_image(path_px, "path_px")
-    check_path_length(path_px, "path_px")
-    if grasp:
-        check_yaw_continuous(path_px[:, 2], "path_px")
-        _check_grasp_meta(meta, "meta")
-        if target_mask is None:
-            raise InputError("target_mask: a grasp sample needs its target's mask")
-        target_mask = check_target_mask(target_mask, IMAGE_SIZE_HW, "target_mask")
-    elif target_mask is not None:
-        raise InputError(f"target_mask is only for a grasp sample (meta.task {GRASP_TASK!r})")
-    if scene is None:
-        if grasp:
-            scene = "clutter"
-        else:
-            many = int(meta.get("n_bunches", 1)) > 1
-            scene = "multi_grapebunch" if many else "single_grapebunch"
-    if sample_dir.exists() and not overwrite:
-        raise InputError(f"sample_dir {sample_dir} exists (pass overwrite=True to replace it)")
-    normalized = path_px / path_scale(n_dofs)
-    weights = fit_weights(normalized.T, n_kernels, kernel_width_factor=kernel_width_factor)
-    mismatch = weights_mismatch(weights, path_px, kernel_width_factor)
-    if mismatch:
-        raise InputError(
-            f"path_px: its DMP fit with n_kernels = {n_kernels} lies {mismatch}; the reader "
-            "would refuse the sample (give a smoother path or more kernels)"
-        )
-    demo = {
-        "image_size_hw": [h, w],
-        "scene": scene,
-        "mp": {
-            "n_kernels": int(n_kernels),
-            "kernel_width_factor": float(kernel_width_factor),
-            "centers": "linspace(0, 1, n_kernels)",
-            "weights_normalized_xy": weights.tolist(),
-        },
-        "trajectory_px_xy": path_px.tolist(),
-        "trajectory_normalized_xy": normalized.tolist(),
-        "meta": meta,
-    }
-    text = json.dumps(demo, indent=1, allow_nan=False)
-    sample_dir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = sample_dir.parent / f".{sample_dir.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
-    try:
-        if not cv2.imwrite(str(tmp / IMAGE_FILE), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
-            raise InputError(f"sample_dir {sample_dir}: cv2 could not write {IMAGE_FILE}")
-        grey = None if target_mask is None else np.where(target_mask, 255, 0).astype(np.uint8)
-        if grey is not None and not cv2.imwrite(str(tmp / MASK_FILE), grey):
-            raise InputError(f"sample_dir {sample_dir}: cv2 could not write {MASK_FILE}")
-        (tmp / DEMO_FILE).write_text(text, encoding="utf-8")
-        if sample_dir.exists():
-            shutil.rmtree(sample_dir)
-        os.replace(tmp, sample_dir)
-    finally:
-        if tmp.exists():
-            shutil.rmtree(tmp)
-    return sample_dir
-
-
-def resample_path(path, n_points: int) -> np.ndarray:
-    """Resamples a path to n_points equally spaced phases, by linear interpolation in s.
-
-    The input's points are taken at equally spaced phases s in [0, 1] (how every dataset path
-    is stored). Interpolating the points, rather than decoding the stored DMP weights, is
-    chosen because it stays valid after any geometric augmentation (a perspective warp of the
-    points is not a linear map of the weights); on the real set (N = 100) it differs from the
-    decoded weights by well under a pixel.
-
-    Args:
-        path: shape (N, n), N >= 2, n = 2 (x, y) or 3 (x, y, yaw; the yaw is continuous, so it
-            interpolates as the coordinates do), any units.
-        n_points: number of output points, >= 2.
-
-    Returns:
-        Array, shape (n_points, n), first and last points equal to the input's.
-    """
-    p = np.asarray(path, dtype=float)
-    if p.ndim != 2 or p.shape[1] not in (2, 3) or len(p) < 2:
-        raise InputError(f"path must have shape (N >= 2, 2 or 3); got {p.shape}")
-    if int(n_points) != n_points or n_points < 2:
-        raise InputError(f"n_points must be an integer >= 2; got {n_points}")
-    if len(p) == n_points:
-        return p.copy()
-    s_in = np.linspace(0.0, 1.0, len(p))
-    s_out = np.linspace(0.0, 1.0, int(n_points))
-    return np.stack([np.interp(s_out, s_in, column) for column in p.T], axis=1)
-
-
-def dataset_roots(root) -> list[Path]:
-    """One dataset directory or a sequence of them, as a non-empty list of Paths.
-
-    Raises:
-        InputError: none given, or one folder given twice (by any spelling of its path): its
-            samples would count twice.
-    """
-    roots = [root] if isinstance(root, (str, Path)) else list(root)
-    if not roots or any(str(r) == "" for r in roots):
-        raise InputError(f"no dataset directory given (got {root!r})")
-    roots = [Path(r) for r in roots]
-    seen: dict[Path, Path] = {}
-    for r in roots:
-        key = r.resolve()
-        if key in seen:
-            raise InputError(
-                f"dataset directory {r} is given twice (also as {seen[key]}): its samples would "
-                "count twice"
-            )
-        seen[key] = r
-    return roots
-
-
-def dataset_hash(root, splits: str | Sequence[str]) -> str:
-    """sha256 (hex) over the relative names and bytes of every sample file in the splits (a
-    grasp sample's target mask after its image).
-
-    Args:
-        root: a dataset directory, or a sequence of them (hashed in order; one directory
-            hashes as itself).
-        splits: the split names.
-    """
-
-    def files(sample_dir: Path) -> tuple[str, ...]:
-        mask = (MASK_FILE,) if (sample_dir / MASK_FILE).is_file() else ()
-        return (DEMO_FILE, IMAGE_FILE, *mask)
-
-    return hash_sample_files(root, splits, files)
-
-
-def hash_sample_files(root, splits: str | Sequence[str], files) -> str:
-    """sha256 (hex) over the relative names and bytes of the files `files(sample_dir)` (names,
-    in order) of every sample in the splits of one dataset directory or of a sequence of them
-    (hashed in order, each name prefixed with its position; one directory hashes as itself).
-
-    Raises:
-        InputError: a sample lacks one of its files.
-    """
-    splits = [splits] if isinstance(splits, str) else list(splits)
-    roots = dataset_roots(root)
-    digest = hashlib.sha256()
-    for position, root_dir in enumerate(roots):
-        prefix = f"{position}:" if len(roots) > 1 else ""
-        for split in splits:
-            for sample_dir in list_samples(root_dir, split):
-                for name in files(sample_dir):
-                    f = sample_dir / name
-                    if not f.is_file():
-                        raise _fail(sample_dir, f"missing {name}")
-                    digest.update(f"{prefix}{split}/{sample_dir.name}/{name}\n".encode())
-                    digest.update(f.read_bytes())
-    return digest.hexdigest()
 
 
 def _first_try(sample: DemoSample, where: str) -> bool:
@@ -772,10 +133,11 @@ class DemoDataset(torch.utils.data.Dataset):
             sample without its camera is an error), moved with the image by its augmentation
             (`rgb2dmp.system.viewpoint.augment_view`).
 
-    A split is all grasp samples or none (`grasp`). Items are dicts: ``"image"`` uint8 tensor
-    (C, S, S), C = 3 (RGB) or 1 (the augmentation, centre crop and resize applied as one warp),
-    or for grasp samples 4 (`rgb2dmp.learned.grasp_input.grasp_channels` of the warped image
-    and target mask); ``"path"`` float32 tensor (n, N): x / 640 and y / 480 in the original
+    A split's samples are of one kind (`kind`, a `rgb2dmp.system.samples.SampleKind`). Items
+    are dicts: ``"image"`` uint8 tensor (C, S, S), C = `in_channels`: 3 (RGB) or 1 (the
+    augmentation, centre crop and resize applied as one warp), or for a kind with a target
+    mask 4 (`rgb2dmp.learned.grasp_input.grasp_channels` of the warped image and target mask);
+    ``"path"`` float32 tensor (n, N), n the kind's DoFs: x / 640 and y / 480 in the original
     (uncropped) image frame after augmentation (and the yaw / (2 pi)); ``"index"``: int; with
     ``view_features``, ``"view"`` float32 tensor (3,).
     """
@@ -819,19 +181,23 @@ class DemoDataset(torch.utils.data.Dataset):
         if not self.samples:
             kept = " at their first try" if first_try_only else ""
             raise InputError(f"split {split!r}: no samples{kept} in {where}")
-        self.grasp = self.samples[0].target_mask is not None
-        odd = [s.name for s in self.samples if (s.target_mask is not None) != self.grasp]
+        first = self.samples[0]
+        self.kind = first.kind
+        odd = [s for s in self.samples if s.kind != self.kind]
         if odd:
             raise InputError(
-                f"split {split!r} in {where} mixes grasp samples and others: "
-                f"{self.samples[0].name} and {odd[0]}"
+                f"split {split!r} in {where} mixes sample kinds: {first.name} is of kind "
+                f"{self.kind.name}, {odd[0].name} of kind {odd[0].kind.name}"
             )
-        if self.grasp and self.grayscale:
-            raise InputError(f"split {split!r}: grasp samples need RGB (4 channels), not grey")
-        if self.grasp and view_features:
+        if self.kind.has_mask and self.grayscale:
             raise InputError(
-                f"split {split!r}: view features (--view-features) are for the unveil task; "
-                "these are grasp samples"
+                f"split {split!r}: {self.kind.name} samples need RGB (4 channels with their "
+                "target mask), not grey"
+            )
+        if self.kind.has_mask and view_features:
+            raise InputError(
+                f"split {split!r}: view features (--view-features) are for samples without a "
+                f"target mask; these are {self.kind.name} samples"
             )
         self.views = None
         if view_features:
@@ -847,8 +213,13 @@ class DemoDataset(torch.utils.data.Dataset):
 
     @property
     def n_dofs(self) -> int:
-        """n of every path: 3 for grasp samples, else 2."""
-        return self.samples[0].n_dofs
+        """n of every path: the kind's DoFs."""
+        return self.kind.n_dofs
+
+    @property
+    def in_channels(self) -> int:
+        """C of every item's image (`input_channels`)."""
+        return input_channels(self.kind, self.grayscale)
 
     def set_epoch(self, epoch: int) -> None:
         """Selects the epoch whose augmentations ``__getitem__`` draws."""
@@ -863,7 +234,7 @@ class DemoDataset(torch.utils.data.Dataset):
             raise IndexError(f"index {index} out of range for a dataset of {len(self)}")
         sample = self.samples[index % self.n_samples]
         matrix = None
-        if self.augmentation is None and self.grasp:
+        if self.augmentation is None and self.kind.has_mask:
             image = grasp_input(sample.image, sample.target_mask, self._crop, self.input_size)
             path_px = sample.path_px
         elif self.augmentation is None:
@@ -881,7 +252,7 @@ class DemoDataset(torch.utils.data.Dataset):
                 mask=sample.target_mask,
             )
             matrix = rest[-1]
-            if self.grasp:
+            if self.kind.has_mask:
                 try:
                     image = grasp_channels(image, rest[0])
                 except InputError as e:  # a target too small to survive the resize

@@ -7,10 +7,13 @@ bootstrap interval of the mean that resamples the samples (with their copies: th
 image are not independent), seeded by ``--seed``: with 25 dev samples it is several px wide, the
 resolution of a comparison with another figure on the same set.
 
-For a grasp checkpoint (4 channels, x, y and yaw: `rgb2dmp.learned.grasp_input`) on a grasp
-set, each path also has its yaw error in degrees: the mean over the points of the absolute
-difference, wrapped to [-180, 180] (`rgb2dmp.learned.losses.yaw_error_deg`), reported per split
-as the RMSE is (``yaw_error_*_deg`` keys beside the ``rmse_*_px`` ones).
+A checkpoint reads one sample kind (`rgb2dmp.learned.dataset.checkpoint_kind`: its DoFs and
+whether a target mask makes its input's fourth channel) and is evaluated on samples of that
+kind only. Where the kind's path has a yaw (a grasp checkpoint: 4 channels, x, y and yaw,
+`rgb2dmp.learned.grasp_input`, on a grasp set), each path also has its yaw error in degrees:
+the mean over the points of the absolute difference, wrapped to [-180, 180]
+(`rgb2dmp.learned.losses.yaw_error_deg`), reported per split as the RMSE is
+(``yaw_error_*_deg`` keys beside the ``rmse_*_px`` ones).
 
 Protocols:
   * raw: every sample once, centre-cropped and resized, no augmentation.
@@ -32,15 +35,17 @@ import numpy as np
 import torch
 
 from rgb2dmp.learned.batches import predict, resolve_device
-from rgb2dmp.learned.checkpoint import config_view_features, is_grasp_config, load_checkpoint
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, list_samples
+from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
+from rgb2dmp.learned.dataset import DemoDataset, checkpoint_kind
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.losses import path_rmse_px, yaw_error_deg
 from rgb2dmp.learned.network_base import INFERENCE_MODES
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import output_folder
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import SPLITS, list_samples
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
+from rgb2dmp.system.samples import IMAGE_SIZE_HW, SAMPLE_KINDS
 
 __all__ = [
     "DEFAULT_SPLITS",
@@ -52,7 +57,7 @@ __all__ = [
 ]
 
 EVAL_POINTS = 50
-DEFAULT_SPLITS = ("train", "dev", "test")
+DEFAULT_SPLITS = SPLITS
 """The splits evaluated when none are named: those of them the dataset has."""
 _DEMO_COLOR = (40, 200, 40)  # RGB
 _PRED_COLOR = (230, 40, 40)
@@ -69,7 +74,7 @@ def _split_rmse(model, dataset: DemoDataset, decoder, device, batch_size: int, w
     for batch in loader:
         pred = decoder(predict(model, batch, device)).cpu()
         rmses.append(path_rmse_px(pred[:, :2], batch["path"][:, :2]))
-        if dataset.grasp:
+        if dataset.kind.has_yaw:
             yaws.append(yaw_error_deg(pred, batch["path"]))
         preds.append(pred)
     yaw = torch.cat(yaws).numpy() if yaws else None
@@ -172,9 +177,10 @@ def evaluate_checkpoint(
 
     Raises:
         InputError: `data` or a requested split is missing, a split has no samples, the
-            checkpoint is neither an xy path checkpoint nor a grasp one (a side checkpoint is
-            named as such), a grasp checkpoint on other data or the reverse, or any sample or
-            checkpoint file is refused on load.
+            checkpoint reads no sample kind (`checkpoint_kind`: neither an xy path checkpoint
+            nor a grasp one; a side checkpoint is named as such), a split's samples are of
+            another kind than the checkpoint's, or any sample or checkpoint file is refused
+            on load.
     """
     if augment_copies < 0:
         raise InputError(f"augment_copies must be >= 0; got {augment_copies}")
@@ -194,11 +200,12 @@ def evaluate_checkpoint(
     dev = resolve_device(device)
     model, config = load_checkpoint(checkpoint, device=dev)
     model = model.for_inference(inference)
-    grasp = is_grasp_config(config)
-    if config["n_dofs"] != 2 and not grasp:
+    kind = checkpoint_kind(config)
+    if kind is None:
+        kinds = ", ".join(f"{k.name} ({', '.join(k.dof_names)})" for k in SAMPLE_KINDS)
         raise InputError(
-            f"checkpoint {checkpoint}: evaluation needs an xy checkpoint or a grasp one (x, y, "
-            f"yaw from 4 channels); n_dofs={config['n_dofs']}, in_channels={config['in_channels']}"
+            f"checkpoint {checkpoint}: evaluation needs a checkpoint of a sample kind ({kinds}); "
+            f"n_dofs={config['n_dofs']}, in_channels={config['in_channels']}"
         )
     decoder = DmpDecoder(config["n_kernels"], EVAL_POINTS, config["kernel_width_factor"]).to(dev)
     common = dict(
@@ -223,11 +230,10 @@ def evaluate_checkpoint(
         log(f"split {split!r} is not in {data} or has no samples: skipped")
     for split in splits:
         raw_set = DemoDataset(data, split, augmentation=None, **common)
-        if raw_set.grasp != grasp:
-            samples = "grasp samples" if raw_set.grasp else "not grasp samples"
+        if raw_set.kind != kind:
             raise InputError(
-                f"checkpoint {checkpoint} is {'a' if grasp else 'not a'} grasp checkpoint, the "
-                f"samples of {Path(data) / split} are {samples}"
+                f"checkpoint {checkpoint} reads {kind.name} samples; the samples of "
+                f"{Path(data) / split} are {raw_set.kind.name} samples, not {kind.name} samples"
             )
         raw, raw_yaw, raw_pred = _split_rmse(model, raw_set, decoder, dev, batch_size, workers)
         names = [sample.name for sample in raw_set.samples]
@@ -253,7 +259,7 @@ def evaluate_checkpoint(
         entry["samples"] = _per_sample(names, raw, protocol_rmse, protocol_yaw)
         result["splits"][split] = entry
         yaw = ""
-        if grasp:
+        if kind.has_yaw:
             yaw = (
                 f", yaw {entry['yaw_error_mean_deg']:.2f} ± {entry['yaw_error_std_deg']:.2f} deg "
                 f"(raw {entry['raw']['yaw_error_mean_deg']:.2f} deg)"
@@ -287,15 +293,15 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
     checkpoint the yaw error in degrees); then, with `worst` > 0, that many samples of each
     split with the largest RMSE."""
     protocol = result["protocol"]
-    grasp = any("yaw_error_mean_deg" in e for e in result["splits"].values())
+    with_yaw = any("yaw_error_mean_deg" in e for e in result["splits"].values())
     yaw = "yaw_error_{}_deg"
     head = f"{'split':<8}{'n':>6}  {'RMSE [px] (' + protocol + ')':<38}{'raw RMSE [px]':<20}"
-    if grasp:
+    if with_yaw:
         head = f"{head:<86}{'yaw error [deg] (' + protocol + ')':<38}raw yaw error [deg]"
     lines = [head, "-" * len(head)]
     for split, e in result["splits"].items():
         row = f"{split:<8}{e['n']:>6}  {_cell(e):<38}{_cell(e['raw'])}"
-        if grasp:
+        if with_yaw:
             row = f"{row:<86}{_cell(e, yaw):<38}{_cell(e['raw'], yaw)}"
         lines.append(row)
     for split in result["skipped"]:
@@ -305,7 +311,7 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
         f"RMSE over {EVAL_POINTS} points per path, in px of the {w}x{h} image: mean ± std over "
         "the paths [95 % interval of the mean over the samples]."
     )
-    if grasp:
+    if with_yaw:
         lines.append(
             "Yaw error: the mean over the points of |predicted - demonstrated yaw|, wrapped to "
             "[-180, 180] degrees, as the RMSE."
@@ -314,11 +320,11 @@ def format_table(result: dict[str, Any], worst: int = 0) -> str:
         for split, e in result["splits"].items():
             lines.append(
                 f"{split}: the {min(worst, e['raw']['n'])} largest RMSE [px] ({protocol}, raw"
-                f"{'; yaw error [deg]' if grasp else ''})"
+                f"{'; yaw error [deg]' if with_yaw else ''})"
             )
             lines.extend(
                 f"  {row['name']:<32}{row['rmse_px']:>7.2f}{row['raw_rmse_px']:>9.2f}"
-                + (f"{row['yaw_error_deg']:>9.2f}" if grasp else "")
+                + (f"{row['yaw_error_deg']:>9.2f}" if with_yaw else "")
                 for row in e["samples"][:worst]
             )
     return "\n".join(lines)

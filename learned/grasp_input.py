@@ -23,10 +23,10 @@ import torch
 
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import check_target_mask
 
 __all__ = [
     "DISC_FILL",
-    "check_target_mask",
     "disc_mask",
     "enclosing_circle",
     "grasp_channels",
@@ -41,29 +41,6 @@ DISC_FILL = (124, 116, 104)
 """RGB (uint8) of the masked-out disc: the ImageNet mean the network normalises by
 (`rgb2dmp.learned.resnet_dmp.IMAGENET_MEAN` x 255), so the disc enters the network as about 0
 in every colour channel: no colour at all, its place given by the fourth channel."""
-
-
-def check_target_mask(mask, shape_hw: tuple[int, int], what: str = "mask") -> np.ndarray:
-    """The mask as bool, shape `shape_hw` (nonzero = target).
-
-    Args:
-        mask: bool or integer array, shape (H, W).
-        shape_hw: (H, W) the mask must have (its image's).
-        what: the argument's name, for the message.
-
-    Raises:
-        InputError: another shape or dtype, or no target pixel at all.
-    """
-    m = np.asarray(mask)
-    if m.shape != tuple(shape_hw) or not (m.dtype == bool or np.issubdtype(m.dtype, np.integer)):
-        raise InputError(
-            f"{what} must be a bool or integer array of shape {tuple(shape_hw)}; "
-            f"got {m.dtype} {m.shape}"
-        )
-    m = m != 0
-    if not m.any():
-        raise InputError(f"{what} is empty: no target pixel")
-    return m
 
 
 def enclosing_circle(mask) -> tuple[float, float, float]:

@@ -40,14 +40,10 @@ import cv2
 import numpy as np
 import torch
 
-from rgb2dmp.learned.dataset import (
-    IMAGE_SIZE_HW,
-    dataset_roots,
-    hash_sample_files,
-    list_samples,
-)
 from rgb2dmp.learned.segmenter import CLASSES, resize_image
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_roots, hash_sample_files, list_samples
+from rgb2dmp.system.samples import IMAGE_SIZE_HW
 
 __all__ = [
     "IMAGE_SIZE_HW",
@@ -176,7 +172,7 @@ def read_segmentation_sample(sample_dir: str | Path):
 
 def segmentation_data_hash(root, splits) -> str:
     """sha256 (hex) over the relative names and bytes of every sample file of the splits, of
-    one data set or of a sequence of them (`rgb2dmp.learned.dataset.hash_sample_files`)."""
+    one data set or of a sequence of them (`rgb2dmp.system.sample_sets.hash_sample_files`)."""
     return hash_sample_files(root, splits, lambda sample_dir: SAMPLE_FILES)
 
 

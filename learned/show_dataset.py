@@ -15,9 +15,10 @@ import cv2
 import numpy as np
 
 from rgb2dmp.learned.augment import Augmentation
-from rgb2dmp.learned.dataset import DemoSample, list_samples, load_sample
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import DemoSample, load_sample
 
 TILE_WH = (320, 240)
 COLUMNS = 4

@@ -7,8 +7,8 @@ from dataclasses import asdict, dataclass, field
 
 from rgb2dmp.learned.checkpoint import ARCHITECTURES, MIN_INPUT_SIZES
 from rgb2dmp.learned.config_flags import flag
-from rgb2dmp.learned.dataset import dataset_roots
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_roots
 
 __all__ = ["RESUMABLE_CHANGES", "TrainConfig"]
 
@@ -35,7 +35,7 @@ _MINIMUMS = {
 class TrainConfig:
     """Training settings (the CLI flags); each field's help (its metadata) says what it is.
 
-    The data choose the network's shape: a grasp set (`rgb2dmp.learned.dataset`) trains a
+    The data choose the network's shape: a grasp set (`rgb2dmp.system.samples`) trains a
     4-channel, 3-DoF network (x, y, yaw), any other set a 3-channel, 2-DoF one; the checkpoint
     records them as ``in_channels`` and ``n_dofs``.
 

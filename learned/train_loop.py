@@ -14,10 +14,11 @@ evaluated and kept. The run folder (`rgb2dmp.learned.run_folder`) holds the best
 loss log and the resume state; an epoch whose loss diverges is logged, never kept, and stops
 the run (a new run that keeps no epoch leaves the folder as it found it, Ctrl-C included).
 
-The data choose the network: a grasp set (`rgb2dmp.learned.dataset`, x, y and yaw with the
-target's mask) trains a 4-channel, 3-DoF Resnet-DMP (`rgb2dmp.learned.grasp_input`; the loss
-on the yaw as yaw / 2 pi), recorded as ``in_channels`` and ``n_dofs`` in its config, and its
-loss log adds the dev yaw error in degrees; any other set the 3-channel, 2-DoF network.
+The data choose the network by their kind (`rgb2dmp.system.samples.SampleKind`): its DoFs
+give ``n_dofs`` and its target mask the 4-channel input (`rgb2dmp.learned.grasp_input`), both
+recorded in the checkpoint's config; a grasp set (x, y and yaw with the target's mask) trains
+a 4-channel, 3-DoF Resnet-DMP (the loss on the yaw as yaw / 2 pi) and its loss log adds the
+dev yaw error in degrees; an xy set the 3-channel (1 for VIMEDNet), 2-DoF network.
 
 Under ``torchrun --nproc-per-node N`` the ranks share each global batch of ``batch_size``
 items (`rgb2dmp.learned.distributed`); rank 0 evaluates and writes the run folder. One process
@@ -39,7 +40,7 @@ from torch import nn
 
 from rgb2dmp.learned.batches import batches, describe_device, predict, resolve_device, stack
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
-from rgb2dmp.learned.dataset import IMAGE_SIZE_HW, DemoDataset, dataset_hash
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.learned.distributed import Ranks, start_ranks
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.losses import path_losses, path_rmse_px, training_loss, yaw_error_deg
@@ -49,6 +50,8 @@ from rgb2dmp.learned.train_init import init_model, mean_demo_weights, parameter_
 from rgb2dmp.learned.weight_average import WeightAverage
 from rgb2dmp.system.atomic_files import deferred_interrupt
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_hash
+from rgb2dmp.system.samples import IMAGE_SIZE_HW
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = ["BN_CALIBRATION_IMAGES", "CSV_COLUMNS", "train"]
@@ -73,7 +76,8 @@ PANELS = (
     ),
 )
 YAW_COLUMNS = ("dev_yaw_deg", "dev_raw_yaw_deg")
-"""The columns a grasp run's loss log adds: the dev yaw error (mean absolute, degrees)."""
+"""The columns the loss log of a run on paths with a yaw adds: the dev yaw error (mean
+absolute, degrees)."""
 YAW_PANEL = Panel(
     "yaw error [deg]", (("dev_yaw_deg", "dev (augmented)"), ("dev_raw_yaw_deg", "dev (raw)"))
 )
@@ -242,12 +246,12 @@ def _run(
             f"batch_size {cfg.batch_size} over {len(train_set)} training items leaves some of "
             f"the {ranks.world_size} ranks no item; give each rank at least one"
         )
-    grasp = train_set.grasp
+    kind = train_set.kind
     dev_raw = DemoDataset(cfg.data, "dev", augmentation=None, **common)
-    if dev_raw.grasp != grasp:
+    if dev_raw.kind != kind:
         raise InputError(
-            f"data: the train split {'is' if grasp else 'is not'} a grasp set, the dev split "
-            f"{'is' if dev_raw.grasp else 'is not'}"
+            f"data: the train split holds {kind.name} samples, the dev split "
+            f"{dev_raw.kind.name} samples"
         )
     dev_data = stack(dev_raw)
     dev_aug_data = dev_data
@@ -265,7 +269,7 @@ def _run(
     arch = model_config(
         cfg.model,
         n_dofs=train_set.n_dofs,
-        in_channels=4 if grasp else None,
+        in_channels=train_set.in_channels,
         n_kernels=cfg.n_kernels,
         input_size=cfg.input_size,
         n_points=cfg.n_points,
@@ -316,8 +320,8 @@ def _run(
         history, wall0 = state["history"], state["wall_time_s"]
         if ranks.main:
             print(f"resuming {run.out} after epoch {start_epoch} (best dev loss {best:.3g})")
-    columns = CSV_COLUMNS + YAW_COLUMNS if grasp else CSV_COLUMNS
-    panels = PANELS + (YAW_PANEL,) if grasp else PANELS
+    columns = CSV_COLUMNS + YAW_COLUMNS if kind.has_yaw else CSV_COLUMNS
+    panels = PANELS + (YAW_PANEL,) if kind.has_yaw else PANELS
     t_start = time.perf_counter()
 
     def wall() -> float:
@@ -365,7 +369,7 @@ def _run(
             "epoch_time_s": time.perf_counter() - t_epoch,
             "averaged_epochs": 0 if kept is model else average.count,
         }
-        if grasp:
+        if kind.has_yaw:
             row.update(zip(YAW_COLUMNS, dev_yaw + dev_raw_yaw, strict=True))
         row["wall_time_s"] = wall()
         history.append(row)
@@ -402,7 +406,7 @@ def _run(
                 },
             )
             run.write_log(history, columns, panels)
-        yaw = f"; yaw {dev_yaw[0]:.1f} deg, raw {dev_raw_yaw[0]:.1f} deg" if grasp else ""
+        yaw = f"; yaw {dev_yaw[0]:.1f} deg, raw {dev_raw_yaw[0]:.1f} deg" if kind.has_yaw else ""
         print(
             f"epoch {epoch + 1}/{cfg.epochs} lr {lr:.2e} train {row['train_loss']:.4g} "
             f"dev {dev_loss:.4g} ({dev_rmse:.1f} px; raw {dev_raw_rmse:.1f} px{yaw}) "

@@ -35,7 +35,6 @@ from rgb2dmp.learned.config_flags import (
     add_config_arguments,
     flag,
 )
-from rgb2dmp.learned.dataset import dataset_roots
 from rgb2dmp.learned.evaluate_segmenter import class_iou, predicted_classes
 from rgb2dmp.learned.run_folder import Panel, RunFolder, run_epochs, trainer_main
 from rgb2dmp.learned.segmentation_dataset import SegmentationSplit, segmentation_data_hash
@@ -48,6 +47,7 @@ from rgb2dmp.learned.segmenter import (
 )
 from rgb2dmp.learned.segmenter_checkpoint import load_segmenter, save_segmenter
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_roots
 
 __all__ = [
     "SegmenterTrainConfig",

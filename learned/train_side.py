@@ -39,13 +39,7 @@ from rgb2dmp.learned.config_flags import (
     add_config_arguments,
     flag,
 )
-from rgb2dmp.learned.dataset import (
-    dataset_hash,
-    dataset_roots,
-    list_samples,
-    load_sample,
-    sample_view_features,
-)
+from rgb2dmp.learned.dataset import sample_view_features
 from rgb2dmp.learned.perception import network_input
 from rgb2dmp.learned.run_folder import Panel, RunFolder, run_epochs, trainer_main
 from rgb2dmp.learned.side_checkpoint import load_side_checkpoint, save_side_checkpoint
@@ -58,6 +52,8 @@ from rgb2dmp.learned.side_net import (
 )
 from rgb2dmp.learned.view_head import side_of_logit
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_hash, dataset_roots, list_samples
+from rgb2dmp.system.samples import load_sample
 
 __all__ = ["SideData", "SideTrainConfig", "add_arguments", "main", "path_starts", "train_side"]
 

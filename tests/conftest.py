@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from rgb2dmp.learned.dataset import default_real_data_root
+import rgb2dmp.learned  # noqa: F401 (torch before any VTK render; DEVELOPERS.md)
+from rgb2dmp.system.sample_sets import default_real_data_root
 
 ROOT = Path(__file__).resolve().parents[1]
 """The repository's root."""

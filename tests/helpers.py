@@ -6,7 +6,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.diagrams.grasp.episode import GraspMotion, GraspOptions
+from rgb2dmp.diagrams.grasp.motion import GraspMotion
+from rgb2dmp.diagrams.grasp.options import GraspOptions
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
 from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 

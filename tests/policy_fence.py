@@ -27,7 +27,8 @@ from pydrake.multibody.tree import FixedOffsetFrame_, Frame_, RigidBody_, RigidB
 from pydrake.systems.framework import OutputPort_
 from pydrake.systems.sensors import RgbdSensor
 
-import rgb2dmp.diagrams.grasp.episode as grasp_module
+import rgb2dmp.diagrams.grasp.attempts as grasp_attempts
+import rgb2dmp.diagrams.grasp.diagram as grasp_diagram
 import rgb2dmp.diagrams.unveil.episode as unveil_module
 from rgb2dmp.diagrams.grasp import judge as grasp_judge
 from rgb2dmp.diagrams.unveil import success
@@ -204,15 +205,16 @@ class Fence:
                 if name in cls.__dict__:
                     Wrap(cls, name, lambda frame, *rest: Body(frame.body()))
 
-        for module in (grasp_module, unveil_module):
-            make_station, start_episode = module.MakeStation, module.StartEpisode
+        for module in (grasp_diagram, unveil_module):
+            make_station = module.MakeStation
             monkeypatch.setattr(
                 module,
                 "MakeStation",
                 lambda *a, _make=make_station, **k: self._Station(_make(*a, **k)),
             )
+        for module in (grasp_attempts, unveil_module):
 
-            def StartEpisode(built, *args, _start=start_episode):
+            def StartEpisode(built, *args, _start=module.StartEpisode):
                 context, simulator = _start(built, *args)
                 fence.Watch(built, context)
                 return context, simulator

@@ -9,14 +9,14 @@ import numpy as np
 import pytest
 from helpers import refused_line
 
-from rgb2dmp.diagrams.annotate.scenes import (
+from rgb2dmp.diagrams.annotate.images import ImageAnnotation
+from rgb2dmp.diagrams.annotate.path_fit import (
     MAX_PATH_POINTS,
     MIN_CHORD_PX,
     MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
     FitDrawnPath,
-    ImageAnnotation,
 )
 from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
@@ -27,9 +27,9 @@ from rgb2dmp.diagrams.annotate.server import (
     ParseRequestBody,
 )
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.learned.dataset import load_sample
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import load_sample
 
 CURVE = [[100.0, 300.0], [101.0, 299.0], [102.0, 298.5], [180.0, 250.0], [260.0, 240.0]]
 """A drawn path with its points bunched at the start, as a slow start of a stroke gives."""

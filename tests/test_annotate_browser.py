@@ -24,9 +24,11 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams.annotate.scenes import GraspAnnotation, ImageAnnotation, SimulatedAnnotation
+from rgb2dmp.diagrams.annotate.images import ImageAnnotation
 from rgb2dmp.diagrams.annotate.server import MakeAnnotateApp, MakeServer, OneThread
-from rgb2dmp.learned.dataset import load_sample
+from rgb2dmp.diagrams.annotate.simulated import SimulatedAnnotation
+from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation
+from rgb2dmp.system.samples import load_sample
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
 
@@ -547,7 +549,7 @@ def _StraightApproach(seed: int) -> tuple[np.ndarray, np.ndarray]:
     line at constant yaw), and the target's centre in pixels."""
     import rgb2dmp.learned  # noqa: F401  (torch before VTK)
     from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-    from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram
+    from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
     from rgb2dmp.diagrams.grasp.policies import StraightGrasp
     from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, TargetKind
     from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel

@@ -12,22 +12,21 @@ import numpy as np
 import pytest
 from helpers import refused_line
 
-from rgb2dmp.diagrams.annotate.scenes import (
+from rgb2dmp.diagrams.annotate.path_fit import (
     MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
     FitDrawnPath,
     FitGraspPath,
-    GraspAnnotation,
-    GraspOutcomeText,
-    _BuiltScene,
 )
 from rgb2dmp.diagrams.annotate.server import TOKEN_CONFIG, MakeAnnotateApp, OneThread
-from rgb2dmp.diagrams.commands.generate_demos import GraspSample
-from rgb2dmp.diagrams.grasp.episode import GraspAttempt, GraspResult
-from rgb2dmp.learned.dataset import load_sample
+from rgb2dmp.diagrams.annotate.simulated import BuiltScene
+from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation, GraspOutcomeText
+from rgb2dmp.diagrams.grasp.demos import GraspDemoOptions, GraspSample
+from rgb2dmp.diagrams.grasp.results import GraspAttempt, GraspResult
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import load_sample
 
 BENT = [[300.0, 400.0], [300.0, 380.0], [305.0, 340.0], [330.0, 290.0], [380.0, 250.0]]
 """A drawn approach that bends: its tangent turns, its start -> end direction is one."""
@@ -147,13 +146,11 @@ class _StandInGrasp(GraspAnnotation):
     TARGET_PX, no station (`_StandInRunGrasp` runs its tries)."""
 
     def _BuildScene(self, scene, meshcat):
-        from rgb2dmp.diagrams.commands.generate_demos import GraspDemoOptions
-
         image = np.full((480, 640, 3), 90, np.uint8)
         cv2.circle(image, TARGET_PX, 30, (200, 40, 40), -1)
         policy = self._PersonPolicy(3)
         episode = SimpleNamespace(options=GraspDemoOptions(), policy=policy, image=image)
-        return _BuiltScene(scene.name, episode, policy, image)
+        return BuiltScene(scene.name, episode, policy, image)
 
 
 def _StandInRunGrasp(calls: list):
@@ -177,7 +174,7 @@ def _StandInRunGrasp(calls: list):
 
 
 def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams.grasp import episode as grasp
+    from rgb2dmp.diagrams.grasp import attempts as grasp
 
     calls = []
     monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
@@ -243,7 +240,7 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
 
 
 def test_grasp_closed_loop_is_refused_before_a_try(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams.grasp import episode as grasp
+    from rgb2dmp.diagrams.grasp import attempts as grasp
 
     calls = []
     monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
@@ -291,8 +288,8 @@ def test_command_refuses_the_grasp_evaluation_and_segmentation_seeds(
     ("options", "message"),
     [
         (["--target", "cup"], "--target must be one of ['mug', 'can', 'box', 'ball']; got 'cup'"),
-        (["--viewpoint", "random"], "--viewpoint is an unveil option, not for --task grasp"),
-        (["--background", "mixed"], "--background is an unveil option, not for --task grasp"),
+        (["--viewpoint", "random"], "--viewpoint is for --task unveil, not --task grasp"),
+        (["--background", "mixed"], "--background is for --task unveil, not --task grasp"),
     ],
 )
 def test_command_refuses_bad_grasp_options(capsys, tmp_path, options, message):
@@ -309,7 +306,7 @@ def test_command_keeps_images_and_target_to_their_tasks(capsys, tmp_path):
         refused_line(capsys, argv)
     )
     argv = ["annotate", "--seeds", "1000:1001", "--target", "mug", "--out", out]
-    assert refused_line(capsys, argv).endswith("--target is for --task grasp")
+    assert refused_line(capsys, argv).endswith("--target is for --task grasp, not --task unveil")
     assert not (tmp_path / "data").exists()
 
 

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 import pytest
 
-from rgb2dmp.diagrams.annotate.scenes import ImageAnnotation
+from rgb2dmp.diagrams.annotate.images import ImageAnnotation
 from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
     TOKEN_HEADER,

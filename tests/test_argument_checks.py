@@ -97,9 +97,9 @@ def test_generate_demos_refuses_scenes_outside_the_demo_seed_ranges(capsys, tmp_
     line = _Refused(capsys, ["generate-demos", "--n", "144", "--seed", "1000", "--out", str(out)])
     assert "use [1000, 1432), which meet SIM_DEMO_SEEDS [1000, 1429)" in line
     for r in SIM_DEMO_SEEDS:  # every documented set fits its range
-        CheckDemoScenes("unveil", range(r.start, r.stop), "a documented set")
+        CheckDemoScenes("unveil", "SIM_DEMO_SEEDS", range(r.start, r.stop), "a documented set")
     with pytest.raises(InputError, match="must lie in GRASP_DEMO_SEEDS"):
-        CheckDemoScenes("grasp", range(1000, 1003), "--seed 1000")
+        CheckDemoScenes("grasp", "GRASP_DEMO_SEEDS", range(1000, 1003), "--seed 1000")
 
 
 def test_train_refuses_an_average_from_beyond_the_epochs_and_sizes_the_networks_cannot_take(
@@ -176,7 +176,7 @@ def test_a_ray_address_where_nothing_listens_is_refused_at_once(capsys, monkeypa
 
 
 def _GraspDemo(sample_dir, meta):
-    from rgb2dmp.learned.dataset import write_sample
+    from rgb2dmp.system.samples import write_sample
 
     s = np.linspace(0.0, 1.0, 20)
     path = np.stack([200 + 100 * s, 150 + 50 * s, np.full_like(s, 0.3)], axis=1)

@@ -23,7 +23,6 @@ from rgb2dmp.learned.checkpoint import (
     load_checkpoint,
     read_config_json,
 )
-from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.learned.segmenter import unet_segmenter
 from rgb2dmp.learned.segmenter_checkpoint import load_segmenter, save_segmenter
 from rgb2dmp.learned.side_checkpoint import (
@@ -33,6 +32,7 @@ from rgb2dmp.learned.side_checkpoint import (
 )
 from rgb2dmp.learned.side_net import NeighbourSideNet
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import write_sample
 
 
 def _segmenter(folder):

@@ -52,7 +52,7 @@ def _refused(capsys, argv) -> str:
 
 @pytest.fixture
 def one_sample_set(tmp_path):
-    from rgb2dmp.learned.dataset import write_sample
+    from rgb2dmp.system.samples import write_sample
 
     s = np.linspace(0.0, 1.0, 20)
     path = np.stack([300 + 40 * s, 100 + 80 * s], axis=1)

@@ -10,18 +10,11 @@ import numpy as np
 import pytest
 import torch
 
-from rgb2dmp.learned.dataset import (
-    PATH_MARGIN,
-    DemoDataset,
-    dataset_hash,
-    dataset_roots,
-    list_samples,
-    load_sample,
-    resample_path,
-    write_sample,
-)
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_hash, dataset_roots, list_samples
+from rgb2dmp.system.samples import PATH_MARGIN, load_sample, resample_path, write_sample
 
 
 def synthetic_image(seed: int) -> np.ndarray:
@@ -442,7 +435,7 @@ def test_a_grasp_sample_is_refused_without_its_kind_mask_or_continuous_yaw(tmp_p
         (dict(target_mask=None), "needs its target's mask"),
         (dict(target_mask=np.zeros_like(mask)), "target_mask is empty"),
         (dict(target_mask=mask[:100]), r"target_mask must be .* shape \(480, 640\)"),
-        (dict(path_px=path[:, :2]), r"shape \(N >= 3, 3\) \(a grasp sample"),
+        (dict(path_px=path[:, :2]), r"shape \(N >= 3, 3\) \(grasp sample: x, y, yaw\)"),
         (dict(meta=dict(GRASP_META, target_kind="teapot")), r"\['mug', 'can', 'box', 'ball'\]"),
         (dict(meta={"task": "grasp"}), "needs meta.target_kind"),
         (dict(meta={}, path_px=path[:, :2]), "only for a grasp sample"),
@@ -483,5 +476,6 @@ def test_a_corrupt_grasp_sample_names_the_sample(tmp_path, corrupt, message):
 
 def test_a_split_of_grasp_and_unveil_samples_is_refused(tiny_root):
     _write_grasp_sample(tiny_root / "train" / "zz_grasp", 2)
-    with pytest.raises(InputError, match="mixes grasp samples and others"):
+    message = "mixes sample kinds: .* is of kind xy, .*zz_grasp of kind grasp"
+    with pytest.raises(InputError, match=message):
         DemoDataset(tiny_root, "train")

@@ -6,18 +6,18 @@ import numpy as np
 import pytest
 from helpers import refused_line
 
-from rgb2dmp.learned.dataset import (
+from rgb2dmp.learned.dataset import DemoDataset
+from rgb2dmp.system.dmp import decode, fit_weights
+from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import (
     MIN_PATH_LENGTH_PX,
     WEIGHTS_TOLERANCE_PX,
     WEIGHTS_TOLERANCE_YAW,
-    DemoDataset,
-    list_samples,
     load_sample,
     weights_mismatch,
     write_sample,
 )
-from rgb2dmp.system.dmp import decode, fit_weights
-from rgb2dmp.system.errors import InputError
 
 IMAGE = np.full((480, 640, 3), 200, np.uint8)
 S = np.linspace(0.0, 1.0, 100)

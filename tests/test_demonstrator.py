@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from rgb2dmp.diagrams.commands import generate_demos
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
 from rgb2dmp.diagrams.station.scenario import LoadScenario
-from rgb2dmp.diagrams.station.viewpoints import RandomViewpoint
+from rgb2dmp.diagrams.station.viewpoint import RandomViewpoint
 from rgb2dmp.diagrams.unveil.demonstrator import (
     CAMERA_SIDE_MARGIN,
     FIRST_SIDE_RULES,
@@ -25,11 +25,13 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     SampleSweep,
     SweepParams,
 )
+from rgb2dmp.diagrams.unveil.demos import SlotEpisode
 from rgb2dmp.diagrams.unveil.episode import RunUnveilEpisode
 from rgb2dmp.diagrams.unveil.scene import MakeVineScene
 from rgb2dmp.diagrams.unveil.task import UnveilScenario
-from rgb2dmp.learned.dataset import dataset_hash, list_samples, load_sample
 from rgb2dmp.system.pinhole import project_world_to_pixel
+from rgb2dmp.system.sample_sets import dataset_hash, list_samples
+from rgb2dmp.system.samples import load_sample
 
 # The default viewpoint: 0.68 m from the vine plane, looking along +x.
 X_WC = RigidTransform(
@@ -215,16 +217,16 @@ def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
 
 def test_demo_backgrounds_never_use_the_success_tables_textures(tmp_path, monkeypatch):
     monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path))
-    kinds = [generate_demos.SlotEpisode(1000 + i, "default", "mixed", i) for i in range(4)]
+    kinds = [SlotEpisode(1000 + i, "default", "mixed", i) for i in range(4)]
     assert [k.background for k in kinds] == ["white", "busy", "shapes", "white"]
     assert kinds[1].texture_cache_dir == str(tmp_path / "textures")
     assert kinds[0].texture_cache_dir is None
     with pytest.raises(ValueError, match="busy texture of the success table"):
-        generate_demos.SlotEpisode(2, "default", "foliage", 0)
+        SlotEpisode(2, "default", "foliage", 0)
     with pytest.raises(ValueError, match="--background must be one of"):
-        generate_demos.SlotEpisode(1000, "default", "busy", 0)
+        SlotEpisode(1000, "default", "busy", 0)
     scenario = UnveilScenario(kinds[1])
-    assert scenario.vine_scene.texture_cache_dir == str(tmp_path / "textures")
+    assert scenario.scene_config.texture_cache_dir == str(tmp_path / "textures")
 
 
 @pytest.mark.slow

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 from test_train import _sample
 
-from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.learned.distributed import Ranks
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_loop import train
+from rgb2dmp.system.samples import write_sample
 
 FIRST_STEP_RTOL = 1e-5
 """The first step's loss: the same weights and items, only the order of the sums differs

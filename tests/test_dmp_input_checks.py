@@ -169,7 +169,7 @@ def test_the_distance_limit_holds_with_an_input_pose_and_is_configurable():
 def test_the_default_limit_takes_every_pixel_of_the_path_margin_at_the_farthest_view():
     """The stations' farthest camera (1.0 m, both tilts 10 degrees): the path margin's outer
     corners meet the plane within 2.43 m, inside the default limit."""
-    from rgb2dmp.diagrams.station.arm_models import ViewpointPose
+    from rgb2dmp.diagrams.station.viewpoint import ViewpointPose
 
     corners = [(-320.0, -240.0), (960.0, -240.0), (-320.0, 720.0), (960.0, 720.0)]
     for yaw in (-10.0, 10.0):

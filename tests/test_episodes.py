@@ -20,7 +20,8 @@ import pytest
 from conftest import CHECKPOINTS
 from thresholds import UNVEIL_BUSY_RATE, UNVEIL_RANDOM_VIEW_RATE, min_successes
 
-from rgb2dmp.diagrams.commands import cli, episodes
+from rgb2dmp.diagrams import tasks
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.episodes.contact_sheet import ContactSheet
 from rgb2dmp.diagrams.episodes.runner import EpisodeError, EpisodeTask, RunEpisodes, Summary
 from rgb2dmp.diagrams.episodes.seeds import (
@@ -39,8 +40,12 @@ from rgb2dmp.diagrams.episodes.seeds import (
     ParseSeeds,
     TrainingSeeds,
 )
-from rgb2dmp.diagrams.station.station import UnreachableViewpointError
-from rgb2dmp.diagrams.station.viewpoints import MAX_TILT_DEG, BuildAtViewpoint, RandomViewpoint
+from rgb2dmp.diagrams.station.viewpoint import (
+    MAX_TILT_DEG,
+    BuildAtViewpoint,
+    RandomViewpoint,
+    UnreachableViewpointError,
+)
 from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, UnveilSpec, UnveilTask
 from rgb2dmp.system.errors import InputError
 
@@ -119,9 +124,15 @@ class ParityTask(EpisodeTask):
         return {"workers_used": len({r["pid"] for r in records})}
 
 
+TASK = tasks.Task("parity", None, ParityTask(), None, None, None)
+"""The parity task's registry entry: episodes only (no station, demos or annotation)."""
+
+
 @pytest.fixture
 def parity_task(monkeypatch):
-    monkeypatch.setitem(episodes.TASKS, "parity", ParityTask())
+    """The parity task registered (this module's TASK) for the test's duration."""
+    monkeypatch.setattr(tasks, "TASK_MODULES", dict(tasks.TASK_MODULES))
+    tasks.RegisterTask("parity", __name__)
 
 
 def test_a_task_of_a_few_lines_runs_in_seed_order_and_is_summarised():

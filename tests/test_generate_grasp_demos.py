@@ -11,8 +11,10 @@ import pytest
 
 from rgb2dmp.diagrams.commands import generate_demos
 from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS
-from rgb2dmp.learned.dataset import DemoDataset, list_samples, load_sample
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import load_sample
 from rgb2dmp.system.target_kinds import TARGET_KINDS
 
 
@@ -33,7 +35,7 @@ def _Args(out, **kw):
         ({"task": "push"}, r"--task must be one of \['unveil', 'grasp'\]; got 'push'"),
         ({"seed": 1000}, r"GRASP_DEMO_SEEDS \[120000, 130000\); --seed 1000"),
         ({"seed": GRASP_DEMO_SEEDS.stop - 5}, r"use \[129995, 130001\)"),
-        ({"viewpoint": "random"}, "--viewpoint is an unveil option"),
+        ({"viewpoint": "random"}, "--viewpoint is for --task unveil, not --task grasp"),
     ],
 )
 def test_bad_task_or_seed_outside_the_grasp_demo_seeds_is_refused(tmp_path, change, message):

@@ -8,7 +8,6 @@ from helpers import fixed_grasp_motion
 from pydrake.math import RollPitchYaw
 from pydrake.systems.analysis import Simulator
 
-from rgb2dmp.diagrams.commands.episodes import TASKS
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy, WeightsFromPixelPath
 from rgb2dmp.diagrams.episodes.seeds import (
     EVAL_LARGE_SEEDS,
@@ -18,12 +17,16 @@ from rgb2dmp.diagrams.episodes.seeds import (
     GRASP_VALIDATION_SEEDS,
     SIM_DEMO_SEEDS,
 )
-from rgb2dmp.diagrams.grasp.episode import GraspOptions, MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp.attempts import RunGrasp
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.motion import AttemptStart
+from rgb2dmp.diagrams.grasp.options import GraspOptions, Retract
 from rgb2dmp.diagrams.grasp.policies import GraspWeights, PlanGrasp, StraightGrasp
 from rgb2dmp.diagrams.grasp.scene import TARGET_KINDS
 from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.station.grippers import GRIPPER_OPEN_WIDTH
 from rgb2dmp.diagrams.station.scenario import LoadScenario
-from rgb2dmp.diagrams.station.station import GRIPPER_OPEN_WIDTH
+from rgb2dmp.diagrams.tasks import GetTask
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import (
@@ -115,21 +118,21 @@ def test_grasp_fingers_stay_nearly_closed_on_the_way_in_and_open_near_the_paths_
 
 def test_grasp_motion_retracts_along_the_reversed_dmp_and_goes_home():
     motion, context, home, o = fixed_grasp_motion()
-    motion.SetAttempt(context, 0.0, retract="empty")
+    motion.SetAttempt(context, AttemptStart(0.0, Retract.EMPTY))
     _, width = _At(motion, context, o.ReverseStart(0.0))
     assert width == pytest.approx(0.106)  # open again
     X, _ = _At(motion, context, o.ReverseStart(0.0) + 0.1)
     np.testing.assert_allclose(X.translation(), [0.0, 0.05, 0.72 + o.grasp_height])
     X, _ = _At(motion, context, o.RetreatEnd(0.0))
     np.testing.assert_allclose(X.translation(), home.translation(), atol=1e-9)
-    motion.SetAttempt(context, o.RetreatEnd(0.0))
+    motion.SetAttempt(context, AttemptStart(o.RetreatEnd(0.0)))
     np.testing.assert_allclose(
         motion.GetOutputPort("follow_start_time").Eval(context), o.FollowStart(o.RetreatEnd(0.0))
     )
 
 
 def test_make_grasp_diagram_refuses_bad_input():
-    with pytest.raises(ValueError, match="'clutter' task"):
+    with pytest.raises(ValueError, match="'grasp' task"):
         MakeGraspDiagram(LoadScenario("unveil"), FixedWeightsPolicy(np.zeros((3, 10))))
     with pytest.raises(ValueError, match="3 x K"):
         MakeGraspDiagram(LoadScenario("clutter"), FixedWeightsPolicy(np.zeros((2, 10))))
@@ -138,7 +141,7 @@ def test_make_grasp_diagram_refuses_bad_input():
 
 
 def test_grasp_task_kinds_by_seed_and_refused_input():
-    task = TASKS["grasp"]
+    task = GetTask("grasp").episodes
     specs = task.Specs(range(0, 8), argparse.Namespace(target=None))
     assert [s.target for s in specs] == list(TARGET_KINDS) * 2
     assert {s.target for s in task.Specs(range(3), argparse.Namespace(target="can"))} == {"can"}
@@ -166,7 +169,7 @@ def test_grasp_task_summary_counts_attempts_and_kinds():
         r["timing"] = dict.fromkeys(
             ("build", "capture", "perception", "simulation", "rendering", "total"), 1.0
         )
-    extras = TASKS["grasp"].SummaryExtras(records)
+    extras = GetTask("grasp").episodes.SummaryExtras(records)
     assert extras["successes_first_attempt"] == 1 and extras["successes_second_attempt"] == 1
     assert extras["per_kind"]["box"] == {"n": 1, "successes": 0}
     assert extras["failures"] == {"empty grasp": 1}
@@ -211,7 +214,8 @@ def test_reversed_dmp_returns_the_gripper_to_its_start():
     o = grasp.options
     context = grasp.CreateContext()
     policy.SetWeights(policy.GetMyMutableContextFromRoot(context), weights)
-    grasp.motion.SetAttempt(grasp.motion.GetMyMutableContextFromRoot(context), 0.0, retract="empty")
+    motion_context = grasp.motion.GetMyMutableContextFromRoot(context)
+    grasp.motion.SetAttempt(motion_context, AttemptStart(0.0, Retract.EMPTY))
     simulator = Simulator(grasp.diagram, context)
     tool = grasp.diagram.GetOutputPort("tool_arm.X_WT")
     simulator.AdvanceTo(o.FollowStart(0.0))

@@ -11,8 +11,9 @@ from helpers import PROVENANCE, untrained_checkpoint
 from pydrake.systems.analysis import Simulator
 
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.grasp.attempts import RunGrasp
 from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
-from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RunGrasp
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
 from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, GraspTask, RunGraspSpec
 from rgb2dmp.learned.segmenter import unet_segmenter
 from rgb2dmp.learned.segmenter_checkpoint import save_segmenter

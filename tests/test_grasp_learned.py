@@ -18,7 +18,7 @@ from rgb2dmp.learned.checkpoint import (
     load_checkpoint,
     load_config,
 )
-from rgb2dmp.learned.dataset import DemoDataset, write_sample
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
 from rgb2dmp.learned.grasp_input import (
     DISC_FILL,
@@ -32,6 +32,7 @@ from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_loop import train
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import write_sample
 from rgb2dmp.system.target_kinds import TARGET_KINDS
 
 H, W = 480, 640
@@ -117,7 +118,7 @@ def test_a_wrong_or_empty_mask_is_refused():
 
 def test_a_raw_grasp_item_is_the_perception_input(grasp_data):
     data = DemoDataset(grasp_data, "dev", input_size=64)
-    assert data.grasp and data.n_dofs == 3
+    assert data.kind.has_mask and data.n_dofs == 3
     sample = data.samples[1]
     item = data[1]
     x = grasp_network_input(sample.image, sample.target_mask, 64)

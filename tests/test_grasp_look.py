@@ -8,17 +8,22 @@ import numpy as np
 import pytest
 from helpers import fixed_grasp_motion
 
-from rgb2dmp.diagrams.commands.episodes import TASKS
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-from rgb2dmp.diagrams.grasp.episode import GraspOptions, MakeGraspDiagram, RobotView, RunGrasp
-from rgb2dmp.diagrams.grasp.policies import PAD_SETBACK, GraspWeights, StraightGrasp
+from rgb2dmp.diagrams.grasp.attempts import RunGrasp
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.motion import AttemptStart
+from rgb2dmp.diagrams.grasp.options import GraspOptions, Retract
+from rgb2dmp.diagrams.grasp.policies import GraspWeights, StraightGrasp
+from rgb2dmp.diagrams.grasp.robot_view import RobotView
 from rgb2dmp.diagrams.grasp.target_finders import (
     OracleTargetFinder,
     RobotLabels,
     SegmenterTargetFinder,
 )
 from rgb2dmp.diagrams.grasp.task import GraspSpec
+from rgb2dmp.diagrams.station.grippers import PAD_SETBACK
 from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.tasks import GetTask
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_look import (
     hand_followed,
@@ -85,7 +90,7 @@ def test_look_options_are_checked(field, value):
 
 
 def test_the_episodes_look_unless_told_not_to():
-    task = TASKS["grasp"]
+    task = GetTask("grasp").episodes
     parser = argparse.ArgumentParser()
     task.AddArguments(parser.add_argument_group())
     for argv, look in (([], True), (["--no-look"], False)):
@@ -116,7 +121,7 @@ def test_the_look_carries_the_lifted_hand_back_along_its_approach():
 def test_a_hand_seen_without_the_target_sets_what_it_holds_aside_and_goes_home():
     motion, context, home, o = fixed_grasp_motion()
     pads = np.array([-0.05, 0.25])
-    motion.SetAttempt(context, 0.0, retract="look", spot_xy=pads)
+    motion.SetAttempt(context, AttemptStart(0.0, Retract.LOOK, pads))
     spot = pads + PAD_SETBACK * np.array([np.cos(0.3), np.sin(0.3)])  # where the tool frame goes
     lifted = np.array([0.1, 0.0, 0.72 + o.grasp_height + o.lift_height])
     looked = lifted - o.look_shift * np.array([np.cos(0.3), np.sin(0.3), 0.0])
@@ -128,20 +133,20 @@ def test_a_hand_seen_without_the_target_sets_what_it_holds_aside_and_goes_home()
     p, width = _At(motion, context, t_seen + o.lift_duration + o.aside_duration)  # over the spot
     np.testing.assert_allclose(p, [*spot, high], atol=1e-12)
     assert width == 0.0
-    p, width = _At(motion, context, o.ReleaseTime(0.0, "look"))  # down, still closed
+    p, width = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK))  # down, still closed
     place = np.array([*spot, 0.72 + o.place_height])
     np.testing.assert_allclose(p, place, atol=1e-12)
     assert width == 0.0
-    p, width = _At(motion, context, o.ReleaseTime(0.0, "look") + o.open_duration)
+    p, width = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK) + o.open_duration)
     np.testing.assert_allclose(p, place, atol=1e-12)
     assert width == pytest.approx(0.106)  # let go over the spot
     # Straight up first (the approach played backwards), then home.
-    p, _ = _At(motion, context, o.ReleaseTime(0.0, "look") + o.open_duration + 0.1)
+    p, _ = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK) + o.open_duration + 0.1)
     np.testing.assert_allclose(p[:2], spot, atol=1e-12)
     assert p[2] > place[2]
-    p, _ = _At(motion, context, o.RetreatEnd(0.0, "look"))
+    p, _ = _At(motion, context, o.RetreatEnd(0.0, Retract.LOOK))
     np.testing.assert_allclose(p, home.translation(), atol=1e-9)
-    assert o.RetreatEnd(0.0, "look") == pytest.approx(
+    assert o.RetreatEnd(0.0, Retract.LOOK) == pytest.approx(
         t_seen
         + o.lift_duration
         + o.aside_duration
@@ -150,13 +155,15 @@ def test_a_hand_seen_without_the_target_sets_what_it_holds_aside_and_goes_home()
         + o.approach_duration
     )
     with pytest.raises(ValueError, match="retract"):
-        motion.SetAttempt(context, 0.0, retract="dropped")
-    with pytest.raises(ValueError, match="spot_xy goes with retract 'look'"):
-        motion.SetAttempt(context, 0.0, retract="look")
-    with pytest.raises(ValueError, match="spot_xy goes with retract 'look'"):
-        motion.SetAttempt(context, 0.0, retract="empty", spot_xy=spot)
-    with pytest.raises(ValueError, match="spot_xy must be 2 finite"):
-        motion.SetAttempt(context, 0.0, retract="look", spot_xy=[np.nan, 0.0])
+        AttemptStart(0.0, "dropped")
+    with pytest.raises(ValueError, match="aside_xy goes with Retract.LOOK only"):
+        AttemptStart(0.0, Retract.LOOK)
+    with pytest.raises(ValueError, match="aside_xy goes with Retract.LOOK only"):
+        AttemptStart(0.0, Retract.EMPTY, spot)
+    with pytest.raises(ValueError, match="aside_xy must be 2 finite"):
+        AttemptStart(0.0, Retract.LOOK, [np.nan, 0.0])
+    with pytest.raises(ValueError, match="an AttemptStart"):
+        motion.SetAttempt(context, 0.0)
 
 
 # A camera 1 m above a table at z = 0, looking straight down: camera z (forward) is world -z,
@@ -318,6 +325,6 @@ def test_a_neighbour_grasped_instead_is_seen_and_the_second_attempt_grasps_the_t
     assert np.linalg.norm(X_WO.translation()[:2] - spot) < 0.02
     assert X_WO.rotation().col(2)[2] > np.cos(np.deg2rad(10.0))  # upright
     assert X_WO.translation()[2] == pytest.approx(info.scene.table_top_z, abs=0.005)
-    assert second.t0 == pytest.approx(grasp.options.RetreatEnd(0.0, "look"))
+    assert second.t0 == pytest.approx(grasp.options.RetreatEnd(0.0, Retract.LOOK))
     assert second.held and result.success and result.success_attempt == 2
     assert second.followed is None  # the last attempt does not look

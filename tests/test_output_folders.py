@@ -14,9 +14,9 @@ from conftest import CHECKPOINTS
 from helpers import refused_line, untrained_checkpoint
 
 from rgb2dmp.diagrams.commands import cli, generate_demos
-from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.system.atomic_files import deferred_interrupt, output_folder
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import write_sample
 
 
 def _write_demo(sample_dir, seed=0, meta=None):

@@ -8,8 +8,9 @@ from conftest import CHECKPOINTS
 from policy_fence import Fence, GroundTruthReadError
 
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RobotView
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
 from rgb2dmp.diagrams.grasp.judge import GraspJudge
+from rgb2dmp.diagrams.grasp.robot_view import RobotView
 from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
 from rgb2dmp.diagrams.station.scenario import LoadScenario
 

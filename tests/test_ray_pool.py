@@ -19,7 +19,7 @@ import pytest
 
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.episodes.runner import EpisodeTask, RunEpisodes
-from rgb2dmp.learned.dataset import list_samples
+from rgb2dmp.system.sample_sets import list_samples
 
 TESTS = Path(__file__).resolve().parent
 UNVEIL_SEEDS = "7000:7004"

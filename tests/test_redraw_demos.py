@@ -8,8 +8,9 @@ import pytest
 
 from rgb2dmp.diagrams.commands import generate_demos, redraw_demos
 from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
-from rgb2dmp.learned.dataset import list_samples, load_sample
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import load_sample
 
 
 @pytest.fixture(scope="module")

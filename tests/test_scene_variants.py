@@ -9,7 +9,7 @@ import pytest
 
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
-from rgb2dmp.diagrams.grasp.policies import GRIPPER_HALF_WIDTH, PlanGrasp
+from rgb2dmp.diagrams.grasp.policies import PlanGrasp
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
@@ -25,9 +25,11 @@ from rgb2dmp.diagrams.grasp.scene_variants import (
     SweptPoints,
 )
 from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
+from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH
 from rgb2dmp.diagrams.station.station import MakeStation
-from rgb2dmp.learned.dataset import list_samples, load_sample, write_sample
 from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import load_sample, write_sample
 
 SEED = 120007
 

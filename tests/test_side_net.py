@@ -13,7 +13,6 @@ from torch import nn
 
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
-from rgb2dmp.learned.dataset import write_sample
 from rgb2dmp.learned.perception import DmpPerception, network_input
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
@@ -31,6 +30,7 @@ from rgb2dmp.learned.side_net import (
     side_from_logits,
 )
 from rgb2dmp.learned.train_side import main as train_side_main
+from rgb2dmp.system.samples import write_sample
 from rgb2dmp.system.viewpoint import view_features
 
 FX = 615.0

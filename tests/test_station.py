@@ -1,6 +1,8 @@
 """The station: scenario loading, arm reach (IK), differential-IK tracking, the camera, scenes."""
 
-import dataclasses
+import subprocess
+import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -11,31 +13,25 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from rgb2dmp.diagrams.grasp.scene import ClutterScene, MakeClutterScene
-from rgb2dmp.diagrams.station.arm_models import (
-    END_EFFECTORS,
-    LinearPoseTrajectory,
-    PlaneRotation,
-    PoseTrajectorySource,
-    SolveArmIk,
-    ViewpointPose,
-)
+from rgb2dmp.diagrams.station.arm_models import END_EFFECTORS, SolveArmIk
+from rgb2dmp.diagrams.station.camera import BodyLabel
+from rgb2dmp.diagrams.station.control import LinearPoseTrajectory, PoseTrajectorySource
 from rgb2dmp.diagrams.station.scenario import (
     SCENARIOS_DIR,
-    TASKS,
     DumpScenario,
     LoadScenario,
     Scenario,
 )
-from rgb2dmp.diagrams.station.station import (
-    TASK_LAYOUTS,
-    BodyLabel,
-    InitializeStationContext,
-    MakeStation,
+from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation, ToolPose
+from rgb2dmp.diagrams.station.viewpoint import (
+    PlaneRotation,
     SetViewpoint,
     SolveViewpoint,
-    ToolPose,
     UnreachableViewpointError,
+    ViewpointPose,
 )
+from rgb2dmp.diagrams.tasks import GetTask, TaskNames
+from rgb2dmp.diagrams.unveil.scene import VineSceneConfig
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
@@ -84,15 +80,15 @@ def _Simulate(station, trajectory, duration, sample_period=0.02, on_sample=None)
 def test_scenario_files_load_with_their_tasks():
     unveil = LoadScenario(SCENARIOS_DIR / "unveil.yaml")
     clutter = LoadScenario("clutter")
-    assert unveil.task == "unveil" and clutter.task == "clutter"
+    assert unveil.task == "unveil" and clutter.task == "grasp"
     assert unveil.plant_config.discrete_contact_approximation == "sap"
     assert unveil.camera.width == 640 and unveil.camera.height == 480
     assert unveil.camera.focal.x == unveil.camera.focal.y == 615.0
     assert unveil.viewpoint.distance == 0.68
     overridden = LoadScenario(
-        "unveil", overrides="{scene_seed: 7, vine_scene: {num_bunches: [2, 2]}}"
+        "unveil", overrides="{scene_seed: 7, scene_config: {num_bunches: [2, 2]}}"
     )
-    assert overridden.scene_seed == 7 and overridden.vine_scene.num_bunches == (2, 2)
+    assert overridden.scene_seed == 7 and overridden.scene_config.num_bunches == (2, 2)
 
 
 @pytest.mark.parametrize(
@@ -101,8 +97,10 @@ def test_scenario_files_load_with_their_tasks():
         ("viewpoint: {distanc: 0.7}", "viewpoint.distanc"),
         ("camera: {width: wide}", "camera.width"),
         ("tool_arm: {kp: [1, 2, 3]}", "tool_arm.kp"),
-        ("vine_scene: {num_bunches: [0, 9]}", "vine_scene.num_bunches"),
-        ("vine_scene: {leaves: 3}", "vine_scene.leaves"),
+        ("scene_config: {num_bunches: [0, 9]}", "scene_config.num_bunches"),
+        ("scene_config: {leaves: 3}", "scene_config.leaves"),
+        ("task: clutter", "task"),
+        ("vine_scene: {background: white}", "vine_scene"),
         ("viewpoint: {distance: 1.5}", "viewpoint.distance"),
     ],
 )
@@ -384,18 +382,56 @@ def test_pushed_leaf_moves_and_springs_back():
 # --- clutter and meshcat ----------------------------------------------------------------------
 
 
-def test_task_layouts_cover_the_scenario_tasks():
-    assert set(TASK_LAYOUTS) == set(TASKS)
-    fields = {f.name for f in dataclasses.fields(Scenario)}
-    for layout in TASK_LAYOUTS.values():
-        assert layout.gripper in END_EFFECTORS and layout.scene_config in fields
+def test_every_task_has_a_station_layout_and_its_scene_config_in_the_scenario():
+    for name in TaskNames():
+        layout = GetTask(name).layout
+        assert layout.gripper in END_EFFECTORS
+        assert isinstance(LoadScenario(data=f"task: {name}").scene_config, layout.scene_config_type)
+        assert isinstance(Scenario(task=name).scene_config, layout.scene_config_type)
+
+
+def test_a_task_override_gives_the_new_task_its_own_scene_config():
+    """The unveil file's scene config (background: white) does not follow a switch to "grasp";
+    a scene_config in the same override applies to the new task's type."""
+    grasp = LoadScenario("unveil", overrides="{task: grasp, scene_config: {table_top_z: 0.7}}")
+    assert grasp.scene_config == replace(
+        GetTask("grasp").layout.scene_config_type(), table_top_z=0.7
+    )
+    with pytest.raises(InputError, match="scene_config.background"):
+        LoadScenario("clutter", overrides="scene_config: {background: white}")
+
+
+def test_the_task_layouts_load_without_torch():
+    """A station reads its task's layout through the registry, which imports the task's lane:
+    a lane that imported torch would do so after an earlier station's first render, and torch
+    imported after a VTK render segfaults (DEVELOPERS.md, Pitfalls)."""
+    code = (
+        "import sys\n"
+        "from rgb2dmp.diagrams.station.scenario import LoadScenario\n"
+        "from rgb2dmp.diagrams.tasks import GetTask, TaskNames\n"
+        "for name in TaskNames():\n"
+        "    GetTask(name).layout\n"
+        "LoadScenario('clutter')\n"
+        "print(sorted(m for m in ('torch', 'torchvision', 'triton') if m in sys.modules))\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    assert result.stdout.strip() == "[]"
+
+
+def test_make_station_refuses_a_scene_config_of_another_task():
+    scenario = replace(
+        LoadScenario("clutter", overrides="scene: false"), scene_config=VineSceneConfig()
+    )
+    with pytest.raises(InputError, match="scene_config must be a ClutterSceneConfig"):
+        MakeStation(scenario)
 
 
 def test_clutter_layout_builds_the_table_scene_with_the_rg2_gripper(clutter):
     """The seam the grasp task builds on: the scenario's table scene, the tool arm with the
     RG2-like gripper, the camera above the table top's centre."""
     info = clutter.info
-    expected = MakeClutterScene(info.scenario.scene_seed, info.scenario.clutter_scene)
+    expected = MakeClutterScene(info.scenario.scene_seed, info.scenario.scene_config)
     assert isinstance(info.scene, ClutterScene) and info.scene.sdf == expected.sdf
     plant = info.plant
     assert plant.GetModelInstanceName(info.scene_instance) == expected.model_name

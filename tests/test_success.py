@@ -9,9 +9,10 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform
 
-from rgb2dmp.diagrams.station.arm_models import PlaneRotation, SolveArmIk
+from rgb2dmp.diagrams.station.arm_models import SolveArmIk
 from rgb2dmp.diagrams.station.scenario import LoadScenario
 from rgb2dmp.diagrams.station.station import MakeStation
+from rgb2dmp.diagrams.station.viewpoint import PlaneRotation
 from rgb2dmp.diagrams.unveil.success import (
     LabelImageArray,
     MeasureStemVisibility,

@@ -22,13 +22,15 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
     write_checkpoint_files,
 )
-from rgb2dmp.learned.dataset import DemoDataset, dataset_hash, write_sample
+from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_loop import train
 from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_hash
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
+from rgb2dmp.system.samples import write_sample
 
 H, W = 480, 640
 

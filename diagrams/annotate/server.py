@@ -1,5 +1,5 @@
 """The web server of ``rgb2dmp annotate``: one page and a small JSON API over an `Annotation`
-(`rgb2dmp.diagrams.annotate.scenes`), every request's input checked.
+(`rgb2dmp.diagrams.annotate.annotation`), every request's input checked.
 
 Routes:
     GET  /                           the page (annotate_page/index.html, the run's token in it)
@@ -64,7 +64,8 @@ from werkzeug.exceptions import HTTPException, NotFound, RequestEntityTooLarge
 from werkzeug.security import safe_join
 from werkzeug.serving import BaseWSGIServer, make_server
 
-from rgb2dmp.diagrams.annotate.scenes import MAX_PATH_POINTS, Annotation
+from rgb2dmp.diagrams.annotate.annotation import Annotation
+from rgb2dmp.diagrams.annotate.path_fit import MAX_PATH_POINTS
 from rgb2dmp.system.errors import InputError
 
 __all__ = [

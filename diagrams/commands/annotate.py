@@ -16,21 +16,23 @@ plane (Algorithm 1) and executed in the Drake station; the page shows the camera
 end, the outcome and a link to the episode's Meshcat recording. A success is stored and the
 page moves to the next scene; a failure is recorded and the person draws again.
 
-``--task unveil``: a vine scene; success is the stem unveiled (visible fraction >= 0.8).
-``--task grasp``: a clutter table; the page names the target (its kind, ``--target`` or
-TARGET_KINDS[seed % 4]; one object of that kind is on the table) and the person draws the
-approach of the gripper's finger tips, from free table away from the target to where the tips
-stop; the gripper keeps one yaw along the path, the direction from the drawn start to the
-drawn end (the ground-truth policies' straight paths). A try is one grasp attempt; success is
-the target grasped and lifted (`rgb2dmp.diagrams.annotate.scenes.GraspAnnotation`), the sample
-a grasp sample (x, y, yaw path, target kind, target mask), as ``generate-demos --task grasp``
-writes.
+The task (``--task``, from the registry `rgb2dmp.diagrams.tasks`) adds its own options, checks
+the arguments and makes the scenes (its `AnnotationTask`); an option of another task is
+refused. ``--task unveil`` (`rgb2dmp.diagrams.unveil.annotate`): a vine scene; success is the
+stem unveiled (visible fraction >= 0.8). ``--task grasp`` (`rgb2dmp.diagrams.grasp.annotate`):
+a clutter table; the page names the target (its kind, ``--target`` or TARGET_KINDS[seed % 4];
+one object of that kind is on the table) and the person draws the approach of the gripper's
+finger tips, from free table away from the target to where the tips stop; the gripper keeps
+one yaw along the path, the direction from the drawn start to the drawn end (the ground-truth
+policies' straight paths). A try is one grasp attempt; success is the target grasped and
+lifted, the sample a grasp sample (x, y, yaw path, target kind, target mask), as
+``generate-demos --task grasp`` writes.
 
 With ``--images`` each PNG of a folder (640 x 480, e.g. from a real camera) is a scene and a
 drawn unveil path is stored at once (unveil only: a grasp sample needs its target's mask, which
 one's own images lack). The page shows the scenes stored, skipped and left, and the tries.
 
-Samples go to ``DIR/<split>/<name>/`` in the dataset format (`rgb2dmp.learned.dataset`, for
+Samples go to ``DIR/<split>/<name>/`` in the dataset format (`rgb2dmp.system.samples`, for
 ``rgb2dmp train`` and ``rgb2dmp show-dataset``; ``meta.policy`` "person"), the tries' files to
 ``DIR/annotate/`` (`rgb2dmp.diagrams.annotate.scenes`). Running the command again on the same
 DIR resumes: stored and skipped scenes are not shown again. ``rgb2dmp train`` reads the splits
@@ -52,7 +54,7 @@ import argparse
 import logging
 from pathlib import Path
 
-from rgb2dmp.system.errors import InputError
+from rgb2dmp.diagrams.tasks import AddTaskOptions, ChosenTask
 
 __all__ = ["DEFAULT_PORT", "add_arguments", "main"]
 
@@ -61,10 +63,8 @@ DEFAULT_PORT = 8765
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from rgb2dmp.diagrams.commands.generate_demos import DEMO_BACKGROUNDS, SPLITS
-    from rgb2dmp.system.target_kinds import TARGET_KINDS
+    from rgb2dmp.system.sample_sets import SPLITS
 
-    parser.add_argument("--task", default="unveil", help="the task: unveil or grasp")
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--seeds", help="simulated scenes A:B (B exclusive), executed on submit")
     source.add_argument("--images", type=Path, help="a folder of 640x480 PNGs, no execution")
@@ -73,69 +73,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--split", default="train", choices=SPLITS, help="the split stored into (default train)"
     )
     parser.add_argument(
-        "--viewpoint",
-        default="default",
-        choices=("default", "random"),
-        help="--seeds: the camera's viewpoint, the default one or each scene's random one",
-    )
-    parser.add_argument(
-        "--background",
-        default="white",
-        choices=DEMO_BACKGROUNDS,
-        help="--seeds: the backboard, as for generate-demos",
-    )
-    parser.add_argument(
-        "--target",
-        default=None,
-        help=f"--task grasp: the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
-    )
-    parser.add_argument(
         "--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: free)"
     )
-
-
-def _CheckArguments(args: argparse.Namespace) -> None:
-    from rgb2dmp.diagrams.commands.generate_demos import TASKS
-
-    if args.task not in TASKS:
-        raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
-    if args.images is not None and args.task != "unveil":
-        raise InputError(
-            f"--images stores unveil paths only: a {args.task} sample needs its target's mask, "
-            "which one's own images lack; give --seeds for simulated grasp scenes"
-        )
-    if args.target is not None and args.task != "grasp":
-        raise InputError("--target is for --task grasp")
-    for name, default in (("viewpoint", "default"), ("background", "white")):
-        if getattr(args, name) == default:
-            continue
-        if args.images is not None:
-            raise InputError(f"--{name} is for simulated scenes (--seeds), not --images")
-        if args.task != "unveil":
-            raise InputError(f"--{name} is an unveil option, not for --task {args.task}")
+    AddTaskOptions(parser, "annotation")
 
 
 def main(args: argparse.Namespace) -> int:
-    from rgb2dmp.diagrams.annotate.scenes import (
-        GraspAnnotation,
-        ImageAnnotation,
-        UnveilAnnotation,
-    )
     from rgb2dmp.diagrams.annotate.server import HOST, MakeAnnotateApp, MakeServer, OneThread
     from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
 
-    _CheckArguments(args)
+    task = ChosenTask(args, "annotation").annotation
+    task.CheckArguments(args)
     seeds = None if args.seeds is None else ParseSeeds(args.seeds)
     run = OneThread()
     try:
-        if seeds is None:
-            annotation = run(ImageAnnotation, args.images, args.out, args.split)
-        elif args.task == "grasp":
-            annotation = run(GraspAnnotation, seeds, args.out, args.split, args.target)
-        else:
-            annotation = run(
-                UnveilAnnotation, seeds, args.out, args.split, args.viewpoint, args.background
-            )
+        annotation = run(task.MakeAnnotation, args, seeds, args.out, args.split)
         server = MakeServer(
             MakeAnnotateApp(annotation, run, lambda line: print(line, flush=True)), args.port
         )

@@ -7,8 +7,10 @@
         [--workers N] [--ray ADDRESS] [--out DIR] [--json] [--no-progress]
 
 One episode per scene seed in [A, B) (`rgb2dmp.diagrams.episodes.seeds` says which seeds serve
-what), run by the task picked from TASKS (`rgb2dmp.diagrams.unveil.task` says what an unveil
-episode is and which policies it takes) in ``--workers`` processes (`runner.RunEpisodes`), or
+what), run by the task's `EpisodeTask` (``--task``, from the registry `rgb2dmp.diagrams.tasks`;
+`rgb2dmp.diagrams.unveil.task` and `rgb2dmp.diagrams.grasp.task` say what an episode is and
+which policies and options each task takes; an option of another task is refused) in
+``--workers`` processes (`runner.RunEpisodes`), or
 with ``--ray ADDRESS`` one Ray task a scene on that cluster
 (`rgb2dmp.diagrams.episodes.ray_pool`; "local": a new local cluster of ``--workers`` CPUs). Either
 backend gives the same records but for their ``timing``, and the same contact sheet.
@@ -34,22 +36,17 @@ import time
 from pathlib import Path
 
 from rgb2dmp.diagrams.episodes.ray_pool import AddRayArgument, RaySetting
-from rgb2dmp.diagrams.episodes.runner import CheckOutFolder, EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.episodes.runner import CheckOutFolder, RunEpisodes, Summary
 from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
-from rgb2dmp.diagrams.grasp.task import GraspTask
-from rgb2dmp.diagrams.unveil.task import UnveilTask
+from rgb2dmp.diagrams.tasks import AddTaskOptions, ChosenTask, GetTask, TaskNames
 from rgb2dmp.system.atomic_files import output_folder
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["TASKS", "add_arguments", "main"]
-
-TASKS: dict[str, EpisodeTask] = {"unveil": UnveilTask(), "grasp": GraspTask()}
-"""The tasks ``--task`` picks from, by name."""
+__all__ = ["add_arguments", "main"]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--task", default="unveil", choices=sorted(TASKS), help="the task")
-    policies = sorted(p for task in TASKS.values() for p in task.policies)
+    policies = sorted(p for name in TaskNames() for p in GetTask(name).episodes.policies)
     parser.add_argument(
         "--policy", required=True, help=f"checkpoint folder or one of {policies} (ground truth)"
     )
@@ -59,8 +56,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=None, help="new folder for sheet and records")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
     parser.add_argument("--no-progress", action="store_true", help="no tqdm bar")
-    for name, task in TASKS.items():
-        task.AddArguments(parser.add_argument_group(f"--task {name}"))
+    AddTaskOptions(parser, "episodes")
 
 
 def _Write(path: Path, data: bytes) -> None:
@@ -79,7 +75,7 @@ def _Run(args: argparse.Namespace) -> int:
 
     from rgb2dmp.diagrams.episodes.contact_sheet import ContactSheet
 
-    task = TASKS[args.task]
+    task = ChosenTask(args, "episodes").episodes
     seeds = ParseSeeds(args.seeds)
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")

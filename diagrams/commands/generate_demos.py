@@ -1,42 +1,20 @@
-"""``rgb2dmp generate-demos``: simulated demonstrations collected by the demonstrator.
+"""``rgb2dmp generate-demos``: simulated demonstrations collected by a task's demonstrator.
 
     rgb2dmp generate-demos --task unveil --n N --seed S --out DIR [--workers W]
         [--split 93,25,25] [--max-tries 8] [--viewpoint default|random]
-        [--background white|foliage|shapes|mixed] [--first-side tool|camera]
+        [--background white|foliage|shapes|mixed] [--first-side tool|camera|neighbours]
     rgb2dmp generate-demos --task grasp --n N --seed S --out DIR [--workers W] [--split a,b,c]
 
-Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``learned.dataset`` format);
+Sample slot i (0 <= i < N) goes to ``DIR/<split>/sim_<i:05d>/`` (``system.samples`` format);
 the slots are split train/dev/test in order (the scenes are i.i.d., so that is a random split).
 Slot i tries the scenes ``S + i + j N`` for j = 0, 1, ... (disjoint across slots and from any
-seed outside [S, S + N * max_scenes), which must lie in one range of `seeds.SIM_DEMO_SEEDS`)
-until the demonstrator unveils one, at most ``--max-scenes`` of them; the demonstrator's
-variations are seeded by (S, i, j). The demos are collected from the default viewpoint as in
-the paper or, with ``--viewpoint random``, from each scene's random viewpoint
-(`rgb2dmp.diagrams.station.viewpoints.RandomViewpoint`: the same distribution as the evaluation's
-random viewpoints, drawn from the scene seed, so disjoint scene seeds give disjoint scenes and
-viewpoints).
-
-Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay unseen);
-"foliage", the busy texture of each scene's own seed (`rgb2dmp.diagrams.unveil.backgrounds`,
-generated into the texture cache), never one of the four committed textures of the busy-background
-success table (those are seeds 0-3; demo scene seeds are >= 1000, and a seed below 4 is
-refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles white, foliage,
-shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
-
-``--first-side`` is the rule of the demonstrator's first sweep (`PreferredSide`): "tool" (the
-tool arm's side, the default, as for the shipped sim checkpoints' demos), "camera" or
-"neighbours".
-
-``--task grasp`` (paper Section V-B): a slot's scene is the clutter table of its scene seed with
-the target kind TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp.task`), every scene seed in
-`GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp.policies`) plans one
-push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept only if
-that grasps and lifts the target (ground truth), its path lies in the image and the target is
-seen, else the slot tries its next scene. The sample (a grasp sample of ``learned.dataset``):
-the captured image the path was planned on, the executed DMP path in pixels with its image yaw,
-the target's mask from the label image (ground truth), and in ``meta`` the scene seed, the
-target kind, the outcome and the scenes rejected. The unveil options (--max-tries,
---viewpoint, --background, --first-side) keep their defaults.
+seed outside [S, S + N * max_scenes), which must lie in the task's demo seeds,
+`rgb2dmp.diagrams.episodes.seeds`) until the task's demonstrator accepts one, at most
+``--max-scenes`` of them; the demonstrator's variations are seeded by (S, i, j). The task
+(``--task``, from the registry `rgb2dmp.diagrams.tasks`) adds its own options and collects
+each scene (its `DemoTask`: `rgb2dmp.diagrams.unveil.demos` for the unveil task's vine scenes,
+viewpoints, backgrounds and first-side rules, `rgb2dmp.diagrams.grasp.demos` for the grasp
+task's clutter tables); an option of another task is refused.
 
 The slots run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 slots (a built station holds memory that Python cannot free), or with ``--ray ADDRESS`` as one
@@ -45,12 +23,13 @@ of ``--workers`` CPUs; ``DIR`` must be a folder every node writes to). Either ba
 same sample files, byte for byte; a slot whose worker dies is rerun and written once.
 Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
 load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
-sample. The settings the samples are generated with (task, n, seed, split counts, max tries and
-scenes, viewpoint, background, first side) go to ``DIR/generation_settings.json`` before the
-first sample; a ``DIR`` holding samples is only resumed with the same settings: other settings
-(each named), samples without that record (a set not generated here, such as the real demos)
-or samples outside the run's slots are refused. The run's figures (acceptance rate, time per
-accepted demo) are printed and written to ``DIR/generation.json`` at the end.
+sample. The settings the samples are generated with (task, n, seed, split counts, max scenes
+and the task's own, e.g. the unveil task's max tries, viewpoint, background and first side) go
+to ``DIR/generation_settings.json`` before the first sample; a ``DIR`` holding samples is only
+resumed with the same settings: other settings (each named), samples without that record (a
+set not generated here, such as the real demos) or samples outside the run's slots are refused.
+The run's figures (acceptance rate, time per accepted demo) are printed and written to
+``DIR/generation.json`` at the end.
 """
 
 from __future__ import annotations
@@ -59,7 +38,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -67,30 +45,23 @@ import numpy as np
 
 from rgb2dmp.diagrams.episodes.ray_pool import AddRayArgument, RaySetting
 from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.diagrams.tasks import AddTaskOptions, ChosenTask
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import check_output_folder, output_folder, write_text_atomic
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import SPLITS
 
 if TYPE_CHECKING:
-    from rgb2dmp.diagrams.unveil.episode import EpisodeTiming
+    from rgb2dmp.diagrams.episodes.demos import DemoTask
 
 __all__ = [
-    "DEMO_BACKGROUNDS",
-    "MIXED_BACKGROUNDS",
     "CollectSlot",
-    "GraspDemoOptions",
-    "GraspSample",
-    "SlotEpisode",
     "SlotSeeds",
     "SplitCounts",
     "add_arguments",
     "main",
 ]
 
-SPLITS = ("train", "dev", "test")
-TASKS = ("unveil", "grasp")
-DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
-MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
 SETTINGS_FILE = "generation_settings.json"
 """The settings of a set's samples (`_GenerationSettings`), written before the first sample."""
 SUMMARY_FILE = "generation.json"
@@ -139,144 +110,19 @@ def _SlotDir(out: Path, counts: list[int], slot: int) -> Path:
     return out / split / f"sim_{slot:05d}"
 
 
-def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
-    """The UnveilSpec a slot's scene is collected in (see the module docstring).
-
-    Args:
-        scene_seed: the scene seed (>= len(COMMITTED_TEXTURE_SEEDS) for a textured one).
-        viewpoint: "default" or "random".
-        background: one of DEMO_BACKGROUNDS.
-        slot: the slot index (picks the "mixed" background).
-
-    Raises:
-        InputError: an unknown background; a seed of the success table's busy textures.
-    """
-    from rgb2dmp.diagrams.unveil.backgrounds import COMMITTED_TEXTURE_SEEDS, DefaultTextureCacheDir
-    from rgb2dmp.diagrams.unveil.task import UnveilSpec
-
-    if background not in DEMO_BACKGROUNDS:
-        raise InputError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
-    if background == "mixed":
-        background = MIXED_BACKGROUNDS[slot % len(MIXED_BACKGROUNDS)]
-    if background == "white":
-        return UnveilSpec(scene_seed, viewpoint, "white")
-    if scene_seed in COMMITTED_TEXTURE_SEEDS:
-        raise InputError(
-            f"scene seed {scene_seed} would texture its demo with a busy texture of the "
-            "success table; use seeds >= 1000"
-        )
-    if background == "foliage":
-        return UnveilSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
-    return UnveilSpec(scene_seed, viewpoint, "shapes")
-
-
-@dataclass
-class _SceneDemo:
-    """One scene's collection: its proposals, the last episode's timing and, when accepted,
-    the sample's image, path, meta and target mask (None but for a grasp sample)."""
-
-    tries: int
-    timing: EpisodeTiming
-    sample: tuple | None
-
-
-def _UnveilScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
-    """The unveil demonstrator's collection on one scene."""
-    from rgb2dmp.diagrams.station.viewpoints import BuildAtViewpoint
-    from rgb2dmp.diagrams.unveil.demonstrator import CollectDemonstration
-    from rgb2dmp.diagrams.unveil.task import UnveilScenario
-
-    spec = SlotEpisode(scene_seed, job["viewpoint"], job["background"], job["slot"])
-    demo, _ = BuildAtViewpoint(
-        scene_seed,
-        spec.viewpoint,
-        lambda viewpoint: CollectDemonstration(
-            UnveilScenario(spec, viewpoint),
-            seed=variation,
-            max_tries=job["max_tries"],
-            first_side=job["first_side"],
-        ),
-    )
-    sample = (demo.image, demo.path_px, demo.meta, None) if demo.accepted else None
-    return _SceneDemo(demo.tries, demo.result.timing, sample)
-
-
-def GraspDemoOptions():
-    """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
-    recorded for the sample."""
-    from rgb2dmp.diagrams.grasp.episode import GraspOptions
-
-    return GraspOptions(max_attempts=1, record_target_mask=True)
-
-
-def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
-    """The grasp sample of an episode's first attempt (see the module docstring).
-
-    Args:
-        result: the episode's `GraspResult`, run with ``record_target_mask``.
-        scene_seed: its scene seed.
-        target_kind: its target's kind.
-        policy: ``meta.policy``.
-
-    Returns:
-        (image, path_px, meta, target_mask) for `write_sample`: the image the attempt's path
-        was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
-        (task, scene seed, target kind, policy, outcome) and the target's mask.
-    """
-    from rgb2dmp.learned.dataset import GRASP_TASK
-
-    attempt = result.attempts[0]
-    meta = {
-        "task": GRASP_TASK,
-        "scene_seed": scene_seed,
-        "target_kind": target_kind,
-        "policy": policy,
-        "outcome": {
-            "success_attempt": result.success_attempt,
-            "width_closed": round(attempt.width_closed, 5),
-            "slip": None if attempt.slip is None else round(attempt.slip, 5),
-            "target_height": round(result.target_height, 4),
-        },
-    }
-    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
-    return attempt.image, path, meta, attempt.target_mask
-
-
-def _GraspScene(job: dict, scene_seed: int, variation: int) -> _SceneDemo:
-    """The grasp demonstrator's one attempt on one scene (see the module docstring); the
-    demonstrator is deterministic, so `variation` is unused."""
-    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
-    from rgb2dmp.learned.dataset import IMAGE_SIZE_HW
-
-    kind = TargetKind(scene_seed, None)
-    _, result = RunGraspSpec(
-        "demonstrator",
-        GraspSpec(scene_seed, kind),
-        options=GraspDemoOptions(),
-    )
-    attempt = result.attempts[0]
-    h, w = IMAGE_SIZE_HW
-    ends = attempt.path_px[[0, -1], :2]
-    inside = bool(np.all((ends >= 0) & (ends < [w, h])))
-    if not (result.success and inside and attempt.target_mask.any()):
-        return _SceneDemo(1, result.timing, None)
-    return _SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
-
-
 def CollectSlot(job: dict) -> dict:
     """Collects one slot's demonstration and writes it; runs in a worker process.
 
     Args:
-        job: {"task", "slot", "seed", "n", "sample_dir", "max_tries", "max_scenes",
-            "viewpoint", "background", "first_side"}.
+        job: {"demos" (the task's `DemoTask`), "settings" (the run's, `DemoTask.Settings`
+            among them), "slot", "seed", "n", "sample_dir", "max_scenes"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
          "episode": {timing of the last episode}}.
     """
-    from rgb2dmp.learned.dataset import write_sample
+    from rgb2dmp.system.samples import write_sample
 
-    collect = {"unveil": _UnveilScene, "grasp": _GraspScene}[job["task"]]
     start = time.perf_counter()
     tries = 0
     scene_seeds = []
@@ -284,7 +130,7 @@ def CollectSlot(job: dict) -> dict:
     for j in range(job["max_scenes"]):
         scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
-        demo = collect(job, scene_seed, variation)
+        demo = job["demos"].CollectScene(job["settings"], job["slot"], scene_seed, variation)
         tries += demo.tries
         if demo.sample is not None:
             break
@@ -325,9 +171,6 @@ def CollectSlot(job: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
-
-    parser.add_argument("--task", default="unveil", help="task: unveil or grasp")
     parser.add_argument("--n", type=int, required=True, help="number of samples")
     parser.add_argument("--seed", type=int, required=True, help="base seed S")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory")
@@ -335,26 +178,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     AddRayArgument(parser)
     parser.add_argument(
         "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
-    )
-    parser.add_argument("--max-tries", type=int, default=8, help="proposals per scene (default 8)")
-    parser.add_argument(
-        "--viewpoint",
-        default="default",
-        choices=("default", "random"),
-        help="the demos' camera viewpoint: the default one, or each scene's random one",
-    )
-    parser.add_argument(
-        "--background",
-        default="white",
-        choices=DEMO_BACKGROUNDS,
-        help="the demos' backboard: white, the scene's own foliage or shapes texture, or mixed",
-    )
-    parser.add_argument(
-        "--first-side",
-        default="tool",
-        choices=FIRST_SIDE_RULES,
-        help="rule of the demonstrator's first sweep: the tool arm's side, away from the camera, "
-        "or towards nearby leaf hinges (PreferredSide)",
     )
     parser.add_argument(
         "--max-scenes", type=int, default=3, help="scenes per slot before it stays empty"
@@ -365,52 +188,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10,
         help="slots a worker process collects before it is replaced (bounds its memory)",
     )
+    AddTaskOptions(parser, "demos")
 
 
-def _CheckTask(args: argparse.Namespace) -> None:
-    """Raises InputError for an unknown task, a grasp run with an unveil option changed, or a
-    scene the run would try (S + slot + j N, j < max-scenes) outside the task's demo seeds
-    (`seeds.CheckDemoScenes`: SIM_DEMO_SEEDS, GRASP_DEMO_SEEDS)."""
-    from rgb2dmp.diagrams.episodes.seeds import CheckDemoScenes
-
-    if args.task not in TASKS:
-        raise InputError(f"--task must be one of {list(TASKS)}; got {args.task!r}")
-    unveil_defaults = {
-        "max_tries": 8,
-        "viewpoint": "default",
-        "background": "white",
-        "first_side": "tool",
-    }
-    for name, default in unveil_defaults.items():
-        if args.task == "grasp" and getattr(args, name) != default:
-            raise InputError(
-                f"--{name.replace('_', '-')} is an unveil option, not for --task grasp"
-            )
-    CheckDemoScenes(
-        args.task,
-        range(args.seed, args.seed + args.n * args.max_scenes),
-        f"--seed {args.seed} --n {args.n} --max-scenes {args.max_scenes}",
-    )
-
-
-def _GenerationSettings(args: argparse.Namespace, counts: list[int]) -> dict:
-    """The settings that make a run's samples (the backend, workers and Ray, do not)."""
+def _GenerationSettings(args: argparse.Namespace, counts: list[int], own: dict) -> dict:
+    """The settings that make a run's samples (the backend, workers and Ray, do not), the
+    task's `own` (`DemoTask.Settings`) among them."""
     return {
         "task": args.task,
         "n": args.n,
         "seed": args.seed,
         "split_counts": dict(zip(SPLITS, counts, strict=True)),
-        "max_tries": args.max_tries,
         "max_scenes": args.max_scenes,
-        "viewpoint": args.viewpoint,
-        "background": args.background,
-        "first_side": args.first_side,
+        **own,
     }
 
 
 def _Samples(out: Path) -> list[str]:
     """The sample folders (``<split>/<name>``) of `out`'s splits, sorted."""
-    from rgb2dmp.learned.dataset import list_samples
+    from rgb2dmp.system.sample_sets import list_samples
 
     return [
         f"{split}/{sample.name}"
@@ -459,19 +255,21 @@ def _CheckOutSet(out: Path, settings: dict) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    check_at_least(
-        args,
-        {"n": 1, "workers": 1, "max_tries": 1, "max_scenes": 1, "tasks_per_worker": 1, "seed": 0},
+    check_at_least(args, {"n": 1, "workers": 1, "max_scenes": 1, "tasks_per_worker": 1, "seed": 0})
+    demos = ChosenTask(args, "demos").demos
+    own = demos.Settings(args)
+    demos.CheckScenes(
+        range(args.seed, args.seed + args.n * args.max_scenes),
+        f"--seed {args.seed} --n {args.n} --max-scenes {args.max_scenes}",
     )
-    _CheckTask(args)
     ray_setting = RaySetting(args.ray)
     counts = SplitCounts(args.n, args.split)
     out = check_output_folder(args.out, "--out")
-    settings = _GenerationSettings(args, counts)
+    settings = _GenerationSettings(args, counts, own)
     _CheckOutSet(out, settings)
     with output_folder(out, "--out"):
         try:
-            return _Generate(args, out, counts, settings, ray_setting)
+            return _Generate(args, demos, out, counts, settings, ray_setting)
         except BaseException:
             if not _Samples(out):  # the record of no sample goes with the folders made
                 (out / SETTINGS_FILE).unlink(missing_ok=True)
@@ -479,13 +277,19 @@ def main(args: argparse.Namespace) -> int:
 
 
 def _Generate(
-    args: argparse.Namespace, out: Path, counts: list[int], settings: dict, ray_setting: dict
+    args: argparse.Namespace,
+    demos: DemoTask,
+    out: Path,
+    counts: list[int],
+    settings: dict,
+    ray_setting: dict,
 ) -> int:
     """`main`'s run once its input is checked: writes the settings record, collects the slots
-    not complete yet and writes the summary (`settings` and `ray_setting` in it)."""
+    not complete yet with the task's `demos` and writes the summary (`settings` and
+    `ray_setting` in it)."""
     from tqdm import tqdm
 
-    from rgb2dmp.learned.dataset import is_complete_sample
+    from rgb2dmp.system.samples import is_complete_sample
 
     for split in SPLITS:
         (out / split).mkdir(parents=True, exist_ok=True)
@@ -498,16 +302,13 @@ def _Generate(
             continue
         jobs.append(
             {
-                "task": args.task,
+                "demos": demos,
+                "settings": settings,
                 "slot": slot,
                 "seed": args.seed,
                 "n": args.n,
                 "sample_dir": str(sample_dir),
-                "max_tries": args.max_tries,
                 "max_scenes": args.max_scenes,
-                "viewpoint": args.viewpoint,
-                "background": args.background,
-                "first_side": args.first_side,
             }
         )
     backend = f"{args.workers} worker(s)" if args.ray is None else f"Ray tasks on {args.ray}"

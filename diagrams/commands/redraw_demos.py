@@ -37,9 +37,9 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.commands.generate_demos import SPLITS
 from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES, NominalSweep, SweepParams
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import SPLITS
 
 MAX_REPRODUCTION_PX = 1.0
 """Largest pixel distance allowed between a recorded path and its redrawing from the meta."""
@@ -118,7 +118,7 @@ def RedrawSample(job: dict) -> dict:
     Raises:
         InputError: a meta without the fields, or whose recorded path it does not reproduce.
     """
-    from rgb2dmp.learned.dataset import load_sample, resample_path, write_sample
+    from rgb2dmp.system.samples import load_sample, resample_path, write_sample
 
     sample_dir = Path(job["sample_dir"])
     sample = load_sample(sample_dir)
@@ -187,7 +187,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from rgb2dmp.learned.dataset import list_samples
+    from rgb2dmp.system.sample_sets import list_samples
 
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")

@@ -52,7 +52,7 @@ def VaryDemo(job: dict) -> dict:
         {"name", "n", "edits" (total), "wall_time" (s)}.
     """
     from rgb2dmp.diagrams.grasp.scene_variants import RenderVariants
-    from rgb2dmp.learned.dataset import load_sample, write_sample
+    from rgb2dmp.system.samples import load_sample, write_sample
 
     start = time.perf_counter()
     demo = load_sample(job["sample_dir"])
@@ -106,7 +106,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def main(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from rgb2dmp.learned.dataset import GRASP_TASK, is_complete_sample, list_samples, load_sample
+    from rgb2dmp.system.sample_sets import list_samples
+    from rgb2dmp.system.samples import GRASP_TASK, is_complete_sample, load_sample
 
     check_at_least(args, {"seed": 0, "workers": 1, "tasks_per_worker": 1})
     if not 0 <= args.min <= args.max:

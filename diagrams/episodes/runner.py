@@ -10,8 +10,8 @@ its episodes and gathers them, whatever the task:
 Each worker process (spawned, or a Ray worker with ``ray_address``: `worker_pool.WorkerResults`)
 loads the policy once (`EpisodeTask.LoadPolicy`) and runs its share of the specs
 (`EpisodeTask.RunEpisode`), one episode at a time; the records come back in the specs' order.
-`rgb2dmp episodes` (`rgb2dmp.diagrams.commands.episodes`) picks the task by name from its TASKS
-registry: a new task is one module with an EpisodeTask subclass and one entry there.
+`rgb2dmp episodes` (`rgb2dmp.diagrams.commands.episodes`) picks the task by name from the task
+registry (`rgb2dmp.diagrams.tasks`): a task's EpisodeTask is its `Task.episodes`.
 """
 
 from __future__ import annotations

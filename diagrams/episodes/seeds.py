@@ -24,7 +24,9 @@ Grasp scenes (the clutter table; disjoint from the above and from each other):
 
 `TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
 episodes` refuses evaluation seeds that a checkpoint was trained on (`CheckTrainingSeeds`);
-`CheckDemoScenes` keeps `rgb2dmp generate-demos` to its task's demo seed ranges.
+`CheckDemoScenes` keeps `rgb2dmp generate-demos` to its task's demo seed ranges;
+`CheckPersonScenes` keeps a person's demos (`rgb2dmp annotate`: training data) out of the
+ranges that choose and measure (UNVEIL_PERSON_REFUSED, GRASP_PERSON_REFUSED).
 """
 
 from __future__ import annotations
@@ -40,14 +42,17 @@ __all__ = [
     "EVAL_RANDOM_VIEW_SEEDS",
     "GRASP_CONFIRM_SEEDS",
     "GRASP_DEMO_SEEDS",
+    "GRASP_PERSON_REFUSED",
     "GRASP_EVAL_SEEDS",
     "GRASP_TEST_SEEDS",
     "GRASP_VALIDATION_SEEDS",
     "SIM_DEMO_SEEDS",
     "TEST_SEEDS",
+    "UNVEIL_PERSON_REFUSED",
     "VALIDATION_SEEDS",
     "SEGMENTATION_SEEDS",
     "CheckDemoScenes",
+    "CheckPersonScenes",
     "CheckTrainingSeeds",
     "ParseSeeds",
     "TrainingSeeds",
@@ -164,31 +169,77 @@ def _Met(scenes: range, names: tuple[str, ...] | None = None) -> str:
     )
 
 
-def CheckDemoScenes(task: str, scenes: range, tried_by: str) -> None:
-    """Refuses demo scenes outside the task's demo seed ranges.
+def CheckDemoScenes(task: str, demo_seeds: str, scenes: range, tried_by: str) -> None:
+    """Refuses demo scenes outside a task's demo seed ranges.
 
     Args:
-        task: "unveil" (SIM_DEMO_SEEDS: `scenes` within one of its ranges) or "grasp"
-            (GRASP_DEMO_SEEDS).
+        task: the task's name, for the message.
+        demo_seeds: the name of its ranges in this registry, e.g. "SIM_DEMO_SEEDS" (`scenes`
+            within one of them) or "GRASP_DEMO_SEEDS".
         scenes: every scene seed a run would try, consecutive.
         tried_by: the arguments that give `scenes`, for the message.
 
     Raises:
         InputError: a scene outside them, naming the registry's ranges the scenes meet.
     """
-    ranges = {"unveil": SIM_DEMO_SEEDS, "grasp": (GRASP_DEMO_SEEDS,)}[task]
+    ranges = [r for name, r in _NamedRanges() if name == demo_seeds]
+    assert ranges, f"no seed range named {demo_seeds!r}"
     if any(r.start <= scenes.start and scenes.stop <= r.stop for r in ranges):
         return
     allowed = (
-        f"GRASP_DEMO_SEEDS {_Range(GRASP_DEMO_SEEDS)}"
-        if task == "grasp"
-        else f"one range of SIM_DEMO_SEEDS ({', '.join(_Range(r) for r in SIM_DEMO_SEEDS)})"
+        f"{demo_seeds} {_Range(ranges[0])}"
+        if len(ranges) == 1
+        else f"one range of {demo_seeds} ({', '.join(_Range(r) for r in ranges)})"
     )
     met = _Met(scenes)
     raise InputError(
         f"--task {task} scene seeds must lie in {allowed}; {tried_by} use {_Range(scenes)}"
         + (f", which meet {met}" if met else "")
     )
+
+
+UNVEIL_PERSON_REFUSED = {
+    "EVAL_RANDOM_VIEW_SEEDS": "the random-viewpoint success table",
+    "EVAL_BUSY_SEEDS": "the busy-background success table",
+    "EVAL_LARGE_SEEDS": "the 800 larger-sample scenes",
+    "VALIDATION_SEEDS": "choosing between models",
+    "TEST_SEEDS": "the regression tests and the example",
+}
+"""The ranges a person's unveil demos stay out of, with their use (`CheckPersonScenes`)."""
+
+GRASP_PERSON_REFUSED = {
+    "GRASP_VALIDATION_SEEDS": "choosing between grasp models",
+    "GRASP_TEST_SEEDS": "the grasp regression tests and the example",
+    "GRASP_EVAL_SEEDS": "the grasp success table",
+    "GRASP_CONFIRM_SEEDS": "the grasp success table's second sample",
+    "SEGMENTATION_SEEDS": "the segmentation data",
+}
+"""The ranges a person's grasp demos stay out of, with their use (`CheckPersonScenes`)."""
+
+
+def CheckPersonScenes(scenes: range, refused: dict[str, str], suggested: str) -> None:
+    """Refuses scene seeds of a person's demos (`rgb2dmp annotate`) in the ranges that choose
+    and measure: a person's demos are training data.
+
+    Args:
+        scenes: the scene seeds asked for (``--seeds``).
+        refused: names of this registry's ranges (SEGMENTATION_SEEDS: each split's) -> what
+            they are for, in the order checked: UNVEIL_PERSON_REFUSED or GRASP_PERSON_REFUSED.
+        suggested: the seeds to use instead, for the message (e.g. "1000:1143
+            (SIM_DEMO_SEEDS)").
+
+    Raises:
+        InputError: `scenes` meet a refused range; the message names the first one.
+    """
+    named = _NamedRanges()
+    for name, use in refused.items():
+        for label, r in named:
+            if label.split("[")[0] == name and _Meets(r, scenes):
+                raise InputError(
+                    f"--seeds {scenes.start}:{scenes.stop} overlaps {label} {_Range(r)} ({use}); "
+                    "a person's demos are training data: use scenes outside the evaluation, "
+                    f"validation and test ranges, e.g. {suggested}"
+                )
 
 
 def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
@@ -205,8 +256,8 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         checkpoint of that chain is not there (the seeds cannot all be known).
     """
     from rgb2dmp.learned.checkpoint import CONFIG_FILE, load_config
-    from rgb2dmp.learned.dataset import dataset_roots
     from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
+    from rgb2dmp.system.sample_sets import dataset_roots
 
     if is_side_checkpoint(checkpoint):
         config = load_side_config(checkpoint)

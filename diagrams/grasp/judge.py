@@ -2,8 +2,8 @@
 free body's pose, the plant's contact results) and the label image.
 
 Only the judge reads these. The policy, the look and the controller read the robot's own
-sensors and model (`rgb2dmp.diagrams.grasp.episode.RobotView`); `tests/test_policy_fence.py` runs
-the shipped policies with every other reader poisoned.
+sensors and model (`rgb2dmp.diagrams.grasp.robot_view.RobotView`); `tests/test_policy_fence.py`
+runs the shipped policies with every other reader poisoned.
 """
 
 from __future__ import annotations
@@ -11,7 +11,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 
-from rgb2dmp.diagrams.station.station import BodyLabel, StationInfo
+from rgb2dmp.diagrams.station.camera import BodyLabel
+from rgb2dmp.diagrams.station.station import StationInfo
 
 __all__ = ["GraspJudge"]
 

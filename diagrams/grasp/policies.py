@@ -1,8 +1,9 @@
 """Grasp paths from the scene's ground truth: the `straight` baseline and the demonstrator.
 
-Both plan a straight planar path of the tool frame (the finger tips' centre, `rgb2dmp.diagrams.
-grasp`) on the table top and a constant yaw, and hand it to the grasp diagram as the 3-DoF DMP
-weights of its image path (`GraspWeights`), through a `FixedWeightsPolicy`:
+Both plan a straight planar path of the tool frame (the finger tips' centre,
+`rgb2dmp.diagrams.station.grippers`) on the table top and a constant yaw, and hand it to the grasp
+diagram as the 3-DoF DMP weights of its image path (`GraspWeights`), through a
+`FixedWeightsPolicy`:
 
 - ``straight``: approach the target's centre along the direction from the tool arm's base,
   the gripper aligned with the approach, starting `START_CLEARANCE` from the target's footprint;
@@ -21,6 +22,7 @@ from __future__ import annotations
 import numpy as np
 
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import WeightsFromPixelPath
+from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH, GRIPPER_LENGTH, PAD_SETBACK
 from rgb2dmp.system.grasp_geometry import world_yaw_to_image
 from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 
@@ -35,20 +37,11 @@ __all__ = [
 GRASP_POLICIES = ("straight", "demonstrator")
 """The ground-truth grasp policies."""
 
-PAD_SETBACK = 0.0425
-"""Pad centres behind the finger tips along the approach (m; the gripper's ``grasp`` frame)."""
-
 START_CLEARANCE = 0.03
 """The straight path starts this far (m) from the target's footprint."""
 
 PUSH_RUN = 0.10
 """The demonstrator's path starts this far (m) from the target's footprint."""
-
-GRIPPER_HALF_WIDTH = 0.07
-"""Half the gripper's width across the approach (m: the 130 mm body, plus margin)."""
-
-GRIPPER_LENGTH = 0.28
-"""From the finger tips back to the wrist's far side (m), the corridor's tail."""
 
 MAX_YAW_DEG = 70.0
 """The demonstrator's approach stays within this of the direction from the arm's base."""

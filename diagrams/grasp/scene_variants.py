@@ -6,7 +6,7 @@ path as the label of every rearranged scene. Here the same is done on the clutte
 
 - the swept region is what the gripper covers while it follows the demo's path: every path point
   on the table with the gripper and wrist behind it along its approach axis, widened by the
-  gripper's half width (the demonstrator's corridor, `grasp_policies.GRIPPER_LENGTH` and
+  gripper's half width (the demonstrator's corridor, `station.grippers.GRIPPER_LENGTH` and
   `GRIPPER_HALF_WIDTH`) and `CLEARANCE`;
 - an object is movable when its footprint circle stays out of that region; the target never is;
 - only what the camera sees is edited: objects whose footprint centre, on the table top, is in
@@ -31,7 +31,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rgb2dmp.diagrams.grasp.policies import GRIPPER_HALF_WIDTH, GRIPPER_LENGTH
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
@@ -40,6 +39,7 @@ from rgb2dmp.diagrams.grasp.scene import (
     TableArea,
     WithSpareObjects,
 )
+from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH, GRIPPER_LENGTH
 
 __all__ = [
     "CLEARANCE",
@@ -216,12 +216,13 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     import rgb2dmp.learned  # noqa: F401 (torch before VTK renders; DEVELOPERS.md)
     from rgb2dmp.diagrams.episodes.policy_wiring import ProjectPixelPath, Rgb
     from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
-    from rgb2dmp.diagrams.station.station import BodyLabel, MakeStation
+    from rgb2dmp.diagrams.station.camera import BodyLabel
+    from rgb2dmp.diagrams.station.station import MakeStation
     from rgb2dmp.system.grasp_geometry import image_yaw_to_world
     from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 
     scenario = GraspScenario(GraspSpec(int(scene_seed), target_kind))
-    base = MakeClutterScene(scenario.scene_seed, scenario.clutter_scene)
+    base = MakeClutterScene(scenario.scene_seed, scenario.scene_config)
     # The spares and the edits of each demo's scene are its own: drawn from (seed, scene seed).
     spare_seed = int(np.random.default_rng([int(seed), int(scene_seed), 0]).integers(2**31))
     scene = WithSpareObjects(base, spare_seed, N_SPARES)

@@ -9,11 +9,11 @@ in the split's range of `rgb2dmp.diagrams.episodes.seeds.SEGMENTATION_SEEDS`, so
 share a scene.
 
 ``--scenes home`` (the default): each scene is the station of ``LoadScenario("clutter")`` at
-that seed, seen from the scene's random viewpoint (`rgb2dmp.diagrams.station.viewpoints.
+that seed, seen from the scene's random viewpoint (`rgb2dmp.diagrams.station.viewpoint.
 RandomViewpoint`, redrawn where the camera arm cannot reach it) or the default one, with both
 arms at the station's start posture (the tool arm's home). The camera's colour image is the
 sample's image; its label image (the render label of a pixel is the index of the body it
-shows, `station.BodyLabel`) gives each pixel's object, and the object's kind its class
+shows, `station.camera.BodyLabel`) gives each pixel's object, and the object's kind its class
 (`rgb2dmp.learned.segmenter.class_of_kind`): the table, both robots and anything else are
 background.
 
@@ -66,7 +66,7 @@ def _LabelledSample(info, rgb, label, extra: dict):
     """The sample of one camera image of a station (its StationInfo `info`): (rgb, class mask,
     object mask, record) from the colour image (H, W, 3) and Drake's label image (H, W) as in
     RenderSegmentationSample; `extra` goes into the record after ``seed``."""
-    from rgb2dmp.diagrams.station.station import BodyLabel
+    from rgb2dmp.diagrams.station.camera import BodyLabel
     from rgb2dmp.learned.segmenter import CLASSES, class_of_kind
 
     rgb = np.array(rgb, dtype=np.uint8)
@@ -127,7 +127,7 @@ def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
     import rgb2dmp.learned  # noqa: F401 (torch before VTK renders; DEVELOPERS.md)
     from rgb2dmp.diagrams.station.scenario import LoadScenario
     from rgb2dmp.diagrams.station.station import MakeStation
-    from rgb2dmp.diagrams.station.viewpoints import BuildAtViewpoint
+    from rgb2dmp.diagrams.station.viewpoint import BuildAtViewpoint
 
     def Build(config):
         scenario = LoadScenario("clutter", overrides=f"{{scene_seed: {int(seed)}}}")
@@ -236,7 +236,7 @@ def WriteSceneSample(job: dict) -> dict:
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
-    from rgb2dmp.diagrams.station.viewpoints import VIEWPOINTS
+    from rgb2dmp.diagrams.station.viewpoint import VIEWPOINTS
 
     parser.add_argument(
         "--split", required=True, choices=tuple(SEGMENTATION_SEEDS), help="the split to render"

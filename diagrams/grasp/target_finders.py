@@ -1,5 +1,5 @@
 """Where the grasp's look finds the target, and which pixels are taken, in the camera's current
-image (`rgb2dmp.diagrams.grasp.episode.RunGrasp`'s ``find_target``, returning a `LookImage`).
+image (`rgb2dmp.diagrams.grasp.attempts.RunGrasp`'s ``find_target``, returning a `LookImage`).
 
 - `SegmenterTargetFinder`: the segmenter's mask of the target's kind in the RGB image, as the
   shipped policy sees (the robot's own sensing, through a `RobotView`), outside the robot's own
@@ -22,8 +22,11 @@ from pydrake.geometry import MakeRenderEngineVtk, RenderEngineVtkParams, RenderL
 from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.grasp.episode import GraspDiagram, LookImage, RobotView, TargetFinder
-from rgb2dmp.diagrams.station.station import AddRobotModels, BodyLabel, CameraMountPose, RobotModel
+from rgb2dmp.diagrams.grasp.diagram import GraspDiagram
+from rgb2dmp.diagrams.grasp.look import LookImage, TargetFinder
+from rgb2dmp.diagrams.grasp.robot_view import RobotView
+from rgb2dmp.diagrams.station.camera import BodyLabel, CameraMountPose
+from rgb2dmp.diagrams.station.plant import AddRobotModels, RobotModel
 
 __all__ = ["OracleTargetFinder", "RobotLabels", "RobotSilhouette", "SegmenterTargetFinder"]
 

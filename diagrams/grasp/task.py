@@ -3,7 +3,7 @@
 One episode per scene seed: the clutter scene is generated from the seed with the target's kind
 (``--target KIND``, or TARGET_KINDS[seed % 4] so that the kinds come in equal numbers), the
 policy sees the camera image and the tool arm executes its 3-DoF DMP
-(`rgb2dmp.diagrams.grasp.episode`), with a second attempt after an empty grasp.
+(`rgb2dmp.diagrams.grasp.attempts`), with a second attempt after an empty grasp.
 
 Policies (``--policy``): ``straight`` and ``demonstrator`` (`rgb2dmp.diagrams.grasp.policies`,
 planned from the ground truth, replanned on the changed scene before a second attempt), or a
@@ -32,7 +32,6 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
-from rgb2dmp.diagrams.grasp.checkpoint import CheckMaskSource
 from rgb2dmp.diagrams.station.scenario import LoadScenario, Scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
@@ -70,17 +69,19 @@ class GraspSpec:
         if self.seed < 0:
             raise InputError(f"seed must be >= 0; got {self.seed}")
         TargetKind(self.seed, self.target)
+        from rgb2dmp.diagrams.grasp.checkpoint import CheckMaskSource  # imports torch
+
         CheckMaskSource(self.masks, "--masks")
         if not isinstance(self.look, bool):
             raise InputError(f"look must be true or false; got {self.look!r}")
 
 
 def GraspScenario(spec: GraspSpec) -> Scenario:
-    """The "clutter" Scenario of an episode: its scene seed and target kind."""
+    """The "grasp" Scenario of an episode: its scene seed and target kind."""
     spec.Validate()
     base = LoadScenario("clutter")
-    scene = replace(base.clutter_scene, target_kind=spec.target)
-    return replace(base, scene_seed=int(spec.seed), clutter_scene=scene)
+    scene = replace(base.scene_config, target_kind=spec.target)
+    return replace(base, scene_seed=int(spec.seed), scene_config=scene)
 
 
 def _CurrentScene(grasp, root_context):
@@ -124,8 +125,10 @@ def RunGraspSpec(
         spots and weights, timing in s) and the `GraspResult`.
     """
     from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-    from rgb2dmp.diagrams.grasp.episode import MakeGraspDiagram, RobotView, RunGrasp
+    from rgb2dmp.diagrams.grasp.attempts import RunGrasp
+    from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
     from rgb2dmp.diagrams.grasp.policies import PlanGrasp
+    from rgb2dmp.diagrams.grasp.robot_view import RobotView
     from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
 
     spec.Validate()

@@ -1,4 +1,4 @@
-"""Arm models for control and inverse kinematics, and the camera viewpoint geometry.
+"""Arm models for control and inverse kinematics.
 
 An *arm model* is a small MultibodyPlant that holds one UR5 welded at its base pose and its end
 effector (camera mount or gripper) lumped into one rigid payload welded to the flange. It has
@@ -6,13 +6,6 @@ exactly the arm's six joints, so it serves Drake's DifferentialInverseKinematics
 gravity compensation of the position controller and the InverseKinematics of viewpoints and
 tool poses. The end effector's frame of interest (`camera_optical` or `tool`) is kept as the
 frame ``E`` at the same pose it has in the full station.
-
-Viewpoints (world W, metres, degrees): the camera looks at the view centre p_WV on the task plane.
-Untilted, its optical axis (camera +z) is the plane's inward normal -n, image x is to the right and
-image y is down (world -z for a vertical plane). A tilt turns the camera about p_WV: first by
-``pitch_deg`` about the camera's horizontal x-axis (positive: the camera moves up and looks down),
-then by ``yaw_deg`` about the world vertical (positive: the optical axis turns from +x towards +y,
-counter-clockwise seen from above). The camera stays ``distance`` from p_WV along its optical axis.
 """
 
 from __future__ import annotations
@@ -21,15 +14,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex, SpatialInertia
 from pydrake.solvers import Solve
-from pydrake.systems.framework import Context, LeafSystem
-from pydrake.trajectories import PiecewisePose
+from pydrake.systems.framework import Context
 
 from rgb2dmp.models import PACKAGE_XML
 
@@ -37,13 +28,10 @@ __all__ = [
     "ARM_URL",
     "END_EFFECTORS",
     "ArmModel",
-    "LinearPoseTrajectory",
-    "PoseTrajectorySource",
     "MakeArmModel",
     "MakeParser",
-    "PlaneRotation",
     "SolveArmIk",
-    "ViewpointPose",
+    "ik_seeds",
 ]
 
 ARM_URL = "package://rgb2dmp/urdf/ur5.urdf"
@@ -153,64 +141,6 @@ def MakeArmModel(X_WB: RigidTransform, end_effector: str) -> ArmModel:
     )
 
 
-def PlaneRotation(n_W: Sequence[float]) -> RotationMatrix:
-    """R_WC of a camera (or tool) looking into a plane with unit normal `n_W`, untilted.
-
-    Camera z = -n (into the plane); camera y (image down) is world -z projected onto the plane,
-    or, for a near-horizontal plane, world -x projected (the image bottom towards the robots);
-    camera x = y × z (image right).
-
-    Args:
-        n_W: the plane's normal in world, pointing towards the robots (normalised here).
-
-    Raises:
-        ValueError: `n_W` is not a finite non-zero 3-vector.
-    """
-    n = np.asarray(n_W, dtype=float).reshape(-1)
-    if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
-        raise ValueError(f"n_W must be a finite non-zero 3-vector, got {n_W!r}")
-    n = n / np.linalg.norm(n)
-    z = -n
-    down = np.array([0.0, 0.0, -1.0]) if abs(n[2]) < 0.9 else np.array([-1.0, 0.0, 0.0])
-    y = down - np.dot(down, z) * z
-    y /= np.linalg.norm(y)
-    x = np.cross(y, z)
-    return RotationMatrix(np.column_stack([x, y, z]))
-
-
-def ViewpointPose(
-    distance: float,
-    yaw_deg: float,
-    pitch_deg: float,
-    p_WV: Sequence[float],
-    n_W: Sequence[float],
-) -> RigidTransform:
-    """X_WC of the camera for a viewpoint (conventions in the module docstring).
-
-    Args:
-        distance: camera to view centre along the optical axis (m), in (0, inf).
-        yaw_deg: turn about the world vertical through p_WV (degrees).
-        pitch_deg: turn about the camera's x-axis through p_WV (degrees).
-        p_WV: the view centre on the task plane (m, world).
-        n_W: the task plane's unit normal (world), pointing towards the robots.
-
-    Raises:
-        ValueError: a non-finite argument or a non-positive distance.
-    """
-    if not np.isfinite(distance) or distance <= 0:
-        raise ValueError(f"distance must be a positive number of metres, got {distance!r}")
-    for name, value in (("yaw_deg", yaw_deg), ("pitch_deg", pitch_deg)):
-        if not np.isfinite(value):
-            raise ValueError(f"{name} must be finite, got {value!r}")
-    p_WV = np.asarray(p_WV, dtype=float).reshape(3)
-    R_WC0 = PlaneRotation(n_W)
-    R_pitch = RotationMatrix.MakeXRotation(-np.deg2rad(pitch_deg))
-    R_yaw = RotationMatrix.MakeZRotation(np.deg2rad(yaw_deg))
-    R_WC = R_yaw @ R_WC0 @ R_pitch
-    p_WC = p_WV - distance * R_WC.col(2)
-    return RigidTransform(R_WC, p_WC)
-
-
 def SolveArmIk(
     arm: ArmModel,
     X_WE: RigidTransform,
@@ -276,46 +206,8 @@ def SolveArmIk(
     )
 
 
-class PoseTrajectorySource(LeafSystem):
-    """Outputs X_WT(t) (abstract RigidTransform) from a PiecewisePose, held at its ends.
-
-    Connect its output to the station's ``tool_arm.desired_pose`` input.
-    """
-
-    def __init__(self, trajectory: PiecewisePose):
-        super().__init__()
-        self._trajectory = trajectory
-        self.DeclareAbstractOutputPort(
-            "X_WT_desired", lambda: AbstractValue.Make(RigidTransform()), self.CalcPose
-        )
-
-    def CalcPose(self, context: Context, output) -> None:
-        t = np.clip(context.get_time(), self._trajectory.start_time(), self._trajectory.end_time())
-        output.set_value(self._trajectory.GetPose(t))
-
-
-def LinearPoseTrajectory(
-    X_WT_start: RigidTransform,
-    waypoints_W: Sequence[Sequence[float]],
-    durations: Sequence[float],
-    start_time: float = 0.0,
-) -> PiecewisePose:
-    """A piecewise-linear tool path through positions, at the start pose's orientation.
-
-    Args:
-        X_WT_start: the first pose (its rotation is kept throughout).
-        waypoints_W: further positions (m, world), each shape (3,).
-        durations: seconds for each segment, one per waypoint, all positive.
-        start_time: time of the first pose (s).
-
-    Raises:
-        ValueError: a length mismatch or a non-positive duration.
-    """
-    if len(waypoints_W) != len(durations) or not waypoints_W:
-        raise ValueError("waypoints_W and durations must be non-empty and of equal length")
-    if min(durations) <= 0:
-        raise ValueError(f"durations must be positive, got {list(durations)!r}")
-    times = start_time + np.concatenate([[0.0], np.cumsum(durations)])
-    R = X_WT_start.rotation()
-    poses = [X_WT_start] + [RigidTransform(R, np.asarray(p, dtype=float)) for p in waypoints_W]
-    return PiecewisePose.MakeLinear(times, poses)
+def ik_seeds(q_seeds: Sequence[Sequence[float]]) -> list[np.ndarray]:
+    """IK seeds for SolveArmIk: the given ones (rad, each shape (6,)), then 12 fixed random ones
+    (uniform in [-pi, pi], seed 0, so the IK's result is repeatable)."""
+    rng = np.random.default_rng(0)
+    return [np.asarray(q, dtype=float) for q in q_seeds] + list(rng.uniform(-np.pi, np.pi, (12, 6)))

@@ -1,9 +1,12 @@
 """The station's scenario: Drake config structs plus the project's own settings, from YAML.
 
-A scenario file (``diagrams/station/scenarios/unveil.yaml``, ``clutter.yaml``) is loaded with
-`pydrake.common.yaml.yaml_load_typed` on top of the dataclass defaults, then an optional override
-string is loaded on top of that. A malformed file raises an InputError (a ValueError,
-`rgb2dmp.system.errors`) that names the file and the (dotted) key that failed.
+A scenario file (``diagrams/station/scenarios/unveil.yaml``, ``clutter.yaml``: the "grasp"
+task's) is loaded with `pydrake.common.yaml.yaml_load_typed` on top of the dataclass defaults,
+then an optional override string is loaded on top of that. A malformed file raises an InputError
+(a ValueError, `rgb2dmp.system.errors`) that names the file and the (dotted) key that failed.
+
+`Scenario.task` names a task of the registry (`rgb2dmp.diagrams.tasks`); the task's
+`StationLayout` gives the type and the defaults of `Scenario.scene_config`.
 """
 
 # No `from __future__ import annotations`: yaml_load_typed reads the field types at run time.
@@ -12,6 +15,7 @@ import copy
 import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import yaml
@@ -23,13 +27,12 @@ from pydrake.multibody.plant import MultibodyPlantConfig
 from pydrake.systems.sensors import CameraConfig
 from pydrake.visualization import VisualizationConfig
 
-from rgb2dmp.diagrams.grasp.scene import ClutterSceneConfig
-from rgb2dmp.diagrams.unveil.scene import VineSceneConfig
+from rgb2dmp.diagrams.station.layout import StationLayout
+from rgb2dmp.diagrams.tasks import GetTask, TaskNames
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "SCENARIOS_DIR",
-    "TASKS",
     "ArmConfig",
     "DiffIkConfig",
     "DumpScenario",
@@ -40,10 +43,6 @@ __all__ = [
 
 SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
 """Folder of the committed scenario files."""
-
-TASKS = ("unveil", "clutter")
-"""Task names; each selects its scene, the tool arm's gripper and the view
-(`rgb2dmp.diagrams.station.station.TASK_LAYOUTS`)."""
 
 
 def _DefaultPlantConfig() -> MultibodyPlantConfig:
@@ -95,7 +94,7 @@ def _Pose(xyz: list[float], rpy_deg: list[float]) -> Transform:
 
 @dataclass
 class ViewpointConfig:
-    """Where the camera arm holds the camera (conventions in `rgb2dmp.diagrams.station.arm_models`).
+    """Where the camera arm holds the camera (conventions in `rgb2dmp.diagrams.station.viewpoint`).
 
     Attributes:
         distance: camera to the view centre p_WV along the optical axis (m), 0.5 to 1.0.
@@ -177,7 +176,9 @@ class Scenario:
     """Everything MakeStation needs.
 
     Attributes:
-        task: "unveil" (vine scene, unveiling gripper) or "clutter" (table, RG2-like gripper).
+        task: a task name of `rgb2dmp.diagrams.tasks.TaskNames()`: "unveil" (vine scene,
+            unveiling gripper) or "grasp" (table, RG2-like gripper); its `StationLayout` is
+            what the station builds.
         scene_seed: seed of the randomised scene (same seed, same scene).
         scene: use the task's generated scene; False builds the station in an empty world
             (plus `directives`).
@@ -198,9 +199,9 @@ class Scenario:
             grip force.
         gripper_kd: PD damping of each RG2-like finger (N s/m).
         sim_duration: default simulated time of a run (s).
-        vine_scene: VineSceneConfig of the "unveil" scene (fields as in
-            `rgb2dmp.diagrams.unveil.scene`; YAML lists become tuples).
-        clutter_scene: ClutterSceneConfig of the "clutter" scene.
+        scene_config: the task's scene settings, of its layout's `scene_config_type`
+            (`VineSceneConfig` for "unveil", `ClutterSceneConfig` for "grasp"; YAML lists
+            become tuples); None on construction stands for that type's defaults.
     """
 
     task: str = "unveil"
@@ -218,13 +219,30 @@ class Scenario:
     gripper_kp: float = 2000.0
     gripper_kd: float = 20.0
     sim_duration: float = 6.0
-    vine_scene: VineSceneConfig = field(default_factory=VineSceneConfig)
-    clutter_scene: ClutterSceneConfig = field(default_factory=ClutterSceneConfig)
+    scene_config: Any = None
+
+    def __post_init__(self):
+        if self.scene_config is None:
+            self.scene_config = GetTask(self.task).layout.scene_config_type()
 
 
-SCENE_KEYS = ("vine_scene", "clutter_scene")
-"""Scenario keys holding the scene modules' configs, read here rather than by yaml_load_typed
-(their dataclasses use postponed annotations and tuples, which yaml_load_typed does not read)."""
+SCENE_CONFIG_KEY = "scene_config"
+"""The Scenario key holding the scene's config, read here rather than by yaml_load_typed (its
+type depends on the task, and the scene configs use postponed annotations and tuples, which
+yaml_load_typed does not read)."""
+
+
+def _TaskLayout(scenario: Scenario, source: str) -> StationLayout:
+    """The station layout of scenario.task.
+
+    Raises:
+        InputError: an unknown task (the message names the source and the key).
+    """
+    if scenario.task not in TaskNames():
+        raise InputError(
+            f"scenario {source}: key 'task' must be one of {TaskNames()}, got {scenario.task!r}"
+        )
+    return GetTask(scenario.task).layout
 
 
 def _ApplySceneConfig(config, node: yaml.Node, key: str, source: str):
@@ -289,17 +307,21 @@ def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
         return copy.deepcopy(defaults)
     if not isinstance(root, yaml.MappingNode):
         raise InputError(f"scenario {source}: the top level must be a mapping of Scenario fields")
-    scene_nodes = [(k, v) for k, v in root.value if str(k.value) in SCENE_KEYS]
-    root.value = [(k, v) for k, v in root.value if str(k.value) not in SCENE_KEYS]
+    scene_nodes = [v for k, v in root.value if str(k.value) == SCENE_CONFIG_KEY]
+    root.value = [(k, v) for k, v in root.value if str(k.value) != SCENE_CONFIG_KEY]
     try:
         scenario = yaml_load_typed(data=yaml.serialize(root), defaults=copy.deepcopy(defaults))
     except Exception as err:  # noqa: BLE001 - re-raised with the file and the key
         key = _FindBadKey(defaults, root, "")
         where = f"key {key!r}" if key else "a key"
         raise InputError(f"scenario {source}: {where} is invalid: {err}") from err
-    for key_node, value_node in scene_nodes:
-        key = str(key_node.value)
-        setattr(scenario, key, _ApplySceneConfig(getattr(scenario, key), value_node, key, source))
+    config_type = _TaskLayout(scenario, source).scene_config_type
+    if not isinstance(scenario.scene_config, config_type):  # another task's: its defaults
+        scenario.scene_config = config_type()
+    for node in scene_nodes:
+        scenario.scene_config = _ApplySceneConfig(
+            scenario.scene_config, node, SCENE_CONFIG_KEY, source
+        )
     return scenario
 
 
@@ -307,8 +329,6 @@ def _Validate(scenario: Scenario, source: str) -> None:
     def fail(key: str, expected: str, value) -> None:
         raise InputError(f"scenario {source}: key {key!r} must be {expected}, got {value!r}")
 
-    if scenario.task not in TASKS:
-        fail("task", f"one of {TASKS}", scenario.task)
     if not 0.5 <= scenario.viewpoint.distance <= 1.0:
         fail("viewpoint.distance", "in [0.5, 1.0] m", scenario.viewpoint.distance)
     for name in ("camera_arm", "tool_arm"):
@@ -337,19 +357,19 @@ def _Validate(scenario: Scenario, source: str) -> None:
 def DumpScenario(scenario: Scenario) -> str:
     """The scenario as YAML text that LoadScenario(data=...) reads back to an equal scenario.
 
-    yaml_dump_typed writes the Drake-typed fields; the scene configs are written as plain
-    mappings (see SCENE_KEYS).
+    yaml_dump_typed writes the Drake-typed fields; the scene config is written as a plain
+    mapping (see SCENE_CONFIG_KEY).
     """
-    typed_fields = [f for f in dataclasses.fields(Scenario) if f.name not in SCENE_KEYS]
+    typed_fields = [f for f in dataclasses.fields(Scenario) if f.name != SCENE_CONFIG_KEY]
     schema = dataclasses.make_dataclass(
         "ScenarioWithoutScenes", [(f.name, f.type) for f in typed_fields]
     )
     typed = schema(**{f.name: getattr(scenario, f.name) for f in typed_fields})
-    scenes = {}
-    for key in SCENE_KEYS:
-        values = dataclasses.asdict(getattr(scenario, key))
-        scenes[key] = {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
-    return yaml_dump_typed(typed) + yaml.safe_dump(scenes, sort_keys=False, default_flow_style=None)
+    values = dataclasses.asdict(scenario.scene_config)
+    scene = {
+        SCENE_CONFIG_KEY: {k: list(v) if isinstance(v, tuple) else v for k, v in values.items()}
+    }
+    return yaml_dump_typed(typed) + yaml.safe_dump(scene, sort_keys=False, default_flow_style=None)
 
 
 def LoadScenario(
@@ -360,8 +380,8 @@ def LoadScenario(
     """Loads a Scenario: defaults, then `filename` or `data`, then `overrides`.
 
     Args:
-        filename: a scenario YAML file; a bare name such as "unveil" or "clutter.yaml" is looked
-            up in SCENARIOS_DIR. At most one of `filename` and `data`.
+        filename: a scenario YAML file; a bare name such as "unveil" or "clutter.yaml" (the
+            "grasp" task's) is looked up in SCENARIOS_DIR. At most one of `filename` and `data`.
         data: scenario YAML text.
         overrides: YAML text loaded on top (e.g. "{scene_seed: 3, viewpoint: {distance: 0.8}}").
 

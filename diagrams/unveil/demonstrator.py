@@ -341,7 +341,7 @@ class Demonstration:
 
 
 def UnveilSceneMeta(unveil: UnveilDiagram, result: UnveilResult) -> dict:
-    """The scene's fields of an unveil sample's meta (`rgb2dmp.learned.dataset`): task, scene
+    """The scene's fields of an unveil sample's meta (`rgb2dmp.system.samples`): task, scene
     seed, bunches, target, the camera (intrinsics and the latched X_WC), the task and tool
     planes, the viewpoint and the background, from the diagram and an episode's result."""
     info = unveil.station.info

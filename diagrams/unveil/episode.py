@@ -55,6 +55,7 @@ from rgb2dmp.diagrams.episodes.policy_wiring import (
     StartEpisode,
     WriteEpisodeRecording,
 )
+from rgb2dmp.diagrams.episodes.timing import EpisodeTiming
 from rgb2dmp.diagrams.station.scenario import Scenario
 from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation, Station
 from rgb2dmp.diagrams.unveil.success import MeasureStemVisibility, StemVisibility
@@ -65,7 +66,6 @@ from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints
 
 __all__ = [
-    "EpisodeTiming",
     "UnveilDiagram",
     "UnveilOptions",
     "UnveilResult",
@@ -181,35 +181,6 @@ class UnveilDiagram:
         context = self.diagram.CreateDefaultContext()
         InitializeStationContext(self.station.info, context)
         return context
-
-
-@dataclass
-class EpisodeTiming:
-    """Wall-clock seconds of the parts of one episode.
-
-    Attributes:
-        build: building the diagram (0 when an existing one was reused).
-        capture: rendering the camera image at capture time (and the steps up to it).
-        perception: the policy's one evaluation of its weights.
-        simulation: simulating from the capture to the end.
-        rendering: the final colour and label images and the reference render.
-        total: all of the above.
-        simulated: simulated time (s).
-    """
-
-    build: float = 0.0
-    capture: float = 0.0
-    perception: float = 0.0
-    simulation: float = 0.0
-    rendering: float = 0.0
-    total: float = 0.0
-    simulated: float = 0.0
-
-    @property
-    def real_time_factor(self) -> float:
-        """Simulated time over wall time, building excluded."""
-        wall = self.total - self.build
-        return self.simulated / wall if wall > 0 else float("inf")
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """The unveil task of `rgb2dmp episodes`: its scenes, its policies and its success metric.
 
 One episode per scene seed: the scene is generated from the seed (`UnveilScenario`), the camera
-arm holds the camera at the viewpoint (`rgb2dmp.diagrams.station.viewpoints`), the policy sees the
+arm holds the camera at the viewpoint (`rgb2dmp.diagrams.station.viewpoint`), the policy sees the
 camera image once and the tool arm executes its DMP (`rgb2dmp.diagrams.unveil.episode`); the
 success is
 the target stem's visible fraction from the camera at the end (`rgb2dmp.diagrams.unveil.success`).
@@ -30,7 +30,7 @@ import numpy as np
 
 from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
 from rgb2dmp.diagrams.station.scenario import LoadScenario, Scenario, ViewpointConfig
-from rgb2dmp.diagrams.station.viewpoints import (
+from rgb2dmp.diagrams.station.viewpoint import (
     DEFAULT_DISTANCE,
     VIEWPOINTS,
     BuildAtViewpoint,
@@ -104,9 +104,9 @@ def UnveilScenario(spec: UnveilSpec, viewpoint: ViewpointConfig | None = None) -
         )
     base = LoadScenario("unveil")
     scene = replace(
-        base.vine_scene, background=spec.background, texture_cache_dir=spec.texture_cache_dir
+        base.scene_config, background=spec.background, texture_cache_dir=spec.texture_cache_dir
     )
-    return replace(base, scene_seed=int(spec.seed), vine_scene=scene, viewpoint=viewpoint)
+    return replace(base, scene_seed=int(spec.seed), scene_config=scene, viewpoint=viewpoint)
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,6 @@
-# Clutter: the table scene seen from above, the RG2-like gripper horizontal (planar grasps).
+# Grasp: the clutter table scene seen from above, the RG2-like gripper horizontal (planar grasps).
 # The camera arm stands on a 1.5 m pedestal to look down on the table from 0.5-1.0 m.
-task: clutter
+task: grasp
 scene_seed: 0
 # 5 ms SAP steps: on 4 grasp episodes (2-core machine, CPU time) the simulation runs 2.5-3 times
 # faster than at 2 ms with the same outcomes and slips (about 2 mm over the 10 cm lift); the
@@ -30,6 +30,6 @@ tool_arm:
   - [-0.3336, -1.1356, 2.3547, 5.0631, 1.2376, -1.5707]
 tool_home_offset: [0.2, 0.25, -0.25]
 sim_duration: 6.0
-clutter_scene:
+scene_config:
   table_top_z: 0.72
   table_centre_x: 0.05

@@ -35,5 +35,5 @@ tool_arm:
   - [0.4887, 0.6632, -1.9897, -1.8151, -2.0595, 0.0]
 tool_home_offset: [0.3, 0.2, -0.2]
 sim_duration: 6.0
-vine_scene:
+scene_config:
   background: white

@@ -1,0 +1,96 @@
+"""The grasp task's demos for ``rgb2dmp generate-demos`` (paper Section V-B).
+
+A slot's scene is the clutter table of its scene seed with the target kind
+TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp.task`), every scene seed in
+`seeds.GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp.policies`)
+plans one push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept
+only if that grasps and lifts the target (ground truth), its path lies in the image and the
+target is seen, else the slot tries its next scene. The sample (a grasp sample of
+``system.samples``): the captured image the path was planned on, the executed DMP path in
+pixels with its image yaw, the target's mask from the label image (ground truth), and in
+``meta`` the scene seed, the target kind, the policy and the outcome.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
+
+__all__ = ["GraspDemoOptions", "GraspDemos", "GraspSample"]
+
+
+def GraspDemoOptions():
+    """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
+    recorded for the sample."""
+    from rgb2dmp.diagrams.grasp.options import GraspOptions
+
+    return GraspOptions(max_attempts=1, record_target_mask=True)
+
+
+def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
+    """The grasp sample of an episode's first attempt (see the module docstring).
+
+    Args:
+        result: the episode's `GraspResult`, run with ``record_target_mask``.
+        scene_seed: its scene seed.
+        target_kind: its target's kind.
+        policy: ``meta.policy``.
+
+    Returns:
+        (image, path_px, meta, target_mask) for `write_sample`: the image the attempt's path
+        was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
+        (task, scene seed, target kind, policy, outcome) and the target's mask.
+    """
+    from rgb2dmp.system.samples import GRASP_TASK
+
+    attempt = result.attempts[0]
+    meta = {
+        "task": GRASP_TASK,
+        "scene_seed": scene_seed,
+        "target_kind": target_kind,
+        "policy": policy,
+        "outcome": {
+            "success_attempt": result.success_attempt,
+            "width_closed": round(attempt.width_closed, 5),
+            "slip": None if attempt.slip is None else round(attempt.slip, 5),
+            "target_height": round(result.target_height, 4),
+        },
+    }
+    path = np.column_stack([attempt.path_px[:, :2], np.unwrap(attempt.path_px[:, 2])])
+    return attempt.image, path, meta, attempt.target_mask
+
+
+class GraspDemos(DemoTask):
+    """The grasp demonstrator's one attempt a scene (see the module docstring); it has no
+    options of its own."""
+
+    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+        pass
+
+    def Settings(self, args: argparse.Namespace) -> dict:
+        return {}
+
+    def CheckScenes(self, scenes: range, tried_by: str) -> None:
+        from rgb2dmp.diagrams.episodes.seeds import CheckDemoScenes
+
+        CheckDemoScenes("grasp", "GRASP_DEMO_SEEDS", scenes, tried_by)
+
+    def CollectScene(self, settings: dict, slot: int, scene_seed: int, variation: int) -> SceneDemo:
+        """The demonstrator is deterministic: `variation` is unused."""
+        from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+        from rgb2dmp.system.samples import IMAGE_SIZE_HW
+
+        kind = TargetKind(scene_seed, None)
+        _, result = RunGraspSpec(
+            "demonstrator", GraspSpec(scene_seed, kind), options=GraspDemoOptions()
+        )
+        attempt = result.attempts[0]
+        h, w = IMAGE_SIZE_HW
+        ends = attempt.path_px[[0, -1], :2]
+        inside = bool(np.all((ends >= 0) & (ends < [w, h])))
+        if not (result.success and inside and attempt.target_mask.any()):
+            return SceneDemo(1, result.timing, None)
+        return SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
