@@ -19,6 +19,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci, exact_sign_test_p
 
@@ -96,12 +97,8 @@ def compare(a: dict, b: dict, seed: int = 0) -> dict:
 def plot(a: dict, b: dict, splits: dict, path: str | Path) -> None:
     """PNG: per split, each sample's protocol RMSE under A (x) against B (y), px; points above
     the diagonal are samples where A is lower."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    from matplotlib import pyplot as plt
-
-    fig, axes = plt.subplots(1, len(splits), figsize=(4.2 * len(splits), 4.2), squeeze=False)
+    fig = Figure(figsize=(4.2 * len(splits), 4.2))
+    axes = fig.subplots(1, len(splits), squeeze=False)
     for ax, (split, entry) in zip(axes[0], splits.items(), strict=True):
         names = sorted(a["splits"][split])
         xa = [a["splits"][split][n][0] for n in names]
@@ -121,7 +118,6 @@ def plot(a: dict, b: dict, splits: dict, path: str | Path) -> None:
     fig.suptitle(f"A: {a['checkpoint']}\nB: {b['checkpoint']}\n({protocol})", fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> int:

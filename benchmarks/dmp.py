@@ -9,8 +9,14 @@ from __future__ import annotations
 import timeit
 
 import numpy as np
+import torch
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.system import dmp
+from rgb2dmp.system.dmp_source import DmpTrajectorySource
 
 N_POINTS, N_KERNELS, N_DOFS, BATCH = 4000, 10, 2, 32
 REPEAT = 7
@@ -54,10 +60,6 @@ def bench_numpy() -> None:
 
 
 def bench_torch() -> None:
-    import torch
-
-    from rgb2dmp.learned.dmp_torch import DmpDecoder
-
     torch.manual_seed(0)
     decoder = DmpDecoder(N_KERNELS, N_POINTS)
     w = torch.randn(BATCH, N_DOFS, N_KERNELS, requires_grad=True)
@@ -82,12 +84,6 @@ def bench_torch() -> None:
 
 
 def bench_source() -> None:
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
-
-    from rgb2dmp.system.dmp_source import DmpTrajectorySource
-
     w = np.random.default_rng(1).normal(size=(N_DOFS, N_KERNELS))
     print("DmpTrajectorySource in a Simulator, 2 ms steps, position/velocity/acceleration logged:")
     for coupling in (False, True):

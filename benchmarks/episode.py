@@ -41,22 +41,22 @@ import time
 import numpy as np
 import torch
 
-from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
-from rgb2dmp.diagrams.tasks import DEFAULT_TASK, GetTask, OptionDefaults, Task, TaskNames
+from rgb2dmp.diagrams.episodes.seeds import parse_seeds
+from rgb2dmp.diagrams.tasks import DEFAULT_TASK, Task, get_task, option_defaults, task_names
 from rgb2dmp.learned.cpu_info import cpu_description
 
 PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
 
-def _EpisodeRunner(task: Task, policy_name: str, threads: int):
+def _episode_runner(task: Task, policy_name: str, threads: int):
     """seed -> (record's timing, success) of one episode of `task` at its options' defaults."""
     episodes, load = task.episodes, task.benchmark.load_policy
-    policy = episodes.LoadPolicy(policy_name) if load is None else load(policy_name, threads)
-    defaults = OptionDefaults(episodes)
+    policy = episodes.load_policy(policy_name) if load is None else load(policy_name, threads)
+    defaults = option_defaults(episodes)
 
     def run(seed):
-        (spec,) = episodes.Specs(range(seed, seed + 1), defaults)
-        record, _ = episodes.RunEpisode(policy, spec)
+        (spec,) = episodes.specs(range(seed, seed + 1), defaults)
+        record, _ = episodes.run_episode(policy, spec)
         return record["timing"], record["success"]
 
     return run
@@ -64,7 +64,7 @@ def _EpisodeRunner(task: Task, policy_name: str, threads: int):
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--task", choices=TaskNames(), default=DEFAULT_TASK)
+    parser.add_argument("--task", choices=task_names(), default=DEFAULT_TASK)
     parser.add_argument(
         "--policy",
         default=None,
@@ -77,15 +77,15 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
-    task = GetTask(args.task)
+    task = get_task(args.task)
     defaults = task.benchmark
     policy = defaults.policy if args.policy is None else args.policy
     seeds_text = (
         f"{defaults.seeds.start}:{defaults.seeds.stop}" if args.seeds is None else args.seeds
     )
-    seeds = ParseSeeds(seeds_text)
+    seeds = parse_seeds(seeds_text)
     torch.set_num_threads(args.threads)
-    run = _EpisodeRunner(task, policy, args.threads)
+    run = _episode_runner(task, policy, args.threads)
     goal = defaults.rtf_goal
     print(
         f"task {args.task}; policy {policy}; {torch.get_num_threads()} torch thread(s); "

@@ -2,7 +2,7 @@
 
 Runs the episodes of ``--seeds`` (default 24 unveil scenes with the ground-truth policy
 ``demonstrator-tool``, which needs no network) with ``rgb2dmp episodes``' runner
-(`episode_runner.RunEpisodes`) in ``--workers`` spawned processes, then as Ray tasks on a new
+(`runner.run_episodes`) in ``--workers`` spawned processes, then as Ray tasks on a new
 local cluster of ``--workers`` CPUs, and prints for each backend the wall time of the episodes,
 the cluster's start and stop apart, and whether the records (their timing left out) are equal.
 The load average is printed before and after: on a shared machine the others' jobs count in
@@ -20,10 +20,10 @@ import os
 import sys
 import time
 
-from rgb2dmp.diagrams.episodes.ray_pool import ImportRay
-from rgb2dmp.diagrams.episodes.runner import RunEpisodes
-from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
-from rgb2dmp.diagrams.tasks import DEFAULT_TASK, GetTask, OptionDefaults, TaskNames
+from rgb2dmp.diagrams.episodes.ray_pool import import_ray
+from rgb2dmp.diagrams.episodes.runner import run_episodes
+from rgb2dmp.diagrams.episodes.seeds import parse_seeds
+from rgb2dmp.diagrams.tasks import DEFAULT_TASK, get_task, option_defaults, task_names
 from rgb2dmp.learned.cpu_info import cpu_description
 
 
@@ -38,7 +38,7 @@ def _without_timing(records: list[dict]) -> list[dict]:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--task", choices=TaskNames(), default=DEFAULT_TASK)
+    parser.add_argument("--task", choices=task_names(), default=DEFAULT_TASK)
     parser.add_argument("--policy", default="demonstrator-tool", help="the task's --policy")
     parser.add_argument("--seeds", default="7000:7024", help="scene seeds A:B")
     parser.add_argument("--workers", type=int, default=2, help="processes, and the cluster's CPUs")
@@ -46,14 +46,14 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.workers < 1:
         parser.error(f"--workers must be >= 1; got {args.workers}")
-    ray = ImportRay()
-    task, seeds = GetTask(args.task).episodes, ParseSeeds(args.seeds)
-    specs = task.Specs(seeds, OptionDefaults(task))
+    ray = import_ray()
+    task, seeds = get_task(args.task).episodes, parse_seeds(args.seeds)
+    specs = task.specs(seeds, option_defaults(task))
     print(f"{len(specs)} {args.task} episodes, policy {args.policy}, {args.workers} workers")
     print(f"CPU: {cpu_description()} ({os.cpu_count()} cores); load average {_load()}")
 
     start = time.perf_counter()
-    local, _ = RunEpisodes(task, args.policy, specs, workers=args.workers, progress=False)
+    local, _ = run_episodes(task, args.policy, specs, workers=args.workers, progress=False)
     local_s = time.perf_counter() - start
     print(f"local pool: {local_s:.1f} s ({local_s / len(specs):.2f} s an episode)", flush=True)
 
@@ -61,7 +61,7 @@ def main(argv: list[str] | None = None) -> int:
     ray.init(address="local", num_cpus=args.workers, include_dashboard=False, log_to_driver=False)
     cluster_s = time.perf_counter() - start
     start = time.perf_counter()
-    records, _ = RunEpisodes(
+    records, _ = run_episodes(
         task, args.policy, specs, workers=args.workers, progress=False, ray_address="local"
     )
     ray_s = time.perf_counter() - start

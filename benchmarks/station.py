@@ -26,20 +26,20 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.station.control import LinearPoseTrajectory, PoseTrajectorySource
-from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.control import PoseTrajectorySource, linear_pose_trajectory
+from rgb2dmp.diagrams.station.scenario import load_scenario
 from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation
 
 RTF_GOAL = 2.0
 SWEEP_DURATION = 6.0
 
 
-def SweepTrajectory(info):
+def sweep_trajectory(info):
     """Home -> one side of the view, across the leaves and back, in the task plane (6 s)."""
     x = float(info.task_plane_point_W[0])
     leaves = info.scene.leaves
     z = float(np.mean([leaf.hinge_W[2] - 0.6 * leaf.length for leaf in leaves]))
-    return LinearPoseTrajectory(
+    return linear_pose_trajectory(
         info.X_WT_home,
         [[x, 0.3, z], [x, -0.3, z], [x, 0.3, z]],
         [1.0, 2.5, 2.5],
@@ -48,11 +48,11 @@ def SweepTrajectory(info):
 
 def RunSweep(seed: int, meshcat: Meshcat | None = None):
     """Simulates the sweep; returns (wall s, cpu s, largest leaf angle rad, station)."""
-    station = MakeStation(LoadScenario("unveil", overrides=f"scene_seed: {seed}"), meshcat)
+    station = MakeStation(load_scenario("unveil", overrides=f"scene_seed: {seed}"), meshcat)
     info = station.info
     builder = DiagramBuilder()
     inner = builder.AddSystem(station.diagram)
-    source = builder.AddSystem(PoseTrajectorySource(SweepTrajectory(info)))
+    source = builder.AddSystem(PoseTrajectorySource(sweep_trajectory(info)))
     builder.Connect(source.get_output_port(), inner.GetInputPort("tool_arm.desired_pose"))
     diagram = builder.Build()
     simulator = Simulator(diagram)
@@ -82,7 +82,7 @@ def RunSweep(seed: int, meshcat: Meshcat | None = None):
 
 def RenderTimes(seed: int, frames: int) -> tuple[float, float]:
     """Median ms per frame: colour only; colour + depth + label. Each frame has a new state."""
-    station = MakeStation(LoadScenario("unveil", overrides=f"scene_seed: {seed}"))
+    station = MakeStation(load_scenario("unveil", overrides=f"scene_seed: {seed}"))
     diagram, info = station.diagram, station.info
     context = station.CreateContext()
     plant_context = info.plant.GetMyMutableContextFromRoot(context)
@@ -109,7 +109,7 @@ def ViewsPng(seeds: list[int], path: Path) -> None:
     """The wrist camera's first frame for each seed, side by side, labelled."""
     tiles = []
     for seed in seeds:
-        station = MakeStation(LoadScenario("unveil", overrides=f"scene_seed: {seed}"))
+        station = MakeStation(load_scenario("unveil", overrides=f"scene_seed: {seed}"))
         image = station.diagram.GetOutputPort("camera.rgb_image").Eval(station.CreateContext())
         tile = cv2.cvtColor(np.array(image.data[:, :, :3]), cv2.COLOR_RGB2BGR)
         cv2.putText(tile, f"seed {seed}", (12, 34), cv2.FONT_HERSHEY_SIMPLEX, 1.0, (0, 0, 0), 2)
@@ -130,7 +130,7 @@ def main() -> None:
     builds = []
     for seed in seeds:
         t0 = time.perf_counter()
-        MakeStation(LoadScenario("unveil", overrides=f"scene_seed: {seed}"))
+        MakeStation(load_scenario("unveil", overrides=f"scene_seed: {seed}"))
         builds.append(time.perf_counter() - t0)
     print(
         f"build time (unveil, seeds {seeds}): {np.mean(builds):.2f} s mean, {max(builds):.2f} max"

@@ -30,9 +30,9 @@ import cv2
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.episodes.example_files import DrawPath, OutFolder
-from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
-from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
+from rgb2dmp.diagrams.episodes.example_files import draw_path, out_folder
+from rgb2dmp.diagrams.grasp.checkpoint import load_grasp_checkpoint
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
 from rgb2dmp.learned.grasp_input import enclosing_circle
 from rgb2dmp.system.errors import InputError
 
@@ -46,8 +46,8 @@ SHIPPED_RATE = "see README.md for the shipped policy's success on 80 new scenes"
 
 
 def DrawGrasp(rgb: np.ndarray, path_px: np.ndarray, mask: np.ndarray | None) -> np.ndarray:
-    """`DrawPath` with the target's enclosing circle (green) drawn too."""
-    image = DrawPath(rgb, path_px)
+    """`draw_path` with the target's enclosing circle (green) drawn too."""
+    image = draw_path(rgb, path_px)
     if mask is not None and mask.any():
         x, y, r = enclosing_circle(mask)
         cv2.circle(image, (round(x), round(y)), round(r), (0, 200, 0), 2, cv2.LINE_AA)
@@ -65,9 +65,9 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
-    spec = GraspSpec(args.seed, TargetKind(args.seed, args.target))
-    policy = LoadGraspCheckpoint(args.checkpoint)
-    out = OutFolder(ROOT, "grasp", args.out)
+    spec = GraspSpec(args.seed, episode_target_kind(args.seed, args.target))
+    policy = load_grasp_checkpoint(args.checkpoint)
+    out = out_folder(ROOT, "grasp", args.out)
 
     print(f"scene seed {args.seed}: a {spec.target} among the clutter on the table", flush=True)
     print(

@@ -25,10 +25,10 @@ from pathlib import Path
 import cv2
 from pydrake.geometry import Meshcat
 
-from rgb2dmp.diagrams.episodes.example_files import DrawPath, OutFolder
+from rgb2dmp.diagrams.episodes.example_files import draw_path, out_folder
 from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
 from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
-from rgb2dmp.diagrams.unveil.task import UnveilScenario, UnveilSpec
+from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
 from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.system.errors import InputError
 
@@ -56,17 +56,17 @@ def main(argv: list[str] | None = None) -> int:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
     if not args.checkpoint.is_dir():
         raise InputError(f"--checkpoint {args.checkpoint} is not a folder")
-    out = OutFolder(ROOT, "unveil", args.out)
+    out = out_folder(ROOT, "unveil", args.out)
 
     print(f"scene seed {args.seed}: leaves on spring hinges hide the target stem", flush=True)
-    scenario = UnveilScenario(UnveilSpec(args.seed))
+    scenario = unveil_scenario(UnveilSpec(args.seed))
     perception = DmpPerception.FromCheckpoint(args.checkpoint, threads=1)
     unveil = MakeUnveilDiagram(scenario, perception, Meshcat())
     print("image -> DMP -> leaves' plane -> approach 1.6 s, follow 4 s, hold 0.5 s", flush=True)
     result = RunUnveil(unveil, record_html=out / "episode.html")
 
     before, after = out / "before.png", out / "after.png"
-    cv2.imwrite(str(before), DrawPath(result.image_before, result.path_px))
+    cv2.imwrite(str(before), draw_path(result.image_before, result.path_px))
     cv2.imwrite(str(after), cv2.cvtColor(result.image_after, cv2.COLOR_RGB2BGR))
     outcome = "success" if result.success else "failure"
     print(

@@ -48,7 +48,6 @@ __all__ = [
     "config_view_features",
     "flatten_optimizer",
     "has_architecture",
-    "is_grasp_config",
     "load_checkpoint",
     "load_config",
     "model_config",
@@ -173,13 +172,6 @@ def model_config(
 def config_view_features(config: dict[str, Any]) -> int:
     """How many view features a checkpoint's network takes (0: the image only)."""
     return int(config.get("model_kwargs", {}).get("n_view_features", 0))
-
-
-def is_grasp_config(config: dict[str, Any]) -> bool:
-    """Whether a checkpoint's network is a grasp network: x, y and yaw (n_dofs 3) from the RGB
-    image with the target's disc masked out plus the disc (in_channels 4,
-    `rgb2dmp.learned.grasp_input`)."""
-    return (config.get("n_dofs"), config.get("in_channels")) == (3, 4)
 
 
 def build_model(config: dict[str, Any]) -> nn.Module:

@@ -34,6 +34,7 @@ import cv2
 import numpy as np
 import torch
 
+from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.batches import predict, resolve_device
 from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
 from rgb2dmp.learned.dataset import DemoDataset, checkpoint_kind
@@ -241,8 +242,6 @@ def evaluate_checkpoint(
         raw_stats = _stats(raw, n_samples, seed, raw_yaw)
         entry, protocol_rmse, protocol_yaw = dict(raw_stats, raw=raw_stats), raw, raw_yaw
         if augment_copies:
-            from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
-
             aug_set = DemoDataset(
                 data,
                 split,

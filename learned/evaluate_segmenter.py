@@ -21,6 +21,7 @@ import torch
 
 from rgb2dmp.learned.segmentation_dataset import IMAGE_SIZE_HW, SegmentationSplit
 from rgb2dmp.learned.segmenter import CLASSES, KINDS, Segmenter, largest_component
+from rgb2dmp.learned.segmenter_checkpoint import load_segmenter
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
@@ -105,8 +106,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from rgb2dmp.learned.segmenter_checkpoint import load_segmenter
-
     if args.threads < 1:
         raise InputError(f"--threads must be >= 1; got {args.threads}")
     torch.set_num_threads(args.threads)

@@ -35,9 +35,11 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import is_grasp_config, load_checkpoint
+from rgb2dmp.learned.checkpoint import load_checkpoint
+from rgb2dmp.learned.dataset import checkpoint_kind
 from rgb2dmp.learned.grasp_input import grasp_network_input, target_visible
 from rgb2dmp.learned.perception import weights_in_image
+from rgb2dmp.system.samples import GRASP_KIND
 from rgb2dmp.system.target_kinds import check_target_kind
 
 __all__ = ["GraspPerception"]
@@ -71,7 +73,7 @@ class GraspPerception(LeafSystem):
         inference: str = "exact",
     ):
         super().__init__()
-        if not is_grasp_config(config):
+        if checkpoint_kind(config) is not GRASP_KIND:
             raise ValueError(
                 "GraspPerception needs a grasp checkpoint (n_dofs 3, in_channels 4); got "
                 f"n_dofs {config.get('n_dofs')}, in_channels {config.get('in_channels')}"

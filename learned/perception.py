@@ -25,8 +25,9 @@ training crop -> network input -> input crop^-1. That map is a per-axis scale an
 the DMP kernels sum to one, so it applies to the weights exactly as to the path
 (`weights_in_image`; a yaw row is left as it is: the crop and resize scale x and y alike).
 
-A grasp checkpoint (x, y and yaw from the target's disc, `is_grasp_config`) is refused here:
-`rgb2dmp.learned.grasp_perception.GraspPerception` builds its input and runs it.
+A grasp checkpoint (x, y and yaw from the target's disc: `dataset.checkpoint_kind` is
+`GRASP_KIND`) is refused here: `rgb2dmp.learned.grasp_perception.GraspPerception` builds its
+input and runs it.
 
 The network runs at most once per distinct image: the outputs depend only on a cache entry
 whose prerequisites are the input ports, and that entry also remembers the last image's bytes,
@@ -45,7 +46,8 @@ from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from pydrake.systems.sensors import ImageGrey8U, ImageRgba8U
 
-from rgb2dmp.learned.checkpoint import config_view_features, is_grasp_config, load_checkpoint
+from rgb2dmp.learned.checkpoint import config_view_features, load_checkpoint
+from rgb2dmp.learned.dataset import checkpoint_kind
 from rgb2dmp.learned.preprocess import (
     apply_to_points,
     center_crop_resize,
@@ -55,6 +57,7 @@ from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkp
 from rgb2dmp.learned.side_net import side_crop, side_from_logits
 from rgb2dmp.learned.view_head import path_of_side, side_of_logit
 from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.samples import GRASP_KIND
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
 __all__ = ["DmpPerception", "load_perception_parts", "network_input", "weights_in_image"]
@@ -168,7 +171,7 @@ class DmpPerception(LeafSystem):
             raise ValueError(f"n_points must be an integer >= 2; got {n_points}")
         if config["n_dofs"] < 2:
             raise ValueError(f"config n_dofs must be >= 2; got {config['n_dofs']}")
-        if is_grasp_config(config):
+        if checkpoint_kind(config) is GRASP_KIND:
             raise ValueError(
                 "a grasp checkpoint (x, y, yaw from the target's disc) runs in "
                 "rgb2dmp.learned.grasp_perception.GraspPerception, not DmpPerception"

@@ -35,8 +35,10 @@ from typing import Any
 
 import numpy as np
 import torch
+from matplotlib.figure import Figure
 from safetensors import SafetensorError
 from safetensors.torch import load_file, save_file
+from tqdm import tqdm
 
 from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
@@ -258,13 +260,9 @@ class RunFolder:
         writer.writerows(history)
         write_text_atomic(self.out / CSV_FILE, text.getvalue())
 
-        import matplotlib
-
-        matplotlib.use("Agg")
-        from matplotlib import pyplot as plt
-
         epochs = [row["epoch"] + 1 for row in history]
-        fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4), squeeze=False)
+        fig = Figure(figsize=(5 * len(panels), 4))
+        axes = fig.subplots(1, len(panels), squeeze=False)
         for ax, panel in zip(axes[0], panels, strict=True):
             for key, label in panel.curves:
                 ax.plot(epochs, [row[key] for row in history], label=label)
@@ -274,7 +272,6 @@ class RunFolder:
             ax.legend()
         fig.tight_layout()
         write_atomic(self.out / PLOT_FILE, lambda tmp: fig.savefig(tmp, format="png", dpi=100))
-        plt.close(fig)
 
 
 def run_epochs(
@@ -315,8 +312,6 @@ def run_epochs(
     Returns:
         best (the kept epoch's record, None if none), diverged (the message, else None).
     """
-    from tqdm import tqdm
-
     history, best, start_epoch = [], None, 0
     if state is not None:
         net.load_state_dict(load_file(str(run.last / MODEL_FILE)))

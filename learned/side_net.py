@@ -1,8 +1,9 @@
 """The neighbours' side: a small CNN that sees where the other leaves hinge beside the stem.
 
-The demonstrator's rule "neighbours" (`rgb2dmp.diagrams.unveil.demonstrator.NeighbourHingeBalance`)
-sweeps towards the side on which more of the leaves not hung over the target stem hinge within
-8 cm of its bottom, and by the rule "camera" where as many hinge on either side. A two-sided
+The demonstrator's rule "neighbours"
+(`rgb2dmp.diagrams.unveil.demonstrator.neighbour_hinge_balance`) sweeps towards the side on
+which more of the leaves not hung over the target stem hinge within 8 cm of its bottom, and by
+the rule "camera" where as many hinge on either side. A two-sided
 Resnet-DMP (`rgb2dmp.learned.view_head`) chooses its side from the path's start and the
 viewpoint only, which cannot tell where those hinges are; its 128 px input shows a hinge in a
 few pixels. This network looks at a metric window of the full camera image around the path's

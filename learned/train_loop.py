@@ -37,7 +37,9 @@ from typing import Any
 import numpy as np
 import torch
 from torch import nn
+from tqdm import tqdm
 
+from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.batches import batches, describe_device, predict, resolve_device, stack
 from rgb2dmp.learned.checkpoint import build_model, load_checkpoint, model_config, save_checkpoint
 from rgb2dmp.learned.dataset import DemoDataset
@@ -86,8 +88,6 @@ BN_CALIBRATION_IMAGES = 512
 
 
 def _augmentation(cfg: TrainConfig):
-    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
-
     return Augmentation(AugmentationConfig(flip_p=cfg.flip_p))
 
 
@@ -138,8 +138,6 @@ class _BatchLoss(nn.Module):
 def _train_epoch(cfg, epoch, model, batch_loss, optimizer, train_set, device, ranks) -> float:
     """One pass over the augmented training copies, this rank's shard of each batch; the mean
     training loss over all ranks' items."""
-    from tqdm import tqdm
-
     train_set.set_epoch(epoch)
     generator = torch.Generator().manual_seed(cfg.seed * 100003 + epoch)
     global_batch = min(cfg.batch_size, len(train_set))

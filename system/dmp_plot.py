@@ -10,8 +10,14 @@ import argparse
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import VectorLogSink
 
+from rgb2dmp.system.constant_sources import ConstantVector
 from rgb2dmp.system.dmp import Dmp, check_n_kernels, check_tau
+from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["DEMO_POINTS", "add_arguments", "main", "synthetic_demo"]
@@ -44,13 +50,6 @@ def synthetic_demo(seed: int, n_points: int = DEMO_POINTS) -> np.ndarray:
 
 def _simulate_reverse(d: Dmp, step: float) -> tuple[np.ndarray, np.ndarray]:
     """Runs the DMP backwards in a Drake diagram; returns (t, position (2, n))."""
-    from pydrake.systems.analysis import Simulator
-    from pydrake.systems.framework import DiagramBuilder
-    from pydrake.systems.primitives import VectorLogSink
-
-    from rgb2dmp.system.constant_sources import ConstantVector
-    from rgb2dmp.system.dmp_source import DmpTrajectorySource
-
     builder = DiagramBuilder()
     source = builder.AddSystem(
         DmpTrajectorySource(d.n_dofs, d.n_kernels, d.tau, d.kernel_width_factor, reverse=True)
@@ -75,11 +74,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     if args.out.suffix.lower() != ".png":
         raise InputError(
             f"--out {args.out}: the plot is written as PNG; give a path ending in .png"
@@ -105,7 +99,8 @@ def main(args: argparse.Namespace) -> int:
     gen, _, _ = new.closed_form(t_demo)
     t_rev, rev = _simulate_reverse(d, step=tau / 200)
 
-    fig, (ax_xy, ax_t) = plt.subplots(1, 2, figsize=(12, 5))
+    fig = Figure(figsize=(12, 5))
+    ax_xy, ax_t = fig.subplots(1, 2)
     ax_xy.plot(*demo, ".", ms=3, color="0.6", label="demo")
     ax_xy.plot(*repro, "-", lw=2, label=f"reproduction (RMS {err:.2f} px)")
     ax_xy.plot(*gen, "-", lw=2, label="new goal")
@@ -125,7 +120,6 @@ def main(args: argparse.Namespace) -> int:
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)
-    plt.close(fig)
     print(
         f"wrote {args.out}: K = {n_kernels}, reproduction RMS {err:.3f} px, "
         f"new goal reached within {np.abs(gen[:, -1] - new_goal).max():.1e} px, "

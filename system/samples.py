@@ -131,7 +131,7 @@ in pixels, or scaled, put W phi(s) hundreds of pixels off). Measured honest disc
 the real set (its paths are samples of W phi(s), K = 8) 0.0007 px; the demonstrator's sweeps
 fitted with K = 10 as `write_sample` fits them, 4800 sweeps over scenes 0-299 at the default
 and the random viewpoints, 2.30 px; a grasp demo's path is its executed W phi(s), refitted
-exactly; a person's strokes through `rgb2dmp.diagrams.annotate.path_fit.FitDrawnPath` (K = 10):
+exactly; a person's strokes through `rgb2dmp.diagrams.annotate.path_fit.fit_drawn_path` (K = 10):
 an arc 0.5 px, an arc with 1.5 px hand jitter 5.1, a right angle 5.8, a sharp V 9.3, a hairpin
 11.2, a three-tooth zigzag 19.8. 32 px (5 % of the image's width) is 14 times the
 demonstrator's worst and 3 times a hairpin's."""

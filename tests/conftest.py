@@ -10,7 +10,9 @@ from pathlib import Path
 
 import pytest
 
-import rgb2dmp.learned  # noqa: F401 (torch before any VTK render; DEVELOPERS.md)
+# torch before any VTK render (DEVELOPERS.md, Pitfalls): test_projection and test_scenes render
+# without the station, whose camera module imports it otherwise.
+import rgb2dmp.learned  # noqa: F401
 from rgb2dmp.system.sample_sets import default_real_data_root
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,4 +1,4 @@
-"""A task of a few lines for the registry's tests (`rgb2dmp.diagrams.tasks.RegisterTask("fake",
+"""A task of a few lines for the registry's tests (`rgb2dmp.diagrams.tasks.register_task("fake",
 "fake_task")`): episodes and demos that are deterministic functions of the seed, no simulation.
 
 Episodes: scene seed s succeeds when (s + --fake-offset) is even; the record carries the worker's
@@ -17,7 +17,7 @@ import numpy as np
 
 from rgb2dmp.diagrams import tasks
 from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
-from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, mean_timing
 from rgb2dmp.diagrams.episodes.timing import EpisodeTiming
 from rgb2dmp.system.errors import InputError
 
@@ -40,24 +40,24 @@ class FakeEpisodes(EpisodeTask):
     name = "fake"
     policies = ("fake",)
 
-    def AddArguments(self, group):
+    def add_arguments(self, group):
         group.add_argument("--fake-offset", type=int, default=0)
 
-    def Specs(self, seeds, args):
+    def specs(self, seeds, args):
         return [FakeSpec(int(s), args.fake_offset) for s in seeds]
 
-    def Settings(self, args):
+    def settings(self, args):
         return {"fake_offset": args.fake_offset}
 
-    def CheckPolicy(self, policy, seeds):
+    def check_policy(self, policy, seeds):
         if policy != "fake":
             raise InputError(f"--policy must be 'fake'; got {policy!r}")
         return []
 
-    def LoadPolicy(self, policy):
+    def load_policy(self, policy):
         return {"pid": os.getpid(), "registered": "fake" in tasks.TASK_MODULES}
 
-    def RunEpisode(self, policy, spec):
+    def run_episode(self, policy, spec):
         timing = _Timing(spec.seed)
         record = {
             "seed": spec.seed,
@@ -67,14 +67,14 @@ class FakeEpisodes(EpisodeTask):
         }
         return record, np.full((48, 64, 3), spec.seed % 256, np.uint8)
 
-    def Label(self, record):
+    def label(self, record):
         return f"seed {record['seed']}"
 
-    def Describe(self, record):
+    def describe(self, record):
         return f"worker {record['pid']}"
 
-    def SummaryExtras(self, records):
-        return {"mean_timing_s": MeanTiming(records)}
+    def summary_extras(self, records):
+        return {"mean_timing_s": mean_timing(records)}
 
 
 def FakeSample(scene_seed: int) -> tuple:
@@ -86,17 +86,17 @@ def FakeSample(scene_seed: int) -> tuple:
 
 
 class FakeDemos(DemoTask):
-    def AddArguments(self, group):
+    def add_arguments(self, group):
         group.add_argument("--fake-offset", type=int, default=0)
 
-    def Settings(self, args):
+    def settings(self, args):
         return {"fake_offset": args.fake_offset}
 
-    def CheckScenes(self, scenes, tried_by):
+    def check_scenes(self, scenes, tried_by):
         if not (FAKE_DEMO_SEEDS.start <= scenes.start and scenes.stop <= FAKE_DEMO_SEEDS.stop):
             raise InputError(f"fake scene seeds lie in [0, 100); {tried_by} leave them")
 
-    def CollectScene(self, settings, slot, scene_seed, variation):
+    def collect_scene(self, settings, slot, scene_seed, variation):
         accepted = (scene_seed + settings["fake_offset"]) % 2 == 0
         return SceneDemo(1, _Timing(scene_seed), FakeSample(scene_seed) if accepted else None)
 

@@ -8,6 +8,7 @@ import cv2
 import numpy as np
 import pytest
 from helpers import refused_line
+from werkzeug.serving import BaseWSGIServer
 
 from rgb2dmp.diagrams.annotate.images import ImageAnnotation
 from rgb2dmp.diagrams.annotate.path_fit import (
@@ -16,17 +17,18 @@ from rgb2dmp.diagrams.annotate.path_fit import (
     MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
-    FitDrawnPath,
+    fit_drawn_path,
 )
 from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
-    MakeAnnotateApp,
-    MakeServer,
     OneThread,
-    ParsePath,
-    ParseRequestBody,
+    make_annotate_app,
+    make_annotate_server,
+    parse_path,
+    parse_request_body,
 )
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.unveil import episode as unveil
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import load_sample
@@ -70,7 +72,7 @@ def _DistanceToPolyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
 
 
 def test_drawn_path_is_resampled_along_its_length_and_fitted():
-    path, weights = FitDrawnPath(CURVE)
+    path, weights = fit_drawn_path(CURVE)
     drawn = np.array(CURVE)
     assert path.shape == (N_PATH_POINTS, 2) and weights.shape == (2, N_KERNELS)
     np.testing.assert_allclose(path[[0, -1]], drawn[[0, -1]])
@@ -110,13 +112,11 @@ def test_drawn_path_is_resampled_along_its_length_and_fitted():
 )
 def test_bad_drawn_paths_are_refused_with_one_line(points, message):
     with pytest.raises(InputError) as refused:
-        FitDrawnPath(points)
+        fit_drawn_path(points)
     assert message in str(refused.value) and "\n" not in str(refused.value)
 
 
 def test_chord_limit_is_the_unveil_diagram_s():
-    from rgb2dmp.diagrams.unveil import episode as unveil
-
     assert MIN_CHORD_PX == unveil.MIN_CHORD_PX
 
 
@@ -145,7 +145,7 @@ def test_chord_limit_is_the_unveil_diagram_s():
 )
 def test_request_bodies_are_checked(body, message):
     with pytest.raises(InputError) as refused:
-        ParseRequestBody(body, ("scene", "path"))
+        parse_request_body(body, ("scene", "path"))
     assert message in str(refused.value) and len(str(refused.value)) < 200
 
 
@@ -161,7 +161,7 @@ def test_request_bodies_are_checked(body, message):
 )
 def test_request_paths_are_checked(path, message):
     with pytest.raises(InputError) as refused:
-        ParsePath(path)
+        parse_path(path)
     assert message in str(refused.value)
 
 
@@ -193,11 +193,11 @@ def serve(tmp_path, images):
         run = OneThread()
         threads.append(run)
         annotation = run(ImageAnnotation, images[0], tmp_path / "data", "train")
-        return _PageClient(MakeAnnotateApp(annotation, run))
+        return _PageClient(make_annotate_app(annotation, run))
 
     yield make
     for run in threads:
-        run.Shutdown()
+        run.shutdown()
 
 
 def _Submit(client, scene, path):
@@ -226,9 +226,9 @@ def test_images_mode_stores_the_drawn_path_and_moves_on(serve, images, tmp_path)
     assert state["progress"] == {"total": 3, "stored": 1, "skipped": 0, "left": 2, "tries": 0}
 
     sample = load_sample(tmp_path / "data" / "train" / "a")
-    np.testing.assert_allclose(sample.path_px, FitDrawnPath(CURVE)[0], atol=1e-9)
+    np.testing.assert_allclose(sample.path_px, fit_drawn_path(CURVE)[0], atol=1e-9)
     np.testing.assert_array_equal(sample.image, images[1]["a"])
-    np.testing.assert_allclose(sample.weights, FitDrawnPath(CURVE)[1], atol=1e-9)
+    np.testing.assert_allclose(sample.weights, fit_drawn_path(CURVE)[1], atol=1e-9)
     meta = {"task": "unveil", "policy": "person", "source_image": "a.png", "tries": 1}
     assert sample.meta == meta
 
@@ -273,10 +273,10 @@ def test_a_bug_answers_one_line_and_logs_its_traceback(tmp_path, images, capsys)
         def broken(name, points):
             raise RuntimeError("disk on fire\nsecond line")
 
-        annotation.Submit = broken
-        reply = _Submit(_PageClient(MakeAnnotateApp(annotation, run)), "a", CURVE)
+        annotation.submit = broken
+        reply = _Submit(_PageClient(make_annotate_app(annotation, run)), "a", CURVE)
     finally:
-        run.Shutdown()
+        run.shutdown()
     assert reply.status_code == 500
     assert reply.get_json()["error"] == (
         "internal error (RuntimeError: disk on fire); the server's log has the traceback"
@@ -347,9 +347,9 @@ def test_busy_port_is_refused(tmp_path, images):
         taken.listen()
         port = taken.getsockname()[1]
         with pytest.raises(InputError, match=f"--port {port}: cannot listen on 127.0.0.1"):
-            MakeServer(None, port)
+            make_annotate_server(None, port)
     with pytest.raises(InputError, match="--port must be in"):
-        MakeServer(None, 70000)
+        make_annotate_server(None, 70000)
 
 
 def test_command_refuses_reserved_seeds_and_mixed_options(capsys, tmp_path, images):
@@ -372,8 +372,6 @@ def test_command_refuses_reserved_seeds_and_mixed_options(capsys, tmp_path, imag
 def test_command_prints_the_port_and_the_url_and_stops_on_ctrl_c(
     capsys, monkeypatch, tmp_path, images
 ):
-    from werkzeug.serving import BaseWSGIServer
-
     def interrupted(server, poll_interval=0.5):
         raise KeyboardInterrupt
 

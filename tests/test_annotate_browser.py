@@ -25,9 +25,22 @@ import numpy as np
 import pytest
 
 from rgb2dmp.diagrams.annotate.images import ImageAnnotation
-from rgb2dmp.diagrams.annotate.server import MakeAnnotateApp, MakeServer, OneThread
+from rgb2dmp.diagrams.annotate.server import OneThread, make_annotate_app, make_annotate_server
 from rgb2dmp.diagrams.annotate.simulated import SimulatedAnnotation
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
 from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.policies import straight_grasp
+from rgb2dmp.diagrams.grasp.task import GraspSpec, episode_target_kind, grasp_scenario
+from rgb2dmp.diagrams.unveil.demonstrator import (
+    N_KERNELS,
+    FirstSide,
+    SweepWeights,
+    nominal_sweep,
+)
+from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram
+from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
+from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 from rgb2dmp.system.samples import load_sample
 
 CHROMIUM, CHROMEDRIVER = shutil.which("chromium"), shutil.which("chromedriver")
@@ -54,6 +67,7 @@ def browser():
             "chromium and chromedriver not found (apt-get install chromium chromium-driver)"
         )
     webdriver = pytest.importorskip("selenium.webdriver", reason="selenium is not installed")
+    # lazy: selenium is optional (the test is skipped without it)
     from selenium.webdriver.chrome.service import Service
 
     options = webdriver.ChromeOptions()
@@ -105,23 +119,24 @@ def _Serving(annotation_type, *args, seen: list | None = None):
     status) is appended to it."""
     run = OneThread()
     annotation = run(annotation_type, *args)
-    app = MakeAnnotateApp(annotation, run)
+    app = make_annotate_app(annotation, run)
     if seen is not None:
         app.wsgi_app = _Recording(app.wsgi_app, seen)
-    server = MakeServer(app, 0)
+    server = make_annotate_server(app, 0)
     try:
         with _ServingForever(server):
             yield f"http://127.0.0.1:{server.port}/"
     finally:
         if isinstance(annotation, SimulatedAnnotation):
-            run(annotation.Close)  # its Meshcat is dropped on the thread that made it
-        run.Shutdown()
+            run(annotation.close)  # its Meshcat is dropped on the thread that made it
+        run.shutdown()
 
 
 class _Page:
     """The page in the browser: its elements, drawing and screenshots."""
 
     def __init__(self, driver, url, shots):
+        # lazy: selenium is optional (the test is skipped without it)
         from selenium.webdriver.common.by import By
 
         self.driver, self.shots, self.by = driver, shots, By
@@ -132,6 +147,7 @@ class _Page:
         return self.driver.find_element(self.by.ID, element_id).text
 
     def Wait(self, condition, timeout: float = 30.0):
+        # lazy: selenium is optional (the test is skipped without it)
         from selenium.webdriver.support.ui import WebDriverWait
 
         return WebDriverWait(self.driver, timeout, poll_frequency=0.1).until(
@@ -150,6 +166,7 @@ class _Page:
     def Draw(self, points_px, *, release: bool = True) -> np.ndarray:
         """One stroke through `points_px` (image pixels) with the mouse; returns where its
         points fall in image pixels (the viewport's integer pixels, mapped back)."""
+        # lazy: selenium is optional (the test is skipped without it)
         from selenium.webdriver.common.actions.action_builder import ActionBuilder
 
         left, top, width, height = self.driver.execute_script(
@@ -176,7 +193,7 @@ class _Page:
     def Shot(self, name: str) -> None:
         self.driver.save_screenshot(str(self.shots / f"{name}.png"))
 
-    def Submit(self, outcome: str, timeout: float = 180.0) -> float:
+    def submit(self, outcome: str, timeout: float = 180.0) -> float:
         """Clicks submit and waits until the outcome text holds `outcome` ("try 2"); the
         seconds it took."""
         start = time.perf_counter()
@@ -240,7 +257,7 @@ def test_images_page_stores_the_drawn_stroke_and_moves_on(browser, images, tmp_p
         first = page.Draw(SLOW_STROKE[:3])
         second = page.Draw(SLOW_STROKE[3:])  # a lifted pen continues the path
         page.Shot("images_2_drawn")
-        page.Submit("stored as")
+        page.submit("stored as")
         page.WaitForScene("b")
         page.Shot("images_3_stored")
         assert page.Text("outcome-text") == "image a.png: stored as train/a."
@@ -269,7 +286,7 @@ def test_images_page_shows_the_server_s_refusal(browser, images, tmp_path):
         page.Shot("images_4_refused")
         page.Click("undo")
         page.Draw([(600, 50), (640 + 40, 60), (640 + 80, 70), (630, 80)])  # leaves the image
-        page.Submit("stored as")
+        page.submit("stored as")
     sample = load_sample(tmp_path / "data" / "train" / "a")
     assert sample.path_px[:, 0].max() <= 640  # the points off the image were not taken
 
@@ -448,23 +465,12 @@ class _Annotate:
 def _NominalSweeps() -> dict[str, np.ndarray]:
     """The demonstrator's nominal sweeps of scene SEED (pixels, shape (100, 2)): to the tool
     arm's side ("unveils") and to the other ("fails")."""
-    import rgb2dmp.learned  # noqa: F401  (torch before VTK)
-    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-    from rgb2dmp.diagrams.unveil.demonstrator import (
-        N_KERNELS,
-        FirstSide,
-        NominalSweep,
-        SweepWeights,
-    )
-    from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram
-    from rgb2dmp.diagrams.unveil.task import UnveilScenario, UnveilSpec
-
     unveil = MakeUnveilDiagram(
-        UnveilScenario(UnveilSpec(SEED)), FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
+        unveil_scenario(UnveilSpec(SEED)), FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
     )
     side = FirstSide(unveil, "tool")
     return {
-        name: SweepWeights(unveil, NominalSweep(s))[1]
+        name: SweepWeights(unveil, nominal_sweep(s))[1]
         for name, s in (("unveils", side), ("fails", -side))
     }
 
@@ -488,7 +494,7 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             # Every fourth point of the sweep, as mouse moves.
             drawn_fail = page.Draw(sweeps["fails"][::4])
             page.Shot("unveil_2_drawn")
-            seconds_fail = page.Submit("try 1")
+            seconds_fail = page.submit("try 1")
             text = page.Text("outcome-text")
             assert text.startswith("scene seed 1000, try 1: not unveiled, visible stem fraction")
             assert text.endswith("(success at ≥ 0.8); draw again.")
@@ -508,7 +514,7 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
             assert "(1 try so far)" in page.Text("scene-label")
 
             drawn = page.Draw(sweeps["unveils"][::4])
-            seconds = page.Submit("try 2")
+            seconds = page.submit("try 2")
             text = page.Text("outcome-text")
             assert text.startswith("scene seed 1000, try 2: unveiled, visible stem fraction")
             assert text.endswith("stored as train/person_001000. On to the next scene.")
@@ -547,17 +553,10 @@ def test_unveil_page_executes_tries_and_keeps_the_success(browser, tmp_path):
 def _StraightApproach(seed: int) -> tuple[np.ndarray, np.ndarray]:
     """The `straight` policy's path of grasp scene `seed` in pixels, shape (50, 2) (a straight
     line at constant yaw), and the target's centre in pixels."""
-    import rgb2dmp.learned  # noqa: F401  (torch before VTK)
-    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-    from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
-    from rgb2dmp.diagrams.grasp.policies import StraightGrasp
-    from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, TargetKind
-    from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
-
-    scenario = GraspScenario(GraspSpec(seed, TargetKind(seed, None)))
+    scenario = grasp_scenario(GraspSpec(seed, episode_target_kind(seed, None)))
     info = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10)))).station.info
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
-    path_W, _ = StraightGrasp(info.scene, base_xy)
+    path_W, _ = straight_grasp(info.scene, base_xy)
     intrinsics = intrinsics_from_camera_info(info.camera_info)
     centre_W = info.scene.target.pose.translation()[None, :]
     return (
@@ -585,7 +584,7 @@ def test_grasp_page_names_the_target_and_keeps_the_drawn_approach_that_lifts_it(
 
         drawn = page.Draw(approach[::7])  # every seventh point, the last one included
         page.Shot("grasp_2_drawn")
-        seconds = page.Submit("try 1")
+        seconds = page.submit("try 1")
         text = page.Text("outcome-text")
         assert text.startswith(
             f"{label}, try 1: grasped and lifted at attempt 1, the ball's lowest point "

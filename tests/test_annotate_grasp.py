@@ -16,13 +16,14 @@ from rgb2dmp.diagrams.annotate.path_fit import (
     MIN_DRAWN_CHORD_PX,
     N_KERNELS,
     N_PATH_POINTS,
-    FitDrawnPath,
-    FitGraspPath,
+    fit_drawn_path,
+    fit_grasp_path,
 )
-from rgb2dmp.diagrams.annotate.server import TOKEN_CONFIG, MakeAnnotateApp, OneThread
+from rgb2dmp.diagrams.annotate.server import TOKEN_CONFIG, OneThread, make_annotate_app
 from rgb2dmp.diagrams.annotate.simulated import BuiltScene
-from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation, GraspOutcomeText
-from rgb2dmp.diagrams.grasp.demos import GraspDemoOptions, GraspSample
+from rgb2dmp.diagrams.grasp import annotate as grasp_annotate
+from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation, grasp_outcome_text
+from rgb2dmp.diagrams.grasp.demos import grasp_demo_options, grasp_sample
 from rgb2dmp.diagrams.grasp.results import GraspAttempt, GraspResult
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
@@ -36,8 +37,8 @@ SEEDS = range(120006, 120008)
 
 
 def test_grasp_yaw_is_the_direction_from_the_drawn_start_to_the_drawn_end():
-    path, weights = FitGraspPath(BENT)
-    xy, weights_xy = FitDrawnPath(BENT)
+    path, weights = fit_grasp_path(BENT)
+    xy, weights_xy = fit_drawn_path(BENT)
     assert path.shape == (N_PATH_POINTS, 3) and weights.shape == (3, N_KERNELS)
     np.testing.assert_array_equal(path[:, :2], xy)
     chord = np.arctan2(250.0 - 400.0, 380.0 - 300.0)
@@ -54,7 +55,7 @@ def test_grasp_yaw_is_the_direction_from_the_drawn_start_to_the_drawn_end():
     [((400, 200), 0.0), ((300, 300), np.pi / 2), ((300, 100), -np.pi / 2), ((200, 200), np.pi)],
 )
 def test_grasp_yaw_runs_from_image_x_towards_image_y(end, yaw):
-    path, _ = FitGraspPath([[300, 200], list(end)])
+    path, _ = fit_grasp_path([[300, 200], list(end)])
     assert abs(np.angle(np.exp(1j * (path[0, 2] - yaw)))) < 1e-12
 
 
@@ -73,7 +74,7 @@ def test_grasp_yaw_runs_from_image_x_towards_image_y(end, yaw):
 )
 def test_bad_grasp_paths_are_refused_with_one_line(points, message):
     with pytest.raises(InputError) as refused:
-        FitGraspPath(points)
+        fit_grasp_path(points)
     assert str(refused.value).startswith(message) and "\n" not in str(refused.value)
 
 
@@ -104,11 +105,11 @@ def _Result(success: bool, kind_height: float, path_px=None, mask=None) -> Grasp
 
 
 def test_grasp_outcome_in_words_names_the_attempt_or_the_failure_and_the_height():
-    assert GraspOutcomeText(_Result(True, 0.0922), "box", 0.05) == (
+    assert grasp_outcome_text(_Result(True, 0.0922), "box", 0.05) == (
         "grasped and lifted at attempt 1, the box's lowest point 9.2 cm above the table "
         "(success: held by both fingers, 5 cm up)"
     )
-    assert GraspOutcomeText(_Result(False, -0.0004), "mug", 0.05).startswith(
+    assert grasp_outcome_text(_Result(False, -0.0004), "mug", 0.05).startswith(
         "not grasped (empty grasp), the mug's lowest point -0.0 cm above the table"
     )
 
@@ -117,7 +118,7 @@ def test_grasp_sample_holds_the_attempt_s_path_with_its_yaw_unwrapped_and_the_ou
     path_px = np.column_stack([np.linspace(100, 200, 4), np.full(4, 50.0), [3.0, 3.1, -3.1, -3.0]])
     mask = np.zeros((480, 640), bool)
     result = _Result(True, 0.09876, path_px, mask)
-    image, path, meta, target_mask = GraspSample(result, 120006, "box", "person")
+    image, path, meta, target_mask = grasp_sample(result, 120006, "box", "person")
     assert image is result.attempts[0].image and target_mask is mask
     np.testing.assert_allclose(path[:, 2], [3.0, 3.1, 2 * np.pi - 3.1, 2 * np.pi - 3.0])
     np.testing.assert_array_equal(path[:, :2], path_px[:, :2])
@@ -149,7 +150,7 @@ class _StandInGrasp(GraspAnnotation):
         image = np.full((480, 640, 3), 90, np.uint8)
         cv2.circle(image, TARGET_PX, 30, (200, 40, 40), -1)
         policy = self._PersonPolicy(3)
-        episode = SimpleNamespace(options=GraspDemoOptions(), policy=policy, image=image)
+        episode = SimpleNamespace(options=grasp_demo_options(), policy=policy, image=image)
         return BuiltScene(scene.name, episode, policy, image)
 
 
@@ -174,15 +175,13 @@ def _StandInRunGrasp(calls: list):
 
 
 def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams.grasp import attempts as grasp
-
     calls = []
-    monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
+    monkeypatch.setattr(grasp_annotate, "RunGrasp", _StandInRunGrasp(calls))
     drawn = [[300.0, 420.0], [310.0, 330.0], [322.0, 240.0]]
     run = OneThread()
     annotation = run(_StandInGrasp, SEEDS, tmp_path / "data", "train")
     try:
-        app = MakeAnnotateApp(annotation, run)
+        app = make_annotate_app(annotation, run)
         client = app.test_client()
         client.environ_base["HTTP_X_ANNOTATE_TOKEN"] = app.config[TOKEN_CONFIG]
         state = client.get("/api/state").get_json()
@@ -205,7 +204,7 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
             "empty grasp",
         )
         assert first.get_json()["state"]["scene"]["tries"] == 1
-        np.testing.assert_allclose(calls[0], FitGraspPath(drawn)[1])  # the weights executed
+        np.testing.assert_allclose(calls[0], fit_grasp_path(drawn)[1])  # the weights executed
 
         second = client.post("/api/submit", json={"scene": "person_120006", "path": drawn})
         outcome, state = second.get_json()["outcome"], second.get_json()["state"]
@@ -215,8 +214,8 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
         assert state["scene"]["target"] == "ball" and state["progress"]["tries"] == 2
         assert state["progress"]["stored"] == 1
     finally:
-        run(annotation.Close)  # the Meshcat is dropped on the thread that made it
-        run.Shutdown()
+        run(annotation.close)  # the Meshcat is dropped on the thread that made it
+        run.shutdown()
 
     sample = load_sample(tmp_path / "data" / "train" / "person_120006")
     meta = sample.meta
@@ -228,7 +227,7 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
     )
     assert meta["tries"] == 2 and meta["failure_per_try"] == ["empty grasp", None]
     assert meta["outcome"]["success_attempt"] == 1
-    np.testing.assert_allclose(sample.path_px[:, :2], FitGraspPath(drawn)[0][:, :2], atol=0.5)
+    np.testing.assert_allclose(sample.path_px[:, :2], fit_grasp_path(drawn)[0][:, :2], atol=0.5)
     np.testing.assert_allclose(sample.path_px[:, 2], np.arctan2(240 - 420, 322 - 300), atol=1e-6)
     mask = sample.target_mask
     assert mask[TARGET_PX[1], TARGET_PX[0]] and mask.sum() == pytest.approx(np.pi * 30**2, rel=0.05)
@@ -240,15 +239,13 @@ def test_grasp_tries_are_kept_until_a_success_stores_the_grasp_sample(tmp_path, 
 
 
 def test_grasp_closed_loop_is_refused_before_a_try(tmp_path, monkeypatch):
-    from rgb2dmp.diagrams.grasp import attempts as grasp
-
     calls = []
-    monkeypatch.setattr(grasp, "RunGrasp", _StandInRunGrasp(calls))
+    monkeypatch.setattr(grasp_annotate, "RunGrasp", _StandInRunGrasp(calls))
     loop = [[300.0, 420.0], [360.0, 330.0], [240.0, 330.0], [302.0, 416.0]]
     run = OneThread()
     annotation = run(_StandInGrasp, SEEDS, tmp_path / "data", "train")
     try:
-        app = MakeAnnotateApp(annotation, run)
+        app = make_annotate_app(annotation, run)
         reply = app.test_client().post(
             "/api/submit",
             json={"scene": "person_120006", "path": loop},
@@ -256,8 +253,8 @@ def test_grasp_closed_loop_is_refused_before_a_try(tmp_path, monkeypatch):
         )
         state = app.test_client().get("/api/state").get_json()
     finally:
-        run(annotation.Close)
-        run.Shutdown()
+        run(annotation.close)
+        run.shutdown()
     assert reply.status_code == 400 and reply.get_json()["error"].startswith(
         "the path's start and end are 4.5 px apart: a closed loop gives no goal or direction"
     )
@@ -313,7 +310,7 @@ def test_command_keeps_images_and_target_to_their_tasks(capsys, tmp_path):
 def test_target_option_sets_every_scene_s_kind(tmp_path):
     annotation = GraspAnnotation(SEEDS, tmp_path / "data", "dev", "mug")
     assert [s.target for s in annotation.scenes] == ["mug", "mug"]
-    state = annotation.State()
+    state = annotation.state()
     assert state["split"] == "dev" and state["scene"]["help"].startswith("Grasp the mug")
     by_seed = GraspAnnotation(SEEDS, tmp_path / "data", "dev")
     assert [s.target for s in by_seed.scenes] == ["box", "ball"]

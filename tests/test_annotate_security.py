@@ -19,9 +19,9 @@ from rgb2dmp.diagrams.annotate.images import ImageAnnotation
 from rgb2dmp.diagrams.annotate.server import (
     TOKEN_CONFIG,
     TOKEN_HEADER,
-    MakeAnnotateApp,
-    MakeServer,
     OneThread,
+    make_annotate_app,
+    make_annotate_server,
 )
 
 DRAWN = [[150.0, 320.0], [200.0, 260.0], [330.0, 225.0]]
@@ -41,8 +41,8 @@ def app(tmp_path):
         cv2.imwrite(str(folder / f"{name}.png"), np.full((480, 640, 3), grey, np.uint8))
     run = OneThread()
     annotation = run(ImageAnnotation, folder, tmp_path / "data", "train")
-    yield MakeAnnotateApp(annotation, run)
-    run.Shutdown()
+    yield make_annotate_app(annotation, run)
+    run.shutdown()
 
 
 def _Token(app) -> dict:
@@ -113,7 +113,7 @@ def test_cross_site_skip_is_refused(app, tmp_path):
 
 def test_post_without_the_run_s_token_is_refused(app, tmp_path):
     client = app.test_client()
-    other_run = MakeAnnotateApp(None, None).config[TOKEN_CONFIG]  # another run's page
+    other_run = make_annotate_app(None, None).config[TOKEN_CONFIG]  # another run's page
     assert other_run != app.config[TOKEN_CONFIG]
     for headers, what in (
         ({}, "lacks this run's token"),
@@ -204,7 +204,7 @@ def _Request(port: int, method: str, url: str, headers: dict, body: str | None =
 
 
 def test_real_server_checks_the_host_and_the_origin_against_its_port(app, tmp_path):
-    server = MakeServer(app, 0)
+    server = make_annotate_server(app, 0)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
     port = server.port

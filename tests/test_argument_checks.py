@@ -16,11 +16,12 @@ from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.episodes import ray_pool
 from rgb2dmp.diagrams.episodes.seeds import (
     SIM_DEMO_SEEDS,
-    CheckDemoScenes,
-    CheckTrainingSeeds,
-    TrainingSeeds,
+    check_demo_scenes,
+    check_training_seeds,
+    training_seeds,
 )
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import write_sample
 
 SIM_RESNET = CHECKPOINTS / "unveil_sim_resnet18"
 
@@ -66,10 +67,10 @@ def test_a_shipped_sim_checkpoint_without_its_data_refuses_the_demo_scenes(
     line = _Refused(capsys, argv)
     assert "--seeds 1000:1001 meets the demo scenes SIM_DEMO_SEEDS [1000, 1429)" in line
     assert "training data of" in line and "not found" in line
-    assert CheckTrainingSeeds(SIM_RESNET, range(80480, 80482))  # a note: just outside
+    assert check_training_seeds(SIM_RESNET, range(80480, 80482))  # a note: just outside
     with pytest.raises(InputError, match=r"SIM_DEMO_SEEDS \[80000, 80480\)"):
-        CheckTrainingSeeds(SIM_RESNET, range(80400, 80500))
-    assert CheckTrainingSeeds(SIM_RESNET, range(8000, 8010)) == [
+        check_training_seeds(SIM_RESNET, range(80400, 80500))
+    assert check_training_seeds(SIM_RESNET, range(8000, 8010)) == [
         f"training data of {SIM_RESNET} not found; seeds not checked against it"
     ]
 
@@ -77,14 +78,14 @@ def test_a_shipped_sim_checkpoint_without_its_data_refuses_the_demo_scenes(
 def test_training_seeds_follow_the_checkpoint_the_run_started_from(tmp_path):
     first = _Checkpoint(tmp_path / "first", [_Demos(tmp_path / "a", [1000, 1001])])
     second = _Checkpoint(tmp_path / "second", [_Demos(tmp_path / "b", [30000])], init_from=first)
-    assert TrainingSeeds(second) == ({1000, 1001, 30000}, f"{tmp_path / 'b'}, {tmp_path / 'a'}")
+    assert training_seeds(second) == ({1000, 1001, 30000}, f"{tmp_path / 'b'}, {tmp_path / 'a'}")
     with pytest.raises(InputError, match=r"overlaps the training scenes .*\[1001\]"):
-        CheckTrainingSeeds(second, range(1001, 1002))
-    assert CheckTrainingSeeds(second, range(1002, 1003)) == []  # known: only its own scenes
+        check_training_seeds(second, range(1001, 1002))
+    assert check_training_seeds(second, range(1002, 1003)) == []  # known: only its own scenes
     gone = _Checkpoint(tmp_path / "third", [tmp_path / "b"], init_from=tmp_path / "gone")
-    assert TrainingSeeds(gone) == (set(), None)
+    assert training_seeds(gone) == (set(), None)
     with pytest.raises(InputError, match="meets the demo scenes"):
-        CheckTrainingSeeds(gone, range(1002, 1003))
+        check_training_seeds(gone, range(1002, 1003))
 
 
 def test_generate_demos_refuses_scenes_outside_the_demo_seed_ranges(capsys, tmp_path):
@@ -97,9 +98,9 @@ def test_generate_demos_refuses_scenes_outside_the_demo_seed_ranges(capsys, tmp_
     line = _Refused(capsys, ["generate-demos", "--n", "144", "--seed", "1000", "--out", str(out)])
     assert "use [1000, 1432), which meet SIM_DEMO_SEEDS [1000, 1429)" in line
     for r in SIM_DEMO_SEEDS:  # every documented set fits its range
-        CheckDemoScenes("unveil", "SIM_DEMO_SEEDS", range(r.start, r.stop), "a documented set")
+        check_demo_scenes("unveil", "SIM_DEMO_SEEDS", range(r.start, r.stop), "a documented set")
     with pytest.raises(InputError, match="must lie in GRASP_DEMO_SEEDS"):
-        CheckDemoScenes("grasp", "GRASP_DEMO_SEEDS", range(1000, 1003), "--seed 1000")
+        check_demo_scenes("grasp", "GRASP_DEMO_SEEDS", range(1000, 1003), "--seed 1000")
 
 
 def test_train_refuses_an_average_from_beyond_the_epochs_and_sizes_the_networks_cannot_take(
@@ -176,8 +177,6 @@ def test_a_ray_address_where_nothing_listens_is_refused_at_once(capsys, monkeypa
 
 
 def _GraspDemo(sample_dir, meta):
-    from rgb2dmp.system.samples import write_sample
-
     s = np.linspace(0.0, 1.0, 20)
     path = np.stack([200 + 100 * s, 150 + 50 * s, np.full_like(s, 0.3)], axis=1)
     mask = np.zeros((480, 640), bool)

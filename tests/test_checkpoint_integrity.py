@@ -15,7 +15,8 @@ from conftest import CHECKPOINTS
 from helpers import PROVENANCE, refused_line, untrained_checkpoint
 from safetensors.torch import load
 
-from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, load_grasp_checkpoint
 from rgb2dmp.learned.checkpoint import (
     CONFIG_FILE,
     MODEL_FILE,
@@ -99,8 +100,6 @@ def test_a_side_checkpoints_path_network_changed_on_disk_is_refused_naming_its_f
 
 
 def test_a_checkpoint_without_sums_is_refused_until_sum_checkpoint_records_them(tmp_path, capsys):
-    from rgb2dmp.diagrams.commands import cli
-
     folder = untrained_checkpoint(tmp_path / "old")
     config = read_config_json(folder)
     del config[SUMS_KEY]
@@ -133,12 +132,10 @@ def test_copy_checkpoint_refuses_a_source_whose_weights_changed(tmp_path, capsys
 
 
 def test_a_copy_of_a_grasp_checkpoint_keeps_its_segmenter_and_loads(tmp_path, capsys):
-    from rgb2dmp.diagrams.commands import cli
-
     source, copy = _grasp(tmp_path / "grasp"), tmp_path / "shipped"
     assert cli.main(["copy-checkpoint", str(source), str(copy)]) == 0
     assert "largest weight change" in capsys.readouterr().out
-    policy = LoadGraspCheckpoint(copy)
+    policy = load_grasp_checkpoint(copy)
     for folder in (copy, copy / SEGMENTER_FOLDER):
         config = read_config_json(folder)
         assert config["storage_dtype"] == "float16"
@@ -173,7 +170,8 @@ def _episodes(task, policy, seeds):
 def test_a_grasp_checkpoint_for_the_unveil_task_is_refused_in_one_line(tmp_path, capsys):
     grasp = _grasp(tmp_path / "grasp")
     line = refused_line(capsys, _episodes("unveil", grasp, "7000:7001"))
-    assert f"--policy {grasp} is a grasp checkpoint" in line and "--task grasp" in line
+    assert f"--policy {grasp} is a grasp path checkpoint (n_dofs 3, in_channels 4)" in line
+    assert "--task grasp" in line
 
 
 def test_a_checkpoint_of_the_unveil_task_for_the_grasp_task_is_refused_in_one_line(
@@ -189,6 +187,14 @@ def test_a_checkpoint_of_the_unveil_task_for_the_grasp_task_is_refused_in_one_li
     for task, seeds in (("grasp", "130300:130301"), ("unveil", "7000:7001")):
         line = refused_line(capsys, _episodes(task, segmenter, seeds))
         assert f"--policy {segmenter} is a segmenter checkpoint" in line
+
+
+def test_a_checkpoint_of_a_sample_kind_no_task_reads_is_refused_in_one_line(tmp_path, capsys):
+    """x, y and yaw from an RGB image alone: a grasp network reads 4 channels."""
+    rgb_yaw = untrained_checkpoint(tmp_path / "rgb_yaw", n_dofs=3)
+    expected = f"--policy {rgb_yaw}: a network of n_dofs 3 and in_channels 3, which no task runs"
+    for task, seeds in (("grasp", "130300:130301"), ("unveil", "7000:7001")):
+        assert expected in refused_line(capsys, _episodes(task, rgb_yaw, seeds))
 
 
 def test_an_unveil_checkpoint_whose_weights_changed_is_refused_before_any_worker(tmp_path, capsys):
@@ -212,7 +218,7 @@ def test_every_shipped_checkpoint_loads_with_its_sums_verified():
         assert recorded == {MODEL_FILE: actual}, part
     for folder in SHIPPED:
         if (folder / SEGMENTER_FOLDER).is_dir():
-            LoadGraspCheckpoint(folder)
+            load_grasp_checkpoint(folder)
         elif is_side_checkpoint(folder):
             _, config, _, path_config = load_side_checkpoint(folder)
             assert config["paths_model_sha256"] == path_config[SUMS_KEY][MODEL_FILE]

@@ -1,5 +1,6 @@
 """The `rgb2dmp` console command."""
 
+import importlib
 import json
 import shutil
 import subprocess
@@ -10,6 +11,7 @@ import pytest
 from conftest import CHECKPOINTS
 
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.system.samples import write_sample
 
 
 def test_help_lists_every_subcommand(capsys):
@@ -33,8 +35,6 @@ def test_console_script_runs_without_importing_torch():
 
 
 def test_every_subcommand_module_defines_the_interface():
-    import importlib
-
     for module_name, _ in cli.SUBCOMMANDS.values():
         module = importlib.import_module(module_name)
         assert callable(module.add_arguments) and callable(module.main), module_name
@@ -52,8 +52,6 @@ def _refused(capsys, argv) -> str:
 
 @pytest.fixture
 def one_sample_set(tmp_path):
-    from rgb2dmp.system.samples import write_sample
-
     s = np.linspace(0.0, 1.0, 20)
     path = np.stack([300 + 40 * s, 100 + 80 * s], axis=1)
     write_sample(tmp_path / "data" / "dev" / "a", np.full((480, 640, 3), 200, np.uint8), path)

@@ -10,11 +10,14 @@ import numpy as np
 import pytest
 import torch
 
+from rgb2dmp.diagrams.commands.cli import main
+from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.dataset import DemoDataset
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import dataset_hash, dataset_roots, list_samples
 from rgb2dmp.system.samples import PATH_MARGIN, load_sample, resample_path, write_sample
+from rgb2dmp.system.viewpoint import view_features
 
 
 def synthetic_image(seed: int) -> np.ndarray:
@@ -306,8 +309,6 @@ def _epoch_items(ds, num_workers):
 
 
 def test_demo_dataset_augmented_is_deterministic_across_workers(tiny_root):
-    from rgb2dmp.learned.augment import Augmentation
-
     ds = DemoDataset(
         tiny_root, "train", input_size=64, n_points=20, augmentation=Augmentation(), copies=2
     )
@@ -325,8 +326,6 @@ def test_demo_dataset_augmented_is_deterministic_across_workers(tiny_root):
 
 @pytest.mark.parametrize("augment", [False, True])
 def test_show_dataset_cli(tiny_root, tmp_path, augment):
-    from rgb2dmp.diagrams.commands.cli import main
-
     out = tmp_path / "grid.png"
     argv = ["show-dataset", str(tiny_root), "--out", str(out), "--split", "train", "--n", "5"]
     assert main(argv + (["--augment"] if augment else [])) == 0
@@ -347,9 +346,6 @@ def _camera_meta(p_WC):
 
 
 def test_view_features_come_from_the_camera_and_move_with_the_image(tmp_path):
-    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
-    from rgb2dmp.system.viewpoint import view_features
-
     meta = _camera_meta([-0.75, -0.1, 1.0])
     write_sample(tmp_path / "train" / "sim_0000", synthetic_image(1), synthetic_path(), meta=meta)
     plain = DemoDataset(tmp_path, "train", input_size=32, view_features=True)

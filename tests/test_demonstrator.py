@@ -12,23 +12,23 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from rgb2dmp.diagrams.commands import generate_demos
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-from rgb2dmp.diagrams.station.scenario import LoadScenario
-from rgb2dmp.diagrams.station.viewpoint import RandomViewpoint
+from rgb2dmp.diagrams.station.scenario import load_scenario
+from rgb2dmp.diagrams.station.viewpoint import random_viewpoint
 from rgb2dmp.diagrams.unveil.demonstrator import (
     CAMERA_SIDE_MARGIN,
     FIRST_SIDE_RULES,
     NEIGHBOUR_REACH,
-    CameraSideAngle,
-    NeighbourHingeBalance,
-    PreferredSide,
-    ProposeSweep,
-    SampleSweep,
     SweepParams,
+    camera_side_angle,
+    neighbour_hinge_balance,
+    preferred_side,
+    propose_sweep,
+    sample_sweep,
 )
-from rgb2dmp.diagrams.unveil.demos import SlotEpisode
+from rgb2dmp.diagrams.unveil.demos import slot_episode
 from rgb2dmp.diagrams.unveil.episode import RunUnveilEpisode
-from rgb2dmp.diagrams.unveil.scene import MakeVineScene
-from rgb2dmp.diagrams.unveil.task import UnveilScenario
+from rgb2dmp.diagrams.unveil.scene import make_vine_scene
+from rgb2dmp.diagrams.unveil.task import unveil_scenario
 from rgb2dmp.system.pinhole import project_world_to_pixel
 from rgb2dmp.system.sample_sets import dataset_hash, list_samples
 from rgb2dmp.system.samples import load_sample
@@ -44,11 +44,11 @@ TOOL_PLANE = np.array([-0.038, 0.0, 1.0])
 
 @pytest.mark.parametrize("seed", range(12))
 def test_sweeps_look_like_the_real_demos(seed):
-    scene = MakeVineScene(seed)
+    scene = make_vine_scene(seed)
     rng = np.random.default_rng(seed)
     stem_bottom_px = project_world_to_pixel(scene.target.bottom_W, *INTRINSICS, X_WC)
-    for params in (SweepParams(side=1), SweepParams(side=-1), SampleSweep(rng, 1)):
-        path_px, path_W = ProposeSweep(scene, X_WC, INTRINSICS, TOOL_PLANE, params)
+    for params in (SweepParams(side=1), SweepParams(side=-1), sample_sweep(rng, 1)):
+        path_px, path_W = propose_sweep(scene, X_WC, INTRINSICS, TOOL_PLANE, params)
         assert path_px.shape == (100, 2) and path_W.shape == (100, 3)
         np.testing.assert_allclose(path_W[:, 0], TOOL_PLANE[0], atol=1e-12)
         # Starts at the bunch top by the stem, within the image.
@@ -64,25 +64,25 @@ def test_sweeps_look_like_the_real_demos(seed):
 
 
 def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
-    scene = MakeVineScene(0)
+    scene = make_vine_scene(0)
     tool_right, tool_left = [-0.6, -0.3, 0.7], [-0.6, 0.3, 0.7]  # world -y is image right
     y = float(scene.target.bottom_W[1])
     in_front = RigidTransform(X_WC.rotation(), [-0.68, y, 1.0])  # straight in front of the stem
-    assert abs(CameraSideAngle(scene, in_front)) < 0.01
+    assert abs(camera_side_angle(scene, in_front)) < 0.01
     assert "neighbours" in FIRST_SIDE_RULES
     for rule in ("tool", "camera"):
-        assert PreferredSide(scene, in_front, tool_right, rule) == 1
-        assert PreferredSide(scene, in_front, tool_left, rule) == -1
-        assert PreferredSide(scene, in_front, None, rule) in (-1, 1)
+        assert preferred_side(scene, in_front, tool_right, rule) == 1
+        assert preferred_side(scene, in_front, tool_left, rule) == -1
+        assert preferred_side(scene, in_front, None, rule) in (-1, 1)
     # The camera moved 10 cm to image right (world -y): it looks from the right.
     moved = RigidTransform(X_WC.rotation(), [-0.68, y - 0.1, 1.0])
-    assert CameraSideAngle(scene, moved) == pytest.approx(np.arctan2(0.1, 0.68), abs=0.01)
-    assert CameraSideAngle(scene, moved) > CAMERA_SIDE_MARGIN
-    assert PreferredSide(scene, moved, tool_right) == 1
-    assert PreferredSide(scene, moved, tool_right, "camera") == -1
-    assert PreferredSide(scene, moved, tool_left, "camera") == -1
+    assert camera_side_angle(scene, moved) == pytest.approx(np.arctan2(0.1, 0.68), abs=0.01)
+    assert camera_side_angle(scene, moved) > CAMERA_SIDE_MARGIN
+    assert preferred_side(scene, moved, tool_right) == 1
+    assert preferred_side(scene, moved, tool_right, "camera") == -1
+    assert preferred_side(scene, moved, tool_left, "camera") == -1
     with pytest.raises(ValueError, match="first side rule must be one of"):
-        PreferredSide(scene, moved, tool_right, "left")
+        preferred_side(scene, moved, tool_right, "left")
 
 
 def _WithOtherLeafHingedAt(scene, lateral_offsets):
@@ -100,46 +100,46 @@ def _WithOtherLeafHingedAt(scene, lateral_offsets):
 
 
 def test_rule_neighbours_sweeps_towards_nearby_leaf_hinges_else_by_the_camera():
-    scene = MakeVineScene(0)
+    scene = make_vine_scene(0)
     assert any(leaf.occludes != scene.target_index for leaf in scene.leaves)
     tool_left = [-0.6, 0.3, 0.7]
     y = float(scene.target.bottom_W[1])
     moved = RigidTransform(X_WC.rotation(), [-0.68, y + 0.1, 1.0])  # looks from image left
-    assert PreferredSide(scene, moved, tool_left, "camera") == 1
+    assert preferred_side(scene, moved, tool_left, "camera") == 1
     near = 0.5 * NEIGHBOUR_REACH
     left = _WithOtherLeafHingedAt(scene, [-near])
-    assert NeighbourHingeBalance(left, moved) == -1
-    assert PreferredSide(left, moved, tool_left, "neighbours") == -1
+    assert neighbour_hinge_balance(left, moved) == -1
+    assert preferred_side(left, moved, tool_left, "neighbours") == -1
     right = _WithOtherLeafHingedAt(scene, [near])
-    assert NeighbourHingeBalance(right, moved) == 1
-    assert PreferredSide(right, moved, tool_left, "neighbours") == 1
+    assert neighbour_hinge_balance(right, moved) == 1
+    assert preferred_side(right, moved, tool_left, "neighbours") == 1
     # Beyond the reach, or as many on either side: the rule "camera".
     for offsets in ([-1.5 * NEIGHBOUR_REACH], [-near, near]):
         even = _WithOtherLeafHingedAt(scene, offsets)
-        assert NeighbourHingeBalance(even, moved) == 0
-        assert PreferredSide(even, moved, tool_left, "neighbours") == 1
-        assert PreferredSide(even, moved, [-0.6, -0.3, 0.7], "neighbours") == 1
+        assert neighbour_hinge_balance(even, moved) == 0
+        assert preferred_side(even, moved, tool_left, "neighbours") == 1
+        assert preferred_side(even, moved, [-0.6, -0.3, 0.7], "neighbours") == 1
 
 
 def test_bad_sweeps_are_refused():
     with pytest.raises(ValueError, match="side"):
-        SweepParams(side=0).Validate()
+        SweepParams(side=0).validate()
     with pytest.raises(ValueError, match="end_angle"):
-        SweepParams(end_angle=1.6).Validate()
+        SweepParams(end_angle=1.6).validate()
     with pytest.raises(ValueError, match="start_drop"):
-        SweepParams(start_drop=0.2).Validate()
+        SweepParams(start_drop=0.2).validate()
 
 
 def test_split_counts_and_seeds():
-    assert generate_demos.SplitCounts(143, "93,25,25") == [93, 25, 25]
-    assert generate_demos.SplitCounts(30, "93,25,25") == [20, 5, 5]
-    assert generate_demos.SplitCounts(10, "0.8,0.1,0.1") == [8, 1, 1]
-    assert sum(generate_demos.SplitCounts(7, "1,1,1")) == 7
+    assert generate_demos.split_counts(143, "93,25,25") == [93, 25, 25]
+    assert generate_demos.split_counts(30, "93,25,25") == [20, 5, 5]
+    assert generate_demos.split_counts(10, "0.8,0.1,0.1") == [8, 1, 1]
+    assert sum(generate_demos.split_counts(7, "1,1,1")) == 7
     with pytest.raises(ValueError, match="split"):
-        generate_demos.SplitCounts(10, "8,2")
-    seeds = {generate_demos.SlotSeeds(1000, 143, i, j)[0] for i in range(143) for j in range(3)}
+        generate_demos.split_counts(10, "8,2")
+    seeds = {generate_demos.slot_seeds(1000, 143, i, j)[0] for i in range(143) for j in range(3)}
     assert len(seeds) == 143 * 3 and min(seeds) == 1000
-    assert generate_demos.SlotSeeds(5, 3, 1, 0) == generate_demos.SlotSeeds(5, 3, 1, 0)
+    assert generate_demos.slot_seeds(5, 3, 1, 0) == generate_demos.slot_seeds(5, 3, 1, 0)
 
 
 def _Args(out, **kw):
@@ -184,7 +184,7 @@ def test_generate_demos_end_to_end_and_each_stored_path_unveils_when_replayed(tm
         assert sample.weights.shape == (2, 10)
         # The stored image is the camera's view before execution: the tool is out of view,
         # the leaves hang over the stem.
-        scenario = LoadScenario("unveil", overrides=f"{{scene_seed: {meta['scene_seed']}}}")
+        scenario = load_scenario("unveil", overrides=f"{{scene_seed: {meta['scene_seed']}}}")
         replay = RunUnveilEpisode(scenario, FixedWeightsPolicy(sample.weights))
         differ = np.any(replay.image_before != sample.image, axis=2)
         assert differ.mean() < 1e-3  # the renderer may change a few pixels between runs
@@ -209,7 +209,7 @@ def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
     (sample_dir,) = list_samples(out, "train")
     meta = load_sample(sample_dir).meta
     drawn = {k: meta["viewpoint"][k] for k in ("distance", "yaw_deg", "pitch_deg")}
-    assert drawn in [dataclasses.asdict(RandomViewpoint(meta["scene_seed"], k)) for k in range(8)]
+    assert drawn in [dataclasses.asdict(random_viewpoint(meta["scene_seed"], k)) for k in range(8)]
     assert drawn != {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0}
     X_WC = np.asarray(meta["camera"]["X_WC"])
     assert abs(np.linalg.norm(X_WC[:3, 3] - [0.0, 0.0, 1.0]) - drawn["distance"]) < 0.05
@@ -217,15 +217,15 @@ def test_generate_demos_from_random_viewpoints(tmp_path, capsys):
 
 def test_demo_backgrounds_never_use_the_success_tables_textures(tmp_path, monkeypatch):
     monkeypatch.setenv("RGB2DMP_CACHE", str(tmp_path))
-    kinds = [SlotEpisode(1000 + i, "default", "mixed", i) for i in range(4)]
+    kinds = [slot_episode(1000 + i, "default", "mixed", i) for i in range(4)]
     assert [k.background for k in kinds] == ["white", "busy", "shapes", "white"]
     assert kinds[1].texture_cache_dir == str(tmp_path / "textures")
     assert kinds[0].texture_cache_dir is None
     with pytest.raises(ValueError, match="busy texture of the success table"):
-        SlotEpisode(2, "default", "foliage", 0)
+        slot_episode(2, "default", "foliage", 0)
     with pytest.raises(ValueError, match="--background must be one of"):
-        SlotEpisode(1000, "default", "busy", 0)
-    scenario = UnveilScenario(kinds[1])
+        slot_episode(1000, "default", "busy", 0)
+    scenario = unveil_scenario(kinds[1])
     assert scenario.scene_config.texture_cache_dir == str(tmp_path / "textures")
 
 

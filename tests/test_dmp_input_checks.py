@@ -5,6 +5,7 @@ import pytest
 from helpers import refused_line
 from pydrake.math import RigidTransform, RotationMatrix
 
+from rgb2dmp.diagrams.station.viewpoint import viewpoint_pose
 from rgb2dmp.system import dmp
 from rgb2dmp.system.dmp import Dmp
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
@@ -169,12 +170,10 @@ def test_the_distance_limit_holds_with_an_input_pose_and_is_configurable():
 def test_the_default_limit_takes_every_pixel_of_the_path_margin_at_the_farthest_view():
     """The stations' farthest camera (1.0 m, both tilts 10 degrees): the path margin's outer
     corners meet the plane within 2.43 m, inside the default limit."""
-    from rgb2dmp.diagrams.station.viewpoint import ViewpointPose
-
     corners = [(-320.0, -240.0), (960.0, -240.0), (-320.0, 720.0), (960.0, 720.0)]
     for yaw in (-10.0, 10.0):
         for pitch in (-10.0, 10.0):
-            X = ViewpointPose(1.0, yaw, pitch, [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0])
+            X = viewpoint_pose(1.0, yaw, pitch, [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0])
             system = ImageToPlaneProjection(*INTR, [0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], X_WC=X)
             for corner in corners:
                 distance = np.linalg.norm(_project(system, corner) - X.translation())

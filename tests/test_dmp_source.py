@@ -7,6 +7,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
+from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.system import dmp
 from rgb2dmp.system.dmp import Dmp
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
@@ -248,8 +249,6 @@ def test_dmp_in_pixels_projected_to_the_task_plane_in_one_diagram():
 
 
 def test_dmp_demo_subcommand_writes_a_png(tmp_path, capsys):
-    from rgb2dmp.diagrams.commands import cli
-
     out = tmp_path / "plots" / "demo.png"
     assert cli.main(["dmp-demo", "--out", str(out), "--seed", "3"]) == 0
     data = out.read_bytes()

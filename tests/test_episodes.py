@@ -22,8 +22,8 @@ from thresholds import UNVEIL_BUSY_RATE, UNVEIL_RANDOM_VIEW_RATE, min_successes
 
 from rgb2dmp.diagrams import tasks
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.diagrams.episodes.contact_sheet import ContactSheet
-from rgb2dmp.diagrams.episodes.runner import EpisodeError, EpisodeTask, RunEpisodes, Summary
+from rgb2dmp.diagrams.episodes.contact_sheet import contact_sheet
+from rgb2dmp.diagrams.episodes.runner import EpisodeError, EpisodeTask, run_episodes, run_summary
 from rgb2dmp.diagrams.episodes.seeds import (
     EVAL_BUSY_SEEDS,
     EVAL_LARGE_SEEDS,
@@ -37,16 +37,16 @@ from rgb2dmp.diagrams.episodes.seeds import (
     SIM_DEMO_SEEDS,
     TEST_SEEDS,
     VALIDATION_SEEDS,
-    ParseSeeds,
-    TrainingSeeds,
+    parse_seeds,
+    training_seeds,
 )
 from rgb2dmp.diagrams.station.viewpoint import (
     MAX_TILT_DEG,
-    BuildAtViewpoint,
-    RandomViewpoint,
     UnreachableViewpointError,
+    build_at_viewpoint,
+    random_viewpoint,
 )
-from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, UnveilSpec, UnveilTask
+from rgb2dmp.diagrams.unveil.task import UnveilSpec, UnveilTask, load_unveil_policy
 from rgb2dmp.system.errors import InputError
 
 SIM_RESNET = CHECKPOINTS / "unveil_sim_resnet18"
@@ -87,40 +87,40 @@ class ParityTask(EpisodeTask):
     name = "parity"
     policies = ("parity",)
 
-    def AddArguments(self, group):
+    def add_arguments(self, group):
         group.add_argument("--parity-offset", type=int, default=0)
         group.add_argument("--parity-raises", type=int, default=None)
 
-    def Specs(self, seeds, args):
+    def specs(self, seeds, args):
         if args.parity_offset < 0:
             raise InputError(f"--parity-offset must be >= 0; got {args.parity_offset}")
         raises = getattr(args, "parity_raises", None)
         return [ParitySpec(s, args.parity_offset, raises) for s in seeds]
 
-    def Settings(self, args):
+    def settings(self, args):
         return {"parity_offset": args.parity_offset}
 
-    def CheckPolicy(self, policy, seeds):
+    def check_policy(self, policy, seeds):
         if policy != "parity":
             raise InputError(f"--policy must be 'parity'; got {policy!r}")
         return ["parity policies are not trained"]
 
-    def LoadPolicy(self, policy):
+    def load_policy(self, policy):
         return {"pid": os.getpid()}
 
-    def RunEpisode(self, policy, spec):
+    def run_episode(self, policy, spec):
         if spec.seed == spec.raises:
             raise ZeroDivisionError("a bug in the episode")
         record = {"seed": spec.seed, "success": (spec.seed + spec.offset) % 2 == 0, **policy}
         return record, np.full((48, 64, 3), spec.seed % 256, np.uint8)
 
-    def Label(self, record):
+    def label(self, record):
         return f"seed {record['seed']}"
 
-    def Describe(self, record):
+    def describe(self, record):
         return f"worker {record['pid']}"
 
-    def SummaryExtras(self, records):
+    def summary_extras(self, records):
         return {"workers_used": len({r["pid"] for r in records})}
 
 
@@ -132,32 +132,32 @@ TASK = tasks.Task("parity", None, ParityTask(), None, None, None)
 def parity_task(monkeypatch):
     """The parity task registered (this module's TASK) for the test's duration."""
     monkeypatch.setattr(tasks, "TASK_MODULES", dict(tasks.TASK_MODULES))
-    tasks.RegisterTask("parity", __name__)
+    tasks.register_task("parity", __name__)
 
 
 def test_a_task_of_a_few_lines_runs_in_seed_order_and_is_summarised():
     task = ParityTask()
-    specs = task.Specs(range(10, 16), argparse.Namespace(parity_offset=1))
+    specs = task.specs(range(10, 16), argparse.Namespace(parity_offset=1))
     finished = []
-    records, thumbs = RunEpisodes(task, "parity", specs, progress=False, on_record=finished.append)
+    records, thumbs = run_episodes(task, "parity", specs, progress=False, on_record=finished.append)
     assert [r["seed"] for r in records] == [r["seed"] for r in finished] == list(range(10, 16))
     assert [r["success"] for r in records] == [False, True] * 3
     for record, thumb in zip(records, thumbs, strict=True):
         assert thumb.shape == (160, 213, 3) and thumb[0, 0, 0] == record["seed"]
-    summary = Summary(records, {"task": "parity"}, task.SummaryExtras(records))
+    summary = run_summary(records, {"task": "parity"}, task.summary_extras(records))
     assert (summary["n"], summary["successes"], summary["success_rate"]) == (6, 3, 0.5)
     assert summary["episodes"] == records and summary["workers_used"] == 1
     with pytest.raises(InputError, match="workers"):
-        RunEpisodes(task, "parity", specs, workers=0)
+        run_episodes(task, "parity", specs, workers=0)
     with pytest.raises(InputError, match="no episodes"):
-        RunEpisodes(task, "parity", [])
+        run_episodes(task, "parity", [])
 
 
 @pytest.mark.slow
 def test_spawned_workers_load_the_policy_once_each_and_keep_the_seed_order():
     task = ParityTask()
-    specs = task.Specs(range(10, 20), argparse.Namespace(parity_offset=0))
-    records, _ = RunEpisodes(task, "parity", specs, workers=2, progress=False)
+    specs = task.specs(range(10, 20), argparse.Namespace(parity_offset=0))
+    records, _ = run_episodes(task, "parity", specs, workers=2, progress=False)
     assert [r["seed"] for r in records] == list(range(10, 20))
     assert os.getpid() not in {r["pid"] for r in records}
     assert len({r["pid"] for r in records}) <= 2
@@ -257,17 +257,17 @@ def test_seed_ranges_are_disjoint():
 
 
 def test_parse_seeds():
-    assert ParseSeeds("3:7") == range(3, 7)
-    assert ParseSeeds("5") == range(5, 6)
+    assert parse_seeds("3:7") == range(3, 7)
+    assert parse_seeds("5") == range(5, 6)
     for bad in ("7:3", "3:3", "-1:2", "a:b", "1:2:3", ""):
         with pytest.raises(InputError, match="--seeds"):
-            ParseSeeds(bad)
+            parse_seeds(bad)
 
 
 def test_random_viewpoints_are_seeded_and_in_range():
-    draws = [RandomViewpoint(seed) for seed in range(200)]
-    assert RandomViewpoint(17) == draws[17]
-    assert RandomViewpoint(17, draw=1) != draws[17]
+    draws = [random_viewpoint(seed) for seed in range(200)]
+    assert random_viewpoint(17) == draws[17]
+    assert random_viewpoint(17, draw=1) != draws[17]
     distances = np.array([d.distance for d in draws])
     tilts = np.array([[d.yaw_deg, d.pitch_deg] for d in draws])
     assert distances.min() >= 0.5 and distances.max() <= 1.0
@@ -282,15 +282,15 @@ def test_unveil_specs_and_policies_are_checked():
         (UnveilSpec(1, background="black"), "background"),
     ):
         with pytest.raises(InputError, match=name):
-            spec.Validate()
+            spec.validate()
     with pytest.raises(InputError, match="policy"):
-        LoadUnveilPolicy("no/such/checkpoint")
-    assert UnveilTask().CheckPolicy("demonstrator-camera", range(3)) == []
+        load_unveil_policy("no/such/checkpoint")
+    assert UnveilTask().check_policy("demonstrator-camera", range(3)) == []
 
 
 def test_contact_sheet_frames_success_green_and_failure_red():
     thumbs = [np.full((160, 213, 3), 128, np.uint8) for _ in range(3)]
-    sheet = ContactSheet(["seed 1", "seed 2", "seed 3"], [True, False, True], thumbs)
+    sheet = contact_sheet(["seed 1", "seed 2", "seed 3"], [True, False, True], thumbs)
     cell_w, cell_h = 213 + 10, 160 + 10 + 18
     assert sheet.shape == (2 * cell_h, 2 * cell_w, 3)
     np.testing.assert_array_equal(sheet[2, 2], (0, 170, 0))
@@ -298,7 +298,7 @@ def test_contact_sheet_frames_success_green_and_failure_red():
     np.testing.assert_array_equal(sheet[cell_h + 2, 2], (0, 170, 0))
     np.testing.assert_array_equal(sheet[80, 100], (128, 128, 128))
     with pytest.raises(ValueError, match="one length"):
-        ContactSheet(["seed 1"], [True, False], thumbs[:2])
+        contact_sheet(["seed 1"], [True, False], thumbs[:2])
 
 
 def test_training_seeds_are_refused(tmp_path, capsys):
@@ -317,7 +317,7 @@ def test_training_seeds_are_refused(tmp_path, capsys):
     config["train_config"]["data"] = str(data)
     config.pop("init_from")  # from scratch: its data hold all its training scenes
     (checkpoint / "config.json").write_text(json.dumps(config))
-    seeds, folder = TrainingSeeds(checkpoint)
+    seeds, folder = training_seeds(checkpoint)
     assert seeds == {42, 44, 50} and folder == str(data)
     argv = ["episodes", "--policy", str(checkpoint), "--seeds", "40:45", "--json"]
     assert "overlaps the training scenes" in _Refused(argv, capsys)
@@ -329,11 +329,11 @@ def test_training_seeds_are_refused(tmp_path, capsys):
     (other / "train" / "sim_00000" / "demo.json").write_text(meta)
     config["train_config"]["data"] = [str(data), str(other)]
     (checkpoint / "config.json").write_text(json.dumps(config))
-    assert TrainingSeeds(checkpoint) == ({7, 42, 44, 50}, f"{data}, {other}")
+    assert training_seeds(checkpoint) == ({7, 42, 44, 50}, f"{data}, {other}")
     config["train_config"]["data"] = [str(data), str(tmp_path / "gone")]
     (checkpoint / "config.json").write_text(json.dumps(config))
-    assert TrainingSeeds(checkpoint) == (set(), None)
-    assert UnveilTask().CheckPolicy(str(checkpoint), range(40, 45)) == [
+    assert training_seeds(checkpoint) == (set(), None)
+    assert UnveilTask().check_policy(str(checkpoint), range(40, 45)) == [
         f"training data of {checkpoint} not found; seeds not checked against it"
     ]
 
@@ -347,26 +347,26 @@ def test_unreachable_random_viewpoints_are_redrawn_and_other_errors_pass():
             raise UnreachableViewpointError("viewpoint (distance=...) is unreachable")
         return "built"
 
-    value, viewpoint = BuildAtViewpoint(5, "random", build)
+    value, viewpoint = build_at_viewpoint(5, "random", build)
     assert value == "built" and viewpoint["draws"] == 3
-    assert tried == [RandomViewpoint(5, k).distance for k in range(3)]
-    assert viewpoint == {**asdict(RandomViewpoint(5, 2)), "draws": 3}
-    _, viewpoint = BuildAtViewpoint(5, "default", lambda viewpoint: None)
+    assert tried == [random_viewpoint(5, k).distance for k in range(3)]
+    assert viewpoint == {**asdict(random_viewpoint(5, 2)), "draws": 3}
+    _, viewpoint = build_at_viewpoint(5, "default", lambda viewpoint: None)
     assert viewpoint == {"distance": 0.68, "yaw_deg": 0.0, "pitch_deg": 0.0, "draws": 1}
 
     def broken(viewpoint):
         raise ValueError("something else about the viewpoint")
 
     with pytest.raises(ValueError, match="something else about the viewpoint"):
-        BuildAtViewpoint(5, "random", broken)
+        build_at_viewpoint(5, "random", broken)
 
     def never(viewpoint):
         raise UnreachableViewpointError("viewpoint unreachable")
 
     with pytest.raises(UnreachableViewpointError, match="viewpoint unreachable"):
-        BuildAtViewpoint(5, "random", never)
+        build_at_viewpoint(5, "random", never)
     with pytest.raises(InputError, match="viewpoint must be one of"):
-        BuildAtViewpoint(5, "left", never)
+        build_at_viewpoint(5, "left", never)
 
 
 @pytest.mark.slow
@@ -426,8 +426,8 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
 )
 def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_successes):
     task = UnveilTask()
-    specs = task.Specs(seeds, argparse.Namespace(viewpoint=viewpoint, background=background))
-    records, _ = RunEpisodes(task, str(SHIPPED_POLICY), specs, workers=2, progress=False)
+    specs = task.specs(seeds, argparse.Namespace(viewpoint=viewpoint, background=background))
+    records, _ = run_episodes(task, str(SHIPPED_POLICY), specs, workers=2, progress=False)
     assert all(r["sides"]["chosen"] in (-1, 1) for r in records)  # the side network ran
     successes = sum(r["success"] for r in records)
     fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}

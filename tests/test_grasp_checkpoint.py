@@ -12,9 +12,9 @@ from pydrake.systems.analysis import Simulator
 
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.grasp.attempts import RunGrasp
-from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, load_grasp_checkpoint
 from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
-from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec, GraspTask, RunGraspSpec
+from rgb2dmp.diagrams.grasp.task import GraspSpec, GraspTask, RunGraspSpec, grasp_scenario
 from rgb2dmp.learned.segmenter import unet_segmenter
 from rgb2dmp.learned.segmenter_checkpoint import save_segmenter
 from rgb2dmp.system.errors import InputError
@@ -56,8 +56,8 @@ def _Captured(grasp):
 
 
 def test_the_oracle_mask_is_the_targets_pixels_of_the_label_image(checkpoint):
-    policy = LoadGraspCheckpoint(checkpoint)
-    scenario = GraspScenario(GraspSpec(SEED, "can", "oracle"))
+    policy = load_grasp_checkpoint(checkpoint)
+    scenario = grasp_scenario(GraspSpec(SEED, "can", "oracle"))
     system = policy.Perception("oracle")
     grasp = MakeGraspDiagram(scenario, system)
     context, label = _Captured(grasp)
@@ -72,7 +72,7 @@ def test_the_oracle_mask_is_the_targets_pixels_of_the_label_image(checkpoint):
 
 
 def test_a_target_the_segmenter_cannot_find_is_an_outcome(checkpoint):
-    policy = LoadGraspCheckpoint(checkpoint)
+    policy = load_grasp_checkpoint(checkpoint)
     policy.segmenter = _Masks(None)
     record, result = RunGraspSpec(policy, GraspSpec(SEED, "can"))
     assert not record["success"] and record["failure"] == "target not found"
@@ -82,11 +82,11 @@ def test_a_target_the_segmenter_cannot_find_is_an_outcome(checkpoint):
 
 
 def test_the_segmenters_mask_reaches_the_network(checkpoint):
-    policy = LoadGraspCheckpoint(checkpoint)
+    policy = load_grasp_checkpoint(checkpoint)
     mask = np.zeros((480, 640), bool)
     mask[200:260, 300:360] = True
     policy.segmenter = _Masks(mask)
-    scenario = GraspScenario(GraspSpec(SEED, "can"))
+    scenario = grasp_scenario(GraspSpec(SEED, "can"))
     system = policy.Perception("segmenter")
     grasp = MakeGraspDiagram(scenario, system)
     assert len(grasp.latches) == 1
@@ -98,21 +98,21 @@ def test_the_segmenters_mask_reaches_the_network(checkpoint):
 
 def test_a_checkpoint_needs_its_segmenter_and_fresh_scenes(checkpoint, tmp_path, capsys):
     task = GraspTask()
-    assert task.CheckPolicy(str(checkpoint), range(130300, 130310)) == []
+    assert task.check_policy(str(checkpoint), range(130300, 130310)) == []
     with pytest.raises(InputError, match="overlaps the grasp demo or segmentation"):
-        task.CheckPolicy(str(checkpoint), range(120000, 120002))
+        task.check_policy(str(checkpoint), range(120000, 120002))
     with pytest.raises(InputError, match="overlaps"):
-        task.CheckPolicy(str(checkpoint), range(100010, 100011))
+        task.check_policy(str(checkpoint), range(100010, 100011))
     bare = tmp_path / "bare"
     shutil.copytree(checkpoint, bare, ignore=shutil.ignore_patterns(SEGMENTER_FOLDER))
     with pytest.raises(InputError, match="no segmenter checkpoint in segmenter/"):
-        LoadGraspCheckpoint(bare)
+        load_grasp_checkpoint(bare)
     unveil = untrained_checkpoint(tmp_path / "unveil")
     (unveil / SEGMENTER_FOLDER).mkdir()
     with pytest.raises(InputError):
-        LoadGraspCheckpoint(unveil)
+        load_grasp_checkpoint(unveil)
     with pytest.raises(InputError, match="masks must be one of"):
-        LoadGraspCheckpoint(checkpoint).Perception("label")
+        load_grasp_checkpoint(checkpoint).Perception("label")
     code = cli.main(
         [
             "episodes",
@@ -135,9 +135,9 @@ def test_a_checkpoint_needs_its_segmenter_and_fresh_scenes(checkpoint, tmp_path,
 
 def test_run_grasp_reads_target_found_before_every_attempt(checkpoint):
     """With no target found on the first image nothing moves: the episode ends at once."""
-    policy = LoadGraspCheckpoint(checkpoint)
+    policy = load_grasp_checkpoint(checkpoint)
     policy.segmenter = _Masks(None)
-    grasp = MakeGraspDiagram(GraspScenario(GraspSpec(SEED, "can")), policy.Perception())
+    grasp = MakeGraspDiagram(grasp_scenario(GraspSpec(SEED, "can")), policy.Perception())
     result = RunGrasp(grasp)
     assert result.failure == "target not found"
     assert result.timing.simulated < 0.01

@@ -17,7 +17,7 @@ from rgb2dmp.system.errors import InputError
 
 EXAMPLE = ROOT / "examples" / "grasp_clutter.py"
 
-# Loaded at collection, with torch: importing torch after VTK has rendered can crash.
+# The example script, loaded as a module (examples/ is not a package).
 _spec = importlib.util.spec_from_file_location("grasp_example", EXAMPLE)
 grasp_example = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(grasp_example)

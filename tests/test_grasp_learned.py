@@ -14,11 +14,13 @@ from pydrake.systems.primitives import ConstantValueSource
 from pydrake.systems.sensors import ImageGrey8U
 
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.checkpoint import (
+    MIN_INPUT_SIZES,
     load_checkpoint,
     load_config,
 )
-from rgb2dmp.learned.dataset import DemoDataset
+from rgb2dmp.learned.dataset import DemoDataset, canonical_yaw
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
 from rgb2dmp.learned.grasp_input import (
     DISC_FILL,
@@ -179,8 +181,11 @@ def test_a_grasp_set_trains_and_evaluates_a_four_channel_yaw_network(grasp_data,
 
 
 def test_a_grasp_set_refuses_the_networks_and_flags_it_cannot_feed(grasp_data, tmp_path):
+    vimednet = _config(
+        grasp_data, tmp_path / "v", model="vimednet", input_size=MIN_INPUT_SIZES["vimednet"]
+    )
     with pytest.raises(InputError, match="grey"):
-        train(_config(grasp_data, tmp_path / "v", model="vimednet", input_size=64))
+        train(vimednet)
     with pytest.raises(InputError, match="view-features"):
         train(_config(grasp_data, tmp_path / "f", view_features=True))
 
@@ -294,9 +299,6 @@ def test_the_oracle_mode_takes_the_mask_and_any_image_size(grasp_network):
 def test_flipped_copies_keep_the_yaw_label_on_one_branch(grasp_data):
     """A horizontal flip maps an approach at yaw to pi - yaw: the label is put back on the
     branch of [-pi, pi] at the path's start, so flipped and plain copies share one target."""
-    from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
-    from rgb2dmp.learned.dataset import canonical_yaw
-
     path = np.c_[np.linspace(300, 320, 5), np.linspace(400, 200, 5), np.full(5, -np.pi / 2)]
     assert np.allclose(canonical_yaw(path[:, [0, 1, 2]] + [0, 0, 2 * np.pi]), path)
     assert np.array_equal(canonical_yaw(path[:, :2]), path[:, :2])

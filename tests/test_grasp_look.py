@@ -13,7 +13,7 @@ from rgb2dmp.diagrams.grasp.attempts import RunGrasp
 from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
 from rgb2dmp.diagrams.grasp.motion import AttemptStart
 from rgb2dmp.diagrams.grasp.options import GraspOptions, Retract
-from rgb2dmp.diagrams.grasp.policies import GraspWeights, StraightGrasp
+from rgb2dmp.diagrams.grasp.policies import grasp_weights, straight_grasp
 from rgb2dmp.diagrams.grasp.robot_view import RobotView
 from rgb2dmp.diagrams.grasp.target_finders import (
     OracleTargetFinder,
@@ -22,8 +22,8 @@ from rgb2dmp.diagrams.grasp.target_finders import (
 )
 from rgb2dmp.diagrams.grasp.task import GraspSpec
 from rgb2dmp.diagrams.station.grippers import PAD_SETBACK
-from rgb2dmp.diagrams.station.scenario import LoadScenario
-from rgb2dmp.diagrams.tasks import GetTask
+from rgb2dmp.diagrams.station.scenario import load_scenario
+from rgb2dmp.diagrams.tasks import get_task
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_look import (
     hand_followed,
@@ -86,19 +86,19 @@ def test_the_verdict_sees_a_target_left_where_the_pads_closed_and_nothing_else()
 )
 def test_look_options_are_checked(field, value):
     with pytest.raises(ValueError, match=field):
-        dataclasses.replace(GraspOptions(), **{field: value}).Validate()
+        dataclasses.replace(GraspOptions(), **{field: value}).validate()
 
 
 def test_the_episodes_look_unless_told_not_to():
-    task = GetTask("grasp").episodes
+    task = get_task("grasp").episodes
     parser = argparse.ArgumentParser()
-    task.AddArguments(parser.add_argument_group())
+    task.add_arguments(parser.add_argument_group())
     for argv, look in (([], True), (["--no-look"], False)):
         args = parser.parse_args(argv)
-        assert {s.look for s in task.Specs(range(4), args)} == {look}
-        assert task.Settings(args)["look"] is look
+        assert {s.look for s in task.specs(range(4), args)} == {look}
+        assert task.settings(args)["look"] is look
     with pytest.raises(InputError, match="look must be true or false"):
-        GraspSpec(0, "mug", look="no").Validate()
+        GraspSpec(0, "mug", look="no").validate()
 
 
 def _At(motion, context, t):
@@ -110,9 +110,9 @@ def _At(motion, context, t):
 def test_the_look_carries_the_lifted_hand_back_along_its_approach():
     motion, context, _, o = fixed_grasp_motion()
     lifted = np.array([0.1, 0.0, 0.72 + o.grasp_height + o.lift_height])
-    p, width = _At(motion, context, o.EndTime(0.0))
+    p, width = _At(motion, context, o.end_time(0.0))
     np.testing.assert_allclose(p, lifted, atol=1e-12)
-    p, width = _At(motion, context, o.LookEnd(0.0))
+    p, width = _At(motion, context, o.look_end(0.0))
     back = -o.look_shift * np.array([np.cos(0.3), np.sin(0.3), 0.0])
     np.testing.assert_allclose(p, lifted + back, atol=1e-12)
     assert width == 0.0  # still closed
@@ -126,27 +126,27 @@ def test_a_hand_seen_without_the_target_sets_what_it_holds_aside_and_goes_home()
     lifted = np.array([0.1, 0.0, 0.72 + o.grasp_height + o.lift_height])
     looked = lifted - o.look_shift * np.array([np.cos(0.3), np.sin(0.3), 0.0])
     high = 0.72 + o.grasp_height + o.aside_height
-    t_seen = o.LookEnd(0.0)
+    t_seen = o.look_end(0.0)
     p, width = _At(motion, context, t_seen + o.lift_duration)  # risen above the clutter
     np.testing.assert_allclose(p, [*looked[:2], high], atol=1e-12)
     assert width == 0.0
     p, width = _At(motion, context, t_seen + o.lift_duration + o.aside_duration)  # over the spot
     np.testing.assert_allclose(p, [*spot, high], atol=1e-12)
     assert width == 0.0
-    p, width = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK))  # down, still closed
+    p, width = _At(motion, context, o.release_time(0.0, Retract.LOOK))  # down, still closed
     place = np.array([*spot, 0.72 + o.place_height])
     np.testing.assert_allclose(p, place, atol=1e-12)
     assert width == 0.0
-    p, width = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK) + o.open_duration)
+    p, width = _At(motion, context, o.release_time(0.0, Retract.LOOK) + o.open_duration)
     np.testing.assert_allclose(p, place, atol=1e-12)
     assert width == pytest.approx(0.106)  # let go over the spot
     # Straight up first (the approach played backwards), then home.
-    p, _ = _At(motion, context, o.ReleaseTime(0.0, Retract.LOOK) + o.open_duration + 0.1)
+    p, _ = _At(motion, context, o.release_time(0.0, Retract.LOOK) + o.open_duration + 0.1)
     np.testing.assert_allclose(p[:2], spot, atol=1e-12)
     assert p[2] > place[2]
-    p, _ = _At(motion, context, o.RetreatEnd(0.0, Retract.LOOK))
+    p, _ = _At(motion, context, o.retreat_end(0.0, Retract.LOOK))
     np.testing.assert_allclose(p, home.translation(), atol=1e-9)
-    assert o.RetreatEnd(0.0, Retract.LOOK) == pytest.approx(
+    assert o.retreat_end(0.0, Retract.LOOK) == pytest.approx(
         t_seen
         + o.lift_duration
         + o.aside_duration
@@ -227,7 +227,7 @@ class _Segmenter:
 
 
 def test_the_finders_read_the_cameras_current_image():
-    scenario = LoadScenario("clutter", overrides="scene_seed: 1")
+    scenario = load_scenario("clutter", overrides="scene_seed: 1")
     grasp = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10))))
     context = grasp.CreateContext()
     info = grasp.station.info
@@ -256,7 +256,7 @@ def test_the_shipped_look_ignores_the_robot_rendered_from_its_own_model():
     """The segmenter's finder ignores the robot's pixels from its own model at its measured
     joints: every pixel the label image shows of the robot, and beyond them only pixels where
     an object stands in front of it."""
-    scenario = LoadScenario("clutter", overrides="scene_seed: 1")
+    scenario = load_scenario("clutter", overrides="scene_seed: 1")
     grasp = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10))))
     context = grasp.CreateContext()
     info = grasp.station.info
@@ -287,15 +287,15 @@ def test_a_neighbour_grasped_instead_is_seen_and_the_second_attempt_grasps_the_t
     away; the fingers hold something, the look sees the target stay on the table, the hand sets
     the can down on free table away from the target, goes home, and the second attempt's
     straight path grasps the target."""
-    scenario = LoadScenario("clutter", overrides="scene_seed: 1")
+    scenario = load_scenario("clutter", overrides="scene_seed: 1")
     policy = FixedWeightsPolicy(np.zeros((3, 10)))
     grasp = MakeGraspDiagram(scenario, policy)
     info = grasp.station.info
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
 
     def Weights(name):
-        path, yaws = StraightGrasp(dataclasses.replace(info.scene, target_name=name), base_xy)
-        return GraspWeights(path, yaws, info.X_WC, info.camera_info)
+        path, yaws = straight_grasp(dataclasses.replace(info.scene, target_name=name), base_xy)
+        return grasp_weights(path, yaws, info.X_WC, info.camera_info)
 
     def Set(root, w):
         policy.SetWeights(policy.GetMyMutableContextFromRoot(root), w)
@@ -325,6 +325,6 @@ def test_a_neighbour_grasped_instead_is_seen_and_the_second_attempt_grasps_the_t
     assert np.linalg.norm(X_WO.translation()[:2] - spot) < 0.02
     assert X_WO.rotation().col(2)[2] > np.cos(np.deg2rad(10.0))  # upright
     assert X_WO.translation()[2] == pytest.approx(info.scene.table_top_z, abs=0.005)
-    assert second.t0 == pytest.approx(grasp.options.RetreatEnd(0.0, Retract.LOOK))
+    assert second.t0 == pytest.approx(grasp.options.retreat_end(0.0, Retract.LOOK))
     assert second.held and result.success and result.success_attempt == 2
     assert second.followed is None  # the last attempt does not look

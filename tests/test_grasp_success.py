@@ -11,7 +11,7 @@ import pytest
 from conftest import CHECKPOINTS
 from thresholds import GRASP_SHIPPED_RATE, GRASP_STRAIGHT_RATE, min_successes, separates
 
-from rgb2dmp.diagrams.episodes.runner import RunEpisodes
+from rgb2dmp.diagrams.episodes.runner import run_episodes
 from rgb2dmp.diagrams.episodes.seeds import GRASP_TEST_SEEDS
 from rgb2dmp.diagrams.grasp.task import GraspTask
 
@@ -27,8 +27,8 @@ probability >= 0.99 (`thresholds.min_successes`); `straight` (64/80) is expected
 @pytest.mark.slow
 def test_the_shipped_grasp_policy_grasps_its_fixed_scenes():
     task = GraspTask()
-    specs = task.Specs(REGRESSION_SEEDS, argparse.Namespace(target=None, masks="segmenter"))
-    records, _ = RunEpisodes(task, str(SHIPPED), specs, workers=2, progress=False)
+    specs = task.specs(REGRESSION_SEEDS, argparse.Namespace(target=None, masks="segmenter"))
+    records, _ = run_episodes(task, str(SHIPPED), specs, workers=2, progress=False)
     assert [r["target"] for r in records].count("box") == len(REGRESSION_SEEDS) // 4  # by seed
     assert all(r["masks"] == "segmenter" for r in records)
     outcomes = {r["seed"]: r["success_attempt"] or r["failure"] for r in records}

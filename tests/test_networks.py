@@ -11,7 +11,9 @@ from rgb2dmp.learned.checkpoint import model_config, save_checkpoint
 from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.losses import dmp_loss, path_rmse_px
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
+from rgb2dmp.learned.view_head import select_side
 from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, VimedNet, vimednet
+from rgb2dmp.system.dmp import kernel_matrix
 
 
 def test_resnet_dmp_shapes_and_uint8_equals_float():
@@ -184,9 +186,6 @@ def test_path_rmse_px_in_pixels_of_640x480():
 
 @pytest.mark.parametrize("make,size", [(resnet18_dmp, 64), (vimednet, MIN_INPUT_SIZE)])
 def test_two_sided_networks_return_the_path_of_the_side_they_choose(make, size):
-    from rgb2dmp.learned.view_head import select_side
-    from rgb2dmp.system.dmp import kernel_matrix
-
     torch.manual_seed(0)
     net = make(n_view_features=3).eval()
     net.view_head.init_other_as_mirror(net.head)

@@ -14,6 +14,8 @@ from conftest import CHECKPOINTS
 from helpers import refused_line, untrained_checkpoint
 
 from rgb2dmp.diagrams.commands import cli, generate_demos
+from rgb2dmp.learned import train_loop
+from rgb2dmp.learned.run_folder import RunFolder
 from rgb2dmp.system.atomic_files import deferred_interrupt, output_folder
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import write_sample
@@ -126,8 +128,6 @@ def test_train_refuses_an_out_that_is_a_file(demos, tmp_path, capsys):
 def test_a_run_diverged_in_its_first_epoch_leaves_the_folder_as_it_found_it(
     demos, tmp_path, monkeypatch, capsys
 ):
-    from rgb2dmp.learned import train_loop
-
     evaluate = train_loop._evaluate
     monkeypatch.setattr(train_loop, "_evaluate", lambda *a, **k: (math.nan, math.nan))
     assert cli.main(_train_argv(demos, tmp_path / "new" / "run")) == 1
@@ -159,8 +159,6 @@ def _loss_rows(out):
 def test_ctrl_c_in_train_leaves_a_resume_state_that_the_same_command_continues(
     demos, tmp_path, monkeypatch, capsys
 ):
-    from rgb2dmp.learned import train_loop
-
     loss, calls = train_loop.training_loss, []
 
     def interrupted_in_epoch_2(*args, **kwargs):  # 4 items, batch 2: two steps an epoch
@@ -188,8 +186,6 @@ def test_ctrl_c_in_train_leaves_a_resume_state_that_the_same_command_continues(
 def test_ctrl_c_in_the_first_epoch_of_a_new_run_leaves_no_folder(
     demos, tmp_path, monkeypatch, capsys
 ):
-    from rgb2dmp.learned import train_loop
-
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
@@ -202,8 +198,6 @@ def test_ctrl_c_in_the_first_epoch_of_a_new_run_leaves_no_folder(
 
 
 def test_ctrl_c_while_an_epoch_is_saved_keeps_the_epoch_whole(demos, tmp_path, monkeypatch):
-    from rgb2dmp.learned.run_folder import RunFolder
-
     save_state = RunFolder.save_state
 
     def signalled(self, optimizer, state):  # Ctrl-C between the model files and the state
@@ -281,7 +275,7 @@ def _generate_args(out, **kw):
 
 
 def _collected(job):
-    """What `CollectSlot` returns and writes, without simulating: a demo of the slot's seed."""
+    """What `collect_slot` returns and writes, without simulating: a demo of the slot's seed."""
     scene_seed = job["seed"] + job["slot"]
     _write_demo(job["sample_dir"], seed=job["slot"], meta={"scene_seed": scene_seed})
     timing = dict.fromkeys(("capture", "perception", "simulation", "rendering", "total"), 0.0)
@@ -304,7 +298,7 @@ def in_process(monkeypatch):
     def results(function, jobs, *args, **kwargs):
         yield map(_collected, jobs)
 
-    monkeypatch.setattr(generate_demos, "WorkerResults", results)
+    monkeypatch.setattr(generate_demos, "worker_results", results)
 
 
 def test_generate_demos_resumes_only_the_settings_its_samples_were_made_with(
@@ -351,7 +345,7 @@ def test_generate_demos_stopped_before_any_sample_leaves_no_folder(tmp_path, mon
         raise InputError("--ray 10.0.0.1:6379: no Ray cluster answers there")
         yield
 
-    monkeypatch.setattr(generate_demos, "WorkerResults", unreachable)
+    monkeypatch.setattr(generate_demos, "worker_results", unreachable)
     with pytest.raises(InputError, match="no Ray cluster"):
         generate_demos.main(_generate_args(tmp_path / "new" / "sim"))
     assert not (tmp_path / "new").exists()

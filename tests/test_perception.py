@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 import torch
 from helpers import rgba_image, untrained_checkpoint
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import ImageGrey8U
 
 from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.perception import DmpPerception, _axis_affine, network_input
 from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.viewpoint import view_features
 
 
 def _picture(seed, height=480, width=640):
@@ -126,10 +128,6 @@ def test_wrong_checkpoints_fail_clearly(tmp_path):
 
 
 def test_view_conditioned_checkpoints_take_the_camera_pose_and_task_plane(tmp_path):
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    from rgb2dmp.system.viewpoint import view_features
-
     folder = untrained_checkpoint(tmp_path / "view", n_view_features=3)
     model, config = load_checkpoint(folder)
     with torch.no_grad():  # a side classifier that sweeps left when the foot is right of centre

@@ -8,11 +8,14 @@ from conftest import CHECKPOINTS
 from policy_fence import Fence, GroundTruthReadError
 
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.grasp.checkpoint import load_grasp_checkpoint
 from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
 from rgb2dmp.diagrams.grasp.judge import GraspJudge
 from rgb2dmp.diagrams.grasp.robot_view import RobotView
 from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
-from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
+from rgb2dmp.diagrams.station.scenario import load_scenario
+from rgb2dmp.diagrams.unveil.task import RunUnveilSpec, UnveilSpec, load_unveil_policy
 
 GRASP_SEED = 130006  # a validation scene whose first grasp holds the target: the robot looks
 UNVEIL_SEED = 7000
@@ -22,7 +25,7 @@ def _FencedGrasp(monkeypatch):
     """(fence, grasp diagram of clutter scene 1, a context with the tool arm over the table):
     the fence up before the diagram is built, watching the context's label image."""
     fence = Fence(monkeypatch)
-    scenario = LoadScenario("clutter", overrides="scene_seed: 1")
+    scenario = load_scenario("clutter", overrides="scene_seed: 1")
     grasp = MakeGraspDiagram(scenario, FixedWeightsPolicy(np.zeros((3, 10))))
     context = grasp.CreateContext()
     info = grasp.station.info
@@ -88,13 +91,10 @@ def test_the_shipped_look_reads_only_the_robots_view(monkeypatch):
 def test_the_shipped_grasp_policy_reads_no_ground_truth(monkeypatch):
     """The shipped checkpoint's episode, with its look after the held first grasp, under the
     fence; the judge alone reads the target's pose and contacts."""
-    from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
-    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
-
-    policy = LoadGraspCheckpoint(CHECKPOINTS / "grasp_sim_resnet18")
+    policy = load_grasp_checkpoint(CHECKPOINTS / "grasp_sim_resnet18")
     fence = Fence(monkeypatch)
     looks = []
-    spec = GraspSpec(GRASP_SEED, TargetKind(GRASP_SEED, None))
+    spec = GraspSpec(GRASP_SEED, episode_target_kind(GRASP_SEED, None))
     record, _ = RunGraspSpec(policy, spec, watch_look=lambda grasp, root: looks.append(root))
     fence.Check()
     assert len(looks) == 2 and record["attempts"][0]["seen_held"] is True
@@ -105,9 +105,7 @@ def test_the_shipped_grasp_policy_reads_no_ground_truth(monkeypatch):
 def test_the_shipped_unveil_policy_reads_no_ground_truth(monkeypatch):
     """The shipped side network's episode under the fence; the judge (the stem's visibility in
     the label images at the end) alone reads the label image."""
-    from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, RunUnveilSpec, UnveilSpec
-
-    policy = LoadUnveilPolicy(CHECKPOINTS / "unveil_sim_side_net")
+    policy = load_unveil_policy(CHECKPOINTS / "unveil_sim_side_net")
     fence = Fence(monkeypatch)
     record, _ = RunUnveilSpec(policy, UnveilSpec(UNVEIL_SEED))
     fence.Check()

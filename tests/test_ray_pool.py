@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.diagrams.episodes.runner import EpisodeTask, RunEpisodes
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, run_episodes
 from rgb2dmp.system.sample_sets import list_samples
 
 TESTS = Path(__file__).resolve().parent
@@ -39,41 +39,41 @@ class SquareTask(EpisodeTask):
     name = "square"
     policies = ("square",)
 
-    def AddArguments(self, group):
+    def add_arguments(self, group):
         pass
 
-    def Specs(self, seeds, args):
+    def specs(self, seeds, args):
         return [SquareSpec(s) for s in seeds]
 
-    def Settings(self, args):
+    def settings(self, args):
         return {}
 
-    def CheckPolicy(self, policy, seeds):
+    def check_policy(self, policy, seeds):
         return []
 
-    def LoadPolicy(self, policy):
+    def load_policy(self, policy):
         return policy
 
-    def RunEpisode(self, policy, spec):
+    def run_episode(self, policy, spec):
         if spec.kill_marker is not None and not os.path.exists(spec.kill_marker):
             Path(spec.kill_marker).touch()
             os.kill(os.getpid(), signal.SIGKILL)
         record = {"seed": spec.seed, "success": spec.seed % 2 == 0, "square": spec.seed**2}
         return record, np.full((48, 64, 3), spec.seed % 256, np.uint8)
 
-    def Label(self, record):
+    def label(self, record):
         return f"seed {record['seed']}"
 
-    def Describe(self, record):
+    def describe(self, record):
         return f"square {record['square']}"
 
-    def SummaryExtras(self, records):
+    def summary_extras(self, records):
         return {}
 
 
 @pytest.fixture(scope="module")
 def cluster():
-    """A local Ray cluster of 2 CPUs for the module's tests (RayResults uses it)."""
+    """A local Ray cluster of 2 CPUs for the module's tests (ray_results uses it)."""
     ray = pytest.importorskip("ray", reason='needs the ray extra: pip install -e ".[ray]"')
     ray.init(
         address="local",
@@ -110,11 +110,11 @@ def test_ray_tasks_give_the_local_records_and_a_killed_worker_counts_its_scene_o
 ):
     task = SquareTask()
     seeds = range(10, 18)
-    local, local_thumbs = RunEpisodes(task, "square", task.Specs(seeds, None), progress=False)
+    local, local_thumbs = run_episodes(task, "square", task.specs(seeds, None), progress=False)
     marker = tmp_path / "killed_once"
     specs = [SquareSpec(s, str(marker) if s == 13 else None) for s in seeds]
     finished = []
-    records, thumbs = RunEpisodes(
+    records, thumbs = run_episodes(
         task, "square", specs, progress=False, on_record=finished.append, ray_address="local"
     )
     assert marker.exists()  # seed 13's first worker died; the rerun finished it

@@ -50,11 +50,11 @@ def test_first_side_rule_copies_samples_on_its_side_and_redraws_the_others(demo_
             (before_dir,) = list_samples(demo_set, split)
             (after_dir,) = list_samples(out, split)
             before, after = load_sample(before_dir), load_sample(after_dir)
-            side = redraw_demos.RuleSide(before.meta, rule)
+            side = redraw_demos.rule_side(before.meta, rule)
             assert after.meta["sweep"]["side"] == side
             np.testing.assert_array_equal(after.image, before.image)
             if rule == "neighbours":
-                assert after.meta.pop("neighbour_balance") == redraw_demos.RecordedBalance(
+                assert after.meta.pop("neighbour_balance") == redraw_demos.recorded_balance(
                     before.meta
                 )
             else:
@@ -87,7 +87,7 @@ def test_a_meta_that_does_not_reproduce_its_path_fails_naming_the_sample(demo_se
         (split, rule)
         for split in ("train", "dev")
         for rule in FIRST_SIDE_RULES
-        if redraw_demos.RuleSide(load_sample(list_samples(demo_set, split)[0]).meta, rule)
+        if redraw_demos.rule_side(load_sample(list_samples(demo_set, split)[0]).meta, rule)
         != load_sample(list_samples(demo_set, split)[0]).meta["sweep"]["side"]
     )
     (sample_dir,) = list_samples(demo_set, split)

@@ -20,21 +20,21 @@ from pydrake.systems.framework import DiagramBuilder
 from rgb2dmp.diagrams.grasp.scene import (
     ClutterLayout,
     ClutterSceneConfig,
-    MakeClutterScene,
     ObjectLayout,
     ObjectShape,
     TableLayout,
     draw_clutter_layout,
+    make_clutter_scene,
     write_clutter_sdf,
 )
 from rgb2dmp.diagrams.unveil.scene import (
     BranchLayout,
     BunchLayout,
     LeafLayout,
-    MakeVineScene,
     VineLayout,
     VineSceneConfig,
     draw_vine_layout,
+    make_vine_scene,
     write_vine_sdf,
 )
 
@@ -65,7 +65,7 @@ def test_vine_layout_is_a_function_of_the_seed(config):
 
 def test_vine_sdf_is_written_from_the_layout_alone():
     layout = draw_vine_layout(7000)
-    assert write_vine_sdf(layout) == write_vine_sdf(layout) == MakeVineScene(7000).sdf
+    assert write_vine_sdf(layout) == write_vine_sdf(layout) == make_vine_scene(7000).sdf
     stiffer = dataclasses.replace(layout.leaves[0], stiffness=0.5)
     changed = dataclasses.replace(layout, leaves=(stiffer, *layout.leaves[1:]))
     assert "<spring_stiffness>5.000000000e-01</spring_stiffness>" in write_vine_sdf(changed)
@@ -74,7 +74,7 @@ def test_vine_sdf_is_written_from_the_layout_alone():
 
 def test_vine_scene_reports_its_layout():
     layout = draw_vine_layout(8003)
-    scene = MakeVineScene(8003)
+    scene = make_vine_scene(8003)
     assert scene.target_index == layout.target_index
     assert [s.num_berries for s in scene.stems] == [len(b.berry_radii) for b in layout.bunches]
     assert [lf.stiffness for lf in scene.leaves] == [lf.stiffness for lf in layout.leaves]
@@ -137,7 +137,7 @@ def test_clutter_layout_is_a_function_of_the_seed(config):
 def test_clutter_sdf_is_written_from_the_layout_alone():
     layout = draw_clutter_layout(130000)
     assert write_clutter_sdf(layout) == write_clutter_sdf(layout)
-    assert write_clutter_sdf(layout) == MakeClutterScene(130000).sdf
+    assert write_clutter_sdf(layout) == make_clutter_scene(130000).sdf
     moved = dataclasses.replace(layout.objects[0], pose=(0.1, 0.2, 0.721, 0.0))
     changed = dataclasses.replace(layout, objects=(moved, *layout.objects[1:]))
     link = '<link name="object_0"><pose>0.100000 0.200000 0.721000 0.000000 0.000000 0.000000'
@@ -146,7 +146,7 @@ def test_clutter_sdf_is_written_from_the_layout_alone():
 
 def test_clutter_scene_reports_its_layout():
     layout = draw_clutter_layout(120005)
-    scene = MakeClutterScene(120005)
+    scene = make_clutter_scene(120005)
     assert scene.target_kind == layout.target_kind == scene.target.kind
     assert [o.name for o in scene.objects] == [o.name for o in layout.objects]
     assert [o.mass for o in scene.objects] == [o.shape.mass for o in layout.objects]

@@ -8,23 +8,23 @@ import numpy as np
 import pytest
 
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
-from rgb2dmp.diagrams.grasp.policies import PlanGrasp
+from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
+from rgb2dmp.diagrams.grasp.policies import plan_grasp
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
-    MakeClutterScene,
-    TableArea,
-    WithSpareObjects,
+    make_clutter_scene,
+    table_area,
+    with_spare_objects,
 )
 from rgb2dmp.diagrams.grasp.scene_variants import (
     CLEARANCE,
     N_SPARES,
-    PlanVariant,
     RenderVariants,
-    SweptPoints,
+    plan_variant,
+    swept_points,
 )
-from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
+from rgb2dmp.diagrams.grasp.task import GraspSpec, grasp_scenario
 from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH
 from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.system.dmp import kernel_matrix
@@ -35,36 +35,36 @@ SEED = 120007
 
 
 def test_spares_are_parked_other_kinds_and_leave_the_scene_as_it_was():
-    scene = MakeClutterScene(SEED)
-    more = WithSpareObjects(scene, 3, N_SPARES)
+    scene = make_clutter_scene(SEED)
+    more = with_spare_objects(scene, 3, N_SPARES)
     assert more.objects[: len(scene.objects)] == scene.objects
     spares = more.objects[len(scene.objects) :]
     assert len(spares) == N_SPARES
     assert all(o.kind != scene.target_kind for o in spares)
     assert all(np.linalg.norm(o.pose.translation() - SPARE_PARKING_W) < 2.0 for o in spares)
-    assert WithSpareObjects(scene, 3, N_SPARES).sdf == more.sdf
-    assert WithSpareObjects(scene, 4, N_SPARES).sdf != more.sdf
+    assert with_spare_objects(scene, 3, N_SPARES).sdf == more.sdf
+    assert with_spare_objects(scene, 4, N_SPARES).sdf != more.sdf
     with pytest.raises(ValueError, match="n: expected"):
-        WithSpareObjects(scene, 3, -1)
+        with_spare_objects(scene, 3, -1)
 
 
 def _Swept(scene):
-    """A straight approach to the target from the robots' side, as SweptPoints."""
+    """A straight approach to the target from the robots' side, as swept_points."""
     c = scene.target.pose.translation()[:2]
     path = c[None, :] + np.linspace(-0.15, 0.0, 20)[:, None] * np.array([1.0, 0.0])
-    return SweptPoints(path, np.zeros(len(path)))
+    return swept_points(path, np.zeros(len(path)))
 
 
 def test_planned_edits_keep_out_of_the_swept_region_and_never_overlap():
-    scene = WithSpareObjects(MakeClutterScene(SEED), 3, N_SPARES)
+    scene = with_spare_objects(make_clutter_scene(SEED), 3, N_SPARES)
     n_original = len(scene.objects) - N_SPARES
     swept = _Swept(scene)
     radius = {o.name: o.footprint_radius for o in scene.objects}
-    x_lim, y_lim = TableArea(scene)
+    x_lim, y_lim = table_area(scene)
     rng = np.random.default_rng(0)
     counts = {"remove": 0, "insert": 0, "swap": 0}
     for _ in range(30):
-        layout, edits = PlanVariant(scene, n_original, swept, lambda x, y: True, rng)
+        layout, edits = plan_variant(scene, n_original, swept, lambda x, y: True, rng)
         assert 1 <= len(edits) <= 3
         assert layout[scene.target_name] is not None
         for edit in edits:
@@ -86,14 +86,14 @@ def test_planned_edits_keep_out_of_the_swept_region_and_never_overlap():
                         )
                         assert gap >= OBJECT_GAP - 1e-9
     assert all(counts.values()), counts
-    again = PlanVariant(scene, n_original, swept, lambda x, y: True, np.random.default_rng(0))
-    first = PlanVariant(scene, n_original, swept, lambda x, y: True, np.random.default_rng(0))
+    again = plan_variant(scene, n_original, swept, lambda x, y: True, np.random.default_rng(0))
+    first = plan_variant(scene, n_original, swept, lambda x, y: True, np.random.default_rng(0))
     assert again[1] == first[1]
 
 
 def test_nothing_out_of_view_is_edited():
-    scene = WithSpareObjects(MakeClutterScene(SEED), 3, N_SPARES)
-    layout, edits = PlanVariant(
+    scene = with_spare_objects(make_clutter_scene(SEED), 3, N_SPARES)
+    layout, edits = plan_variant(
         scene,
         len(scene.objects) - N_SPARES,
         _Swept(scene),
@@ -107,13 +107,13 @@ def _DemoSample():
     """A grasp sample of scene SEED with the straight baseline's planned path (not executed)
     and the camera's image of the scene."""
     spec = GraspSpec(SEED, "mug")
-    scenario = GraspScenario(spec)
+    scenario = grasp_scenario(spec)
     station = MakeStation(scenario)
     info = station.info
     context = station.CreateContext()
-    rgb = Rgb(station.diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    rgb = rgb_array(station.diagram.GetOutputPort("camera.rgb_image").Eval(context))
     base_xy = scenario.tool_arm.X_WB.GetDeterministicValue().translation()[:2]
-    weights = PlanGrasp("straight", info.scene, base_xy, info.X_WC, info.camera_info)
+    weights = plan_grasp("straight", info.scene, base_xy, info.X_WC, info.camera_info)
     s = np.linspace(0, 1, 50)
     path = (weights @ kernel_matrix(s, weights.shape[1])).T * [640, 480, 2 * np.pi]
     meta = {"task": "grasp", "target_kind": "mug", "scene_seed": SEED, "policy": "straight"}

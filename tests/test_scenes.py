@@ -50,18 +50,18 @@ from rgb2dmp.diagrams.grasp.scene import (
     TARGET_KINDS,
     AddClutterScene,
     ClutterSceneConfig,
-    MakeClutterScene,
+    make_clutter_scene,
 )
 from rgb2dmp.diagrams.unveil import scene as vine_scene
 from rgb2dmp.diagrams.unveil.backgrounds import (
     COMMITTED_TEXTURE_SEEDS,
-    CommittedTexturePath,
-    MakeBusyTexture,
-    MakeShapesTexture,
-    MakeTexture,
-    TexturePath,
+    committed_texture_path,
+    make_busy_texture,
+    make_shapes_texture,
+    make_texture,
+    texture_path,
 )
-from rgb2dmp.diagrams.unveil.scene import AddVineScene, MakeVineScene, VineSceneConfig
+from rgb2dmp.diagrams.unveil.scene import AddVineScene, VineSceneConfig, make_vine_scene
 
 TIME_STEP = 0.002
 
@@ -181,7 +181,7 @@ def _swing_leaves_aside(sim: dict, scene, context) -> None:
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5, 6, 7])
 def test_vine_parses_with_springs_and_own_bodies(seed):
-    scene = MakeVineScene(seed, VineSceneConfig(background="busy" if seed % 2 else "white"))
+    scene = make_vine_scene(seed, VineSceneConfig(background="busy" if seed % 2 else "white"))
     sim = _build(scene.sdf)
     plant, model = sim["plant"], sim["model"]
     assert plant.GetModelInstanceName(model) == scene.model_name
@@ -219,12 +219,12 @@ def test_vine_parses_with_springs_and_own_bodies(seed):
 
 
 def test_vine_same_seed_same_sdf_different_seed_different():
-    assert MakeVineScene(11).sdf == MakeVineScene(11).sdf != MakeVineScene(12).sdf
+    assert make_vine_scene(11).sdf == make_vine_scene(11).sdf != make_vine_scene(12).sdf
 
 
 @pytest.mark.slow
 def test_vine_same_seed_same_image_different_seed_different():
-    a, b, c = MakeVineScene(11), MakeVineScene(11), MakeVineScene(12)
+    a, b, c = make_vine_scene(11), make_vine_scene(11), make_vine_scene(12)
     rgb_a, _ = _render(_build(a.sdf, camera=True))
     rgb_b, _ = _render(_build(b.sdf, camera=True))
     rgb_c, _ = _render(_build(c.sdf, camera=True))
@@ -244,7 +244,7 @@ MEASURED_SCENE_SDF_SHA256 = {
 
 @pytest.mark.parametrize("seed", sorted(MEASURED_SCENE_SDF_SHA256))
 def test_vine_scenes_of_the_measured_figures_are_unchanged(seed):
-    digest = hashlib.sha256(MakeVineScene(seed).sdf.encode()).hexdigest()
+    digest = hashlib.sha256(make_vine_scene(seed).sdf.encode()).hexdigest()
     assert digest == MEASURED_SCENE_SDF_SHA256[seed]
 
 
@@ -261,7 +261,7 @@ def test_vine_berries_keep_their_spacing():
 @pytest.mark.slow
 def test_vine_labels_mark_leaves_stems_and_target_is_hidden_at_rest():
     for seed in (0, 3):
-        scene = MakeVineScene(seed)
+        scene = make_vine_scene(seed)
         sim = _build(scene.sdf, camera=True)
         rgb, label = _render(sim)
         assert rgb.std() > 5.0
@@ -289,7 +289,7 @@ def test_vine_labels_mark_leaves_stems_and_target_is_hidden_at_rest():
 
 
 def test_vine_leaves_rest_at_their_sdf_pose():
-    scene = MakeVineScene(2)
+    scene = make_vine_scene(2)
     sim = _build(scene.sdf)
     simulator = Simulator(sim["diagram"])
     simulator.AdvanceTo(1.0)
@@ -300,7 +300,7 @@ def test_vine_leaves_rest_at_their_sdf_pose():
 
 
 def test_pushed_leaf_moves_and_springs_back():
-    scene = MakeVineScene(4)
+    scene = make_vine_scene(4)
     leaf = next(lf for lf in scene.leaves if lf.occludes == scene.target_index)
     # The pusher slides along +y through the blade's middle, in the leaf's own plane: from
     # 12 cm on one side to 5 cm past the blade centre, then back out of the way.
@@ -338,33 +338,33 @@ def test_pushed_leaf_moves_and_springs_back():
 
 def test_busy_textures_are_generated_from_their_seed():
     for seed in COMMITTED_TEXTURE_SEEDS[:2]:
-        committed = cv2.cvtColor(cv2.imread(str(CommittedTexturePath(seed))), cv2.COLOR_BGR2RGB)
-        assert np.array_equal(committed, MakeBusyTexture(seed))
-    assert not np.array_equal(MakeBusyTexture(5, (64, 80)), MakeBusyTexture(6, (64, 80)))
+        committed = cv2.cvtColor(cv2.imread(str(committed_texture_path(seed))), cv2.COLOR_BGR2RGB)
+        assert np.array_equal(committed, make_busy_texture(seed))
+    assert not np.array_equal(make_busy_texture(5, (64, 80)), make_busy_texture(6, (64, 80)))
 
 
 def test_shapes_textures_are_seeded_and_unlike_the_busy_ones(tmp_path):
-    a = MakeShapesTexture(5, (64, 80))
+    a = make_shapes_texture(5, (64, 80))
     assert a.shape == (64, 80, 3) and a.dtype == np.uint8
-    assert np.array_equal(a, MakeTexture("shapes", 5, (64, 80)))
-    assert not np.array_equal(a, MakeShapesTexture(6, (64, 80)))
-    assert not np.array_equal(a, MakeBusyTexture(5, (64, 80)))
-    path = TexturePath(5, tmp_path, kind="shapes")
+    assert np.array_equal(a, make_texture("shapes", 5, (64, 80)))
+    assert not np.array_equal(a, make_shapes_texture(6, (64, 80)))
+    assert not np.array_equal(a, make_busy_texture(5, (64, 80)))
+    path = texture_path(5, tmp_path, kind="shapes")
     assert path == (tmp_path / "shapes_5.png").resolve() and path.is_file()
-    assert TexturePath(1) == CommittedTexturePath(1)
-    assert TexturePath(1, tmp_path) == (tmp_path / "busy_1.png").resolve()
+    assert texture_path(1) == committed_texture_path(1)
+    assert texture_path(1, tmp_path) == (tmp_path / "busy_1.png").resolve()
     with pytest.raises(ValueError, match="kind: expected one of"):
-        MakeTexture("stripes", 5)
+        make_texture("stripes", 5)
     with pytest.raises(ValueError, match="kind: expected one of"):
-        TexturePath(5, tmp_path, kind="stripes")
+        texture_path(5, tmp_path, kind="stripes")
     with pytest.raises(ValueError, match="seed: expected a non-negative integer"):
-        MakeShapesTexture(-1)
+        make_shapes_texture(-1)
 
 
 @pytest.mark.parametrize("kind", ["busy", pytest.param("shapes", marks=pytest.mark.slow)])
 def test_textured_backgrounds_render_textured(kind, tmp_path):
-    white = MakeVineScene(8, VineSceneConfig(background="white"))
-    busy = MakeVineScene(8, VineSceneConfig(background=kind, texture_cache_dir=str(tmp_path)))
+    white = make_vine_scene(8, VineSceneConfig(background="white"))
+    busy = make_vine_scene(8, VineSceneConfig(background=kind, texture_cache_dir=str(tmp_path)))
     assert busy.texture_path == str((tmp_path / f"{kind}_8.png").resolve())
     rgb_w, label_w = _render(_build(white.sdf, camera=True))
     rgb_b, _ = _render(_build(busy.sdf, camera=True))
@@ -394,14 +394,14 @@ def test_textured_backgrounds_render_textured(kind, tmp_path):
 def test_vine_bad_config_names_the_field(field, value):
     config = dataclasses.replace(VineSceneConfig(), **{field: value})
     with pytest.raises(ValueError, match=field):
-        MakeVineScene(0, config)
+        make_vine_scene(0, config)
 
 
 def test_vine_bad_seed():
     with pytest.raises(ValueError, match="seed"):
-        MakeVineScene(-1)
+        make_vine_scene(-1)
     with pytest.raises(ValueError, match="seed"):
-        MakeVineScene(1.5)
+        make_vine_scene(1.5)
 
 
 # --------------------------------------------------------------------------- clutter
@@ -409,7 +409,7 @@ def test_vine_bad_seed():
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3, 4, 5])
 def test_clutter_parses_without_overlap_and_target_is_surrounded(seed):
-    scene = MakeClutterScene(seed)
+    scene = make_clutter_scene(seed)
     assert 6 <= len(scene.objects) <= 15
     assert scene.target_kind in TARGET_KINDS and scene.target.kind == scene.target_kind
     assert np.allclose(scene.task_plane_normal_W, [0, 0, 1])
@@ -450,26 +450,26 @@ def test_clutter_parses_without_overlap_and_target_is_surrounded(seed):
 
 
 def test_clutter_same_seed_same_sdf_different_seed_different():
-    assert MakeClutterScene(21).sdf == MakeClutterScene(21).sdf
-    assert MakeClutterScene(21).sdf != MakeClutterScene(22).sdf
+    assert make_clutter_scene(21).sdf == make_clutter_scene(21).sdf
+    assert make_clutter_scene(21).sdf != make_clutter_scene(22).sdf
 
 
 @pytest.mark.parametrize("kind", TARGET_KINDS)
 def test_clutter_target_kind_can_be_chosen(kind):
-    scene = MakeClutterScene(7, ClutterSceneConfig(target_kind=kind, num_objects=(6, 6)))
+    scene = make_clutter_scene(7, ClutterSceneConfig(target_kind=kind, num_objects=(6, 6)))
     assert scene.target_kind == kind and len(scene.objects) == 6
 
 
 def test_clutter_target_is_the_only_object_of_its_kind():
     for seed in range(12):
-        scene = MakeClutterScene(seed, ClutterSceneConfig(num_objects=(15, 15)))
+        scene = make_clutter_scene(seed, ClutterSceneConfig(num_objects=(15, 15)))
         kinds = [o.kind for o in scene.objects]
         assert kinds.count(scene.target_kind) == 1
 
 
 @pytest.mark.parametrize("seed", [0, 3])
 def test_clutter_settles_without_explosion(seed):
-    scene = MakeClutterScene(seed, ClutterSceneConfig(num_objects=(12, 15)))
+    scene = make_clutter_scene(seed, ClutterSceneConfig(num_objects=(12, 15)))
     sim = _build(scene.sdf)
     plant, model = sim["plant"], sim["model"]
     simulator = Simulator(sim["diagram"])
@@ -487,7 +487,7 @@ def test_clutter_settles_without_explosion(seed):
 
 
 def test_an_object_knocked_off_the_table_rests_on_the_floor_nobody_sees():
-    scene = MakeClutterScene(4)
+    scene = make_clutter_scene(4)
     sim = _build(scene.sdf)
     plant, model = sim["plant"], sim["model"]
     inspector = sim["scene_graph"].model_inspector()
@@ -525,13 +525,13 @@ def test_an_object_knocked_off_the_table_rests_on_the_floor_nobody_sees():
 def test_clutter_bad_config_names_the_field(field, value):
     config = dataclasses.replace(ClutterSceneConfig(), **{field: value})
     with pytest.raises(ValueError, match=field):
-        MakeClutterScene(0, config)
+        make_clutter_scene(0, config)
     with pytest.raises(ValueError, match="seed"):
-        MakeClutterScene(-3)
+        make_clutter_scene(-3)
 
 
 def test_add_scene_helpers_weld_base_and_report_labels():
-    vine, clutter = MakeVineScene(1), MakeClutterScene(1)
+    vine, clutter = make_vine_scene(1), make_clutter_scene(1)
     builder = DiagramBuilder()
     plant, _ = AddMultibodyPlant(MultibodyPlantConfig(time_step=TIME_STEP), builder)
     # Another model first, so that body indices are not the ones of a lone vine.

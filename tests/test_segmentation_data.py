@@ -7,15 +7,14 @@ import argparse
 import numpy as np
 import pytest
 
-import rgb2dmp.learned  # noqa: F401 (torch before VTK renders)
 from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
-from rgb2dmp.diagrams.grasp.scene import MakeClutterScene
+from rgb2dmp.diagrams.grasp.scene import make_clutter_scene
 from rgb2dmp.diagrams.grasp.segmentation_data import (
-    LookPolicy,
-    LookSampleDir,
-    SampleDir,
-    WriteSceneSample,
+    look_policy,
+    look_sample_dir,
     main,
+    sample_dir,
+    write_scene_sample,
 )
 from rgb2dmp.learned.segmentation_dataset import read_segmentation_sample
 from rgb2dmp.learned.segmenter import class_of_kind
@@ -36,14 +35,14 @@ def samples(tmp_path_factory):
             "scenes": "home",
             "viewpoint": "random",
         }
-        WriteSceneSample(job)
+        write_scene_sample(job)
     return out
 
 
 def test_masks_hold_the_class_of_each_visible_object(samples):
     for seed in SEEDS:
-        rgb, mask, objects, record = read_segmentation_sample(SampleDir(samples, "test", seed))
-        scene = MakeClutterScene(seed)
+        rgb, mask, objects, record = read_segmentation_sample(sample_dir(samples, "test", seed))
+        scene = make_clutter_scene(seed)
         assert record["seed"] == seed and record["target"]["kind"] == scene.target_kind
         assert [o["kind"] for o in record["objects"]] == [o.kind for o in scene.objects]
         assert rgb.shape == (480, 640, 3) and rgb.std() > 10
@@ -59,8 +58,8 @@ def test_masks_hold_the_class_of_each_visible_object(samples):
 
 def test_the_target_is_where_the_camera_sees_its_top(samples):
     for seed in SEEDS:
-        _, _, objects, record = read_segmentation_sample(SampleDir(samples, "test", seed))
-        target = MakeClutterScene(seed).target
+        _, _, objects, record = read_segmentation_sample(sample_dir(samples, "test", seed))
+        target = make_clutter_scene(seed).target
         camera = record["camera"]
         top_W = target.pose.translation() + [0.0, 0.0, 0.5 * target.height]
         x, y = project_world_to_pixel(
@@ -98,7 +97,7 @@ LOOK_SEED = 103384
 
 @pytest.mark.slow
 def test_look_samples_show_the_held_object_following_the_hand(tmp_path, capsys):
-    assert LookPolicy(LOOK_SEED) == "demonstrator"
+    assert look_policy(LOOK_SEED) == "demonstrator"
     args = argparse.Namespace(
         split="test",
         n=1,
@@ -113,7 +112,7 @@ def test_look_samples_show_the_held_object_following_the_hand(tmp_path, capsys):
     assert main(args) == 0
     assert "1 scenes, 2 samples" in capsys.readouterr().out
     looks = [
-        read_segmentation_sample(LookSampleDir(tmp_path, "test", LOOK_SEED, k)) for k in (1, 2)
+        read_segmentation_sample(look_sample_dir(tmp_path, "test", LOOK_SEED, k)) for k in (1, 2)
     ]
     centroids = []
     for k, (_, mask, objects, record) in enumerate(looks, start=1):

@@ -13,6 +13,7 @@ import torch
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.copy_checkpoint import copy_checkpoint
+from rgb2dmp.learned.evaluate_segmenter import class_iou, target_mask_iou
 from rgb2dmp.learned.segmentation_dataset import (
     SegmentationSplit,
     read_segmentation_sample,
@@ -225,8 +226,6 @@ def test_evaluation_prints_class_and_target_mask_iou(trained, synthetic_data, ca
     assert set(figures["target_mask_iou"]) == set(KINDS)
     assert sum(v["n"] for v in figures["target_mask_iou"].values()) > 0
     # A perfect prediction scores 1 on every measure.
-    from rgb2dmp.learned.evaluate_segmenter import class_iou, target_mask_iou
-
     dev = SegmentationSplit.load(synthetic_data, "dev", (96, 128))
     assert all(v == 1.0 for v in class_iou(dev.masks, dev.masks).values())
     perfect = target_mask_iou(dev.masks, dev)

@@ -9,7 +9,10 @@ import numpy as np
 import pytest
 from conftest import CHECKPOINTS
 
-from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, LoadGraspCheckpoint
+from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
+from rgb2dmp.diagrams.grasp.checkpoint import SEGMENTER_FOLDER, load_grasp_checkpoint
+from rgb2dmp.diagrams.grasp.task import GraspSpec, grasp_scenario
+from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.learned.checkpoint import MODEL_FILE, config_view_features, load_checkpoint
 from rgb2dmp.learned.network_base import NetworkBase
 from rgb2dmp.learned.perception import DmpPerception
@@ -117,15 +120,11 @@ def test_the_shipped_policy_predicts_a_path_inside_the_image(real_image):
 def test_the_grasp_checkpoint_finds_its_target_and_predicts_a_grasp_in_the_image(name):
     """On a rendered clutter scene of the test seeds the segmenter finds the target and the
     network's path (x, y) stays in the image, its yaw finite."""
-    from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
-    from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
-    from rgb2dmp.diagrams.station.station import MakeStation
-
     folder = CHECKPOINTS / name
     assert (folder / MODEL_FILE).stat().st_size <= MAX_BYTES
-    policy = LoadGraspCheckpoint(folder)
-    station = MakeStation(GraspScenario(GraspSpec(130201, "can")))
-    rgb = Rgb(station.diagram.GetOutputPort("camera.rgb_image").Eval(station.CreateContext()))
+    policy = load_grasp_checkpoint(folder)
+    station = MakeStation(grasp_scenario(GraspSpec(130201, "can")))
+    rgb = rgb_array(station.diagram.GetOutputPort("camera.rgb_image").Eval(station.CreateContext()))
     mask = policy.segmenter.target_mask(rgb, "can")
     assert mask is not None and 500 < mask.sum() < 20000
     weights = policy.Perception().Predict(rgb, "can")

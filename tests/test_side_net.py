@@ -3,6 +3,7 @@ and the perception system that lets it choose a two-sided network's side."""
 
 import argparse
 import json
+import shutil
 
 import numpy as np
 import pytest
@@ -12,7 +13,10 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from torch import nn
 
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.diagrams.episodes.seeds import training_seeds
+from rgb2dmp.learned import train_side
 from rgb2dmp.learned.checkpoint import build_model, model_config, save_checkpoint
+from rgb2dmp.learned.copy_checkpoint import copy_checkpoint
 from rgb2dmp.learned.perception import DmpPerception, network_input
 from rgb2dmp.learned.side_checkpoint import (
     is_side_checkpoint,
@@ -224,8 +228,6 @@ def test_a_run_resumes_where_it_stopped_and_refuses_other_settings(side_run, tmp
 
 
 def test_side_checkpoints_fail_clearly(side_run, tmp_path):
-    import shutil
-
     paths, data, out = side_run
     bad = tmp_path / "bad"
     shutil.copytree(out, bad / "side")
@@ -264,18 +266,14 @@ def test_side_checkpoints_fail_clearly(side_run, tmp_path):
 
 
 def test_the_training_scenes_of_a_side_checkpoint_are_its_own_and_its_path_networks(side_run):
-    from rgb2dmp.diagrams.episodes.seeds import TrainingSeeds
-
     paths, data, out = side_run
-    seeds, folders = TrainingSeeds(out)
+    seeds, folders = training_seeds(out)
     own = {*range(100, 112), *range(200, 206)}
     assert seeds == own | {1000 + s for s in own}
     assert folders == f"{data}, {paths.parent / 'paths_data'}"
 
 
 def test_a_side_checkpoint_is_copied_with_the_way_to_its_path_network(side_run, tmp_path):
-    from rgb2dmp.learned.copy_checkpoint import copy_checkpoint
-
     paths, data, out = side_run
     shipped = tmp_path / "shipped" / "side"
     assert copy_checkpoint(out, shipped, "float32") == 0.0
@@ -335,8 +333,6 @@ def test_the_side_network_chooses_the_two_sided_networks_path(side_run):
 
 
 def test_demos_without_the_balance_are_named(side_run, tmp_path, capsys):
-    import shutil
-
     paths, data, _ = side_run
     unlabelled = tmp_path / "data"
     shutil.copytree(data, unlabelled)
@@ -360,8 +356,6 @@ def test_demos_without_the_balance_are_named(side_run, tmp_path, capsys):
 def test_a_side_run_never_replaces_a_checkpoint_or_keeps_a_diverged_epoch(
     side_run, tmp_path, monkeypatch, capsys
 ):
-    from rgb2dmp.learned import train_side
-
     paths, data, _ = side_run
     before = (paths / "model.safetensors").read_bytes()
     argv = ["train-side", "--paths", str(paths), "--data", str(data), "--no-progress"]

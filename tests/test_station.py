@@ -3,6 +3,7 @@
 import subprocess
 import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,25 +13,25 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from rgb2dmp.diagrams.grasp.scene import ClutterScene, MakeClutterScene
+from rgb2dmp.diagrams.grasp.scene import ClutterScene, make_clutter_scene
 from rgb2dmp.diagrams.station.arm_models import END_EFFECTORS, SolveArmIk
 from rgb2dmp.diagrams.station.camera import BodyLabel
-from rgb2dmp.diagrams.station.control import LinearPoseTrajectory, PoseTrajectorySource
+from rgb2dmp.diagrams.station.control import PoseTrajectorySource, linear_pose_trajectory
 from rgb2dmp.diagrams.station.scenario import (
     SCENARIOS_DIR,
-    DumpScenario,
-    LoadScenario,
     Scenario,
+    dump_scenario,
+    load_scenario,
 )
-from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation, ToolPose
+from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation, tool_pose
 from rgb2dmp.diagrams.station.viewpoint import (
-    PlaneRotation,
     SetViewpoint,
     SolveViewpoint,
     UnreachableViewpointError,
-    ViewpointPose,
+    plane_rotation,
+    viewpoint_pose,
 )
-from rgb2dmp.diagrams.tasks import GetTask, TaskNames
+from rgb2dmp.diagrams.tasks import get_task, task_names
 from rgb2dmp.diagrams.unveil.scene import VineSceneConfig
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import planar_tool_rotation
@@ -38,17 +39,17 @@ from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
 @pytest.fixture(scope="module")
 def unveil():
-    return MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+    return MakeStation(load_scenario("unveil", overrides="scene_seed: 1"))
 
 
 @pytest.fixture(scope="module")
 def empty():
-    return MakeStation(LoadScenario("unveil", overrides="scene: false"))
+    return MakeStation(load_scenario("unveil", overrides="scene: false"))
 
 
 @pytest.fixture(scope="module")
 def clutter():
-    return MakeStation(LoadScenario("clutter"))
+    return MakeStation(load_scenario("clutter"))
 
 
 def _Simulate(station, trajectory, duration, sample_period=0.02, on_sample=None):
@@ -78,14 +79,14 @@ def _Simulate(station, trajectory, duration, sample_period=0.02, on_sample=None)
 
 
 def test_scenario_files_load_with_their_tasks():
-    unveil = LoadScenario(SCENARIOS_DIR / "unveil.yaml")
-    clutter = LoadScenario("clutter")
+    unveil = load_scenario(SCENARIOS_DIR / "unveil.yaml")
+    clutter = load_scenario("clutter")
     assert unveil.task == "unveil" and clutter.task == "grasp"
     assert unveil.plant_config.discrete_contact_approximation == "sap"
     assert unveil.camera.width == 640 and unveil.camera.height == 480
     assert unveil.camera.focal.x == unveil.camera.focal.y == 615.0
     assert unveil.viewpoint.distance == 0.68
-    overridden = LoadScenario(
+    overridden = load_scenario(
         "unveil", overrides="{scene_seed: 7, scene_config: {num_bunches: [2, 2]}}"
     )
     assert overridden.scene_seed == 7 and overridden.scene_config.num_bunches == (2, 2)
@@ -108,7 +109,7 @@ def test_malformed_scenario_yaml_names_file_and_key(tmp_path, text, key):
     path = tmp_path / "broken.yaml"
     path.write_text(text + "\n")
     with pytest.raises(InputError) as error:
-        LoadScenario(path)
+        load_scenario(path)
     assert str(path) in str(error.value) and key in str(error.value)
 
 
@@ -116,17 +117,17 @@ def test_unparsable_yaml_names_the_file(tmp_path):
     path = tmp_path / "syntax.yaml"
     path.write_text("viewpoint: {distance: [0.7\n")
     with pytest.raises(InputError, match="syntax.yaml"):
-        LoadScenario(path)
+        load_scenario(path)
     with pytest.raises(InputError, match="filename"):
-        LoadScenario(tmp_path / "missing.yaml")
+        load_scenario(tmp_path / "missing.yaml")
 
 
 def test_make_station_does_not_mutate_the_scenario(empty):
-    scenario = LoadScenario("unveil", overrides="scene: false")
-    before = DumpScenario(scenario)
+    scenario = load_scenario("unveil", overrides="scene: false")
+    before = dump_scenario(scenario)
     MakeStation(scenario)
-    assert DumpScenario(scenario) == before
-    assert DumpScenario(LoadScenario(data=before)) == before  # round trip
+    assert dump_scenario(scenario) == before
+    assert dump_scenario(load_scenario(data=before)) == before  # round trip
     assert empty.info.scenario is not scenario
 
 
@@ -151,7 +152,7 @@ def test_camera_arm_reaches_sampled_viewpoints(empty):
 def test_tool_arm_reaches_sampled_poses_over_the_viewed_area(empty):
     """The tool faces into the plane (approach +x) anywhere in the 0.7 x 0.53 m view."""
     arm = empty.info.tool_arm_model
-    R_WT = PlaneRotation([-1.0, 0.0, 0.0])
+    R_WT = plane_rotation([-1.0, 0.0, 0.0])
     rng = np.random.default_rng(4)
     for _ in range(12):
         p = [rng.uniform(-0.12, 0.0), rng.uniform(-0.35, 0.35), rng.uniform(0.735, 1.265)]
@@ -167,7 +168,7 @@ def test_clutter_arms_reach_the_table_for_planar_grasps():
     """The camera looks down from above; the tool reaches the table's middle with the gripper
     horizontal at the grasp height, at yaws within +-70 degrees of the arm's direction, with its
     wrist above the approach axis."""
-    station = MakeStation(LoadScenario("clutter", overrides="scene: false"))
+    station = MakeStation(load_scenario("clutter", overrides="scene: false"))
     info = station.info
     for distance in (0.5, 0.75, 1.0):
         q, X_WC = SolveViewpoint(
@@ -225,13 +226,13 @@ def test_unreachable_viewpoint_and_pose_raise_clear_errors(empty):
     with pytest.raises(ValueError, match="tool target is unreachable"):
         SolveArmIk(
             empty.info.tool_arm_model,
-            RigidTransform(PlaneRotation([-1, 0, 0]), [1.0, 0.0, 1.0]),
+            RigidTransform(plane_rotation([-1, 0, 0]), [1.0, 0.0, 1.0]),
             _ToolSeeds(empty),
             "tool target",
         )
     with pytest.raises(InputError, match="viewpoint"):
         MakeStation(
-            LoadScenario(
+            load_scenario(
                 "unveil", overrides="{scene: false, viewpoint: {distance: 1.0, pitch_deg: 85}}"
             )
         )
@@ -246,7 +247,7 @@ def test_unreachable_viewpoint_and_pose_raise_clear_errors(empty):
 )
 def test_refused_scenario_raises_input_error_naming_the_field(overrides, field):
     with pytest.raises(InputError, match=field):
-        MakeStation(LoadScenario("unveil", overrides=overrides))
+        MakeStation(load_scenario("unveil", overrides=overrides))
 
 
 # --- control ----------------------------------------------------------------------------------
@@ -255,7 +256,7 @@ def test_refused_scenario_raises_input_error_naming_the_field(overrides, field):
 def test_arms_hold_their_start_poses(empty):
     info = empty.info
     context = _Simulate(
-        empty, LinearPoseTrajectory(info.X_WT_home, [info.X_WT_home.translation()], [1.0]), 1.0
+        empty, linear_pose_trajectory(info.X_WT_home, [info.X_WT_home.translation()], [1.0]), 1.0
     )
     plant_context = info.plant.GetMyContextFromRoot(context)
     X_WC = info.camera_frame.CalcPoseInWorld(plant_context)
@@ -265,11 +266,11 @@ def test_arms_hold_their_start_poses(empty):
 
 
 def test_tool_arm_tracks_a_20cm_line_on_the_task_plane_within_5mm():
-    empty = MakeStation(LoadScenario("unveil", overrides="scene: false"))
+    empty = MakeStation(load_scenario("unveil", overrides="scene: false"))
     info = empty.info
     x = info.task_plane_point_W[0] - 0.05
     p0, p1 = np.array([x, 0.1, 1.0]), np.array([x, -0.1, 1.0])
-    trajectory = LinearPoseTrajectory(info.X_WT_home, [p0, p0, p1, p1], [1.5, 0.5, 2.0, 0.5])
+    trajectory = linear_pose_trajectory(info.X_WT_home, [p0, p0, p1, p1], [1.5, 0.5, 2.0, 0.5])
     errors = []
 
     def Sample(t, context):
@@ -300,18 +301,18 @@ def test_camera_intrinsics_and_pose(unveil):
     np.testing.assert_allclose(X_WC.rotation().col(2), [1.0, 0.0, 0.0], atol=1e-3)  # optical axis
     np.testing.assert_allclose(X_WC.rotation().col(0), [0.0, -1.0, 0.0], atol=1e-3)  # image x
     np.testing.assert_allclose(
-        ViewpointPose(0.68, 0, 0, [0, 0, 1], [-1, 0, 0]).translation(), [-0.68, 0, 1]
+        viewpoint_pose(0.68, 0, 0, [0, 0, 1], [-1, 0, 0]).translation(), [-0.68, 0, 1]
     )
 
 
 def test_set_viewpoint_moves_the_camera_without_rebuilding():
-    station = MakeStation(LoadScenario("unveil", overrides="scene: false"))
+    station = MakeStation(load_scenario("unveil", overrides="scene: false"))
     context = station.CreateContext()
     X_WC = SetViewpoint(station.info, context, 0.9, yaw_deg=10.0, pitch_deg=-5.0)
     measured = station.diagram.GetOutputPort("camera.X_WC").Eval(context)
     assert np.linalg.norm(measured.translation() - X_WC.translation()) < 1e-3
     station.diagram.GetInputPort("tool_arm.desired_pose").FixValue(
-        context, AbstractValue.Make(ToolPose(station.info, station.info.X_WT_home.translation()))
+        context, AbstractValue.Make(tool_pose(station.info, station.info.X_WT_home.translation()))
     )
     Simulator(station.diagram, context).AdvanceTo(0.5)  # the arm holds the new viewpoint
     measured = station.diagram.GetOutputPort("camera.X_WC").Eval(context)
@@ -321,10 +322,10 @@ def test_set_viewpoint_moves_the_camera_without_rebuilding():
 def test_same_seed_same_image_and_labels_mark_stems_and_leaves(unveil):
     context = unveil.CreateContext()
     rgb = unveil.diagram.GetOutputPort("camera.rgb_image").Eval(context).data.copy()
-    again = MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+    again = MakeStation(load_scenario("unveil", overrides="scene_seed: 1"))
     rgb_again = again.diagram.GetOutputPort("camera.rgb_image").Eval(again.CreateContext()).data
     np.testing.assert_array_equal(rgb, rgb_again)
-    other = MakeStation(LoadScenario("unveil", overrides="scene_seed: 2"))
+    other = MakeStation(load_scenario("unveil", overrides="scene_seed: 2"))
     rgb_other = other.diagram.GetOutputPort("camera.rgb_image").Eval(other.CreateContext()).data
     assert np.abs(rgb.astype(int) - rgb_other.astype(int)).mean() > 1.0
 
@@ -348,7 +349,7 @@ def test_same_seed_same_image_and_labels_mark_stems_and_leaves(unveil):
 @pytest.mark.slow
 def test_pushed_leaf_moves_and_springs_back():
     """The gripper sweeps through the leaves in the task plane and withdraws."""
-    unveil = MakeStation(LoadScenario("unveil", overrides="scene_seed: 1"))
+    unveil = MakeStation(load_scenario("unveil", overrides="scene_seed: 1"))
     info = unveil.info
     plant, scene = info.plant, info.scene
     leaf = scene.leaves[0]
@@ -357,7 +358,7 @@ def test_pushed_leaf_moves_and_springs_back():
     x = info.task_plane_point_W[0]
     z = hinge[2] - 0.6 * leaf.length
     start = [x - 0.12, hinge[1] + 0.12, z]
-    trajectory = LinearPoseTrajectory(
+    trajectory = linear_pose_trajectory(
         info.X_WT_home,
         [
             start,
@@ -383,45 +384,56 @@ def test_pushed_leaf_moves_and_springs_back():
 
 
 def test_every_task_has_a_station_layout_and_its_scene_config_in_the_scenario():
-    for name in TaskNames():
-        layout = GetTask(name).layout
+    for name in task_names():
+        layout = get_task(name).layout
         assert layout.gripper in END_EFFECTORS
-        assert isinstance(LoadScenario(data=f"task: {name}").scene_config, layout.scene_config_type)
+        assert isinstance(
+            load_scenario(data=f"task: {name}").scene_config, layout.scene_config_type
+        )
         assert isinstance(Scenario(task=name).scene_config, layout.scene_config_type)
 
 
 def test_a_task_override_gives_the_new_task_its_own_scene_config():
     """The unveil file's scene config (background: white) does not follow a switch to "grasp";
     a scene_config in the same override applies to the new task's type."""
-    grasp = LoadScenario("unveil", overrides="{task: grasp, scene_config: {table_top_z: 0.7}}")
+    grasp = load_scenario("unveil", overrides="{task: grasp, scene_config: {table_top_z: 0.7}}")
     assert grasp.scene_config == replace(
-        GetTask("grasp").layout.scene_config_type(), table_top_z=0.7
+        get_task("grasp").layout.scene_config_type(), table_top_z=0.7
     )
     with pytest.raises(InputError, match="scene_config.background"):
-        LoadScenario("clutter", overrides="scene_config: {background: white}")
+        load_scenario("clutter", overrides="scene_config: {background: white}")
 
 
-def test_the_task_layouts_load_without_torch():
-    """A station reads its task's layout through the registry, which imports the task's lane:
-    a lane that imported torch would do so after an earlier station's first render, and torch
-    imported after a VTK render segfaults (DEVELOPERS.md, Pitfalls)."""
+def test_the_station_s_renderer_module_brings_torch_before_anything_can_render():
+    """torch imported after a VTK render segfaults (DEVELOPERS.md, Pitfalls): the module that
+    adds the station's renderer imports torch and torchvision, and every other module that
+    makes a VTK renderer imports that module, so a process has them before its first render."""
     code = (
         "import sys\n"
-        "from rgb2dmp.diagrams.station.scenario import LoadScenario\n"
-        "from rgb2dmp.diagrams.tasks import GetTask, TaskNames\n"
-        "for name in TaskNames():\n"
-        "    GetTask(name).layout\n"
-        "LoadScenario('clutter')\n"
-        "print(sorted(m for m in ('torch', 'torchvision', 'triton') if m in sys.modules))\n"
+        "from rgb2dmp.diagrams.station.camera import AddCamera\n"
+        "print(sorted(m for m in ('torch', 'torchvision') if m in sys.modules))\n"
     )
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "[]"
+    assert result.stdout.strip() == "['torch', 'torchvision']"
+    root = Path(__file__).resolve().parents[1]
+    renderers = [
+        path
+        for folder in ("system", "learned", "diagrams")
+        for path in sorted((root / folder).rglob("*.py"))
+        if "MakeRenderEngineVtk(" in path.read_text()
+    ]
+    camera = root / "diagrams" / "station" / "camera.py"
+    assert camera in renderers
+    for path in renderers:
+        assert path == camera or "from rgb2dmp.diagrams.station.camera import" in (
+            path.read_text()
+        ), f"{path} makes a VTK renderer without importing rgb2dmp.diagrams.station.camera"
 
 
 def test_make_station_refuses_a_scene_config_of_another_task():
     scenario = replace(
-        LoadScenario("clutter", overrides="scene: false"), scene_config=VineSceneConfig()
+        load_scenario("clutter", overrides="scene: false"), scene_config=VineSceneConfig()
     )
     with pytest.raises(InputError, match="scene_config must be a ClutterSceneConfig"):
         MakeStation(scenario)
@@ -431,7 +443,7 @@ def test_clutter_layout_builds_the_table_scene_with_the_rg2_gripper(clutter):
     """The seam the grasp task builds on: the scenario's table scene, the tool arm with the
     RG2-like gripper, the camera above the table top's centre."""
     info = clutter.info
-    expected = MakeClutterScene(info.scenario.scene_seed, info.scenario.scene_config)
+    expected = make_clutter_scene(info.scenario.scene_seed, info.scenario.scene_config)
     assert isinstance(info.scene, ClutterScene) and info.scene.sdf == expected.sdf
     plant = info.plant
     assert plant.GetModelInstanceName(info.scene_instance) == expected.model_name
@@ -462,10 +474,10 @@ def test_clutter_station_looks_down_and_closes_the_gripper(clutter):
 
 def test_meshcat_recording_saves_self_contained_html(tmp_path):
     meshcat = Meshcat()
-    station = MakeStation(LoadScenario("unveil", overrides="scene: false"), meshcat)
+    station = MakeStation(load_scenario("unveil", overrides="scene: false"), meshcat)
     info = station.info
     meshcat.StartRecording()
-    trajectory = LinearPoseTrajectory(info.X_WT_home, [[-0.1, 0.0, 1.0]], [0.5])
+    trajectory = linear_pose_trajectory(info.X_WT_home, [[-0.1, 0.0, 1.0]], [0.5])
     _Simulate(station, trajectory, 0.5, sample_period=0.5)
     meshcat.StopRecording()
     meshcat.PublishRecording()

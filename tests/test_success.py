@@ -10,14 +10,14 @@ import pytest
 from pydrake.math import RigidTransform
 
 from rgb2dmp.diagrams.station.arm_models import SolveArmIk
-from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.station.scenario import load_scenario
 from rgb2dmp.diagrams.station.station import MakeStation
-from rgb2dmp.diagrams.station.viewpoint import PlaneRotation
+from rgb2dmp.diagrams.station.viewpoint import plane_rotation
 from rgb2dmp.diagrams.unveil.success import (
-    LabelImageArray,
     MeasureStemVisibility,
-    TargetFromImage,
-    VisibleFraction,
+    label_image_array,
+    target_from_image,
+    visible_fraction,
 )
 
 # Seed 0 has two bunches (target and a neighbour); seed 3 has one.
@@ -26,7 +26,7 @@ SEEDS = (0, 3)
 
 @pytest.fixture(scope="module", params=SEEDS)
 def station(request):
-    return MakeStation(LoadScenario("unveil", overrides=f"{{scene_seed: {request.param}}}"))
+    return MakeStation(load_scenario("unveil", overrides=f"{{scene_seed: {request.param}}}"))
 
 
 def _SwingLeavesAside(station, context) -> None:
@@ -53,12 +53,12 @@ def test_leaves_swung_aside_unveil_the_stem_and_the_context_is_untouched(station
     context = station.CreateContext()
     _SwingLeavesAside(station, context)
     port = station.diagram.GetOutputPort("camera.label_image")
-    before = LabelImageArray(port.Eval(context)).copy()
+    before = label_image_array(port.Eval(context)).copy()
     visibility = MeasureStemVisibility(station.diagram, station.info, context)
     assert visibility.visible_stem_fraction > 0.95
     assert visibility.success
     # The reference render ran on a clone: the episode's own images are unchanged.
-    np.testing.assert_array_equal(LabelImageArray(port.Eval(context)), before)
+    np.testing.assert_array_equal(label_image_array(port.Eval(context)), before)
     again = MeasureStemVisibility(station.diagram, station.info, context)
     assert again == visibility
     # The threshold decides: the same view fails a bar just above its fraction.
@@ -75,7 +75,7 @@ def test_the_gripper_in_front_of_the_stem_counts_as_an_occluder(station):
     n_W = np.asarray(info.scene.task_plane_normal_W)
     # Finger tips 4 cm in front of the stem's middle, tool axis into the plane.
     p_WT = (stem.top_W + stem.bottom_W) / 2 + 0.04 * n_W
-    X_WT = RigidTransform(PlaneRotation(n_W), p_WT)
+    X_WT = RigidTransform(plane_rotation(n_W), p_WT)
     seeds = [info.q_tool_home, *info.scenario.tool_arm.q_seeds]
     q = SolveArmIk(info.tool_arm_model, X_WT, seeds, "tool in front of the stem")
     info.plant.SetPositions(info.plant.GetMyMutableContextFromRoot(context), info.tool_arm, q)
@@ -105,16 +105,16 @@ def test_visible_fraction_and_target_on_synthetic_labels():
     reference[12:18, 24:28] = 7  # another bunch, centroid (25.5, 14.5)
     label = reference.copy()
     label[2:7, 10:12] = 9  # a leaf over half the stem
-    assert VisibleFraction(label, reference, 5) == (10, 20, 0.5)
-    assert VisibleFraction(label, reference, 42) == (0, 0, 0.0)
-    assert TargetFromImage(reference, [6, 7], (12.0, 10.0)) == 0
-    assert TargetFromImage(reference, [6, 7], (24.0, 10.0)) == 1
-    assert TargetFromImage(reference, [8], (12.0, 10.0)) is None
+    assert visible_fraction(label, reference, 5) == (10, 20, 0.5)
+    assert visible_fraction(label, reference, 42) == (0, 0, 0.0)
+    assert target_from_image(reference, [6, 7], (12.0, 10.0)) == 0
+    assert target_from_image(reference, [6, 7], (24.0, 10.0)) == 1
+    assert target_from_image(reference, [8], (12.0, 10.0)) is None
     with pytest.raises(ValueError, match="one shape"):
-        VisibleFraction(label[:5], reference, 5)
+        visible_fraction(label[:5], reference, 5)
 
 
 def test_a_station_without_a_vine_is_refused():
-    station = MakeStation(LoadScenario("unveil", overrides="{scene: false}"))
+    station = MakeStation(load_scenario("unveil", overrides="{scene: false}"))
     with pytest.raises(ValueError, match="vine scene"):
         MeasureStemVisibility(station.diagram, station.info, station.CreateContext())

@@ -32,13 +32,13 @@ ROOT = Path(__file__).resolve().parents[1]
 def fake_task(monkeypatch):
     """The fake task registered for the test's duration."""
     monkeypatch.setattr(tasks, "TASK_MODULES", dict(tasks.TASK_MODULES))
-    tasks.RegisterTask("fake", "fake_task")
+    tasks.register_task("fake", "fake_task")
 
 
 def test_the_registry_holds_each_lanes_parts_and_refuses_an_unknown_task():
-    assert tasks.TaskNames() == ("unveil", "grasp")
-    for name in tasks.TaskNames():
-        task = tasks.GetTask(name)
+    assert tasks.task_names() == ("unveil", "grasp")
+    for name in tasks.task_names():
+        task = tasks.get_task(name)
         assert task.name == task.episodes.name == name
         assert isinstance(task.layout, StationLayout)
         assert isinstance(task.episodes, EpisodeTask)
@@ -46,14 +46,14 @@ def test_the_registry_holds_each_lanes_parts_and_refuses_an_unknown_task():
         assert isinstance(task.annotation, AnnotationTask)
         assert isinstance(task.benchmark, tasks.EpisodeBenchmark)
     with pytest.raises(InputError, match=r"^--task must be one of \['unveil', 'grasp'\]; got 'x'$"):
-        tasks.GetTask("x")
+        tasks.get_task("x")
 
 
 def test_a_registered_name_is_not_taken_over_by_another_module(fake_task):
-    tasks.RegisterTask("fake", "fake_task")  # the same again: no change
-    assert tasks.TaskNames() == ("unveil", "grasp", "fake")
+    tasks.register_task("fake", "fake_task")  # the same again: no change
+    assert tasks.task_names() == ("unveil", "grasp", "fake")
     with pytest.raises(ValueError, match="'unveil' is rgb2dmp.diagrams.unveil.lane"):
-        tasks.RegisterTask("unveil", "fake_task")
+        tasks.register_task("unveil", "fake_task")
     assert tasks.TASK_MODULES["unveil"] == "rgb2dmp.diagrams.unveil.lane"
 
 
@@ -171,7 +171,7 @@ def test_no_code_outside_the_lanes_and_the_registry_tells_the_tasks_by_name():
         if not any(lane in path.parents for lane in lanes) and path != ROOT / "diagrams/tasks.py"
     ]
     assert len(sources) > 50
-    found = [line for path in sources for line in _NamedTasks(path, tasks.TaskNames())]
+    found = [line for path in sources for line in _NamedTasks(path, tasks.task_names())]
     assert found == []
 
 

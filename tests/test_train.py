@@ -1,7 +1,10 @@
 """Training, checkpoints and evaluation on a tiny synthetic dataset (fast: 32 px inputs)."""
 
+import argparse
+import dataclasses
 import json
 import math
+import shlex
 import shutil
 import subprocess
 import sys
@@ -9,10 +12,14 @@ import sys
 import numpy as np
 import pytest
 import torch
+from conftest import CHECKPOINTS
 from helpers import untrained_checkpoint
 from safetensors.torch import load_file, save_file
+from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.diagrams.commands import cli
+from rgb2dmp.learned import train as train_command
+from rgb2dmp.learned import train_loop, train_side
 from rgb2dmp.learned.checkpoint import (
     MODEL_FILE,
     build_model,
@@ -22,8 +29,11 @@ from rgb2dmp.learned.checkpoint import (
     save_checkpoint,
     write_checkpoint_files,
 )
+from rgb2dmp.learned.config_flags import command_line, config_from_args
 from rgb2dmp.learned.dataset import DemoDataset
+from rgb2dmp.learned.dmp_torch import DmpDecoder
 from rgb2dmp.learned.evaluate import evaluate_checkpoint, format_table
+from rgb2dmp.learned.losses import dmp_loss, training_loss
 from rgb2dmp.learned.train_config import TrainConfig
 from rgb2dmp.learned.train_loop import train
 from rgb2dmp.learned.weight_average import AVERAGE_FILE, WeightAverage
@@ -437,11 +447,6 @@ def test_a_view_conditioned_run_starts_from_an_image_only_checkpoint(trained, tm
 
 
 def test_a_two_sided_network_learns_the_path_of_the_demos_own_side():
-    from torch.nn import functional as F  # noqa: N812 (torch's convention)
-
-    from rgb2dmp.learned.dmp_torch import DmpDecoder
-    from rgb2dmp.learned.losses import dmp_loss, training_loss
-
     torch.manual_seed(0)
     model = build_model(model_config("resnet18_dmp", n_kernels=6, input_size=32, n_view_features=3))
     decoder = DmpDecoder(6, 20)
@@ -572,8 +577,6 @@ def test_a_checkpoint_folder_without_resume_state_is_refused(trained, data, tmp_
 
 
 def test_a_diverged_epoch_is_never_kept_and_stops_the_run(data, tmp_path, monkeypatch, capsys):
-    from rgb2dmp.learned import train_loop
-
     evaluate = train_loop._evaluate
     calls = []
 
@@ -597,12 +600,6 @@ def test_a_diverged_epoch_is_never_kept_and_stops_the_run(data, tmp_path, monkey
 
 
 def test_the_flags_are_the_config_fields_and_the_command_reproduces_the_run(data, tmp_path):
-    import argparse
-    import dataclasses
-
-    from rgb2dmp.learned import train as train_command
-    from rgb2dmp.learned.config_flags import command_line, config_from_args
-
     parser = argparse.ArgumentParser()
     train_command.add_arguments(parser)
     flags = {a.dest for a in parser._actions} - {"help"}
@@ -621,8 +618,6 @@ def test_the_flags_are_the_config_fields_and_the_command_reproduces_the_run(data
 
 
 def test_a_shipped_checkpoint_with_settings_since_removed_starts_a_run(data, tmp_path):
-    from conftest import CHECKPOINTS
-
     shipped = CHECKPOINTS / "unveil_real_resnet18"
     train_config = json.loads((shipped / "config.json").read_text())["train_config"]
     assert {"smooth_l1_beta", "channels_last"} <= set(train_config)
@@ -637,14 +632,6 @@ def test_the_shipped_checkpoints_commands_still_parse(capsys):
     """Each shipped checkpoint's command and the command of the run it started from parse with
     today's flags once ``--smooth-l1-beta 1.0`` (the fixed beta, spelled out by the commands of
     that time) is dropped: every other option of their lineage is kept."""
-    import argparse
-    import shlex
-
-    from conftest import CHECKPOINTS
-
-    from rgb2dmp.learned import train as train_command
-    from rgb2dmp.learned import train_side
-
     modules = {"train": train_command, "train-side": train_side}
     commands = []
     for config_file in sorted(CHECKPOINTS.glob("*/config.json")):

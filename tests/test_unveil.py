@@ -9,25 +9,26 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy, WeightsFromPixelPath
-from rgb2dmp.diagrams.station.scenario import LoadScenario
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import (
+    FixedWeightsPolicy,
+    weights_from_pixel_path,
+)
+from rgb2dmp.diagrams.station.scenario import load_scenario
 from rgb2dmp.diagrams.unveil.episode import (
     MakeUnveilDiagram,
     RunUnveil,
     RunUnveilEpisode,
     UnveilOptions,
 )
-
-# Imported at collection (with torch above): importing torch after VTK has rendered segfaults
-# in triton's import (measured with drake 1.51.1 and torch 2.14.1).
 from rgb2dmp.learned.checkpoint import build_model, model_config
-from rgb2dmp.learned.perception import DmpPerception
+from rgb2dmp.learned.perception import DmpPerception, network_input
 from rgb2dmp.system.dmp import kernel_matrix
 from rgb2dmp.system.pinhole import project_pixel_to_plane
+from rgb2dmp.system.viewpoint import view_features
 
 
 def _Scenario(seed: int = 3):
-    return LoadScenario("unveil", overrides=f"{{scene_seed: {seed}}}")
+    return load_scenario("unveil", overrides=f"{{scene_seed: {seed}}}")
 
 
 def _FreeSpacePath() -> np.ndarray:
@@ -51,7 +52,7 @@ class CountingPolicy(FixedWeightsPolicy):
 
 @pytest.mark.slow
 def test_tool_follows_the_projected_path_within_a_few_mm(tmp_path):
-    weights = WeightsFromPixelPath(_FreeSpacePath())
+    weights = weights_from_pixel_path(_FreeSpacePath())
     policy = CountingPolicy(weights)
     html = tmp_path / "episode.html"
     result = RunUnveilEpisode(_Scenario(), policy, record_html=html)
@@ -94,10 +95,10 @@ def test_tool_follows_the_projected_path_within_a_few_mm(tmp_path):
 
 @pytest.mark.slow
 def test_one_diagram_runs_many_episodes_with_new_weights():
-    policy = FixedWeightsPolicy(WeightsFromPixelPath(_FreeSpacePath()))
+    policy = FixedWeightsPolicy(weights_from_pixel_path(_FreeSpacePath()))
     unveil = MakeUnveilDiagram(_Scenario(), policy)
     assert unveil.n_kernels == 10
-    shifted = WeightsFromPixelPath(_FreeSpacePath() + [0.0, 20.0])
+    shifted = weights_from_pixel_path(_FreeSpacePath() + [0.0, 20.0])
 
     def configure(root):
         policy.SetWeights(policy.GetMyMutableContextFromRoot(root), shifted)
@@ -147,7 +148,7 @@ def test_bad_policies_are_refused_with_clear_errors():
     with pytest.raises(ValueError, match="shape"):
         FixedWeightsPolicy(np.zeros(20))
     with pytest.raises(ValueError, match="unveil"):
-        MakeUnveilDiagram(LoadScenario("clutter"), FixedWeightsPolicy(np.zeros((2, 10))))
+        MakeUnveilDiagram(load_scenario("clutter"), FixedWeightsPolicy(np.zeros((2, 10))))
     with pytest.raises(ValueError, match="approach_start"):
         MakeUnveilDiagram(
             scenario,
@@ -155,7 +156,7 @@ def test_bad_policies_are_refused_with_clear_errors():
             options=UnveilOptions(capture_time=1.0, approach_start=0.5),
         )
     with pytest.raises(ValueError, match="tau"):
-        UnveilOptions(tau=0.0).Validate()
+        UnveilOptions(tau=0.0).validate()
     unveil = MakeUnveilDiagram(scenario, FixedWeightsPolicy(np.full((2, 10), 0.5)))
     with pytest.raises(ValueError, match="meshcat"):
         RunUnveil(unveil, record_html="x.html")
@@ -170,7 +171,7 @@ def _FreeSpaceNetwork(**kwargs):
     config = model_config("resnet18_dmp", input_size=64, **kwargs)
     torch.manual_seed(0)
     model = build_model(config)
-    weights = WeightsFromPixelPath(_FreeSpacePath())
+    weights = weights_from_pixel_path(_FreeSpacePath())
     with torch.no_grad():
         model.head.weight.zero_()
     model.set_output_bias(torch.as_tensor(weights))
@@ -190,9 +191,6 @@ def test_resnet_perception_plugs_in_and_runs_once_per_episode():
 
 @pytest.mark.slow
 def test_a_view_conditioned_network_gets_the_captured_camera_pose_and_the_task_plane():
-    from rgb2dmp.learned.perception import network_input
-    from rgb2dmp.system.viewpoint import view_features
-
     model, config, weights = _FreeSpaceNetwork(n_view_features=3)
     with torch.no_grad():
         model.view_head.init_other_as_mirror(model.head)  # the free-space path, mirrored

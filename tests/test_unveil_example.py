@@ -13,12 +13,12 @@ import cv2
 import pytest
 from conftest import ROOT
 
-from rgb2dmp.diagrams.episodes.example_files import OutFolder
+from rgb2dmp.diagrams.episodes.example_files import out_folder
 from rgb2dmp.system.errors import InputError
 
 EXAMPLE = ROOT / "examples" / "unveil.py"
 
-# Loaded at collection, with torch: importing torch after VTK has rendered can crash.
+# The example script, loaded as a module (examples/ is not a package).
 _spec = importlib.util.spec_from_file_location("unveil_example", EXAMPLE)
 unveil_example = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(unveil_example)
@@ -62,4 +62,4 @@ def test_a_folder_with_files_is_refused_and_the_default_is_a_new_numbered_one(tm
     with pytest.raises(InputError, match="--seed must be >= 0"):
         unveil_example.main(["--seed", "-1"])
     (tmp_path / "out" / "unveil" / "002").mkdir(parents=True)
-    assert OutFolder(tmp_path, "unveil", None) == tmp_path / "out" / "unveil" / "003"
+    assert out_folder(tmp_path, "unveil", None) == tmp_path / "out" / "unveil" / "003"

@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from rgb2dmp.diagrams.annotate.path_fit import N_KERNELS
-from rgb2dmp.diagrams.annotate.tries import FILES_FOLDER, ReadTries, WriteTries
+from rgb2dmp.diagrams.annotate.tries import FILES_FOLDER, read_tries, write_tries
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import SPLITS
 from rgb2dmp.system.samples import is_complete_sample, write_sample
@@ -60,7 +60,7 @@ class Scene:
     target: str | None = None
 
 
-def _PngBytes(rgb: np.ndarray) -> bytes:
+def _png_bytes(rgb: np.ndarray) -> bytes:
     ok, encoded = cv2.imencode(".png", cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR))
     assert ok, "PNG encoding of a uint8 image does not fail"
     return encoded.tobytes()
@@ -99,27 +99,27 @@ class Annotation(abc.ABC):
         self.out, self.split, self.task = out, split, task
         self.files_dir = out / FILES_FOLDER
         self.scenes = list(scenes)
-        self._stored = {s.name for s in self.scenes if is_complete_sample(self.SampleDir(s))}
-        self._logs = {s.name: ReadTries(self._TriesDir(s), s.name) for s in self.scenes}
+        self._stored = {s.name for s in self.scenes if is_complete_sample(self.sample_dir(s))}
+        self._logs = {s.name: read_tries(self._tries_dir(s), s.name) for s in self.scenes}
 
-    def SampleDir(self, scene: Scene) -> Path:
+    def sample_dir(self, scene: Scene) -> Path:
         """DIR/<split>/<name>."""
         return self.out / self.split / scene.name
 
-    def _TriesDir(self, scene: Scene) -> Path:
+    def _tries_dir(self, scene: Scene) -> Path:
         return self.files_dir / self.split / scene.name
 
-    def _WriteLog(self, scene: Scene) -> None:
-        WriteTries(self._TriesDir(scene), self._logs[scene.name])
+    def _write_log(self, scene: Scene) -> None:
+        write_tries(self._tries_dir(scene), self._logs[scene.name])
 
-    def Current(self) -> Scene | None:
+    def current(self) -> Scene | None:
         """The first scene neither stored nor skipped; None when all are done."""
         for scene in self.scenes:
             if scene.name not in self._stored and not self._logs[scene.name]["skipped"]:
                 return scene
         return None
 
-    def Progress(self) -> dict:
+    def progress(self) -> dict:
         """{"total", "stored", "skipped", "left", "tries"} over all scenes, earlier runs'
         included (tries: executed ones; 0 for images)."""
         stored = len(self._stored)
@@ -134,11 +134,11 @@ class Annotation(abc.ABC):
             "tries": sum(len(log["tries"]) for log in self._logs.values()),
         }
 
-    def State(self) -> dict:
+    def state(self) -> dict:
         """What the page shows: the mode, what a kept try achieved, the split, the current
         scene (with its instructions and grasp target; None when all are done) and the
         progress."""
-        scene = self.Current()
+        scene = self.current()
         current = None
         if scene is not None:
             index = self.scenes.index(scene)
@@ -149,7 +149,7 @@ class Annotation(abc.ABC):
                 "image_url": f"/api/scenes/{index}/image.png",
                 "tries": len(self._logs[scene.name]["tries"]),
                 "target": scene.target,
-                "help": self.Help(scene),
+                "help": self.help(scene),
             }
         return {
             "mode": self.mode,
@@ -158,71 +158,71 @@ class Annotation(abc.ABC):
             "split": self.split,
             "out": str(self.out),
             "scene": current,
-            "progress": self.Progress(),
+            "progress": self.progress(),
         }
 
-    def _CheckCurrent(self, name: str) -> Scene:
+    def _check_current(self, name: str) -> Scene:
         """The current scene if it is named `name`; InputError otherwise."""
         named = [s for s in self.scenes if s.name == name]
         if not named:
             raise InputError(f"scene {name!r} is not one of this run's scenes")
         scene = named[0]
-        if scene.name in self._stored or is_complete_sample(self.SampleDir(scene)):
+        if scene.name in self._stored or is_complete_sample(self.sample_dir(scene)):
             self._stored.add(scene.name)
             raise InputError(
-                f"scene {name!r} is already stored in {self.SampleDir(scene)}; reload the page"
+                f"scene {name!r} is already stored in {self.sample_dir(scene)}; reload the page"
             )
-        current = self.Current()
+        current = self.current()
         if scene != current:
             now = "none (all are done)" if current is None else repr(current.name)
             raise InputError(f"scene {name!r} is not the current scene, {now}; reload the page")
         return scene
 
-    def ImagePng(self, index: int) -> bytes:
+    def image_png(self, index: int) -> bytes:
         """The current scene's image as PNG bytes, if `index` is its index.
 
         Raises:
             InputError: another index.
         """
-        current = self.Current()
+        current = self.current()
         if current is None or not 0 <= index < len(self.scenes) or self.scenes[index] != current:
             raise InputError(f"scene {index} is not the current scene")
-        return _PngBytes(self.Image(current))
+        return _png_bytes(self.image(current))
 
     @abc.abstractmethod
-    def Help(self, scene: Scene) -> str:
+    def help(self, scene: Scene) -> str:
         """The page's instructions for drawing on `scene`."""
 
     @abc.abstractmethod
-    def Image(self, scene: Scene) -> np.ndarray:
+    def image(self, scene: Scene) -> np.ndarray:
         """The scene's image, RGB uint8, shape (480, 640, 3)."""
 
     @abc.abstractmethod
-    def Submit(self, name: str, points_px) -> dict:
+    def submit(self, name: str, points_px) -> dict:
         """A drawn path for the current scene `name`: checked, tried and, when kept, stored.
 
         Returns:
             The outcome: {"scene", "label", "try", "success", "stored_as" (``<split>/<name>``
             or None), "seconds"} and, for an executed try, "result" (the outcome in words),
-            the task's measures (`SimulatedAnnotation.Submit`), "after_url",
+            the task's measures (`SimulatedAnnotation.submit`), "after_url",
             "recording_url".
 
         Raises:
             InputError: not the current scene, or a bad path.
         """
 
-    def Skip(self, name: str) -> dict:
+    def skip(self, name: str) -> dict:
         """Marks the current scene `name` skipped (recorded in its tries.json).
 
         Returns:
             {"scene", "label", "skipped": True}.
         """
-        scene = self._CheckCurrent(name)
+        scene = self._check_current(name)
         self._logs[scene.name]["skipped"] = True
-        self._WriteLog(scene)
+        self._write_log(scene)
         return {"scene": scene.name, "label": scene.label, "skipped": True}
 
-    def _Store(
+    def _store(
         self,
         scene: Scene,
         image: np.ndarray,
@@ -233,7 +233,7 @@ class Annotation(abc.ABC):
         """Writes the sample (over an incomplete folder of the same name); returns
         ``<split>/<name>``."""
         write_sample(
-            self.SampleDir(scene),
+            self.sample_dir(scene),
             image,
             path_px,
             N_KERNELS,

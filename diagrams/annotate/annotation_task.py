@@ -5,8 +5,8 @@ The command (`rgb2dmp.diagrams.commands.annotate`) owns the options every task s
 the worker thread (`rgb2dmp.diagrams.annotate.server.OneThread`); a task's `AnnotationTask`
 adds its own options, checks the arguments it is run with and makes the scenes:
 
-    annotation.CheckArguments(args)
-    made = run(annotation.MakeAnnotation, args, seeds, args.out, args.split)  # on OneThread
+    annotation.check_arguments(args)
+    made = run(annotation.make_annotation, args, seeds, args.out, args.split)  # on OneThread
 """
 
 from __future__ import annotations
@@ -24,11 +24,11 @@ class AnnotationTask(abc.ABC):
     """A task's part of ``rgb2dmp annotate``."""
 
     @abc.abstractmethod
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
-        """Adds the task's own options of annotate (read back by `MakeAnnotation`)."""
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
+        """Adds the task's own options of annotate (read back by `make_annotation`)."""
 
     @abc.abstractmethod
-    def CheckArguments(self, args: argparse.Namespace) -> None:
+    def check_arguments(self, args: argparse.Namespace) -> None:
         """Refuses arguments the task cannot run with (e.g. ``--images`` for a task whose
         samples need what one's own images lack, an option that is for ``--seeds`` only),
         before anything is made.
@@ -38,7 +38,7 @@ class AnnotationTask(abc.ABC):
         """
 
     @abc.abstractmethod
-    def MakeAnnotation(
+    def make_annotation(
         self, args: argparse.Namespace, seeds: range | None, out: Path, split: str
     ) -> Annotation:
         """The scenes to serve; called on the annotation's worker thread (it may build Drake
@@ -52,5 +52,5 @@ class AnnotationTask(abc.ABC):
 
         Raises:
             InputError: seeds a person may not annotate
-                (`rgb2dmp.diagrams.episodes.seeds.CheckPersonScenes`), a bad option value.
+                (`rgb2dmp.diagrams.episodes.seeds.check_person_scenes`), a bad option value.
         """

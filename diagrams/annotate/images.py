@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from rgb2dmp.diagrams.annotate.annotation import PERSON_POLICY, Annotation, Scene
-from rgb2dmp.diagrams.annotate.path_fit import FitDrawnPath
+from rgb2dmp.diagrams.annotate.path_fit import fit_drawn_path
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import IMAGE_SIZE_HW
 
@@ -52,36 +52,36 @@ class ImageAnnotation(Annotation):
             raise InputError(f"--images {images}: several files named {twice[0]!r}.png")
         h, w = IMAGE_SIZE_HW
         for path in files:
-            size = _PngSize(path)
+            size = _png_size(path)
             if size != (w, h):
                 got = "not a readable PNG" if size is None else f"{size[0]}x{size[1]}"
                 raise InputError(f"--images: {path} must be a {w}x{h} PNG; it is {got}")
         scenes = [Scene(p.stem, f"image {p.name}", image_file=p) for p in files]
         super().__init__(scenes, out, split, "unveil")
 
-    def Help(self, scene: Scene) -> str:
+    def help(self, scene: Scene) -> str:
         return (
             "Draw the unveiling path (start by the stem, at the top of the bunch). Submit "
             "stores it and shows the next image."
         )
 
-    def Image(self, scene: Scene) -> np.ndarray:
+    def image(self, scene: Scene) -> np.ndarray:
         bgr = cv2.imread(str(scene.image_file), cv2.IMREAD_COLOR)
         if bgr is None or bgr.shape[:2] != IMAGE_SIZE_HW:
             raise InputError(f"{scene.image_file} is no longer a readable 640x480 PNG")
         return cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB)
 
-    def Submit(self, name: str, points_px) -> dict:
+    def submit(self, name: str, points_px) -> dict:
         start = time.perf_counter()
-        scene = self._CheckCurrent(name)
-        path_px, _ = FitDrawnPath(points_px)
+        scene = self._check_current(name)
+        path_px, _ = fit_drawn_path(points_px)
         meta = {
             "task": self.task,
             "policy": PERSON_POLICY,
             "source_image": scene.image_file.name,
             "tries": 1,
         }
-        stored_as = self._Store(scene, self.Image(scene), path_px, meta)
+        stored_as = self._store(scene, self.image(scene), path_px, meta)
         return {
             "scene": scene.name,
             "label": scene.label,
@@ -92,7 +92,7 @@ class ImageAnnotation(Annotation):
         }
 
 
-def _PngSize(path: Path) -> tuple[int, int] | None:
+def _png_size(path: Path) -> tuple[int, int] | None:
     """(width, height) from a PNG's header; None when it is not a PNG."""
     with open(path, "rb") as f:
         head = f.read(24)

@@ -2,10 +2,10 @@
 
 A drawn path: the pointer's points in image pixels (x right, y down, continuous coordinates in
 which pixel (u, v) covers [u, u + 1) x [v, v + 1), as `rgb2dmp.system.pinhole` measures
-Drake's images), in drawing order. `FitDrawnPath` checks it and resamples it to N_PATH_POINTS
+Drake's images), in drawing order. `fit_drawn_path` checks it and resamples it to N_PATH_POINTS
 points equally spaced along its length (the DMP's phase then runs at a constant speed along the
 drawn curve, whatever the pointer's event rate); the DMP weights (K = N_KERNELS) are fitted to
-those points, as `write_sample` fits them. `FitGraspPath` adds a constant yaw, the direction
+those points, as `write_sample` fits them. `fit_grasp_path` adds a constant yaw, the direction
 from the drawn start to the drawn end.
 """
 
@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb2dmp.diagrams.episodes.fixed_weights_policy import WeightsFromPixelPath
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import weights_from_pixel_path
 from rgb2dmp.system.dmp import fit_weights, kernel_matrix
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import IMAGE_SIZE_HW
@@ -25,8 +25,8 @@ __all__ = [
     "MIN_PATH_LENGTH_PX",
     "N_KERNELS",
     "N_PATH_POINTS",
-    "FitDrawnPath",
-    "FitGraspPath",
+    "fit_drawn_path",
+    "fit_grasp_path",
 ]
 
 N_PATH_POINTS = 100
@@ -47,12 +47,12 @@ set by the start -> end direction (`rgb2dmp.diagrams.unveil.episode.MIN_CHORD_PX
 value)."""
 
 MIN_DRAWN_CHORD_PX = 10.0
-"""Least distance (pixels) between a drawn path's start and end (`FitDrawnPath`): the end is the
+"""Least distance (pixels) between a drawn path's start and end (`fit_drawn_path`): the end is the
 DMP's goal and the start -> end direction the tool's orientation (unveil: the fingers' line;
-grasp: the gripper's yaw, `FitGraspPath`), which a closed loop lacks."""
+grasp: the gripper's yaw, `fit_grasp_path`), which a closed loop lacks."""
 
 
-def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
+def fit_drawn_path(points_px) -> tuple[np.ndarray, np.ndarray]:
     """A drawn path checked, resampled along its length and fitted (see the module docstring).
 
     Args:
@@ -118,29 +118,29 @@ def FitDrawnPath(points_px) -> tuple[np.ndarray, np.ndarray]:
     return path, weights
 
 
-def FitGraspPath(points_px) -> tuple[np.ndarray, np.ndarray]:
+def fit_grasp_path(points_px) -> tuple[np.ndarray, np.ndarray]:
     """A drawn grasp approach checked, resampled and fitted as a 3-DoF grasp path.
 
-    The x, y of the path are `FitDrawnPath`'s; its third DoF, the gripper's image yaw, is
+    The x, y of the path are `fit_drawn_path`'s; its third DoF, the gripper's image yaw, is
     constant: the direction from the drawn start to the drawn end (atan2(dy, dx) in pixels,
     from image +x towards +y), as the ground-truth policies' straight paths have it
     (`rgb2dmp.diagrams.grasp.policies`).
 
     Args:
-        points_px: the pointer's points, as for `FitDrawnPath`.
+        points_px: the pointer's points, as for `fit_drawn_path`.
 
     Returns:
         (path_px, weights): the path, shape (N_PATH_POINTS, 3) (x px, y px, yaw rad); its DMP
         weights W, shape (3, N_KERNELS) (x / width, y / height, yaw / 2 pi;
-        `WeightsFromPixelPath`).
+        `weights_from_pixel_path`).
 
     Raises:
-        InputError: a path `FitDrawnPath` refuses (among them a drawn start and end under
+        InputError: a path `fit_drawn_path` refuses (among them a drawn start and end under
             MIN_DRAWN_CHORD_PX apart: no direction to approach along).
     """
     h, w = IMAGE_SIZE_HW
-    path_xy, _ = FitDrawnPath(points_px)
+    path_xy, _ = fit_drawn_path(points_px)
     dx, dy = path_xy[-1] - path_xy[0]
     yaw = np.full(len(path_xy), np.arctan2(dy, dx))
     path = np.column_stack([path_xy, yaw])
-    return path, WeightsFromPixelPath(path, (w, h), N_KERNELS)
+    return path, weights_from_pixel_path(path, (w, h), N_KERNELS)

@@ -2,12 +2,12 @@
 (`rgb2dmp.diagrams.annotate.annotation`), every request's input checked.
 
 Routes:
-    GET  /                           the page (annotate_page/index.html, the run's token in it)
-    GET  /draw.js                    its script (annotate_page/draw.js)
-    GET  /api/state                  `Annotation.State`
+    GET  /                           the page (page/index.html, the run's token in it)
+    GET  /draw.js                    its script (page/draw.js)
+    GET  /api/state                  `Annotation.state`
     GET  /api/scenes/<i>/image.png   the current scene's image (scene index i)
     POST /api/submit                 {"scene": name, "path": [[x, y], ...]} (pixels)
-                                     -> {"outcome": `Annotation.Submit`'s, "state"}
+                                     -> {"outcome": `Annotation.submit`'s, "state"}
     POST /api/skip                   {"scene": name} -> {"outcome", "state"}
     GET  /files/<path>               the tries' files under DIR/annotate (after images,
                                      Meshcat recordings)
@@ -34,7 +34,7 @@ that is not JSON, is nested deeper than the parser's recursion limit, holds an i
 MAX_INTEGER_DIGITS digits, NaN, Infinity or a number that overflows to it, is not an object,
 repeats, lacks or adds a key, or names the scene by anything but a string of at most
 MAX_SCENE_NAME_CHARS characters; a path that is not a list of [x, y] number pairs or that the
-task refuses (`FitDrawnPath`, `FitGraspPath`: among them a closed loop); a scene that is not
+task refuses (`fit_drawn_path`, `fit_grasp_path`: among them a closed loop); a scene that is not
 the current one or is already stored. A refused request answers 403, 411 or 415, an unknown
 route or file 404, a wrong method 405, a body over MAX_BODY_BYTES 413, all in the same form.
 Any other exception is a bug: its traceback goes to the server's stderr and the page gets
@@ -76,11 +76,11 @@ __all__ = [
     "PAGE_DIR",
     "TOKEN_CONFIG",
     "TOKEN_HEADER",
-    "MakeAnnotateApp",
-    "MakeServer",
+    "make_annotate_app",
+    "make_annotate_server",
     "OneThread",
-    "ParsePath",
-    "ParseRequestBody",
+    "parse_path",
+    "parse_request_body",
 ]
 
 HOST = "127.0.0.1"
@@ -102,7 +102,7 @@ TOKEN_HEADER = "X-Annotate-Token"
 """The request header of a POST that carries the run's token."""
 
 TOKEN_CONFIG = "ANNOTATE_TOKEN"
-"""The app's config key holding the run's token (`MakeAnnotateApp`)."""
+"""The app's config key holding the run's token (`make_annotate_app`)."""
 
 _TOKEN_PLACEHOLDER = "{{token}}"
 """Where the page (index.html) takes the run's token."""
@@ -119,26 +119,26 @@ class OneThread:
         """``function(*args)`` on the worker thread; returns its value or raises its exception."""
         return self._executor.submit(function, *args).result()
 
-    def Shutdown(self) -> None:
+    def shutdown(self) -> None:
         """Waits for the call in progress and stops the thread."""
         self._executor.shutdown(wait=True)
 
 
-def _RefuseConstant(name: str):
+def _refuse_constant(name: str):
     raise InputError(f"the request body holds {name}; coordinates must be finite numbers")
 
 
-def _FiniteFloat(literal: str) -> float:
+def _finite_float(literal: str) -> float:
     value = float(literal)
     if not math.isfinite(value):
         raise InputError(
-            f"the request body holds a number that overflows to {value} ({_Cut(literal)}); "
+            f"the request body holds a number that overflows to {value} ({_cut(literal)}); "
             "coordinates must be finite numbers"
         )
     return value
 
 
-def _ShortInteger(literal: str) -> int:
+def _short_integer(literal: str) -> int:
     digits = len(literal.lstrip("-"))
     if digits > MAX_INTEGER_DIGITS:
         raise InputError(
@@ -148,21 +148,21 @@ def _ShortInteger(literal: str) -> int:
     return int(literal)
 
 
-def _Object(pairs: list[tuple[str, object]]) -> dict:
+def _object(pairs: list[tuple[str, object]]) -> dict:
     body = {}
     for key, value in pairs:
         if key in body:
-            raise InputError(f"the request body repeats key {_Cut(repr(key))}")
+            raise InputError(f"the request body repeats key {_cut(repr(key))}")
         body[key] = value
     return body
 
 
-def _Cut(text: str, limit: int = 40) -> str:
+def _cut(text: str, limit: int = 40) -> str:
     """`text` cut to `limit` characters (a value shown in a message)."""
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def ParseRequestBody(data: bytes, keys: tuple[str, ...]) -> dict:
+def parse_request_body(data: bytes, keys: tuple[str, ...]) -> dict:
     """A request body: a JSON object with exactly `keys`, its "scene" a string of at most
     MAX_SCENE_NAME_CHARS characters.
 
@@ -179,10 +179,10 @@ def ParseRequestBody(data: bytes, keys: tuple[str, ...]) -> dict:
     try:
         body = json.loads(
             text,
-            parse_constant=_RefuseConstant,
-            parse_float=_FiniteFloat,
-            parse_int=_ShortInteger,
-            object_pairs_hook=_Object,
+            parse_constant=_refuse_constant,
+            parse_float=_finite_float,
+            parse_int=_short_integer,
+            object_pairs_hook=_object,
         )
     except json.JSONDecodeError as error:
         raise InputError(
@@ -200,22 +200,22 @@ def ParseRequestBody(data: bytes, keys: tuple[str, ...]) -> dict:
     unknown = sorted(set(body) - set(keys))
     if unknown:
         raise InputError(
-            f"the request body has unknown key {_Cut(repr(unknown[0]))} (expected {list(keys)})"
+            f"the request body has unknown key {_cut(repr(unknown[0]))} (expected {list(keys)})"
         )
     scene = body["scene"]
     if not isinstance(scene, str) or len(scene) > MAX_SCENE_NAME_CHARS:
         raise InputError(
             f"scene must be a scene's name (a string of at most {MAX_SCENE_NAME_CHARS} "
-            f"characters); got {_Cut(repr(scene))}"
+            f"characters); got {_cut(repr(scene))}"
         )
     return body
 
 
-def _IsNumber(value) -> bool:
+def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def ParsePath(value) -> list[list[float]]:
+def parse_path(value) -> list[list[float]]:
     """A request's "path": a list of [x, y] pairs of numbers (pixels).
 
     Raises:
@@ -227,31 +227,31 @@ def ParsePath(value) -> list[list[float]]:
     if len(value) > MAX_PATH_POINTS:
         raise InputError(f"path has {len(value)} points; at most {MAX_PATH_POINTS} are taken")
     for i, point in enumerate(value):
-        if not (isinstance(point, list) and len(point) == 2 and all(map(_IsNumber, point))):
+        if not (isinstance(point, list) and len(point) == 2 and all(map(_is_number, point))):
             raise InputError(
-                f"path point {i} must be [x, y], two numbers; got {_Cut(json.dumps(point))}"
+                f"path point {i} must be [x, y], two numbers; got {_cut(json.dumps(point))}"
             )
     return [[float(x), float(y)] for x, y in value]
 
 
-def _Error(message: str, status: int) -> tuple[Response, int]:
+def _error(message: str, status: int) -> tuple[Response, int]:
     return jsonify({"error": " ".join(str(message).split())}), status
 
 
-def _OwnHosts(port: str) -> list[str]:
+def _own_hosts(port: str) -> list[str]:
     """The Host headers that name this server on `port` (a browser leaves out port 80)."""
     hosts = [f"{name}:{port}" for name in (HOST, "localhost")]
     return hosts + [HOST, "localhost"] if port == "80" else hosts
 
 
-def _RefusedRequest(token: str) -> tuple[Response, int] | None:
+def _refused_request(token: str) -> tuple[Response, int] | None:
     """The refusal of the request in progress by the checks of the module docstring, or None
     where it passes them."""
-    own = _OwnHosts(request.environ["SERVER_PORT"])
+    own = _own_hosts(request.environ["SERVER_PORT"])
     host = request.headers.get("Host", "")
     if host.lower() not in own:
-        return _Error(
-            f"refused: the request's Host {_Cut(repr(host))} is not this server's "
+        return _error(
+            f"refused: the request's Host {_cut(repr(host))} is not this server's "
             f"({' or '.join(own)}); open the URL the command printed",
             403,
         )
@@ -259,23 +259,23 @@ def _RefusedRequest(token: str) -> tuple[Response, int] | None:
         return None
     origin = request.headers.get("Origin")
     if origin is not None and origin.lower() != f"http://{host.lower()}":
-        return _Error(
-            f"refused: {request.method} from another page (Origin {_Cut(repr(origin))}); "
+        return _error(
+            f"refused: {request.method} from another page (Origin {_cut(repr(origin))}); "
             f"only this server's page, http://{host}/, may change the run",
             403,
         )
     if request.mimetype != "application/json":
-        return _Error(
+        return _error(
             f"refused: {request.method} body must be application/json; got "
-            f"{_Cut(repr(request.mimetype)) if request.mimetype else 'none'}",
+            f"{_cut(repr(request.mimetype)) if request.mimetype else 'none'}",
             415,
         )
     if request.content_length is None:
-        return _Error(f"refused: {request.method} without its body's Content-Length (chunked)", 411)
+        return _error(f"refused: {request.method} without its body's Content-Length (chunked)", 411)
     given = request.headers.get(TOKEN_HEADER, "")
     if not hmac.compare_digest(given.encode("utf-8", "surrogatepass"), token.encode("ascii")):
         problem = "lacks this run's token" if not given else "has a token other than this run's"
-        return _Error(
+        return _error(
             f"refused: the request {problem} (header {TOKEN_HEADER}); reload the page (the "
             "server may have been restarted)",
             403,
@@ -283,7 +283,7 @@ def _RefusedRequest(token: str) -> tuple[Response, int] | None:
     return None
 
 
-def _FileInside(root: Path, name: str) -> Path:
+def _file_inside(root: Path, name: str) -> Path:
     """The file `name` (a relative path) inside folder `root`, symlinks resolved.
 
     Raises:
@@ -298,7 +298,7 @@ def _FileInside(root: Path, name: str) -> Path:
     return path
 
 
-def MakeAnnotateApp(
+def make_annotate_app(
     annotation: Annotation, run: OneThread, report: Callable[[str], None] | None = None
 ) -> Flask:
     """The Flask app of the page and its API, with the request checks of the module docstring.
@@ -318,7 +318,7 @@ def MakeAnnotateApp(
     app.config[TOKEN_CONFIG] = token
     page = (PAGE_DIR / "index.html").read_text(encoding="utf-8").replace(_TOKEN_PLACEHOLDER, token)
 
-    def Report(outcome: dict) -> None:
+    def report_outcome(outcome: dict) -> None:
         if report is None:
             return
         if outcome.get("skipped"):
@@ -332,34 +332,34 @@ def MakeAnnotateApp(
         report(f"{line} ({outcome['seconds']:.1f} s)")
 
     @app.errorhandler(InputError)
-    def RefusedInput(error: InputError):
-        return _Error(str(error), 400)
+    def refused_input(error: InputError):
+        return _error(str(error), 400)
 
     @app.errorhandler(RequestEntityTooLarge)
-    def TooLarge(error: RequestEntityTooLarge):
-        return _Error(f"the request body is over {MAX_BODY_BYTES} bytes", 413)
+    def too_large(error: RequestEntityTooLarge):
+        return _error(f"the request body is over {MAX_BODY_BYTES} bytes", 413)
 
     @app.errorhandler(HTTPException)
-    def HttpError(error: HTTPException):
+    def http_error(error: HTTPException):
         if isinstance(error, NotFound):
-            return _Error(f"nothing at {request.path}", 404)
-        return _Error(f"{error.code} {error.name}: {request.method} {request.path}", error.code)
+            return _error(f"nothing at {request.path}", 404)
+        return _error(f"{error.code} {error.name}: {request.method} {request.path}", error.code)
 
     @app.errorhandler(Exception)
-    def Bug(error: Exception):
+    def bug(error: Exception):
         traceback.print_exception(type(error), error, error.__traceback__, file=sys.stderr)
         first = str(error).splitlines()[0] if str(error) else ""
-        return _Error(
+        return _error(
             f"internal error ({type(error).__name__}: {first}); the server's log has the traceback",
             500,
         )
 
     @app.before_request
-    def CheckRequest():
-        return _RefusedRequest(token)
+    def check_request():
+        return _refused_request(token)
 
     @app.after_request
-    def Headers(response: Response) -> Response:
+    def headers(response: Response) -> Response:
         if request.path == "/" or request.path.startswith("/api/"):
             response.headers["Cache-Control"] = "no-store"
         response.headers["X-Frame-Options"] = "DENY"
@@ -368,44 +368,44 @@ def MakeAnnotateApp(
         return response
 
     @app.get("/")
-    def Page():
+    def page_html():
         return Response(page, mimetype="text/html")
 
     @app.get("/draw.js")
-    def Script():
+    def script():
         return send_from_directory(PAGE_DIR, "draw.js")
 
     @app.get("/api/state")
-    def State():
-        return jsonify(run(annotation.State))
+    def state():
+        return jsonify(run(annotation.state))
 
     @app.get("/api/scenes/<int:index>/image.png")
-    def SceneImage(index: int):
-        return Response(run(annotation.ImagePng, index), mimetype="image/png")
+    def scene_image(index: int):
+        return Response(run(annotation.image_png, index), mimetype="image/png")
 
     @app.post("/api/submit")
-    def Submit():
-        body = ParseRequestBody(request.get_data(), ("scene", "path"))
-        points = ParsePath(body["path"])
-        outcome = run(annotation.Submit, body["scene"], points)
-        Report(outcome)
-        return jsonify({"outcome": outcome, "state": run(annotation.State)})
+    def submit():
+        body = parse_request_body(request.get_data(), ("scene", "path"))
+        points = parse_path(body["path"])
+        outcome = run(annotation.submit, body["scene"], points)
+        report_outcome(outcome)
+        return jsonify({"outcome": outcome, "state": run(annotation.state)})
 
     @app.post("/api/skip")
-    def Skip():
-        body = ParseRequestBody(request.get_data(), ("scene",))
-        outcome = run(annotation.Skip, body["scene"])
-        Report(outcome)
-        return jsonify({"outcome": outcome, "state": run(annotation.State)})
+    def skip():
+        body = parse_request_body(request.get_data(), ("scene",))
+        outcome = run(annotation.skip, body["scene"])
+        report_outcome(outcome)
+        return jsonify({"outcome": outcome, "state": run(annotation.state)})
 
     @app.get("/files/<path:name>")
-    def Files(name: str):
-        return send_file(_FileInside(annotation.files_dir, name))
+    def files(name: str):
+        return send_file(_file_inside(annotation.files_dir, name))
 
     return app
 
 
-def MakeServer(app: Flask, port: int) -> BaseWSGIServer:
+def make_annotate_server(app: Flask, port: int) -> BaseWSGIServer:
     """A threaded HTTP server of `app` on HOST:`port` (0: a free port; the server's
     ``port`` tells which); start it with ``serve_forever()``.
 

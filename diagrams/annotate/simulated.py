@@ -17,10 +17,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from pydrake.geometry import Meshcat, MeshcatParams
 
 from rgb2dmp.diagrams.annotate.annotation import PERSON_POLICY, Annotation, Scene
 from rgb2dmp.diagrams.annotate.path_fit import N_KERNELS
-from rgb2dmp.diagrams.annotate.tries import WriteAfterPng
+from rgb2dmp.diagrams.annotate.tries import write_after_png
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
 
 __all__ = ["BuiltScene", "Executed", "SimulatedAnnotation"]
@@ -66,7 +67,7 @@ class SimulatedAnnotation(Annotation):
     Builds Drake objects and a Meshcat: construct it, and call it, on one thread.
 
     A task fills in (its constructor checks its seeds with
-    `rgb2dmp.diagrams.episodes.seeds.CheckPersonScenes` first):
+    `rgb2dmp.diagrams.episodes.seeds.check_person_scenes` first):
         _FitPath(points_px): the drawn path checked and fitted: (path_px, weights).
         _BuildScene(scene, meshcat): the scene's `BuiltScene`, its policy `_PersonPolicy`.
         _Execute(scene, built, configure, record_html): one episode, as an `Executed`.
@@ -78,9 +79,6 @@ class SimulatedAnnotation(Annotation):
     """
 
     def __init__(self, scenes: list[Scene], out: Path, split: str, task: str):
-        # torch (through rgb2dmp.learned) before anything renders with VTK (DEVELOPERS.md).
-        import rgb2dmp.learned  # noqa: F401
-
         super().__init__(scenes, out, split, task)
         self._built: BuiltScene | None = None
         self._meshcat = None
@@ -93,7 +91,7 @@ class SimulatedAnnotation(Annotation):
         return policy
 
     @abc.abstractmethod
-    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+    def _fit_path(self, points_px) -> tuple[np.ndarray, np.ndarray]:
         """(path_px, weights) of a drawn path; InputError for a bad one."""
 
     @abc.abstractmethod
@@ -115,8 +113,6 @@ class SimulatedAnnotation(Annotation):
         """The scene's diagram, built once while it is the current one."""
         if self._built is not None and self._built.name == scene.name:
             return self._built
-        from pydrake.geometry import Meshcat, MeshcatParams
-
         self._built = None
         if self._meshcat is None:
             self._meshcat = Meshcat(MeshcatParams(host="127.0.0.1"))
@@ -124,19 +120,19 @@ class SimulatedAnnotation(Annotation):
         self._built = self._BuildScene(scene, self._meshcat)
         return self._built
 
-    def Image(self, scene: Scene) -> np.ndarray:
+    def image(self, scene: Scene) -> np.ndarray:
         return self._Build(scene).image
 
-    def Submit(self, name: str, points_px) -> dict:
-        """See `Annotation.Submit`; the outcome also holds the task's measures
+    def submit(self, name: str, points_px) -> dict:
+        """See `Annotation.submit`; the outcome also holds the task's measures
         (`Executed.measures`)."""
         start = time.perf_counter()
-        scene = self._CheckCurrent(name)
-        path_px, weights = self._FitPath(points_px)
+        scene = self._check_current(name)
+        path_px, weights = self._fit_path(points_px)
         built = self._Build(scene)
         log = self._logs[scene.name]
         k = len(log["tries"]) + 1
-        folder = self._TriesDir(scene)
+        folder = self._tries_dir(scene)
         folder.mkdir(parents=True, exist_ok=True)
         html, after = folder / f"try_{k:02d}_episode.html", folder / f"try_{k:02d}_after.png"
 
@@ -144,7 +140,7 @@ class SimulatedAnnotation(Annotation):
             built.policy.SetWeights(built.policy.GetMyMutableContextFromRoot(root), weights)
 
         executed = self._Execute(scene, built, configure, html)
-        WriteAfterPng(after, executed.image_after, executed.path_px)
+        write_after_png(after, executed.image_after, executed.path_px)
         log["tries"].append(
             {
                 "try": k,
@@ -156,10 +152,10 @@ class SimulatedAnnotation(Annotation):
                 "seconds": round(time.perf_counter() - start, 2),
             }
         )
-        self._WriteLog(scene)
+        self._write_log(scene)
         stored_as = None
         if executed.success:
-            stored_as = self._Store(scene, *self._Sample(scene, built, path_px, executed, log))
+            stored_as = self._store(scene, *self._Sample(scene, built, path_px, executed, log))
         relative = f"/files/{self.split}/{scene.name}"
         return {
             "scene": scene.name,
@@ -174,7 +170,7 @@ class SimulatedAnnotation(Annotation):
             "seconds": round(time.perf_counter() - start, 2),
         }
 
-    def Close(self) -> None:
+    def close(self) -> None:
         """Drops the scene's diagram and the Meshcat (call it on the thread that made them)."""
         self._built = None
         self._meshcat = None

@@ -17,7 +17,7 @@ import numpy as np
 from rgb2dmp.system.atomic_files import write_atomic, write_text_atomic
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["FILES_FOLDER", "TRIES_FILE", "ReadTries", "WriteAfterPng", "WriteTries"]
+__all__ = ["FILES_FOLDER", "TRIES_FILE", "read_tries", "write_after_png", "write_tries"]
 
 FILES_FOLDER = "annotate"
 """DIR/annotate/ holds the tries' files; not a split's name."""
@@ -26,7 +26,7 @@ TRIES_FILE = "tries.json"
 """A scene's record of tries, in its folder under DIR/annotate/<split>/."""
 
 
-def ReadTries(folder: Path, name: str) -> dict:
+def read_tries(folder: Path, name: str) -> dict:
     """Scene `name`'s record from `folder`/tries.json: {"scene", "tries": [...], "skipped"};
     an empty record where there is no such file.
 
@@ -53,14 +53,14 @@ def ReadTries(folder: Path, name: str) -> dict:
     return log
 
 
-def WriteTries(folder: Path, log: dict) -> None:
+def write_tries(folder: Path, log: dict) -> None:
     """Writes a scene's record to `folder`/tries.json atomically (the folder made if needed)."""
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     write_text_atomic(folder / TRIES_FILE, json.dumps(log, indent=1))
 
 
-def WriteAfterPng(path: Path, image_after: np.ndarray, path_px: np.ndarray) -> None:
+def write_after_png(path: Path, image_after: np.ndarray, path_px: np.ndarray) -> None:
     """A try's camera image at the end (RGB uint8) with its executed path (pixels, shape
     (N, 2)) drawn in red, written to `path` atomically."""
     after_bgr = cv2.cvtColor(image_after, cv2.COLOR_RGB2BGR)

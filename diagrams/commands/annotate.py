@@ -34,7 +34,7 @@ one's own images lack). The page shows the scenes stored, skipped and left, and 
 
 Samples go to ``DIR/<split>/<name>/`` in the dataset format (`rgb2dmp.system.samples`, for
 ``rgb2dmp train`` and ``rgb2dmp show-dataset``; ``meta.policy`` "person"), the tries' files to
-``DIR/annotate/`` (`rgb2dmp.diagrams.annotate.scenes`). Running the command again on the same
+``DIR/annotate/`` (`rgb2dmp.diagrams.annotate.annotation`). Running the command again on the same
 DIR resumes: stored and skipped scenes are not shown again. ``rgb2dmp train`` reads the splits
 train and dev: annotate other scenes with ``--split dev``.
 
@@ -54,7 +54,15 @@ import argparse
 import logging
 from pathlib import Path
 
-from rgb2dmp.diagrams.tasks import AddTaskOptions, ChosenTask
+from rgb2dmp.diagrams.annotate.server import (
+    HOST,
+    OneThread,
+    make_annotate_app,
+    make_annotate_server,
+)
+from rgb2dmp.diagrams.episodes.seeds import parse_seeds
+from rgb2dmp.diagrams.tasks import add_task_options, chosen_task
+from rgb2dmp.system.sample_sets import SPLITS
 
 __all__ = ["DEFAULT_PORT", "add_arguments", "main"]
 
@@ -63,8 +71,6 @@ DEFAULT_PORT = 8765
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from rgb2dmp.system.sample_sets import SPLITS
-
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--seeds", help="simulated scenes A:B (B exclusive), executed on submit")
     source.add_argument("--images", type=Path, help="a folder of 640x480 PNGs, no execution")
@@ -75,24 +81,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--port", type=int, default=DEFAULT_PORT, help=f"port (default {DEFAULT_PORT}; 0: free)"
     )
-    AddTaskOptions(parser, "annotation")
+    add_task_options(parser, "annotation")
 
 
 def main(args: argparse.Namespace) -> int:
-    from rgb2dmp.diagrams.annotate.server import HOST, MakeAnnotateApp, MakeServer, OneThread
-    from rgb2dmp.diagrams.episodes.seeds import ParseSeeds
-
-    task = ChosenTask(args, "annotation").annotation
-    task.CheckArguments(args)
-    seeds = None if args.seeds is None else ParseSeeds(args.seeds)
+    task = chosen_task(args, "annotation").annotation
+    task.check_arguments(args)
+    seeds = None if args.seeds is None else parse_seeds(args.seeds)
     run = OneThread()
     try:
-        annotation = run(task.MakeAnnotation, args, seeds, args.out, args.split)
-        server = MakeServer(
-            MakeAnnotateApp(annotation, run, lambda line: print(line, flush=True)), args.port
+        annotation = run(task.make_annotation, args, seeds, args.out, args.split)
+        server = make_annotate_server(
+            make_annotate_app(annotation, run, lambda line: print(line, flush=True)), args.port
         )
         logging.getLogger("werkzeug").setLevel(logging.WARNING)
-        progress = annotation.Progress()
+        progress = annotation.progress()
         what = "images" if seeds is None else f"scene seeds {seeds.start}:{seeds.stop}"
         print(
             f"annotate: {progress['total']} scenes ({what}) into {args.out / args.split}: "
@@ -107,14 +110,14 @@ def main(args: argparse.Namespace) -> int:
             print("annotate: stopped", flush=True)
         finally:
             server.server_close()
-            progress = run(annotation.Progress)
+            progress = run(annotation.progress)
             print(
                 f"annotate: {progress['stored']} stored, {progress['skipped']} skipped, "
                 f"{progress['left']} left",
                 flush=True,
             )
             if seeds is not None:
-                run(annotation.Close)
+                run(annotation.close)
     finally:
-        run.Shutdown()
+        run.shutdown()
     return 0

@@ -42,33 +42,35 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
+from tqdm import tqdm
 
-from rgb2dmp.diagrams.episodes.ray_pool import AddRayArgument, RaySetting
-from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
-from rgb2dmp.diagrams.tasks import AddTaskOptions, ChosenTask
+from rgb2dmp.diagrams.episodes.ray_pool import add_ray_argument, ray_settings
+from rgb2dmp.diagrams.episodes.worker_pool import worker_results
+from rgb2dmp.diagrams.tasks import add_task_options, chosen_task
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import check_output_folder, output_folder, write_text_atomic
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.sample_sets import SPLITS
+from rgb2dmp.system.sample_sets import SPLITS, list_samples
+from rgb2dmp.system.samples import is_complete_sample, write_sample
 
 if TYPE_CHECKING:
     from rgb2dmp.diagrams.episodes.demos import DemoTask
 
 __all__ = [
-    "CollectSlot",
-    "SlotSeeds",
-    "SplitCounts",
+    "collect_slot",
+    "slot_seeds",
+    "split_counts",
     "add_arguments",
     "main",
 ]
 
 SETTINGS_FILE = "generation_settings.json"
-"""The settings of a set's samples (`_GenerationSettings`), written before the first sample."""
+"""The settings of a set's samples (`_generation_settings`), written before the first sample."""
 SUMMARY_FILE = "generation.json"
 """A finished run's settings and figures."""
 
 
-def SplitCounts(n: int, spec: str) -> list[int]:
+def split_counts(n: int, spec: str) -> list[int]:
     """Samples per split (train, dev, test) for `n` samples.
 
     Args:
@@ -95,7 +97,7 @@ def SplitCounts(n: int, spec: str) -> list[int]:
     return counts.tolist()
 
 
-def SlotSeeds(seed: int, n: int, slot: int, scene_try: int) -> tuple[int, int]:
+def slot_seeds(seed: int, n: int, slot: int, scene_try: int) -> tuple[int, int]:
     """(scene seed, demonstrator seed) of a slot's `scene_try`-th scene."""
     scene_seed = int(seed) + int(slot) + int(scene_try) * int(n)
     variation = int(
@@ -104,33 +106,31 @@ def SlotSeeds(seed: int, n: int, slot: int, scene_try: int) -> tuple[int, int]:
     return scene_seed, variation
 
 
-def _SlotDir(out: Path, counts: list[int], slot: int) -> Path:
+def _slot_dir(out: Path, counts: list[int], slot: int) -> Path:
     bounds = np.cumsum(counts)
     split = SPLITS[int(np.searchsorted(bounds, slot, side="right"))]
     return out / split / f"sim_{slot:05d}"
 
 
-def CollectSlot(job: dict) -> dict:
+def collect_slot(job: dict) -> dict:
     """Collects one slot's demonstration and writes it; runs in a worker process.
 
     Args:
-        job: {"demos" (the task's `DemoTask`), "settings" (the run's, `DemoTask.Settings`
+        job: {"demos" (the task's `DemoTask`), "settings" (the run's, `DemoTask.settings`
             among them), "slot", "seed", "n", "sample_dir", "max_scenes"}.
 
     Returns:
         {"slot", "accepted", "tries" (all proposals), "scenes", "scene_seed", "wall_time",
          "episode": {timing of the last episode}}.
     """
-    from rgb2dmp.system.samples import write_sample
-
     start = time.perf_counter()
     tries = 0
     scene_seeds = []
     demo = None
     for j in range(job["max_scenes"]):
-        scene_seed, variation = SlotSeeds(job["seed"], job["n"], job["slot"], j)
+        scene_seed, variation = slot_seeds(job["seed"], job["n"], job["slot"], j)
         scene_seeds.append(scene_seed)
-        demo = job["demos"].CollectScene(job["settings"], job["slot"], scene_seed, variation)
+        demo = job["demos"].collect_scene(job["settings"], job["slot"], scene_seed, variation)
         tries += demo.tries
         if demo.sample is not None:
             break
@@ -175,7 +175,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--seed", type=int, required=True, help="base seed S")
     parser.add_argument("--out", type=Path, required=True, help="dataset directory")
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
-    AddRayArgument(parser)
+    add_ray_argument(parser)
     parser.add_argument(
         "--split", default="93,25,25", help="train,dev,test counts or proportions (93,25,25)"
     )
@@ -188,12 +188,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10,
         help="slots a worker process collects before it is replaced (bounds its memory)",
     )
-    AddTaskOptions(parser, "demos")
+    add_task_options(parser, "demos")
 
 
-def _GenerationSettings(args: argparse.Namespace, counts: list[int], own: dict) -> dict:
+def _generation_settings(args: argparse.Namespace, counts: list[int], own: dict) -> dict:
     """The settings that make a run's samples (the backend, workers and Ray, do not), the
-    task's `own` (`DemoTask.Settings`) among them."""
+    task's `own` (`DemoTask.settings`) among them."""
     return {
         "task": args.task,
         "n": args.n,
@@ -204,10 +204,8 @@ def _GenerationSettings(args: argparse.Namespace, counts: list[int], own: dict) 
     }
 
 
-def _Samples(out: Path) -> list[str]:
+def _samples(out: Path) -> list[str]:
     """The sample folders (``<split>/<name>``) of `out`'s splits, sorted."""
-    from rgb2dmp.system.sample_sets import list_samples
-
     return [
         f"{split}/{sample.name}"
         for split in SPLITS
@@ -216,11 +214,11 @@ def _Samples(out: Path) -> list[str]:
     ]
 
 
-def _CheckOutSet(out: Path, settings: dict) -> None:
+def _check_out_set(out: Path, settings: dict) -> None:
     """Raises InputError where the samples in `out` are not the run of `settings`'s: a record
     of other settings (``SETTINGS_FILE`` or a finished run's ``SUMMARY_FILE``), no record, or a
     sample outside the run's slots. A folder without samples takes any run."""
-    samples = _Samples(out)
+    samples = _samples(out)
     if not samples:
         return
     records = [out / name for name in (SETTINGS_FILE, SUMMARY_FILE) if (out / name).is_file()]
@@ -245,7 +243,7 @@ def _CheckOutSet(out: Path, settings: dict) -> None:
                 f"{path.name}); resuming needs the same settings, a new set a new or empty folder"
             )
     counts = list(settings["split_counts"].values())
-    slots = {str(_SlotDir(Path(), counts, slot)) for slot in range(settings["n"])}
+    slots = {str(_slot_dir(Path(), counts, slot)) for slot in range(settings["n"])}
     foreign = [name for name in samples if name not in slots]
     if foreign:
         raise InputError(
@@ -256,27 +254,27 @@ def _CheckOutSet(out: Path, settings: dict) -> None:
 
 def main(args: argparse.Namespace) -> int:
     check_at_least(args, {"n": 1, "workers": 1, "max_scenes": 1, "tasks_per_worker": 1, "seed": 0})
-    demos = ChosenTask(args, "demos").demos
-    own = demos.Settings(args)
-    demos.CheckScenes(
+    demos = chosen_task(args, "demos").demos
+    own = demos.settings(args)
+    demos.check_scenes(
         range(args.seed, args.seed + args.n * args.max_scenes),
         f"--seed {args.seed} --n {args.n} --max-scenes {args.max_scenes}",
     )
-    ray_setting = RaySetting(args.ray)
-    counts = SplitCounts(args.n, args.split)
+    ray_setting = ray_settings(args.ray)
+    counts = split_counts(args.n, args.split)
     out = check_output_folder(args.out, "--out")
-    settings = _GenerationSettings(args, counts, own)
-    _CheckOutSet(out, settings)
+    settings = _generation_settings(args, counts, own)
+    _check_out_set(out, settings)
     with output_folder(out, "--out"):
         try:
-            return _Generate(args, demos, out, counts, settings, ray_setting)
+            return _generate(args, demos, out, counts, settings, ray_setting)
         except BaseException:
-            if not _Samples(out):  # the record of no sample goes with the folders made
+            if not _samples(out):  # the record of no sample goes with the folders made
                 (out / SETTINGS_FILE).unlink(missing_ok=True)
             raise
 
 
-def _Generate(
+def _generate(
     args: argparse.Namespace,
     demos: DemoTask,
     out: Path,
@@ -287,16 +285,12 @@ def _Generate(
     """`main`'s run once its input is checked: writes the settings record, collects the slots
     not complete yet with the task's `demos` and writes the summary (`settings` and
     `ray_setting` in it)."""
-    from tqdm import tqdm
-
-    from rgb2dmp.system.samples import is_complete_sample
-
     for split in SPLITS:
         (out / split).mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / SETTINGS_FILE, json.dumps(settings, indent=1) + "\n")
     jobs, done = [], 0
     for slot in range(args.n):
-        sample_dir = _SlotDir(out, counts, slot)
+        sample_dir = _slot_dir(out, counts, slot)
         if is_complete_sample(sample_dir):
             done += 1
             continue
@@ -324,8 +318,8 @@ def _Generate(
     # Python cannot free (pydrake systems defined in Python), so workers are replaced after
     # --tasks-per-worker slots.
     try:
-        with WorkerResults(
-            CollectSlot, jobs, args.workers, args.tasks_per_worker, ray_address=args.ray
+        with worker_results(
+            collect_slot, jobs, args.workers, args.tasks_per_worker, ray_address=args.ray
         ) as results:
             for record in results:
                 records.append(record)

@@ -2,14 +2,14 @@
 
 A simulated demo records its scene seed, the camera's pose and intrinsics, the tool's plane and
 the sweep it executed (`meta`, see `rgb2dmp.diagrams.unveil.demonstrator`). The sweep's path is a
-function of those alone (`ProposeSweep`), so a demo set can be redrawn for a demonstrator with
+function of those alone (`propose_sweep`), so a demo set can be redrawn for a demonstrator with
 another first-side rule without simulating again. With ``--first-side RULE`` each sample's side
-is the one `PreferredSide` picks by that rule in its scene and camera (the default scenario's
+is the one `preferred_side` picks by that rule in its scene and camera (the default scenario's
 tool arm): a sample already on that side is copied as it is (its executed sweep), one on the
 other side gets the rule side's nominal sweep. Before redrawing, the recorded sweep is redrawn
 too and must reproduce the recorded path (within `MAX_REPRODUCTION_PX`); otherwise the scene or
 the camera cannot be rebuilt from the meta, and the command fails naming the sample. With rule
-"neighbours" every sample's meta also records `neighbour_balance` (`NeighbourHingeBalance`: how
+"neighbours" every sample's meta also records `neighbour_balance` (`neighbour_hinge_balance`: how
 many more of the other leaves hinge near the stem on image right than on left), the label
 `rgb2dmp train-side` learns from the image.
 
@@ -36,10 +36,22 @@ import time
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform
+from tqdm import tqdm
 
-from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES, NominalSweep, SweepParams
+from rgb2dmp.diagrams.station.scenario import load_scenario
+from rgb2dmp.diagrams.unveil.demonstrator import (
+    FIRST_SIDE_RULES,
+    SweepParams,
+    neighbour_hinge_balance,
+    nominal_sweep,
+    preferred_side,
+    propose_sweep,
+)
+from rgb2dmp.diagrams.unveil.scene import make_vine_scene
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.sample_sets import SPLITS
+from rgb2dmp.system.sample_sets import SPLITS, list_samples
+from rgb2dmp.system.samples import load_sample, resample_path, write_sample
 
 MAX_REPRODUCTION_PX = 1.0
 """Largest pixel distance allowed between a recorded path and its redrawing from the meta."""
@@ -48,64 +60,52 @@ _META_KEYS = ("sweep", "scene_seed", "camera", "tool_plane_p_WP")
 """The meta fields a redrawing reads."""
 
 
-def _CheckMeta(meta: dict, sample: str) -> None:
+def _check_meta(meta: dict, sample: str) -> None:
     for key in _META_KEYS:
         if key not in meta:
             raise InputError(f"{sample}: meta has no {key!r}; not a simulated unveil demo")
 
 
-def RedrawPaths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.ndarray]:
+def redraw_paths(meta: dict, sweeps: list, sample: str = "sample") -> list[np.ndarray]:
     """The paths (pixels, shape (100, 2) each) of `sweeps` (SweepParams) in the scene and
     camera of a demo's meta.
 
     Raises:
         InputError: the meta lacks a field the scene or the camera needs (naming it).
     """
-    from rgb2dmp.diagrams.unveil.demonstrator import ProposeSweep
-
-    _CheckMeta(meta, sample)
+    _check_meta(meta, sample)
     camera = meta["camera"]
     intrinsics = tuple(float(camera[k]) for k in ("fx", "fy", "cx", "cy"))
-    scene, X_WC = _SceneAndCamera(meta)
+    scene, X_WC = _scene_and_camera(meta)
     plane_point = meta["tool_plane_p_WP"]
-    return [ProposeSweep(scene, X_WC, intrinsics, plane_point, p)[0] for p in sweeps]
+    return [propose_sweep(scene, X_WC, intrinsics, plane_point, p)[0] for p in sweeps]
 
 
 @functools.cache
-def _DefaultToolBase() -> tuple[float, float, float]:
+def _default_tool_base() -> tuple[float, float, float]:
     """The default unveil scenario's tool arm base (world, m), loaded once per process."""
-    from rgb2dmp.diagrams.station.scenario import LoadScenario
-
-    X_WB = LoadScenario("unveil").tool_arm.X_WB.GetDeterministicValue()
+    X_WB = load_scenario("unveil").tool_arm.X_WB.GetDeterministicValue()
     return tuple(float(v) for v in X_WB.translation())
 
 
-def _SceneAndCamera(meta: dict):
-    from pydrake.math import RigidTransform
-
-    from rgb2dmp.diagrams.unveil.scene import MakeVineScene
-
+def _scene_and_camera(meta: dict):
     X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
-    return MakeVineScene(int(meta["scene_seed"])), X_WC
+    return make_vine_scene(int(meta["scene_seed"])), X_WC
 
 
-def RuleSide(meta: dict, rule: str) -> int:
-    """The side (+1: image right) `PreferredSide` picks by `rule` in a demo's scene and camera,
+def rule_side(meta: dict, rule: str) -> int:
+    """The side (+1: image right) `preferred_side` picks by `rule` in a demo's scene and camera,
     with the default unveil scenario's tool arm."""
-    from rgb2dmp.diagrams.unveil.demonstrator import PreferredSide
-
-    scene, X_WC = _SceneAndCamera(meta)
-    return PreferredSide(scene, X_WC, np.array(_DefaultToolBase()), rule)
+    scene, X_WC = _scene_and_camera(meta)
+    return preferred_side(scene, X_WC, np.array(_default_tool_base()), rule)
 
 
-def RecordedBalance(meta: dict) -> int:
-    """`NeighbourHingeBalance` in a demo's scene and camera."""
-    from rgb2dmp.diagrams.unveil.demonstrator import NeighbourHingeBalance
-
-    return NeighbourHingeBalance(*_SceneAndCamera(meta))
+def recorded_balance(meta: dict) -> int:
+    """`neighbour_hinge_balance` in a demo's scene and camera."""
+    return neighbour_hinge_balance(*_scene_and_camera(meta))
 
 
-def RedrawSample(job: dict) -> dict:
+def redraw_sample(job: dict) -> dict:
     """Redraws one sample into its output folder; runs in a worker process.
 
     Args:
@@ -118,18 +118,16 @@ def RedrawSample(job: dict) -> dict:
     Raises:
         InputError: a meta without the fields, or whose recorded path it does not reproduce.
     """
-    from rgb2dmp.system.samples import load_sample, resample_path, write_sample
-
     sample_dir = Path(job["sample_dir"])
     sample = load_sample(sample_dir)
     meta = dict(sample.meta)
     name = str(sample_dir)
-    _CheckMeta(meta, name)
-    old = SweepParams(**meta["sweep"])  # ProposeSweep validates it
+    _check_meta(meta, name)
+    old = SweepParams(**meta["sweep"])  # propose_sweep validates it
     rule = job["first_side"]
-    side = RuleSide(meta, rule)
+    side = rule_side(meta, rule)
     if rule == "neighbours":
-        meta["neighbour_balance"] = RecordedBalance(meta)
+        meta["neighbour_balance"] = recorded_balance(meta)
     if side == old.side:
         shutil.copytree(sample_dir, job["out_dir"])
         if rule == "neighbours":  # the same sample, its meta with the balance
@@ -138,9 +136,9 @@ def RedrawSample(job: dict) -> dict:
             demo["meta"] = meta
             demo_file.write_text(json.dumps(demo, indent=1, allow_nan=False), encoding="utf-8")
         return {"sample": name, "side": old.side, "new_side": side}
-    new = NominalSweep(side)
+    new = nominal_sweep(side)
     recorded = resample_path(sample.path_px, 100)
-    reproduced, path_px = RedrawPaths(meta, [old, new], name)
+    reproduced, path_px = redraw_paths(meta, [old, new], name)
     error = float(np.max(np.linalg.norm(reproduced - recorded, axis=1)))
     if error > MAX_REPRODUCTION_PX:
         raise InputError(
@@ -179,16 +177,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--first-side",
         choices=FIRST_SIDE_RULES,
         required=True,
-        help="each sample's side by this rule of the demonstrator (PreferredSide)",
+        help="each sample's side by this rule of the demonstrator (preferred_side)",
     )
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from rgb2dmp.system.sample_sets import list_samples
-
     if args.workers < 1:
         raise InputError(f"--workers must be >= 1; got {args.workers}")
     if args.first_side not in FIRST_SIDE_RULES:
@@ -220,7 +214,7 @@ def main(args: argparse.Namespace) -> int:
     records = []
     with multiprocessing.get_context("spawn").Pool(min(args.workers, len(jobs))) as pool:
         for record in tqdm(
-            pool.imap_unordered(RedrawSample, jobs), total=len(jobs), unit="demo", file=sys.stderr
+            pool.imap_unordered(redraw_sample, jobs), total=len(jobs), unit="demo", file=sys.stderr
         ):
             records.append(record)
     redrawn = [r for r in records if "moved_px" in r]

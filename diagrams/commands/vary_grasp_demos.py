@@ -24,25 +24,29 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.diagrams.episodes.worker_pool import worker_results
+from rgb2dmp.diagrams.grasp.scene_variants import RenderVariants
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import check_output_folder
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import GRASP_TASK, is_complete_sample, load_sample, write_sample
 
-__all__ = ["VariantCount", "VaryDemo", "add_arguments", "main"]
+__all__ = ["variant_count", "vary_demo", "add_arguments", "main"]
 
 
-def VariantCount(seed: int, scene_seed: int, low: int, high: int) -> int:
+def variant_count(seed: int, scene_seed: int, low: int, high: int) -> int:
     """N of a demo: uniform in [low, high], from (seed, scene_seed)."""
     return int(np.random.default_rng([int(seed), int(scene_seed)]).integers(low, high + 1))
 
 
-def _VariantDir(out: Path, split: str, name: str, k: int) -> Path:
+def _variant_dir(out: Path, split: str, name: str, k: int) -> Path:
     return out / split / f"{name}_v{k:02d}"
 
 
-def VaryDemo(job: dict) -> dict:
+def vary_demo(job: dict) -> dict:
     """Renders and writes one demo's variants; runs in a worker process.
 
     Args:
@@ -51,9 +55,6 @@ def VaryDemo(job: dict) -> dict:
     Returns:
         {"name", "n", "edits" (total), "wall_time" (s)}.
     """
-    from rgb2dmp.diagrams.grasp.scene_variants import RenderVariants
-    from rgb2dmp.system.samples import load_sample, write_sample
-
     start = time.perf_counter()
     demo = load_sample(job["sample_dir"])
     meta = demo.meta
@@ -64,7 +65,7 @@ def VaryDemo(job: dict) -> dict:
     for k, variant in enumerate(variants):
         edits += len(variant["edits"])
         write_sample(
-            _VariantDir(Path(job["out"]), job["split"], Path(job["sample_dir"]).name, k),
+            _variant_dir(Path(job["out"]), job["split"], Path(job["sample_dir"]).name, k),
             variant["rgb"],
             demo.path_px,
             demo.weights.shape[1],
@@ -104,11 +105,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from rgb2dmp.system.sample_sets import list_samples
-    from rgb2dmp.system.samples import GRASP_TASK, is_complete_sample, load_sample
-
     check_at_least(args, {"seed": 0, "workers": 1, "tasks_per_worker": 1})
     if not 0 <= args.min <= args.max:
         raise InputError(
@@ -136,10 +132,10 @@ def main(args: argparse.Namespace) -> int:
                     f"{sample_dir}: meta.scene_seed must be its scene's seed (an integer >= 0) "
                     f"to render the scene's variants; got {scene_seed!r}"
                 )
-            n = VariantCount(args.seed, scene_seed, args.min, args.max)
+            n = variant_count(args.seed, scene_seed, args.min, args.max)
             total += n
             if all(
-                is_complete_sample(_VariantDir(out, split, sample_dir.name, k)) for k in range(n)
+                is_complete_sample(_variant_dir(out, split, sample_dir.name, k)) for k in range(n)
             ):
                 done += 1
                 continue
@@ -168,7 +164,7 @@ def main(args: argparse.Namespace) -> int:
     rendered = 0
     bar = tqdm(total=len(jobs), unit="demo", file=sys.stderr, dynamic_ncols=True)
     try:
-        with WorkerResults(VaryDemo, jobs, args.workers, args.tasks_per_worker) as results:
+        with worker_results(vary_demo, jobs, args.workers, args.tasks_per_worker) as results:
             for record in results:
                 rendered += record["n"]
                 bar.set_postfix(variants=rendered)

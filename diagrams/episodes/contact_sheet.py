@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import math
 
+import cv2
 import numpy as np
 
-__all__ = ["THUMBNAIL_WH", "ContactSheet", "Thumbnail"]
+__all__ = ["THUMBNAIL_WH", "contact_sheet", "thumbnail"]
 
 THUMBNAIL_WH = (213, 160)
 """(width, height) of a sheet's cell image (pixels): a third of a 640 x 480 frame."""
@@ -15,14 +16,12 @@ _SUCCESS_RGB = (0, 170, 0)
 _FAILURE_RGB = (210, 0, 0)
 
 
-def Thumbnail(rgb: np.ndarray) -> np.ndarray:
+def thumbnail(rgb: np.ndarray) -> np.ndarray:
     """`rgb` (uint8, shape (H, W, 3)) resized to THUMBNAIL_WH."""
-    import cv2
-
     return cv2.resize(rgb, THUMBNAIL_WH, interpolation=cv2.INTER_AREA)
 
 
-def ContactSheet(
+def contact_sheet(
     labels: list[str], successes: list[bool], thumbnails: list[np.ndarray], columns: int = 0
 ) -> np.ndarray:
     """A grid of images, framed green (success) or red (failure), each labelled below.
@@ -39,8 +38,6 @@ def ContactSheet(
     Raises:
         ValueError: no images, or lists of different lengths.
     """
-    import cv2
-
     n = len(thumbnails)
     if not n or len(labels) != n or len(successes) != n:
         raise ValueError("labels, successes and thumbnails must be non-empty and of one length")

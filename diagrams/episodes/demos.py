@@ -4,11 +4,11 @@ The command (`rgb2dmp.diagrams.commands.generate_demos`) owns the slots, their s
 worker processes and the sample files; a task's `DemoTask` adds its own options, turns them
 into the run's settings and collects one scene:
 
-    own = demos.Settings(args)                  # recorded with the set's settings
-    demo = demos.CollectScene(settings, slot, scene_seed, variation)  # the run's settings
+    own = demos.settings(args)                  # recorded with the set's settings
+    demo = demos.collect_scene(settings, slot, scene_seed, variation)  # the run's settings
 
 The `DemoTask` object travels to the worker processes inside each job (it is pickled by its
-class's module path), so a task registered at run time (`rgb2dmp.diagrams.tasks.RegisterTask`)
+class's module path), so a task registered at run time (`rgb2dmp.diagrams.tasks.register_task`)
 collects there too.
 """
 
@@ -47,20 +47,20 @@ class DemoTask(abc.ABC):
     """A task's demo collection for ``rgb2dmp generate-demos``."""
 
     @abc.abstractmethod
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
-        """Adds the task's own options of generate-demos (read back by `Settings`)."""
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
+        """Adds the task's own options of generate-demos (read back by `settings`)."""
 
     @abc.abstractmethod
-    def Settings(self, args: argparse.Namespace) -> dict:
+    def settings(self, args: argparse.Namespace) -> dict:
         """The task's options as JSON-ready settings: recorded with the set's (a set is resumed
-        only with the same ones), which `CollectScene` receives.
+        only with the same ones), which `collect_scene` receives.
 
         Raises:
             InputError: a bad task option.
         """
 
     @abc.abstractmethod
-    def CheckScenes(self, scenes: range, tried_by: str) -> None:
+    def check_scenes(self, scenes: range, tried_by: str) -> None:
         """Refuses a run whose scene seeds (every one it may try, consecutive) leave the
         task's demo seeds (`rgb2dmp.diagrams.episodes.seeds`); `tried_by` names the
         arguments that give them, for the message.
@@ -70,11 +70,13 @@ class DemoTask(abc.ABC):
         """
 
     @abc.abstractmethod
-    def CollectScene(self, settings: dict, slot: int, scene_seed: int, variation: int) -> SceneDemo:
+    def collect_scene(
+        self, settings: dict, slot: int, scene_seed: int, variation: int
+    ) -> SceneDemo:
         """Collects the demonstration of one scene; runs in a worker process.
 
         Args:
-            settings: the run's settings (JSON-ready), those of `Settings` among them.
+            settings: the run's settings (JSON-ready), those of `settings` among them.
             slot: the sample's slot index.
             scene_seed: the scene's seed.
             variation: the seed of the demonstrator's variations on this scene.

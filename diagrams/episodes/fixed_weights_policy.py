@@ -18,10 +18,10 @@ from pydrake.systems.sensors import ImageRgba8U
 
 from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights, fit_weights
 
-__all__ = ["FixedWeightsPolicy", "WeightsFromPixelPath"]
+__all__ = ["FixedWeightsPolicy", "weights_from_pixel_path"]
 
 
-def WeightsFromPixelPath(
+def weights_from_pixel_path(
     path_px,
     image_size_wh: tuple[int, int] = (640, 480),
     n_kernels: int = 10,

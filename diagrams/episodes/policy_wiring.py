@@ -6,9 +6,9 @@ shared pieces.
     policy "weights" --> exported "policy.weights"
 
 Both latches sample once, at the capture time (their period is longer than any episode).
-`CheckSceneScenario`, `CheckedOptions` and `PolicyKernels` check the diagrams' arguments;
+`check_scene_scenario`, `checked_options` and `PolicyKernels` check the diagrams' arguments;
 `StartEpisode` and `WriteEpisodeRecording` open and close an episode's simulation with its
-optional Meshcat recording; `ProjectPixelPath` puts a pixel path on a plane through the
+optional Meshcat recording; `project_pixel_path` puts a pixel path on a plane through the
 latched camera pose.
 """
 
@@ -36,12 +36,12 @@ __all__ = [
     "AddCameraLatches",
     "AddLatch",
     "AddPolicy",
-    "CheckSceneScenario",
-    "CheckedOptions",
+    "check_scene_scenario",
+    "checked_options",
     "ExportStationOutputs",
     "PolicyKernels",
-    "ProjectPixelPath",
-    "Rgb",
+    "project_pixel_path",
+    "rgb_array",
     "StartEpisode",
     "WriteEpisodeRecording",
 ]
@@ -50,7 +50,7 @@ NEVER_AGAIN = 1e6
 """The latches' period (s): longer than any episode, so they sample once."""
 
 
-def CheckSceneScenario(scenario: Scenario, task: str) -> None:
+def check_scene_scenario(scenario: Scenario, task: str) -> None:
     """Raises ValueError unless `scenario` is a Scenario of `task` with a scene."""
     if not isinstance(scenario, Scenario):
         raise ValueError(f"scenario must be a Scenario; got {type(scenario).__name__}")
@@ -62,7 +62,7 @@ def CheckSceneScenario(scenario: Scenario, task: str) -> None:
         )
 
 
-def CheckedOptions(options, options_type: type):
+def checked_options(options, options_type: type):
     """`options` (None: `options_type()`), validated.
 
     Raises:
@@ -71,7 +71,7 @@ def CheckedOptions(options, options_type: type):
     options = options_type() if options is None else options
     if not isinstance(options, options_type):
         raise ValueError(f"options must be {options_type.__name__}; got {type(options).__name__}")
-    options.Validate()
+    options.validate()
     return options
 
 
@@ -161,12 +161,12 @@ def ExportStationOutputs(
     builder.ExportOutput(pose_hold.get_output_port(), "camera.X_WC_captured")
 
 
-def Rgb(image: ImageRgba8U) -> np.ndarray:
+def rgb_array(image: ImageRgba8U) -> np.ndarray:
     """The image's RGB channels, a uint8 copy of shape (H, W, 3)."""
     return np.array(image.data[:, :, :3], dtype=np.uint8, copy=True)
 
 
-def ProjectPixelPath(
+def project_pixel_path(
     path_px: np.ndarray,
     camera: CameraInfo,
     X_WC: RigidTransform,

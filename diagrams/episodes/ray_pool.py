@@ -1,6 +1,6 @@
 """Jobs as Ray tasks (``--ray ADDRESS`` of ``rgb2dmp episodes`` and ``generate-demos``).
 
-One task a job, results in finishing order, like the spawned pool of `worker_pool.WorkerResults`:
+One task a job, results in finishing order, like the spawned pool of `worker_pool.worker_results`:
 the same job function runs on the same job, so a seeded job gives the same result on either
 backend.
 Each worker process runs the initializer once (the pool's per-worker setup: one torch thread,
@@ -9,7 +9,7 @@ out of memory) is rerun, up to RAY_RETRIES times; its job's one result comes bac
 
 Ray is an optional extra (``pip install -e ".[ray]"``; a ``ray://`` address also needs the Ray
 client, ``pip install "ray[client]"``); docs/scaling.md says how to start a cluster and point a
-run at it. An address is checked before any work (`RaySetting`): its form, and that the
+run at it. An address is checked before any work (`ray_settings`): its form, and that the
 cluster's port accepts a connection within RAY_CONNECT_TIMEOUT_S (Ray itself retries an address
 where nothing answers for minutes).
 """
@@ -30,10 +30,10 @@ from rgb2dmp.system.errors import InputError
 __all__ = [
     "RAY_CONNECT_TIMEOUT_S",
     "RAY_RETRIES",
-    "AddRayArgument",
-    "ImportRay",
-    "RayResults",
-    "RaySetting",
+    "add_ray_argument",
+    "import_ray",
+    "ray_results",
+    "ray_settings",
 ]
 
 RAY_RETRIES = 3
@@ -50,7 +50,7 @@ _WORKER_RUN: tuple[int, int] | None = None
 """The run whose initializer this worker process ran last."""
 
 
-def AddRayArgument(parser: argparse.ArgumentParser) -> None:
+def add_ray_argument(parser: argparse.ArgumentParser) -> None:
     """Adds ``--ray ADDRESS`` (default: the local spawned pool)."""
     parser.add_argument(
         "--ray",
@@ -62,20 +62,20 @@ def AddRayArgument(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def ImportRay():
+def import_ray():
     """The ray module.
 
     Raises:
         InputError: Ray is not installed.
     """
     try:
-        import ray
+        import ray  # lazy: an optional dependency (the ray extra), needed with --ray only
     except ImportError:
         raise InputError('--ray needs Ray, an optional extra: pip install -e ".[ray]"') from None
     return ray
 
 
-def _HostPort(address: str) -> tuple[str, int] | None:
+def _host_port(address: str) -> tuple[str, int] | None:
     """(host, port) of ``HOST:PORT`` or ``ray://HOST:PORT`` (an IPv6 host in brackets), else
     None."""
     host, colon, port = address.removeprefix("ray://").rpartition(":")
@@ -85,7 +85,7 @@ def _HostPort(address: str) -> tuple[str, int] | None:
     return host, int(port)
 
 
-def RaySetting(address: str | None) -> dict:
+def ray_settings(address: str | None) -> dict:
     """A run's settings entry for ``--ray``: {} without it, else {"ray": address}, once Ray is
     found, the address is one Ray takes and a cluster answers there (so that a run stops
     before any work).
@@ -98,23 +98,24 @@ def RaySetting(address: str | None) -> dict:
     """
     if address is None:
         return {}
-    ImportRay()
-    if address not in ("local", "auto") and _HostPort(address) is None:
+    import_ray()
+    if address not in ("local", "auto") and _host_port(address) is None:
         raise InputError(
             f"--ray must be HOST:PORT, ray://HOST:PORT, auto or local; got {address!r}"
         )
     if address.startswith("ray://"):
         try:
-            import grpc  # noqa: F401 (the Ray client's transport)
+            # lazy: an optional dependency, the Ray client's transport (the ray[client] extra)
+            import grpc  # noqa: F401
         except ImportError:
             raise InputError(
                 f'--ray {address}: a ray:// address needs the Ray client: pip install "ray[client]"'
             ) from None
-    _CheckAnswers(address)
+    _check_answers(address)
     return {"ray": address}
 
 
-def _NoCluster(address: str, reason: str) -> InputError:
+def _no_cluster(address: str, reason: str) -> InputError:
     return InputError(
         f"--ray {address}: no Ray cluster answers there ({reason}); start one with `ray start "
         "--head`, or give --ray local"
@@ -122,21 +123,21 @@ def _NoCluster(address: str, reason: str) -> InputError:
 
 
 @functools.cache
-def _CheckAnswers(address: str) -> None:
+def _check_answers(address: str) -> None:
     """Raises InputError unless the port of a HOST:PORT address (its form checked) accepts a
     TCP connection within RAY_CONNECT_TIMEOUT_S ("local" and "auto" pass); once it has, the
     address is not probed again in this process."""
     if address in ("local", "auto"):
         return
     try:
-        socket.create_connection(_HostPort(address), timeout=RAY_CONNECT_TIMEOUT_S).close()
+        socket.create_connection(_host_port(address), timeout=RAY_CONNECT_TIMEOUT_S).close()
     except TimeoutError:
-        raise _NoCluster(address, f"no connection within {RAY_CONNECT_TIMEOUT_S:g} s") from None
+        raise _no_cluster(address, f"no connection within {RAY_CONNECT_TIMEOUT_S:g} s") from None
     except OSError as error:
-        raise _NoCluster(address, error.strerror or str(error)) from None
+        raise _no_cluster(address, error.strerror or str(error)) from None
 
 
-def _RunInWorker(
+def _run_in_worker(
     run: tuple[int, int],
     initializer: Callable[..., None],
     initargs: tuple,
@@ -151,7 +152,7 @@ def _RunInWorker(
 
 
 @contextmanager
-def RayResults(
+def ray_results(
     function: Callable[[Any], Any],
     jobs: Sequence,
     address: str,
@@ -171,14 +172,14 @@ def RayResults(
     never). Worker output goes to Ray's log files, not to this process's stdout.
 
     Raises:
-        InputError: Ray is not installed, `address` is refused by `RaySetting`, or Ray does
+        InputError: Ray is not installed, `address` is refused by `ray_settings`, or Ray does
             not connect there (its own error, such as a missing authentication token, passed
             on).
     """
-    ray = ImportRay()
+    ray = import_ray()
     connected = not ray.is_initialized()
     if connected:
-        RaySetting(address)
+        ray_settings(address)
         try:
             ray.init(
                 address=address,
@@ -189,9 +190,9 @@ def RayResults(
         except ray.exceptions.AuthenticationError as error:
             raise InputError(f"--ray {address}: {error}") from None
         except ConnectionError as error:
-            raise _NoCluster(address, str(error).splitlines()[0]) from None
+            raise _no_cluster(address, str(error).splitlines()[0]) from None
     task = ray.remote(num_cpus=1, max_retries=RAY_RETRIES, max_calls=tasks_per_worker or 0)(
-        _RunInWorker
+        _run_in_worker
     )
     run = (os.getpid(), next(_RUNS))
     pending = [task.remote(run, initializer, initargs, function, job) for job in jobs]

@@ -3,13 +3,13 @@
 A task (`EpisodeTask`) knows its scenes, its policies and its success metric; this module runs
 its episodes and gathers them, whatever the task:
 
-    specs = task.Specs(seeds, args)                 # one picklable spec per scene seed
-    records, thumbnails = RunEpisodes(task, policy, specs, workers=2)
-    summary = Summary(records, settings, task.SummaryExtras(records))
+    specs = task.specs(seeds, args)                 # one picklable spec per scene seed
+    records, thumbnails = run_episodes(task, policy, specs, workers=2)
+    summary = run_summary(records, settings, task.summary_extras(records))
 
-Each worker process (spawned, or a Ray worker with ``ray_address``: `worker_pool.WorkerResults`)
-loads the policy once (`EpisodeTask.LoadPolicy`) and runs its share of the specs
-(`EpisodeTask.RunEpisode`), one episode at a time; the records come back in the specs' order.
+Each worker process (spawned, or a Ray worker with ``ray_address``: `worker_pool.worker_results`)
+loads the policy once (`EpisodeTask.load_policy`) and runs its share of the specs
+(`EpisodeTask.run_episode`), one episode at a time; the records come back in the specs' order.
 `rgb2dmp episodes` (`rgb2dmp.diagrams.commands.episodes`) picks the task by name from the task
 registry (`rgb2dmp.diagrams.tasks`): a task's EpisodeTask is its `Task.episodes`.
 """
@@ -27,34 +27,87 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
-from rgb2dmp.diagrams.episodes.contact_sheet import Thumbnail
-from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.diagrams.episodes.contact_sheet import thumbnail
+from rgb2dmp.diagrams.episodes.worker_pool import worker_results
+from rgb2dmp.diagrams.tasks import get_task, task_names
+from rgb2dmp.learned.checkpoint import SEGMENTER_ARCHITECTURE, SIDE_ARCHITECTURE, read_config_json
+from rgb2dmp.learned.dataset import checkpoint_kind
+from rgb2dmp.learned.side_checkpoint import load_side_config
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import SampleKind
 
-__all__ = ["EpisodeError", "EpisodeTask", "CheckOutFolder", "MeanTiming", "RunEpisodes", "Summary"]
+__all__ = [
+    "EpisodeError",
+    "EpisodeTask",
+    "check_out_folder",
+    "mean_timing",
+    "run_episodes",
+    "run_summary",
+]
 
 TIMING_KEYS = ("build", "capture", "perception", "simulation", "rendering", "total")
 """The parts of an episode's wall time averaged in the summary (`EpisodeTiming`)."""
 
 
 class EpisodeTask(abc.ABC):
-    """What `RunEpisodes` and `rgb2dmp episodes` need of a task.
+    """What `run_episodes` and `rgb2dmp episodes` need of a task.
 
     Attributes:
         name: the task's name (``--task NAME``).
         policies: the names of its built-in policies (a ``--policy`` that is not a folder).
+        sample_kind: the samples its checkpoint policies' networks read
+            (`rgb2dmp.learned.dataset.checkpoint_kind`); None for a task without checkpoints.
     """
 
     name: str
     policies: tuple[str, ...]
+    sample_kind: SampleKind | None = None
+
+    def check_checkpoint_kind(self, folder: str | Path) -> None:
+        """Refuses checkpoint folder `folder` (a ``--policy``) unless its network reads this
+        task's `sample_kind` (a side checkpoint: its path network's), naming what it is and the
+        task that runs it; reads config.json files only.
+
+        Raises:
+            InputError: a checkpoint of another sample kind, a segmenter checkpoint (a part of
+                a checkpoint folder), or no readable config.json.
+        """
+        config = read_config_json(folder)
+        refused = f"not a policy of the {self.name} task"
+        if config.get("architecture") == SEGMENTER_ARCHITECTURE:
+            raise InputError(
+                f"--policy {folder} is a segmenter checkpoint, {refused}; give the checkpoint "
+                "folder that holds it"
+            )
+        side = config.get("architecture") == SIDE_ARCHITECTURE
+        if side:
+            relative = load_side_config(folder)["paths_checkpoint"]
+            paths = Path(os.path.normpath(Path(folder) / relative))
+            config = read_config_json(paths, "the side checkpoint's path checkpoint")
+        kind = checkpoint_kind(config)
+        if kind is not None and kind is self.sample_kind:
+            return
+        dofs, channels = config.get("n_dofs"), config.get("in_channels")
+        serving = [n for n in task_names() if get_task(n).episodes.sample_kind is kind]
+        if kind is None or not serving:
+            raise InputError(
+                f"--policy {folder}: a network of n_dofs {dofs} and in_channels {channels}, "
+                f"which no task runs; {refused}"
+            )
+        article = "an" if serving[0][0] in "aeiou" else "a"
+        what = f"{article} {serving[0]} path checkpoint (n_dofs {dofs}, in_channels {channels})"
+        if side:
+            what = f"a side checkpoint (the side network of {paths}, {what})"
+        raise InputError(f"--policy {folder} is {what}, {refused}; run it with --task {serving[0]}")
 
     @abc.abstractmethod
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
-        """Adds the task's own options of `rgb2dmp episodes` (read back by `Specs`)."""
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
+        """Adds the task's own options of `rgb2dmp episodes` (read back by `specs`)."""
 
     @abc.abstractmethod
-    def Specs(self, seeds: range, args: argparse.Namespace) -> list:
+    def specs(self, seeds: range, args: argparse.Namespace) -> list:
         """One episode spec per scene seed, picklable, with a ``seed`` attribute.
 
         Raises:
@@ -62,11 +115,11 @@ class EpisodeTask(abc.ABC):
         """
 
     @abc.abstractmethod
-    def Settings(self, args: argparse.Namespace) -> dict:
+    def settings(self, args: argparse.Namespace) -> dict:
         """The task's options as JSON-ready settings of the run (e.g. {"viewpoint": ...})."""
 
     @abc.abstractmethod
-    def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
+    def check_policy(self, policy: str, seeds: range) -> list[str]:
         """Checks a ``--policy`` before any episode runs.
 
         Returns:
@@ -77,11 +130,11 @@ class EpisodeTask(abc.ABC):
         """
 
     @abc.abstractmethod
-    def LoadPolicy(self, policy: str) -> Any:
-        """The policy, loaded once per worker process and passed to every `RunEpisode`."""
+    def load_policy(self, policy: str) -> Any:
+        """The policy, loaded once per worker process and passed to every `run_episode`."""
 
     @abc.abstractmethod
-    def RunEpisode(self, policy: Any, spec) -> tuple[dict, np.ndarray]:
+    def run_episode(self, policy: Any, spec) -> tuple[dict, np.ndarray]:
         """Runs one episode.
 
         Returns:
@@ -90,27 +143,27 @@ class EpisodeTask(abc.ABC):
         """
 
     @abc.abstractmethod
-    def Label(self, record: dict) -> str:
+    def label(self, record: dict) -> str:
         """A short label of an episode for its contact-sheet cell (e.g. "seed 7001: 1.00")."""
 
     @abc.abstractmethod
-    def Describe(self, record: dict) -> str:
+    def describe(self, record: dict) -> str:
         """The episode's figures, printed after "seed S: success|failure, "."""
 
     @abc.abstractmethod
-    def SummaryExtras(self, records: list[dict]) -> dict:
-        """Task figures added to the run's `Summary` (e.g. the mean of the metric)."""
+    def summary_extras(self, records: list[dict]) -> dict:
+        """Task figures added to the run's `run_summary` (e.g. the mean of the metric)."""
 
 
 _WORKER: tuple[EpisodeTask, Any] | None = None
 """The worker process's task and its loaded policy."""
 
 
-def _InitWorker(task: EpisodeTask, policy: str) -> None:
+def _init_worker(task: EpisodeTask, policy: str) -> None:
     # One thread per worker: the workers are the parallelism.
     os.environ["OMP_NUM_THREADS"] = "1"
     global _WORKER
-    _WORKER = (task, task.LoadPolicy(policy))
+    _WORKER = (task, task.load_policy(policy))
 
 
 class EpisodeError(RuntimeError):
@@ -118,19 +171,19 @@ class EpisodeError(RuntimeError):
     outcome; the episodes finished before it are kept by ``on_record``)."""
 
 
-def _RunJob(job: tuple[int, Any]) -> tuple[int, dict, np.ndarray]:
+def _run_job(job: tuple[int, Any]) -> tuple[int, dict, np.ndarray]:
     index, spec = job
     task, policy = _WORKER
     try:
-        record, frame = task.RunEpisode(policy, spec)
+        record, frame = task.run_episode(policy, spec)
     except Exception as error:
         raise EpisodeError(
             f"the episode of seed {spec.seed} raised {type(error).__name__}: {error}"
         ) from error
-    return index, record, Thumbnail(frame)
+    return index, record, thumbnail(frame)
 
 
-def RunEpisodes(
+def run_episodes(
     task: EpisodeTask,
     policy: str,
     specs: Sequence,
@@ -141,13 +194,13 @@ def RunEpisodes(
     ray_address: str | None = None,
 ) -> tuple[list[dict], list[np.ndarray]]:
     """Runs one episode per spec, in `workers` spawned processes (1: in this process), or as
-    Ray tasks with `ray_address` (`ray_pool.RayResults`; "local": a new local cluster of
+    Ray tasks with `ray_address` (`ray_pool.ray_results`; "local": a new local cluster of
     `workers` CPUs).
 
     Args:
         task: the task.
-        policy: its ``--policy`` (checked by `EpisodeTask.CheckPolicy`).
-        specs: the episodes (from `EpisodeTask.Specs`).
+        policy: its ``--policy`` (checked by `EpisodeTask.check_policy`).
+        specs: the episodes (from `EpisodeTask.specs`).
         workers: processes.
         progress: show a tqdm bar with the running success count on stderr.
         on_record: called with each record as it finishes (in finishing order).
@@ -161,8 +214,6 @@ def RunEpisodes(
         InputError: no specs, `workers` not an integer >= 1, or `ray_address` without Ray.
         EpisodeError: an episode raised (the run stops; `on_record` has seen those finished).
     """
-    from tqdm import tqdm
-
     if not specs:
         raise InputError("no episodes to run (empty seeds)")
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
@@ -171,15 +222,15 @@ def RunEpisodes(
     done: dict[int, tuple[dict, np.ndarray]] = {}
     global _WORKER
     if ray_address is None and (workers == 1 or len(jobs) == 1):
-        _WORKER = (task, task.LoadPolicy(policy))
-        pool = nullcontext(map(_RunJob, jobs))
+        _WORKER = (task, task.load_policy(policy))
+        pool = nullcontext(map(_run_job, jobs))
     else:
-        pool = WorkerResults(
-            _RunJob,
+        pool = worker_results(
+            _run_job,
             jobs,
             workers,
             None,
-            initializer=_InitWorker,
+            initializer=_init_worker,
             initargs=(task, str(policy)),
             ray_address=ray_address,
         )
@@ -188,8 +239,8 @@ def RunEpisodes(
     )
     try:
         with pool as results:
-            for index, record, thumbnail in results:
-                done[index] = (record, thumbnail)
+            for index, record, thumb in results:
+                done[index] = (record, thumb)
                 successes = sum(r["success"] for r, _ in done.values())
                 bar.set_postfix(success=f"{successes}/{len(done)}")
                 bar.update(1)
@@ -201,12 +252,12 @@ def RunEpisodes(
     return [done[i][0] for i in range(len(jobs))], [done[i][1] for i in range(len(jobs))]
 
 
-def MeanTiming(records: list[dict]) -> dict[str, float]:
+def mean_timing(records: list[dict]) -> dict[str, float]:
     """The mean of each of TIMING_KEYS over the records' "timing" (s, rounded to 0.1 ms)."""
     return {k: round(float(np.mean([r["timing"][k] for r in records])), 4) for k in TIMING_KEYS}
 
 
-def Summary(records: list[dict], settings: dict, extras: dict | None = None) -> dict:
+def run_summary(records: list[dict], settings: dict, extras: dict | None = None) -> dict:
     """A run's JSON object: its settings, success rate and counts, the task's extras and the
     records (key "episodes")."""
     n = len(records)
@@ -221,7 +272,7 @@ def Summary(records: list[dict], settings: dict, extras: dict | None = None) -> 
     }
 
 
-def CheckOutFolder(out: str | Path) -> Path:
+def check_out_folder(out: str | Path) -> Path:
     """Makes sure the run can write `out` before any episode runs, without overwriting.
 
     Creates the folder (and its parents) when it is not there, and writes and removes a probe

@@ -22,10 +22,10 @@ Grasp scenes (the clutter table; disjoint from the above and from each other):
     the 80 scenes of the grasp success table (20 per target kind: TARGET_KINDS[seed % 4]);
     GRASP_CONFIRM_SEEDS: 80 more, its second sample.
 
-`TrainingSeeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
-episodes` refuses evaluation seeds that a checkpoint was trained on (`CheckTrainingSeeds`);
-`CheckDemoScenes` keeps `rgb2dmp generate-demos` to its task's demo seed ranges;
-`CheckPersonScenes` keeps a person's demos (`rgb2dmp annotate`: training data) out of the
+`training_seeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
+episodes` refuses evaluation seeds that a checkpoint was trained on (`check_training_seeds`);
+`check_demo_scenes` keeps `rgb2dmp generate-demos` to its task's demo seed ranges;
+`check_person_scenes` keeps a person's demos (`rgb2dmp annotate`: training data) out of the
 ranges that choose and measure (UNVEIL_PERSON_REFUSED, GRASP_PERSON_REFUSED).
 """
 
@@ -34,7 +34,10 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from rgb2dmp.learned.checkpoint import CONFIG_FILE, load_config
+from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_sets import dataset_roots
 
 __all__ = [
     "EVAL_BUSY_SEEDS",
@@ -51,11 +54,11 @@ __all__ = [
     "UNVEIL_PERSON_REFUSED",
     "VALIDATION_SEEDS",
     "SEGMENTATION_SEEDS",
-    "CheckDemoScenes",
-    "CheckPersonScenes",
-    "CheckTrainingSeeds",
-    "ParseSeeds",
-    "TrainingSeeds",
+    "check_demo_scenes",
+    "check_person_scenes",
+    "check_training_seeds",
+    "parse_seeds",
+    "training_seeds",
 ]
 
 SIM_DEMO_SEEDS = (
@@ -116,7 +119,7 @@ SEGMENTATION_SEEDS = {
 disjoint from every other range here."""
 
 
-def ParseSeeds(text: str) -> range:
+def parse_seeds(text: str) -> range:
     """The seeds of ``A:B`` (A inclusive, B exclusive, 0 <= A < B), or of a single ``A``.
 
     Raises:
@@ -134,15 +137,15 @@ def ParseSeeds(text: str) -> range:
     return range(values[0], values[1])
 
 
-def _Range(r: range) -> str:
+def _range_text(r: range) -> str:
     return f"[{r.start}, {r.stop})"
 
 
-def _Meets(a: range, b: range) -> bool:
+def _meets(a: range, b: range) -> bool:
     return a.start < b.stop and b.start < a.stop
 
 
-def _NamedRanges() -> list[tuple[str, range]]:
+def _named_ranges() -> list[tuple[str, range]]:
     """Every range of this registry with its name."""
     return [
         *(("SIM_DEMO_SEEDS", r) for r in SIM_DEMO_SEEDS),
@@ -160,16 +163,16 @@ def _NamedRanges() -> list[tuple[str, range]]:
     ]
 
 
-def _Met(scenes: range, names: tuple[str, ...] | None = None) -> str:
+def _met(scenes: range, names: tuple[str, ...] | None = None) -> str:
     """The registry's ranges (of `names`; None: all) that `scenes` meets: "NAME [a, b), ..."."""
     return ", ".join(
-        f"{name} {_Range(r)}"
-        for name, r in _NamedRanges()
-        if (names is None or name in names) and _Meets(r, scenes)
+        f"{name} {_range_text(r)}"
+        for name, r in _named_ranges()
+        if (names is None or name in names) and _meets(r, scenes)
     )
 
 
-def CheckDemoScenes(task: str, demo_seeds: str, scenes: range, tried_by: str) -> None:
+def check_demo_scenes(task: str, demo_seeds: str, scenes: range, tried_by: str) -> None:
     """Refuses demo scenes outside a task's demo seed ranges.
 
     Args:
@@ -182,18 +185,18 @@ def CheckDemoScenes(task: str, demo_seeds: str, scenes: range, tried_by: str) ->
     Raises:
         InputError: a scene outside them, naming the registry's ranges the scenes meet.
     """
-    ranges = [r for name, r in _NamedRanges() if name == demo_seeds]
+    ranges = [r for name, r in _named_ranges() if name == demo_seeds]
     assert ranges, f"no seed range named {demo_seeds!r}"
     if any(r.start <= scenes.start and scenes.stop <= r.stop for r in ranges):
         return
     allowed = (
-        f"{demo_seeds} {_Range(ranges[0])}"
+        f"{demo_seeds} {_range_text(ranges[0])}"
         if len(ranges) == 1
-        else f"one range of {demo_seeds} ({', '.join(_Range(r) for r in ranges)})"
+        else f"one range of {demo_seeds} ({', '.join(_range_text(r) for r in ranges)})"
     )
-    met = _Met(scenes)
+    met = _met(scenes)
     raise InputError(
-        f"--task {task} scene seeds must lie in {allowed}; {tried_by} use {_Range(scenes)}"
+        f"--task {task} scene seeds must lie in {allowed}; {tried_by} use {_range_text(scenes)}"
         + (f", which meet {met}" if met else "")
     )
 
@@ -205,7 +208,7 @@ UNVEIL_PERSON_REFUSED = {
     "VALIDATION_SEEDS": "choosing between models",
     "TEST_SEEDS": "the regression tests and the example",
 }
-"""The ranges a person's unveil demos stay out of, with their use (`CheckPersonScenes`)."""
+"""The ranges a person's unveil demos stay out of, with their use (`check_person_scenes`)."""
 
 GRASP_PERSON_REFUSED = {
     "GRASP_VALIDATION_SEEDS": "choosing between grasp models",
@@ -214,10 +217,10 @@ GRASP_PERSON_REFUSED = {
     "GRASP_CONFIRM_SEEDS": "the grasp success table's second sample",
     "SEGMENTATION_SEEDS": "the segmentation data",
 }
-"""The ranges a person's grasp demos stay out of, with their use (`CheckPersonScenes`)."""
+"""The ranges a person's grasp demos stay out of, with their use (`check_person_scenes`)."""
 
 
-def CheckPersonScenes(scenes: range, refused: dict[str, str], suggested: str) -> None:
+def check_person_scenes(scenes: range, refused: dict[str, str], suggested: str) -> None:
     """Refuses scene seeds of a person's demos (`rgb2dmp annotate`) in the ranges that choose
     and measure: a person's demos are training data.
 
@@ -231,18 +234,19 @@ def CheckPersonScenes(scenes: range, refused: dict[str, str], suggested: str) ->
     Raises:
         InputError: `scenes` meet a refused range; the message names the first one.
     """
-    named = _NamedRanges()
+    named = _named_ranges()
     for name, use in refused.items():
         for label, r in named:
-            if label.split("[")[0] == name and _Meets(r, scenes):
+            if label.split("[")[0] == name and _meets(r, scenes):
+                overlap = f"{scenes.start}:{scenes.stop} overlaps {label} {_range_text(r)}"
                 raise InputError(
-                    f"--seeds {scenes.start}:{scenes.stop} overlaps {label} {_Range(r)} ({use}); "
+                    f"--seeds {overlap} ({use}); "
                     "a person's demos are training data: use scenes outside the evaluation, "
                     f"validation and test ranges, e.g. {suggested}"
                 )
 
 
-def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
+def training_seeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     """Scene seeds of a checkpoint's training data, when all of its data folders are readable.
 
     Reads ``train_config.data`` of the checkpoint's config (one folder or a list; relative
@@ -255,10 +259,6 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
         (seeds, the folders read joined by ", "), or (empty set, None) when any folder or
         checkpoint of that chain is not there (the seeds cannot all be known).
     """
-    from rgb2dmp.learned.checkpoint import CONFIG_FILE, load_config
-    from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_config
-    from rgb2dmp.system.sample_sets import dataset_roots
-
     if is_side_checkpoint(checkpoint):
         config = load_side_config(checkpoint)
         data, parent = config["data"], Path(checkpoint) / config["paths_checkpoint"]
@@ -274,7 +274,7 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     if parent is not None:
         if not (Path(parent) / CONFIG_FILE).is_file():
             return set(), None
-        parent_seeds, parent_read = TrainingSeeds(parent)
+        parent_seeds, parent_read = training_seeds(parent)
         if parent_read is None:
             return set(), None
         seeds |= parent_seeds
@@ -290,9 +290,9 @@ def TrainingSeeds(checkpoint: str | Path) -> tuple[set[int], str | None]:
     return seeds, ", ".join(read)
 
 
-def CheckTrainingSeeds(checkpoint: str | Path, seeds: range) -> list[str]:
+def check_training_seeds(checkpoint: str | Path, seeds: range) -> list[str]:
     """Refuses episode seeds a checkpoint may have been trained on: the scenes of its training
-    data (`TrainingSeeds`), or, where those cannot all be read, every demo scene
+    data (`training_seeds`), or, where those cannot all be read, every demo scene
     (SIM_DEMO_SEEDS and GRASP_DEMO_SEEDS).
 
     Returns:
@@ -301,7 +301,7 @@ def CheckTrainingSeeds(checkpoint: str | Path, seeds: range) -> list[str]:
     Raises:
         InputError: `seeds` meet those scenes (the message names them).
     """
-    trained, data = TrainingSeeds(checkpoint)
+    trained, data = training_seeds(checkpoint)
     described = f"--seeds {seeds.start}:{seeds.stop}"
     if data is not None:
         overlap = sorted(set(seeds) & trained)
@@ -311,11 +311,11 @@ def CheckTrainingSeeds(checkpoint: str | Path, seeds: range) -> list[str]:
                 f"{overlap[:10]}; pick seeds outside them"
             )
         return []
-    demos = _Met(seeds, ("SIM_DEMO_SEEDS", "GRASP_DEMO_SEEDS"))
+    demos = _met(seeds, ("SIM_DEMO_SEEDS", "GRASP_DEMO_SEEDS"))
     if demos:
         raise InputError(
             f"{described} meets the demo scenes {demos}, and the training data of {checkpoint} "
             "is not found, so its training scenes are not known; pick seeds outside the demo "
-            f"ranges, e.g. in VALIDATION_SEEDS {_Range(VALIDATION_SEEDS)}"
+            f"ranges, e.g. in VALIDATION_SEEDS {_range_text(VALIDATION_SEEDS)}"
         )
     return [f"training data of {checkpoint} not found; seeds not checked against it"]

@@ -1,4 +1,4 @@
-"""The wall-clock parts of one episode, shared by the tasks' episodes and `RunEpisodes`."""
+"""The wall-clock parts of one episode, shared by the tasks' episodes and `run_episodes`."""
 
 from __future__ import annotations
 

@@ -10,24 +10,26 @@ from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from typing import Any
 
-__all__ = ["WorkerResults"]
+import torch
+
+from rgb2dmp.diagrams.episodes.ray_pool import ray_results
+
+__all__ = ["worker_results"]
 
 
-def _OneThreadWorker() -> None:
+def _one_thread_worker() -> None:
     """A worker's initializer: one torch thread (the workers are the parallelism)."""
-    import torch
-
     torch.set_num_threads(1)
 
 
 @contextmanager
-def WorkerResults(
+def worker_results(
     function: Callable[[Any], Any],
     jobs: Sequence,
     workers: int,
     tasks_per_worker: int | None,
     *,
-    initializer: Callable[..., None] = _OneThreadWorker,
+    initializer: Callable[..., None] = _one_thread_worker,
     initargs: tuple = (),
     ray_address: str | None = None,
 ) -> Iterator[Iterator[Any]]:
@@ -36,12 +38,10 @@ def WorkerResults(
     Without `ray_address`: in min(workers, len(jobs)) spawned processes (at least one), each
     started with ``initializer(*initargs)`` and replaced after `tasks_per_worker` jobs (None:
     never), closed and joined on leaving; spawned children inherit OMP_NUM_THREADS=1 unless it
-    is set. With `ray_address` (``--ray``): `ray_pool.RayResults`, one Ray task a job, the same
+    is set. With `ray_address` (``--ray``): `ray_pool.ray_results`, one Ray task a job, the same
     function and initializer."""
     if ray_address is not None:
-        from rgb2dmp.diagrams.episodes.ray_pool import RayResults
-
-        with RayResults(
+        with ray_results(
             function,
             jobs,
             ray_address,

@@ -2,15 +2,15 @@
 clutter tables.
 
 `GraspAnnotation`: one simulated clutter table per seed, its target of kind
-`rgb2dmp.diagrams.grasp.task.TargetKind` (the scene holds one object of that kind; the page
+`rgb2dmp.diagrams.grasp.task.episode_target_kind` (the scene holds one object of that kind; the page
 names it). The person draws the approach of the gripper's finger tips (start away from the
 target, end at it: the fingers close on what lies `PAD_SETBACK` behind the tips where the path
 ends); the gripper's yaw is constant along the path, the direction from the drawn start to the
-drawn end (`FitGraspPath`), as the ground-truth policies' straight paths have it. A try is one
+drawn end (`fit_grasp_path`), as the ground-truth policies' straight paths have it. A try is one
 attempt, executed as `rgb2dmp.diagrams.grasp.task.RunGraspSpec` executes the ground-truth
-policies (`RunGrasp` with `GraspDemoOptions`: one attempt, a failed try means "draw again");
+policies (`RunGrasp` with `grasp_demo_options`: one attempt, a failed try means "draw again");
 success is the target grasped and lifted (`GraspResult.success`). A success is stored as the
-grasp demos' sample (`GraspSample`: the executed DMP path W phi(s) with its yaw, the target's
+grasp demos' sample (`grasp_sample`: the executed DMP path W phi(s) with its yaw, the target's
 mask, ``meta.policy`` "person") with the failure of each try.
 
 There is no ``--images`` mode: a grasp sample needs its target's mask, which one's own images
@@ -26,21 +26,26 @@ import numpy as np
 
 from rgb2dmp.diagrams.annotate.annotation import PERSON_POLICY, Annotation, Scene
 from rgb2dmp.diagrams.annotate.annotation_task import AnnotationTask
-from rgb2dmp.diagrams.annotate.path_fit import FitGraspPath
+from rgb2dmp.diagrams.annotate.path_fit import fit_grasp_path
 from rgb2dmp.diagrams.annotate.simulated import BuiltScene, Executed, SimulatedAnnotation
+from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
 from rgb2dmp.diagrams.episodes.seeds import (
     GRASP_DEMO_SEEDS,
     GRASP_PERSON_REFUSED,
-    CheckPersonScenes,
+    check_person_scenes,
 )
-from rgb2dmp.diagrams.grasp.demos import GraspDemoOptions, GraspSample
+from rgb2dmp.diagrams.grasp.attempts import RunGrasp
+from rgb2dmp.diagrams.grasp.demos import grasp_demo_options, grasp_sample
+from rgb2dmp.diagrams.grasp.diagram import N_DOFS, MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.task import GraspSpec, episode_target_kind, grasp_scenario
 from rgb2dmp.diagrams.station.grippers import PAD_SETBACK
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.target_kinds import TARGET_KINDS
 
-__all__ = ["GRASP_ANNOTATION", "GraspAnnotation", "GraspAnnotationTask", "GraspOutcomeText"]
+__all__ = ["GRASP_ANNOTATION", "GraspAnnotation", "GraspAnnotationTask", "grasp_outcome_text"]
 
 
-def GraspOutcomeText(result, kind: str, success_height: float) -> str:
+def grasp_outcome_text(result, kind: str, success_height: float) -> str:
     """A grasp try's outcome in words: grasped at which attempt, or the failure
     (`GraspResult.failure`), and the target's height.
 
@@ -68,7 +73,7 @@ class GraspAnnotation(SimulatedAnnotation):
         seeds: scene seeds, none in `seeds.GRASP_PERSON_REFUSED`.
         out, split: as for `Annotation`.
         target: the targets' kind (one of `TARGET_KINDS`), or None for TARGET_KINDS[seed % 4]
-            (`TargetKind`).
+            (`episode_target_kind`).
 
     Raises:
         InputError: refused seeds, an unknown target kind.
@@ -78,21 +83,19 @@ class GraspAnnotation(SimulatedAnnotation):
     kept = "grasped"
 
     def __init__(self, seeds: range, out: Path, split: str, target: str | None = None):
-        from rgb2dmp.diagrams.grasp.task import GraspSpec, TargetKind
-
         demos = GRASP_DEMO_SEEDS
         suggested = f"{demos.start}:{demos.start + 100} (GRASP_DEMO_SEEDS)"
-        CheckPersonScenes(seeds, GRASP_PERSON_REFUSED, suggested)
-        specs = [GraspSpec(int(s), TargetKind(int(s), target)) for s in seeds]
+        check_person_scenes(seeds, GRASP_PERSON_REFUSED, suggested)
+        specs = [GraspSpec(int(s), episode_target_kind(int(s), target)) for s in seeds]
         for spec in specs:
-            spec.Validate()
+            spec.validate()
         scenes = [
             Scene(f"person_{s.seed:06d}", f"scene seed {s.seed}", seed=s.seed, target=s.target)
             for s in specs
         ]
         super().__init__(scenes, out, split, "grasp")
 
-    def Help(self, scene: Scene) -> str:
+    def help(self, scene: Scene) -> str:
         kind = scene.target
         return (
             f"Grasp the {kind}: draw the path of the gripper's finger tips across the table, "
@@ -104,27 +107,23 @@ class GraspAnnotation(SimulatedAnnotation):
             f"seconds); a grasped and lifted {kind} stores the scene, else draw again."
         )
 
-    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
-        return FitGraspPath(points_px)
+    def _fit_path(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+        return fit_grasp_path(points_px)
 
     def _BuildScene(self, scene: Scene, meshcat) -> BuiltScene:
-        from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
-        from rgb2dmp.diagrams.grasp.diagram import N_DOFS, MakeGraspDiagram
-        from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
-
         policy = self._PersonPolicy(N_DOFS)
         grasp = MakeGraspDiagram(
-            GraspScenario(GraspSpec(scene.seed, scene.target)),
+            grasp_scenario(GraspSpec(scene.seed, scene.target)),
             policy,
             meshcat,
-            options=GraspDemoOptions(),
+            options=grasp_demo_options(),
         )
-        image = Rgb(grasp.diagram.GetOutputPort("camera.rgb_image").Eval(grasp.CreateContext()))
+        image = rgb_array(
+            grasp.diagram.GetOutputPort("camera.rgb_image").Eval(grasp.CreateContext())
+        )
         return BuiltScene(scene.name, grasp, policy, image)
 
     def _Execute(self, scene: Scene, built: BuiltScene, configure, record_html: Path):
-        from rgb2dmp.diagrams.grasp.attempts import RunGrasp
-
         result = RunGrasp(built.episode, configure=configure, record_html=record_html)
         attempt = result.attempts[0]
         return Executed(
@@ -135,7 +134,7 @@ class GraspAnnotation(SimulatedAnnotation):
                 "target_height": round(result.target_height, 4),
                 "width_closed": round(attempt.width_closed, 5),
             },
-            text=GraspOutcomeText(result, scene.target, built.episode.options.success_height),
+            text=grasp_outcome_text(result, scene.target, built.episode.options.success_height),
             path_px=attempt.path_px[:, :2],
             image_after=result.image_after,
             result=result,
@@ -144,9 +143,9 @@ class GraspAnnotation(SimulatedAnnotation):
     def _Sample(
         self, scene: Scene, built: BuiltScene, path_px: np.ndarray, executed: Executed, log: dict
     ) -> tuple:
-        """The grasp demos' sample of the attempt (`GraspSample`: its image,
+        """The grasp demos' sample of the attempt (`grasp_sample`: its image,
         the executed path, the target's mask) with the tries."""
-        image, path, meta, target_mask = GraspSample(
+        image, path, meta, target_mask = grasp_sample(
             executed.result, int(scene.seed), scene.target, PERSON_POLICY
         )
         meta["tries"] = len(log["tries"])
@@ -157,23 +156,21 @@ class GraspAnnotation(SimulatedAnnotation):
 class GraspAnnotationTask(AnnotationTask):
     """``rgb2dmp annotate --task grasp``: `GraspAnnotation` on ``--seeds``."""
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
-        from rgb2dmp.system.target_kinds import TARGET_KINDS
-
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         group.add_argument(
             "--target",
             default=None,
             help=f"the target's kind, one of {list(TARGET_KINDS)} (default: by seed)",
         )
 
-    def CheckArguments(self, args: argparse.Namespace) -> None:
+    def check_arguments(self, args: argparse.Namespace) -> None:
         if args.images is not None:
             raise InputError(
                 "--images stores unveil paths only: a grasp sample needs its target's mask, "
                 "which one's own images lack; give --seeds for simulated grasp scenes"
             )
 
-    def MakeAnnotation(
+    def make_annotation(
         self, args: argparse.Namespace, seeds: range | None, out: Path, split: str
     ) -> Annotation:
         return GraspAnnotation(seeds, out, split, args.target)

@@ -19,10 +19,10 @@ import numpy as np
 from pydrake.systems.framework import Context
 
 from rgb2dmp.diagrams.episodes.policy_wiring import (
-    ProjectPixelPath,
-    Rgb,
     StartEpisode,
     WriteEpisodeRecording,
+    project_pixel_path,
+    rgb_array,
 )
 from rgb2dmp.diagrams.episodes.timing import EpisodeTiming
 from rgb2dmp.diagrams.grasp.diagram import N_DOFS, GraspDiagram
@@ -85,7 +85,7 @@ def RunGrasp(
             failure = "target not found"
             break
         captured = _Captured(grasp, judge, context, weights)
-        simulator.AdvanceTo(options.JudgeTime(t0))
+        simulator.AdvanceTo(options.judge_time(t0))
         width = view.FingerWidth(context)
         record = GraspAttempt(
             t0=t0,
@@ -113,7 +113,7 @@ def RunGrasp(
                 break
             retracting = AttemptStart(t0, Retract.EMPTY)
         grasp.motion.SetAttempt(motion_context, retracting)
-        t0 = options.RetreatEnd(t0, retracting.retract)
+        t0 = options.retreat_end(t0, retracting.retract)
         simulator.AdvanceTo(t0)
         grasp.motion.SetAttempt(motion_context, AttemptStart(t0))
         if retracting.retract is Retract.LOOK and judge.Failure(context):
@@ -122,7 +122,7 @@ def RunGrasp(
     timing.simulation = time.perf_counter() - t_sim - timing.perception - timing.capture
 
     t_render = time.perf_counter()
-    image_after = Rgb(grasp.diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    image_after = rgb_array(grasp.diagram.GetOutputPort("camera.rgb_image").Eval(context))
     timing.rendering = time.perf_counter() - t_render
     written = WriteEpisodeRecording(grasp.meshcat, record_html)
     timing.total = time.perf_counter() - start
@@ -186,9 +186,9 @@ def _Captured(grasp: GraspDiagram, judge: GraspJudge, context: Context, weights)
     return {
         "weights": weights,
         "path_px": path,
-        "path_W": ProjectPixelPath(path[:, :2], info.camera_info, X_WC, *plane),
-        "image": Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context)),
-        "target_mask": judge.Mask(label.Eval(context))
+        "path_W": project_pixel_path(path[:, :2], info.camera_info, X_WC, *plane),
+        "image": rgb_array(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context)),
+        "target_mask": judge.mask(label.Eval(context))
         if grasp.options.record_target_mask
         else None,
     }
@@ -197,12 +197,12 @@ def _Captured(grasp: GraspDiagram, judge: GraspJudge, context: Context, weights)
 def _Hold(
     judge: GraspJudge, simulator, context: Context, record: GraspAttempt, options
 ) -> str | None:
-    """Lifts and holds a held attempt (until `EndTime`), sets its slip and ground-truth success,
+    """Lifts and holds a held attempt (until `end_time`), sets its slip and ground-truth success,
     and returns the episode's failure so far (None on success)."""
     p_before = judge.InTool(context)
-    simulator.AdvanceTo(options.HoldStart(record.t0))
+    simulator.AdvanceTo(options.hold_start(record.t0))
     lifted = judge.Held(context, options.success_height)
-    simulator.AdvanceTo(options.EndTime(record.t0))
+    simulator.AdvanceTo(options.end_time(record.t0))
     record.slip = float(np.linalg.norm(judge.InTool(context) - p_before))
     record.success = lifted and judge.Held(context, options.success_height)
     return None if record.success else (judge.Failure(context) or "target dropped")

@@ -18,19 +18,21 @@ import argparse
 import numpy as np
 
 from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
+from rgb2dmp.diagrams.episodes.seeds import check_demo_scenes
+from rgb2dmp.diagrams.grasp.options import GraspOptions
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
+from rgb2dmp.system.samples import GRASP_TASK, IMAGE_SIZE_HW
 
-__all__ = ["GraspDemoOptions", "GraspDemos", "GraspSample"]
+__all__ = ["grasp_demo_options", "GraspDemos", "grasp_sample"]
 
 
-def GraspDemoOptions():
+def grasp_demo_options():
     """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
     recorded for the sample."""
-    from rgb2dmp.diagrams.grasp.options import GraspOptions
-
     return GraspOptions(max_attempts=1, record_target_mask=True)
 
 
-def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
+def grasp_sample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
     """The grasp sample of an episode's first attempt (see the module docstring).
 
     Args:
@@ -44,8 +46,6 @@ def GraspSample(result, scene_seed: int, target_kind: str, policy: str) -> tuple
         was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
         (task, scene seed, target kind, policy, outcome) and the target's mask.
     """
-    from rgb2dmp.system.samples import GRASP_TASK
-
     attempt = result.attempts[0]
     meta = {
         "task": GRASP_TASK,
@@ -67,25 +67,22 @@ class GraspDemos(DemoTask):
     """The grasp demonstrator's one attempt a scene (see the module docstring); it has no
     options of its own."""
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         pass
 
-    def Settings(self, args: argparse.Namespace) -> dict:
+    def settings(self, args: argparse.Namespace) -> dict:
         return {}
 
-    def CheckScenes(self, scenes: range, tried_by: str) -> None:
-        from rgb2dmp.diagrams.episodes.seeds import CheckDemoScenes
+    def check_scenes(self, scenes: range, tried_by: str) -> None:
+        check_demo_scenes("grasp", "GRASP_DEMO_SEEDS", scenes, tried_by)
 
-        CheckDemoScenes("grasp", "GRASP_DEMO_SEEDS", scenes, tried_by)
-
-    def CollectScene(self, settings: dict, slot: int, scene_seed: int, variation: int) -> SceneDemo:
+    def collect_scene(
+        self, settings: dict, slot: int, scene_seed: int, variation: int
+    ) -> SceneDemo:
         """The demonstrator is deterministic: `variation` is unused."""
-        from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
-        from rgb2dmp.system.samples import IMAGE_SIZE_HW
-
-        kind = TargetKind(scene_seed, None)
+        kind = episode_target_kind(scene_seed, None)
         _, result = RunGraspSpec(
-            "demonstrator", GraspSpec(scene_seed, kind), options=GraspDemoOptions()
+            "demonstrator", GraspSpec(scene_seed, kind), options=grasp_demo_options()
         )
         attempt = result.attempts[0]
         h, w = IMAGE_SIZE_HW
@@ -93,4 +90,4 @@ class GraspDemos(DemoTask):
         inside = bool(np.all((ends >= 0) & (ends < [w, h])))
         if not (result.success and inside and attempt.target_mask.any()):
             return SceneDemo(1, result.timing, None)
-        return SceneDemo(1, result.timing, GraspSample(result, scene_seed, kind, "demonstrator"))
+        return SceneDemo(1, result.timing, grasp_sample(result, scene_seed, kind, "demonstrator"))

@@ -35,10 +35,10 @@ from rgb2dmp.diagrams.episodes.policy_wiring import (
     AddCameraLatches,
     AddLatch,
     AddPolicy,
-    CheckedOptions,
-    CheckSceneScenario,
     ExportStationOutputs,
     PolicyKernels,
+    check_scene_scenario,
+    checked_options,
 )
 from rgb2dmp.diagrams.grasp.motion import GraspMotion, ImageYawToWorld, NormalizedToImage
 from rgb2dmp.diagrams.grasp.options import GraspOptions
@@ -206,9 +206,9 @@ def MakeGraspDiagram(
         ValueError: a scenario that is not a clutter task with a scene, a policy without the
             ports or with a weights size that is not 3 x K, bad options.
     """
-    CheckSceneScenario(scenario, "grasp")
+    check_scene_scenario(scenario, "grasp")
     n_kernels = PolicyKernels(policy, N_DOFS, "x, y and yaw")
-    options = CheckedOptions(options, GraspOptions)
+    options = checked_options(options, GraspOptions)
 
     station = MakeStation(scenario, meshcat)
     info = station.info

@@ -36,7 +36,7 @@ class GraspJudge:
             for name in ("left_finger", "right_finger")
         }
 
-    def Mask(self, label_image) -> np.ndarray:
+    def mask(self, label_image) -> np.ndarray:
         """The target's pixels in a label image (ImageLabel16I), bool, shape (H, W)."""
         return np.asarray(label_image.data[:, :, 0]) == self._label
 

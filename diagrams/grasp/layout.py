@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RotationMatrix
 
-from rgb2dmp.diagrams.grasp.scene import AddClutterScene, ClutterSceneConfig, MakeClutterScene
+from rgb2dmp.diagrams.grasp.scene import AddClutterScene, ClutterSceneConfig, make_clutter_scene
 from rgb2dmp.diagrams.station.layout import StationLayout, scene_plane
 from rgb2dmp.system.grasp_geometry import planar_tool_rotation
 
@@ -29,7 +29,7 @@ def _planar_grasp_home(n_W) -> RotationMatrix:
 GRASP_LAYOUT = StationLayout(
     gripper="rg2_gripper",
     scene_config_type=ClutterSceneConfig,
-    make_scene=MakeClutterScene,
+    make_scene=make_clutter_scene,
     add_scene=AddClutterScene,
     view=_table_view,
     tool_rotation=_planar_grasp_home,

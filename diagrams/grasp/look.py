@@ -89,8 +89,8 @@ def Look(
     t0: float,
     timing: EpisodeTiming,
 ) -> LookVerdict:
-    """The look after the hold of the attempt captured at `t0` (s), from its `EndTime`: an
-    image, the carry back until `LookEnd` (advancing `simulator`), another image, and their
+    """The look after the hold of the attempt captured at `t0` (s), from its `end_time`: an
+    image, the carry back until `look_end` (advancing `simulator`), another image, and their
     verdict; the finder's time is added to `timing.perception`."""
     motion = grasp.motion
     motion_context = motion.GetMyContextFromRoot(context)
@@ -102,7 +102,7 @@ def Look(
         return seen, _HandPixel(view, context)
 
     before, hand_before = Seen()
-    simulator.AdvanceTo(grasp.options.LookEnd(t0))
+    simulator.AdvanceTo(grasp.options.look_end(t0))
     after, hand_after = Seen()
     followed = hand_followed(before.target, after.target, hand_after - hand_before)
     closed_xy = motion.GetOutputPort("pads_xy").Eval(motion_context)  # the DMP has ended

@@ -16,7 +16,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from rgb2dmp.diagrams.grasp.options import CheckRetract, GraspOptions, Retract
+from rgb2dmp.diagrams.grasp.options import GraspOptions, Retract, check_retract
 from rgb2dmp.diagrams.station.grippers import GRIPPER_OPEN_WIDTH, PAD_SETBACK
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import image_yaw_to_world, planar_tool_rotation
@@ -75,11 +75,11 @@ class ImageYawToWorld(LeafSystem):
         output.SetFromVector(np.atleast_1d(image_yaw_to_world(self._yaw.Eval(context)[0], R_WC)))
 
 
-def _PlanarPose(p_W, yaw_W) -> RigidTransform:
+def _planar_pose(p_W, yaw_W) -> RigidTransform:
     return RigidTransform(RotationMatrix(planar_tool_rotation(float(yaw_W))), p_W)
 
 
-def _Ahead(yaw_W: float) -> np.ndarray:
+def _ahead(yaw_W: float) -> np.ndarray:
     """From the pads' centre to the tool frame on the table (m, xy): PAD_SETBACK along the
     approach at world yaw `yaw_W` (rad)."""
     return PAD_SETBACK * np.array([np.cos(yaw_W), np.sin(yaw_W)])
@@ -110,7 +110,7 @@ class AttemptStart:
             raise ValueError(f"t0 must be a finite time (s); got {self.t0!r}")
         object.__setattr__(self, "t0", float(self.t0))
         if self.retract is not None:
-            CheckRetract(self.retract)
+            check_retract(self.retract)
         if (self.retract is Retract.LOOK) != (self.aside_xy is not None):
             raise ValueError(
                 f"an aside_xy goes with Retract.LOOK only; got {self.retract!r}, {self.aside_xy!r}"
@@ -173,13 +173,13 @@ class GraspMotion(LeafSystem):
         self.DeclareVectorOutputPort(
             "follow_start_time",
             BasicVector(1),
-            lambda c, o: o.SetFromVector([options.FollowStart(self.Attempt(c).t0)]),
+            lambda c, o: o.SetFromVector([options.follow_start(self.Attempt(c).t0)]),
             prerequisites_of_calc=parameters_only,
         )
         self.DeclareVectorOutputPort(
             "reverse_start_time",
             BasicVector(1),
-            lambda c, o: o.SetFromVector([options.ReverseStart(self.Attempt(c).t0)]),
+            lambda c, o: o.SetFromVector([options.reverse_start(self.Attempt(c).t0)]),
             prerequisites_of_calc=parameters_only,
         )
         self.DeclareAbstractOutputPort(
@@ -212,7 +212,7 @@ class GraspMotion(LeafSystem):
         """The pads' centre (x, y on the table, m, world) of a tool frame at `p_WT` (m, world)
         approaching along the DMP's yaw: PAD_SETBACK behind it."""
         yaw = float(self._inputs["yaw_path"].Eval(context)[0])
-        return np.asarray(p_WT)[:2] - _Ahead(yaw)
+        return np.asarray(p_WT)[:2] - _ahead(yaw)
 
     def _Point(self, context, name: str) -> tuple[np.ndarray, float]:
         p = self._inputs[f"p_W_{name}"].Eval(context) + self._height_W
@@ -242,7 +242,7 @@ class GraspMotion(LeafSystem):
         `attempt.aside_xy` along the approach axis (what the pads hold stands on the spot), at
         the place height (m)."""
         x, y = attempt.aside_xy
-        ahead = _Ahead(yaw)
+        ahead = _ahead(yaw)
         return np.array([x + ahead[0], y + ahead[1], self._place_z])
 
     def _Lifted(self, t: float, attempt: AttemptStart, p, yaw) -> RigidTransform:
@@ -250,13 +250,13 @@ class GraspMotion(LeafSystem):
         axis and, after a look that saw the hand without the target, the rise, the carry over
         the set-aside spot and the descent to it (until the release)."""
         o, t0 = self._options, attempt.t0
-        rise = o.lift_height * quintic_blend((t - o.JudgeTime(t0)) / o.lift_duration)
-        carry = o.look_shift * quintic_blend((t - o.EndTime(t0)) / o.look_duration)
+        rise = o.lift_height * quintic_blend((t - o.judge_time(t0)) / o.lift_duration)
+        carry = o.look_shift * quintic_blend((t - o.end_time(t0)) / o.look_duration)
         back_W = -np.array([np.cos(yaw), np.sin(yaw), 0.0])
         p_lifted = p + rise * self._lift_W + carry * back_W
-        t_seen = o.LookEnd(t0)
+        t_seen = o.look_end(t0)
         if attempt.retract is not Retract.LOOK or t < t_seen:
-            return _PlanarPose(p_lifted, yaw)
+            return _planar_pose(p_lifted, yaw)
         spot = self._Spot(attempt, yaw)
         high = p[2] + o.aside_height
         t_carry = t_seen + o.lift_duration
@@ -266,29 +266,29 @@ class GraspMotion(LeafSystem):
             z = high + (spot[2] - high) * quintic_blend((t - t_lower) / o.place_duration)
         u = quintic_blend((t - t_carry) / o.aside_duration)
         xy = p_lifted[:2] + (spot[:2] - p_lifted[:2]) * u
-        return _PlanarPose(np.array([xy[0], xy[1], z]), yaw)
+        return _planar_pose(np.array([xy[0], xy[1], z]), yaw)
 
     def _CalcPose(self, context, output) -> None:
         o, t, attempt = self._options, context.get_time(), self.Attempt(context)
         t0, retract = attempt.t0, attempt.retract
         t_leave = t0 + o.wait
-        if retract is Retract.LOOK and t >= o.ReleaseTime(t0, retract):
+        if retract is Retract.LOOK and t >= o.release_time(t0, retract):
             yaw = self._Point(context, "path")[1]
             spot = self._Spot(attempt, yaw)
-            t_open = o.ReleaseTime(t0, retract) + o.open_duration
+            t_open = o.release_time(t0, retract) + o.open_duration
             if t < t_open:
-                output.set_value(_PlanarPose(spot, yaw))
+                output.set_value(_planar_pose(spot, yaw))
             else:  # opened over the spot: up above the clutter, then home
                 mirrored = 2.0 * t_open + o.approach_duration - t
                 standoff = o.grasp_height + o.aside_height - o.place_height
                 output.set_value(self._Approach(mirrored, t_open, spot, yaw, standoff))
             return
-        if retract is Retract.EMPTY and t >= o.ReleaseTime(t0, retract):
-            t_reverse = o.ReverseStart(t0)
+        if retract is Retract.EMPTY and t >= o.release_time(t0, retract):
+            t_reverse = o.reverse_start(t0)
             if t < t_reverse:
-                output.set_value(_PlanarPose(*self._Point(context, "path")))
+                output.set_value(_planar_pose(*self._Point(context, "path")))
             elif t < t_reverse + o.tau + o.settle_duration:
-                output.set_value(_PlanarPose(*self._Point(context, "reverse")))
+                output.set_value(_planar_pose(*self._Point(context, "reverse")))
             else:
                 # Settled at the start: the approach played backwards, up, then home.
                 t_back = t_reverse + o.tau + o.settle_duration
@@ -298,17 +298,17 @@ class GraspMotion(LeafSystem):
             return
         if t <= t_leave:
             output.set_value(self._home)
-        elif t < o.FollowStart(t0):
+        elif t < o.follow_start(t0):
             output.set_value(self._Approach(t, t_leave, *self._Point(context, "start"), o.standoff))
-        elif t < o.JudgeTime(t0):
-            output.set_value(_PlanarPose(*self._Point(context, "path")))
+        elif t < o.judge_time(t0):
+            output.set_value(_planar_pose(*self._Point(context, "path")))
         else:
             output.set_value(self._Lifted(t, attempt, *self._Point(context, "path")))
 
     def _CalcWidth(self, context, output) -> None:
         o, t, attempt = self._options, context.get_time(), self.Attempt(context)
         t0 = attempt.t0
-        if t < o.CloseStart(t0):  # nearly closed on the way in, open near the path's end
+        if t < o.close_start(t0):  # nearly closed on the way in, open near the path's end
             far, near = o.widen_distances
             try:
                 p, end = (self._inputs[f"p_W_{name}"].Eval(context) for name in ("path", "end"))
@@ -317,9 +317,9 @@ class GraspMotion(LeafSystem):
                 u = 0.0
             output.SetFromVector([o.approach_width + (GRIPPER_OPEN_WIDTH - o.approach_width) * u])
             return
-        closing = np.clip((t - o.CloseStart(t0)) / o.close_duration, 0.0, 1.0)
+        closing = np.clip((t - o.close_start(t0)) / o.close_duration, 0.0, 1.0)
         retract = attempt.retract
-        if retract is not None and t >= o.ReleaseTime(t0, retract):
-            t_release = o.ReleaseTime(t0, retract)
+        if retract is not None and t >= o.release_time(t0, retract):
+            t_release = o.release_time(t0, retract)
             closing = 1.0 - np.clip((t - t_release) / o.open_duration, 0.0, 1.0)
         output.SetFromVector([GRIPPER_OPEN_WIDTH * (1.0 - closing)])

@@ -10,7 +10,7 @@ yaw, its fingers nearly closed on the way in and open before they reach the targ
 past `empty_width` hold nothing. Holding something: lift `lift_height`, hold, and with another
 attempt left look (`look_shift`). Empty: open, run the DMP reversed back to the path's start and
 go home (`Retract.EMPTY`). Seen without the target after the look: set what the hand holds
-aside and go home (`Retract.LOOK`). The next attempt's image is taken at `RetreatEnd`.
+aside and go home (`Retract.LOOK`). The next attempt's image is taken at `retreat_end`.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 
 from rgb2dmp.diagrams.station.grippers import GRIPPER_OPEN_WIDTH
 
-__all__ = ["CheckRetract", "GraspOptions", "Retract"]
+__all__ = ["check_retract", "GraspOptions", "Retract"]
 
 
 class Retract(Enum):
@@ -111,7 +111,7 @@ class GraspOptions:
     n_path_samples: int = 100
     record_target_mask: bool = False
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises ValueError naming the first bad field."""
         positive = (
             "approach_duration",
@@ -162,50 +162,50 @@ class GraspOptions:
             raise ValueError(f"n_path_samples must be >= 2; got {self.n_path_samples!r}")
 
     # Times of an attempt whose image is taken at t0.
-    def FollowStart(self, t0: float) -> float:
+    def follow_start(self, t0: float) -> float:
         """When the DMP starts."""
         return t0 + self.wait + self.approach_duration
 
-    def CloseStart(self, t0: float) -> float:
+    def close_start(self, t0: float) -> float:
         """When the fingers start closing (the DMP's end)."""
-        return self.FollowStart(t0) + self.tau
+        return self.follow_start(t0) + self.tau
 
-    def JudgeTime(self, t0: float) -> float:
+    def judge_time(self, t0: float) -> float:
         """When the robot reads its finger opening."""
-        return self.CloseStart(t0) + self.close_duration + self.settle_duration
+        return self.close_start(t0) + self.close_duration + self.settle_duration
 
-    def HoldStart(self, t0: float) -> float:
+    def hold_start(self, t0: float) -> float:
         """When the lift ends and the hold begins."""
-        return self.JudgeTime(t0) + self.lift_duration
+        return self.judge_time(t0) + self.lift_duration
 
-    def EndTime(self, t0: float) -> float:
+    def end_time(self, t0: float) -> float:
         """When a held attempt ends."""
-        return self.HoldStart(t0) + self.hold_duration
+        return self.hold_start(t0) + self.hold_duration
 
-    def LookEnd(self, t0: float) -> float:
+    def look_end(self, t0: float) -> float:
         """When the look's second image is taken (the first at EndTime)."""
-        return self.EndTime(t0) + self.look_duration
+        return self.end_time(t0) + self.look_duration
 
-    def ReleaseTime(self, t0: float, retract: Retract = Retract.EMPTY) -> float:
+    def release_time(self, t0: float, retract: Retract = Retract.EMPTY) -> float:
         """When the fingers start opening: at the path's end after a grasp judged empty by the
         opening (Retract.EMPTY), over the set-aside spot after the look (Retract.LOOK)."""
-        CheckRetract(retract)
+        check_retract(retract)
         if retract is Retract.EMPTY:
-            return self.JudgeTime(t0)
-        return self.LookEnd(t0) + self.lift_duration + self.aside_duration + self.place_duration
+            return self.judge_time(t0)
+        return self.look_end(t0) + self.lift_duration + self.aside_duration + self.place_duration
 
-    def ReverseStart(self, t0: float) -> float:
+    def reverse_start(self, t0: float) -> float:
         """When the reversed DMP starts, after a grasp judged empty by the opening."""
-        return self.ReleaseTime(t0) + self.open_duration
+        return self.release_time(t0) + self.open_duration
 
-    def RetreatEnd(self, t0: float, retract: Retract = Retract.EMPTY) -> float:
+    def retreat_end(self, t0: float, retract: Retract = Retract.EMPTY) -> float:
         """When the tool is back home after a retract (the next attempt's capture)."""
         if retract is Retract.EMPTY:
-            return self.ReverseStart(t0) + self.tau + self.settle_duration + self.approach_duration
-        return self.ReleaseTime(t0, retract) + self.open_duration + self.approach_duration
+            return self.reverse_start(t0) + self.tau + self.settle_duration + self.approach_duration
+        return self.release_time(t0, retract) + self.open_duration + self.approach_duration
 
 
-def CheckRetract(retract) -> None:
+def check_retract(retract) -> None:
     """Raises ValueError unless `retract` is a Retract."""
     if not isinstance(retract, Retract):
         raise ValueError(f"retract must be one of {list(Retract)}; got {retract!r}")

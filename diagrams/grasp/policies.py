@@ -2,7 +2,7 @@
 
 Both plan a straight planar path of the tool frame (the finger tips' centre,
 `rgb2dmp.diagrams.station.grippers`) on the table top and a constant yaw, and hand it to the grasp
-diagram as the 3-DoF DMP weights of its image path (`GraspWeights`), through a
+diagram as the 3-DoF DMP weights of its image path (`grasp_weights`), through a
 `FixedWeightsPolicy`:
 
 - ``straight``: approach the target's centre along the direction from the tool arm's base,
@@ -21,17 +21,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from rgb2dmp.diagrams.episodes.fixed_weights_policy import WeightsFromPixelPath
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import weights_from_pixel_path
 from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH, GRIPPER_LENGTH, PAD_SETBACK
 from rgb2dmp.system.grasp_geometry import world_yaw_to_image
 from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 
 __all__ = [
     "GRASP_POLICIES",
-    "DemonstratorGrasp",
-    "GraspWeights",
-    "PlanGrasp",
-    "StraightGrasp",
+    "demonstrator_grasp",
+    "grasp_weights",
+    "plan_grasp",
+    "straight_grasp",
 ]
 
 GRASP_POLICIES = ("straight", "demonstrator")
@@ -49,7 +49,7 @@ MAX_YAW_DEG = 70.0
 N_PATH_POINTS = 50
 
 
-def GraspWeights(p_W_xy, yaw_W, X_WC, camera_info, n_kernels: int = 10) -> np.ndarray:
+def grasp_weights(p_W_xy, yaw_W, X_WC, camera_info, n_kernels: int = 10) -> np.ndarray:
     """3-DoF DMP weights of a tool path on the table top.
 
     Args:
@@ -65,12 +65,12 @@ def GraspWeights(p_W_xy, yaw_W, X_WC, camera_info, n_kernels: int = 10) -> np.nd
     intrinsics = intrinsics_from_camera_info(camera_info)
     px = project_world_to_pixel(np.asarray(p_W_xy, dtype=float), *intrinsics, X_WC)
     yaw_C = world_yaw_to_image(np.asarray(yaw_W, dtype=float), X_WC.rotation().matrix())
-    return WeightsFromPixelPath(
+    return weights_from_pixel_path(
         np.column_stack([px, yaw_C]), (camera_info.width(), camera_info.height()), n_kernels
     )
 
 
-def _Line(centre_xy, yaw: float, start_distance: float, top_z: float):
+def _line(centre_xy, yaw: float, start_distance: float, top_z: float):
     """(path, yaws): the tips from `start_distance` before `centre_xy` to PAD_SETBACK past it."""
     a = np.array([np.cos(yaw), np.sin(yaw)])
     u = np.linspace(-start_distance, PAD_SETBACK, N_PATH_POINTS)
@@ -78,16 +78,16 @@ def _Line(centre_xy, yaw: float, start_distance: float, top_z: float):
     return np.column_stack([xy, np.full(N_PATH_POINTS, top_z)]), np.full(N_PATH_POINTS, yaw)
 
 
-def StraightGrasp(scene, base_xy):
+def straight_grasp(scene, base_xy):
     """The baseline: (path, yaws) from the direction of the arm's base `base_xy` (m)."""
     target = scene.target
     c = target.pose.translation()[:2]
     d = c - np.asarray(base_xy, dtype=float)
     yaw = float(np.arctan2(d[1], d[0]))
-    return _Line(c, yaw, target.footprint_radius + START_CLEARANCE, scene.table_top_z)
+    return _line(c, yaw, target.footprint_radius + START_CLEARANCE, scene.table_top_z)
 
 
-def _Clearance(scene, centre_xy, yaw: float, start_distance: float) -> float:
+def _clearance(scene, centre_xy, yaw: float, start_distance: float) -> float:
     """The smallest gap (m) between another object's footprint and the gripper's corridor."""
     a = np.array([np.cos(yaw), np.sin(yaw)])
     n = np.array([-a[1], a[0]])
@@ -105,7 +105,7 @@ def _Clearance(scene, centre_xy, yaw: float, start_distance: float) -> float:
     return min(gaps, default=np.inf)
 
 
-def _CandidateYaws(scene, base_yaw: float) -> np.ndarray:
+def _candidate_yaws(scene, base_yaw: float) -> np.ndarray:
     """Approach yaws (rad) within MAX_YAW_DEG of `base_yaw`: every 10 degrees, or for a box
     its axes (across its short side first)."""
     limit = np.deg2rad(MAX_YAW_DEG)
@@ -122,30 +122,30 @@ def _CandidateYaws(scene, base_yaw: float) -> np.ndarray:
     return base_yaw + np.angle(np.exp(1j * (np.array(yaws) - base_yaw)))
 
 
-def DemonstratorGrasp(scene, base_xy):
+def demonstrator_grasp(scene, base_xy):
     """The demonstrator's (path, yaws): the candidate approach with the most clearance."""
     target = scene.target
     c = target.pose.translation()[:2]
     d = c - np.asarray(base_xy, dtype=float)
     base_yaw = float(np.arctan2(d[1], d[0]))
     start = target.footprint_radius + PUSH_RUN
-    yaws = _CandidateYaws(scene, base_yaw)
+    yaws = _candidate_yaws(scene, base_yaw)
     if len(yaws) == 0:  # a box whose axes are all beyond the range: the nearest direction
         yaws = np.array([base_yaw])
     # The most clearance; ties (within 5 mm) go to the earlier candidate.
-    scores = np.array([_Clearance(scene, c, y, start) for y in yaws])
+    scores = np.array([_clearance(scene, c, y, start) for y in yaws])
     best = int(np.flatnonzero(scores >= scores.max() - 0.005)[0])
-    return _Line(c, float(yaws[best]), start, scene.table_top_z)
+    return _line(c, float(yaws[best]), start, scene.table_top_z)
 
 
-def PlanGrasp(name: str, scene, base_xy, X_WC, camera_info, n_kernels: int = 10) -> np.ndarray:
+def plan_grasp(name: str, scene, base_xy, X_WC, camera_info, n_kernels: int = 10) -> np.ndarray:
     """The weights (3, K) of ground-truth policy `name` (one of GRASP_POLICIES) on `scene`.
 
     Raises:
         ValueError: an unknown name.
     """
-    planners = {"straight": StraightGrasp, "demonstrator": DemonstratorGrasp}
+    planners = {"straight": straight_grasp, "demonstrator": demonstrator_grasp}
     if name not in planners:
         raise ValueError(f"name must be one of {GRASP_POLICIES}; got {name!r}")
     path, yaws = planners[name](scene, base_xy)
-    return GraspWeights(path, yaws, X_WC, camera_info, n_kernels)
+    return grasp_weights(path, yaws, X_WC, camera_info, n_kernels)

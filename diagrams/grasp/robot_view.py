@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 from pydrake.math import RigidTransform
 
-from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
+from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
 from rgb2dmp.diagrams.grasp.diagram import GraspDiagram
-from rgb2dmp.diagrams.grasp.scene import TableArea
+from rgb2dmp.diagrams.grasp.scene import table_area
 from rgb2dmp.diagrams.station.plant import RobotModel
 
 __all__ = ["RobotView"]
@@ -30,15 +30,15 @@ class RobotView:
     def __init__(self, grasp: GraspDiagram):
         info = grasp.station.info
         self._port = {name: grasp.diagram.GetOutputPort(name) for name in _ROBOT_PORTS}
-        self.robot = RobotModel.FromScenario(info.scenario)
+        self.robot = RobotModel.from_scenario(info.scenario)
         self.camera_info = info.camera_info
         self.target_kind = str(info.scene.target_kind)
         self.table_top_z = float(info.scene.table_top_z)
-        self.table_area = TableArea(info.scene)
+        self.table_area = table_area(info.scene)
 
     def Rgb(self, context) -> np.ndarray:
         """The camera's current colour image, uint8 (H, W, 3)."""
-        return Rgb(self._port["camera.rgb_image"].Eval(context))
+        return rgb_array(self._port["camera.rgb_image"].Eval(context))
 
     def X_WC(self, context) -> RigidTransform:
         """The camera's pose (the camera arm's kinematics and the camera's calibration)."""

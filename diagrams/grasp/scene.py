@@ -35,7 +35,7 @@ coefficients: objects 0.4-0.8, table 0.5.
 
 Generation is two steps: `draw_clutter_layout` draws a `ClutterLayout` from (seed, config),
 every random choice of the scene; `write_clutter_sdf` writes its SDF and draws nothing.
-`MakeClutterScene` composes them.
+`make_clutter_scene` composes them.
 """
 
 from __future__ import annotations
@@ -62,11 +62,11 @@ __all__ = [
     "ObjectShape",
     "TableLayout",
     "AddClutterScene",
-    "MakeClutterScene",
+    "make_clutter_scene",
     "OBJECT_GAP",
     "SPARE_PARKING_W",
-    "TableArea",
-    "WithSpareObjects",
+    "table_area",
+    "with_spare_objects",
     "draw_clutter_layout",
     "write_clutter_sdf",
 ]
@@ -112,7 +112,7 @@ class ClutterSceneConfig:
     table_top_z: float = 0.72
     table_centre_x: float = 0.05
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises ValueError naming the first field out of its documented range."""
         sdf_text.check_range("num_objects", self.num_objects, 6, 15, integer=True)
         kinds = self.target_kinds
@@ -516,7 +516,7 @@ def _checked_config(config: ClutterSceneConfig | None) -> ClutterSceneConfig:
     if config is not None and not isinstance(config, ClutterSceneConfig):
         raise ValueError(f"config: expected a ClutterSceneConfig, got {type(config).__name__}")
     config = dataclasses.replace(config) if config is not None else ClutterSceneConfig()
-    config.Validate()
+    config.validate()
     return config
 
 
@@ -631,7 +631,7 @@ def write_clutter_sdf(layout: ClutterLayout) -> str:
     return _scene_sdf(_MODEL_NAME, layout.table.centre_x, layout.table.top_z, objects)
 
 
-def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> ClutterScene:
+def make_clutter_scene(seed: int, config: ClutterSceneConfig | None = None) -> ClutterScene:
     """Generates a random cluttered table: `draw_clutter_layout`, then `write_clutter_sdf`.
 
     Args:
@@ -666,16 +666,16 @@ def MakeClutterScene(seed: int, config: ClutterSceneConfig | None = None) -> Clu
 
 
 SPARE_PARKING_W = np.array([3.0, 3.0, 0.0])
-"""Where `WithSpareObjects` parks its spares (m, world): far outside any camera's view."""
+"""Where `with_spare_objects` parks its spares (m, world): far outside any camera's view."""
 
 
-def WithSpareObjects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
+def with_spare_objects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
     """The scene with `n` more objects ("spares") of the distractor kinds other than the
     target's, drawn from `seed`, parked in a row from SPARE_PARKING_W (0.3 m apart along x),
     to be moved onto the table by setting their free bodies' poses (scene variants).
 
     Args:
-        scene: a scene of `MakeClutterScene` (not modified).
+        scene: a scene of `make_clutter_scene` (not modified).
         seed: the spares' seed (sizes, colours, kinds).
         n: how many, >= 0.
 
@@ -708,7 +708,7 @@ def _placement_area(cx: float) -> tuple[tuple[float, float], tuple[float, float]
     )
 
 
-def TableArea(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
+def table_area(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
     """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
     margin (m, world)."""
     return _placement_area(float(scene.table_centre_W[0]))

@@ -12,13 +12,13 @@ path as the label of every rearranged scene. Here the same is done on the clutte
 - only what the camera sees is edited: objects whose footprint centre, on the table top, is in
   the image (an `in_view` test from the camera), so that every edit changes the image;
 - a variant applies 1 to 3 edits to the demo's layout: "remove" a movable object (parked off
-  the table), "insert" a spare object (`clutter_scene.WithSpareObjects`, a kind other than the
+  the table), "insert" a spare object (`scene.with_spare_objects`, a kind other than the
   target's) at a free spot out of the swept region, "swap" a movable object for a spare placed
   at its spot (when the spare's footprint fits there);
-- free spots keep the scene's gap between footprints (`clutter_scene.OBJECT_GAP`) and lie in
-  the placement area of the table (`clutter_scene.TableArea`).
+- free spots keep the scene's gap between footprints (`scene.OBJECT_GAP`) and lie in
+  the placement area of the table (`scene.table_area`).
 
-`PlanVariant` is numpy only; `RenderVariants` builds one station with the spares parked and
+`plan_variant` is numpy only; `RenderVariants` builds one station with the spares parked and
 renders each variant by moving free bodies in a context (no simulation: the demo's image is
 captured before anything moves).
 """
@@ -30,24 +30,31 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.math import RigidTransform, RollPitchYaw
 
+from rgb2dmp.diagrams.episodes.policy_wiring import project_pixel_path, rgb_array
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
     ClutterScene,
-    MakeClutterScene,
-    TableArea,
-    WithSpareObjects,
+    make_clutter_scene,
+    table_area,
+    with_spare_objects,
 )
+from rgb2dmp.diagrams.grasp.task import GraspSpec, grasp_scenario
+from rgb2dmp.diagrams.station.camera import BodyLabel
 from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH, GRIPPER_LENGTH
+from rgb2dmp.diagrams.station.station import MakeStation
+from rgb2dmp.system.grasp_geometry import image_yaw_to_world
+from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
 
 __all__ = [
     "CLEARANCE",
     "N_SPARES",
     "Placement",
-    "PlanVariant",
+    "plan_variant",
     "RenderVariants",
-    "SweptPoints",
+    "swept_points",
 ]
 
 CLEARANCE = 0.02
@@ -68,7 +75,7 @@ class Placement:
     yaw: float
 
 
-def SweptPoints(path_W: np.ndarray, yaw_W: np.ndarray, step: float = 0.01) -> np.ndarray:
+def swept_points(path_W: np.ndarray, yaw_W: np.ndarray, step: float = 0.01) -> np.ndarray:
     """Points (M, 2) of the gripper's centre line while it follows a path: each path point and
     the points behind it along its approach axis up to `GRIPPER_LENGTH`, every `step` (m).
 
@@ -87,13 +94,13 @@ def SweptPoints(path_W: np.ndarray, yaw_W: np.ndarray, step: float = 0.01) -> np
     return (p[:, None, :] - back[None, :, None] * u[:, None, :]).reshape(-1, 2)
 
 
-def _Clear(x: float, y: float, r: float, swept: np.ndarray) -> bool:
+def _clear(x: float, y: float, r: float, swept: np.ndarray) -> bool:
     """A footprint of radius `r` at (x, y) keeps out of the swept region."""
     d = np.min(np.hypot(swept[:, 0] - x, swept[:, 1] - y))
     return bool(d - r >= GRIPPER_HALF_WIDTH + CLEARANCE)
 
 
-def PlanVariant(
+def plan_variant(
     scene: ClutterScene,
     n_original: int,
     swept: np.ndarray,
@@ -103,10 +110,10 @@ def PlanVariant(
     """One variant's layout: 1 to 3 edits of the demo's layout (see the module docstring).
 
     Args:
-        scene: the demo's scene with its spares (`WithSpareObjects`): objects[:n_original] are
+        scene: the demo's scene with its spares (`with_spare_objects`): objects[:n_original] are
             the demo's, the rest spares.
         n_original: how many of scene.objects are the demo's.
-        swept: `SweptPoints` of the demo's path.
+        swept: `swept_points` of the demo's path.
         in_view: (x, y) on the table (m, world) -> whether the camera sees that point.
         rng: the variant's generator.
 
@@ -126,7 +133,7 @@ def PlanVariant(
             layout[item.name] = Placement(float(p[0]), float(p[1]), yaw)
         else:
             layout[item.name] = None
-    x_lim, y_lim = TableArea(scene)
+    x_lim, y_lim = table_area(scene)
 
     def free(x: float, y: float, r: float, ignore: str | None = None) -> bool:
         if not (x_lim[0] + r <= x <= x_lim[1] - r and y_lim[0] + r <= y <= y_lim[1] - r):
@@ -138,7 +145,7 @@ def PlanVariant(
                 continue
             if math.hypot(x - place.x, y - place.y) < r + radius[name] + OBJECT_GAP:
                 return False
-        return _Clear(x, y, r, swept)
+        return _clear(x, y, r, swept)
 
     def movable() -> list[str]:
         return [
@@ -147,7 +154,7 @@ def PlanVariant(
             if place is not None
             and name != scene.target_name
             and in_view(place.x, place.y)
-            and _Clear(place.x, place.y, radius[name], swept)
+            and _clear(place.x, place.y, radius[name], swept)
         ]
 
     def parked_spares() -> list[str]:
@@ -211,21 +218,11 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
         to the demo's captured image), and per variant a dict {"rgb" uint8 (H, W, 3),
         "target_mask" bool (H, W), "edits"}.
     """
-    from pydrake.math import RigidTransform, RollPitchYaw
-
-    import rgb2dmp.learned  # noqa: F401 (torch before VTK renders; DEVELOPERS.md)
-    from rgb2dmp.diagrams.episodes.policy_wiring import ProjectPixelPath, Rgb
-    from rgb2dmp.diagrams.grasp.task import GraspScenario, GraspSpec
-    from rgb2dmp.diagrams.station.camera import BodyLabel
-    from rgb2dmp.diagrams.station.station import MakeStation
-    from rgb2dmp.system.grasp_geometry import image_yaw_to_world
-    from rgb2dmp.system.pinhole import intrinsics_from_camera_info, project_world_to_pixel
-
-    scenario = GraspScenario(GraspSpec(int(scene_seed), target_kind))
-    base = MakeClutterScene(scenario.scene_seed, scenario.scene_config)
+    scenario = grasp_scenario(GraspSpec(int(scene_seed), target_kind))
+    base = make_clutter_scene(scenario.scene_seed, scenario.scene_config)
     # The spares and the edits of each demo's scene are its own: drawn from (seed, scene seed).
     spare_seed = int(np.random.default_rng([int(seed), int(scene_seed), 0]).integers(2**31))
-    scene = WithSpareObjects(base, spare_seed, N_SPARES)
+    scene = with_spare_objects(base, spare_seed, N_SPARES)
     station = MakeStation(scenario, scene=scene)
     info = station.info
     plant = info.plant
@@ -235,7 +232,7 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     label_port = station.diagram.GetOutputPort("camera.label_image")
     target_label = BodyLabel(plant, plant.GetBodyByName(scene.target_name, info.scene_instance))
     bodies = {o.name: plant.GetBodyByName(o.name, info.scene_instance) for o in scene.objects}
-    # Off the table: a spare stays where WithSpareObjects parked it, a removed object of the
+    # Off the table: a spare stays where with_spare_objects parked it, a removed object of the
     # demo's goes to a row of its own beside them.
     parked = {o.name: o.pose for o in scene.objects[len(base.objects) :]}
     for k, item in enumerate(base.objects):
@@ -243,13 +240,13 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     z = base.objects[0].pose.translation()[2]  # as placed: 1 mm above the top
 
     def render():
-        rgb = Rgb(rgb_port.Eval(context))
+        rgb = rgb_array(rgb_port.Eval(context))
         mask = np.asarray(label_port.Eval(context).data[:, :, 0]) == target_label
         return rgb, mask
 
     reference = render()
     path = np.asarray(path_px, dtype=float)
-    path_W = ProjectPixelPath(
+    path_W = project_pixel_path(
         path[:, :2],
         info.camera_info,
         info.X_WC,
@@ -257,7 +254,7 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
         scene.task_plane_normal_W,
     )
     yaw_W = image_yaw_to_world(path[:, 2], info.X_WC.rotation().matrix())
-    swept = SweptPoints(path_W, yaw_W)
+    swept = swept_points(path_W, yaw_W)
     fx, fy, cx, cy = intrinsics_from_camera_info(info.camera_info)
     width, height = info.camera_info.width(), info.camera_info.height()
 
@@ -270,7 +267,7 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     rng = np.random.default_rng([int(seed), int(scene_seed), 1])
     variants = []
     for _ in range(int(n)):
-        layout, edits = PlanVariant(scene, len(base.objects), swept, in_view, rng)
+        layout, edits = plan_variant(scene, len(base.objects), swept, in_view, rng)
         for name, place in layout.items():
             X = parked[name]
             if place is not None:

@@ -8,9 +8,9 @@ Scene seed S + i (0 <= i < N; S defaults to the start of the split's range) goes
 in the split's range of `rgb2dmp.diagrams.episodes.seeds.SEGMENTATION_SEEDS`, so the splits never
 share a scene.
 
-``--scenes home`` (the default): each scene is the station of ``LoadScenario("clutter")`` at
+``--scenes home`` (the default): each scene is the station of ``load_scenario("clutter")`` at
 that seed, seen from the scene's random viewpoint (`rgb2dmp.diagrams.station.viewpoint.
-RandomViewpoint`, redrawn where the camera arm cannot reach it) or the default one, with both
+random_viewpoint`, redrawn where the camera arm cannot reach it) or the default one, with both
 arms at the station's start posture (the tool arm's home). The camera's colour image is the
 sample's image; its label image (the render label of a pixel is the index of the body it
 shows, `station.camera.BodyLabel`) gives each pixel's object, and the object's kind its class
@@ -18,7 +18,7 @@ shows, `station.camera.BodyLabel`) gives each pixel's object, and the object's k
 background.
 
 ``--scenes look``: each scene is a grasp episode (`RenderLookSamples`: a ground-truth grasp,
-`LookPolicy`) and its samples are the images of the look after a held grasp, the lifted hand
+`look_policy`) and its samples are the images of the look after a held grasp, the lifted hand
 holding what it grasped, in ``DIR/<split>/look_<seed>_<1|2>/``; what the segmenter must read
 in the shipped policy's look, which the home scenes never show. An episode whose grasp held
 nothing leaves a hidden ``.look_<seed>_none`` file instead.
@@ -37,18 +37,27 @@ import time
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
-from rgb2dmp.diagrams.episodes.worker_pool import WorkerResults
+from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
+from rgb2dmp.diagrams.episodes.worker_pool import worker_results
+from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
+from rgb2dmp.diagrams.station.camera import BodyLabel
+from rgb2dmp.diagrams.station.scenario import load_scenario
+from rgb2dmp.diagrams.station.station import MakeStation
+from rgb2dmp.diagrams.station.viewpoint import VIEWPOINTS, build_at_viewpoint
+from rgb2dmp.learned.segmentation_dataset import is_complete_sample, write_segmentation_sample
+from rgb2dmp.learned.segmenter import CLASSES, class_of_kind
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
-    "LookPolicy",
-    "LookSampleDir",
+    "look_policy",
+    "look_sample_dir",
     "RenderLookSamples",
     "RenderSegmentationSample",
     "SCENES",
-    "SampleDir",
-    "WriteSceneSample",
+    "sample_dir",
+    "write_scene_sample",
     "add_arguments",
     "main",
 ]
@@ -57,7 +66,7 @@ SCENES = ("home", "look")
 """What the samples show (``--scenes``; see the module docstring)."""
 
 
-def SampleDir(out: Path, split: str, seed: int) -> Path:
+def sample_dir(out: Path, split: str, seed: int) -> Path:
     """The folder of scene `seed`'s sample."""
     return Path(out) / split / f"scene_{seed:06d}"
 
@@ -66,9 +75,6 @@ def _LabelledSample(info, rgb, label, extra: dict):
     """The sample of one camera image of a station (its StationInfo `info`): (rgb, class mask,
     object mask, record) from the colour image (H, W, 3) and Drake's label image (H, W) as in
     RenderSegmentationSample; `extra` goes into the record after ``seed``."""
-    from rgb2dmp.diagrams.station.camera import BodyLabel
-    from rgb2dmp.learned.segmenter import CLASSES, class_of_kind
-
     rgb = np.array(rgb, dtype=np.uint8)
     label = np.asarray(label).astype(np.int64)
     plant, scene = info.plant, info.scene
@@ -124,17 +130,13 @@ def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
         the k-th entry of the record's ``objects``, the record of ``sample.json`` less
         ``split``), all arrays uint8.
     """
-    import rgb2dmp.learned  # noqa: F401 (torch before VTK renders; DEVELOPERS.md)
-    from rgb2dmp.diagrams.station.scenario import LoadScenario
-    from rgb2dmp.diagrams.station.station import MakeStation
-    from rgb2dmp.diagrams.station.viewpoint import BuildAtViewpoint
 
     def Build(config):
-        scenario = LoadScenario("clutter", overrides=f"{{scene_seed: {int(seed)}}}")
+        scenario = load_scenario("clutter", overrides=f"{{scene_seed: {int(seed)}}}")
         scenario.viewpoint = config
         return MakeStation(scenario)
 
-    station, used = BuildAtViewpoint(seed, viewpoint, Build)
+    station, used = build_at_viewpoint(seed, viewpoint, Build)
     info, diagram = station.info, station.diagram
     context = station.CreateContext()
     color = diagram.GetOutputPort(f"{info.scenario.camera.name}.rgb_image").Eval(context)
@@ -142,7 +144,7 @@ def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
     return _LabelledSample(info, color.data[:, :, :3], label.data[:, :, 0], {"viewpoint": used})
 
 
-def LookPolicy(seed: int) -> str:
+def look_policy(seed: int) -> str:
     """The ground-truth grasp policy of look scene `seed`: the demonstrator and `straight` in
     turn by ``seed // 4`` (so that each takes every target kind, ``seed % 4``)."""
     return ("demonstrator", "straight")[(int(seed) // 4) % 2]
@@ -151,7 +153,7 @@ def LookPolicy(seed: int) -> str:
 def RenderLookSamples(seed: int):
     """The look's images of a grasp episode on clutter scene `seed` and their labels.
 
-    The episode is `rgb2dmp.diagrams.grasp.task.RunGraspSpec` with `LookPolicy(seed)`, the
+    The episode is `rgb2dmp.diagrams.grasp.task.RunGraspSpec` with `look_policy(seed)`, the
     target kind TARGET_KINDS[seed % 4], from the episode's own viewpoint: after a held first
     grasp the robot looks (the lifted hand, then the hand carried back), and each image is
     labelled as RenderSegmentationSample's are (the held object keeps its kind's class; the
@@ -162,9 +164,7 @@ def RenderLookSamples(seed: int):
         RenderSegmentationSample returns, the record with ``viewpoint`` "episode",
         ``look_image`` (1 or 2) and ``grasp_policy``.
     """
-    from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, TargetKind
-
-    policy = LookPolicy(seed)
+    policy = look_policy(seed)
     samples = []
 
     def Watch(grasp, root):
@@ -179,29 +179,27 @@ def RenderLookSamples(seed: int):
             )
         )
 
-    RunGraspSpec(policy, GraspSpec(int(seed), TargetKind(seed, None)), watch_look=Watch)
+    RunGraspSpec(policy, GraspSpec(int(seed), episode_target_kind(seed, None)), watch_look=Watch)
     return samples
 
 
-def LookSampleDir(out: Path, split: str, seed: int, image: int) -> Path:
+def look_sample_dir(out: Path, split: str, seed: int, image: int) -> Path:
     """The folder of look scene `seed`'s sample of look image `image` (1 or 2)."""
     return Path(out) / split / f"look_{seed:06d}_{image}"
 
 
-def _NoLookMarker(out: Path, split: str, seed: int) -> Path:
+def _no_look_marker(out: Path, split: str, seed: int) -> Path:
     """The hidden file that says look scene `seed`'s episode held nothing (no images)."""
     return Path(out) / split / f".look_{seed:06d}_none"
 
 
-def _LookDone(out: Path, split: str, seed: int) -> bool:
-    from rgb2dmp.learned.segmentation_dataset import is_complete_sample
-
-    return is_complete_sample(LookSampleDir(out, split, seed, 1)) or (
-        _NoLookMarker(out, split, seed).is_file()
+def _look_done(out: Path, split: str, seed: int) -> bool:
+    return is_complete_sample(look_sample_dir(out, split, seed, 1)) or (
+        _no_look_marker(out, split, seed).is_file()
     )
 
 
-def WriteSceneSample(job: dict) -> dict:
+def write_scene_sample(job: dict) -> dict:
     """Renders and writes one scene's samples; runs in a worker process.
 
     Args:
@@ -210,22 +208,20 @@ def WriteSceneSample(job: dict) -> dict:
     Returns:
         {"seed", "wall_time" (s), "kinds_present", "samples" (the number written)}.
     """
-    from rgb2dmp.learned.segmentation_dataset import write_segmentation_sample
-
     start = time.perf_counter()
     split, out, seed = job["split"], job["out"], job["seed"]
     if job["scenes"] == "home":
         rgb, mask, objects, record = RenderSegmentationSample(seed, job["viewpoint"])
-        samples = [(SampleDir(out, split, seed), rgb, mask, objects, record)]
+        samples = [(sample_dir(out, split, seed), rgb, mask, objects, record)]
     else:
         samples = [
-            (LookSampleDir(out, split, seed, record["look_image"]), rgb, mask, objects, record)
+            (look_sample_dir(out, split, seed, record["look_image"]), rgb, mask, objects, record)
             for rgb, mask, objects, record in RenderLookSamples(seed)
         ]
     for folder, rgb, mask, objects, record in samples:
         write_segmentation_sample(folder, rgb, mask, objects, {"split": split, **record})
     if not samples:
-        _NoLookMarker(out, split, seed).write_text("the grasp held nothing: no look\n")
+        _no_look_marker(out, split, seed).write_text("the grasp held nothing: no look\n")
     return {
         "seed": seed,
         "wall_time": time.perf_counter() - start,
@@ -235,9 +231,6 @@ def WriteSceneSample(job: dict) -> dict:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
-    from rgb2dmp.diagrams.station.viewpoint import VIEWPOINTS
-
     parser.add_argument(
         "--split", required=True, choices=tuple(SEGMENTATION_SEEDS), help="the split to render"
     )
@@ -271,11 +264,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def main(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
-    from rgb2dmp.learned.segmentation_dataset import is_complete_sample
-
     allowed = SEGMENTATION_SEEDS[args.split]
     for name in ("n", "workers", "tasks_per_worker"):
         if getattr(args, name) < 1:
@@ -298,8 +286,8 @@ def main(args: argparse.Namespace) -> int:
 
     def Done(seed: int) -> bool:
         if look:
-            return _LookDone(args.out, args.split, seed)
-        return is_complete_sample(SampleDir(args.out, args.split, seed))
+            return _look_done(args.out, args.split, seed)
+        return is_complete_sample(sample_dir(args.out, args.split, seed))
 
     (Path(args.out) / args.split).mkdir(parents=True, exist_ok=True)
     jobs = [
@@ -325,7 +313,9 @@ def main(args: argparse.Namespace) -> int:
     bar = tqdm(total=len(jobs), unit="scene", file=sys.stderr, disable=args.no_progress)
     render_times, written = [], 0
     try:
-        with WorkerResults(WriteSceneSample, jobs, args.workers, args.tasks_per_worker) as records:
+        with worker_results(
+            write_scene_sample, jobs, args.workers, args.tasks_per_worker
+        ) as records:
             for record in records:
                 render_times.append(record["wall_time"])
                 written += record["samples"]

@@ -31,15 +31,24 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
-from rgb2dmp.diagrams.station.scenario import LoadScenario, Scenario
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, mean_timing
+from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS, SEGMENTATION_SEEDS
+from rgb2dmp.diagrams.grasp.attempts import RunGrasp
+from rgb2dmp.diagrams.grasp.checkpoint import check_mask_source, load_grasp_checkpoint
+from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.policies import plan_grasp
+from rgb2dmp.diagrams.grasp.robot_view import RobotView
+from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
+from rgb2dmp.diagrams.station.scenario import Scenario, load_scenario
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import GRASP_KIND
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
 
-__all__ = ["GraspSpec", "GraspTask", "GraspScenario", "RunGraspSpec", "TargetKind"]
+__all__ = ["GraspSpec", "GraspTask", "grasp_scenario", "RunGraspSpec", "episode_target_kind"]
 
 
-def TargetKind(seed: int, target: str | None) -> str:
+def episode_target_kind(seed: int, target: str | None) -> str:
     """The episode's target kind: `target`, or TARGET_KINDS[seed % 4].
 
     Raises:
@@ -62,24 +71,22 @@ class GraspSpec:
     masks: str = "segmenter"
     look: bool = True
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises InputError naming the first bad field."""
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
             raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
         if self.seed < 0:
             raise InputError(f"seed must be >= 0; got {self.seed}")
-        TargetKind(self.seed, self.target)
-        from rgb2dmp.diagrams.grasp.checkpoint import CheckMaskSource  # imports torch
-
-        CheckMaskSource(self.masks, "--masks")
+        episode_target_kind(self.seed, self.target)
+        check_mask_source(self.masks, "--masks")
         if not isinstance(self.look, bool):
             raise InputError(f"look must be true or false; got {self.look!r}")
 
 
-def GraspScenario(spec: GraspSpec) -> Scenario:
+def grasp_scenario(spec: GraspSpec) -> Scenario:
     """The "grasp" Scenario of an episode: its scene seed and target kind."""
-    spec.Validate()
-    base = LoadScenario("clutter")
+    spec.validate()
+    base = load_scenario("clutter")
     scene = replace(base.scene_config, target_kind=spec.target)
     return replace(base, scene_seed=int(spec.seed), scene_config=scene)
 
@@ -100,7 +107,7 @@ def _CurrentScene(grasp, root_context):
     return dataclasses.replace(info.scene, objects=objects)
 
 
-def _Watched(find_target, watch):
+def _watched(find_target, watch):
     """The finder `find_target` that first calls `watch` with the root context."""
 
     def Find(root):
@@ -124,16 +131,9 @@ def RunGraspSpec(
         success_attempt, failure, per-attempt finger openings, judgements, slips, looks, set-aside
         spots and weights, timing in s) and the `GraspResult`.
     """
-    from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-    from rgb2dmp.diagrams.grasp.attempts import RunGrasp
-    from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
-    from rgb2dmp.diagrams.grasp.policies import PlanGrasp
-    from rgb2dmp.diagrams.grasp.robot_view import RobotView
-    from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
-
-    spec.Validate()
+    spec.validate()
     start = time.perf_counter()
-    scenario = GraspScenario(spec)
+    scenario = grasp_scenario(spec)
     learned = not isinstance(policy, str)
     if learned:
         system = policy.Perception(spec.masks)
@@ -146,7 +146,7 @@ def RunGraspSpec(
     build_s = time.perf_counter() - start
 
     def plan(root, scene):
-        weights = PlanGrasp(policy, scene, base_xy, info.X_WC, info.camera_info)
+        weights = plan_grasp(policy, scene, base_xy, info.X_WC, info.camera_info)
         system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
 
     find_target = None
@@ -158,7 +158,7 @@ def RunGraspSpec(
             else OracleTargetFinder(grasp)
         )
         if watch_look is not None:
-            find_target = _Watched(find_target, lambda root: watch_look(grasp, root))
+            find_target = _watched(find_target, lambda root: watch_look(grasp, root))
     result = RunGrasp(
         grasp,
         configure=None if learned else lambda root: plan(root, info.scene),
@@ -204,8 +204,9 @@ class GraspTask(EpisodeTask):
 
     name = "grasp"
     policies = ("straight", "demonstrator")
+    sample_kind = GRASP_KIND
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         group.add_argument(
             "--target",
             default=None,
@@ -225,25 +226,22 @@ class GraspTask(EpisodeTask):
             "(for comparison)",
         )
 
-    def Specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
+    def specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
         target, masks = getattr(args, "target", None), getattr(args, "masks", "segmenter")
         look = getattr(args, "look", True)
-        specs = [GraspSpec(int(s), TargetKind(int(s), target), masks, look) for s in seeds]
+        specs = [GraspSpec(int(s), episode_target_kind(int(s), target), masks, look) for s in seeds]
         for spec in specs:
-            spec.Validate()
+            spec.validate()
         return specs
 
-    def Settings(self, args: argparse.Namespace) -> dict:
+    def settings(self, args: argparse.Namespace) -> dict:
         return {
             "target": getattr(args, "target", None),
             "masks": getattr(args, "masks", None),
             "look": getattr(args, "look", True),
         }
 
-    def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
-        from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS, SEGMENTATION_SEEDS
-        from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
-
+    def check_policy(self, policy: str, seeds: range) -> list[str]:
         if str(policy) in self.policies:
             return []
         if not Path(policy).is_dir():
@@ -251,7 +249,8 @@ class GraspTask(EpisodeTask):
                 f"--policy for --task grasp must be one of {list(self.policies)} or a grasp "
                 f"checkpoint folder; got {str(policy)!r}"
             )
-        LoadGraspCheckpoint(policy)
+        self.check_checkpoint_kind(policy)
+        load_grasp_checkpoint(policy)
         trained = [GRASP_DEMO_SEEDS, *SEGMENTATION_SEEDS.values()]
         overlap = sorted(s for s in seeds if any(s in r for r in trained))
         if overlap:
@@ -261,24 +260,22 @@ class GraspTask(EpisodeTask):
             )
         return []
 
-    def LoadPolicy(self, policy: str):
-        from rgb2dmp.diagrams.grasp.checkpoint import LoadGraspCheckpoint
-
+    def load_policy(self, policy: str):
         if str(policy) in self.policies:
             return str(policy)
-        return LoadGraspCheckpoint(policy)
+        return load_grasp_checkpoint(policy)
 
-    def RunEpisode(self, policy, spec: GraspSpec) -> tuple[dict, np.ndarray]:
+    def run_episode(self, policy, spec: GraspSpec) -> tuple[dict, np.ndarray]:
         record, result = RunGraspSpec(policy, spec)
         return record, result.image_after
 
-    def Label(self, record: dict) -> str:
+    def label(self, record: dict) -> str:
         attempt = record["success_attempt"]
         return f"seed {record['seed']} {record['target']}: " + (
             f"attempt {attempt}" if attempt else record["failure"]
         )
 
-    def Describe(self, record: dict) -> str:
+    def describe(self, record: dict) -> str:
         outcome = (
             f"attempt {record['success_attempt']}"
             if record["success"]
@@ -289,7 +286,7 @@ class GraspTask(EpisodeTask):
             f"({record['timing']['total']:.1f} s)"
         )
 
-    def SummaryExtras(self, records: list[dict]) -> dict:
+    def summary_extras(self, records: list[dict]) -> dict:
         kinds = {
             kind: {
                 "n": sum(r["target"] == kind for r in records),
@@ -305,5 +302,5 @@ class GraspTask(EpisodeTask):
                 reason: sum(r["failure"] == reason for r in records)
                 for reason in sorted({r["failure"] for r in records if r["failure"]})
             },
-            "mean_timing_s": MeanTiming(records),
+            "mean_timing_s": mean_timing(records),
         }

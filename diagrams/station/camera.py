@@ -16,6 +16,10 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pydrake.systems.sensors import CameraConfig, CameraInfo, RgbdSensor
 
+# torch and torchvision (with them triton) before anything renders with VTK: importing them
+# after a VTK render segfaults (DEVELOPERS.md, Pitfalls). Every station renders through this
+# module, so every process that renders has them first.
+import rgb2dmp.learned  # noqa: F401
 from rgb2dmp.diagrams.station.layout import StationLayout
 from rgb2dmp.diagrams.station.plant import AddStationModels
 from rgb2dmp.diagrams.station.scenario import Scenario

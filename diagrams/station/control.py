@@ -40,7 +40,7 @@ __all__ = [
     "AddToolArmDiffIk",
     "AddToolPose",
     "FramePose",
-    "LinearPoseTrajectory",
+    "linear_pose_trajectory",
     "PoseTrajectorySource",
 ]
 
@@ -225,7 +225,7 @@ class PoseTrajectorySource(LeafSystem):
         output.set_value(self._trajectory.GetPose(t))
 
 
-def LinearPoseTrajectory(
+def linear_pose_trajectory(
     X_WT_start: RigidTransform,
     waypoints_W: Sequence[Sequence[float]],
     durations: Sequence[float],

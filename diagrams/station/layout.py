@@ -30,7 +30,7 @@ class StationLayout:
         gripper: the tool arm's end effector, a key of
             `rgb2dmp.diagrams.station.arm_models.END_EFFECTORS`.
         scene_config_type: the dataclass of the scene's settings, `Scenario.scene_config`
-            (built with no arguments for the defaults; it has ``Validate()``).
+            (built with no arguments for the defaults; it has ``validate()``).
         make_scene: (seed, scene config) -> the scene.
         add_scene: (plant, scene) -> the scene's model instance, parsed into an unfinalized
             plant with ``base`` welded to the world.

@@ -22,7 +22,7 @@ from rgb2dmp.diagrams.station.arm_models import ARM_URL, END_EFFECTORS, MakePars
 from rgb2dmp.diagrams.station.grippers import FINGERED_GRIPPER, GRIPPER_OPEN_WIDTH
 from rgb2dmp.diagrams.station.layout import StationLayout
 from rgb2dmp.diagrams.station.scenario import Scenario
-from rgb2dmp.diagrams.tasks import GetTask
+from rgb2dmp.diagrams.tasks import get_task
 
 __all__ = [
     "AddArmWithEndEffector",
@@ -110,12 +110,12 @@ class RobotModel:
     camera: CameraConfig
 
     @classmethod
-    def FromScenario(cls, scenario: Scenario) -> RobotModel:
+    def from_scenario(cls, scenario: Scenario) -> RobotModel:
         """The robot of `scenario`'s station (its task's gripper; the camera config copied)."""
         return cls(
             scenario.camera_arm.X_WB.GetDeterministicValue(),
             scenario.tool_arm.X_WB.GetDeterministicValue(),
-            GetTask(scenario.task).layout.gripper,
+            get_task(scenario.task).layout.gripper,
             copy.deepcopy(scenario.camera),
         )
 
@@ -153,7 +153,7 @@ def AddStationModels(
     config.kd, the fingers' included), the scene (None: none) and the scenario's directives to
     `plant`, and finalizes it."""
     camera_arm, camera_mount, tool_arm, tool_gripper = AddRobotModels(
-        plant, RobotModel.FromScenario(scenario)
+        plant, RobotModel.from_scenario(scenario)
     )
     if with_gains:
         _SetGains(plant, camera_arm, scenario.camera_arm.kp, scenario.camera_arm.kd)

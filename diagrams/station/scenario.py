@@ -28,15 +28,15 @@ from pydrake.systems.sensors import CameraConfig
 from pydrake.visualization import VisualizationConfig
 
 from rgb2dmp.diagrams.station.layout import StationLayout
-from rgb2dmp.diagrams.tasks import GetTask, TaskNames
+from rgb2dmp.diagrams.tasks import get_task, task_names
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "SCENARIOS_DIR",
     "ArmConfig",
     "DiffIkConfig",
-    "DumpScenario",
-    "LoadScenario",
+    "dump_scenario",
+    "load_scenario",
     "Scenario",
     "ViewpointConfig",
 ]
@@ -45,7 +45,7 @@ SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
 """Folder of the committed scenario files."""
 
 
-def _DefaultPlantConfig() -> MultibodyPlantConfig:
+def _default_plant_config() -> MultibodyPlantConfig:
     return MultibodyPlantConfig(
         time_step=0.002,
         discrete_contact_approximation="sap",
@@ -53,7 +53,7 @@ def _DefaultPlantConfig() -> MultibodyPlantConfig:
     )
 
 
-def _DefaultCameraConfig() -> CameraConfig:
+def _default_camera_config() -> CameraConfig:
     # RealSense-like colour intrinsics: fx = fy = 615 px at 640 x 480 (about 55 x 43 degrees),
     # principal point at the image centre (CameraConfig's default when center_x/y are unset).
     config = CameraConfig(
@@ -76,7 +76,7 @@ def _DefaultCameraConfig() -> CameraConfig:
     return config
 
 
-def _DefaultVisualizationConfig() -> VisualizationConfig:
+def _default_visualization_config() -> VisualizationConfig:
     return VisualizationConfig(
         publish_period=1.0 / 32.0,
         publish_contacts=False,
@@ -85,7 +85,7 @@ def _DefaultVisualizationConfig() -> VisualizationConfig:
     )
 
 
-def _Pose(xyz: list[float], rpy_deg: list[float]) -> Transform:
+def _pose(xyz: list[float], rpy_deg: list[float]) -> Transform:
     return Transform(
         translation=np.asarray(xyz, dtype=float),
         rotation=Rotation(RollPitchYaw(np.deg2rad(rpy_deg))),
@@ -127,10 +127,10 @@ class ArmConfig:
     gravity_compensation: bool = True
 
 
-def _DefaultCameraArm() -> ArmConfig:
+def _default_camera_arm() -> ArmConfig:
     deg = np.deg2rad
     return ArmConfig(
-        X_WB=_Pose([-1.25, 0.0, 0.8], [0.0, 0.0, 0.0]),
+        X_WB=_pose([-1.25, 0.0, 0.8], [0.0, 0.0, 0.0]),
         q_seeds=[
             deg([0.0, -90.0, 90.0, 0.0, 90.0, 0.0]).tolist(),
             deg([0.0, -90.0, -90.0, 0.0, -90.0, 0.0]).tolist(),
@@ -140,10 +140,10 @@ def _DefaultCameraArm() -> ArmConfig:
     )
 
 
-def _DefaultToolArm() -> ArmConfig:
+def _default_tool_arm() -> ArmConfig:
     deg = np.deg2rad
     return ArmConfig(
-        X_WB=_Pose([-0.6, -0.3, 0.7], [0.0, 0.0, 0.0]),
+        X_WB=_pose([-0.6, -0.3, 0.7], [0.0, 0.0, 0.0]),
         q_seeds=[
             # The family that occludes the camera least over the viewed area (~6 % mean).
             deg([28.0, 38.0, -114.0, -104.0, -118.0, 0.0]).tolist(),
@@ -176,7 +176,7 @@ class Scenario:
     """Everything MakeStation needs.
 
     Attributes:
-        task: a task name of `rgb2dmp.diagrams.tasks.TaskNames()`: "unveil" (vine scene,
+        task: a task name of `rgb2dmp.diagrams.tasks.task_names()`: "unveil" (vine scene,
             unveiling gripper) or "grasp" (table, RG2-like gripper); its `StationLayout` is
             what the station builds.
         scene_seed: seed of the randomised scene (same seed, same scene).
@@ -207,13 +207,13 @@ class Scenario:
     task: str = "unveil"
     scene_seed: int = 0
     scene: bool = True
-    plant_config: MultibodyPlantConfig = field(default_factory=_DefaultPlantConfig)
-    camera: CameraConfig = field(default_factory=_DefaultCameraConfig)
-    visualization: VisualizationConfig = field(default_factory=_DefaultVisualizationConfig)
+    plant_config: MultibodyPlantConfig = field(default_factory=_default_plant_config)
+    camera: CameraConfig = field(default_factory=_default_camera_config)
+    visualization: VisualizationConfig = field(default_factory=_default_visualization_config)
     directives: list[ModelDirective] = field(default_factory=list)
     viewpoint: ViewpointConfig = field(default_factory=ViewpointConfig)
-    camera_arm: ArmConfig = field(default_factory=_DefaultCameraArm)
-    tool_arm: ArmConfig = field(default_factory=_DefaultToolArm)
+    camera_arm: ArmConfig = field(default_factory=_default_camera_arm)
+    tool_arm: ArmConfig = field(default_factory=_default_tool_arm)
     tool_home_offset: list[float] = field(default_factory=lambda: [0.3, 0.2, -0.2])
     diff_ik: DiffIkConfig = field(default_factory=DiffIkConfig)
     gripper_kp: float = 2000.0
@@ -223,7 +223,7 @@ class Scenario:
 
     def __post_init__(self):
         if self.scene_config is None:
-            self.scene_config = GetTask(self.task).layout.scene_config_type()
+            self.scene_config = get_task(self.task).layout.scene_config_type()
 
 
 SCENE_CONFIG_KEY = "scene_config"
@@ -232,20 +232,20 @@ type depends on the task, and the scene configs use postponed annotations and tu
 yaml_load_typed does not read)."""
 
 
-def _TaskLayout(scenario: Scenario, source: str) -> StationLayout:
+def _task_layout(scenario: Scenario, source: str) -> StationLayout:
     """The station layout of scenario.task.
 
     Raises:
         InputError: an unknown task (the message names the source and the key).
     """
-    if scenario.task not in TaskNames():
+    if scenario.task not in task_names():
         raise InputError(
-            f"scenario {source}: key 'task' must be one of {TaskNames()}, got {scenario.task!r}"
+            f"scenario {source}: key 'task' must be one of {task_names()}, got {scenario.task!r}"
         )
-    return GetTask(scenario.task).layout
+    return get_task(scenario.task).layout
 
 
-def _ApplySceneConfig(config, node: yaml.Node, key: str, source: str):
+def _apply_scene_config(config, node: yaml.Node, key: str, source: str):
     """A copy of the scene config `config` with the YAML mapping `node` applied and validated."""
     try:
         values = yaml.safe_load(yaml.serialize(node))
@@ -270,17 +270,17 @@ def _ApplySceneConfig(config, node: yaml.Node, key: str, source: str):
         changes[name] = value
     result = dataclasses.replace(config, **changes)
     try:
-        result.Validate()
+        result.validate()
     except (ValueError, TypeError) as err:
         raise InputError(f"scenario {source}: key {key}.{err}") from err
     return result
 
 
-def _IsSchemaStruct(value) -> bool:
+def _is_schema_struct(value) -> bool:
     return dataclasses.is_dataclass(value) or hasattr(type(value), "__fields__")
 
 
-def _FindBadKey(defaults, node: yaml.Node, prefix: str) -> str | None:
+def _find_bad_key(defaults, node: yaml.Node, prefix: str) -> str | None:
     """The dotted key under `node` that yaml_load_typed rejects, searched key by key."""
     if not isinstance(node, yaml.MappingNode):
         return None
@@ -292,13 +292,13 @@ def _FindBadKey(defaults, node: yaml.Node, prefix: str) -> str | None:
         except Exception:  # noqa: BLE001 - any rejection marks this key
             child = getattr(defaults, key, None)
             deeper = None
-            if child is not None and _IsSchemaStruct(child):
-                deeper = _FindBadKey(child, value_node, f"{prefix}{key}.")
+            if child is not None and _is_schema_struct(child):
+                deeper = _find_bad_key(child, value_node, f"{prefix}{key}.")
             return deeper or f"{prefix}{key}"
     return None
 
 
-def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
+def _load(defaults: Scenario, text: str, source: str) -> Scenario:
     try:
         root = yaml.compose(text)
     except yaml.YAMLError as err:
@@ -312,20 +312,20 @@ def _Load(defaults: Scenario, text: str, source: str) -> Scenario:
     try:
         scenario = yaml_load_typed(data=yaml.serialize(root), defaults=copy.deepcopy(defaults))
     except Exception as err:  # noqa: BLE001 - re-raised with the file and the key
-        key = _FindBadKey(defaults, root, "")
+        key = _find_bad_key(defaults, root, "")
         where = f"key {key!r}" if key else "a key"
         raise InputError(f"scenario {source}: {where} is invalid: {err}") from err
-    config_type = _TaskLayout(scenario, source).scene_config_type
+    config_type = _task_layout(scenario, source).scene_config_type
     if not isinstance(scenario.scene_config, config_type):  # another task's: its defaults
         scenario.scene_config = config_type()
     for node in scene_nodes:
-        scenario.scene_config = _ApplySceneConfig(
+        scenario.scene_config = _apply_scene_config(
             scenario.scene_config, node, SCENE_CONFIG_KEY, source
         )
     return scenario
 
 
-def _Validate(scenario: Scenario, source: str) -> None:
+def _validate(scenario: Scenario, source: str) -> None:
     def fail(key: str, expected: str, value) -> None:
         raise InputError(f"scenario {source}: key {key!r} must be {expected}, got {value!r}")
 
@@ -354,8 +354,8 @@ def _Validate(scenario: Scenario, source: str) -> None:
         fail("sim_duration", "positive (s)", scenario.sim_duration)
 
 
-def DumpScenario(scenario: Scenario) -> str:
-    """The scenario as YAML text that LoadScenario(data=...) reads back to an equal scenario.
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML text that load_scenario(data=...) reads back to an equal scenario.
 
     yaml_dump_typed writes the Drake-typed fields; the scene config is written as a plain
     mapping (see SCENE_CONFIG_KEY).
@@ -372,7 +372,7 @@ def DumpScenario(scenario: Scenario) -> str:
     return yaml_dump_typed(typed) + yaml.safe_dump(scene, sort_keys=False, default_flow_style=None)
 
 
-def LoadScenario(
+def load_scenario(
     filename: str | Path | None = None,
     data: str | None = None,
     overrides: str | None = None,
@@ -394,7 +394,7 @@ def LoadScenario(
             file, or "<data>"/"<overrides>", and the key).
     """
     if filename is not None and data is not None:
-        raise ValueError("LoadScenario takes at most one of filename and data")
+        raise ValueError("load_scenario takes at most one of filename and data")
     scenario = Scenario()
     if filename is not None:
         path = Path(filename)
@@ -404,15 +404,15 @@ def LoadScenario(
                 path = candidate
             else:
                 raise InputError(f"filename: no scenario file at {str(filename)!r}")
-        scenario = _Load(scenario, path.read_text(), str(path))
+        scenario = _load(scenario, path.read_text(), str(path))
         source = str(path)
     elif data is not None:
-        scenario = _Load(scenario, data, "<data>")
+        scenario = _load(scenario, data, "<data>")
         source = "<data>"
     else:
         source = "<defaults>"
     if overrides is not None:
-        scenario = _Load(scenario, overrides, "<overrides>")
+        scenario = _load(scenario, overrides, "<overrides>")
         source = f"{source} + <overrides>"
-    _Validate(scenario, source)
+    _validate(scenario, source)
     return scenario

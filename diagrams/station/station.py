@@ -9,7 +9,7 @@ viewpoint (InverseKinematics at build time, `rgb2dmp.diagrams.station.viewpoint`
 follows the pose on its ``tool_arm.desired_pose`` input (`rgb2dmp.diagrams.station.control`).
 
 The task is the seam: `Scenario.task` names a task of the registry
-(`rgb2dmp.diagrams.tasks.GetTask`), whose `StationLayout` (`rgb2dmp.diagrams.station.layout`)
+(`rgb2dmp.diagrams.tasks.get_task`), whose `StationLayout` (`rgb2dmp.diagrams.station.layout`)
 gives the scene (its maker and how it enters the plant), the tool arm's gripper and the plane
 the camera looks at ("unveil": the vine, seen along +x, the unveiling gripper; "grasp": the
 table top, seen from above, the RG2-like gripper). MakeStation assembles the diagram from small
@@ -88,8 +88,8 @@ from rgb2dmp.diagrams.station.plant import (
     SetStartPositions,
 )
 from rgb2dmp.diagrams.station.scenario import Scenario
-from rgb2dmp.diagrams.station.viewpoint import PlaneRotation, SolveScenarioViewpoint
-from rgb2dmp.diagrams.tasks import GetTask
+from rgb2dmp.diagrams.station.viewpoint import SolveScenarioViewpoint, plane_rotation
+from rgb2dmp.diagrams.tasks import get_task
 from rgb2dmp.system.errors import InputError
 
 __all__ = [
@@ -97,7 +97,7 @@ __all__ = [
     "MakeStation",
     "Station",
     "StationInfo",
-    "ToolPose",
+    "tool_pose",
 ]
 
 
@@ -195,19 +195,19 @@ def InitializeStationContext(info: StationInfo, root_context: Context) -> None:
     info.diff_ik.SetPositions(info.diff_ik.GetMyMutableContextFromRoot(root_context), q)
 
 
-def ToolPose(info: StationInfo, p_WT) -> RigidTransform:
+def tool_pose(info: StationInfo, p_WT) -> RigidTransform:
     """X_WT with the tool at `p_WT` (m, world) in its home orientation (unveil: facing into the
     task plane; grasp: horizontal, approaching along world +x)."""
     return RigidTransform(info.X_WT_home.rotation(), np.asarray(p_WT, dtype=float))
 
 
-def _Layout(scenario: Scenario) -> StationLayout:
-    """The station layout of scenario.task (`rgb2dmp.diagrams.tasks.GetTask`).
+def _layout(scenario: Scenario) -> StationLayout:
+    """The station layout of scenario.task (`rgb2dmp.diagrams.tasks.get_task`).
 
     Raises:
         InputError: an unknown task, or scenario.scene_config not of the layout's type.
     """
-    layout = GetTask(scenario.task).layout
+    layout = get_task(scenario.task).layout
     if not isinstance(scenario.scene_config, layout.scene_config_type):
         raise InputError(
             f"scenario.scene_config must be a {layout.scene_config_type.__name__} for task "
@@ -216,7 +216,7 @@ def _Layout(scenario: Scenario) -> StationLayout:
     return layout
 
 
-def _MakeScene(scenario: Scenario, layout: StationLayout):
+def _make_scene(scenario: Scenario, layout: StationLayout):
     """The task's scene from the scenario's seed and scene config; None if `scenario.scene` is
     False."""
     if not scenario.scene:
@@ -224,7 +224,7 @@ def _MakeScene(scenario: Scenario, layout: StationLayout):
     return layout.make_scene(scenario.scene_seed, scenario.scene_config)
 
 
-def _TaskPlane(scene, p_WV, n_W) -> tuple[np.ndarray, np.ndarray]:
+def _task_plane(scene, p_WV, n_W) -> tuple[np.ndarray, np.ndarray]:
     """The plane the tool moves in (point, unit normal): the scene's; without a scene, a copy of
     the viewed plane (`p_WV`, `n_W`)."""
     return (p_WV.copy(), n_W.copy()) if scene is None else scene_plane(scene)
@@ -234,12 +234,12 @@ def _SolveToolHome(
     scenario: Scenario, model: ArmModel, p_WV, n_W, layout: StationLayout
 ) -> tuple[np.ndarray, RigidTransform]:
     """(q_tool_home, X_WT_home): the tool in the layout's home orientation at
-    scenario.tool_home_offset from `p_WV` (in the untilted camera axes, PlaneRotation(n_W)).
+    scenario.tool_home_offset from `p_WV` (in the untilted camera axes, plane_rotation(n_W)).
 
     Raises:
         InputError: the tool arm cannot reach it (the message names tool_home_offset).
     """
-    offset_W = PlaneRotation(n_W) @ np.asarray(scenario.tool_home_offset)
+    offset_W = plane_rotation(n_W) @ np.asarray(scenario.tool_home_offset)
     X_WT_home = RigidTransform(layout.tool_rotation(n_W), p_WV + offset_W)
     what = f"tool home pose (tool_home_offset={scenario.tool_home_offset} m)"
     try:
@@ -295,11 +295,11 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None, *, scene=Non
     """
     start = time.perf_counter()
     scenario = copy.deepcopy(scenario)
-    layout = _Layout(scenario)
+    layout = _layout(scenario)
     builder = DiagramBuilder()
     plant, scene_graph = AddPlant(builder, scenario)
     if scene is None:
-        scene = _MakeScene(scenario, layout)
+        scene = _make_scene(scenario, layout)
     elif not scenario.scene:
         raise ValueError("scene given for a scenario with scene: false")
     instances = AddStationModels(plant, scenario, layout, scene, with_gains=True)
@@ -307,7 +307,7 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None, *, scene=Non
     render_plant, render_scene_graph = AddRenderMirror(builder, plant, scenario, layout, scene)
 
     p_WV, n_W = layout.view(scenario.scene_config, scene)
-    task_plane_point_W, task_plane_normal_W = _TaskPlane(scene, p_WV, n_W)
+    task_plane_point_W, task_plane_normal_W = _task_plane(scene, p_WV, n_W)
     camera_model = MakeArmModel(scenario.camera_arm.X_WB.GetDeterministicValue(), "camera_mount")
     tool_model = MakeArmModel(scenario.tool_arm.X_WB.GetDeterministicValue(), layout.gripper)
     q_camera, X_WC = SolveScenarioViewpoint(scenario, camera_model, p_WV, n_W)

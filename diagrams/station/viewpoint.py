@@ -8,9 +8,9 @@ then by ``yaw_deg`` about the world vertical (positive: the optical axis turns f
 counter-clockwise seen from above). The camera stays ``distance`` from p_WV along its optical axis.
 
 An episode's viewpoint is "default" (the demos' viewpoint: DEFAULT_DISTANCE, image plane parallel
-to the task plane) or "random": per scene seed (`RandomViewpoint`) the distance uniformly in
+to the task plane) or "random": per scene seed (`random_viewpoint`) the distance uniformly in
 DISTANCE_RANGE and the yaw and pitch tilts uniformly in +-MAX_TILT_DEG; a draw the camera arm
-cannot reach is redrawn from the same stream (`BuildAtViewpoint`).
+cannot reach is redrawn from the same stream (`build_at_viewpoint`).
 """
 
 from __future__ import annotations
@@ -37,14 +37,14 @@ __all__ = [
     "DISTANCE_RANGE",
     "MAX_TILT_DEG",
     "VIEWPOINTS",
-    "BuildAtViewpoint",
-    "PlaneRotation",
-    "RandomViewpoint",
+    "build_at_viewpoint",
+    "plane_rotation",
+    "random_viewpoint",
     "SetViewpoint",
     "SolveScenarioViewpoint",
     "SolveViewpoint",
     "UnreachableViewpointError",
-    "ViewpointPose",
+    "viewpoint_pose",
 ]
 
 T = TypeVar("T")
@@ -75,7 +75,7 @@ _VIEWPOINT_STREAM = 0x56494557  # "VIEW": the viewpoint's random stream, apart f
 _MAX_VIEWPOINT_DRAWS = 8
 
 
-def PlaneRotation(n_W: Sequence[float]) -> RotationMatrix:
+def plane_rotation(n_W: Sequence[float]) -> RotationMatrix:
     """R_WC of a camera (or tool) looking into a plane with unit normal `n_W`, untilted.
 
     Camera z = -n (into the plane); camera y (image down) is world -z projected onto the plane,
@@ -100,7 +100,7 @@ def PlaneRotation(n_W: Sequence[float]) -> RotationMatrix:
     return RotationMatrix(np.column_stack([x, y, z]))
 
 
-def ViewpointPose(
+def viewpoint_pose(
     distance: float,
     yaw_deg: float,
     pitch_deg: float,
@@ -125,7 +125,7 @@ def ViewpointPose(
         if not np.isfinite(value):
             raise ValueError(f"{name} must be finite, got {value!r}")
     p_WV = np.asarray(p_WV, dtype=float).reshape(3)
-    R_WC0 = PlaneRotation(n_W)
+    R_WC0 = plane_rotation(n_W)
     R_pitch = RotationMatrix.MakeXRotation(-np.deg2rad(pitch_deg))
     R_yaw = RotationMatrix.MakeZRotation(np.deg2rad(yaw_deg))
     R_WC = R_yaw @ R_WC0 @ R_pitch
@@ -166,7 +166,7 @@ def SolveViewpoint(
     """
     if not 0.5 <= distance <= 1.0:
         raise ValueError(f"distance must be in [0.5, 1.0] m, got {distance!r}")
-    X_WC = ViewpointPose(distance, yaw_deg, pitch_deg, p_WV, n_W)
+    X_WC = viewpoint_pose(distance, yaw_deg, pitch_deg, p_WV, n_W)
     what = f"viewpoint (distance={distance} m, yaw={yaw_deg} deg, pitch={pitch_deg} deg)"
     try:
         q = SolveArmIk(arm, X_WC, ik_seeds(q_seeds), what)
@@ -227,7 +227,7 @@ def SetViewpoint(
     return X_WC
 
 
-def RandomViewpoint(seed: int, draw: int = 0) -> ViewpointConfig:
+def random_viewpoint(seed: int, draw: int = 0) -> ViewpointConfig:
     """The `draw`-th random viewpoint of scene `seed` (same seed and draw, same viewpoint).
 
     Returns:
@@ -247,7 +247,7 @@ def RandomViewpoint(seed: int, draw: int = 0) -> ViewpointConfig:
     )
 
 
-def BuildAtViewpoint(
+def build_at_viewpoint(
     seed: int, viewpoint: str, build: Callable[[ViewpointConfig], T]
 ) -> tuple[T, dict]:
     """``build(viewpoint)`` for a scene's viewpoint, redrawing unreachable random viewpoints.
@@ -275,7 +275,7 @@ def BuildAtViewpoint(
         config = ViewpointConfig(distance=DEFAULT_DISTANCE)
         return build(config), {**asdict(config), "draws": 1}
     for draw in range(_MAX_VIEWPOINT_DRAWS):
-        config = RandomViewpoint(seed, draw)
+        config = random_viewpoint(seed, draw)
         try:
             return build(config), {**asdict(config), "draws": draw + 1}
         except UnreachableViewpointError:

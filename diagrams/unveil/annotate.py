@@ -1,7 +1,7 @@
 """The unveil task's part of ``rgb2dmp annotate``: a person's sweeps on simulated vine scenes.
 
-`UnveilAnnotation`: one simulated unveil scene per seed (`SlotEpisode`, as generate-demos
-collects a slot's scene). A try fits the DMP to the drawn path (`FitDrawnPath`), runs the
+`UnveilAnnotation`: one simulated unveil scene per seed (`slot_episode`, as generate-demos
+collects a slot's scene). A try fits the DMP to the drawn path (`fit_drawn_path`), runs the
 episode (`RunUnveil`) and measures the visible stem fraction (`rgb2dmp.diagrams.unveil.success`,
 success at >= 0.8). The stored sample's ``trajectory_px_xy`` is the drawn path, its meta the
 demonstrator's scene fields (`UnveilSceneMeta`: scene seed, camera, task plane, viewpoint,
@@ -21,20 +21,24 @@ import numpy as np
 from rgb2dmp.diagrams.annotate.annotation import PERSON_POLICY, Annotation, Scene
 from rgb2dmp.diagrams.annotate.annotation_task import AnnotationTask
 from rgb2dmp.diagrams.annotate.images import ImageAnnotation
-from rgb2dmp.diagrams.annotate.path_fit import FitDrawnPath
+from rgb2dmp.diagrams.annotate.path_fit import fit_drawn_path
 from rgb2dmp.diagrams.annotate.simulated import BuiltScene, Executed, SimulatedAnnotation
-from rgb2dmp.diagrams.episodes.seeds import UNVEIL_PERSON_REFUSED, CheckPersonScenes
-from rgb2dmp.diagrams.unveil.demos import DEMO_BACKGROUNDS, SlotEpisode
+from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
+from rgb2dmp.diagrams.episodes.seeds import UNVEIL_PERSON_REFUSED, check_person_scenes
+from rgb2dmp.diagrams.station.viewpoint import build_at_viewpoint
+from rgb2dmp.diagrams.unveil.demonstrator import UnveilSceneMeta
+from rgb2dmp.diagrams.unveil.demos import DEMO_BACKGROUNDS, slot_episode
+from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
+from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
+from rgb2dmp.diagrams.unveil.task import unveil_scenario
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["UNVEIL_ANNOTATION", "UnveilAnnotation", "UnveilAnnotationTask", "UnveilOutcomeText"]
+__all__ = ["UNVEIL_ANNOTATION", "UnveilAnnotation", "UnveilAnnotationTask", "unveil_outcome_text"]
 
 
-def UnveilOutcomeText(success: bool, visible_stem_fraction: float) -> str:
+def unveil_outcome_text(success: bool, visible_stem_fraction: float) -> str:
     """An unveil try's outcome in words: unveiled or not, and the fraction against the
     threshold (`rgb2dmp.diagrams.unveil.success`)."""
-    from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
-
     verdict = "unveiled" if success else "not unveiled"
     return (
         f"{verdict}, visible stem fraction {visible_stem_fraction:.2f} "
@@ -67,51 +71,46 @@ class UnveilAnnotation(SimulatedAnnotation):
         viewpoint: str = "default",
         background: str = "white",
     ):
-        CheckPersonScenes(seeds, UNVEIL_PERSON_REFUSED, "1000:1143 (SIM_DEMO_SEEDS)")
+        check_person_scenes(seeds, UNVEIL_PERSON_REFUSED, "1000:1143 (SIM_DEMO_SEEDS)")
         self._specs = {
-            int(seed): SlotEpisode(int(seed), viewpoint, background, slot)
+            int(seed): slot_episode(int(seed), viewpoint, background, slot)
             for slot, seed in enumerate(seeds)
         }
         for spec in self._specs.values():
-            spec.Validate()
+            spec.validate()
         scenes = [Scene(f"person_{s:06d}", f"scene seed {s}", seed=s) for s in seeds]
         super().__init__(scenes, out, split, "unveil")
 
-    def Help(self, scene: Scene) -> str:
+    def help(self, scene: Scene) -> str:
         return (
             "Draw the path the tool's fingers follow to sweep the leaves off the target stem "
             "(start by the stem, at the top of the bunch). Submit executes it in the simulated "
             "station (a few seconds); an unveiled stem stores the scene, else draw again."
         )
 
-    def _FitPath(self, points_px) -> tuple[np.ndarray, np.ndarray]:
-        return FitDrawnPath(points_px)
+    def _fit_path(self, points_px) -> tuple[np.ndarray, np.ndarray]:
+        return fit_drawn_path(points_px)
 
     def _BuildScene(self, scene: Scene, meshcat) -> BuiltScene:
-        from rgb2dmp.diagrams.episodes.policy_wiring import Rgb
-        from rgb2dmp.diagrams.station.viewpoint import BuildAtViewpoint
-        from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram
-        from rgb2dmp.diagrams.unveil.task import UnveilScenario
-
         spec = self._specs[scene.seed]
         policy = self._PersonPolicy(2)
-        unveil, _ = BuildAtViewpoint(
+        unveil, _ = build_at_viewpoint(
             scene.seed,
             spec.viewpoint,
-            lambda viewpoint: MakeUnveilDiagram(UnveilScenario(spec, viewpoint), policy, meshcat),
+            lambda viewpoint: MakeUnveilDiagram(unveil_scenario(spec, viewpoint), policy, meshcat),
         )
-        image = Rgb(unveil.diagram.GetOutputPort("camera.rgb_image").Eval(unveil.CreateContext()))
+        image = rgb_array(
+            unveil.diagram.GetOutputPort("camera.rgb_image").Eval(unveil.CreateContext())
+        )
         return BuiltScene(scene.name, unveil, policy, image)
 
     def _Execute(self, scene: Scene, built: BuiltScene, configure, record_html: Path):
-        from rgb2dmp.diagrams.unveil.episode import RunUnveil
-
         result = RunUnveil(built.episode, configure=configure, record_html=record_html)
         fraction = float(result.visible_stem_fraction)
         return Executed(
             success=bool(result.success),
             measures={"visible_stem_fraction": round(fraction, 4)},
-            text=UnveilOutcomeText(bool(result.success), fraction),
+            text=unveil_outcome_text(bool(result.success), fraction),
             path_px=result.path_px,
             image_after=result.image_after,
             result=result,
@@ -121,8 +120,6 @@ class UnveilAnnotation(SimulatedAnnotation):
         self, scene: Scene, built: BuiltScene, path_px: np.ndarray, executed: Executed, log: dict
     ) -> tuple:
         """The drawn path on the image shown, with the demonstrator's fields that apply."""
-        from rgb2dmp.diagrams.unveil.demonstrator import UnveilSceneMeta
-
         unveil, result = built.episode, executed.result
         meta = {
             **UnveilSceneMeta(unveil, result),
@@ -138,7 +135,7 @@ class UnveilAnnotationTask(AnnotationTask):
     """``rgb2dmp annotate --task unveil``: `UnveilAnnotation` on ``--seeds``, or
     `ImageAnnotation` on ``--images``."""
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         group.add_argument(
             "--viewpoint",
             default="default",
@@ -152,14 +149,14 @@ class UnveilAnnotationTask(AnnotationTask):
             help="--seeds: the backboard, as for generate-demos",
         )
 
-    def CheckArguments(self, args: argparse.Namespace) -> None:
+    def check_arguments(self, args: argparse.Namespace) -> None:
         if args.images is None:
             return
         for name, default in (("viewpoint", "default"), ("background", "white")):
             if getattr(args, name) != default:
                 raise InputError(f"--{name} is for simulated scenes (--seeds), not --images")
 
-    def MakeAnnotation(
+    def make_annotation(
         self, args: argparse.Namespace, seeds: range | None, out: Path, split: str
     ) -> Annotation:
         if seeds is None:

@@ -9,7 +9,7 @@ only, so one kind and seed always give the same pixels:
 * "shapes" is a distractor for domain randomisation: a colour gradient under rectangles,
   ellipses, stripes and lines of any colour (greens and browns included), nothing vine-like.
 
-:func:`TexturePath` writes any other kind and seed into a cache folder on demand.
+:func:`texture_path` writes any other kind and seed into a cache folder on demand.
 Drake's SDFormat parser takes a PNG as ``<drake:diffuse_map>`` (a URI: ``file://`` or
 ``package://``) under ``//visual/material``; RenderEngineVtk stretches it over each face of a
 box, so the texture's aspect ratio should match the backboard face (width along world y,
@@ -31,13 +31,13 @@ __all__ = [
     "COMMITTED_TEXTURE_SEEDS",
     "TEXTURE_SIZE",
     "TEXTURE_KINDS",
-    "CommittedTexturePath",
-    "DefaultTextureCacheDir",
-    "MakeBusyTexture",
-    "MakeShapesTexture",
-    "MakeTexture",
-    "TexturePath",
-    "WriteTexture",
+    "committed_texture_path",
+    "default_texture_cache_dir",
+    "make_busy_texture",
+    "make_shapes_texture",
+    "make_texture",
+    "texture_path",
+    "write_texture",
 ]
 
 TEXTURE_SIZE = (640, 768)
@@ -47,7 +47,7 @@ COMMITTED_TEXTURE_SEEDS = (0, 1, 2, 3)
 """Seeds whose textures are committed under ``models/textures/``."""
 
 TEXTURE_KINDS = ("busy", "shapes")
-"""Kinds of texture :func:`MakeTexture` draws."""
+"""Kinds of texture :func:`make_texture` draws."""
 
 BACKGROUNDS = ("white", *TEXTURE_KINDS)
 """Backboard looks of a vine scene: plain white or one of the texture kinds."""
@@ -82,7 +82,7 @@ def _check_size(size) -> tuple[int, int]:
     return int(size[0]), int(size[1])
 
 
-def MakeTexture(kind: str, seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+def make_texture(kind: str, seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
     """Draws a texture of `kind` (one of TEXTURE_KINDS); see the module docstring.
 
     Args:
@@ -97,14 +97,14 @@ def MakeTexture(kind: str, seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> n
         ValueError: If ``kind`` is unknown, ``seed`` is negative or ``size`` is out of range.
     """
     if kind == "busy":
-        return MakeBusyTexture(seed, size)
+        return make_busy_texture(seed, size)
     if kind == "shapes":
-        return MakeShapesTexture(seed, size)
+        return make_shapes_texture(seed, size)
     raise ValueError(f"kind: expected one of {TEXTURE_KINDS}, got {kind!r}")
 
 
-def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
-    """Draws a foliage-like busy texture (arguments and result as :func:`MakeTexture`)."""
+def make_busy_texture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """Draws a foliage-like busy texture (arguments and result as :func:`make_texture`)."""
     seed = _check_seed(seed)
     height, width = _check_size(size)
     rng = np.random.default_rng(seed)
@@ -162,9 +162,9 @@ def MakeBusyTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarr
     return cv2.GaussianBlur(image, (3, 3), 0)
 
 
-def MakeShapesTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+def make_shapes_texture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
     """Draws a distractor texture of random shapes (arguments and result as
-    :func:`MakeTexture`)."""
+    :func:`make_texture`)."""
     seed = _check_seed(seed)
     height, width = _check_size(size)
     rng = np.random.default_rng([0x53484150, seed])  # "SHAP": apart from the busy stream
@@ -199,10 +199,10 @@ def MakeShapesTexture(seed: int, size: tuple[int, int] = TEXTURE_SIZE) -> np.nda
     return cv2.GaussianBlur(image, (3, 3), 0)
 
 
-def WriteTexture(
+def write_texture(
     seed: int, path: str | os.PathLike, size: tuple[int, int] = TEXTURE_SIZE, kind: str = "busy"
 ):
-    """Writes :func:`MakeTexture` ``(kind, seed, size)`` as a PNG file.
+    """Writes :func:`make_texture` ``(kind, seed, size)`` as a PNG file.
 
     Args:
         seed: Texture seed.
@@ -216,7 +216,7 @@ def WriteTexture(
     path = Path(path).resolve()
     if path.suffix.lower() != ".png":
         raise ValueError(f"path: expected a .png file, got {str(path)!r}")
-    image = MakeTexture(kind, seed, size)
+    image = make_texture(kind, seed, size)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     if not cv2.imwrite(str(tmp), cv2.cvtColor(image, cv2.COLOR_RGB2BGR)):
@@ -225,7 +225,7 @@ def WriteTexture(
     return path
 
 
-def CommittedTexturePath(index: int) -> Path:
+def committed_texture_path(index: int) -> Path:
     """Path of the committed texture ``models/textures/busy_<index>.png``.
 
     Raises:
@@ -236,13 +236,13 @@ def CommittedTexturePath(index: int) -> Path:
     return TEXTURES_DIR / f"busy_{index}.png"
 
 
-def DefaultTextureCacheDir() -> Path:
+def default_texture_cache_dir() -> Path:
     """``$RGB2DMP_CACHE/textures``, or ``~/.cache/rgb2dmp/textures`` without the variable."""
     root = os.environ.get("RGB2DMP_CACHE", str(Path.home() / ".cache" / "rgb2dmp"))
     return Path(root) / "textures"
 
 
-def TexturePath(seed: int, cache_dir: str | os.PathLike | None = None, kind: str = "busy") -> Path:
+def texture_path(seed: int, cache_dir: str | os.PathLike | None = None, kind: str = "busy") -> Path:
     """Path of the texture of ``kind`` and ``seed``, generating it into a cache folder if needed.
 
     Busy seeds in :data:`COMMITTED_TEXTURE_SEEDS` resolve to the committed PNGs (when no
@@ -250,7 +250,7 @@ def TexturePath(seed: int, cache_dir: str | os.PathLike | None = None, kind: str
 
     Args:
         seed: Texture seed (non-negative).
-        cache_dir: Folder for generated textures; default :func:`DefaultTextureCacheDir`.
+        cache_dir: Folder for generated textures; default :func:`default_texture_cache_dir`.
         kind: one of TEXTURE_KINDS.
 
     Returns:
@@ -260,17 +260,17 @@ def TexturePath(seed: int, cache_dir: str | os.PathLike | None = None, kind: str
     if kind not in TEXTURE_KINDS:
         raise ValueError(f"kind: expected one of {TEXTURE_KINDS}, got {kind!r}")
     if cache_dir is None and kind == "busy" and seed in COMMITTED_TEXTURE_SEEDS:
-        path = CommittedTexturePath(int(seed))
+        path = committed_texture_path(int(seed))
         if path.exists():
             return path
     if cache_dir is None:
-        cache_dir = DefaultTextureCacheDir()
+        cache_dir = default_texture_cache_dir()
     path = Path(cache_dir).resolve() / f"{kind}_{seed}.png"
     if not path.exists():
-        WriteTexture(seed, path, kind=kind)
+        write_texture(seed, path, kind=kind)
     return path
 
 
 if __name__ == "__main__":
     for s in COMMITTED_TEXTURE_SEEDS:
-        print(WriteTexture(s, CommittedTexturePath(s)))
+        print(write_texture(s, committed_texture_path(s)))

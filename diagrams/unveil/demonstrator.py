@@ -22,7 +22,7 @@ their hinges):
   side, angle, radius growth, curvature and start point.
 * The first sweep goes to the tool arm's side (rule "tool", the default: the sim demos of the
   shipped checkpoints) or, with rule "camera", away from the camera's side when the camera looks
-  from the tool arm's side by more than CAMERA_SIDE_MARGIN (`PreferredSide`); with rule
+  from the tool arm's side by more than CAMERA_SIDE_MARGIN (`preferred_side`); with rule
   "neighbours", towards the side on which more of the other leaves hinge within NEIGHBOUR_REACH
   of the stem, and by rule "camera" where as many hinge on either side.
 """
@@ -35,7 +35,10 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy, WeightsFromPixelPath
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import (
+    FixedWeightsPolicy,
+    weights_from_pixel_path,
+)
 from rgb2dmp.diagrams.station.scenario import Scenario
 from rgb2dmp.diagrams.unveil.episode import (
     MakeUnveilDiagram,
@@ -54,21 +57,21 @@ __all__ = [
     "CameraPose",
     "UnveilSceneMeta",
     "DEFAULT_MAX_TRIES",
-    "CameraSideAngle",
+    "camera_side_angle",
     "Demonstration",
-    "NeighbourHingeBalance",
-    "NeighboursSide",
+    "neighbour_hinge_balance",
+    "neighbours_side",
     "FirstSide",
     "SweepWeights",
-    "ToolArmSide",
+    "tool_arm_side",
     "SweepParams",
     "CollectDemonstration",
-    "NominalSweep",
-    "OccluderHinge",
-    "OccluderLean",
-    "PreferredSide",
-    "ProposeSweep",
-    "SampleSweep",
+    "nominal_sweep",
+    "occluder_hinge",
+    "occluder_lean",
+    "preferred_side",
+    "propose_sweep",
+    "sample_sweep",
 ]
 
 DEFAULT_MAX_TRIES = 8
@@ -98,7 +101,7 @@ class SweepParams:
     start_drop: float = 0.01
     start_shift: float = 0.0
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises ValueError naming the first bad field."""
         if self.side not in (-1, 1):
             raise ValueError(f"side must be -1 or +1; got {self.side!r}")
@@ -114,27 +117,27 @@ class SweepParams:
                 raise ValueError(f"{name} must be within +-0.05 m; got {value!r}")
 
 
-def _OnPlane(p_W, plane_point_W, n_W) -> np.ndarray:
+def _on_plane(p_W, plane_point_W, n_W) -> np.ndarray:
     p = np.asarray(p_W, dtype=float)
     return p - n_W * ((p - plane_point_W) @ n_W)
 
 
-def OccluderHinge(scene) -> np.ndarray:
+def occluder_hinge(scene) -> np.ndarray:
     """Mean hinge of the leaves hung over the target stem (world, m); the stem top if none."""
-    hinges = [leaf.hinge_W for leaf in scene.OccludingLeaves()]
+    hinges = [leaf.hinge_W for leaf in scene.occluding_leaves()]
     if not hinges:
         return np.asarray(scene.target.top_W, dtype=float)
     return np.mean(np.asarray(hinges, dtype=float), axis=0)
 
 
-def OccluderLean(scene, a) -> float:
+def occluder_lean(scene, a) -> float:
     """How far the occluding leaves' blades lean along the image-right axis `a` (unit, world)
     from their hinges, summed over the leaves (m; > 0: to image right)."""
-    return sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in scene.OccludingLeaves())
+    return sum(float((leaf.blade_centre_W - leaf.hinge_W) @ a) for leaf in scene.occluding_leaves())
 
 
 FIRST_SIDE_RULES = ("tool", "camera", "neighbours")
-"""How `PreferredSide` picks the first sweep's side (see the module docstring)."""
+"""How `preferred_side` picks the first sweep's side (see the module docstring)."""
 
 CAMERA_SIDE_MARGIN = 0.05
 """Lateral angle of the camera (rad, about 3 deg) beyond which the sweep goes away from it.
@@ -149,7 +152,7 @@ stem; and the arm ends between the camera and the stem). The first sweep by this
 (`benchmarks/sweep_sides.py` at commit ec87bf1)."""
 
 
-def CameraSideAngle(scene, X_WC) -> float:
+def camera_side_angle(scene, X_WC) -> float:
     """The camera's lateral angle about the target stem's bottom (rad): > 0 when the camera
     stands to image right of it (along the plane's image-right axis a), 0 straight in front."""
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
@@ -170,7 +173,7 @@ only, sweeping towards them unveils 154 of 175 scenes and away from them 83 (the
 against 435 of the 480 of data/unveil_sim_mixed2; 89 each of the 100 validation scenes."""
 
 
-def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
+def neighbour_hinge_balance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
     """How many more of the leaves not hung over the target stem hinge within `reach` (m) of its
     bottom on image right than on image left (along the plane's image-right axis)."""
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
@@ -183,15 +186,15 @@ def NeighbourHingeBalance(scene, X_WC, reach: float = NEIGHBOUR_REACH) -> int:
     return sum(0.0 < o < reach for o in offsets) - sum(-reach < o < 0.0 for o in offsets)
 
 
-def NeighboursSide(balance: int, camera_side: int) -> int:
-    """Rule "neighbours" from a `NeighbourHingeBalance`: towards it, else the rule "camera"'s
+def neighbours_side(balance: int, camera_side: int) -> int:
+    """Rule "neighbours" from a `neighbour_hinge_balance`: towards it, else the rule "camera"'s
     side (+1: image right)."""
     if balance == 0:
         return int(camera_side)
     return 1 if balance > 0 else -1
 
 
-def ToolArmSide(scene, X_WC, tool_base_W) -> int:
+def tool_arm_side(scene, X_WC, tool_base_W) -> int:
     """The image side the tool arm's base (world) stands on, seen from the target stem's bottom
     (+1: image right, -1: left)."""
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
@@ -199,34 +202,34 @@ def ToolArmSide(scene, X_WC, tool_base_W) -> int:
     return 1 if offset >= 0 else -1
 
 
-def _CheckRule(rule: str) -> None:
+def _check_rule(rule: str) -> None:
     if rule not in FIRST_SIDE_RULES:
         raise ValueError(f"first side rule must be one of {FIRST_SIDE_RULES}; got {rule!r}")
 
 
-def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
+def preferred_side(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     """The side the occluding leaves are swept to first (+1: image right, -1: left).
 
     With `tool_base_W` (the tool arm's base, world): the side the tool arm stands on, so that
     at the end the arm reaches in from that side and its links do not hang in front of the
     stem; with rule "camera", the other side when the camera looks from the tool arm's side by
     more than CAMERA_SIDE_MARGIN; with rule "neighbours", towards the side on which more other
-    leaves hinge near the stem (`NeighbourHingeBalance`), by rule "camera" where it is even.
+    leaves hinge near the stem (`neighbour_hinge_balance`), by rule "camera" where it is even.
     Without it: the side the occluding leaves already lean to, or, when they hang straight,
     the side away from the nearest other bunch.
     """
-    _CheckRule(rule)
+    _check_rule(rule)
     if tool_base_W is not None:
         if rule == "neighbours":
-            camera_side = PreferredSide(scene, X_WC, tool_base_W, "camera")
-            return NeighboursSide(NeighbourHingeBalance(scene, X_WC), camera_side)
-        side = ToolArmSide(scene, X_WC, tool_base_W)
-        if rule == "camera" and side * CameraSideAngle(scene, X_WC) > CAMERA_SIDE_MARGIN:
+            camera_side = preferred_side(scene, X_WC, tool_base_W, "camera")
+            return neighbours_side(neighbour_hinge_balance(scene, X_WC), camera_side)
+        side = tool_arm_side(scene, X_WC, tool_base_W)
+        if rule == "camera" and side * camera_side_angle(scene, X_WC) > CAMERA_SIDE_MARGIN:
             return -side
         return side
     a, _ = plane_axes(X_WC, scene.task_plane_normal_W)
     target = scene.target
-    lean = OccluderLean(scene, a)
+    lean = occluder_lean(scene, a)
     if abs(lean) > 0.005:
         return 1 if lean > 0 else -1
     others = [
@@ -240,18 +243,18 @@ def PreferredSide(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     return 1
 
 
-def NominalSweep(side: int) -> SweepParams:
+def nominal_sweep(side: int) -> SweepParams:
     """The first proposal for a side (+1: image right): SweepParams' defaults.
 
     Raises:
         ValueError: a side other than -1 or +1.
     """
     params = SweepParams(side=int(side))
-    params.Validate()
+    params.validate()
     return params
 
 
-def SampleSweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:
+def sample_sweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:
     """A seeded variation: side (preferred with probability 0.6), angle, growth, curvature,
     start point."""
     side = int(preferred_side) if rng.random() < 0.6 else -int(preferred_side)
@@ -265,7 +268,7 @@ def SampleSweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:
     )
 
 
-def ProposeSweep(
+def propose_sweep(
     scene,
     X_WC,
     intrinsics,
@@ -289,13 +292,13 @@ def ProposeSweep(
     Raises:
         ValueError: bad params; a start at the hinge.
     """
-    params.Validate()
+    params.validate()
     n = np.asarray(scene.task_plane_normal_W, dtype=float)
     n = n / np.linalg.norm(n)
     p_plane = np.asarray(plane_point_W, dtype=float)
     a, b = plane_axes(X_WC, n)
-    hinge = _OnPlane(OccluderHinge(scene), p_plane, n)
-    start = _OnPlane(scene.target.bottom_W, p_plane, n)
+    hinge = _on_plane(occluder_hinge(scene), p_plane, n)
+    start = _on_plane(scene.target.bottom_W, p_plane, n)
     start = start + params.start_drop * b + params.side * params.start_shift * a
     d = start - hinge
     r0 = float(np.hypot(d @ a, d @ b))
@@ -387,12 +390,12 @@ def CameraPose(unveil: UnveilDiagram):
 
 
 def FirstSide(unveil: UnveilDiagram, rule: str = "tool", X_WC=None) -> int:
-    """`PreferredSide` by `rule` in an unveil diagram's scene, camera pose (CameraPose unless
+    """`preferred_side` by `rule` in an unveil diagram's scene, camera pose (CameraPose unless
     given) and tool arm (+1: image right)."""
     info = unveil.station.info
     tool_base_W = info.scenario.tool_arm.X_WB.GetDeterministicValue().translation()
     X_WC = CameraPose(unveil) if X_WC is None else X_WC
-    return PreferredSide(info.scene, X_WC, tool_base_W, rule)
+    return preferred_side(info.scene, X_WC, tool_base_W, rule)
 
 
 def SweepWeights(
@@ -409,8 +412,8 @@ def SweepWeights(
     camera = info.camera_info
     intrinsics = (camera.focal_x(), camera.focal_y(), camera.center_x(), camera.center_y())
     X_WC = CameraPose(unveil) if X_WC is None else X_WC
-    path_px, _ = ProposeSweep(info.scene, X_WC, intrinsics, unveil.plane_point_W, params)
-    return WeightsFromPixelPath(path_px, unveil.image_size_wh, N_KERNELS), path_px
+    path_px, _ = propose_sweep(info.scene, X_WC, intrinsics, unveil.plane_point_W, params)
+    return weights_from_pixel_path(path_px, unveil.image_size_wh, N_KERNELS), path_px
 
 
 def CollectDemonstration(
@@ -440,7 +443,7 @@ def CollectDemonstration(
         raise ValueError(f"max_tries must be an integer >= 1; got {max_tries!r}")
     if max_tries < 1:
         raise ValueError(f"max_tries must be >= 1; got {max_tries}")
-    _CheckRule(first_side)
+    _check_rule(first_side)
     rng = np.random.default_rng(seed)
     policy = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
     policy.set_name("demonstrator")
@@ -453,11 +456,11 @@ def CollectDemonstration(
     result = None
     for k in range(int(max_tries)):
         if k == 0:
-            params = NominalSweep(preferred)
+            params = nominal_sweep(preferred)
         elif k == 1:
-            params = NominalSweep(-preferred)
+            params = nominal_sweep(-preferred)
         else:
-            params = SampleSweep(rng, preferred)
+            params = sample_sweep(rng, preferred)
         weights, _ = SweepWeights(unveil, params, X_WC)
 
         def configure(root, weights=weights):

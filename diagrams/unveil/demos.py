@@ -2,11 +2,11 @@
 
 A slot's scene is collected from the default viewpoint as in the paper or, with ``--viewpoint
 random``, from the scene's random viewpoint (`rgb2dmp.diagrams.station.viewpoint.
-RandomViewpoint`: the same distribution as the evaluation's random viewpoints, drawn from the
+random_viewpoint`: the same distribution as the evaluation's random viewpoints, drawn from the
 scene seed, so disjoint scene seeds give disjoint scenes and viewpoints). The demonstrator
 (`rgb2dmp.diagrams.unveil.demonstrator.CollectDemonstration`) proposes up to ``--max-tries``
 sweeps, its variations seeded by the slot's variation seed, the first one to the side of
-``--first-side`` (`PreferredSide`): "tool" (the tool arm's side, the default, as for the
+``--first-side`` (`preferred_side`): "tool" (the tool arm's side, the default, as for the
 shipped sim checkpoints' demos), "camera" or "neighbours".
 
 Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay unseen);
@@ -24,15 +24,21 @@ from __future__ import annotations
 import argparse
 
 from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
+from rgb2dmp.diagrams.episodes.seeds import check_demo_scenes
+from rgb2dmp.diagrams.station.viewpoint import build_at_viewpoint
+from rgb2dmp.diagrams.unveil.backgrounds import COMMITTED_TEXTURE_SEEDS, default_texture_cache_dir
+from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES, CollectDemonstration
+from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
+from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.errors import InputError
 
-__all__ = ["DEMO_BACKGROUNDS", "MIXED_BACKGROUNDS", "SlotEpisode", "UnveilDemos"]
+__all__ = ["DEMO_BACKGROUNDS", "MIXED_BACKGROUNDS", "slot_episode", "UnveilDemos"]
 
 DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
 MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
 
 
-def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
+def slot_episode(scene_seed: int, viewpoint: str, background: str, slot: int):
     """The UnveilSpec a slot's scene is collected in (see the module docstring).
 
     Args:
@@ -44,9 +50,6 @@ def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
     Raises:
         InputError: an unknown background; a seed of the success table's busy textures.
     """
-    from rgb2dmp.diagrams.unveil.backgrounds import COMMITTED_TEXTURE_SEEDS, DefaultTextureCacheDir
-    from rgb2dmp.diagrams.unveil.task import UnveilSpec
-
     if background not in DEMO_BACKGROUNDS:
         raise InputError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
     if background == "mixed":
@@ -59,16 +62,14 @@ def SlotEpisode(scene_seed: int, viewpoint: str, background: str, slot: int):
             "success table; use seeds >= 1000"
         )
     if background == "foliage":
-        return UnveilSpec(scene_seed, viewpoint, "busy", str(DefaultTextureCacheDir()))
+        return UnveilSpec(scene_seed, viewpoint, "busy", str(default_texture_cache_dir()))
     return UnveilSpec(scene_seed, viewpoint, "shapes")
 
 
 class UnveilDemos(DemoTask):
     """The unveil demonstrator's collection (see the module docstring)."""
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
-        from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
-
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         group.add_argument(
             "--max-tries", type=int, default=8, help="proposals per scene (default 8)"
         )
@@ -89,12 +90,10 @@ class UnveilDemos(DemoTask):
             default="tool",
             choices=FIRST_SIDE_RULES,
             help="rule of the demonstrator's first sweep: the tool arm's side, away from the "
-            "camera, or towards nearby leaf hinges (PreferredSide)",
+            "camera, or towards nearby leaf hinges (preferred_side)",
         )
 
-    def Settings(self, args: argparse.Namespace) -> dict:
-        from rgb2dmp.system.arguments import check_at_least
-
+    def settings(self, args: argparse.Namespace) -> dict:
         check_at_least(args, {"max_tries": 1})
         return {
             "max_tries": args.max_tries,
@@ -103,22 +102,18 @@ class UnveilDemos(DemoTask):
             "first_side": args.first_side,
         }
 
-    def CheckScenes(self, scenes: range, tried_by: str) -> None:
-        from rgb2dmp.diagrams.episodes.seeds import CheckDemoScenes
+    def check_scenes(self, scenes: range, tried_by: str) -> None:
+        check_demo_scenes("unveil", "SIM_DEMO_SEEDS", scenes, tried_by)
 
-        CheckDemoScenes("unveil", "SIM_DEMO_SEEDS", scenes, tried_by)
-
-    def CollectScene(self, settings: dict, slot: int, scene_seed: int, variation: int) -> SceneDemo:
-        from rgb2dmp.diagrams.station.viewpoint import BuildAtViewpoint
-        from rgb2dmp.diagrams.unveil.demonstrator import CollectDemonstration
-        from rgb2dmp.diagrams.unveil.task import UnveilScenario
-
-        spec = SlotEpisode(scene_seed, settings["viewpoint"], settings["background"], slot)
-        demo, _ = BuildAtViewpoint(
+    def collect_scene(
+        self, settings: dict, slot: int, scene_seed: int, variation: int
+    ) -> SceneDemo:
+        spec = slot_episode(scene_seed, settings["viewpoint"], settings["background"], slot)
+        demo, _ = build_at_viewpoint(
             scene_seed,
             spec.viewpoint,
             lambda viewpoint: CollectDemonstration(
-                UnveilScenario(spec, viewpoint),
+                unveil_scenario(spec, viewpoint),
                 seed=variation,
                 max_tries=settings["max_tries"],
                 first_side=settings["first_side"],

@@ -46,14 +46,14 @@ from pydrake.systems.primitives import ZeroOrderHold
 from rgb2dmp.diagrams.episodes.policy_wiring import (
     AddCameraLatches,
     AddPolicy,
-    CheckedOptions,
-    CheckSceneScenario,
     ExportStationOutputs,
     PolicyKernels,
-    ProjectPixelPath,
-    Rgb,
     StartEpisode,
     WriteEpisodeRecording,
+    check_scene_scenario,
+    checked_options,
+    project_pixel_path,
+    rgb_array,
 )
 from rgb2dmp.diagrams.episodes.timing import EpisodeTiming
 from rgb2dmp.diagrams.station.scenario import Scenario
@@ -109,7 +109,7 @@ class UnveilOptions:
     insertion_depth: float = 0.012
     n_path_samples: int = 100
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises ValueError naming the first bad field."""
         for name in ("approach_duration", "tau"):
             value = getattr(self, name)
@@ -262,9 +262,9 @@ def MakeUnveilDiagram(
         ValueError: a scenario that is not an unveil task with a scene, a policy without the
             ports or with a weights size that is not 2 x K, bad options.
     """
-    CheckSceneScenario(scenario, "unveil")
+    check_scene_scenario(scenario, "unveil")
     n_kernels = PolicyKernels(policy, N_DOFS, "x and y")
-    options = CheckedOptions(options, UnveilOptions)
+    options = checked_options(options, UnveilOptions)
 
     station = MakeStation(scenario, meshcat)
     info = station.info
@@ -408,7 +408,7 @@ def RunUnveil(
             "orientation (fingers set by the start -> end direction) is undefined"
         )
     X_WC = diagram.GetOutputPort("camera.X_WC_captured").Eval(context)
-    image_before = Rgb(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
+    image_before = rgb_array(diagram.GetOutputPort("camera.rgb_image_captured").Eval(context))
 
     # The rest, with the tool's position sampled every TOOL_SAMPLE_PERIOD from the DMP's start.
     t0 = time.perf_counter()
@@ -426,7 +426,7 @@ def RunUnveil(
     timing.simulation = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    image_after = Rgb(diagram.GetOutputPort("camera.rgb_image").Eval(context))
+    image_after = rgb_array(diagram.GetOutputPort("camera.rgb_image").Eval(context))
     visibility = MeasureStemVisibility(unveil.station.diagram, info, context, in_place=True)
     timing.rendering = time.perf_counter() - t0
 
@@ -434,7 +434,7 @@ def RunUnveil(
 
     s = np.linspace(0.0, 1.0, options.n_path_samples)
     path_px = (weights @ kernel_matrix(s, unveil.n_kernels)).T * np.array([width, height])
-    path_W = ProjectPixelPath(
+    path_W = project_pixel_path(
         path_px, info.camera_info, X_WC, unveil.plane_point_W, unveil.plane_normal_W
     )
     timing.total = time.perf_counter() - start

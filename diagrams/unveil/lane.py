@@ -10,7 +10,7 @@ from rgb2dmp.diagrams.tasks import EpisodeBenchmark, Task
 from rgb2dmp.diagrams.unveil.annotate import UNVEIL_ANNOTATION
 from rgb2dmp.diagrams.unveil.demos import UnveilDemos
 from rgb2dmp.diagrams.unveil.layout import UNVEIL_LAYOUT
-from rgb2dmp.diagrams.unveil.task import LoadUnveilPolicy, UnveilTask
+from rgb2dmp.diagrams.unveil.task import UnveilTask, load_unveil_policy
 
 __all__ = ["TASK"]
 
@@ -27,6 +27,6 @@ TASK = Task(
         policy=str(SHIPPED_POLICY),
         seeds=range(TEST_SEEDS.start, TEST_SEEDS.start + 3),
         rtf_goal=2.0,
-        load_policy=LoadUnveilPolicy,
+        load_policy=load_unveil_policy,
     ),
 )

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from rgb2dmp.diagrams.station.layout import StationLayout
-from rgb2dmp.diagrams.station.viewpoint import DEFAULT_N_W, DEFAULT_P_WV, PlaneRotation
-from rgb2dmp.diagrams.unveil.scene import AddVineScene, MakeVineScene, VineSceneConfig
+from rgb2dmp.diagrams.station.viewpoint import DEFAULT_N_W, DEFAULT_P_WV, plane_rotation
+from rgb2dmp.diagrams.unveil.scene import AddVineScene, VineSceneConfig, make_vine_scene
 
 __all__ = ["UNVEIL_LAYOUT"]
 
@@ -19,9 +19,9 @@ def _vine_view(config: VineSceneConfig, scene) -> tuple[np.ndarray, np.ndarray]:
 UNVEIL_LAYOUT = StationLayout(
     gripper="unveil_gripper",
     scene_config_type=VineSceneConfig,
-    make_scene=MakeVineScene,
+    make_scene=make_vine_scene,
     add_scene=AddVineScene,
     view=_vine_view,
-    tool_rotation=PlaneRotation,
+    tool_rotation=plane_rotation,
 )
-"""The vine, the unveiling gripper at home facing into the vine plane (PlaneRotation)."""
+"""The vine, the unveiling gripper at home facing into the vine plane (plane_rotation)."""

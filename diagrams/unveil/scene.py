@@ -29,7 +29,7 @@ The default camera of DEVELOPERS.md sits at (-0.68, 0, 1.0) looking along +x (fx
 640 x 480) and sees about 0.7 m x 0.53 m of the board; every bunch lies inside that view.
 
 Generation is two steps: `draw_vine_layout` draws a `VineLayout` from (seed, config), every
-random choice of the scene; `write_vine_sdf` writes its SDF and draws nothing. `MakeVineScene`
+random choice of the scene; `write_vine_sdf` writes its SDF and draws nothing. `make_vine_scene`
 composes them.
 """
 
@@ -45,7 +45,7 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 
 from rgb2dmp.diagrams.station import sdf_text
-from rgb2dmp.diagrams.unveil.backgrounds import BACKGROUNDS, COMMITTED_TEXTURE_SEEDS, TexturePath
+from rgb2dmp.diagrams.unveil.backgrounds import BACKGROUNDS, COMMITTED_TEXTURE_SEEDS, texture_path
 
 __all__ = [
     "DEFAULT_CAMERA_POSITION_W",
@@ -58,7 +58,7 @@ __all__ = [
     "VineScene",
     "VineSceneConfig",
     "AddVineScene",
-    "MakeVineScene",
+    "make_vine_scene",
     "draw_vine_layout",
     "write_vine_sdf",
 ]
@@ -129,7 +129,7 @@ class VineSceneConfig:
     leaf_friction: float = 0.6
     task_plane_x: float = -0.05
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises ValueError naming the first field out of its documented range."""
         if self.background not in BACKGROUNDS:
             raise ValueError(f"background: expected one of {BACKGROUNDS}, got {self.background!r}")
@@ -247,7 +247,7 @@ class VineScene:
         """The target stem, ``stems[target_index]``."""
         return self.stems[self.target_index]
 
-    def OccludingLeaves(self) -> list[Leaf]:
+    def occluding_leaves(self) -> list[Leaf]:
         """The leaves hung over the target stem (``occludes == target_index``)."""
         return [leaf for leaf in self.leaves if leaf.occludes == self.target_index]
 
@@ -417,7 +417,7 @@ def _checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
     if config is not None and not isinstance(config, VineSceneConfig):
         raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")
     config = dataclasses.replace(config) if config is not None else VineSceneConfig()
-    config.Validate()
+    config.validate()
     return config
 
 
@@ -431,8 +431,8 @@ def _draw_texture_path(rng: np.random.Generator, seed: int, config: VineSceneCon
         return None
     if config.background == "busy" and config.texture_cache_dir is None:
         k = int(rng.integers(len(COMMITTED_TEXTURE_SEEDS)))
-        return str(TexturePath(COMMITTED_TEXTURE_SEEDS[k]))
-    return str(TexturePath(seed, config.texture_cache_dir, kind=config.background))
+        return str(texture_path(COMMITTED_TEXTURE_SEEDS[k]))
+    return str(texture_path(seed, config.texture_cache_dir, kind=config.background))
 
 
 def _draw_branch(rng: np.random.Generator) -> BranchLayout:
@@ -884,7 +884,7 @@ def _leaf(k: int, leaf: LeafLayout) -> Leaf:
     )
 
 
-def MakeVineScene(seed: int, config: VineSceneConfig | None = None) -> VineScene:
+def make_vine_scene(seed: int, config: VineSceneConfig | None = None) -> VineScene:
     """Generates a random vine scene: `draw_vine_layout`, then `write_vine_sdf`.
 
     Args:

@@ -28,10 +28,10 @@ __all__ = [
     "SUCCESS_VISIBLE_FRACTION",
     "StemVisibility",
     "HiddenBodies",
-    "LabelImageArray",
+    "label_image_array",
     "MeasureStemVisibility",
-    "TargetFromImage",
-    "VisibleFraction",
+    "target_from_image",
+    "visible_fraction",
 ]
 
 SUCCESS_VISIBLE_FRACTION = 0.8
@@ -71,7 +71,7 @@ class StemVisibility:
     success: bool
 
 
-def LabelImageArray(image) -> np.ndarray:
+def label_image_array(image) -> np.ndarray:
     """The label values of a Drake ImageLabel16I as an int array, shape (height, width)."""
     data = np.asarray(image.data)
     if data.ndim != 3 or data.shape[2] != 1:
@@ -79,7 +79,7 @@ def LabelImageArray(image) -> np.ndarray:
     return data[:, :, 0].astype(np.int32)
 
 
-def VisibleFraction(label, reference_label, stem_label: int) -> tuple[int, int, float]:
+def visible_fraction(label, reference_label, stem_label: int) -> tuple[int, int, float]:
     """(visible, unoccluded, fraction) pixel counts of `stem_label` in two label images.
 
     Args:
@@ -104,7 +104,7 @@ def VisibleFraction(label, reference_label, stem_label: int) -> tuple[int, int, 
     return visible, unoccluded, fraction
 
 
-def TargetFromImage(reference_label, bunch_labels, principal_point_xy) -> int | None:
+def target_from_image(reference_label, bunch_labels, principal_point_xy) -> int | None:
     """Index of the bunch whose pixels' centroid is nearest the principal point.
 
     Args:
@@ -183,7 +183,7 @@ def MeasureStemVisibility(
         raise ValueError("info must be the StationInfo of an unveil station with a vine scene")
     plant = info.plant
     label_port = station_diagram.GetOutputPort("camera.label_image")
-    label = LabelImageArray(label_port.Eval(station_diagram.GetMyContextFromRoot(root_context)))
+    label = label_image_array(label_port.Eval(station_diagram.GetMyContextFromRoot(root_context)))
 
     reference_context = root_context if in_place else root_context.Clone()
     render_graph = _CameraSceneGraph(station_diagram, info)
@@ -202,7 +202,7 @@ def MeasureStemVisibility(
             sid for sid in inspector.GetAllSourceIds() if inspector.BelongsToSource(frame_id, sid)
         )
         render_graph.RemoveRole(sg_context, source_id, frame_id, Role.kPerception)
-    reference = LabelImageArray(
+    reference = label_image_array(
         label_port.Eval(station_diagram.GetMyContextFromRoot(reference_context))
     )
 
@@ -212,10 +212,10 @@ def MeasureStemVisibility(
     stem_labels = [body_label(stem.body_name) for stem in scene.stems]
     bunch_labels = [body_label(stem.bunch_body_name) for stem in scene.stems]
     camera = info.camera_info
-    target = TargetFromImage(reference, bunch_labels, (camera.center_x(), camera.center_y()))
+    target = target_from_image(reference, bunch_labels, (camera.center_x(), camera.center_y()))
     if target is None:
         target = int(scene.target_index)
-    visible, unoccluded, fraction = VisibleFraction(label, reference, stem_labels[target])
+    visible, unoccluded, fraction = visible_fraction(label, reference, stem_labels[target])
     return StemVisibility(
         visible_stem_fraction=fraction,
         visible_pixels=visible,

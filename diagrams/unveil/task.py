@@ -1,6 +1,6 @@
 """The unveil task of `rgb2dmp episodes`: its scenes, its policies and its success metric.
 
-One episode per scene seed: the scene is generated from the seed (`UnveilScenario`), the camera
+One episode per scene seed: the scene is generated from the seed (`unveil_scenario`), the camera
 arm holds the camera at the viewpoint (`rgb2dmp.diagrams.station.viewpoint`), the policy sees the
 camera image once and the tool arm executes its DMP (`rgb2dmp.diagrams.unveil.episode`); the
 success is
@@ -12,10 +12,10 @@ Policies (``--policy``):
         once and puts a fresh perception LeafSystem around it in every episode (the scene is
         part of the plant, so every seed needs its own diagram). Seeds that its training data
         holds are refused, and every demo scene where that data is not found
-        (`seeds.CheckTrainingSeeds`).
+        (`seeds.check_training_seeds`).
     demonstrator-tool, demonstrator-camera, demonstrator-neighbours: the demonstrator's
         first proposal (the nominal sweep, drawn from the scene's ground truth, not from the
-        image) to the side its rule "tool", "camera" or "neighbours" picks (`PreferredSide`),
+        image) to the side its rule "tool", "camera" or "neighbours" picks (`preferred_side`),
         one try per scene.
 """
 
@@ -28,25 +28,36 @@ from pathlib import Path
 
 import numpy as np
 
-from rgb2dmp.diagrams.episodes.runner import EpisodeTask, MeanTiming
-from rgb2dmp.diagrams.station.scenario import LoadScenario, Scenario, ViewpointConfig
+from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
+from rgb2dmp.diagrams.episodes.runner import EpisodeTask, mean_timing
+from rgb2dmp.diagrams.episodes.seeds import check_training_seeds
+from rgb2dmp.diagrams.station.scenario import Scenario, ViewpointConfig, load_scenario
 from rgb2dmp.diagrams.station.viewpoint import (
     DEFAULT_DISTANCE,
     VIEWPOINTS,
-    BuildAtViewpoint,
-    RandomViewpoint,
+    build_at_viewpoint,
+    random_viewpoint,
 )
 from rgb2dmp.diagrams.unveil.backgrounds import BACKGROUNDS
+from rgb2dmp.diagrams.unveil.demonstrator import (
+    N_KERNELS,
+    FirstSide,
+    SweepWeights,
+    nominal_sweep,
+)
+from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
+from rgb2dmp.learned.perception import DmpPerception, load_perception_parts
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.samples import XY_KIND
 
 __all__ = [
     "DEMONSTRATORS",
     "UnveilPolicy",
     "UnveilSpec",
     "UnveilTask",
-    "LoadUnveilPolicy",
+    "load_unveil_policy",
     "RunUnveilSpec",
-    "UnveilScenario",
+    "unveil_scenario",
 ]
 
 DEMONSTRATORS = {
@@ -54,7 +65,7 @@ DEMONSTRATORS = {
     "demonstrator-camera": "camera",
     "demonstrator-neighbours": "neighbours",
 }
-"""The demonstrator policies and the rule of their first sweep's side (`PreferredSide`)."""
+"""The demonstrator policies and the rule of their first sweep's side (`preferred_side`)."""
 
 
 @dataclass(frozen=True)
@@ -75,7 +86,7 @@ class UnveilSpec:
     background: str = "white"
     texture_cache_dir: str | None = None
 
-    def Validate(self) -> None:
+    def validate(self) -> None:
         """Raises InputError naming the first bad field."""
         if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)):
             raise InputError(f"seed must be an integer >= 0; got {self.seed!r}")
@@ -87,7 +98,7 @@ class UnveilSpec:
             raise InputError(f"background must be one of {BACKGROUNDS}; got {self.background!r}")
 
 
-def UnveilScenario(spec: UnveilSpec, viewpoint: ViewpointConfig | None = None) -> Scenario:
+def unveil_scenario(spec: UnveilSpec, viewpoint: ViewpointConfig | None = None) -> Scenario:
     """The "unveil" Scenario of an episode: its scene seed, background and viewpoint.
 
     Args:
@@ -95,14 +106,14 @@ def UnveilScenario(spec: UnveilSpec, viewpoint: ViewpointConfig | None = None) -
         viewpoint: where the camera arm holds the camera; None for the default viewpoint, or
             the seed's first random draw when spec.viewpoint is "random".
     """
-    spec.Validate()
+    spec.validate()
     if viewpoint is None:
         viewpoint = (
-            RandomViewpoint(spec.seed)
+            random_viewpoint(spec.seed)
             if spec.viewpoint == "random"
             else ViewpointConfig(distance=DEFAULT_DISTANCE)
         )
-    base = LoadScenario("unveil")
+    base = load_scenario("unveil")
     scene = replace(
         base.scene_config, background=spec.background, texture_cache_dir=spec.texture_cache_dir
     )
@@ -111,7 +122,7 @@ def UnveilScenario(spec: UnveilSpec, viewpoint: ViewpointConfig | None = None) -
 
 @dataclass(frozen=True)
 class UnveilPolicy:
-    """A loaded unveil policy (`LoadUnveilPolicy`).
+    """A loaded unveil policy (`load_unveil_policy`).
 
     Attributes:
         name: the ``--policy`` it was loaded from.
@@ -127,7 +138,7 @@ class UnveilPolicy:
     threads: int = 1
 
 
-def _CheckPolicyName(policy: str) -> None:
+def _check_policy_name(policy: str) -> None:
     if str(policy) not in DEMONSTRATORS and not Path(policy).is_dir():
         raise InputError(
             f"--policy must be a checkpoint folder or one of {sorted(DEMONSTRATORS)}; "
@@ -135,46 +146,32 @@ def _CheckPolicyName(policy: str) -> None:
         )
 
 
-def LoadUnveilPolicy(policy: str | Path, threads: int = 1) -> UnveilPolicy:
+def load_unveil_policy(policy: str | Path, threads: int = 1) -> UnveilPolicy:
     """A checkpoint folder's network (loaded once) or a demonstrator, by its ``--policy``;
     `threads`: torch CPU threads of the network (one per worker process in `rgb2dmp episodes`).
 
     Raises:
         InputError: neither a folder nor a key of DEMONSTRATORS.
     """
-    _CheckPolicyName(policy)
+    _check_policy_name(policy)
     name = str(policy)
     if name in DEMONSTRATORS:
         return UnveilPolicy(name, first_side=DEMONSTRATORS[name])
-    from rgb2dmp.learned.perception import load_perception_parts
-
     return UnveilPolicy(name, perception=load_perception_parts(policy), threads=int(threads))
 
 
 def _BuildUnveil(policy: UnveilPolicy, scenario: Scenario, meshcat=None):
     """(UnveilDiagram, configure) for a scenario; configure sets the demonstrator's W."""
-    from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram
-
     if policy.first_side is not None:
-        from rgb2dmp.diagrams.episodes.fixed_weights_policy import FixedWeightsPolicy
-        from rgb2dmp.diagrams.unveil.demonstrator import (
-            N_KERNELS,
-            FirstSide,
-            NominalSweep,
-            SweepWeights,
-        )
-
         system = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
         system.set_name("demonstrator")
         unveil = MakeUnveilDiagram(scenario, system, meshcat)
-        weights, _ = SweepWeights(unveil, NominalSweep(FirstSide(unveil, policy.first_side)))
+        weights, _ = SweepWeights(unveil, nominal_sweep(FirstSide(unveil, policy.first_side)))
 
         def configure(root):
             system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
 
         return unveil, configure
-    from rgb2dmp.learned.perception import DmpPerception
-
     system = DmpPerception(**policy.perception, threads=policy.threads)
     system.set_name(policy.perception["config"]["architecture"])
     return MakeUnveilDiagram(scenario, system, meshcat), None
@@ -184,7 +181,7 @@ def RunUnveilSpec(policy: UnveilPolicy, spec: UnveilSpec, *, meshcat=None, recor
     """Runs one unveil episode.
 
     Args:
-        policy: from `LoadUnveilPolicy`.
+        policy: from `load_unveil_policy`.
         spec: the episode.
         meshcat: a Meshcat to visualise in (needed for `record_html`).
         record_html: write the Meshcat recording to this HTML file.
@@ -195,15 +192,13 @@ def RunUnveilSpec(policy: UnveilPolicy, spec: UnveilSpec, *, meshcat=None, recor
         side network's side and its path network's (`sides`, else None), timing in s) and the
         `UnveilResult`.
     """
-    from rgb2dmp.diagrams.unveil.episode import RunUnveil
-
-    spec.Validate()
+    spec.validate()
     start = time.perf_counter()
 
     def build(viewpoint: ViewpointConfig):
-        return _BuildUnveil(policy, UnveilScenario(spec, viewpoint), meshcat)
+        return _BuildUnveil(policy, unveil_scenario(spec, viewpoint), meshcat)
 
-    (unveil, configure), viewpoint = BuildAtViewpoint(spec.seed, spec.viewpoint, build)
+    (unveil, configure), viewpoint = build_at_viewpoint(spec.seed, spec.viewpoint, build)
     build_s = time.perf_counter() - start
     result = RunUnveil(unveil, configure=configure, record_html=record_html)
     timing = result.timing
@@ -242,41 +237,41 @@ class UnveilTask(EpisodeTask):
 
     name = "unveil"
     policies = tuple(DEMONSTRATORS)
+    sample_kind = XY_KIND
 
-    def AddArguments(self, group: argparse._ArgumentGroup) -> None:
+    def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         group.add_argument("--viewpoint", default="default", choices=VIEWPOINTS)
         group.add_argument("--background", default="white", choices=BACKGROUNDS)
 
-    def Specs(self, seeds: range, args: argparse.Namespace) -> list[UnveilSpec]:
+    def specs(self, seeds: range, args: argparse.Namespace) -> list[UnveilSpec]:
         specs = [UnveilSpec(int(s), args.viewpoint, args.background) for s in seeds]
         for spec in specs:
-            spec.Validate()
+            spec.validate()
         return specs
 
-    def Settings(self, args: argparse.Namespace) -> dict:
+    def settings(self, args: argparse.Namespace) -> dict:
         return {"viewpoint": args.viewpoint, "background": args.background}
 
-    def CheckPolicy(self, policy: str, seeds: range) -> list[str]:
-        from rgb2dmp.diagrams.episodes.seeds import CheckTrainingSeeds
-
-        _CheckPolicyName(policy)
+    def check_policy(self, policy: str, seeds: range) -> list[str]:
+        _check_policy_name(policy)
         if str(policy) in DEMONSTRATORS:
             return []
-        notes = CheckTrainingSeeds(policy, seeds)
-        LoadUnveilPolicy(policy)  # refused here, not in a worker process
+        self.check_checkpoint_kind(policy)
+        notes = check_training_seeds(policy, seeds)
+        load_unveil_policy(policy)  # refused here, not in a worker process
         return notes
 
-    def LoadPolicy(self, policy: str) -> UnveilPolicy:
-        return LoadUnveilPolicy(policy)
+    def load_policy(self, policy: str) -> UnveilPolicy:
+        return load_unveil_policy(policy)
 
-    def RunEpisode(self, policy: UnveilPolicy, spec: UnveilSpec) -> tuple[dict, np.ndarray]:
+    def run_episode(self, policy: UnveilPolicy, spec: UnveilSpec) -> tuple[dict, np.ndarray]:
         record, result = RunUnveilSpec(policy, spec)
         return record, result.image_after
 
-    def Label(self, record: dict) -> str:
+    def label(self, record: dict) -> str:
         return f"seed {record['seed']}: {record['visible_stem_fraction']:.2f}"
 
-    def Describe(self, record: dict) -> str:
+    def describe(self, record: dict) -> str:
         v = record["viewpoint"]
         return (
             f"visible stem fraction {record['visible_stem_fraction']:.3f} (camera "
@@ -284,10 +279,10 @@ class UnveilTask(EpisodeTask):
             f"{record['timing']['total']:.1f} s)"
         )
 
-    def SummaryExtras(self, records: list[dict]) -> dict:
+    def summary_extras(self, records: list[dict]) -> dict:
         fractions = [r["visible_stem_fraction"] for r in records]
         return {
             "visible_stem_fraction": {str(r["seed"]): r["visible_stem_fraction"] for r in records},
             "mean_visible_stem_fraction": float(np.mean(fractions)),
-            "mean_timing_s": MeanTiming(records),
+            "mean_timing_s": mean_timing(records),
         }
