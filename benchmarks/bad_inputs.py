@@ -172,13 +172,13 @@ class Fixtures:
         return out
 
     def bit_rot(self, name: str) -> Path:
-        """A copy of a shipped checkpoint with one weight scaled by 1e6 (finite)."""
+        """A copy of a shipped checkpoint with one weight changed (finite: doubled plus 0.5)."""
         out = self.checkpoint(name)
         weights = out / "model.safetensors"
         tensors = load_file(str(weights))
         key = sorted(k for k, v in tensors.items() if v.dtype.kind == "f" and v.size > 1)[0]
         tensors[key] = tensors[key].copy()
-        tensors[key].flat[0] = tensors[key].flat[0] * 1e6 + 1.0
+        tensors[key].flat[0] = tensors[key].flat[0] * 2 + 0.5
         save_file(tensors, str(weights))
         return out
 
