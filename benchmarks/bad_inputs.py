@@ -77,7 +77,12 @@ def cli(args: list[str], timeout: float = 120.0, interrupt_after: float | None =
         f"import sys; from {_cli_module()} import main; sys.exit(main())",
     ]
     process = subprocess.Popen(
-        command + args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT
+        command + args,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=ROOT,
+        preexec_fn=_default_sigint,
     )
     try:
         if interrupt_after is not None:
@@ -92,6 +97,12 @@ def cli(args: list[str], timeout: float = 120.0, interrupt_after: float | None =
         process.kill()
         out, err = process.communicate()
         return Run(None, out, err, True)
+
+
+def _default_sigint() -> None:
+    """Ctrl-C's default in the child: a shell starts background jobs with SIGINT ignored, and
+    a child would inherit that, so Python would install no KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def judge(run: Run, lost: bool = False, done_right: bool = False) -> tuple[str, str]:
@@ -667,6 +678,8 @@ def _tb_train_ctrl_c(fx: Fixtures):
         timeout=120,
         interrupt_after=40,
     )
+    if run.timed_out:
+        return "hang", "still running 120 s after Ctrl-C"
     if run.rc == 0:
         return "silent", "finished before the interrupt (raise interrupt_after's time)"
     text = run.out + run.err
@@ -726,7 +739,15 @@ def _api_nearly_closed(fx: Fixtures):
     loop = np.stack([np.sin(2 * np.pi * s), 1 - np.cos(2 * np.pi * s)])
     loop[:, -1] = loop[:, 0] + 1e-4
     weights = dmp.fit_weights(loop, 10)
-    return _raises(lambda: dmp.generalize(weights, s, np.zeros(2), np.ones(2)))
+    try:
+        path = dmp.generalize(weights, s, np.zeros(2), np.ones(2))
+    except ValueError as error:
+        return "refused", str(error).splitlines()[0][:160]
+    # A start-goal span near zero must not scale the loop up by 1 / span (K_s of Eq. 2).
+    extent = np.ptp(path, axis=1).max()
+    if extent > 10.0 * (np.ptp(loop, axis=1).max() + 1.0):
+        return "silent", f"the generalised loop spans {extent:.3g} (the demo 2)"
+    return "done right", f"the generalised loop spans {extent:.3g} (the demo 2): not scaled by K_s"
 
 
 def _api_grazing_ray(fx: Fixtures):
@@ -781,6 +802,7 @@ class Server:
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
             text=True,
+            preexec_fn=_default_sigint,
         )
         deadline = time.time() + 90
         while time.time() < deadline:
@@ -1014,6 +1036,7 @@ def main() -> int:
         "--data", type=Path, default=ROOT.parent / "shared" / "datasets" / "unveil_real"
     )
     parser.add_argument("--only", help="one area: " + ", ".join(sorted({c[0] for c in CASES})))
+    parser.add_argument("--case", help="only the cases whose name holds this text")
     parser.add_argument("--json", action="store_true", help="print the records as JSON too")
     args = parser.parse_args()
     real = Path(os.environ.get("RGB2DMP_REAL_DATA", args.data))
@@ -1025,6 +1048,8 @@ def main() -> int:
         try:
             for area, name, case, needs_real in CASES:
                 if args.only and area != args.only:
+                    continue
+                if args.case and args.case not in name:
                     continue
                 if needs_real and real is None:
                     print(f"{area:12s} {name}: skipped (no real demo set at {args.data})")
