@@ -78,7 +78,16 @@ def test_a_failed_block_removes_the_folders_it_made_empty_and_keeps_the_rest(tmp
     assert not (tmp_path / "dropped").exists()
 
 
-def test_ctrl_c_inside_a_deferred_block_is_raised_at_its_end():
+@pytest.fixture
+def python_sigint():
+    """Python's own Ctrl-C handler for the test: a process started in the background by a
+    shell inherits SIGINT ignored, and then no KeyboardInterrupt is raised at all."""
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)
+
+
+def test_ctrl_c_inside_a_deferred_block_is_raised_at_its_end(python_sigint):
     done = []
     with pytest.raises(KeyboardInterrupt):
         with deferred_interrupt():
@@ -197,7 +206,9 @@ def test_ctrl_c_in_the_first_epoch_of_a_new_run_leaves_no_folder(
     assert not out.exists()
 
 
-def test_ctrl_c_while_an_epoch_is_saved_keeps_the_epoch_whole(demos, tmp_path, monkeypatch):
+def test_ctrl_c_while_an_epoch_is_saved_keeps_the_epoch_whole(
+    demos, tmp_path, monkeypatch, python_sigint
+):
     save_state = RunFolder.save_state
 
     def signalled(self, optimizer, state):  # Ctrl-C between the model files and the state
