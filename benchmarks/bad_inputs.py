@@ -271,30 +271,23 @@ def _ckpt_bit_rot_copy(fx: Fixtures):
     return judge(run, lost=run.rc != 0 and out.exists())
 
 
-def _ckpt_bit_rot_init_from(fx: Fixtures):
-    data = fx.real_copy()
-    ckpt = fx.bit_rot("unveil_real_resnet18")
+def _train_argv(data: Path, out: Path, *extra: str) -> list[str]:
+    """`rgb2dmp train` of a small Resnet-DMP (64 px, one epoch unless `extra` says more)."""
+    return ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out),
+            "--epochs", "1", "--input-size", "64", "--no-progress", *extra]  # fmt: skip
+
+
+def _train_case(fx: Fixtures, *extra: str, data: Path | None = None):
+    """A training on a copy of the real set with `extra` options; lost if a refused run left
+    its --out folder."""
+    data = fx.real_copy() if data is None else data
     out = fx.fresh("train")
-    run = cli(
-        [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-            "--input-size",
-            "64",
-            "--init-from",
-            str(ckpt),
-            "--no-progress",
-        ],
-        timeout=300,
-    )
+    run = cli(_train_argv(data, out, *extra), timeout=300)
     return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def _ckpt_bit_rot_init_from(fx: Fixtures):
+    return _train_case(fx, "--init-from", str(fx.bit_rot("unveil_real_resnet18")))
 
 
 def _ckpt_copy_keeps_segmenter(fx: Fixtures):
@@ -356,53 +349,11 @@ def _seeds_demos_into_real(fx: Fixtures):
 
 
 def _train_average_beyond_epochs(fx: Fixtures):
-    data = fx.real_copy()
-    out = fx.fresh("train")
-    run = cli(
-        [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-            "--average-from",
-            "5",
-            "--input-size",
-            "64",
-            "--no-progress",
-        ],
-        timeout=300,
-    )
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return _train_case(fx, "--average-from", "5")
 
 
 def _lost_train_lr_inf(fx: Fixtures):
-    data = fx.real_copy()
-    out = fx.fresh("train")
-    run = cli(
-        [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-            "--lr",
-            "inf",
-            "--input-size",
-            "64",
-            "--no-progress",
-        ],
-        timeout=300,
-    )
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return _train_case(fx, "--lr", "inf")
 
 
 def _lost_generation_seed(fx: Fixtures):
@@ -604,26 +555,7 @@ def _evaluate_option(option: str, value: str):
 
 def _train_option(option: str, value: str):
     def case(fx: Fixtures):
-        data = fx.real_copy()
-        out = fx.fresh("train")
-        run = cli(
-            [
-                "train",
-                "--model",
-                "resnet18_dmp",
-                "--data",
-                str(data),
-                "--out",
-                str(out),
-                "--epochs",
-                "1",
-                option,
-                value,
-                "--no-progress",
-            ],
-            timeout=300,
-        )
-        return judge(run, lost=run.rc != 0 and out.exists())
+        return _train_case(fx, option, value)
 
     return case
 
