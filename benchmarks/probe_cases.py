@@ -1,0 +1,512 @@
+"""The probe's cases on data, checkpoints, commands and the DMP API (benchmarks/bad_inputs.py):
+each a function of the fixtures -> (outcome, the line that tells)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+from probe_harness import (
+    CHECKPOINTS,
+    Fixtures,
+    cli,
+    edit_demo,
+    first_sample,
+    judge,
+    last_line,
+    raises,
+    tree,
+)
+from pydrake.math import RigidTransform, RotationMatrix
+
+from rgb2dmp.system import dmp
+from rgb2dmp.system.projection import ImageToPlaneProjection
+
+# ---------------------------------------------------------------------------------------------
+# Cases: (area, name, function of the fixtures -> (outcome, line)).
+
+
+def data_zero_length_path(fx: Fixtures):
+    data = fx.real_copy()
+    edit_demo(
+        first_sample(data),
+        lambda d: d.__setitem__("trajectory_px_xy", [[320.0, 240.0]] * len(d["trajectory_px_xy"])),
+    )
+    ckpt = CHECKPOINTS / "unveil_real_resnet18"
+    return judge(
+        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
+    )
+
+
+def scaled_weights(fx: Fixtures) -> Path:
+    data = fx.real_copy()
+
+    def edit(d):
+        d["mp"]["weights_normalized_xy"] = (
+            np.asarray(d["mp"]["weights_normalized_xy"]) * 1000.0
+        ).tolist()
+
+    edit_demo(first_sample(data), edit)
+    return data
+
+
+def data_weights_not_fitting_evaluate(fx: Fixtures):
+    data = scaled_weights(fx)
+    ckpt = CHECKPOINTS / "unveil_real_resnet18"
+    return judge(
+        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
+    )
+
+
+def data_weights_not_fitting_show(fx: Fixtures):
+    data = scaled_weights(fx)
+    out = fx.fresh("sheet").with_suffix(".png")
+    return judge(cli(["show-dataset", str(data), "--out", str(out), "--split", "train"]))
+
+
+def ckpt_bit_rot_evaluate(fx: Fixtures):
+    data = fx.real_copy()
+    ckpt = fx.bit_rot("unveil_real_resnet18")
+    return judge(
+        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
+    )
+
+
+def ckpt_bit_rot_copy(fx: Fixtures):
+    ckpt = fx.bit_rot("unveil_real_resnet18")
+    out = fx.fresh("copy")
+    run = cli(["copy-checkpoint", str(ckpt), str(out)])
+    return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def train_argv(data: Path, out: Path, *extra: str) -> list[str]:
+    """`rgb2dmp train` of a small Resnet-DMP (64 px, one epoch unless `extra` says more)."""
+    return ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out),
+            "--epochs", "1", "--input-size", "64", "--no-progress", *extra]  # fmt: skip
+
+
+def train_case(fx: Fixtures, *extra: str, data: Path | None = None):
+    """A training on a copy of the real set with `extra` options; lost if a refused run left
+    its --out folder."""
+    data = fx.real_copy() if data is None else data
+    out = fx.fresh("train")
+    run = cli(train_argv(data, out, *extra), timeout=300)
+    return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def ckpt_bit_rot_init_from(fx: Fixtures):
+    return train_case(fx, "--init-from", str(fx.bit_rot("unveil_real_resnet18")))
+
+
+def ckpt_copy_keeps_segmenter(fx: Fixtures):
+    out = fx.fresh("grasp_copy")
+    run = cli(["copy-checkpoint", str(CHECKPOINTS / "grasp_sim_resnet18"), str(out)])
+    complete = (out / "segmenter").is_dir() and any((out / "segmenter").iterdir())
+    if run.rc == 0 and not complete:
+        return "lost", "the copy has no segmenter/"
+    return judge(run, done_right=complete)
+
+
+def ckpt_grasp_to_unveil(fx: Fixtures):
+    return judge(
+        cli(
+            [
+                "episodes",
+                "--task",
+                "unveil",
+                "--policy",
+                str(CHECKPOINTS / "grasp_sim_resnet18"),
+                "--seeds",
+                "8000:8001",
+            ]
+        )
+    )
+
+
+def seeds_training_scenes(fx: Fixtures):
+    return judge(
+        cli(
+            [
+                "episodes",
+                "--task",
+                "unveil",
+                "--policy",
+                str(CHECKPOINTS / "unveil_sim_resnet18"),
+                "--seeds",
+                "1000:1001",
+            ]
+        )
+    )
+
+
+def seeds_demos_on_table(fx: Fixtures):
+    out = fx.fresh("demos")
+    run = cli(
+        ["generate-demos", "--n", "1", "--seed", "5000", "--out", str(out), "--split", "1,0,0"]
+    )
+    return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def seeds_demos_into_real(fx: Fixtures):
+    data = fx.real_copy()
+    before = tree(data)
+    run = cli(
+        ["generate-demos", "--n", "1", "--seed", "1000", "--out", str(data), "--split", "1,0,0"]
+    )
+    return judge(run, lost=run.rc != 0 and tree(data) != before)
+
+
+def train_average_beyond_epochs(fx: Fixtures):
+    return train_case(fx, "--average-from", "5")
+
+
+def lost_train_lr_inf(fx: Fixtures):
+    return train_case(fx, "--lr", "inf")
+
+
+def lost_generation_seed(fx: Fixtures):
+    out = fx.fresh("demos")
+    first = cli(
+        ["generate-demos", "--n", "1", "--seed", "1000", "--out", str(out), "--split", "1,0,0"],
+        timeout=400,
+    )
+    if first.rc != 0:
+        return "traceback", f"the first generation failed: {last_line(first.err)}"
+    record = (out / "generation.json").read_text()
+    run = cli(
+        ["generate-demos", "--n", "1", "--seed", "1010", "--out", str(out), "--split", "1,0,0"],
+        timeout=400,
+    )
+    return judge(run, lost=(out / "generation.json").read_text() != record)
+
+
+def debris(fx: Fixtures, args: Callable[[Path], list[str]]):
+    out = fx.fresh("out")
+    run = cli(args(out))
+    return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def lost_episodes_out(fx: Fixtures):
+    return debris(
+        fx,
+        lambda out: [
+            "episodes",
+            "--task",
+            "unveil",
+            "--policy",
+            "no-such-policy",
+            "--seeds",
+            "8000:8001",
+            "--out",
+            str(out),
+        ],
+    )
+
+
+def lost_vary_out(fx: Fixtures):
+    data = fx.real_copy()
+    return debris(
+        fx,
+        lambda out: [
+            "vary-grasp-demos",
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--seed",
+            "0",
+            "--min",
+            "5",
+            "--max",
+            "1",
+        ],
+    )
+
+
+def lost_segmenter_out(fx: Fixtures):
+    return debris(
+        fx,
+        lambda out: [
+            "train-segmenter",
+            "--data",
+            str(fx.fresh("none")),
+            "--out",
+            str(out),
+            "--epochs",
+            "1",
+        ],
+    )
+
+
+def lost_side_out(fx: Fixtures):
+    data = fx.real_copy()
+    return debris(
+        fx,
+        lambda out: [
+            "train-side",
+            "--paths",
+            str(fx.fresh("none")),
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--epochs",
+            "1",
+        ],
+    )
+
+
+def hang_ray_port(fx: Fixtures):
+    return judge(
+        cli(
+            [
+                "episodes",
+                "--task",
+                "unveil",
+                "--policy",
+                "demonstrator-camera",
+                "--seeds",
+                "8000:8001",
+                "--ray",
+                "127.0.0.1:1",
+            ],
+            timeout=120,
+        )
+    )
+
+
+def file_as_out(fx: Fixtures, args: Callable[[Path], list[str]]):
+    file = fx.fresh("a_file")
+    file.write_text("keep me\n")
+    run = cli(args(file))
+    return judge(run, lost=file.read_text() != "keep me\n")
+
+
+def tb_train_out_file(fx: Fixtures):
+    data = fx.real_copy()
+    return file_as_out(
+        fx,
+        lambda f: [
+            "train",
+            "--model",
+            "resnet18_dmp",
+            "--data",
+            str(data),
+            "--out",
+            str(f),
+            "--epochs",
+            "1",
+            "--input-size",
+            "64",
+        ],
+    )
+
+
+def tb_demos_out_file(fx: Fixtures):
+    return file_as_out(
+        fx,
+        lambda f: [
+            "generate-demos",
+            "--n",
+            "1",
+            "--seed",
+            "1000",
+            "--out",
+            str(f),
+            "--split",
+            "1,0,0",
+        ],
+    )
+
+
+def tb_overlays_file(fx: Fixtures):
+    data = fx.real_copy()
+    ckpt = CHECKPOINTS / "unveil_real_resnet18"
+    return file_as_out(
+        fx,
+        lambda f: [
+            "evaluate",
+            "--checkpoint",
+            str(ckpt),
+            "--data",
+            str(data),
+            "--splits",
+            "train",
+            "--overlays",
+            str(f),
+        ],
+    )
+
+
+def evaluate_option(option: str, value: str):
+    def case(fx: Fixtures):
+        data = fx.real_copy()
+        ckpt = CHECKPOINTS / "unveil_real_resnet18"
+        return judge(
+            cli(
+                [
+                    "evaluate",
+                    "--checkpoint",
+                    str(ckpt),
+                    "--data",
+                    str(data),
+                    "--splits",
+                    "train",
+                    option,
+                    value,
+                ]
+            )
+        )
+
+    return case
+
+
+def train_option(option: str, value: str):
+    def case(fx: Fixtures):
+        return train_case(fx, option, value)
+
+    return case
+
+
+def ray_address(address: str):
+    def case(fx: Fixtures):
+        return judge(
+            cli(
+                [
+                    "episodes",
+                    "--task",
+                    "unveil",
+                    "--policy",
+                    "demonstrator-camera",
+                    "--seeds",
+                    "8000:8001",
+                    "--ray",
+                    address,
+                ],
+                timeout=120,
+            )
+        )
+
+    return case
+
+
+def tb_vary_without_scene_seed(fx: Fixtures):
+    data = fx.real_copy()
+    out = fx.fresh("variants")
+    run = cli(["vary-grasp-demos", "--data", str(data), "--out", str(out), "--seed", "0"])
+    return judge(run, lost=run.rc != 0 and out.exists())
+
+
+def tb_train_ctrl_c(fx: Fixtures):
+    data = fx.real_copy(n_train=8, n_dev=2)
+    out = fx.fresh("train")
+    run = cli(
+        [
+            "train",
+            "--model",
+            "resnet18_dmp",
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--epochs",
+            "50",
+            "--input-size",
+            "64",
+            "--no-progress",
+        ],
+        timeout=120,
+        interrupt_after=40,
+    )
+    if run.timed_out:
+        return "hang", "still running 120 s after Ctrl-C"
+    if run.rc == 0:
+        return "silent", "finished before the interrupt (raise interrupt_after's time)"
+    text = run.out + run.err
+    if "Traceback" in text:
+        return "traceback", last_line(text)
+    resumed = cli(
+        [
+            "train",
+            "--model",
+            "resnet18_dmp",
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--epochs",
+            "1",
+            "--input-size",
+            "64",
+            "--no-progress",
+        ],
+        timeout=300,
+    )
+    if run.rc == 130 and len([x for x in run.err.splitlines() if x.strip()]) <= 1:
+        return (
+            "done right" if resumed.rc in (0, 2) and "Traceback" not in resumed.err else "lost"
+        ), last_line(run.err)
+    return "traceback", f"exit {run.rc}: {last_line(run.err)}"
+
+
+def tb_dmp_demo_kernels(fx: Fixtures):
+    return judge(
+        cli(
+            ["dmp-demo", "--n-kernels", "100000", "--out", str(fx.fresh("d").with_suffix(".png"))],
+            timeout=120,
+        )
+    )
+
+
+def api_phases_outside(fx: Fixtures):
+    y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
+    return raises(lambda: dmp.fit_weights(y, 10, s=np.linspace(-1, 2, 50)))
+
+
+def api_phases_equal(fx: Fixtures):
+    y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
+    return raises(lambda: dmp.fit_weights(y, 10, s=np.full(50, 0.5)))
+
+
+def api_generalize_phases(fx: Fixtures):
+    y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
+    weights = dmp.fit_weights(y, 10)
+    return raises(lambda: dmp.generalize(weights, np.linspace(-1, 3, 20), np.zeros(2), np.ones(2)))
+
+
+def api_nearly_closed(fx: Fixtures):
+    s = np.linspace(0, 1, 100)
+    loop = np.stack([np.sin(2 * np.pi * s), 1 - np.cos(2 * np.pi * s)])
+    loop[:, -1] = loop[:, 0] + 1e-4
+    weights = dmp.fit_weights(loop, 10)
+    try:
+        path = dmp.generalize(weights, s, np.zeros(2), np.ones(2))
+    except ValueError as error:
+        return "refused", str(error).splitlines()[0][:160]
+    # A start-goal span near zero must not scale the loop up by 1 / span (K_s of Eq. 2).
+    extent = np.ptp(path, axis=1).max()
+    if extent > 10.0 * (np.ptp(loop, axis=1).max() + 1.0):
+        return "silent", f"the generalised loop spans {extent:.3g} (the demo 2)"
+    return "done right", f"the generalised loop spans {extent:.3g} (the demo 2): not scaled by K_s"
+
+
+def api_grazing_ray(fx: Fixtures):
+    # Camera 1 m above the plane z = 0, optical axis (camera +z) along world +x: the ray of
+    # pixel row 240.5 is parallel to the plane, row 241 meets it about 1000 m away.
+    R_WC = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
+    X_WC = RigidTransform(R_WC, [0.0, 0.0, 1.0])
+
+    def project():
+        system = ImageToPlaneProjection(500.0, 500.0, 320.0, 240.0, [0, 0, 0], [0, 0, 1], X_WC)
+        context = system.CreateDefaultContext()
+        system.get_input_port(0).FixValue(context, [320.0, 241.0])
+        p_W = system.get_output_port(0).Eval(context)
+        if not np.all(np.isfinite(p_W)):
+            raise ValueError("no point (non-finite)")
+        return p_W
+
+    return raises(project)
+
+
+# The annotate server, started as `rgb2dmp annotate --images` and spoken to over HTTP.
