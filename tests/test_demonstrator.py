@@ -157,6 +157,8 @@ def _Args(out, **kw):
         "viewpoint": "default",
         "background": "white",
         "first_side": "tool",
+        "vine": "sparse",
+        "background_images": None,
     }
     args.update(kw)
     return argparse.Namespace(**args)

@@ -426,7 +426,10 @@ def test_cli_json_contract_with_the_demonstrator(tmp_path):
 )
 def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_successes):
     task = UnveilTask()
-    specs = task.specs(seeds, argparse.Namespace(viewpoint=viewpoint, background=background))
+    args = argparse.Namespace(
+        viewpoint=viewpoint, background=background, vine="sparse", background_images=None
+    )
+    specs = task.specs(seeds, args)
     records, _ = run_episodes(task, str(SHIPPED_POLICY), specs, workers=2, progress=False)
     assert all(r["sides"]["chosen"] in (-1, 1) for r in records)  # the side network ran
     successes = sum(r["success"] for r in records)

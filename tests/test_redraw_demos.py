@@ -31,6 +31,8 @@ def demo_set(tmp_path_factory):
         viewpoint="random",
         background="white",
         first_side="camera",
+        vine="sparse",
+        background_images=None,
     )
     assert generate_demos.main(args) == 0
     return out

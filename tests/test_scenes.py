@@ -52,7 +52,7 @@ from rgb2dmp.diagrams.grasp.scene import (
     ClutterSceneConfig,
     make_clutter_scene,
 )
-from rgb2dmp.diagrams.unveil import scene as vine_scene
+from rgb2dmp.diagrams.unveil import vine_parts
 from rgb2dmp.diagrams.unveil.backgrounds import (
     COMMITTED_TEXTURE_SEEDS,
     committed_texture_path,
@@ -250,7 +250,7 @@ def test_vine_scenes_of_the_measured_figures_are_unchanged(seed):
 
 def test_vine_berries_keep_their_spacing():
     rng = np.random.default_rng(4)
-    centres, radii = vine_scene._berries(rng, 0.16, 0.11, 0.009, 0.002)
+    centres, radii = vine_parts.berries(rng, 0.16, 0.11, 0.009, 0.002)
     assert 10 <= len(centres) <= 90 and centres.shape == (len(radii), 3)
     gaps = np.linalg.norm(centres[:, None] - centres[None], axis=2)
     limits = 0.85 * (radii[:, None] + radii[None])

@@ -33,6 +33,10 @@ SUBCOMMANDS = {
         "redraw a sim demo set's paths for another first-side rule",
     ),
     "show-dataset": ("rgb2dmp.learned.show_dataset", "grid of dataset samples with paths (PNG)"),
+    "show-scenes": (
+        "rgb2dmp.diagrams.commands.show_scenes",
+        "real unveil images beside simulated renders, with a likeness table (PNG)",
+    ),
     "train": ("rgb2dmp.learned.train", "train Resnet-DMP or VIMEDNet"),
     "train-side": (
         "rgb2dmp.learned.train_side",

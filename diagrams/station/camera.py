@@ -93,10 +93,12 @@ def AddCamera(
     render_plant: MultibodyPlant,
     render_scene_graph: SceneGraph,
     config: CameraConfig,
+    lights: tuple = (),
 ) -> CameraInfo:
     """Adds the RgbdSensor `config.name` on the camera mount's body of the mirror `render_plant`
     (`CameraMountPose`), rendering from the mirror (config.renderer_name: a RenderEngineVtk
-    with the background colour); exports <name>.rgb_image, <name>.depth_image,
+    with the background colour and `lights`, LightParameters; none: the renderer's default
+    headlight); exports <name>.rgb_image, <name>.depth_image,
     <name>.label_image and <name>.X_WC.
 
     Returns:
@@ -106,7 +108,9 @@ def AddCamera(
         render_scene_graph.AddRenderer(
             config.renderer_name,
             MakeRenderEngineVtk(
-                RenderEngineVtkParams(default_clear_color=config.background.rgba[:3])
+                RenderEngineVtkParams(
+                    default_clear_color=config.background.rgba[:3], lights=list(lights)
+                )
             ),
         )
     color_camera, depth_camera = config.MakeCameras()

@@ -5,7 +5,9 @@ it as its `rgb2dmp.diagrams.tasks.Task.layout`; MakeStation reads the layout of
 `Scenario.task` and knows no task by name.
 
 A scene is an object with ``sdf`` (the text of one SDF model with a frame ``base``),
-``task_plane_point_W`` and ``task_plane_normal_W`` (m, world; the normal towards the robots).
+``task_plane_point_W`` and ``task_plane_normal_W`` (m, world; the normal towards the robots),
+and optionally ``lights``, the LightParameters of the camera's renderer (without them, the
+renderer's default headlight).
 """
 
 from __future__ import annotations

@@ -324,7 +324,8 @@ def MakeStation(scenario: Scenario, meshcat: Meshcat | None = None, *, scene=Non
     if layout.gripper == FINGERED_GRIPPER:
         AddGripperPorts(builder, plant, instances.tool_gripper)
     camera_frame = CameraFrame(plant, scenario.camera)
-    camera_info = AddCamera(builder, render_plant, render_scene_graph, scenario.camera)
+    lights = tuple(getattr(scene, "lights", ()) or ())
+    camera_info = AddCamera(builder, render_plant, render_scene_graph, scenario.camera, lights)
     ExportPlantPorts(builder, plant, scene_graph)
     keep_alive = [render_plant, *_AddVisualization(builder, scenario, plant, scene_graph, meshcat)]
 

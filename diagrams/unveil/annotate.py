@@ -5,7 +5,8 @@ collects a slot's scene). A try fits the DMP to the drawn path (`fit_drawn_path`
 episode (`RunUnveil`) and measures the visible stem fraction (`rgb2dmp.diagrams.unveil.success`,
 success at >= 0.8). The stored sample's ``trajectory_px_xy`` is the drawn path, its meta the
 demonstrator's scene fields (`UnveilSceneMeta`: scene seed, camera, task plane, viewpoint,
-background) with the visible fraction of each try.
+background, the vine and the photograph of ``--background-images``: `task.scene_record`) with the
+visible fraction of each try.
 
 ``--images`` (one's own images, nothing executed) stores unveil paths too
 (`rgb2dmp.diagrams.annotate.images.ImageAnnotation`).
@@ -30,7 +31,12 @@ from rgb2dmp.diagrams.unveil.demonstrator import UnveilSceneMeta
 from rgb2dmp.diagrams.unveil.demos import DEMO_BACKGROUNDS, slot_episode
 from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
 from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
-from rgb2dmp.diagrams.unveil.task import unveil_scenario
+from rgb2dmp.diagrams.unveil.task import (
+    add_scene_arguments,
+    checked_background_images,
+    scene_record,
+    unveil_scenario,
+)
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["UNVEIL_ANNOTATION", "UnveilAnnotation", "UnveilAnnotationTask", "unveil_outcome_text"]
@@ -55,6 +61,8 @@ class UnveilAnnotation(SimulatedAnnotation):
         viewpoint: "default" or "random" (each scene's random viewpoint).
         background: one of `DEMO_BACKGROUNDS` ("mixed": by the seed's place in `seeds`, as
             generate-demos does by slot).
+        vine: the vine generator (`scene.VINES`).
+        background_images: a folder of photographs behind the vines instead (`slot_episode`).
 
     Raises:
         InputError: refused seeds, a bad viewpoint or background.
@@ -70,10 +78,12 @@ class UnveilAnnotation(SimulatedAnnotation):
         split: str,
         viewpoint: str = "default",
         background: str = "white",
+        vine: str = "sparse",
+        background_images: str | None = None,
     ):
         check_person_scenes(seeds, UNVEIL_PERSON_REFUSED, "1000:1143 (SIM_DEMO_SEEDS)")
         self._specs = {
-            int(seed): slot_episode(int(seed), viewpoint, background, slot)
+            int(seed): slot_episode(int(seed), viewpoint, background, slot, vine, background_images)
             for slot, seed in enumerate(seeds)
         }
         for spec in self._specs.values():
@@ -123,6 +133,7 @@ class UnveilAnnotation(SimulatedAnnotation):
         unveil, result = built.episode, executed.result
         meta = {
             **UnveilSceneMeta(unveil, result),
+            **scene_record(self._specs[scene.seed]),
             "policy": PERSON_POLICY,
             "tries": len(log["tries"]),
             "visible_stem_fraction": float(result.visible_stem_fraction),
@@ -148,20 +159,35 @@ class UnveilAnnotationTask(AnnotationTask):
             choices=DEMO_BACKGROUNDS,
             help="--seeds: the backboard, as for generate-demos",
         )
+        add_scene_arguments(group)
 
     def check_arguments(self, args: argparse.Namespace) -> None:
         if args.images is None:
             return
-        for name, default in (("viewpoint", "default"), ("background", "white")):
+        for name, default in (
+            ("viewpoint", "default"),
+            ("background", "white"),
+            ("vine", "sparse"),
+            ("background_images", None),
+        ):
             if getattr(args, name) != default:
-                raise InputError(f"--{name} is for simulated scenes (--seeds), not --images")
+                option = "--" + name.replace("_", "-")
+                raise InputError(f"{option} is for simulated scenes (--seeds), not --images")
 
     def make_annotation(
         self, args: argparse.Namespace, seeds: range | None, out: Path, split: str
     ) -> Annotation:
         if seeds is None:
             return ImageAnnotation(args.images, out, split)
-        return UnveilAnnotation(seeds, out, split, args.viewpoint, args.background)
+        return UnveilAnnotation(
+            seeds,
+            out,
+            split,
+            args.viewpoint,
+            args.background,
+            args.vine,
+            checked_background_images(args),
+        )
 
 
 UNVEIL_ANNOTATION = UnveilAnnotationTask()

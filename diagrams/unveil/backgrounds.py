@@ -10,6 +10,14 @@ only, so one kind and seed always give the same pixels:
   ellipses, stripes and lines of any colour (greens and browns included), nothing vine-like.
 
 :func:`texture_path` writes any other kind and seed into a cache folder on demand.
+
+A third kind of background, "photo", is one of the user's own photographs
+(``--background-images DIR``): :func:`photo_files` lists the usable images of a folder (PNG or
+JPEG that OpenCV reads, at least :data:`MIN_PHOTO_SIDE_PX` a side, sorted by name),
+:func:`pick_photo` takes one by the scene seed, and :func:`photo_texture_path` writes it,
+centre-cropped to the board's aspect and resized to :data:`TEXTURE_SIZE`, into the texture cache
+under a name made of the photograph's content hash and byte size, so equal names hold equal
+pixels and processes sharing the cache never write one another's textures.
 Drake's SDFormat parser takes a PNG as ``<drake:diffuse_map>`` (a URI: ``file://`` or
 ``package://``) under ``//visual/material``; RenderEngineVtk stretches it over each face of a
 box, so the texture's aspect ratio should match the backboard face (width along world y,
@@ -18,6 +26,8 @@ height along world z).
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import os
 from pathlib import Path
 
@@ -25,10 +35,16 @@ import cv2
 import numpy as np
 
 from rgb2dmp.models import MODELS_DIR
+from rgb2dmp.system.atomic_files import write_atomic
+from rgb2dmp.system.errors import InputError
 
 __all__ = [
     "BACKGROUNDS",
     "COMMITTED_TEXTURE_SEEDS",
+    "MIN_PHOTO_SIDE_PX",
+    "PHOTO_BACKGROUND",
+    "PHOTO_SUFFIXES",
+    "PROCEDURAL_BACKGROUNDS",
     "TEXTURE_SIZE",
     "TEXTURE_KINDS",
     "committed_texture_path",
@@ -36,6 +52,10 @@ __all__ = [
     "make_busy_texture",
     "make_shapes_texture",
     "make_texture",
+    "photo_files",
+    "photo_texture",
+    "photo_texture_path",
+    "pick_photo",
     "texture_path",
     "write_texture",
 ]
@@ -49,8 +69,22 @@ COMMITTED_TEXTURE_SEEDS = (0, 1, 2, 3)
 TEXTURE_KINDS = ("busy", "shapes")
 """Kinds of texture :func:`make_texture` draws."""
 
-BACKGROUNDS = ("white", *TEXTURE_KINDS)
-"""Backboard looks of a vine scene: plain white or one of the texture kinds."""
+PROCEDURAL_BACKGROUNDS = ("white", *TEXTURE_KINDS)
+"""Backboard looks the project draws itself: plain white or one of the texture kinds."""
+
+PHOTO_BACKGROUND = "photo"
+"""The backboard look of one of the user's own photographs (`pick_photo`)."""
+
+BACKGROUNDS = (*PROCEDURAL_BACKGROUNDS, PHOTO_BACKGROUND)
+"""Backboard looks of a vine scene."""
+
+PHOTO_SUFFIXES = (".png", ".jpg", ".jpeg")
+"""File name endings (any case) of the photographs `photo_files` reads."""
+
+MIN_PHOTO_SIDE_PX = 64
+"""Shortest side (pixels) of a usable photograph."""
+
+_PHOTO_STREAM = 0x50484F54  # "PHOT": the photo pick's stream, apart from the scene's draws
 
 TEXTURES_DIR = MODELS_DIR / "textures"
 
@@ -268,6 +302,129 @@ def texture_path(seed: int, cache_dir: str | os.PathLike | None = None, kind: st
     path = Path(cache_dir).resolve() / f"{kind}_{seed}.png"
     if not path.exists():
         write_texture(seed, path, kind=kind)
+    return path
+
+
+def _read_photo(path: Path) -> tuple[bytes, np.ndarray] | None:
+    """(file bytes, BGR uint8 image of shape (H, W, 3)) of a usable photograph; None where the
+    file cannot be read, OpenCV cannot decode it or a side is under MIN_PHOTO_SIDE_PX."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return None
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_COLOR)
+    if image is None or min(image.shape[:2]) < MIN_PHOTO_SIDE_PX:
+        return None
+    return data, image
+
+
+@functools.lru_cache(maxsize=8)
+def _usable_names(folder: str, listing: tuple[tuple[str, int, int], ...]) -> tuple[str, ...]:
+    """The names of the usable photographs of `folder` among `listing` ((name, bytes, mtime in
+    ns) of its files): cached by the listing, so a process decodes an unchanged folder once."""
+    return tuple(
+        name
+        for name, _, _ in listing
+        if name.lower().endswith(PHOTO_SUFFIXES) and _read_photo(Path(folder, name)) is not None
+    )
+
+
+def photo_files(
+    folder: str | os.PathLike, option: str = "--background-images"
+) -> tuple[list[Path], list[str]]:
+    """The usable photographs of `folder` (see the module docstring) and the files it skips.
+
+    Args:
+        folder: A folder; its subfolders and hidden files (names starting with ".") are ignored.
+        option: What the folder was given as, for the messages.
+
+    Returns:
+        (usable, skipped): the photographs' paths sorted by file name, at least one; the names
+        of the folder's other files, sorted.
+
+    Raises:
+        InputError: naming `option`, where `folder` is not a readable folder or holds no usable
+            photograph.
+    """
+    root = Path(folder)
+    expected = f"PNG or JPEG photographs that OpenCV reads, at least {MIN_PHOTO_SIDE_PX} px a side"
+    try:
+        files = sorted(
+            (entry for entry in root.iterdir() if entry.is_file() and entry.name[0] != "."),
+            key=lambda entry: entry.name,
+        )
+        listing = tuple((f.name, f.stat().st_size, f.stat().st_mtime_ns) for f in files)
+    except OSError as error:
+        reason = "is not a folder" if not root.is_dir() else f"cannot be read ({error.strerror})"
+        raise InputError(f"{option} {folder} {reason}; give a folder of {expected}") from None
+    usable = _usable_names(str(root.resolve()), listing)
+    if not usable:
+        raise InputError(
+            f"{option} {folder} holds no usable photograph among its {len(files)} file(s); "
+            f"give a folder of {expected}"
+        )
+    skipped = [f.name for f in files if f.name not in usable]
+    return [root / name for name in usable], skipped
+
+
+def pick_photo(folder: str | os.PathLike, seed: int, option: str = "--background-images") -> Path:
+    """The photograph of scene `seed`: one of `photo_files` (folder), drawn from
+    ``numpy.random.default_rng`` on a stream of the seed apart from the scene's own draws.
+
+    Raises:
+        InputError: as `photo_files`; ValueError: a negative seed.
+    """
+    seed = _check_seed(seed)
+    usable, _ = photo_files(folder, option)
+    return usable[int(np.random.default_rng([_PHOTO_STREAM, seed]).integers(len(usable)))]
+
+
+def photo_texture(image: np.ndarray, size: tuple[int, int] = TEXTURE_SIZE) -> np.ndarray:
+    """`image` (H, W, channels) centre-cropped to the aspect of `size` ((height, width) px)
+    and resized to it; the channels stay as given."""
+    height, width = _check_size(size)
+    h, w = image.shape[:2]
+    crop_w, crop_h = min(w, round(h * width / height)), min(h, round(w * height / width))
+    top, left = (h - crop_h) // 2, (w - crop_w) // 2
+    crop = image[top : top + crop_h, left : left + crop_w]
+    interpolation = cv2.INTER_AREA if crop_w > width else cv2.INTER_CUBIC
+    return cv2.resize(crop, (width, height), interpolation=interpolation)
+
+
+def photo_texture_path(
+    source: str | os.PathLike, cache_dir: str | os.PathLike | None = None
+) -> Path:
+    """Path of the backboard texture of photograph `source` (`photo_texture` at TEXTURE_SIZE),
+    written atomically into the cache folder if it is not there yet.
+
+    The name ``photo_<content sha256, 32 hex>_<bytes>_<width>x<height>.png`` is a function of
+    the photograph's bytes, so another photograph never takes an existing texture's name.
+
+    Args:
+        source: A photograph that `photo_files` lists.
+        cache_dir: Folder for the textures; default :func:`default_texture_cache_dir`.
+
+    Returns:
+        Absolute path of an existing PNG.
+
+    Raises:
+        InputError: `source` is no longer a usable photograph.
+    """
+    read = _read_photo(Path(source))
+    if read is None:
+        raise InputError(
+            f"photograph {source} cannot be read as a PNG or JPEG of at least "
+            f"{MIN_PHOTO_SIDE_PX} px a side"
+        )
+    data, image = read
+    height, width = TEXTURE_SIZE
+    cache = Path(default_texture_cache_dir() if cache_dir is None else cache_dir).resolve()
+    digest = hashlib.sha256(data).hexdigest()[:32]
+    path = cache / f"photo_{digest}_{len(data)}_{width}x{height}.png"
+    if not path.exists():
+        encoded = cv2.imencode(".png", photo_texture(image))[1].tobytes()
+        cache.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, lambda tmp: tmp.write_bytes(encoded))
     return path
 
 

@@ -14,7 +14,11 @@ Backgrounds (``--background``): "white" as in the paper (busy backgrounds stay u
 generated into the texture cache), never one of the four committed textures of the busy-background
 success table (those are seeds 0-3; demo scene seeds are >= 1000, and a seed below 4 is
 refused); "shapes", the distractor texture of the scene's seed; "mixed" cycles white, foliage,
-shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``).
+shapes over the slots (slot i gets ``MIXED_BACKGROUNDS[i % 3]``). The demos stay on these
+procedural boards unless ``--background-images DIR`` asks for the user's photographs instead
+(background "photo", one picked by the scene seed; `rgb2dmp.diagrams.unveil.task.
+add_scene_arguments`), recorded in the settings and in each sample's meta (``background``,
+``background_image``, ``texture``). ``--vine`` picks the vine generator, likewise recorded.
 
 Every scene seed lies in one range of `seeds.SIM_DEMO_SEEDS`.
 """
@@ -26,9 +30,19 @@ import argparse
 from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
 from rgb2dmp.diagrams.episodes.seeds import check_demo_scenes
 from rgb2dmp.diagrams.station.viewpoint import build_at_viewpoint
-from rgb2dmp.diagrams.unveil.backgrounds import COMMITTED_TEXTURE_SEEDS, default_texture_cache_dir
+from rgb2dmp.diagrams.unveil.backgrounds import (
+    COMMITTED_TEXTURE_SEEDS,
+    PHOTO_BACKGROUND,
+    default_texture_cache_dir,
+)
 from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES, CollectDemonstration
-from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
+from rgb2dmp.diagrams.unveil.task import (
+    UnveilSpec,
+    add_scene_arguments,
+    checked_background_images,
+    scene_record,
+    unveil_scenario,
+)
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.errors import InputError
 
@@ -38,32 +52,50 @@ DEMO_BACKGROUNDS = ("white", "foliage", "shapes", "mixed")
 MIXED_BACKGROUNDS = ("white", "foliage", "shapes")
 
 
-def slot_episode(scene_seed: int, viewpoint: str, background: str, slot: int):
+def slot_episode(
+    scene_seed: int,
+    viewpoint: str,
+    background: str,
+    slot: int,
+    vine: str = "sparse",
+    background_images: str | None = None,
+):
     """The UnveilSpec a slot's scene is collected in (see the module docstring).
 
     Args:
         scene_seed: the scene seed (>= len(COMMITTED_TEXTURE_SEEDS) for a textured one).
         viewpoint: "default" or "random".
-        background: one of DEMO_BACKGROUNDS.
+        background: one of DEMO_BACKGROUNDS; "white" with `background_images`.
         slot: the slot index (picks the "mixed" background).
+        vine: the vine generator (`scene.VINES`).
+        background_images: a folder of photographs (background "photo"), or None.
 
     Raises:
-        InputError: an unknown background; a seed of the success table's busy textures.
+        InputError: an unknown background or vine; a background besides the photographs; a
+            seed of the success table's busy textures.
     """
     if background not in DEMO_BACKGROUNDS:
         raise InputError(f"--background must be one of {DEMO_BACKGROUNDS}; got {background!r}")
+    if background_images is not None:
+        if background != "white":
+            raise InputError(f"--background {background} and --background-images: give one")
+        return UnveilSpec(
+            scene_seed, viewpoint, PHOTO_BACKGROUND, vine=vine, background_images=background_images
+        )
     if background == "mixed":
         background = MIXED_BACKGROUNDS[slot % len(MIXED_BACKGROUNDS)]
     if background == "white":
-        return UnveilSpec(scene_seed, viewpoint, "white")
+        return UnveilSpec(scene_seed, viewpoint, "white", vine=vine)
     if scene_seed in COMMITTED_TEXTURE_SEEDS:
         raise InputError(
             f"scene seed {scene_seed} would texture its demo with a busy texture of the "
             "success table; use seeds >= 1000"
         )
     if background == "foliage":
-        return UnveilSpec(scene_seed, viewpoint, "busy", str(default_texture_cache_dir()))
-    return UnveilSpec(scene_seed, viewpoint, "shapes")
+        return UnveilSpec(
+            scene_seed, viewpoint, "busy", str(default_texture_cache_dir()), vine=vine
+        )
+    return UnveilSpec(scene_seed, viewpoint, "shapes", vine=vine)
 
 
 class UnveilDemos(DemoTask):
@@ -92,6 +124,7 @@ class UnveilDemos(DemoTask):
             help="rule of the demonstrator's first sweep: the tool arm's side, away from the "
             "camera, or towards nearby leaf hinges (preferred_side)",
         )
+        add_scene_arguments(group)
 
     def settings(self, args: argparse.Namespace) -> dict:
         check_at_least(args, {"max_tries": 1})
@@ -100,6 +133,8 @@ class UnveilDemos(DemoTask):
             "viewpoint": args.viewpoint,
             "background": args.background,
             "first_side": args.first_side,
+            "vine": args.vine,
+            "background_images": checked_background_images(args),
         }
 
     def check_scenes(self, scenes: range, tried_by: str) -> None:
@@ -108,7 +143,14 @@ class UnveilDemos(DemoTask):
     def collect_scene(
         self, settings: dict, slot: int, scene_seed: int, variation: int
     ) -> SceneDemo:
-        spec = slot_episode(scene_seed, settings["viewpoint"], settings["background"], slot)
+        spec = slot_episode(
+            scene_seed,
+            settings["viewpoint"],
+            settings["background"],
+            slot,
+            settings["vine"],
+            settings["background_images"],
+        )
         demo, _ = build_at_viewpoint(
             scene_seed,
             spec.viewpoint,
@@ -119,5 +161,6 @@ class UnveilDemos(DemoTask):
                 first_side=settings["first_side"],
             ),
         )
-        sample = (demo.image, demo.path_px, demo.meta, None) if demo.accepted else None
+        meta = {**demo.meta, **scene_record(spec)}
+        sample = (demo.image, demo.path_px, meta, None) if demo.accepted else None
         return SceneDemo(demo.tries, demo.result.timing, sample)

@@ -1,4 +1,5 @@
-"""The unveil task's station: the vine scene seen along +x, the unveiling gripper facing it."""
+"""The unveil task's station: the vine scene (sparse or mock-up) seen along +x, the unveiling
+gripper facing it."""
 
 from __future__ import annotations
 
@@ -6,7 +7,8 @@ import numpy as np
 
 from rgb2dmp.diagrams.station.layout import StationLayout
 from rgb2dmp.diagrams.station.viewpoint import DEFAULT_N_W, DEFAULT_P_WV, plane_rotation
-from rgb2dmp.diagrams.unveil.scene import AddVineScene, VineSceneConfig, make_vine_scene
+from rgb2dmp.diagrams.unveil.scene import AddVineScene, VineSceneConfig
+from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 
 __all__ = ["UNVEIL_LAYOUT"]
 
@@ -19,7 +21,7 @@ def _vine_view(config: VineSceneConfig, scene) -> tuple[np.ndarray, np.ndarray]:
 UNVEIL_LAYOUT = StationLayout(
     gripper="unveil_gripper",
     scene_config_type=VineSceneConfig,
-    make_scene=make_vine_scene,
+    make_scene=make_unveil_scene,
     add_scene=AddVineScene,
     view=_vine_view,
     tool_rotation=plane_rotation,

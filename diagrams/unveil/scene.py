@@ -45,7 +45,31 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.parsing import Parser
 
 from rgb2dmp.diagrams.station import sdf_text
-from rgb2dmp.diagrams.unveil.backgrounds import BACKGROUNDS, COMMITTED_TEXTURE_SEEDS, texture_path
+from rgb2dmp.diagrams.unveil.backgrounds import (
+    BACKGROUNDS,
+    COMMITTED_TEXTURE_SEEDS,
+    PHOTO_BACKGROUND,
+    photo_texture_path,
+    pick_photo,
+    texture_path,
+)
+from rgb2dmp.diagrams.unveil.vine_parts import (
+    BARK_RGBA,
+    DEFAULT_CAMERA_POSITION_W,
+    GRAVITY,
+    RGBA,
+    BunchLayout,
+    Vec3,
+    berries,
+    bunch_centre_W,
+    bunch_link,
+    collision_filter_group,
+    cylinder_between,
+    nearest_to_image_centre,
+    stem_link,
+    vec,
+    weld,
+)
 
 __all__ = [
     "DEFAULT_CAMERA_POSITION_W",
@@ -56,6 +80,7 @@ __all__ = [
     "Stem",
     "VineLayout",
     "VineScene",
+    "VINES",
     "VineSceneConfig",
     "AddVineScene",
     "make_vine_scene",
@@ -63,21 +88,20 @@ __all__ = [
     "write_vine_sdf",
 ]
 
-GRAVITY = 9.81
 BOARD_FRONT_X = 0.03
 BOARD_THICKNESS = 0.02
 BOARD_SIZE_YZ = (1.2, 1.0)
 VIEW_CENTRE_W = np.array([0.0, 0.0, 1.0])
-DEFAULT_CAMERA_POSITION_W = np.array([-0.68, 0.0, 1.0])
-_FOCAL_PX = 615.0
 _MODEL_NAME = "vine"
 _BOARD_CENTRE_W = (BOARD_FRONT_X + BOARD_THICKNESS / 2, 0.0, VIEW_CENTRE_W[2])
 _BOARD_SIZE = (BOARD_THICKNESS, *BOARD_SIZE_YZ)
 _WHITE_BOARD_RGBA = (0.95, 0.95, 0.95, 1.0)
 _BRANCH_X = -0.005
 """x of the branch's axis (m, world)."""
-_BARK_RGBA = (0.40, 0.28, 0.16, 1.0)
-_STEM_RGBA = (0.45, 0.50, 0.20, 1.0)
+
+VINES = ("sparse", "mockup")
+"""The vine generators `VineSceneConfig.vine` names: "sparse", this module's few bunches and
+leaves on a plain branch; "mockup", the paper's mock-up vine."""
 
 
 @dataclass
@@ -85,13 +109,18 @@ class VineSceneConfig:
     """Parameters of the random vine; every value range is inclusive.
 
     Attributes:
-        background: Backboard look: "white", "busy" (a foliage-like texture) or "shapes" (a
-            distractor texture of random shapes); the textures are
+        background: Backboard look: "white", "busy" (a foliage-like texture), "shapes" (a
+            distractor texture of random shapes) or "photo" (one of the photographs in
+            ``background_images``, picked by the seed); the textures are
             :mod:`rgb2dmp.diagrams.unveil.backgrounds`'.
         texture_cache_dir: For "busy": None draws one of the committed textures
             ``models/textures/busy_<k>.png`` (k from the seed); a folder generates a texture
             for the scene seed into it instead (unlimited variety). "shapes" always draws the
-            scene seed's texture, into this folder or the default cache.
+            scene seed's texture, into this folder or the default cache; "photo" writes the
+            photograph's texture there.
+        vine: The vine generator, one of VINES.
+        background_images: For "photo" (and only for it): a folder of photographs
+            (`backgrounds.photo_files`).
         num_bunches: (min, max) number of grape bunches, within [1, 3].
         bunch_length: (min, max) bunch length (m), within [0.10, 0.25].
         bunch_width: (min, max) width of the bunch at its shoulders (m), within [0.05, 0.15].
@@ -113,6 +142,8 @@ class VineSceneConfig:
 
     background: str = "white"
     texture_cache_dir: str | None = None
+    vine: str = "sparse"
+    background_images: str | None = None
     num_bunches: tuple[int, int] = (1, 3)
     bunch_length: tuple[float, float] = (0.15, 0.20)
     bunch_width: tuple[float, float] = (0.08, 0.11)
@@ -133,6 +164,13 @@ class VineSceneConfig:
         """Raises ValueError naming the first field out of its documented range."""
         if self.background not in BACKGROUNDS:
             raise ValueError(f"background: expected one of {BACKGROUNDS}, got {self.background!r}")
+        if (self.background == PHOTO_BACKGROUND) != (self.background_images is not None):
+            raise ValueError(
+                f"background_images: expected a folder with background {PHOTO_BACKGROUND!r} and "
+                f"None with any other; got {self.background_images!r} with {self.background!r}"
+            )
+        if self.vine not in VINES:
+            raise ValueError(f"vine: expected one of {VINES}, got {self.vine!r}")
         sdf_text.check_range("num_bunches", self.num_bunches, 1, 3, integer=True)
         sdf_text.check_range("bunch_length", self.bunch_length, 0.10, 0.25)
         sdf_text.check_range("bunch_width", self.bunch_width, 0.05, 0.15)
@@ -193,6 +231,10 @@ class Leaf:
         spring_reference: Spring reference angle (rad) that balances gravity at q = 0.
         blade_centre_W: Blade centre at rest, shape (3,), world (m).
         occludes: Index into ``VineScene.stems`` of the stem this leaf was hung over, or -1.
+        body_names: Every body of the leaf, the blade last (a petiole chain's); empty for a
+            single body, ``body_name``.
+        joint_names: Every joint of the leaf from the support out; empty for the one hinge,
+            ``joint_name``.
     """
 
     body_name: str
@@ -207,6 +249,12 @@ class Leaf:
     spring_reference: float
     blade_centre_W: np.ndarray
     occludes: int
+    body_names: tuple[str, ...] = ()
+    joint_names: tuple[str, ...] = ()
+
+    def all_body_names(self) -> tuple[str, ...]:
+        """The names of every body of the leaf."""
+        return self.body_names or (self.body_name,)
 
 
 @dataclass
@@ -227,6 +275,7 @@ class VineScene:
         background: "white", "busy" or "shapes".
         texture_path: Absolute path of the backboard texture PNG, or None for white.
         branch_points_W: Branch polyline, shape (n, 3), world (m).
+        lights: LightParameters of the camera's renderer; empty for its default headlight.
     """
 
     seed: int
@@ -241,6 +290,7 @@ class VineScene:
     background: str
     texture_path: str | None
     branch_points_W: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    lights: tuple = ()
 
     @property
     def target(self) -> Stem:
@@ -266,12 +316,9 @@ class VineScene:
             {body name: label value as it appears in RgbdSensor's label image}.
         """
         names = ["base"] + [s.body_name for s in self.stems]
-        names += [s.bunch_body_name for s in self.stems] + [lf.body_name for lf in self.leaves]
+        names += [s.bunch_body_name for s in self.stems]
+        names += [name for leaf in self.leaves for name in leaf.all_body_names()]
         return {n: int(plant.GetBodyByName(n, model_instance).index()) for n in names}
-
-
-Vec3 = tuple[float, float, float]
-RGBA = tuple[float, float, float, float]
 
 
 @dataclass(frozen=True)
@@ -290,33 +337,6 @@ class BranchLayout:
         """Height (m) of the polyline at world ``y``, linear between vertices."""
         points = np.asarray(self.points_W)
         return float(np.interp(y, points[:, 1], points[:, 2]))
-
-
-@dataclass(frozen=True)
-class BunchLayout:
-    """One stem hanging from the branch and the bunch of berries at its lower end.
-
-    The bunch frame B has the world's axes and its origin at ``stem_bottom_W``.
-
-    Attributes:
-        stem_top_W: Stem top, on the branch (m, world).
-        stem_bottom_W: Stem bottom, the bunch top (m, world).
-        stem_length: Distance from top to bottom as drawn (m).
-        stem_radius: Stem radius (m).
-        length: Bunch length below B's origin (m); the rachis runs 0.8 of it.
-        berry_centres_B: Berry centres (m, frame B; z < 0).
-        berry_radii: Berry radii (m), one per centre.
-        berry_rgba: Berry colours, one per centre.
-    """
-
-    stem_top_W: Vec3
-    stem_bottom_W: Vec3
-    stem_length: float
-    stem_radius: float
-    length: float
-    berry_centres_B: tuple[Vec3, ...]
-    berry_radii: tuple[float, ...]
-    berry_rgba: tuple[RGBA, ...]
 
 
 @dataclass(frozen=True)
@@ -373,30 +393,6 @@ class VineLayout:
     target_index: int
 
 
-def _rpy_z_along(direction: np.ndarray) -> np.ndarray:
-    """Roll-pitch-yaw of a frame whose z axis is ``direction`` (a cylinder's axis)."""
-    R = RotationMatrix.MakeFromOneVector(np.asarray(direction, float), 2)
-    return RollPitchYaw(R).vector()
-
-
-def _cylinder_between(name: str, p0, p1, radius: float, rgba) -> str:
-    """A cylinder visual from point ``p0`` to ``p1`` (m, in the link frame)."""
-    p0, p1 = np.asarray(p0, float), np.asarray(p1, float)
-    d = p1 - p0
-    length = float(np.linalg.norm(d))
-    return sdf_text.visual(
-        name,
-        sdf_text.pose((p0 + p1) / 2, _rpy_z_along(d / length)),
-        sdf_text.cylinder(radius, length),
-        rgba,
-    )
-
-
-def _vec(p) -> tuple[float, ...]:
-    """The entries of ``p`` as a tuple of floats."""
-    return tuple(float(v) for v in p)
-
-
 def _stem_name(i: int) -> str:
     return f"stem_{i}"
 
@@ -412,7 +408,7 @@ def _leaf_name(k: int) -> str:
 # --------------------------------------------------------------------------- drawing
 
 
-def _checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
+def checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
     """A validated copy of ``config`` (None: the defaults); raises ValueError naming a field."""
     if config is not None and not isinstance(config, VineSceneConfig):
         raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")
@@ -421,14 +417,19 @@ def _checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
     return config
 
 
-def _draw_texture_path(rng: np.random.Generator, seed: int, config: VineSceneConfig) -> str | None:
+def draw_texture_path(rng: np.random.Generator, seed: int, config: VineSceneConfig) -> str | None:
     """The backboard texture's absolute path, or None for "white".
 
-    "busy" without a cache folder draws one of the committed textures; otherwise the texture
-    of ``seed`` is generated into the cache folder if it is not there yet.
+    "busy" without a cache folder draws one of the committed textures; "photo" takes the
+    photograph of ``seed`` (`pick_photo`, on its own stream: ``rng`` draws nothing, so the
+    vine is the white board's); otherwise the texture of ``seed`` is generated into the cache
+    folder if it is not there yet.
     """
     if config.background == "white":
         return None
+    if config.background == PHOTO_BACKGROUND:
+        photo = pick_photo(config.background_images, seed)
+        return str(photo_texture_path(photo, config.texture_cache_dir))
     if config.background == "busy" and config.texture_cache_dir is None:
         k = int(rng.integers(len(COMMITTED_TEXTURE_SEEDS)))
         return str(texture_path(COMMITTED_TEXTURE_SEEDS[k]))
@@ -441,7 +442,7 @@ def _draw_branch(rng: np.random.Generator) -> BranchLayout:
     z0 = float(rng.uniform(1.06, 1.12))
     ys = np.linspace(-0.6, 0.6, 7)
     points = np.stack([np.full(7, _BRANCH_X), ys, z0 + rng.uniform(-0.015, 0.015, 7)], axis=1)
-    return BranchLayout(radius, tuple(_vec(p) for p in points))
+    return BranchLayout(radius, tuple(vec(p) for p in points))
 
 
 def _sample_bunch_ys(rng: np.random.Generator, n: int) -> list[float]:
@@ -452,37 +453,6 @@ def _sample_bunch_ys(rng: np.random.Generator, n: int) -> list[float]:
         if all(abs(y - other) >= 0.17 for other in ys):
             ys.append(y)
     return ys
-
-
-def _berries(rng, length: float, width: float, r_mean: float, r_spread: float):
-    """Berry centres (relative to the bunch top, z down negative) and radii of one bunch.
-
-    The bunch outline is a rounded inverted cone: half-width w(t) at depth fraction t in [0, 1]
-    is ``width/2 * (0.55 + 0.45 * sin(pi * min(t / 0.3, 1) / 2)) * (1 - 0.8 t)``.
-    """
-    max_berries = 90
-    centres, radii = np.empty((max_berries, 3)), np.empty(max_berries)
-    n = 0
-    depth_x = 0.012  # berries stay within x in [-depth_x, depth_x] of the bunch plane
-    for _ in range(4000):
-        if n >= max_berries:
-            break
-        r = float(rng.uniform(r_mean - r_spread, r_mean + r_spread))
-        t = float(rng.uniform(0.0, 1.0))
-        half_w = width / 2 * (0.55 + 0.45 * math.sin(math.pi * min(t / 0.3, 1.0) / 2))
-        half_w *= 1.0 - 0.8 * t
-        half_w = max(half_w - r, 0.0)
-        c = np.array(
-            [
-                rng.uniform(-depth_x, depth_x),
-                rng.uniform(-half_w, half_w),
-                -(r + t * (length - 2 * r)),
-            ]
-        )
-        if np.all(np.linalg.norm(centres[:n] - c, axis=1) >= 0.85 * (r + radii[:n])):
-            centres[n], radii[n] = c, r
-            n += 1
-    return centres[:n], radii[:n]
 
 
 def _berry_rgba(rng: np.random.Generator, red: bool) -> RGBA:
@@ -503,15 +473,15 @@ def _draw_bunch(
     length = float(rng.uniform(*config.bunch_length))
     width = float(rng.uniform(*config.bunch_width))
     r_lo, r_hi = config.berry_radius
-    centres, radii = _berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
+    centres, radii = berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
     return BunchLayout(
-        stem_top_W=_vec(top),
-        stem_bottom_W=_vec(bottom),
+        stem_top_W=vec(top),
+        stem_bottom_W=vec(bottom),
         stem_length=stem_length,
         stem_radius=config.stem_radius,
         length=length,
-        berry_centres_B=tuple(_vec(c) for c in centres),
-        berry_radii=_vec(radii),
+        berry_centres_B=tuple(vec(c) for c in centres),
+        berry_radii=vec(radii),
         berry_rgba=tuple(_berry_rgba(rng, red) for _ in radii),
     )
 
@@ -524,19 +494,6 @@ def _draw_bunches(
     ys = _sample_bunch_ys(rng, int(rng.integers(lo, hi + 1)))
     red = rng.uniform(0.0, 1.0) < 0.6
     return tuple(_draw_bunch(rng, branch, y, red, config) for y in ys)
-
-
-def _bunch_box(bunch: BunchLayout) -> tuple[np.ndarray, np.ndarray]:
-    """(centre, half extents) of the berries' bounding box (m, bunch frame B)."""
-    centres, radii = np.asarray(bunch.berry_centres_B), np.asarray(bunch.berry_radii)
-    lo = (centres - radii[:, None]).min(axis=0)
-    hi = (centres + radii[:, None]).max(axis=0)
-    return (lo + hi) / 2, (hi - lo) / 2
-
-
-def _bunch_centre_W(bunch: BunchLayout) -> np.ndarray:
-    """Centre of the bunch's bounding box (m, world)."""
-    return np.asarray(bunch.stem_bottom_W) + _bunch_box(bunch)[0]
 
 
 def _leaf_plans(
@@ -662,12 +619,12 @@ def draw_vine_layout(seed: int, config: VineSceneConfig | None = None) -> VineLa
             (the message names the field).
     """
     seed = sdf_text.check_seed(seed)
-    config = _checked_config(config)
+    config = checked_config(config)
     rng = np.random.default_rng(seed)
-    texture_path = _draw_texture_path(rng, seed, config)
+    texture_path = draw_texture_path(rng, seed, config)
     branch = _draw_branch(rng)
     bunches = _draw_bunches(rng, branch, config)
-    target_index = _nearest_to_image_centre([_bunch_centre_W(b) for b in bunches])
+    target_index = nearest_to_image_centre([bunch_centre_W(b) for b in bunches])
     leaves = _draw_leaves(rng, branch, bunches, target_index, config)
     return VineLayout(texture_path, branch, bunches, leaves, target_index)
 
@@ -690,57 +647,11 @@ def _branch_xml(branch: BranchLayout) -> str:
     xml = ""
     points, r = branch.points_W, branch.radius
     for i in range(len(points) - 1):
-        xml += _cylinder_between(f"branch_{i}", points[i], points[i + 1], r, _BARK_RGBA)
+        xml += cylinder_between(f"branch_{i}", points[i], points[i + 1], r, BARK_RGBA)
         xml += sdf_text.visual(
-            f"branch_knot_{i}", sdf_text.pose(points[i + 1]), sdf_text.sphere(r), _BARK_RGBA
+            f"branch_knot_{i}", sdf_text.pose(points[i + 1]), sdf_text.sphere(r), BARK_RGBA
         )
     return xml
-
-
-def _weld(parent: str, child: str) -> str:
-    return (
-        f'<joint name="{child}_weld" type="fixed"><parent>{parent}</parent>'
-        f"<child>{child}</child></joint>"
-    )
-
-
-def _stem_link(name: str, bunch: BunchLayout) -> str:
-    """The stem's link: frame at the stem's midpoint with the world's axes, 1000 kg/m^3."""
-    top, bottom = np.asarray(bunch.stem_top_W), np.asarray(bunch.stem_bottom_W)
-    mid = (top + bottom) / 2
-    r, length = bunch.stem_radius, bunch.stem_length
-    xml = _cylinder_between("stem", top - mid, bottom - mid, r, _STEM_RGBA)
-    xml += sdf_text.collision(
-        "stem",
-        sdf_text.pose((0, 0, 0), _rpy_z_along(bottom - top)),
-        sdf_text.cylinder(r, length),
-        0.5,
-    )
-    mass = 1000.0 * math.pi * r**2 * length
-    ic = mass * length**2 / 12
-    return (
-        f'<link name="{name}">{sdf_text.pose(mid)}'
-        f"{sdf_text.inertial(mass, (0, 0, 0), ic, ic, ic)}{xml}</link>"
-    )
-
-
-def _bunch_link(name: str, bunch: BunchLayout) -> str:
-    """The bunch's link in frame B: berries, rachis, an ellipsoid collision around the berries
-    and the inertia of that ellipsoid with the berries' mass (1050 kg/m^3)."""
-    xml = ""
-    berries = zip(bunch.berry_centres_B, bunch.berry_radii, bunch.berry_rgba, strict=True)
-    for j, (c, r, rgba) in enumerate(berries):
-        xml += sdf_text.visual(f"berry_{j}", sdf_text.pose(c), sdf_text.sphere(r), rgba)
-    rachis_end = np.array([0.0, 0.0, -0.8 * bunch.length])
-    xml += _cylinder_between("rachis", (0, 0, 0.002), rachis_end, 0.0025, _STEM_RGBA)
-    centre, half = _bunch_box(bunch)
-    xml += sdf_text.collision("bunch", sdf_text.pose(centre), sdf_text.ellipsoid(*half), 0.5)
-    mass = float(np.sum(1050.0 * 4 / 3 * math.pi * np.asarray(bunch.berry_radii) ** 3))
-    a2, b2, c2 = half**2
-    inertial = sdf_text.inertial(
-        mass, centre, mass * (b2 + c2) / 5, mass * (a2 + c2) / 5, mass * (a2 + b2) / 5
-    )
-    return f'<link name="{name}">{sdf_text.pose(bunch.stem_bottom_W)}{inertial}{xml}</link>'
 
 
 def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:
@@ -748,7 +659,7 @@ def _leaf_visuals(name: str, length: float, width: float, rgba) -> str:
     petiole = 0.15 * length
     thick = 0.0012
     centre_z = -(petiole + length / 2)
-    out = _cylinder_between(
+    out = cylinder_between(
         f"{name}_petiole", (0, 0, 0), (0, 0, -petiole - 0.01), 0.0022, (0.35, 0.45, 0.15, 1.0)
     )
     out += sdf_text.visual(
@@ -802,17 +713,7 @@ def _stalk_xml(name: str, leaf: LeafLayout, branch: BranchLayout) -> str:
     """The leaf's stalk from the branch to its hinge, in the base frame (world)."""
     y = leaf.hinge_W[1]
     start = np.array([_BRANCH_X, y, branch.z_at(y)])
-    return _cylinder_between(f"{name}_stalk", start, leaf.hinge_W, 0.002, _BARK_RGBA)
-
-
-def _collision_filter_group(names: list[str]) -> str:
-    """The group ``vine`` of ``names`` that ignores itself."""
-    members = "".join(f"<drake:member>{n}</drake:member>" for n in names)
-    return (
-        f'<drake:collision_filter_group name="vine">{members}'
-        "<drake:ignored_collision_filter_group>vine</drake:ignored_collision_filter_group>"
-        "</drake:collision_filter_group>"
-    )
+    return cylinder_between(f"{name}_stalk", start, leaf.hinge_W, 0.002, BARK_RGBA)
 
 
 def write_vine_sdf(layout: VineLayout) -> str:
@@ -826,8 +727,8 @@ def write_vine_sdf(layout: VineLayout) -> str:
     links = []
     for i, bunch in enumerate(layout.bunches):
         stem_name, bunch_name = _stem_name(i), _bunch_name(i)
-        links += [_stem_link(stem_name, bunch), _weld("base", stem_name)]
-        links += [_bunch_link(bunch_name, bunch), _weld(stem_name, bunch_name)]
+        links += [stem_link(stem_name, bunch), weld("base", stem_name)]
+        links += [bunch_link(bunch_name, bunch), weld(stem_name, bunch_name)]
     for k, leaf in enumerate(layout.leaves):
         name = _leaf_name(k)
         links += [_leaf_link(name, leaf), _leaf_hinge(name, leaf)]
@@ -842,7 +743,7 @@ def write_vine_sdf(layout: VineLayout) -> str:
         f'<link name="base">{base_inertial}{base}</link>\n'
         + "\n".join(links)
         + "\n"
-        + _collision_filter_group(names)
+        + collision_filter_group(names)
         + "\n</model>\n</sdf>\n"
     )
 
@@ -850,7 +751,8 @@ def write_vine_sdf(layout: VineLayout) -> str:
 # --------------------------------------------------------------------------- the scene
 
 
-def _stem(i: int, bunch: BunchLayout) -> Stem:
+def stem_record(i: int, bunch: BunchLayout) -> Stem:
+    """The `Stem` of bunch ``i`` (bodies ``stem_<i>`` and ``bunch_<i>``)."""
     return Stem(
         _stem_name(i),
         _bunch_name(i),
@@ -858,7 +760,7 @@ def _stem(i: int, bunch: BunchLayout) -> Stem:
         np.array(bunch.stem_bottom_W),
         bunch.stem_radius,
         bunch.length,
-        _bunch_centre_W(bunch),
+        bunch_centre_W(bunch),
         len(bunch.berry_radii),
     )
 
@@ -899,7 +801,9 @@ def make_vine_scene(seed: int, config: VineSceneConfig | None = None) -> VineSce
             (the message names the field).
     """
     seed = sdf_text.check_seed(seed)
-    config = _checked_config(config)
+    config = checked_config(config)
+    if config.vine != "sparse":
+        raise ValueError(f"make_vine_scene draws the sparse vine; got vine={config.vine!r}")
     layout = draw_vine_layout(seed, config)
     return VineScene(
         seed=seed,
@@ -908,7 +812,7 @@ def make_vine_scene(seed: int, config: VineSceneConfig | None = None) -> VineSce
         model_name=_MODEL_NAME,
         task_plane_point_W=np.array([config.task_plane_x, 0.0, VIEW_CENTRE_W[2]]),
         task_plane_normal_W=np.array([-1.0, 0.0, 0.0]),
-        stems=[_stem(i, bunch) for i, bunch in enumerate(layout.bunches)],
+        stems=[stem_record(i, bunch) for i, bunch in enumerate(layout.bunches)],
         leaves=[_leaf(k, leaf) for k, leaf in enumerate(layout.leaves)],
         target_index=layout.target_index,
         background=config.background,
@@ -930,17 +834,3 @@ def AddVineScene(plant, scene: VineScene):
     (instance,) = Parser(plant).AddModelsFromString(scene.sdf, "sdf")
     plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("base", instance), RigidTransform())
     return instance
-
-
-def _nearest_to_image_centre(points_W: list[np.ndarray]) -> int:
-    """Index of the point whose pinhole projection from the default camera is nearest the
-    image centre (camera at DEFAULT_CAMERA_POSITION_W looking +x, image x = world -y)."""
-    best, best_d = 0, math.inf
-    for i, p in enumerate(points_W):
-        depth = p[0] - DEFAULT_CAMERA_POSITION_W[0]
-        u = _FOCAL_PX * -(p[1] - DEFAULT_CAMERA_POSITION_W[1]) / depth
-        v = _FOCAL_PX * -(p[2] - DEFAULT_CAMERA_POSITION_W[2]) / depth
-        d = math.hypot(u, v)
-        if d < best_d:
-            best, best_d = i, d
-    return best

@@ -139,13 +139,18 @@ def _CameraSceneGraph(station_diagram, info):
 
 
 def HiddenBodies(info) -> list:
-    """The bodies removed for the reference render: every leaf, the tool arm and its gripper.
+    """The bodies removed for the reference render: every leaf body (a chain's petiole too), the
+    tool arm and its gripper.
 
     Args:
         info: a `rgb2dmp.diagrams.station.station.StationInfo` of an unveil station.
     """
     plant, scene = info.plant, info.scene
-    bodies = [plant.GetBodyByName(leaf.body_name, info.scene_instance) for leaf in scene.leaves]
+    bodies = [
+        plant.GetBodyByName(name, info.scene_instance)
+        for leaf in scene.leaves
+        for name in leaf.all_body_names()
+    ]
     for instance in (info.tool_arm, info.tool_gripper):
         bodies += [plant.get_body(index) for index in plant.GetBodyIndices(instance)]
     return bodies
