@@ -11,9 +11,10 @@ their hinges):
   down), then projected into the image with the camera's intrinsics and pose.
 * It is an arc about the occluding leaves' mean hinge H: it starts at the bunch top P0 (a few
   millimetres below the stem's bottom) and turns by `end_angle` to one side while its radius
-  grows by `radius_ratio` (a sweep that starts sideways and bends upwards, the shape of the
-  real demonstrations). A leaf turns about its hinge, so a finger moving about the hinge stays
-  on the blade and carries it round; at the end the finger holds the blade away from the stem
+  changes by `radius_ratio` (a sweep that starts sideways and bends upwards, the shape of the
+  real demonstrations); each vine has its own nominal sweep and variations (SWEEP_FAMILIES).
+  A leaf turns about its hinge, so a finger moving about the hinge stays on the blade and
+  carries it round; at the end the finger holds the blade away from the stem
   (the hinge spring presses the blade onto the finger). End angles stay below the leaves'
   joint limit (1.4 rad), past which a blade slips off the finger and springs back.
 * It is executed in the unveil diagram as fixed weights (K = 10, fitted to the path in
@@ -64,6 +65,8 @@ __all__ = [
     "FirstSide",
     "SweepWeights",
     "tool_arm_side",
+    "SWEEP_FAMILIES",
+    "SweepFamily",
     "SweepParams",
     "CollectDemonstration",
     "nominal_sweep",
@@ -243,25 +246,65 @@ def preferred_side(scene, X_WC, tool_base_W=None, rule: str = "tool") -> int:
     return 1
 
 
-def nominal_sweep(side: int) -> SweepParams:
-    """The first proposal for a side (+1: image right): SweepParams' defaults.
+@dataclass(frozen=True)
+class SweepFamily:
+    """A vine's sweeps: the nominal first proposal and the ranges of the seeded variations.
+
+    Attributes:
+        end_angle: the nominal end angle (rad).
+        radius_ratio: the nominal radius growth.
+        end_angles: (min, max) of the variations' end angle (rad).
+        radius_ratios: (min, max) of their radius growth.
+    """
+
+    end_angle: float
+    radius_ratio: float
+    end_angles: tuple[float, float]
+    radius_ratios: tuple[float, float]
+
+
+SWEEP_FAMILIES = {
+    "sparse": SweepFamily(1.25, 1.5, (0.95, 1.35), (1.2, 1.7)),
+    "mockup": SweepFamily(1.3, 0.65, (1.0, 1.4), (0.5, 0.95)),
+}
+"""Each vine's sweeps (`VineSceneConfig.vine`). On the sparse vine a finger that starts on the
+blades carries them out along a growing radius; on the mock-up the occluders hang from a twig
+above the stem with their tips just below it, so the finger starts on the tips and moves in
+towards the twig while it turns (seeds 100-107 at the default view, the nominal sweep to the
+tool arm's side: 4 of 8 unveiled with radius ratio 0.65, 1 of 8 with 1.0, 0 with 1.4)."""
+
+
+def _family(vine: str) -> SweepFamily:
+    if vine not in SWEEP_FAMILIES:
+        raise ValueError(f"vine must be one of {sorted(SWEEP_FAMILIES)}; got {vine!r}")
+    return SWEEP_FAMILIES[vine]
+
+
+def nominal_sweep(side: int, vine: str = "sparse") -> SweepParams:
+    """The first proposal for a side (+1: image right) on a vine (SWEEP_FAMILIES).
 
     Raises:
-        ValueError: a side other than -1 or +1.
+        ValueError: a side other than -1 or +1; an unknown vine.
     """
-    params = SweepParams(side=int(side))
+    family = _family(vine)
+    params = SweepParams(
+        side=int(side), end_angle=family.end_angle, radius_ratio=family.radius_ratio
+    )
     params.validate()
     return params
 
 
-def sample_sweep(rng: np.random.Generator, preferred_side: int) -> SweepParams:
-    """A seeded variation: side (preferred with probability 0.6), angle, growth, curvature,
-    start point."""
+def sample_sweep(
+    rng: np.random.Generator, preferred_side: int, vine: str = "sparse"
+) -> SweepParams:
+    """A seeded variation on a vine (SWEEP_FAMILIES): side (preferred with probability 0.6),
+    angle, growth, curvature, start point."""
+    family = _family(vine)
     side = int(preferred_side) if rng.random() < 0.6 else -int(preferred_side)
     return SweepParams(
         side=side,
-        end_angle=float(rng.uniform(0.95, 1.35)),
-        radius_ratio=float(rng.uniform(1.2, 1.7)),
+        end_angle=float(rng.uniform(*family.end_angles)),
+        radius_ratio=float(rng.uniform(*family.radius_ratios)),
         curvature=float(rng.uniform(0.6, 1.8)),
         start_drop=float(rng.uniform(0.0, 0.02)),
         start_shift=float(rng.uniform(-0.015, 0.01)),
@@ -454,13 +497,14 @@ def CollectDemonstration(
         accepted=False, tries=0, image=np.zeros(0), path_px=np.zeros((0, 2)), weights=np.zeros(0)
     )
     result = None
+    vine = scenario.scene_config.vine
     for k in range(int(max_tries)):
         if k == 0:
-            params = nominal_sweep(preferred)
+            params = nominal_sweep(preferred, vine)
         elif k == 1:
-            params = nominal_sweep(-preferred)
+            params = nominal_sweep(-preferred, vine)
         else:
-            params = sample_sweep(rng, preferred)
+            params = sample_sweep(rng, preferred, vine)
         weights, _ = SweepWeights(unveil, params, X_WC)
 
         def configure(root, weights=weights):

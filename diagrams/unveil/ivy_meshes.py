@@ -78,12 +78,13 @@ _LOBES = (5, 3, 5, 4, 5, 3, 5, 4, 5, 3, 5, 4)
 """Number of lobes of each shape."""
 
 _TONES = (0.0, 0.55, 0.2, 0.85, 0.4, 1.0, 0.1, 0.65, 0.3, 0.75, 0.5, 0.9)
-"""Shade of each shape: 0 dark glossy green, 1 light yellow-green."""
+"""Shade of each shape: 0 dark olive green, 1 mid yellow-olive green."""
 
-_DARK_GREEN = np.array([42.0, 60.0, 28.0])
-_LIGHT_GREEN = np.array([98.0, 120.0, 54.0])
-_VEIN = np.array([196.0, 206.0, 160.0])
-_UNDERSIDE_GREY = np.array([168.0, 178.0, 158.0])
+_DARK_GREEN = np.array([35.0, 44.0, 15.0])  # HSV 79 deg, 0.66, 0.17
+_LIGHT_GREEN = np.array([92.0, 101.0, 42.0])  # HSV 69 deg, 0.58, 0.40
+_SHEEN = np.array([168.0, 178.0, 116.0])
+_VEIN = np.array([178.0, 186.0, 128.0])
+_UNDERSIDE_GREY = np.array([158.0, 168.0, 146.0])
 _CLOTH = np.array([238.0, 237.0, 232.0])
 
 _OUTLINE_POINTS = 112
@@ -117,7 +118,7 @@ class _LeafDesign:
             the (y, z) plane.
         tips: (y, z) of the lobe tips, array shape (lobes, 2), the terminal tip first.
         fan_centre: (y, z) of a point the outline is star-shaped about: the triangles' centre.
-        tone: shade in [0, 1] (0 dark glossy green, 1 light yellow-green).
+        tone: shade in [0, 1] (0 dark olive green, 1 mid yellow-olive green).
         fold: slope of the V along the midrib (x per unit |y|).
         curl: x of the tip's curl away from the viewer at z = -1.
         twist: x per unit y * (-z).
@@ -176,13 +177,13 @@ def _leaf_design(shape: int) -> _LeafDesign:
     lobes = _LOBES[shape]
     lean = rng.choice([-1.0, 1.0]) * rng.uniform(0.3, 1.0)  # asymmetry: > 0, the +y side larger
     three = lobes == 3
-    lateral_angle = rng.uniform(0.95, 1.15) if three else rng.uniform(0.85, 0.98)
-    lateral_radius = rng.uniform(0.66, 0.76) if three else rng.uniform(0.64, 0.74)
-    basal_angle, basal_radius = rng.uniform(1.4, 1.52), rng.uniform(0.4, 0.47)
-    sinus_depth = rng.uniform(0.58, 0.66)
-    basal_sinus_depth = rng.uniform(0.58, 0.66)
-    auricle_z = rng.uniform(0.01, 0.03)
-    bulge = rng.uniform(0.03, 0.08)
+    lateral_angle = rng.uniform(0.86, 0.98) if three else rng.uniform(0.9, 1.02)
+    lateral_radius = rng.uniform(0.7, 0.8)
+    basal_angle, basal_radius = rng.uniform(1.45, 1.6), rng.uniform(0.4, 0.47)
+    sinus_depth = rng.uniform(0.72, 0.78)  # shallow: broad triangular lobes
+    basal_sinus_depth = rng.uniform(0.66, 0.74)
+    auricle_z = rng.uniform(0.0, 0.025)
+    bulge = rng.uniform(0.0, 0.04)
     basal_sides = {5: (1, -1), 4: (1 if lean > 0 else -1,), 3: ()}[lobes]
 
     terminal = _polar(0.04 * lean, 1.0)
@@ -204,11 +205,11 @@ def _leaf_design(shape: int) -> _LeafDesign:
         points = [terminal, sinus(terminal, lateral[s], sinus_depth), lateral[s]]
         if s in basal:
             points += [sinus(lateral[s], basal[s], basal_sinus_depth), basal[s]]
-        auricle = np.array([0.45 * points[-1][0], auricle_z + 0.01 * s * lean])
+        auricle = np.array([0.35 * points[-1][0], auricle_z + 0.01 * s * lean])
         points += [auricle, np.zeros(2)]
         sharp = [i % 2 == 0 for i in range(len(points) - 2)] + [False, True]
         shoulder = 0.18 if s in basal else 0.12
-        return points, sharp, [bulge] * (len(points) - 3) + [shoulder, 0.2]
+        return points, sharp, [bulge] * (len(points) - 3) + [shoulder, 0.14]
 
     right, right_sharp, right_bulges = chain(1)
     left, left_sharp, left_bulges = chain(-1)
@@ -228,7 +229,7 @@ def _leaf_design(shape: int) -> _LeafDesign:
     weight = np.zeros(len(dense))
     for i in np.flatnonzero(~np.array(sharp)):
         d = np.abs((index - 40 * i + len(dense) // 2) % len(dense) - len(dense) // 2)
-        weight = np.maximum(weight, np.clip(1.0 - d / 14.0, 0.0, 1.0))
+        weight = np.maximum(weight, np.clip(1.0 - d / 8.0, 0.0, 1.0))
     for _ in range(20):
         neighbours = 0.5 * (np.roll(dense, 1, axis=0) + np.roll(dense, -1, axis=0))
         dense = dense + 0.5 * weight[:, None] * (neighbours - dense)
@@ -237,7 +238,8 @@ def _leaf_design(shape: int) -> _LeafDesign:
     petiole = kept[sum(right_sharp) - 1]  # the last kept point of the +y side
     outline = outline - outline[petiole]
     outline /= -outline[:, 1].min()
-    outline[:, 0] *= rng.uniform(0.86, 1.14) / np.ptp(outline[:, 0])
+    width = rng.uniform(1.0, 1.14) if three else rng.uniform(0.92, 1.14)
+    outline[:, 0] *= width / np.ptp(outline[:, 0])
     tips = np.array([outline[k] for k in kept if k != petiole])
     # The fan centre on the midline that sees the outline's vertices at the widest angles.
     centres = np.stack([np.zeros(41), np.linspace(-0.6, -0.1, 41)], axis=1)
@@ -270,7 +272,8 @@ def ivy_leaf_outline(shape: int) -> np.ndarray:
 
 
 def ivy_leaf_width(shape: int) -> float:
-    """Largest extent along y of leaf `shape` over its length (0.86-1.14)."""
+    """Largest extent along y of leaf `shape` over its length (0.92-1.14; three-lobed leaves,
+    nearly heart-shaped, 1.0-1.14)."""
     return float(np.ptp(ivy_leaf_outline(shape)[:, 0]))
 
 
@@ -350,7 +353,7 @@ def _vein_paths(design: _LeafDesign, rng: np.random.Generator) -> list[tuple[np.
         across = np.array([-tip[1], tip[0]]) / length
         t = np.linspace(0.0, 0.94, 24)[:, None]
         primary = t * tip + 4 * t * (1 - t) * rng.uniform(-0.03, 0.03) * length * across
-        paths.append((primary, 3 if k == 0 else 2))
+        paths.append((primary, 2))
         starts = (0.22, 0.4, 0.56, 0.72) if k == 0 else (0.3, 0.52, 0.72)
         for start in starts + rng.uniform(-0.04, 0.04, len(starts)):
             root = start * tip
@@ -371,7 +374,7 @@ def _leaf_texture(design: _LeafDesign, side: str) -> np.ndarray:
     base = _DARK_GREEN + design.tone * (_LIGHT_GREEN - _DARK_GREEN)
     if side == "back":
         base = 0.5 * base + 0.5 * _UNDERSIDE_GREY
-    shade = 1.0 + 0.05 * _smooth_noise(rng, size, 6) + 0.02 * _smooth_noise(rng, size, 24)
+    shade = 1.0 + 0.07 * _smooth_noise(rng, size, 6) + 0.03 * _smooth_noise(rng, size, 24)
     image = base[None, None, :] * shade[..., None]
 
     outline_px = _leaf_pixels(design.outline)
@@ -388,15 +391,16 @@ def _leaf_texture(design: _LeafDesign, side: str) -> np.ndarray:
     veins = cv2.GaussianBlur(veins, (3, 3), 0) * (0.75 if side == "front" else 0.9)
     image += veins[..., None] * (_VEIN - image) * 0.8
 
-    if side == "front":  # baked gloss: soft bright patches on the two halves
+    if side == "front":  # baked sheen: soft mottled lighter patches on the two halves
         gloss = np.zeros(size, np.float32)
         for s in (1, -1):
             centre = _leaf_pixels([s * rng.uniform(0.12, 0.25), -rng.uniform(0.3, 0.6)])[0]
             axes = (int(rng.uniform(12, 20)), int(rng.uniform(35, 55)))
             angle = float(s * rng.uniform(15, 40))
             cv2.ellipse(gloss, tuple(int(c) for c in centre), axes, angle, 0, 360, 1.0, -1)
-        gloss = cv2.GaussianBlur(gloss, (0, 0), 12.0) * rng.uniform(0.2, 0.32)
-        image += gloss[..., None] * (np.array([230.0, 240.0, 215.0]) - image)
+        mottle = np.clip(0.7 + 0.5 * _smooth_noise(rng, size, 10), 0.0, 1.0)
+        gloss = cv2.GaussianBlur(gloss, (0, 0), 10.0) * mottle * rng.uniform(0.3, 0.45)
+        image += gloss[..., None] * (_SHEEN - image)
 
     # Outside the blade: the blade's mean colour, so filtering at the rim stays green.
     mean = image[blade > 127].mean(axis=0)

@@ -6,9 +6,9 @@ the frame, aluminium frame posts at the sides and a white sheet with folds behin
 up, metres; the default camera at (-0.68, 0, 1.0) looks along +x (image x = world -y).
 
 Depths (x, towards the sheet): the tool's task plane at ``task_plane_x`` (-0.05); the leaves the
-tool can reach hang there, 3 mm apart; the cane the bunches hang from at x = -0.005, the stems
-and bunches at x = 0; further canes and wires behind the stems (x 0.012-0.04); the posts at
-x = 0.045; the sheet's mean plane at x = 0.085.
+tool can reach hang there, 1 mm apart (the target's occluders nearest it); the cane the
+bunches hang from at x = -0.005, the stems and bunches at x = 0; further canes and wires behind
+the stems (x 0.012-0.04); the posts at x = 0.045; the sheet's mean plane at x = 0.085.
 
 Leaves come in two kinds:
 
@@ -17,7 +17,7 @@ Leaves come in two kinds:
   revolute joint ``leaf_<k>_bend`` (axis world +x at the attachment, bending in the task
   plane) and the blade ``leaf_<k>`` on ``leaf_<k>_twist`` (axis along the petiole, turning the
   blade out of the plane). Both joints carry springs whose references balance gravity at the
-  pose written (q = 0), damping and limits; the blade has a 16 mm collision box across the
+  pose written (q = 0), damping and limits; the blade has a 24 mm collision box across the
   plane. A chain of rigid bodies rather than a deformable leaf: on these cores one coarse FEM
   leaf alone runs at about real time, where a dozen such chains beside the arms cost a few
   per cent of a step (../VINE.md figures; `benchmarks/episode.py` measures the scene).
@@ -50,6 +50,7 @@ from rgb2dmp.diagrams.unveil.ivy_meshes import (
     ivy_leaf_area,
     ivy_leaf_centroid,
     ivy_leaf_meshes,
+    ivy_leaf_outline,
     ivy_leaf_width,
     sheet_mesh,
 )
@@ -68,6 +69,7 @@ from rgb2dmp.diagrams.unveil.vine_parts import (
     BunchLayout,
     Vec3,
     berries,
+    bunch_box,
     bunch_centre_W,
     bunch_link,
     collision_filter_group,
@@ -104,21 +106,23 @@ leaves are on petiole chains; no leaf the tool cannot move hangs in front of it.
 _REACH_LIFT = 0.06
 MAX_CHAIN_LEAVES = 12
 """At most this many leaves on petiole chains (the rest of the reach disc's leaves go behind)."""
-STATIC_LEAVES = (34, 50)
+CHAIN_SPACING = 0.001
+"""Depth step (m) between the chain leaves' planes (they do not collide with each other)."""
+STATIC_LEAVES = (40, 60)
 """(min, max) leaves of ``base``, visual only, over the whole frame."""
 _VIEW_Y = 0.40
 """Half width (m) of the band, about y = 0, that leaves are spread over (the view is +-0.36)."""
 _VIEW_Z = (0.70, 1.30)
-_POST_RGBA = (0.62, 0.64, 0.67, 1.0)
+_POST_RGBA = (0.50, 0.52, 0.55, 1.0)
 _CLAMP_RGBA = (0.08, 0.08, 0.09, 1.0)
 _WIRE_RGBA = (0.55, 0.56, 0.58, 1.0)
 _PETIOLE_RGBA = (0.30, 0.36, 0.14, 1.0)
 _PETIOLE_MASS = 0.0003
 _PETIOLE_RADIUS = 0.0015
-_BLADE_BOX_THICKNESS = 0.016
+_BLADE_BOX_THICKNESS = 0.024
 _BEND_LIMIT = 1.4
-_TWIST_LIMIT = 1.0
-_TWIST_STIFFNESS_RATIO = 0.5
+_TWIST_LIMIT = 0.35
+_TWIST_STIFFNESS_RATIO = 4.0
 """Twist spring stiffness as a fraction of the bend spring's."""
 
 
@@ -366,7 +370,7 @@ def _draw_main_cane(rng: np.random.Generator) -> CaneLayout:
 
 
 def _draw_back_canes(rng: np.random.Generator) -> tuple[CaneLayout, ...]:
-    """A low cane, 1-3 diagonal canes, 2-5 twigs and 1-2 wires, all behind the stems."""
+    """A low cane, 2-4 diagonal canes, 4-8 twigs and 1-2 wires, all behind the stems."""
     canes = []
     z_low = float(rng.uniform(0.80, 0.88))
     x = float(rng.uniform(*BACK_X))
@@ -377,7 +381,7 @@ def _draw_back_canes(rng: np.random.Generator) -> tuple[CaneLayout, ...]:
             _bark(rng),
         )
     )
-    for _ in range(int(rng.integers(1, 4))):
+    for _ in range(int(rng.integers(2, 5))):
         y0 = float(rng.uniform(-0.35, 0.35))
         y1 = float(np.clip(y0 + rng.choice([-1, 1]) * rng.uniform(0.2, 0.5), -0.45, 0.45))
         start, end = (y0, rng.uniform(0.68, 0.80)), (y1, rng.uniform(1.18, 1.32))
@@ -387,7 +391,7 @@ def _draw_back_canes(rng: np.random.Generator) -> tuple[CaneLayout, ...]:
                 _polyline(rng, start, end, 7, 0.01, x), float(rng.uniform(0.004, 0.008)), _bark(rng)
             )
         )
-    for _ in range(int(rng.integers(2, 6))):
+    for _ in range(int(rng.integers(4, 9))):
         y0, z0 = float(rng.uniform(-0.35, 0.35)), float(rng.uniform(0.75, 1.25))
         angle = float(rng.uniform(0.0, 2 * math.pi))
         reach = float(rng.uniform(0.08, 0.2))
@@ -418,7 +422,7 @@ def _berry_rgba(rng: np.random.Generator, pale: bool) -> RGBA:
     """Pale green (as the mock-up's) or dark purple grapes, a little varied."""
     s = float(rng.uniform(-0.05, 0.05))
     if pale:
-        return (0.72 + s, 0.82 + s, 0.52 + 1.5 * s, 1.0)
+        return (0.78 + s, 0.84 + s, 0.58 + 1.5 * s, 1.0)
     return (0.22 + s, 0.08, 0.24 + s, 1.0)
 
 
@@ -478,13 +482,15 @@ def _draw_leaf(
     hang: float,
     occludes: int,
     static: bool,
+    petiole: tuple[float, float] = (0.15, 0.35),
 ) -> IvyLeafLayout:
-    """One leaf of a random shape at depth ``x``; a leaf of ``base`` gets a random pitch."""
+    """One leaf of a random shape at depth ``x``, its petiole ``petiole`` (a range) times its
+    length; a leaf of ``base`` gets a random pitch."""
     return IvyLeafLayout(
         shape=int(rng.integers(IVY_SHAPES)),
         attach_W=(float(x), float(attach_yz[0]), float(attach_yz[1])),
         length=float(length),
-        petiole_length=float(rng.uniform(0.15, 0.35) * length),
+        petiole_length=float(rng.uniform(*petiole) * length),
         hang=float(hang),
         twist=float(rng.uniform(-0.6, 0.6) if static else rng.uniform(-0.25, 0.25)),
         pitch=float(rng.uniform(-0.35, 0.35) if static else 0.0),
@@ -494,45 +500,125 @@ def _draw_leaf(
     )
 
 
-def _draw_occluders(rng, cane, bunches, target_index, config) -> list[IvyLeafLayout]:
-    """Two to four leaves hung over the target stem, one or two over each other bunch's; each
-    long enough to cover its stem, hung from a twig 1-2.5 cm above the cane."""
+OCCLUDER_LENGTH = (0.06, 0.17)
+"""Range (m) an occluder's blade length is kept in; within it the length is set by the cover."""
+
+
+def _draw_occluders(rng, cane, bunches, target_index) -> list[IvyLeafLayout]:
+    """Two to four leaves hung over the target stem, one or two over each other bunch's, from
+    one twig 3-7 cm above the cane (+-8 mm, +-10 mm beside the stem, hanging within 0.2 rad
+    of straight down); each as long as it takes for its lowest point to reach 1.5-3 cm below
+    its stem's bottom (within OCCLUDER_LENGTH), so the blades' broad part covers the stem and a
+    finger at the bunch's top starts on their tips."""
     leaves = []
     for i, bunch in enumerate(bunches):
         count = int(rng.integers(2, 5)) if i == target_index else int(rng.integers(1, 3))
-        need = float(bunch.stem_top_W[2] - bunch.stem_bottom_W[2]) + 0.04
+        twig = float(rng.uniform(0.03, 0.07))
         for _ in range(count):
-            y = float(bunch.stem_top_W[1] + rng.uniform(-0.02, 0.02))
-            z = float(cane.z_at(y) + rng.uniform(0.01, 0.025))
-            lo = min(max(config.leaf_length[0], need), config.leaf_length[1])
-            length = float(rng.uniform(lo, config.leaf_length[1]))
-            hang = float(rng.uniform(-0.35, 0.35))
+            y = float(bunch.stem_top_W[1] + rng.uniform(-0.01, 0.01))
+            z = float(cane.z_at(y) + twig + rng.uniform(-0.008, 0.008))
+            hang = float(rng.uniform(-0.2, 0.2))
+            unit = _draw_leaf(
+                rng, (0.0, 0.0), 0.0, (0, 0, 0), 1.0, hang, i, static=False, petiole=(0.08, 0.18)
+            )
+            reach = -float(blade_outline_W(unit)[:, 1].min())
+            bottom = float(bunch.stem_bottom_W[2] - rng.uniform(0.015, 0.03))
+            length = float(np.clip((z - bottom) / reach, *OCCLUDER_LENGTH))
             leaves.append(
-                _draw_leaf(
-                    rng, (y, z), 0.0, (CANE_X, y, cane.z_at(y)), length, hang, i, static=False
+                IvyLeafLayout(
+                    **{
+                        **unit.__dict__,
+                        "attach_W": (0.0, y, z),
+                        "stalk_from_W": (CANE_X, y, cane.z_at(y)),
+                        "length": length,
+                        "petiole_length": unit.petiole_length * length,
+                    }
                 )
             )
     return leaves
 
 
+def _outline_points_W(leaf: IvyLeafLayout) -> np.ndarray:
+    """The blade's outline at rest (m, world), shape (n, 3)."""
+    outline = ivy_leaf_outline(leaf.shape) * leaf.length
+    points_B = np.column_stack([np.zeros(len(outline)), outline])
+    return _blade_origin_W(leaf) + (_R_B(leaf).matrix() @ points_B.T).T
+
+
+def blade_outline_W(leaf: IvyLeafLayout) -> np.ndarray:
+    """The blade's outline at rest in the world's y-z plane (m), shape (n, 2)."""
+    return _outline_points_W(leaf)[:, 1:]
+
+
+def _behind_stems(leaf: IvyLeafLayout) -> IvyLeafLayout:
+    """The leaf moved back along x until no point of its outline (twisted and pitched as it
+    is) comes nearer the camera than BACK_X[0], behind the stems and the bunches' middle."""
+    gap = BACK_X[0] - float(_outline_points_W(leaf)[:, 0].min())
+    if gap <= 0.0:
+        return leaf
+    x, y, z = leaf.attach_W
+    return IvyLeafLayout(**{**leaf.__dict__, "attach_W": (x + gap, y, z)})
+
+
+def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
+    """Which of ``points`` (n, 2) lie inside ``polygon`` (m, 2) (even-odd rule)."""
+    inside = np.zeros(len(points), dtype=bool)
+    a, b = polygon, np.roll(polygon, -1, axis=0)
+    for (ay, az), (by, bz) in zip(a, b, strict=True):
+        crosses = (az > points[:, 1]) != (bz > points[:, 1])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            y_cross = ay + (points[:, 1] - az) * (by - ay) / (bz - az)
+        inside ^= crosses & (points[:, 0] < y_cross)
+    return inside
+
+
+def covers_stem(leaf: IvyLeafLayout, bunch: BunchLayout, margin: float = 0.01) -> bool:
+    """Whether the blade at rest covers any of the stem or the 2 cm below it (where a sweep
+    starts), widened by ``margin`` (m) each side, seen along x."""
+    top = np.asarray(bunch.stem_top_W)[1:]
+    bottom = np.asarray(bunch.stem_bottom_W)[1:] - [0.0, 0.02]
+    t = np.linspace(0.0, 1.0, 12)[:, None]
+    line = top + t * (bottom - top)
+    points = np.vstack([line + [dy, 0.0] for dy in (-margin, 0.0, margin)])
+    return bool(_inside(points, blade_outline_W(leaf)).any())
+
+
 def _draw_neighbours(rng, cane, target: BunchLayout, config) -> list[IvyLeafLayout]:
-    """Four to eight leaves near the target stem: on the cane beside it, or on twigs above."""
+    """Four to eight leaves near the target stem, on the cane beside it or on twigs above,
+    none covering the stem (those over it are the occluders'): a draw that would is drawn
+    again, up to five times, then left out."""
     leaves = []
     y_t = target.stem_top_W[1]
     for _ in range(int(rng.integers(4, 9))):
-        y = float(y_t + rng.choice([-1, 1]) * rng.uniform(0.03, 0.15))
-        z = float(cane.z_at(y) + (rng.uniform(0.03, 0.09) if rng.random() < 0.4 else 0.005))
-        length = float(rng.uniform(0.06, config.leaf_length[1]))
-        hang = float(rng.uniform(-1.0, 1.0))
-        leaves.append(
-            _draw_leaf(rng, (y, z), 0.0, (CANE_X, y, cane.z_at(y)), length, hang, -1, static=False)
-        )
+        for _ in range(5):
+            y = float(y_t + rng.choice([-1, 1]) * rng.uniform(0.03, 0.15))
+            z = float(cane.z_at(y) + (rng.uniform(0.03, 0.09) if rng.random() < 0.4 else 0.005))
+            length = float(rng.uniform(0.06, config.leaf_length[1]))
+            hang = float(rng.uniform(-1.0, 1.0))
+            support = (CANE_X, y, cane.z_at(y))
+            leaf = _draw_leaf(rng, (y, z), 0.0, support, length, hang, -1, static=False)
+            if not covers_stem(leaf, target):
+                leaves.append(leaf)
+                break
     return leaves
 
 
-def _draw_static_leaves(rng, cane, canes, reach_W) -> list[IvyLeafLayout]:
-    """STATIC_LEAVES leaves of ``base`` on the canes and wires over the whole frame; a leaf
-    whose blade may enter the reach disc goes behind the stems."""
+def _over_bunch(leaf: IvyLeafLayout, bunches: tuple[BunchLayout, ...]) -> bool:
+    """Whether the blade's centre lies over a bunch's berries (their box in the y-z plane,
+    widened by a quarter of the leaf's length)."""
+    centre = blade_centre_W(leaf)
+    for bunch in bunches:
+        box_centre, half = bunch_box(bunch)
+        d = np.abs(centre - (np.asarray(bunch.stem_bottom_W) + box_centre))[1:]
+        if np.all(d < half[1:] + 0.25 * leaf.length):
+            return True
+    return False
+
+
+def _draw_static_leaves(rng, cane, canes, bunches, reach_W) -> list[IvyLeafLayout]:
+    """STATIC_LEAVES leaves of ``base`` on the canes and wires over the whole frame, half of
+    them in front of the stems; one whose blade may enter the reach disc, or that would hang
+    over a bunch's berries, goes behind them."""
     supports = (cane, *canes)
     leaves = []
     for _ in range(int(rng.integers(STATIC_LEAVES[0], STATIC_LEAVES[1] + 1))):
@@ -543,66 +629,71 @@ def _draw_static_leaves(rng, cane, canes, reach_W) -> list[IvyLeafLayout]:
         if abs(p[1]) > _VIEW_Y or not _VIEW_Z[0] <= p[2] <= _VIEW_Z[1]:
             p[1] = float(rng.uniform(-_VIEW_Y, _VIEW_Y))
             p[2] = float(support.z_at(p[1])) if support is cane else float(rng.uniform(*_VIEW_Z))
-        length = float(rng.uniform(0.05, 0.13))
+        length = float(rng.uniform(0.06, 0.15))
         hang = float(rng.uniform(-1.6, 1.6))
-        front = support is cane and rng.random() < 0.6
+        front = rng.random() < 0.5
         x = float(rng.uniform(-0.035, -0.012)) if front else float(rng.uniform(*BACK_X))
         leaf = _draw_leaf(rng, (p[1], p[2]), x, p, length, hang, -1, static=True)
-        if x < BACK_X[0] and _in_reach(leaf, reach_W):
+        if x < BACK_X[0] and (_in_reach(leaf, reach_W) or _over_bunch(leaf, bunches)):
             leaf = IvyLeafLayout(
                 **{**leaf.__dict__, "attach_W": (float(rng.uniform(*BACK_X)), p[1], p[2])}
             )
-        leaves.append(leaf)
+        leaves.append(_behind_stems(leaf) if leaf.attach_W[0] >= BACK_X[0] else leaf)
     return leaves
 
 
-def _place_chains(rng, chains, reach_W, config) -> tuple[list, list]:
-    """Chain leaves at distinct depths 3 mm apart about the task plane, springs set; those out
-    of reach or beyond MAX_CHAIN_LEAVES become leaves of ``base`` behind the stems (occluders
-    of the target first)."""
+def _place_chains(rng, chains, target_index, reach_W, config) -> tuple[list, list]:
+    """The target's occluders and the leaves in reach (at most MAX_CHAIN_LEAVES, in that order)
+    on chains at distinct depths CHAIN_SPACING apart about the task plane, the occluders
+    nearest it, springs set; the others become leaves of ``base``: other bunches' occluders
+    in front of the stems, the rest behind them."""
     kept, moved = [], []
     for leaf in chains:
-        if len(kept) < MAX_CHAIN_LEAVES and (leaf.occludes >= 0 or _in_reach(leaf, reach_W)):
+        wanted = leaf.occludes == target_index or _in_reach(leaf, reach_W)
+        if wanted and len(kept) < MAX_CHAIN_LEAVES:
             kept.append(leaf)
         else:
             x = float(rng.uniform(*BACK_X)) if leaf.occludes < 0 else -0.02
-            moved.append(
-                IvyLeafLayout(
-                    **{
-                        **leaf.__dict__,
-                        "chain": False,
-                        "attach_W": (x, *leaf.attach_W[1:]),
-                    }
-                )
+            leaf = IvyLeafLayout(
+                **{**leaf.__dict__, "chain": False, "attach_W": (x, *leaf.attach_W[1:])}
             )
+            moved.append(_behind_stems(leaf) if x >= BACK_X[0] else leaf)
     n = len(kept)
-    offsets = (np.arange(n) - (n - 1) / 2) * 0.003
-    offsets = offsets[rng.permutation(n)]
+    offsets = (np.arange(n) - (n - 1) / 2) * CHAIN_SPACING
+    offsets = offsets[np.argsort(np.abs(offsets), kind="stable")]
+    n_occluders = sum(leaf.occludes == target_index for leaf in kept)
+    order = np.concatenate(
+        [rng.permutation(n_occluders), n_occluders + rng.permutation(n - n_occluders)]
+    )
     stiffness = rng.uniform(*config.leaf_stiffness, size=n)
     placed = [
         _with_springs(
             IvyLeafLayout(
                 **{
                     **leaf.__dict__,
-                    "attach_W": (config.task_plane_x + float(dx), *leaf.attach_W[1:]),
+                    "attach_W": (config.task_plane_x + float(offsets[slot]), *leaf.attach_W[1:]),
                 }
             ),
             float(k),
             config,
         )
-        for leaf, dx, k in zip(kept, offsets, stiffness, strict=True)
+        for leaf, slot, k in zip(kept, order, stiffness, strict=True)
     ]
     return placed, moved
 
 
 def _draw_lights(rng: np.random.Generator) -> tuple[LightLayout, ...]:
-    """A camera headlight (0.55-0.9) and a world key light from the front, above and a side
-    (0.2-0.5), both tinted a little warm or cool."""
+    """A camera headlight (0.45-0.7) and a world key light from the front, above and a side
+    (0.35-0.65, so the sheet's folds and the leaves' bends shade), tinted a little warm or
+    cool."""
     tint = float(rng.uniform(-0.06, 0.06))
     rgb = (1.0, 1.0 - 0.3 * abs(tint), 1.0 - abs(tint)) if tint > 0 else (1.0 + tint, 1.0, 1.0)
-    head = LightLayout("camera", (0.0, 0.0, 1.0), float(rng.uniform(0.55, 0.9)), vec(rgb))
-    d = np.array([1.0, rng.uniform(-0.8, 0.8), -rng.uniform(0.1, 0.9)])
-    key = LightLayout("world", vec(d / np.linalg.norm(d)), float(rng.uniform(0.2, 0.5)), (1, 1, 1))
+    head = LightLayout("camera", (0.0, 0.0, 1.0), float(rng.uniform(0.45, 0.7)), vec(rgb))
+    side = float(rng.choice([-1.0, 1.0]))
+    d = np.array([rng.uniform(0.4, 0.8), side * rng.uniform(0.4, 0.9), -rng.uniform(0.1, 0.6)])
+    key = LightLayout(
+        "world", vec(d / np.linalg.norm(d)), float(rng.uniform(0.35, 0.65)), (1, 1, 1)
+    )
     return head, key
 
 
@@ -627,14 +718,14 @@ def draw_mockup_layout(seed: int, config: VineSceneConfig | None = None) -> Mock
     cane = _draw_main_cane(rng)
     canes = _draw_back_canes(rng)
     lo, hi = config.num_bunches
-    ys = _sample_bunch_ys(rng, int(rng.integers(lo, min(hi, 4) + 1)))
+    ys = _sample_bunch_ys(rng, int(rng.integers(lo, hi + 1)))
     bunches = tuple(_draw_bunch(rng, cane, y, config) for y in ys)
     target_index = nearest_to_image_centre([bunch_centre_W(b) for b in bunches])
     reach_W = _reach_centre(bunches[target_index])
-    chains = _draw_occluders(rng, cane, bunches, target_index, config)
+    chains = _draw_occluders(rng, cane, bunches, target_index)
     chains += _draw_neighbours(rng, cane, bunches[target_index], config)
-    static = _draw_static_leaves(rng, cane, canes, reach_W)
-    placed, moved = _place_chains(rng, chains, reach_W, config)
+    static = _draw_static_leaves(rng, cane, canes, bunches, reach_W)
+    placed, moved = _place_chains(rng, chains, target_index, reach_W, config)
     return MockupLayout(
         texture_path=texture,
         sheet_variant=sheet_variant,
@@ -703,7 +794,7 @@ def _blade_link(name: str, leaf: IvyLeafLayout) -> str:
     body += sdf_text.collision(
         "blade",
         sdf_text.pose(centre),
-        sdf_text.box((_BLADE_BOX_THICKNESS, 0.75 * width, 0.85 * leaf.length)),
+        sdf_text.box((_BLADE_BOX_THICKNESS, 0.8 * width, 0.95 * leaf.length)),
         leaf.friction,
     )
     pose = sdf_text.pose(_blade_origin_W(leaf), RollPitchYaw(_R_B(leaf)).vector())

@@ -80,6 +80,7 @@ __all__ = [
     "Stem",
     "VineLayout",
     "VineScene",
+    "GENERATOR_DEFAULTS",
     "VINES",
     "VineSceneConfig",
     "AddVineScene",
@@ -103,6 +104,25 @@ VINES = ("sparse", "mockup")
 """The vine generators `VineSceneConfig.vine` names: "sparse", this module's few bunches and
 leaves on a plain branch; "mockup", the paper's mock-up vine."""
 
+GENERATOR_DEFAULTS = {
+    "sparse": {
+        "num_bunches": (1, 3),
+        "bunch_length": (0.15, 0.20),
+        "bunch_width": (0.08, 0.11),
+        "berry_radius": (0.0075, 0.0095),
+    },
+    "mockup": {
+        "num_bunches": (1, 4),
+        "bunch_length": (0.15, 0.22),
+        "bunch_width": (0.09, 0.13),
+        "berry_radius": (0.010, 0.013),
+    },
+}
+"""Each vine's own bunch ranges, for the `VineSceneConfig` fields left None (the mock-up's
+from the real set: pale bunches about 0.19 m long and 0.1 m wide, berries 2-2.5 cm across)."""
+_BUNCH_RANGES = (("bunch_length", 0.10, 0.25), ("bunch_width", 0.05, 0.15))
+_BUNCH_RANGES += (("berry_radius", 0.005, 0.013),)
+
 
 @dataclass
 class VineSceneConfig:
@@ -121,10 +141,12 @@ class VineSceneConfig:
         vine: The vine generator, one of VINES.
         background_images: For "photo" (and only for it): a folder of photographs
             (`backgrounds.photo_files`).
-        num_bunches: (min, max) number of grape bunches, within [1, 3].
-        bunch_length: (min, max) bunch length (m), within [0.10, 0.25].
-        bunch_width: (min, max) width of the bunch at its shoulders (m), within [0.05, 0.15].
-        berry_radius: (min, max) berry radius (m), within [0.005, 0.013].
+        num_bunches: (min, max) number of grape bunches, within [1, 3] (sparse) or [1, 4]
+            (mockup); None: the vine's own (GENERATOR_DEFAULTS).
+        bunch_length: (min, max) bunch length (m), within [0.10, 0.25]; None: the vine's own.
+        bunch_width: (min, max) width of the bunch at its shoulders (m), within [0.05, 0.15];
+            None: the vine's own.
+        berry_radius: (min, max) berry radius (m), within [0.005, 0.013]; None: the vine's own.
         stem_length: (min, max) visible stem length, branch to bunch top (m), within
             [0.03, 0.10].
         stem_radius: Stem radius (m), in [0.002, 0.008].
@@ -144,10 +166,10 @@ class VineSceneConfig:
     texture_cache_dir: str | None = None
     vine: str = "sparse"
     background_images: str | None = None
-    num_bunches: tuple[int, int] = (1, 3)
-    bunch_length: tuple[float, float] = (0.15, 0.20)
-    bunch_width: tuple[float, float] = (0.08, 0.11)
-    berry_radius: tuple[float, float] = (0.0075, 0.0095)
+    num_bunches: tuple[int, int] | None = None
+    bunch_length: tuple[float, float] | None = None
+    bunch_width: tuple[float, float] | None = None
+    berry_radius: tuple[float, float] | None = None
     stem_length: tuple[float, float] = (0.04, 0.07)
     stem_radius: float = 0.0035
     occluding_leaves: tuple[int, int] = (1, 2)
@@ -171,10 +193,12 @@ class VineSceneConfig:
             )
         if self.vine not in VINES:
             raise ValueError(f"vine: expected one of {VINES}, got {self.vine!r}")
-        sdf_text.check_range("num_bunches", self.num_bunches, 1, 3, integer=True)
-        sdf_text.check_range("bunch_length", self.bunch_length, 0.10, 0.25)
-        sdf_text.check_range("bunch_width", self.bunch_width, 0.05, 0.15)
-        sdf_text.check_range("berry_radius", self.berry_radius, 0.005, 0.013)
+        most_bunches = 4 if self.vine == "mockup" else 3
+        if self.num_bunches is not None:
+            sdf_text.check_range("num_bunches", self.num_bunches, 1, most_bunches, integer=True)
+        for name, lo, hi in _BUNCH_RANGES:
+            if getattr(self, name) is not None:
+                sdf_text.check_range(name, getattr(self, name), lo, hi)
         sdf_text.check_range("stem_length", self.stem_length, 0.03, 0.10)
         sdf_text.check_value("stem_radius", self.stem_radius, 0.002, 0.008)
         sdf_text.check_range("occluding_leaves", self.occluding_leaves, 1, 3, integer=True)
@@ -409,11 +433,15 @@ def _leaf_name(k: int) -> str:
 
 
 def checked_config(config: VineSceneConfig | None) -> VineSceneConfig:
-    """A validated copy of ``config`` (None: the defaults); raises ValueError naming a field."""
+    """A validated copy of ``config`` (None: the defaults) with the vine's own bunch ranges
+    where it leaves them None; raises ValueError naming a field."""
     if config is not None and not isinstance(config, VineSceneConfig):
         raise ValueError(f"config: expected a VineSceneConfig, got {type(config).__name__}")
     config = dataclasses.replace(config) if config is not None else VineSceneConfig()
     config.validate()
+    for name, value in GENERATOR_DEFAULTS[config.vine].items():
+        if getattr(config, name) is None:
+            setattr(config, name, value)
     return config
 
 

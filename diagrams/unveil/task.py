@@ -285,7 +285,8 @@ def _BuildUnveil(policy: UnveilPolicy, scenario: Scenario, meshcat=None):
         system = FixedWeightsPolicy(np.zeros((2, N_KERNELS)))
         system.set_name("demonstrator")
         unveil = MakeUnveilDiagram(scenario, system, meshcat)
-        weights, _ = SweepWeights(unveil, nominal_sweep(FirstSide(unveil, policy.first_side)))
+        side = FirstSide(unveil, policy.first_side)
+        weights, _ = SweepWeights(unveil, nominal_sweep(side, scenario.scene_config.vine))
 
         def configure(root):
             system.SetWeights(system.GetMyMutableContextFromRoot(root), weights)
