@@ -19,8 +19,10 @@ from pathlib import Path
 
 from rgb2dmp.system.sample_stats import exact_sign_test_p
 
-# The run settings two records must share to be compared scene by scene.
-_SCENE_KEYS = ("task", "viewpoint", "background")
+# The run settings two records must share to be compared scene by scene, and the value of those
+# that records written before them lack.
+_SCENE_KEYS = ("task", "viewpoint", "background", "vine", "background_images")
+_SCENE_KEY_DEFAULTS = {"vine": "sparse"}
 
 
 def read_run(path: str | Path) -> dict:
@@ -29,7 +31,7 @@ def read_run(path: str | Path) -> dict:
     try:
         run = json.loads(path.read_text())
         successes = {int(e["seed"]): bool(e["success"]) for e in run["episodes"]}
-        settings = {key: run.get(key) for key in _SCENE_KEYS}
+        settings = {key: run.get(key, _SCENE_KEY_DEFAULTS.get(key)) for key in _SCENE_KEYS}
         policy = run["policy"]
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         raise SystemExit(f"records: {path} is not an episodes.json ({e!r})") from None

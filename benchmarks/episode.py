@@ -24,7 +24,7 @@ goal are the task's `EpisodeBenchmark` (its lane module):
 
 Usage: .venv/bin/python benchmarks/episode.py [--task unveil|grasp]
        [--policy CKPT_DIR|demonstrator-tool|straight|demonstrator] [--seeds A:B] [--threads 1]
-       [--json]
+       [--set vine=mockup] [--json]
 
 One torch thread by default: measured on the 2-core machine, the forward pass inside the
 episode takes 25 ms with 1 thread and 0.3-0.7 s with 2 (the simulation's thread and torch's pool
@@ -48,11 +48,20 @@ from rgb2dmp.learned.cpu_info import cpu_description
 PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
 
-def _episode_runner(task: Task, policy_name: str, threads: int):
-    """seed -> (record's timing, success) of one episode of `task` at its options' defaults."""
+def _episode_runner(task: Task, policy_name: str, threads: int, settings: list[str]):
+    """seed -> (record's timing, success) of one episode of `task` at its options' defaults,
+    those named in `settings` ("name=value", e.g. "vine=mockup") set."""
     episodes, load = task.episodes, task.benchmark.load_policy
-    policy = episodes.load_policy(policy_name) if load is None else load(policy_name, threads)
     defaults = option_defaults(episodes)
+    for setting in settings:
+        name, _, value = setting.partition("=")
+        if not hasattr(defaults, name) or not value:
+            raise ValueError(
+                f"--set expects NAME=VALUE with NAME one of {sorted(vars(defaults))}; "
+                f"got {setting!r}"
+            )
+        setattr(defaults, name, value)
+    policy = episodes.load_policy(policy_name) if load is None else load(policy_name, threads)
 
     def run(seed):
         (spec,) = episodes.specs(range(seed, seed + 1), defaults)
@@ -74,6 +83,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", default=None, help="scene seeds A:B")
     parser.add_argument("--threads", type=int, default=1, help="torch CPU threads")
     parser.add_argument("--json", action="store_true", help="last stdout line: a JSON object")
+    parser.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="NAME=VALUE",
+        help="a task option other than the default, e.g. vine=mockup (repeatable)",
+    )
     args = parser.parse_args(argv)
     if args.threads < 1:
         raise ValueError(f"--threads must be >= 1; got {args.threads}")
@@ -85,11 +101,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     seeds = parse_seeds(seeds_text)
     torch.set_num_threads(args.threads)
-    run = _episode_runner(task, policy, args.threads)
+    run = _episode_runner(task, policy, args.threads, args.set)
     goal = defaults.rtf_goal
     print(
         f"task {args.task}; policy {policy}; {torch.get_num_threads()} torch thread(s); "
-        f"seeds {seeds_text}"
+        f"seeds {seeds_text}" + "".join(f"; {setting}" for setting in args.set)
     )
     cpu = cpu_description()
     print(f"CPU: {cpu}")

@@ -134,3 +134,21 @@ def test_perception_benchmark_refuses_counts_that_time_nothing(flag, value, monk
     with pytest.raises(SystemExit):
         perception.main()
     assert f"{flag} must be >=" in capsys.readouterr().err
+
+
+def test_compare_policies_refuses_runs_in_different_vines(compare_policies, tmp_path):
+    a = _episodes(tmp_path / "a.json", "A", {1: True, 2: True})
+    b = _episodes(tmp_path / "b.json", "B", {1: True, 2: False}, vine="mockup")
+    assert compare_policies.read_run(a)["settings"]["vine"] == "sparse"
+    with pytest.raises(SystemExit, match="vine"):
+        compare_policies.main(["--a", a, "--b", b])
+
+
+def test_episode_benchmark_sets_a_task_option_and_refuses_an_unknown_one():
+    from rgb2dmp.diagrams.tasks import get_task
+
+    episode = _load("episode")
+    task = get_task("unveil")
+    assert callable(episode._episode_runner(task, "demonstrator-tool", 1, ["vine=mockup"]))
+    with pytest.raises(ValueError, match="--set expects NAME=VALUE with NAME one of"):
+        episode._episode_runner(task, "demonstrator-tool", 1, ["colour=red"])

@@ -10,7 +10,8 @@ Scene seed ranges (disjoint, so no evaluation scene was ever seen in training):
         first (S = 50000, --first-side tool), [60000, 61080) for 360 on each scene's own
         foliage background (S = 60000, --background foliage), [70000, 71200) for 400
         random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
-        80480) for 160 default-view ones likewise (S = 80000).
+        80480) for 160 default-view ones likewise (S = 80000), [90000, 93000) for the mock-up
+        vine's demos (--vine mockup, S = 90000, N up to 1000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     EVAL_LARGE_SEEDS: 800 more scenes for the success table's policies.
     TEST_SEEDS: the regression tests (tests/test_episodes.py) and examples/unveil.py.
@@ -71,6 +72,7 @@ SIM_DEMO_SEEDS = (
     range(60000, 61080),
     range(70000, 71200),
     range(80000, 80480),
+    range(90000, 93000),
 )
 """Scene seed ranges the sim demos may use (see the module docstring)."""
 
