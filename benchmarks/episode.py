@@ -44,6 +44,7 @@ import torch
 from rgb2dmp.diagrams.episodes.seeds import parse_seeds
 from rgb2dmp.diagrams.tasks import DEFAULT_TASK, Task, get_task, option_defaults, task_names
 from rgb2dmp.learned.cpu_info import cpu_description
+from rgb2dmp.system.errors import InputError
 
 PARTS = ("build", "capture", "perception", "simulation", "rendering", "total")
 
@@ -56,11 +57,12 @@ def _episode_runner(task: Task, policy_name: str, threads: int, settings: list[s
     for setting in settings:
         name, _, value = setting.partition("=")
         if not hasattr(defaults, name) or not value:
-            raise ValueError(
+            raise InputError(
                 f"--set expects NAME=VALUE with NAME one of {sorted(vars(defaults))}; "
                 f"got {setting!r}"
             )
         setattr(defaults, name, value)
+    episodes.specs(range(0, 1), defaults)  # refuses a bad value before the policy loads
     policy = episodes.load_policy(policy_name) if load is None else load(policy_name, threads)
 
     def run(seed):
@@ -92,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     if args.threads < 1:
-        raise ValueError(f"--threads must be >= 1; got {args.threads}")
+        parser.error(f"--threads must be >= 1; got {args.threads}")
     task = get_task(args.task)
     defaults = task.benchmark
     policy = defaults.policy if args.policy is None else args.policy
@@ -101,7 +103,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     seeds = parse_seeds(seeds_text)
     torch.set_num_threads(args.threads)
-    run = _episode_runner(task, policy, args.threads, args.set)
+    try:
+        run = _episode_runner(task, policy, args.threads, args.set)
+    except InputError as error:
+        parser.error(str(error))
     goal = defaults.rtf_goal
     print(
         f"task {args.task}; policy {policy}; {torch.get_num_threads()} torch thread(s); "

@@ -3,14 +3,22 @@ each a function of the fixtures -> (outcome, the line that tells)."""
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import os
+import subprocess
+import sys
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+import cv2
 import numpy as np
 from probe_harness import (
     CHECKPOINTS,
+    ROOT,
     Fixtures,
+    Run,
     cli,
+    default_sigint,
     edit_demo,
     first_sample,
     judge,
@@ -181,10 +189,29 @@ def lost_generation_seed(fx: Fixtures):
     return judge(run, lost=(out / "generation.json").read_text() != record)
 
 
+@contextmanager
+def texture_cache(fx: Fixtures) -> Iterator[Path]:
+    """Points the commands started in the block at a new texture cache (``RGB2DMP_CACHE``,
+    not made yet) and yields it; the variable is restored after the block."""
+    cache = fx.fresh("cache")
+    previous = os.environ.get("RGB2DMP_CACHE")
+    os.environ["RGB2DMP_CACHE"] = str(cache)
+    try:
+        yield cache
+    finally:
+        if previous is None:
+            del os.environ["RGB2DMP_CACHE"]
+        else:
+            os.environ["RGB2DMP_CACHE"] = previous
+
+
 def debris(fx: Fixtures, args: Callable[[Path], list[str]]):
+    """A command given a new output path `out` and a new texture cache; lost if a refused run
+    left either."""
     out = fx.fresh("out")
-    run = cli(args(out))
-    return judge(run, lost=run.rc != 0 and out.exists())
+    with texture_cache(fx) as cache:
+        run = cli(args(out))
+    return judge(run, lost=run.rc != 0 and (out.exists() or cache.exists()))
 
 
 def lost_episodes_out(fx: Fixtures):
@@ -276,8 +303,9 @@ def hang_ray_port(fx: Fixtures):
     )
 
 
-def file_as_out(fx: Fixtures, args: Callable[[Path], list[str]]):
-    file = fx.fresh("a_file")
+def file_as_out(fx: Fixtures, args: Callable[[Path], list[str]], suffix: str = ""):
+    file = fx.fresh("file_out") / f"a_file{suffix}"
+    file.parent.mkdir()
     file.write_text("keep me\n")
     run = cli(args(file))
     return judge(run, lost=file.read_text() != "keep me\n")
@@ -507,6 +535,179 @@ def api_grazing_ray(fx: Fixtures):
         return p_W
 
     return raises(project)
+
+
+# ---------------------------------------------------------------------------------------------
+# The unveil scene options (--vine, --background-images), path-file policies, show-scenes and
+# benchmarks/episode.py --set.
+
+
+def episodes_argv(
+    out: Path, *extra: str, task: str = "unveil", policy: str = "demonstrator-camera"
+) -> list[str]:
+    """`rgb2dmp episodes` of `task` on scene 8000 with `policy` and `extra`, into `out`."""
+    return ["episodes", "--task", task, "--policy", policy, "--seeds", "8000:8001",
+            "--out", str(out), *extra]  # fmt: skip
+
+
+SCENE_COMMANDS: dict[str, Callable[[Path], list[str]]] = {
+    "episodes": episodes_argv,
+    "generate-demos": lambda out: [
+        "generate-demos",
+        "--n",
+        "1",
+        "--seed",
+        "1000",
+        "--split",
+        "1,0,0",
+        "--out",
+        str(out),
+    ],
+    "annotate": lambda out: [
+        "annotate",
+        "--task",
+        "unveil",
+        "--seeds",
+        "1000:1001",
+        "--port",
+        "0",
+        "--out",
+        str(out),
+    ],
+}
+"""Argv of each command that takes the unveil scene options, writing into a given folder."""
+
+
+def vine_option(vine: str, task: str = "unveil", policy: str = "demonstrator-camera"):
+    """`rgb2dmp episodes --vine VINE` of `task` with `policy`; lost if a refused run left
+    anything."""
+
+    def case(fx: Fixtures):
+        return debris(fx, lambda out: episodes_argv(out, "--vine", vine, task=task, policy=policy))
+
+    return case
+
+
+def photo_folder(fx: Fixtures, files: dict[str, int | bytes] | None) -> Path:
+    """A new folder for --background-images: file name -> the side (px) of a grey square PNG,
+    or the file's bytes; None: a path where no folder is."""
+    folder = fx.fresh("photos")
+    for name, content in (files or {}).items():
+        path = folder / name
+        path.parent.mkdir(parents=True, exist_ok=True)
+        if isinstance(content, bytes):
+            path.write_bytes(content)
+        else:
+            cv2.imwrite(str(path), np.full((content, content, 3), 128, np.uint8))
+    if files is not None:
+        folder.mkdir(exist_ok=True)
+    return folder
+
+
+NO_USABLE_PHOTO = {
+    "notes.txt": b"not a photograph\n",
+    "small.png": 32,
+    "broken.jpg": b"\xff\xd8\xff not a JPEG",
+    ".hidden.png": 128,
+    "inner/photo.png": 128,
+}
+"""Files none of which --background-images may use: text, a photo under 64 px a side, bytes
+that no decoder reads, and usable photos only hidden or in a subfolder."""
+
+
+def background_images(command: str, files: dict[str, int | bytes] | None, *extra: str):
+    """`command` (a key of SCENE_COMMANDS) with --background-images of a `photo_folder` of
+    `files` and `extra`; lost if a refused run left anything or changed the folder."""
+
+    def case(fx: Fixtures):
+        folder = photo_folder(fx, files)
+        before = tree(folder)
+        outcome = debris(
+            fx,
+            lambda out: [*SCENE_COMMANDS[command](out), "--background-images", str(folder), *extra],
+        )
+        if tree(folder) != before:
+            return "lost", f"{folder} changed"
+        return outcome
+
+    return case
+
+
+def path_policy(content: str | None):
+    """`rgb2dmp episodes --policy path:FILE` of a file holding `content` (None: no file)."""
+
+    def case(fx: Fixtures):
+        file = fx.fresh("path_policy") / "path.json"
+        file.parent.mkdir()
+        if content is not None:
+            file.write_text(content)
+        return debris(fx, lambda out: episodes_argv(out, policy=f"path:{file}"))
+
+    return case
+
+
+def fake_real_set(fx: Fixtures, n: int = 2) -> Path:
+    """A folder laid out as the real set: `n` train samples holding a 640 x 480 rgb.png."""
+    root = fx.fresh("fake_real")
+    for k in range(n):
+        (root / "train" / f"s{k}").mkdir(parents=True)
+        cv2.imwrite(str(root / "train" / f"s{k}" / "rgb.png"), np.full((480, 640, 3), 90, np.uint8))
+    return root
+
+
+def show_scenes(*options: str, real: bool = True):
+    """`rgb2dmp show-scenes` with `options`, --real a `fake_real_set` (or, real False, a path
+    where no folder is) and --out a PNG in a new folder; lost if a refused run left anything."""
+
+    def case(fx: Fixtures):
+        root = fake_real_set(fx) if real else fx.fresh("no_real")
+        return debris(
+            fx,
+            lambda out: [
+                "show-scenes",
+                "--real",
+                str(root),
+                "--out",
+                str(out / "sheet.png"),
+                *options,
+            ],
+        )
+
+    return case
+
+
+def show_scenes_out_exists(fx: Fixtures):
+    root = fake_real_set(fx)
+    return file_as_out(
+        fx,
+        lambda f: ["show-scenes", "--real", str(root), "--seeds", "0:1", "--out", str(f)],
+        ".png",
+    )
+
+
+def benchmark(name: str, args: list[str], timeout: float = 120.0) -> Run:
+    """Runs `python benchmarks/NAME.py ARGS` in a new process."""
+    try:
+        done = subprocess.run(
+            [sys.executable, str(ROOT / "benchmarks" / f"{name}.py"), *args],
+            capture_output=True,
+            text=True,
+            cwd=ROOT,
+            timeout=timeout,
+            preexec_fn=default_sigint,
+        )
+    except subprocess.TimeoutExpired:
+        return Run(None, "", "", True)
+    return Run(done.returncode, done.stdout, done.stderr, False)
+
+
+def episode_benchmark_set(setting: str):
+    """benchmarks/episode.py (its default task, policy and seeds) with ``--set SETTING``."""
+
+    def case(fx: Fixtures):
+        return judge(benchmark("episode", ["--set", setting], timeout=300))
+
+    return case
 
 
 # The annotate server, started as `rgb2dmp annotate --images` and spoken to over HTTP.

@@ -13,6 +13,10 @@ network saw, its path drawn, a circle at the start) and after.png (the camera at
 so a second run never overwrites the first. The last stdout line is one JSON object.
 
 Usage: .venv/bin/python examples/unveil.py [--seed 7001] [--checkpoint DIR] [--out DIR]
+       [--vine sparse|mockup]
+
+``--vine mockup`` runs the episode on the mock-up vine (dense ivy, `rgb2dmp.diagrams.unveil.
+ivy_scene`) instead of the sparse vine the shipped policy was trained on.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from pydrake.geometry import Meshcat
 
 from rgb2dmp.diagrams.episodes.example_files import draw_path, out_folder
 from rgb2dmp.diagrams.unveil.episode import MakeUnveilDiagram, RunUnveil
+from rgb2dmp.diagrams.unveil.scene import VINES
 from rgb2dmp.diagrams.unveil.success import SUCCESS_VISIBLE_FRACTION
 from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
 from rgb2dmp.learned.perception import DmpPerception
@@ -51,6 +56,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=DEFAULT_SEED, help="scene seed")
     parser.add_argument("--checkpoint", type=Path, default=CHECKPOINT, help="checkpoint folder")
     parser.add_argument("--out", type=Path, default=None, help="new or empty folder")
+    parser.add_argument("--vine", choices=VINES, default="sparse", help="the vine generator")
     args = parser.parse_args(argv)
     if args.seed < 0:
         raise InputError(f"--seed must be >= 0; got {args.seed}")
@@ -59,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     out = out_folder(ROOT, "unveil", args.out)
 
     print(f"scene seed {args.seed}: leaves on spring hinges hide the target stem", flush=True)
-    scenario = unveil_scenario(UnveilSpec(args.seed))
+    scenario = unveil_scenario(UnveilSpec(args.seed, vine=args.vine))
     perception = DmpPerception.FromCheckpoint(args.checkpoint, threads=1)
     unveil = MakeUnveilDiagram(scenario, perception, Meshcat())
     print("image -> DMP -> leaves' plane -> approach 1.6 s, follow 4 s, hold 0.5 s", flush=True)
@@ -79,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
         "success": result.success,
         "visible_stem_fraction": result.visible_stem_fraction,
         "seed": args.seed,
+        "vine": args.vine,
         "checkpoint": str(args.checkpoint),
         "recording_html": result.record_html,
         "before_png": str(before),

@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 from conftest import ROOT
 
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_stats import exact_sign_test_p
 
 BENCHMARKS = ROOT / "benchmarks"
@@ -150,5 +151,7 @@ def test_episode_benchmark_sets_a_task_option_and_refuses_an_unknown_one():
     episode = _load("episode")
     task = get_task("unveil")
     assert callable(episode._episode_runner(task, "demonstrator-tool", 1, ["vine=mockup"]))
-    with pytest.raises(ValueError, match="--set expects NAME=VALUE with NAME one of"):
+    with pytest.raises(InputError, match="--set expects NAME=VALUE with NAME one of"):
         episode._episode_runner(task, "demonstrator-tool", 1, ["colour=red"])
+    with pytest.raises(InputError, match="vine"):
+        episode._episode_runner(task, "demonstrator-tool", 1, ["vine=bogus"])

@@ -11,9 +11,11 @@ Scene seed ranges (disjoint, so no evaluation scene was ever seen in training):
         foliage background (S = 60000, --background foliage), [70000, 71200) for 400
         random-view ones on mixed backgrounds with the rule "camera" (S = 70000), [80000,
         80480) for 160 default-view ones likewise (S = 80000), [90000, 93000) for the mock-up
-        vine's demos (--vine mockup, S = 90000, N up to 1000).
+        vine's demos (--vine mockup: train S = 90000, dev S = 92000).
     EVAL_RANDOM_VIEW_SEEDS (27 scenes), EVAL_BUSY_SEEDS (17 scenes): the success table.
     EVAL_LARGE_SEEDS: 800 more scenes for the success table's policies.
+    MOCKUP_EVAL_SEEDS (80), MOCKUP_BUSY_SEEDS (40): the mock-up vine's success tables;
+    MOCKUP_VALIDATION_SEEDS: choosing on the mock-up vine.
     TEST_SEEDS: the regression tests (tests/test_episodes.py) and examples/unveil.py.
     VALIDATION_SEEDS: choosing between models and settings.
 
@@ -49,6 +51,9 @@ __all__ = [
     "GRASP_PERSON_REFUSED",
     "GRASP_EVAL_SEEDS",
     "GRASP_TEST_SEEDS",
+    "MOCKUP_BUSY_SEEDS",
+    "MOCKUP_EVAL_SEEDS",
+    "MOCKUP_VALIDATION_SEEDS",
     "GRASP_VALIDATION_SEEDS",
     "SIM_DEMO_SEEDS",
     "TEST_SEEDS",
@@ -94,6 +99,16 @@ EVAL_LARGE_SEEDS = range(9000, 9800)
 """800 more new scenes, to measure the success table's policies with a smaller spread:
 9000-9099, 9200-9299 and 9400-9599 with random viewpoints, 9100-9199, 9300-9399 and 9600-9799
 on the busy background; never used to choose."""
+
+
+MOCKUP_EVAL_SEEDS = range(140000, 140080)
+"""The 80 new mock-up vine scenes (--vine mockup) of its random-viewpoint success table."""
+
+MOCKUP_BUSY_SEEDS = range(140100, 140140)
+"""The 40 new mock-up vine scenes of its table on photographs (--background-images)."""
+
+MOCKUP_VALIDATION_SEEDS = range(140200, 140300)
+"""Mock-up vine scenes for choosing between models and settings."""
 
 
 GRASP_DEMO_SEEDS = range(120000, 130000)
@@ -209,6 +224,9 @@ UNVEIL_PERSON_REFUSED = {
     "EVAL_LARGE_SEEDS": "the 800 larger-sample scenes",
     "VALIDATION_SEEDS": "choosing between models",
     "TEST_SEEDS": "the regression tests and the example",
+    "MOCKUP_EVAL_SEEDS": "the mock-up vine's random-viewpoint success table",
+    "MOCKUP_BUSY_SEEDS": "the mock-up vine's photograph success table",
+    "MOCKUP_VALIDATION_SEEDS": "choosing on the mock-up vine",
 }
 """The ranges a person's unveil demos stay out of, with their use (`check_person_scenes`)."""
 
