@@ -18,17 +18,21 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     CAMERA_SIDE_MARGIN,
     FIRST_SIDE_RULES,
     NEIGHBOUR_REACH,
+    SWEEP_FAMILIES,
     SweepParams,
     camera_side_angle,
     neighbour_hinge_balance,
+    nominal_sweep,
+    occluder_hinge,
     preferred_side,
     propose_sweep,
     sample_sweep,
 )
 from rgb2dmp.diagrams.unveil.demos import slot_episode
 from rgb2dmp.diagrams.unveil.episode import RunUnveilEpisode
-from rgb2dmp.diagrams.unveil.scene import make_vine_scene
+from rgb2dmp.diagrams.unveil.scene import VineSceneConfig, make_vine_scene
 from rgb2dmp.diagrams.unveil.task import unveil_scenario
+from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.pinhole import project_world_to_pixel
 from rgb2dmp.system.sample_sets import dataset_hash, list_samples
 from rgb2dmp.system.samples import load_sample
@@ -61,6 +65,33 @@ def test_sweeps_look_like_the_real_demos(seed):
         assert 70.0 < length < 200.0
         normal = np.array([-chord[1], chord[0]]) / np.linalg.norm(chord)
         assert np.max(np.abs((path_px - path_px[0]) @ normal)) > 0.05 * np.linalg.norm(chord)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_mockup_sweeps_start_by_the_stem_and_turn_in_towards_the_occluders_twig(seed):
+    scene = make_unveil_scene(seed, VineSceneConfig(vine="mockup"))
+    rng = np.random.default_rng(seed)
+    stem_bottom_px = project_world_to_pixel(scene.target.bottom_W, *INTRINSICS, X_WC)
+    hinge_px = project_world_to_pixel(occluder_hinge(scene), *INTRINSICS, X_WC)
+    sweeps = [nominal_sweep(1, "mockup"), nominal_sweep(-1, "mockup")]
+    sweeps.append(sample_sweep(rng, 1, "mockup"))
+    for params in sweeps:
+        assert params.radius_ratio < 1.0
+        path_px, _ = propose_sweep(scene, X_WC, INTRINSICS, TOOL_PLANE, params)
+        assert np.linalg.norm(path_px[0] - stem_bottom_px) < 30.0
+        chord = path_px[-1] - path_px[0]
+        assert np.sign(chord[0]) == params.side and chord[1] < 0
+        # It ends nearer the occluders' twig than it starts.
+        assert np.linalg.norm(path_px[-1] - hinge_px) < np.linalg.norm(path_px[0] - hinge_px)
+
+
+def test_sweep_families_are_per_vine_and_an_unknown_vine_is_refused():
+    assert nominal_sweep(1) == SweepParams(side=1)
+    assert nominal_sweep(1, "mockup").radius_ratio == SWEEP_FAMILIES["mockup"].radius_ratio
+    with pytest.raises(ValueError, match="vine must be one of"):
+        nominal_sweep(1, "dense")
+    with pytest.raises(ValueError, match="vine must be one of"):
+        sample_sweep(np.random.default_rng(0), 1, "dense")
 
 
 def test_preferred_side_is_the_tool_arms_side_unless_the_camera_looks_from_it():
