@@ -68,7 +68,9 @@ def test_sweeps_look_like_the_real_demos(seed):
 
 
 @pytest.mark.parametrize("seed", range(6))
-def test_mockup_sweeps_start_by_the_stem_and_turn_in_towards_the_occluders_twig(seed):
+def test_mockup_sweeps_start_beside_the_stem_behind_it_and_turn_in_towards_the_occluders_twig(
+    seed,
+):
     scene = make_unveil_scene(seed, VineSceneConfig(vine="mockup"))
     rng = np.random.default_rng(seed)
     stem_bottom_px = project_world_to_pixel(scene.target.bottom_W, *INTRINSICS, X_WC)
@@ -78,7 +80,9 @@ def test_mockup_sweeps_start_by_the_stem_and_turn_in_towards_the_occluders_twig(
     for params in sweeps:
         assert params.radius_ratio < 1.0
         path_px, _ = propose_sweep(scene, X_WC, INTRINSICS, TOOL_PLANE, params)
-        assert np.linalg.norm(path_px[0] - stem_bottom_px) < 30.0
+        # 2.5-4.5 cm behind the stem (away from the sweep's side), clear of the blades.
+        assert 15.0 < (stem_bottom_px[0] - path_px[0, 0]) * params.side < 50.0
+        assert abs(path_px[0, 1] - stem_bottom_px[1]) < 20.0
         chord = path_px[-1] - path_px[0]
         assert np.sign(chord[0]) == params.side and chord[1] < 0
         # It ends nearer the occluders' twig than it starts.
@@ -87,7 +91,12 @@ def test_mockup_sweeps_start_by_the_stem_and_turn_in_towards_the_occluders_twig(
 
 def test_sweep_families_are_per_vine_and_an_unknown_vine_is_refused():
     assert nominal_sweep(1) == SweepParams(side=1)
-    assert nominal_sweep(1, "mockup").radius_ratio == SWEEP_FAMILIES["mockup"].radius_ratio
+    family = SWEEP_FAMILIES["mockup"]
+    mockup = nominal_sweep(1, "mockup")
+    assert (mockup.radius_ratio, mockup.start_shift) == (family.radius_ratio, family.start_shift)
+    rng = np.random.default_rng(0)
+    shifts = [sample_sweep(rng, 1, "mockup").start_shift for _ in range(50)]
+    assert family.start_shifts[0] <= min(shifts) < max(shifts) <= family.start_shifts[1]
     with pytest.raises(ValueError, match="vine must be one of"):
         nominal_sweep(1, "dense")
     with pytest.raises(ValueError, match="vine must be one of"):

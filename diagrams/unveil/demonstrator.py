@@ -10,7 +10,8 @@ their hinges):
   mean plane) and is drawn in the plane's image-aligned axes a (image right) and b (image
   down), then projected into the image with the camera's intrinsics and pose.
 * It is an arc about the occluding leaves' mean hinge H: it starts at the bunch top P0 (a few
-  millimetres below the stem's bottom) and turns by `end_angle` to one side while its radius
+  millimetres below the stem's bottom; on the mock-up a few centimetres behind it, beside the
+  blades) and turns by `end_angle` to one side while its radius
   changes by `radius_ratio` (a sweep that starts sideways and bends upwards, the shape of the
   real demonstrations); each vine has its own nominal sweep and variations (SWEEP_FAMILIES).
   A leaf turns about its hinge, so a finger moving about the hinge stays on the blade and
@@ -255,23 +256,30 @@ class SweepFamily:
         radius_ratio: the nominal radius growth.
         end_angles: (min, max) of the variations' end angle (rad).
         radius_ratios: (min, max) of their radius growth.
+        start_shift: the nominal start's shift from the stem towards the sweep's side (m;
+            negative: behind it).
+        start_shifts: (min, max) of the variations' start shift (m).
     """
 
     end_angle: float
     radius_ratio: float
     end_angles: tuple[float, float]
     radius_ratios: tuple[float, float]
+    start_shift: float = 0.0
+    start_shifts: tuple[float, float] = (-0.015, 0.01)
 
 
 SWEEP_FAMILIES = {
     "sparse": SweepFamily(1.25, 1.5, (0.95, 1.35), (1.2, 1.7)),
-    "mockup": SweepFamily(1.3, 0.65, (1.0, 1.4), (0.5, 0.95)),
+    "mockup": SweepFamily(1.4, 0.6, (1.2, 1.4), (0.5, 0.8), -0.035, (-0.045, -0.025)),
 }
 """Each vine's sweeps (`VineSceneConfig.vine`). On the sparse vine a finger that starts on the
-blades carries them out along a growing radius; on the mock-up the occluders hang from a twig
-above the stem with their tips just below it, so the finger starts on the tips and moves in
-towards the twig while it turns (seeds 100-107 at the default view, the nominal sweep to the
-tool arm's side: 4 of 8 unveiled with radius ratio 0.65, 1 of 8 with 1.0, 0 with 1.4)."""
+blades carries them out along a growing radius. On the mock-up the occluders hang from a twig
+above the stem with their tips below it, so the finger starts beside them, behind the stem on
+the side away from the sweep (a finger that starts inside a blade's collision box pushes it out
+the way it came, back over the stem), and moves in towards the twig while it turns (seeds
+100-115 at the default view, the nominal sweep to the tool arm's side: 16 of 16 unveiled; with
+the start at the stem, 4 of 8 on 100-107)."""
 
 
 def _family(vine: str) -> SweepFamily:
@@ -288,7 +296,10 @@ def nominal_sweep(side: int, vine: str = "sparse") -> SweepParams:
     """
     family = _family(vine)
     params = SweepParams(
-        side=int(side), end_angle=family.end_angle, radius_ratio=family.radius_ratio
+        side=int(side),
+        end_angle=family.end_angle,
+        radius_ratio=family.radius_ratio,
+        start_shift=family.start_shift,
     )
     params.validate()
     return params
@@ -307,7 +318,7 @@ def sample_sweep(
         radius_ratio=float(rng.uniform(*family.radius_ratios)),
         curvature=float(rng.uniform(0.6, 1.8)),
         start_drop=float(rng.uniform(0.0, 0.02)),
-        start_shift=float(rng.uniform(-0.015, 0.01)),
+        start_shift=float(rng.uniform(*family.start_shifts)),
     )
 
 
