@@ -19,6 +19,7 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     FIRST_SIDE_RULES,
     NEIGHBOUR_REACH,
     SWEEP_FAMILIES,
+    CollectDemonstration,
     SweepParams,
     camera_side_angle,
     neighbour_hinge_balance,
@@ -31,7 +32,7 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
 from rgb2dmp.diagrams.unveil.demos import slot_episode
 from rgb2dmp.diagrams.unveil.episode import RunUnveilEpisode
 from rgb2dmp.diagrams.unveil.scene import VineSceneConfig, make_vine_scene
-from rgb2dmp.diagrams.unveil.task import unveil_scenario
+from rgb2dmp.diagrams.unveil.task import UnveilSpec, unveil_scenario
 from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.pinhole import project_world_to_pixel
 from rgb2dmp.system.sample_sets import dataset_hash, list_samples
@@ -87,6 +88,16 @@ def test_mockup_sweeps_start_beside_the_stem_behind_it_and_turn_in_towards_the_o
         assert np.sign(chord[0]) == params.side and chord[1] < 0
         # It ends nearer the occluders' twig than it starts.
         assert np.linalg.norm(path_px[-1] - hinge_px) < np.linalg.norm(path_px[0] - hinge_px)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [103, 105, 106])
+def test_the_mockups_nominal_sweep_carries_every_occluder_off_the_stem(seed):
+    """Seeds whose occluders slid back over the stem when the sweep started at it."""
+    scenario = unveil_scenario(UnveilSpec(seed, vine="mockup"))
+    demo = CollectDemonstration(scenario, seed=0, max_tries=1)
+    assert demo.accepted, f"visible fraction {demo.fractions}"
+    assert demo.meta["sweep"]["start_shift"] == SWEEP_FAMILIES["mockup"].start_shift
 
 
 def test_sweep_families_are_per_vine_and_an_unknown_vine_is_refused():

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -236,14 +237,12 @@ def _draw_occluders(rng, cane, bunches, target_index) -> list[IvyLeafLayout]:
             bottom = float(bunch.stem_bottom_W[2] - rng.uniform(0.015, 0.03))
             length = float(np.clip((z - bottom) / reach, *OCCLUDER_LENGTH))
             leaves.append(
-                IvyLeafLayout(
-                    **{
-                        **unit.__dict__,
-                        "attach_W": (0.0, y, z),
-                        "stalk_from_W": (CANE_X, y, cane.z_at(y)),
-                        "length": length,
-                        "petiole_length": unit.petiole_length * length,
-                    }
+                dataclasses.replace(
+                    unit,
+                    attach_W=(0.0, y, z),
+                    stalk_from_W=(CANE_X, y, cane.z_at(y)),
+                    length=length,
+                    petiole_length=unit.petiole_length * length,
                 )
             )
     return leaves
@@ -268,7 +267,7 @@ def _behind_stems(leaf: IvyLeafLayout) -> IvyLeafLayout:
     if gap <= 0.0:
         return leaf
     x, y, z = leaf.attach_W
-    return IvyLeafLayout(**{**leaf.__dict__, "attach_W": (x + gap, y, z)})
+    return dataclasses.replace(leaf, attach_W=(x + gap, y, z))
 
 
 def _inside(points: np.ndarray, polygon: np.ndarray) -> np.ndarray:
@@ -346,9 +345,7 @@ def _draw_static_leaves(rng, cane, canes, bunches, reach_W) -> list[IvyLeafLayou
         x = float(rng.uniform(-0.035, -0.012)) if front else float(rng.uniform(*BACK_X))
         leaf = _draw_leaf(rng, (p[1], p[2]), x, p, length, hang, -1, static=True)
         if x < BACK_X[0] and (_in_reach(leaf, reach_W) or _over_bunch(leaf, bunches)):
-            leaf = IvyLeafLayout(
-                **{**leaf.__dict__, "attach_W": (float(rng.uniform(*BACK_X)), p[1], p[2])}
-            )
+            leaf = dataclasses.replace(leaf, attach_W=(float(rng.uniform(*BACK_X)), p[1], p[2]))
         leaves.append(_behind_stems(leaf) if leaf.attach_W[0] >= BACK_X[0] else leaf)
     return leaves
 
@@ -365,9 +362,7 @@ def _place_chains(rng, chains, target_index, reach_W, config) -> tuple[list, lis
             kept.append(leaf)
         else:
             x = float(rng.uniform(*BACK_X)) if leaf.occludes < 0 else -0.02
-            leaf = IvyLeafLayout(
-                **{**leaf.__dict__, "chain": False, "attach_W": (x, *leaf.attach_W[1:])}
-            )
+            leaf = dataclasses.replace(leaf, chain=False, attach_W=(x, *leaf.attach_W[1:]))
             moved.append(_behind_stems(leaf) if x >= BACK_X[0] else leaf)
     n = len(kept)
     offsets = (np.arange(n) - (n - 1) / 2) * CHAIN_SPACING
@@ -379,11 +374,8 @@ def _place_chains(rng, chains, target_index, reach_W, config) -> tuple[list, lis
     stiffness = rng.uniform(*config.leaf_stiffness, size=n)
     placed = [
         with_springs(
-            IvyLeafLayout(
-                **{
-                    **leaf.__dict__,
-                    "attach_W": (config.task_plane_x + float(offsets[slot]), *leaf.attach_W[1:]),
-                }
+            dataclasses.replace(
+                leaf, attach_W=(config.task_plane_x + float(offsets[slot]), *leaf.attach_W[1:])
             ),
             float(k),
             config,

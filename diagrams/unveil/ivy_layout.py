@@ -4,6 +4,7 @@ scene; world W, z up, metres)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -246,7 +247,7 @@ def with_springs(leaf: IvyLeafLayout, stiffness: float, config: VineSceneConfig)
     R_L = petiole_rotation(leaf.hang)
     petiole_centre = attach + R_L.multiply(np.array([0.0, 0.0, -leaf.petiole_length / 2]))
     end = blade_origin_W(leaf)
-    leaf_draft = IvyLeafLayout(**{**leaf.__dict__, "pitch": 0.0})
+    leaf_draft = dataclasses.replace(leaf, pitch=0.0)
     centre = blade_centre_W(leaf_draft)
     bend_axis = np.array([1.0, 0.0, 0.0])
     twist_axis = R_L.multiply(np.array([0.0, 0.0, 1.0]))
@@ -259,16 +260,14 @@ def with_springs(leaf: IvyLeafLayout, stiffness: float, config: VineSceneConfig)
     r_twist = np.linalg.norm(np.cross(twist_axis, centre - end))
     i_twist = moments[2] + mass * r_twist**2
     ratio = config.leaf_damping_ratio
-    return IvyLeafLayout(
-        **{
-            **leaf_draft.__dict__,
-            "mass": float(mass),
-            "bend_stiffness": float(stiffness),
-            "twist_stiffness": float(twist_k),
-            "bend_damping": float(2.0 * ratio * math.sqrt(stiffness * i_bend)),
-            "twist_damping": float(2.0 * ratio * math.sqrt(twist_k * i_twist)),
-            "bend_reference": -tau_bend / stiffness,
-            "twist_reference": -tau_twist / twist_k,
-            "friction": config.leaf_friction,
-        }
+    return dataclasses.replace(
+        leaf_draft,
+        mass=float(mass),
+        bend_stiffness=float(stiffness),
+        twist_stiffness=float(twist_k),
+        bend_damping=float(2.0 * ratio * math.sqrt(stiffness * i_bend)),
+        twist_damping=float(2.0 * ratio * math.sqrt(twist_k * i_twist)),
+        bend_reference=-tau_bend / stiffness,
+        twist_reference=-tau_twist / twist_k,
+        friction=config.leaf_friction,
     )
