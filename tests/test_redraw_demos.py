@@ -1,13 +1,17 @@
 """`rgb2dmp redraw-demos`: a demo set's paths redrawn from each demo's recorded ground truth."""
 
 import argparse
+import dataclasses
 import json
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform
 
 from rgb2dmp.diagrams.commands import generate_demos, redraw_demos
-from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES
+from rgb2dmp.diagrams.unveil.demonstrator import FIRST_SIDE_RULES, nominal_sweep, propose_sweep
+from rgb2dmp.diagrams.unveil.scene import VineSceneConfig
+from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import load_sample
@@ -120,3 +124,23 @@ def test_bad_arguments_are_refused(tmp_path):
         redraw_demos.main(_Args(tmp_path / "data", tmp_path / "y", workers=0))
     with pytest.raises(InputError, match="--first-side"):
         redraw_demos.main(_Args(tmp_path / "data", tmp_path / "y", first_side="left"))
+
+
+def test_a_mockup_demo_is_redrawn_in_its_own_vine_and_an_unknown_vine_is_refused():
+    scene = make_unveil_scene(3, VineSceneConfig(vine="mockup"))
+    X_WC = np.array(
+        [[0.0, 0.0, 1.0, -0.68], [-1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 1.0], [0, 0, 0, 1.0]]
+    )
+    camera = {"fx": 615.0, "fy": 615.0, "cx": 319.5, "cy": 239.5, "X_WC": X_WC.tolist()}
+    plane = [-0.038, 0.0, 1.0]
+    sweep = nominal_sweep(1, "mockup")
+    path, _ = propose_sweep(scene, RigidTransform(X_WC), (615.0, 615.0, 319.5, 239.5), plane, sweep)
+    meta = {"scene_seed": 3, "camera": camera, "tool_plane_p_WP": plane, "vine": "mockup"}
+    meta["sweep"] = dataclasses.asdict(sweep)
+    (redrawn,) = redraw_demos.redraw_paths(meta, [sweep])
+    np.testing.assert_allclose(redrawn, path, atol=1e-9)
+    # A meta without a vine is a sparse-vine demo: another scene, another path.
+    (sparse,) = redraw_demos.redraw_paths({k: v for k, v in meta.items() if k != "vine"}, [sweep])
+    assert np.max(np.abs(sparse - path)) > 5.0
+    with pytest.raises(InputError, match="meta vine 'dense' is not one of"):
+        redraw_demos.redraw_paths({**meta, "vine": "dense"}, [sweep])

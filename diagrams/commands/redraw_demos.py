@@ -48,7 +48,8 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     preferred_side,
     propose_sweep,
 )
-from rgb2dmp.diagrams.unveil.scene import make_vine_scene
+from rgb2dmp.diagrams.unveil.scene import VINES, VineSceneConfig
+from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import SPLITS, list_samples
 from rgb2dmp.system.samples import load_sample, resample_path, write_sample
@@ -88,9 +89,18 @@ def _default_tool_base() -> tuple[float, float, float]:
     return tuple(float(v) for v in X_WB.translation())
 
 
+def _vine(meta: dict) -> str:
+    """The demo's vine (`VineSceneConfig.vine`); "sparse" for demos older than the mock-up."""
+    vine = meta.get("vine", "sparse")
+    if vine not in VINES:
+        raise InputError(f"meta vine {vine!r} is not one of {list(VINES)}")
+    return vine
+
+
 def _scene_and_camera(meta: dict):
     X_WC = RigidTransform(np.asarray(meta["camera"]["X_WC"], dtype=float))
-    return make_vine_scene(int(meta["scene_seed"])), X_WC
+    scene = make_unveil_scene(int(meta["scene_seed"]), VineSceneConfig(vine=_vine(meta)))
+    return scene, X_WC
 
 
 def rule_side(meta: dict, rule: str) -> int:
@@ -136,7 +146,7 @@ def redraw_sample(job: dict) -> dict:
             demo["meta"] = meta
             demo_file.write_text(json.dumps(demo, indent=1, allow_nan=False), encoding="utf-8")
         return {"sample": name, "side": old.side, "new_side": side}
-    new = nominal_sweep(side)
+    new = nominal_sweep(side, _vine(meta))
     recorded = resample_path(sample.path_px, 100)
     reproduced, path_px = redraw_paths(meta, [old, new], name)
     error = float(np.max(np.linalg.norm(reproduced - recorded, axis=1)))
