@@ -48,7 +48,7 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     preferred_side,
     propose_sweep,
 )
-from rgb2dmp.diagrams.unveil.scene import VINES, VineSceneConfig
+from rgb2dmp.diagrams.unveil.vine_config import VINES, VineSceneConfig
 from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import SPLITS, list_samples

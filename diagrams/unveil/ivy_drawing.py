@@ -34,7 +34,7 @@ from rgb2dmp.diagrams.unveil.ivy_meshes import (
     SHEET_VARIANTS,
     ivy_leaf_outline,
 )
-from rgb2dmp.diagrams.unveil.scene import (
+from rgb2dmp.diagrams.unveil.vine_config import (
     VineSceneConfig,
     checked_config,
     draw_texture_path,

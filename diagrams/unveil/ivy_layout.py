@@ -17,7 +17,7 @@ from rgb2dmp.diagrams.unveil.ivy_meshes import (
     ivy_leaf_centroid,
     ivy_leaf_width,
 )
-from rgb2dmp.diagrams.unveil.scene import (
+from rgb2dmp.diagrams.unveil.vine_config import (
     VineSceneConfig,
 )
 from rgb2dmp.diagrams.unveil.vine_parts import (

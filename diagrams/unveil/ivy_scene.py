@@ -61,7 +61,7 @@ from rgb2dmp.diagrams.unveil.ivy_sdf import (
     leaf_name,
     write_mockup_sdf,
 )
-from rgb2dmp.diagrams.unveil.scene import (
+from rgb2dmp.diagrams.unveil.vine_config import (
     Leaf,
     VineScene,
     VineSceneConfig,

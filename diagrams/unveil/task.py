@@ -63,7 +63,7 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
     nominal_sweep,
 )
 from rgb2dmp.diagrams.unveil.episode import MIN_CHORD_PX, MakeUnveilDiagram, RunUnveil
-from rgb2dmp.diagrams.unveil.scene import VINES, VineSceneConfig
+from rgb2dmp.diagrams.unveil.vine_config import VINES, VineSceneConfig
 from rgb2dmp.learned.perception import DmpPerception, load_perception_parts
 from rgb2dmp.system.dmp import decode
 from rgb2dmp.system.errors import InputError

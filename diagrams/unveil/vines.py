@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from rgb2dmp.diagrams.unveil.ivy_scene import make_mockup_scene
-from rgb2dmp.diagrams.unveil.scene import VineScene, VineSceneConfig, make_vine_scene
+from rgb2dmp.diagrams.unveil.scene import make_vine_scene
+from rgb2dmp.diagrams.unveil.vine_config import VineScene, VineSceneConfig
 
 __all__ = ["make_unveil_scene"]
 

@@ -42,7 +42,8 @@ step() {
 }
 
 # demo_set NAME...: generates each named simulated demo set into data/NAME (a step each).
-# NOTE: the five sets of the tool arm's side first (unveil_sim, _extra, _random, _tool,
+# The unveil_mockup sets are the mock-up vine's (--vine mockup). NOTE: the five sets of the tool
+# arm's side first (unveil_sim, _extra, _random, _tool,
 # _foliage) were made by older code and have not been regenerated since; the four rule-"camera"
 # sets were regenerated with these commands and gave the shipped networks' dev RMSE to 0.01 px.
 # No set reproduces a recorded data hash (older demos held their wall time).
@@ -86,6 +87,19 @@ demo_set() {
       step rgb2dmp generate-demos --task unveil --n 160 --seed 80000 --split 150,10,0 \
         --viewpoint default --background mixed --first-side camera \
         --out data/unveil_sim_camera_default --workers 2 ;;
+    unveil_mockup_dev)
+      # data/unveil_mockup_dev: 20 default-view demos of the mock-up vine, all dev; ~2 min
+      step rgb2dmp generate-demos --task unveil --vine mockup --n 20 --seed 92000 \
+        --out data/unveil_mockup_dev --workers 2 --max-tries 6 --split 0,20,0 ;;
+    unveil_mockup_train)
+      # data/unveil_mockup_train: 100 default-view demos of the mock-up vine, all train; ~6 min
+      step rgb2dmp generate-demos --task unveil --vine mockup --n 100 --seed 90000 \
+        --out data/unveil_mockup_train --workers 2 --max-tries 6 --split 100,0,0 ;;
+    unveil_mockup_random)
+      # data/unveil_mockup_random: 160 random-view mock-up demos, mixed boards; ~20 min
+      step rgb2dmp generate-demos --task unveil --vine mockup --n 160 --seed 91000 \
+        --out data/unveil_mockup_random --workers 2 --max-tries 6 --split 150,10,0 \
+        --viewpoint random --background mixed --first-side tool ;;
     *) echo "demo_set: unknown set $name" >&2; return 2 ;;
     esac
   done
