@@ -132,6 +132,11 @@ def main(args: argparse.Namespace) -> int:
                     f"{sample_dir}: meta.scene_seed must be its scene's seed (an integer >= 0) "
                     f"to render the scene's variants; got {scene_seed!r}"
                 )
+            if meta.get("clutter", "sparse") != "sparse":
+                raise InputError(
+                    f"{sample_dir} is a demo of the {meta['clutter']} clutter; the variants "
+                    "rebuild the sparse clutter's scenes only"
+                )
             n = variant_count(args.seed, scene_seed, args.min, args.max)
             total += n
             if all(

@@ -8,7 +8,8 @@ only if that grasps and lifts the target (ground truth), its path lies in the im
 target is seen, else the slot tries its next scene. The sample (a grasp sample of
 ``system.samples``): the captured image the path was planned on, the executed DMP path in
 pixels with its image yaw, the target's mask from the label image (ground truth), and in
-``meta`` the scene seed, the target kind, the policy and the outcome.
+``meta`` the scene seed, the target kind, the clutter and the shape set (``--clutter``,
+``--shapes``: `rgb2dmp.diagrams.grasp.task.add_scene_arguments`), the policy and the outcome.
 """
 
 from __future__ import annotations
@@ -20,7 +21,14 @@ import numpy as np
 from rgb2dmp.diagrams.episodes.demos import DemoTask, SceneDemo
 from rgb2dmp.diagrams.episodes.seeds import check_demo_scenes
 from rgb2dmp.diagrams.grasp.options import GraspOptions
-from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
+from rgb2dmp.diagrams.grasp.task import (
+    GraspSpec,
+    RunGraspSpec,
+    add_scene_arguments,
+    check_scene_options,
+    episode_target_kind,
+    scene_record,
+)
 from rgb2dmp.system.samples import GRASP_TASK, IMAGE_SIZE_HW
 
 __all__ = ["grasp_demo_options", "GraspDemos", "grasp_sample"]
@@ -32,7 +40,9 @@ def grasp_demo_options():
     return GraspOptions(max_attempts=1, record_target_mask=True)
 
 
-def grasp_sample(result, scene_seed: int, target_kind: str, policy: str) -> tuple:
+def grasp_sample(
+    result, scene_seed: int, target_kind: str, policy: str, scene: dict | None = None
+) -> tuple:
     """The grasp sample of an episode's first attempt (see the module docstring).
 
     Args:
@@ -40,17 +50,21 @@ def grasp_sample(result, scene_seed: int, target_kind: str, policy: str) -> tupl
         scene_seed: its scene seed.
         target_kind: its target's kind.
         policy: ``meta.policy``.
+        scene: the scene's clutter and shape set (`task.scene_record`), put in the meta;
+            None records neither (a sample without them is of the sparse clutter).
 
     Returns:
         (image, path_px, meta, target_mask) for `write_sample`: the image the attempt's path
         was planned on, its DMP path in pixels, shape (N, 3), the yaw unwrapped, the meta
-        (task, scene seed, target kind, policy, outcome) and the target's mask.
+        (task, scene seed, target kind, the `scene` keys, policy, outcome) and the target's
+        mask.
     """
     attempt = result.attempts[0]
     meta = {
         "task": GRASP_TASK,
         "scene_seed": scene_seed,
         "target_kind": target_kind,
+        **(scene or {}),
         "policy": policy,
         "outcome": {
             "success_attempt": result.success_attempt,
@@ -64,14 +78,16 @@ def grasp_sample(result, scene_seed: int, target_kind: str, policy: str) -> tupl
 
 
 class GraspDemos(DemoTask):
-    """The grasp demonstrator's one attempt a scene (see the module docstring); it has no
-    options of its own."""
+    """The grasp demonstrator's one attempt a scene (see the module docstring); its options
+    are the scenes' clutter and shape set."""
 
     def add_arguments(self, group: argparse._ArgumentGroup) -> None:
-        pass
+        add_scene_arguments(group)
 
     def settings(self, args: argparse.Namespace) -> dict:
-        return {}
+        clutter, shapes = getattr(args, "clutter", "sparse"), getattr(args, "shapes", "seen")
+        check_scene_options(clutter, shapes)
+        return {"clutter": clutter, "shapes": shapes}
 
     def check_scenes(self, scenes: range, tried_by: str) -> None:
         check_demo_scenes("grasp", "GRASP_DEMO_SEEDS", scenes, tried_by)
@@ -81,13 +97,13 @@ class GraspDemos(DemoTask):
     ) -> SceneDemo:
         """The demonstrator is deterministic: `variation` is unused."""
         kind = episode_target_kind(scene_seed, None)
-        _, result = RunGraspSpec(
-            "demonstrator", GraspSpec(scene_seed, kind), options=grasp_demo_options()
-        )
+        spec = GraspSpec(scene_seed, kind, clutter=settings["clutter"], shapes=settings["shapes"])
+        _, result = RunGraspSpec("demonstrator", spec, options=grasp_demo_options())
         attempt = result.attempts[0]
         h, w = IMAGE_SIZE_HW
         ends = attempt.path_px[[0, -1], :2]
         inside = bool(np.all((ends >= 0) & (ends < [w, h])))
         if not (result.success and inside and attempt.target_mask.any()):
             return SceneDemo(1, result.timing, None)
-        return SceneDemo(1, result.timing, grasp_sample(result, scene_seed, kind, "demonstrator"))
+        sample = grasp_sample(result, scene_seed, kind, "demonstrator", scene_record(spec))
+        return SceneDemo(1, result.timing, sample)

@@ -36,6 +36,10 @@ coefficients: objects 0.4-0.8, table 0.5.
 Generation is two steps: `draw_clutter_layout` draws a `ClutterLayout` from (seed, config),
 every random choice of the scene; `write_clutter_sdf` writes its SDF and draws nothing.
 `make_clutter_scene` composes them.
+
+This describes the sparse clutter (``ClutterSceneConfig.clutter`` "sparse"); "dense" draws the
+dense one, everyday library shapes around a touched target (`dense_layout`,
+`everyday_shapes`), on the same table and written the same way.
 """
 
 from __future__ import annotations
@@ -48,10 +52,24 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 
+from rgb2dmp.diagrams.grasp.clutter_layout import (
+    CLUTTERS,
+    DROP,
+    OBJECT_GAP,
+    TABLE_SIZE_XY,
+    ClutterLayout,
+    ObjectLayout,
+    TableLayout,
+    placement_area,
+    rounded_pose,
+)
+from rgb2dmp.diagrams.grasp.dense_layout import draw_dense_layout, draw_spare
+from rgb2dmp.diagrams.grasp.everyday_shapes import SHAPE_SETS, EverydayShape, everyday_link_body
 from rgb2dmp.diagrams.station import sdf_text
 from rgb2dmp.system.target_kinds import TARGET_KINDS
 
 __all__ = [
+    "CLUTTERS",
     "DISTRACTOR_KINDS",
     "TARGET_KINDS",
     "ClutterLayout",
@@ -77,13 +95,7 @@ DISTRACTOR_KINDS = ("mug", "can", "box", "ball", "bottle", "block", "book")
 
 _DISTRACTOR_WEIGHTS = np.array([2.0, 2.0, 2.0, 1.5, 1.5, 1.5, 0.5]) / 11.0
 
-TABLE_SIZE_XY = (0.60, 1.00)
 TABLE_THICKNESS = 0.04
-_EDGE_MARGIN = 0.04
-OBJECT_GAP = 0.008
-"""The least gap between two objects' footprints as placed (m)."""
-_DROP = 0.001
-"""Height of an object's bottom above the table top as placed (m)."""
 _MODEL_NAME = "clutter"
 
 
@@ -102,6 +114,12 @@ class ClutterSceneConfig:
             within [0.008, 0.10].
         table_top_z: Height of the table's upper face (m), in [0.40, 1.00].
         table_centre_x: x of the table centre (m), in [-0.30, 0.50].
+        clutter: One of CLUTTERS: "sparse", this module's primitives, drawn with the fields
+            above; "dense", everyday objects around a touched target and piles
+            (`dense_layout`: its own numbers of objects and neighbours and its gaps).
+        shapes: One of SHAPE_SETS, the dense clutter's library families: "seen" (the
+            training shapes) or "unseen" (the held-out bands, `everyday_shapes`); a sparse
+            scene's are "seen".
     """
 
     num_objects: tuple[int, int] = (6, 15)
@@ -111,6 +129,8 @@ class ClutterSceneConfig:
     neighbour_gap: tuple[float, float] = (0.01, 0.04)
     table_top_z: float = 0.72
     table_centre_x: float = 0.05
+    clutter: str = "sparse"
+    shapes: str = "seen"
 
     def validate(self) -> None:
         """Raises ValueError naming the first field out of its documented range."""
@@ -132,6 +152,13 @@ class ClutterSceneConfig:
         sdf_text.check_range("neighbour_gap", self.neighbour_gap, 0.008, 0.10)
         sdf_text.check_value("table_top_z", self.table_top_z, 0.40, 1.00)
         sdf_text.check_value("table_centre_x", self.table_centre_x, -0.30, 0.50)
+        if self.clutter not in CLUTTERS:
+            raise ValueError(f"clutter: expected one of {CLUTTERS}, got {self.clutter!r}")
+        if self.shapes not in SHAPE_SETS or (self.shapes != "seen" and self.clutter != "dense"):
+            raise ValueError(
+                f'shapes: expected one of {SHAPE_SETS} ("unseen" with the dense clutter), '
+                f"got {self.shapes!r} with clutter {self.clutter!r}"
+            )
 
 
 @dataclass
@@ -218,49 +245,6 @@ class ObjectShape:
     rgba: tuple[float, float, float, float]
     friction: float
     modulus: float
-
-
-@dataclass(frozen=True)
-class ObjectLayout:
-    """One object as drawn: its name, shape and upright pose.
-
-    Attributes:
-        name: Body name (also the SDF link name).
-        shape: Its shape and material.
-        pose: (x, y, z, yaw) of X_WO (m, rad; world, upright), rounded to 1e-6 as the SDF
-            writes it.
-    """
-
-    name: str
-    shape: ObjectShape
-    pose: tuple[float, float, float, float]
-
-
-@dataclass(frozen=True)
-class TableLayout:
-    """The table: its top's upper face is the plane z = ``top_z`` (m), centred at
-    (``centre_x``, 0) (m, world), TABLE_SIZE_XY wide, on four legs over a floor at z = 0."""
-
-    centre_x: float
-    top_z: float
-
-
-@dataclass(frozen=True)
-class ClutterLayout:
-    """Everything `draw_clutter_layout` draws for one scene; `write_clutter_sdf` writes it.
-
-    Attributes:
-        table: The table.
-        objects: The objects; ``objects[0]`` is the target.
-    """
-
-    table: TableLayout
-    objects: tuple[ObjectLayout, ...]
-
-    @property
-    def target_kind(self) -> str:
-        """The target's kind, one of TARGET_KINDS."""
-        return self.objects[0].shape.kind
 
 
 _CYLINDER_KINDS = ("mug", "can", "bottle")
@@ -529,11 +513,6 @@ def _other_kinds(target_kind: str) -> tuple[list[str], np.ndarray]:
     return others, weights / weights.sum()
 
 
-def _rounded_pose(x: float, y: float, z: float, yaw: float) -> tuple[float, float, float, float]:
-    """(x, y, z, yaw) rounded to 1e-6 as the SDF writes them."""
-    return tuple(round(float(v), 6) for v in (x, y, z, yaw))
-
-
 def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> ClutterLayout:
     """Draws the random table of ``seed``: every random choice of the scene is made here.
 
@@ -555,6 +534,8 @@ def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> 
     """
     seed = sdf_text.check_seed(seed)
     config = _checked_config(config)
+    if config.clutter == "dense":
+        return draw_dense_layout(seed, config)
     rng = np.random.default_rng(seed)
     top_z, cx = float(config.table_top_z), float(config.table_centre_x)
 
@@ -570,7 +551,7 @@ def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> 
 
     radii = [_footprint_radius(shape) for shape in shapes]
     n_near = min(int(rng.integers(config.num_neighbours[0], config.num_neighbours[1] + 1)), n - 1)
-    x_lim, y_lim = _placement_area(cx)
+    x_lim, y_lim = placement_area(cx)
     for _ in range(40):
         placed_at = _place(rng, radii, n_near, config.neighbour_gap, cx, x_lim, y_lim)
         if placed_at is not None:
@@ -585,7 +566,7 @@ def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> 
     for k, shape in enumerate(shapes):
         x, y = placed_at[k]
         yaw = float(rng.uniform(-math.pi, math.pi))
-        pose = _rounded_pose(x, y, top_z + _DROP, yaw)
+        pose = rounded_pose(x, y, top_z + DROP, yaw)
         objects.append(ObjectLayout(f"object_{k}", shape, pose))  # the target is object_0
     return ClutterLayout(TableLayout(cx, top_z), tuple(objects))
 
@@ -593,16 +574,15 @@ def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> 
 def _clutter_object(item: ObjectLayout) -> ClutterObject:
     """The scene's object of a drawn one, its link body written."""
     x, y, z, yaw = item.pose
-    return ClutterObject(
-        item.name,
-        item.shape.kind,
-        RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z]),
-        _footprint_radius(item.shape),
-        _height(item.shape),
-        item.shape.mass,
-        _dims(item.shape),
-        _link_body(item.shape),
-    )
+    shape = item.shape
+    if isinstance(shape, EverydayShape):
+        sizes = (shape.footprint_radius, shape.height, shape.mass, shape.dims)
+        body = everyday_link_body(shape)
+    else:
+        sizes = (_footprint_radius(shape), _height(shape), shape.mass, _dims(shape))
+        body = _link_body(shape)
+    pose = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
+    return ClutterObject(item.name, shape.kind, pose, *sizes, body)
 
 
 def _scene_sdf(model_name: str, cx: float, top_z: float, objects: list[ClutterObject]) -> str:
@@ -671,7 +651,8 @@ SPARE_PARKING_W = np.array([3.0, 3.0, 0.0])
 
 def with_spare_objects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
     """The scene with `n` more objects ("spares") of the distractor kinds other than the
-    target's, drawn from `seed`, parked in a row from SPARE_PARKING_W (0.3 m apart along x),
+    target's (a dense scene's: of its shape set, `dense_layout.draw_spare`), drawn from
+    `seed`, parked in a row from SPARE_PARKING_W (0.3 m apart along x),
     to be moved onto the table by setting their free bodies' poses (scene variants).
 
     Args:
@@ -689,29 +670,23 @@ def with_spare_objects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
     others, p = _other_kinds(scene.target_kind)
     objects = list(scene.objects)
     for k in range(n):
-        kind = others[int(rng.choice(len(others), p=p))]
+        if scene.config.clutter == "dense":
+            shape = draw_spare(rng, scene.target_kind, scene.config.shapes)
+        else:
+            shape = _draw_shape(rng, others[int(rng.choice(len(others), p=p))])
         name = f"object_{len(scene.objects) + k}"
-        parked = _rounded_pose(*(SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]), 0.0)
-        objects.append(_clutter_object(ObjectLayout(name, _draw_shape(rng, kind), parked)))
+        parked = rounded_pose(*(SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]), 0.0)
+        objects.append(_clutter_object(ObjectLayout(name, shape, parked)))
     cx, top_z = float(scene.table_centre_W[0]), float(scene.table_top_z)
     return dataclasses.replace(
         scene, objects=objects, sdf=_scene_sdf(scene.model_name, cx, top_z, objects)
     )
 
 
-def _placement_area(cx: float) -> tuple[tuple[float, float], tuple[float, float]]:
-    """(x range, y range) of the table top centred at x = `cx` less its edge margin (m)."""
-    depth, width = TABLE_SIZE_XY
-    return (
-        (cx - depth / 2 + _EDGE_MARGIN, cx + depth / 2 - _EDGE_MARGIN),
-        (-width / 2 + _EDGE_MARGIN, width / 2 - _EDGE_MARGIN),
-    )
-
-
 def table_area(scene: ClutterScene) -> tuple[tuple[float, float], tuple[float, float]]:
     """The area objects are placed in: (x range, y range) of the table top less its 4 cm edge
     margin (m, world)."""
-    return _placement_area(float(scene.table_centre_W[0]))
+    return placement_area(float(scene.table_centre_W[0]))
 
 
 def AddClutterScene(plant, scene: ClutterScene):

@@ -1,7 +1,8 @@
 """``rgb2dmp generate-segmentation``: segmentation samples rendered from clutter scenes.
 
     rgb2dmp generate-segmentation --split train|dev|test --n N [--seed S] --out DIR
-        [--scenes home|look] [--viewpoint random|default] [--workers W]
+        [--scenes home|look] [--viewpoint random|default] [--clutter sparse|dense]
+        [--shapes seen|unseen] [--workers W]
 
 Scene seed S + i (0 <= i < N; S defaults to the start of the split's range) goes to
 ``DIR/<split>/scene_<seed>/`` (`rgb2dmp.learned.segmentation_dataset` format); the seeds must lie
@@ -23,6 +24,11 @@ holding what it grasped, in ``DIR/<split>/look_<seed>_<1|2>/``; what the segment
 in the shipped policy's look, which the home scenes never show. An episode whose grasp held
 nothing leaves a hidden ``.look_<seed>_none`` file instead.
 
+``--clutter`` and ``--shapes`` choose the scenes' clutter and shape set
+(`rgb2dmp.diagrams.grasp.task.add_scene_arguments`), recorded in each ``sample.json``; a folder's
+samples are resumed only with the clutter and shapes they were rendered with (a record without
+them is of the sparse clutter's seen shapes).
+
 The scenes run in ``--workers`` spawned processes, each replaced after ``--tasks-per-worker``
 scenes (every built station keeps memory Python cannot free). Resumable: a scene whose folder
 holds a complete sample (or a look scene's marker) is skipped (a sample is written into a
@@ -32,6 +38,7 @@ hidden folder, then renamed).
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from pathlib import Path
@@ -41,12 +48,22 @@ from tqdm import tqdm
 
 from rgb2dmp.diagrams.episodes.seeds import SEGMENTATION_SEEDS
 from rgb2dmp.diagrams.episodes.worker_pool import worker_results
-from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_kind
+from rgb2dmp.diagrams.grasp.task import (
+    GraspSpec,
+    RunGraspSpec,
+    add_scene_arguments,
+    check_scene_options,
+    episode_target_kind,
+)
 from rgb2dmp.diagrams.station.camera import BodyLabel
 from rgb2dmp.diagrams.station.scenario import load_scenario
 from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.diagrams.station.viewpoint import VIEWPOINTS, build_at_viewpoint
-from rgb2dmp.learned.segmentation_dataset import is_complete_sample, write_segmentation_sample
+from rgb2dmp.learned.segmentation_dataset import (
+    SAMPLE_FILE,
+    is_complete_sample,
+    write_segmentation_sample,
+)
 from rgb2dmp.learned.segmenter import CLASSES, class_of_kind
 from rgb2dmp.system.errors import InputError
 
@@ -118,12 +135,15 @@ def _LabelledSample(info, rgb, label, extra: dict):
     return rgb, mask, object_mask, record
 
 
-def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
+def RenderSegmentationSample(
+    seed: int, viewpoint: str = "random", clutter: str = "sparse", shapes: str = "seen"
+):
     """Renders clutter scene `seed` and labels its pixels.
 
     Args:
         seed: the scene seed.
         viewpoint: "random" (the scene's random viewpoint) or "default".
+        clutter, shapes: the scene's clutter and shape set (`scene.ClutterSceneConfig`).
 
     Returns:
         (rgb (480, 640, 3), mask (480, 640) class indices, objects (480, 640): 0 or k + 1 for
@@ -131,8 +151,13 @@ def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
         ``split``), all arrays uint8.
     """
 
+    check_scene_options(clutter, shapes)
+    overrides = (
+        f"{{scene_seed: {int(seed)}, scene_config: {{clutter: {clutter}, shapes: {shapes}}}}}"
+    )
+
     def Build(config):
-        scenario = load_scenario("clutter", overrides=f"{{scene_seed: {int(seed)}}}")
+        scenario = load_scenario("clutter", overrides=overrides)
         scenario.viewpoint = config
         return MakeStation(scenario)
 
@@ -141,7 +166,8 @@ def RenderSegmentationSample(seed: int, viewpoint: str = "random"):
     context = station.CreateContext()
     color = diagram.GetOutputPort(f"{info.scenario.camera.name}.rgb_image").Eval(context)
     label = diagram.GetOutputPort(f"{info.scenario.camera.name}.label_image").Eval(context)
-    return _LabelledSample(info, color.data[:, :, :3], label.data[:, :, 0], {"viewpoint": used})
+    extra = {"viewpoint": used, "clutter": clutter, "shapes": shapes}
+    return _LabelledSample(info, color.data[:, :, :3], label.data[:, :, 0], extra)
 
 
 def look_policy(seed: int) -> str:
@@ -150,8 +176,9 @@ def look_policy(seed: int) -> str:
     return ("demonstrator", "straight")[(int(seed) // 4) % 2]
 
 
-def RenderLookSamples(seed: int):
-    """The look's images of a grasp episode on clutter scene `seed` and their labels.
+def RenderLookSamples(seed: int, clutter: str = "sparse", shapes: str = "seen"):
+    """The look's images of a grasp episode on clutter scene `seed` (of `clutter` and `shapes`)
+    and their labels.
 
     The episode is `rgb2dmp.diagrams.grasp.task.RunGraspSpec` with `look_policy(seed)`, the
     target kind TARGET_KINDS[seed % 4], from the episode's own viewpoint: after a held first
@@ -165,11 +192,13 @@ def RenderLookSamples(seed: int):
         ``look_image`` (1 or 2) and ``grasp_policy``.
     """
     policy = look_policy(seed)
+    spec = GraspSpec(int(seed), episode_target_kind(seed, None), clutter=clutter, shapes=shapes)
     samples = []
 
     def Watch(grasp, root):
         diagram = grasp.diagram
-        extra = {"viewpoint": "episode", "look_image": len(samples) + 1, "grasp_policy": policy}
+        extra = {"viewpoint": "episode", "clutter": clutter, "shapes": shapes}
+        extra.update(look_image=len(samples) + 1, grasp_policy=policy)
         samples.append(
             _LabelledSample(
                 grasp.station.info,
@@ -179,7 +208,7 @@ def RenderLookSamples(seed: int):
             )
         )
 
-    RunGraspSpec(policy, GraspSpec(int(seed), episode_target_kind(seed, None)), watch_look=Watch)
+    RunGraspSpec(policy, spec, watch_look=Watch)
     return samples
 
 
@@ -203,20 +232,24 @@ def write_scene_sample(job: dict) -> dict:
     """Renders and writes one scene's samples; runs in a worker process.
 
     Args:
-        job: {"seed", "split", "out", "scenes" ("home" or "look"), "viewpoint"}.
+        job: {"seed", "split", "out", "scenes" ("home" or "look"), "viewpoint"} and
+            optionally "clutter" and "shapes" (default "sparse", "seen").
 
     Returns:
         {"seed", "wall_time" (s), "kinds_present", "samples" (the number written)}.
     """
     start = time.perf_counter()
     split, out, seed = job["split"], job["out"], job["seed"]
+    clutter, shapes = job.get("clutter", "sparse"), job.get("shapes", "seen")
     if job["scenes"] == "home":
-        rgb, mask, objects, record = RenderSegmentationSample(seed, job["viewpoint"])
+        rgb, mask, objects, record = RenderSegmentationSample(
+            seed, job["viewpoint"], clutter, shapes
+        )
         samples = [(sample_dir(out, split, seed), rgb, mask, objects, record)]
     else:
         samples = [
             (look_sample_dir(out, split, seed, record["look_image"]), rgb, mask, objects, record)
-            for rgb, mask, objects, record in RenderLookSamples(seed)
+            for rgb, mask, objects, record in RenderLookSamples(seed, clutter, shapes)
         ]
     for folder, rgb, mask, objects, record in samples:
         write_segmentation_sample(folder, rgb, mask, objects, {"split": split, **record})
@@ -228,6 +261,26 @@ def write_scene_sample(job: dict) -> dict:
         "kinds_present": sorted({k for *_, r in samples for k in r["kinds_present"]}),
         "samples": len(samples),
     }
+
+
+def _check_resumed_scenes(out, split: str, done, look: bool, clutter: str, shapes: str) -> None:
+    """Refuses a run over complete samples of another clutter or shape set (a record without
+    them is of the sparse clutter's seen shapes).
+
+    Raises:
+        InputError: naming the first such sample.
+    """
+    for seed in done:
+        folder = look_sample_dir(out, split, seed, 1) if look else sample_dir(out, split, seed)
+        if not (folder / SAMPLE_FILE).is_file():  # a look scene that held nothing
+            continue
+        record = json.loads((folder / SAMPLE_FILE).read_text(encoding="utf-8"))
+        theirs = (record.get("clutter", "sparse"), record.get("shapes", "seen"))
+        if theirs != (clutter, shapes):
+            raise InputError(
+                f"--out {out}: {folder.name} was rendered with --clutter {theirs[0]} --shapes "
+                f"{theirs[1]}, not --clutter {clutter} --shapes {shapes}; give another folder"
+            )
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -253,6 +306,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="home scenes: each scene's random camera viewpoint, or the default one (default: "
         "random); look scenes are seen from the episode's (default) viewpoint",
     )
+    add_scene_arguments(parser)
     parser.add_argument("--workers", type=int, default=1, help="processes (default 1)")
     parser.add_argument(
         "--tasks-per-worker",
@@ -283,12 +337,16 @@ def main(args: argparse.Namespace) -> int:
             "viewpoint; leave --viewpoint out with --scenes look"
         )
     viewpoint = args.viewpoint or "random"
+    clutter, shapes = getattr(args, "clutter", "sparse"), getattr(args, "shapes", "seen")
+    check_scene_options(clutter, shapes)
 
     def Done(seed: int) -> bool:
         if look:
             return _look_done(args.out, args.split, seed)
         return is_complete_sample(sample_dir(args.out, args.split, seed))
 
+    done = [s for s in seeds if Done(s)]
+    _check_resumed_scenes(args.out, args.split, done, look, clutter, shapes)
     (Path(args.out) / args.split).mkdir(parents=True, exist_ok=True)
     jobs = [
         {
@@ -297,9 +355,11 @@ def main(args: argparse.Namespace) -> int:
             "out": str(args.out),
             "scenes": args.scenes,
             "viewpoint": viewpoint,
+            "clutter": clutter,
+            "shapes": shapes,
         }
         for s in seeds
-        if not Done(s)
+        if s not in done
     ]
     print(
         f"generate-segmentation: {args.split} scenes [{seeds.start}, {seeds.stop}) in "

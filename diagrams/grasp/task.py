@@ -2,8 +2,10 @@
 
 One episode per scene seed: the clutter scene is generated from the seed with the target's kind
 (``--target KIND``, or TARGET_KINDS[seed % 4] so that the kinds come in equal numbers), the
-policy sees the camera image and the tool arm executes its 3-DoF DMP
-(`rgb2dmp.diagrams.grasp.attempts`), with a second attempt after an empty grasp.
+clutter (``--clutter sparse|dense``) and, for the dense one, the shape set (``--shapes
+seen|unseen``; both in each record), the policy sees the camera image and the tool arm
+executes its 3-DoF DMP (`rgb2dmp.diagrams.grasp.attempts`), with a second attempt after an
+empty grasp.
 
 Policies (``--policy``): ``straight`` and ``demonstrator`` (`rgb2dmp.diagrams.grasp.policies`,
 planned from the ground truth, replanned on the changed scene before a second attempt), or a
@@ -37,15 +39,26 @@ from rgb2dmp.diagrams.episodes.seeds import GRASP_DEMO_SEEDS, SEGMENTATION_SEEDS
 from rgb2dmp.diagrams.grasp.attempts import RunGrasp
 from rgb2dmp.diagrams.grasp.checkpoint import check_mask_source, load_grasp_checkpoint
 from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
+from rgb2dmp.diagrams.grasp.everyday_shapes import SHAPE_SETS, check_shape_set
 from rgb2dmp.diagrams.grasp.policies import plan_grasp
 from rgb2dmp.diagrams.grasp.robot_view import RobotView
+from rgb2dmp.diagrams.grasp.scene import CLUTTERS
 from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
 from rgb2dmp.diagrams.station.scenario import Scenario, load_scenario
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import GRASP_KIND
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
 
-__all__ = ["GraspSpec", "GraspTask", "grasp_scenario", "RunGraspSpec", "episode_target_kind"]
+__all__ = [
+    "GraspSpec",
+    "GraspTask",
+    "add_scene_arguments",
+    "check_scene_options",
+    "grasp_scenario",
+    "RunGraspSpec",
+    "episode_target_kind",
+    "scene_record",
+]
 
 
 def episode_target_kind(seed: int, target: str | None) -> str:
@@ -64,12 +77,16 @@ def episode_target_kind(seed: int, target: str | None) -> str:
 class GraspSpec:
     """One grasp episode: the scene seed, the target's kind (one of TARGET_KINDS), where a
     checkpoint policy's target mask comes from (one of MASK_SOURCES; unused by the ground-truth
-    policies) and whether the robot looks after a grasp."""
+    policies), whether the robot looks after a grasp, and the scene's clutter (one of
+    `scene.CLUTTERS`) and shape set (one of `everyday_shapes.SHAPE_SETS`, "unseen" with the
+    dense clutter only; `scene.ClutterSceneConfig`)."""
 
     seed: int
     target: str
     masks: str = "segmenter"
     look: bool = True
+    clutter: str = "sparse"
+    shapes: str = "seen"
 
     def validate(self) -> None:
         """Raises InputError naming the first bad field."""
@@ -81,13 +98,53 @@ class GraspSpec:
         check_mask_source(self.masks, "--masks")
         if not isinstance(self.look, bool):
             raise InputError(f"look must be true or false; got {self.look!r}")
+        check_scene_options(self.clutter, self.shapes)
+
+
+def check_scene_options(clutter, shapes) -> None:
+    """Refuses a clutter outside CLUTTERS or a shape set outside SHAPE_SETS (the unseen shapes
+    with the dense clutter only).
+
+    Raises:
+        InputError: naming ``--clutter`` or ``--shapes``.
+    """
+    if not isinstance(clutter, str) or clutter not in CLUTTERS:
+        raise InputError(f"--clutter must be one of {list(CLUTTERS)}; got {clutter!r}")
+    check_shape_set(shapes, "--shapes")
+    if shapes != "seen" and clutter != "dense":
+        raise InputError(f"--shapes {shapes} are shapes of the dense clutter; add --clutter dense")
+
+
+def add_scene_arguments(group: argparse._ArgumentGroup) -> None:
+    """Adds ``--clutter`` and ``--shapes`` (the scenes' clutter and shape set), checked by
+    `check_scene_options`."""
+    group.add_argument(
+        "--clutter",
+        default="sparse",
+        help=f"the scenes' clutter, one of {list(CLUTTERS)}: sparse primitives, or everyday "
+        "objects touching the target with piles (default sparse)",
+    )
+    group.add_argument(
+        "--shapes",
+        default="seen",
+        help=f"the dense clutter's shapes, one of {list(SHAPE_SETS)}: the training families "
+        "or the held-out ones (default seen)",
+    )
+
+
+def scene_record(spec: GraspSpec) -> dict:
+    """What a record or a sample's meta names of the scene beyond its seed: the clutter and
+    the shape set."""
+    return {"clutter": spec.clutter, "shapes": spec.shapes}
 
 
 def grasp_scenario(spec: GraspSpec) -> Scenario:
-    """The "grasp" Scenario of an episode: its scene seed and target kind."""
+    """The "grasp" Scenario of an episode: its scene seed, target kind, clutter and shapes."""
     spec.validate()
     base = load_scenario("clutter")
-    scene = replace(base.scene_config, target_kind=spec.target)
+    scene = replace(
+        base.scene_config, target_kind=spec.target, clutter=spec.clutter, shapes=spec.shapes
+    )
     return replace(base, scene_seed=int(spec.seed), scene_config=scene)
 
 
@@ -174,6 +231,7 @@ def RunGraspSpec(
         "target": spec.target,
         "masks": spec.masks if learned else None,
         "look": spec.look,
+        **scene_record(spec),
         "success": bool(result.success),
         "success_attempt": result.success_attempt,
         "failure": result.failure,
@@ -225,11 +283,16 @@ class GraspTask(EpisodeTask):
             help="judge a grasp by the finger opening alone, without the look after the lift "
             "(for comparison)",
         )
+        add_scene_arguments(group)
 
     def specs(self, seeds: range, args: argparse.Namespace) -> list[GraspSpec]:
         target, masks = getattr(args, "target", None), getattr(args, "masks", "segmenter")
         look = getattr(args, "look", True)
-        specs = [GraspSpec(int(s), episode_target_kind(int(s), target), masks, look) for s in seeds]
+        clutter, shapes = getattr(args, "clutter", "sparse"), getattr(args, "shapes", "seen")
+        specs = [
+            GraspSpec(int(s), episode_target_kind(int(s), target), masks, look, clutter, shapes)
+            for s in seeds
+        ]
         for spec in specs:
             spec.validate()
         return specs
@@ -239,6 +302,8 @@ class GraspTask(EpisodeTask):
             "target": getattr(args, "target", None),
             "masks": getattr(args, "masks", None),
             "look": getattr(args, "look", True),
+            "clutter": getattr(args, "clutter", "sparse"),
+            "shapes": getattr(args, "shapes", "seen"),
         }
 
     def check_policy(self, policy: str, seeds: range) -> list[str]:
