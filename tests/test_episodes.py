@@ -18,7 +18,12 @@ import cv2
 import numpy as np
 import pytest
 from conftest import CHECKPOINTS
-from thresholds import UNVEIL_BUSY_RATE, UNVEIL_RANDOM_VIEW_RATE, min_successes
+from thresholds import (
+    MOCKUP_RANDOM_VIEW_RATE,
+    UNVEIL_BUSY_RATE,
+    UNVEIL_RANDOM_VIEW_RATE,
+    min_successes,
+)
 
 from rgb2dmp.diagrams import tasks
 from rgb2dmp.diagrams.commands import cli
@@ -71,6 +76,17 @@ BUSY_SEEDS = range(7030, 7036)
 BUSY_MIN_SUCCESSES = min_successes(len(BUSY_SEEDS), UNVEIL_BUSY_RATE)
 """4 of the 6 (at the busy rate, 386/417). Measured likewise (``--seeds 7030:7036 --background
 busy``): 6/6, all fractions 1.00."""
+
+
+MOCKUP_SHIPPED_POLICY = CHECKPOINTS / "unveil_mockup_resnet18"
+"""The mock-up vine's shipped policy."""
+
+MOCKUP_RANDOM_VIEW_SEEDS = range(7040, 7048)
+"""The mock-up vine from random viewpoints, new scenes."""
+MOCKUP_MIN_SUCCESSES = min_successes(len(MOCKUP_RANDOM_VIEW_SEEDS), MOCKUP_RANDOM_VIEW_RATE)
+"""4 of the 8 (at 67/80). Measured (`rgb2dmp episodes --task unveil --vine mockup --policy
+learned/checkpoints/unveil_mockup_resnet18 --viewpoint random --seeds 7040:7048`): 7/8, the
+failure 0.44 visible (seed 7044, the camera 0.89 m away)."""
 
 
 @dataclass(frozen=True)
@@ -252,7 +268,7 @@ def test_seed_ranges_are_disjoint():
             assert not set(a) & set(b), (a, b)
     assert len(EVAL_RANDOM_VIEW_SEEDS) == 27 and len(EVAL_BUSY_SEEDS) == 17
     assert len(GRASP_EVAL_SEEDS) == len(GRASP_CONFIRM_SEEDS) == 80
-    for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS, BUSY_SEEDS):
+    for seeds in (REGRESSION_SEEDS, RANDOM_VIEW_SEEDS, BUSY_SEEDS, MOCKUP_RANDOM_VIEW_SEEDS):
         assert set(seeds) <= set(TEST_SEEDS)
 
 
@@ -435,3 +451,16 @@ def test_shipped_resnet_dmp_success_rate(seeds, viewpoint, background, min_succe
     successes = sum(r["success"] for r in records)
     fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}
     assert successes >= min_successes, fractions
+
+
+@pytest.mark.slow
+def test_the_mockups_shipped_policy_success_rate_from_random_viewpoints():
+    task = UnveilTask()
+    args = argparse.Namespace(
+        viewpoint="random", background="white", vine="mockup", background_images=None
+    )
+    specs = task.specs(MOCKUP_RANDOM_VIEW_SEEDS, args)
+    records, _ = run_episodes(task, str(MOCKUP_SHIPPED_POLICY), specs, workers=2, progress=False)
+    successes = sum(r["success"] for r in records)
+    fractions = {r["seed"]: round(r["visible_stem_fraction"], 3) for r in records}
+    assert successes >= MOCKUP_MIN_SUCCESSES, fractions

@@ -1,5 +1,5 @@
-"""The shipped real-set checkpoints reproduce their documented dev figures (needs the authors'
-real set; every test here evaluates three networks on it, so all are slow)."""
+"""The shipped checkpoints read on the real set reproduce their documented dev figures (needs the
+authors' real set; every test here evaluates five networks on it, so all are slow)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,11 @@ from rgb2dmp.system.sample_stats import bootstrap_mean_ci
 pytestmark = pytest.mark.slow
 
 DOCUMENTED_RAW_DEV_PX = {
+    "unveil_real_finetuned": 29.11,
     "unveil_real_resnet18": 17.53,
     "unveil_real_resnet18_simpretrained": 16.18,
     "unveil_real_vimednet": 26.29,
+    "unveil_sim_image_only": 49.41,
 }
 """Raw dev RMSE [px], mean over the 25 dev samples, of `rgb2dmp evaluate --checkpoint ...
 --splits dev`: learned/checkpoints/README.md, the "dev, raw" column (two decimals)."""

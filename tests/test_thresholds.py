@@ -8,6 +8,8 @@ from fractions import Fraction
 import pytest
 import test_episodes as unveil_tests
 from thresholds import (
+    MOCKUP_BLIND_RATE,
+    MOCKUP_RANDOM_VIEW_RATE,
     RELIABILITY,
     UNVEIL_AT_REST_RATE,
     UNVEIL_BUSY_RATE,
@@ -68,8 +70,14 @@ def test_certain_and_hopeless_rates_give_all_or_none():
             UNVEIL_BUSY_RATE,
             [UNVEIL_AT_REST_RATE, UNVEIL_POOLED_BUSY_RATE, UNVEIL_IMAGE_ONLY_BUSY_RATE],
         ),
+        (
+            unveil_tests.MOCKUP_RANDOM_VIEW_SEEDS,
+            unveil_tests.MOCKUP_MIN_SUCCESSES,
+            MOCKUP_RANDOM_VIEW_RATE,
+            [UNVEIL_AT_REST_RATE, MOCKUP_BLIND_RATE],
+        ),
     ],
-    ids=["default-view", "random-view", "busy"],
+    ids=["default-view", "random-view", "busy", "mockup-random-view"],
 )
 def test_each_unveil_threshold_holds_at_the_shipped_rate_and_fails_broken_policies(
     seeds, threshold, shipped, broken

@@ -14,6 +14,7 @@ import pytest
 from conftest import ROOT
 
 from rgb2dmp.diagrams.episodes.example_files import out_folder
+from rgb2dmp.diagrams.unveil.vine_config import VINES
 from rgb2dmp.system.errors import InputError
 
 EXAMPLE = ROOT / "examples" / "unveil.py"
@@ -41,16 +42,25 @@ def test_the_example_unveils_its_default_scene_and_its_last_line_is_the_json(tmp
     # The outcome: the default seed is one the shipped policy unveils.
     assert summary["seed"] == unveil_example.DEFAULT_SEED
     assert summary["success"] is True and summary["visible_stem_fraction"] >= 0.8
-    assert "unveil_sim_side_net" in summary["checkpoint"]
+    # The mock-up vine, by default, with its shipped policy.
+    assert summary["vine"] == "mockup" and "unveil_mockup_resnet18" in summary["checkpoint"]
     # It says what it does, and how often the policy succeeds, before the result.
     assert any(line.startswith("success: visible stem fraction") for line in lines[:-1])
-    assert any("781 of 844" in line and "--seeds 5000:5027" in line for line in lines[:-1])
+    assert any("--seeds 140000:140080" in line for line in lines[:-1])
     html = Path(summary["recording_html"])
     assert html.parent == out and html.stat().st_size > 10_000
     assert "<html" in html.read_text(encoding="utf-8")[:2000].lower()
     for key in ("before_png", "after_png"):
         image = cv2.imread(summary[key])
         assert image is not None and image.shape == (480, 640, 3), key
+
+
+def test_each_vine_runs_its_own_shipped_policy_and_a_missing_checkpoint_is_refused(tmp_path):
+    assert set(unveil_example.CHECKPOINTS) == set(VINES)
+    for checkpoint in unveil_example.CHECKPOINTS.values():
+        assert (checkpoint / "model.safetensors").is_file()
+    with pytest.raises(InputError, match="is not a folder"):
+        unveil_example.main(["--checkpoint", str(tmp_path / "missing")])
 
 
 def test_a_folder_with_files_is_refused_and_the_default_is_a_new_numbered_one(tmp_path):

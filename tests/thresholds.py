@@ -45,6 +45,15 @@ UNVEIL_BUSY_RATE = Fraction(386, 417)
 `--background busy` over `--seeds 6000:6017` and the busy ranges of `EVAL_LARGE_SEEDS`
 (9100-9199, 9300-9399, 9600-9799)."""
 
+MOCKUP_RANDOM_VIEW_RATE = Fraction(67, 80)
+"""`unveil_mockup_resnet18` on the mock-up vine's 80 new random-view scenes: `rgb2dmp episodes
+--task unveil --vine mockup --policy learned/checkpoints/unveil_mockup_resnet18 --viewpoint
+random --seeds 140000:140080 --workers 2 --json` (2-core AMD EPYC)."""
+
+MOCKUP_BLIND_RATE = Fraction(28, 80)
+"""One fixed path, the mean of the mock-up's default-view train demos, blind to the image, on
+the same 80 scenes: `--policy path:examples/paths/mockup_mean_path.json`."""
+
 UNVEIL_AT_REST_RATE = Fraction(0, 40)
 """Stems behind their resting leaves, 40 default-view scenes: none is 0.8 visible (the
 measurement in `rgb2dmp.diagrams.unveil.success`): what a policy that leaves the leaves alone
