@@ -60,9 +60,12 @@ def test_the_shipped_set_is_the_documented_one():
     assert SIDE == ["unveil_sim_side_net"]
     assert GRASP == ["grasp_paper_resnet18", "grasp_sim_resnet18"]
     assert SHIPPED == [
+        "unveil_mockup_resnet18",
+        "unveil_real_finetuned",
         "unveil_real_resnet18",
         "unveil_real_resnet18_simpretrained",
         "unveil_real_vimednet",
+        "unveil_sim_image_only",
         "unveil_sim_resnet18",
         "unveil_sim_vimednet",
     ]
