@@ -47,6 +47,8 @@ from rgb2dmp.diagrams.unveil.vine_parts import (
     berries,
     bunch_box,
     bunch_centre_W,
+    bunch_layout,
+    draw_bunch_berries,
     nearest_to_image_centre,
     vec,
 )
@@ -147,13 +149,10 @@ def _draw_bunch(
     lean = float(rng.uniform(-0.15, 0.15))
     top = np.array([0.0, y, cane.z_at(y) - 0.5 * cane.radius])
     bottom = top + stem_length * np.array([0.0, math.sin(lean), -math.cos(lean)])
-    length = float(rng.uniform(*config.bunch_length))
-    width = float(rng.uniform(*config.bunch_width))
-    r_lo, r_hi = config.berry_radius
-    centres, radii = berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
+    length, width, centres, radii = draw_bunch_berries(rng, config)
     if rng.random() < 0.4:
         side = float(rng.choice([-1.0, 1.0]))
-        wing_c, wing_r = berries(rng, 0.45 * length, 0.5 * width, (r_lo + r_hi) / 2, 0.0)
+        wing_c, wing_r = berries(rng, 0.45 * length, 0.5 * width, sum(config.berry_radius) / 2, 0.0)
         offset = np.array([0.0, side * 0.45 * width, -0.12 * length])
         keep = [
             i
@@ -162,16 +161,8 @@ def _draw_bunch(
         ]
         centres = np.vstack([centres, wing_c[keep] + offset])
         radii = np.concatenate([radii, wing_r[keep]])
-    return BunchLayout(
-        stem_top_W=vec(top),
-        stem_bottom_W=vec(bottom),
-        stem_length=stem_length,
-        stem_radius=config.stem_radius,
-        length=length,
-        berry_centres_B=tuple(vec(c) for c in centres),
-        berry_radii=vec(radii),
-        berry_rgba=tuple(_berry_rgba(rng, pale) for _ in radii),
-    )
+    rgba = [_berry_rgba(rng, pale) for _ in radii]
+    return bunch_layout(top, bottom, stem_length, config.stem_radius, length, centres, radii, rgba)
 
 
 def _reach_centre(bunch: BunchLayout) -> np.ndarray:

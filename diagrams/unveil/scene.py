@@ -64,11 +64,12 @@ from rgb2dmp.diagrams.unveil.vine_parts import (
     RGBA,
     BunchLayout,
     Vec3,
-    berries,
     bunch_centre_W,
+    bunch_layout,
     bunch_link,
     collision_filter_group,
     cylinder_between,
+    draw_bunch_berries,
     nearest_to_image_centre,
     stem_link,
     vec,
@@ -218,20 +219,9 @@ def _draw_bunch(
     lean = float(rng.uniform(-0.15, 0.15))
     top = np.array([0.0, y, branch.z_at(y) - 0.5 * branch.radius])
     bottom = top + stem_length * np.array([0.0, math.sin(lean), -math.cos(lean)])
-    length = float(rng.uniform(*config.bunch_length))
-    width = float(rng.uniform(*config.bunch_width))
-    r_lo, r_hi = config.berry_radius
-    centres, radii = berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
-    return BunchLayout(
-        stem_top_W=vec(top),
-        stem_bottom_W=vec(bottom),
-        stem_length=stem_length,
-        stem_radius=config.stem_radius,
-        length=length,
-        berry_centres_B=tuple(vec(c) for c in centres),
-        berry_radii=vec(radii),
-        berry_rgba=tuple(_berry_rgba(rng, red) for _ in radii),
-    )
+    length, width, centres, radii = draw_bunch_berries(rng, config)
+    rgba = [_berry_rgba(rng, red) for _ in radii]
+    return bunch_layout(top, bottom, stem_length, config.stem_radius, length, centres, radii, rgba)
 
 
 def _draw_bunches(

@@ -100,6 +100,30 @@ def berries(rng, length: float, width: float, r_mean: float, r_spread: float):
     return centres[:n], radii[:n]
 
 
+def draw_bunch_berries(rng, config) -> tuple[float, float, np.ndarray, np.ndarray]:
+    """A bunch's length and width (m) from the config's ranges and its berries (`berries`):
+    (length, width, centres (n, 3) in the bunch frame, radii (n,))."""
+    length = float(rng.uniform(*config.bunch_length))
+    width = float(rng.uniform(*config.bunch_width))
+    r_lo, r_hi = config.berry_radius
+    centres, radii = berries(rng, length, width, (r_lo + r_hi) / 2, (r_hi - r_lo) / 2)
+    return length, width, centres, radii
+
+
+def bunch_layout(top, bottom, stem_length, stem_radius, length, centres, radii, rgba):
+    """The `BunchLayout` of a stem from ``top`` to ``bottom`` (m, world) and its berries."""
+    return BunchLayout(
+        stem_top_W=vec(top),
+        stem_bottom_W=vec(bottom),
+        stem_length=stem_length,
+        stem_radius=stem_radius,
+        length=length,
+        berry_centres_B=tuple(vec(c) for c in centres),
+        berry_radii=vec(radii),
+        berry_rgba=tuple(rgba),
+    )
+
+
 def bunch_box(bunch: BunchLayout) -> tuple[np.ndarray, np.ndarray]:
     """(centre, half extents) of the berries' bounding box (m, bunch frame B)."""
     centres, radii = np.asarray(bunch.berry_centres_B), np.asarray(bunch.berry_radii)
