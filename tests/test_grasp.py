@@ -13,12 +13,14 @@ from rgb2dmp.diagrams.episodes.fixed_weights_policy import (
     weights_from_pixel_path,
 )
 from rgb2dmp.diagrams.episodes.seeds import (
+    DENSE_EVAL_SEEDS,
     EVAL_LARGE_SEEDS,
     GRASP_DEMO_SEEDS,
     GRASP_EVAL_SEEDS,
     GRASP_TEST_SEEDS,
     GRASP_VALIDATION_SEEDS,
     SIM_DEMO_SEEDS,
+    UNSEEN_EVAL_SEEDS,
 )
 from rgb2dmp.diagrams.grasp.attempts import RunGrasp
 from rgb2dmp.diagrams.grasp.diagram import MakeGraspDiagram
@@ -180,7 +182,9 @@ def test_grasp_task_summary_counts_attempts_and_kinds():
 
 def test_grasp_seed_ranges_are_disjoint_from_each_other_and_from_unveil():
     ranges = [GRASP_DEMO_SEEDS, GRASP_VALIDATION_SEEDS, GRASP_TEST_SEEDS, GRASP_EVAL_SEEDS]
-    assert len(GRASP_EVAL_SEEDS) == 80
+    ranges += [DENSE_EVAL_SEEDS, UNSEEN_EVAL_SEEDS]
+    assert len(GRASP_EVAL_SEEDS) == 80 and len(DENSE_EVAL_SEEDS) == 80
+    assert len(UNSEEN_EVAL_SEEDS) == 40 and UNSEEN_EVAL_SEEDS.start % 4 == 0  # 10 per kind
     seen: set[int] = set()
     for r in [*ranges, *SIM_DEMO_SEEDS, EVAL_LARGE_SEEDS]:
         assert not seen & set(r)

@@ -23,7 +23,9 @@ Grasp scenes (the clutter table; disjoint from the above and from each other):
     GRASP_DEMO_SEEDS: the grasp demos. GRASP_VALIDATION_SEEDS: choosing between grasp models
     and settings. GRASP_TEST_SEEDS: the grasp regression tests and example. GRASP_EVAL_SEEDS:
     the 80 scenes of the grasp success table (20 per target kind: TARGET_KINDS[seed % 4]);
-    GRASP_CONFIRM_SEEDS: 80 more, its second sample.
+    GRASP_CONFIRM_SEEDS: 80 more, its second sample. DENSE_EVAL_SEEDS: the 80 scenes of the dense
+    clutter's success table (``--clutter dense``, 20 per target kind); UNSEEN_EVAL_SEEDS: its 40
+    scenes of held-out shapes (``--shapes unseen``).
 
 `training_seeds` reads the scene seeds of a checkpoint's training data, so that `rgb2dmp
 episodes` refuses evaluation seeds that a checkpoint was trained on (`check_training_seeds`);
@@ -47,6 +49,8 @@ __all__ = [
     "EVAL_LARGE_SEEDS",
     "EVAL_RANDOM_VIEW_SEEDS",
     "GRASP_CONFIRM_SEEDS",
+    "DENSE_EVAL_SEEDS",
+    "UNSEEN_EVAL_SEEDS",
     "GRASP_DEMO_SEEDS",
     "GRASP_PERSON_REFUSED",
     "GRASP_EVAL_SEEDS",
@@ -127,6 +131,14 @@ GRASP_CONFIRM_SEEDS = range(130400, 130480)
 """80 more new grasp scenes, 20 per target kind, to confirm a success-table change measured on
 GRASP_EVAL_SEEDS with a second sample; never used to choose."""
 
+DENSE_EVAL_SEEDS = range(130500, 130580)
+"""The 80 new scenes of the dense clutter's success table (``--clutter dense``), 20 per target
+kind; never used to choose."""
+
+UNSEEN_EVAL_SEEDS = range(130600, 130640)
+"""The 40 new dense scenes of held-out shapes (``--clutter dense --shapes unseen``), 10 per
+target kind; never used to choose."""
+
 SEGMENTATION_SEEDS = {
     "train": range(100000, 103000),
     "dev": range(103000, 103200),
@@ -176,6 +188,8 @@ def _named_ranges() -> list[tuple[str, range]]:
         ("GRASP_TEST_SEEDS", GRASP_TEST_SEEDS),
         ("GRASP_EVAL_SEEDS", GRASP_EVAL_SEEDS),
         ("GRASP_CONFIRM_SEEDS", GRASP_CONFIRM_SEEDS),
+        ("DENSE_EVAL_SEEDS", DENSE_EVAL_SEEDS),
+        ("UNSEEN_EVAL_SEEDS", UNSEEN_EVAL_SEEDS),
         *((f"SEGMENTATION_SEEDS[{split!r}]", r) for split, r in SEGMENTATION_SEEDS.items()),
     ]
 

@@ -5,8 +5,9 @@ finger opening and, after a hold with another attempt left, its look
 `Retract`).
 
 The robot's side reads a `RobotView`; the ground truth (`rgb2dmp.diagrams.grasp.judge.
-GraspJudge`) decides the success: the target between the fingers (touched by both) and at least
-`success_height` above the table at the start and at the end of the hold.
+GraspJudge`) decides the success: the target between the fingers (touched by both), at least
+`success_height` above the table and, for a kind with an up axis, within `UPRIGHT_DEG` of
+upright, checked every HOLD_CHECK_PERIOD through the hold.
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ from rgb2dmp.diagrams.episodes.policy_wiring import (
 )
 from rgb2dmp.diagrams.episodes.timing import EpisodeTiming
 from rgb2dmp.diagrams.grasp.diagram import N_DOFS, GraspDiagram
-from rgb2dmp.diagrams.grasp.judge import GraspJudge
+from rgb2dmp.diagrams.grasp.judge import DROPPED, TOPPLED_IN_HAND, GraspJudge
 from rgb2dmp.diagrams.grasp.look import Look, TargetFinder
 from rgb2dmp.diagrams.grasp.motion import AttemptStart
 from rgb2dmp.diagrams.grasp.options import Retract
@@ -34,7 +35,10 @@ from rgb2dmp.diagrams.grasp.results import GraspAttempt, GraspResult
 from rgb2dmp.diagrams.grasp.robot_view import RobotView
 from rgb2dmp.system.dmp import kernel_matrix
 
-__all__ = ["RunGrasp"]
+__all__ = ["HOLD_CHECK_PERIOD", "RunGrasp"]
+
+HOLD_CHECK_PERIOD = 0.05
+"""The judge checks the hold this often (s), from the lift's end to the hold's end."""
 
 
 def RunGrasp(
@@ -197,12 +201,21 @@ def _Captured(grasp: GraspDiagram, judge: GraspJudge, context: Context, weights)
 def _Hold(
     judge: GraspJudge, simulator, context: Context, record: GraspAttempt, options
 ) -> str | None:
-    """Lifts and holds a held attempt (until `end_time`), sets its slip and ground-truth success,
-    and returns the episode's failure so far (None on success)."""
+    """Lifts and holds a held attempt (until `end_time`), checking the hold every
+    HOLD_CHECK_PERIOD (`GraspJudge.HoldFault`); sets its slip and ground-truth success, and
+    returns the episode's failure so far (None on success): TOPPLED_IN_HAND, else what the
+    target's pose shows at the end (`GraspJudge.Failure`), else DROPPED."""
     p_before = judge.InTool(context)
-    simulator.AdvanceTo(options.hold_start(record.t0))
-    lifted = judge.Held(context, options.success_height)
-    simulator.AdvanceTo(options.end_time(record.t0))
+    t, end = options.hold_start(record.t0), options.end_time(record.t0)
+    simulator.AdvanceTo(t)
+    fault = judge.HoldFault(context, options.success_height)
+    while fault is None and t < end:
+        t = min(t + HOLD_CHECK_PERIOD, end)
+        simulator.AdvanceTo(t)
+        fault = judge.HoldFault(context, options.success_height)
+    simulator.AdvanceTo(end)
     record.slip = float(np.linalg.norm(judge.InTool(context) - p_before))
-    record.success = lifted and judge.Held(context, options.success_height)
-    return None if record.success else (judge.Failure(context) or "target dropped")
+    record.success = fault is None
+    if fault is None or fault == TOPPLED_IN_HAND:
+        return fault
+    return judge.Failure(context) or DROPPED

@@ -14,7 +14,16 @@ from pydrake.math import RigidTransform
 from rgb2dmp.diagrams.station.camera import BodyLabel
 from rgb2dmp.diagrams.station.station import StationInfo
 
-__all__ = ["GraspJudge"]
+__all__ = ["DROPPED", "GraspJudge", "TOPPLED_IN_HAND", "UPRIGHT_DEG"]
+
+UPRIGHT_DEG = 30.0
+"""A held target with an up axis (every kind but the ball) stands within this of vertical (deg)."""
+
+DROPPED = "target dropped"
+"""The failure of a target the fingers let go of, or that sank under the success height."""
+
+TOPPLED_IN_HAND = "target toppled between the fingers"
+"""The failure of a target held high enough but tilted over UPRIGHT_DEG."""
 
 
 class GraspJudge:
@@ -89,6 +98,21 @@ class GraspJudge:
         """Squeezed between the fingers (`Squeezed`) and at least `success_height` above the
         table."""
         return bool(self.Squeezed(context) and self.Height(context) >= success_height)
+
+    def Tilt(self, context) -> float:
+        """The angle between the target's up axis (its body z) and world z (deg)."""
+        cos = float(np.clip(self.Pose(context).rotation().col(2)[2], -1.0, 1.0))
+        return float(np.degrees(np.arccos(cos)))
+
+    def HoldFault(self, context, success_height: float) -> str | None:
+        """Why the target is not held at this instant, or None: DROPPED (not squeezed by
+        both fingers, or its lowest point under `success_height` above the table), or
+        TOPPLED_IN_HAND (held, but a kind with an up axis tilted over UPRIGHT_DEG)."""
+        if not self.Held(context, success_height):
+            return DROPPED
+        if self._target.kind != "ball" and self.Tilt(context) > UPRIGHT_DEG:
+            return TOPPLED_IN_HAND
+        return None
 
     def Failure(self, context) -> str | None:
         """ "target toppled" (axis over 45 degrees from vertical; not for a ball), "target left

@@ -60,7 +60,8 @@ class GraspOptions:
         settle_duration: from the end of the ramp to the judgement, and from the reversed DMP's
             end to the retreat.
         lift_height, lift_duration: the lift after a grasp (quintic).
-        hold_duration: the hold after the lift; the success is measured at its start and end.
+        hold_duration: the hold after the lift; the success is checked through it
+            (`rgb2dmp.diagrams.grasp.attempts.HOLD_CHECK_PERIOD`).
         look_shift, look_duration: the look after the hold, when another attempt is left and
             the run has a target finder: the lifted hand carries back along its approach axis
             by `look_shift` over `look_duration` (quintic) between two images; 0 m: no look.

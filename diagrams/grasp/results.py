@@ -22,7 +22,8 @@ class GraspAttempt:
         path_W: the path's points on the table top (m, world), shape (N, 3).
         width_closed: the finger opening the robot read after closing (m).
         held: the robot's judgement: width_closed >= empty_width.
-        success: the ground truth's at the end of the hold (only for a held attempt; False
+        success: the ground truth's through the hold (`rgb2dmp.diagrams.grasp.judge.
+            GraspJudge.HoldFault` every `HOLD_CHECK_PERIOD`; only for a held attempt; False
             otherwise).
         slip: the target's displacement in the tool frame from the judgement to the end of the
             hold (m); None when not held.
@@ -62,7 +63,9 @@ class GraspResult:
         success: the target grasped and held (ground truth) within the allowed attempts.
         success_attempt: 1 or 2, or None on failure.
         failure: None on success, else why: "target toppled", "target left the table",
-            "target dropped" (held by the robot's judgement, not by the ground truth),
+            "target toppled between the fingers" (held high enough, tilted over
+            `UPRIGHT_DEG`), "target dropped" (held by the robot's judgement, not by the ground
+            truth through the hold),
             "empty grasp" (the last attempt's fingers closed on nothing) or "target not found"
             (the policy's "target_found" output was 0 before an attempt: no attempt is run).
         attempts: the attempts run.
