@@ -209,9 +209,9 @@ SHIPPED = sorted(p.parent for p in CHECKPOINTS.glob("*/" + CONFIG_FILE))
 
 
 def test_every_shipped_checkpoint_loads_with_its_sums_verified():
-    assert len(SHIPPED) == 11
+    assert len(SHIPPED) == 12
     parts = SHIPPED + [p.parent for p in CHECKPOINTS.glob(f"*/{SEGMENTER_FOLDER}/{CONFIG_FILE}")]
-    assert len(parts) == 13
+    assert len(parts) == 15
     for part in parts:
         recorded = read_config_json(part)[SUMS_KEY]
         actual = hashlib.sha256((part / MODEL_FILE).read_bytes()).hexdigest()

@@ -37,10 +37,10 @@ def test_the_example_grasps_its_default_target_and_its_last_line_is_the_json(tmp
     assert run.returncode == 0, run.stderr[-2000:]
     lines = run.stdout.strip().splitlines()
     summary = json.loads(lines[-1])
-    assert summary["seed"] == grasp_example.DEFAULT_SEED
+    assert summary["seed"] == grasp_example.DEFAULT_SEEDS["dense"] and summary["clutter"] == "dense"
     assert summary["success"] is True and summary["success_attempt"] == 1
     assert summary["target_height_m"] >= 0.05
-    assert "grasp_sim_resnet18" in summary["checkpoint"]
+    assert "grasp_dense_resnet18" in summary["checkpoint"]
     assert any(line.startswith("success at attempt 1") for line in lines[:-1])
     html = Path(summary["recording_html"])
     assert html.parent == out and html.stat().st_size > 10_000
@@ -60,4 +60,10 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path):
         grasp_example.main(["--checkpoint", str(tmp_path / "none"), "--out", str(tmp_path / "b")])
     with pytest.raises(InputError, match="--seed"):
         grasp_example.main(["--seed", "-1"])
-    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
+    with pytest.raises(InputError, match="clutter"):
+        grasp_example.main(["--clutter", "foam", "--out", str(tmp_path / "c")])
+    with pytest.raises(InputError, match="shapes"):
+        grasp_example.main(
+            ["--clutter", "sparse", "--shapes", "unseen", "--out", str(tmp_path / "d")]
+        )
+    assert not any((tmp_path / name).exists() for name in "abcd")

@@ -58,7 +58,7 @@ def _path_inside_the_image(weights: np.ndarray) -> None:
 
 def test_the_shipped_set_is_the_documented_one():
     assert SIDE == ["unveil_sim_side_net"]
-    assert GRASP == ["grasp_paper_resnet18", "grasp_sim_resnet18"]
+    assert GRASP == ["grasp_dense_resnet18", "grasp_paper_resnet18", "grasp_sim_resnet18"]
     assert SHIPPED == [
         "unveil_mockup_resnet18",
         "unveil_real_finetuned",
