@@ -21,8 +21,8 @@ from rgb2dmp.system.sample_stats import exact_sign_test_p
 
 # The run settings two records must share to be compared scene by scene, and the value of those
 # that records written before them lack.
-_SCENE_KEYS = ("task", "viewpoint", "background", "vine", "background_images")
-_SCENE_KEY_DEFAULTS = {"vine": "sparse"}
+_SCENE_KEYS = ("task", "viewpoint", "background", "vine", "background_images", "clutter", "shapes")
+_SCENE_KEY_DEFAULTS = {"vine": "sparse", "clutter": "sparse", "shapes": "seen"}
 
 
 def read_run(path: str | Path) -> dict:

@@ -145,6 +145,21 @@ def test_compare_policies_refuses_runs_in_different_vines(compare_policies, tmp_
         compare_policies.main(["--a", a, "--b", b])
 
 
+def test_compare_policies_refuses_grasp_runs_in_different_clutters_or_shapes(
+    compare_policies, tmp_path
+):
+    a = _episodes(tmp_path / "a.json", "A", {1: True, 2: True}, task="grasp")
+    dense = _episodes(tmp_path / "b.json", "B", {1: True, 2: False}, task="grasp", clutter="dense")
+    unseen = _episodes(
+        tmp_path / "c.json", "B", {1: True}, task="grasp", clutter="dense", shapes="unseen"
+    )
+    assert compare_policies.read_run(a)["settings"]["clutter"] == "sparse"
+    with pytest.raises(SystemExit, match="clutter"):
+        compare_policies.main(["--a", a, "--b", dense])
+    with pytest.raises(SystemExit, match="shapes"):
+        compare_policies.main(["--a", dense, "--b", unseen])
+
+
 def test_episode_benchmark_sets_a_task_option_and_refuses_an_unknown_one():
     from rgb2dmp.diagrams.tasks import get_task
 
