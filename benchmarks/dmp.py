@@ -15,7 +15,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.system import dmp
+from rgb2dmp.system import dmp_path
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 
 N_POINTS, N_KERNELS, N_DOFS, BATCH = 4000, 10, 2, 32
@@ -29,8 +29,8 @@ def best(stmt, number: int) -> float:
 
 def per_point_loop(weights: np.ndarray, s: np.ndarray) -> np.ndarray:
     """What a per-sample implementation does: one kernel vector and one product per point."""
-    c = dmp.kernel_centers(weights.shape[1])
-    h = dmp.kernel_widths(weights.shape[1])
+    c = dmp_path.kernel_centers(weights.shape[1])
+    h = dmp_path.kernel_widths(weights.shape[1])
     out = np.empty((weights.shape[0], len(s)))
     for j, s_j in enumerate(s):
         psi = np.exp(-h * (s_j - c) ** 2)
@@ -42,13 +42,13 @@ def bench_numpy() -> None:
     rng = np.random.default_rng(0)
     w = rng.normal(size=(N_DOFS, N_KERNELS))
     s = np.linspace(0.0, 1.0, N_POINTS)
-    np.testing.assert_allclose(per_point_loop(w, s), dmp.decode(w, s), atol=1e-12)
-    t_vec = best(lambda: dmp.decode(w, s), 200)
-    phi = dmp.kernel_matrix(s, N_KERNELS)
+    np.testing.assert_allclose(per_point_loop(w, s), dmp_path.decode(w, s), atol=1e-12)
+    t_vec = best(lambda: dmp_path.decode(w, s), 200)
+    phi = dmp_path.kernel_matrix(s, N_KERNELS)
     t_mat = best(lambda: w @ phi, 2000)
     t_loop = best(lambda: per_point_loop(w, s), 3)
-    t_calls = best(lambda: [dmp.decode(w, s_j) for s_j in s], 1)
-    t_all = best(lambda: dmp.closed_form_trajectory(w, s, 1.0), 100)
+    t_calls = best(lambda: [dmp_path.decode(w, s_j) for s_j in s], 1)
+    t_all = best(lambda: dmp_path.closed_form_trajectory(w, s, 1.0), 100)
     print(f"numpy decode, {N_POINTS} points, K = {N_KERNELS}, n = {N_DOFS}:")
     print(f"  vectorised decode (kernels + product)   {t_vec * 1e6:9.1f} us")
     print(f"  product only, kernels precomputed       {t_mat * 1e6:9.1f} us")

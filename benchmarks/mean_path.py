@@ -1,7 +1,7 @@
 """The blind baseline's path: the point-wise mean of a demo set's paths, as a path file.
 
 Every path of the split (pixels, at equally spaced phases; resampled to 100 phases where it
-has another count, `rgb2dmp.system.samples.resample_path`) is averaged point by point. The
+has another count, `rgb2dmp.system.sample_kinds.resample_path`) is averaged point by point. The
 result, a JSON list of 100 [x, y] points, is a policy of ``rgb2dmp episodes --task unveil
 --policy path:FILE.json`` (`rgb2dmp.diagrams.episodes.path_policy`): a person's typical path,
 run on every scene, blind to the image. ``examples/paths/real_mean_path.json`` is the real
@@ -23,8 +23,9 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import XY_KIND, resample_path
 from rgb2dmp.system.sample_sets import list_samples
-from rgb2dmp.system.samples import XY_KIND, load_sample, resample_path
+from rgb2dmp.system.samples import load_sample
 
 N_POINTS = 100
 """Points of the mean path (the real set's N)."""

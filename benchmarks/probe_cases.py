@@ -28,7 +28,7 @@ from probe_harness import (
 )
 from pydrake.math import RigidTransform, RotationMatrix
 
-from rgb2dmp.system import dmp
+from rgb2dmp.system import dmp_path
 from rgb2dmp.system.projection import ImageToPlaneProjection
 
 # ---------------------------------------------------------------------------------------------
@@ -489,27 +489,29 @@ def tb_dmp_demo_kernels(fx: Fixtures):
 
 def api_phases_outside(fx: Fixtures):
     y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
-    return raises(lambda: dmp.fit_weights(y, 10, s=np.linspace(-1, 2, 50)))
+    return raises(lambda: dmp_path.fit_weights(y, 10, s=np.linspace(-1, 2, 50)))
 
 
 def api_phases_equal(fx: Fixtures):
     y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
-    return raises(lambda: dmp.fit_weights(y, 10, s=np.full(50, 0.5)))
+    return raises(lambda: dmp_path.fit_weights(y, 10, s=np.full(50, 0.5)))
 
 
 def api_generalize_phases(fx: Fixtures):
     y = np.stack([np.linspace(0, 1, 50), np.linspace(0, 2, 50)])
-    weights = dmp.fit_weights(y, 10)
-    return raises(lambda: dmp.generalize(weights, np.linspace(-1, 3, 20), np.zeros(2), np.ones(2)))
+    weights = dmp_path.fit_weights(y, 10)
+    return raises(
+        lambda: dmp_path.generalize(weights, np.linspace(-1, 3, 20), np.zeros(2), np.ones(2))
+    )
 
 
 def api_nearly_closed(fx: Fixtures):
     s = np.linspace(0, 1, 100)
     loop = np.stack([np.sin(2 * np.pi * s), 1 - np.cos(2 * np.pi * s)])
     loop[:, -1] = loop[:, 0] + 1e-4
-    weights = dmp.fit_weights(loop, 10)
+    weights = dmp_path.fit_weights(loop, 10)
     try:
-        path = dmp.generalize(weights, s, np.zeros(2), np.ones(2))
+        path = dmp_path.generalize(weights, s, np.zeros(2), np.ones(2))
     except ValueError as error:
         return "refused", str(error).splitlines()[0][:160]
     # A start-goal span near zero must not scale the loop up by 1 / span (K_s of Eq. 2).

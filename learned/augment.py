@@ -30,7 +30,7 @@ import numpy as np
 
 from rgb2dmp.learned.grasp_input import target_point, warp_target
 from rgb2dmp.learned.preprocess import apply_to_points, center_crop_resize_matrix
-from rgb2dmp.system.samples import check_target_mask
+from rgb2dmp.system.sample_kinds import check_target_mask
 
 __all__ = ["AugmentationConfig", "Augmentation", "map_yaw"]
 

@@ -1,10 +1,11 @@
 """The torch Dataset of demonstration samples (`DemoDataset`): network inputs and normalised
 paths, augmented online, for training and evaluation.
 
-The samples are read through `rgb2dmp.system.samples` (the format and a sample's kind) and
-`rgb2dmp.system.sample_sets` (splits, listing). A split is of one `SampleKind`; the kind
-chooses the items: a kind with a target mask gives 4-channel images
-(`rgb2dmp.learned.grasp_input`), any other 3 (RGB) or 1 (grey); the path has the kind's DoFs.
+The samples are read through `rgb2dmp.system.samples` (the format),
+`rgb2dmp.system.sample_kinds` (a sample's kind) and `rgb2dmp.system.sample_sets` (splits,
+listing). A split is of one `SampleKind`; the kind chooses the items: a kind with a target mask
+gives 4-channel images (`rgb2dmp.learned.grasp_input`), any other 3 (RGB) or 1 (grey); the path
+has the kind's DoFs.
 """
 
 from __future__ import annotations
@@ -19,16 +20,15 @@ import torch
 from rgb2dmp.learned.grasp_input import grasp_channels, grasp_input
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.sample_sets import dataset_roots, list_samples
-from rgb2dmp.system.samples import (
+from rgb2dmp.system.sample_kinds import (
     IMAGE_SIZE_HW,
     SAMPLE_KINDS,
-    DemoSample,
     SampleKind,
-    load_sample,
     path_scale,
     resample_path,
 )
+from rgb2dmp.system.sample_sets import dataset_roots, list_samples
+from rgb2dmp.system.samples import DemoSample, load_sample
 from rgb2dmp.system.viewpoint import augment_view, view_features
 
 if TYPE_CHECKING:
@@ -133,7 +133,7 @@ class DemoDataset(torch.utils.data.Dataset):
             sample without its camera is an error), moved with the image by its augmentation
             (`rgb2dmp.system.viewpoint.augment_view`).
 
-    A split's samples are of one kind (`kind`, a `rgb2dmp.system.samples.SampleKind`). Items
+    A split's samples are of one kind (`kind`, a `rgb2dmp.system.sample_kinds.SampleKind`). Items
     are dicts: ``"image"`` uint8 tensor (C, S, S), C = `in_channels`: 3 (RGB) or 1 (the
     augmentation, centre crop and resize applied as one warp), or for a kind with a target
     mask 4 (`rgb2dmp.learned.grasp_input.grasp_channels` of the warped image and target mask);

@@ -1,6 +1,6 @@
 """Batched, differentiable DMP decoder: weights (B, n, K) -> paths (B, n, N).
 
-The kernels come from the one definition in `rgb2dmp.system.dmp` and are held as a buffer.
+The kernels come from the one definition in `rgb2dmp.system.dmp_path` and are held as a buffer.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights_shape, kernel_matrix
+from rgb2dmp.system.dmp_path import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights_shape, kernel_matrix
 from rgb2dmp.system.errors import InputError
 
 
@@ -36,7 +36,7 @@ class DmpDecoder(nn.Module):
         self.register_buffer("phi", torch.as_tensor(phi, dtype=torch.float32))  # (K, N)
 
     def forward(self, weights: torch.Tensor) -> torch.Tensor:
-        """weights: (B, n, K), n <= K (`rgb2dmp.system.dmp.check_weights_shape`) -> path
+        """weights: (B, n, K), n <= K (`rgb2dmp.system.dmp_path.check_weights_shape`) -> path
         (B, n, N)."""
         if weights.ndim != 3 or weights.shape[-1] != self.n_kernels:
             raise InputError(

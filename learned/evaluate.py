@@ -44,9 +44,9 @@ from rgb2dmp.learned.network_base import INFERENCE_MODES
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import output_folder
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW, SAMPLE_KINDS
 from rgb2dmp.system.sample_sets import SPLITS, list_samples
 from rgb2dmp.system.sample_stats import bootstrap_mean_ci
-from rgb2dmp.system.samples import IMAGE_SIZE_HW, SAMPLE_KINDS
 
 __all__ = [
     "DEFAULT_SPLITS",

@@ -23,7 +23,7 @@ import torch
 
 from rgb2dmp.learned.preprocess import center_crop_resize_matrix, warp
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import check_target_mask
+from rgb2dmp.system.sample_kinds import check_target_mask
 
 __all__ = [
     "DISC_FILL",

@@ -39,7 +39,7 @@ from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.dataset import checkpoint_kind
 from rgb2dmp.learned.grasp_input import grasp_network_input, target_visible
 from rgb2dmp.learned.perception import weights_in_image
-from rgb2dmp.system.samples import GRASP_KIND
+from rgb2dmp.system.sample_kinds import GRASP_KIND
 from rgb2dmp.system.target_kinds import check_target_kind
 
 __all__ = ["GraspPerception"]

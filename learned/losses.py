@@ -13,7 +13,7 @@ from torch.nn import functional as F  # noqa: N812 (torch's convention)
 
 from rgb2dmp.learned.batches import predict
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.system.samples import IMAGE_SIZE_HW, YAW_SCALE
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW, YAW_SCALE
 
 __all__ = ["dmp_loss", "path_losses", "path_rmse_px", "training_loss", "yaw_error_deg"]
 

@@ -56,8 +56,8 @@ from rgb2dmp.learned.preprocess import (
 from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
 from rgb2dmp.learned.side_net import side_crop, side_from_logits
 from rgb2dmp.learned.view_head import path_of_side, side_of_logit
-from rgb2dmp.system.dmp import kernel_matrix
-from rgb2dmp.system.samples import GRASP_KIND
+from rgb2dmp.system.dmp_path import kernel_matrix
+from rgb2dmp.system.sample_kinds import GRASP_KIND
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES, view_features
 
 __all__ = ["DmpPerception", "load_perception_parts", "network_input", "weights_in_image"]

@@ -1,7 +1,7 @@
 """Resnet-DMP: torchvision's ResNet18 (from scratch) with an FC head to DMP weights.
 
 The network maps an image to the reparameterised DMP weights W', shape (n_dofs, n_kernels),
-with y_s(s) = W' phi(s) (see `rgb2dmp.system.dmp`); `rgb2dmp.learned.dmp_torch.DmpDecoder`
+with y_s(s) = W' phi(s) (see `rgb2dmp.system.dmp_path`); `rgb2dmp.learned.dmp_torch.DmpDecoder`
 turns them into a path. The path is in normalised image coordinates of the full source image
 (x / width, y / height; for n_dofs = 3 the third row is yaw / 2 pi).
 

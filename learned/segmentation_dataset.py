@@ -42,8 +42,8 @@ import torch
 
 from rgb2dmp.learned.segmenter import CLASSES, resize_image
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW
 from rgb2dmp.system.sample_sets import dataset_roots, hash_sample_files, list_samples
-from rgb2dmp.system.samples import IMAGE_SIZE_HW
 
 __all__ = [
     "IMAGE_SIZE_HW",

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 from rgb2dmp.learned.augment import Augmentation
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import DemoSample, load_sample

@@ -14,7 +14,7 @@ from rgb2dmp.learned.checkpoint import (
     load_config,
 )
 from rgb2dmp.learned.dataset import DemoDataset
-from rgb2dmp.system.dmp import fit_weights
+from rgb2dmp.system.dmp_path import fit_weights
 from rgb2dmp.system.errors import InputError
 
 __all__ = ["SIDE_LR_SCALE", "init_model", "mean_demo_weights", "parameter_groups"]

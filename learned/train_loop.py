@@ -14,7 +14,7 @@ evaluated and kept. The run folder (`rgb2dmp.learned.run_folder`) holds the best
 loss log and the resume state; an epoch whose loss diverges is logged, never kept, and stops
 the run (a new run that keeps no epoch leaves the folder as it found it, Ctrl-C included).
 
-The data choose the network by their kind (`rgb2dmp.system.samples.SampleKind`): its DoFs
+The data choose the network by their kind (`rgb2dmp.system.sample_kinds.SampleKind`): its DoFs
 give ``n_dofs`` and its target mask the 4-channel input (`rgb2dmp.learned.grasp_input`), both
 recorded in the checkpoint's config; a grasp set (x, y and yaw with the target's mask) trains
 a 4-channel, 3-DoF Resnet-DMP (the loss on the yaw as yaw / 2 pi) and its loss log adds the
@@ -52,8 +52,8 @@ from rgb2dmp.learned.train_init import init_model, mean_demo_weights, parameter_
 from rgb2dmp.learned.weight_average import WeightAverage
 from rgb2dmp.system.atomic_files import deferred_interrupt
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW
 from rgb2dmp.system.sample_sets import dataset_hash
-from rgb2dmp.system.samples import IMAGE_SIZE_HW
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = ["BN_CALIBRATION_IMAGES", "CSV_COLUMNS", "train"]

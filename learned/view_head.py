@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from rgb2dmp.system.dmp import kernel_matrix, mirror_about_start
+from rgb2dmp.system.dmp_path import kernel_matrix, mirror_about_start
 from rgb2dmp.system.viewpoint import VIEW_FEATURE_NAMES
 
 __all__ = [

@@ -16,7 +16,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import VectorLogSink
 
 from rgb2dmp.system.constant_sources import ConstantVector
-from rgb2dmp.system.dmp import Dmp, check_n_kernels, check_tau
+from rgb2dmp.system.dmp import Dmp
+from rgb2dmp.system.dmp_path import check_n_kernels, check_tau
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.errors import InputError
 

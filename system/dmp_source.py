@@ -11,16 +11,15 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from rgb2dmp.system.dmp import (
+from rgb2dmp.system.dmp import check_gain, error_dynamics_discretization
+from rgb2dmp.system.dmp_path import (
     DEFAULT_KERNEL_WIDTH_FACTOR,
-    check_gain,
     check_n_kernels,
     check_point,
     check_tau,
     check_weights,
     check_weights_shape,
     closed_form_trajectory,
-    error_dynamics_discretization,
     kernel_widths,
 )
 from rgb2dmp.system.errors import InputError
@@ -59,7 +58,7 @@ class DmpTrajectorySource(LeafSystem):
 
     Args:
         n_dofs: n, >= 1.
-        n_kernels: K, >= 2 and >= n_dofs (`rgb2dmp.system.dmp.check_weights_shape`).
+        n_kernels: K, >= 2 and >= n_dofs (`rgb2dmp.system.dmp_path.check_weights_shape`).
         tau: duration of the motion (s), > 0.
         kernel_width_factor: a_h.
         stiffness: K of Eq. 3 (1/s^2), scalar or (n_dofs,), used with coupling only.

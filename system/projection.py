@@ -22,7 +22,7 @@ __all__ = ["DEFAULT_MAX_DISTANCE", "ImageToPlaneProjection"]
 DEFAULT_MAX_DISTANCE = 10.0
 """Farthest point (m from the camera) `ImageToPlaneProjection` outputs by default. The stations'
 cameras stand 0.5-1.0 m from their plane, tilted by at most 10 degrees; there a pixel anywhere
-within a dataset's path margin (`rgb2dmp.system.samples.PATH_MARGIN`: half an image beyond
+within a dataset's path margin (`rgb2dmp.system.sample_kinds.PATH_MARGIN`: half an image beyond
 each edge) meets the plane within 2.43 m of the camera (1.0 m, both tilts 10 degrees, an outer
 corner of the margin); the UR5 arms reach 0.85 m from their bases. A ray that grazes the plane
 meets it arbitrarily far away (5e6 m for a ray 1e-7 rad from a plane 0.5 m off): such a point

@@ -13,7 +13,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from rgb2dmp.system.dmp import (
+from rgb2dmp.system.dmp_path import (
     DEFAULT_KERNEL_WIDTH_FACTOR,
     check_weights,
     kernel_centers,

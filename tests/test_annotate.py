@@ -29,7 +29,7 @@ from rgb2dmp.diagrams.annotate.server import (
 )
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.unveil import episode as unveil
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import load_sample
 

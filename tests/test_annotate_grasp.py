@@ -25,7 +25,7 @@ from rgb2dmp.diagrams.grasp import annotate as grasp_annotate
 from rgb2dmp.diagrams.grasp.annotate import GraspAnnotation, grasp_outcome_text
 from rgb2dmp.diagrams.grasp.demos import grasp_demo_options, grasp_sample
 from rgb2dmp.diagrams.grasp.results import GraspAttempt, GraspResult
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import load_sample
 

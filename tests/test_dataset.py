@@ -13,10 +13,11 @@ import torch
 from rgb2dmp.diagrams.commands.cli import main
 from rgb2dmp.learned.augment import Augmentation, AugmentationConfig
 from rgb2dmp.learned.dataset import DemoDataset
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import PATH_MARGIN, resample_path
 from rgb2dmp.system.sample_sets import dataset_hash, dataset_roots, list_samples
-from rgb2dmp.system.samples import PATH_MARGIN, load_sample, resample_path, write_sample
+from rgb2dmp.system.samples import load_sample, write_sample
 from rgb2dmp.system.viewpoint import view_features
 
 

@@ -7,17 +7,16 @@ import pytest
 from helpers import refused_line
 
 from rgb2dmp.learned.dataset import DemoDataset
-from rgb2dmp.system.dmp import decode, fit_weights
+from rgb2dmp.system.dmp_path import decode, fit_weights
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.sample_sets import list_samples
-from rgb2dmp.system.samples import (
+from rgb2dmp.system.sample_kinds import (
     MIN_PATH_LENGTH_PX,
     WEIGHTS_TOLERANCE_PX,
     WEIGHTS_TOLERANCE_YAW,
-    load_sample,
     weights_mismatch,
-    write_sample,
 )
+from rgb2dmp.system.sample_sets import list_samples
+from rgb2dmp.system.samples import load_sample, write_sample
 
 IMAGE = np.full((480, 640, 3), 200, np.uint8)
 S = np.linspace(0.0, 1.0, 100)

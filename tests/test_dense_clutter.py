@@ -54,7 +54,7 @@ from rgb2dmp.diagrams.station.camera import BodyLabel
 from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.learned.segmentation_dataset import write_segmentation_sample
 from rgb2dmp.learned.segmenter import CLASSES
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.samples import write_sample
 

@@ -6,7 +6,7 @@ from helpers import refused_line
 from pydrake.math import RigidTransform, RotationMatrix
 
 from rgb2dmp.diagrams.station.viewpoint import viewpoint_pose
-from rgb2dmp.system import dmp
+from rgb2dmp.system import dmp_path
 from rgb2dmp.system.dmp import Dmp
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.errors import InputError
@@ -31,60 +31,62 @@ def _nearly_closed_demo(drift: float) -> np.ndarray:
 @pytest.mark.parametrize("s", [np.linspace(-0.1, 1.0, 300), np.linspace(0.0, 1.2, 300)])
 def test_a_fit_refuses_phases_outside_zero_to_one(s):
     with pytest.raises(InputError, match=r"phase s must lie in \[0, 1\]"):
-        dmp.fit_weights(_demo(), 10, s)
+        dmp_path.fit_weights(_demo(), 10, s)
 
 
 def test_a_fit_refuses_phases_that_are_all_equal():
     with pytest.raises(InputError, match="phase s must not be all equal"):
-        dmp.fit_weights(_demo(), 10, np.full(300, 0.5))
+        dmp_path.fit_weights(_demo(), 10, np.full(300, 0.5))
     with pytest.raises(InputError, match="phase s must not be all equal"):
-        dmp.fit_weights(_demo(), 10, np.zeros(300), method="lwr")
+        dmp_path.fit_weights(_demo(), 10, np.zeros(300), method="lwr")
 
 
 def test_generalisation_refuses_phases_outside_zero_to_one_and_takes_one_phase():
-    w = dmp.fit_weights(_demo(), 10)
+    w = dmp_path.fit_weights(_demo(), 10)
     y0, g = np.array([0.0, 0.0]), np.array([1.0, 1.0])
     for s in ([-0.01, 0.5], [0.5, 1.01], 2.0):
         with pytest.raises(InputError, match=r"phase s must lie in \[0, 1\]"):
-            dmp.generalize(w, s, y0, g)
+            dmp_path.generalize(w, s, y0, g)
     # One phase, or a phase repeated (times after the end clamp to s = 1), is a query.
-    np.testing.assert_allclose(dmp.generalize(w, [1.0, 1.0], y0, g), [[1.0, 1.0]] * 2, atol=1e-12)
-    np.testing.assert_allclose(dmp.generalize(w, 0.0, y0, g)[:, 0], y0, atol=1e-12)
+    np.testing.assert_allclose(
+        dmp_path.generalize(w, [1.0, 1.0], y0, g), [[1.0, 1.0]] * 2, atol=1e-12
+    )
+    np.testing.assert_allclose(dmp_path.generalize(w, 0.0, y0, g)[:, 0], y0, atol=1e-12)
 
 
 # --- the start-goal scale K_s ----------------------------------------------------------------
 
 
 def test_a_nearly_closed_dof_is_translated_and_sheared_not_scaled_by_a_huge_factor():
-    w = dmp.fit_weights(_nearly_closed_demo(0.002), 15)
-    y0_hat, g_hat = dmp.decode(w, [0.0, 1.0]).T
-    extent = np.ptp(dmp.decode(w, T), axis=1)
+    w = dmp_path.fit_weights(_nearly_closed_demo(0.002), 15)
+    y0_hat, g_hat = dmp_path.decode(w, [0.0, 1.0]).T
+    extent = np.ptp(dmp_path.decode(w, T), axis=1)
     assert 0 < abs(g_hat[0] - y0_hat[0]) < 0.01 * extent[0]  # nearly closed, yet not 1e-6
     y0, g = y0_hat, y0_hat + np.array([-0.2, 0.5])
-    k_s, slope, _ = dmp.spatial_scaling(w, y0, g)
+    k_s, slope, _ = dmp_path.spatial_scaling(w, y0, g)
     assert k_s[0] == 1.0  # Eq. 2 would give (g - y0) / (g_hat - y0_hat) = 138
     np.testing.assert_allclose(slope[0], -0.2 - (g_hat[0] - y0_hat[0]))
     assert k_s[1] == pytest.approx(0.5 / (g_hat[1] - y0_hat[1])) and slope[1] == 0.0
-    path = dmp.generalize(w, T, y0, g)
+    path = dmp_path.generalize(w, T, y0, g)
     np.testing.assert_allclose(path[:, [0, -1]], np.c_[y0, g], atol=1e-12)
     assert np.ptp(path[0]) < 2 * extent[0]  # the loop keeps its size
 
 
 def test_the_guard_switches_at_the_documented_fraction_of_the_extent():
-    for ratio, degenerate in ((0.95 * dmp.DEGENERATE_SPAN_FRACTION, True), (0.2, False)):
+    for ratio, degenerate in ((0.95 * dmp_path.DEGENERATE_SPAN_FRACTION, True), (0.2, False)):
         # Solve for the drift that gives the ratio (net displacement / extent) on DoF 0.
         drift = ratio * 0.6
         for _ in range(20):
-            w = dmp.fit_weights(_nearly_closed_demo(drift), 15)
-            y = dmp.decode(w, np.linspace(0.0, 1.0, 201))[0]
+            w = dmp_path.fit_weights(_nearly_closed_demo(drift), 15)
+            y = dmp_path.decode(w, np.linspace(0.0, 1.0, 201))[0]
             drift *= ratio / (abs(y[-1] - y[0]) / np.ptp(y))
-        k_s, slope, _ = dmp.spatial_scaling(w, [0.0, 0.2], [0.3, 0.7])
+        k_s, slope, _ = dmp_path.spatial_scaling(w, [0.0, 0.2], [0.3, 0.7])
         assert (k_s[0] == 1.0 and slope[0] != 0.0) == degenerate, (ratio, k_s, slope)
 
 
 def test_a_constant_dof_is_degenerate_whatever_its_rounding():
-    w = dmp.fit_weights(np.stack([np.full(300, 0.37), 0.2 + 0.5 * T]), 10)
-    k_s, slope, _ = dmp.spatial_scaling(w, [0.0, 0.2], [0.3, 0.7])
+    w = dmp_path.fit_weights(np.stack([np.full(300, 0.37), 0.2 + 0.5 * T]), 10)
+    k_s, slope, _ = dmp_path.spatial_scaling(w, [0.0, 0.2], [0.3, 0.7])
     assert k_s[0] == 1.0 and slope[0] == pytest.approx(0.3, abs=1e-9)
 
 
@@ -94,12 +96,12 @@ def test_a_constant_dof_is_degenerate_whatever_its_rounding():
 @pytest.mark.parametrize("tau", [1e-300, 1e-7, 2e6, 1e300])
 def test_a_duration_whose_derivatives_overflow_is_refused(tau):
     with pytest.raises(InputError, match=r"tau must be a duration in \[1e-06, 1e\+06\] s"):
-        Dmp(dmp.fit_weights(_demo(), 10), tau=tau)
+        Dmp(dmp_path.fit_weights(_demo(), 10), tau=tau)
 
 
 def test_the_durations_at_the_range_ends_give_finite_derivatives():
-    w = dmp.fit_weights(_demo(), 10)
-    for tau in dmp.TAU_RANGE:
+    w = dmp_path.fit_weights(_demo(), 10)
+    for tau in dmp_path.TAU_RANGE:
         y, yd, ydd = Dmp(w, tau=tau).closed_form(np.linspace(0.0, tau, 7))
         assert np.isfinite(y).all() and np.isfinite(yd).all() and np.isfinite(ydd).all()
 
@@ -109,7 +111,7 @@ def test_the_durations_at_the_range_ends_give_finite_derivatives():
 
 def test_the_source_flattens_weights_of_its_exact_shape_only():
     source = DmpTrajectorySource(2, 10, 1.0)
-    w = dmp.fit_weights(_demo(), 10)
+    w = dmp_path.fit_weights(_demo(), 10)
     np.testing.assert_array_equal(source.WeightsVector(w), w.reshape(-1))
     with pytest.raises(InputError, match=r"= \(2, 10\); got \(10, 2\): a transposed"):
         source.WeightsVector(w.T)
@@ -122,7 +124,7 @@ def test_the_source_flattens_weights_of_its_exact_shape_only():
 
 
 def test_the_source_fed_through_weights_vector_equals_the_closed_form():
-    w = dmp.fit_weights(_demo(), 10)
+    w = dmp_path.fit_weights(_demo(), 10)
     source = DmpTrajectorySource(2, 10, 1.0)
     context = source.CreateDefaultContext()
     source.GetInputPort("weights").FixValue(context, source.WeightsVector(w))

@@ -8,7 +8,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, VectorLogSink
 
 from rgb2dmp.diagrams.commands import cli
-from rgb2dmp.system import dmp
+from rgb2dmp.system import dmp_path
 from rgb2dmp.system.dmp import Dmp
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.pinhole import project_pixel_to_plane
@@ -28,7 +28,7 @@ def _demo_weights(seed: int = 0, n_kernels: int = K) -> np.ndarray:
             0.7 - 0.4 * t**2 + 0.1 * a[1, 0] * np.sin(2 * np.pi * t) + 0.05 * a[1, 1] * t**3,
         ]
     )
-    return dmp.fit_weights(y, n_kernels)
+    return dmp_path.fit_weights(y, n_kernels)
 
 
 def _run(source, weights, t_end, start_time=None, y0=None, g=None, coupling=None):
@@ -219,7 +219,7 @@ def test_dmp_in_pixels_projected_to_the_task_plane_in_one_diagram():
     """DmpTrajectorySource (image path) -> ImageToPlaneProjection -> the world path."""
     t = np.linspace(0.0, 1.0, 200)
     pixels = np.stack([200.0 + 250.0 * t, 150.0 + 180.0 * np.sin(np.pi * t) + 60 * t])
-    w = dmp.fit_weights(pixels, K)
+    w = dmp_path.fit_weights(pixels, K)
     intrinsics = (600.0, 600.0, 320.0, 240.0)
     R_WC = RotationMatrix(np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]]))
     X_WC = RigidTransform(R_WC @ RotationMatrix.MakeXRotation(0.2), [-0.68, 0.05, 1.1])

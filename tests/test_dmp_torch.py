@@ -5,7 +5,7 @@ import pytest
 import torch
 
 from rgb2dmp.learned.dmp_torch import DmpDecoder
-from rgb2dmp.system import dmp
+from rgb2dmp.system import dmp_path
 from rgb2dmp.system.errors import InputError
 
 
@@ -19,7 +19,7 @@ def test_torch_decoder_equals_numpy_decode(n_kernels, n_points):
     # (relative 1e-6 of the weights' scale), in float64 and in float32 arithmetic.
     out = decoder(torch.as_tensor(w)).numpy()
     assert out.shape == (4, 2, n_points)
-    expected = np.stack([dmp.decode(w[b], s) for b in range(4)])
+    expected = np.stack([dmp_path.decode(w[b], s) for b in range(4)])
     scale = np.abs(w).max()
     np.testing.assert_allclose(out, expected, atol=1e-6 * scale, rtol=0)
     out32 = decoder(torch.as_tensor(w, dtype=torch.float32))
@@ -31,8 +31,8 @@ def test_torch_decoder_uses_the_kernel_width_factor():
     w = np.random.default_rng(1).normal(size=(1, 2, 8))
     s = np.linspace(0.0, 1.0, 50)
     out = DmpDecoder(8, 50, kernel_width_factor=0.7)(torch.as_tensor(w))
-    np.testing.assert_allclose(out[0].numpy(), dmp.decode(w[0], s, 0.7), atol=1e-6)
-    assert np.abs(dmp.decode(w[0], s, 0.7) - dmp.decode(w[0], s)).max() > 1e-2
+    np.testing.assert_allclose(out[0].numpy(), dmp_path.decode(w[0], s, 0.7), atol=1e-6)
+    assert np.abs(dmp_path.decode(w[0], s, 0.7) - dmp_path.decode(w[0], s)).max() > 1e-2
 
 
 @pytest.mark.slow  # gradcheck in float64: 6-15 s on 2 shared cores
@@ -47,7 +47,7 @@ def test_gradients_flow_to_the_weights():
     # d(sum y) / dW = sum over points of phi: check the chain rule exactly.
     w.grad = None
     decoder(w).sum().backward()
-    phi = dmp.kernel_matrix(np.linspace(0.0, 1.0, 64), 10)
+    phi = dmp_path.kernel_matrix(np.linspace(0.0, 1.0, 64), 10)
     np.testing.assert_allclose(
         w.grad.numpy(), np.broadcast_to(phi.sum(axis=1), (3, 2, 10)), rtol=1e-6
     )

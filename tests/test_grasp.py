@@ -32,7 +32,7 @@ from rgb2dmp.diagrams.grasp.task import GraspSpec, RunGraspSpec, episode_target_
 from rgb2dmp.diagrams.station.grippers import GRIPPER_OPEN_WIDTH
 from rgb2dmp.diagrams.station.scenario import load_scenario
 from rgb2dmp.diagrams.tasks import get_task
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.grasp_geometry import (
     image_yaw_to_world,

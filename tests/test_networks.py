@@ -13,7 +13,7 @@ from rgb2dmp.learned.losses import dmp_loss, path_rmse_px
 from rgb2dmp.learned.resnet_dmp import ResnetDmp, resnet18_dmp
 from rgb2dmp.learned.view_head import select_side
 from rgb2dmp.learned.vimednet import MIN_INPUT_SIZE, VimedNet, vimednet
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 
 
 def test_resnet_dmp_shapes_and_uint8_equals_float():

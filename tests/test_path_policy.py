@@ -20,7 +20,7 @@ from rgb2dmp.diagrams.unveil.task import (
     load_unveil_policy,
     unveil_scenario,
 )
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import load_sample, write_sample

@@ -10,7 +10,7 @@ from pydrake.systems.sensors import ImageGrey8U
 
 from rgb2dmp.learned.checkpoint import load_checkpoint
 from rgb2dmp.learned.perception import DmpPerception, _axis_affine, network_input
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 from rgb2dmp.system.viewpoint import view_features
 
 

@@ -15,16 +15,9 @@ from helpers import untrained_checkpoint
 from rgb2dmp.learned.dataset import DemoDataset, checkpoint_kind
 from rgb2dmp.learned.evaluate import evaluate_checkpoint
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import GRASP_KIND, SAMPLE_KINDS, XY_KIND, path_scale, sample_kind
 from rgb2dmp.system.sample_sets import SPLITS, list_samples
-from rgb2dmp.system.samples import (
-    GRASP_KIND,
-    SAMPLE_KINDS,
-    XY_KIND,
-    load_sample,
-    path_scale,
-    sample_kind,
-    write_sample,
-)
+from rgb2dmp.system.samples import load_sample, write_sample
 
 IMAGE = np.full((480, 640, 3), 180, np.uint8)
 S = np.linspace(0.0, 1.0, 30)
@@ -49,7 +42,8 @@ class Blocked:
 sys.meta_path.insert(0, Blocked())
 import numpy as np
 from rgb2dmp.system.sample_sets import dataset_hash, list_samples
-from rgb2dmp.system.samples import GRASP_KIND, XY_KIND, is_complete_sample, load_sample
+from rgb2dmp.system.samples import is_complete_sample, load_sample
+from rgb2dmp.system.sample_kinds import GRASP_KIND, XY_KIND
 from rgb2dmp.system.samples import write_sample
 
 root = {str(tmp_path)!r}

@@ -27,7 +27,7 @@ from rgb2dmp.diagrams.grasp.scene_variants import (
 from rgb2dmp.diagrams.grasp.task import GraspSpec, grasp_scenario
 from rgb2dmp.diagrams.station.grippers import GRIPPER_HALF_WIDTH
 from rgb2dmp.diagrams.station.station import MakeStation
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import load_sample, write_sample
 

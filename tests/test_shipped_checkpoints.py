@@ -17,7 +17,7 @@ from rgb2dmp.learned.checkpoint import MODEL_FILE, config_view_features, load_ch
 from rgb2dmp.learned.network_base import NetworkBase
 from rgb2dmp.learned.perception import DmpPerception
 from rgb2dmp.learned.side_checkpoint import is_side_checkpoint, load_side_checkpoint
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import load_sample
 from rgb2dmp.system.viewpoint import view_features

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 
-from rgb2dmp.system.dmp import decode, fit_weights
+from rgb2dmp.system.dmp_path import decode, fit_weights
 from rgb2dmp.system.tool_motion import (
     ApproachThenFollow,
     PathEndpoints,

@@ -22,7 +22,7 @@ from rgb2dmp.diagrams.unveil.episode import (
 )
 from rgb2dmp.learned.checkpoint import build_model, model_config
 from rgb2dmp.learned.perception import DmpPerception, network_input
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 from rgb2dmp.system.pinhole import project_pixel_to_plane
 from rgb2dmp.system.viewpoint import view_features
 

@@ -14,7 +14,7 @@ import numpy as np
 from rgb2dmp.diagrams.annotate.annotation import PERSON_POLICY, Annotation, Scene
 from rgb2dmp.diagrams.annotate.path_fit import fit_drawn_path
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import IMAGE_SIZE_HW
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW
 
 __all__ = ["ImageAnnotation"]
 

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import weights_from_pixel_path
-from rgb2dmp.system.dmp import fit_weights, kernel_matrix
+from rgb2dmp.system.dmp_path import fit_weights, kernel_matrix
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import IMAGE_SIZE_HW
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW
 
 __all__ = [
     "MAX_PATH_POINTS",

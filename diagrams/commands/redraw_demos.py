@@ -51,8 +51,9 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
 from rgb2dmp.diagrams.unveil.vine_config import VINES, VineSceneConfig
 from rgb2dmp.diagrams.unveil.vines import make_unveil_scene
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import resample_path
 from rgb2dmp.system.sample_sets import SPLITS, list_samples
-from rgb2dmp.system.samples import load_sample, resample_path, write_sample
+from rgb2dmp.system.samples import load_sample, write_sample
 
 MAX_REPRODUCTION_PX = 1.0
 """Largest pixel distance allowed between a recorded path and its redrawing from the meta."""

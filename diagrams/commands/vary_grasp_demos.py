@@ -31,8 +31,9 @@ from rgb2dmp.diagrams.grasp.scene_variants import RenderVariants
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import check_output_folder
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import GRASP_TASK
 from rgb2dmp.system.sample_sets import list_samples
-from rgb2dmp.system.samples import GRASP_TASK, is_complete_sample, load_sample, write_sample
+from rgb2dmp.system.samples import is_complete_sample, load_sample, write_sample
 
 __all__ = ["variant_count", "vary_demo", "add_arguments", "main"]
 

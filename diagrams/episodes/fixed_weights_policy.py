@@ -16,7 +16,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from rgb2dmp.system.dmp import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights, fit_weights
+from rgb2dmp.system.dmp_path import DEFAULT_KERNEL_WIDTH_FACTOR, check_weights, fit_weights
 
 __all__ = ["FixedWeightsPolicy", "weights_from_pixel_path"]
 

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from rgb2dmp.diagrams.episodes.fixed_weights_policy import weights_from_pixel_path
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import IMAGE_SIZE_HW, WEIGHTS_TOLERANCE_PX, resample_path
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW, WEIGHTS_TOLERANCE_PX, resample_path
 
 __all__ = [
     "N_PATH_POINTS",

@@ -36,7 +36,7 @@ from rgb2dmp.learned.checkpoint import SEGMENTER_ARCHITECTURE, SIDE_ARCHITECTURE
 from rgb2dmp.learned.dataset import checkpoint_kind
 from rgb2dmp.learned.side_checkpoint import load_side_config
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import SampleKind
+from rgb2dmp.system.sample_kinds import SampleKind
 
 __all__ = [
     "EpisodeError",

@@ -33,7 +33,7 @@ from rgb2dmp.diagrams.grasp.motion import AttemptStart
 from rgb2dmp.diagrams.grasp.options import Retract
 from rgb2dmp.diagrams.grasp.results import GraspAttempt, GraspResult
 from rgb2dmp.diagrams.grasp.robot_view import RobotView
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 
 __all__ = ["HOLD_CHECK_PERIOD", "RunGrasp"]
 

@@ -29,7 +29,7 @@ from rgb2dmp.diagrams.grasp.task import (
     episode_target_kind,
     scene_record,
 )
-from rgb2dmp.system.samples import GRASP_TASK, IMAGE_SIZE_HW
+from rgb2dmp.system.sample_kinds import GRASP_TASK, IMAGE_SIZE_HW
 
 __all__ = ["grasp_demo_options", "GraspDemos", "grasp_sample"]
 

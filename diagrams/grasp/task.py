@@ -46,7 +46,7 @@ from rgb2dmp.diagrams.grasp.scene import CLUTTERS
 from rgb2dmp.diagrams.grasp.target_finders import OracleTargetFinder, SegmenterTargetFinder
 from rgb2dmp.diagrams.station.scenario import Scenario, load_scenario
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import GRASP_KIND
+from rgb2dmp.system.sample_kinds import GRASP_KIND
 from rgb2dmp.system.target_kinds import TARGET_KINDS, check_target_kind
 
 __all__ = [

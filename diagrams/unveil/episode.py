@@ -60,7 +60,7 @@ from rgb2dmp.diagrams.station.scenario import Scenario
 from rgb2dmp.diagrams.station.station import InitializeStationContext, MakeStation, Station
 from rgb2dmp.diagrams.unveil.success import MeasureStemVisibility, StemVisibility
 from rgb2dmp.system.constant_sources import ConstantVector
-from rgb2dmp.system.dmp import kernel_matrix
+from rgb2dmp.system.dmp_path import kernel_matrix
 from rgb2dmp.system.dmp_source import DmpTrajectorySource
 from rgb2dmp.system.projection import ImageToPlaneProjection
 from rgb2dmp.system.tool_motion import ApproachThenFollow, PathEndpoints

@@ -27,8 +27,9 @@ from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
 from rgb2dmp.diagrams.station.scenario import Scenario
 from rgb2dmp.diagrams.station.station import MakeStation
 from rgb2dmp.system.errors import InputError
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW
 from rgb2dmp.system.sample_sets import list_samples
-from rgb2dmp.system.samples import IMAGE_FILE, IMAGE_SIZE_HW
+from rgb2dmp.system.samples import IMAGE_FILE
 
 __all__ = [
     "MAX_SIDE_IMAGES",

@@ -65,9 +65,9 @@ from rgb2dmp.diagrams.unveil.demonstrator import (
 from rgb2dmp.diagrams.unveil.episode import MIN_CHORD_PX, MakeUnveilDiagram, RunUnveil
 from rgb2dmp.diagrams.unveil.vine_config import VINES, VineSceneConfig
 from rgb2dmp.learned.perception import DmpPerception, load_perception_parts
-from rgb2dmp.system.dmp import decode
+from rgb2dmp.system.dmp_path import decode
 from rgb2dmp.system.errors import InputError
-from rgb2dmp.system.samples import IMAGE_SIZE_HW, XY_KIND
+from rgb2dmp.system.sample_kinds import IMAGE_SIZE_HW, XY_KIND
 
 __all__ = [
     "DEMONSTRATORS",
