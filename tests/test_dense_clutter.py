@@ -40,7 +40,7 @@ from rgb2dmp.diagrams.grasp.everyday_shapes import (
     EverydayShape,
     in_held_out_band,
 )
-from rgb2dmp.diagrams.grasp.object_library import FAMILIES, family_model
+from rgb2dmp.diagrams.grasp.object_library import family_model
 from rgb2dmp.diagrams.grasp.policies import plan_grasp
 from rgb2dmp.diagrams.grasp.scene import (
     AddClutterScene,
@@ -49,6 +49,7 @@ from rgb2dmp.diagrams.grasp.scene import (
     make_clutter_scene,
     with_spare_objects,
 )
+from rgb2dmp.diagrams.grasp.shape_families import FAMILIES
 from rgb2dmp.diagrams.grasp.task import GraspSpec, GraspTask, grasp_scenario, scene_record
 from rgb2dmp.diagrams.station.camera import BodyLabel
 from rgb2dmp.diagrams.station.station import MakeStation

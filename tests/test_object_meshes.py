@@ -31,13 +31,7 @@ from rgb2dmp.diagrams.grasp.everyday_shapes import (
     everyday_link_body,
     families_of,
 )
-from rgb2dmp.diagrams.grasp.object_library import (
-    EVERYDAY_DIR,
-    FAMILIES,
-    family,
-    family_model,
-    library_files,
-)
+from rgb2dmp.diagrams.grasp.object_library import EVERYDAY_DIR, family_model, library_files
 from rgb2dmp.diagrams.grasp.object_meshes import (
     box_mesh,
     convex_hull,
@@ -47,6 +41,7 @@ from rgb2dmp.diagrams.grasp.object_meshes import (
     mass_properties,
     tube,
 )
+from rgb2dmp.diagrams.grasp.shape_families import FAMILIES, family
 from rgb2dmp.system.errors import InputError
 
 

@@ -1,6 +1,7 @@
 """Everyday objects of the dense clutter as a scene draws them: a library family
-(`object_library`) at a uniform scale, with its mass, friction, stiffness, colours and textures,
-and the SDF of its link (lengths in m, masses in kg, frame O: bottom-face centre, z up).
+(`shape_families`, its model built by `object_library`) at a uniform scale, with its mass,
+friction, stiffness, colours and textures, and the SDF of its link (lengths in m, masses in
+kg, frame O: bottom-face centre, z up).
 
 Scene-time values: the scale is uniform in SCALE_RANGE (the meshes are scaled by the SDF's
 ``<scale>``, the primitives' sizes multiplied); the mass is uniform in the family's range
@@ -22,13 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rgb2dmp.diagrams.grasp.object_library import (
-    EVERYDAY_DIR,
-    FAMILIES,
-    FamilyModel,
-    ShapeFamily,
-    family_model,
-)
+from rgb2dmp.diagrams.grasp.object_library import EVERYDAY_DIR, FamilyModel, family_model
+from rgb2dmp.diagrams.grasp.shape_families import FAMILIES, ShapeFamily
 from rgb2dmp.diagrams.station import sdf_text
 from rgb2dmp.system.errors import InputError
 

@@ -16,22 +16,13 @@ Layout (world W, z up, metres):
   centre and surrounded by 3-5 neighbours within 1-4 cm of it; the rest are scattered. The
   target is the scene's only object of its kind (the others are drawn from the other kinds).
 
-Kinds (sizes in m, masses in kg, within realistic ranges):
+Kinds: DISTRACTOR_KINDS; their sizes, masses and materials are in `primitive_shapes`.
 
-- ``mug``: cylinder r 0.040-0.045, h 0.090-0.100, plus a C-shaped handle of three boxes;
-  0.30-0.36 kg.
-- ``can``: cylinder r 0.033, h 0.115-0.123; 0.33-0.37 kg (a full soda can).
-- ``box``: box 0.06-0.10 x 0.04-0.07 x 0.10-0.16; 0.15-0.45 kg (juice, tea, crackers).
-- ``ball``: sphere r 0.033-0.045; 0.055-0.15 kg.
-- ``bottle``: cylinder r 0.032-0.038, h 0.16-0.20, with a neck; 0.35-0.55 kg.
-- ``block``: cube 0.04-0.06; 0.05-0.15 kg.
-- ``book``: box 0.12-0.15 x 0.16-0.20 x 0.02-0.035 lying flat; 0.25-0.45 kg.
-
-Contact: objects carry compliant hydroelastic properties (modulus 5e5-2e6 Pa, Hunt-Crossley
-dissipation 5 s/m) and the table a rigid hydroelastic top, so the station's plant should use
-``contact_model: hydroelastic_with_fallback`` (Drake's default); pairs without hydroelastic
-properties on both sides (e.g. a gripper finger) fall back to point contact. Friction
-coefficients: objects 0.4-0.8, table 0.5.
+Contact: the objects are compliant hydroelastic (`primitive_shapes`) and the table a rigid
+hydroelastic top, so the station's plant should use ``contact_model:
+hydroelastic_with_fallback`` (Drake's default); pairs without hydroelastic properties on both
+sides (e.g. a gripper finger) fall back to point contact. The table's friction coefficient is
+0.5.
 
 Generation is two steps: `draw_clutter_layout` draws a `ClutterLayout` from (seed, config),
 every random choice of the scene; `write_clutter_sdf` writes its SDF and draws nothing.
@@ -52,6 +43,7 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import Parser
 
+from rgb2dmp.diagrams.grasp import primitive_shapes
 from rgb2dmp.diagrams.grasp.clutter_layout import (
     CLUTTERS,
     DROP,
@@ -65,6 +57,7 @@ from rgb2dmp.diagrams.grasp.clutter_layout import (
 )
 from rgb2dmp.diagrams.grasp.dense_layout import draw_dense_layout, draw_spare
 from rgb2dmp.diagrams.grasp.everyday_shapes import SHAPE_SETS, EverydayShape, everyday_link_body
+from rgb2dmp.diagrams.grasp.primitive_shapes import DISTRACTOR_KINDS, ObjectShape
 from rgb2dmp.diagrams.station import sdf_text
 from rgb2dmp.system.target_kinds import TARGET_KINDS
 
@@ -89,9 +82,6 @@ __all__ = [
     "write_clutter_sdf",
 ]
 
-
-DISTRACTOR_KINDS = ("mug", "can", "box", "ball", "bottle", "block", "book")
-"""Kinds the other objects are drawn from (all but the target's)."""
 
 _DISTRACTOR_WEIGHTS = np.array([2.0, 2.0, 2.0, 1.5, 1.5, 1.5, 0.5]) / 11.0
 
@@ -224,214 +214,6 @@ class ClutterScene:
         return next(o for o in self.objects if o.name == self.target_name)
 
 
-@dataclass(frozen=True)
-class ObjectShape:
-    """An object's drawn shape and material, in its body frame O (bottom-face centre, z up).
-
-    Attributes:
-        kind: One of DISTRACTOR_KINDS.
-        size: Kind-specific sizes (m): (radius, height) for "mug", "can" and "bottle" (the
-            bottle's height includes its neck); (x, y, z) extents for "box", "block" and
-            "book"; (radius,) for "ball".
-        mass: Mass (kg).
-        rgba: Colour.
-        friction: Coulomb friction coefficient (static and dynamic).
-        modulus: Hydroelastic modulus (Pa).
-    """
-
-    kind: str
-    size: tuple[float, ...]
-    mass: float
-    rgba: tuple[float, float, float, float]
-    friction: float
-    modulus: float
-
-
-_CYLINDER_KINDS = ("mug", "can", "bottle")
-_BOX_KINDS = ("box", "block", "book")
-_HANDLE_REACH = 0.028
-"""How far the mug's handle reaches out from its cylinder (m), 4 mm of it inside the wall."""
-_HANDLE_THICKNESS = 0.008
-
-
-def _collision(
-    name: str,
-    pose_xml: str,
-    geometry: str,
-    mu: float,
-    modulus: float | None,
-    resolution: float | None = None,
-) -> str:
-    """A collision; ``modulus`` None makes it rigid hydroelastic, else compliant (Pa)."""
-    if modulus is None:
-        props = "<drake:rigid_hydroelastic/>"
-    else:
-        props = (
-            "<drake:compliant_hydroelastic/>"
-            f"<drake:hydroelastic_modulus>{modulus:.6e}</drake:hydroelastic_modulus>"
-            "<drake:hunt_crossley_dissipation>5.0</drake:hunt_crossley_dissipation>"
-        )
-    if resolution is not None:
-        props += (
-            f"<drake:mesh_resolution_hint>{sdf_text.fmt(resolution)}</drake:mesh_resolution_hint>"
-        )
-    return sdf_text.collision(name, pose_xml, geometry, mu, props)
-
-
-def _solid(
-    name: str,
-    p,
-    geometry: str,
-    rgba,
-    mu: float,
-    modulus: float | None,
-    resolution: float | None = None,
-) -> str:
-    """A visual and a collision of one geometry at position ``p`` (m, link frame)."""
-    pose_xml = sdf_text.pose(p)
-    return sdf_text.visual(name, pose_xml, geometry, rgba) + _collision(
-        name, pose_xml, geometry, mu, modulus, resolution
-    )
-
-
-def _cylinder_inertia(m: float, r: float, h: float):
-    i = m * (3 * r * r + h * h) / 12
-    return i, i, m * r * r / 2
-
-
-def _box_inertia(m: float, size):
-    a, b, c = size
-    return m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12
-
-
-_COLOURS = [
-    (0.80, 0.15, 0.12, 1.0),
-    (0.12, 0.35, 0.75, 1.0),
-    (0.95, 0.75, 0.10, 1.0),
-    (0.15, 0.60, 0.30, 1.0),
-    (0.90, 0.90, 0.88, 1.0),
-    (0.55, 0.25, 0.60, 1.0),
-    (0.95, 0.50, 0.10, 1.0),
-    (0.20, 0.20, 0.22, 1.0),
-    (0.40, 0.75, 0.85, 1.0),
-]
-
-
-def _draw_shape(rng: np.random.Generator, kind: str) -> ObjectShape:
-    """Draws the colour, friction, modulus, sizes and mass of an object of ``kind``."""
-    rgba = _COLOURS[int(rng.integers(len(_COLOURS)))]
-    mu = float(rng.uniform(0.4, 0.8))
-    modulus = float(rng.uniform(5e5, 2e6))
-    if kind == "mug":
-        size, m = (rng.uniform(0.040, 0.045), rng.uniform(0.090, 0.100)), rng.uniform(0.30, 0.36)
-    elif kind == "can":
-        size, m = (0.033, rng.uniform(0.115, 0.123)), rng.uniform(0.33, 0.37)
-    elif kind == "bottle":
-        size, m = (rng.uniform(0.032, 0.038), rng.uniform(0.16, 0.20)), rng.uniform(0.35, 0.55)
-    elif kind == "box":
-        size = (rng.uniform(0.06, 0.10), rng.uniform(0.04, 0.07), rng.uniform(0.10, 0.16))
-        m = rng.uniform(0.15, 0.45)
-    elif kind == "block":
-        s = rng.uniform(0.04, 0.06)
-        size, m = (s, s, s), rng.uniform(0.05, 0.15)
-    elif kind == "book":
-        size = (rng.uniform(0.12, 0.15), rng.uniform(0.16, 0.20), rng.uniform(0.02, 0.035))
-        m = rng.uniform(0.25, 0.45)
-    elif kind == "ball":
-        size, m = (rng.uniform(0.033, 0.045),), rng.uniform(0.055, 0.15)
-    else:
-        raise ValueError(f"kind: expected one of {DISTRACTOR_KINDS}, got {kind!r}")
-    return ObjectShape(kind, tuple(float(s) for s in size), float(m), rgba, mu, modulus)
-
-
-def _footprint_radius(shape: ObjectShape) -> float:
-    """Radius of the circle in the table plane, centred at O, that contains the object (m)."""
-    if shape.kind in _BOX_KINDS:
-        return math.hypot(shape.size[0], shape.size[1]) / 2
-    if shape.kind == "mug":
-        return shape.size[0] + _HANDLE_REACH - 0.004
-    return shape.size[0]
-
-
-def _height(shape: ObjectShape) -> float:
-    """Height of the object above its bottom face (m)."""
-    if shape.kind in _BOX_KINDS:
-        return shape.size[2]
-    if shape.kind == "ball":
-        return 2 * shape.size[0]
-    return shape.size[1]
-
-
-def _dims(shape: ObjectShape) -> dict:
-    """`ClutterObject.dims` of the shape."""
-    if shape.kind in _BOX_KINDS:
-        return {"size": shape.size}
-    if shape.kind == "ball":
-        return {"radius": shape.size[0]}
-    dims = {"radius": shape.size[0], "height": shape.size[1]}
-    if shape.kind == "mug":
-        dims["handle_reach"] = _HANDLE_REACH
-    return dims
-
-
-def _cylinder_kind_xml(shape: ObjectShape) -> str:
-    """Visuals and collisions of a mug, can or bottle in frame O."""
-    (r, h), rgba, mu, modulus = shape.size, shape.rgba, shape.friction, shape.modulus
-    body_h = h if shape.kind != "bottle" else 0.78 * h
-    xml = _solid(
-        "body", (0.0, 0.0, body_h / 2), sdf_text.cylinder(r, body_h), rgba, mu, modulus, 0.03
-    )
-    if shape.kind == "mug":
-        # A C-shaped handle on the +x side: two arms and an upright.
-        t, reach = _HANDLE_THICKNESS, _HANDLE_REACH
-        arm = sdf_text.box((reach, 0.012, t))
-        for z, tag in ((0.78 * h, "top"), (0.25 * h, "bottom")):
-            p = (r + reach / 2 - 0.004, 0.0, z)
-            xml += _solid(f"handle_{tag}", p, arm, rgba, mu, modulus)
-        upright = sdf_text.box((t, 0.012, 0.53 * h + t))
-        p = (r + reach - 0.004 - t / 2, 0.0, 0.515 * h)
-        xml += _solid("handle_upright", p, upright, rgba, mu, modulus)
-        xml += sdf_text.visual(
-            "coffee",
-            sdf_text.pose((0, 0, h + 0.0005)),
-            sdf_text.cylinder(0.85 * r, 0.001),
-            (0.25, 0.15, 0.08, 1.0),
-        )
-    elif shape.kind == "can":
-        xml += sdf_text.visual(
-            "lid",
-            sdf_text.pose((0, 0, h + 0.0005)),
-            sdf_text.cylinder(0.9 * r, 0.001),
-            (0.75, 0.75, 0.78, 1.0),
-        )
-    else:
-        neck_r, neck_h = 0.4 * r, 0.22 * h
-        p = (0.0, 0.0, body_h + neck_h / 2)
-        xml += _solid("neck", p, sdf_text.cylinder(neck_r, neck_h), rgba, mu, modulus, 0.03)
-    return xml
-
-
-def _link_body(shape: ObjectShape) -> str:
-    """The SDF of the object's link in frame O: its inertial, visuals and collisions."""
-    rgba, mu, modulus, m = shape.rgba, shape.friction, shape.modulus, shape.mass
-    if shape.kind in _CYLINDER_KINDS:
-        r, h = shape.size
-        xml = _cylinder_kind_xml(shape)
-        inertia = _cylinder_inertia(m, r, h)
-        com = (0.0, 0.0, h / 2)
-    elif shape.kind in _BOX_KINDS:
-        com = (0.0, 0.0, shape.size[2] / 2)
-        xml = _solid("body", com, sdf_text.box(shape.size), rgba, mu, modulus)
-        inertia = _box_inertia(m, shape.size)
-    else:
-        (r,) = shape.size
-        com = (0.0, 0.0, r)
-        xml = _solid("body", com, sdf_text.sphere(r), rgba, mu, modulus, 0.03)
-        i = 2 * m * r * r / 3  # a hollow ball (tennis, toy)
-        inertia = (i, i, i)
-    return sdf_text.inertial(m, com, *inertia) + xml
-
-
 FLOOR_SIZE = 10.0
 """Side of the square floor under the table, centred below it (m)."""
 FLOOR_THICKNESS = 0.1
@@ -444,17 +226,23 @@ def _table_xml(centre_x: float, top_z: float) -> str:
     wood = (0.62, 0.45, 0.28, 1.0)
     top_c = (centre_x, 0.0, top_z - TABLE_THICKNESS / 2)
     xml = sdf_text.inertial(20.0, top_c, 1.4, 0.6, 2.0)
-    xml += _solid("top", top_c, sdf_text.box((depth, width, TABLE_THICKNESS)), wood, 0.5, None)
+    xml += primitive_shapes.solid(
+        "top", top_c, sdf_text.box((depth, width, TABLE_THICKNESS)), wood, 0.5, None
+    )
     leg_h = top_z - TABLE_THICKNESS
     for i, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
         p = (centre_x + sx * (depth / 2 - 0.04), sy * (width / 2 - 0.04), leg_h / 2)
-        xml += _solid(f"leg_{i}", p, sdf_text.box((0.04, 0.04, leg_h)), wood, 0.5, None)
+        xml += primitive_shapes.solid(
+            f"leg_{i}", p, sdf_text.box((0.04, 0.04, leg_h)), wood, 0.5, None
+        )
     # The floor the legs stand on, collision only (no camera sees it): an object knocked off
     # the table comes to rest there instead of falling without end (a bottle falls 590 m in
     # 12 s, and then its pose goes non-finite and ends the episode's process).
     floor = (FLOOR_SIZE, FLOOR_SIZE, FLOOR_THICKNESS)
     floor_c = (centre_x, 0.0, -FLOOR_THICKNESS / 2)
-    xml += _collision("floor", sdf_text.pose(floor_c), sdf_text.box(floor), 0.5, None)
+    xml += primitive_shapes.collision(
+        "floor", sdf_text.pose(floor_c), sdf_text.box(floor), 0.5, None
+    )
     return xml
 
 
@@ -547,9 +335,9 @@ def draw_clutter_layout(seed: int, config: ClutterSceneConfig | None = None) -> 
     # The user names the target by its kind: no other object is of that kind.
     others, p = _other_kinds(target_kind)
     kinds = [target_kind] + [others[int(i)] for i in rng.choice(len(others), size=n - 1, p=p)]
-    shapes = [_draw_shape(rng, kind) for kind in kinds]
+    shapes = [primitive_shapes.draw_shape(rng, kind) for kind in kinds]
 
-    radii = [_footprint_radius(shape) for shape in shapes]
+    radii = [primitive_shapes.footprint_radius(shape) for shape in shapes]
     n_near = min(int(rng.integers(config.num_neighbours[0], config.num_neighbours[1] + 1)), n - 1)
     x_lim, y_lim = placement_area(cx)
     for _ in range(40):
@@ -579,8 +367,13 @@ def _clutter_object(item: ObjectLayout) -> ClutterObject:
         sizes = (shape.footprint_radius, shape.height, shape.mass, shape.dims)
         body = everyday_link_body(shape)
     else:
-        sizes = (_footprint_radius(shape), _height(shape), shape.mass, _dims(shape))
-        body = _link_body(shape)
+        sizes = (
+            primitive_shapes.footprint_radius(shape),
+            primitive_shapes.height(shape),
+            shape.mass,
+            primitive_shapes.dims(shape),
+        )
+        body = primitive_shapes.link_body(shape)
     pose = RigidTransform(RollPitchYaw(0.0, 0.0, yaw), [x, y, z])
     return ClutterObject(item.name, shape.kind, pose, *sizes, body)
 
@@ -673,7 +466,7 @@ def with_spare_objects(scene: ClutterScene, seed: int, n: int) -> ClutterScene:
         if scene.config.clutter == "dense":
             shape = draw_spare(rng, scene.target_kind, scene.config.shapes)
         else:
-            shape = _draw_shape(rng, others[int(rng.choice(len(others), p=p))])
+            shape = primitive_shapes.draw_shape(rng, others[int(rng.choice(len(others), p=p))])
         name = f"object_{len(scene.objects) + k}"
         parked = rounded_pose(*(SPARE_PARKING_W + [0.3 * k, 0.0, 0.0]), 0.0)
         objects.append(_clutter_object(ObjectLayout(name, shape, parked)))
