@@ -5,6 +5,7 @@ of grasp seeds and options. The page executing a real grasp is
 tests/test_annotate_browser.py."""
 
 import json
+from dataclasses import replace
 from types import SimpleNamespace
 
 import cv2
@@ -136,6 +137,19 @@ def test_grasp_sample_holds_the_attempt_s_path_with_its_yaw_unwrapped_and_the_ou
             },
         }
     )
+
+
+def test_grasp_sample_of_a_second_attempt_holds_that_attempt_s_image_path_and_mask():
+    first = _Result(False, 0.0).attempts[0]
+    path_px = np.column_stack([np.linspace(100, 200, 4), np.full(4, 50.0), np.zeros(4)])
+    mask = np.ones((480, 640), bool)
+    second = _Result(True, 0.09, path_px, mask)
+    result = replace(second, success_attempt=2, attempts=[first, second.attempts[0]])
+    image, path, meta, target_mask = grasp_sample(result, 120007, "ball", "demonstrator")
+    assert image is second.attempts[0].image and target_mask is mask
+    np.testing.assert_array_equal(path[:, :2], path_px[:, :2])
+    assert meta["outcome"]["success_attempt"] == 2
+    assert meta["outcome"]["width_closed"] == 0.06123
 
 
 TARGET_PX = (320, 200)

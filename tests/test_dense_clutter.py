@@ -262,12 +262,20 @@ def test_the_grasp_commands_take_the_clutter_and_shapes_into_specs_settings_and_
     assert task.settings(args)["clutter"] == "dense" and task.settings(args)["shapes"] == "unseen"
     assert scene_record(specs[0]) == {"clutter": "dense", "shapes": "unseen"}
     demo_args = _parsed(generate_demos, ["--n", "2", "--seed", "120000", "--out", "x"])
-    assert GraspDemos().settings(demo_args) == {"clutter": "sparse", "shapes": "seen"}
+    assert GraspDemos().settings(demo_args) == {
+        "clutter": "sparse",
+        "shapes": "seen",
+        "attempts": 1,
+    }
     demo_args = _parsed(
-        generate_demos, ["--n", "2", "--seed", "120000", "--out", "x", "--clutter", "dense"]
+        generate_demos,
+        ["--n", "2", "--seed", "120000", "--out", "x", "--clutter", "dense", "--attempts", "2"],
     )
-    assert GraspDemos().settings(demo_args) == {"clutter": "dense", "shapes": "seen"}
-    demo_args.shapes = "odd"
+    assert GraspDemos().settings(demo_args) == {"clutter": "dense", "shapes": "seen", "attempts": 2}
+    demo_args.attempts = 3
+    with pytest.raises(InputError, match=r"--attempts must be one of \[1, 2\]; got 3"):
+        GraspDemos().settings(demo_args)
+    demo_args.attempts, demo_args.shapes = 1, "odd"
     with pytest.raises(InputError, match="--shapes"):
         GraspDemos().settings(demo_args)
 

@@ -3,13 +3,16 @@
 A slot's scene is the clutter table of its scene seed with the target kind
 TARGET_KINDS[seed % 4] (`rgb2dmp.diagrams.grasp.task`), every scene seed in
 `seeds.GRASP_DEMO_SEEDS`. The ground-truth demonstrator (`rgb2dmp.diagrams.grasp.policies`)
-plans one push-then-grasp path, which is executed (`RunGrasp`, one attempt); the scene is kept
-only if that grasps and lifts the target (ground truth), its path lies in the image and the
-target is seen, else the slot tries its next scene. The sample (a grasp sample of
-``system.samples``): the captured image the path was planned on, the executed DMP path in
+plans one push-then-grasp path, which is executed (`RunGrasp`, one attempt; ``--attempts 2``:
+a second, replanned on the scene the first left, after the look has set aside what a failed
+first attempt held, as in an episode); the scene is kept only if an attempt grasps and lifts
+the target (ground truth), that attempt's path lies in the image and the target is seen, else
+the slot tries its next scene. The sample (a grasp sample of ``system.samples``), of the
+attempt that grasped: the captured image its path was planned on, the executed DMP path in
 pixels with its image yaw, the target's mask from the label image (ground truth), and in
 ``meta`` the scene seed, the target kind, the clutter and the shape set (``--clutter``,
-``--shapes``: `rgb2dmp.diagrams.grasp.task.add_scene_arguments`), the policy and the outcome.
+``--shapes``: `rgb2dmp.diagrams.grasp.task.add_scene_arguments`), the policy and the outcome
+(``success_attempt`` names the attempt).
 """
 
 from __future__ import annotations
@@ -29,21 +32,27 @@ from rgb2dmp.diagrams.grasp.task import (
     episode_target_kind,
     scene_record,
 )
+from rgb2dmp.system.errors import InputError
 from rgb2dmp.system.sample_kinds import GRASP_TASK, IMAGE_SIZE_HW
 
-__all__ = ["grasp_demo_options", "GraspDemos", "grasp_sample"]
+__all__ = ["DEMO_ATTEMPTS", "grasp_demo_options", "GraspDemos", "grasp_sample"]
 
 
-def grasp_demo_options():
-    """The GraspOptions a grasp demo is executed with: one attempt, the target's mask
-    recorded for the sample."""
-    return GraspOptions(max_attempts=1, record_target_mask=True)
+DEMO_ATTEMPTS = (1, 2)
+"""The attempts a grasp demo may take (``--attempts``)."""
+
+
+def grasp_demo_options(attempts: int = 1):
+    """The GraspOptions a grasp demo is executed with: `attempts` attempts (one of
+    DEMO_ATTEMPTS), the target's mask recorded for the sample."""
+    return GraspOptions(max_attempts=attempts, record_target_mask=True)
 
 
 def grasp_sample(
     result, scene_seed: int, target_kind: str, policy: str, scene: dict | None = None
 ) -> tuple:
-    """The grasp sample of an episode's first attempt (see the module docstring).
+    """The grasp sample of the attempt that grasped, else of the first (see the module
+    docstring).
 
     Args:
         result: the episode's `GraspResult`, run with ``record_target_mask``.
@@ -59,7 +68,7 @@ def grasp_sample(
         (task, scene seed, target kind, the `scene` keys, policy, outcome) and the target's
         mask.
     """
-    attempt = result.attempts[0]
+    attempt = result.attempts[(result.success_attempt or 1) - 1]
     meta = {
         "task": GRASP_TASK,
         "scene_seed": scene_seed,
@@ -78,16 +87,27 @@ def grasp_sample(
 
 
 class GraspDemos(DemoTask):
-    """The grasp demonstrator's one attempt a scene (see the module docstring); its options
-    are the scenes' clutter and shape set."""
+    """The grasp demonstrator's attempts on a scene (see the module docstring); its options
+    are the scenes' clutter and shape set and the attempts."""
 
     def add_arguments(self, group: argparse._ArgumentGroup) -> None:
         add_scene_arguments(group)
+        group.add_argument(
+            "--attempts",
+            type=int,
+            default=1,
+            help="the demonstrator's attempts a scene, 1 or 2: the second replanned after the "
+            "look set aside what the first held; the sample is the attempt that grasped "
+            "(default 1)",
+        )
 
     def settings(self, args: argparse.Namespace) -> dict:
         clutter, shapes = getattr(args, "clutter", "sparse"), getattr(args, "shapes", "seen")
         check_scene_options(clutter, shapes)
-        return {"clutter": clutter, "shapes": shapes}
+        attempts = getattr(args, "attempts", 1)
+        if attempts not in DEMO_ATTEMPTS:
+            raise InputError(f"--attempts must be one of {list(DEMO_ATTEMPTS)}; got {attempts}")
+        return {"clutter": clutter, "shapes": shapes, "attempts": attempts}
 
     def check_scenes(self, scenes: range, tried_by: str) -> None:
         check_demo_scenes("grasp", "GRASP_DEMO_SEEDS", scenes, tried_by)
@@ -98,12 +118,15 @@ class GraspDemos(DemoTask):
         """The demonstrator is deterministic: `variation` is unused."""
         kind = episode_target_kind(scene_seed, None)
         spec = GraspSpec(scene_seed, kind, clutter=settings["clutter"], shapes=settings["shapes"])
-        _, result = RunGraspSpec("demonstrator", spec, options=grasp_demo_options())
-        attempt = result.attempts[0]
+        options = grasp_demo_options(settings["attempts"])
+        _, result = RunGraspSpec("demonstrator", spec, options=options)
+        if not result.success:
+            return SceneDemo(1, result.timing, None)
+        attempt = result.attempts[result.success_attempt - 1]
         h, w = IMAGE_SIZE_HW
         ends = attempt.path_px[[0, -1], :2]
         inside = bool(np.all((ends >= 0) & (ends < [w, h])))
-        if not (result.success and inside and attempt.target_mask.any()):
+        if not (inside and attempt.target_mask.any()):
             return SceneDemo(1, result.timing, None)
         sample = grasp_sample(result, scene_seed, kind, "demonstrator", scene_record(spec))
         return SceneDemo(1, result.timing, sample)
