@@ -31,6 +31,46 @@ from pydrake.math import RigidTransform, RotationMatrix
 from rgb2dmp.system import dmp_path
 from rgb2dmp.system.projection import ImageToPlaneProjection
 
+REAL_CHECKPOINT = CHECKPOINTS / "unveil_real_resnet18"
+
+# ---------------------------------------------------------------------------------------------
+# Command lines.
+
+
+def argv(line: str, *extra: str, **fields: object) -> list[str]:
+    """The words of `line`, each with its {name} fields filled from `fields` (after the split,
+    so a path may hold spaces), then `extra`."""
+    return [word.format(**fields) for word in line.split()] + list(extra)
+
+
+def evaluate_argv(data: Path, *extra: str, checkpoint: Path = REAL_CHECKPOINT) -> list[str]:
+    """`rgb2dmp evaluate` of `checkpoint` on `data`'s train split with `extra`."""
+    return argv("evaluate --checkpoint {c} --data {d} --splits train", *extra, c=checkpoint, d=data)
+
+
+def episodes_argv(
+    *extra: str, task: str = "unveil", policy: str = "demonstrator-camera", seeds: str = "8000:8001"
+) -> list[str]:
+    """`rgb2dmp episodes` of `task` on the scenes `seeds` with `policy` and `extra`."""
+    return argv("episodes --task {t} --policy {p} --seeds {s}", *extra, t=task, p=policy, s=seeds)
+
+
+def demos_argv(out: Path, seed: str = "1000") -> list[str]:
+    """`rgb2dmp generate-demos` of one demo on scene `seed`, into `out`'s train split."""
+    return argv("generate-demos --n 1 --seed {s} --out {o} --split 1,0,0", s=seed, o=out)
+
+
+def train_argv(data: Path, out: Path, *extra: str, epochs: int = 1) -> list[str]:
+    """`rgb2dmp train` of a small Resnet-DMP (64 px) for `epochs` with `extra`."""
+    line = "train --model resnet18_dmp --data {d} --out {o} --epochs {e} --input-size 64"
+    return argv(line, *extra, d=data, o=out, e=epochs)
+
+
+def judge_left(run: Run, *paths: Path) -> tuple[str, str]:
+    """`judge`'s outcome of `run`; lost if a refused run left any of `paths`."""
+    return judge(run, lost=run.rc != 0 and any(path.exists() for path in paths))
+
+
 # ---------------------------------------------------------------------------------------------
 # Cases: (area, name, function of the fixtures -> (outcome, line)).
 
@@ -41,10 +81,7 @@ def data_zero_length_path(fx: Fixtures):
         first_sample(data),
         lambda d: d.__setitem__("trajectory_px_xy", [[320.0, 240.0]] * len(d["trajectory_px_xy"])),
     )
-    ckpt = CHECKPOINTS / "unveil_real_resnet18"
-    return judge(
-        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
-    )
+    return judge(cli(evaluate_argv(data)))
 
 
 def scaled_weights(fx: Fixtures) -> Path:
@@ -60,47 +97,39 @@ def scaled_weights(fx: Fixtures) -> Path:
 
 
 def data_weights_not_fitting_evaluate(fx: Fixtures):
-    data = scaled_weights(fx)
-    ckpt = CHECKPOINTS / "unveil_real_resnet18"
-    return judge(
-        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
-    )
+    return judge(cli(evaluate_argv(scaled_weights(fx))))
 
 
 def data_weights_not_fitting_show(fx: Fixtures):
     data = scaled_weights(fx)
     out = fx.fresh("sheet").with_suffix(".png")
-    return judge(cli(["show-dataset", str(data), "--out", str(out), "--split", "train"]))
+    return judge(cli(argv("show-dataset {d} --out {o} --split train", d=data, o=out)))
 
 
 def ckpt_bit_rot_evaluate(fx: Fixtures):
     data = fx.real_copy()
-    ckpt = fx.bit_rot("unveil_real_resnet18")
-    return judge(
-        cli(["evaluate", "--checkpoint", str(ckpt), "--data", str(data), "--splits", "train"])
-    )
+    return judge(cli(evaluate_argv(data, checkpoint=fx.bit_rot("unveil_real_resnet18"))))
 
 
 def ckpt_bit_rot_copy(fx: Fixtures):
     ckpt = fx.bit_rot("unveil_real_resnet18")
     out = fx.fresh("copy")
-    run = cli(["copy-checkpoint", str(ckpt), str(out)])
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return judge_left(cli(argv("copy-checkpoint {c} {o}", c=ckpt, o=out)), out)
 
 
-def train_argv(data: Path, out: Path, *extra: str) -> list[str]:
-    """`rgb2dmp train` of a small Resnet-DMP (64 px, one epoch unless `extra` says more)."""
-    return ["train", "--model", "resnet18_dmp", "--data", str(data), "--out", str(out),
-            "--epochs", "1", "--input-size", "64", "--no-progress", *extra]  # fmt: skip
-
-
-def train_case(fx: Fixtures, *extra: str, data: Path | None = None):
+def train_case(fx: Fixtures, *extra: str):
     """A training on a copy of the real set with `extra` options; lost if a refused run left
     its --out folder."""
-    data = fx.real_copy() if data is None else data
+    data = fx.real_copy()
     out = fx.fresh("train")
-    run = cli(train_argv(data, out, *extra), timeout=300)
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return judge_left(cli(train_argv(data, out, "--no-progress", *extra), timeout=300), out)
+
+
+def train_option(option: str, value: str):
+    def case(fx: Fixtures):
+        return train_case(fx, option, value)
+
+    return case
 
 
 def ckpt_bit_rot_init_from(fx: Fixtures):
@@ -109,7 +138,7 @@ def ckpt_bit_rot_init_from(fx: Fixtures):
 
 def ckpt_copy_keeps_segmenter(fx: Fixtures):
     out = fx.fresh("grasp_copy")
-    run = cli(["copy-checkpoint", str(CHECKPOINTS / "grasp_sim_resnet18"), str(out)])
+    run = cli(argv("copy-checkpoint {c} {o}", c=CHECKPOINTS / "grasp_sim_resnet18", o=out))
     complete = (out / "segmenter").is_dir() and any((out / "segmenter").iterdir())
     if run.rc == 0 and not complete:
         return "lost", "the copy has no segmenter/"
@@ -117,75 +146,33 @@ def ckpt_copy_keeps_segmenter(fx: Fixtures):
 
 
 def ckpt_grasp_to_unveil(fx: Fixtures):
-    return judge(
-        cli(
-            [
-                "episodes",
-                "--task",
-                "unveil",
-                "--policy",
-                str(CHECKPOINTS / "grasp_sim_resnet18"),
-                "--seeds",
-                "8000:8001",
-            ]
-        )
-    )
+    return judge(cli(episodes_argv(policy=str(CHECKPOINTS / "grasp_sim_resnet18"))))
 
 
 def seeds_training_scenes(fx: Fixtures):
-    return judge(
-        cli(
-            [
-                "episodes",
-                "--task",
-                "unveil",
-                "--policy",
-                str(CHECKPOINTS / "unveil_sim_resnet18"),
-                "--seeds",
-                "1000:1001",
-            ]
-        )
-    )
+    policy = str(CHECKPOINTS / "unveil_sim_resnet18")
+    return judge(cli(episodes_argv(policy=policy, seeds="1000:1001")))
 
 
 def seeds_demos_on_table(fx: Fixtures):
     out = fx.fresh("demos")
-    run = cli(
-        ["generate-demos", "--n", "1", "--seed", "5000", "--out", str(out), "--split", "1,0,0"]
-    )
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return judge_left(cli(demos_argv(out, "5000")), out)
 
 
 def seeds_demos_into_real(fx: Fixtures):
     data = fx.real_copy()
     before = tree(data)
-    run = cli(
-        ["generate-demos", "--n", "1", "--seed", "1000", "--out", str(data), "--split", "1,0,0"]
-    )
+    run = cli(demos_argv(data))
     return judge(run, lost=run.rc != 0 and tree(data) != before)
-
-
-def train_average_beyond_epochs(fx: Fixtures):
-    return train_case(fx, "--average-from", "5")
-
-
-def lost_train_lr_inf(fx: Fixtures):
-    return train_case(fx, "--lr", "inf")
 
 
 def lost_generation_seed(fx: Fixtures):
     out = fx.fresh("demos")
-    first = cli(
-        ["generate-demos", "--n", "1", "--seed", "1000", "--out", str(out), "--split", "1,0,0"],
-        timeout=400,
-    )
+    first = cli(demos_argv(out), timeout=400)
     if first.rc != 0:
         return "traceback", f"the first generation failed: {last_line(first.err)}"
     record = (out / "generation.json").read_text()
-    run = cli(
-        ["generate-demos", "--n", "1", "--seed", "1010", "--out", str(out), "--split", "1,0,0"],
-        timeout=400,
-    )
+    run = cli(demos_argv(out, "1010"), timeout=400)
     return judge(run, lost=(out / "generation.json").read_text() != record)
 
 
@@ -211,96 +198,28 @@ def debris(fx: Fixtures, args: Callable[[Path], list[str]]):
     out = fx.fresh("out")
     with texture_cache(fx) as cache:
         run = cli(args(out))
-    return judge(run, lost=run.rc != 0 and (out.exists() or cache.exists()))
+    return judge_left(run, out, cache)
 
 
 def lost_episodes_out(fx: Fixtures):
-    return debris(
-        fx,
-        lambda out: [
-            "episodes",
-            "--task",
-            "unveil",
-            "--policy",
-            "no-such-policy",
-            "--seeds",
-            "8000:8001",
-            "--out",
-            str(out),
-        ],
-    )
+    return debris(fx, lambda out: episodes_argv("--out", str(out), policy="no-such-policy"))
 
 
 def lost_vary_out(fx: Fixtures):
     data = fx.real_copy()
-    return debris(
-        fx,
-        lambda out: [
-            "vary-grasp-demos",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--seed",
-            "0",
-            "--min",
-            "5",
-            "--max",
-            "1",
-        ],
-    )
+    line = "vary-grasp-demos --data {d} --out {o} --seed 0 --min 5 --max 1"
+    return debris(fx, lambda out: argv(line, d=data, o=out))
 
 
 def lost_segmenter_out(fx: Fixtures):
-    return debris(
-        fx,
-        lambda out: [
-            "train-segmenter",
-            "--data",
-            str(fx.fresh("none")),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-        ],
-    )
+    line = "train-segmenter --data {d} --out {o} --epochs 1"
+    return debris(fx, lambda out: argv(line, d=fx.fresh("none"), o=out))
 
 
 def lost_side_out(fx: Fixtures):
     data = fx.real_copy()
-    return debris(
-        fx,
-        lambda out: [
-            "train-side",
-            "--paths",
-            str(fx.fresh("none")),
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-        ],
-    )
-
-
-def hang_ray_port(fx: Fixtures):
-    return judge(
-        cli(
-            [
-                "episodes",
-                "--task",
-                "unveil",
-                "--policy",
-                "demonstrator-camera",
-                "--seeds",
-                "8000:8001",
-                "--ray",
-                "127.0.0.1:1",
-            ],
-            timeout=120,
-        )
-    )
+    line = "train-side --paths {p} --data {d} --out {o} --epochs 1"
+    return debris(fx, lambda out: argv(line, p=fx.fresh("none"), d=data, o=out))
 
 
 def file_as_out(fx: Fixtures, args: Callable[[Path], list[str]], suffix: str = ""):
@@ -313,108 +232,28 @@ def file_as_out(fx: Fixtures, args: Callable[[Path], list[str]], suffix: str = "
 
 def tb_train_out_file(fx: Fixtures):
     data = fx.real_copy()
-    return file_as_out(
-        fx,
-        lambda f: [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(f),
-            "--epochs",
-            "1",
-            "--input-size",
-            "64",
-        ],
-    )
+    return file_as_out(fx, lambda f: train_argv(data, f))
 
 
 def tb_demos_out_file(fx: Fixtures):
-    return file_as_out(
-        fx,
-        lambda f: [
-            "generate-demos",
-            "--n",
-            "1",
-            "--seed",
-            "1000",
-            "--out",
-            str(f),
-            "--split",
-            "1,0,0",
-        ],
-    )
+    return file_as_out(fx, demos_argv)
 
 
 def tb_overlays_file(fx: Fixtures):
     data = fx.real_copy()
-    ckpt = CHECKPOINTS / "unveil_real_resnet18"
-    return file_as_out(
-        fx,
-        lambda f: [
-            "evaluate",
-            "--checkpoint",
-            str(ckpt),
-            "--data",
-            str(data),
-            "--splits",
-            "train",
-            "--overlays",
-            str(f),
-        ],
-    )
+    return file_as_out(fx, lambda f: evaluate_argv(data, "--overlays", str(f)))
 
 
 def evaluate_option(option: str, value: str):
     def case(fx: Fixtures):
-        data = fx.real_copy()
-        ckpt = CHECKPOINTS / "unveil_real_resnet18"
-        return judge(
-            cli(
-                [
-                    "evaluate",
-                    "--checkpoint",
-                    str(ckpt),
-                    "--data",
-                    str(data),
-                    "--splits",
-                    "train",
-                    option,
-                    value,
-                ]
-            )
-        )
-
-    return case
-
-
-def train_option(option: str, value: str):
-    def case(fx: Fixtures):
-        return train_case(fx, option, value)
+        return judge(cli(evaluate_argv(fx.real_copy(), option, value)))
 
     return case
 
 
 def ray_address(address: str):
     def case(fx: Fixtures):
-        return judge(
-            cli(
-                [
-                    "episodes",
-                    "--task",
-                    "unveil",
-                    "--policy",
-                    "demonstrator-camera",
-                    "--seeds",
-                    "8000:8001",
-                    "--ray",
-                    address,
-                ],
-                timeout=120,
-            )
-        )
+        return judge(cli(episodes_argv("--ray", address), timeout=120))
 
     return case
 
@@ -422,31 +261,15 @@ def ray_address(address: str):
 def tb_vary_without_scene_seed(fx: Fixtures):
     data = fx.real_copy()
     out = fx.fresh("variants")
-    run = cli(["vary-grasp-demos", "--data", str(data), "--out", str(out), "--seed", "0"])
-    return judge(run, lost=run.rc != 0 and out.exists())
+    return judge_left(
+        cli(argv("vary-grasp-demos --data {d} --out {o} --seed 0", d=data, o=out)), out
+    )
 
 
 def tb_train_ctrl_c(fx: Fixtures):
     data = fx.real_copy(n_train=8, n_dev=2)
     out = fx.fresh("train")
-    run = cli(
-        [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "50",
-            "--input-size",
-            "64",
-            "--no-progress",
-        ],
-        timeout=120,
-        interrupt_after=40,
-    )
+    run = cli(train_argv(data, out, "--no-progress", epochs=50), timeout=120, interrupt_after=40)
     if run.timed_out:
         return "hang", "still running 120 s after Ctrl-C"
     if run.rc == 0:
@@ -454,23 +277,7 @@ def tb_train_ctrl_c(fx: Fixtures):
     text = run.out + run.err
     if "Traceback" in text:
         return "traceback", last_line(text)
-    resumed = cli(
-        [
-            "train",
-            "--model",
-            "resnet18_dmp",
-            "--data",
-            str(data),
-            "--out",
-            str(out),
-            "--epochs",
-            "1",
-            "--input-size",
-            "64",
-            "--no-progress",
-        ],
-        timeout=300,
-    )
+    resumed = cli(train_argv(data, out, "--no-progress"), timeout=300)
     if run.rc == 130 and len([x for x in run.err.splitlines() if x.strip()]) <= 1:
         return (
             "done right" if resumed.rc in (0, 2) and "Traceback" not in resumed.err else "lost"
@@ -479,12 +286,8 @@ def tb_train_ctrl_c(fx: Fixtures):
 
 
 def tb_dmp_demo_kernels(fx: Fixtures):
-    return judge(
-        cli(
-            ["dmp-demo", "--n-kernels", "100000", "--out", str(fx.fresh("d").with_suffix(".png"))],
-            timeout=120,
-        )
-    )
+    out = fx.fresh("d").with_suffix(".png")
+    return judge(cli(argv("dmp-demo --n-kernels 100000 --out {o}", o=out), timeout=120))
 
 
 def api_phases_outside(fx: Fixtures):
@@ -544,48 +347,24 @@ def api_grazing_ray(fx: Fixtures):
 # benchmarks/episode.py --set.
 
 
-def episodes_argv(
-    out: Path, *extra: str, task: str = "unveil", policy: str = "demonstrator-camera"
-) -> list[str]:
-    """`rgb2dmp episodes` of `task` on scene 8000 with `policy` and `extra`, into `out`."""
-    return ["episodes", "--task", task, "--policy", policy, "--seeds", "8000:8001",
-            "--out", str(out), *extra]  # fmt: skip
-
-
 SCENE_COMMANDS: dict[str, Callable[[Path], list[str]]] = {
-    "episodes": episodes_argv,
-    "generate-demos": lambda out: [
-        "generate-demos",
-        "--n",
-        "1",
-        "--seed",
-        "1000",
-        "--split",
-        "1,0,0",
-        "--out",
-        str(out),
-    ],
-    "annotate": lambda out: [
-        "annotate",
-        "--task",
-        "unveil",
-        "--seeds",
-        "1000:1001",
-        "--port",
-        "0",
-        "--out",
-        str(out),
-    ],
+    "episodes": lambda out: episodes_argv("--out", str(out)),
+    "generate-demos": lambda out: argv(
+        "generate-demos --n 1 --seed 1000 --split 1,0,0 --out {o}", o=out
+    ),
+    "annotate": lambda out: argv(
+        "annotate --task unveil --seeds 1000:1001 --port 0 --out {o}", o=out
+    ),
 }
 """Argv of each command that takes the unveil scene options, writing into a given folder."""
 
 
-def vine_option(vine: str, task: str = "unveil", policy: str = "demonstrator-camera"):
-    """`rgb2dmp episodes --vine VINE` of `task` with `policy`; lost if a refused run left
-    anything."""
+def vine_option(vine: str, **options: str):
+    """`rgb2dmp episodes --vine VINE` with `options` (task, policy) of `episodes_argv`; lost if
+    a refused run left anything."""
 
     def case(fx: Fixtures):
-        return debris(fx, lambda out: episodes_argv(out, "--vine", vine, task=task, policy=policy))
+        return debris(fx, lambda out: episodes_argv("--out", str(out), "--vine", vine, **options))
 
     return case
 
@@ -643,7 +422,7 @@ def path_policy(content: str | None):
         file.parent.mkdir()
         if content is not None:
             file.write_text(content)
-        return debris(fx, lambda out: episodes_argv(out, policy=f"path:{file}"))
+        return debris(fx, lambda out: episodes_argv("--out", str(out), policy=f"path:{file}"))
 
     return case
 
@@ -663,28 +442,16 @@ def show_scenes(*options: str, real: bool = True):
 
     def case(fx: Fixtures):
         root = fake_real_set(fx) if real else fx.fresh("no_real")
-        return debris(
-            fx,
-            lambda out: [
-                "show-scenes",
-                "--real",
-                str(root),
-                "--out",
-                str(out / "sheet.png"),
-                *options,
-            ],
-        )
+        line = "show-scenes --real {r} --out {o}"
+        return debris(fx, lambda out: argv(line, *options, r=root, o=out / "sheet.png"))
 
     return case
 
 
 def show_scenes_out_exists(fx: Fixtures):
     root = fake_real_set(fx)
-    return file_as_out(
-        fx,
-        lambda f: ["show-scenes", "--real", str(root), "--seeds", "0:1", "--out", str(f)],
-        ".png",
-    )
+    line = "show-scenes --real {r} --seeds 0:1 --out {o}"
+    return file_as_out(fx, lambda f: argv(line, r=root, o=f), ".png")
 
 
 def benchmark(name: str, args: list[str], timeout: float = 120.0) -> Run:
@@ -710,6 +477,3 @@ def episode_benchmark_set(setting: str):
         return judge(benchmark("episode", ["--set", setting], timeout=300))
 
     return case
-
-
-# The annotate server, started as `rgb2dmp annotate --images` and spoken to over HTTP.
