@@ -296,21 +296,24 @@ def test_generate_segmentation_resumes_only_samples_of_its_own_clutter(tmp_path)
     assert segmentation_data.main(parser.parse_args(argv)) == 0  # complete: nothing to render
 
 
-def test_vary_grasp_demos_refuses_a_demo_of_the_dense_clutter(tmp_path, capsys):
+def test_vary_grasp_demos_refuses_a_demo_of_no_known_clutter_or_shape_set(tmp_path):
     path = np.column_stack([np.linspace(100, 300, 100), np.full(100, 240.0), np.zeros(100)])
-    meta = {"task": "grasp", "scene_seed": 120000, "target_kind": "mug", "clutter": "dense"}
-    write_sample(
-        tmp_path / "demos" / "train" / "grasp_0000",
-        np.zeros((480, 640, 3), np.uint8),
-        path,
-        meta=meta,
-        target_mask=np.ones((480, 640), bool),
-    )
     args = _parsed(
         vary, ["--data", str(tmp_path / "demos"), "--out", str(tmp_path / "v"), "--seed", "1"]
     )
-    with pytest.raises(InputError, match="demo of the dense clutter"):
-        vary.main(args)
+    for scene in ({"clutter": "thick"}, {"clutter": "sparse", "shapes": "unseen"}):
+        meta = {"task": "grasp", "scene_seed": 120000, "target_kind": "mug", **scene}
+        write_sample(
+            tmp_path / "demos" / "train" / "grasp_0000",
+            np.zeros((480, 640, 3), np.uint8),
+            path,
+            meta=meta,
+            target_mask=np.ones((480, 640), bool),
+            overwrite=True,
+        )
+        with pytest.raises(InputError, match="grasp_0000: meta.clutter and meta.shapes must name"):
+            vary.main(args)
+    assert not (tmp_path / "v").exists()
 
 
 def test_the_station_labels_each_dense_object_and_the_policies_plan_on_it():

@@ -1,5 +1,7 @@
 """Scene variants of grasp demos (the paper's manual augmentation): edits away from the swept
-region, spares parked out of view, renders that keep the target, the vary-grasp-demos command."""
+region, spares parked out of view, renders that keep the target, a dense scene's piles left as
+drawn and every object at its own height, the vary-grasp-demos command on sparse and dense demos
+(a second attempt's skipped)."""
 
 import json
 import math
@@ -9,10 +11,14 @@ import pytest
 
 from rgb2dmp.diagrams.commands import cli
 from rgb2dmp.diagrams.episodes.policy_wiring import rgb_array
+from rgb2dmp.diagrams.grasp.clutter_layout import DROP
+from rgb2dmp.diagrams.grasp.dense_layout import pile_pairs
 from rgb2dmp.diagrams.grasp.policies import plan_grasp
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
+    ClutterSceneConfig,
+    draw_clutter_layout,
     make_clutter_scene,
     table_area,
     with_spare_objects,
@@ -21,6 +27,7 @@ from rgb2dmp.diagrams.grasp.scene_variants import (
     CLEARANCE,
     N_SPARES,
     RenderVariants,
+    pile_members,
     plan_variant,
     swept_points,
 )
@@ -32,6 +39,8 @@ from rgb2dmp.system.sample_sets import list_samples
 from rgb2dmp.system.samples import load_sample, write_sample
 
 SEED = 120007
+DENSE_SEED = 9001
+"""A dense scene of a can with one pile, both of its objects clear of `_Swept`."""
 
 
 def test_spares_are_parked_other_kinds_and_leave_the_scene_as_it_was():
@@ -91,6 +100,55 @@ def test_planned_edits_keep_out_of_the_swept_region_and_never_overlap():
     assert again[1] == first[1]
 
 
+@pytest.fixture(scope="module")
+def dense_scene():
+    base = make_clutter_scene(DENSE_SEED, ClutterSceneConfig(clutter="dense", target_kind="can"))
+    return base, with_spare_objects(base, 3, N_SPARES)
+
+
+def _Plans(scene, n_original, fixed, count=30):
+    """`count` plans of `scene` (every point in view, `_Swept`) from one generator."""
+    swept, rng = _Swept(scene), np.random.default_rng(0)
+    return [
+        plan_variant(scene, n_original, swept, lambda x, y: True, rng, fixed) for _ in range(count)
+    ]
+
+
+def test_pile_members_are_never_edited_and_kept_clear_of(dense_scene):
+    base, scene = dense_scene
+    layout = draw_clutter_layout(DENSE_SEED, base.config)
+    piled = pile_members(base)
+    assert piled == {layout.objects[k].name for pair in pile_pairs(layout) for k in pair}
+    assert len(piled) >= 2 and pile_members(make_clutter_scene(SEED)) == frozenset()
+    # Without them fixed, the plans edit a pile: the test below could fail.
+    unfixed = _Plans(scene, len(base.objects), frozenset())
+    assert any(e["object"] in piled for _, edits in unfixed for e in edits)
+    radius = {o.name: o.footprint_radius for o in scene.objects}
+    spares = [o.name for o in scene.objects[len(base.objects) :]]
+    for placed, edits in _Plans(scene, len(base.objects), piled):
+        assert edits and not any(e["object"] in piled for e in edits)
+        for name in piled:
+            X = next(o for o in base.objects if o.name == name).pose.translation()
+            assert (placed[name].x, placed[name].y, placed[name].z) == tuple(X)
+            for spare in (placed[s] for s in spares if placed[s] is not None):
+                gap = math.hypot(spare.x - placed[name].x, spare.y - placed[name].y)
+                assert gap >= radius[name] + OBJECT_GAP - 1e-9
+
+
+def test_placed_objects_keep_their_heights_and_spares_stand_on_the_table(dense_scene):
+    base, scene = dense_scene
+    table_z = round(base.table_top_z + DROP, 6)
+    heights = {o.name: o.pose.translation()[2] for o in base.objects}
+    assert max(heights.values()) > table_z + 0.01  # a pile's top
+    placed_spares = 0
+    for placed, _ in _Plans(scene, len(base.objects), pile_members(base)):
+        for name, place in placed.items():
+            if place is not None:
+                assert place.z == heights.get(name, table_z), name
+                placed_spares += name not in heights
+    assert placed_spares > 0
+
+
 def test_nothing_out_of_view_is_edited():
     scene = with_spare_objects(make_clutter_scene(SEED), 3, N_SPARES)
     layout, edits = plan_variant(
@@ -103,10 +161,10 @@ def test_nothing_out_of_view_is_edited():
     assert edits == []
 
 
-def _DemoSample():
-    """A grasp sample of scene SEED with the straight baseline's planned path (not executed)
+def _DemoSample(seed=SEED, kind="mug", clutter="sparse"):
+    """A grasp sample of scene `seed` with the straight baseline's planned path (not executed)
     and the camera's image of the scene."""
-    spec = GraspSpec(SEED, "mug")
+    spec = GraspSpec(seed, kind, clutter=clutter)
     scenario = grasp_scenario(spec)
     station = MakeStation(scenario)
     info = station.info
@@ -116,7 +174,7 @@ def _DemoSample():
     weights = plan_grasp("straight", info.scene, base_xy, info.X_WC, info.camera_info)
     s = np.linspace(0, 1, 50)
     path = (weights @ kernel_matrix(s, weights.shape[1])).T * [640, 480, 2 * np.pi]
-    meta = {"task": "grasp", "target_kind": "mug", "scene_seed": SEED, "policy": "straight"}
+    meta = {"task": "grasp", "target_kind": kind, "scene_seed": seed, "policy": "straight"}
     return rgb, path, meta
 
 
@@ -187,3 +245,24 @@ def test_vary_grasp_demos_writes_resumes_and_refuses(demo_set, tmp_path, capsys)
     )
     assert "is not a grasp sample" in capsys.readouterr().err
     json.dumps(sample.meta)
+
+
+def test_dense_demos_vary_and_a_second_attempt_is_skipped(tmp_path, capsys):
+    rgb, path, meta = _DemoSample(DENSE_SEED, "can", "dense")
+    meta = {**meta, "clutter": "dense", "shapes": "seen", "outcome": {"success_attempt": 1}}
+    reference, variants = RenderVariants(DENSE_SEED, "can", path, 2, 5, "dense", "seen")
+    assert np.array_equal(reference[0], rgb)  # rebuilt as drawn, the spares out of view
+    root, out = tmp_path / "demos", tmp_path / "variants"
+    write_sample(root / "train" / "first", rgb, path, 10, meta, target_mask=reference[1])
+    second = {**meta, "outcome": {"success_attempt": 2}}
+    write_sample(root / "train" / "second", rgb, path, 10, second, target_mask=reference[1])
+    args = ["vary-grasp-demos", "--data", str(root), "--out", str(out), "--seed", "5"]
+    assert cli.main([*args, "--min", "2", "--max", "2", "--splits", "train"]) == 0
+    assert "1 demos of a second attempt skipped" in capsys.readouterr().out
+    names = [p.name for p in list_samples(out, "train")]
+    assert names == ["first_v00", "first_v01"]
+    for name, variant in zip(names, variants, strict=True):
+        sample = load_sample(out / "train" / name)
+        assert sample.meta["clutter"] == "dense" and sample.meta["edits"] == variant["edits"]
+        assert variant["edits"] and not np.array_equal(variant["rgb"], rgb)
+        assert variant["target_mask"].sum() > 300

@@ -5,12 +5,17 @@ augmentation (Section V-B; `rgb2dmp.diagrams.grasp.scene_variants`).
         [--splits train,dev,test] [--workers W]
 
 Every grasp sample ``DEMOS/<split>/<name>`` serves N variants, N drawn in [--min, --max] from
-(S, the sample's scene seed); variant k goes to ``DIR/<split>/<name>_v<k:02d>`` with the demo's
-path, the variant's image and target mask, and in ``meta`` the demo's meta plus
-``variant_of`` ("<split>/<name>"), ``variant`` (k), ``variant_seed`` (S) and ``edits``. A
-variant keeps its demo's split, so a demo's scene never serves two splits; every split folder
-of DEMOS is made in DIR, empty where not varied. Train on both
-folders (``rgb2dmp train --data DEMOS DIR``).
+(S, the sample's scene seed), on its scene rebuilt from the seed with its clutter and shape set
+(``meta.clutter``, ``meta.shapes``; a sample without them is of the sparse clutter's seen
+shapes); variant k goes to ``DIR/<split>/<name>_v<k:02d>`` with the demo's path, the
+variant's image and target mask, and in ``meta`` the demo's meta plus ``variant_of``
+("<split>/<name>"), ``variant`` (k), ``variant_seed`` (S) and ``edits``. A variant keeps its
+demo's split, so a demo's scene never serves two splits; every split folder of DEMOS is made
+in DIR, empty where not varied. Train on both folders (``rgb2dmp train --data DEMOS DIR``).
+
+A demo of a second attempt (``meta.outcome.success_attempt`` 2, ``generate-demos --attempts
+2``) is skipped and counted in the summary line: its image is of the scene the first attempt
+left, which its seed does not rebuild.
 
 Resumable: a demo whose N variants are all complete is skipped (the rendering is deterministic:
 the same seed gives the same variants).
@@ -28,6 +33,7 @@ from tqdm import tqdm
 
 from rgb2dmp.diagrams.episodes.worker_pool import worker_results
 from rgb2dmp.diagrams.grasp.scene_variants import RenderVariants
+from rgb2dmp.diagrams.grasp.task import check_scene_options
 from rgb2dmp.system.arguments import check_at_least
 from rgb2dmp.system.atomic_files import check_output_folder
 from rgb2dmp.system.errors import InputError
@@ -41,6 +47,14 @@ __all__ = ["variant_count", "vary_demo", "add_arguments", "main"]
 def variant_count(seed: int, scene_seed: int, low: int, high: int) -> int:
     """N of a demo: uniform in [low, high], from (seed, scene_seed)."""
     return int(np.random.default_rng([int(seed), int(scene_seed)]).integers(low, high + 1))
+
+
+def _of_first_attempt(meta: dict) -> bool:
+    """Whether a grasp demo's sample is of its first attempt (``meta.outcome.success_attempt``
+    1, or no outcome recorded): its image is then of the scene its seed rebuilds."""
+    outcome = meta.get("outcome")
+    attempt = outcome.get("success_attempt") if isinstance(outcome, dict) else None
+    return attempt in (None, 1)
 
 
 def _variant_dir(out: Path, split: str, name: str, k: int) -> Path:
@@ -60,7 +74,13 @@ def vary_demo(job: dict) -> dict:
     demo = load_sample(job["sample_dir"])
     meta = demo.meta
     _, variants = RenderVariants(
-        meta["scene_seed"], meta["target_kind"], demo.path_px, job["n"], job["seed"]
+        meta["scene_seed"],
+        meta["target_kind"],
+        demo.path_px,
+        job["n"],
+        job["seed"],
+        clutter=meta.get("clutter", "sparse"),
+        shapes=meta.get("shapes", "seen"),
     )
     edits = 0
     for k, variant in enumerate(variants):
@@ -119,7 +139,7 @@ def main(args: argparse.Namespace) -> int:
     splits = [s for s in args.splits.split(",") if s]
     if not splits:
         raise InputError(f"--splits must name at least one split; got {args.splits!r}")
-    jobs, done, total = [], 0, 0
+    jobs, done, skipped, total = [], 0, 0, 0
     for split in splits:
         for sample_dir in list_samples(data, split):
             meta = load_sample(sample_dir).meta
@@ -133,11 +153,15 @@ def main(args: argparse.Namespace) -> int:
                     f"{sample_dir}: meta.scene_seed must be its scene's seed (an integer >= 0) "
                     f"to render the scene's variants; got {scene_seed!r}"
                 )
-            if meta.get("clutter", "sparse") != "sparse":
+            try:
+                check_scene_options(meta.get("clutter", "sparse"), meta.get("shapes", "seen"))
+            except InputError as error:
                 raise InputError(
-                    f"{sample_dir} is a demo of the {meta['clutter']} clutter; the variants "
-                    "rebuild the sparse clutter's scenes only"
-                )
+                    f"{sample_dir}: meta.clutter and meta.shapes must name its scene ({error})"
+                ) from None
+            if not _of_first_attempt(meta):
+                skipped += 1
+                continue
             n = variant_count(args.seed, scene_seed, args.min, args.max)
             total += n
             if all(
@@ -161,7 +185,8 @@ def main(args: argparse.Namespace) -> int:
         (out / split_dir.name).mkdir(parents=True, exist_ok=True)
     print(
         f"vary-grasp-demos: {total} variants of {done + len(jobs)} demos ({args.splits}) in {out}; "
-        f"{done} demos already complete, {len(jobs)} to vary with {args.workers} worker(s)",
+        f"{done} demos already complete, {len(jobs)} to vary with {args.workers} worker(s); "
+        f"{skipped} demos of a second attempt skipped (their seeds do not rebuild their scenes)",
         flush=True,
     )
     if not jobs:

@@ -2,21 +2,28 @@
 
 The paper's demonstrator, after each executed demo, rearranged the objects the demo never
 touched (inserting, removing or swapping them away from the swept region) and kept the demo's
-path as the label of every rearranged scene. Here the same is done on the clutter table:
+path as the label of every rearranged scene. Here the same is done on the clutter table, sparse
+or dense (the demo's scene rebuilt from its seed, clutter and shape set):
 
 - the swept region is what the gripper covers while it follows the demo's path: every path point
   on the table with the gripper and wrist behind it along its approach axis, widened by the
   gripper's half width (the demonstrator's corridor, `station.grippers.GRIPPER_LENGTH` and
   `GRIPPER_HALF_WIDTH`) and `CLEARANCE`;
-- an object is movable when its footprint circle stays out of that region; the target never is;
+- an object is movable when its footprint circle stays out of that region; the target never is,
+  nor a dense scene's pile members (`dense_layout.pile_pairs`: removing a base would leave its
+  top in the air, nothing being simulated), which stay where they are;
 - only what the camera sees is edited: objects whose footprint centre, on the table top, is in
   the image (an `in_view` test from the camera), so that every edit changes the image;
 - a variant applies 1 to 3 edits to the demo's layout: "remove" a movable object (parked off
-  the table), "insert" a spare object (`scene.with_spare_objects`, a kind other than the
-  target's) at a free spot out of the swept region, "swap" a movable object for a spare placed
-  at its spot (when the spare's footprint fits there);
-- free spots keep the scene's gap between footprints (`scene.OBJECT_GAP`) and lie in
-  the placement area of the table (`scene.table_area`).
+  the table), "insert" a spare object (`scene.with_spare_objects`: a kind other than the
+  target's, of the scene's clutter and shape set) at a free spot out of the swept region,
+  "swap" a movable object for a spare placed at its spot (when the spare's footprint fits
+  there);
+- free spots keep the scene's gap between footprint circles (`scene.OBJECT_GAP`) from every
+  object on the table, pile members included, and lie in the placement area of the table
+  (`scene.table_area`);
+- every object keeps its own height as drawn (a pile's top stands on its base); a spare is put
+  on the table at the height of the objects standing there (the target's: 1 mm above the top).
 
 `plan_variant` is numpy only; `RenderVariants` builds one station with the spares parked and
 renders each variant by moving free bodies in a context (no simulation: the demo's image is
@@ -33,10 +40,12 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from rgb2dmp.diagrams.episodes.policy_wiring import project_pixel_path, rgb_array
+from rgb2dmp.diagrams.grasp.dense_layout import pile_pairs
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
     ClutterScene,
+    draw_clutter_layout,
     make_clutter_scene,
     table_area,
     with_spare_objects,
@@ -52,6 +61,7 @@ __all__ = [
     "CLEARANCE",
     "N_SPARES",
     "Placement",
+    "pile_members",
     "plan_variant",
     "RenderVariants",
     "swept_points",
@@ -68,11 +78,13 @@ _VIEW_MARGIN = 20
 
 @dataclass(frozen=True)
 class Placement:
-    """An object on the table in a variant: footprint centre (m, world x, y) and yaw (rad)."""
+    """An object on the table in a variant: footprint centre (m, world x, y), yaw (rad) and the
+    height of its body frame (its bottom face's centre; m, world z)."""
 
     x: float
     y: float
     yaw: float
+    z: float
 
 
 def swept_points(path_W: np.ndarray, yaw_W: np.ndarray, step: float = 0.01) -> np.ndarray:
@@ -100,12 +112,22 @@ def _clear(x: float, y: float, r: float, swept: np.ndarray) -> bool:
     return bool(d - r >= GRIPPER_HALF_WIDTH + CLEARANCE)
 
 
+def pile_members(scene: ClutterScene) -> frozenset[str]:
+    """The names of the objects in a pile of the scene, bases and tops (`dense_layout.pile_pairs`
+    of its layout, drawn again from its seed); none in a sparse scene."""
+    if scene.config.clutter != "dense":
+        return frozenset()
+    layout = draw_clutter_layout(scene.seed, scene.config)
+    return frozenset(layout.objects[k].name for pair in pile_pairs(layout) for k in pair)
+
+
 def plan_variant(
     scene: ClutterScene,
     n_original: int,
     swept: np.ndarray,
     in_view: Callable[[float, float], bool],
     rng: np.random.Generator,
+    fixed: frozenset[str] = frozenset(),
 ) -> tuple[dict[str, Placement | None], list[dict]]:
     """One variant's layout: 1 to 3 edits of the demo's layout (see the module docstring).
 
@@ -116,6 +138,7 @@ def plan_variant(
         swept: `swept_points` of the demo's path.
         in_view: (x, y) on the table (m, world) -> whether the camera sees that point.
         rng: the variant's generator.
+        fixed: names of the demo's objects never edited (`pile_members`).
 
     Returns:
         (layout, edits): layout maps every object's name to its Placement, or None where it is
@@ -123,6 +146,7 @@ def plan_variant(
         order applied: 1 to 3 of them, fewer (none) only when nothing can be edited.
     """
     radius = {o.name: o.footprint_radius for o in scene.objects}
+    table_z = float(scene.target.pose.translation()[2])  # the target stands on the table
     layout: dict[str, Placement | None] = {}
     for k, item in enumerate(scene.objects):
         if k < n_original:
@@ -130,7 +154,7 @@ def plan_variant(
             yaw = math.atan2(
                 item.pose.rotation().matrix()[1, 0], item.pose.rotation().matrix()[0, 0]
             )
-            layout[item.name] = Placement(float(p[0]), float(p[1]), yaw)
+            layout[item.name] = Placement(float(p[0]), float(p[1]), yaw, float(p[2]))
         else:
             layout[item.name] = None
     x_lim, y_lim = table_area(scene)
@@ -153,6 +177,7 @@ def plan_variant(
             for name, place in layout.items()
             if place is not None
             and name != scene.target_name
+            and name not in fixed
             and in_view(place.x, place.y)
             and _clear(place.x, place.y, radius[name], swept)
         ]
@@ -186,7 +211,7 @@ def plan_variant(
                 x, y = float(rng.uniform(*x_lim)), float(rng.uniform(*y_lim))
                 if free(x, y, r):
                     yaw = float(rng.uniform(-math.pi, math.pi))
-                    layout[spare] = Placement(x, y, yaw)
+                    layout[spare] = Placement(x, y, yaw, table_z)
                     edits.append({"op": "insert", "object": spare, "x": x, "y": y, "yaw": yaw})
                     break
         else:
@@ -196,15 +221,26 @@ def plan_variant(
             at = layout[name]
             if free(at.x, at.y, radius[spare], ignore=name):
                 yaw = float(rng.uniform(-math.pi, math.pi))
-                layout[name], layout[spare] = None, Placement(at.x, at.y, yaw)
+                layout[name], layout[spare] = None, Placement(at.x, at.y, yaw, table_z)
                 edits.append(
                     {"op": "swap", "object": name, "spare": spare, "x": at.x, "y": at.y, "yaw": yaw}
                 )
     return layout, edits
 
 
-def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: int, seed: int):
+def RenderVariants(
+    scene_seed: int,
+    target_kind: str,
+    path_px: np.ndarray,
+    n: int,
+    seed: int,
+    clutter: str = "sparse",
+    shapes: str = "seen",
+):
     """Renders `n` variants of the grasp demo on clutter scene `scene_seed`.
+
+    The demo's image must be of the scene as drawn from its seed (a first attempt's: a second
+    attempt's scene is the one the first left).
 
     Args:
         scene_seed: the demo's scene seed.
@@ -212,13 +248,18 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
         path_px: the demo's path in pixels with its image yaw, shape (N, 3).
         n: how many variants, >= 0; variant 0 of n = 0 is not rendered.
         seed: the seed of the spares and of every variant's edits.
+        clutter: the scene's clutter, one of `scene.CLUTTERS`.
+        shapes: its shape set, one of `everyday_shapes.SHAPE_SETS` ("unseen" with the dense
+            clutter only).
 
     Returns:
         (reference, variants): the unedited scene's (rgb, target mask) as rendered here (equal
         to the demo's captured image), and per variant a dict {"rgb" uint8 (H, W, 3),
         "target_mask" bool (H, W), "edits"}.
     """
-    scenario = grasp_scenario(GraspSpec(int(scene_seed), target_kind))
+    scenario = grasp_scenario(
+        GraspSpec(int(scene_seed), target_kind, clutter=clutter, shapes=shapes)
+    )
     base = make_clutter_scene(scenario.scene_seed, scenario.scene_config)
     # The spares and the edits of each demo's scene are its own: drawn from (seed, scene seed).
     spare_seed = int(np.random.default_rng([int(seed), int(scene_seed), 0]).integers(2**31))
@@ -237,7 +278,7 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     parked = {o.name: o.pose for o in scene.objects[len(base.objects) :]}
     for k, item in enumerate(base.objects):
         parked[item.name] = RigidTransform(SPARE_PARKING_W + [0.3 * k, -0.6, 0.0])
-    z = base.objects[0].pose.translation()[2]  # as placed: 1 mm above the top
+    fixed = pile_members(base)
 
     def render():
         rgb = rgb_array(rgb_port.Eval(context))
@@ -267,11 +308,11 @@ def RenderVariants(scene_seed: int, target_kind: str, path_px: np.ndarray, n: in
     rng = np.random.default_rng([int(seed), int(scene_seed), 1])
     variants = []
     for _ in range(int(n)):
-        layout, edits = plan_variant(scene, len(base.objects), swept, in_view, rng)
+        layout, edits = plan_variant(scene, len(base.objects), swept, in_view, rng, fixed)
         for name, place in layout.items():
             X = parked[name]
             if place is not None:
-                X = RigidTransform(RollPitchYaw(0.0, 0.0, place.yaw), [place.x, place.y, z])
+                X = RigidTransform(RollPitchYaw(0.0, 0.0, place.yaw), [place.x, place.y, place.z])
             plant.SetFreeBodyPose(plant_context, bodies[name], X)
         rgb, mask = render()
         variants.append({"rgb": rgb, "target_mask": mask, "edits": edits})
