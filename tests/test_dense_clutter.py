@@ -19,7 +19,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from rgb2dmp.diagrams.commands import episodes, generate_demos
 from rgb2dmp.diagrams.commands import vary_grasp_demos as vary
-from rgb2dmp.diagrams.grasp import segmentation_data
+from rgb2dmp.diagrams.grasp import everyday_shapes, segmentation_data
 from rgb2dmp.diagrams.grasp.clutter_layout import DROP, placement_area
 from rgb2dmp.diagrams.grasp.demos import GraspDemos
 from rgb2dmp.diagrams.grasp.dense_layout import (
@@ -35,7 +35,9 @@ from rgb2dmp.diagrams.grasp.dense_layout import (
     surround_fraction,
 )
 from rgb2dmp.diagrams.grasp.everyday_shapes import (
+    BOOK_MODULUS_RANGE,
     HELD_OUT_BANDS,
+    MODULUS_RANGE,
     SCALE_RANGE,
     EverydayShape,
     in_held_out_band,
@@ -218,6 +220,27 @@ def test_dense_scenes_come_to_rest_without_moving_or_penetrating(seed, config):
     # part of it), and no point contact at all (every pair is hydroelastic).
     assert _peak_pressure(results) < 2e5 and results.num_point_pair_contacts() == 0
     assert results.num_hydroelastic_contacts() >= len(scene.objects)
+
+
+def _book_travel(monkeypatch, modulus_range) -> float:
+    """How far (m) the notebook of dense scene 130133 (its target a can) travels in 2 s alone
+    on the table with book moduli drawn from `modulus_range`."""
+    monkeypatch.setattr(everyday_shapes, "BOOK_MODULUS_RANGE", modulus_range)
+    scene = make_clutter_scene(130133, ClutterSceneConfig(clutter="dense", target_kind="can"))
+    (book,) = [o for o in scene.objects if o.name == "object_11"]
+    modulus = float(book.link_body.split("<drake:hydroelastic_modulus>")[1].split("<")[0])
+    assert book.kind == "book" and modulus_range[0] <= modulus <= modulus_range[1]
+    plant, context, instance = _settled(scene, 2.0)
+    X_WO = plant.EvalBodyPoseInWorld(context, plant.GetBodyByName(book.name, instance))
+    return float(np.linalg.norm(X_WO.translation() - book.pose.translation()))
+
+
+def test_a_thin_book_rests_on_the_table_at_its_soft_modulus_and_hops_off_at_the_others(
+    monkeypatch,
+):
+    assert _book_travel(monkeypatch, BOOK_MODULUS_RANGE) < 0.002
+    # Drawn from the other objects' range, the same draw gives 1.9e6 Pa: it hops and spins up.
+    assert _book_travel(monkeypatch, MODULUS_RANGE) > 0.05
 
 
 def test_bad_clutter_and_shapes_are_refused_naming_the_field_or_option(capsys):

@@ -25,7 +25,9 @@ from pydrake.systems.sensors import CameraInfo
 
 from rgb2dmp.diagrams.grasp import object_library
 from rgb2dmp.diagrams.grasp.everyday_shapes import (
+    BOOK_MODULUS_RANGE,
     DENSE_KINDS,
+    MODULUS_RANGE,
     SCALE_RANGE,
     draw_everyday_shape,
     everyday_link_body,
@@ -187,7 +189,8 @@ def test_masses_frictions_and_densities_are_realistic(name):
         assert SCALE_RANGE[0] <= shape.scale <= SCALE_RANGE[1]
         assert f.mass[0] * shape.scale**3 <= shape.mass <= f.mass[1] * shape.scale**3
         assert 0.03 <= shape.mass <= 1.3 and 0.3 <= shape.friction <= 0.9
-        assert 5e5 <= shape.modulus <= 2e6
+        low, high = BOOK_MODULUS_RANGE if f.kind == "book" else MODULUS_RANGE
+        assert low <= shape.modulus <= high
     # Of the collision solid: card and hollow ceramic to fruit, full cartons and stone.
     assert 150 <= np.mean(f.mass) / model.volume <= 3000, np.mean(f.mass) / model.volume
     np.testing.assert_allclose(model.inertia_per_kg, model.inertia_per_kg.T, atol=1e-12)

@@ -6,11 +6,11 @@ kg, frame O: bottom-face centre, z up).
 Scene-time values: the scale is uniform in SCALE_RANGE (the meshes are scaled by the SDF's
 ``<scale>``, the primitives' sizes multiplied); the mass is uniform in the family's range
 times the scale cubed; the friction coefficient uniform in the family's range (static and
-dynamic alike); the hydroelastic modulus uniform in MODULUS_RANGE (compliant, Hunt-Crossley
-dissipation 5 s/m, a HYDROELASTIC_MARGIN; curved primitives meshed with a 3 cm resolution
-hint); each palette a
-colour (`PALETTES`, jittered by up to 0.04 a channel; "print" a grey level that dims the
-printed texture a little); each texture one of its variants.
+dynamic alike); the hydroelastic modulus uniform in MODULUS_RANGE, a book's in
+BOOK_MODULUS_RANGE (compliant, Hunt-Crossley dissipation 5 s/m, a HYDROELASTIC_MARGIN; curved
+primitives meshed with a 3 cm resolution hint); each palette a colour (`PALETTES`, jittered by
+up to 0.04 a channel; "print" a grey level that dims the printed texture a little); each
+texture one of its variants.
 
 Held-out shapes: the families in the bands of HELD_OUT_BANDS (measured on an object's own
 sizes, so at any scale) are the "unseen" shapes, every other family the "seen" ones; a scene
@@ -55,6 +55,13 @@ SCALE_RANGE = (0.95, 1.05)
 
 MODULUS_RANGE = (5e5, 2e6)
 """The hydroelastic modulus of a drawn object (Pa)."""
+
+BOOK_MODULUS_RANGE = (2e5, 5e5)
+"""The hydroelastic modulus of a drawn book (Pa): a book lies flat, its broad face on the rigid
+table over a pressure field that reaches the modulus at its half thickness (6-22 mm), and from
+about 1e6 Pa up one alone on the table hops and spins up in 5 ms steps until the simulation
+fails (the five book families at both ends of their mass ranges); at 5e5 Pa and under every one
+rests."""
 
 HYDROELASTIC_MARGIN = 1e-4
 """Hydroelastic margin of every collision (m): without it a light thin object (a 12 mm
@@ -195,7 +202,7 @@ def draw_everyday_shape(rng: np.random.Generator, family: ShapeFamily) -> Everyd
     scale = float(rng.uniform(*SCALE_RANGE))
     mass = float(rng.uniform(*family.mass)) * scale**3
     friction = float(rng.uniform(*family.friction))
-    modulus = float(rng.uniform(*MODULUS_RANGE))
+    modulus = float(rng.uniform(*(BOOK_MODULUS_RANGE if family.kind == "book" else MODULUS_RANGE)))
     colours, textures = {}, {}
     for visual in model.visuals:
         if visual.palette not in colours:
