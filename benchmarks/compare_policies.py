@@ -1,7 +1,8 @@
 """Two policies on the same scenes: paired success counts and an exact McNemar test.
 
 Reads pairs of records that `rgb2dmp episodes ... --out DIR` wrote (DIR/episodes.json), policy A's
-and policy B's on the same seeds, viewpoint and background, and prints per pair and pooled: the
+and policy B's on the same seeds and scene settings (`_SCENE_KEYS`), and prints per pair and
+pooled: the
 scenes, each policy's successes, the scenes only A unveils and only B unveils, and the exact
 two-sided McNemar p-value on those discordant scenes (the chance of a split at least this uneven
 if both policies were equally good on these scenes). Episodes are deterministic, so a record
@@ -32,10 +33,20 @@ def read_run(path: str | Path) -> dict:
         run = json.loads(path.read_text())
         successes = {int(e["seed"]): bool(e["success"]) for e in run["episodes"]}
         settings = {key: run.get(key, _SCENE_KEY_DEFAULTS.get(key)) for key in _SCENE_KEYS}
+        # The settings the record names, in words ("grasp task, dense clutter, unseen shapes").
+        label = ", ".join(
+            f"{run[key]} {key.replace('_', ' ')}" for key in _SCENE_KEYS if run.get(key) is not None
+        )
         policy = run["policy"]
     except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
         raise SystemExit(f"records: {path} is not an episodes.json ({e!r})") from None
-    return {"path": str(path), "policy": policy, "settings": settings, "successes": successes}
+    return {
+        "path": str(path),
+        "policy": policy,
+        "settings": settings,
+        "label": label,
+        "successes": successes,
+    }
 
 
 def compare(a: dict, b: dict) -> dict:
@@ -60,6 +71,7 @@ def compare(a: dict, b: dict) -> dict:
         "a": a["path"],
         "b": b["path"],
         "settings": a["settings"],
+        "label": a["label"],
         "n": len(sa),
         "successes_a": sum(sa.values()),
         "successes_b": sum(sb.values()),
@@ -85,8 +97,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"A: {policy_a}\nB: {policy_b}")
     for p in pairs:
         print(
-            f"{p['settings']['viewpoint']} viewpoint, {p['settings']['background']} background "
-            f"({p['a']}): {p['n']} scenes, A {p['successes_a']}, B {p['successes_b']}; only A "
+            f"{p['label']} ({p['a']}): {p['n']} scenes, A {p['successes_a']}, "
+            f"B {p['successes_b']}; only A "
             f"{p['only_a']}, only B {p['only_b']}; McNemar p = {p['p_value']:.3f}"
         )
     pooled = {

@@ -49,6 +49,15 @@ def test_paired_counts_pool_over_files(compare_policies, tmp_path, capsys):
     assert result["p_value"] == pytest.approx(exact_sign_test_p(3, 1))
 
 
+def test_each_pair_is_named_by_the_settings_its_records_hold(compare_policies, tmp_path, capsys):
+    grasp = {"task": "grasp", "clutter": "dense", "shapes": "unseen"}
+    a = _episodes(tmp_path / "a.json", "A", {1: True}, viewpoint=None, background=None, **grasp)
+    b = _episodes(tmp_path / "b.json", "B", {1: False}, viewpoint=None, background=None, **grasp)
+    assert compare_policies.main(["--a", a, "--b", b]) == 0
+    line = capsys.readouterr().out.splitlines()[2]
+    assert line.startswith(f"grasp task, dense clutter, unseen shapes ({a}): 1 scenes"), line
+
+
 def test_records_of_other_scenes_are_not_compared(compare_policies, tmp_path):
     a = _episodes(tmp_path / "a.json", "A", {1: True, 2: True})
     with pytest.raises(SystemExit, match="background"):
