@@ -27,7 +27,6 @@ from rgb2dmp.diagrams.grasp.scene_variants import (
     CLEARANCE,
     N_SPARES,
     RenderVariants,
-    pile_members,
     plan_variant,
     swept_points,
 )
@@ -117,9 +116,9 @@ def _Plans(scene, n_original, fixed, count=30):
 def test_pile_members_are_never_edited_and_kept_clear_of(dense_scene):
     base, scene = dense_scene
     layout = draw_clutter_layout(DENSE_SEED, base.config)
-    piled = pile_members(base)
+    piled = base.piled
     assert piled == {layout.objects[k].name for pair in pile_pairs(layout) for k in pair}
-    assert len(piled) >= 2 and pile_members(make_clutter_scene(SEED)) == frozenset()
+    assert len(piled) >= 2 and make_clutter_scene(SEED).piled == frozenset()
     # Without them fixed, the plans edit a pile: the test below could fail.
     unfixed = _Plans(scene, len(base.objects), frozenset())
     assert any(e["object"] in piled for _, edits in unfixed for e in edits)
@@ -141,7 +140,7 @@ def test_placed_objects_keep_their_heights_and_spares_stand_on_the_table(dense_s
     heights = {o.name: o.pose.translation()[2] for o in base.objects}
     assert max(heights.values()) > table_z + 0.01  # a pile's top
     placed_spares = 0
-    for placed, _ in _Plans(scene, len(base.objects), pile_members(base)):
+    for placed, _ in _Plans(scene, len(base.objects), base.piled):
         for name, place in placed.items():
             if place is not None:
                 assert place.z == heights.get(name, table_z), name

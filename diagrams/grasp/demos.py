@@ -48,6 +48,11 @@ def grasp_demo_options(attempts: int = 1):
     return GraspOptions(max_attempts=attempts, record_target_mask=True)
 
 
+def _sample_attempt(result):
+    """The attempt a grasp sample is of: the one that grasped, else the first."""
+    return result.attempts[(result.success_attempt or 1) - 1]
+
+
 def grasp_sample(
     result, scene_seed: int, target_kind: str, policy: str, scene: dict | None = None
 ) -> tuple:
@@ -68,7 +73,7 @@ def grasp_sample(
         (task, scene seed, target kind, the `scene` keys, policy, outcome) and the target's
         mask.
     """
-    attempt = result.attempts[(result.success_attempt or 1) - 1]
+    attempt = _sample_attempt(result)
     meta = {
         "task": GRASP_TASK,
         "scene_seed": scene_seed,
@@ -122,7 +127,7 @@ class GraspDemos(DemoTask):
         _, result = RunGraspSpec("demonstrator", spec, options=options)
         if not result.success:
             return SceneDemo(1, result.timing, None)
-        attempt = result.attempts[result.success_attempt - 1]
+        attempt = _sample_attempt(result)
         h, w = IMAGE_SIZE_HW
         ends = attempt.path_px[[0, -1], :2]
         inside = bool(np.all((ends >= 0) & (ends < [w, h])))

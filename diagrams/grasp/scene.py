@@ -55,7 +55,7 @@ from rgb2dmp.diagrams.grasp.clutter_layout import (
     placement_area,
     rounded_pose,
 )
-from rgb2dmp.diagrams.grasp.dense_layout import draw_dense_layout, draw_spare
+from rgb2dmp.diagrams.grasp.dense_layout import draw_dense_layout, draw_spare, pile_pairs
 from rgb2dmp.diagrams.grasp.everyday_shapes import SHAPE_SETS, EverydayShape, everyday_link_body
 from rgb2dmp.diagrams.grasp.primitive_shapes import DISTRACTOR_KINDS, ObjectShape
 from rgb2dmp.diagrams.station import sdf_text
@@ -193,6 +193,8 @@ class ClutterScene:
         target_kind: Kind of the target, one of TARGET_KINDS.
         task_plane_point_W: A point of the task plane (the table top), shape (3,).
         task_plane_normal_W: Its unit normal, +z (towards the robots' tools above it).
+        piled: Names of the objects in a pile, bases and tops (`dense_layout.pile_pairs`);
+            empty in a sparse scene.
     """
 
     seed: int
@@ -207,6 +209,7 @@ class ClutterScene:
     target_kind: str
     task_plane_point_W: np.ndarray
     task_plane_normal_W: np.ndarray
+    piled: frozenset[str] = frozenset()
 
     @property
     def target(self) -> ClutterObject:
@@ -435,7 +438,15 @@ def make_clutter_scene(seed: int, config: ClutterSceneConfig | None = None) -> C
         target_kind=layout.target_kind,
         task_plane_point_W=np.array([cx, 0.0, top_z]),
         task_plane_normal_W=np.array([0.0, 0.0, 1.0]),
+        piled=_piled(layout, config),
     )
+
+
+def _piled(layout: ClutterLayout, config: ClutterSceneConfig) -> frozenset[str]:
+    """Names of the layout's pile members (`ClutterScene.piled`)."""
+    if config.clutter != "dense":
+        return frozenset()
+    return frozenset(layout.objects[k].name for pair in pile_pairs(layout) for k in pair)
 
 
 SPARE_PARKING_W = np.array([3.0, 3.0, 0.0])

@@ -10,7 +10,7 @@ or dense (the demo's scene rebuilt from its seed, clutter and shape set):
   gripper's half width (the demonstrator's corridor, `station.grippers.GRIPPER_LENGTH` and
   `GRIPPER_HALF_WIDTH`) and `CLEARANCE`;
 - an object is movable when its footprint circle stays out of that region; the target never is,
-  nor a dense scene's pile members (`dense_layout.pile_pairs`: removing a base would leave its
+  nor a dense scene's pile members (`ClutterScene.piled`: removing a base would leave its
   top in the air, nothing being simulated), which stay where they are;
 - only what the camera sees is edited: objects whose footprint centre, on the table top, is in
   the image (an `in_view` test from the camera), so that every edit changes the image;
@@ -40,12 +40,10 @@ import numpy as np
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from rgb2dmp.diagrams.episodes.policy_wiring import project_pixel_path, rgb_array
-from rgb2dmp.diagrams.grasp.dense_layout import pile_pairs
 from rgb2dmp.diagrams.grasp.scene import (
     OBJECT_GAP,
     SPARE_PARKING_W,
     ClutterScene,
-    draw_clutter_layout,
     make_clutter_scene,
     table_area,
     with_spare_objects,
@@ -61,7 +59,6 @@ __all__ = [
     "CLEARANCE",
     "N_SPARES",
     "Placement",
-    "pile_members",
     "plan_variant",
     "RenderVariants",
     "swept_points",
@@ -112,15 +109,6 @@ def _clear(x: float, y: float, r: float, swept: np.ndarray) -> bool:
     return bool(d - r >= GRIPPER_HALF_WIDTH + CLEARANCE)
 
 
-def pile_members(scene: ClutterScene) -> frozenset[str]:
-    """The names of the objects in a pile of the scene, bases and tops (`dense_layout.pile_pairs`
-    of its layout, drawn again from its seed); none in a sparse scene."""
-    if scene.config.clutter != "dense":
-        return frozenset()
-    layout = draw_clutter_layout(scene.seed, scene.config)
-    return frozenset(layout.objects[k].name for pair in pile_pairs(layout) for k in pair)
-
-
 def plan_variant(
     scene: ClutterScene,
     n_original: int,
@@ -138,7 +126,7 @@ def plan_variant(
         swept: `swept_points` of the demo's path.
         in_view: (x, y) on the table (m, world) -> whether the camera sees that point.
         rng: the variant's generator.
-        fixed: names of the demo's objects never edited (`pile_members`).
+        fixed: names of the demo's objects never edited (`ClutterScene.piled`).
 
     Returns:
         (layout, edits): layout maps every object's name to its Placement, or None where it is
@@ -278,7 +266,7 @@ def RenderVariants(
     parked = {o.name: o.pose for o in scene.objects[len(base.objects) :]}
     for k, item in enumerate(base.objects):
         parked[item.name] = RigidTransform(SPARE_PARKING_W + [0.3 * k, -0.6, 0.0])
-    fixed = pile_members(base)
+    fixed = base.piled
 
     def render():
         rgb = rgb_array(rgb_port.Eval(context))
