@@ -204,6 +204,7 @@ def _Args(out, **kw):
         "max_tries": 6,
         "max_scenes": 2,
         "tasks_per_worker": 10,
+        "retry_failed": False,
         "ray": None,
         "viewpoint": "default",
         "background": "white",

@@ -31,6 +31,7 @@ def demo_set(tmp_path_factory):
         max_tries=6,
         max_scenes=2,
         tasks_per_worker=10,
+        retry_failed=False,
         ray=None,
         viewpoint="random",
         background="white",

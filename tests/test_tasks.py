@@ -131,6 +131,35 @@ def test_a_registered_task_collects_its_demos_and_resumes_them(fake_task, tmp_pa
     )
 
 
+def test_a_resumed_run_skips_the_slots_that_failed_unless_told_to_retry(
+    fake_task, tmp_path, capsys
+):
+    out = tmp_path / "demos"
+    argv = ["generate-demos", "--task", "fake", "--n", "3", "--seed", "10", "--out", str(out)]
+    argv += ["--split", "2,1,0", "--fake-offset", "1", "--max-scenes", "1"]
+    assert cli.main(argv) == 0  # slots 0 and 2 try the even scenes 10 and 12 only: no demo
+    assert "slots without a demo: [0, 2]" in capsys.readouterr().out
+    record = json.loads((out / "slots_failed.json").read_text())
+    assert record["slots"] == [0, 2] and record["settings"]["max_scenes"] == 1
+    assert cli.main(argv) == 0
+    printed = capsys.readouterr().out
+    assert "1 already complete, 2 failed before (--retry-failed collects them), 0 to collect" in (
+        printed
+    )
+    summary = json.loads((out / "generation.json").read_text())
+    assert summary["slots_failed"] == [0, 2] and summary["skipped_failed_before"] == 2
+    assert cli.main([*argv, "--retry-failed"]) == 0
+    assert "1 already complete, 2 to collect" in capsys.readouterr().out
+    assert json.loads((out / "slots_failed.json").read_text())["slots"] == [0, 2]
+    # A record of other settings counts nothing: the same slots of another run are collected.
+    other = tmp_path / "other"
+    (other).mkdir()
+    (other / "slots_failed.json").write_text((out / "slots_failed.json").read_text())
+    assert cli.main([*argv[:8], str(other), *argv[9:-1], "3"]) == 0
+    assert "0 already complete, 3 to collect" in capsys.readouterr().out
+    assert len(list_samples(other, "train") + list_samples(other, "dev")) == 3
+
+
 def test_the_episode_benchmark_runs_a_registered_task_at_its_defaults(fake_task, capsys):
     spec = importlib.util.spec_from_file_location(
         "episode_benchmark", ROOT / "benchmarks/episode.py"

@@ -23,9 +23,12 @@ of ``--workers`` CPUs; ``DIR`` must be a folder every node writes to). Either ba
 same sample files, byte for byte; a slot whose worker dies is rerun and written once.
 Resumable: a slot whose directory holds a complete sample (``demo.json`` + ``rgb.png`` that
 load) is skipped; ``write_sample`` writes atomically, so an interrupted run leaves no partial
-sample. The settings the samples are generated with (task, n, seed, split counts, max scenes
-and the task's own, e.g. the unveil task's max tries, viewpoint, background and first side) go
-to ``DIR/generation_settings.json`` before the first sample; a ``DIR`` holding samples is only
+sample. A slot that stayed empty is recorded in ``DIR/slots_failed.json`` (with the run's
+settings) as soon as it fails, and a resumed run of the same settings skips it (its scenes are
+seeded, so it would fail again) unless ``--retry-failed``. The settings the samples are
+generated with (task, n, seed, split counts, max scenes and the task's own, e.g. the unveil
+task's max tries, viewpoint, background and first side) go to ``DIR/generation_settings.json``
+before the first sample; a ``DIR`` holding samples is only
 resumed with the same settings: other settings (each named), samples without that record (a
 set not generated here, such as the real demos) or samples outside the run's slots are refused.
 The run's figures (acceptance rate, time per accepted demo) are printed and written to
@@ -68,6 +71,8 @@ SETTINGS_FILE = "generation_settings.json"
 """The settings of a set's samples (`_generation_settings`), written before the first sample."""
 SUMMARY_FILE = "generation.json"
 """A finished run's settings and figures."""
+FAILED_FILE = "slots_failed.json"
+"""The slots left empty so far, with the settings they failed under."""
 
 
 def split_counts(n: int, spec: str) -> list[int]:
@@ -188,6 +193,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default=10,
         help="slots a worker process collects before it is replaced (bounds its memory)",
     )
+    parser.add_argument(
+        "--retry-failed",
+        action="store_true",
+        help=f"collect again the slots a run of the same settings left empty ({FAILED_FILE})",
+    )
     add_task_options(parser, "demos")
 
 
@@ -269,9 +279,33 @@ def main(args: argparse.Namespace) -> int:
         try:
             return _generate(args, demos, out, counts, settings, ray_setting)
         except BaseException:
-            if not _samples(out):  # the record of no sample goes with the folders made
+            if not _samples(out):  # the records of no sample go with the folders made
                 (out / SETTINGS_FILE).unlink(missing_ok=True)
+                (out / FAILED_FILE).unlink(missing_ok=True)
             raise
+
+
+def _failed_before(out: Path, settings: dict) -> set[int]:
+    """The slots that runs of `settings` left empty in `out` (``FAILED_FILE``, and a finished
+    run's ``SUMMARY_FILE`` of the same settings); records of other settings count nothing."""
+    failed: set[int] = set()
+    for name, key in ((FAILED_FILE, None), (SUMMARY_FILE, "slots_failed")):
+        path = out / name
+        if not path.is_file():
+            continue
+        try:
+            record = json.loads(path.read_text(encoding="utf-8"))
+        except (json.JSONDecodeError, UnicodeDecodeError) as error:
+            raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+        own = record.get("settings", {}) if key is None else record
+        if all(own.get(k) == v for k, v in settings.items()):
+            failed.update(int(slot) for slot in record.get(key or "slots", []))
+    return failed
+
+
+def _write_failed(out: Path, settings: dict, failed: set[int]) -> None:
+    record = {"settings": settings, "slots": sorted(failed)}
+    write_text_atomic(out / FAILED_FILE, json.dumps(record, indent=1) + "\n")
 
 
 def _generate(
@@ -288,11 +322,15 @@ def _generate(
     for split in SPLITS:
         (out / split).mkdir(parents=True, exist_ok=True)
     write_text_atomic(out / SETTINGS_FILE, json.dumps(settings, indent=1) + "\n")
-    jobs, done = [], 0
+    failed = _failed_before(out, settings)
+    jobs, done, skipped = [], 0, []
     for slot in range(args.n):
         sample_dir = _slot_dir(out, counts, slot)
         if is_complete_sample(sample_dir):
             done += 1
+            continue
+        if slot in failed and not args.retry_failed:
+            skipped.append(slot)
             continue
         jobs.append(
             {
@@ -308,7 +346,9 @@ def _generate(
     backend = f"{args.workers} worker(s)" if args.ray is None else f"Ray tasks on {args.ray}"
     print(
         f"generate-demos: {args.n} samples (train/dev/test {counts[0]}/{counts[1]}/{counts[2]})"
-        f" in {out}; {done} already complete, {len(jobs)} to collect with {backend}",
+        f" in {out}; {done} already complete, "
+        + (f"{len(skipped)} failed before (--retry-failed collects them), " if skipped else "")
+        + f"{len(jobs)} to collect with {backend}",
         flush=True,
     )
     start = time.perf_counter()
@@ -323,6 +363,10 @@ def _generate(
         ) as results:
             for record in results:
                 records.append(record)
+                now = failed - {record["slot"]} if record["accepted"] else failed | {record["slot"]}
+                if now != failed:
+                    failed = now
+                    _write_failed(out, settings, failed)
                 accepted = sum(r["accepted"] for r in records)
                 tries = sum(r["tries"] for r in records)
                 bar.set_postfix(accepted=f"{accepted}/{len(records)}", tries=tries)
@@ -339,8 +383,9 @@ def _generate(
         "workers": args.workers,
         **ray_setting,
         "already_complete": done,
+        "skipped_failed_before": len(skipped),
         "collected": len(accepted),
-        "slots_failed": [r["slot"] for r in records if not r["accepted"]],
+        "slots_failed": sorted(failed),
         "proposals": tries,
         "scenes": scenes,
         "acceptance_rate_per_proposal": len(accepted) / tries if tries else None,
@@ -373,6 +418,6 @@ def _generate(
             flush=True,
         )
     print(f"wrote {out / SUMMARY_FILE}", flush=True)
-    if len(accepted) < len(records):
+    if failed:
         print(f"slots without a demo: {summary['slots_failed']}", flush=True)
     return 0
