@@ -28,11 +28,10 @@ settings) as soon as it fails, and a resumed run of the same settings skips it (
 seeded, so it would fail again) unless ``--retry-failed``. The settings the samples are
 generated with (task, n, seed, split counts, max scenes and the task's own, e.g. the unveil
 task's max tries, viewpoint, background and first side) go to ``DIR/generation_settings.json``
-before the first sample; a ``DIR`` holding samples is only
-resumed with the same settings: other settings (each named), samples without that record (a
-set not generated here, such as the real demos) or samples outside the run's slots are refused.
-The run's figures (acceptance rate, time per accepted demo) are printed and written to
-``DIR/generation.json`` at the end.
+before the first sample; a ``DIR`` holding samples is only resumed with the same settings: other
+settings (each named), samples without that record (a set not generated here, such as the real
+demos) or samples outside the run's slots are refused. The run's figures (acceptance rate, time
+per accepted demo) are printed and written to ``DIR/generation.json`` at the end.
 """
 
 from __future__ import annotations
@@ -224,6 +223,14 @@ def _samples(out: Path) -> list[str]:
     ]
 
 
+def _read_record(path: Path) -> dict:
+    """A generation record's JSON; InputError where it is corrupt."""
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (json.JSONDecodeError, UnicodeDecodeError) as error:
+        raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+
+
 def _check_out_set(out: Path, settings: dict) -> None:
     """Raises InputError where the samples in `out` are not the run of `settings`'s: a record
     of other settings (``SETTINGS_FILE`` or a finished run's ``SUMMARY_FILE``), no record, or a
@@ -238,10 +245,7 @@ def _check_out_set(out: Path, settings: dict) -> None:
             f"({SETTINGS_FILE}): not a demo set of generate-demos; give a new or empty folder"
         )
     for path in records:
-        try:
-            record = json.loads(path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+        record = _read_record(path)
         differ = [
             f"{key} {record.get(key)!r} -> {value!r}"
             for key, value in settings.items()
@@ -293,10 +297,7 @@ def _failed_before(out: Path, settings: dict) -> set[int]:
         path = out / name
         if not path.is_file():
             continue
-        try:
-            record = json.loads(path.read_text(encoding="utf-8"))
-        except (json.JSONDecodeError, UnicodeDecodeError) as error:
-            raise InputError(f"--out: generation record {path} is corrupt ({error})") from None
+        record = _read_record(path)
         own = record.get("settings", {}) if key is None else record
         if all(own.get(k) == v for k, v in settings.items()):
             failed.update(int(slot) for slot in record.get(key or "slots", []))
